@@ -1,0 +1,97 @@
+//! The error type of twmr-core.
+//!
+//! Every fallible operation returns [`CoreError`]; the variants carry
+//! structured fields so that bindings can map them onto their own exception
+//! types and messages name the offending input.
+
+/// What went wrong, with the field or argument it concerns.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CoreError {
+    /// A parameter is outside its physical range.
+    #[error("invalid parameter `{field}` = {value}: expected {expected}")]
+    InvalidParameter {
+        /// Parameter name (the Python/TOML name).
+        field: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// What was expected, in words ("finite and > 0", ...).
+        expected: &'static str,
+    },
+    /// An input vector has a non-finite entry.
+    #[error("`{name}` has a non-finite entry at index {index} ({value})")]
+    NonFinite {
+        /// Argument name.
+        name: &'static str,
+        /// First offending index.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// An input vector or matrix has the wrong length.
+    #[error("`{name}` must have length {expected}, got {got}")]
+    Shape {
+        /// Argument name.
+        name: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Actual length.
+        got: usize,
+    },
+    /// A scalar argument is outside its range.
+    #[error("invalid argument `{name}` = {value}: expected {expected}")]
+    InvalidArgument {
+        /// Argument name.
+        name: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// What was expected.
+        expected: &'static str,
+    },
+    /// No balanced posture exists: the load's gravity moment exceeds what
+    /// leaning the body can cancel (`|b1 / a1| > 1`).
+    #[error(
+        "no equilibrium for load_mass = {load_mass} kg, arm_angle = {arm_angle} rad: \
+         |b1/a1| = {ratio} > 1"
+    )]
+    NoEquilibrium {
+        /// Load mass used (kg).
+        load_mass: f64,
+        /// Absolute arm angle used (rad).
+        arm_angle: f64,
+        /// `|b1 / a1|`.
+        ratio: f64,
+    },
+    /// An unknown name was given for an enumerated option.
+    #[cfg(feature = "std")]
+    #[error("unknown {what} `{name}`: expected one of {expected}")]
+    UnknownName {
+        /// What kind of name ("integrator", "parameter", ...).
+        what: &'static str,
+        /// The name given.
+        name: std::string::String,
+        /// The accepted names, comma separated.
+        expected: &'static str,
+    },
+    /// A configuration file could not be read.
+    #[cfg(feature = "std")]
+    #[error("configuration error: {message}")]
+    Config {
+        /// What went wrong, including the field where known.
+        message: std::string::String,
+    },
+}
+
+/// Check that every entry of `v` is finite.
+///
+/// # Errors
+/// [`CoreError::NonFinite`] naming `name` and the first offending index.
+pub fn check_finite(name: &'static str, v: &[f64]) -> Result<(), CoreError> {
+    match v.iter().position(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(index) => Err(CoreError::NonFinite {
+            name,
+            index,
+            value: v[index],
+        }),
+    }
+}

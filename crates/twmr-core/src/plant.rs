@@ -1,0 +1,711 @@
+//! The full nonlinear model of the two-wheeled robot with an arm, eq. (5)-(10).
+//!
+//! `M(q) q'' + C(q, q') + G(q) = E tau + Q_friction + Q_push`, with
+//! `q = [d, phi_v, theta_p, theta_a]`. The model is derived with Kane's method
+//! (rolling without slip is nonholonomic); `tests/test_derivation.py` checks it
+//! against an independent symbolic derivation.
+//!
+//! Conventions (design notes, section 1):
+//! - `d` (m) is the distance travelled by the axle centre, `phi_v` (rad) the
+//!   yaw, `theta_p` (rad) the body pitch from vertical (positive leaning
+//!   towards +d), `theta_a` (rad) the arm angle relative to the body, so that
+//!   `psi = theta_p + theta_a` is the arm's absolute angle from vertical and
+//!   `psi = pi/2` holds it horizontal, pointing forward.
+//! - The state is `[d, phi_v, theta_p, theta_a, d', phi_v', theta_p', theta_a']`,
+//!   the torque `[tau_r, tau_l, tau_a]` on the motor side of the gears.
+//! - Each wheel motor acts between body and wheel, which gives the paper's `E`
+//!   of eq. (9). Rotor inertia is the reflected-inertia model: a rotor adds
+//!   `J n^2 (omega_joint)^2 / 2` of kinetic energy, its gyroscopic terms are
+//!   neglected (they are of order `1/n`).
+//! - The mass matrix has the structure of eq. (6): yaw decouples, and the
+//!   `(d, theta_p, theta_a)` block is a symmetric 3x3 solved in closed form.
+
+use crate::error::{check_finite, CoreError};
+use crate::math::{self, Dual, Real};
+use crate::params::RobotParams;
+use nalgebra::{Matrix4, SMatrix, SVector, Vector3, Vector4};
+
+/// Full state `[d, phi_v, theta_p, theta_a, d', phi_v', theta_p', theta_a']`
+/// (m, rad, rad, rad, m/s, rad/s, rad/s, rad/s).
+pub type State = SVector<f64, 8>;
+/// Motor-side torques `[tau_r, tau_l, tau_a]` (N m).
+pub type Torque = Vector3<f64>;
+/// Planar position `[x, y]` of the axle centre (m).
+pub type Pose = nalgebra::Vector2<f64>;
+/// `A = d f / d x` of the state equation `x' = f(x, tau)` (8 x 8).
+pub type StateMatrix = SMatrix<f64, 8, 8>;
+/// `B = d f / d tau` (8 x 3).
+pub type InputMatrix = SMatrix<f64, 8, 3>;
+
+/// External inputs besides the motor torques.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct External {
+    /// Horizontal push on the body along the heading (N; positive pushes
+    /// towards +d).
+    pub push_force: f64,
+    /// Where the push acts: distance from the axle along the body's axis (m).
+    pub push_height: f64,
+}
+
+impl External {
+    /// No external input.
+    pub const NONE: External = External {
+        push_force: 0.0,
+        push_height: 0.0,
+    };
+}
+
+/// Fixed-step integrators. Both are deterministic: the same inputs give
+/// bit-identical outputs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Integrator {
+    /// Classical fourth-order Runge-Kutta (default).
+    #[default]
+    Rk4,
+    /// Semi-implicit (symplectic) Euler: velocities first, then positions
+    /// with the new velocities.
+    SemiImplicitEuler,
+}
+
+impl Integrator {
+    /// The accepted names, as used in Python and TOML.
+    pub const NAMES: &'static str = "rk4, semi_implicit_euler";
+
+    /// Parse `"rk4"` or `"semi_implicit_euler"`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "rk4" => Some(Self::Rk4),
+            "semi_implicit_euler" => Some(Self::SemiImplicitEuler),
+            _ => None,
+        }
+    }
+
+    /// The name of this integrator.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Rk4 => "rk4",
+            Self::SemiImplicitEuler => "semi_implicit_euler",
+        }
+    }
+}
+
+/// Combinations of parameters used by the dynamics, precomputed whenever the
+/// parameters (or the load) change.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Consts {
+    g: f64,
+    r: f64,
+    half_tread: f64,
+    n_w: f64,
+    n_a: f64,
+    /// `m_b l_p + (m_a + m_l) L_p` (kg m); `a1 = A g`, eq. (25).
+    a: f64,
+    /// `m_a l_a + m_l l_l` (kg m); `b1 = -B g sin(psi)`, eq. (26).
+    b: f64,
+    /// `B L_p` (kg m^2).
+    bl: f64,
+    m11: f64,
+    /// Constant part of `m13` (rotor reflection, `-2 n_w^2 J_mw / R_w`).
+    m13c: f64,
+    m33c: f64,
+    m34c: f64,
+    m44: f64,
+    m22c: f64,
+    /// Coefficients of `m22 = m22c + p sin^2 tp + q sin^2 psi + 2 L_p B sin tp sin psi`.
+    p22: f64,
+    q22: f64,
+    b_w: f64,
+    c_w: f64,
+    b_a: f64,
+    c_a: f64,
+    inv_omega_c: f64,
+}
+
+impl Consts {
+    fn new(p: &RobotParams) -> Self {
+        let [ibx, iby, ibz] = p.body_inertia;
+        let [iax, iay, iaz] = p.arm_inertia;
+        let r = p.wheel_radius;
+        let lt = p.tread;
+        let (mb, ma, ml, mw) = (p.body_mass, p.arm_mass, p.load_mass, p.wheel_mass);
+        let (lp, big_lp, la, ll) = (
+            p.body_com_height,
+            p.arm_joint_height,
+            p.arm_com_length,
+            p.load_distance,
+        );
+        let jw = p.wheel_rotor_inertia * p.wheel_gear_ratio * p.wheel_gear_ratio;
+        let ja = p.arm_rotor_inertia * p.arm_gear_ratio * p.arm_gear_ratio;
+        let a = mb * lp + (ma + ml) * big_lp;
+        let b = ma * la + ml * ll;
+        let m_t = mb + ma + ml + 2.0 * mw;
+        let arm_pt = ma * la * la + ml * ll * ll;
+        Consts {
+            g: p.gravity,
+            r,
+            half_tread: 0.5 * lt,
+            n_w: p.wheel_gear_ratio,
+            n_a: p.arm_gear_ratio,
+            a,
+            b,
+            bl: b * big_lp,
+            m11: m_t + 2.0 * (p.wheel_spin_inertia + jw) / (r * r),
+            m13c: -2.0 * jw / r,
+            m33c: iby + iay + mb * lp * lp + (ma + ml) * big_lp * big_lp + arm_pt + 2.0 * jw,
+            m34c: iay + arm_pt,
+            m44: iay + arm_pt + ja,
+            m22c: 2.0 * p.wheel_diametral_inertia
+                + lt * lt * (0.5 * mw + (p.wheel_spin_inertia + jw) / (2.0 * r * r))
+                + ibz
+                + iaz,
+            p22: ibx - ibz + mb * lp * lp + (ma + ml) * big_lp * big_lp,
+            q22: iax - iaz + arm_pt,
+            b_w: p.wheel_viscous_friction,
+            c_w: p.wheel_coulomb_friction,
+            b_a: p.arm_viscous_friction,
+            c_a: p.arm_coulomb_friction,
+            inv_omega_c: 1.0 / p.friction_smoothing_velocity,
+        }
+    }
+}
+
+/// Trigonometric and inertial terms at one configuration, shared by the mass
+/// matrix, the bias and the dynamics (each sine and cosine computed once).
+struct Config<T> {
+    sp: T,
+    cp: T,
+    sa: T,
+    spsi: T,
+    cpsi: T,
+    m13: T,
+    m14: T,
+    m22: T,
+    m33: T,
+    m34: T,
+    /// `d m22 / d theta_p`, `d m22 / d theta_a`.
+    dm22_p: T,
+    dm22_a: T,
+}
+
+impl Consts {
+    #[inline(always)]
+    fn config<T: Real>(&self, tp: T, ta: T) -> Config<T> {
+        let (sp, cp) = tp.sin_cos();
+        let (sa, ca) = ta.sin_cos();
+        // psi = tp + ta by the angle-sum identities: no extra sin/cos.
+        let spsi = sp * ca + cp * sa;
+        let cpsi = cp * ca - sp * sa;
+        let two = T::cst(2.0);
+        // sin(tp + psi) = sin(2 tp + ta)
+        let s_tp_psi = sp * cpsi + cp * spsi;
+        Config {
+            m13: cp.scale(self.a) + cpsi.scale(self.b) + T::cst(self.m13c),
+            m14: cpsi.scale(self.b),
+            m22: T::cst(self.m22c)
+                + (sp * sp).scale(self.p22)
+                + (spsi * spsi).scale(self.q22)
+                + (sp * spsi).scale(2.0 * self.bl),
+            m33: T::cst(self.m33c) + ca.scale(2.0 * self.bl),
+            m34: T::cst(self.m34c) + ca.scale(self.bl),
+            dm22_p: (two * sp * cp).scale(self.p22)
+                + (two * spsi * cpsi).scale(self.q22)
+                + s_tp_psi.scale(2.0 * self.bl),
+            dm22_a: (two * spsi * cpsi).scale(self.q22) + (sp * cpsi).scale(2.0 * self.bl),
+            sp,
+            cp,
+            sa,
+            spsi,
+            cpsi,
+        }
+    }
+
+    /// Coriolis and centrifugal terms `C(q, q')`, eq. (7), including the two
+    /// nonholonomic terms `-s phi'^2` (d row) and `+s v phi'` (yaw row).
+    #[inline(always)]
+    fn coriolis<T: Real>(&self, k: &Config<T>, qd: [T; 4]) -> [T; 4] {
+        let [v, wphi, wp, wa] = qd;
+        let wpsi = wp + wa;
+        let s = k.sp.scale(self.a) + k.spsi.scale(self.b);
+        let half = T::cst(0.5);
+        let c1 = -(k.sp * wp * wp).scale(self.a)
+            - (k.spsi * wpsi * wpsi).scale(self.b)
+            - s * wphi * wphi;
+        let c2 = (k.dm22_p * wp + k.dm22_a * wa) * wphi + s * v * wphi;
+        let c3 = -(k.sa * (T::cst(2.0) * wp * wa + wa * wa)).scale(self.bl)
+            - half * k.dm22_p * wphi * wphi;
+        let c4 = (k.sa * wp * wp).scale(self.bl) - half * k.dm22_a * wphi * wphi;
+        [c1, c2, c3, c4]
+    }
+
+    /// Gravity `G(q)`, eq. (8): `G3 = -a1 sin tp + b1`, `G4 = b1`.
+    #[inline(always)]
+    fn gravity<T: Real>(&self, k: &Config<T>) -> [T; 4] {
+        let b1 = -k.spsi.scale(self.b * self.g);
+        [
+            T::cst(0.0),
+            T::cst(0.0),
+            -k.sp.scale(self.a * self.g) + b1,
+            b1,
+        ]
+    }
+
+    /// Generalized forces: motors (E tau, eq. 9), friction and the push.
+    #[inline(always)]
+    fn forces<T: Real>(&self, k: &Config<T>, qd: [T; 4], tau: [T; 3], ext: &External) -> [T; 4] {
+        let [v, wphi, wp, wa] = qd;
+        let inv_r = 1.0 / self.r;
+        // Wheel spin relative to the body, right and left (rad/s).
+        let w_fwd = v.scale(inv_r) - wp;
+        let w_turn = wphi.scale(self.half_tread * inv_r);
+        let (wr, wl) = (w_fwd + w_turn, w_fwd - w_turn);
+        let fric = |w: T, b: f64, c: f64| -> T {
+            -(w.scale(b) + (w.scale(self.inv_omega_c)).tanh().scale(c))
+        };
+        // Axle torques on each wheel: gear-amplified motor torque plus friction.
+        let tr = tau[0].scale(self.n_w) + fric(wr, self.b_w, self.c_w);
+        let tl = tau[1].scale(self.n_w) + fric(wl, self.b_w, self.c_w);
+        let sum = tr + tl;
+        let push = T::cst(ext.push_force);
+        [
+            sum.scale(inv_r) + push,
+            (tr - tl).scale(self.half_tread * inv_r),
+            -sum + push * k.cp.scale(ext.push_height),
+            tau[2].scale(self.n_a) + fric(wa, self.b_a, self.c_a),
+        ]
+    }
+
+    /// Accelerations `q''` from the state and the inputs.
+    #[inline(always)]
+    fn accel<T: Real>(&self, x: [T; 8], tau: [T; 3], ext: &External) -> [T; 4] {
+        let k = self.config(x[2], x[3]);
+        let qd = [x[4], x[5], x[6], x[7]];
+        let c = self.coriolis(&k, qd);
+        let g = self.gravity(&k);
+        let f = self.forces(&k, qd, tau, ext);
+        let r = [
+            f[0] - c[0] - g[0],
+            f[1] - c[1] - g[1],
+            f[2] - c[2] - g[2],
+            f[3] - c[3] - g[3],
+        ];
+        // Yaw decouples (m12 = m23 = m24 = 0); the (d, theta_p, theta_a) block
+        // [[a b c] [b d e] [c e f]] is solved with its adjugate. It is the
+        // kinetic-energy matrix of bodies with positive masses and inertias,
+        // hence positive definite: the determinant is > 0 for every valid
+        // parameter set and configuration.
+        let (a, b, cc, d, e, ff) = (
+            T::cst(self.m11),
+            k.m13,
+            k.m14,
+            k.m33,
+            k.m34,
+            T::cst(self.m44),
+        );
+        let c11 = d * ff - e * e;
+        let c12 = cc * e - b * ff;
+        let c13 = b * e - cc * d;
+        let c22 = a * ff - cc * cc;
+        let c23 = b * cc - a * e;
+        let c33 = a * d - b * b;
+        let inv_det = T::cst(1.0) / (a * c11 + b * c12 + cc * c13);
+        let (r1, r3, r4) = (r[0], r[2], r[3]);
+        [
+            (c11 * r1 + c12 * r3 + c13 * r4) * inv_det,
+            r[1] / k.m22,
+            (c12 * r1 + c22 * r3 + c23 * r4) * inv_det,
+            (c13 * r1 + c23 * r3 + c33 * r4) * inv_det,
+        ]
+    }
+}
+
+/// The robot: parameters and the dynamics evaluated from them.
+///
+/// ```
+/// use twmr_core::plant::{Plant, State, Torque, External, Integrator};
+/// use twmr_core::params::RobotParams;
+///
+/// let plant = Plant::new(RobotParams::default())?;
+/// let (x0, tau0) = plant.equilibrium(None, core::f64::consts::FRAC_PI_2)?;
+/// // Balanced with the arm horizontal: the state does not move.
+/// let x1 = plant.step(&x0, &tau0, &External::NONE, 1e-3, Integrator::Rk4);
+/// assert!((x1 - x0).norm() < 1e-12);
+/// // The 3 kg load held forward makes the body lean back by 18.7 degrees.
+/// assert!((x0[2].to_degrees() + 18.66).abs() < 0.01);
+/// # Ok::<(), twmr_core::CoreError>(())
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plant {
+    params: RobotParams,
+    k: Consts,
+}
+
+#[inline(always)]
+fn split(x: &State) -> [f64; 8] {
+    [x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]]
+}
+
+impl Plant {
+    /// A plant with validated parameters.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidParameter`] naming the first invalid field.
+    pub fn new(params: RobotParams) -> Result<Self, CoreError> {
+        params.validate()?;
+        Ok(Self {
+            params,
+            k: Consts::new(&params),
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &RobotParams {
+        &self.params
+    }
+
+    /// Change the load mass (kg) during a run; the state is kept as it is.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidParameter`] if `load_mass` is negative or not finite.
+    pub fn set_load_mass(&mut self, load_mass: f64) -> Result<(), CoreError> {
+        let mut p = self.params;
+        p.load_mass = load_mass;
+        p.validate()?;
+        self.params = p;
+        self.k = Consts::new(&p);
+        Ok(())
+    }
+
+    /// `a1 = (m_b l_p + (m_a + m_l) L_p) g` (N m), eq. (25).
+    pub fn a1(&self) -> f64 {
+        self.k.a * self.k.g
+    }
+
+    /// `b1 = -(m_a l_a + m_l l_l) g sin(theta_p + theta_a)` (N m), eq. (26).
+    pub fn b1(&self, theta_p: f64, theta_a: f64) -> f64 {
+        -self.k.b * self.k.g * math::sin(theta_p + theta_a)
+    }
+
+    /// The input matrix `E` of eq. (9), mapping motor torques to generalized
+    /// forces.
+    pub fn input_matrix(&self) -> SMatrix<f64, 4, 3> {
+        let (n, r, h) = (self.k.n_w, self.k.r, self.k.half_tread);
+        SMatrix::<f64, 4, 3>::new(
+            n / r,
+            n / r,
+            0.0,
+            h * n / r,
+            -h * n / r,
+            0.0,
+            -n,
+            -n,
+            0.0,
+            0.0,
+            0.0,
+            self.k.n_a,
+        )
+    }
+
+    /// The inertia matrix `M(q)` of eq. (6) (SI units; row/column `d` in kg).
+    pub fn mass_matrix(&self, q: &Vector4<f64>) -> Matrix4<f64> {
+        let k = self.k.config(q[2], q[3]);
+        Matrix4::new(
+            self.k.m11, 0.0, k.m13, k.m14, //
+            0.0, k.m22, 0.0, 0.0, //
+            k.m13, 0.0, k.m33, k.m34, //
+            k.m14, 0.0, k.m34, self.k.m44,
+        )
+    }
+
+    /// Coriolis, centrifugal and nonholonomic terms `C(q, q')`, eq. (7).
+    pub fn coriolis(&self, q: &Vector4<f64>, qd: &Vector4<f64>) -> Vector4<f64> {
+        let k = self.k.config(q[2], q[3]);
+        Vector4::from(self.k.coriolis(&k, [qd[0], qd[1], qd[2], qd[3]]))
+    }
+
+    /// Gravity terms `G(q)`, eq. (8).
+    pub fn gravity(&self, q: &Vector4<f64>) -> Vector4<f64> {
+        let k = self.k.config(q[2], q[3]);
+        Vector4::from(self.k.gravity(&k))
+    }
+
+    /// `C(q, q') + G(q)`.
+    pub fn bias(&self, q: &Vector4<f64>, qd: &Vector4<f64>) -> Vector4<f64> {
+        self.coriolis(q, qd) + self.gravity(q)
+    }
+
+    /// Generalized friction forces at the wheel axles and the arm joint
+    /// (they enter on the right-hand side of eq. 5).
+    pub fn friction(&self, q: &Vector4<f64>, qd: &Vector4<f64>) -> Vector4<f64> {
+        let k = self.k.config(q[2], q[3]);
+        let qd = [qd[0], qd[1], qd[2], qd[3]];
+        Vector4::from(self.k.forces(&k, qd, [0.0; 3], &External::NONE))
+    }
+
+    /// The state derivative `x' = [q', q'']`.
+    pub fn dynamics(&self, x: &State, tau: &Torque, ext: &External) -> State {
+        let qdd = self.k.accel(split(x), [tau[0], tau[1], tau[2]], ext);
+        State::from([x[4], x[5], x[6], x[7], qdd[0], qdd[1], qdd[2], qdd[3]])
+    }
+
+    /// One fixed step of length `dt` (s), torques and external input held.
+    ///
+    /// `dt` is not checked here (this is the simulator's inner loop); use
+    /// [`Plant::checked_step`] for untrusted input.
+    pub fn step(
+        &self,
+        x: &State,
+        tau: &Torque,
+        ext: &External,
+        dt: f64,
+        method: Integrator,
+    ) -> State {
+        let f = |s: &State| self.dynamics(s, tau, ext);
+        match method {
+            Integrator::Rk4 => {
+                let k1 = f(x);
+                let k2 = f(&(x + k1 * (0.5 * dt)));
+                let k3 = f(&(x + k2 * (0.5 * dt)));
+                let k4 = f(&(x + k3 * dt));
+                x + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0)
+            }
+            Integrator::SemiImplicitEuler => {
+                let xd = f(x);
+                let mut out = *x;
+                for i in 0..4 {
+                    out[4 + i] = x[4 + i] + dt * xd[4 + i];
+                    out[i] = x[i] + dt * out[4 + i];
+                }
+                out
+            }
+        }
+    }
+
+    /// One step of the state together with the planar position of the axle
+    /// centre, `x' = v cos(phi_v)`, `y' = v sin(phi_v)`, integrated with the
+    /// same method.
+    pub fn step_with_pose(
+        &self,
+        x: &State,
+        pose: &Pose,
+        tau: &Torque,
+        ext: &External,
+        dt: f64,
+        method: Integrator,
+    ) -> (State, Pose) {
+        let planar = |s: &State| {
+            let (sphi, cphi) = math::sin_cos(s[1]);
+            Pose::new(s[4] * cphi, s[4] * sphi)
+        };
+        match method {
+            Integrator::Rk4 => {
+                let f = |s: &State| self.dynamics(s, tau, ext);
+                let k1 = f(x);
+                let x2 = x + k1 * (0.5 * dt);
+                let k2 = f(&x2);
+                let x3 = x + k2 * (0.5 * dt);
+                let k3 = f(&x3);
+                let x4 = x + k3 * dt;
+                let k4 = f(&x4);
+                let xn = x + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0);
+                let p = planar(x) + (planar(&x2) + planar(&x3)) * 2.0 + planar(&x4);
+                (xn, pose + p * (dt / 6.0))
+            }
+            Integrator::SemiImplicitEuler => {
+                let xn = self.step(x, tau, ext, dt, method);
+                (xn, pose + planar(&xn) * dt)
+            }
+        }
+    }
+
+    /// [`Plant::step`] with its inputs checked first.
+    ///
+    /// # Errors
+    /// [`CoreError::NonFinite`] for a non-finite state, torque or push;
+    /// [`CoreError::InvalidArgument`] for `dt` not finite and > 0.
+    pub fn checked_step(
+        &self,
+        x: &State,
+        tau: &Torque,
+        ext: &External,
+        dt: f64,
+        method: Integrator,
+    ) -> Result<State, CoreError> {
+        check_finite("state", x.as_slice())?;
+        check_finite("tau", tau.as_slice())?;
+        check_finite("push", &[ext.push_force, ext.push_height])?;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(CoreError::InvalidArgument {
+                name: "dt",
+                value: dt,
+                expected: "a finite step > 0 s",
+            });
+        }
+        Ok(self.step(x, tau, ext, dt, method))
+    }
+
+    /// Kinetic plus potential energy (J); the potential is zero with every
+    /// centre of gravity at axle height.
+    pub fn energy(&self, x: &State) -> f64 {
+        let q = Vector4::new(x[0], x[1], x[2], x[3]);
+        let qd = Vector4::new(x[4], x[5], x[6], x[7]);
+        let k = self.k.config(q[2], q[3]);
+        let kinetic = 0.5 * qd.dot(&(self.mass_matrix(&q) * qd));
+        kinetic + self.k.g * (self.k.a * k.cp + self.k.b * k.cpsi)
+    }
+
+    /// The balanced posture at rest for a load (kg; `None`: the plant's) with
+    /// the arm held at absolute angle `arm_angle` (rad; `pi/2`: horizontal),
+    /// and the motor torques that hold it.
+    ///
+    /// Balance needs `G3 = 0`: `sin(theta_p) = b1 / a1` (eq. 25-26, design
+    /// notes section 2 item 1); the load held forward makes the body lean
+    /// back. The arm motor holds `n_a tau_a = b1`; the wheels need no torque.
+    ///
+    /// # Errors
+    /// [`CoreError::NoEquilibrium`] if `|b1 / a1| > 1`;
+    /// [`CoreError::InvalidParameter`] for a negative load;
+    /// [`CoreError::NonFinite`] for a non-finite arm angle.
+    pub fn equilibrium(
+        &self,
+        load_mass: Option<f64>,
+        arm_angle: f64,
+    ) -> Result<(State, Torque), CoreError> {
+        check_finite("arm_angle", &[arm_angle])?;
+        let mut plant = self.clone();
+        if let Some(m) = load_mass {
+            plant.set_load_mass(m)?;
+        }
+        let b1 = -plant.k.b * plant.k.g * math::sin(arm_angle);
+        let ratio = b1 / plant.a1();
+        if ratio.abs() > 1.0 {
+            return Err(CoreError::NoEquilibrium {
+                load_mass: plant.params.load_mass,
+                arm_angle,
+                ratio: ratio.abs(),
+            });
+        }
+        let tp = math::asin(ratio);
+        let x = State::from([0.0, 0.0, tp, arm_angle - tp, 0.0, 0.0, 0.0, 0.0]);
+        Ok((x, Torque::new(0.0, 0.0, b1 / plant.k.n_a)))
+    }
+
+    /// Linearization `x' ~ A (x - x0) + B (tau - tau0) + f(x0, tau0)` about any
+    /// state and torque, by exact forward-mode differentiation (dual numbers)
+    /// of the same dynamics code; no finite differences.
+    pub fn linearize(&self, x0: &State, tau0: &Torque) -> (StateMatrix, InputMatrix) {
+        let mut a = StateMatrix::zeros();
+        let mut b = InputMatrix::zeros();
+        for i in 0..4 {
+            a[(i, i + 4)] = 1.0;
+        }
+        for j in 0..11 {
+            let seed = |i: usize, v: f64| Dual::new(v, if i == j { 1.0 } else { 0.0 });
+            let mut xs = [Dual::default(); 8];
+            for (i, xi) in xs.iter_mut().enumerate() {
+                *xi = seed(i, x0[i]);
+            }
+            let ts = [seed(8, tau0[0]), seed(9, tau0[1]), seed(10, tau0[2])];
+            let qdd = self.k.accel(xs, ts, &External::NONE);
+            for (i, v) in qdd.iter().enumerate() {
+                if j < 8 {
+                    a[(4 + i, j)] = v.du;
+                } else {
+                    b[(4 + i, j - 8)] = v.du;
+                }
+            }
+        }
+        (a, b)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use core::f64::consts::FRAC_PI_2;
+
+    fn plant() -> Plant {
+        Plant::new(RobotParams::default()).unwrap()
+    }
+
+    #[test]
+    fn reference_numbers_match_the_design_notes() {
+        // NOTES section 4: a1 = 49.05, b1 = -15.70 (arm horizontal, 3 kg),
+        // nominal inertias at theta_p = 0, theta_a = 90 deg.
+        let p = plant();
+        assert!((p.a1() - 49.05).abs() < 1e-12);
+        assert!((p.b1(0.0, FRAC_PI_2) + 15.696).abs() < 1e-9);
+        let m = p.mass_matrix(&Vector4::new(0.0, 0.0, 0.0, FRAC_PI_2));
+        assert!((m[(0, 0)] - 18.0).abs() < 1e-12);
+        assert!((m[(2, 0)] - 5.0).abs() < 1e-12);
+        assert!((m[(2, 2)] - 2.765).abs() < 1e-12);
+        assert!((m[(3, 3)] - 0.59).abs() < 1e-12);
+    }
+
+    #[test]
+    fn accelerations_solve_the_equation_of_motion() {
+        // M q'' + C + G = E tau + friction must hold for the returned q''.
+        let mut params = RobotParams::default();
+        params.wheel_viscous_friction = 0.3;
+        params.arm_coulomb_friction = 0.2;
+        params.wheel_rotor_inertia = 1e-5;
+        let p = Plant::new(params).unwrap();
+        let x = State::from([0.3, 1.0, 0.4, -0.7, 1.2, -0.8, 2.0, 3.0]);
+        let tau = Torque::new(0.5, -0.2, 0.7);
+        let xd = p.dynamics(&x, &tau, &External::NONE);
+        let q = Vector4::new(x[0], x[1], x[2], x[3]);
+        let qd = Vector4::new(x[4], x[5], x[6], x[7]);
+        let qdd = Vector4::new(xd[4], xd[5], xd[6], xd[7]);
+        let lhs = p.mass_matrix(&q) * qdd + p.bias(&q, &qd);
+        let rhs = p.input_matrix() * tau + p.friction(&q, &qd);
+        assert!((lhs - rhs).norm() < 1e-12 * rhs.norm().max(1.0));
+    }
+
+    #[test]
+    fn linearization_matches_central_differences() {
+        let p = plant();
+        let x = State::from([0.1, 0.2, 0.3, 1.1, 0.5, 0.4, -0.6, 0.9]);
+        let tau = Torque::new(0.3, 0.1, -0.4);
+        let (a, b) = p.linearize(&x, &tau);
+        let h = 1e-6;
+        for j in 0..8 {
+            let mut e = State::zeros();
+            e[j] = h;
+            let fd = (p.dynamics(&(x + e), &tau, &External::NONE)
+                - p.dynamics(&(x - e), &tau, &External::NONE))
+                / (2.0 * h);
+            assert!((fd - a.column(j)).norm() < 1e-6, "column {j}");
+        }
+        for j in 0..3 {
+            let mut e = Torque::zeros();
+            e[j] = h;
+            let fd = (p.dynamics(&x, &(tau + e), &External::NONE)
+                - p.dynamics(&x, &(tau - e), &External::NONE))
+                / (2.0 * h);
+            assert!((fd - b.column(j)).norm() < 1e-6, "input {j}");
+        }
+    }
+
+    #[test]
+    fn integrators_are_deterministic() {
+        let p = plant();
+        let x = State::from([0.0, 0.0, 0.2, 1.0, 0.1, 0.0, 0.3, 0.0]);
+        let tau = Torque::new(0.1, 0.2, 0.0);
+        for m in [Integrator::Rk4, Integrator::SemiImplicitEuler] {
+            let a = p.step(&x, &tau, &External::NONE, 1e-3, m);
+            let b = p.step(&x, &tau, &External::NONE, 1e-3, m);
+            assert_eq!(a.as_slice(), b.as_slice());
+            assert_eq!(Integrator::from_name(m.name()), Some(m));
+        }
+    }
+
+    #[test]
+    fn no_equilibrium_for_an_impossible_load() {
+        // A 30 kg load 2 m out: B = 60.4 kg m against A = 18.5 kg m, so
+        // |b1 / a1| = 3.3 and no lean can balance it.
+        let mut params = RobotParams::default();
+        params.load_distance = 2.0;
+        let p = Plant::new(params).unwrap();
+        let e = p.equilibrium(Some(30.0), FRAC_PI_2).unwrap_err();
+        assert!(matches!(e, CoreError::NoEquilibrium { .. }));
+    }
+}

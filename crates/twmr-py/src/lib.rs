@@ -1,0 +1,577 @@
+//! Python bindings of twmr-core: the extension module `twmr._core`.
+//!
+//! Only conversion lives here: arrays in and out, parameters from the Python
+//! `twmr.RobotParams`, and the one mapping from [`CoreError`] onto the
+//! exception tree of `twmr.exceptions`. The harness (scenarios, plots) is
+//! Python code in `python/twmr`.
+
+use nalgebra::{SMatrix, SVector};
+use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyException, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyDict, PyList, PyTuple, PyType};
+use twmr_core::params::{FieldValue, FIELDS};
+use twmr_core::plant::{External, Integrator, Plant, Pose, State, Torque};
+use twmr_core::{CoreError, RobotParams};
+
+/// The members of the exception tree below `TwmrError`, each also a subclass
+/// of a builtin so that `except ValueError` catches it.
+#[derive(Clone, Copy)]
+enum Kind {
+    Base,
+    Parameter,
+    Input,
+    InputType,
+    Config,
+    Numerical,
+}
+
+impl Kind {
+    const ALL: [Kind; 6] = [
+        Kind::Base,
+        Kind::Parameter,
+        Kind::Input,
+        Kind::InputType,
+        Kind::Config,
+        Kind::Numerical,
+    ];
+    fn name(self) -> &'static str {
+        match self {
+            Kind::Base => "TwmrError",
+            Kind::Parameter => "ParameterError",
+            Kind::Input => "InputError",
+            Kind::InputType => "InputTypeError",
+            Kind::Config => "ConfigError",
+            Kind::Numerical => "NumericalError",
+        }
+    }
+    fn doc(self) -> &'static str {
+        match self {
+            Kind::Base => "Base class of every error twmr raises.",
+            Kind::Parameter => "A robot parameter is unknown or outside its physical range.",
+            Kind::Input => "An argument has the wrong shape, a non-finite entry or a bad value.",
+            Kind::InputType => "An argument has the wrong type.",
+            Kind::Config => "A configuration (TOML text, option name) is invalid.",
+            Kind::Numerical => "The computation asked for has no solution (e.g. no equilibrium).",
+        }
+    }
+    fn cell(self) -> &'static PyOnceLock<Py<PyType>> {
+        static CELLS: [PyOnceLock<Py<PyType>>; 6] = [
+            PyOnceLock::new(),
+            PyOnceLock::new(),
+            PyOnceLock::new(),
+            PyOnceLock::new(),
+            PyOnceLock::new(),
+            PyOnceLock::new(),
+        ];
+        &CELLS[self as usize]
+    }
+    /// The exception class, created on first use as
+    /// `type(name, (TwmrError, builtin), {...})` (`TwmrError` itself derives
+    /// from `Exception`).
+    fn class(self, py: Python<'_>) -> PyResult<&Py<PyType>> {
+        self.cell().get_or_try_init(py, || {
+            let bases = match self {
+                Kind::Base => PyTuple::new(py, [py.get_type::<PyException>()])?,
+                _ => {
+                    let builtin = match self {
+                        Kind::InputType => py.get_type::<PyTypeError>(),
+                        _ => py.get_type::<PyValueError>(),
+                    };
+                    PyTuple::new(py, [Kind::Base.class(py)?.bind(py).clone(), builtin])?
+                }
+            };
+            let ns = PyDict::new(py);
+            ns.set_item("__module__", "twmr.exceptions")?;
+            ns.set_item("__doc__", self.doc())?;
+            let ty = py
+                .get_type::<PyType>()
+                .call1((self.name(), bases, ns))?
+                .cast_into::<PyType>()?;
+            Ok(ty.unbind())
+        })
+    }
+}
+
+fn raise(kind: Kind, msg: String) -> PyErr {
+    Python::attach(|py| match kind.class(py) {
+        Ok(ty) => PyErr::from_type(ty.bind(py).clone(), msg),
+        Err(e) => e,
+    })
+}
+
+/// `CoreError` newtype so the one `From` mapping can live here.
+struct Error(CoreError);
+
+impl From<CoreError> for Error {
+    fn from(e: CoreError) -> Self {
+        Error(e)
+    }
+}
+
+impl From<Error> for PyErr {
+    fn from(Error(e): Error) -> PyErr {
+        let kind = match &e {
+            CoreError::InvalidParameter { .. } => Kind::Parameter,
+            CoreError::NonFinite { .. }
+            | CoreError::Shape { .. }
+            | CoreError::InvalidArgument { .. } => Kind::Input,
+            CoreError::NoEquilibrium { .. } => Kind::Numerical,
+            CoreError::UnknownName { .. } | CoreError::Config { .. } => Kind::Config,
+        };
+        raise(kind, e.to_string())
+    }
+}
+
+type Res<T> = Result<T, PyErr>;
+/// A pair of 1-D arrays (state and torque, or state and pose).
+type Arrays1<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+/// A pair of 2-D arrays (A and B of a linearization).
+type Arrays2<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+
+fn core<T>(r: Result<T, CoreError>) -> Res<T> {
+    r.map_err(|e| PyErr::from(Error(e)))
+}
+
+/// A length-`N` float vector from any 1-D array-like, checked for shape and
+/// finiteness.
+fn vector<const N: usize>(obj: &Bound<'_, PyAny>, name: &'static str) -> Res<SVector<f64, N>> {
+    let arr = match obj.extract::<PyArrayLike1<'_, f64, AllowTypeChange>>() {
+        Ok(a) => a,
+        Err(_) => {
+            if let Ok(u) = obj.cast::<numpy::PyUntypedArray>() {
+                if u.ndim() != 1 {
+                    return Err(raise(
+                        Kind::Input,
+                        format!(
+                            "`{name}` must be 1-D of length {N}, got shape {:?}",
+                            u.shape()
+                        ),
+                    ));
+                }
+            }
+            return Err(raise(
+                Kind::InputType,
+                format!(
+                    "`{name}` must be a sequence of {N} numbers, got {}",
+                    obj.get_type().name()?
+                ),
+            ));
+        }
+    };
+    let view = arr.as_array();
+    if view.len() != N {
+        return Err(PyErr::from(Error(CoreError::Shape {
+            name,
+            expected: N,
+            got: view.len(),
+        })));
+    }
+    let v = SVector::<f64, N>::from_iterator(view.iter().copied());
+    core(twmr_core::error::check_finite(name, v.as_slice()))?;
+    Ok(v)
+}
+
+fn array1<'py, const N: usize>(py: Python<'py>, v: &SVector<f64, N>) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_slice(py, v.as_slice())
+}
+
+fn array2<'py, const R: usize, const C: usize>(
+    py: Python<'py>,
+    m: &SMatrix<f64, R, C>,
+) -> Bound<'py, PyArray2<f64>> {
+    let rows: Vec<Vec<f64>> = (0..R)
+        .map(|i| (0..C).map(|j| m[(i, j)]).collect())
+        .collect();
+    // Rows all have length C, so this cannot fail.
+    PyArray2::from_vec2(py, &rows).unwrap_or_else(|_| PyArray2::zeros(py, [R, C], false))
+}
+
+fn scalar(obj: &Bound<'_, PyAny>, name: &str) -> Res<f64> {
+    obj.extract::<f64>().map_err(|_| {
+        raise(
+            Kind::InputType,
+            format!("`{name}` must be a number, got {}", type_name(obj)),
+        )
+    })
+}
+
+fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "?".into())
+}
+
+fn field_value(name: &str, is_vector: bool, v: &Bound<'_, PyAny>) -> Res<FieldValue> {
+    if is_vector {
+        let xs: Vec<f64> = v.extract().map_err(|_| {
+            raise(
+                Kind::InputType,
+                format!("`{name}` must be three numbers, got {}", type_name(v)),
+            )
+        })?;
+        match xs.as_slice() {
+            [a, b, c] => Ok(FieldValue::Vector3([*a, *b, *c])),
+            _ => Err(raise(
+                Kind::Parameter,
+                format!("`{name}` must be three numbers, got {}", xs.len()),
+            )),
+        }
+    } else {
+        Ok(FieldValue::Scalar(scalar(v, name)?))
+    }
+}
+
+/// Robot parameters from a mapping (unknown keys are errors, missing keys keep
+/// the reference robot's values) or from any object with the field attributes
+/// (`twmr.RobotParams`).
+fn params_from_py(obj: &Bound<'_, PyAny>) -> Res<RobotParams> {
+    let mut p = RobotParams::default();
+    if let Ok(d) = obj.cast::<PyDict>() {
+        for (k, v) in d.iter() {
+            let key: String = k.extract()?;
+            let info = RobotParams::field_info(&key)
+                .ok_or_else(|| raise(Kind::Parameter, format!("unknown parameter `{key}`")))?;
+            core(p.set(&key, field_value(&key, info.is_vector, &v)?))?;
+        }
+    } else {
+        for f in FIELDS {
+            let v = obj.getattr(f.name).map_err(|_| {
+                raise(
+                    Kind::InputType,
+                    format!(
+                        "expected twmr.RobotParams or a dict, got {} (no attribute `{}`)",
+                        type_name(obj),
+                        f.name
+                    ),
+                )
+            })?;
+            core(p.set(f.name, field_value(f.name, f.is_vector, &v)?))?;
+        }
+    }
+    Ok(p)
+}
+
+fn params_to_dict<'py>(py: Python<'py>, p: &RobotParams) -> Res<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for f in FIELDS {
+        match p.get(f.name) {
+            Some(FieldValue::Scalar(x)) => d.set_item(f.name, x)?,
+            Some(FieldValue::Vector3(v)) => d.set_item(f.name, PyTuple::new(py, v)?)?,
+            None => {}
+        }
+    }
+    Ok(d)
+}
+
+fn integrator(name: &str) -> Res<Integrator> {
+    Integrator::from_name(name).ok_or_else(|| {
+        PyErr::from(Error(CoreError::UnknownName {
+            what: "integrator",
+            name: name.to_string(),
+            expected: Integrator::NAMES,
+        }))
+    })
+}
+
+/// The nonlinear model of the robot, eq. (5)-(10).
+#[pyclass(name = "Plant", module = "twmr._core", frozen, subclass)]
+struct PyPlant {
+    inner: Plant,
+}
+
+impl PyPlant {
+    fn external(&self, push_force: f64, push_height: Option<f64>) -> Res<External> {
+        let ext = External {
+            push_force,
+            push_height: push_height.unwrap_or(self.inner.params().body_com_height),
+        };
+        core(twmr_core::error::check_finite(
+            "push",
+            &[ext.push_force, ext.push_height],
+        ))?;
+        Ok(ext)
+    }
+}
+
+#[pymethods]
+impl PyPlant {
+    #[new]
+    fn new(params: &Bound<'_, PyAny>) -> Res<Self> {
+        Ok(Self {
+            inner: core(Plant::new(params_from_py(params)?))?,
+        })
+    }
+
+    /// The parameters as a plain dict (`twmr.Plant.params` wraps it).
+    fn params_dict<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
+        params_to_dict(py, self.inner.params())
+    }
+
+    /// `a1` of eq. (25) (N m).
+    #[getter]
+    fn a1(&self) -> f64 {
+        self.inner.a1()
+    }
+
+    /// `b1` of eq. (26) at the given angles (N m).
+    fn b1(&self, theta_p: f64, theta_a: f64) -> f64 {
+        self.inner.b1(theta_p, theta_a)
+    }
+
+    fn mass_matrix<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> Res<Bound<'py, PyArray2<f64>>> {
+        let q = vector::<4>(q, "q")?;
+        Ok(array2(py, &self.inner.mass_matrix(&q)))
+    }
+
+    fn bias<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        q_dot: &Bound<'py, PyAny>,
+    ) -> Res<Bound<'py, PyArray1<f64>>> {
+        let q = vector::<4>(q, "q")?;
+        let qd = vector::<4>(q_dot, "q_dot")?;
+        Ok(array1(py, &self.inner.bias(&q, &qd)))
+    }
+
+    fn coriolis<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        q_dot: &Bound<'py, PyAny>,
+    ) -> Res<Bound<'py, PyArray1<f64>>> {
+        let q = vector::<4>(q, "q")?;
+        let qd = vector::<4>(q_dot, "q_dot")?;
+        Ok(array1(py, &self.inner.coriolis(&q, &qd)))
+    }
+
+    fn gravity<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> Res<Bound<'py, PyArray1<f64>>> {
+        let q = vector::<4>(q, "q")?;
+        Ok(array1(py, &self.inner.gravity(&q)))
+    }
+
+    fn friction<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        q_dot: &Bound<'py, PyAny>,
+    ) -> Res<Bound<'py, PyArray1<f64>>> {
+        let q = vector::<4>(q, "q")?;
+        let qd = vector::<4>(q_dot, "q_dot")?;
+        Ok(array1(py, &self.inner.friction(&q, &qd)))
+    }
+
+    fn input_matrix<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        array2(py, &self.inner.input_matrix())
+    }
+
+    #[pyo3(signature = (state, tau, *, push_force=0.0, push_height=None))]
+    fn dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        state: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        push_force: f64,
+        push_height: Option<f64>,
+    ) -> Res<Bound<'py, PyArray1<f64>>> {
+        let x = vector::<8>(state, "state")?;
+        let tau = vector::<3>(tau, "tau")?;
+        let ext = self.external(push_force, push_height)?;
+        Ok(array1(py, &self.inner.dynamics(&x, &tau, &ext)))
+    }
+
+    #[pyo3(signature = (state, tau, dt, method="rk4", *, push_force=0.0, push_height=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn step<'py>(
+        &self,
+        py: Python<'py>,
+        state: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        dt: f64,
+        method: &str,
+        push_force: f64,
+        push_height: Option<f64>,
+    ) -> Res<Bound<'py, PyArray1<f64>>> {
+        let x = vector::<8>(state, "state")?;
+        let tau = vector::<3>(tau, "tau")?;
+        let ext = self.external(push_force, push_height)?;
+        let m = integrator(method)?;
+        Ok(array1(
+            py,
+            &core(self.inner.checked_step(&x, &tau, &ext, dt, m))?,
+        ))
+    }
+
+    #[pyo3(signature = (state, pose, tau, dt, method="rk4", *, push_force=0.0, push_height=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn step_with_pose<'py>(
+        &self,
+        py: Python<'py>,
+        state: &Bound<'py, PyAny>,
+        pose: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        dt: f64,
+        method: &str,
+        push_force: f64,
+        push_height: Option<f64>,
+    ) -> Res<Arrays1<'py>> {
+        let x = vector::<8>(state, "state")?;
+        let pose: Pose = vector::<2>(pose, "pose")?;
+        let tau = vector::<3>(tau, "tau")?;
+        let ext = self.external(push_force, push_height)?;
+        let m = integrator(method)?;
+        // Validate dt through the checked path, then advance the pose too.
+        core(self.inner.checked_step(&x, &tau, &ext, dt, m))?;
+        let (xn, pn) = self.inner.step_with_pose(&x, &pose, &tau, &ext, dt, m);
+        Ok((array1(py, &xn), array1(py, &pn)))
+    }
+
+    /// Integrate `n_steps` fixed steps with constant torque (GIL released);
+    /// returns the states, shape `(n_steps + 1, 8)`, the first being `state`.
+    #[pyo3(signature = (state, tau, dt, n_steps, method="rk4"))]
+    fn rollout<'py>(
+        &self,
+        py: Python<'py>,
+        state: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        dt: f64,
+        n_steps: usize,
+        method: &str,
+    ) -> Res<Bound<'py, PyArray2<f64>>> {
+        let x0 = vector::<8>(state, "state")?;
+        let tau = vector::<3>(tau, "tau")?;
+        let m = integrator(method)?;
+        core(self.inner.checked_step(&x0, &tau, &External::NONE, dt, m))?;
+        let plant = &self.inner;
+        let flat = py.detach(|| {
+            let mut out = Vec::with_capacity((n_steps + 1) * 8);
+            let mut x = x0;
+            out.extend_from_slice(x.as_slice());
+            for _ in 0..n_steps {
+                x = plant.step(&x, &tau, &External::NONE, dt, m);
+                out.extend_from_slice(x.as_slice());
+            }
+            out
+        });
+        let arr = numpy::ndarray::Array2::from_shape_vec((n_steps + 1, 8), flat)
+            .map_err(|e| raise(Kind::Input, e.to_string()))?;
+        Ok(numpy::IntoPyArray::into_pyarray(arr, py))
+    }
+
+    fn energy(&self, state: &Bound<'_, PyAny>) -> Res<f64> {
+        Ok(self.inner.energy(&vector::<8>(state, "state")?))
+    }
+
+    #[pyo3(signature = (load_mass=None, arm_angle=std::f64::consts::FRAC_PI_2))]
+    fn equilibrium<'py>(
+        &self,
+        py: Python<'py>,
+        load_mass: Option<f64>,
+        arm_angle: f64,
+    ) -> Res<Arrays1<'py>> {
+        let (x, tau) = core(self.inner.equilibrium(load_mass, arm_angle))?;
+        Ok((array1(py, &x), array1(py, &tau)))
+    }
+
+    fn linearize<'py>(
+        &self,
+        py: Python<'py>,
+        state: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+    ) -> Res<Arrays2<'py>> {
+        let x: State = vector::<8>(state, "state")?;
+        let tau: Torque = vector::<3>(tau, "tau")?;
+        let (a, b) = self.inner.linearize(&x, &tau);
+        Ok((array2(py, &a), array2(py, &b)))
+    }
+
+    fn __repr__(&self) -> String {
+        let p = self.inner.params();
+        format!(
+            "Plant(load_mass={}, a1={:.4}, wheel_torque_limit={})",
+            p.load_mass,
+            self.inner.a1(),
+            p.wheel_torque_limit
+        )
+    }
+}
+
+/// `(name, symbol, unit, is_vector, constraint)` of every robot parameter.
+#[pyfunction]
+fn param_fields<'py>(py: Python<'py>) -> Res<Bound<'py, PyList>> {
+    let rows: Vec<Bound<'py, PyTuple>> = FIELDS
+        .iter()
+        .map(|f| {
+            let c = match f.constraint {
+                twmr_core::params::Constraint::Positive => "positive",
+                twmr_core::params::Constraint::NonNegative => "non-negative",
+            };
+            PyTuple::new(
+                py,
+                [
+                    f.name.into_pyobject(py)?.into_any(),
+                    f.symbol.into_pyobject(py)?.into_any(),
+                    f.unit.into_pyobject(py)?.into_any(),
+                    pyo3::types::PyBool::new(py, f.is_vector)
+                        .to_owned()
+                        .into_any(),
+                    c.into_pyobject(py)?.into_any(),
+                ],
+            )
+        })
+        .collect::<PyResult<_>>()?;
+    PyList::new(py, rows)
+}
+
+/// The reference robot's parameters as a dict.
+#[pyfunction]
+fn default_params(py: Python<'_>) -> Res<Bound<'_, PyDict>> {
+    params_to_dict(py, &RobotParams::default())
+}
+
+/// Validate parameters (a dict or a `RobotParams`) and return them as a dict.
+#[pyfunction]
+fn validate_params<'py>(py: Python<'py>, params: &Bound<'py, PyAny>) -> Res<Bound<'py, PyDict>> {
+    let p = params_from_py(params)?;
+    core(p.validate())?;
+    params_to_dict(py, &p)
+}
+
+/// Parameters as TOML text (exact round trip).
+#[pyfunction]
+fn params_to_toml(params: &Bound<'_, PyAny>) -> Res<String> {
+    Ok(params_from_py(params)?.to_toml_string())
+}
+
+/// Parameters (as a dict) from TOML text.
+#[pyfunction]
+fn params_from_toml<'py>(py: Python<'py>, text: &str) -> Res<Bound<'py, PyDict>> {
+    params_to_dict(py, &core(RobotParams::from_toml_str(text))?)
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    for k in Kind::ALL {
+        m.add(k.name(), k.class(py)?.bind(py))?;
+    }
+    m.add_class::<PyPlant>()?;
+    m.add_function(wrap_pyfunction!(param_fields, m)?)?;
+    m.add_function(wrap_pyfunction!(default_params, m)?)?;
+    m.add_function(wrap_pyfunction!(validate_params, m)?)?;
+    m.add_function(wrap_pyfunction!(params_to_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(params_from_toml, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
