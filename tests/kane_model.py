@@ -98,9 +98,34 @@ DEFAULT_PARAMS = {
 # Order of the scalar parameter symbols (the lambdified functions take them in this
 # order); the tuple-valued fields are expanded into their 3 components.
 _PARAM_SYMBOL_NAMES = [
-    "g", "R", "L_t", "m_w", "I_ws", "I_wd", "m_b", "l_p", "I_bx", "I_by", "I_bz",
-    "L_p", "m_a", "l_a", "I_ax", "I_ay", "I_az", "m_l", "l_l", "n_w", "n_a",
-    "J_mw", "J_ma", "b_w", "c_w", "b_a", "c_a", "omega_c",
+    "g",
+    "R",
+    "L_t",
+    "m_w",
+    "I_ws",
+    "I_wd",
+    "m_b",
+    "l_p",
+    "I_bx",
+    "I_by",
+    "I_bz",
+    "L_p",
+    "m_a",
+    "l_a",
+    "I_ax",
+    "I_ay",
+    "I_az",
+    "m_l",
+    "l_l",
+    "n_w",
+    "n_a",
+    "J_mw",
+    "J_ma",
+    "b_w",
+    "c_w",
+    "b_a",
+    "c_a",
+    "omega_c",
 ]
 
 
@@ -118,14 +143,33 @@ def param_vector(params: dict | None = None) -> list[float]:
     bi = tuple(float(x) for x in p["body_inertia"])
     ai = tuple(float(x) for x in p["arm_inertia"])
     return [
-        p["gravity"], p["wheel_radius"], p["tread"], p["wheel_mass"],
-        p["wheel_spin_inertia"], p["wheel_diametral_inertia"], p["body_mass"],
-        p["body_com_height"], bi[0], bi[1], bi[2], p["arm_joint_height"],
-        p["arm_mass"], p["arm_com_length"], ai[0], ai[1], ai[2], p["load_mass"],
-        p["load_distance"], p["wheel_gear_ratio"], p["arm_gear_ratio"],
-        p["wheel_rotor_inertia"], p["arm_rotor_inertia"],
-        p["wheel_viscous_friction"], p["wheel_coulomb_friction"],
-        p["arm_viscous_friction"], p["arm_coulomb_friction"],
+        p["gravity"],
+        p["wheel_radius"],
+        p["tread"],
+        p["wheel_mass"],
+        p["wheel_spin_inertia"],
+        p["wheel_diametral_inertia"],
+        p["body_mass"],
+        p["body_com_height"],
+        bi[0],
+        bi[1],
+        bi[2],
+        p["arm_joint_height"],
+        p["arm_mass"],
+        p["arm_com_length"],
+        ai[0],
+        ai[1],
+        ai[2],
+        p["load_mass"],
+        p["load_distance"],
+        p["wheel_gear_ratio"],
+        p["arm_gear_ratio"],
+        p["wheel_rotor_inertia"],
+        p["arm_rotor_inertia"],
+        p["wheel_viscous_friction"],
+        p["wheel_coulomb_friction"],
+        p["arm_viscous_friction"],
+        p["arm_coulomb_friction"],
         p["friction_smoothing_velocity"],
     ]
 
@@ -134,16 +178,43 @@ class _Derivation:
     """Holds the symbolic results and the lambdified numeric functions."""
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def derive() -> _Derivation:
     """Derive the equations of motion with KanesMethod (once per process)."""
     t0 = time.perf_counter()
     out = _Derivation()
 
     ps = sm.symbols(_PARAM_SYMBOL_NAMES, real=True)
-    (g, R, L_t, m_w, I_ws, I_wd, m_b, l_p, I_bx, I_by, I_bz, L_p, m_a, l_a,
-     I_ax, I_ay, I_az, m_l, l_l, n_w, n_a, J_mw, J_ma, b_w, c_w, b_a, c_a,
-     omega_c) = ps
+    (
+        g,
+        R,
+        L_t,
+        m_w,
+        I_ws,
+        I_wd,
+        m_b,
+        l_p,
+        I_bx,
+        I_by,
+        I_bz,
+        L_p,
+        m_a,
+        l_a,
+        I_ax,
+        I_ay,
+        I_az,
+        m_l,
+        l_l,
+        n_w,
+        n_a,
+        J_mw,
+        J_ma,
+        b_w,
+        c_w,
+        b_a,
+        c_a,
+        omega_c,
+    ) = ps
     tau_r, tau_l, tau_a, F, h = sm.symbols("tau_r tau_l tau_a F h", real=True)
 
     x, y, phi, tp, ta, al_r, al_l = me.dynamicsymbols("x y phi theta_p theta_a alpha_r alpha_l")
@@ -166,11 +237,11 @@ def derive() -> _Derivation:
 
     # ---- frames -----------------------------------------------------------
     N = me.ReferenceFrame("N")
-    A = N.orientnew("A", "Axis", [phi, N.z])          # yaw
-    B = A.orientnew("B", "Axis", [tp, A.y])            # body (pitch about e_l)
-    C = B.orientnew("C", "Axis", [ta, B.y])            # arm (relative pitch)
-    Wr = A.orientnew("Wr", "Axis", [al_r, A.y])        # right wheel
-    Wl = A.orientnew("Wl", "Axis", [al_l, A.y])        # left wheel
+    A = N.orientnew("A", "Axis", [phi, N.z])  # yaw
+    B = A.orientnew("B", "Axis", [tp, A.y])  # body (pitch about e_l)
+    C = B.orientnew("C", "Axis", [ta, B.y])  # arm (relative pitch)
+    Wr = A.orientnew("Wr", "Axis", [al_r, A.y])  # right wheel
+    Wl = A.orientnew("Wl", "Axis", [al_l, A.y])  # left wheel
     for fr in (A, B, C, Wr, Wl):
         fr.set_ang_vel(N, fr.ang_vel_in(N).subs(qd_map))
 
@@ -180,11 +251,11 @@ def derive() -> _Derivation:
     up = A.z
 
     # ---- points -----------------------------------------------------------
-    O = me.Point("O")
-    O.set_vel(N, 0)
-    P0 = O.locatenew("P0", x * N.x + y * N.y + R * N.z)
+    Org = me.Point("O")
+    Org.set_vel(N, 0)
+    P0 = Org.locatenew("P0", x * N.x + y * N.y + R * N.z)
     # x' N.x + y' N.y, re-expressed in the yaw frame (-> v A.x + u_lat A.y)
-    P0.set_vel(N, P0.pos_from(O).dt(N).subs(qd_map).express(A).simplify())
+    P0.set_vel(N, P0.pos_from(Org).dt(N).subs(qd_map).express(A).simplify())
     Gb = P0.locatenew("Gb", l_p * B.z)
     Gb.v2pt_theory(P0, N, B)
     Jn = P0.locatenew("J", L_p * B.z)
@@ -193,15 +264,15 @@ def derive() -> _Derivation:
     Ga.v2pt_theory(Jn, N, C)
     Gl = Jn.locatenew("Gl", l_l * C.z)
     Gl.v2pt_theory(Jn, N, C)
-    Cwr = P0.locatenew("Cwr", -(L_t / 2) * A.y)        # right wheel centre
+    Cwr = P0.locatenew("Cwr", -(L_t / 2) * A.y)  # right wheel centre
     Cwr.v2pt_theory(P0, N, A)
-    Cwl = P0.locatenew("Cwl", (L_t / 2) * A.y)         # left wheel centre
+    Cwl = P0.locatenew("Cwl", (L_t / 2) * A.y)  # left wheel centre
     Cwl.v2pt_theory(P0, N, A)
-    Kr = Cwr.locatenew("Kr", -R * up)                 # contact point (wheel-fixed)
+    Kr = Cwr.locatenew("Kr", -R * up)  # contact point (wheel-fixed)
     Kr.v2pt_theory(Cwr, N, Wr)
     Kl = Cwl.locatenew("Kl", -R * up)
     Kl.v2pt_theory(Cwl, N, Wl)
-    Qp = P0.locatenew("Qp", h * B.z)                   # push point on the body
+    Qp = P0.locatenew("Qp", h * B.z)  # push point on the body
     Qp.v2pt_theory(P0, N, B)
 
     # ---- nonholonomic constraints: contact points at rest ----------------
@@ -220,8 +291,9 @@ def derive() -> _Derivation:
     load = me.Particle("load", Gl, m_l)
     # wheels are axisymmetric about e_l: their central inertia dyadic is the same
     # written in Wr or in A (writing it in A keeps alpha out of the expressions)
-    assert sm.simplify((me.inertia(Wr, I_wd, I_ws, I_wd)
-                        - me.inertia(A, I_wd, I_ws, I_wd)).to_matrix(A)) == sm.zeros(3, 3)
+    assert sm.simplify(
+        (me.inertia(Wr, I_wd, I_ws, I_wd) - me.inertia(A, I_wd, I_ws, I_wd)).to_matrix(A)
+    ) == sm.zeros(3, 3)
     wheel_r = me.RigidBody("wheel_r", Cwr, Wr, m_w, (me.inertia(A, I_wd, I_ws, I_wd), Cwr))
     wheel_l = me.RigidBody("wheel_l", Cwl, Wl, m_w, (me.inertia(A, I_wd, I_ws, I_wd), Cwl))
     # fictitious fixed-axis rotors (reflected inertia), see module docstring
@@ -229,11 +301,14 @@ def derive() -> _Derivation:
     rho_l = n_w * (w_l - tpd)
     rho_a = n_a * tad
     rotors = []
-    for name, rho, J in (("rotor_r", rho_r, J_mw), ("rotor_l", rho_l, J_mw),
-                         ("rotor_a", rho_a, J_ma)):
+    for name, rho, J in (
+        ("rotor_r", rho_r, J_mw),
+        ("rotor_l", rho_l, J_mw),
+        ("rotor_a", rho_a, J_ma),
+    ):
         Fr_ = me.ReferenceFrame("F_" + name)
         Fr_.set_ang_vel(N, rho * N.y)
-        Pr = O.locatenew("P_" + name, 0)
+        Pr = Org.locatenew("P_" + name, 0)
         Pr.set_vel(N, 0)
         rotors.append(me.RigidBody(name, Pr, Fr_, 0, (J * (N.y | N.y), Pr)))
     bodies = [body, arm, load, wheel_r, wheel_l] + rotors
@@ -259,12 +334,13 @@ def derive() -> _Derivation:
     ]
 
     # ---- Kane -------------------------------------------------------------
-    kane = me.KanesMethod(N, q_ind=q, u_ind=u_ind, kd_eqs=kd, u_dependent=u_dep,
-                          velocity_constraints=vel_constraints)
+    kane = me.KanesMethod(
+        N, q_ind=q, u_ind=u_ind, kd_eqs=kd, u_dependent=u_dep, velocity_constraints=vel_constraints
+    )
     kane.kanes_equations(bodies, loads)
     n_ind = len(u_ind)
-    Mfull = kane.mass_matrix[:n_ind, :]                # 4 x 7 (dynamic rows)
-    ffull = kane.forcing[:n_ind, :]                    # 4 x 1
+    Mfull = kane.mass_matrix[:n_ind, :]  # 4 x 7 (dynamic rows)
+    ffull = kane.forcing[:n_ind, :]  # 4 x 1
     # u_dep = Adep u_ind (linear, homogeneous constraints)
     udep_vec = sm.Matrix([dep_sol[ud] for ud in u_dep])
     Adep = udep_vec.jacobian(u_ind)
@@ -284,25 +360,34 @@ def derive() -> _Derivation:
     plain = {tpd: s_tpd, tad: s_tad, v: s_v, w: s_w, tp: s_tp, ta: s_ta}
     Mi = me.msubs(Mi, plain)
     fi = me.msubs(fi, plain)
-    leftover = {sym for sym in (Mi.free_symbols | fi.free_symbols)
-                if isinstance(sym, sm.Function) or sym in set(q)}
-    leftover |= {a for a in (Mi.atoms(sm.Function) | fi.atoms(sm.Function))
-                 if not isinstance(a, (sm.sin, sm.cos, sm.tanh))}
+    leftover = {
+        sym
+        for sym in (Mi.free_symbols | fi.free_symbols)
+        if isinstance(sym, sm.Function) or sym in set(q)
+    }
+    leftover |= {
+        a
+        for a in (Mi.atoms(sm.Function) | fi.atoms(sm.Function))
+        if not isinstance(a, (sm.sin, sm.cos, sm.tanh))
+    }
     assert not leftover, f"configuration symbols x, y, phi, alpha left: {leftover}"
     out.M_sym = Mi
     out.forcing_sym = fi
     zero_inputs = {tau_r: 0, tau_l: 0, tau_a: 0, F: 0, b_w: 0, c_w: 0, b_a: 0, c_a: 0}
     out.bias_sym = -fi.subs(zero_inputs)
-    out.symbols = dict(params=ps, q=(s_tp, s_ta), u=(s_v, s_w, s_tpd, s_tad),
-                       inputs=(tau_r, tau_l, tau_a, F, h))
+    out.symbols = dict(
+        params=ps, q=(s_tp, s_ta), u=(s_v, s_w, s_tpd, s_tad), inputs=(tau_r, tau_l, tau_a, F, h)
+    )
 
     # ---- energy (for the power-balance self-check) -------------------------
     # kinetic energy from sympy's own body definitions (not from M), potential
     # from the heights of the mass centres
     KE = sum(b_.kinetic_energy(N) for b_ in bodies)
     KE = me.msubs(me.msubs(KE, dep_subs), plain)
-    PE = g * sum(m * pt.pos_from(O).dot(up)
-                 for m, pt in ((m_b, Gb), (m_a, Ga), (m_l, Gl), (m_w, Cwr), (m_w, Cwl)))
+    PE = g * sum(
+        m * pt.pos_from(Org).dot(up)
+        for m, pt in ((m_b, Gb), (m_a, Ga), (m_l, Gl), (m_w, Cwr), (m_w, Cwl))
+    )
     PE = me.msubs(PE, plain)
     out.KE_sym, out.PE_sym = KE, PE
 
@@ -333,8 +418,11 @@ def derive() -> _Derivation:
         Cn[i] = expr
     out.naive_coriolis_fn = sm.lambdify(args_f[:3], Cn, modules="numpy", cse=True)
     out.wheel_rates_fn = sm.lambdify(
-        args_f[:3], me.msubs(sm.Matrix([dep_sol[w_r], dep_sol[w_l]]), plain),
-        modules="numpy", cse=True)
+        args_f[:3],
+        me.msubs(sm.Matrix([dep_sol[w_r], dep_sol[w_l]]), plain),
+        modules="numpy",
+        cse=True,
+    )
     out.derivation_seconds = time.perf_counter() - t0
     return out
 
@@ -342,6 +430,7 @@ def derive() -> _Derivation:
 # ---------------------------------------------------------------------------
 # numeric interface
 # ---------------------------------------------------------------------------
+
 
 def mass_matrix(params: dict | None, q) -> np.ndarray:
     """M(q), 4x4, rows/cols [d, phi, theta_p, theta_a]."""
@@ -355,8 +444,9 @@ def bias(params: dict | None, q, qd) -> np.ndarray:
     d = derive()
     q = np.asarray(q, dtype=float)
     qd = np.asarray(qd, dtype=float)
-    return np.array(d.bias_fn(param_vector(params), (q[2], q[3]), tuple(qd)),
-                    dtype=float).reshape(4)
+    return np.array(d.bias_fn(param_vector(params), (q[2], q[3]), tuple(qd)), dtype=float).reshape(
+        4
+    )
 
 
 def generalized_forces(params, state, tau, push_force=0.0, push_height=0.0) -> np.ndarray:
@@ -364,9 +454,12 @@ def generalized_forces(params, state, tau, push_force=0.0, push_height=0.0) -> n
     d = derive()
     st = np.asarray(state, dtype=float)
     pv = param_vector(params)
-    f = np.array(d.forcing_fn(pv, (st[2], st[3]), tuple(st[4:8]),
-                              (tau[0], tau[1], tau[2], push_force, push_height)),
-                 dtype=float).reshape(4)
+    f = np.array(
+        d.forcing_fn(
+            pv, (st[2], st[3]), tuple(st[4:8]), (tau[0], tau[1], tau[2], push_force, push_height)
+        ),
+        dtype=float,
+    ).reshape(4)
     return f + bias(params, st[:4], st[4:8])
 
 
@@ -376,9 +469,12 @@ def accelerations(params: dict | None, state, tau, push_force=0.0, push_height=0
     st = np.asarray(state, dtype=float)
     pv = param_vector(params)
     M = np.array(d.M_fn(pv, (st[2], st[3])), dtype=float)
-    f = np.array(d.forcing_fn(pv, (st[2], st[3]), tuple(st[4:8]),
-                              (tau[0], tau[1], tau[2], push_force, push_height)),
-                 dtype=float).reshape(4)
+    f = np.array(
+        d.forcing_fn(
+            pv, (st[2], st[3]), tuple(st[4:8]), (tau[0], tau[1], tau[2], push_force, push_height)
+        ),
+        dtype=float,
+    ).reshape(4)
     return np.linalg.solve(M, f)
 
 
@@ -408,15 +504,17 @@ def kinetic_energy_hessian(params, q) -> np.ndarray:
 def naive_lagrangian_coriolis(params, q, qd) -> np.ndarray:
     d = derive()
     q = np.asarray(q, dtype=float)
-    return np.array(d.naive_coriolis_fn(param_vector(params), (q[2], q[3]), tuple(qd)),
-                    dtype=float).reshape(4)
+    return np.array(
+        d.naive_coriolis_fn(param_vector(params), (q[2], q[3]), tuple(qd)), dtype=float
+    ).reshape(4)
 
 
 def wheel_rates(params, qd) -> np.ndarray:
     """Absolute wheel spin rates [w_r, w_l] from the rolling constraints."""
     d = derive()
-    return np.array(d.wheel_rates_fn(param_vector(params), (0.0, 0.0), tuple(qd)),
-                    dtype=float).reshape(2)
+    return np.array(
+        d.wheel_rates_fn(param_vector(params), (0.0, 0.0), tuple(qd)), dtype=float
+    ).reshape(2)
 
 
 if __name__ == "__main__":

@@ -19,16 +19,20 @@ Error measure everywhere: norm-wise relative error ||a - b|| / max(||b||, 1).
 from __future__ import annotations
 
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import kane_model as km
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # also under --import-mode=importlib
+import kane_model as km  # noqa: E402
 
 TOL = 1e-9
-SETTINGS = settings(max_examples=200, deadline=None,
-                    suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(
+    max_examples=200, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow]
+)
 
 # worst relative errors seen, per check (printed at the end with `pytest -s`)
 WORST: dict[str, float] = {}
@@ -43,7 +47,9 @@ def rel_err(a, b) -> float:
 def check(name: str, a, b, tol: float = TOL) -> None:
     e = rel_err(a, b)
     WORST[name] = max(WORST.get(name, 0.0), e)
-    assert e < tol, f"{name}: relative error {e:.3e}\n got      {np.asarray(a)}\n expected {np.asarray(b)}"
+    assert e < tol, (
+        f"{name}: relative error {e:.3e}\n got      {np.asarray(a)}\n expected {np.asarray(b)}"
+    )
 
 
 def teardown_module(module):  # noqa: ARG001 - pytest hook
@@ -57,6 +63,7 @@ def _twmr():
     # imported here so that the derivation tests run even before the package
     # is built; the twmr tests then fail (they are never skipped)
     import twmr
+
     return twmr
 
 
@@ -70,7 +77,7 @@ def plant_for(params: dict):
 # ---------------------------------------------------------------------------
 
 angle = st.floats(-math.pi, math.pi, allow_nan=False)
-anything = st.floats(-1e3, 1e3, allow_nan=False)   # d, phi: must not matter
+anything = st.floats(-1e3, 1e3, allow_nan=False)  # d, phi: must not matter
 rate = st.floats(-10.0, 10.0, allow_nan=False)
 torque = st.floats(-2.0, 2.0, allow_nan=False)
 
@@ -81,10 +88,21 @@ pushes = st.floats(-200.0, 200.0, allow_nan=False)
 heights = st.floats(0.0, 1.5, allow_nan=False)
 
 _SCALED = [
-    "gravity", "wheel_radius", "tread", "wheel_mass", "wheel_spin_inertia",
-    "wheel_diametral_inertia", "body_mass", "body_com_height", "arm_joint_height",
-    "arm_mass", "arm_com_length", "load_mass", "load_distance",
-    "wheel_gear_ratio", "arm_gear_ratio",
+    "gravity",
+    "wheel_radius",
+    "tread",
+    "wheel_mass",
+    "wheel_spin_inertia",
+    "wheel_diametral_inertia",
+    "body_mass",
+    "body_com_height",
+    "arm_joint_height",
+    "arm_mass",
+    "arm_com_length",
+    "load_mass",
+    "load_distance",
+    "wheel_gear_ratio",
+    "arm_gear_ratio",
 ]
 
 
@@ -122,13 +140,18 @@ def full(params: dict) -> dict:
 # NOTES section 1, transcribed (the cross-check of the derivation)
 # ---------------------------------------------------------------------------
 
+
 def notes_mass_matrix(params: dict, q) -> np.ndarray:
     p = full(params)
     R, Lt, mw = p["wheel_radius"], p["tread"], p["wheel_mass"]
     Iws, Iwd = p["wheel_spin_inertia"], p["wheel_diametral_inertia"]
     mb, lp, (Ibx, Iby, Ibz) = p["body_mass"], p["body_com_height"], p["body_inertia"]
-    Lp, ma, la, (Iax, Iay, Iaz) = (p["arm_joint_height"], p["arm_mass"],
-                                  p["arm_com_length"], p["arm_inertia"])
+    Lp, ma, la, (Iax, Iay, Iaz) = (
+        p["arm_joint_height"],
+        p["arm_mass"],
+        p["arm_com_length"],
+        p["arm_inertia"],
+    )
     ml, ll = p["load_mass"], p["load_distance"]
     tp, ta = q[2], q[3]
     psi = tp + ta
@@ -138,12 +161,27 @@ def notes_mass_matrix(params: dict, q) -> np.ndarray:
     M[0, 0] = mt + 2 * Iws / R**2
     M[0, 2] = M[2, 0] = (mb * lp + (ma + ml) * Lp) * cp + (ma * la + ml * ll) * cs
     M[0, 3] = M[3, 0] = (ma * la + ml * ll) * cs
-    M[1, 1] = (2 * Iwd + Lt**2 * (mw / 2 + Iws / (2 * R**2)) + Ibx * sp**2 + Ibz * cp**2
-               + Iax * ss**2 + Iaz * cs**2 + mb * lp**2 * sp**2
-               + ma * (Lp * sp + la * ss)**2 + ml * (Lp * sp + ll * ss)**2)
-    M[2, 2] = (Iby + Iay + mb * lp**2 + ma * (Lp**2 + 2 * Lp * la * math.cos(ta) + la**2)
-               + ml * (Lp**2 + 2 * Lp * ll * math.cos(ta) + ll**2))
-    M[2, 3] = M[3, 2] = Iay + ma * la * (Lp * math.cos(ta) + la) + ml * ll * (Lp * math.cos(ta) + ll)
+    M[1, 1] = (
+        2 * Iwd
+        + Lt**2 * (mw / 2 + Iws / (2 * R**2))
+        + Ibx * sp**2
+        + Ibz * cp**2
+        + Iax * ss**2
+        + Iaz * cs**2
+        + mb * lp**2 * sp**2
+        + ma * (Lp * sp + la * ss) ** 2
+        + ml * (Lp * sp + ll * ss) ** 2
+    )
+    M[2, 2] = (
+        Iby
+        + Iay
+        + mb * lp**2
+        + ma * (Lp**2 + 2 * Lp * la * math.cos(ta) + la**2)
+        + ml * (Lp**2 + 2 * Lp * ll * math.cos(ta) + ll**2)
+    )
+    M[2, 3] = M[3, 2] = (
+        Iay + ma * la * (Lp * math.cos(ta) + la) + ml * ll * (Lp * math.cos(ta) + ll)
+    )
     M[3, 3] = Iay + ma * la**2 + ml * ll**2
     return M
 
@@ -151,33 +189,45 @@ def notes_mass_matrix(params: dict, q) -> np.ndarray:
 def notes_gravity(params: dict, q) -> np.ndarray:
     p = full(params)
     g = p["gravity"]
-    a1 = (p["body_mass"] * p["body_com_height"]
-          + (p["arm_mass"] + p["load_mass"]) * p["arm_joint_height"]) * g
-    b1 = -(p["arm_mass"] * p["arm_com_length"]
-           + p["load_mass"] * p["load_distance"]) * g * math.sin(q[2] + q[3])
+    a1 = (
+        p["body_mass"] * p["body_com_height"]
+        + (p["arm_mass"] + p["load_mass"]) * p["arm_joint_height"]
+    ) * g
+    b1 = (
+        -(p["arm_mass"] * p["arm_com_length"] + p["load_mass"] * p["load_distance"])
+        * g
+        * math.sin(q[2] + q[3])
+    )
     return np.array([0.0, 0.0, -a1 * math.sin(q[2]) + b1, b1])
 
 
 def notes_s(params: dict, q) -> float:
     p = full(params)
-    return ((p["body_mass"] * p["body_com_height"]
-             + (p["arm_mass"] + p["load_mass"]) * p["arm_joint_height"]) * math.sin(q[2])
-            + (p["arm_mass"] * p["arm_com_length"]
-               + p["load_mass"] * p["load_distance"]) * math.sin(q[2] + q[3]))
+    return (
+        p["body_mass"] * p["body_com_height"]
+        + (p["arm_mass"] + p["load_mass"]) * p["arm_joint_height"]
+    ) * math.sin(q[2]) + (
+        p["arm_mass"] * p["arm_com_length"] + p["load_mass"] * p["load_distance"]
+    ) * math.sin(q[2] + q[3])
 
 
 def e_matrix(params: dict) -> np.ndarray:
     p = full(params)
     R, Lt, nw, na = p["wheel_radius"], p["tread"], p["wheel_gear_ratio"], p["arm_gear_ratio"]
-    return np.array([[nw / R, nw / R, 0.0],
-                     [Lt * nw / (2 * R), -Lt * nw / (2 * R), 0.0],
-                     [-nw, -nw, 0.0],
-                     [0.0, 0.0, na]])
+    return np.array(
+        [
+            [nw / R, nw / R, 0.0],
+            [Lt * nw / (2 * R), -Lt * nw / (2 * R), 0.0],
+            [-nw, -nw, 0.0],
+            [0.0, 0.0, na],
+        ]
+    )
 
 
 # ===========================================================================
 # Part 1: checks of the derivation itself (no twmr needed)
 # ===========================================================================
+
 
 # Kane's mass matrix (independent speeds, constraints eliminated) must equal the
 # hand-derived m_ij of NOTES section 1 when the rotor inertias are zero, for any
@@ -232,8 +282,9 @@ def test_derivation_rotor_inertia(params, q, qd):
     gr = np.array([1 / R, Lt / (2 * R), -1.0, 0.0])
     gl = np.array([1 / R, -Lt / (2 * R), -1.0, 0.0])
     e4 = np.array([0.0, 0.0, 0.0, 1.0])
-    dM = (p["wheel_rotor_inertia"] * p["wheel_gear_ratio"]**2 * (np.outer(gr, gr) + np.outer(gl, gl))
-          + p["arm_rotor_inertia"] * p["arm_gear_ratio"]**2 * np.outer(e4, e4))
+    dM = p["wheel_rotor_inertia"] * p["wheel_gear_ratio"] ** 2 * (
+        np.outer(gr, gr) + np.outer(gl, gl)
+    ) + p["arm_rotor_inertia"] * p["arm_gear_ratio"] ** 2 * np.outer(e4, e4)
     check("derivation rotor M", km.mass_matrix(params, q), km.mass_matrix(no_rotor, q) + dM)
     check("derivation rotor C", km.bias(params, q, qd), km.bias(no_rotor, q, qd))
 
@@ -243,8 +294,11 @@ def test_derivation_rotor_inertia(params, q, qd):
 @SETTINGS
 @given(params=robot_params(rotors=True, friction=False), q=configs)
 def test_derivation_mass_matrix_is_kinetic_energy_hessian(params, q):
-    check("derivation M vs KE hessian", km.mass_matrix(params, q),
-          km.kinetic_energy_hessian(params, q))
+    check(
+        "derivation M vs KE hessian",
+        km.mass_matrix(params, q),
+        km.kinetic_energy_hessian(params, q),
+    )
 
 
 # The generalized forces the derivation produced from the physical torques
@@ -253,25 +307,44 @@ def test_derivation_mass_matrix_is_kinetic_energy_hessian(params, q):
 # v + h cos(tp) tp') and friction (on the wheel-body relative rate
 # w_rel = (v +- L_t phi'/2)/R - tp') equal E tau + Q_push + Q_friction.
 @SETTINGS
-@given(params=robot_params(rotors=True, friction=True), q=configs, qd=speeds,
-       tau=torques, F=pushes, h=heights)
+@given(
+    params=robot_params(rotors=True, friction=True),
+    q=configs,
+    qd=speeds,
+    tau=torques,
+    F=pushes,
+    h=heights,
+)
 def test_derivation_generalized_forces(params, q, qd, tau, F, h):
     p = full(params)
     R, Lt, tp = p["wheel_radius"], p["tread"], q[2]
-    fw = lambda w: -(p["wheel_viscous_friction"] * w  # noqa: E731
-                     + p["wheel_coulomb_friction"] * math.tanh(w / p["friction_smoothing_velocity"]))
+
+    def fw(w):
+        return -(
+            p["wheel_viscous_friction"] * w
+            + p["wheel_coulomb_friction"] * math.tanh(w / p["friction_smoothing_velocity"])
+        )
+
     wr = (qd[0] + Lt / 2 * qd[1]) / R - qd[2]
     wl = (qd[0] - Lt / 2 * qd[1]) / R - qd[2]
-    ta = -(p["arm_viscous_friction"] * qd[3]
-           + p["arm_coulomb_friction"] * math.tanh(qd[3] / p["friction_smoothing_velocity"]))
-    Qf = (fw(wr) * np.array([1 / R, Lt / (2 * R), -1, 0])
-          + fw(wl) * np.array([1 / R, -Lt / (2 * R), -1, 0]) + ta * np.array([0, 0, 0, 1]))
+    ta = -(
+        p["arm_viscous_friction"] * qd[3]
+        + p["arm_coulomb_friction"] * math.tanh(qd[3] / p["friction_smoothing_velocity"])
+    )
+    Qf = (
+        fw(wr) * np.array([1 / R, Lt / (2 * R), -1, 0])
+        + fw(wl) * np.array([1 / R, -Lt / (2 * R), -1, 0])
+        + ta * np.array([0, 0, 0, 1])
+    )
     Qp = F * np.array([1.0, 0.0, h * math.cos(tp), 0.0])
     expected = e_matrix(params) @ tau + Qp + Qf
     got = km.generalized_forces(params, np.r_[q, qd], tau, F, h)
     check("derivation generalized forces", got, expected)
-    check("derivation wheel rates", km.wheel_rates(params, qd),
-          [(qd[0] + Lt / 2 * qd[1]) / R, (qd[0] - Lt / 2 * qd[1]) / R])
+    check(
+        "derivation wheel rates",
+        km.wheel_rates(params, qd),
+        [(qd[0] + Lt / 2 * qd[1]) / R, (qd[0] - Lt / 2 * qd[1]) / R],
+    )
 
 
 # Energy balance along the derived accelerations: with E = T + V (T from sympy's
@@ -282,8 +355,14 @@ def test_derivation_generalized_forces(params, q, qd, tau, F, h):
 # this is energy conservation (the rolling constraints do no work), which checks
 # C independently of the notes.
 @SETTINGS
-@given(params=robot_params(rotors=True, friction=True), q=configs, qd=speeds,
-       tau=torques, F=pushes, h=heights)
+@given(
+    params=robot_params(rotors=True, friction=True),
+    q=configs,
+    qd=speeds,
+    tau=torques,
+    F=pushes,
+    h=heights,
+)
 def test_derivation_power_balance(params, q, qd, tau, F, h):
     p = full(params)
     R, Lt = p["wheel_radius"], p["tread"]
@@ -291,24 +370,33 @@ def test_derivation_power_balance(params, q, qd, tau, F, h):
     wc = p["friction_smoothing_velocity"]
     wr = (qd[0] + Lt / 2 * qd[1]) / R - qd[2]
     wl = (qd[0] - Lt / 2 * qd[1]) / R - qd[2]
-    Tr = p["wheel_gear_ratio"] * tau[0] - (p["wheel_viscous_friction"] * wr
-                                           + p["wheel_coulomb_friction"] * math.tanh(wr / wc))
-    Tl = p["wheel_gear_ratio"] * tau[1] - (p["wheel_viscous_friction"] * wl
-                                           + p["wheel_coulomb_friction"] * math.tanh(wl / wc))
-    Ta = p["arm_gear_ratio"] * tau[2] - (p["arm_viscous_friction"] * qd[3]
-                                         + p["arm_coulomb_friction"] * math.tanh(qd[3] / wc))
+    Tr = p["wheel_gear_ratio"] * tau[0] - (
+        p["wheel_viscous_friction"] * wr + p["wheel_coulomb_friction"] * math.tanh(wr / wc)
+    )
+    Tl = p["wheel_gear_ratio"] * tau[1] - (
+        p["wheel_viscous_friction"] * wl + p["wheel_coulomb_friction"] * math.tanh(wl / wc)
+    )
+    Ta = p["arm_gear_ratio"] * tau[2] - (
+        p["arm_viscous_friction"] * qd[3] + p["arm_coulomb_friction"] * math.tanh(qd[3] / wc)
+    )
     power = Tr * wr + Tl * wl + Ta * qd[3] + F * (qd[0] + h * math.cos(q[2]) * qd[2])
     qdd = km.accelerations(params, state, tau, F, h)
     dE = km.energy_rate(params, state, qdd)
     # scale: the size of the terms that cancel in dE/dt
     M = km.mass_matrix(params, q)
     scale = max(1.0, abs(qdd @ M @ qd) + abs(power) + np.linalg.norm(qd) ** 3 * np.linalg.norm(M))
-    WORST["derivation power balance"] = max(WORST.get("derivation power balance", 0.0),
-                                            abs(dE - power) / scale)
+    WORST["derivation power balance"] = max(
+        WORST.get("derivation power balance", 0.0), abs(dE - power) / scale
+    )
     assert abs(dE - power) < TOL * scale, (dE, power)
     # and no inputs: energy conserved
-    zero = dict(params, wheel_viscous_friction=0.0, wheel_coulomb_friction=0.0,
-                arm_viscous_friction=0.0, arm_coulomb_friction=0.0)
+    zero = dict(
+        params,
+        wheel_viscous_friction=0.0,
+        wheel_coulomb_friction=0.0,
+        arm_viscous_friction=0.0,
+        arm_coulomb_friction=0.0,
+    )
     qdd0 = km.accelerations(zero, state, np.zeros(3))
     assert abs(km.energy_rate(zero, state, qdd0)) < TOL * scale
 
@@ -316,6 +404,7 @@ def test_derivation_power_balance(params, q, qd, tau, F, h):
 # ===========================================================================
 # Part 2: twmr's plant against the derivation
 # ===========================================================================
+
 
 # twmr.Plant.mass_matrix(q) must be Kane's M(q) (rows/cols d, phi, tp, ta) for the
 # default robot (this also checks twmr's defaults) ...
@@ -365,8 +454,14 @@ def test_twmr_dynamics_default(q, qd, tau, F, h):
 
 
 @SETTINGS
-@given(params=robot_params(rotors=True, friction=True), q=configs, qd=speeds,
-       tau=torques, F=pushes, h=heights)
+@given(
+    params=robot_params(rotors=True, friction=True),
+    q=configs,
+    qd=speeds,
+    tau=torques,
+    F=pushes,
+    h=heights,
+)
 def test_twmr_dynamics_perturbed(params, q, qd, tau, F, h):
     plant = plant_for(params)
     state = np.r_[q, qd]
@@ -378,8 +473,12 @@ def test_twmr_dynamics_perturbed(params, q, qd, tau, F, h):
 # Small rates: the smoothed Coulomb friction c tanh(w/omega_c) is steep there, so
 # this probes that twmr uses the same relative rates (wheel minus body) as Kane.
 @SETTINGS
-@given(params=robot_params(rotors=True, friction=True), q=configs,
-       qd=st.tuples(*[st.floats(-0.05, 0.05)] * 4).map(np.array), tau=torques)
+@given(
+    params=robot_params(rotors=True, friction=True),
+    q=configs,
+    qd=st.tuples(*[st.floats(-0.05, 0.05)] * 4).map(np.array),
+    tau=torques,
+)
 def test_twmr_dynamics_small_rates_friction(params, q, qd, tau):
     plant = plant_for(params)
     state = np.r_[q, qd]
@@ -390,8 +489,7 @@ def test_twmr_dynamics_small_rates_friction(params, q, qd, tau):
 # push_height=None in twmr means the push acts at the body's centre of gravity
 # (h = l_p).
 @SETTINGS
-@given(params=robot_params(rotors=True, friction=True), q=configs, qd=speeds,
-       tau=torques, F=pushes)
+@given(params=robot_params(rotors=True, friction=True), q=configs, qd=speeds, tau=torques, F=pushes)
 def test_twmr_push_height_default_is_body_com(params, q, qd, tau, F):
     plant = plant_for(params)
     state = np.r_[q, qd]

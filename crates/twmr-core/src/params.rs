@@ -382,9 +382,11 @@ mod tests {
     #[cfg(feature = "std")]
     #[test]
     fn toml_round_trip_is_exact() {
-        let mut p = RobotParams::default();
-        p.load_mass = 1.0 / 3.0;
-        p.body_inertia = [0.1, 0.2 + 1e-17, 3e-5];
+        let p = RobotParams {
+            load_mass: 1.0 / 3.0,
+            body_inertia: [0.1, 0.2 + 1e-17, 3e-5],
+            ..Default::default()
+        };
         let q = RobotParams::from_toml_str(&p.to_toml_string()).unwrap();
         assert_eq!(p, q);
         let e = RobotParams::from_toml_str("wheel_radus = 0.1").unwrap_err();

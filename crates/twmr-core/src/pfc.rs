@@ -101,16 +101,22 @@ pub const MAX_NH: usize = 8;
 /// Largest number of basis functions `n_B` (27): degrees 0 to 3.
 pub const MAX_NB: usize = 4;
 
+/// Rows of `G_F` (33) at most: two outputs per coincidence point.
+const MAX_ROWS: usize = 2 * MAX_NH;
+
 /// Largest coincidence point, in ticks, accepted by [`PfcDesign`]
 /// (`T_CLRT / Ts` above this is rejected as [`PfcError::CoincidenceTooLong`]).
 pub const MAX_POINT_TICKS: usize = 1_000_000;
 
-/// Largest accepted 1-norm condition number of the column-equilibrated normal
-/// matrix `D G_F^T W^2 G_F D` (`D` scales every column of `W G_F` to unit
-/// norm). Above it, [`PfcGains::compute`] returns [`PfcError::SingularGf`].
-/// `1e10` corresponds to a condition number of about `1e5` of `W G_F` itself
-/// and leaves roughly six significant digits in the gains.
-pub const MAX_CONDITION: f64 = 1e10;
+/// Largest accepted condition number of the weighted, column-equilibrated
+/// `W G_F D` (33) (`D` scales every column to unit 2-norm), measured as
+/// `||R||_1 ||R^-1||_1` of its QR factor `R`. Above it,
+/// [`PfcGains::compute`] returns [`PfcError::SingularGf`]. The least-squares
+/// solve is by Householder QR (not the normal equations, which square the
+/// condition number), so the gains keep about `16 - log10(condition)`
+/// significant digits; `1e8` leaves about eight. (Reference robot: about 330
+/// for the paper's `n_h = 3`, `2e4` for `n_h = 2`, `n_B = 3`.)
+pub const MAX_CONDITION: f64 = 1e8;
 
 /// Relative tolerance within which `T_CLRT / (Ts (n_h - j + 1))` counts as an
 /// integer before [`CoincidenceRounding`] applies (so that `0.2 / 1e-3` floors
@@ -191,8 +197,8 @@ pub enum PfcError {
         n_b: usize,
         /// Number of coincidence points.
         n_h: usize,
-        /// 1-norm condition number of the equilibrated normal matrix
-        /// (`inf` when structurally singular).
+        /// Condition number of the equilibrated `W G_F D` (see
+        /// [`MAX_CONDITION`]; `inf` when structurally singular).
         condition: f64,
     },
 }
@@ -613,8 +619,9 @@ impl PfcGains {
     /// an RTOB update of `a1`, (43)); if only `e3` changes, use
     /// [`PfcGains::set_e3`].
     ///
-    /// Solves the weighted least squares `min ||W (G_F mu - t)||^2` by the
-    /// normal equations on the column-equilibrated `W G_F`.
+    /// Solves the weighted least squares `min ||W (G_F mu - t)||^2` (31),
+    /// `G_F^+ = (G_F^T W^2 G_F)^-1 G_F^T W^2` (NOTES item 3), by Householder
+    /// QR of the column-equilibrated `W G_F` (fixed size, no heap).
     ///
     /// # Errors
     /// * [`PfcError::InvalidDesign`], [`PfcError::InvalidModel`] for bad
@@ -622,7 +629,7 @@ impl PfcGains {
     /// * [`PfcError::CoincidenceTooShort`], [`PfcError::CoincidenceTooLong`]
     ///   for coincidence points (30) that are unusable;
     /// * [`PfcError::SingularGf`] if `n_B > 2 n_h`, a column of `G_F` is zero,
-    ///   or the condition number of the equilibrated normal matrix exceeds
+    ///   or the condition number of the equilibrated `W G_F` exceeds
     ///   [`MAX_CONDITION`].
     ///
     /// # Example
@@ -680,31 +687,27 @@ impl PfcGains {
             *norm = nrm;
         }
 
-        // Equilibrated normal matrix, identity on unused dimensions.
-        let mut ms = Matrix4::<f64>::identity();
-        for p in 0..n_b {
-            for q in 0..n_b {
-                let mut acc = 0.0;
-                for row in gw.iter().take(n_h) {
-                    acc += row[p].dot(&row[q]);
-                }
-                ms[(p, q)] = acc / (col_norm[p] * col_norm[q]);
+        // Column-equilibrated W G_F, column-major, row 2 j + o = output o at h_j.
+        let mut cols = [[0.0_f64; MAX_ROWS]; MAX_NB];
+        for (p, col) in cols.iter_mut().enumerate().take(n_b) {
+            for (j, row) in gw.iter().enumerate().take(n_h) {
+                col[2 * j] = row[p][0] / col_norm[p];
+                col[2 * j + 1] = row[p][1] / col_norm[p];
             }
         }
-        let ms_inv = invert4(&ms).ok_or(singular(f64::INFINITY))?;
-        let condition = norm1(&ms) * norm1(&ms_inv);
+        let (first_row, condition) = match first_row_pinv(cols, 2 * n_h, n_b) {
+            Some(v) => v,
+            None => return Err(singular(f64::INFINITY)),
+        };
         if !(condition.is_finite() && condition <= MAX_CONDITION) {
             return Err(singular(condition));
         }
 
-        // First row of G_F^+ = D Ms^-1 D (W G_F)^T W.
+        // First row of G_F^+ = D (W G_F D)^+ W: scale back by D_00 and W.
         let mut g = [Vector2::<f64>::zeros(); MAX_NH];
-        for (gj, row) in g.iter_mut().zip(gw.iter()).take(n_h) {
-            let mut acc = Vector2::zeros();
-            for p in 0..n_b {
-                acc += row[p] * (ms_inv[(0, p)] / (col_norm[0] * col_norm[p]));
-            }
-            *gj = acc.component_mul(&w);
+        for (j, gj) in g.iter_mut().enumerate().take(n_h) {
+            let y = Vector2::new(first_row[2 * j], first_row[2 * j + 1]);
+            *gj = y.component_mul(&w) / col_norm[0];
         }
 
         // Fold into gain vectors.
@@ -858,8 +861,8 @@ impl PfcGains {
         self.preview
     }
 
-    /// 1-norm condition number of the column-equilibrated normal matrix of
-    /// the solve (at most [`MAX_CONDITION`]).
+    /// Condition number of the column-equilibrated `W G_F` of the solve (see
+    /// [`MAX_CONDITION`]; at most that).
     pub fn condition(&self) -> f64 {
         self.condition
     }
@@ -969,56 +972,102 @@ fn round_ticks(x: f64, mode: CoincidenceRounding) -> usize {
     value as usize
 }
 
-/// Maximum absolute column sum.
-fn norm1(m: &Matrix4<f64>) -> f64 {
-    let mut best = 0.0;
-    for col in m.column_iter() {
-        let s: f64 = col.iter().map(|v| abs(*v)).sum();
-        if s > best || s.is_nan() {
-            best = s;
-        }
+/// First row of the pseudo-inverse of the `m x n` matrix stored column-major
+/// in `cols` (`n <= m <= MAX_ROWS`, `n <= MAX_NB`), by Householder QR:
+/// `A = Q R`, `A^+ = R^-1 Q^T`, so its first row is `(Q [z; 0])^T` with
+/// `z^T` the first row of `R^-1`. Also returns the 1-norm condition number
+/// `||R||_1 ||R^-1||_1`. `None` if `R` has a zero or non-finite diagonal.
+fn first_row_pinv(
+    mut cols: [[f64; MAX_ROWS]; MAX_NB],
+    m: usize,
+    n: usize,
+) -> Option<([f64; MAX_ROWS], f64)> {
+    if n == 0 || n > m || m > MAX_ROWS || n > MAX_NB {
+        return None;
     }
-    best
-}
-
-/// Inverse of a 4x4 matrix by Gauss-Jordan elimination with partial
-/// pivoting; `None` if a pivot is zero or not finite.
-fn invert4(m: &Matrix4<f64>) -> Option<Matrix4<f64>> {
-    let mut a = *m;
-    let mut inv = Matrix4::<f64>::identity();
-    for col in 0..4 {
-        let mut piv = col;
-        let mut best = abs(a[(col, col)]);
-        for row in (col + 1)..4 {
-            let v = abs(a[(row, col)]);
-            if v > best {
-                best = v;
-                piv = row;
-            }
+    let mut vs = [[0.0_f64; MAX_ROWS]; MAX_NB];
+    let mut betas = [0.0_f64; MAX_NB];
+    let mut r = [[0.0_f64; MAX_NB]; MAX_NB]; // r[row][col]
+    for k in 0..n {
+        let xk = cols[k];
+        let mut sq = 0.0;
+        for v in xk.iter().take(m).skip(k) {
+            sq += v * v;
         }
-        if !(best.is_finite() && best > 0.0) {
+        let nrm = math::sqrt(sq);
+        if !(nrm.is_finite() && nrm > 0.0) {
             return None;
         }
-        a.swap_rows(col, piv);
-        inv.swap_rows(col, piv);
-        let d = a[(col, col)];
-        for k in 0..4 {
-            a[(col, k)] /= d;
-            inv[(col, k)] /= d;
+        let alpha = if xk[k] > 0.0 { -nrm } else { nrm };
+        let mut v = [0.0_f64; MAX_ROWS];
+        v[k..m].copy_from_slice(&xk[k..m]);
+        v[k] -= alpha;
+        let vv: f64 = v.iter().take(m).skip(k).map(|e| e * e).sum();
+        if !(vv.is_finite() && vv > 0.0) {
+            return None;
         }
-        for row in 0..4 {
-            if row != col {
-                let f = a[(row, col)];
-                if f != 0.0 {
-                    for k in 0..4 {
-                        a[(row, k)] -= f * a[(col, k)];
-                        inv[(row, k)] -= f * inv[(col, k)];
-                    }
-                }
+        let beta = 2.0 / vv;
+        for col in cols.iter_mut().take(n).skip(k) {
+            let mut dot = 0.0;
+            for (a, b) in v.iter().zip(col.iter()).take(m).skip(k) {
+                dot += a * b;
+            }
+            let f = beta * dot;
+            for (c, a) in col.iter_mut().zip(v.iter()).take(m).skip(k) {
+                *c -= f * a;
             }
         }
+        for (c, col) in cols.iter().enumerate().take(n).skip(k) {
+            r[k][c] = col[k];
+        }
+        vs[k] = v;
+        betas[k] = beta;
     }
-    Some(inv)
+
+    // R^-1 by back substitution, column by column.
+    let mut rinv = [[0.0_f64; MAX_NB]; MAX_NB];
+    for c in 0..n {
+        for i in (0..=c).rev() {
+            let mut acc = if i == c { 1.0 } else { 0.0 };
+            for k in (i + 1)..=c {
+                acc -= r[i][k] * rinv[k][c];
+            }
+            let d = r[i][i];
+            if !(d.is_finite() && d != 0.0) {
+                return None;
+            }
+            rinv[i][c] = acc / d;
+        }
+    }
+    let norm1 = |a: &[[f64; MAX_NB]; MAX_NB]| {
+        let mut best = 0.0_f64;
+        for c in 0..n {
+            let s: f64 = a.iter().take(n).map(|row| abs(row[c])).sum();
+            if s > best || s.is_nan() {
+                best = s;
+            }
+        }
+        best
+    };
+    let condition = norm1(&r) * norm1(&rinv);
+
+    // y = Q [z; 0] = H_0 H_1 ... H_{n-1} [z; 0], z = first row of R^-1.
+    let mut y = [0.0_f64; MAX_ROWS];
+    for (slot, &z) in y.iter_mut().zip(rinv[0].iter()).take(n) {
+        *slot = z;
+    }
+    for k in (0..n).rev() {
+        let v = &vs[k];
+        let mut dot = 0.0;
+        for (a, b) in v.iter().zip(y.iter()).take(m) {
+            dot += a * b;
+        }
+        let f = betas[k] * dot;
+        for (yy, a) in y.iter_mut().zip(v.iter()).take(m) {
+            *yy -= f * a;
+        }
+    }
+    Some((y, condition))
 }
 
 #[cfg(test)]

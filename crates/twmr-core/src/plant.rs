@@ -644,10 +644,12 @@ mod tests {
     #[test]
     fn accelerations_solve_the_equation_of_motion() {
         // M q'' + C + G = E tau + friction must hold for the returned q''.
-        let mut params = RobotParams::default();
-        params.wheel_viscous_friction = 0.3;
-        params.arm_coulomb_friction = 0.2;
-        params.wheel_rotor_inertia = 1e-5;
+        let params = RobotParams {
+            wheel_viscous_friction: 0.3,
+            arm_coulomb_friction: 0.2,
+            wheel_rotor_inertia: 1e-5,
+            ..Default::default()
+        };
         let p = Plant::new(params).unwrap();
         let x = State::from([0.3, 1.0, 0.4, -0.7, 1.2, -0.8, 2.0, 3.0]);
         let tau = Torque::new(0.5, -0.2, 0.7);
@@ -702,8 +704,10 @@ mod tests {
     fn no_equilibrium_for_an_impossible_load() {
         // A 30 kg load 2 m out: B = 60.4 kg m against A = 18.5 kg m, so
         // |b1 / a1| = 3.3 and no lean can balance it.
-        let mut params = RobotParams::default();
-        params.load_distance = 2.0;
+        let params = RobotParams {
+            load_distance: 2.0,
+            ..Default::default()
+        };
         let p = Plant::new(params).unwrap();
         let e = p.equilibrium(Some(30.0), FRAC_PI_2).unwrap_err();
         assert!(matches!(e, CoreError::NoEquilibrium { .. }));
