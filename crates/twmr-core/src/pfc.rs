@@ -174,9 +174,7 @@ pub enum PfcError {
         h: usize,
     },
     /// The last coincidence point `T_CLRT / Ts` exceeds [`MAX_POINT_TICKS`].
-    #[error(
-        "coincidence point t_clrt / ts = {t_clrt} / {ts} exceeds {max_ticks} ticks"
-    )]
+    #[error("coincidence point t_clrt / ts = {t_clrt} / {ts} exceeds {max_ticks} ticks")]
     CoincidenceTooLong {
         /// Closed-loop response time `T_CLRT` (s).
         t_clrt: f64,
@@ -290,10 +288,18 @@ impl PfcDesign {
             return Err(invalid_design("t_clrt", self.t_clrt, positive));
         }
         if self.n_h < 1 || self.n_h > MAX_NH {
-            return Err(invalid_design("n_h", self.n_h as f64, "an integer in 1..=8"));
+            return Err(invalid_design(
+                "n_h",
+                self.n_h as f64,
+                "an integer in 1..=8",
+            ));
         }
         if self.n_b < 1 || self.n_b > MAX_NB {
-            return Err(invalid_design("n_b", self.n_b as f64, "an integer in 1..=4"));
+            return Err(invalid_design(
+                "n_b",
+                self.n_b as f64,
+                "an integer in 1..=4",
+            ));
         }
         let [w_d, w_theta] = self.output_weights;
         if !(w_d.is_finite() && w_d > 0.0) {
@@ -794,12 +800,7 @@ impl PfcGains {
 
     /// [`PfcGains::control`] for a command held constant over the horizon
     /// (`s[k+h_j] = s[k]`), the same with or without preview.
-    pub fn control_constant(
-        &self,
-        x: &Vector4<f64>,
-        y_p: &Vector2<f64>,
-        s: &Vector2<f64>,
-    ) -> f64 {
+    pub fn control_constant(&self, x: &Vector4<f64>, y_p: &Vector2<f64>, s: &Vector2<f64>) -> f64 {
         self.kx.dot(x) + self.ky.dot(&(s - y_p)) + self.g_sum.dot(s) + self.u_aff
     }
 
@@ -977,6 +978,8 @@ fn round_ticks(x: f64, mode: CoincidenceRounding) -> usize {
 /// `A = Q R`, `A^+ = R^-1 Q^T`, so its first row is `(Q [z; 0])^T` with
 /// `z^T` the first row of `R^-1`. Also returns the 1-norm condition number
 /// `||R||_1 ||R^-1||_1`. `None` if `R` has a zero or non-finite diagonal.
+// Dense triangular algebra reads best with explicit indices.
+#[allow(clippy::needless_range_loop)]
 fn first_row_pinv(
     mut cols: [[f64; MAX_ROWS]; MAX_NB],
     m: usize,
@@ -1072,8 +1075,11 @@ fn first_row_pinv(
 
 #[cfg(test)]
 mod tests {
+    // Works whether or not the crate is `no_std`.
+    extern crate std;
+
     use super::*;
-    use nalgebra::{SMatrix, SVector};
+    use nalgebra::SMatrix;
 
     /// Reference robot (NOTES section 4).
     const TS: f64 = 1e-3;
@@ -1186,7 +1192,10 @@ mod tests {
                     let closed = dm.forced_response(p, i).unwrap_or_default();
                     let direct = direct_forced(&dm, p, i);
                     let err = rel_err(&closed, &direct);
-                    assert!(err < 1e-12, "p = {p}, i = {i}: {closed} vs {direct} ({err})");
+                    assert!(
+                        err < 1e-12,
+                        "p = {p}, i = {i}: {closed} vs {direct} ({err})"
+                    );
                 }
             }
             assert!(dm.forced_response(MAX_NB, 10).is_none());
@@ -1216,7 +1225,12 @@ mod tests {
             let dm = ok(model.discretize(TS));
             for affine in [false, true] {
                 let x0 = rng.vec4();
-                let mu = [rng.next(), rng.next() * 1e-2, rng.next() * 1e-4, rng.next() * 1e-6];
+                let mu = [
+                    rng.next(),
+                    rng.next() * 1e-2,
+                    rng.next() * 1e-4,
+                    rng.next() * 1e-6,
+                ];
                 let mut x = x0;
                 for h in 0..=250_usize {
                     let pred = dm.predict(&x0, &mu, h, affine);
@@ -1231,14 +1245,24 @@ mod tests {
         }
     }
 
-    /// The gains by brute force: explicit powers, `G_F` by loops, normal
-    /// equations solved by nalgebra's inverse. `time_basis` uses the paper's
-    /// (34) scaling `((i-q) Ts)^p`.
+    /// How the brute-force reference solves the least squares.
+    #[derive(Clone, Copy, Debug)]
+    enum Solve {
+        /// `(G^T W^2 G)^-1 G^T W^2` with nalgebra's inverse.
+        Normal,
+        /// nalgebra's Householder QR of `W G`: `R^-1 Q^T W`.
+        Qr,
+    }
+
+    /// The gains by brute force: explicit powers by repeated multiplication,
+    /// `G_F` by the loop sum (34), the pseudo-inverse by `solve`.
+    /// `time_basis` uses the paper's (34) scaling `((i-q) Ts)^p`.
     fn direct_gains<const R: usize, const NB: usize>(
         design: &PfcDesign,
         model: &InternalModel,
         time_basis: bool,
-    ) -> (Vector4<f64>, [Vector2<f64>; MAX_NH], Vector2<f64>, f64) {
+        solve: Solve,
+    ) -> (Vector4<f64>, [Vector2<f64>; MAX_NH], Vector2<f64>, f64, f64) {
         let dm = ok(model.discretize(design.ts));
         let h = ok(design.coincidence_points());
         let n_h = R / 2;
@@ -1246,7 +1270,7 @@ mod tests {
         let c = output_matrix();
         let w = design.output_weights;
         let mut gf = SMatrix::<f64, R, NB>::zeros();
-        let mut w2 = SMatrix::<f64, R, R>::zeros();
+        let mut wm = SMatrix::<f64, R, R>::zeros();
         for j in 0..n_h {
             let hj = h[j];
             for p in 0..NB {
@@ -1260,12 +1284,53 @@ mod tests {
                 gf[(2 * j, p)] = acc[0];
                 gf[(2 * j + 1, p)] = acc[1];
             }
-            w2[(2 * j, 2 * j)] = w[0] * w[0];
-            w2[(2 * j + 1, 2 * j + 1)] = w[1] * w[1];
+            wm[(2 * j, 2 * j)] = w[0];
+            wm[(2 * j + 1, 2 * j + 1)] = w[1];
         }
-        let normal = gf.transpose() * w2 * gf;
-        let inv = normal.try_inverse().unwrap_or_else(SMatrix::<f64, NB, NB>::zeros);
-        let pinv = inv * gf.transpose() * w2;
+        // 1-norm condition number of the reference's linear solve.
+        let mut cond = 1.0;
+        let pinv: SMatrix<f64, NB, R> = match solve {
+            Solve::Normal => {
+                let w2 = wm * wm;
+                let normal = gf.transpose() * w2 * gf;
+                let inv = normal
+                    .try_inverse()
+                    .unwrap_or_else(SMatrix::<f64, NB, NB>::zeros);
+                let n1 = |m: &SMatrix<f64, NB, NB>| {
+                    m.column_iter()
+                        .map(|c| c.iter().map(|v| v.abs()).sum::<f64>())
+                        .fold(0.0_f64, f64::max)
+                };
+                cond = n1(&normal) * n1(&inv);
+                inv * gf.transpose() * w2
+            }
+            Solve::Qr => {
+                // Modified Gram-Schmidt, twice (independent of the
+                // Householder code under test).
+                let a = wm * gf;
+                let mut q = a;
+                let mut r = SMatrix::<f64, NB, NB>::zeros();
+                for k in 0..NB {
+                    for _pass in 0..2 {
+                        for i in 0..k {
+                            let qi = q.column(i).into_owned();
+                            let d = qi.dot(&q.column(k));
+                            r[(i, k)] += d;
+                            let upd = q.column(k) - qi * d;
+                            q.set_column(k, &upd);
+                        }
+                    }
+                    let nrm = q.column(k).norm();
+                    r[(k, k)] = nrm;
+                    let upd = q.column(k) / nrm;
+                    q.set_column(k, &upd);
+                }
+                let rinv = r
+                    .try_inverse()
+                    .unwrap_or_else(SMatrix::<f64, NB, NB>::zeros);
+                rinv * q.transpose() * wm
+            }
+        };
         let mut g = [Vector2::zeros(); MAX_NH];
         let mut kx = Vector4::zeros();
         let mut ky = Vector2::zeros();
@@ -1285,59 +1350,183 @@ mod tests {
                 u_aff -= g[j].dot(&(c * free));
             }
         }
-        (kx, g, ky, u_aff)
+        (kx, g, ky, u_aff, cond)
     }
 
+    /// Compare with the brute force; returns the largest relative deviation.
+    /// The normal equations square the condition number, so their tolerance
+    /// is `tol * condition`.
     fn check_against_direct<const R: usize, const NB: usize>(
         design: &PfcDesign,
         model: &InternalModel,
         tol: f64,
-    ) {
+    ) -> f64 {
         let gains = ok(PfcGains::compute(design, model));
-        for time_basis in [false, true] {
-            let (kx, g, ky, u_aff) = direct_gains::<R, NB>(design, model, time_basis);
-            let ekx = rel_err(&gains.kx(), &kx);
-            let eky = rel_err(&gains.ky(), &ky);
-            assert!(ekx < tol, "kx {} vs {kx} ({ekx})", gains.kx());
-            assert!(eky < tol, "ky {} vs {ky} ({eky})", gains.ky());
-            for (j, gj) in gains.g().iter().enumerate() {
-                let e = rel_err(gj, &g[j]);
-                assert!(e < tol, "g_{j} {gj} vs {} ({e})", g[j]);
+        let mut worst = 0.0_f64;
+        for (time_basis, solve) in [
+            (false, Solve::Qr),
+            (true, Solve::Qr),
+            (false, Solve::Normal),
+            (true, Solve::Normal),
+        ] {
+            let (kx, g, ky, u_aff, cond_normal) =
+                direct_gains::<R, NB>(design, model, time_basis, solve);
+            // The brute force itself is only as good as the conditioning
+            // allows: its loop sums carry rounding through `condition`, and
+            // the normal equations through the (squared) condition of their
+            // unequilibrated normal matrix.
+            let cond = gains.condition().max(1.0);
+            if matches!(solve, Solve::Normal) && cond_normal > 1e9 {
+                // The normal equations (with nalgebra's closed-form 4x4
+                // inverse) lose too many digits here (condition up to 1e18
+                // with the basis in ticks, n_B = 4); the QR brute force and
+                // the exact rational reference cover these cases.
+                continue;
             }
-            let ea = abs(gains.u_aff() - u_aff) / abs(u_aff).max(1e-300);
-            assert!(ea < tol || u_aff == 0.0 && gains.u_aff() == 0.0, "u_aff ({ea})");
+            let tol = match solve {
+                Solve::Qr => tol.max(1e-15 * cond),
+                Solve::Normal => tol.max(1e-15 * cond_normal),
+            };
+            let mut errs = [0.0_f64; 2 + MAX_NH + 1];
+            errs[0] = rel_err(&gains.kx(), &kx);
+            errs[1] = rel_err(&gains.ky(), &ky);
+            // The g_j relative to the norm of the whole first row of G_F^+.
+            let row_norm = math::sqrt(g.iter().map(|v| v.norm_squared()).sum::<f64>());
+            for (j, gj) in gains.g().iter().enumerate() {
+                errs[2 + j] = (gj - g[j]).norm() / row_norm;
+            }
+            errs[2 + MAX_NH] = if u_aff == 0.0 {
+                abs(gains.u_aff())
+            } else {
+                abs(gains.u_aff() - u_aff) / abs(u_aff)
+            };
+            let e = errs.iter().fold(0.0_f64, |a, &b| a.max(b));
+            assert!(
+                e < tol,
+                "{design:?} {model:?} basis-in-time {time_basis} {solve:?}: {errs:?}\n\
+                 kx {} vs {kx}",
+                gains.kx()
+            );
+            if matches!(solve, Solve::Qr) {
+                worst = worst.max(e);
+            }
         }
+        worst
     }
 
     #[test]
     fn gains_match_direct_computation() {
-        let tol = 1e-9;
+        let tol = 1e-12;
+        let mut worst = 0.0_f64;
         for model in models() {
             let mut d = PfcDesign::default();
-            check_against_direct::<4, 3>(&d, &model, tol);
+            worst = worst.max(check_against_direct::<4, 3>(&d, &model, tol));
             d.output_weights = [2.0, 0.5];
-            check_against_direct::<4, 3>(&d, &model, tol);
-            check_against_direct::<6, 3>(&PfcDesign::paper(), &model, tol);
-            d = PfcDesign {
+            worst = worst.max(check_against_direct::<4, 3>(&d, &model, tol));
+            let d = PfcDesign::paper();
+            worst = worst.max(check_against_direct::<6, 3>(&d, &model, tol));
+            let d = PfcDesign {
                 n_h: 1,
                 n_b: 2,
                 ..PfcDesign::default()
             };
-            check_against_direct::<2, 2>(&d, &model, tol);
-            d = PfcDesign {
+            worst = worst.max(check_against_direct::<2, 2>(&d, &model, tol));
+            let d = PfcDesign {
                 n_h: 1,
                 n_b: 1,
                 ..PfcDesign::default()
             };
-            check_against_direct::<2, 1>(&d, &model, tol);
-            d = PfcDesign {
+            worst = worst.max(check_against_direct::<2, 1>(&d, &model, tol));
+            let d = PfcDesign {
                 n_h: 3,
                 n_b: 2,
                 t_clrt: 0.4,
                 rounding: CoincidenceRounding::Floor,
                 ..PfcDesign::default()
             };
-            check_against_direct::<6, 2>(&d, &model, tol);
+            worst = worst.max(check_against_direct::<6, 2>(&d, &model, tol));
+            let d = PfcDesign {
+                n_h: 2,
+                n_b: 4,
+                ..PfcDesign::default()
+            };
+            worst = worst.max(check_against_direct::<4, 4>(&d, &model, tol));
+        }
+        std::println!("largest relative deviation from the QR brute force: {worst:.3e}");
+    }
+
+    /// Reference values from exact rational arithmetic (Python `fractions`,
+    /// `G_F` by the loop sum (34), normal equations solved exactly) for the
+    /// reference robot with `B_3 = -Ts 3.265 / 6.8`. The inputs here are
+    /// rounded to `f64`, which the conditioning amplifies to about `1e-12`.
+    #[test]
+    fn gains_match_exact_rational_reference() {
+        let model = reference_model(M33_PLANT);
+        let cases: [(PfcDesign, &[f64], [f64; 4]); 3] = [
+            (
+                PfcDesign::default(),
+                &[
+                    113205.30520847412,
+                    53596.40920916315,
+                    3306.545719389624,
+                    1588.1916402275012,
+                ],
+                [
+                    -116511.85092786375,
+                    -59701.28729576155,
+                    -11981.839664725338,
+                    -5840.645431425459,
+                ],
+            ),
+            (
+                PfcDesign::paper(),
+                &[
+                    -771.4436406269892,
+                    1627.6368120275818,
+                    330.766165168514,
+                    -625.7888958869544,
+                    -48.01476296229045,
+                    1.2390850202668977,
+                ],
+                [
+                    488.69223842076565,
+                    -995.7016353164041,
+                    28.213059997614963,
+                    -46.3849352336169,
+                ],
+            ),
+            (
+                PfcDesign {
+                    n_b: 4,
+                    ..PfcDesign::default()
+                },
+                &[
+                    113205.30520847412,
+                    52580.93691332625,
+                    16705.900425099615,
+                    7960.275151537542,
+                ],
+                [
+                    -129911.20563357374,
+                    -66981.2872070391,
+                    -14661.710605867336,
+                    -7140.458558026869,
+                ],
+            ),
+        ];
+        for (design, g_exact, kx_exact) in cases {
+            let gains = ok(PfcGains::compute(&design, &model));
+            let mut diff = 0.0;
+            let mut norm = 0.0;
+            for (gj, pair) in gains.g().iter().zip(g_exact.chunks(2)) {
+                let e = Vector2::new(pair[0], pair[1]);
+                diff += (gj - e).norm_squared();
+                norm += e.norm_squared();
+            }
+            let eg = math::sqrt(diff / norm);
+            let ek = rel_err(&gains.kx(), &Vector4::from(kx_exact));
+            std::println!("{design:?}: rel. error g {eg:.2e}, kx {ek:.2e}");
+            assert!(eg < 2e-12 && ek < 2e-12, "g {eg:e}, kx {ek:e}");
         }
     }
 
@@ -1381,7 +1570,18 @@ mod tests {
                     s_future[j] = y_r + (s_now - y_p) * gains.alpha_h()[j];
                 }
                 let u = gains.control(&x, &y_p, &s_now, &s_future);
-                assert!(abs(u - mu[0]) < 1e-9 * abs(mu[0]), "{u} vs {}", mu[0]);
+                // Scale of the terms that cancel in the dot products.
+                let mut scale = gains.kx().norm() * x.norm()
+                    + gains.ky().norm() * (s_now - y_p).norm()
+                    + abs(gains.u_aff());
+                for (gj, sj) in gains.g().iter().zip(s_future.iter()) {
+                    scale += gj.norm() * sj.norm();
+                }
+                assert!(
+                    abs(u - mu[0]) < 1e-13 * scale,
+                    "{u} vs {} (scale {scale:.3e})",
+                    mu[0]
+                );
             }
         }
     }
@@ -1410,7 +1610,10 @@ mod tests {
                 }
                 let u = gains.control(&x, &y_p, &s, &[s; MAX_NH]);
                 let u2 = gains.control_constant(&x, &y_p, &s);
-                assert!(abs(u - printed) <= 1e-9 * abs(printed).max(1.0), "{u} vs {printed}");
+                assert!(
+                    abs(u - printed) <= 1e-9 * abs(printed).max(1.0),
+                    "{u} vs {printed}"
+                );
                 assert!(abs(u - u2) <= 1e-12 * abs(u).max(1.0));
             }
         }
@@ -1458,7 +1661,10 @@ mod tests {
         d.t_clrt = 0.3;
         d.rounding = CoincidenceRounding::Floor;
         assert_eq!(ok(d.coincidence_points())[..3], [100, 150, 300]);
-        assert_eq!(ok(PfcDesign::default().coincidence_points())[..2], [100, 200]);
+        assert_eq!(
+            ok(PfcDesign::default().coincidence_points())[..2],
+            [100, 200]
+        );
         let d8 = PfcDesign {
             n_h: 8,
             ..PfcDesign::default()
@@ -1480,7 +1686,12 @@ mod tests {
         };
         assert!(matches!(
             PfcGains::compute(&d, &model),
-            Err(PfcError::CoincidenceTooShort { j: 2, h: 1, n_h: 3, .. })
+            Err(PfcError::CoincidenceTooShort {
+                j: 2,
+                h: 1,
+                n_h: 3,
+                ..
+            })
         ));
         let d = PfcDesign {
             t_clrt: 0.4e-3,
@@ -1523,32 +1734,71 @@ mod tests {
         // Non-finite and out-of-range design fields.
         let base = PfcDesign::default();
         let bad = [
-            PfcDesign { ts: f64::NAN, ..base },
+            PfcDesign {
+                ts: f64::NAN,
+                ..base
+            },
             PfcDesign { ts: 0.0, ..base },
-            PfcDesign { ts: f64::INFINITY, ..base },
-            PfcDesign { t_clrt: f64::NAN, ..base },
-            PfcDesign { t_clrt: -0.2, ..base },
+            PfcDesign {
+                ts: f64::INFINITY,
+                ..base
+            },
+            PfcDesign {
+                t_clrt: f64::NAN,
+                ..base
+            },
+            PfcDesign {
+                t_clrt: -0.2,
+                ..base
+            },
             PfcDesign { n_h: 0, ..base },
-            PfcDesign { n_h: MAX_NH + 1, ..base },
+            PfcDesign {
+                n_h: MAX_NH + 1,
+                ..base
+            },
             PfcDesign { n_b: 0, ..base },
-            PfcDesign { n_b: MAX_NB + 1, ..base },
-            PfcDesign { output_weights: [f64::NAN, 1.0], ..base },
-            PfcDesign { output_weights: [1.0, 0.0], ..base },
+            PfcDesign {
+                n_b: MAX_NB + 1,
+                ..base
+            },
+            PfcDesign {
+                output_weights: [f64::NAN, 1.0],
+                ..base
+            },
+            PfcDesign {
+                output_weights: [1.0, 0.0],
+                ..base
+            },
         ];
         for d in bad {
             assert!(
-                matches!(PfcGains::compute(&d, &model), Err(PfcError::InvalidDesign { .. })),
+                matches!(
+                    PfcGains::compute(&d, &model),
+                    Err(PfcError::InvalidDesign { .. })
+                ),
                 "{d:?}"
             );
         }
         for m in [
-            InternalModel { a1: f64::NAN, ..model },
+            InternalModel {
+                a1: f64::NAN,
+                ..model
+            },
             InternalModel { den: 0.0, ..model },
-            InternalModel { b3: f64::INFINITY, ..model },
-            InternalModel { e3: f64::NAN, ..model },
+            InternalModel {
+                b3: f64::INFINITY,
+                ..model
+            },
+            InternalModel {
+                e3: f64::NAN,
+                ..model
+            },
         ] {
             assert!(
-                matches!(PfcGains::compute(&base, &m), Err(PfcError::InvalidModel { .. })),
+                matches!(
+                    PfcGains::compute(&base, &m),
+                    Err(PfcError::InvalidModel { .. })
+                ),
                 "{m:?}"
             );
         }
@@ -1576,7 +1826,10 @@ mod tests {
     #[test]
     fn closed_loop_report() {
         let plant_b3 = -TS * M33_PLANT / DEN;
-        for (label, m33) in [("SPADO m_n33 = 2.765", M33_SPADO), ("plant m33 + R_w m13 = 3.265", M33_PLANT)] {
+        for (label, m33) in [
+            ("SPADO m_n33 = 2.765", M33_SPADO),
+            ("plant m33 + R_w m13 = 3.265", M33_PLANT),
+        ] {
             let model = reference_model(m33);
             let dm = ok(model.discretize(TS));
             let mut plant_b = dm.b();
@@ -1584,8 +1837,21 @@ mod tests {
             for (name, design) in [
                 ("paper n_h = 3", PfcDesign::paper()),
                 ("n_h = 2", PfcDesign::default()),
-                ("n_h = 1", PfcDesign { n_h: 1, n_b: 2, ..PfcDesign::default() }),
-                ("n_h = 2, T_CLRT = 0.4", PfcDesign { t_clrt: 0.4, ..PfcDesign::default() }),
+                (
+                    "n_h = 1",
+                    PfcDesign {
+                        n_h: 1,
+                        n_b: 2,
+                        ..PfcDesign::default()
+                    },
+                ),
+                (
+                    "n_h = 2, T_CLRT = 0.4",
+                    PfcDesign {
+                        t_clrt: 0.4,
+                        ..PfcDesign::default()
+                    },
+                ),
             ] {
                 let gains = ok(PfcGains::compute(&design, &model));
                 let own = gains.closed_loop_matrix(&dm.a(), &dm.b());
@@ -1593,13 +1859,21 @@ mod tests {
                 let mags_own = eigenvalue_magnitudes(&own).unwrap_or([f64::NAN; 4]);
                 let mags_plant = eigenvalue_magnitudes(&vs_plant).unwrap_or([f64::NAN; 4]);
                 std::println!(
-                    "{label:28} {name:22} h = {:?} cond = {:.3e}\n    model loop |lambda| = {:?}\n    plant(B3 = 3.265) loop |lambda| = {:?}\n    kx = {:?} ky = {:?}",
+                    "{label:28} {name:22} h = {:?} cond = {:.3e}\n    \
+                     model loop |lambda| = {:?}\n    \
+                     plant(B3 = 3.265) loop |lambda| = {:?}\n    \
+                     kx = {:?} ky = {:?}\n    g = {:?}",
                     gains.coincidence_points(),
                     gains.condition(),
                     mags_own,
                     mags_plant,
                     gains.kx().as_slice(),
-                    gains.ky().as_slice()
+                    gains.ky().as_slice(),
+                    gains
+                        .g()
+                        .iter()
+                        .map(|v| [v[0], v[1]])
+                        .collect::<std::vec::Vec<_>>()
                 );
                 assert!(mags_own.iter().all(|v| v.is_finite()));
             }

@@ -1,0 +1,108 @@
+"""Type stubs of the Rust extension module ``twmr._core`` (hand-written;
+checked against the module by ``python -m mypy.stubtest twmr._core``)."""
+
+from typing import Any, Final
+
+import numpy as np
+import numpy.typing as npt
+from typing_extensions import Self, disjoint_base
+
+__version__: Final[str]
+__all__ = [
+    "ConfigError",
+    "InputError",
+    "InputTypeError",
+    "NumericalError",
+    "ParameterError",
+    "Plant",
+    "TwmrError",
+    "__version__",
+    "default_params",
+    "param_fields",
+    "params_from_toml",
+    "params_to_toml",
+    "validate_params",
+]
+
+_ArrayLike = npt.ArrayLike
+_F64Array = npt.NDArray[np.float64]
+
+class TwmrError(Exception): ...
+class ParameterError(TwmrError, ValueError): ...
+class InputError(TwmrError, ValueError): ...
+class InputTypeError(TwmrError, TypeError): ...
+class ConfigError(TwmrError, ValueError): ...
+class NumericalError(TwmrError, ValueError): ...
+
+@disjoint_base
+class Plant:
+    """The nonlinear model of the robot, eq. (5)-(10)."""
+
+    def __new__(cls, params: Any) -> Self: ...
+    def params_dict(self) -> dict[str, Any]:
+        """The parameters as a plain dict (`twmr.Plant.params` wraps it)."""
+    @property
+    def a1(self) -> float:
+        """`a1` of eq. (25) (N m)."""
+    def b1(self, theta_p: float, theta_a: float) -> float:
+        """`b1` of eq. (26) at the given angles (N m)."""
+    def mass_matrix(self, q: _ArrayLike) -> _F64Array: ...
+    def bias(self, q: _ArrayLike, q_dot: _ArrayLike) -> _F64Array: ...
+    def coriolis(self, q: _ArrayLike, q_dot: _ArrayLike) -> _F64Array: ...
+    def gravity(self, q: _ArrayLike) -> _F64Array: ...
+    def friction(self, q: _ArrayLike, q_dot: _ArrayLike) -> _F64Array: ...
+    def input_matrix(self) -> _F64Array: ...
+    def dynamics(
+        self,
+        state: _ArrayLike,
+        tau: _ArrayLike,
+        *,
+        push_force: float = 0.0,
+        push_height: float | None = None,
+    ) -> _F64Array: ...
+    def step(
+        self,
+        state: _ArrayLike,
+        tau: _ArrayLike,
+        dt: float,
+        method: str = "rk4",
+        *,
+        push_force: float = 0.0,
+        push_height: float | None = None,
+    ) -> _F64Array: ...
+    def step_with_pose(
+        self,
+        state: _ArrayLike,
+        pose: _ArrayLike,
+        tau: _ArrayLike,
+        dt: float,
+        method: str = "rk4",
+        *,
+        push_force: float = 0.0,
+        push_height: float | None = None,
+    ) -> tuple[_F64Array, _F64Array]: ...
+    def rollout(
+        self, state: _ArrayLike, tau: _ArrayLike, dt: float, n_steps: int, method: str = "rk4"
+    ) -> _F64Array:
+        """Integrate `n_steps` fixed steps with constant torque (GIL released);
+        returns the states, shape `(n_steps + 1, 8)`, the first being `state`."""
+    def energy(self, state: _ArrayLike) -> float: ...
+    def equilibrium(
+        self, load_mass: float | None = None, arm_angle: float = ...
+    ) -> tuple[_F64Array, _F64Array]: ...
+    def linearize(self, state: _ArrayLike, tau: _ArrayLike) -> tuple[_F64Array, _F64Array]: ...
+
+def param_fields() -> list[tuple[str, str, str, bool, str]]:
+    """`(name, symbol, unit, is_vector, constraint)` of every robot parameter."""
+
+def default_params() -> dict[str, Any]:
+    """The reference robot's parameters as a dict."""
+
+def validate_params(params: Any) -> dict[str, Any]:
+    """Validate parameters (a dict or a `RobotParams`) and return them as a dict."""
+
+def params_to_toml(params: Any) -> str:
+    """Parameters as TOML text (exact round trip)."""
+
+def params_from_toml(text: str) -> dict[str, Any]:
+    """Parameters (as a dict) from TOML text."""
