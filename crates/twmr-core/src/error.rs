@@ -61,6 +61,9 @@ pub enum CoreError {
         /// `|b1 / a1|`.
         ratio: f64,
     },
+    /// A PFC design or internal model that cannot be used (eq. 18-36).
+    #[error(transparent)]
+    Pfc(#[from] crate::pfc::PfcError),
     /// An unknown name was given for an enumerated option.
     #[cfg(feature = "std")]
     #[error("unknown {what} `{name}`: expected one of {expected}")]

@@ -8,6 +8,9 @@
 //!
 //! - [`params`]: the robot's physical parameters, validated.
 //! - [`plant`]: the full nonlinear model (5)-(10) and its integrators.
+//! - [`pfc`]: predictive functional control (18)-(36), gains precomputed in
+//!   closed form per model update.
+//! - [`constraints`]: the torque constraint conditions (37)-(40), (51).
 //! - [`math`]: the one gate to `sin`, `cos`, `sqrt`, ... (for a later `no_std`
 //!   build with `libm`).
 //!
@@ -16,9 +19,11 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 
+pub mod constraints;
 pub mod error;
 pub mod math;
 pub mod params;
+pub mod pfc;
 pub mod plant;
 
 pub use error::CoreError;

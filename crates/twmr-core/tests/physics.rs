@@ -1,5 +1,7 @@
 //! Physical laws the plant must obey, each derived in its comment.
 
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
 use core::f64::consts::{FRAC_PI_2, PI};
 use nalgebra::{SMatrix, Vector3, Vector4};
 use twmr_core::{External, Integrator, Plant, RobotParams, State, Torque};

@@ -118,7 +118,9 @@ impl From<Error> for PyErr {
             | CoreError::Shape { .. }
             | CoreError::InvalidArgument { .. } => Kind::Input,
             CoreError::NoEquilibrium { .. } => Kind::Numerical,
-            CoreError::UnknownName { .. } | CoreError::Config { .. } => Kind::Config,
+            CoreError::UnknownName { .. } | CoreError::Config { .. } | CoreError::Pfc(_) => {
+                Kind::Config
+            }
         };
         raise(kind, e.to_string())
     }
