@@ -51,3 +51,13 @@ def test_stubs_match_the_extension_module():
         timeout=300,
     )
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+@pytest.mark.skipif(shutil.which("stubgen") is None, reason="mypy is not installed")
+def test_package_type_checks_strictly():
+    # pyproject's [tool.mypy] runs strict mode over python/twmr.
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    out = subprocess.run(
+        [sys.executable, "-m", "mypy"], capture_output=True, text=True, timeout=300, cwd=root
+    )
+    assert out.returncode == 0, out.stdout + out.stderr

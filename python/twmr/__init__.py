@@ -4,9 +4,28 @@ A Rust core (``twmr._core``) with a Python harness. Start with
 :class:`RobotParams` and :class:`Plant`; see the README for a tour.
 """
 
-from twmr import exceptions
+from twmr import analysis, exceptions, scenarios  # noqa: E402  (need the names above)
 from twmr._core import __version__
+from twmr.control import CascadeController, PfcController, SimResult, simulate
 from twmr.params import RobotParams
 from twmr.plant import Plant
+from twmr.scenario import Hold, LoadChange, Push, Scenario, Step, Trapezoid
 
-__all__ = ["Plant", "RobotParams", "__version__", "exceptions"]
+__all__ = [
+    "CascadeController",
+    "Hold",
+    "LoadChange",
+    "PfcController",
+    "Plant",
+    "Push",
+    "RobotParams",
+    "Scenario",
+    "SimResult",
+    "Step",
+    "Trapezoid",
+    "__version__",
+    "analysis",
+    "exceptions",
+    "scenarios",
+    "simulate",
+]

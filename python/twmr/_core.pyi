@@ -10,6 +10,7 @@ from typing_extensions import Self, disjoint_base
 __version__: Final[str]
 __all__ = [
     "ConfigError",
+    "Controller",
     "InputError",
     "InputTypeError",
     "NumericalError",
@@ -21,6 +22,7 @@ __all__ = [
     "param_fields",
     "params_from_toml",
     "params_to_toml",
+    "simulate",
     "validate_params",
 ]
 
@@ -106,3 +108,32 @@ def params_to_toml(params: Any) -> str:
 
 def params_from_toml(text: str) -> dict[str, Any]:
     """Parameters (as a dict) from TOML text."""
+
+@disjoint_base
+class Controller:
+    """A controller usable from Python: `reset`, `tick`, `status`."""
+
+    def __new__(cls, kind: str, model: Any, options: dict[str, Any]) -> Self: ...
+    def reset(self, command: dict[str, Any], initial_state: _ArrayLike) -> None:
+        """Start following `command` (a dict from `twmr.Trapezoid(...).to_dict()`)
+        from `initial_state`."""
+    def tick(self, t: float, measured: _ArrayLike) -> _F64Array:
+        """One tick at time `t` (s): motor torques `[tau_r, tau_l, tau_a]` (N m).
+        A non-finite measurement latches a fault (see `status`) and returns
+        zero torque instead of raising."""
+    @property
+    def status(self) -> dict[str, bool]:
+        """Latched faults."""
+    def info(self) -> dict[str, float]:
+        """The internal signals of the last tick."""
+    @property
+    def ts(self) -> float:
+        """The sampling period (s)."""
+    def pfc_gains(self) -> dict[str, Any] | None:
+        """For the PFC: the gains in use (`kx`, `ky`, `g`, `u_aff`,
+        `coincidence_points`); `None` for the cascade."""
+
+def simulate(scenario: dict[str, Any], controller: Controller) -> dict[str, Any]:
+    """Run a scenario (a dict from `twmr.Scenario.to_dict()`) in closed loop with
+    a copy of `controller` (it is reset first; the caller's object is left as
+    it was). Releases the GIL. Returns a dict of numpy arrays."""

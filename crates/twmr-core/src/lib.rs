@@ -19,12 +19,19 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 
+pub mod cascade;
+pub mod command;
 pub mod constraints;
+pub mod control;
 pub mod error;
 pub mod math;
+pub mod observers;
 pub mod params;
 pub mod pfc;
 pub mod plant;
+pub mod shared;
+#[cfg(feature = "std")]
+pub mod sim;
 
 pub use error::CoreError;
 pub use params::RobotParams;

@@ -46,6 +46,12 @@ pub fn exp(x: f64) -> f64 {
     x.exp()
 }
 
+/// Natural logarithm; `NaN` for negative input.
+#[inline(always)]
+pub fn ln(x: f64) -> f64 {
+    x.ln()
+}
+
 /// Arc sine (radians); `NaN` outside `[-1, 1]`.
 #[inline(always)]
 pub fn asin(x: f64) -> f64 {

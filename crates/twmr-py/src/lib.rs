@@ -15,6 +15,8 @@ use twmr_core::params::{FieldValue, FIELDS};
 use twmr_core::plant::{External, Integrator, Plant, Pose, State, Torque};
 use twmr_core::{CoreError, RobotParams};
 
+mod control;
+
 /// The members of the exception tree below `TwmrError`, each also a subclass
 /// of a builtin so that `except ValueError` catches it.
 #[derive(Clone, Copy)]
@@ -569,6 +571,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m.add(k.name(), k.class(py)?.bind(py))?;
     }
     m.add_class::<PyPlant>()?;
+    m.add_class::<control::PyController>()?;
+    m.add_function(wrap_pyfunction!(control::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(param_fields, m)?)?;
     m.add_function(wrap_pyfunction!(default_params, m)?)?;
     m.add_function(wrap_pyfunction!(validate_params, m)?)?;

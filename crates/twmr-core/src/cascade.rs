@@ -1,0 +1,163 @@
+//! The conventional method (Fig. 6): cascade PI/PD with a phase-lead
+//! compensator and SPADO.
+//!
+//! The paper gives the gains (Table II) but not the exact PI form or the lead
+//! transfer function (design notes, section 2 item 9). The choices, each
+//! documented here:
+//! - position error `e = d^cmd - d` through the lead
+//!   `L(s) = (1 + alpha T1 s) / (1 + T1 s)`, alpha = 2.04, T1 = 1.75 s; written
+//!   as `L = alpha - (alpha - 1) / (1 + T1 s)`, so it uses the same exact
+//!   zero-order-hold low-pass discretization as the observers;
+//! - PI: `d''^ref = K_pt (e_L + K_it integral(e_L) dt)`, so `K_it` (listed as
+//!   dimensionless in Table II) is the integral rate in 1/s; no anti-windup;
+//! - pitch command from (49) with `d''^ref` in place of `d''^cmd` (the paper:
+//!   "the cascade PI/PD derives theta_p^acc from d''^ref");
+//! - PD on the pitch: `theta_p''^ref = K_pp (theta_p^cmd - theta_p) - K_dp theta_p'`
+//!   (derivative on the measurement);
+//! - SPADO turns it into `f_d` by (16), clamped to `+-f_d^limit` (37).
+
+use crate::command::Trajectory;
+use crate::control::{Controller, Status, TickInfo};
+use crate::error::CoreError;
+use crate::math;
+use crate::params::RobotParams;
+use crate::plant::{State, Torque};
+use crate::shared::{Shared, SharedOptions};
+
+/// Options of [`CascadeController`] (Table II defaults).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CascadeOptions {
+    /// `K_pp`, P-gain for theta_p (1/s^2).
+    pub kpp: f64,
+    /// `K_dp`, D-gain for theta_p (1/s).
+    pub kdp: f64,
+    /// `K_pt`, P-gain for d (1/s^2).
+    pub kpt: f64,
+    /// `K_it`, I-gain for d (1/s in this PI form).
+    pub kit: f64,
+    /// `alpha`, ratio of the phase-lead compensator.
+    pub lead_alpha: f64,
+    /// `T1`, time constant of the phase-lead compensator (s).
+    pub lead_t1: f64,
+    /// Observers, arm and yaw loops, load estimation.
+    pub shared: SharedOptions,
+}
+
+impl Default for CascadeOptions {
+    fn default() -> Self {
+        Self {
+            kpp: 100.0,
+            kdp: 20.0,
+            kpt: 0.50,
+            kit: 0.065,
+            lead_alpha: 2.04,
+            lead_t1: 1.75,
+            shared: SharedOptions::default(),
+        }
+    }
+}
+
+/// The cascade PI/PD baseline.
+#[derive(Clone, Debug)]
+pub struct CascadeController {
+    opts: CascadeOptions,
+    shared: Shared,
+    lead_state: f64,
+    lead_a: f64,
+    integral: f64,
+    command: Trajectory,
+}
+
+impl CascadeController {
+    /// A controller that believes the robot is `model`.
+    ///
+    /// # Errors
+    /// [`CoreError`] for invalid parameters or options (named).
+    pub fn new(model: RobotParams, opts: CascadeOptions) -> Result<Self, CoreError> {
+        let shared = Shared::new(model, opts.shared)?;
+        for (name, v, ok) in [
+            ("kpp", opts.kpp, opts.kpp >= 0.0),
+            ("kdp", opts.kdp, opts.kdp >= 0.0),
+            ("kpt", opts.kpt, opts.kpt >= 0.0),
+            ("kit", opts.kit, opts.kit >= 0.0),
+            ("lead_alpha", opts.lead_alpha, opts.lead_alpha > 0.0),
+            ("lead_t1", opts.lead_t1, opts.lead_t1 > 0.0),
+        ] {
+            if !(v.is_finite() && ok) {
+                return Err(CoreError::InvalidArgument {
+                    name,
+                    value: v,
+                    expected: "a finite gain in range (> 0 for the lead, >= 0 otherwise)",
+                });
+            }
+        }
+        Ok(Self {
+            lead_a: math::exp(-opts.shared.ts / opts.lead_t1),
+            opts,
+            shared,
+            lead_state: 0.0,
+            integral: 0.0,
+            command: Trajectory::Hold,
+        })
+    }
+
+    /// The options.
+    pub fn options(&self) -> &CascadeOptions {
+        &self.opts
+    }
+
+    /// The shared parts, for inspection.
+    pub fn shared(&self) -> &Shared {
+        &self.shared
+    }
+}
+
+impl Controller for CascadeController {
+    fn reset(&mut self, command: &Trajectory, initial: &State) {
+        self.command = *command;
+        self.shared.reset(initial, command.start());
+        self.lead_state = 0.0;
+        self.integral = 0.0;
+    }
+
+    fn tick(&mut self, t: f64, x: &State) -> Torque {
+        if !self.shared.accept(x) || !t.is_finite() {
+            return self.shared.output_zero();
+        }
+        self.shared.observe(t, x);
+        let c = self.command.sample(t);
+        let e = c.d - x[0];
+        // Lead: alpha e - (alpha - 1) LPF_{1/T1}(e), the LPF discretized like
+        // the observers' (exact zero-order hold).
+        self.lead_state = self.lead_a * self.lead_state + (1.0 - self.lead_a) * e;
+        let e_lead = self.opts.lead_alpha * e - (self.opts.lead_alpha - 1.0) * self.lead_state;
+        let ts = self.opts.shared.ts;
+        let integral = self.integral + ts * e_lead;
+        let d_ddot_ref = self.opts.kpt * (e_lead + self.opts.kit * integral);
+        let theta_cmd = self.shared.theta_p_cmd(d_ddot_ref);
+        let u = self.opts.kpp * (theta_cmd - x[2]) - self.opts.kdp * x[6];
+        let f_d = self.shared.force_for(u);
+        let tau = self.shared.finish(x, f_d, c.phi);
+        if integral.is_finite() {
+            self.integral = integral;
+        }
+        let info = &mut self.shared.info;
+        info.d_cmd = c.d;
+        info.theta_p_cmd = theta_cmd;
+        info.u_pfc = u;
+        info.u_limited = u;
+        tau
+    }
+
+    fn info(&self) -> TickInfo {
+        self.shared.info
+    }
+
+    fn status(&self) -> Status {
+        self.shared.status
+    }
+
+    fn ts(&self) -> f64 {
+        self.opts.shared.ts
+    }
+}

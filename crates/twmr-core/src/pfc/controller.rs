@@ -1,0 +1,221 @@
+//! The proposed method (Fig. 2): SPADO + PFC + torque constraint conditions +
+//! RTOB, with the arm and yaw DOB + PD of Fig. 5.
+//!
+//! One tick, allocation-free:
+//! 1. the observers take the measurement and last tick's applied inputs;
+//!    if the load estimate changed the internal model, the gains are
+//!    recomputed in closed form ([`PfcGains::compute`]);
+//! 2. the output command `s = [d^cmd, theta_p^cmd]` (49) now and, with
+//!    preview, at the coincidence points `k + h_j` (28);
+//! 3. the PFC law (32)/(36) on the measured state (the realigned internal
+//!    model, design notes section 2 item 8) gives `u_pfc`;
+//! 4. the constraint conditions (38)-(40)/(51) limit it;
+//! 5. SPADO's model (16) turns it into `f_d`, clamped to `+-f_d^limit` (37);
+//! 6. arm and yaw DOB + PD, and the wheel split (11).
+
+use super::gains::{InternalModel, PfcDesign, PfcGains, MAX_NH};
+use crate::command::Trajectory;
+use crate::constraints::ConstraintMode;
+use crate::control::{Controller, Status, TickInfo};
+use crate::error::CoreError;
+use crate::params::RobotParams;
+use crate::plant::{State, Torque};
+use crate::shared::{B3Source, Shared, SharedOptions};
+use nalgebra::{Vector2, Vector4};
+
+/// Options of [`PfcController`]; each a named choice where the paper is silent
+/// or inconsistent.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PfcOptions {
+    /// The PFC design (n_h, n_B, T_CLRT, rounding, preview, affine term,
+    /// output weights). Default: [`PfcOptions::default_design`].
+    pub design: PfcDesign,
+    /// Torque constraint conditions (40)/(51), default saturation.
+    pub constraint: ConstraintMode,
+    /// `B3` of the internal model (22)/(45).
+    pub b3: B3Source,
+    /// Observers, arm and yaw loops, load estimation.
+    pub shared: SharedOptions,
+}
+
+impl PfcOptions {
+    /// The default design: `n_h = 2`, `n_B = 3`, `T_CLRT = 0.4 s`, coincidence
+    /// points rounded (200, 400 ticks), preview of the future command and the
+    /// affine term `E_M` in the prediction. The printed `n_h = 3` is linearly
+    /// unstable (closed-loop eigenvalue 1.0017 per tick, design notes section
+    /// 3), and `T_CLRT = 0.2 s` overshoots and falls when the robot starts
+    /// from its leaning posture with the 1.5 m/s^2 command.
+    pub fn default_design() -> PfcDesign {
+        PfcDesign {
+            t_clrt: 0.4,
+            ..PfcDesign::default()
+        }
+    }
+
+    /// The controller exactly as printed: `n_h = 3`, `n_B = 3`,
+    /// `T_CLRT = 0.2 s`, no preview (32), no `E_M` in the prediction (32),
+    /// `B3` of (45), the literal constraint condition (40), and the RTOB
+    /// feeding `a1`, `b1` into the model every tick (43)-(44).
+    pub fn paper() -> Self {
+        Self {
+            design: PfcDesign::paper(),
+            constraint: ConstraintMode::Paper40,
+            b3: B3Source::Paper45,
+            shared: SharedOptions {
+                load_estimation: crate::shared::LoadEstimation::Continuous {
+                    period: 1,
+                    update_inertias: false,
+                },
+                load_from_initial_posture: false,
+                ..SharedOptions::default()
+            },
+        }
+    }
+}
+
+impl Default for PfcOptions {
+    fn default() -> Self {
+        Self {
+            design: Self::default_design(),
+            constraint: ConstraintMode::Saturate,
+            b3: B3Source::Linearized,
+            shared: SharedOptions::default(),
+        }
+    }
+}
+
+/// The proposed controller. See the module docs for one tick.
+#[derive(Clone, Debug)]
+pub struct PfcController {
+    opts: PfcOptions,
+    shared: Shared,
+    gains: PfcGains,
+    command: Trajectory,
+}
+
+impl PfcController {
+    /// A controller that believes the robot is `model` (the load is usually
+    /// not in it: the observers must find it).
+    ///
+    /// # Errors
+    /// [`CoreError`] for invalid parameters, options or a PFC design whose
+    /// gains do not exist (e.g. coincidence points that coincide, singular
+    /// `G_F`).
+    pub fn new(model: RobotParams, mut opts: PfcOptions) -> Result<Self, CoreError> {
+        opts.design.ts = opts.shared.ts;
+        let shared = Shared::new(model, opts.shared)?;
+        let gains = Self::gains(&opts, &shared)?;
+        Ok(Self {
+            opts,
+            shared,
+            gains,
+            command: Trajectory::Hold,
+        })
+    }
+
+    /// The internal model (18)-(24) from the current beliefs: `a1`, `b1` and
+    /// the model's nominal inertias; `E3 = -Ts b1 / den` (design notes,
+    /// section 2 item 1: the paper's (24) prints the opposite sign).
+    fn model_of(opts: &PfcOptions, shared: &Shared) -> InternalModel {
+        let r = shared.prior().wheel_radius;
+        let n = shared.model_nominal();
+        let (a1, b1) = shared.a1_b1();
+        let den = n.den(r);
+        InternalModel {
+            a1,
+            den,
+            b3: opts.b3.b3(n, r, opts.design.ts),
+            b4: opts.design.ts,
+            e3: -opts.design.ts * b1 / den,
+        }
+    }
+
+    fn gains(opts: &PfcOptions, shared: &Shared) -> Result<PfcGains, CoreError> {
+        Ok(PfcGains::compute(
+            &opts.design,
+            &Self::model_of(opts, shared),
+        )?)
+    }
+
+    /// The internal model the gains were computed for.
+    pub fn internal_model(&self) -> InternalModel {
+        Self::model_of(&self.opts, &self.shared)
+    }
+
+    /// The options.
+    pub fn options(&self) -> &PfcOptions {
+        &self.opts
+    }
+
+    /// The gains in use.
+    pub fn gains_in_use(&self) -> &PfcGains {
+        &self.gains
+    }
+
+    /// The shared parts (observers, model), for inspection.
+    pub fn shared(&self) -> &Shared {
+        &self.shared
+    }
+
+    fn output_command(&self, t: f64) -> Vector2<f64> {
+        let c = self.command.sample(t);
+        Vector2::new(c.d, self.shared.theta_p_cmd(c.d_ddot))
+    }
+}
+
+impl Controller for PfcController {
+    fn reset(&mut self, command: &Trajectory, initial: &State) {
+        self.command = *command;
+        self.shared.reset(initial, command.start());
+        match Self::gains(&self.opts, &self.shared) {
+            Ok(g) => self.gains = g,
+            Err(_) => self.shared.status.model_update_failed = true,
+        }
+    }
+
+    fn tick(&mut self, t: f64, x: &State) -> Torque {
+        if !self.shared.accept(x) || !t.is_finite() {
+            return self.shared.output_zero();
+        }
+        if self.shared.observe(t, x) {
+            match Self::gains(&self.opts, &self.shared) {
+                Ok(g) => self.gains = g,
+                Err(_) => self.shared.status.model_update_failed = true,
+            }
+        }
+        let ts = self.opts.design.ts;
+        let s_now = self.output_command(t);
+        let mut s_future = [s_now; MAX_NH];
+        if self.opts.design.preview {
+            for (s, &h) in s_future.iter_mut().zip(self.gains.coincidence_points()) {
+                *s = self.output_command(t + h as f64 * ts);
+            }
+        }
+        let x_m = Vector4::new(x[0], x[2], x[4], x[6]);
+        let y_p = Vector2::new(x[0], x[2]);
+        let u = self.gains.control(&x_m, &y_p, &s_now, &s_future);
+        let bounds = self.shared.bounds();
+        let u_lim = self.opts.constraint.apply(u, &bounds);
+        let f_d = self.shared.force_for(u_lim);
+        let c = self.command.sample(t);
+        let tau = self.shared.finish(x, f_d, c.phi);
+        let info = &mut self.shared.info;
+        info.d_cmd = s_now[0];
+        info.theta_p_cmd = s_now[1];
+        info.u_pfc = u;
+        info.u_limited = u_lim;
+        tau
+    }
+
+    fn info(&self) -> TickInfo {
+        self.shared.info
+    }
+
+    fn status(&self) -> Status {
+        self.shared.status
+    }
+
+    fn ts(&self) -> f64 {
+        self.opts.design.ts
+    }
+}

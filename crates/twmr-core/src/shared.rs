@@ -1,0 +1,459 @@
+//! The parts both methods share (Fig. 2 and Fig. 5): SPADO, the RTOB and the
+//! model it updates, the arm and yaw DOB + PD, and the split of `f_d` and the
+//! yaw torque into wheel torques.
+//!
+//! Two sets of nominal inertias are kept apart, both named options of the
+//! design notes (section 2, item 9 of issue #3): SPADO's (17), fixed at the
+//! a priori model, and the internal model's (21)-(22), which follow the load
+//! the controller has estimated.
+
+use crate::constraints::{force_limit, InputBounds};
+use crate::control::{clamp, wheel_torques, NominalInertias, Status, TickInfo};
+use crate::error::CoreError;
+use crate::math;
+use crate::observers::{Dob, DobPdConfig, Rtob, RtobConfig, Spado, SpadoConfig};
+use crate::params::RobotParams;
+use crate::plant::{Plant, State, Torque};
+use core::f64::consts::{FRAC_PI_2, TAU};
+
+/// How the controller learns the load it carries (the paper: the RTOB, eq.
+/// (41)-(44), "updates the internal model"). A named option; see the design
+/// notes, section 3, for why the literal reading is fragile.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LoadEstimation {
+    /// Never: `a1`, `b1` and the nominal inertias stay those of the a priori
+    /// model.
+    Off,
+    /// (Default.) The RTOB runs while the command holds; when the motion
+    /// starts, the load mass implied by its `b1` (eq. 44, with the model's arm
+    /// geometry and `l_l`) is latched into the model: `a1`, `b1` (eq. 25-26)
+    /// and the internal model's nominal inertias follow it. No updates during
+    /// the motion (SPADO absorbs what is left).
+    LatchAtStart,
+    /// The paper's (43)-(44) read literally: every `period` ticks `a1` and
+    /// `b1` come from the RTOB; with `update_inertias`, the internal model's
+    /// nominal inertias follow the load implied by `b1` too.
+    Continuous {
+        /// Ticks between model updates (>= 1).
+        period: u32,
+        /// Also update the nominal inertias from the implied load.
+        update_inertias: bool,
+    },
+}
+
+/// Which `B3` the internal model uses (eq. 22, 45). A named option.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum B3Source {
+    /// (Default.) The ratio of translational to pitch acceleration of the
+    /// linearized robot: eliminating `f_d` from the `d` and `theta_p` rows,
+    /// `(R_w m11 + m31) d'' = a1 theta_p - b1 - (m33 + R_w m13) theta_p''`, so
+    /// `B3 = -Ts (m_n33 + R_w m_n31) / (R_w m_n11 + m_n31)`.
+    #[default]
+    Linearized,
+    /// Eq. (22)/(45) as printed: `B3 = -Ts m_n33 / (R_w m_n11 + m_n31)`
+    /// (unstable with the default design: design notes, section 3).
+    Paper45,
+}
+
+impl B3Source {
+    /// `B3` for the nominal inertias `n`, wheel radius `r` (m) and period `ts` (s).
+    pub fn b3(self, n: &NominalInertias, r: f64, ts: f64) -> f64 {
+        let num = match self {
+            Self::Linearized => n.m33 + r * n.m31,
+            Self::Paper45 => n.m33,
+        };
+        -ts * num / n.den(r)
+    }
+}
+
+/// Gains of a DOB + PD loop (Table II).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PdDobGains {
+    /// Proportional gain (1/s^2).
+    pub kp: f64,
+    /// Derivative gain (1/s).
+    pub kd: f64,
+    /// DOB cut-off (rad/s).
+    pub cutoff: f64,
+}
+
+/// Options shared by both methods.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SharedOptions {
+    /// Controller sampling period `Ts` (s, Table II: 1 ms).
+    pub ts: f64,
+    /// SPADO cut-off `g_sp` (rad/s, Table II: 2 pi 4).
+    pub spado_cutoff: f64,
+    /// RTOB settings (Table II: `g_rp = g_ra = 2 pi 15`).
+    pub rtob: RtobConfig,
+    /// Arm DOB + PD (47): `K_pf = 100`, `K_df = 20`, `g_ad = 2 pi 5`.
+    pub arm: PdDobGains,
+    /// Yaw DOB + PD (48): `K_pr = 100`, `K_dr = 20`, `g_rd = 2 pi 4`.
+    pub yaw: PdDobGains,
+    /// How the load is learned.
+    pub load_estimation: LoadEstimation,
+    /// At reset, take the load implied by the measured posture, assuming the
+    /// robot stands balanced at rest (`G3 = 0`: `a1 sin theta_p = b1`). Not in
+    /// the paper; the design notes (section 3) show the RTOB alone is too late.
+    pub load_from_initial_posture: bool,
+    /// Posture `(theta_p, theta_a)` (rad) of the nominal inertias (section
+    /// III-E: `(0, pi/2)`).
+    pub nominal_posture: (f64, f64),
+}
+
+impl Default for SharedOptions {
+    fn default() -> Self {
+        Self {
+            ts: 1e-3,
+            spado_cutoff: TAU * 4.0,
+            rtob: RtobConfig::default(),
+            arm: PdDobGains {
+                kp: 100.0,
+                kd: 20.0,
+                cutoff: TAU * 5.0,
+            },
+            yaw: PdDobGains {
+                kp: 100.0,
+                kd: 20.0,
+                cutoff: TAU * 4.0,
+            },
+            load_estimation: LoadEstimation::LatchAtStart,
+            load_from_initial_posture: true,
+            nominal_posture: (0.0, FRAC_PI_2),
+        }
+    }
+}
+
+/// The load mass (kg) implied by a balanced posture at rest: `G3 = 0` with
+/// `a1(m) = (m_b l_p + (m_a + m) L_p) g` and
+/// `b1(m) = -(m_a l_a + m l_l) g sin(psi)` gives
+/// `m = -(m_a l_a sin psi + (m_b l_p + m_a L_p) sin theta_p) / (L_p sin theta_p + l_l sin psi)`.
+/// `None` where the denominator vanishes or the result is not a mass.
+pub fn load_from_posture(p: &RobotParams, theta_p: f64, theta_a: f64) -> Option<f64> {
+    let (sp, spsi) = (math::sin(theta_p), math::sin(theta_p + theta_a));
+    let den = p.arm_joint_height * sp + p.load_distance * spsi;
+    let num = -(p.arm_mass * p.arm_com_length * spsi
+        + (p.body_mass * p.body_com_height + p.arm_mass * p.arm_joint_height) * sp);
+    let m = num / den;
+    (den.abs() > 1e-6 && m.is_finite() && m >= -1e-9).then_some(m.max(0.0))
+}
+
+/// The parts both controllers share. Not used on its own.
+#[derive(Clone, Debug)]
+pub struct Shared {
+    opts: SharedOptions,
+    prior: RobotParams,
+    model: Plant,
+    spado_nominal: NominalInertias,
+    model_nominal: NominalInertias,
+    spado: Spado,
+    rtob: Rtob,
+    arm: Dob,
+    yaw: Dob,
+    a1: f64,
+    b1: f64,
+    f_limit: f64,
+    last_f_d: f64,
+    last_tau: Torque,
+    motion_start: Option<f64>,
+    latched: bool,
+    ticks: u64,
+    /// Faults, latched until reset.
+    pub status: Status,
+    /// The signals of the last tick.
+    pub info: TickInfo,
+}
+
+fn arg(name: &'static str, value: f64, ok: bool, expected: &'static str) -> Result<(), CoreError> {
+    if value.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(CoreError::InvalidArgument {
+            name,
+            value,
+            expected,
+        })
+    }
+}
+
+impl Shared {
+    /// Build from the a priori model `prior` (what the controller believes).
+    ///
+    /// # Errors
+    /// [`CoreError`] for invalid parameters or options (named).
+    pub fn new(prior: RobotParams, opts: SharedOptions) -> Result<Self, CoreError> {
+        let model = Plant::new(prior)?;
+        arg("ts", opts.ts, opts.ts > 0.0, "a finite period > 0 s")?;
+        for (name, g) in [
+            ("arm.kp", opts.arm.kp),
+            ("arm.kd", opts.arm.kd),
+            ("yaw.kp", opts.yaw.kp),
+            ("yaw.kd", opts.yaw.kd),
+        ] {
+            arg(name, g, g >= 0.0, "a finite gain >= 0")?;
+        }
+        if let LoadEstimation::Continuous { period, .. } = opts.load_estimation {
+            arg(
+                "load_estimation.period",
+                f64::from(period),
+                period >= 1,
+                "at least 1 tick",
+            )?;
+        }
+        let (tp, ta) = opts.nominal_posture;
+        arg("nominal_posture", tp + ta, true, "finite angles")?;
+        let nominal = NominalInertias::from_plant(&model, tp, ta);
+        let spado = Spado::new(
+            SpadoConfig {
+                cutoff: opts.spado_cutoff,
+                m_n11: nominal.m11,
+                m_n31: nominal.m31,
+                m_n33: nominal.m33,
+            },
+            opts.ts,
+        )?;
+        let a1 = model.a1();
+        let b1 = model.b1(0.0, FRAC_PI_2);
+        let rtob = Rtob::new(opts.rtob, opts.ts, a1, b1)?;
+        let arm = Dob::new(
+            DobPdConfig {
+                kp: opts.arm.kp,
+                kd: opts.arm.kd,
+                cutoff: opts.arm.cutoff,
+                m_n: nominal.m44,
+            },
+            opts.ts,
+        )?;
+        let yaw = Dob::new(
+            DobPdConfig {
+                kp: opts.yaw.kp,
+                kd: opts.yaw.kd,
+                cutoff: opts.yaw.cutoff,
+                m_n: nominal.m22,
+            },
+            opts.ts,
+        )?;
+        Ok(Self {
+            opts,
+            prior,
+            f_limit: force_limit(
+                prior.wheel_gear_ratio,
+                prior.wheel_torque_limit,
+                prior.wheel_radius,
+            ),
+            model,
+            spado_nominal: nominal,
+            model_nominal: nominal,
+            spado,
+            rtob,
+            arm,
+            yaw,
+            a1,
+            b1,
+            last_f_d: 0.0,
+            last_tau: Torque::zeros(),
+            motion_start: None,
+            latched: false,
+            ticks: 0,
+            status: Status::default(),
+            info: TickInfo::default(),
+        })
+    }
+
+    /// The options.
+    pub fn options(&self) -> &SharedOptions {
+        &self.opts
+    }
+
+    /// The a priori model.
+    pub fn prior(&self) -> &RobotParams {
+        &self.prior
+    }
+
+    /// The model as currently believed (its load may have been estimated).
+    pub fn model(&self) -> &Plant {
+        &self.model
+    }
+
+    /// The internal model's nominal inertias (they follow the estimated load).
+    pub fn model_nominal(&self) -> &NominalInertias {
+        &self.model_nominal
+    }
+
+    /// SPADO's nominal inertias (the a priori model's).
+    pub fn spado_nominal(&self) -> &NominalInertias {
+        &self.spado_nominal
+    }
+
+    /// `(a1, b1)` currently in the model (N m).
+    pub fn a1_b1(&self) -> (f64, f64) {
+        (self.a1, self.b1)
+    }
+
+    /// `f_d^limit` (N), eq. (37).
+    pub fn force_limit(&self) -> f64 {
+        self.f_limit
+    }
+
+    fn set_load(&mut self, m: f64) {
+        // Bound the belief to something physical; a wild estimate must not
+        // reach the model (a 100 kg load is far beyond what the robot lifts).
+        let m = m.clamp(0.0, 100.0);
+        if self.model.set_load_mass(m).is_err() {
+            self.status.model_update_failed = true;
+            return;
+        }
+        self.a1 = self.model.a1();
+        self.b1 = self.model.b1(0.0, FRAC_PI_2);
+        let (tp, ta) = self.opts.nominal_posture;
+        self.model_nominal = NominalInertias::from_plant(&self.model, tp, ta);
+    }
+
+    /// Start a run from `initial`, following a command that starts moving at
+    /// `motion_start` (s).
+    pub fn reset(&mut self, initial: &State, motion_start: Option<f64>) {
+        let fresh = Self::new(self.prior, self.opts);
+        if let Ok(fresh) = fresh {
+            *self = fresh;
+        }
+        self.motion_start = motion_start;
+        if self.opts.load_from_initial_posture && self.opts.load_estimation != LoadEstimation::Off {
+            if let Some(m) = load_from_posture(&self.prior, initial[2], initial[3]) {
+                self.set_load(m);
+            }
+        }
+        if self.rtob.reset_to(self.a1, self.b1).is_err() {
+            self.status.model_update_failed = true;
+        }
+        self.info = TickInfo::default();
+    }
+
+    /// Run the observers on the measurement of tick `t` (s), with last tick's
+    /// applied inputs, and apply the load estimation policy. Returns `true` if
+    /// the internal model changed (the caller recomputes its gains).
+    pub fn observe(&mut self, t: f64, x: &State) -> bool {
+        self.ticks += 1;
+        self.spado.update(self.last_f_d, x[6]);
+        let q = nalgebra::Vector4::new(x[0], x[1], x[2], x[3]);
+        let qd = nalgebra::Vector4::new(x[4], x[5], x[6], x[7]);
+        self.rtob
+            .update(&self.model, &q, &qd, self.last_f_d, self.last_tau[2]);
+        self.arm
+            .observe(self.prior.arm_gear_ratio * self.last_tau[2], x[7]);
+        let r = self.prior.wheel_radius;
+        let yaw_gen = self.prior.tread * self.prior.wheel_gear_ratio / (2.0 * r)
+            * (self.last_tau[0] - self.last_tau[1]);
+        self.yaw.observe(yaw_gen, x[5]);
+        match self.opts.load_estimation {
+            LoadEstimation::Off => false,
+            LoadEstimation::LatchAtStart => {
+                let started = self.motion_start.is_some_and(|s| t >= s);
+                if started && !self.latched {
+                    self.latched = true;
+                    if let Some(m) = self.rtob.load_mass(&self.model, x[2] + x[3]) {
+                        self.set_load(m);
+                        return true;
+                    }
+                }
+                false
+            }
+            LoadEstimation::Continuous {
+                period,
+                update_inertias,
+            } => {
+                if !self.ticks.is_multiple_of(u64::from(period.max(1))) {
+                    return false;
+                }
+                if update_inertias {
+                    if let Some(m) = self.rtob.load_mass(&self.model, x[2] + x[3]) {
+                        self.set_load(m);
+                    }
+                }
+                let (a1, b1) = (self.rtob.a1(), self.rtob.b1());
+                if a1.is_finite() && b1.is_finite() && a1 > 0.0 {
+                    self.a1 = a1;
+                    self.b1 = b1;
+                }
+                true
+            }
+        }
+    }
+
+    /// The pitch command (49), read as the design notes do (section 2, item 1):
+    /// `theta_p^cmd = (R_w m_n11 + m_n31) / a1 * d''^cmd + b1 / a1` (rad).
+    pub fn theta_p_cmd(&self, d_ddot_cmd: f64) -> f64 {
+        (self.model_nominal.den(self.prior.wheel_radius) * d_ddot_cmd + self.b1) / self.a1
+    }
+
+    /// SPADO's estimate `tau_s^dis` (N m), eq. (17).
+    pub fn tau_s(&self) -> f64 {
+        self.spado.estimate()
+    }
+
+    /// The force that gives pitch acceleration `u` (rad/s^2) by SPADO's model
+    /// (16): `f_d = -(m_n11 / m_n31) (m_n33 u + tau_s^dis)` (N).
+    pub fn force_for(&self, u: f64) -> f64 {
+        let n = &self.spado_nominal;
+        -(n.m11 / n.m31) * (n.m33 * u + self.spado.estimate())
+    }
+
+    /// The bounds (38)-(39) on the pitch acceleration this tick.
+    pub fn bounds(&self) -> InputBounds {
+        let n = &self.spado_nominal;
+        InputBounds::new(self.f_limit, n.m11, n.m31, n.m33, self.spado.estimate())
+    }
+
+    /// Close the tick: clamp `f_d` to `+-f_d^limit`, run the arm (47) and yaw
+    /// (48) DOB + PD, split into wheel torques, and remember what was applied.
+    /// A non-finite `f_d` latches a numerical fault and outputs zero torque.
+    pub fn finish(&mut self, x: &State, f_d: f64, phi_cmd: f64) -> Torque {
+        let p = &self.prior;
+        if !f_d.is_finite() {
+            self.status.numerical_fault = true;
+            return self.output_zero();
+        }
+        let f_d = clamp(f_d, self.f_limit);
+        // (47): keep the arm horizontal, theta_a^cmd = pi/2 - theta_p.
+        let arm_gen = self.arm.command(FRAC_PI_2 - x[2], -x[6], x[3], x[7]);
+        let tau_a = clamp(arm_gen / p.arm_gear_ratio, p.arm_torque_limit);
+        // (48): phi_v^cmd (zero in the paper).
+        let yaw_gen = self.yaw.command(phi_cmd, 0.0, x[1], x[5]);
+        let (tr, tl) = wheel_torques(
+            f_d,
+            yaw_gen,
+            p.wheel_radius,
+            p.tread,
+            p.wheel_gear_ratio,
+            p.wheel_torque_limit,
+        );
+        let tau = Torque::new(tr, tl, tau_a);
+        if !(tau[0].is_finite() && tau[1].is_finite() && tau[2].is_finite()) {
+            self.status.numerical_fault = true;
+            return self.output_zero();
+        }
+        self.last_f_d = p.wheel_gear_ratio / p.wheel_radius * (tr + tl);
+        self.last_tau = tau;
+        self.info.f_d = self.last_f_d;
+        self.info.tau_s = self.spado.estimate();
+        self.info.a1 = self.a1;
+        self.info.b1 = self.b1;
+        self.info.load_mass = self.model.params().load_mass;
+        tau
+    }
+
+    /// Zero torque, remembered as applied (the safe output of a faulty tick).
+    pub fn output_zero(&mut self) -> Torque {
+        self.last_f_d = 0.0;
+        self.last_tau = Torque::zeros();
+        Torque::zeros()
+    }
+
+    /// Check a measurement; a non-finite entry latches `bad_measurement`.
+    pub fn accept(&mut self, x: &State) -> bool {
+        let ok = x.iter().all(|v| v.is_finite());
+        if !ok {
+            self.status.bad_measurement = true;
+        }
+        ok
+    }
+}

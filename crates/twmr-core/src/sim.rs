@@ -1,0 +1,387 @@
+//! The closed-loop simulator: the plant at a physics substep, a controller at
+//! its sampling period with zero-order hold, events, an optional sensor model,
+//! logging every tick into buffers allocated before the loop, and fall
+//! detection.
+//!
+//! This module needs the heap (the logs and the event list) and sits apart
+//! from the `no_std`-ready core.
+
+use crate::command::Trajectory;
+use crate::control::{Controller, Status, TickInfo};
+use crate::error::{check_finite, CoreError};
+use crate::math;
+use crate::params::RobotParams;
+use crate::plant::{External, Integrator, Plant, Pose, State, Torque};
+use std::vec::Vec;
+
+/// What happens during a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EventKind {
+    /// A horizontal push on the body along the heading: `force` (N) for
+    /// `duration` (s) at `height` (m along the body axis from the axle).
+    Push {
+        /// Force (N), positive towards +d.
+        force: f64,
+        /// Duration (s); the impulse is `force * duration` (N s).
+        duration: f64,
+        /// Where it acts (m from the axle along the body axis).
+        height: f64,
+    },
+    /// The load mass changes to `mass` (kg), e.g. a load grabbed or dropped.
+    /// The state is kept; the controller is not told.
+    LoadChange {
+        /// New load mass (kg).
+        mass: f64,
+    },
+}
+
+/// An event at `time` (s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Event {
+    /// When it starts (s).
+    pub time: f64,
+    /// What it is.
+    pub kind: EventKind,
+}
+
+/// Optional sensor imperfections (all off by default).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SensorModel {
+    /// Motor encoder resolution (counts per motor revolution); `0` for ideal.
+    /// Wheel and arm positions are quantized at the joint to
+    /// `2 pi / (counts n)`, and their rates are the backward differences of
+    /// the quantized positions over one tick.
+    pub encoder_counts: u32,
+    /// Standard deviation of the pitch-rate gyro noise (rad/s).
+    pub gyro_noise: f64,
+    /// Standard deviation of the pitch-angle noise (rad).
+    pub pitch_noise: f64,
+    /// Deliver each measurement one tick late.
+    pub one_tick_delay: bool,
+    /// Seed of the noise generator (runs are reproducible).
+    pub seed: u64,
+}
+
+impl Default for SensorModel {
+    fn default() -> Self {
+        Self {
+            encoder_counts: 0,
+            gyro_noise: 0.0,
+            pitch_noise: 0.0,
+            one_tick_delay: false,
+            seed: 1,
+        }
+    }
+}
+
+/// How the simulation runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimConfig {
+    /// Physics substep (s); the controller's period must be a whole multiple.
+    pub physics_dt: f64,
+    /// Integrator of the plant.
+    pub method: Integrator,
+    /// The run ends as fallen when `|theta_p|` exceeds this (rad).
+    pub fall_angle: f64,
+    /// Sensor imperfections.
+    pub sensor: SensorModel,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            physics_dt: 2.5e-4,
+            method: Integrator::Rk4,
+            fall_angle: 75f64.to_radians(),
+            sensor: SensorModel::default(),
+        }
+    }
+}
+
+/// A closed-loop experiment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    /// The real robot (its load included).
+    pub params: RobotParams,
+    /// State at `t = 0`.
+    pub initial_state: State,
+    /// The command the controller follows.
+    pub command: Trajectory,
+    /// Length of the run (s).
+    pub duration: f64,
+    /// Pushes and load changes.
+    pub events: Vec<Event>,
+    /// Simulation settings.
+    pub config: SimConfig,
+}
+
+/// Everything logged, one entry per controller tick (the state at the start
+/// of the tick, the torque applied during it).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SimLog {
+    /// Tick times (s).
+    pub t: Vec<f64>,
+    /// True states.
+    pub state: Vec<State>,
+    /// Planar position of the axle centre (m).
+    pub pose: Vec<Pose>,
+    /// Applied motor torques (N m).
+    pub tau: Vec<Torque>,
+    /// The controller's internal signals.
+    pub info: Vec<TickInfo>,
+    /// Time at which `|theta_p|` exceeded the fall angle, if it did (s).
+    pub fall_time: Option<f64>,
+    /// The controller's latched faults at the end.
+    pub status: Status,
+}
+
+struct Rng(u64);
+
+impl Rng {
+    fn next_f64(&mut self) -> f64 {
+        // xorshift64*: deterministic, no allocation, good enough for noise.
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        ((self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn gauss(&mut self) -> f64 {
+        // Box-Muller.
+        let (u, v) = (self.next_f64(), self.next_f64());
+        math::sqrt(-2.0 * math::ln(u)) * math::cos(core::f64::consts::TAU * v)
+    }
+}
+
+struct Sensor {
+    model: SensorModel,
+    rng: Rng,
+    prev_quantized: Option<[f64; 3]>,
+    pending: Option<State>,
+    step_wheel: f64,
+    step_arm: f64,
+}
+
+impl Sensor {
+    fn new(model: SensorModel, p: &RobotParams) -> Self {
+        let counts = f64::from(model.encoder_counts);
+        let tau = core::f64::consts::TAU;
+        Self {
+            model,
+            rng: Rng(model.seed.max(1)),
+            prev_quantized: None,
+            pending: None,
+            step_wheel: if counts > 0.0 {
+                tau / (counts * p.wheel_gear_ratio)
+            } else {
+                0.0
+            },
+            step_arm: if counts > 0.0 {
+                tau / (counts * p.arm_gear_ratio)
+            } else {
+                0.0
+            },
+        }
+    }
+
+    fn measure(&mut self, x: &State, ts: f64, r: f64, tread: f64) -> State {
+        let mut m = *x;
+        if self.step_wheel > 0.0 {
+            // Wheel angles relative to the body, from d and phi_v (eq. 1-2).
+            let q = |v: f64, s: f64| (v / s).round() * s;
+            let wr = (x[0] + 0.5 * tread * x[1]) / r - x[2];
+            let wl = (x[0] - 0.5 * tread * x[1]) / r - x[2];
+            let (wr, wl) = (q(wr, self.step_wheel), q(wl, self.step_wheel));
+            let ta = q(x[3], self.step_arm);
+            let d = 0.5 * r * (wr + wl) + r * x[2];
+            let phi = r / tread * (wr - wl);
+            let now = [d, phi, ta];
+            let prev = self.prev_quantized.unwrap_or(now);
+            m[0] = d;
+            m[1] = phi;
+            m[3] = ta;
+            m[4] = (now[0] - prev[0]) / ts;
+            m[5] = (now[1] - prev[1]) / ts;
+            m[7] = (now[2] - prev[2]) / ts;
+            self.prev_quantized = Some(now);
+        }
+        if self.model.pitch_noise > 0.0 {
+            m[2] += self.model.pitch_noise * self.rng.gauss();
+        }
+        if self.model.gyro_noise > 0.0 {
+            m[6] += self.model.gyro_noise * self.rng.gauss();
+        }
+        if self.model.one_tick_delay {
+            let out = self.pending.unwrap_or(m);
+            self.pending = Some(m);
+            out
+        } else {
+            m
+        }
+    }
+}
+
+impl Scenario {
+    /// Check the scenario before running it.
+    ///
+    /// # Errors
+    /// [`CoreError`] naming the offending field.
+    pub fn validate(&self, controller_ts: f64) -> Result<usize, CoreError> {
+        self.params.validate()?;
+        check_finite("initial_state", self.initial_state.as_slice())?;
+        self.command.validate()?;
+        let arg = |name, value: f64, ok: bool, expected| {
+            if value.is_finite() && ok {
+                Ok(())
+            } else {
+                Err(CoreError::InvalidArgument {
+                    name,
+                    value,
+                    expected,
+                })
+            }
+        };
+        arg(
+            "duration",
+            self.duration,
+            self.duration > 0.0,
+            "a finite duration > 0 s",
+        )?;
+        let c = &self.config;
+        arg(
+            "physics_dt",
+            c.physics_dt,
+            c.physics_dt > 0.0,
+            "a finite step > 0 s",
+        )?;
+        arg(
+            "fall_angle",
+            c.fall_angle,
+            c.fall_angle > 0.0,
+            "a finite angle > 0 rad",
+        )?;
+        arg(
+            "gyro_noise",
+            c.sensor.gyro_noise,
+            c.sensor.gyro_noise >= 0.0,
+            ">= 0 rad/s",
+        )?;
+        arg(
+            "pitch_noise",
+            c.sensor.pitch_noise,
+            c.sensor.pitch_noise >= 0.0,
+            ">= 0 rad",
+        )?;
+        let ratio = controller_ts / c.physics_dt;
+        let n_sub = ratio.round();
+        arg(
+            "physics_dt",
+            c.physics_dt,
+            n_sub >= 1.0 && (ratio - n_sub).abs() < 1e-9 * ratio.max(1.0),
+            "a whole fraction of the controller's sampling period",
+        )?;
+        for e in &self.events {
+            arg("event time", e.time, e.time >= 0.0, "a finite time >= 0 s")?;
+            match e.kind {
+                EventKind::Push {
+                    force,
+                    duration,
+                    height,
+                } => {
+                    arg("push force", force, true, "a finite force")?;
+                    arg(
+                        "push duration",
+                        duration,
+                        duration >= 0.0,
+                        "a finite duration >= 0 s",
+                    )?;
+                    arg("push height", height, true, "a finite height")?;
+                }
+                EventKind::LoadChange { mass } => {
+                    arg("load mass", mass, mass >= 0.0, "a finite mass >= 0 kg")?;
+                }
+            }
+        }
+        Ok(n_sub as usize)
+    }
+}
+
+/// Run `scenario` in closed loop with `controller` (reset first).
+///
+/// All buffers are allocated before the loop; the loop itself does not
+/// allocate.
+///
+/// # Errors
+/// [`CoreError`] if the scenario is invalid (see [`Scenario::validate`]).
+pub fn simulate<C: Controller + ?Sized>(
+    scenario: &Scenario,
+    controller: &mut C,
+) -> Result<SimLog, CoreError> {
+    let ts = controller.ts();
+    let n_sub = scenario.validate(ts)?;
+    let mut plant = Plant::new(scenario.params)?;
+    let n_ticks = (scenario.duration / ts).round() as usize;
+    let mut log = SimLog {
+        t: Vec::with_capacity(n_ticks),
+        state: Vec::with_capacity(n_ticks),
+        pose: Vec::with_capacity(n_ticks),
+        tau: Vec::with_capacity(n_ticks),
+        info: Vec::with_capacity(n_ticks),
+        fall_time: None,
+        status: Status::default(),
+    };
+    // Load changes take effect at the first tick at or after their time;
+    // pushes are evaluated at every physics substep.
+    let mut loads: Vec<(f64, f64)> = Vec::with_capacity(scenario.events.len());
+    let mut pushes: Vec<(f64, f64, f64, f64)> = Vec::with_capacity(scenario.events.len());
+    for e in &scenario.events {
+        match e.kind {
+            EventKind::LoadChange { mass } => loads.push((e.time, mass)),
+            EventKind::Push {
+                force,
+                duration,
+                height,
+            } => pushes.push((e.time, e.time + duration, force, height)),
+        }
+    }
+    loads.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut next_load = 0;
+    let cfg = &scenario.config;
+    let dt = ts / n_sub as f64;
+    let (r, tread) = (scenario.params.wheel_radius, scenario.params.tread);
+    let mut sensor = Sensor::new(cfg.sensor, &scenario.params);
+    let mut x = scenario.initial_state;
+    let mut pose = Pose::zeros();
+    controller.reset(&scenario.command, &x);
+    for k in 0..n_ticks {
+        let t = k as f64 * ts;
+        while next_load < loads.len() && loads[next_load].0 <= t + 1e-12 {
+            plant.set_load_mass(loads[next_load].1)?;
+            next_load += 1;
+        }
+        let measured = sensor.measure(&x, ts, r, tread);
+        let tau = controller.tick(t, &measured);
+        log.t.push(t);
+        log.state.push(x);
+        log.pose.push(pose);
+        log.tau.push(tau);
+        log.info.push(controller.info());
+        for s in 0..n_sub {
+            let t_sub = t + s as f64 * dt;
+            let mut ext = External::NONE;
+            for &(start, end, force, height) in &pushes {
+                if t_sub >= start && t_sub < end {
+                    ext.push_force += force;
+                    ext.push_height = height;
+                }
+            }
+            (x, pose) = plant.step_with_pose(&x, &pose, &tau, &ext, dt, cfg.method);
+        }
+        // A NaN pitch counts as fallen too.
+        if x[2].is_nan() || x[2].abs() > cfg.fall_angle {
+            log.fall_time = Some(t + ts);
+            break;
+        }
+    }
+    log.status = controller.status();
+    Ok(log)
+}

@@ -1,0 +1,226 @@
+//! The closed loop on the paper scenario (IV-B): what the controllers must do,
+//! and what the paper's printed design does instead.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use core::f64::consts::FRAC_PI_2;
+use twmr_core::cascade::{CascadeController, CascadeOptions};
+use twmr_core::command::Trajectory;
+use twmr_core::constraints::ConstraintMode;
+use twmr_core::control::Controller;
+use twmr_core::pfc::{spectral_radius, PfcController, PfcOptions};
+use twmr_core::shared::LoadEstimation;
+use twmr_core::sim::{simulate, Scenario, SimConfig, SimLog};
+use twmr_core::{Plant, RobotParams};
+
+/// The robot holds the 3 kg load, balanced at rest (leaning back 18.7 deg),
+/// when the trapezoid (50) starts after a 1 s hold; the controller's model has
+/// no load.
+fn paper_scenario() -> Scenario {
+    let truth = RobotParams::default();
+    let (x0, _) = Plant::new(truth)
+        .unwrap()
+        .equilibrium(None, FRAC_PI_2)
+        .unwrap();
+    Scenario {
+        params: truth,
+        initial_state: x0,
+        command: Trajectory::paper(1.0),
+        duration: 21.0,
+        events: vec![],
+        config: SimConfig::default(),
+    }
+}
+
+fn belief() -> RobotParams {
+    RobotParams {
+        load_mass: 0.0,
+        ..RobotParams::default()
+    }
+}
+
+struct Metrics {
+    rms: f64,
+    max: f64,
+    last: f64,
+    pitch: (f64, f64),
+}
+
+fn metrics(log: &SimLog) -> Metrics {
+    let n = log.t.len();
+    let e: Vec<f64> = (0..n)
+        .map(|i| log.state[i][0] - log.info[i].d_cmd)
+        .collect();
+    let pitch = log.state.iter().map(|x| x[2].to_degrees());
+    Metrics {
+        rms: (e.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt(),
+        max: e.iter().fold(0.0f64, |m, v| m.max(v.abs())),
+        last: e[n - 1].abs(),
+        pitch: pitch.fold((f64::MAX, f64::MIN), |(lo, hi), p| (lo.min(p), hi.max(p))),
+    }
+}
+
+/// Every tick's torques are finite and within the motor limits (eq. 37 for
+/// the wheels), whatever the controller and its constraint mode.
+fn assert_torques_within_limits(log: &SimLog, what: &str) {
+    let p = RobotParams::default();
+    for (i, tau) in log.tau.iter().enumerate() {
+        assert!(
+            tau.iter().all(|v| v.is_finite()),
+            "{what}: non-finite at tick {i}"
+        );
+        assert!(
+            tau[0].abs() <= p.wheel_torque_limit && tau[1].abs() <= p.wheel_torque_limit,
+            "{what}: wheel torque {tau} at tick {i}"
+        );
+        assert!(
+            tau[2].abs() <= p.arm_torque_limit,
+            "{what}: arm torque at tick {i}"
+        );
+    }
+}
+
+/// The default PFC finds the load and tracks the whole trapezoid (issue #3:
+/// RMS error <= 0.10 m, final <= 0.02 m, never falls).
+#[test]
+fn default_pfc_tracks_the_paper_command_with_the_load_unknown() {
+    let mut c = PfcController::new(belief(), PfcOptions::default()).unwrap();
+    let log = simulate(&paper_scenario(), &mut c).unwrap();
+    let m = metrics(&log);
+    assert_eq!(log.fall_time, None);
+    assert_eq!(log.t.len(), 21_000);
+    assert!(m.rms <= 0.10, "rms {}", m.rms);
+    assert!(m.last <= 0.02, "final {}", m.last);
+    assert_torques_within_limits(&log, "default");
+    // The load it believes at the end came from the RTOB, not from us.
+    let believed = log.info.last().unwrap().load_mass;
+    assert!((believed - 3.0).abs() < 0.3, "believed load {believed} kg");
+    assert!(!log.status.any());
+}
+
+/// Under every constraint mode, and for the cascade, the applied torques stay
+/// within the limits at every tick.
+#[test]
+fn torques_within_limits_under_every_mode() {
+    let sc = paper_scenario();
+    for mode in [
+        ConstraintMode::Saturate,
+        ConstraintMode::Paper40,
+        ConstraintMode::Relay51,
+    ] {
+        let opts = PfcOptions {
+            constraint: mode,
+            ..PfcOptions::default()
+        };
+        let log = simulate(&sc, &mut PfcController::new(belief(), opts).unwrap()).unwrap();
+        assert_torques_within_limits(&log, mode.name());
+    }
+    let log = simulate(
+        &sc,
+        &mut PfcController::new(belief(), PfcOptions::paper()).unwrap(),
+    )
+    .unwrap();
+    assert_torques_within_limits(&log, "paper preset");
+    let mut c = CascadeController::new(belief(), CascadeOptions::default()).unwrap();
+    assert_torques_within_limits(&simulate(&sc, &mut c).unwrap(), "cascade");
+}
+
+/// The design as printed (n_h = 3, T_CLRT = 0.2 s, B3 of (45), no preview)
+/// is linearly unstable: the internal model under the PFC law has a pole
+/// outside the unit circle (1.0017 per tick in the design notes), and in the
+/// nonlinear simulation the robot falls. This test documents a defect of the
+/// paper, not of the implementation: it fails if the printed design ever
+/// balances.
+#[test]
+fn the_printed_design_is_unstable_and_falls() {
+    let mut c = PfcController::new(RobotParams::default(), PfcOptions::paper()).unwrap();
+    c.reset(&Trajectory::Hold, &paper_scenario().initial_state);
+    let g = c.gains_in_use();
+    let model = twmr_core::pfc::InternalModel {
+        a1: c.shared().a1_b1().0,
+        den: c.shared().model_nominal().den(0.1),
+        b3: twmr_core::shared::B3Source::Linearized.b3(c.shared().model_nominal(), 0.1, 1e-3),
+        b4: 1e-3,
+        e3: 0.0,
+    };
+    let d = model.discretize(1e-3).unwrap();
+    let rho = spectral_radius(&g.closed_loop_matrix(&d.a(), &d.b())).unwrap();
+    assert!(rho > 1.0, "spectral radius {rho}");
+    let log = simulate(
+        &paper_scenario(),
+        &mut PfcController::new(belief(), PfcOptions::paper()).unwrap(),
+    )
+    .unwrap();
+    assert!(log.fall_time.is_some(), "the printed design balanced");
+}
+
+/// The cascade PI/PD with the Table II gains stays up but oscillates with a
+/// large position error (the paper: "significant translational position error
+/// and oscillatory responses", pitch -50 to 40 deg); the PFC's error is an
+/// order of magnitude smaller.
+#[test]
+fn cascade_oscillates_with_large_error() {
+    let sc = paper_scenario();
+    let casc = metrics(
+        &simulate(
+            &sc,
+            &mut CascadeController::new(belief(), CascadeOptions::default()).unwrap(),
+        )
+        .unwrap(),
+    );
+    let pfc = metrics(
+        &simulate(
+            &sc,
+            &mut PfcController::new(belief(), PfcOptions::default()).unwrap(),
+        )
+        .unwrap(),
+    );
+    println!(
+        "cascade: rms {:.3} m, max {:.3} m, pitch {:.1}..{:.1} deg; pfc: rms {:.4} m, pitch {:.1}..{:.1} deg",
+        casc.rms, casc.max, casc.pitch.0, casc.pitch.1, pfc.rms, pfc.pitch.0, pfc.pitch.1
+    );
+    assert!(casc.max > 1.0, "cascade max error {}", casc.max);
+    assert!(casc.rms > 10.0 * pfc.rms);
+    assert!(casc.pitch.1 - casc.pitch.0 > pfc.pitch.1 - pfc.pitch.0);
+}
+
+/// Estimating the load is not optional (design notes, section 3): with the
+/// load unknown and no estimation the robot falls during the hold.
+#[test]
+fn without_load_estimation_it_falls() {
+    let opts = PfcOptions {
+        shared: twmr_core::shared::SharedOptions {
+            load_estimation: LoadEstimation::Off,
+            ..Default::default()
+        },
+        ..PfcOptions::default()
+    };
+    let log = simulate(
+        &paper_scenario(),
+        &mut PfcController::new(belief(), opts).unwrap(),
+    )
+    .unwrap();
+    assert!(log.fall_time.is_some_and(|t| t < 1.0));
+}
+
+/// The simulator is deterministic: the same scenario twice gives the same log
+/// to the bit; and a physics step that does not divide the period is refused.
+#[test]
+fn simulation_is_deterministic_and_validated() {
+    let mut sc = paper_scenario();
+    sc.duration = 2.0;
+    let run = || {
+        simulate(
+            &sc,
+            &mut PfcController::new(belief(), PfcOptions::default()).unwrap(),
+        )
+        .unwrap()
+    };
+    assert_eq!(run(), run());
+    sc.config.physics_dt = 3e-4;
+    assert!(simulate(
+        &sc,
+        &mut PfcController::new(belief(), PfcOptions::default()).unwrap()
+    )
+    .is_err());
+}

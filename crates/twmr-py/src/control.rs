@@ -1,0 +1,591 @@
+//! Bindings of the controllers and the simulator.
+
+use crate::{core, params_from_py, raise, vector, Error, Kind, Res};
+use numpy::{PyArray1, PyArray2};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use twmr_core::cascade::{CascadeController, CascadeOptions};
+use twmr_core::command::Trajectory;
+use twmr_core::constraints::ConstraintMode;
+use twmr_core::control::{Controller, Status, TickInfo};
+use twmr_core::pfc::{CoincidenceRounding, PfcController, PfcOptions};
+use twmr_core::plant::{Integrator, State, Torque};
+use twmr_core::shared::{B3Source, LoadEstimation, SharedOptions};
+use twmr_core::sim::{simulate as run_sim, Event, EventKind, Scenario, SensorModel, SimConfig};
+use twmr_core::{CoreError, RobotParams};
+
+fn f64_of(v: &Bound<'_, PyAny>, key: &str) -> Res<f64> {
+    v.extract::<f64>().map_err(|_| {
+        raise(
+            Kind::InputType,
+            format!(
+                "option `{key}` must be a number, got {}",
+                crate::type_name(v)
+            ),
+        )
+    })
+}
+
+fn bool_of(v: &Bound<'_, PyAny>, key: &str) -> Res<bool> {
+    v.extract::<bool>().map_err(|_| {
+        raise(
+            Kind::InputType,
+            format!(
+                "option `{key}` must be True or False, got {}",
+                crate::type_name(v)
+            ),
+        )
+    })
+}
+
+fn str_of(v: &Bound<'_, PyAny>, key: &str) -> Res<String> {
+    v.extract::<String>().map_err(|_| {
+        raise(
+            Kind::InputType,
+            format!(
+                "option `{key}` must be a string, got {}",
+                crate::type_name(v)
+            ),
+        )
+    })
+}
+
+fn usize_of(v: &Bound<'_, PyAny>, key: &str) -> Res<usize> {
+    v.extract::<usize>().map_err(|_| {
+        raise(
+            Kind::InputType,
+            format!(
+                "option `{key}` must be a whole number >= 0, got {}",
+                crate::type_name(v)
+            ),
+        )
+    })
+}
+
+fn unknown(what: &'static str, name: String, expected: &'static str) -> PyErr {
+    PyErr::from(Error(CoreError::UnknownName {
+        what,
+        name,
+        expected,
+    }))
+}
+
+/// The options both controllers accept.
+macro_rules! shared_keys {
+    () => {
+        "ts, spado_cutoff, rtob_cutoff_pitch, rtob_cutoff_arm, rtob_coriolis, rtob_friction, \
+         a1_guard, arm_kp, arm_kd, arm_cutoff, yaw_kp, yaw_kd, yaw_cutoff, load_estimation, \
+         load_update_period, update_inertias, load_from_initial_posture, nominal_theta_p, \
+         nominal_theta_a"
+    };
+}
+const PFC_KEYS: &str = concat!(
+    "preset, n_h, n_b, t_clrt, rounding, preview, affine, output_weights, constraint, b3, ",
+    shared_keys!()
+);
+const CASCADE_KEYS: &str = concat!("kpp, kdp, kpt, kit, lead_alpha, lead_t1, ", shared_keys!());
+
+/// Set one shared option; `Ok(false)` if `key` is not a shared option.
+fn set_shared(o: &mut SharedOptions, key: &str, v: &Bound<'_, PyAny>) -> Res<bool> {
+    match key {
+        "ts" => o.ts = f64_of(v, key)?,
+        "spado_cutoff" => o.spado_cutoff = f64_of(v, key)?,
+        "rtob_cutoff_pitch" => o.rtob.cutoff_pitch = f64_of(v, key)?,
+        "rtob_cutoff_arm" => o.rtob.cutoff_arm = f64_of(v, key)?,
+        "rtob_coriolis" => o.rtob.coriolis = bool_of(v, key)?,
+        "rtob_friction" => o.rtob.friction = bool_of(v, key)?,
+        "a1_guard" => o.rtob.a1_guard = f64_of(v, key)?,
+        "arm_kp" => o.arm.kp = f64_of(v, key)?,
+        "arm_kd" => o.arm.kd = f64_of(v, key)?,
+        "arm_cutoff" => o.arm.cutoff = f64_of(v, key)?,
+        "yaw_kp" => o.yaw.kp = f64_of(v, key)?,
+        "yaw_kd" => o.yaw.kd = f64_of(v, key)?,
+        "yaw_cutoff" => o.yaw.cutoff = f64_of(v, key)?,
+        "load_estimation" => {
+            let (period, inertias) = match o.load_estimation {
+                LoadEstimation::Continuous {
+                    period,
+                    update_inertias,
+                } => (period, update_inertias),
+                _ => (10, false),
+            };
+            o.load_estimation = match str_of(v, key)?.as_str() {
+                "off" => LoadEstimation::Off,
+                "latch_at_start" => LoadEstimation::LatchAtStart,
+                "continuous" => LoadEstimation::Continuous {
+                    period,
+                    update_inertias: inertias,
+                },
+                other => {
+                    return Err(unknown(
+                        "load_estimation",
+                        other.into(),
+                        "off, latch_at_start, continuous",
+                    ))
+                }
+            }
+        }
+        "load_update_period" | "update_inertias" => {
+            if let LoadEstimation::Continuous {
+                period,
+                update_inertias,
+            } = &mut o.load_estimation
+            {
+                if key == "load_update_period" {
+                    *period = u32::try_from(usize_of(v, key)?).unwrap_or(u32::MAX);
+                } else {
+                    *update_inertias = bool_of(v, key)?;
+                }
+            } else {
+                return Err(raise(
+                    Kind::Config,
+                    format!("option `{key}` needs load_estimation=\"continuous\""),
+                ));
+            }
+        }
+        "load_from_initial_posture" => o.load_from_initial_posture = bool_of(v, key)?,
+        "nominal_theta_p" => o.nominal_posture.0 = f64_of(v, key)?,
+        "nominal_theta_a" => o.nominal_posture.1 = f64_of(v, key)?,
+        _ => return Ok(false),
+    }
+    Ok(true)
+}
+
+/// Options are applied in a fixed order so that `load_estimation` is set
+/// before the options that depend on it.
+fn ordered<'py>(options: &Bound<'py, PyDict>) -> Res<Vec<(String, Bound<'py, PyAny>)>> {
+    let mut items: Vec<(String, Bound<'py, PyAny>)> = Vec::new();
+    for (k, v) in options.iter() {
+        items.push((k.extract()?, v));
+    }
+    items.sort_by_key(|(k, _)| k != "load_estimation" && k != "preset");
+    Ok(items)
+}
+
+pub(crate) fn pfc_options(options: &Bound<'_, PyDict>) -> Res<PfcOptions> {
+    let mut o = PfcOptions::default();
+    for (key, v) in ordered(options)? {
+        match key.as_str() {
+            "preset" => match str_of(&v, &key)?.as_str() {
+                "paper" => o = PfcOptions::paper(),
+                "default" => o = PfcOptions::default(),
+                other => return Err(unknown("preset", other.into(), "default, paper")),
+            },
+            "n_h" => o.design.n_h = usize_of(&v, &key)?,
+            "n_b" => o.design.n_b = usize_of(&v, &key)?,
+            "t_clrt" => o.design.t_clrt = f64_of(&v, &key)?,
+            "rounding" => {
+                o.design.rounding = match str_of(&v, &key)?.as_str() {
+                    "round" => CoincidenceRounding::Round,
+                    "floor" => CoincidenceRounding::Floor,
+                    "ceil" => CoincidenceRounding::Ceil,
+                    other => return Err(unknown("rounding", other.into(), "round, floor, ceil")),
+                }
+            }
+            "preview" => o.design.preview = bool_of(&v, &key)?,
+            "affine" => o.design.affine = bool_of(&v, &key)?,
+            "output_weights" => {
+                let w: Vec<f64> = v.extract().map_err(|_| {
+                    raise(
+                        Kind::InputType,
+                        "option `output_weights` must be two numbers".into(),
+                    )
+                })?;
+                match w.as_slice() {
+                    [a, b] => o.design.output_weights = [*a, *b],
+                    _ => {
+                        return Err(raise(
+                            Kind::Input,
+                            format!(
+                                "option `output_weights` must be two numbers, got {}",
+                                w.len()
+                            ),
+                        ))
+                    }
+                }
+            }
+            "constraint" => {
+                let name = str_of(&v, &key)?;
+                o.constraint = ConstraintMode::from_name(&name)
+                    .ok_or_else(|| unknown("constraint", name, ConstraintMode::NAMES))?;
+            }
+            "b3" => {
+                o.b3 = match str_of(&v, &key)?.as_str() {
+                    "linearized" => B3Source::Linearized,
+                    "paper_45" => B3Source::Paper45,
+                    other => return Err(unknown("b3", other.into(), "linearized, paper_45")),
+                }
+            }
+            k => {
+                if !set_shared(&mut o.shared, k, &v)? {
+                    return Err(unknown("PfcController option", k.into(), PFC_KEYS));
+                }
+            }
+        }
+    }
+    Ok(o)
+}
+
+pub(crate) fn cascade_options(options: &Bound<'_, PyDict>) -> Res<CascadeOptions> {
+    let mut o = CascadeOptions::default();
+    for (key, v) in ordered(options)? {
+        match key.as_str() {
+            "kpp" => o.kpp = f64_of(&v, &key)?,
+            "kdp" => o.kdp = f64_of(&v, &key)?,
+            "kpt" => o.kpt = f64_of(&v, &key)?,
+            "kit" => o.kit = f64_of(&v, &key)?,
+            "lead_alpha" => o.lead_alpha = f64_of(&v, &key)?,
+            "lead_t1" => o.lead_t1 = f64_of(&v, &key)?,
+            k => {
+                if !set_shared(&mut o.shared, k, &v)? {
+                    return Err(unknown("CascadeController option", k.into(), CASCADE_KEYS));
+                }
+            }
+        }
+    }
+    Ok(o)
+}
+
+fn num(d: &Bound<'_, PyDict>, key: &str) -> Res<f64> {
+    match d.get_item(key)? {
+        Some(v) => f64_of(&v, key),
+        None => Err(raise(Kind::Config, format!("missing field `{key}`"))),
+    }
+}
+
+pub(crate) fn trajectory(d: &Bound<'_, PyDict>) -> Res<Trajectory> {
+    let kind: String = match d.get_item("kind")? {
+        Some(v) => str_of(&v, "kind")?,
+        None => return Err(raise(Kind::Config, "command needs a `kind`".into())),
+    };
+    let t = match kind.as_str() {
+        "hold" => Trajectory::Hold,
+        "step" => Trajectory::Step {
+            start: num(d, "start")?,
+            distance: num(d, "distance")?,
+        },
+        "trapezoid" => Trajectory::Trapezoid {
+            start: num(d, "start")?,
+            accel: num(d, "accel")?,
+            t_accel: num(d, "t_accel")?,
+            t_cruise: num(d, "t_cruise")?,
+        },
+        other => {
+            return Err(unknown(
+                "command kind",
+                other.into(),
+                "hold, step, trapezoid",
+            ))
+        }
+    };
+    core(t.validate())?;
+    Ok(t)
+}
+
+fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
+    let get = |k: &str| -> Res<Bound<'_, PyAny>> {
+        d.get_item(k)?
+            .ok_or_else(|| raise(Kind::Config, format!("scenario is missing `{k}`")))
+    };
+    let params = params_from_py(&get("params")?)?;
+    let command = get("command")?;
+    let command = trajectory(
+        command
+            .cast::<PyDict>()
+            .map_err(|_| raise(Kind::InputType, "scenario `command` must be a dict".into()))?,
+    )?;
+    let initial_state: State = vector::<8>(&get("initial_state")?, "initial_state")?;
+    let mut events = Vec::new();
+    let list = get("events")?;
+    let list = list
+        .cast::<PyList>()
+        .map_err(|_| raise(Kind::InputType, "scenario `events` must be a list".into()))?;
+    for e in list.iter() {
+        let e = e
+            .cast::<PyDict>()
+            .map_err(|_| raise(Kind::InputType, "each event must be a dict".into()))?;
+        let kind: String = str_of(&num_or(e, "kind")?, "kind")?;
+        let time = num(e, "time")?;
+        let kind = match kind.as_str() {
+            "push" => EventKind::Push {
+                force: num(e, "force")?,
+                duration: num(e, "duration")?,
+                height: num(e, "height")?,
+            },
+            "load" => EventKind::LoadChange {
+                mass: num(e, "mass")?,
+            },
+            other => return Err(unknown("event kind", other.into(), "push, load")),
+        };
+        events.push(Event { time, kind });
+    }
+    let method = str_of(&get("method")?, "method")?;
+    let method = Integrator::from_name(&method)
+        .ok_or_else(|| unknown("integrator", method, Integrator::NAMES))?;
+    let counts = usize_of(&get("encoder_counts")?, "encoder_counts")?;
+    let seed = usize_of(&get("sensor_seed")?, "sensor_seed")?;
+    Ok(Scenario {
+        params,
+        initial_state,
+        command,
+        duration: num(d, "duration")?,
+        events,
+        config: SimConfig {
+            physics_dt: num(d, "physics_dt")?,
+            method,
+            fall_angle: num(d, "fall_angle")?,
+            sensor: SensorModel {
+                encoder_counts: u32::try_from(counts).unwrap_or(u32::MAX),
+                gyro_noise: num(d, "gyro_noise")?,
+                pitch_noise: num(d, "pitch_noise")?,
+                one_tick_delay: bool_of(&get("one_tick_delay")?, "one_tick_delay")?,
+                seed: seed as u64,
+            },
+        },
+    })
+}
+
+fn num_or<'py>(d: &Bound<'py, PyDict>, key: &str) -> Res<Bound<'py, PyAny>> {
+    d.get_item(key)?
+        .ok_or_else(|| raise(Kind::Config, format!("event is missing `{key}`")))
+}
+
+fn status_dict<'py>(py: Python<'py>, s: &Status) -> Res<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("bad_measurement", s.bad_measurement)?;
+    d.set_item("numerical_fault", s.numerical_fault)?;
+    d.set_item("model_update_failed", s.model_update_failed)?;
+    d.set_item("ok", !s.any())?;
+    Ok(d)
+}
+
+fn info_dict<'py>(py: Python<'py>, i: &TickInfo) -> Res<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in [
+        ("d_cmd", i.d_cmd),
+        ("theta_p_cmd", i.theta_p_cmd),
+        ("f_d", i.f_d),
+        ("u_pfc", i.u_pfc),
+        ("u_limited", i.u_limited),
+        ("tau_s", i.tau_s),
+        ("a1", i.a1),
+        ("b1", i.b1),
+        ("load_mass", i.load_mass),
+    ] {
+        d.set_item(k, v)?;
+    }
+    Ok(d)
+}
+
+/// Either controller, for the simulator.
+#[derive(Clone)]
+pub(crate) enum AnyController {
+    Pfc(Box<PfcController>),
+    Cascade(Box<CascadeController>),
+}
+
+impl AnyController {
+    fn get(&mut self) -> &mut dyn Controller {
+        match self {
+            AnyController::Pfc(c) => c.as_mut(),
+            AnyController::Cascade(c) => c.as_mut(),
+        }
+    }
+}
+
+/// A controller usable from Python: `reset`, `tick`, `status`.
+#[pyclass(name = "Controller", module = "twmr._core", subclass)]
+pub(crate) struct PyController {
+    pub(crate) inner: AnyController,
+}
+
+fn model_of(model: Option<&Bound<'_, PyAny>>) -> Res<RobotParams> {
+    match model {
+        Some(m) if !m.is_none() => params_from_py(m),
+        _ => Ok(RobotParams {
+            load_mass: 0.0,
+            ..RobotParams::default()
+        }),
+    }
+}
+
+#[pymethods]
+impl PyController {
+    /// `kind` is "pfc" or "cascade"; `model` the robot the controller
+    /// believes; `options` a dict of named options.
+    #[new]
+    #[pyo3(signature = (kind, model, options))]
+    fn new(kind: &str, model: Option<&Bound<'_, PyAny>>, options: &Bound<'_, PyDict>) -> Res<Self> {
+        let model = model_of(model)?;
+        let inner = match kind {
+            "pfc" => AnyController::Pfc(Box::new(core(PfcController::new(
+                model,
+                pfc_options(options)?,
+            ))?)),
+            "cascade" => AnyController::Cascade(Box::new(core(CascadeController::new(
+                model,
+                cascade_options(options)?,
+            ))?)),
+            other => return Err(unknown("controller kind", other.into(), "pfc, cascade")),
+        };
+        Ok(Self { inner })
+    }
+
+    /// Start following `command` (a dict from `twmr.Trapezoid(...).to_dict()`)
+    /// from `initial_state`.
+    fn reset(&mut self, command: &Bound<'_, PyDict>, initial_state: &Bound<'_, PyAny>) -> Res<()> {
+        let c = trajectory(command)?;
+        let x = vector::<8>(initial_state, "initial_state")?;
+        self.inner.get().reset(&c, &x);
+        Ok(())
+    }
+
+    /// One tick at time `t` (s): motor torques `[tau_r, tau_l, tau_a]` (N m).
+    /// A non-finite measurement latches a fault (see `status`) and returns
+    /// zero torque instead of raising.
+    fn tick<'py>(
+        &mut self,
+        py: Python<'py>,
+        t: f64,
+        measured: &Bound<'py, PyAny>,
+    ) -> Res<Bound<'py, PyArray1<f64>>> {
+        let x: State = match measured.extract::<numpy::PyReadonlyArray1<'py, f64>>() {
+            Ok(a) if a.len()? == 8 => {
+                let v = a.as_array();
+                State::from_iterator(v.iter().copied())
+            }
+            _ => {
+                // Shape and type problems are caller errors; only values are
+                // allowed to be non-finite (the controller handles those).
+                let arr = measured
+                    .extract::<numpy::PyArrayLike1<'py, f64, numpy::AllowTypeChange>>()
+                    .map_err(|_| {
+                        raise(
+                            Kind::InputType,
+                            "`measured` must be a sequence of 8 numbers".into(),
+                        )
+                    })?;
+                let v = arr.as_array();
+                if v.len() != 8 {
+                    return Err(PyErr::from(Error(CoreError::Shape {
+                        name: "measured",
+                        expected: 8,
+                        got: v.len(),
+                    })));
+                }
+                State::from_iterator(v.iter().copied())
+            }
+        };
+        let tau: Torque = self.inner.get().tick(t, &x);
+        Ok(PyArray1::from_slice(py, tau.as_slice()))
+    }
+
+    /// Latched faults.
+    #[getter]
+    fn status<'py>(&mut self, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
+        let s = self.inner.get().status();
+        status_dict(py, &s)
+    }
+
+    /// The internal signals of the last tick.
+    fn info<'py>(&mut self, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
+        let i = self.inner.get().info();
+        info_dict(py, &i)
+    }
+
+    /// The sampling period (s).
+    #[getter]
+    fn ts(&mut self) -> f64 {
+        self.inner.get().ts()
+    }
+
+    /// For the PFC: the gains in use (`kx`, `ky`, `g`, `u_aff`,
+    /// `coincidence_points`); `None` for the cascade.
+    fn pfc_gains<'py>(&mut self, py: Python<'py>) -> Res<Option<Bound<'py, PyDict>>> {
+        let AnyController::Pfc(c) = &mut self.inner else {
+            return Ok(None);
+        };
+        let g = c.gains_in_use();
+        let d = PyDict::new(py);
+        d.set_item("kx", PyArray1::from_slice(py, g.kx().as_slice()))?;
+        d.set_item("ky", PyArray1::from_slice(py, g.ky().as_slice()))?;
+        let rows: Vec<Vec<f64>> = g.g().iter().map(|v| vec![v[0], v[1]]).collect();
+        d.set_item(
+            "g",
+            PyArray2::from_vec2(py, &rows).map_err(|e| raise(Kind::Input, e.to_string()))?,
+        )?;
+        d.set_item("u_aff", g.u_aff())?;
+        d.set_item("coincidence_points", g.coincidence_points().to_vec())?;
+        d.set_item("alpha", g.alpha())?;
+        let m = c.internal_model();
+        let dm = core(m.discretize(c.ts()).map_err(CoreError::from))?;
+        d.set_item("a", crate::array2(py, &dm.a()))?;
+        d.set_item("b", PyArray1::from_slice(py, dm.b().as_slice()))?;
+        d.set_item("e", PyArray1::from_slice(py, dm.e().as_slice()))?;
+        d.set_item("a1", m.a1)?;
+        d.set_item("den", m.den)?;
+        d.set_item("b3", m.b3)?;
+        Ok(Some(d))
+    }
+}
+
+/// Run a scenario (a dict from `twmr.Scenario.to_dict()`) in closed loop with
+/// a copy of `controller` (it is reset first; the caller's object is left as
+/// it was). Releases the GIL. Returns a dict of numpy arrays.
+#[pyfunction]
+pub(crate) fn simulate<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyDict>,
+    controller: &Bound<'py, PyController>,
+) -> Res<Bound<'py, PyDict>> {
+    let sc = self::scenario(scenario)?;
+    let mut ctrl = controller.borrow().inner.clone();
+    let log = py.detach(|| run_sim(&sc, ctrl.get()));
+    let log = core(log)?;
+    let n = log.t.len();
+    let flat = |f: &dyn Fn(usize) -> Vec<f64>, cols: usize| -> Res<Bound<'py, PyArray2<f64>>> {
+        let mut v = Vec::with_capacity(n * cols);
+        for i in 0..n {
+            v.extend(f(i));
+        }
+        let a = numpy::ndarray::Array2::from_shape_vec((n, cols), v)
+            .map_err(|e| raise(Kind::Input, e.to_string()))?;
+        Ok(numpy::IntoPyArray::into_pyarray(a, py))
+    };
+    let d = PyDict::new(py);
+    d.set_item("t", PyArray1::from_slice(py, &log.t))?;
+    d.set_item("state", flat(&|i| log.state[i].as_slice().to_vec(), 8)?)?;
+    d.set_item("pose", flat(&|i| log.pose[i].as_slice().to_vec(), 2)?)?;
+    d.set_item("tau", flat(&|i| log.tau[i].as_slice().to_vec(), 3)?)?;
+    let col = |f: &dyn Fn(&TickInfo) -> f64| -> Vec<f64> { log.info.iter().map(f).collect() };
+    d.set_item(
+        "command",
+        flat(&|i| vec![log.info[i].d_cmd, log.info[i].theta_p_cmd], 2)?,
+    )?;
+    d.set_item("f_d", PyArray1::from_vec(py, col(&|i| i.f_d)))?;
+    d.set_item("u_pfc", PyArray1::from_vec(py, col(&|i| i.u_pfc)))?;
+    d.set_item("u_limited", PyArray1::from_vec(py, col(&|i| i.u_limited)))?;
+    d.set_item(
+        "estimates",
+        flat(
+            &|i| vec![log.info[i].a1, log.info[i].b1, log.info[i].tau_s],
+            3,
+        )?,
+    )?;
+    d.set_item(
+        "load_estimate",
+        PyArray1::from_vec(py, col(&|i| i.load_mass)),
+    )?;
+    d.set_item("fallen", log.fall_time.is_some())?;
+    d.set_item("fall_time", log.fall_time)?;
+    d.set_item("status", status_dict(py, &log.status)?)?;
+    d.set_item("f_limit", {
+        let p = &sc.params;
+        twmr_core::constraints::force_limit(
+            p.wheel_gear_ratio,
+            p.wheel_torque_limit,
+            p.wheel_radius,
+        )
+    })?;
+    Ok(d)
+}

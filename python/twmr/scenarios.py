@@ -1,0 +1,46 @@
+"""Ready-made scenarios.
+
+- :func:`paper`: section IV-B. The robot stands balanced at rest holding the
+  3 kg load (leaning back 18.7 degrees) when the trapezoid command (50) starts,
+  after a hold phase of ``hold`` seconds (default 1 s) in which the observers
+  may settle; 20 s of motion. The controller's model does not contain the
+  load: the RTOB must find it.
+- :func:`paper_grab`: the harsher variant: the robot starts upright and at rest
+  without the load, grabs the 3 kg load at t = 0, and the command starts at
+  once.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from twmr.params import RobotParams
+from twmr.plant import Plant
+from twmr.scenario import LoadChange, Scenario, Trapezoid
+
+
+def paper(*, hold: float = 1.0, load_mass: float = 3.0) -> Scenario:
+    """The paper's scenario (IV-B) with a hold phase of ``hold`` seconds."""
+    params = RobotParams(load_mass=load_mass)
+    x0, _ = Plant(params).equilibrium()
+    return Scenario(
+        command=Trapezoid(start=hold),
+        params=params,
+        duration=20.0 + hold,
+        initial_state=x0,
+        name=f"paper (hold {hold:g} s, load {load_mass:g} kg)",
+    )
+
+
+def paper_grab(*, load_mass: float = 3.0) -> Scenario:
+    """Upright start without the load; the load is grabbed at t = 0."""
+    params = RobotParams(load_mass=0.0)
+    x0 = np.array([0.0, 0.0, 0.0, np.pi / 2, 0.0, 0.0, 0.0, 0.0])
+    return Scenario(
+        command=Trapezoid(start=0.0),
+        params=params,
+        duration=20.0,
+        initial_state=x0,
+        events=(LoadChange(time=0.0, mass=load_mass),),
+        name=f"grab {load_mass:g} kg at t = 0",
+    )
