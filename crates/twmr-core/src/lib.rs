@@ -8,9 +8,15 @@
 //!
 //! - [`params`]: the robot's physical parameters, validated.
 //! - [`plant`]: the full nonlinear model (5)-(10) and its integrators.
-//! - [`pfc`]: predictive functional control (18)-(36), gains precomputed in
-//!   closed form per model update.
+//! - [`observers`]: SPADO (15)-(17), RTOB (41)-(44), DOB + PD (47)-(48).
+//! - [`pfc`]: predictive functional control (18)-(36): gains in closed form
+//!   per model update, and [`pfc::PfcController`], the proposed method.
 //! - [`constraints`]: the torque constraint conditions (37)-(40), (51).
+//! - [`cascade`]: the conventional cascade PI/PD of Fig. 6.
+//! - [`shared`]: what both methods share (observers, load estimation, arm
+//!   and yaw loops); [`control`]: the [`control::Controller`] interface.
+//! - [`command`]: command trajectories, (50).
+//! - [`sim`]: the closed-loop simulator (needs the heap; `std` feature).
 //! - [`math`]: the one gate to `sin`, `cos`, `sqrt`, ... (for a later `no_std`
 //!   build with `libm`).
 //!

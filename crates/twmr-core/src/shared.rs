@@ -99,6 +99,11 @@ pub struct SharedOptions {
     /// Posture `(theta_p, theta_a)` (rad) of the nominal inertias (section
     /// III-E: `(0, pi/2)`).
     pub nominal_posture: (f64, f64),
+    /// SPADO's nominal inertias `(m_n11, m_n31, m_n33)` of (12), (16)-(17),
+    /// each given explicitly or `None` (default) for the a priori model's at
+    /// `nominal_posture`. The internal model's (21), (22), (45) always follow
+    /// the believed load.
+    pub spado_nominal: [Option<f64>; 3],
 }
 
 impl Default for SharedOptions {
@@ -120,6 +125,7 @@ impl Default for SharedOptions {
             load_estimation: LoadEstimation::LatchAtStart,
             load_from_initial_posture: true,
             nominal_posture: (0.0, FRAC_PI_2),
+            spado_nominal: [None; 3],
         }
     }
 }
@@ -203,12 +209,27 @@ impl Shared {
         let (tp, ta) = opts.nominal_posture;
         arg("nominal_posture", tp + ta, true, "finite angles")?;
         let nominal = NominalInertias::from_plant(&model, tp, ta);
+        let [m11, m31, m33] = opts.spado_nominal;
+        let spado_nominal = NominalInertias {
+            m11: m11.unwrap_or(nominal.m11),
+            m31: m31.unwrap_or(nominal.m31),
+            m33: m33.unwrap_or(nominal.m33),
+            ..nominal
+        };
+        for (name, v) in [
+            ("spado_m_n11", spado_nominal.m11),
+            ("spado_m_n31", spado_nominal.m31),
+            ("spado_m_n33", spado_nominal.m33),
+        ] {
+            // (38)-(39) and the force (16) divide by m_n31, m_n11 and m_n33.
+            arg(name, v, v > 0.0, "a finite inertia > 0")?;
+        }
         let spado = Spado::new(
             SpadoConfig {
                 cutoff: opts.spado_cutoff,
-                m_n11: nominal.m11,
-                m_n31: nominal.m31,
-                m_n33: nominal.m33,
+                m_n11: spado_nominal.m11,
+                m_n31: spado_nominal.m31,
+                m_n33: spado_nominal.m33,
             },
             opts.ts,
         )?;
@@ -242,7 +263,7 @@ impl Shared {
                 prior.wheel_radius,
             ),
             model,
-            spado_nominal: nominal,
+            spado_nominal,
             model_nominal: nominal,
             spado,
             rtob,

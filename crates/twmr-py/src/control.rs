@@ -74,13 +74,14 @@ fn unknown(what: &'static str, name: String, expected: &'static str) -> PyErr {
 macro_rules! shared_keys {
     () => {
         "ts, spado_cutoff, rtob_cutoff_pitch, rtob_cutoff_arm, rtob_coriolis, rtob_friction, \
+         rtob_inertia_rate, \
          a1_guard, arm_kp, arm_kd, arm_cutoff, yaw_kp, yaw_kd, yaw_cutoff, load_estimation, \
          load_update_period, update_inertias, load_from_initial_posture, nominal_theta_p, \
-         nominal_theta_a"
+         nominal_theta_a, spado_m_n11, spado_m_n31, spado_m_n33"
     };
 }
 const PFC_KEYS: &str = concat!(
-    "preset, n_h, n_b, t_clrt, rounding, preview, affine, output_weights, constraint, b3, ",
+    "preset, n_h, n_b, t_clrt, rounding, preview, affine, output_weights, constraint, b3, realign, ",
     shared_keys!()
 );
 const CASCADE_KEYS: &str = concat!("kpp, kdp, kpt, kit, lead_alpha, lead_t1, ", shared_keys!());
@@ -94,6 +95,7 @@ fn set_shared(o: &mut SharedOptions, key: &str, v: &Bound<'_, PyAny>) -> Res<boo
         "rtob_cutoff_arm" => o.rtob.cutoff_arm = f64_of(v, key)?,
         "rtob_coriolis" => o.rtob.coriolis = bool_of(v, key)?,
         "rtob_friction" => o.rtob.friction = bool_of(v, key)?,
+        "rtob_inertia_rate" => o.rtob.inertia_rate = bool_of(v, key)?,
         "a1_guard" => o.rtob.a1_guard = f64_of(v, key)?,
         "arm_kp" => o.arm.kp = f64_of(v, key)?,
         "arm_kd" => o.arm.kd = f64_of(v, key)?,
@@ -146,6 +148,14 @@ fn set_shared(o: &mut SharedOptions, key: &str, v: &Bound<'_, PyAny>) -> Res<boo
         "load_from_initial_posture" => o.load_from_initial_posture = bool_of(v, key)?,
         "nominal_theta_p" => o.nominal_posture.0 = f64_of(v, key)?,
         "nominal_theta_a" => o.nominal_posture.1 = f64_of(v, key)?,
+        "spado_m_n11" | "spado_m_n31" | "spado_m_n33" => {
+            let i = match key {
+                "spado_m_n11" => 0,
+                "spado_m_n31" => 1,
+                _ => 2,
+            };
+            o.spado_nominal[i] = Some(f64_of(v, key)?);
+        }
         _ => return Ok(false),
     }
     Ok(true)
@@ -209,6 +219,7 @@ pub(crate) fn pfc_options(options: &Bound<'_, PyDict>) -> Res<PfcOptions> {
                 o.constraint = ConstraintMode::from_name(&name)
                     .ok_or_else(|| unknown("constraint", name, ConstraintMode::NAMES))?;
             }
+            "realign" => o.realign = bool_of(&v, &key)?,
             "b3" => {
                 o.b3 = match str_of(&v, &key)?.as_str() {
                     "linearized" => B3Source::Linearized,

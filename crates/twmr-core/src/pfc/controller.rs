@@ -13,7 +13,7 @@
 //! 5. SPADO's model (16) turns it into `f_d`, clamped to `+-f_d^limit` (37);
 //! 6. arm and yaw DOB + PD, and the wheel split (11).
 
-use super::gains::{InternalModel, PfcDesign, PfcGains, MAX_NH};
+use super::gains::{DiscreteModel, InternalModel, PfcDesign, PfcGains, MAX_NH};
 use crate::command::Trajectory;
 use crate::constraints::ConstraintMode;
 use crate::control::{Controller, Status, TickInfo};
@@ -34,6 +34,11 @@ pub struct PfcOptions {
     pub constraint: ConstraintMode,
     /// `B3` of the internal model (22)/(45).
     pub b3: B3Source,
+    /// Realign the internal model to the measured state every tick (default,
+    /// design notes section 2 item 8), or run it independently from the
+    /// initial state with the limited input `u~_pfc` (18). The robot is
+    /// open-loop unstable, so an independent model drifts from the robot.
+    pub realign: bool,
     /// Observers, arm and yaw loops, load estimation.
     pub shared: SharedOptions,
 }
@@ -61,6 +66,7 @@ impl PfcOptions {
             design: PfcDesign::paper(),
             constraint: ConstraintMode::Paper40,
             b3: B3Source::Paper45,
+            realign: true,
             shared: SharedOptions {
                 load_estimation: crate::shared::LoadEstimation::Continuous {
                     period: 1,
@@ -79,6 +85,7 @@ impl Default for PfcOptions {
             design: Self::default_design(),
             constraint: ConstraintMode::Saturate,
             b3: B3Source::Linearized,
+            realign: true,
             shared: SharedOptions::default(),
         }
     }
@@ -90,6 +97,9 @@ pub struct PfcController {
     opts: PfcOptions,
     shared: Shared,
     gains: PfcGains,
+    model: DiscreteModel,
+    /// The independent internal model's state (used when `realign` is off).
+    x_model: Vector4<f64>,
     command: Trajectory,
 }
 
@@ -104,11 +114,13 @@ impl PfcController {
     pub fn new(model: RobotParams, mut opts: PfcOptions) -> Result<Self, CoreError> {
         opts.design.ts = opts.shared.ts;
         let shared = Shared::new(model, opts.shared)?;
-        let gains = Self::gains(&opts, &shared)?;
+        let (gains, model) = Self::gains(&opts, &shared)?;
         Ok(Self {
             opts,
             shared,
             gains,
+            model,
+            x_model: Vector4::zeros(),
             command: Trajectory::Hold,
         })
     }
@@ -130,11 +142,22 @@ impl PfcController {
         }
     }
 
-    fn gains(opts: &PfcOptions, shared: &Shared) -> Result<PfcGains, CoreError> {
-        Ok(PfcGains::compute(
-            &opts.design,
-            &Self::model_of(opts, shared),
-        )?)
+    fn gains(opts: &PfcOptions, shared: &Shared) -> Result<(PfcGains, DiscreteModel), CoreError> {
+        let m = Self::model_of(opts, shared);
+        Ok((
+            PfcGains::compute(&opts.design, &m)?,
+            m.discretize(opts.design.ts)?,
+        ))
+    }
+
+    fn update_gains(&mut self) {
+        match Self::gains(&self.opts, &self.shared) {
+            Ok((g, m)) => {
+                self.gains = g;
+                self.model = m;
+            }
+            Err(_) => self.shared.status.model_update_failed = true,
+        }
     }
 
     /// The internal model the gains were computed for.
@@ -167,10 +190,8 @@ impl Controller for PfcController {
     fn reset(&mut self, command: &Trajectory, initial: &State) {
         self.command = *command;
         self.shared.reset(initial, command.start());
-        match Self::gains(&self.opts, &self.shared) {
-            Ok(g) => self.gains = g,
-            Err(_) => self.shared.status.model_update_failed = true,
-        }
+        self.update_gains();
+        self.x_model = Vector4::new(initial[0], initial[2], initial[4], initial[6]);
     }
 
     fn tick(&mut self, t: f64, x: &State) -> Torque {
@@ -178,10 +199,7 @@ impl Controller for PfcController {
             return self.shared.output_zero();
         }
         if self.shared.observe(t, x) {
-            match Self::gains(&self.opts, &self.shared) {
-                Ok(g) => self.gains = g,
-                Err(_) => self.shared.status.model_update_failed = true,
-            }
+            self.update_gains();
         }
         let ts = self.opts.design.ts;
         let s_now = self.output_command(t);
@@ -191,11 +209,31 @@ impl Controller for PfcController {
                 *s = self.output_command(t + h as f64 * ts);
             }
         }
-        let x_m = Vector4::new(x[0], x[2], x[4], x[6]);
+        let measured = Vector4::new(x[0], x[2], x[4], x[6]);
+        let x_m = if self.opts.realign {
+            measured
+        } else {
+            self.x_model
+        };
         let y_p = Vector2::new(x[0], x[2]);
         let u = self.gains.control(&x_m, &y_p, &s_now, &s_future);
         let bounds = self.shared.bounds();
         let u_lim = self.opts.constraint.apply(u, &bounds);
+        if !self.opts.realign {
+            // (18) with the input actually applied; E only if the prediction
+            // uses it, so model and prediction agree.
+            let e = if self.opts.design.affine {
+                self.model.e()
+            } else {
+                Vector4::zeros()
+            };
+            let next = self.model.a() * self.x_model + self.model.b() * u_lim + e;
+            if next.iter().all(|v| v.is_finite()) {
+                self.x_model = next;
+            } else {
+                self.shared.status.numerical_fault = true;
+            }
+        }
         let f_d = self.shared.force_for(u_lim);
         let c = self.command.sample(t);
         let tau = self.shared.finish(x, f_d, c.phi);
