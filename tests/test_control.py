@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 import twmr
 from twmr.exceptions import ConfigError, InputError, InputTypeError
 

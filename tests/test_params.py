@@ -4,9 +4,10 @@ import dataclasses
 import math
 
 import pytest
-import twmr
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+import twmr
 from twmr import _core
 from twmr.exceptions import ConfigError, InputTypeError, ParameterError, TwmrError
 

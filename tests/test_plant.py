@@ -4,9 +4,10 @@ import math
 
 import numpy as np
 import pytest
-import twmr
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+import twmr
 from twmr.exceptions import ConfigError, InputError, InputTypeError, NumericalError, TwmrError
 
 

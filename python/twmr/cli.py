@@ -6,6 +6,11 @@
 ``twmr equilibrium [--load-mass KG] [--arm-angle DEG] [--params FILE]``
     Print the balanced posture, the holding torques and the open-loop poles of
     the linearization about it.
+``twmr reproduce [--out DIR] [--doc FILE] [--quiet]``
+    Run the paper's experiments and the variants of the reproduction report;
+    write the figures (Fig. 7-10 and the PFC as printed), ``metrics.csv`` and
+    ``summary.md`` into DIR (default ``results``); with ``--doc``, rewrite the
+    tables of that Markdown file.
 
 User mistakes (a bad file, an out-of-range value) print one line on stderr and
 exit with status 2, without a traceback.
@@ -17,10 +22,11 @@ import argparse
 import math
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
-from twmr.exceptions import TwmrError
+from twmr.exceptions import ConfigError, TwmrError
 from twmr.params import RobotParams
 from twmr.plant import Plant
 
@@ -57,6 +63,32 @@ def _equilibrium(args: argparse.Namespace) -> None:
     print(f"open-loop poles      {shown} (1/s)")
 
 
+def _reproduce(args: argparse.Namespace) -> None:
+    from twmr import reproduce
+
+    def say(message: str) -> None:
+        if not args.quiet:
+            print(message, file=sys.stderr)
+
+    say(f"twmr reproduce: simulating {len(reproduce.EXPERIMENTS)} runs ...")
+    results = reproduce.run()
+    say(f"twmr reproduce: writing figures and tables to {args.out}/ ...")
+    try:
+        paths = reproduce.write(args.out, results)
+    except OSError as e:
+        raise ConfigError(f"cannot write to {args.out}: {e.strerror}") from None
+    if args.doc:
+        reproduce.update_doc(args.doc, results)
+        paths.append(Path(args.doc))
+    for p in paths:
+        print(p)
+    m = results["pfc"].metrics()
+    say(
+        f"PFC: RMS error {m['rms_position_error']:.4f} m, final {m['final_position_error']:.4f} m; "
+        f"cascade: RMS {results['cascade'].metrics()['rms_position_error']:.3f} m"
+    )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``twmr`` console script; returns the exit status."""
     parser = argparse.ArgumentParser(prog="twmr", description=__doc__.split("\n")[0])
@@ -70,6 +102,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     e.add_argument("--arm-angle", type=float, default=90.0, metavar="DEG")
     e.add_argument("--params", metavar="FILE", help="robot parameters (TOML)")
     e.set_defaults(run=_equilibrium)
+    r = sub.add_parser("reproduce", help="run the paper's experiments, write figures and tables")
+    r.add_argument("--out", default="results", metavar="DIR", help="output folder (results)")
+    r.add_argument("--doc", metavar="FILE", help="also rewrite the tables of this Markdown file")
+    r.add_argument("--quiet", action="store_true", help="no progress messages")
+    r.set_defaults(run=_reproduce)
     args = parser.parse_args(argv)
     try:
         args.run(args)

@@ -102,9 +102,20 @@ class PfcController(_Controller):
         ``"continuous"``, ``load_update_period`` (ticks) and ``update_inertias``.
     load_from_initial_posture : bool
         Read the load from the balanced posture at reset.
-    ts, spado_cutoff, rtob_cutoff_pitch, rtob_cutoff_arm, rtob_coriolis, rtob_friction, a1_guard
-        Sampling period (s), observer cut-offs (rad/s), RTOB model terms, the
-        guard of (43) on ``|sin theta_p|``.
+    ts, spado_cutoff, rtob_cutoff_pitch, rtob_cutoff_arm, a1_guard
+        Sampling period (s), observer cut-offs (rad/s), the guard of (43) on
+        ``|sin theta_p|``.
+    rtob_coriolis, rtob_friction, rtob_inertia_rate : bool
+        RTOB model terms of (41)-(42): Coriolis, friction, and the rate of the
+        inertia matrix ``(M' q')_i``, which makes the RTOB an exact momentum
+        observer (default on; ``False`` gives (41)-(42) as printed, which is
+        exact only for a constant ``M``).
+    spado_m_n11, spado_m_n31, spado_m_n33 : float
+        SPADO's nominal inertias (12), (16)-(17) given explicitly (default: the
+        a priori model's at the nominal posture).
+    realign : bool
+        Realign the internal model to the measured state each tick (default) or
+        run it independently (18).
     arm_kp, arm_kd, arm_cutoff, yaw_kp, yaw_kd, yaw_cutoff
         The DOB + PD loops (Table II).
     nominal_theta_p, nominal_theta_a
