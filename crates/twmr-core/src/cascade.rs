@@ -121,8 +121,8 @@ impl Controller for CascadeController {
     }
 
     fn tick(&mut self, t: f64, x: &State) -> Torque {
-        if !self.shared.accept(x) || !t.is_finite() {
-            return self.shared.output_zero();
+        if !self.shared.accept(t, x) {
+            return self.shared.fallback();
         }
         self.shared.observe(t, x);
         let c = self.command.sample(t);

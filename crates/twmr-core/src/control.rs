@@ -48,9 +48,12 @@ impl Default for TickInfo {
 /// Fault flags, latched until [`Controller::reset`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Status {
-    /// A measurement had a non-finite entry; the tick output zero torque.
+    /// A measurement (or the tick time) had a non-finite entry; the tick
+    /// output the fallback torque (the last good torque for a bounded number
+    /// of ticks, then zero).
     pub bad_measurement: bool,
-    /// An internal computation became non-finite; the tick output zero torque.
+    /// An internal computation became non-finite; the tick output the
+    /// fallback torque.
     pub numerical_fault: bool,
     /// A model update (new gains) failed; the previous gains were kept.
     pub model_update_failed: bool,
@@ -69,7 +72,8 @@ pub trait Controller {
     /// robot's `initial` state.
     fn reset(&mut self, command: &Trajectory, initial: &State);
     /// One tick at time `t` (s) from the measured state; returns motor torques
-    /// within the limits (N m), finite in every case.
+    /// within the limits (N m), finite in every case. Never panics and does not
+    /// allocate.
     fn tick(&mut self, t: f64, measured: &State) -> Torque;
     /// The internal signals of the last tick.
     fn info(&self) -> TickInfo;

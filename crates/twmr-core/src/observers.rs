@@ -182,6 +182,13 @@ impl Core {
         self.primed = false;
     }
 
+    /// Forget the previous sample but keep the estimate: the next sample
+    /// primes again (after a gap of rejected or skipped samples, a rate from
+    /// the stale sample would be a spike).
+    fn resync(&mut self) {
+        self.primed = false;
+    }
+
     /// First sample: record the momentum, set the estimate.
     fn prime(&mut self, p: f64, est0: f64) {
         self.lpf.reset(est0);
@@ -332,6 +339,12 @@ impl Spado {
             self.rejected += 1;
         }
         self.core.estimate()
+    }
+
+    /// Keep the estimate but forget the previous sample (see the module
+    /// docs): call after a gap in the measurements.
+    pub fn resync(&mut self) {
+        self.core.resync();
     }
 
     /// Estimate 0, no sample recorded, rejection count 0.
@@ -542,6 +555,14 @@ impl Rtob {
     /// Samples rejected since the last reset.
     pub fn rejected(&self) -> u64 {
         self.rejected
+    }
+
+    /// Keep the estimates but forget the previous sample: the next update
+    /// primes again from the current `a1`, `b1`. Call after a gap in the
+    /// measurements.
+    pub fn resync(&mut self) {
+        self.pitch.resync();
+        self.arm.resync();
     }
 
     /// Back to the construction values; no sample recorded.
@@ -834,6 +855,12 @@ impl Dob {
     ) -> f64 {
         self.observe(u_applied_prev, xdot);
         self.command(x_cmd, xdot_cmd, x, xdot)
+    }
+
+    /// Keep the estimate but forget the previous sample: call after a gap in
+    /// the measurements.
+    pub fn resync(&mut self) {
+        self.core.resync();
     }
 
     /// Estimate 0, no sample recorded, rejection count 0.

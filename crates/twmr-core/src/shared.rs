@@ -41,6 +41,21 @@ pub enum LoadEstimation {
     },
 }
 
+/// Where the load latched at the motion start comes from (with
+/// [`LoadEstimation::LatchAtStart`]). A named option; not in the paper.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LatchSource {
+    /// (Default.) The RTOB's `b1`, eq. (44), at the start of the motion.
+    #[default]
+    Rtob,
+    /// The posture averaged over the hold, read as balanced
+    /// (`a1 sin theta_p = b1`, `G3 = 0`); it needs no inertia, but a robot
+    /// whose model is wrong does not average its balance pitch while held,
+    /// and the robustness study finds it worse than [`LatchSource::Rtob`]
+    /// (`docs/reliability.md`).
+    AveragePosture,
+}
+
 /// Which `B3` the internal model uses (eq. 22, 45). A named option.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum B3Source {
@@ -92,6 +107,10 @@ pub struct SharedOptions {
     pub yaw: PdDobGains,
     /// How the load is learned.
     pub load_estimation: LoadEstimation,
+    /// What the latch of [`LoadEstimation::LatchAtStart`] reads.
+    pub latch_source: LatchSource,
+    /// Time constant of the posture average of [`LatchSource::AveragePosture`] (s).
+    pub posture_average_time: f64,
     /// At reset, take the load implied by the measured posture, assuming the
     /// robot stands balanced at rest (`G3 = 0`: `a1 sin theta_p = b1`). Not in
     /// the paper; the design notes (section 3) show the RTOB alone is too late.
@@ -99,6 +118,18 @@ pub struct SharedOptions {
     /// Posture `(theta_p, theta_a)` (rad) of the nominal inertias (section
     /// III-E: `(0, pi/2)`).
     pub nominal_posture: (f64, f64),
+    /// With [`LoadEstimation::LatchAtStart`], also follow the RTOB's load
+    /// estimate every this many ticks while the command holds (the robot is
+    /// near standstill, where the RTOB's `b1` does not depend on the
+    /// inertias); 0 (default): only latch at the start. Not in the paper:
+    /// following the estimate during the hold closes an estimate-to-model
+    /// loop that makes the robot fall in most cases of the robustness study
+    /// (`docs/reliability.md`).
+    pub hold_tracking_period: u32,
+    /// While measurements are bad (a non-finite entry), hold the last good
+    /// torque for up to this many ticks, then output zero torque (the safe
+    /// value). Default 20 (20 ms at 1 kHz). Not in the paper.
+    pub fault_hold_ticks: u32,
     /// SPADO's nominal inertias `(m_n11, m_n31, m_n33)` of (12), (16)-(17),
     /// each given explicitly or `None` (default) for the a priori model's at
     /// `nominal_posture`. The internal model's (21), (22), (45) always follow
@@ -123,9 +154,13 @@ impl Default for SharedOptions {
                 cutoff: TAU * 4.0,
             },
             load_estimation: LoadEstimation::LatchAtStart,
+            latch_source: LatchSource::Rtob,
+            posture_average_time: 0.25,
             load_from_initial_posture: true,
             nominal_posture: (0.0, FRAC_PI_2),
             spado_nominal: [None; 3],
+            fault_hold_ticks: 20,
+            hold_tracking_period: 0,
         }
     }
 }
@@ -164,6 +199,11 @@ pub struct Shared {
     motion_start: Option<f64>,
     latched: bool,
     ticks: u64,
+    last_good_tau: Torque,
+    bad_ticks: u32,
+    resync_needed: bool,
+    /// Exponential averages of `theta_p` and `psi` over the hold (rad).
+    posture_avg: (f64, f64),
     /// Faults, latched until reset.
     pub status: Status,
     /// The signals of the last tick.
@@ -276,6 +316,10 @@ impl Shared {
             motion_start: None,
             latched: false,
             ticks: 0,
+            last_good_tau: Torque::zeros(),
+            bad_ticks: 0,
+            resync_needed: false,
+            posture_avg: (0.0, FRAC_PI_2),
             status: Status::default(),
             info: TickInfo::default(),
         })
@@ -338,6 +382,7 @@ impl Shared {
             *self = fresh;
         }
         self.motion_start = motion_start;
+        self.posture_avg = (initial[2], initial[2] + initial[3]);
         if self.opts.load_from_initial_posture && self.opts.load_estimation != LoadEstimation::Off {
             if let Some(m) = load_from_posture(&self.prior, initial[2], initial[3]) {
                 self.set_load(m);
@@ -354,6 +399,17 @@ impl Shared {
     /// the internal model changed (the caller recomputes its gains).
     pub fn observe(&mut self, t: f64, x: &State) -> bool {
         self.ticks += 1;
+        if self.resync_needed {
+            // Measurements were bad for `bad_ticks` ticks: a rate from the
+            // last good sample would be a spike, so the observers start from
+            // this sample with their estimates kept.
+            self.spado.resync();
+            self.rtob.resync();
+            self.arm.resync();
+            self.yaw.resync();
+            self.resync_needed = false;
+        }
+        self.bad_ticks = 0;
         self.spado.update(self.last_f_d, x[6]);
         let q = nalgebra::Vector4::new(x[0], x[1], x[2], x[3]);
         let qd = nalgebra::Vector4::new(x[4], x[5], x[6], x[7]);
@@ -369,9 +425,29 @@ impl Shared {
             LoadEstimation::Off => false,
             LoadEstimation::LatchAtStart => {
                 let started = self.motion_start.is_some_and(|s| t >= s);
-                if started && !self.latched {
-                    self.latched = true;
-                    if let Some(m) = self.rtob.load_mass(&self.model, x[2] + x[3]) {
+                let track = self.opts.hold_tracking_period;
+                // While the command holds, the robot is near standstill, where
+                // the RTOB's b1 does not depend on the inertias: follow it
+                // every `hold_tracking_period` ticks (0: never), then latch.
+                let tracking = !started
+                    && track > 0
+                    && self.ticks > u64::from(track)
+                    && self.ticks.is_multiple_of(u64::from(track));
+                if !started {
+                    let k = (self.opts.ts / self.opts.posture_average_time).min(1.0);
+                    let (tp, psi) = self.posture_avg;
+                    self.posture_avg = (tp + k * (x[2] - tp), psi + k * (x[2] + x[3] - psi));
+                }
+                if (started && !self.latched) || tracking {
+                    self.latched = started;
+                    let m = match (started, self.opts.latch_source) {
+                        (true, LatchSource::AveragePosture) => {
+                            let (tp, psi) = self.posture_avg;
+                            load_from_posture(&self.prior, tp, psi - tp)
+                        }
+                        _ => self.rtob.load_mass(&self.model, x[2] + x[3]),
+                    };
+                    if let Some(m) = m {
                         self.set_load(m);
                         return true;
                     }
@@ -426,12 +502,13 @@ impl Shared {
 
     /// Close the tick: clamp `f_d` to `+-f_d^limit`, run the arm (47) and yaw
     /// (48) DOB + PD, split into wheel torques, and remember what was applied.
-    /// A non-finite `f_d` latches a numerical fault and outputs zero torque.
+    /// A non-finite `f_d` latches a numerical fault and gives the fallback
+    /// torque ([`Shared::fallback`]).
     pub fn finish(&mut self, x: &State, f_d: f64, phi_cmd: f64) -> Torque {
         let p = &self.prior;
         if !f_d.is_finite() {
             self.status.numerical_fault = true;
-            return self.output_zero();
+            return self.fallback();
         }
         let f_d = clamp(f_d, self.f_limit);
         // (47): keep the arm horizontal, theta_a^cmd = pi/2 - theta_p.
@@ -450,10 +527,10 @@ impl Shared {
         let tau = Torque::new(tr, tl, tau_a);
         if !(tau[0].is_finite() && tau[1].is_finite() && tau[2].is_finite()) {
             self.status.numerical_fault = true;
-            return self.output_zero();
+            return self.fallback();
         }
-        self.last_f_d = p.wheel_gear_ratio / p.wheel_radius * (tr + tl);
-        self.last_tau = tau;
+        self.apply(tau);
+        self.last_good_tau = tau;
         self.info.f_d = self.last_f_d;
         self.info.tau_s = self.spado.estimate();
         self.info.a1 = self.a1;
@@ -462,18 +539,36 @@ impl Shared {
         tau
     }
 
-    /// Zero torque, remembered as applied (the safe output of a faulty tick).
-    pub fn output_zero(&mut self) -> Torque {
-        self.last_f_d = 0.0;
-        self.last_tau = Torque::zeros();
-        Torque::zeros()
+    /// Remember `tau` as applied (the observers see it next tick).
+    fn apply(&mut self, tau: Torque) {
+        let p = &self.prior;
+        self.last_f_d = p.wheel_gear_ratio / p.wheel_radius * (tau[0] + tau[1]);
+        self.last_tau = tau;
     }
 
-    /// Check a measurement; a non-finite entry latches `bad_measurement`.
-    pub fn accept(&mut self, x: &State) -> bool {
-        let ok = x.iter().all(|v| v.is_finite());
+    /// The output of a faulty tick: the last good torque while the fault has
+    /// lasted at most `fault_hold_ticks` ticks, zero torque after that.
+    pub fn fallback(&mut self) -> Torque {
+        let tau = if self.bad_ticks <= self.opts.fault_hold_ticks {
+            self.last_good_tau
+        } else {
+            Torque::zeros()
+        };
+        self.apply(tau);
+        self.info.f_d = self.last_f_d;
+        tau
+    }
+
+    /// Check the measurement and the time of a tick. A non-finite entry
+    /// latches `bad_measurement` (until reset) and returns `false`: the caller
+    /// outputs [`Shared::fallback`] and skips the observers. Control resumes
+    /// with the next finite measurement.
+    pub fn accept(&mut self, t: f64, x: &State) -> bool {
+        let ok = t.is_finite() && x.iter().all(|v| v.is_finite());
         if !ok {
             self.status.bad_measurement = true;
+            self.bad_ticks = self.bad_ticks.saturating_add(1);
+            self.resync_needed = true;
         }
         ok
     }

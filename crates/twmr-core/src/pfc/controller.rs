@@ -195,8 +195,8 @@ impl Controller for PfcController {
     }
 
     fn tick(&mut self, t: f64, x: &State) -> Torque {
-        if !self.shared.accept(x) || !t.is_finite() {
-            return self.shared.output_zero();
+        if !self.shared.accept(t, x) {
+            return self.shared.fallback();
         }
         if self.shared.observe(t, x) {
             self.update_gains();
@@ -217,6 +217,10 @@ impl Controller for PfcController {
         };
         let y_p = Vector2::new(x[0], x[2]);
         let u = self.gains.control(&x_m, &y_p, &s_now, &s_future);
+        if !u.is_finite() {
+            // The constraint modes map a non-finite u to zero force; flag it.
+            self.shared.status.numerical_fault = true;
+        }
         let bounds = self.shared.bounds();
         let u_lim = self.opts.constraint.apply(u, &bounds);
         if !self.opts.realign {
