@@ -7,11 +7,13 @@ A Rust core (``twmr._core``) with a Python harness. Start with
 from twmr import analysis, exceptions, scenarios  # noqa: E402  (need the names above)
 from twmr._core import __version__
 from twmr.control import CascadeController, PfcController, SimResult, simulate
+from twmr.faults import ActuatorLimit, SensorFault
 from twmr.params import RobotParams
 from twmr.plant import Plant
 from twmr.scenario import Hold, LoadChange, Push, Scenario, Step, Trapezoid
 
 __all__ = [
+    "ActuatorLimit",
     "CascadeController",
     "Hold",
     "LoadChange",
@@ -20,6 +22,7 @@ __all__ = [
     "Push",
     "RobotParams",
     "Scenario",
+    "SensorFault",
     "SimResult",
     "Step",
     "Trapezoid",

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from twmr.exceptions import InputError
+from twmr.faults import ActuatorLimit, SensorFault
 from twmr.params import RobotParams
 
 
@@ -107,7 +108,7 @@ class LoadChange:
         return {"kind": "load", "time": self.time, "mass": self.mass}
 
 
-Event = Push | LoadChange
+Event = Push | LoadChange | SensorFault | ActuatorLimit
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

@@ -33,6 +33,38 @@ pub enum EventKind {
         /// New load mass (kg).
         mass: f64,
     },
+    /// A sensor fault for `duration` (s).
+    SensorFault {
+        /// What fails.
+        fault: SensorFault,
+        /// How long (s).
+        duration: f64,
+    },
+    /// The motors deliver at most `factor` times their torque limits for
+    /// `duration` (s) (e.g. a weak supply); the controller is not told.
+    ActuatorLimit {
+        /// Fraction of the torque limits available, in `[0, 1]`.
+        factor: f64,
+        /// How long (s).
+        duration: f64,
+    },
+}
+
+/// Sensor faults, applied to the measurement after the sensor model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SensorFault {
+    /// Every channel repeats the last measurement before the fault.
+    Freeze,
+    /// Every channel reads `NaN`.
+    NotANumber,
+    /// The encoders stop counting: `d`, `phi_v` and `theta_a` hold their
+    /// last value before the fault and their rates read zero.
+    EncoderDropout,
+    /// The pitch-rate gyro reads `bias` (rad/s) too high.
+    GyroBias {
+        /// Bias (rad/s).
+        bias: f64,
+    },
 }
 
 /// An event at `time` (s).
@@ -299,6 +331,31 @@ impl Scenario {
                 EventKind::LoadChange { mass } => {
                     arg("load mass", mass, mass >= 0.0, "a finite mass >= 0 kg")?;
                 }
+                EventKind::SensorFault { fault, duration } => {
+                    arg(
+                        "fault duration",
+                        duration,
+                        duration >= 0.0,
+                        "a finite duration >= 0 s",
+                    )?;
+                    if let SensorFault::GyroBias { bias } = fault {
+                        arg("gyro bias", bias, true, "a finite bias (rad/s)")?;
+                    }
+                }
+                EventKind::ActuatorLimit { factor, duration } => {
+                    arg(
+                        "limit duration",
+                        duration,
+                        duration >= 0.0,
+                        "a finite duration >= 0 s",
+                    )?;
+                    arg(
+                        "limit factor",
+                        factor,
+                        (0.0..=1.0).contains(&factor),
+                        "a factor in [0, 1]",
+                    )?;
+                }
             }
         }
         Ok(n_sub as usize)
@@ -333,16 +390,31 @@ pub fn simulate<C: Controller + ?Sized>(
     // pushes are evaluated at every physics substep.
     let mut loads: Vec<(f64, f64)> = Vec::with_capacity(scenario.events.len());
     let mut pushes: Vec<(f64, f64, f64, f64)> = Vec::with_capacity(scenario.events.len());
+    let mut faults: Vec<(f64, f64, SensorFault)> = Vec::with_capacity(scenario.events.len());
+    let mut limits: Vec<(f64, f64, f64)> = Vec::with_capacity(scenario.events.len());
     for e in &scenario.events {
-        match e.kind {
-            EventKind::LoadChange { mass } => loads.push((e.time, mass)),
+        let (t0, kind) = (e.time, e.kind);
+        match kind {
+            EventKind::LoadChange { mass } => loads.push((t0, mass)),
             EventKind::Push {
                 force,
                 duration,
                 height,
-            } => pushes.push((e.time, e.time + duration, force, height)),
+            } => pushes.push((t0, t0 + duration, force, height)),
+            EventKind::SensorFault { fault, duration } => faults.push((t0, t0 + duration, fault)),
+            EventKind::ActuatorLimit { factor, duration } => {
+                limits.push((t0, t0 + duration, factor))
+            }
         }
     }
+    let p = &scenario.params;
+    let limit = Torque::new(
+        p.wheel_torque_limit,
+        p.wheel_torque_limit,
+        p.arm_torque_limit,
+    );
+    // The last measurement delivered outside any fault window, for freezes.
+    let mut last_clean = scenario.initial_state;
     loads.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut next_load = 0;
     let cfg = &scenario.config;
@@ -358,8 +430,38 @@ pub fn simulate<C: Controller + ?Sized>(
             plant.set_load_mass(loads[next_load].1)?;
             next_load += 1;
         }
-        let measured = sensor.measure(&x, ts, r, tread);
-        let tau = controller.tick(t, &measured);
+        let mut measured = sensor.measure(&x, ts, r, tread);
+        let mut faulty = false;
+        for &(start, end, fault) in &faults {
+            if t + 1e-12 >= start && t < end {
+                faulty = true;
+                match fault {
+                    SensorFault::Freeze => measured = last_clean,
+                    SensorFault::NotANumber => measured = State::repeat(f64::NAN),
+                    SensorFault::EncoderDropout => {
+                        for i in [0, 1, 3] {
+                            measured[i] = last_clean[i];
+                        }
+                        for i in [4, 5, 7] {
+                            measured[i] = 0.0;
+                        }
+                    }
+                    SensorFault::GyroBias { bias } => measured[6] += bias,
+                }
+            }
+        }
+        if !faulty {
+            last_clean = measured;
+        }
+        let mut tau = controller.tick(t, &measured);
+        for &(start, end, factor) in &limits {
+            if t + 1e-12 >= start && t < end {
+                for i in 0..3 {
+                    let lim = factor * limit[i];
+                    tau[i] = tau[i].clamp(-lim, lim);
+                }
+            }
+        }
         log.t.push(t);
         log.state.push(x);
         log.pose.push(pose);

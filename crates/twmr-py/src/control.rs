@@ -10,8 +10,10 @@ use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::{Controller, Status, TickInfo};
 use twmr_core::pfc::{CoincidenceRounding, PfcController, PfcOptions};
 use twmr_core::plant::{Integrator, State, Torque};
-use twmr_core::shared::{B3Source, LoadEstimation, SharedOptions};
-use twmr_core::sim::{simulate as run_sim, Event, EventKind, Scenario, SensorModel, SimConfig};
+use twmr_core::shared::{B3Source, LatchSource, LoadEstimation, SharedOptions};
+use twmr_core::sim::{
+    simulate as run_sim, Event, EventKind, Scenario, SensorFault, SensorModel, SimConfig,
+};
 use twmr_core::{CoreError, RobotParams};
 
 fn f64_of(v: &Bound<'_, PyAny>, key: &str) -> Res<f64> {
@@ -77,7 +79,8 @@ macro_rules! shared_keys {
          rtob_inertia_rate, \
          a1_guard, arm_kp, arm_kd, arm_cutoff, yaw_kp, yaw_kd, yaw_cutoff, load_estimation, \
          load_update_period, update_inertias, load_from_initial_posture, nominal_theta_p, \
-         nominal_theta_a, spado_m_n11, spado_m_n31, spado_m_n33"
+         nominal_theta_a, spado_m_n11, spado_m_n31, spado_m_n33, hold_tracking_period, \
+         fault_hold_ticks, latch_source, posture_average_time"
     };
 }
 const PFC_KEYS: &str = concat!(
@@ -146,6 +149,26 @@ fn set_shared(o: &mut SharedOptions, key: &str, v: &Bound<'_, PyAny>) -> Res<boo
             }
         }
         "load_from_initial_posture" => o.load_from_initial_posture = bool_of(v, key)?,
+        "latch_source" => {
+            o.latch_source = match str_of(v, key)?.as_str() {
+                "rtob" => LatchSource::Rtob,
+                "average_posture" => LatchSource::AveragePosture,
+                other => {
+                    return Err(unknown(
+                        "latch_source",
+                        other.into(),
+                        "rtob, average_posture",
+                    ))
+                }
+            }
+        }
+        "posture_average_time" => o.posture_average_time = f64_of(v, key)?,
+        "hold_tracking_period" => {
+            o.hold_tracking_period = u32::try_from(usize_of(v, key)?).unwrap_or(u32::MAX)
+        }
+        "fault_hold_ticks" => {
+            o.fault_hold_ticks = u32::try_from(usize_of(v, key)?).unwrap_or(u32::MAX)
+        }
         "nominal_theta_p" => o.nominal_posture.0 = f64_of(v, key)?,
         "nominal_theta_a" => o.nominal_posture.1 = f64_of(v, key)?,
         "spado_m_n11" | "spado_m_n31" | "spado_m_n33" => {
@@ -326,7 +349,38 @@ fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
             "load" => EventKind::LoadChange {
                 mass: num(e, "mass")?,
             },
-            other => return Err(unknown("event kind", other.into(), "push, load")),
+            "sensor" => {
+                let fault = match str_of(&num_or(e, "fault")?, "fault")?.as_str() {
+                    "freeze" => SensorFault::Freeze,
+                    "nan" => SensorFault::NotANumber,
+                    "encoder_dropout" => SensorFault::EncoderDropout,
+                    "gyro_bias" => SensorFault::GyroBias {
+                        bias: num(e, "bias")?,
+                    },
+                    other => {
+                        return Err(unknown(
+                            "sensor fault",
+                            other.into(),
+                            "freeze, nan, encoder_dropout, gyro_bias",
+                        ))
+                    }
+                };
+                EventKind::SensorFault {
+                    fault,
+                    duration: num(e, "duration")?,
+                }
+            }
+            "actuator" => EventKind::ActuatorLimit {
+                factor: num(e, "factor")?,
+                duration: num(e, "duration")?,
+            },
+            other => {
+                return Err(unknown(
+                    "event kind",
+                    other.into(),
+                    "push, load, sensor, actuator",
+                ))
+            }
         };
         events.push(Event { time, kind });
     }
