@@ -1,0 +1,166 @@
+"""Reliability: stability over model error, load and pushes; faults survived;
+the output contract from Python; thread safety. Figures in docs/reliability.md
+(scripts/reliability_study.py)."""
+
+import concurrent.futures
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import twmr
+from twmr.exceptions import TwmrError
+
+# Every mass, length and inertia of the controller's model carries its own
+# relative error (the load mass is not in the model at all).
+MODEL_FIELDS = [
+    "wheel_radius",
+    "wheel_mass",
+    "wheel_spin_inertia",
+    "wheel_diametral_inertia",
+    "body_mass",
+    "body_com_height",
+    "body_inertia",
+    "arm_joint_height",
+    "arm_mass",
+    "arm_com_length",
+    "arm_inertia",
+    "load_distance",
+]
+
+
+def wrong_model(truth: twmr.RobotParams, errors: list[float]) -> twmr.RobotParams:
+    it = iter(errors)
+    changes = {}
+    for f in MODEL_FIELDS:
+        v = getattr(truth, f)
+        if isinstance(v, tuple):
+            changes[f] = tuple(x * (1 + next(it)) for x in v)
+        else:
+            changes[f] = v * (1 + next(it))
+    return truth.replace(load_mass=0.0, **changes)
+
+
+N_ERRORS = len(MODEL_FIELDS) + 4  # two inertia triples
+
+
+@given(
+    load=st.floats(0.0, 5.0),
+    errors=st.lists(st.floats(-0.10, 0.10), min_size=N_ERRORS, max_size=N_ERRORS),
+    impulse=st.floats(-5.0, 5.0),
+    push_time=st.floats(1.0, 16.0),
+)
+def test_default_pfc_is_robust_to_load_model_error_and_pushes(load, errors, impulse, push_time):
+    # The property of issue #6 where it holds: the robot balanced at rest with
+    # a load of 0-5 kg its model does not contain, every mass, length and
+    # inertia of the model wrong by up to 10 percent, and a push of up to
+    # 5 N s during the motion. The default PFC must not fall and must end
+    # within 0.05 m of the target. (With 20 percent error or a +-10 degree
+    # initial pitch offset it fails in some cases; docs/reliability.md gives
+    # the measured boundary.)
+    truth = twmr.RobotParams(load_mass=load)
+    sc = twmr.scenarios.paper(load_mass=load).replace(
+        events=(twmr.Push(time=push_time, force=impulse / 0.1, duration=0.1),)
+    )
+    r = twmr.simulate(sc, twmr.PfcController(wrong_model(truth, errors)))
+    assert not r.fallen, r
+    assert r.metrics()["final_position_error"] <= 0.05, r
+
+
+SURVIVED = {
+    "NaN burst 50 ms": twmr.SensorFault(time=5.0, duration=0.05, fault="nan"),
+    "sensor freeze 20 ms": twmr.SensorFault(time=5.0, duration=0.02, fault="freeze"),
+    "gyro bias 0.2 rad/s": twmr.SensorFault(time=0.0, duration=30.0, fault="gyro_bias", bias=0.2),
+    "actuators at half the limit": twmr.ActuatorLimit(time=0.0, duration=30.0, factor=0.5),
+    "load dropped": twmr.LoadChange(time=8.0, mass=0.0),
+    "2 kg more grabbed": twmr.LoadChange(time=8.0, mass=5.0),
+}
+
+
+@pytest.mark.parametrize("name", list(SURVIVED))
+def test_faults_the_default_pfc_survives(name):
+    r = twmr.simulate(
+        twmr.scenarios.paper().replace(events=(SURVIVED[name],)), twmr.PfcController()
+    )
+    assert not r.fallen, r
+    assert np.all(np.isfinite(r.tau)) and np.all(np.abs(r.tau[:, :2]) <= 1.25)
+    if name.startswith("NaN"):
+        assert not r.status["ok"] and r.status["bad_measurement"]
+
+
+def test_one_tick_delay_is_survived():
+    r = twmr.simulate(twmr.scenarios.paper().replace(one_tick_delay=True), twmr.PfcController())
+    assert not r.fallen and r.metrics()["final_position_error"] <= 0.05
+
+
+@pytest.mark.parametrize(
+    "fault",
+    [
+        twmr.SensorFault(time=5.0, duration=0.2, fault="freeze"),
+        twmr.SensorFault(time=5.0, duration=0.1, fault="encoder_dropout"),
+    ],
+)
+def test_faults_it_does_not_survive_are_reported_not_hidden(fault):
+    # A frozen or dropped-out sensor gives finite, plausible values: nothing
+    # flags it, and at 7.5 m/s the controller acts on a stale state. Recorded
+    # here so that a fix shows up as a failing test to update.
+    r = twmr.simulate(twmr.scenarios.paper().replace(events=(fault,)), twmr.PfcController())
+    assert r.fallen
+
+
+@given(
+    measured=st.lists(
+        st.floats(allow_nan=True, allow_infinity=True, width=64), min_size=8, max_size=8
+    ),
+    t=st.floats(allow_nan=True, allow_infinity=True),
+)
+def test_tick_output_contract_from_python(measured, t):
+    for c in (
+        twmr.PfcController(),
+        twmr.PfcController(constraint="relay_51"),
+        twmr.CascadeController(),
+    ):
+        c.reset(twmr.Trapezoid(start=0.5), np.zeros(8))
+        tau = c.tick(t, measured)
+        assert np.all(np.isfinite(tau))
+        assert np.all(np.abs(tau[:2]) <= 1.25) and abs(tau[2]) <= 2.0
+        if not (all(math.isfinite(v) for v in measured) and math.isfinite(t)):
+            assert c.status["bad_measurement"]
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: twmr.PfcController(n_h=0),
+        lambda: twmr.PfcController(n_b=9),
+        lambda: twmr.PfcController(ts=0.0),
+        lambda: twmr.PfcController(ts=-1e-3),
+        lambda: twmr.PfcController(t_clrt=math.nan),
+        lambda: twmr.PfcController(output_weights=(1.0, -1.0)),
+        lambda: twmr.PfcController(spado_m_n31=0.0),
+        lambda: twmr.PfcController(twmr.RobotParams(load_mass=0.0), arm_kp=-1.0),
+        lambda: twmr.PfcController(load_estimation="continuous", load_update_period=0),
+        lambda: twmr.CascadeController(kpt=math.inf),
+        lambda: twmr.Plant(twmr.RobotParams()).step(np.zeros(8), [0, 0, 0], 1e-3, "rk5"),
+    ],
+)
+def test_configuration_errors_raise_at_construction(call):
+    with pytest.raises(TwmrError) as info:
+        call()
+    assert isinstance(info.value, (ValueError, TypeError))
+    assert type(info.value).__name__ != "PanicException"
+
+
+def test_threads_give_bit_identical_results():
+    # simulate releases the GIL; runs from several threads at once must not
+    # interfere: each result equals the serial one to the bit.
+    sc = twmr.scenarios.paper().replace(duration=5.0)
+    c = twmr.PfcController()
+    serial = twmr.simulate(sc, c)
+    with concurrent.futures.ThreadPoolExecutor(max_workers=4) as pool:
+        results = list(pool.map(lambda _: twmr.simulate(sc, c), range(8)))
+    for r in results:
+        assert r.state.tobytes() == serial.state.tobytes()
+        assert r.tau.tobytes() == serial.tau.tobytes()
