@@ -87,10 +87,18 @@ EXPERIMENTS: list[Experiment] = [
     Experiment(
         "b3_paper",
         "PFC, B3 of (45)",
-        "section III-E: B3 = -Ts m_n33 / den",
+        "section III-E: B3 = -Ts m_n33 / den, no margin",
         _P,
-        _pfc(b3="paper_45"),
-        {"b3": "paper_45"},
+        _pfc(b3="paper_45", b3_scale=1.0),
+        {"b3": "paper_45", "b3_scale": 1.0},
+    ),
+    Experiment(
+        "no_margin",
+        "PFC, no B3 margin",
+        "b3_scale = 1: the linearized B3 exactly",
+        _P,
+        _pfc(b3_scale=1.0),
+        {"b3_scale": 1.0},
     ),
     Experiment(
         "n_h_3",
@@ -151,7 +159,7 @@ EXPERIMENTS: list[Experiment] = [
     Experiment(
         "no_estimation",
         "PFC, no load estimation",
-        "the RTOB is not optional",
+        "load unknown and never estimated",
         _P,
         _pfc(load_estimation="off"),
         {"load_estimation": "off"},
@@ -193,7 +201,8 @@ def linear_analysis() -> list[tuple[str, dict[str, Any], float, float]]:
         ("n_h 2, T_CLRT 0.2 s", {"t_clrt": 0.2}),
         ("n_h 3, T_CLRT 0.2 s (printed)", {"n_h": 3, "t_clrt": 0.2}),
         ("printed, B3 of (45)", {"preset": "paper"}),
-        ("default, B3 of (45)", {"b3": "paper_45"}),
+        ("default without the B3 margin", {"b3_scale": 1.0}),
+        ("default, B3 of (45), no margin", {"b3": "paper_45", "b3_scale": 1.0}),
         ("n_h 1, n_B 2", {"n_h": 1, "n_b": 2}),
     ]
     out = []

@@ -184,11 +184,14 @@ fn cascade_oscillates_with_large_error() {
     assert!(casc.pitch.1 - casc.pitch.0 > pfc.pitch.1 - pfc.pitch.0);
 }
 
-/// Estimating the load is not optional (design notes, section 3): with the
-/// load unknown and no estimation the robot falls during the hold.
+/// Estimating the load matters (design notes, section 3): with the load
+/// unknown and no estimation, the design without the `B3` margin falls during
+/// the hold, and the default (with the margin) stays up but misses the final
+/// position target (its `b1` is wrong, so it trades position for pitch).
 #[test]
-fn without_load_estimation_it_falls() {
-    let opts = PfcOptions {
+fn without_load_estimation_it_falls_or_misses_the_target() {
+    let no_estimation = |b3_scale: f64| PfcOptions {
+        b3_scale,
         shared: twmr_core::shared::SharedOptions {
             load_estimation: LoadEstimation::Off,
             ..Default::default()
@@ -197,10 +200,21 @@ fn without_load_estimation_it_falls() {
     };
     let log = simulate(
         &paper_scenario(),
-        &mut PfcController::new(belief(), opts).unwrap(),
+        &mut PfcController::new(belief(), no_estimation(1.0)).unwrap(),
     )
     .unwrap();
     assert!(log.fall_time.is_some_and(|t| t < 1.0));
+    let log = simulate(
+        &paper_scenario(),
+        &mut PfcController::new(belief(), no_estimation(1.15)).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(log.fall_time, None);
+    assert!(
+        metrics(&log).last > 0.05,
+        "final error {}",
+        metrics(&log).last
+    );
 }
 
 /// The simulator is deterministic: the same scenario twice gives the same log

@@ -84,7 +84,8 @@ macro_rules! shared_keys {
     };
 }
 const PFC_KEYS: &str = concat!(
-    "preset, n_h, n_b, t_clrt, rounding, preview, affine, output_weights, constraint, b3, realign, ",
+    "preset, n_h, n_b, t_clrt, rounding, preview, affine, output_weights, constraint, b3, b3_scale, \
+     realign, ",
     shared_keys!()
 );
 const CASCADE_KEYS: &str = concat!("kpp, kdp, kpt, kit, lead_alpha, lead_t1, ", shared_keys!());
@@ -243,6 +244,7 @@ pub(crate) fn pfc_options(options: &Bound<'_, PyDict>) -> Res<PfcOptions> {
                     .ok_or_else(|| unknown("constraint", name, ConstraintMode::NAMES))?;
             }
             "realign" => o.realign = bool_of(&v, &key)?,
+            "b3_scale" => o.b3_scale = f64_of(&v, &key)?,
             "b3" => {
                 o.b3 = match str_of(&v, &key)?.as_str() {
                     "linearized" => B3Source::Linearized,

@@ -34,6 +34,13 @@ pub struct PfcOptions {
     pub constraint: ConstraintMode,
     /// `B3` of the internal model (22)/(45).
     pub b3: B3Source,
+    /// Multiply the internal model's `B3` by this factor (> 0). The closed
+    /// loop tolerates a model `B3` up to twice the robot's but becomes
+    /// unstable about 5 percent below it (`docs/reliability.md`), so a factor
+    /// above 1 buys robustness to model error at some speed. Default 1.15
+    /// (chosen by the robustness study); 1 in [`PfcOptions::paper`]. Not in
+    /// the paper.
+    pub b3_scale: f64,
     /// Realign the internal model to the measured state every tick (default,
     /// design notes section 2 item 8), or run it independently from the
     /// initial state with the limited input `u~_pfc` (18). The robot is
@@ -66,6 +73,7 @@ impl PfcOptions {
             design: PfcDesign::paper(),
             constraint: ConstraintMode::Paper40,
             b3: B3Source::Paper45,
+            b3_scale: 1.0,
             realign: true,
             shared: SharedOptions {
                 load_estimation: crate::shared::LoadEstimation::Continuous {
@@ -85,6 +93,7 @@ impl Default for PfcOptions {
             design: Self::default_design(),
             constraint: ConstraintMode::Saturate,
             b3: B3Source::Linearized,
+            b3_scale: 1.15,
             realign: true,
             shared: SharedOptions::default(),
         }
@@ -113,6 +122,13 @@ impl PfcController {
     /// `G_F`).
     pub fn new(model: RobotParams, mut opts: PfcOptions) -> Result<Self, CoreError> {
         opts.design.ts = opts.shared.ts;
+        if !(opts.b3_scale.is_finite() && opts.b3_scale > 0.0) {
+            return Err(CoreError::InvalidArgument {
+                name: "b3_scale",
+                value: opts.b3_scale,
+                expected: "a finite factor > 0",
+            });
+        }
         let shared = Shared::new(model, opts.shared)?;
         let (gains, model) = Self::gains(&opts, &shared)?;
         Ok(Self {
@@ -136,7 +152,7 @@ impl PfcController {
         InternalModel {
             a1,
             den,
-            b3: opts.b3.b3(n, r, opts.design.ts),
+            b3: opts.b3.b3(n, r, opts.design.ts) * opts.b3_scale,
             b4: opts.design.ts,
             e3: -opts.design.ts * b1 / den,
         }
