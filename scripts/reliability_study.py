@@ -13,20 +13,6 @@ import numpy as np
 
 import twmr
 
-MODEL_FIELDS = [
-    "wheel_radius",
-    "wheel_mass",
-    "wheel_spin_inertia",
-    "wheel_diametral_inertia",
-    "body_mass",
-    "body_com_height",
-    "body_inertia",
-    "arm_joint_height",
-    "arm_mass",
-    "arm_com_length",
-    "arm_inertia",
-    "load_distance",
-]
 N = 40
 
 
@@ -38,14 +24,8 @@ def case(
     push_max: float = 5.0,
 ) -> tuple[twmr.Scenario, twmr.RobotParams]:
     truth = twmr.RobotParams(load_mass=rng.uniform(0, load_max))
-    changes = {}
-    for f in MODEL_FIELDS:
-        v = getattr(truth, f)
-        if isinstance(v, tuple):
-            changes[f] = tuple(x * (1 + rng.uniform(-err, err)) for x in v)
-        else:
-            changes[f] = v * (1 + rng.uniform(-err, err))
-    model = truth.replace(load_mass=0.0, **changes)
+    errors = rng.uniform(-err, err, twmr.analysis.N_MODEL_ERRORS)
+    model = twmr.analysis.perturbed_model(truth, errors)
     x0, _ = twmr.Plant(truth).equilibrium()
     x0 = x0.copy()
     x0[2] += math.radians(rng.uniform(-pitch_deg, pitch_deg))

@@ -15,35 +15,7 @@ from twmr.exceptions import TwmrError
 
 # Every mass, length and inertia of the controller's model carries its own
 # relative error (the load mass is not in the model at all).
-MODEL_FIELDS = [
-    "wheel_radius",
-    "wheel_mass",
-    "wheel_spin_inertia",
-    "wheel_diametral_inertia",
-    "body_mass",
-    "body_com_height",
-    "body_inertia",
-    "arm_joint_height",
-    "arm_mass",
-    "arm_com_length",
-    "arm_inertia",
-    "load_distance",
-]
-
-
-def wrong_model(truth: twmr.RobotParams, errors: list[float]) -> twmr.RobotParams:
-    it = iter(errors)
-    changes = {}
-    for f in MODEL_FIELDS:
-        v = getattr(truth, f)
-        if isinstance(v, tuple):
-            changes[f] = tuple(x * (1 + next(it)) for x in v)
-        else:
-            changes[f] = v * (1 + next(it))
-    return truth.replace(load_mass=0.0, **changes)
-
-
-N_ERRORS = len(MODEL_FIELDS) + 4  # two inertia triples
+N_ERRORS = twmr.analysis.N_MODEL_ERRORS
 
 
 @given(
@@ -64,7 +36,7 @@ def test_default_pfc_is_robust_to_load_model_error_and_pushes(load, errors, impu
     sc = twmr.scenarios.paper(load_mass=load).replace(
         events=(twmr.Push(time=push_time, force=impulse / 0.1, duration=0.1),)
     )
-    r = twmr.simulate(sc, twmr.PfcController(wrong_model(truth, errors)))
+    r = twmr.simulate(sc, twmr.PfcController(twmr.analysis.perturbed_model(truth, errors)))
     assert not r.fallen, r
     assert r.metrics()["final_position_error"] <= 0.05, r
 

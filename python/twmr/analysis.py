@@ -10,11 +10,13 @@ must be below 1.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from twmr.control import PfcController
+from twmr.exceptions import InputError
 from twmr.params import RobotParams
 from twmr.plant import Plant
 
@@ -82,3 +84,40 @@ def pfc_closed_loop_poles(
         "spectral_radius_plant": rho_p,
         "stable": rho_m < 1.0 and rho_p < 1.0,
     }
+
+
+#: The masses, lengths and inertias of a model that robustness studies perturb
+#: (gravity, gear ratios, limits and friction are taken as known; the load mass
+#: is what the observers must find).
+MODEL_FIELDS: tuple[str, ...] = (
+    "wheel_radius", "wheel_mass", "wheel_spin_inertia", "wheel_diametral_inertia",
+    "body_mass", "body_com_height", "body_inertia", "arm_joint_height", "arm_mass",
+    "arm_com_length", "arm_inertia", "load_distance",
+)  # fmt: skip
+#: How many relative errors :func:`perturbed_model` takes (inertias count 3).
+N_MODEL_ERRORS = len(MODEL_FIELDS) + 4
+
+
+def perturbed_model(
+    truth: RobotParams, errors: Sequence[float], *, load_mass: float = 0.0
+) -> RobotParams:
+    """The model a controller believes: every field of :data:`MODEL_FIELDS`
+    scaled by ``1 + e`` with its own relative error ``e`` (each inertia
+    component too, in order), and the load replaced by ``load_mass``.
+
+    Raises
+    ------
+    twmr.exceptions.InputError
+        ``errors`` does not have :data:`N_MODEL_ERRORS` entries.
+    """
+    if len(errors) != N_MODEL_ERRORS:
+        raise InputError(f"`errors` must have {N_MODEL_ERRORS} entries, got {len(errors)}")
+    it = iter(errors)
+    changes: dict[str, Any] = {}
+    for f in MODEL_FIELDS:
+        v = getattr(truth, f)
+        if isinstance(v, tuple):
+            changes[f] = tuple(x * (1 + next(it)) for x in v)
+        else:
+            changes[f] = v * (1 + next(it))
+    return truth.replace(load_mass=load_mass, **changes)

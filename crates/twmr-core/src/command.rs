@@ -6,7 +6,7 @@
 //! (`start`, s), during which the command stays at its initial value; the
 //! paper scenario uses it to let the observers settle (documented there).
 
-use crate::error::CoreError;
+use crate::error::{ensure, CoreError};
 
 /// Position, velocity and acceleration of the command at one instant
 /// (m, m/s, m/s^2).
@@ -66,22 +66,11 @@ impl Trajectory {
     /// [`CoreError::InvalidArgument`] for a non-finite value, a negative
     /// duration or start.
     pub fn validate(&self) -> Result<(), CoreError> {
-        let bad = |name, value: f64, ok: bool, expected| {
-            if value.is_finite() && ok {
-                Ok(())
-            } else {
-                Err(CoreError::InvalidArgument {
-                    name,
-                    value,
-                    expected,
-                })
-            }
-        };
         match *self {
             Self::Hold => Ok(()),
             Self::Step { start, distance } => {
-                bad("start", start, start >= 0.0, "a finite time >= 0 s")?;
-                bad("distance", distance, true, "a finite distance")
+                ensure("start", start, start >= 0.0, "a finite time >= 0 s")?;
+                ensure("distance", distance, true, "a finite distance")
             }
             Self::Trapezoid {
                 start,
@@ -89,15 +78,15 @@ impl Trajectory {
                 t_accel,
                 t_cruise,
             } => {
-                bad("start", start, start >= 0.0, "a finite time >= 0 s")?;
-                bad("accel", accel, true, "a finite acceleration")?;
-                bad(
+                ensure("start", start, start >= 0.0, "a finite time >= 0 s")?;
+                ensure("accel", accel, true, "a finite acceleration")?;
+                ensure(
                     "t_accel",
                     t_accel,
                     t_accel >= 0.0,
                     "a finite duration >= 0 s",
                 )?;
-                bad(
+                ensure(
                     "t_cruise",
                     t_cruise,
                     t_cruise >= 0.0,

@@ -98,3 +98,24 @@ pub fn check_finite(name: &'static str, v: &[f64]) -> Result<(), CoreError> {
         }),
     }
 }
+
+/// Check a scalar argument: `Ok` if `value` is finite and `ok` holds.
+///
+/// # Errors
+/// [`CoreError::InvalidArgument`] naming `name`, with `expected` in words.
+pub fn ensure(
+    name: &'static str,
+    value: f64,
+    ok: bool,
+    expected: &'static str,
+) -> Result<(), CoreError> {
+    if value.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(CoreError::InvalidArgument {
+            name,
+            value,
+            expected,
+        })
+    }
+}

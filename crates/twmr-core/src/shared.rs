@@ -9,7 +9,7 @@
 
 use crate::constraints::{force_limit, InputBounds};
 use crate::control::{clamp, wheel_torques, NominalInertias, Status, TickInfo};
-use crate::error::CoreError;
+use crate::error::{ensure, CoreError};
 use crate::math;
 use crate::observers::{Dob, DobPdConfig, Rtob, RtobConfig, Spado, SpadoConfig};
 use crate::params::RobotParams;
@@ -210,18 +210,6 @@ pub struct Shared {
     pub info: TickInfo,
 }
 
-fn arg(name: &'static str, value: f64, ok: bool, expected: &'static str) -> Result<(), CoreError> {
-    if value.is_finite() && ok {
-        Ok(())
-    } else {
-        Err(CoreError::InvalidArgument {
-            name,
-            value,
-            expected,
-        })
-    }
-}
-
 impl Shared {
     /// Build from the a priori model `prior` (what the controller believes).
     ///
@@ -229,17 +217,17 @@ impl Shared {
     /// [`CoreError`] for invalid parameters or options (named).
     pub fn new(prior: RobotParams, opts: SharedOptions) -> Result<Self, CoreError> {
         let model = Plant::new(prior)?;
-        arg("ts", opts.ts, opts.ts > 0.0, "a finite period > 0 s")?;
+        ensure("ts", opts.ts, opts.ts > 0.0, "a finite period > 0 s")?;
         for (name, g) in [
             ("arm.kp", opts.arm.kp),
             ("arm.kd", opts.arm.kd),
             ("yaw.kp", opts.yaw.kp),
             ("yaw.kd", opts.yaw.kd),
         ] {
-            arg(name, g, g >= 0.0, "a finite gain >= 0")?;
+            ensure(name, g, g >= 0.0, "a finite gain >= 0")?;
         }
         if let LoadEstimation::Continuous { period, .. } = opts.load_estimation {
-            arg(
+            ensure(
                 "load_estimation.period",
                 f64::from(period),
                 period >= 1,
@@ -247,7 +235,7 @@ impl Shared {
             )?;
         }
         let (tp, ta) = opts.nominal_posture;
-        arg("nominal_posture", tp + ta, true, "finite angles")?;
+        ensure("nominal_posture", tp + ta, true, "finite angles")?;
         let nominal = NominalInertias::from_plant(&model, tp, ta);
         let [m11, m31, m33] = opts.spado_nominal;
         let spado_nominal = NominalInertias {
@@ -262,7 +250,7 @@ impl Shared {
             ("spado_m_n33", spado_nominal.m33),
         ] {
             // (38)-(39) and the force (16) divide by m_n31, m_n11 and m_n33.
-            arg(name, v, v > 0.0, "a finite inertia > 0")?;
+            ensure(name, v, v > 0.0, "a finite inertia > 0")?;
         }
         let spado = Spado::new(
             SpadoConfig {

@@ -8,7 +8,7 @@
 
 use crate::command::Trajectory;
 use crate::control::{Controller, Status, TickInfo};
-use crate::error::{check_finite, CoreError};
+use crate::error::{check_finite, ensure, CoreError};
 use crate::math;
 use crate::params::RobotParams;
 use crate::plant::{External, Integrator, Plant, Pose, State, Torque};
@@ -261,43 +261,32 @@ impl Scenario {
         self.params.validate()?;
         check_finite("initial_state", self.initial_state.as_slice())?;
         self.command.validate()?;
-        let arg = |name, value: f64, ok: bool, expected| {
-            if value.is_finite() && ok {
-                Ok(())
-            } else {
-                Err(CoreError::InvalidArgument {
-                    name,
-                    value,
-                    expected,
-                })
-            }
-        };
-        arg(
+        ensure(
             "duration",
             self.duration,
             self.duration > 0.0,
             "a finite duration > 0 s",
         )?;
         let c = &self.config;
-        arg(
+        ensure(
             "physics_dt",
             c.physics_dt,
             c.physics_dt > 0.0,
             "a finite step > 0 s",
         )?;
-        arg(
+        ensure(
             "fall_angle",
             c.fall_angle,
             c.fall_angle > 0.0,
             "a finite angle > 0 rad",
         )?;
-        arg(
+        ensure(
             "gyro_noise",
             c.sensor.gyro_noise,
             c.sensor.gyro_noise >= 0.0,
             ">= 0 rad/s",
         )?;
-        arg(
+        ensure(
             "pitch_noise",
             c.sensor.pitch_noise,
             c.sensor.pitch_noise >= 0.0,
@@ -305,51 +294,51 @@ impl Scenario {
         )?;
         let ratio = controller_ts / c.physics_dt;
         let n_sub = ratio.round();
-        arg(
+        ensure(
             "physics_dt",
             c.physics_dt,
             n_sub >= 1.0 && (ratio - n_sub).abs() < 1e-9 * ratio.max(1.0),
             "a whole fraction of the controller's sampling period",
         )?;
         for e in &self.events {
-            arg("event time", e.time, e.time >= 0.0, "a finite time >= 0 s")?;
+            ensure("event time", e.time, e.time >= 0.0, "a finite time >= 0 s")?;
             match e.kind {
                 EventKind::Push {
                     force,
                     duration,
                     height,
                 } => {
-                    arg("push force", force, true, "a finite force")?;
-                    arg(
+                    ensure("push force", force, true, "a finite force")?;
+                    ensure(
                         "push duration",
                         duration,
                         duration >= 0.0,
                         "a finite duration >= 0 s",
                     )?;
-                    arg("push height", height, true, "a finite height")?;
+                    ensure("push height", height, true, "a finite height")?;
                 }
                 EventKind::LoadChange { mass } => {
-                    arg("load mass", mass, mass >= 0.0, "a finite mass >= 0 kg")?;
+                    ensure("load mass", mass, mass >= 0.0, "a finite mass >= 0 kg")?;
                 }
                 EventKind::SensorFault { fault, duration } => {
-                    arg(
+                    ensure(
                         "fault duration",
                         duration,
                         duration >= 0.0,
                         "a finite duration >= 0 s",
                     )?;
                     if let SensorFault::GyroBias { bias } = fault {
-                        arg("gyro bias", bias, true, "a finite bias (rad/s)")?;
+                        ensure("gyro bias", bias, true, "a finite bias (rad/s)")?;
                     }
                 }
                 EventKind::ActuatorLimit { factor, duration } => {
-                    arg(
+                    ensure(
                         "limit duration",
                         duration,
                         duration >= 0.0,
                         "a finite duration >= 0 s",
                     )?;
-                    arg(
+                    ensure(
                         "limit factor",
                         factor,
                         (0.0..=1.0).contains(&factor),
