@@ -6,6 +6,7 @@ A Rust core (``twmr._core``) with a Python harness. Start with
 
 from twmr import analysis, exceptions, scenarios  # noqa: E402  (need the names above)
 from twmr._core import __version__
+from twmr.batch import simulate_batch, sweep
 from twmr.control import CascadeController, PfcController, SimResult, simulate
 from twmr.faults import ActuatorLimit, SensorFault
 from twmr.params import RobotParams
@@ -31,4 +32,6 @@ __all__ = [
     "exceptions",
     "scenarios",
     "simulate",
+    "simulate_batch",
+    "sweep",
 ]

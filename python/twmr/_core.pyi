@@ -23,6 +23,7 @@ __all__ = [
     "params_from_toml",
     "params_to_toml",
     "simulate",
+    "simulate_batch",
     "validate_params",
 ]
 
@@ -137,3 +138,11 @@ def simulate(scenario: dict[str, Any], controller: Controller) -> dict[str, Any]
     """Run a scenario (a dict from `twmr.Scenario.to_dict()`) in closed loop with
     a copy of `controller` (it is reset first; the caller's object is left as
     it was). Releases the GIL. Returns a dict of numpy arrays."""
+
+def simulate_batch(
+    scenarios: list[dict[str, Any]], controllers: list[Controller], threads: int | None = None
+) -> list[dict[str, Any]]:
+    """Run many scenarios, each with (a copy of) its controller, on `threads`
+    worker threads (`None`: one per core) with the GIL released. The results
+    are in the order of the inputs and bit-identical to `simulate` one by one,
+    whatever the thread count: each run is independent and deterministic."""

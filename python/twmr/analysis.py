@@ -99,7 +99,7 @@ N_MODEL_ERRORS = len(MODEL_FIELDS) + 4
 
 
 def perturbed_model(
-    truth: RobotParams, errors: Sequence[float], *, load_mass: float = 0.0
+    truth: RobotParams, errors: Sequence[float] | np.ndarray, *, load_mass: float = 0.0
 ) -> RobotParams:
     """The model a controller believes: every field of :data:`MODEL_FIELDS`
     scaled by ``1 + e`` with its own relative error ``e`` (each inertia

@@ -263,7 +263,11 @@ def simulate(scenario: Scenario, controller: _Controller) -> SimResult:
     twmr.exceptions.InputError, twmr.exceptions.ConfigError
         An invalid scenario (the message names the field).
     """
-    out = _core.simulate(scenario.to_dict(), controller)
+    return _result(_core.simulate(scenario.to_dict(), controller), scenario, controller)
+
+
+def _result(out: dict[str, Any], scenario: Scenario, controller: Any) -> SimResult:
+    """A :class:`SimResult` from the simulator's dict of arrays."""
     return SimResult(
         t=out["t"],
         command=out["command"],

@@ -12,7 +12,7 @@ use twmr_core::pfc::{CoincidenceRounding, PfcController, PfcOptions};
 use twmr_core::plant::{Integrator, State, Torque};
 use twmr_core::shared::{B3Source, LatchSource, LoadEstimation, SharedOptions};
 use twmr_core::sim::{
-    simulate as run_sim, Event, EventKind, Scenario, SensorFault, SensorModel, SimConfig,
+    simulate as run_sim, Event, EventKind, Scenario, SensorFault, SensorModel, SimConfig, SimLog,
 };
 use twmr_core::{CoreError, RobotParams};
 
@@ -596,19 +596,8 @@ impl PyController {
     }
 }
 
-/// Run a scenario (a dict from `twmr.Scenario.to_dict()`) in closed loop with
-/// a copy of `controller` (it is reset first; the caller's object is left as
-/// it was). Releases the GIL. Returns a dict of numpy arrays.
-#[pyfunction]
-pub(crate) fn simulate<'py>(
-    py: Python<'py>,
-    scenario: &Bound<'py, PyDict>,
-    controller: &Bound<'py, PyController>,
-) -> Res<Bound<'py, PyDict>> {
-    let sc = self::scenario(scenario)?;
-    let mut ctrl = controller.borrow().inner.clone();
-    let log = py.detach(|| run_sim(&sc, ctrl.get()));
-    let log = core(log)?;
+/// The log of a run as a dict of numpy arrays.
+fn log_dict<'py>(py: Python<'py>, log: &SimLog, sc: &Scenario) -> Res<Bound<'py, PyDict>> {
     let n = log.t.len();
     let flat = |f: &dyn Fn(usize) -> Vec<f64>, cols: usize| -> Res<Bound<'py, PyArray2<f64>>> {
         let mut v = Vec::with_capacity(n * cols);
@@ -646,13 +635,78 @@ pub(crate) fn simulate<'py>(
     d.set_item("fallen", log.fall_time.is_some())?;
     d.set_item("fall_time", log.fall_time)?;
     d.set_item("status", status_dict(py, &log.status)?)?;
-    d.set_item("f_limit", {
-        let p = &sc.params;
+    let p = &sc.params;
+    d.set_item(
+        "f_limit",
         twmr_core::constraints::force_limit(
             p.wheel_gear_ratio,
             p.wheel_torque_limit,
             p.wheel_radius,
-        )
-    })?;
+        ),
+    )?;
     Ok(d)
+}
+
+/// Run a scenario (a dict from `twmr.Scenario.to_dict()`) in closed loop with
+/// a copy of `controller` (it is reset first; the caller's object is left as
+/// it was). Releases the GIL. Returns a dict of numpy arrays.
+#[pyfunction]
+pub(crate) fn simulate<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyDict>,
+    controller: &Bound<'py, PyController>,
+) -> Res<Bound<'py, PyDict>> {
+    let sc = self::scenario(scenario)?;
+    let mut ctrl = controller.borrow().inner.clone();
+    let log = py.detach(|| run_sim(&sc, ctrl.get()));
+    log_dict(py, &core(log)?, &sc)
+}
+
+/// Run many scenarios, each with (a copy of) its controller, on `threads`
+/// worker threads (`None`: one per core) with the GIL released. The results
+/// are in the order of the inputs and bit-identical to `simulate` one by one,
+/// whatever the thread count: each run is independent and deterministic.
+#[pyfunction]
+#[pyo3(signature = (scenarios, controllers, threads=None))]
+pub(crate) fn simulate_batch<'py>(
+    py: Python<'py>,
+    scenarios: Vec<Bound<'py, PyDict>>,
+    controllers: Vec<Bound<'py, PyController>>,
+    threads: Option<usize>,
+) -> Res<Vec<Bound<'py, PyDict>>> {
+    use rayon::prelude::*;
+    if controllers.len() != scenarios.len() {
+        return Err(PyErr::from(Error(CoreError::Shape {
+            name: "controllers",
+            expected: scenarios.len(),
+            got: controllers.len(),
+        })));
+    }
+    let scs: Vec<Scenario> = scenarios
+        .iter()
+        .map(|d| self::scenario(d))
+        .collect::<Res<_>>()?;
+    let mut ctrls: Vec<AnyController> = controllers
+        .iter()
+        .map(|c| c.borrow().inner.clone())
+        .collect();
+    if threads == Some(0) {
+        return Err(raise(Kind::Input, "`threads` must be at least 1".into()));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| raise(Kind::Config, format!("cannot start worker threads: {e}")))?;
+    let logs: Vec<Result<SimLog, CoreError>> = py.detach(|| {
+        pool.install(|| {
+            scs.par_iter()
+                .zip(ctrls.par_iter_mut())
+                .map(|(sc, c)| run_sim(sc, c.get()))
+                .collect()
+        })
+    });
+    logs.into_iter()
+        .zip(&scs)
+        .map(|(log, sc)| log_dict(py, &core(log)?, sc))
+        .collect()
 }

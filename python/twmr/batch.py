@@ -1,0 +1,297 @@
+"""Many closed-loop runs: parameter sweeps on one core, all cores, or a cluster.
+
+:func:`sweep` runs a grid or a random sample of points through a ``run``
+function on any :class:`concurrent.futures.Executor`: local processes by
+default, :class:`SerialExecutor` for debugging, or a Dask
+``distributed.Client(...).get_executor()`` / Ray pool unchanged. Every run gets
+its own seed, derived from the sweep's ``seed`` and the point's index only, so
+the table does not depend on the executor, the worker count or the order in
+which runs finish. With ``store=``, rows are written as they complete and a
+rerun skips what is done.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import dataclasses
+import itertools
+import math
+import os
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from twmr.exceptions import ConfigError
+
+RunFn = Callable[[dict[str, Any], int], dict[str, Any]]
+
+
+@dataclasses.dataclass(frozen=True)
+class Uniform:
+    """A value drawn uniformly from ``[low, high]`` (random sweeps)."""
+
+    low: float
+    high: float
+
+    def draw(self, rng: np.random.Generator) -> float:
+        return float(rng.uniform(self.low, self.high))
+
+
+@dataclasses.dataclass(frozen=True)
+class Choice:
+    """A value drawn from ``values`` with equal probability (random sweeps)."""
+
+    values: tuple[Any, ...]
+
+    def draw(self, rng: np.random.Generator) -> Any:
+        return self.values[int(rng.integers(len(self.values)))]
+
+
+class SerialExecutor(concurrent.futures.Executor):
+    """Runs each task at once in the calling process (for debugging and tests)."""
+
+    def submit(
+        self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any
+    ) -> concurrent.futures.Future[Any]:
+        f: concurrent.futures.Future[Any] = concurrent.futures.Future()
+        try:
+            f.set_result(fn(*args, **kwargs))
+        except BaseException as e:  # noqa: BLE001  (the future carries it)
+            f.set_exception(e)
+        return f
+
+
+def run_seed(seed: int, index: int) -> int:
+    """The seed of run ``index`` of a sweep seeded with ``seed``."""
+    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
+
+
+def points(
+    space: Mapping[str, Any], *, samples: int | None = None, seed: int = 0
+) -> list[dict[str, Any]]:
+    """The points of a sweep: the grid (every value a sequence) or ``samples``
+    random points (any value a :class:`Uniform` or :class:`Choice`; plain
+    sequences are then sampled like a :class:`Choice`, scalars are fixed).
+
+    Raises
+    ------
+    twmr.exceptions.ConfigError
+        A random space without ``samples``, or an empty axis.
+    """
+    random = any(isinstance(v, (Uniform, Choice)) for v in space.values())
+    if not random:
+        axes = {
+            k: list(v) if isinstance(v, (list, tuple, range, np.ndarray)) else [v]
+            for k, v in space.items()
+        }
+        for k, v in axes.items():
+            if not v:
+                raise ConfigError(f"sweep axis `{k}` is empty")
+        keys = list(axes)
+        return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*axes.values())]
+    if samples is None or samples < 1:
+        raise ConfigError("a random sweep (Uniform or Choice values) needs `samples` >= 1")
+    out = []
+    for i in range(samples):
+        rng = np.random.default_rng(np.random.SeedSequence([seed, i, 1]))
+        p = {}
+        for k, v in space.items():
+            if isinstance(v, (Uniform, Choice)):
+                p[k] = v.draw(rng)
+            elif isinstance(v, (list, tuple)):
+                p[k] = Choice(tuple(v)).draw(rng)
+            else:
+                p[k] = v
+        out.append(p)
+    return out
+
+
+def paper_run(point: dict[str, Any], seed: int) -> dict[str, Any]:
+    """The default run of a sweep: the paper scenario (IV-B) with
+
+    - ``load_mass`` (kg, default 3): the load, unknown to the controller;
+    - ``model_error`` (default 0): every mass, length and inertia of the
+      controller's model scaled by its own factor drawn from
+      ``1 +- model_error`` with the run's seed;
+    - ``push`` (N s, default 0) at ``push_time`` (s, default 8): a 0.1 s push;
+    - ``hold`` (s, default 1): the hold before the command;
+    - ``controller``: ``"pfc"`` (default) or ``"cascade"``; any other key is
+      passed to the controller as an option.
+
+    Returns the run's :meth:`~twmr.SimResult.metrics` plus ``success`` (no fall
+    and final error within 0.05 m).
+    """
+    import twmr
+
+    p = dict(point)
+    load = float(p.pop("load_mass", 3.0))
+    err = float(p.pop("model_error", 0.0))
+    push = float(p.pop("push", 0.0))
+    push_time = float(p.pop("push_time", 8.0))
+    hold = float(p.pop("hold", 1.0))
+    kind = p.pop("controller", "pfc")
+    truth = twmr.RobotParams(load_mass=load)
+    rng = np.random.default_rng(seed)
+    errors = rng.uniform(-err, err, twmr.analysis.N_MODEL_ERRORS)
+    model = twmr.analysis.perturbed_model(truth, errors)
+    events = (twmr.Push(time=push_time, force=push / 0.1, duration=0.1),) if push else ()
+    sc = twmr.scenarios.paper(hold=hold, load_mass=load).replace(events=events)
+    ctor = {"pfc": twmr.PfcController, "cascade": twmr.CascadeController}.get(kind)
+    if ctor is None:
+        raise ConfigError(f"unknown controller `{kind}` (pfc, cascade)")
+    r = twmr.simulate(sc, ctor(model, **p))
+    m = r.metrics()
+    m["success"] = float((not r.fallen) and m["final_position_error"] <= 0.05)
+    return m
+
+
+def _task(run: RunFn, index: int, point: dict[str, Any], seed: int) -> dict[str, Any]:
+    row = {"index": index, **point, "seed": seed}
+    row.update(run(point, seed))
+    return row
+
+
+def _read_store(path: Path) -> list[dict[str, Any]]:
+    import pandas as pd
+
+    if not path.exists():
+        return []
+    df = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+    return df.to_dict("records")  # type: ignore[no-any-return]
+
+
+def _write_store(path: Path, rows: list[dict[str, Any]]) -> None:
+    import pandas as pd
+
+    df = pd.DataFrame(sorted(rows, key=lambda r: r["index"]))
+    tmp = path.with_name(path.name + ".tmp")
+    if path.suffix == ".parquet":
+        df.to_parquet(tmp, index=False)
+    else:
+        df.to_csv(tmp, index=False)
+    os.replace(tmp, path)  # atomic: an interrupted write never loses rows
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, float):
+        return a == b or (math.isnan(a) and math.isnan(b))
+    return bool(a == b) or str(a) == str(b)
+
+
+def sweep(
+    space: Mapping[str, Any],
+    *,
+    run: RunFn = paper_run,
+    samples: int | None = None,
+    executor: concurrent.futures.Executor | None = None,
+    seed: int = 0,
+    store: str | os.PathLike[str] | None = None,
+    progress: bool = True,
+) -> Any:
+    """Run ``run(point, seed)`` over the points of ``space`` and return a
+    pandas DataFrame with one row per point (``index``, the point's fields,
+    ``seed`` and what ``run`` returned), sorted by index.
+
+    Parameters
+    ----------
+    space : mapping
+        Field name to a sequence (grid), or to :class:`Uniform` /
+        :class:`Choice` (random, with ``samples``).
+    run : callable
+        ``run(point, seed) -> dict``; must be picklable (a module-level
+        function) for process or cluster executors. Default :func:`paper_run`.
+    samples : int, optional
+        Number of random points.
+    executor : concurrent.futures.Executor, optional
+        Where runs execute; default a local process pool with one worker per
+        core. A Dask ``Client.get_executor()`` works unchanged.
+    seed : int
+        The sweep's seed; run ``i`` gets :func:`run_seed` ``(seed, i)``.
+    store : path, optional
+        A ``.csv`` or ``.parquet`` file written as runs complete; a rerun with
+        the same space and seed skips the points already there.
+    progress : bool
+        Show a progress bar (tqdm) on stderr.
+
+    Raises
+    ------
+    twmr.exceptions.ConfigError
+        A malformed space, or a ``store`` written by a different sweep.
+    ImportError
+        pandas is not installed.
+    """
+    try:
+        import pandas as pd
+    except ImportError as e:  # pragma: no cover - depends on the environment
+        raise ImportError("twmr.sweep returns a pandas DataFrame: pip install pandas") from e
+    pts = points(space, samples=samples, seed=seed)
+    seeds = [run_seed(seed, i) for i in range(len(pts))]
+    path = Path(store) if store is not None else None
+    done: dict[int, dict[str, Any]] = {}
+    if path is not None:
+        for row in _read_store(path):
+            i = int(row["index"])
+            if (
+                i >= len(pts)
+                or int(row["seed"]) != seeds[i]
+                or not all(_same(row.get(k), v) for k, v in pts[i].items())
+            ):
+                raise ConfigError(
+                    f"{path}: row {i} belongs to a different sweep (space or seed changed)"
+                )
+            done[i] = row
+    todo = [i for i in range(len(pts)) if i not in done]
+    rows = list(done.values())
+    own = executor is None
+    ex = executor or concurrent.futures.ProcessPoolExecutor(max_workers=os.cpu_count() or 1)
+    bar = _progress(len(pts), len(done), progress)
+    try:
+        futures = [ex.submit(_task, run, i, pts[i], seeds[i]) for i in todo]
+        for f in concurrent.futures.as_completed(futures):
+            rows.append(f.result())
+            bar(1)
+            if path is not None:
+                _write_store(path, rows)
+    finally:
+        bar(None)
+        if own:
+            ex.shutdown(cancel_futures=True)
+    return pd.DataFrame(sorted(rows, key=lambda r: r["index"])).reset_index(drop=True)
+
+
+def _progress(total: int, initial: int, enabled: bool) -> Callable[[int | None], None]:
+    if not enabled:
+        return lambda _: None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return lambda _: None
+    bar = tqdm(total=total, initial=initial, desc="twmr sweep", unit="run")
+
+    def update(n: int | None) -> None:
+        if n is None:
+            bar.close()
+        else:
+            bar.update(n)
+
+    return update
+
+
+def simulate_batch(
+    scenarios: Sequence[Any], controllers: Any, *, threads: int | None = None
+) -> list[Any]:
+    """Run many scenarios in Rust on ``threads`` threads (default: all cores)
+    with the GIL released. ``controllers`` is one controller for every
+    scenario, or one per scenario. The results (:class:`twmr.SimResult`) are
+    bit-identical to calling :func:`twmr.simulate` on each, whatever the
+    thread count.
+    """
+    from twmr import _core
+    from twmr.control import _result
+
+    scs = list(scenarios)
+    ctrls = list(controllers) if isinstance(controllers, Iterable) else [controllers] * len(scs)
+    outs = _core.simulate_batch([s.to_dict() for s in scs], ctrls, threads)
+    return [_result(o, s, c) for o, s, c in zip(outs, scs, ctrls, strict=True)]
