@@ -1,11 +1,11 @@
 """Type stubs of the Rust extension module ``twmr._core`` (hand-written;
 checked against the module by ``python -m mypy.stubtest twmr._core``)."""
 
-from typing import Any, Final
+from typing import Any, Final, Self
 
 import numpy as np
 import numpy.typing as npt
-from typing_extensions import Self, disjoint_base
+from typing_extensions import disjoint_base
 
 __version__: Final[str]
 __all__ = [

@@ -295,3 +295,77 @@ def simulate_batch(
     ctrls = list(controllers) if isinstance(controllers, Iterable) else [controllers] * len(scs)
     outs = _core.simulate_batch([s.to_dict() for s in scs], ctrls, threads)
     return [_result(o, s, c) for o, s, c in zip(outs, scs, ctrls, strict=True)]
+
+
+def load_sweep(source: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Read a sweep file: ``(space, options)`` for :func:`sweep`.
+
+    The file has a ``[space]`` table (each field a list for a grid, or
+    ``{uniform = [low, high]}`` / ``{choice = [...]}`` for random sampling, or a
+    plain value held fixed) and an optional ``[sweep]`` table with
+    ``samples``, ``seed``, ``store`` (relative to the file), ``x``, ``y`` (the
+    axes of the success plot). See ``examples/sweep.toml``.
+
+    Raises
+    ------
+    twmr.exceptions.ConfigError
+        Unreadable file, TOML syntax, or a malformed entry (named).
+    """
+    import tomllib
+
+    path = Path(source)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot read the sweep file: {e.strerror}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{path}: {e}") from None
+    unknown = set(data) - {"space", "sweep"}
+    if unknown:
+        raise ConfigError(f"{path}: unknown table(s) {sorted(unknown)} (expected [space], [sweep])")
+    if not isinstance(data.get("space"), dict) or not data["space"]:
+        raise ConfigError(f"{path}: a [space] table with at least one field is required")
+    space: dict[str, Any] = {}
+    for k, v in data["space"].items():
+        if isinstance(v, dict):
+            if set(v) == {"uniform"} and isinstance(v["uniform"], list) and len(v["uniform"]) == 2:
+                space[k] = Uniform(float(v["uniform"][0]), float(v["uniform"][1]))
+            elif set(v) == {"choice"} and isinstance(v["choice"], list) and v["choice"]:
+                space[k] = Choice(tuple(v["choice"]))
+            else:
+                raise ConfigError(
+                    f"{path}: space.{k}: expected a list, a value, {{uniform = [low, high]}} "
+                    "or {choice = [...]}"
+                )
+        else:
+            space[k] = v
+    opts = dict(data.get("sweep", {}))
+    known = {"samples", "seed", "store", "x", "y"}
+    if set(opts) - known:
+        raise ConfigError(
+            f"{path}: sweep: unknown key(s) {sorted(set(opts) - known)} ({sorted(known)})"
+        )
+    for key, kind in (("samples", int), ("seed", int)):
+        if key in opts and not isinstance(opts[key], kind):
+            raise ConfigError(f"{path}: sweep.{key}: expected a whole number, got {opts[key]!r}")
+    if "store" in opts:
+        opts["store"] = str(path.parent / opts["store"])
+    return space, opts
+
+
+def plot_success(df: Any, *, x: str = "load_mass", y: str = "model_error", ax: Any = None) -> Any:
+    """The success region of a sweep: each run a dot at ``(x, y)``, green where
+    it tracked (no fall, final error within 0.05 m), red where it did not,
+    with the success rate in the title. Returns the axes."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 5))
+    ok = df["success"] > 0.5
+    size = max(2.0, min(30.0, 8000.0 / max(len(df), 1)))
+    ax.scatter(df.loc[~ok, x], df.loc[~ok, y], s=size, c="tab:red", label="failed", alpha=0.7)
+    ax.scatter(df.loc[ok, x], df.loc[ok, y], s=size, c="tab:green", label="tracked", alpha=0.5)
+    ax.set(xlabel=x, ylabel=y, title=f"success {100 * ok.mean():.1f} % of {len(df)} runs")
+    ax.legend(loc="upper right")
+    ax.grid(alpha=0.3)
+    return ax
