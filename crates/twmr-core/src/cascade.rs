@@ -114,7 +114,7 @@ impl CascadeController {
 
 impl Controller for CascadeController {
     fn reset(&mut self, command: &Trajectory, initial: &State) {
-        self.command = *command;
+        self.command.clone_from(command);
         self.shared.reset(initial, command.start());
         self.lead_state = 0.0;
         self.integral = 0.0;

@@ -5,8 +5,18 @@
 //! 5 s, and stand at 75 m. Here a trajectory may start after a hold phase
 //! (`start`, s), during which the command stays at its initial value; the
 //! paper scenario uses it to let the observers settle (documented there).
+//!
+//! With the `std` feature a command can also be given by samples `(t_i, d_i)`
+//! (waypoints, or a recorded trajectory): [`Trajectory::samples`] fits a
+//! piecewise cubic once, and sampling it is a binary search and a Horner
+//! evaluation, with no allocation (the PFC samples its command at every
+//! coincidence point of every tick).
 
 use crate::error::CoreError;
+#[cfg(feature = "std")]
+use std::sync::Arc;
+#[cfg(feature = "std")]
+use std::vec::Vec;
 
 /// Position, velocity and acceleration of the command at one instant
 /// (m, m/s, m/s^2).
@@ -23,7 +33,10 @@ pub struct CommandSample {
 }
 
 /// A command for `d` (the yaw command is zero, eq. 48).
-#[derive(Clone, Copy, Debug, PartialEq)]
+///
+/// `Clone` but not `Copy`: a [`Trajectory::Samples`] command shares its
+/// samples (an `Arc`), so cloning it is cheap and allocation-free.
+#[derive(Clone, Debug, PartialEq)]
 pub enum Trajectory {
     /// Stand still at `d = 0`.
     Hold,
@@ -47,6 +60,173 @@ pub enum Trajectory {
         /// Duration of the cruise (s).
         t_cruise: f64,
     },
+    /// Interpolated samples `(t_i, d_i)`; build it with
+    /// [`Trajectory::samples`].
+    #[cfg(feature = "std")]
+    Samples(Sampled),
+}
+
+/// How [`Trajectory::samples`] interpolates between samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interpolation {
+    /// Straight lines: `d'` is piecewise constant and `d''` is zero, so the
+    /// pitch command (49) gets no acceleration feedforward.
+    Linear,
+    /// Monotone piecewise cubic Hermite (Fritsch-Carlson, as in PCHIP): `d`
+    /// and `d'` continuous, no overshoot between samples (a repeated value is
+    /// a standstill), `d''` piecewise linear with jumps at the samples.
+    Pchip,
+    /// Cubic spline: `d`, `d'` and `d''` continuous; it may overshoot
+    /// between sparse waypoints.
+    Spline,
+}
+
+impl Interpolation {
+    /// The accepted names, for messages.
+    pub const NAMES: &'static str = "linear, pchip, spline";
+
+    /// The mode named `name` (`"linear"`, `"pchip"`, `"spline"`).
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "linear" => Some(Self::Linear),
+            "pchip" => Some(Self::Pchip),
+            "spline" => Some(Self::Spline),
+            _ => None,
+        }
+    }
+
+    /// The name of the mode.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Linear => "linear",
+            Self::Pchip => "pchip",
+            Self::Spline => "spline",
+        }
+    }
+}
+
+/// A piecewise cubic through samples `(t_i, d_i)`: on `[t_i, t_{i+1}]`,
+/// `d = c0 + c1 s + c2 s^2 + c3 s^3` with `s = t - t_i`. Before the first
+/// sample the command is `d_0`, after the last `d_n`, both at rest. With
+/// [`Interpolation::Pchip`] and [`Interpolation::Spline`] the slopes at the
+/// first and last sample are zero: the command starts and ends at rest.
+#[cfg(feature = "std")]
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sampled {
+    t: Arc<[f64]>,
+    coef: Arc<[[f64; 4]]>,
+    interpolation: Interpolation,
+}
+
+#[cfg(feature = "std")]
+impl Sampled {
+    /// The sample times (s).
+    pub fn times(&self) -> &[f64] {
+        &self.t
+    }
+
+    /// The sampled positions `d_i` (m).
+    pub fn positions(&self) -> impl Iterator<Item = f64> + '_ {
+        let last = self.coef.last().map(|c| {
+            let h = self.t[self.t.len() - 1] - self.t[self.t.len() - 2];
+            ((c[3] * h + c[2]) * h + c[1]) * h + c[0]
+        });
+        self.coef.iter().map(|c| c[0]).chain(last)
+    }
+
+    /// The interpolation in use.
+    pub fn interpolation(&self) -> Interpolation {
+        self.interpolation
+    }
+
+    fn start(&self) -> Option<f64> {
+        if self.coef[0][0] != 0.0 {
+            return Some(0.0);
+        }
+        self.coef
+            .iter()
+            .zip(self.t.iter())
+            .find(|(c, _)| c[1] != 0.0 || c[2] != 0.0 || c[3] != 0.0)
+            .map(|(_, &t)| t)
+    }
+
+    fn sample(&self, t: f64) -> CommandSample {
+        let n = self.t.len();
+        let at_rest = |d| CommandSample {
+            d,
+            ..CommandSample::default()
+        };
+        if t.is_nan() {
+            return at_rest(f64::NAN);
+        }
+        if t <= self.t[0] {
+            return at_rest(self.coef[0][0]);
+        }
+        if t >= self.t[n - 1] {
+            let c = self.coef[n - 2];
+            let h = self.t[n - 1] - self.t[n - 2];
+            return at_rest(((c[3] * h + c[2]) * h + c[1]) * h + c[0]);
+        }
+        // First index with t_i > t, minus one: the segment holding t.
+        let i = self.t.partition_point(|&ti| ti <= t) - 1;
+        let [c0, c1, c2, c3] = self.coef[i];
+        let s = t - self.t[i];
+        CommandSample {
+            d: ((c3 * s + c2) * s + c1) * s + c0,
+            d_dot: (3.0 * c3 * s + 2.0 * c2) * s + c1,
+            d_ddot: 6.0 * c3 * s + 2.0 * c2,
+            phi: 0.0,
+        }
+    }
+}
+
+/// Slopes of the monotone cubic at the samples (Fritsch-Carlson with the
+/// weighted harmonic mean of PCHIP; zero at the ends).
+#[cfg(feature = "std")]
+fn pchip_slopes(h: &[f64], delta: &[f64]) -> Vec<f64> {
+    let n = h.len() + 1;
+    let mut m = vec![0.0; n];
+    for i in 1..n - 1 {
+        let (d0, d1) = (delta[i - 1], delta[i]);
+        if d0 * d1 > 0.0 {
+            let w1 = 2.0 * h[i] + h[i - 1];
+            let w2 = h[i] + 2.0 * h[i - 1];
+            m[i] = (w1 + w2) / (w1 / d0 + w2 / d1);
+        }
+    }
+    m
+}
+
+/// Slopes of the cubic spline with zero end slopes (clamped at rest): the
+/// tridiagonal system of `d''` continuity, solved by the Thomas algorithm.
+#[cfg(feature = "std")]
+fn spline_slopes(h: &[f64], delta: &[f64]) -> Vec<f64> {
+    let n = h.len() + 1;
+    let mut m = vec![0.0; n];
+    if n < 3 {
+        return m;
+    }
+    // Unknowns m_1 .. m_{n-2}; row i (1-based interior index):
+    // h_i m_{i-1} + 2 (h_{i-1} + h_i) m_i + h_{i-1} m_{i+1}
+    //   = 3 (h_i delta_{i-1} + h_{i-1} delta_i), with m_0 = m_{n-1} = 0.
+    let k = n - 2;
+    let mut diag = Vec::with_capacity(k);
+    let mut rhs = Vec::with_capacity(k);
+    for i in 1..n - 1 {
+        diag.push(2.0 * (h[i - 1] + h[i]));
+        rhs.push(3.0 * (h[i] * delta[i - 1] + h[i - 1] * delta[i]));
+    }
+    // Row j has lower coefficient h_{j+1} (j >= 1) and upper h_j (j < k - 1).
+    for j in 1..k {
+        let w = h[j + 1] / diag[j - 1];
+        diag[j] -= w * h[j - 1];
+        rhs[j] -= w * rhs[j - 1];
+    }
+    m[k] = rhs[k - 1] / diag[k - 1];
+    for j in (0..k - 1).rev() {
+        m[j + 1] = (rhs[j] - h[j] * m[j + 2]) / diag[j];
+    }
+    m
 }
 
 impl Trajectory {
@@ -58,6 +238,78 @@ impl Trajectory {
             t_accel: 5.0,
             t_cruise: 5.0,
         }
+    }
+
+    /// A command through the samples `(t[i], d[i])` (s, m), interpolated by
+    /// `interpolation` (see [`Sampled`]). Fitting allocates; sampling the
+    /// result does not.
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] if `t` and `d` differ in length,
+    /// [`CoreError::InvalidArgument`] for fewer than 2 samples, a non-finite
+    /// value, a negative first time or times that do not increase strictly.
+    #[cfg(feature = "std")]
+    pub fn samples(t: &[f64], d: &[f64], interpolation: Interpolation) -> Result<Self, CoreError> {
+        if t.len() != d.len() {
+            return Err(CoreError::Shape {
+                name: "d",
+                expected: t.len(),
+                got: d.len(),
+            });
+        }
+        let bad = |name, value, expected| CoreError::InvalidArgument {
+            name,
+            value,
+            expected,
+        };
+        if t.len() < 2 {
+            return Err(bad("t", t.len() as f64, "at least 2 samples"));
+        }
+        if let Some(&v) = d.iter().find(|v| !v.is_finite()) {
+            return Err(bad("d", v, "finite positions"));
+        }
+        if !(t[0].is_finite() && t[0] >= 0.0) {
+            return Err(bad("t", t[0], "a finite first time >= 0 s"));
+        }
+        if let Some(w) = t.windows(2).find(|w| !(w[1].is_finite() && w[1] > w[0])) {
+            return Err(bad("t", w[1], "finite, strictly increasing times"));
+        }
+        let h: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+        let delta: Vec<f64> = d
+            .windows(2)
+            .zip(&h)
+            .map(|(w, hi)| (w[1] - w[0]) / hi)
+            .collect();
+        let coef: Vec<[f64; 4]> = match interpolation {
+            Interpolation::Linear => d
+                .iter()
+                .zip(&delta)
+                .map(|(&di, &de)| [di, de, 0.0, 0.0])
+                .collect(),
+            Interpolation::Pchip | Interpolation::Spline => {
+                let m = if interpolation == Interpolation::Pchip {
+                    pchip_slopes(&h, &delta)
+                } else {
+                    spline_slopes(&h, &delta)
+                };
+                (0..h.len())
+                    .map(|i| {
+                        let (hi, de) = (h[i], delta[i]);
+                        [
+                            d[i],
+                            m[i],
+                            (3.0 * de - 2.0 * m[i] - m[i + 1]) / hi,
+                            (m[i] + m[i + 1] - 2.0 * de) / (hi * hi),
+                        ]
+                    })
+                    .collect()
+            }
+        };
+        Ok(Self::Samples(Sampled {
+            t: t.into(),
+            coef: coef.into(),
+            interpolation,
+        }))
     }
 
     /// Check the parameters.
@@ -79,6 +331,9 @@ impl Trajectory {
         };
         match *self {
             Self::Hold => Ok(()),
+            // Checked when it was built.
+            #[cfg(feature = "std")]
+            Self::Samples(_) => Ok(()),
             Self::Step { start, distance } => {
                 bad("start", start, start >= 0.0, "a finite time >= 0 s")?;
                 bad("distance", distance, true, "a finite distance")
@@ -107,11 +362,14 @@ impl Trajectory {
         }
     }
 
-    /// When the motion starts (s); `None` for [`Trajectory::Hold`].
+    /// When the command leaves 0 (s); `None` if it never does
+    /// ([`Trajectory::Hold`], samples that are all 0).
     pub fn start(&self) -> Option<f64> {
         match *self {
             Self::Hold => None,
             Self::Step { start, .. } | Self::Trapezoid { start, .. } => Some(start),
+            #[cfg(feature = "std")]
+            Self::Samples(ref s) => s.start(),
         }
     }
 
@@ -119,6 +377,8 @@ impl Trajectory {
     pub fn sample(&self, t: f64) -> CommandSample {
         match *self {
             Self::Hold => CommandSample::default(),
+            #[cfg(feature = "std")]
+            Self::Samples(ref s) => s.sample(t),
             Self::Step { start, distance } => CommandSample {
                 d: if t >= start { distance } else { 0.0 },
                 ..CommandSample::default()
@@ -198,5 +458,100 @@ mod tests {
         assert_eq!(c.sample(21.0).d, 75.0);
         assert!((c.sample(2.0).d - 0.75).abs() < 1e-12);
         assert!(Trajectory::paper(-1.0).validate().is_err());
+    }
+
+    #[cfg(feature = "std")]
+    fn check_derivatives(c: &Trajectory, times: &[f64]) {
+        let h = 1e-6;
+        for &t in times {
+            let s = c.sample(t);
+            let v = (c.sample(t + h).d - c.sample(t - h).d) / (2.0 * h);
+            let a = (c.sample(t + h).d_dot - c.sample(t - h).d_dot) / (2.0 * h);
+            assert!((s.d_dot - v).abs() < 1e-5, "t = {t}: d' {} vs {v}", s.d_dot);
+            assert!(
+                (s.d_ddot - a).abs() < 1e-4,
+                "t = {t}: d'' {} vs {a}",
+                s.d_ddot
+            );
+        }
+    }
+
+    #[cfg(feature = "std")]
+    #[test]
+    fn samples_pass_through_their_points_at_rest_at_the_ends() {
+        let t = [0.0, 1.0, 2.5, 4.0, 6.0];
+        let d = [0.0, 0.5, 2.0, 2.0, -1.0];
+        for mode in [
+            Interpolation::Linear,
+            Interpolation::Pchip,
+            Interpolation::Spline,
+        ] {
+            let c = Trajectory::samples(&t, &d, mode).unwrap();
+            for (ti, di) in t.iter().zip(d) {
+                assert!((c.sample(*ti).d - di).abs() < 1e-12, "{mode:?} at {ti}");
+            }
+            assert_eq!(c.sample(-1.0), CommandSample::default());
+            assert_eq!(c.sample(7.0).d, -1.0);
+            assert_eq!(c.sample(7.0).d_dot, 0.0);
+            assert_eq!(c.start(), Some(0.0));
+            let Trajectory::Samples(s) = &c else {
+                unreachable!()
+            };
+            let back: Vec<f64> = s.positions().collect();
+            assert!(back.iter().zip(d).all(|(a, b)| (a - b).abs() < 1e-12));
+            assert_eq!(s.interpolation().name(), mode.name());
+            if mode != Interpolation::Linear {
+                // At rest at both ends; derivatives consistent inside segments.
+                assert!(c.sample(1e-12).d_dot.abs() < 1e-9);
+                assert!(c.sample(6.0 - 1e-12).d_dot.abs() < 1e-9);
+                check_derivatives(&c, &[0.3, 1.7, 3.1, 4.9, 5.5]);
+            }
+        }
+    }
+
+    #[cfg(feature = "std")]
+    #[test]
+    fn pchip_does_not_overshoot_and_spline_is_twice_differentiable() {
+        let t = [0.0, 2.0, 3.0, 5.0, 9.0];
+        let d = [0.0, 0.0, 1.0, 1.0, 4.0];
+        let p = Trajectory::samples(&t, &d, Interpolation::Pchip).unwrap();
+        // A repeated value is a standstill; the motion starts at t = 2.
+        assert_eq!(p.start(), Some(2.0));
+        for i in 0..=900 {
+            let x = f64::from(i) * 0.01;
+            let s = p.sample(x);
+            assert!(s.d_dot >= -1e-12, "pchip goes backwards at {x}");
+            if (3.0..=5.0).contains(&x) {
+                assert!((s.d - 1.0).abs() < 1e-12);
+            }
+        }
+        let s = Trajectory::samples(&t, &d, Interpolation::Spline).unwrap();
+        let e = 1e-9;
+        for &k in &t[1..4] {
+            let (a, b) = (s.sample(k - e), s.sample(k + e));
+            assert!((a.d_dot - b.d_dot).abs() < 1e-6 && (a.d_ddot - b.d_ddot).abs() < 1e-6);
+        }
+        check_derivatives(&s, &[0.5, 2.5, 4.0, 7.0]);
+        // Linear through a straight line is exact.
+        let l = Trajectory::samples(&[1.0, 3.0], &[0.0, 4.0], Interpolation::Linear).unwrap();
+        let m = l.sample(2.0);
+        assert_eq!((m.d, m.d_dot, m.d_ddot), (2.0, 2.0, 0.0));
+        assert_eq!(l.start(), Some(1.0));
+    }
+
+    #[cfg(feature = "std")]
+    #[test]
+    fn bad_samples_are_rejected() {
+        let p = Interpolation::Pchip;
+        assert!(Trajectory::samples(&[0.0], &[0.0], p).is_err());
+        assert!(Trajectory::samples(&[0.0, 1.0], &[0.0], p).is_err());
+        assert!(Trajectory::samples(&[0.0, 0.0], &[0.0, 1.0], p).is_err());
+        assert!(Trajectory::samples(&[-1.0, 1.0], &[0.0, 1.0], p).is_err());
+        assert!(Trajectory::samples(&[0.0, f64::NAN], &[0.0, 1.0], p).is_err());
+        assert!(Trajectory::samples(&[0.0, 1.0], &[0.0, f64::INFINITY], p).is_err());
+        let flat = Trajectory::samples(&[0.0, 1.0, 2.0], &[0.0, 0.0, 0.0], p).unwrap();
+        assert_eq!(flat.start(), None);
+        assert!(flat.validate().is_ok());
+        assert_eq!(Interpolation::from_name("cubic"), None);
     }
 }

@@ -188,7 +188,7 @@ impl PfcController {
 
 impl Controller for PfcController {
     fn reset(&mut self, command: &Trajectory, initial: &State) {
-        self.command = *command;
+        self.command.clone_from(command);
         self.shared.reset(initial, command.start());
         self.update_gains();
         self.x_model = Vector4::new(initial[0], initial[2], initial[4], initial[6]);
