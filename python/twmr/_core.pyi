@@ -22,6 +22,7 @@ __all__ = [
     "param_fields",
     "params_from_toml",
     "params_to_toml",
+    "sample_command",
     "simulate",
     "validate_params",
 ]
@@ -137,3 +138,8 @@ def simulate(scenario: dict[str, Any], controller: Controller) -> dict[str, Any]
     """Run a scenario (a dict from `twmr.Scenario.to_dict()`) in closed loop with
     a copy of `controller` (it is reset first; the caller's object is left as
     it was). Releases the GIL. Returns a dict of numpy arrays."""
+
+def sample_command(command: dict[str, Any], t: _ArrayLike) -> dict[str, _F64Array]:
+    """The command (a dict from `twmr.Trapezoid(...).to_dict()` and the like) at
+    the times `t` (s): a dict of arrays `d` (m), `d_dot` (m/s), `d_ddot`
+    (m/s^2)."""

@@ -5,7 +5,7 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use twmr_core::cascade::{CascadeController, CascadeOptions};
-use twmr_core::command::Trajectory;
+use twmr_core::command::{Interpolation, Trajectory};
 use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::{Controller, Status, TickInfo};
 use twmr_core::pfc::{CoincidenceRounding, PfcController, PfcOptions};
@@ -281,11 +281,34 @@ pub(crate) fn trajectory(d: &Bound<'_, PyDict>) -> Res<Trajectory> {
             t_accel: num(d, "t_accel")?,
             t_cruise: num(d, "t_cruise")?,
         },
+        "samples" => {
+            let numbers = |key: &str| -> Res<Vec<f64>> {
+                let v = d
+                    .get_item(key)?
+                    .ok_or_else(|| raise(Kind::Config, format!("missing field `{key}`")))?;
+                v.extract::<Vec<f64>>().map_err(|_| {
+                    raise(
+                        Kind::InputType,
+                        format!(
+                            "command `{key}` must be a sequence of numbers, got {}",
+                            crate::type_name(&v)
+                        ),
+                    )
+                })
+            };
+            let name = match d.get_item("interpolation")? {
+                Some(v) => str_of(&v, "interpolation")?,
+                None => "pchip".into(),
+            };
+            let mode = Interpolation::from_name(&name)
+                .ok_or_else(|| unknown("interpolation", name, Interpolation::NAMES))?;
+            core(Trajectory::samples(&numbers("t")?, &numbers("d")?, mode))?
+        }
         other => {
             return Err(unknown(
                 "command kind",
                 other.into(),
-                "hold, step, trapezoid",
+                "hold, step, trapezoid, samples",
             ))
         }
     };

@@ -15,6 +15,7 @@ use twmr_core::params::{FieldValue, FIELDS};
 use twmr_core::plant::{External, Integrator, Plant, Pose, State, Torque};
 use twmr_core::{CoreError, RobotParams};
 
+mod command;
 mod control;
 
 /// The members of the exception tree below `TwmrError`, each also a subclass
@@ -573,6 +574,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyPlant>()?;
     m.add_class::<control::PyController>()?;
     m.add_function(wrap_pyfunction!(control::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(command::sample_command, m)?)?;
     m.add_function(wrap_pyfunction!(param_fields, m)?)?;
     m.add_function(wrap_pyfunction!(default_params, m)?)?;
     m.add_function(wrap_pyfunction!(validate_params, m)?)?;
