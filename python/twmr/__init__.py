@@ -1,15 +1,17 @@
 """twmr: predictive functional control of a two-wheeled mobile robot with an arm.
 
 A Rust core (``twmr._core``) with a Python harness. Start with
-:class:`RobotParams` and :class:`Plant`; see the README for a tour.
+:func:`simulate` on :func:`scenarios.paper`, or a scenario file with
+:func:`load_scenario`; see the README for a tour.
 """
 
-from twmr import analysis, exceptions, scenarios  # noqa: E402  (need the names above)
+from twmr import analysis, config, exceptions, scenarios  # noqa: E402
 from twmr._core import __version__
+from twmr.config import load_scenario
 from twmr.control import CascadeController, PfcController, SimResult, simulate
 from twmr.params import RobotParams
 from twmr.plant import Plant
-from twmr.scenario import Hold, LoadChange, Push, Scenario, Step, Trapezoid
+from twmr.scenario import Hold, LoadChange, Push, Samples, Scenario, Step, Trapezoid
 
 __all__ = [
     "CascadeController",
@@ -19,13 +21,16 @@ __all__ = [
     "Plant",
     "Push",
     "RobotParams",
+    "Samples",
     "Scenario",
     "SimResult",
     "Step",
     "Trapezoid",
     "__version__",
     "analysis",
+    "config",
     "exceptions",
+    "load_scenario",
     "scenarios",
     "simulate",
 ]

@@ -15,19 +15,16 @@ from __future__ import annotations
 import numpy as np
 
 from twmr.params import RobotParams
-from twmr.plant import Plant
 from twmr.scenario import LoadChange, Scenario, Trapezoid
 
 
 def paper(*, hold: float = 1.0, load_mass: float = 3.0) -> Scenario:
     """The paper's scenario (IV-B) with a hold phase of ``hold`` seconds."""
-    params = RobotParams(load_mass=load_mass)
-    x0, _ = Plant(params).equilibrium()
+    # Balanced at rest is the default initial state (Plant.equilibrium).
     return Scenario(
         command=Trapezoid(start=hold),
-        params=params,
+        params=RobotParams(load_mass=load_mass),
         duration=20.0 + hold,
-        initial_state=x0,
         name=f"paper (hold {hold:g} s, load {load_mass:g} kg)",
     )
 

@@ -1,0 +1,618 @@
+"""Scenario files: a whole experiment in TOML.
+
+:func:`load` reads a file into a :class:`ScenarioFile` (the
+:class:`~twmr.Scenario`, the controller to use with its options, and the
+robot the controller believes); ``twmr simulate FILE`` runs it. Every key is
+checked: a mistake raises :class:`twmr.exceptions.ConfigError` with one line
+that names the file, the field and what was expected, e.g.
+``run.toml: command.accel: expected a number, got a string ("fast")``.
+
+Every table is optional; what is left out keeps the default shown::
+
+    name = "my experiment"        # a label for plots and reprs
+    duration = 20.0               # s
+    controller = "pfc"            # "pfc" or "cascade" (twmr simulate --controller overrides)
+    initial_state = "balanced"    # "balanced" (at rest, arm horizontal), "upright", or 8 numbers
+
+    [robot]                       # the real robot; fields of twmr.RobotParams (`twmr params`)
+    file = "robot.toml"           # optional: start from a parameter file (relative to this file)
+    body_mass = 10.0
+
+    [load]                        # shorthand for robot.load_mass and robot.load_distance
+    mass = 3.0                    # kg
+    distance = 0.4                # m from the arm joint
+
+    [model]                       # what the controller believes: by default the robot
+    load_mass = 0.0               # above without its load; fields (and `file`) as in [robot]
+
+    [command]                     # kind = "hold", "step", "trapezoid", "waypoints" or "csv"
+    kind = "trapezoid"            # the paper's (50): start, accel, t_accel, t_cruise
+    start = 1.0
+    # kind = "step":      start, distance
+    # kind = "waypoints": points = [[t, d], ...], interpolation = "pchip" | "spline" | "linear"
+    # kind = "csv":       file = "command.csv", interpolation, time_column, position_column
+
+    [[events]]                    # any number of these
+    kind = "push"                 # time (s), force (N), duration (s, 0.1), height (m, body CoG)
+    time = 3.0
+    force = 30.0
+    [[events]]
+    kind = "load"                 # the load becomes `mass` (kg) at `time` (s)
+    time = 6.0
+    mass = 0.0
+
+    [pfc]                         # options of twmr.PfcController, e.g.
+    n_h = 2
+    [cascade]                     # options of twmr.CascadeController, e.g.
+    kpt = 0.5
+
+    [simulation]
+    physics_dt = 0.00025          # s
+    method = "rk4"                # or "semi_implicit_euler"
+    fall_angle_deg = 75.0         # (or fall_angle in rad)
+
+    [sensors]                     # the sensor model, off by default
+    encoder_counts = 0            # per motor revolution (0: ideal)
+    gyro_noise = 0.0              # rad/s
+    pitch_noise = 0.0             # rad
+    one_tick_delay = false
+    seed = 1
+
+The examples under ``examples/`` show each feature.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import functools
+import json
+import math
+import os
+import sys
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
+
+from twmr.exceptions import ConfigError, TwmrError
+from twmr.params import RobotParams
+from twmr.scenario import (
+    INTERPOLATIONS,
+    METHODS,
+    Command,
+    Event,
+    Hold,
+    LoadChange,
+    Push,
+    Samples,
+    Scenario,
+    Step,
+    Trapezoid,
+)
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib  # type: ignore[import-not-found, unused-ignore]
+
+if TYPE_CHECKING:
+    from twmr.control import CascadeController, PfcController, SimResult
+
+_T = TypeVar("_T")
+CONTROLLERS = ("pfc", "cascade")
+_ROBOT_FIELDS = [f.name for f in dataclasses.fields(RobotParams)]
+_UPRIGHT = (0.0, 0.0, 0.0, math.pi / 2, 0.0, 0.0, 0.0, 0.0)
+
+
+def _describe(value: Any) -> str:
+    if isinstance(value, bool):
+        return f"a boolean ({str(value).lower()})"
+    if isinstance(value, str):
+        return f"a string ({json.dumps(value)})"
+    if isinstance(value, (int, float)):
+        return f"a number ({value!r})"
+    if isinstance(value, list):
+        return f"an array of {len(value)}"
+    if isinstance(value, dict):
+        return "a table"
+    return type(value).__name__
+
+
+class _Reader:
+    """Reads one table, with the file and the table's path for messages."""
+
+    def __init__(self, source: str, path: str, data: Any) -> None:
+        self.source = source
+        self.path = path
+        if not isinstance(data, dict):
+            self.fail(None, f"expected a table, got {_describe(data)}")
+        self.data: dict[str, Any] = data
+
+    def where(self, key: str | None) -> str:
+        if key is None:
+            return self.path or "(top level)"
+        return f"{self.path}.{key}" if self.path else key
+
+    def fail(self, key: str | None, message: str) -> NoReturn:
+        raise ConfigError(f"{self.source}: {self.where(key)}: {message}")
+
+    def only(self, allowed: list[str] | tuple[str, ...]) -> None:
+        for key in self.data:
+            if key not in allowed:
+                hint = difflib.get_close_matches(key, allowed, n=1)
+                guess = f" (did you mean `{hint[0]}`?)" if hint else ""
+                self.fail(key, f"unknown field{guess}; expected one of {', '.join(allowed)}")
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def number(
+        self,
+        key: str,
+        default: float | None = None,
+        *,
+        minimum: float | None = None,
+        positive: bool = False,
+    ) -> float:
+        if key not in self.data:
+            if default is None:
+                self.fail(key, "missing (expected a number)")
+            return float(default)
+        v = self.data[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            self.fail(key, f"expected a number, got {_describe(v)}")
+        v = float(v)
+        if not math.isfinite(v):
+            self.fail(key, f"expected a finite number, got {v!r}")
+        if positive and v <= 0:
+            self.fail(key, f"expected a number > 0, got {v!r}")
+        if minimum is not None and v < minimum:
+            self.fail(key, f"expected a number >= {minimum:g}, got {v!r}")
+        return v
+
+    def integer(self, key: str, default: int) -> int:
+        if key not in self.data:
+            return default
+        v = self.data[key]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            self.fail(key, f"expected a whole number >= 0, got {_describe(v)}")
+        return int(v)
+
+    def string(
+        self, key: str, default: str | None = None, choices: tuple[str, ...] | None = None
+    ) -> str:
+        if key not in self.data:
+            if default is None:
+                expected = f"one of {', '.join(choices)}" if choices else "a string"
+                self.fail(key, f"missing (expected {expected})")
+            return default
+        v = self.data[key]
+        if not isinstance(v, str):
+            self.fail(key, f"expected a string, got {_describe(v)}")
+        if choices is not None and v not in choices:
+            self.fail(key, f"expected one of {', '.join(choices)}, got {json.dumps(v)}")
+        return v
+
+    def boolean(self, key: str, default: bool) -> bool:
+        if key not in self.data:
+            return default
+        v = self.data[key]
+        if not isinstance(v, bool):
+            self.fail(key, f"expected true or false, got {_describe(v)}")
+        return v
+
+    def table(self, key: str) -> _Reader:
+        return _Reader(self.source, self.where(key), self.data.get(key, {}))
+
+
+@dataclasses.dataclass(frozen=True)
+class ScenarioFile:
+    """A scenario file, read: what to run and with which controller.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The experiment.
+    controller : str
+        ``"pfc"`` or ``"cascade"``: the file's choice.
+    options : dict
+        The controllers' options by kind (``{"pfc": {...}, "cascade": {...}}``).
+    model : RobotParams
+        The robot the controller believes (default: the robot without its load).
+    source : str
+        Where it was read from.
+    """
+
+    scenario: Scenario
+    controller: str = "pfc"
+    options: dict[str, dict[str, Any]] = dataclasses.field(default_factory=dict)
+    model: RobotParams = dataclasses.field(default_factory=lambda: RobotParams(load_mass=0.0))
+    source: str = "<string>"
+
+    def make_controller(self, kind: str | None = None) -> PfcController | CascadeController:
+        """The controller of the file, or of ``kind`` (``"pfc"``, ``"cascade"``)
+        with that kind's options from the file."""
+        from twmr.control import CascadeController, PfcController
+
+        kind = self.controller if kind is None else kind
+        if kind not in CONTROLLERS:
+            raise ConfigError(f"unknown controller {kind!r}: expected one of pfc, cascade")
+        cls = PfcController if kind == "pfc" else CascadeController
+        return cls(self.model, **self.options.get(kind, {}))
+
+    def run(self, kind: str | None = None) -> SimResult:
+        """Simulate the scenario with :meth:`make_controller`'s controller."""
+        from twmr.control import simulate
+
+        return simulate(self.scenario, self.make_controller(kind))
+
+
+def load(path: str | os.PathLike[str]) -> ScenarioFile:
+    """Read a scenario file.
+
+    Raises
+    ------
+    twmr.exceptions.ConfigError
+        The file cannot be read, is not valid TOML, or a field is unknown,
+        missing or out of range (one line: file, field, what was expected).
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as e:
+        raise ConfigError(f"{p}: cannot read the scenario file: {e.strerror}") from None
+    return loads(text, source=str(p), base_dir=p.parent)
+
+
+load_scenario = load
+
+
+def loads(
+    text: str, *, source: str = "<string>", base_dir: str | os.PathLike[str] | None = None
+) -> ScenarioFile:
+    """Read a scenario from TOML text; relative file names (``robot.file``,
+    ``command.file``) are relative to ``base_dir`` (default: the current
+    folder). See :func:`load`."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{source}: TOML syntax error: {e}") from None
+    base = Path(base_dir) if base_dir is not None else Path()
+    return _parse(_Reader(source, "", data), base)
+
+
+_TOP = [
+    "name",
+    "duration",
+    "controller",
+    "initial_state",
+    "robot",
+    "load",
+    "model",
+    "command",
+    "events",
+    "pfc",
+    "cascade",
+    "simulation",
+    "sensors",
+]
+
+
+def _parse(top: _Reader, base: Path) -> ScenarioFile:
+    top.only(_TOP)
+    robot = _params(top.table("robot"), RobotParams(), base)
+    load_t = top.table("load")
+    load_t.only(["mass", "distance"])
+    changes = {}
+    if load_t.has("mass"):
+        changes["load_mass"] = load_t.number("mass", minimum=0.0)
+    if load_t.has("distance"):
+        changes["load_distance"] = load_t.number("distance")
+    if changes:
+        robot = _wrap(top.source, "load", lambda: robot.replace(**changes))
+    model = _params(top.table("model"), robot.replace(load_mass=0.0), base)
+
+    initial: tuple[float, ...] | None = None
+    if top.has("initial_state"):
+        v = top.data["initial_state"]
+        if v == "balanced":
+            initial = None
+        elif v == "upright":
+            initial = _UPRIGHT
+        elif isinstance(v, list) and len(v) == 8:
+            values = []
+            for i, x in enumerate(v):
+                if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+                    top.fail(f"initial_state[{i}]", f"expected a finite number, got {_describe(x)}")
+                values.append(float(x))
+            initial = tuple(values)
+        else:
+            top.fail(
+                "initial_state",
+                f'expected "balanced", "upright" or an array of 8 numbers, got {_describe(v)}',
+            )
+
+    command = _command(top.table("command"), base)
+    events = _events(top)
+
+    sim = top.table("simulation")
+    sim.only(["physics_dt", "method", "fall_angle_deg", "fall_angle"])
+    if sim.has("fall_angle_deg") and sim.has("fall_angle"):
+        sim.fail("fall_angle", "give fall_angle_deg or fall_angle (rad), not both")
+    if sim.has("fall_angle"):
+        fall = sim.number("fall_angle", positive=True)
+        if fall > math.pi:
+            sim.fail("fall_angle", f"expected an angle in (0, pi] rad, got {fall!r}")
+    else:
+        deg = sim.number("fall_angle_deg", 75.0, positive=True)
+        if deg > 180:
+            sim.fail("fall_angle_deg", f"expected an angle in (0, 180] deg, got {deg!r}")
+        fall = math.radians(deg)
+    sensors = top.table("sensors")
+    sensors.only(["encoder_counts", "gyro_noise", "pitch_noise", "one_tick_delay", "seed"])
+
+    scenario = _wrap(
+        top.source,
+        None,
+        lambda: Scenario(
+            command=command,
+            params=robot,
+            duration=top.number("duration", 20.0, positive=True),
+            initial_state=initial,
+            events=events,
+            physics_dt=sim.number("physics_dt", 2.5e-4, positive=True),
+            method=sim.string("method", "rk4", METHODS),
+            fall_angle=fall,
+            encoder_counts=sensors.integer("encoder_counts", 0),
+            gyro_noise=sensors.number("gyro_noise", 0.0, minimum=0.0),
+            pitch_noise=sensors.number("pitch_noise", 0.0, minimum=0.0),
+            one_tick_delay=sensors.boolean("one_tick_delay", False),
+            sensor_seed=sensors.integer("seed", 1),
+            name=top.string("name", "custom"),
+        ),
+    )
+    if scenario.initial_state is None:
+        # The balanced posture must exist for this robot and load.
+        _wrap(top.source, "initial_state", scenario.resolved_initial_state)
+
+    controller = top.string("controller", "pfc", CONTROLLERS)
+    options: dict[str, dict[str, Any]] = {}
+    for kind in CONTROLLERS:
+        t = top.table(kind)
+        options[kind] = dict(t.data)
+        _check_options(t, kind, model)
+    return ScenarioFile(
+        scenario=scenario, controller=controller, options=options, model=model, source=top.source
+    )
+
+
+def _wrap(source: str, where: str | None, make: Callable[[], _T]) -> _T:
+    """Call ``make``; a twmr error becomes a ConfigError naming file and field."""
+    try:
+        return make()
+    except ConfigError:
+        raise
+    except TwmrError as e:
+        prefix = f"{source}: {where}: " if where else f"{source}: "
+        raise ConfigError(prefix + str(e)) from None
+
+
+def _params(t: _Reader, base: RobotParams, folder: Path) -> RobotParams:
+    t.only(["file", *_ROBOT_FIELDS])
+    if t.has("file"):
+        f = folder / t.string("file")
+        try:
+            base = RobotParams.from_toml(f)
+        except ConfigError:
+            raise  # names the file already
+        except TwmrError as e:
+            raise ConfigError(f"{f}: {e}") from None
+    values = {k: v for k, v in t.data.items() if k != "file"}
+    for k, v in values.items():
+        # Try each field alone first, so that the message names it.
+        _wrap(t.source, t.where(k), functools.partial(base.replace, **{k: v}))
+    return _wrap(t.source, t.where(None), functools.partial(base.replace, **values))
+
+
+_COMMAND_FIELDS: dict[str, list[str]] = {
+    "hold": [],
+    "step": ["start", "distance"],
+    "trapezoid": ["start", "accel", "t_accel", "t_cruise"],
+    "waypoints": ["points", "interpolation"],
+    "csv": ["file", "interpolation", "time_column", "position_column"],
+}
+
+
+def _command(t: _Reader, folder: Path) -> Command:
+    if not t.data:
+        return Trapezoid()
+    kind = t.string("kind", None, tuple(_COMMAND_FIELDS))
+    t.only(["kind", *_COMMAND_FIELDS[kind]])
+    if kind == "hold":
+        return Hold()
+    if kind == "step":
+        return Step(start=t.number("start", 0.0, minimum=0.0), distance=t.number("distance", 1.0))
+    if kind == "trapezoid":
+        return Trapezoid(
+            start=t.number("start", 0.0, minimum=0.0),
+            accel=t.number("accel", 1.5),
+            t_accel=t.number("t_accel", 5.0, minimum=0.0),
+            t_cruise=t.number("t_cruise", 5.0, minimum=0.0),
+        )
+    interpolation = t.string("interpolation", "pchip", INTERPOLATIONS)
+    if kind == "waypoints":
+        if not t.has("points"):
+            t.fail("points", "missing (expected an array of [t, d] pairs)")
+        points = t.data["points"]
+        if not isinstance(points, list) or len(points) < 2:
+            t.fail(
+                "points", f"expected an array of at least 2 [t, d] pairs, got {_describe(points)}"
+            )
+        ts, ds = [], []
+        for i, p in enumerate(points):
+            ok = isinstance(p, list) and len(p) == 2
+            ok = ok and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in p)
+            if not ok or not all(math.isfinite(x) for x in p):
+                t.fail(f"points[{i}]", f"expected a pair [t, d] of finite numbers, got {p!r}")
+            ts.append(float(p[0]))
+            ds.append(float(p[1]))
+        return _wrap(
+            t.source,
+            t.where("points"),
+            lambda: Samples(t=tuple(ts), d=tuple(ds), interpolation=interpolation),
+        )
+    # csv
+    columns = {}
+    for key, default in (("time_column", 0), ("position_column", 1)):
+        v = t.data.get(key, default)
+        if isinstance(v, bool) or not isinstance(v, (int, str)) or (isinstance(v, int) and v < 0):
+            t.fail(key, f"expected a column name or index >= 0, got {_describe(v)}")
+        columns[key] = v
+    f = folder / t.string("file")
+    return Samples.from_csv(f, interpolation=interpolation, **columns)
+
+
+def _events(top: _Reader) -> tuple[Event, ...]:
+    raw = top.data.get("events", [])
+    if not isinstance(raw, list):
+        top.fail("events", "expected [[events]] tables")
+    out: list[Event] = []
+    for i, e in enumerate(raw):
+        t = _Reader(top.source, f"events[{i}]", e)
+        kind = t.string("kind", None, ("push", "load"))
+        if kind == "push":
+            t.only(["kind", "time", "force", "duration", "height"])
+            out.append(
+                Push(
+                    time=t.number("time", minimum=0.0),
+                    force=t.number("force"),
+                    duration=t.number("duration", 0.1, minimum=0.0),
+                    height=t.number("height") if t.has("height") else None,
+                )
+            )
+        else:
+            t.only(["kind", "time", "mass"])
+            out.append(
+                LoadChange(time=t.number("time", minimum=0.0), mass=t.number("mass", minimum=0.0))
+            )
+    return tuple(out)
+
+
+def _check_options(t: _Reader, kind: str, model: RobotParams) -> None:
+    from twmr.control import CascadeController, PfcController
+
+    cls = PfcController if kind == "pfc" else CascadeController
+    try:
+        cls(model, **t.data)
+        return
+    except TwmrError as whole:
+        error = whole
+    # Find the option to blame: each alone (with the options it depends on).
+    context: dict[str, Any] = {k: t.data[k] for k in ("preset", "load_estimation") if k in t.data}
+    for key, value in t.data.items():
+        try:
+            cls(model, **{**context, key: value})
+        except TwmrError as e:
+            t.fail(key, str(e))
+    t.fail(None, str(error))
+
+
+# ---------------------------------------------------------------- writing
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ("nan" if math.isnan(v) else repr(v))
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise ConfigError(f"cannot write {type(v).__name__} to TOML")
+
+
+def _table(name: str, values: Mapping[str, Any], *, array: bool = False) -> str:
+    head = f"[[{name}]]" if array else f"[{name}]"
+    return head + "\n" + "".join(f"{k} = {_toml_value(v)}\n" for k, v in values.items())
+
+
+def _diff(p: RobotParams, base: RobotParams) -> dict[str, Any]:
+    a, b = p.to_dict(), base.to_dict()
+    return {k: a[k] for k in a if a[k] != b[k]}
+
+
+def dumps(
+    scenario: Scenario,
+    *,
+    controller: str | None = None,
+    options: Mapping[str, Mapping[str, Any]] | None = None,
+    model: RobotParams | None = None,
+) -> str:
+    """A scenario file for ``scenario`` (and optionally the controller kind,
+    the options by kind, and the controller's model); :func:`loads` reads it
+    back to an equal :class:`Scenario`. A :class:`~twmr.scenario.Samples`
+    command is written inline as waypoints."""
+    s = scenario
+    parts = ["# twmr scenario file (see twmr.config)\n"]
+    top: dict[str, Any] = {"name": s.name, "duration": s.duration}
+    if controller is not None:
+        top["controller"] = controller
+    top["initial_state"] = "balanced" if s.initial_state is None else list(s.initial_state)
+    parts.append("".join(f"{k} = {_toml_value(v)}\n" for k, v in top.items()))
+    robot = _diff(s.params, RobotParams())
+    if robot:
+        parts.append(_table("robot", robot))
+    if model is not None:
+        m = _diff(model, s.params.replace(load_mass=0.0))
+        if m:
+            parts.append(_table("model", m))
+    c = s.command
+    cmd: dict[str, Any]
+    if isinstance(c, Samples):
+        cmd = {
+            "kind": "waypoints",
+            "interpolation": c.interpolation,
+            "points": [[a, b] for a, b in zip(c.t, c.d, strict=True)],
+        }
+    else:
+        cmd = c.to_dict()
+    parts.append(_table("command", cmd))
+    for e in s.events:
+        if isinstance(e, Push):
+            ev: dict[str, Any] = {
+                "kind": "push",
+                "time": e.time,
+                "force": e.force,
+                "duration": e.duration,
+            }
+            if e.height is not None:
+                ev["height"] = e.height
+        else:
+            ev = {"kind": "load", "time": e.time, "mass": e.mass}
+        parts.append(_table("events", ev, array=True))
+    sim: dict[str, Any] = {"physics_dt": s.physics_dt, "method": s.method}
+    deg = math.degrees(s.fall_angle)
+    if math.radians(deg) == s.fall_angle:
+        sim["fall_angle_deg"] = deg
+    else:
+        sim["fall_angle"] = s.fall_angle
+    parts.append(_table("simulation", sim))
+    parts.append(
+        _table(
+            "sensors",
+            {
+                "encoder_counts": s.encoder_counts,
+                "gyro_noise": s.gyro_noise,
+                "pitch_noise": s.pitch_noise,
+                "one_tick_delay": s.one_tick_delay,
+                "seed": s.sensor_seed,
+            },
+        )
+    )
+    for kind, opts in (options or {}).items():
+        if opts:
+            parts.append(_table(kind, opts))
+    return "\n".join(parts)
