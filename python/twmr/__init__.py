@@ -5,7 +5,7 @@ A Rust core (``twmr._core``) with a Python harness. Start with
 :func:`load_scenario`; see the README for a tour.
 """
 
-from twmr import analysis, config, exceptions, scenarios  # noqa: E402
+from twmr import analysis, config, exceptions, plotting, scenarios  # noqa: E402
 from twmr._core import __version__
 from twmr.config import load_scenario
 from twmr.control import CascadeController, PfcController, SimResult, simulate
@@ -31,6 +31,7 @@ __all__ = [
     "config",
     "exceptions",
     "load_scenario",
+    "plotting",
     "scenarios",
     "simulate",
 ]

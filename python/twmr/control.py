@@ -9,12 +9,17 @@ against any plant, or run by :func:`simulate` entirely in Rust.
 from __future__ import annotations
 
 import dataclasses
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from twmr import _core
+from twmr.exceptions import ConfigError, InputTypeError
 from twmr.params import RobotParams
 from twmr.scenario import Command, Scenario
 
@@ -161,9 +166,57 @@ class CascadeController(_Controller):
     _kind = "cascade"
 
 
-@dataclasses.dataclass(frozen=True)
+COLUMNS: list[tuple[str, str]] = [
+    ("t", "s"),
+    ("d", "m"),
+    ("phi_v", "rad"),
+    ("theta_p", "rad"),
+    ("theta_a", "rad"),
+    ("d_dot", "m/s"),
+    ("phi_v_dot", "rad/s"),
+    ("theta_p_dot", "rad/s"),
+    ("theta_a_dot", "rad/s"),
+    ("x", "m"),
+    ("y", "m"),
+    ("tau_r", "N m"),
+    ("tau_l", "N m"),
+    ("tau_a", "N m"),
+    ("d_cmd", "m"),
+    ("theta_p_cmd", "rad"),
+    ("f_d", "N"),
+    ("u_pfc", "rad/s^2"),
+    ("u_limited", "rad/s^2"),
+    ("a1", "N m"),
+    ("b1", "N m"),
+    ("tau_s_dis", "N m"),
+    ("load_estimate", "kg"),
+]
+"""The columns of :meth:`SimResult.columns` (``to_csv``, ``to_pandas``) and their units."""
+
+_ARRAYS = (
+    "t",
+    "command",
+    "state",
+    "pose",
+    "tau",
+    "f_d",
+    "u_pfc",
+    "u_limited",
+    "estimates",
+    "load_estimate",
+)
+_FORMAT = 1
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
 class SimResult:
     """The log of one closed-loop run, one row per controller tick.
+
+    ``print(result)`` shows the headline metrics; :meth:`metrics` gives them
+    all, :meth:`plot` draws the run, :meth:`to_pandas` / :meth:`to_csv`
+    export it, :meth:`save` and :meth:`load` keep it (npz, with the
+    scenario and the package version). Two results are ``==`` when every
+    array and field is identical.
 
     Attributes
     ----------
@@ -196,6 +249,14 @@ class SimResult:
         What was run.
     controller : str
         The controller's repr.
+    controller_kind : str
+        ``"pfc"`` or ``"cascade"``.
+    controller_options : dict
+        The options the controller was given.
+    controller_model : RobotParams or None
+        The robot the controller believed.
+    version : str
+        The twmr version that made the run.
     """
 
     t: F64
@@ -214,6 +275,10 @@ class SimResult:
     f_limit: float
     scenario: Scenario
     controller: str
+    controller_kind: str = ""
+    controller_options: dict[str, Any] = dataclasses.field(default_factory=dict)
+    controller_model: RobotParams | None = None
+    version: str = _core.__version__
 
     def metrics(self) -> dict[str, float]:
         """Headline figures of the run.
@@ -249,9 +314,172 @@ class SimResult:
             f"pitch {m['pitch_min_deg']:.1f} to {m['pitch_max_deg']:.1f} deg{fell})"
         )
 
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, SimResult):
+            return NotImplemented
+        for f in dataclasses.fields(self):
+            a, b = getattr(self, f.name), getattr(other, f.name)
+            if f.name in _ARRAYS:
+                if a.shape != b.shape or not np.array_equal(a, b, equal_nan=True):
+                    return False
+            elif a != b:
+                return False
+        return True
 
-def simulate(scenario: Scenario, controller: _Controller) -> SimResult:
-    """Run ``scenario`` in closed loop with (a copy of) ``controller``.
+    __hash__ = None  # type: ignore[assignment]
+
+    # ------------------------------------------------------------ export
+
+    def columns(self) -> dict[str, F64]:
+        """The log as named 1-D columns (names and units in :data:`COLUMNS`)."""
+        blocks = [
+            self.t[:, None],
+            self.state,
+            self.pose,
+            self.tau,
+            self.command,
+            self.f_d[:, None],
+            self.u_pfc[:, None],
+            self.u_limited[:, None],
+            self.estimates,
+            self.load_estimate[:, None],
+        ]
+        table = np.hstack(blocks)
+        return {name: table[:, i] for i, (name, _) in enumerate(COLUMNS)}
+
+    def to_pandas(self) -> Any:
+        """The log as a ``pandas.DataFrame`` indexed by ``t`` (s), one column
+        per signal of :data:`COLUMNS`; ``df.attrs`` holds the metrics.
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (it is optional: ``pip install pandas``).
+        """
+        try:
+            import pandas as pd  # type: ignore[import-untyped, import-not-found, unused-ignore]
+        except ImportError:
+            raise ImportError(
+                "SimResult.to_pandas needs pandas, which twmr does not install: "
+                "pip install pandas (or pip install 'twmr[pandas]')"
+            ) from None
+        cols = self.columns()
+        t = cols.pop("t")
+        df = pd.DataFrame(cols, index=pd.Index(t, name="t"))
+        df.attrs.update(self.metrics())
+        return df
+
+    def to_csv(self, path: str | os.PathLike[str]) -> Path:
+        """Write the log as CSV: a header row of the names of :data:`COLUMNS`
+        (SI units, angles in rad), then one row per tick at full precision;
+        returns the path."""
+        p = Path(path)
+        cols = self.columns()
+        table = np.column_stack(list(cols.values()))
+        try:
+            with p.open("w", encoding="utf-8", newline="") as f:
+                f.write(",".join(cols) + "\n")
+                np.savetxt(f, table, delimiter=",", fmt="%.17g")
+        except OSError as e:
+            raise ConfigError(f"{p}: cannot write the CSV: {e.strerror}") from None
+        return p
+
+    def plot(
+        self,
+        ax: Any = None,
+        signals: str | Sequence[str] = ("position", "pitch", "force"),
+        **kwargs: Any,
+    ) -> Any:
+        """Plot the run: one panel per signal (see :data:`twmr.plotting.SIGNALS`),
+        with the command and the limits. With ``ax`` (one axes per signal)
+        draw there. Returns the matplotlib figure. More options:
+        :func:`twmr.plotting.plot`."""
+        from twmr import plotting
+
+        return plotting.plot(self, signals, ax=ax, **kwargs)
+
+    # ------------------------------------------------------------ keep
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Save as a compressed ``.npz``: every array exactly, the scenario
+        (as a scenario file, with the controller, its options and model), the
+        metrics and the twmr version. :meth:`load` reads it back."""
+        from twmr import config
+
+        p = Path(path)
+        model = self.controller_model
+        meta = {
+            "format": _FORMAT,
+            "twmr_version": self.version,
+            "fallen": self.fallen,
+            "fall_time": self.fall_time,
+            "status": self.status,
+            "f_limit": self.f_limit,
+            "controller": self.controller,
+            "controller_kind": self.controller_kind,
+            "controller_options": self.controller_options,
+            "controller_model": None if model is None else model.to_dict(),
+            "metrics": self.metrics(),
+            "scenario": config.dumps(
+                self.scenario,
+                controller=self.controller_kind or None,
+                options={self.controller_kind: self.controller_options}
+                if self.controller_kind
+                else None,
+                model=model,
+            ),
+        }
+        arrays = {name: getattr(self, name) for name in _ARRAYS}
+        try:
+            with p.open("wb") as f:
+                np.savez_compressed(f, meta=np.array(json.dumps(meta)), **arrays)
+        except OSError as e:
+            raise ConfigError(f"{p}: cannot write the result: {e.strerror}") from None
+        return p
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> SimResult:
+        """Read a result written by :meth:`save`.
+
+        Raises
+        ------
+        twmr.exceptions.ConfigError
+            Not a file that :meth:`save` wrote (or unreadable).
+        """
+        from twmr import config
+
+        p = Path(path)
+        try:
+            with np.load(p, allow_pickle=False) as z:
+                data = {k: z[k] for k in z.files}
+        except (OSError, ValueError) as e:
+            why = e.strerror if isinstance(e, OSError) and e.strerror else "not an npz file"
+            raise ConfigError(f"{p}: cannot read the result: {why}") from None
+        if "meta" not in data or any(k not in data for k in _ARRAYS):
+            raise ConfigError(f"{p}: not a twmr result (SimResult.save writes those)")
+        meta = json.loads(str(data["meta"]))
+        if meta.get("format") != _FORMAT:
+            raise ConfigError(f"{p}: result format {meta.get('format')!r}, expected {_FORMAT}")
+        stored = config.loads(meta["scenario"], source=f"{p} (stored scenario)")
+        model = meta["controller_model"]
+        return cls(
+            **{name: data[name] for name in _ARRAYS},
+            fallen=bool(meta["fallen"]),
+            fall_time=meta["fall_time"],
+            status=dict(meta["status"]),
+            f_limit=float(meta["f_limit"]),
+            scenario=stored.scenario,
+            controller=meta["controller"],
+            controller_kind=meta["controller_kind"],
+            controller_options=dict(meta["controller_options"]),
+            controller_model=None if model is None else RobotParams(**model),
+            version=meta["twmr_version"],
+        )
+
+
+def simulate(scenario: Scenario, controller: _Controller | None = None) -> SimResult:
+    """Run ``scenario`` in closed loop with (a copy of) ``controller``
+    (default: ``PfcController()``).
 
     The whole run is in Rust with the GIL released: the plant at
     ``scenario.physics_dt`` (RK4 by default), the controller at its period
@@ -263,6 +491,10 @@ def simulate(scenario: Scenario, controller: _Controller) -> SimResult:
     twmr.exceptions.InputError, twmr.exceptions.ConfigError
         An invalid scenario (the message names the field).
     """
+    if controller is None:
+        controller = PfcController()
+    if not isinstance(scenario, Scenario):
+        raise InputTypeError(f"`scenario` must be a twmr.Scenario, got {type(scenario).__name__}")
     out = _core.simulate(scenario.to_dict(), controller)
     return SimResult(
         t=out["t"],
@@ -281,4 +513,7 @@ def simulate(scenario: Scenario, controller: _Controller) -> SimResult:
         f_limit=float(out["f_limit"]),
         scenario=scenario,
         controller=repr(controller),
+        controller_kind=controller._kind,
+        controller_options=controller.options,
+        controller_model=controller.model,
     )

@@ -180,9 +180,19 @@ COLUMNS = [
 ]
 
 
-def run(experiments: list[Experiment] | None = None) -> dict[str, SimResult]:
-    """Simulate every experiment; results by key."""
-    return {e.key: simulate(e.scenario(), e.controller()) for e in experiments or EXPERIMENTS}
+def run(
+    experiments: list[Experiment] | None = None,
+    *,
+    progress: Callable[[str], object] | None = None,
+) -> dict[str, SimResult]:
+    """Simulate every experiment; results by key. ``progress(key)`` is called
+    after each run (``twmr reproduce`` shows a progress bar with it)."""
+    out = {}
+    for e in experiments or EXPERIMENTS:
+        out[e.key] = simulate(e.scenario(), e.controller())
+        if progress is not None:
+            progress(e.key)
+    return out
 
 
 def linear_analysis() -> list[tuple[str, dict[str, Any], float, float]]:
@@ -250,83 +260,75 @@ def _figures(results: dict[str, SimResult], out: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from twmr import plotting
+
     paths: list[Path] = []
-    style = {"pfc": ("tab:blue", "PFC (proposed)"), "cascade": ("tab:red", "cascade PI/PD")}
+    label = {"pfc": "PFC (proposed)", "cascade": "cascade PI/PD"}
+
+    def pair() -> tuple[Any, Any]:
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
+        return fig, axes
 
     def save(fig: Any, name: str) -> None:
-        p = out / name
         fig.tight_layout()
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        paths.append(p)
+        paths.append(plotting.save(fig, out / name))
 
-    pfc = results["pfc"]
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    ax.plot(pfc.t, pfc.command[:, 0], "k--", lw=1.2, label="command (50)")
-    for key in ("cascade", "pfc"):
-        r = results[key]
-        ax.plot(r.t, r.state[:, 0], color=style[key][0], label=style[key][1])
-    ax.set(xlabel="time (s)", ylabel="d (m)", title="Fig. 7: translational position")
-    ax.legend()
-    ax.grid(alpha=0.3)
-    save(fig, "fig7_position.png")
-
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
-    for ax, key, tag in zip(
-        axes, ("cascade", "pfc"), ("(a) conventional", "(b) proposed"), strict=True
-    ):
-        r = results[key]
-        ax.plot(r.t, r.command[:, 1] * 180 / math.pi, "k--", lw=1, label="theta_p command (49)")
-        ax.plot(r.t, r.state[:, 2] * 180 / math.pi, color=style[key][0], label="theta_p")
-        ax.set(xlabel="time (s)", title=f"Fig. 8 {tag}")
-        ax.grid(alpha=0.3)
+    with plotting.style():
+        fig, ax = plt.subplots(figsize=(8, 4.5))
+        for key in ("cascade", "pfc"):
+            plotting.plot_signal(
+                ax,
+                results[key],
+                "position",
+                label=label[key],
+                command="command (50)" if key == "pfc" else False,
+            )
+        ax.set(xlabel="time (s)", title="Fig. 7: translational position")
         ax.legend()
-    axes[0].set_ylabel("pitch (deg)")
-    save(fig, "fig8_pitch.png")
+        save(fig, "fig7_position.png")
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
-    for ax, key, tag in zip(
-        axes, ("cascade", "pfc"), ("(a) conventional", "(b) proposed"), strict=True
-    ):
-        r = results[key]
-        ax.plot(r.t, r.f_d, color=style[key][0], lw=0.6, label="f_d")
-        for s in (1, -1):
-            ax.axhline(s * r.f_limit, color="k", ls=":", lw=1)
-        ax.set(xlabel="time (s)", title=f"Fig. 9 {tag}")
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("f_d (N); dotted: +-f_d^limit (37)")
-    save(fig, "fig9_force.png")
+        fig, axes = pair()
+        for ax, key, tag in zip(
+            axes, ("cascade", "pfc"), ("(a) conventional", "(b) proposed"), strict=True
+        ):
+            plotting.plot_signal(ax, results[key], "pitch", command="theta_p command (49)")
+            ax.set(xlabel="time (s)", title=f"Fig. 8 {tag}")
+            ax.legend()
+        axes[1].set_ylabel("")
+        save(fig, "fig8_pitch.png")
 
-    r = results["relay_51"]
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    axes[0].plot(r.t, r.command[:, 0], "k--", lw=1.2, label="command")
-    axes[0].plot(r.t, r.state[:, 0], color="tab:green", label="d, condition (51)")
-    axes[0].set(xlabel="time (s)", ylabel="d (m)", title="Fig. 10 (a) position, (51)")
-    axes[1].plot(r.t, r.command[:, 1] * 180 / math.pi, "k--", lw=1, label="command")
-    axes[1].plot(r.t, r.state[:, 2] * 180 / math.pi, color="tab:green", label="theta_p, (51)")
-    axes[1].set(xlabel="time (s)", ylabel="pitch (deg)", title="Fig. 10 (b) pitch, (51)")
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        ax.legend()
-    save(fig, "fig10_relay51.png")
+        fig, axes = pair()
+        for ax, key, tag in zip(
+            axes, ("cascade", "pfc"), ("(a) conventional", "(b) proposed"), strict=True
+        ):
+            plotting.plot_signal(ax, results[key], "force")
+            ax.set(xlabel="time (s)", title=f"Fig. 9 {tag}")
+            ax.legend(loc="lower right", ncol=2)
+        axes[1].set_ylabel("")
+        save(fig, "fig9_force.png")
 
-    r = results["pfc_printed"]
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    axes[0].plot(r.t, r.command[:, 0], "k--", lw=1.2, label="command")
-    axes[0].plot(r.t, r.state[:, 0], color="tab:purple", label="d, PFC as printed")
-    axes[0].set(xlabel="time (s)", ylabel="d (m)", title="PFC as printed: position")
-    axes[1].plot(r.t, r.state[:, 2] * 180 / math.pi, color="tab:purple", label="theta_p")
-    axes[1].set(
-        xlabel="time (s)",
-        ylabel="pitch (deg)",
-        title=f"PFC as printed: pitch (falls at {r.fall_time:.2f} s)"
-        if r.fallen
-        else "PFC as printed: pitch",
-    )
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        ax.legend()
-    save(fig, "pfc_as_printed.png")
+        r = results["relay_51"]
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+        green = plotting.CYCLE[0]
+        plotting.plot_signal(axes[0], r, "position", color=green, label="d, condition (51)")
+        axes[0].set(xlabel="time (s)", title="Fig. 10 (a) position, (51)")
+        plotting.plot_signal(axes[1], r, "pitch", color=green, label="theta_p, (51)")
+        axes[1].set(xlabel="time (s)", title="Fig. 10 (b) pitch, (51)")
+        for ax in axes:
+            ax.legend()
+        save(fig, "fig10_relay51.png")
+
+        r = results["pfc_printed"]
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+        purple = plotting.CYCLE[1]
+        plotting.plot_signal(axes[0], r, "position", color=purple, label="d, PFC as printed")
+        axes[0].set(xlabel="time (s)", title="PFC as printed: position")
+        plotting.plot_signal(axes[1], r, "pitch", color=purple, command=False)
+        fall = f" (falls at {r.fall_time:.2f} s)" if r.fallen else ""
+        axes[1].set(xlabel="time (s)", title=f"PFC as printed: pitch{fall}")
+        for ax in axes:
+            ax.legend()
+        save(fig, "pfc_as_printed.png")
     return paths
 
 

@@ -1,0 +1,276 @@
+"""Figures, in one style for every plot twmr makes (``twmr reproduce``,
+``twmr simulate --plot``, :meth:`twmr.SimResult.plot`).
+
+:func:`plot` draws one or several results, one panel per signal, sharing the
+time axis; :func:`plot_signal` draws one signal of one result on an axes of
+yours. Signals (:data:`SIGNALS`): ``position``, ``error``, ``velocity``,
+``pitch``, ``arm``, ``yaw``, ``force``, ``torque``, ``arm_torque``, ``load``.
+The command is drawn dashed black on top of the responses, limits dotted.
+Needs matplotlib (a dependency of twmr).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from twmr.exceptions import InputError
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from twmr.control import SimResult
+
+DPI = 110
+"""Resolution of saved figures (dots per inch)."""
+PANEL = (8.0, 2.6)
+"""Width and height of one panel of :func:`plot` (inches)."""
+COLORS = {"pfc": "tab:blue", "cascade": "tab:red"}
+"""Colour of each controller kind; other results cycle through :data:`CYCLE`."""
+CYCLE = ("tab:green", "tab:purple", "tab:orange", "tab:brown", "tab:cyan", "tab:olive")
+COMMAND: dict[str, Any] = {"color": "k", "ls": "--", "lw": 1.1, "zorder": 3}
+LIMIT: dict[str, Any] = {"color": "k", "ls": ":", "lw": 1.0}
+RC: dict[str, Any] = {
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "axes.titlesize": 11,
+    "axes.labelsize": 10,
+    "legend.fontsize": 9,
+    "legend.framealpha": 0.85,
+    "lines.linewidth": 1.4,
+    "figure.dpi": DPI,
+    "savefig.dpi": DPI,
+}
+
+SIGNALS: dict[str, str] = {
+    "position": "d (m)",
+    "error": "d - d^cmd (m)",
+    "velocity": "d' (m/s)",
+    "pitch": "theta_p (deg)",
+    "arm": "theta_a (deg)",
+    "yaw": "phi_v (deg)",
+    "force": "f_d (N)",
+    "torque": "wheel torque (N m)",
+    "arm_torque": "arm torque (N m)",
+    "load": "load (kg)",
+}
+"""The signals :func:`plot` knows, with their axis labels."""
+
+
+@contextlib.contextmanager
+def style() -> Iterator[None]:
+    """Matplotlib settings of twmr's figures, for a ``with`` block."""
+    import matplotlib
+
+    with matplotlib.rc_context(RC):  # type: ignore[arg-type, unused-ignore]
+        yield
+
+
+def color_of(result: SimResult, index: int = 0) -> str:
+    """The colour of ``result``: by controller kind, or the ``index``-th of
+    :data:`CYCLE`."""
+    return COLORS.get(result.controller_kind, CYCLE[index % len(CYCLE)])
+
+
+def _check(signals: Sequence[str]) -> list[str]:
+    if isinstance(signals, str):
+        signals = [signals]
+    out = list(signals)
+    for s in out:
+        if s not in SIGNALS:
+            raise InputError(f"unknown signal {s!r}: expected one of {', '.join(SIGNALS)}")
+    if not out:
+        raise InputError("no signals to plot")
+    return out
+
+
+def _true_load(result: SimResult) -> tuple[np.ndarray, np.ndarray]:
+    from twmr.scenario import LoadChange
+
+    t = [0.0]
+    m = [result.scenario.params.load_mass]
+    for e in sorted(
+        (e for e in result.scenario.events if isinstance(e, LoadChange)), key=lambda e: e.time
+    ):
+        t.append(e.time)
+        m.append(e.mass)
+    t.append(float(result.t[-1]) if len(result.t) else 0.0)
+    m.append(m[-1])
+    return np.array(t), np.array(m)
+
+
+def _mark_events(ax: Axes, result: SimResult) -> None:
+    """Thin vertical lines at the scenario's pushes and load changes."""
+    from twmr.scenario import Push
+
+    seen: set[str] = set()
+    for e in result.scenario.events:
+        name = "push" if isinstance(e, Push) else "load change"
+        ax.axvline(
+            e.time,
+            color="0.45",
+            lw=0.8,
+            ls=(0, (4, 2, 1, 2)),
+            label=name if name not in seen else None,
+        )
+        seen.add(name)
+
+
+def plot_signal(
+    ax: Axes,
+    result: SimResult,
+    signal: str,
+    *,
+    color: str | None = None,
+    label: str | None = None,
+    command: bool | str = True,
+    command_color: str | None = None,
+    limits: bool = True,
+) -> None:
+    """Draw ``signal`` of ``result`` on ``ax``.
+
+    ``command``: draw the command too (``True``, or the legend label to give
+    it), dashed in ``command_color`` (default black); ``limits``: the limits
+    (force, torques). ``label`` defaults to the signal's name.
+    """
+    (signal,) = _check([signal])
+    c = color or color_of(result)
+    cmd_style = {**COMMAND, "color": command_color or COMMAND["color"]}
+    r, t = result, result.t
+    cmd_label = command if isinstance(command, str) else "command"
+    deg = 180 / math.pi
+    lab = label or signal
+    if signal == "position":
+        ax.plot(t, r.state[:, 0], color=c, label=label or "d")
+        if command:
+            ax.plot(t, r.command[:, 0], label=cmd_label, **cmd_style)
+    elif signal == "error":
+        ax.plot(t, r.state[:, 0] - r.command[:, 0], color=c, label=lab)
+        ax.axhline(0.0, **LIMIT)
+    elif signal == "velocity":
+        ax.plot(t, r.state[:, 4], color=c, label=label or "d'")
+        if command:
+            ax.plot(t, r.scenario.command.sample(t)["d_dot"], label=cmd_label, **cmd_style)
+    elif signal == "pitch":
+        ax.plot(t, r.state[:, 2] * deg, color=c, label=label or "theta_p")
+        if command:
+            ax.plot(t, r.command[:, 1] * deg, label=cmd_label, **{**cmd_style, "lw": 1.0})
+    elif signal == "arm":
+        ax.plot(t, r.state[:, 3] * deg, color=c, label=lab)
+    elif signal == "yaw":
+        ax.plot(t, r.state[:, 1] * deg, color=c, label=lab)
+    elif signal == "force":
+        ax.plot(t, r.f_d, color=c, lw=0.7, label=label or "f_d")
+        if limits:
+            for s in (1, -1):
+                ax.axhline(s * r.f_limit, label="+-f_d^limit (37)" if s > 0 else None, **LIMIT)
+            # Room for a legend outside the limits.
+            top = max(1.35 * r.f_limit, float(np.max(np.abs(r.f_d), initial=0.0)) * 1.05)
+            ax.set_ylim(-top, top)
+    elif signal == "torque":
+        ax.plot(t, r.tau[:, 0], color=c, lw=0.8, label=f"{lab}: right" if label else "tau_r")
+        ax.plot(
+            t, r.tau[:, 1], color=c, lw=0.8, ls="-.", label=f"{lab}: left" if label else "tau_l"
+        )
+        if limits:
+            lim = r.scenario.params.wheel_torque_limit
+            for s in (1, -1):
+                ax.axhline(s * lim, label="limit" if s > 0 else None, **LIMIT)
+    elif signal == "arm_torque":
+        ax.plot(t, r.tau[:, 2], color=c, lw=0.8, label=label or "tau_a")
+        if limits:
+            lim = r.scenario.params.arm_torque_limit
+            for s in (1, -1):
+                ax.axhline(s * lim, label="limit" if s > 0 else None, **LIMIT)
+    else:  # load
+        ax.plot(t, r.load_estimate, color=c, label=label or "estimate")
+        if command:
+            tt, mm = _true_load(r)
+            ax.step(tt, mm, where="post", label="true load", **cmd_style)
+        ax.ticklabel_format(axis="y", useOffset=False)
+        ax.set_ylim(bottom=0.0)
+    ax.set_ylabel(SIGNALS[signal])
+
+
+def plot(
+    results: SimResult | Sequence[SimResult],
+    signals: str | Sequence[str] = ("position", "pitch", "force"),
+    *,
+    ax: Axes | Sequence[Axes] | None = None,
+    labels: Sequence[str] | None = None,
+    title: str | None = None,
+) -> Figure:
+    """One panel per signal, every result on each; returns the figure.
+
+    With ``ax`` (one axes, or one per signal) the panels are drawn there;
+    otherwise a new figure is made, :data:`PANEL` per signal. Labels default
+    to the controllers' kinds (or their reprs).
+    """
+    import matplotlib.pyplot as plt
+
+    rs = [results] if not isinstance(results, Sequence) else list(results)
+    if not rs:
+        raise InputError("no results to plot")
+    sig = _check(signals if not isinstance(signals, str) else [signals])
+    names = list(labels) if labels is not None else [r.controller_kind or r.controller for r in rs]
+    if len(names) != len(rs):
+        raise InputError(f"{len(rs)} results but {len(names)} labels")
+    with style():
+        if ax is None:
+            fig, axes_ = plt.subplots(
+                len(sig),
+                1,
+                sharex=True,
+                squeeze=False,
+                figsize=(PANEL[0], PANEL[1] * len(sig) + 0.6),
+            )
+            axes: list[Axes] = list(axes_[:, 0])
+        else:
+            axes = [ax] if not isinstance(ax, Sequence) else list(ax)
+            if len(axes) != len(sig):
+                raise InputError(f"{len(sig)} signals but {len(axes)} axes")
+            fig = axes[0].get_figure()  # type: ignore[assignment]
+        for a, s in zip(axes, sig, strict=True):
+            for i, (r, name) in enumerate(zip(rs, names, strict=True)):
+                # Shared commands once; each result's own pitch command (49).
+                own = s == "pitch" and len(rs) > 1
+                draw = own or i == len(rs) - 1
+                cmd: bool | str = (f"{name}: command" if own else "command") if draw else False
+                plot_signal(
+                    a,
+                    r,
+                    s,
+                    color=color_of(r, i),
+                    label=name if len(rs) > 1 else None,
+                    command=cmd,
+                    command_color=color_of(r, i) if own else None,
+                    limits=i == 0,
+                )
+            _mark_events(a, rs[0])
+            a.legend(loc="best")
+        axes[-1].set_xlabel("time (s)")
+        if title is None:
+            title = rs[0].scenario.name if len({r.scenario.name for r in rs}) == 1 else None
+        if title:
+            axes[0].set_title(title)
+        if ax is None:
+            fig.tight_layout()
+    return fig
+
+
+def save(fig: Figure, path: str | Path) -> Path:
+    """Save ``fig`` as twmr saves its figures (PNG at :data:`DPI`) and close it."""
+    import matplotlib.pyplot as plt
+
+    p = Path(path)
+    fig.savefig(p, dpi=DPI)
+    plt.close(fig)
+    return p
