@@ -11,9 +11,14 @@
     write the figures (Fig. 7-10 and the PFC as printed), ``metrics.csv`` and
     ``summary.md`` into DIR (default ``results``); with ``--doc``, rewrite the
     tables of that Markdown file.
+``twmr simulate SCENARIO.toml [--controller pfc|cascade] [--plot PNG] [--signals ...]
+[--csv CSV] [--npz NPZ] [--quiet]``
+    Run a scenario file (see :mod:`twmr.config` and ``examples/``), print its
+    metrics, and write a figure, the log as CSV, or the whole result as npz
+    (:meth:`twmr.SimResult.load` reads it back).
 
-User mistakes (a bad file, an out-of-range value) print one line on stderr and
-exit with status 2, without a traceback.
+User mistakes (a bad file, an out-of-range value, a bad argument) print one
+line on stderr and exit with status 2, without a traceback.
 """
 
 from __future__ import annotations
@@ -23,9 +28,11 @@ import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any, NoReturn
 
 import numpy as np
 
+from twmr.control import simulate
 from twmr.exceptions import ConfigError, TwmrError
 from twmr.params import RobotParams
 from twmr.plant import Plant
@@ -63,16 +70,29 @@ def _equilibrium(args: argparse.Namespace) -> None:
     print(f"open-loop poles      {shown} (1/s)")
 
 
+def _say(args: argparse.Namespace, message: str) -> None:
+    if not args.quiet:
+        print(message, file=sys.stderr)
+
+
+def _progress(args: argparse.Namespace, total: int, what: str) -> Any:
+    """A tqdm progress bar on stderr (a no-op with --quiet)."""
+    from tqdm import tqdm  # type: ignore[import-untyped, unused-ignore]
+
+    return tqdm(
+        total=total, desc=what, unit="run", disable=args.quiet, file=sys.stderr, leave=False
+    )
+
+
 def _reproduce(args: argparse.Namespace) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
     from twmr import reproduce
 
-    def say(message: str) -> None:
-        if not args.quiet:
-            print(message, file=sys.stderr)
-
-    say(f"twmr reproduce: simulating {len(reproduce.EXPERIMENTS)} runs ...")
-    results = reproduce.run()
-    say(f"twmr reproduce: writing figures and tables to {args.out}/ ...")
+    with _progress(args, len(reproduce.EXPERIMENTS), "twmr reproduce: simulating") as bar:
+        results = reproduce.run(progress=lambda key: bar.update())
+    _say(args, f"twmr reproduce: writing figures and tables to {args.out}/ ...")
     try:
         paths = reproduce.write(args.out, results)
     except OSError as e:
@@ -83,16 +103,90 @@ def _reproduce(args: argparse.Namespace) -> None:
     for p in paths:
         print(p)
     m = results["pfc"].metrics()
-    say(
+    _say(
+        args,
         f"PFC: RMS error {m['rms_position_error']:.4f} m, final {m['final_position_error']:.4f} m; "
-        f"cascade: RMS {results['cascade'].metrics()['rms_position_error']:.3f} m"
+        f"cascade: RMS {results['cascade'].metrics()['rms_position_error']:.3f} m",
     )
+
+
+_METRICS = [
+    ("rms_position_error", "RMS position error", "m", ".4f"),
+    ("max_position_error", "max position error", "m", ".4f"),
+    ("final_position_error", "final position error", "m", ".4f"),
+    ("pitch_min_deg", "pitch min", "deg", ".2f"),
+    ("pitch_max_deg", "pitch max", "deg", ".2f"),
+    ("max_abs_wheel_torque", "max wheel torque", "N m", ".3f"),
+    ("saturation_fraction", "f_d saturated", "of ticks", ".3f"),
+]
+
+
+def _written(path: str, what: str) -> Path:
+    p = Path(path)
+    if p.parent != Path() and not p.parent.is_dir():
+        raise ConfigError(f"{p}: cannot write the {what}: folder {p.parent} does not exist")
+    return p
+
+
+def _simulate(args: argparse.Namespace) -> None:
+    from twmr import config
+
+    outputs = {
+        "plot": args.plot and _written(args.plot, "figure"),
+        "csv": args.csv and _written(args.csv, "CSV"),
+        "npz": args.npz and _written(args.npz, "result"),
+    }
+    signals = [s.strip() for s in args.signals.split(",") if s.strip()]
+    from twmr import plotting
+
+    for s in signals:
+        if s not in plotting.SIGNALS:
+            raise ConfigError(
+                f"--signals: unknown signal {s!r}: expected one of {', '.join(plotting.SIGNALS)}"
+            )
+    spec = config.load(args.scenario)
+    kind = args.controller or spec.controller
+    controller = spec.make_controller(kind)
+    _say(args, f"twmr simulate: {spec.scenario.name}, {controller!r}, {spec.scenario.duration:g} s")
+    result = simulate(spec.scenario, controller)
+    m = result.metrics()
+    print(f"{'scenario':<22} {spec.scenario.name}")
+    print(f"{'controller':<22} {result.controller}")
+    for key, label, unit, fmt in _METRICS:
+        print(f"{label:<22} {m[key]:{fmt}} {unit}")
+    print(f"{'fell at':<22} {'-' if not result.fallen else f'{result.fall_time:.3f} s'}")
+    if not result.status.get("ok", True):
+        bad = ", ".join(k for k, v in result.status.items() if v and k != "ok")
+        print(f"{'controller faults':<22} {bad}")
+    if outputs["csv"]:
+        print(result.to_csv(outputs["csv"]))
+    if outputs["npz"]:
+        print(result.save(outputs["npz"]))
+    if outputs["plot"]:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        fig = result.plot(signals=signals)
+        try:
+            plotting.save(fig, outputs["plot"])
+        except OSError as e:
+            raise ConfigError(f"{outputs['plot']}: cannot write the figure: {e.strerror}") from None
+        except ValueError as e:  # e.g. an unknown image format
+            raise ConfigError(f"{outputs['plot']}: cannot write the figure: {e}") from None
+        print(outputs["plot"])
+
+
+class _Parser(argparse.ArgumentParser):
+    """Usage mistakes are one line (and exit status 2), like the others."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``twmr`` console script; returns the exit status."""
-    parser = argparse.ArgumentParser(prog="twmr", description=__doc__.split("\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="twmr", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("params", help="print the robot parameters")
     p.add_argument("--toml", action="store_true", help="print TOML instead of a table")
     p.add_argument("--params", metavar="FILE", help="robot parameters (TOML)")
@@ -105,14 +199,37 @@ def main(argv: Sequence[str] | None = None) -> int:
     r = sub.add_parser("reproduce", help="run the paper's experiments, write figures and tables")
     r.add_argument("--out", default="results", metavar="DIR", help="output folder (results)")
     r.add_argument("--doc", metavar="FILE", help="also rewrite the tables of this Markdown file")
-    r.add_argument("--quiet", action="store_true", help="no progress messages")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
     r.set_defaults(run=_reproduce)
-    args = parser.parse_args(argv)
+    s = sub.add_parser("simulate", help="run a scenario file (TOML)")
+    s.add_argument("scenario", metavar="SCENARIO.toml", help="the scenario file")
+    s.add_argument(
+        "--controller", choices=["pfc", "cascade"], help="controller (default: the file's, or pfc)"
+    )
+    s.add_argument("--plot", metavar="PNG", help="write a figure of the run")
+    s.add_argument(
+        "--signals",
+        default="position,pitch,force",
+        metavar="LIST",
+        help="signals to plot, comma separated (default position,pitch,force; "
+        "also error, velocity, arm, yaw, torque, arm_torque, load)",
+    )
+    s.add_argument("--csv", metavar="CSV", help="write the log as CSV")
+    s.add_argument("--npz", metavar="NPZ", help="write the result (SimResult.save)")
+    s.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
+    s.set_defaults(run=_simulate)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # --help (0) or a usage mistake (2, already printed)
+        return e.code if isinstance(e.code, int) else 2
     try:
         args.run(args)
     except TwmrError as err:
         print(f"twmr {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"twmr {args.command}: interrupted", file=sys.stderr)
+        return 130
     return 0
 
 
