@@ -96,3 +96,38 @@ def test_default_run_on_the_paper_scenario():
     )
     assert list(df["success"]) == [1.0, 0.0]
     assert df.loc[0, "rms_position_error"] < 0.05 < df.loc[1, "rms_position_error"]
+
+
+def test_sweep_command_end_to_end(tmp_path):
+    import subprocess
+    import sys
+
+    sweep_file = tmp_path / "s.toml"
+    sweep_file.write_text(
+        '[sweep]\nsamples = 4\nseed = 3\nstore = "out.csv"\n'
+        "[space]\nload_mass = {uniform = [0.0, 5.0]}\nmodel_error = {uniform = [0.0, 0.1]}\n",
+        encoding="utf-8",
+    )
+    cmd = [
+        sys.executable,
+        "-m",
+        "twmr",
+        "sweep",
+        str(sweep_file),
+        "--plot",
+        str(tmp_path / "s.png"),
+        "--workers",
+        "2",
+        "-q",
+    ]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    table = pd.read_csv(tmp_path / "out.csv")
+    assert len(table) == 4 and set(table["index"]) == {0, 1, 2, 3}
+    assert (tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG"
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "out.csv"), table)
+    sweep_file.write_text("[space]\nload_mass = {uniform = [0.0]}\n", encoding="utf-8")
+    bad = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "space.load_mass" in bad.stderr and "Traceback" not in bad.stderr

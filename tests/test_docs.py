@@ -11,7 +11,7 @@ README = (ROOT / "README.md").read_text(encoding="utf-8")
 
 
 def test_tour_runs():
-    block = re.search(r"## A short tour\n\n```python\n(.*?)```", README, re.S)
+    block = re.search(r"## A short tour \(Python\)\n\n```python\n(.*?)```", README, re.S)
     assert block is not None
     exec(compile(block.group(1), "README tour", "exec"), {})
 

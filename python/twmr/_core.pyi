@@ -22,6 +22,7 @@ __all__ = [
     "param_fields",
     "params_from_toml",
     "params_to_toml",
+    "sample_command",
     "simulate",
     "simulate_batch",
     "validate_params",
@@ -146,3 +147,8 @@ def simulate_batch(
     worker threads (`None`: one per core) with the GIL released. The results
     are in the order of the inputs and bit-identical to `simulate` one by one,
     whatever the thread count: each run is independent and deterministic."""
+
+def sample_command(command: dict[str, Any], t: _ArrayLike) -> dict[str, _F64Array]:
+    """The command (a dict from `twmr.Trapezoid(...).to_dict()` and the like) at
+    the times `t` (s): a dict of arrays `d` (m), `d_dot` (m/s), `d_ddot`
+    (m/s^2)."""
