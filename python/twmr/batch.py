@@ -17,6 +17,7 @@ import dataclasses
 import itertools
 import math
 import os
+import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -26,6 +27,9 @@ import numpy as np
 from twmr.exceptions import ConfigError
 
 RunFn = Callable[[dict[str, Any], int], dict[str, Any]]
+
+#: How often :func:`sweep` rewrites its store while runs complete (s).
+FLUSH_SECONDS = 2.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -210,8 +214,9 @@ def sweep(
     seed : int
         The sweep's seed; run ``i`` gets :func:`run_seed` ``(seed, i)``.
     store : path, optional
-        A ``.csv`` or ``.parquet`` file written as runs complete; a rerun with
-        the same space and seed skips the points already there.
+        A ``.csv`` or ``.parquet`` file written as runs complete (at most every
+        :data:`FLUSH_SECONDS`, and at the end, also when interrupted); a rerun
+        with the same space and seed skips the points already there.
     progress : bool
         Show a progress bar (tqdm) on stderr.
 
@@ -247,15 +252,21 @@ def sweep(
     own = executor is None
     ex = executor or concurrent.futures.ProcessPoolExecutor(max_workers=os.cpu_count() or 1)
     bar = _progress(len(pts), len(done), progress)
+    last_flush, written = time.monotonic(), len(rows)
     try:
         futures = [ex.submit(_task, run, i, pts[i], seeds[i]) for i in todo]
         for f in concurrent.futures.as_completed(futures):
             rows.append(f.result())
             bar(1)
-            if path is not None:
+            # Rewriting the store is O(rows): do it at most every FLUSH_SECONDS,
+            # so an interruption loses at most that much work.
+            if path is not None and time.monotonic() - last_flush >= FLUSH_SECONDS:
                 _write_store(path, rows)
+                last_flush, written = time.monotonic(), len(rows)
     finally:
         bar(None)
+        if path is not None and len(rows) > written:
+            _write_store(path, rows)
         if own:
             ex.shutdown(cancel_futures=True)
     return pd.DataFrame(sorted(rows, key=lambda r: r["index"])).reset_index(drop=True)
