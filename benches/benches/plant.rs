@@ -1,19 +1,34 @@
-//! Plant step and dynamics timings.
+//! Plant timings: one evaluation of the dynamics and one RK4 step (with and
+//! without the planar pose, which the simulator integrates alongside).
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
+use twmr_core::plant::Pose;
 use twmr_core::{External, Integrator, Plant, RobotParams, State, Torque};
 
 fn plant(c: &mut Criterion) {
     let p = Plant::new(RobotParams::default()).expect("reference robot is valid");
     let x = State::from([0.1, 0.0, -0.3, 1.8, 0.5, 0.1, 0.2, -0.1]);
     let tau = Torque::new(0.4, 0.3, 0.8);
-    c.bench_function("plant_dynamics", |b| {
+    c.bench_function("plant/dynamics", |b| {
         b.iter(|| p.dynamics(black_box(&x), black_box(&tau), &External::NONE))
     });
-    c.bench_function("plant_rk4_step", |b| {
+    c.bench_function("plant/rk4_step", |b| {
         b.iter(|| {
             p.step(
                 black_box(&x),
+                black_box(&tau),
+                &External::NONE,
+                2.5e-4,
+                Integrator::Rk4,
+            )
+        })
+    });
+    let pose = Pose::new(1.0, 0.5);
+    c.bench_function("plant/rk4_step_with_pose", |b| {
+        b.iter(|| {
+            p.step_with_pose(
+                black_box(&x),
+                black_box(&pose),
                 black_box(&tau),
                 &External::NONE,
                 2.5e-4,

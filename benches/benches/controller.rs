@@ -1,0 +1,98 @@
+//! Controller tick timings (targets in `BENCHMARKS.md`).
+//!
+//! - `tick/*`: one tick along a recorded closed-loop run of the paper
+//!   scenario (ticks 2000..4000, the motion under way, the load latched),
+//!   cycling; `no_update` is the default PFC, `update_*` recompute the model
+//!   and the gains every tick.
+//! - `operating_range/*`: the default PFC ticked at fixed states chosen to
+//!   exercise every branch: saturated or not, the RTOB's `a1` guard active or
+//!   not, each constraint mode. The spread of these medians is the
+//!   "constant work per tick" figure.
+use criterion::{criterion_group, criterion_main, Criterion};
+use std::hint::black_box;
+use twmr_benches::{cascade, default_options, pfc, record, update_every_tick, warmed_up};
+use twmr_core::constraints::ConstraintMode;
+use twmr_core::control::Controller;
+use twmr_core::pfc::PfcOptions;
+use twmr_core::State;
+
+const FROM: usize = 2000;
+const TO: usize = 4000;
+
+fn along<C: Controller>(c: &mut Criterion, name: &str, ctrl: C) {
+    let rec = record();
+    let mut ctrl = warmed_up(ctrl, &rec, FROM);
+    let mut k = FROM;
+    c.bench_function(name, |b| {
+        b.iter(|| {
+            let tau = ctrl.tick(black_box(rec.t[k]), black_box(&rec.x[k]));
+            k = if k + 1 == TO { FROM } else { k + 1 };
+            tau
+        })
+    });
+}
+
+fn tick(c: &mut Criterion) {
+    along(c, "tick/no_update", pfc(default_options()));
+    along(c, "tick/update_a1_b1", pfc(update_every_tick(false)));
+    along(
+        c,
+        "tick/update_a1_b1_inertias",
+        pfc(update_every_tick(true)),
+    );
+    along(c, "tick/cascade", cascade());
+}
+
+/// One operating point: name, options, the recorded tick to warm up to, the
+/// tick time and state, and whether `f_d` is at its limit there.
+type Case = (&'static str, PfcOptions, usize, f64, State, bool);
+
+fn operating_range(c: &mut Criterion) {
+    let rec = record();
+    // t = 3 s: accelerating at 1.5 m/s^2, leaning back, within the force limit.
+    let k = 3000;
+    let (t, free) = (rec.t[k], rec.x[k]);
+    // 2 m behind the command: u_pfc far beyond the bounds.
+    let mut far = free;
+    far[0] -= 2.0;
+    // The most upright state of the run: |sin theta_p| < a1_guard, (43) held.
+    let ku = (1000..rec.x.len())
+        .max_by(|&i, &j| rec.x[i][2].total_cmp(&rec.x[j][2]))
+        .expect("ticks");
+    assert!(rec.x[ku][2].sin().abs() < 0.05, "guard state");
+    let (tu, upright) = (rec.t[ku], rec.x[ku]);
+    let with = |mode: ConstraintMode| PfcOptions {
+        constraint: mode,
+        ..default_options()
+    };
+    let sat = with(ConstraintMode::Saturate);
+    let cases: [Case; 6] = [
+        ("saturate/free", sat, k, t, free, false),
+        ("saturate/saturated", sat, k, t, far, true),
+        ("saturate/a1_guard", sat, ku, tu, upright, false),
+        ("paper_40", with(ConstraintMode::Paper40), k, t, free, true),
+        ("relay_51", with(ConstraintMode::Relay51), k, t, free, true),
+        (
+            "relay_51/far",
+            with(ConstraintMode::Relay51),
+            k,
+            t,
+            far,
+            true,
+        ),
+    ];
+    let mut g = c.benchmark_group("operating_range");
+    for (name, opts, k, t, x, saturated) in cases {
+        let mut ctrl = warmed_up(pfc(opts), &rec, k);
+        for _ in 0..100 {
+            ctrl.tick(t, &x);
+        }
+        let at_limit = ctrl.info().f_d.abs() >= 500.0 * (1.0 - 1e-9);
+        assert_eq!(at_limit, saturated, "{name}: f_d = {}", ctrl.info().f_d);
+        g.bench_function(name, |b| b.iter(|| ctrl.tick(black_box(t), black_box(&x))));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, tick, operating_range);
+criterion_main!(benches);
