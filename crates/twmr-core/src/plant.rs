@@ -258,8 +258,16 @@ impl Consts {
         let w_fwd = v.scale(inv_r) - wp;
         let w_turn = wphi.scale(self.half_tread * inv_r);
         let (wr, wl) = (w_fwd + w_turn, w_fwd - w_turn);
+        // Without Coulomb friction (the default) the tanh is skipped: it
+        // would be multiplied by zero. With `b >= 0` (validated) the result
+        // is bit-identical, signs of zeros included: `w b` and
+        // `tanh(w / omega_c) 0` are zeros of the same sign.
         let fric = |w: T, b: f64, c: f64| -> T {
-            -(w.scale(b) + (w.scale(self.inv_omega_c)).tanh().scale(c))
+            if c == 0.0 {
+                -w.scale(b)
+            } else {
+                -(w.scale(b) + (w.scale(self.inv_omega_c)).tanh().scale(c))
+            }
         };
         // Axle torques on each wheel: gear-amplified motor torque plus friction.
         let tr = tau[0].scale(self.n_w) + fric(wr, self.b_w, self.c_w);
