@@ -375,9 +375,8 @@ pub struct RtobConfig {
     /// `-LPF((M' q')_i)` whenever the robot moves. With `coriolis` and
     /// `inertia_rate` both on, the input is `-R_w f_d + dT/d theta_p` (and
     /// `n_a tau_a + dT/d theta_a`), the generalized-momentum observer, which
-    /// is exact for any motion when the model is right. `M'(q) q'` is a
-    /// central difference of [`Plant::mass_matrix`] along `q'` (step
-    /// `1e-5`, relative error about `1e-10`).
+    /// is exact for any motion when the model is right. `M'(q) q'` is in
+    /// closed form ([`Plant::pitch_arm_rows`]).
     pub inertia_rate: bool,
     /// `a1` is updated by (43) only when `|sin theta_p| > a1_guard`, and held
     /// otherwise: (43) divides by `sin theta_p` (design notes section 2 item
@@ -597,30 +596,29 @@ impl Rtob {
         if !finite_in {
             return self.reject();
         }
-        let m = model.mass_matrix(q);
-        let row = |i: usize| (0..4).map(|j| m[(i, j)] * qd[j]).sum::<f64>();
-        let (p3, p4) = (row(2), row(3));
+        // Every model term of rows 3 and 4 from one evaluation of the
+        // configuration; the options only choose which terms enter, so the
+        // work per tick does not depend on them or on the state.
+        let rows = model.pitch_arm_rows(q, qd);
+        let [p3, p4] = rows.momentum;
         let (mut h3, mut h4) = (0.0, 0.0);
         if self.config.coriolis {
-            let c = model.coriolis(q, qd);
-            h3 -= c[2];
-            h4 -= c[3];
+            h3 -= rows.coriolis[0];
+            h4 -= rows.coriolis[1];
         }
         if self.config.friction {
-            let f = model.friction(q, qd);
-            h3 += f[2];
-            h4 += f[3];
+            h3 += rows.friction[0];
+            h4 += rows.friction[1];
         }
         if self.config.inertia_rate {
-            let r = inertia_rate(model, q, qd);
-            h3 += r[0];
-            h4 += r[1];
+            h3 += rows.inertia_rate[0];
+            h4 += rows.inertia_rate[1];
         }
         if !(p3.is_finite() && p4.is_finite() && h3.is_finite() && h4.is_finite()) {
             return self.reject();
         }
+        let s = rows.sin_theta_p;
         if !self.pitch.primed {
-            let s = math::sin(q[2]);
             let est_p = -self.a1 * s + self.b1;
             if !est_p.is_finite() {
                 return self.reject();
@@ -641,7 +639,6 @@ impl Rtob {
         let tau_a_est = self.arm.commit(r4, p4);
         self.h_prev = [h3, h4];
         self.b1 = tau_a_est;
-        let s = math::sin(q[2]);
         let guard = self.config.a1_guard;
         if s > guard || s < -guard {
             self.a1 = -(tau_p - tau_a_est) / s;
@@ -655,23 +652,6 @@ impl Rtob {
         self.rejected += 1;
         RtobStatus::Rejected
     }
-}
-
-/// Rows 3 and 4 of `M'(q) q'`, by a central difference of the mass matrix
-/// along `q'` (`M` depends only on the configuration).
-fn inertia_rate(model: &Plant, q: &Vector4<f64>, qd: &Vector4<f64>) -> [f64; 2] {
-    const H: f64 = 1e-5;
-    let n = math::sqrt(qd.dot(qd));
-    if n == 0.0 {
-        return [0.0; 2];
-    }
-    if !n.is_finite() {
-        return [f64::NAN; 2];
-    }
-    let dq = qd * (H / n);
-    let dm = (model.mass_matrix(&(q + dq)) - model.mass_matrix(&(q - dq))) * (n / (2.0 * H));
-    let r = dm * qd;
-    [r[2], r[3]]
 }
 
 /// The load mass (kg) implied by `b1` (N m) at absolute arm angle `psi`

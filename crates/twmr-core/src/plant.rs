@@ -326,6 +326,23 @@ impl Consts {
     }
 }
 
+/// Rows 3 (pitch) and 4 (arm) of the model terms at one state, as the
+/// reaction torque observers (41)-(42) use them ([`Plant::pitch_arm_rows`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PitchArmRows {
+    /// `(M(q) q')_3`, `(M(q) q')_4`: the generalized momenta (N m s).
+    pub momentum: [f64; 2],
+    /// `C_3`, `C_4` of eq. (7) (N m).
+    pub coriolis: [f64; 2],
+    /// Generalized friction forces, rows 3 and 4 of [`Plant::friction`] (N m).
+    pub friction: [f64; 2],
+    /// `(M'(q) q')_3`, `(M'(q) q')_4`, the rate of the inertia matrix along
+    /// the motion, exact (N m).
+    pub inertia_rate: [f64; 2],
+    /// `sin(theta_p)` (-).
+    pub sin_theta_p: f64,
+}
+
 /// The robot: parameters and the dynamics evaluated from them.
 ///
 /// ```
@@ -447,6 +464,39 @@ impl Plant {
         let k = self.k.config(q[2], q[3]);
         let qd = [qd[0], qd[1], qd[2], qd[3]];
         Vector4::from(self.k.forces(&k, qd, [0.0; 3], &External::NONE))
+    }
+
+    /// Rows 3 and 4 (pitch and arm) of the terms the reaction torque
+    /// observers (41)-(42) need, from one evaluation of the configuration
+    /// (two `sin_cos` in all, where [`Plant::mass_matrix`],
+    /// [`Plant::coriolis`] and [`Plant::friction`] take two each). Each
+    /// entry is bit-identical to the same row of those functions;
+    /// `inertia_rate` is `M'(q) q'` in closed form.
+    pub fn pitch_arm_rows(&self, q: &Vector4<f64>, qd: &Vector4<f64>) -> PitchArmRows {
+        let c = &self.k;
+        let k = c.config(q[2], q[3]);
+        let qd = [qd[0], qd[1], qd[2], qd[3]];
+        let [v, _, wp, wa] = qd;
+        let cor = c.coriolis(&k, qd);
+        let fric = c.forces(&k, qd, [0.0; 3], &External::NONE);
+        // Rows of M(q) q' in the order of `mass_matrix(q) . q'` (the zero
+        // entries m32 = m42 = 0 left out: adding `0 * phi_v'` changes nothing).
+        let p3 = k.m13 * v + k.m33 * wp + k.m34 * wa;
+        let p4 = k.m14 * v + k.m34 * wp + c.m44 * wa;
+        // M' = dM/dtheta_p theta_p' + dM/dtheta_a theta_a'; only m13, m14, m33,
+        // m34 of rows 3 and 4 depend on the configuration.
+        let wpsi = wp + wa;
+        let dm13 = -(c.a * k.sp * wp) - c.b * k.spsi * wpsi;
+        let dm14 = -(c.b * k.spsi * wpsi);
+        let dm34 = -(c.bl * k.sa * wa);
+        let dm33 = 2.0 * dm34;
+        PitchArmRows {
+            momentum: [p3, p4],
+            coriolis: [cor[2], cor[3]],
+            friction: [fric[2], fric[3]],
+            inertia_rate: [dm13 * v + dm33 * wp + dm34 * wa, dm14 * v + dm34 * wp],
+            sin_theta_p: k.sp,
+        }
     }
 
     /// The state derivative `x' = [q', q'']`.
@@ -692,6 +742,44 @@ mod tests {
                 - p.dynamics(&x, &(tau - e), &External::NONE))
                 / (2.0 * h);
             assert!((fd - b.column(j)).norm() < 1e-6, "input {j}");
+        }
+    }
+
+    #[test]
+    fn pitch_arm_rows_match_the_full_terms() {
+        let params = RobotParams {
+            wheel_viscous_friction: 0.3,
+            wheel_coulomb_friction: 0.1,
+            arm_coulomb_friction: 0.2,
+            wheel_rotor_inertia: 1e-5,
+            ..Default::default()
+        };
+        for p in [plant(), Plant::new(params).unwrap()] {
+            for (x, w) in [
+                ([0.3, 1.0, 0.4, -0.7], [1.2, -0.8, 2.0, 3.0]),
+                ([0.0, 0.0, -0.33, 1.9], [0.5, 0.0, -0.1, 0.1]),
+                ([0.0, 0.0, 0.0, 1.5], [0.0; 4]),
+            ] {
+                let (q, qd) = (Vector4::from(x), Vector4::from(w));
+                let rows = p.pitch_arm_rows(&q, &qd);
+                let m = p.mass_matrix(&q);
+                let mq = m * qd;
+                let (c, f) = (p.coriolis(&q, &qd), p.friction(&q, &qd));
+                assert_eq!(rows.momentum, [mq[2], mq[3]]);
+                assert_eq!(rows.coriolis, [c[2], c[3]]);
+                assert_eq!(rows.friction, [f[2], f[3]]);
+                assert_eq!(rows.sin_theta_p, q[2].sin());
+                // M' q' against a central difference of M along q'.
+                let h = 1e-6;
+                let dm = (p.mass_matrix(&(q + qd * h)) - p.mass_matrix(&(q - qd * h))) / (2.0 * h);
+                let r = dm * qd;
+                for (got, want) in rows.inertia_rate.iter().zip([r[2], r[3]]) {
+                    assert!(
+                        (got - want).abs() < 1e-8 * want.abs().max(1.0),
+                        "{got} {want}"
+                    );
+                }
+            }
         }
     }
 
