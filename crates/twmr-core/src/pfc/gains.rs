@@ -482,13 +482,33 @@ impl InternalModel {
         n[(0, 2)] = ts;
         n[(1, 3)] = ts;
         n[(2, 1)] = c;
-        let n2 = n * n;
-        let n3 = n2 * n;
+        // N has three entries, so its powers have one or two: N^2 = Ts c
+        // (e_0 e_1^T + e_2 e_3^T), N^3 = Ts^2 c e_0 e_3^T. These are the
+        // entries of `n * n` and `n * n * n` bit for bit (each is a single
+        // product; the other terms of the sums are zeros).
+        let mut n2 = Matrix4::zeros();
+        n2[(0, 1)] = ts * c;
+        n2[(2, 3)] = c * ts;
+        let mut n3 = Matrix4::zeros();
+        n3[(0, 3)] = (ts * c) * ts;
+        let n_pow = [Matrix4::identity(), n, n2, n3];
+        let b = Vector4::new(0.0, 0.0, self.b3, self.b4);
+        // C N^r B: the first two entries of N^r B (C selects them; its
+        // zeros multiply finite numbers). N^r e_2 is the third column of N^r.
+        let mut c_n_b = [Vector2::zeros(); 4];
+        let mut n_unit = [Vector4::zeros(); 4];
+        for ((cnb, nu), nr) in c_n_b.iter_mut().zip(n_unit.iter_mut()).zip(n_pow.iter()) {
+            let nb = nr * b;
+            *cnb = Vector2::new(nb[0], nb[1]);
+            *nu = nr.column(2).into_owned();
+        }
         Ok(DiscreteModel {
             ts,
-            n_pow: [Matrix4::identity(), n, n2, n3],
-            b: Vector4::new(0.0, 0.0, self.b3, self.b4),
+            n_pow,
+            b,
             e: Vector4::new(0.0, 0.0, self.e3, 0.0),
+            c_n_b,
+            n_unit,
         })
     }
 }
@@ -507,6 +527,10 @@ pub struct DiscreteModel {
     n_pow: [Matrix4<f64>; 4],
     b: Vector4<f64>,
     e: Vector4<f64>,
+    /// `C N^r B`, `r = 0..4`, for the forced responses.
+    c_n_b: [Vector2<f64>; 4],
+    /// `N^r [0, 0, 1, 0]^T`, for the affine response.
+    n_unit: [Vector4<f64>; 4],
 }
 
 impl DiscreteModel {
@@ -537,9 +561,14 @@ impl DiscreteModel {
 
     /// `A_M^h = sum_{r=0}^{3} C(h, r) N^r`, exact for every `h`.
     pub fn a_pow(&self, h: usize) -> Matrix4<f64> {
+        self.a_pow_with(&binoms(h))
+    }
+
+    /// [`DiscreteModel::a_pow`] from the binomials [`binoms`] of `h`.
+    fn a_pow_with(&self, bh: &[f64; N_BINOMS]) -> Matrix4<f64> {
         let mut out = Matrix4::zeros();
-        for (r, nr) in self.n_pow.iter().enumerate() {
-            out += nr * binom(h, r);
+        for (nr, &b) in self.n_pow.iter().zip(bh) {
+            out += nr * b;
         }
         out
     }
@@ -552,10 +581,14 @@ impl DiscreteModel {
 
     /// [`DiscreteModel::affine_response`] for `e3 = 1`.
     fn unit_affine_response(&self, h: usize) -> Vector4<f64> {
-        let unit = Vector4::new(0.0, 0.0, 1.0, 0.0);
+        self.unit_affine_response_with(&binoms(h))
+    }
+
+    /// [`DiscreteModel::unit_affine_response`] from the binomials of `h`.
+    fn unit_affine_response_with(&self, bh: &[f64; N_BINOMS]) -> Vector4<f64> {
         let mut out = Vector4::zeros();
-        for (r, nr) in self.n_pow.iter().enumerate() {
-            out += (nr * unit) * binom(h, r + 1);
+        for (nu, &b) in self.n_unit.iter().zip(&bh[1..]) {
+            out += nu * b;
         }
         out
     }
@@ -567,18 +600,22 @@ impl DiscreteModel {
     ///
     /// `None` if `p >= MAX_NB`.
     pub fn forced_response(&self, p: usize, i: usize) -> Option<Vector2<f64>> {
+        self.forced_response_with(p, &binoms(i))
+    }
+
+    /// [`DiscreteModel::forced_response`] from the binomials of `i`.
+    fn forced_response_with(&self, p: usize, bi: &[f64; N_BINOMS]) -> Option<Vector2<f64>> {
         let coeffs = STIRLING_FACT.get(p)?;
-        let c = output_matrix();
         let mut out = Vector2::zeros();
-        for (r, nr) in self.n_pow.iter().enumerate() {
+        for (r, cnb) in self.c_n_b.iter().enumerate() {
             let mut s = 0.0;
             for (j, &sj) in coeffs.iter().enumerate() {
                 if sj != 0.0 {
-                    s += sj * binom(i, r + j + 1);
+                    s += sj * bi[r + j + 1];
                 }
             }
             if s != 0.0 {
-                out += (c * (nr * self.b)) * s;
+                out += cnb * s;
             }
         }
         Some(out)
@@ -689,13 +726,21 @@ impl PfcGains {
         }
         let w = Vector2::new(design.output_weights[0], design.output_weights[1]);
 
+        // The binomials C(h_j, k) of every closed form, once per point.
+        let mut bh = [[0.0_f64; N_BINOMS]; MAX_NH];
+        for (b, &hj) in bh.iter_mut().zip(h.iter()).take(n_h) {
+            *b = binoms(hj);
+        }
+
         // Weighted blocks W G_p[h_j] (33) and their column norms.
         let mut gw = [[Vector2::<f64>::zeros(); MAX_NB]; MAX_NH];
         let mut col_norm = [1.0_f64; MAX_NB];
         for (p, norm) in col_norm.iter_mut().enumerate().take(n_b) {
             let mut sq = 0.0;
-            for (row, &hj) in gw.iter_mut().zip(h.iter()).take(n_h) {
-                let g = dm.forced_response(p, hj).ok_or(singular(f64::INFINITY))?;
+            for (row, b) in gw.iter_mut().zip(bh.iter()).take(n_h) {
+                let g = dm
+                    .forced_response_with(p, b)
+                    .ok_or(singular(f64::INFINITY))?;
                 let v = g.component_mul(&w);
                 sq += v.norm_squared();
                 if let Some(slot) = row.get_mut(p) {
@@ -740,12 +785,18 @@ impl PfcGains {
         let mut ky = Vector2::zeros();
         let mut g_sum = Vector2::zeros();
         let mut u_aff_per_e3 = 0.0;
-        for ((gj, &hj), ah) in g.iter().zip(h.iter()).zip(alpha_h.iter_mut()).take(n_h) {
+        for (((gj, &hj), b), ah) in g
+            .iter()
+            .zip(h.iter())
+            .zip(bh.iter())
+            .zip(alpha_h.iter_mut())
+            .take(n_h)
+        {
             *ah = math::exp(-3.0 * design.ts * hj as f64 / design.t_clrt);
-            kx -= dm.a_pow(hj).transpose() * (c.transpose() * gj);
+            kx -= dm.a_pow_with(b).transpose() * (c.transpose() * gj);
             ky -= gj * *ah;
             g_sum += gj;
-            u_aff_per_e3 -= gj.dot(&(c * dm.unit_affine_response(hj)));
+            u_aff_per_e3 -= gj.dot(&(c * dm.unit_affine_response_with(b)));
         }
         let mut out = Self {
             n_h,
@@ -939,15 +990,22 @@ fn invalid_model(field: &'static str, value: f64, expected: &'static str) -> Pfc
     }
 }
 
-/// Binomial coefficient `C(n, k)` as `f64` (0 for `k > n`). Every partial
+/// How many binomials `C(n, k)`, `k = 0..N_BINOMS`, the closed forms use:
+/// `k = r + j + 1` with `r, j < MAX_NB` in [`DiscreteModel::forced_response`].
+const N_BINOMS: usize = 2 * MAX_NB;
+
+/// `C(n, k)` as `f64` for `k = 0..N_BINOMS` (0 for `k > n`), by the
+/// recurrence `C(n, k + 1) = C(n, k) (n - k) / (k + 1)`. Every partial
 /// product is an exact binomial, so this is exact while below `2^53`.
-fn binom(n: usize, k: usize) -> f64 {
-    if k > n {
-        return 0.0;
-    }
-    let mut out = 1.0;
-    for t in 0..k {
-        out = out * (n - t) as f64 / (t + 1) as f64;
+fn binoms(n: usize) -> [f64; N_BINOMS] {
+    let mut out = [0.0; N_BINOMS];
+    let mut b = 1.0;
+    for (k, slot) in out.iter_mut().enumerate() {
+        if k > n {
+            break;
+        }
+        *slot = b;
+        b = b * (n - k) as f64 / (k + 1) as f64;
     }
     out
 }
@@ -1007,39 +1065,35 @@ fn first_row_pinv(
     let mut vs = [[0.0_f64; MAX_ROWS]; MAX_NB];
     let mut betas = [0.0_f64; MAX_NB];
     let mut r = [[0.0_f64; MAX_NB]; MAX_NB]; // r[row][col]
+                                             // Slices of the live rows `k..m` only (the rest of each array is zero
+                                             // or finished), without copies; the arithmetic and its order are those
+                                             // of the textbook loops.
     for k in 0..n {
-        let xk = cols[k];
-        let mut sq = 0.0;
-        for v in xk.iter().take(m).skip(k) {
-            sq += v * v;
-        }
+        let xk = &cols[k][k..m];
+        let sq = xk.iter().fold(0.0, |s, x| s + x * x);
         let nrm = math::sqrt(sq);
         if !(nrm.is_finite() && nrm > 0.0) {
             return None;
         }
-        let alpha = if xk[k] > 0.0 { -nrm } else { nrm };
-        let mut v = [0.0_f64; MAX_ROWS];
-        v[k..m].copy_from_slice(&xk[k..m]);
-        v[k] -= alpha;
-        let vv: f64 = v.iter().take(m).skip(k).map(|e| e * e).sum();
+        let alpha = if xk[0] > 0.0 { -nrm } else { nrm };
+        let v = &mut vs[k][k..m];
+        v.copy_from_slice(xk);
+        v[0] -= alpha;
+        let v = &*v;
+        let vv = v.iter().fold(0.0, |s, e| s + e * e);
         if !(vv.is_finite() && vv > 0.0) {
             return None;
         }
         let beta = 2.0 / vv;
-        for col in cols.iter_mut().take(n).skip(k) {
-            let mut dot = 0.0;
-            for (a, b) in v.iter().zip(col.iter()).take(m).skip(k) {
-                dot += a * b;
-            }
+        for (c, col) in cols.iter_mut().enumerate().take(n).skip(k) {
+            let col = &mut col[k..m];
+            let dot = v.iter().zip(col.iter()).fold(0.0, |s, (a, b)| s + a * b);
             let f = beta * dot;
-            for (c, a) in col.iter_mut().zip(v.iter()).take(m).skip(k) {
-                *c -= f * a;
+            for (x, a) in col.iter_mut().zip(v) {
+                *x -= f * a;
             }
+            r[k][c] = col[0];
         }
-        for (c, col) in cols.iter().enumerate().take(n).skip(k) {
-            r[k][c] = col[k];
-        }
-        vs[k] = v;
         betas[k] = beta;
     }
 
@@ -1076,13 +1130,10 @@ fn first_row_pinv(
         *slot = z;
     }
     for k in (0..n).rev() {
-        let v = &vs[k];
-        let mut dot = 0.0;
-        for (a, b) in v.iter().zip(y.iter()).take(m) {
-            dot += a * b;
-        }
+        let (v, y) = (&vs[k][k..m], &mut y[k..m]);
+        let dot = v.iter().zip(y.iter()).fold(0.0, |s, (a, b)| s + a * b);
         let f = betas[k] * dot;
-        for (yy, a) in y.iter_mut().zip(v.iter()).take(m) {
+        for (yy, a) in y.iter_mut().zip(v) {
             *yy -= f * a;
         }
     }
@@ -1156,6 +1207,38 @@ mod tests {
                 e3: -2e-4,
             },
         ]
+    }
+
+    #[test]
+    fn cached_closed_forms_are_the_products_bit_for_bit() {
+        // The powers of N, C N^r B and N^r e_2 are precomputed in closed
+        // form; they must equal the plain products exactly (values, so
+        // that a zero's sign does not matter).
+        let c = output_matrix();
+        let unit = Vector4::new(0.0, 0.0, 1.0, 0.0);
+        for m in models() {
+            let dm = ok(m.discretize(1e-3));
+            let n = dm.n();
+            assert_eq!(dm.n_pow[2], n * n);
+            assert_eq!(dm.n_pow[3], n * n * n);
+            for (r, nr) in dm.n_pow.iter().enumerate() {
+                assert_eq!(dm.c_n_b[r], c * (nr * dm.b));
+                assert_eq!(dm.n_unit[r], nr * unit);
+            }
+        }
+        // Binomials against Pascal's triangle (exact in f64 here).
+        let mut row = [0.0_f64; N_BINOMS];
+        row[0] = 1.0;
+        for n in 0..60 {
+            assert_eq!(binoms(n), row, "n = {n}");
+            for k in (1..N_BINOMS).rev() {
+                row[k] += row[k - 1];
+            }
+        }
+        let big = binoms(400);
+        assert_eq!(big[2], 79_800.0);
+        let c400_7: u128 = (394..=400).product::<u128>() / 5040;
+        assert_eq!(big[7], c400_7 as f64);
     }
 
     fn rel_err<const R: usize, const C: usize>(
