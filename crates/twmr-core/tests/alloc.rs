@@ -1,0 +1,216 @@
+//! Zero heap allocations in the controller tick and in the simulator's
+//! inner loop, counted by a global allocator.
+//!
+//! The counter is per thread (the test harness runs tests in parallel and
+//! allocates on its own threads), so each measurement counts exactly the
+//! allocations of the code it wraps.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use core::f64::consts::FRAC_PI_2;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use twmr_core::cascade::{CascadeController, CascadeOptions};
+use twmr_core::command::Trajectory;
+use twmr_core::constraints::ConstraintMode;
+use twmr_core::control::Controller;
+use twmr_core::pfc::{PfcController, PfcOptions};
+use twmr_core::shared::LoadEstimation;
+use twmr_core::sim::{simulate, Event, EventKind, Scenario, SimConfig};
+use twmr_core::{Plant, RobotParams, State};
+
+thread_local! {
+    // `const` and `Cell<u64>` (no destructor): using it allocates nothing.
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn count_one() {
+    // `try_with`: the allocator may run while the thread is torn down.
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+/// The system allocator, counting every allocation and reallocation.
+struct Counting;
+
+// SAFETY: every call is forwarded unchanged to the system allocator; the
+// counter is a plain thread-local cell.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count_one();
+        // SAFETY: the caller's contract is passed on as is.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count_one();
+        // SAFETY: as above.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count_one();
+        // SAFETY: as above.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: as above.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// The number of allocations made on this thread by `f`, and its result.
+fn allocations<R>(f: impl FnOnce() -> R) -> (u64, R) {
+    let before = ALLOCATIONS.with(Cell::get);
+    let out = f();
+    (ALLOCATIONS.with(Cell::get) - before, out)
+}
+
+fn paper_scenario(hold: f64, duration: f64) -> Scenario {
+    let truth = RobotParams::default();
+    let (x0, _) = Plant::new(truth)
+        .unwrap()
+        .equilibrium(None, FRAC_PI_2)
+        .unwrap();
+    Scenario {
+        params: truth,
+        initial_state: x0,
+        command: Trajectory::paper(hold),
+        duration,
+        events: vec![],
+        config: SimConfig::default(),
+    }
+}
+
+fn belief() -> RobotParams {
+    RobotParams {
+        load_mass: 0.0,
+        ..RobotParams::default()
+    }
+}
+
+fn pfc_variants() -> Vec<(&'static str, PfcOptions)> {
+    let d = PfcOptions::default();
+    let every_tick = |update_inertias| PfcOptions {
+        shared: twmr_core::shared::SharedOptions {
+            load_estimation: LoadEstimation::Continuous {
+                period: 1,
+                update_inertias,
+            },
+            ..d.shared
+        },
+        ..d
+    };
+    vec![
+        ("default", d),
+        ("paper (model update every tick)", PfcOptions::paper()),
+        ("update a1, b1 every tick", every_tick(false)),
+        ("update a1, b1, inertias every tick", every_tick(true)),
+        (
+            "independent model",
+            PfcOptions {
+                realign: false,
+                ..d
+            },
+        ),
+        (
+            "paper_40",
+            PfcOptions {
+                constraint: ConstraintMode::Paper40,
+                ..d
+            },
+        ),
+        (
+            "relay_51",
+            PfcOptions {
+                constraint: ConstraintMode::Relay51,
+                ..d
+            },
+        ),
+    ]
+}
+
+/// Tick `c` along a recorded closed-loop run (the hold, the latch at the
+/// motion start, the motion), then with a bad measurement; every tick and
+/// the reset must not allocate.
+fn assert_ticks_do_not_allocate(name: &str, c: &mut dyn Controller, t: &[f64], x: &[State]) {
+    let command = Trajectory::paper(1.0);
+    let (n, ()) = allocations(|| c.reset(&command, &x[0]));
+    assert_eq!(n, 0, "{name}: reset allocated {n} times");
+    let (n, ()) = allocations(|| {
+        for (ti, xi) in t.iter().zip(x) {
+            std::hint::black_box(c.tick(*ti, xi));
+        }
+        let mut bad = x[x.len() - 1];
+        bad[2] = f64::NAN;
+        std::hint::black_box(c.tick(t[t.len() - 1] + 1e-3, &bad));
+    });
+    assert_eq!(n, 0, "{name}: {} ticks allocated {n} times", t.len());
+}
+
+#[test]
+fn the_counter_counts() {
+    let (n, v) = allocations(|| Vec::<f64>::with_capacity(8));
+    assert_eq!((n, v.capacity()), (1, 8));
+    let (n, _) = allocations(|| Vec::<f64>::with_capacity(0));
+    assert_eq!(n, 0);
+}
+
+#[test]
+fn controller_ticks_do_not_allocate() {
+    // Record 3 s of the paper scenario (1 s hold, then the trapezoid).
+    let sc = paper_scenario(1.0, 3.0);
+    let mut rec = PfcController::new(belief(), PfcOptions::default()).unwrap();
+    let log = simulate(&sc, &mut rec).unwrap();
+    assert!(log.fall_time.is_none());
+    for (name, opts) in pfc_variants() {
+        // Construction may allocate nothing either, but only ticks count.
+        let mut c = PfcController::new(belief(), opts).unwrap();
+        assert_ticks_do_not_allocate(name, &mut c, &log.t, &log.state);
+    }
+    let mut c = CascadeController::new(belief(), CascadeOptions::default()).unwrap();
+    assert_ticks_do_not_allocate("cascade", &mut c, &log.t, &log.state);
+}
+
+#[test]
+fn simulator_allocates_only_its_buffers_before_the_loop() {
+    // A run allocates its five log buffers (t, state, pose, tau, info) and,
+    // with events, the two event lists, all before the loop: the count does
+    // not depend on the duration, so the loop allocates nothing.
+    let push_and_load = vec![
+        Event {
+            time: 0.3,
+            kind: EventKind::Push {
+                force: 20.0,
+                duration: 0.1,
+                height: 0.25,
+            },
+        },
+        Event {
+            time: 0.6,
+            kind: EventKind::LoadChange { mass: 2.5 },
+        },
+    ];
+    for (events, expected) in [(vec![], 5), (push_and_load, 7)] {
+        for duration in [0.5, 2.5] {
+            let sc = Scenario {
+                events: events.clone(),
+                ..paper_scenario(0.5, duration)
+            };
+            for (name, opts) in pfc_variants().into_iter().take(4) {
+                let mut c = PfcController::new(belief(), opts).unwrap();
+                let (n, log) = allocations(|| simulate(&sc, &mut c).unwrap());
+                assert_eq!(
+                    n,
+                    expected,
+                    "{name}, {duration} s, {} events: {} ticks",
+                    sc.events.len(),
+                    log.t.len()
+                );
+            }
+            let mut c = CascadeController::new(belief(), CascadeOptions::default()).unwrap();
+            let (n, _) = allocations(|| simulate(&sc, &mut c).unwrap());
+            assert_eq!(n, expected, "cascade, {duration} s");
+        }
+    }
+}
