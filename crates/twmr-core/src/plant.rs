@@ -472,6 +472,7 @@ impl Plant {
     /// [`Plant::coriolis`] and [`Plant::friction`] take two each). Each
     /// entry is bit-identical to the same row of those functions;
     /// `inertia_rate` is `M'(q) q'` in closed form.
+    #[inline]
     pub fn pitch_arm_rows(&self, q: &Vector4<f64>, qd: &Vector4<f64>) -> PitchArmRows {
         let c = &self.k;
         let k = c.config(q[2], q[3]);

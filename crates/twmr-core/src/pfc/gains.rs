@@ -847,6 +847,7 @@ impl PfcGains {
     /// * `s_future`: `s_future[j] = s[k + h_j]` for `j < n_h` (the offsets are
     ///   [`PfcGains::coincidence_points`]); the rest is ignored. Ignored
     ///   entirely without preview, where `s[k]` is used in its place.
+    #[inline]
     pub fn control(
         &self,
         x: &Vector4<f64>,
