@@ -554,34 +554,44 @@ pub(crate) fn simulate<'py>(
     let log = py.detach(|| run_sim(&sc, ctrl.get()));
     let log = core(log)?;
     let n = log.t.len();
-    let flat = |f: &dyn Fn(usize) -> Vec<f64>, cols: usize| -> Res<Bound<'py, PyArray2<f64>>> {
-        let mut v = Vec::with_capacity(n * cols);
-        for i in 0..n {
-            v.extend(f(i));
-        }
-        let a = numpy::ndarray::Array2::from_shape_vec((n, cols), v)
-            .map_err(|e| raise(Kind::Input, e.to_string()))?;
-        Ok(numpy::IntoPyArray::into_pyarray(a, py))
-    };
+    // Each log field goes into one flat buffer that numpy adopts without a
+    // copy: no per-row allocation.
+    let flat =
+        |cols: usize, row: &dyn Fn(usize, &mut Vec<f64>)| -> Res<Bound<'py, PyArray2<f64>>> {
+            let mut v = Vec::with_capacity(n * cols);
+            for i in 0..n {
+                row(i, &mut v);
+            }
+            let a = numpy::ndarray::Array2::from_shape_vec((n, cols), v)
+                .map_err(|e| raise(Kind::Input, e.to_string()))?;
+            Ok(numpy::IntoPyArray::into_pyarray(a, py))
+        };
+    let info = &log.info;
     let d = PyDict::new(py);
     d.set_item("t", PyArray1::from_slice(py, &log.t))?;
-    d.set_item("state", flat(&|i| log.state[i].as_slice().to_vec(), 8)?)?;
-    d.set_item("pose", flat(&|i| log.pose[i].as_slice().to_vec(), 2)?)?;
-    d.set_item("tau", flat(&|i| log.tau[i].as_slice().to_vec(), 3)?)?;
-    let col = |f: &dyn Fn(&TickInfo) -> f64| -> Vec<f64> { log.info.iter().map(f).collect() };
+    d.set_item(
+        "state",
+        flat(8, &|i, v| v.extend_from_slice(log.state[i].as_slice()))?,
+    )?;
+    d.set_item(
+        "pose",
+        flat(2, &|i, v| v.extend_from_slice(log.pose[i].as_slice()))?,
+    )?;
+    d.set_item(
+        "tau",
+        flat(3, &|i, v| v.extend_from_slice(log.tau[i].as_slice()))?,
+    )?;
+    let col = |f: &dyn Fn(&TickInfo) -> f64| -> Vec<f64> { info.iter().map(f).collect() };
     d.set_item(
         "command",
-        flat(&|i| vec![log.info[i].d_cmd, log.info[i].theta_p_cmd], 2)?,
+        flat(2, &|i, v| v.extend([info[i].d_cmd, info[i].theta_p_cmd]))?,
     )?;
     d.set_item("f_d", PyArray1::from_vec(py, col(&|i| i.f_d)))?;
     d.set_item("u_pfc", PyArray1::from_vec(py, col(&|i| i.u_pfc)))?;
     d.set_item("u_limited", PyArray1::from_vec(py, col(&|i| i.u_limited)))?;
     d.set_item(
         "estimates",
-        flat(
-            &|i| vec![log.info[i].a1, log.info[i].b1, log.info[i].tau_s],
-            3,
-        )?,
+        flat(3, &|i, v| v.extend([info[i].a1, info[i].b1, info[i].tau_s]))?,
     )?;
     d.set_item(
         "load_estimate",
