@@ -10,6 +10,7 @@
 //!   "constant work per tick" figure.
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
+use twmr_benches::Clock;
 use twmr_benches::{cascade, default_options, pfc, record, update_every_tick, warmed_up};
 use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::Controller;
@@ -19,7 +20,7 @@ use twmr_core::State;
 const FROM: usize = 2000;
 const TO: usize = 4000;
 
-fn along<C: Controller>(c: &mut Criterion, name: &str, ctrl: C) {
+fn along<C: Controller>(c: &mut Criterion<Clock>, name: &str, ctrl: C) {
     let rec = record();
     let mut ctrl = warmed_up(ctrl, &rec, FROM);
     let mut k = FROM;
@@ -32,7 +33,7 @@ fn along<C: Controller>(c: &mut Criterion, name: &str, ctrl: C) {
     });
 }
 
-fn tick(c: &mut Criterion) {
+fn tick(c: &mut Criterion<Clock>) {
     along(c, "tick/no_update", pfc(default_options()));
     along(c, "tick/update_a1_b1", pfc(update_every_tick(false)));
     along(
@@ -47,7 +48,7 @@ fn tick(c: &mut Criterion) {
 /// tick time and state, and whether `f_d` is at its limit there.
 type Case = (&'static str, PfcOptions, usize, f64, State, bool);
 
-fn operating_range(c: &mut Criterion) {
+fn operating_range(c: &mut Criterion<Clock>) {
     let rec = record();
     // t = 3 s: accelerating at 1.5 m/s^2, leaning back, within the force limit.
     let k = 3000;
@@ -94,5 +95,9 @@ fn operating_range(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, tick, operating_range);
+criterion_group! {
+    name = benches;
+    config = twmr_benches::criterion();
+    targets = tick, operating_range
+}
 criterion_main!(benches);

@@ -2,10 +2,11 @@
 //! without the planar pose, which the simulator integrates alongside).
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
+use twmr_benches::Clock;
 use twmr_core::plant::Pose;
 use twmr_core::{External, Integrator, Plant, RobotParams, State, Torque};
 
-fn plant(c: &mut Criterion) {
+fn plant(c: &mut Criterion<Clock>) {
     let p = Plant::new(RobotParams::default()).expect("reference robot is valid");
     let x = State::from([0.1, 0.0, -0.3, 1.8, 0.5, 0.1, 0.2, -0.1]);
     let tau = Torque::new(0.4, 0.3, 0.8);
@@ -38,5 +39,9 @@ fn plant(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, plant);
+criterion_group! {
+    name = benches;
+    config = twmr_benches::criterion();
+    targets = plant
+}
 criterion_main!(benches);

@@ -2,10 +2,11 @@
 //! 0.25 ms, logging every tick) and its first second (the oracle's work).
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::time::Duration;
+use twmr_benches::Clock;
 use twmr_benches::{default_options, paper_scenario, pfc};
 use twmr_core::sim::simulate;
 
-fn sim(c: &mut Criterion) {
+fn sim(c: &mut Criterion<Clock>) {
     let mut g = c.benchmark_group("simulate");
     g.sample_size(20).measurement_time(Duration::from_secs(8));
     let full = paper_scenario(1.0);
@@ -21,5 +22,9 @@ fn sim(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, sim);
+criterion_group! {
+    name = benches;
+    config = twmr_benches::criterion();
+    targets = sim
+}
 criterion_main!(benches);

@@ -8,6 +8,9 @@
 #![allow(clippy::expect_used, clippy::unwrap_used, clippy::panic)]
 
 use core::f64::consts::FRAC_PI_2;
+use criterion::measurement::{Measurement, ValueFormatter};
+use criterion::{Criterion, Throughput};
+use std::time::{Duration, Instant};
 use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::Trajectory;
 use twmr_core::control::Controller;
@@ -102,4 +105,106 @@ pub fn warmed_up<C: Controller>(mut c: C, rec: &Recording, from: usize) -> C {
         c.tick(rec.t[k], &rec.x[k]);
     }
     c
+}
+
+/// The clock of the criterion benches: the benchmark thread's CPU time by
+/// default, so that other processes on the shared 2-core machine do not
+/// count (time spent descheduled is not the code's cost), or wall time
+/// with `TWMR_BENCH_CLOCK=wall`.
+pub struct Clock {
+    thread_cpu: bool,
+    epoch: Instant,
+}
+
+impl Clock {
+    /// From `TWMR_BENCH_CLOCK` (`cpu`, the default, or `wall`).
+    pub fn from_env() -> Self {
+        let wall = std::env::var("TWMR_BENCH_CLOCK").is_ok_and(|v| v == "wall");
+        Self {
+            thread_cpu: !wall,
+            epoch: Instant::now(),
+        }
+    }
+
+    /// Which clock this is, for the report.
+    pub fn name(&self) -> &'static str {
+        if self.thread_cpu {
+            "thread CPU time"
+        } else {
+            "wall time"
+        }
+    }
+
+    fn now(&self) -> Duration {
+        if self.thread_cpu {
+            let mut ts = libc::timespec {
+                tv_sec: 0,
+                tv_nsec: 0,
+            };
+            // SAFETY: clock_gettime writes one timespec through a valid
+            // pointer; CLOCK_THREAD_CPUTIME_ID exists on Linux.
+            let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+            assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
+            Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+        } else {
+            self.epoch.elapsed()
+        }
+    }
+}
+
+impl Measurement for Clock {
+    type Intermediate = Duration;
+    type Value = Duration;
+    fn start(&self) -> Duration {
+        self.now()
+    }
+    fn end(&self, start: Duration) -> Duration {
+        self.now().saturating_sub(start)
+    }
+    fn add(&self, a: &Duration, b: &Duration) -> Duration {
+        *a + *b
+    }
+    fn zero(&self) -> Duration {
+        Duration::ZERO
+    }
+    fn to_f64(&self, v: &Duration) -> f64 {
+        v.as_nanos() as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        &Nanoseconds
+    }
+}
+
+/// Formats nanoseconds as ns, us, ms or s.
+struct Nanoseconds;
+
+impl ValueFormatter for Nanoseconds {
+    fn scale_values(&self, typical: f64, values: &mut [f64]) -> &'static str {
+        let (factor, unit) = if typical < 1e3 {
+            (1.0, "ns")
+        } else if typical < 1e6 {
+            (1e-3, "us")
+        } else if typical < 1e9 {
+            (1e-6, "ms")
+        } else {
+            (1e-9, "s")
+        };
+        for v in values {
+            *v *= factor;
+        }
+        unit
+    }
+    fn scale_throughputs(&self, _: f64, _: &Throughput, _: &mut [f64]) -> &'static str {
+        "(no throughput)"
+    }
+    fn scale_for_machines(&self, _: &mut [f64]) -> &'static str {
+        "ns"
+    }
+}
+
+/// The criterion configuration of every bench: [`Clock::from_env`].
+pub fn criterion() -> Criterion<Clock> {
+    let clock = Clock::from_env();
+    eprintln!("twmr benches: measuring {}", clock.name());
+    Criterion::default().with_measurement(clock)
 }
