@@ -7,6 +7,13 @@
 # Usage: scripts/bench.sh        (extra arguments go to criterion)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# The Python timings must measure this checkout, not some other install.
+here=$(pwd -P)
+where=$(python -c "import twmr, os; print(os.path.realpath(twmr.__file__))")
+case $where in
+  "$here"/*) ;;
+  *) echo "python imports twmr from $where, not from $here: pip install -e . first" >&2; exit 1 ;;
+esac
 cargo bench -- "$@"
 python scripts/bench_python.py --out target/bench/python.json
 scripts/callgrind.sh 2000 target/bench/callgrind.json
