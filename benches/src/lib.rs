@@ -1,1 +1,210 @@
-//! Benchmarks live in `benches/benches`; this crate has no library code.
+//! Fixtures shared by the criterion benches (`benches/benches`) and the
+//! instruction-count binary (`src/bin/tick_count.rs`): the paper scenario,
+//! the controllers as configured in the targets of `BENCHMARKS.md`, and a
+//! recorded closed-loop trajectory to tick along.
+//!
+//! Everything here panics on error: these are measurement programs, not
+//! library code.
+#![allow(clippy::expect_used, clippy::unwrap_used, clippy::panic)]
+
+use core::f64::consts::FRAC_PI_2;
+use criterion::measurement::{Measurement, ValueFormatter};
+use criterion::{Criterion, Throughput};
+use std::time::{Duration, Instant};
+use twmr_core::cascade::{CascadeController, CascadeOptions};
+use twmr_core::command::Trajectory;
+use twmr_core::control::Controller;
+use twmr_core::pfc::{PfcController, PfcOptions};
+use twmr_core::shared::LoadEstimation;
+use twmr_core::sim::{simulate, Scenario, SimConfig};
+use twmr_core::{Plant, RobotParams, State};
+
+/// The paper scenario (IV-B): the real robot holds the 3 kg load, balanced at
+/// rest, the trapezoid (50) starts after `hold` seconds and runs 20 s.
+pub fn paper_scenario(hold: f64) -> Scenario {
+    let truth = RobotParams::default();
+    let (x0, _) = Plant::new(truth)
+        .expect("reference robot")
+        .equilibrium(None, FRAC_PI_2)
+        .expect("equilibrium");
+    Scenario {
+        params: truth,
+        initial_state: x0,
+        command: Trajectory::paper(hold),
+        duration: 20.0 + hold,
+        events: vec![],
+        config: SimConfig::default(),
+    }
+}
+
+/// What the controller believes a priori: the reference robot without load.
+pub fn belief() -> RobotParams {
+    RobotParams {
+        load_mass: 0.0,
+        ..RobotParams::default()
+    }
+}
+
+/// The default PFC (no model update after the latch at the motion start).
+pub fn pfc(opts: PfcOptions) -> PfcController {
+    PfcController::new(belief(), opts).expect("valid PFC")
+}
+
+/// The default options.
+pub fn default_options() -> PfcOptions {
+    PfcOptions::default()
+}
+
+/// The default PFC with a model update every tick: the RTOB's `a1`, `b1`
+/// (and, with `update_inertias`, the load's nominal inertias) go into the
+/// model and the gains are recomputed in closed form each tick.
+pub fn update_every_tick(update_inertias: bool) -> PfcOptions {
+    let mut o = PfcOptions::default();
+    o.shared.load_estimation = LoadEstimation::Continuous {
+        period: 1,
+        update_inertias,
+    };
+    o
+}
+
+/// The cascade PI/PD baseline.
+pub fn cascade() -> CascadeController {
+    CascadeController::new(belief(), CascadeOptions::default()).expect("valid cascade")
+}
+
+/// A recorded closed-loop run of the default PFC on the paper scenario:
+/// times and true states, one per tick.
+pub struct Recording {
+    /// The command the run followed.
+    pub command: Trajectory,
+    /// Tick times (s).
+    pub t: Vec<f64>,
+    /// States at the tick times.
+    pub x: Vec<State>,
+}
+
+/// Record the paper scenario (1 s hold) with the default PFC.
+pub fn record() -> Recording {
+    let sc = paper_scenario(1.0);
+    let mut c = pfc(default_options());
+    let log = simulate(&sc, &mut c).expect("paper scenario runs");
+    assert!(log.fall_time.is_none(), "the default PFC does not fall");
+    Recording {
+        command: sc.command,
+        t: log.t,
+        x: log.state,
+    }
+}
+
+/// A controller reset for `rec` and ticked along it up to tick `from`, so
+/// that its observers are in the state of the run at that point (and the
+/// load latched when `from` is past the hold).
+pub fn warmed_up<C: Controller>(mut c: C, rec: &Recording, from: usize) -> C {
+    c.reset(&rec.command, &rec.x[0]);
+    for k in 0..from {
+        c.tick(rec.t[k], &rec.x[k]);
+    }
+    c
+}
+
+/// The clock of the criterion benches: the benchmark thread's CPU time by
+/// default, so that other processes on the shared 2-core machine do not
+/// count (time spent descheduled is not the code's cost), or wall time
+/// with `TWMR_BENCH_CLOCK=wall`.
+pub struct Clock {
+    thread_cpu: bool,
+    epoch: Instant,
+}
+
+impl Clock {
+    /// From `TWMR_BENCH_CLOCK` (`cpu`, the default, or `wall`).
+    pub fn from_env() -> Self {
+        let wall = std::env::var("TWMR_BENCH_CLOCK").is_ok_and(|v| v == "wall");
+        Self {
+            thread_cpu: !wall,
+            epoch: Instant::now(),
+        }
+    }
+
+    /// Which clock this is, for the report.
+    pub fn name(&self) -> &'static str {
+        if self.thread_cpu {
+            "thread CPU time"
+        } else {
+            "wall time"
+        }
+    }
+
+    fn now(&self) -> Duration {
+        if self.thread_cpu {
+            let mut ts = libc::timespec {
+                tv_sec: 0,
+                tv_nsec: 0,
+            };
+            // SAFETY: clock_gettime writes one timespec through a valid
+            // pointer; CLOCK_THREAD_CPUTIME_ID exists on Linux.
+            let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+            assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
+            Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+        } else {
+            self.epoch.elapsed()
+        }
+    }
+}
+
+impl Measurement for Clock {
+    type Intermediate = Duration;
+    type Value = Duration;
+    fn start(&self) -> Duration {
+        self.now()
+    }
+    fn end(&self, start: Duration) -> Duration {
+        self.now().saturating_sub(start)
+    }
+    fn add(&self, a: &Duration, b: &Duration) -> Duration {
+        *a + *b
+    }
+    fn zero(&self) -> Duration {
+        Duration::ZERO
+    }
+    fn to_f64(&self, v: &Duration) -> f64 {
+        v.as_nanos() as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        &Nanoseconds
+    }
+}
+
+/// Formats nanoseconds as ns, us, ms or s.
+struct Nanoseconds;
+
+impl ValueFormatter for Nanoseconds {
+    fn scale_values(&self, typical: f64, values: &mut [f64]) -> &'static str {
+        let (factor, unit) = if typical < 1e3 {
+            (1.0, "ns")
+        } else if typical < 1e6 {
+            (1e-3, "us")
+        } else if typical < 1e9 {
+            (1e-6, "ms")
+        } else {
+            (1e-9, "s")
+        };
+        for v in values {
+            *v *= factor;
+        }
+        unit
+    }
+    fn scale_throughputs(&self, _: f64, _: &Throughput, _: &mut [f64]) -> &'static str {
+        "(no throughput)"
+    }
+    fn scale_for_machines(&self, _: &mut [f64]) -> &'static str {
+        "ns"
+    }
+}
+
+/// The criterion configuration of every bench: [`Clock::from_env`].
+pub fn criterion() -> Criterion<Clock> {
+    let clock = Clock::from_env();
+    eprintln!("twmr benches: measuring {}", clock.name());
+    Criterion::default().with_measurement(clock)
+}

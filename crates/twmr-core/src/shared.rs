@@ -45,9 +45,14 @@ pub enum LoadEstimation {
 /// [`LoadEstimation::LatchAtStart`]). A named option; not in the paper.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum LatchSource {
-    /// (Default.) The RTOB's `b1`, eq. (44), at the start of the motion.
-    #[default]
+    /// The RTOB's `b1`, eq. (44), at the start of the motion.
     Rtob,
+    /// (Default.) The RTOB's `b1` averaged over the hold (time constant
+    /// `posture_average_time`): while the robot still wobbles, the arm row's
+    /// error is proportional to accelerations that swing about zero, and the
+    /// average cancels much of it (`docs/reliability.md`).
+    #[default]
+    RtobAverage,
     /// The posture averaged over the hold, read as balanced
     /// (`a1 sin theta_p = b1`, `G3 = 0`); it needs no inertia, but a robot
     /// whose model is wrong does not average its balance pitch while held,
@@ -154,7 +159,7 @@ impl Default for SharedOptions {
                 cutoff: TAU * 4.0,
             },
             load_estimation: LoadEstimation::LatchAtStart,
-            latch_source: LatchSource::Rtob,
+            latch_source: LatchSource::RtobAverage,
             posture_average_time: 0.25,
             load_from_initial_posture: true,
             nominal_posture: (0.0, FRAC_PI_2),
@@ -204,6 +209,8 @@ pub struct Shared {
     resync_needed: bool,
     /// Exponential averages of `theta_p` and `psi` over the hold (rad).
     posture_avg: (f64, f64),
+    /// Exponential average of the RTOB's `b1` over the hold (N m).
+    b1_avg: Option<f64>,
     /// Faults, latched until reset.
     pub status: Status,
     /// The signals of the last tick.
@@ -308,6 +315,7 @@ impl Shared {
             bad_ticks: 0,
             resync_needed: false,
             posture_avg: (0.0, FRAC_PI_2),
+            b1_avg: None,
             status: Status::default(),
             info: TickInfo::default(),
         })
@@ -425,6 +433,10 @@ impl Shared {
                     let k = (self.opts.ts / self.opts.posture_average_time).min(1.0);
                     let (tp, psi) = self.posture_avg;
                     self.posture_avg = (tp + k * (x[2] - tp), psi + k * (x[2] + x[3] - psi));
+                    let b1 = self.rtob.b1();
+                    if b1.is_finite() {
+                        self.b1_avg = Some(self.b1_avg.map_or(b1, |a| a + k * (b1 - a)));
+                    }
                 }
                 if (started && !self.latched) || tracking {
                     self.latched = started;
@@ -433,6 +445,12 @@ impl Shared {
                             let (tp, psi) = self.posture_avg;
                             load_from_posture(&self.prior, tp, psi - tp)
                         }
+                        (true, LatchSource::RtobAverage) => match self.b1_avg {
+                            Some(b1) => {
+                                crate::observers::load_mass_from_b1(&self.model, b1, x[2] + x[3])
+                            }
+                            None => self.rtob.load_mass(&self.model, x[2] + x[3]),
+                        },
                         _ => self.rtob.load_mass(&self.model, x[2] + x[3]),
                     };
                     if let Some(m) = m {
