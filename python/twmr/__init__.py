@@ -6,6 +6,7 @@ A Rust core (``twmr._core``) with a Python harness. Start with
 
 from twmr import analysis, exceptions, scenarios  # noqa: E402  (need the names above)
 from twmr._core import __version__
+from twmr.baselines import LqrController, MpcController
 from twmr.control import CascadeController, PfcController, SimResult, simulate
 from twmr.faults import ActuatorLimit, SensorFault
 from twmr.params import RobotParams
@@ -17,6 +18,8 @@ __all__ = [
     "CascadeController",
     "Hold",
     "LoadChange",
+    "LqrController",
+    "MpcController",
     "PfcController",
     "Plant",
     "Push",

@@ -23,6 +23,7 @@ __all__ = [
     "params_from_toml",
     "params_to_toml",
     "simulate",
+    "time_ticks",
     "validate_params",
 ]
 
@@ -129,9 +130,22 @@ class Controller:
     @property
     def ts(self) -> float:
         """The sampling period (s)."""
+    def baseline_design(self) -> dict[str, Any] | None:
+        """For the LQR: the gain `k` (the law `u = -k e`), the Riccati solution
+        `riccati` and the discrete model (`a`, `b`, `e`, `dt`); for the MPC:
+        its blocked prediction model (`a`, `b`, `e`, `dt`), `solver_failures`
+        and `last_iterations`; `None` for the others."""
     def pfc_gains(self) -> dict[str, Any] | None:
         """For the PFC: the gains in use (`kx`, `ky`, `g`, `u_aff`,
         `coincidence_points`); `None` for the cascade."""
+
+def time_ticks(
+    controller: Controller, command: dict[str, Any], t: _F64Array, states: _F64Array
+) -> _F64Array:
+    """Wall-clock time of each tick (ns) of a copy of `controller`, reset to
+    `command` at `states[0]` and fed the rows of `states` at the times `t`
+    (e.g. the log of a closed-loop run, which it then repeats exactly: the
+    controller is deterministic). Releases the GIL."""
 
 def simulate(scenario: dict[str, Any], controller: Controller) -> dict[str, Any]:
     """Run a scenario (a dict from `twmr.Scenario.to_dict()`) in closed loop with

@@ -13,6 +13,9 @@
 //!   per model update, and [`pfc::PfcController`], the proposed method.
 //! - [`constraints`]: the torque constraint conditions (37)-(40), (51).
 //! - [`cascade`]: the conventional cascade PI/PD of Fig. 6.
+//! - [`lqr`], [`mpc`]: stronger baselines than the paper's (not in it):
+//!   discrete LQR with integral action, and constrained linear MPC solved by
+//!   Clarabel (`std` feature), both on the PFC's model with its SPADO.
 //! - [`shared`]: what both methods share (observers, load estimation, arm
 //!   and yaw loops); [`control`]: the [`control::Controller`] interface.
 //! - [`command`]: command trajectories, (50).
@@ -30,7 +33,10 @@ pub mod command;
 pub mod constraints;
 pub mod control;
 pub mod error;
+pub mod lqr;
 pub mod math;
+#[cfg(feature = "std")]
+pub mod mpc;
 pub mod observers;
 pub mod params;
 pub mod pfc;

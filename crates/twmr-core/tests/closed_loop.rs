@@ -238,3 +238,19 @@ fn simulation_is_deterministic_and_validated() {
     )
     .is_err());
 }
+
+/// The LQR baseline (same model, SPADO and load estimation as the PFC) tracks
+/// the paper command too, within the limits, with its integral action
+/// bringing the final error down.
+#[test]
+fn lqr_baseline_tracks_the_paper_command() {
+    use twmr_core::lqr::{LqrController, LqrOptions};
+    let mut c = LqrController::new(belief(), LqrOptions::default()).unwrap();
+    let log = simulate(&paper_scenario(), &mut c).unwrap();
+    let m = metrics(&log);
+    assert_eq!(log.fall_time, None);
+    assert!(m.rms <= 0.10, "rms {}", m.rms);
+    assert!(m.last <= 0.02, "final {}", m.last);
+    assert_torques_within_limits(&log, "lqr");
+    assert!(!log.status.any());
+}

@@ -12,6 +12,8 @@ use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::Trajectory;
 use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::Controller;
+use twmr_core::lqr::{LqrController, LqrOptions};
+use twmr_core::mpc::{MpcController, MpcOptions};
 use twmr_core::pfc::{PfcController, PfcOptions};
 use twmr_core::shared::{LoadEstimation, SharedOptions};
 use twmr_core::{Plant, RobotParams, State, Torque};
@@ -61,6 +63,10 @@ fn controllers() -> Vec<(String, Box<dyn Controller>)> {
     out.push((
         "cascade".into(),
         Box::new(CascadeController::new(belief(), CascadeOptions::default()).unwrap()),
+    ));
+    out.push((
+        "lqr".into(),
+        Box::new(LqrController::new(belief(), LqrOptions::default()).unwrap()),
     ));
     out
 }
@@ -163,5 +169,45 @@ fn controllers_are_send() {
     fn assert_send<T: Send>() {}
     assert_send::<PfcController>();
     assert_send::<CascadeController>();
+    assert_send::<LqrController>();
+    assert_send::<MpcController>();
     assert_send::<Plant>();
+}
+
+/// The MPC (a QP per tick, too slow in a debug build for the properties
+/// above) on a fixed set of hostile inputs: finite torques within the limits,
+/// faults flagged and latched, zero torque after the hold.
+#[test]
+fn mpc_contract_on_hostile_inputs() {
+    let opts = MpcOptions {
+        horizon: 8,
+        ..MpcOptions::default()
+    };
+    let mut c = MpcController::new(belief(), opts).unwrap();
+    let (x0, _) = Plant::new(RobotParams::default())
+        .unwrap()
+        .equilibrium(None, core::f64::consts::FRAC_PI_2)
+        .unwrap();
+    c.reset(&Trajectory::paper(0.0), &x0);
+    let mut inputs = vec![x0; 5];
+    for v in [1e12, -1e12, 1e300, f64::MIN_POSITIVE, 0.5] {
+        inputs.push(State::from([v; 8]));
+    }
+    for (k, x) in inputs.iter().enumerate() {
+        let tau = c.tick(k as f64 * 1e-3, x);
+        assert!(within_limits(&tau), "{tau}");
+    }
+    assert!(!c.status().bad_measurement);
+    let mut bad = x0;
+    bad[2] = f64::NAN;
+    for k in 1..=25 {
+        let tau = c.tick(0.1 + k as f64 * 1e-3, &bad);
+        assert!(within_limits(&tau));
+        if k > 20 {
+            assert_eq!(tau, Torque::zeros());
+        }
+    }
+    assert!(c.status().bad_measurement);
+    c.reset(&Trajectory::Hold, &x0);
+    assert!(!c.status().any());
 }

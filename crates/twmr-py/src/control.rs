@@ -8,6 +8,8 @@ use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::Trajectory;
 use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::{Controller, Status, TickInfo};
+use twmr_core::lqr::{AugmentedModel, LqrController, LqrOptions, LqrWeights};
+use twmr_core::mpc::{MpcController, MpcOptions};
 use twmr_core::pfc::{CoincidenceRounding, PfcController, PfcOptions};
 use twmr_core::plant::{Integrator, State, Torque};
 use twmr_core::shared::{B3Source, LatchSource, LoadEstimation, SharedOptions};
@@ -89,6 +91,13 @@ const PFC_KEYS: &str = concat!(
     shared_keys!()
 );
 const CASCADE_KEYS: &str = concat!("kpp, kdp, kpt, kit, lead_alpha, lead_t1, ", shared_keys!());
+macro_rules! lqr_keys {
+    () => {
+        "q_position, q_pitch, q_velocity, q_pitch_rate, q_integral, r, b3, b3_scale, "
+    };
+}
+const LQR_KEYS: &str = concat!(lqr_keys!(), shared_keys!());
+const MPC_KEYS: &str = concat!(lqr_keys!(), "horizon, block, max_iter, ", shared_keys!());
 
 /// Set one shared option; `Ok(false)` if `key` is not a shared option.
 fn set_shared(o: &mut SharedOptions, key: &str, v: &Bound<'_, PyAny>) -> Res<bool> {
@@ -282,6 +291,74 @@ pub(crate) fn cascade_options(options: &Bound<'_, PyDict>) -> Res<CascadeOptions
     Ok(o)
 }
 
+/// Set one option of the LQR's cost or model; `Ok(false)` if `key` is none.
+fn set_lqr(
+    w: &mut LqrWeights,
+    b3: &mut B3Source,
+    b3_scale: &mut f64,
+    key: &str,
+    v: &Bound<'_, PyAny>,
+) -> Res<bool> {
+    match key {
+        "q_position" => w.q_position = f64_of(v, key)?,
+        "q_pitch" => w.q_pitch = f64_of(v, key)?,
+        "q_velocity" => w.q_velocity = f64_of(v, key)?,
+        "q_pitch_rate" => w.q_pitch_rate = f64_of(v, key)?,
+        "q_integral" => w.q_integral = f64_of(v, key)?,
+        "r" => w.r = f64_of(v, key)?,
+        "b3_scale" => *b3_scale = f64_of(v, key)?,
+        "b3" => {
+            *b3 = match str_of(v, key)?.as_str() {
+                "linearized" => B3Source::Linearized,
+                "paper_45" => B3Source::Paper45,
+                other => return Err(unknown("b3", other.into(), "linearized, paper_45")),
+            }
+        }
+        _ => return Ok(false),
+    }
+    Ok(true)
+}
+
+pub(crate) fn lqr_options(options: &Bound<'_, PyDict>) -> Res<LqrOptions> {
+    let mut o = LqrOptions::default();
+    for (key, v) in ordered(options)? {
+        if !set_lqr(&mut o.weights, &mut o.b3, &mut o.b3_scale, &key, &v)?
+            && !set_shared(&mut o.shared, &key, &v)?
+        {
+            return Err(unknown("LqrController option", key, LQR_KEYS));
+        }
+    }
+    Ok(o)
+}
+
+pub(crate) fn mpc_options(options: &Bound<'_, PyDict>) -> Res<MpcOptions> {
+    let mut o = MpcOptions::default();
+    for (key, v) in ordered(options)? {
+        match key.as_str() {
+            "horizon" => o.horizon = usize_of(&v, &key)?,
+            "block" => o.block = usize_of(&v, &key)?,
+            "max_iter" => o.max_iter = u32::try_from(usize_of(&v, &key)?).unwrap_or(u32::MAX),
+            k => {
+                if !set_lqr(&mut o.weights, &mut o.b3, &mut o.b3_scale, k, &v)?
+                    && !set_shared(&mut o.shared, k, &v)?
+                {
+                    return Err(unknown("MpcController option", k.into(), MPC_KEYS));
+                }
+            }
+        }
+    }
+    Ok(o)
+}
+
+fn model_dict<'py>(py: Python<'py>, m: &AugmentedModel) -> Res<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("a", crate::array2(py, &m.a))?;
+    d.set_item("b", PyArray1::from_slice(py, m.b.as_slice()))?;
+    d.set_item("e", PyArray1::from_slice(py, m.e.as_slice()))?;
+    d.set_item("dt", m.dt)?;
+    Ok(d)
+}
+
 fn num(d: &Bound<'_, PyDict>, key: &str) -> Res<f64> {
     match d.get_item(key)? {
         Some(v) => f64_of(&v, key),
@@ -444,11 +521,13 @@ fn info_dict<'py>(py: Python<'py>, i: &TickInfo) -> Res<Bound<'py, PyDict>> {
     Ok(d)
 }
 
-/// Either controller, for the simulator.
+/// Any controller, for the simulator.
 #[derive(Clone)]
 pub(crate) enum AnyController {
     Pfc(Box<PfcController>),
     Cascade(Box<CascadeController>),
+    Lqr(Box<LqrController>),
+    Mpc(Box<MpcController>),
 }
 
 impl AnyController {
@@ -456,6 +535,8 @@ impl AnyController {
         match self {
             AnyController::Pfc(c) => c.as_mut(),
             AnyController::Cascade(c) => c.as_mut(),
+            AnyController::Lqr(c) => c.as_mut(),
+            AnyController::Mpc(c) => c.as_mut(),
         }
     }
 }
@@ -478,7 +559,7 @@ fn model_of(model: Option<&Bound<'_, PyAny>>) -> Res<RobotParams> {
 
 #[pymethods]
 impl PyController {
-    /// `kind` is "pfc" or "cascade"; `model` the robot the controller
+    /// `kind` is "pfc", "cascade", "lqr" or "mpc"; `model` the robot the controller
     /// believes; `options` a dict of named options.
     #[new]
     #[pyo3(signature = (kind, model, options))]
@@ -493,7 +574,21 @@ impl PyController {
                 model,
                 cascade_options(options)?,
             ))?)),
-            other => return Err(unknown("controller kind", other.into(), "pfc, cascade")),
+            "lqr" => AnyController::Lqr(Box::new(core(LqrController::new(
+                model,
+                lqr_options(options)?,
+            ))?)),
+            "mpc" => AnyController::Mpc(Box::new(core(MpcController::new(
+                model,
+                mpc_options(options)?,
+            ))?)),
+            other => {
+                return Err(unknown(
+                    "controller kind",
+                    other.into(),
+                    "pfc, cascade, lqr, mpc",
+                ))
+            }
         };
         Ok(Self { inner })
     }
@@ -564,6 +659,30 @@ impl PyController {
     #[getter]
     fn ts(&mut self) -> f64 {
         self.inner.get().ts()
+    }
+
+    /// For the LQR: the gain `k` (the law `u = -k e`), the Riccati solution
+    /// `riccati` and the discrete model (`a`, `b`, `e`, `dt`); for the MPC:
+    /// its blocked prediction model (`a`, `b`, `e`, `dt`), `solver_failures`
+    /// and `last_iterations`; `None` for the others.
+    fn baseline_design<'py>(&mut self, py: Python<'py>) -> Res<Option<Bound<'py, PyDict>>> {
+        match &self.inner {
+            AnyController::Lqr(c) => {
+                let d = model_dict(py, c.model())?;
+                d.set_item("k", PyArray1::from_slice(py, c.gain().as_slice()))?;
+                d.set_item("riccati", crate::array2(py, &c.riccati()))?;
+                Ok(Some(d))
+            }
+            AnyController::Mpc(c) => {
+                let d = model_dict(py, c.model())?;
+                d.set_item("solver_failures", c.solver_failures())?;
+                d.set_item("last_iterations", c.last_iterations())?;
+                d.set_item("horizon", c.options().horizon)?;
+                d.set_item("block", c.options().block)?;
+                Ok(Some(d))
+            }
+            _ => Ok(None),
+        }
     }
 
     /// For the PFC: the gains in use (`kx`, `ky`, `g`, `u_aff`,
@@ -655,4 +774,52 @@ pub(crate) fn simulate<'py>(
         )
     })?;
     Ok(d)
+}
+
+/// Wall-clock time of each tick (ns) of a copy of `controller`, reset to
+/// `command` at `states[0]` and fed the rows of `states` at the times `t`
+/// (e.g. the log of a closed-loop run, which it then repeats exactly: the
+/// controller is deterministic). Releases the GIL.
+#[pyfunction]
+pub(crate) fn time_ticks<'py>(
+    py: Python<'py>,
+    controller: &Bound<'py, PyController>,
+    command: &Bound<'py, PyDict>,
+    t: numpy::PyReadonlyArray1<'py, f64>,
+    states: numpy::PyReadonlyArray2<'py, f64>,
+) -> Res<Bound<'py, PyArray1<f64>>> {
+    let cmd = trajectory(command)?;
+    let t = t.as_array().to_vec();
+    let s = states.as_array();
+    if s.ncols() != 8 || s.nrows() != t.len() || t.is_empty() {
+        return Err(raise(
+            Kind::Input,
+            format!(
+                "`states` must be ({}, 8) for {} times, got {:?}",
+                t.len(),
+                t.len(),
+                s.shape()
+            ),
+        ));
+    }
+    let xs: Vec<State> = s
+        .rows()
+        .into_iter()
+        .map(|r| State::from_iterator(r.iter().copied()))
+        .collect();
+    let mut ctrl = controller.borrow().inner.clone();
+    let ns = py.detach(move || {
+        let c = ctrl.get();
+        c.reset(&cmd, &xs[0]);
+        let mut out = Vec::with_capacity(t.len());
+        for (ti, x) in t.iter().zip(&xs) {
+            let start = std::time::Instant::now();
+            let tau = c.tick(*ti, x);
+            let el = start.elapsed();
+            std::hint::black_box(tau);
+            out.push(el.as_nanos() as f64);
+        }
+        out
+    });
+    Ok(PyArray1::from_vec(py, ns))
 }

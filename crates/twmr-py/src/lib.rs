@@ -573,6 +573,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyPlant>()?;
     m.add_class::<control::PyController>()?;
     m.add_function(wrap_pyfunction!(control::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(control::time_ticks, m)?)?;
     m.add_function(wrap_pyfunction!(param_fields, m)?)?;
     m.add_function(wrap_pyfunction!(default_params, m)?)?;
     m.add_function(wrap_pyfunction!(validate_params, m)?)?;

@@ -1,0 +1,117 @@
+"""Stronger baselines than the paper's cascade PI/PD.
+
+Both use the PFC's own pitch-translation model (the internal model (21)-(24)
+in continuous time, extended by the integral of the position error), the same
+SPADO turning the pitch acceleration into ``f_d`` (16), the same load
+estimation, the same ``f_d`` limit (37) and the same arm and yaw loops, so a
+comparison with :class:`~twmr.PfcController` differs only in the law that
+computes the pitch acceleration:
+
+- :class:`LqrController`: discrete LQR (Riccati equation at the controller
+  period) with integral action; the input saturated to the force limit, the
+  integral frozen while saturated.
+- :class:`MpcController`: the same cost over a finite horizon of blocks with
+  the force limit as a hard constraint and the command previewed, a condensed
+  QP solved by Clarabel at every tick; the terminal cost is the Riccati
+  solution. Its ticks allocate (the solver does).
+
+See ``docs/comparison.md`` for the measured comparison.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from twmr import _core
+from twmr.control import SimResult, _Controller
+from twmr.exceptions import InputError
+
+__all__ = ["LqrController", "MpcController", "tick_times"]
+
+
+class LqrController(_Controller):
+    """Discrete LQR with integral action and SPADO.
+
+    The law is ``u = -K e`` on ``e = [d - d^cmd, theta_p - theta_p^cmd,
+    d' - d'^cmd, theta_p', z]`` (``theta_p^cmd`` of (49), ``z`` the integral of
+    the position error), ``u`` the pitch acceleration (rad/s^2).
+
+    Parameters
+    ----------
+    model : RobotParams, optional
+        As for :class:`~twmr.PfcController` (default: the reference robot
+        without the load).
+    q_position, q_pitch, q_velocity, q_pitch_rate, q_integral, r : float
+        The per-tick cost ``e' diag(q) e + r u^2``. Default 1000, 10, 10, 1, 100,
+        0.01.
+    b3, b3_scale : str, float
+        ``B3`` of the model, as for the PFC; default ``"linearized"`` and 1.
+    **options
+        The shared options of :class:`~twmr.PfcController` (observers, arm and
+        yaw loops, load estimation, ``ts``).
+    """
+
+    _kind = "lqr"
+
+    def design(self) -> dict[str, Any]:
+        """The gain ``k``, the Riccati solution ``riccati`` and the discrete
+        model ``a`` (5x5), ``b``, ``e``, ``dt`` it was designed for."""
+        d = self.baseline_design()
+        assert d is not None
+        return d
+
+    def closed_loop_poles(self) -> np.ndarray:
+        """Eigenvalues of ``A - B K`` on its own model (per tick)."""
+        d = self.design()
+        return np.linalg.eigvals(d["a"] - np.outer(d["b"], d["k"]))
+
+
+class MpcController(_Controller):
+    """Constrained linear MPC with integral action and SPADO (Clarabel QP).
+
+    Parameters
+    ----------
+    model : RobotParams, optional
+        As for :class:`~twmr.PfcController`.
+    horizon, block : int
+        Blocks in the horizon (the QP's variables) and ticks per block: the
+        input is held for a block. Default 20 blocks of 25 ticks (0.5 s).
+    q_position, q_pitch, q_velocity, q_pitch_rate, q_integral, r : float
+        The LQR's per-tick cost (scaled by ``block`` per block); the terminal
+        cost is the blocked model's Riccati solution.
+    max_iter : int
+        Interior-point iterations per solve (default 50). A failed solve falls
+        back to the LQR law (counted in ``design()["solver_failures"]``).
+    b3, b3_scale, **options
+        As for :class:`LqrController`.
+    """
+
+    _kind = "mpc"
+
+    def design(self) -> dict[str, Any]:
+        """The blocked prediction model (``a``, ``b``, ``e``, ``dt``),
+        ``horizon``, ``block``, ``solver_failures`` since reset and
+        ``last_iterations``."""
+        d = self.baseline_design()
+        assert d is not None
+        return d
+
+
+def tick_times(controller: _Controller, result: SimResult) -> np.ndarray:
+    """Wall-clock time (ns) of each tick of ``controller`` replaying the run
+    ``result`` (its measured states and times; the controller is
+    deterministic, so it repeats the run's computations exactly). Timed in
+    Rust around ``Controller::tick``, without the Python call overhead.
+
+    Raises
+    ------
+    twmr.exceptions.InputError
+        ``result`` has no ticks.
+    """
+    if len(result.t) == 0:
+        raise InputError("`result` has no ticks")
+    states = np.ascontiguousarray(result.state, dtype=np.float64)
+    t = np.ascontiguousarray(result.t, dtype=np.float64)
+    return _core.time_ticks(controller, result.scenario.command.to_dict(), t, states)
