@@ -116,3 +116,19 @@ def test_margins_of_the_cascade_pitch_loop_with_python_control():
 def test_to_statespace_checks_shapes():
     with pytest.raises(twmr.exceptions.InputError):
         analysis.to_statespace(np.eye(3), np.ones((2, 1)))
+
+
+def test_design_doc_table_matches_a_fresh_run():
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    sys.path.insert(0, str(root / "scripts"))
+    try:
+        import design_study
+    finally:
+        sys.path.pop(0)
+    doc = (root / "docs" / "design.md").read_text(encoding="utf-8")
+    assert design_study.linear_table(twmr.RobotParams()).strip() in doc
+    for fig in ("design_map.png",):
+        assert (root / "docs" / "figures" / fig).stat().st_size > 10_000
