@@ -83,3 +83,15 @@ def test_tick_times_replays_a_run():
     ns = twmr.baselines.tick_times(c, r)
     assert ns.shape == r.t.shape
     assert np.all(ns > 0) and np.median(ns) < 1e6
+
+
+def test_comparison_doc_shows_its_tables_and_figures():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    doc = (root / "docs" / "comparison.md").read_text(encoding="utf-8")
+    for fig in ("comparison.png", "robustness_map.png"):
+        assert f"figures/{fig}" in doc
+        assert (root / "docs" / "figures" / fig).stat().st_size > 10_000
+    for name in ("| PFC |", "| LQR |", "| MPC |", "| cascade |"):
+        assert name in doc

@@ -77,7 +77,7 @@ class MpcController(_Controller):
         As for :class:`~twmr.PfcController`.
     horizon, block : int
         Blocks in the horizon (the QP's variables) and ticks per block: the
-        input is held for a block. Default 20 blocks of 25 ticks (0.5 s).
+        input is held for a block. Default 12 blocks of 40 ticks (0.48 s).
     q_position, q_pitch, q_velocity, q_pitch_rate, q_integral, r : float
         The LQR's per-tick cost (scaled by ``block`` per block); the terminal
         cost is the blocked model's Riccati solution.

@@ -46,7 +46,10 @@ pub struct MpcOptions {
     pub weights: LqrWeights,
     /// Number of blocks in the horizon (decision variables), >= 1.
     pub horizon: usize,
-    /// Ticks per block, >= 1. Default 20 blocks of 25 ticks: 0.5 s.
+    /// Ticks per block, >= 1. Default 12 blocks of 40 ticks: 0.48 s, about
+    /// the PFC's 0.4 s of coincidence points. 20 blocks of 25 ticks track
+    /// a little closer (RMS 0.005 m against 0.006 m on the paper scenario)
+    /// at twice the compute time (`docs/comparison.md`).
     pub block: usize,
     /// `B3` of the model (as for the PFC).
     pub b3: B3Source,
@@ -62,8 +65,8 @@ impl Default for MpcOptions {
     fn default() -> Self {
         Self {
             weights: LqrWeights::default(),
-            horizon: 20,
-            block: 25,
+            horizon: 12,
+            block: 40,
             b3: B3Source::Linearized,
             b3_scale: 1.0,
             max_iter: 50,

@@ -1,0 +1,191 @@
+"""The measured comparison behind docs/comparison.md: PFC, cascade PI/PD, LQR and
+MPC on the same scenarios, compute time per tick side by side, and the
+robustness map over load mass and model error.
+
+Run: python scripts/comparison_study.py --out docs/figures > /tmp/comparison.md
+Seeded, so the tables are reproducible (the compute times vary with the
+machine). A few minutes, most of it the MPC's QPs in the robustness map; not
+run in CI (tests/test_baselines.py checks the controllers).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+import twmr  # noqa: E402
+
+CONTROLLERS = {
+    "PFC": twmr.PfcController,
+    "cascade": twmr.CascadeController,
+    "LQR": twmr.LqrController,
+    "MPC": twmr.MpcController,
+}
+LOADS = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0)
+ERRORS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5)
+SEEDS = 4
+
+
+def scenarios() -> dict[str, twmr.Scenario]:
+    base = twmr.scenarios.paper()
+    return {
+        "paper (3 kg unknown, 1 s hold)": base,
+        "load grabbed at t = 0": twmr.scenarios.paper_grab(),
+        "sensor noise (1024-count encoders, gyro 0.01 rad/s)": base.replace(
+            encoder_counts=1024, gyro_noise=0.01, pitch_noise=0.002
+        ),
+        "push 15 N s at 8 s": base.replace(
+            events=(twmr.Push(time=8.0, force=150.0, duration=0.1),)
+        ),
+        "torque limit 0.1 N m": base.replace(params=base.params.replace(wheel_torque_limit=0.1)),
+    }
+
+
+def model_for(sc: twmr.Scenario) -> twmr.RobotParams:
+    # The controller's a priori model: the robot without its load.
+    return sc.params.replace(load_mass=0.0)
+
+
+def table() -> tuple[str, dict[str, twmr.SimResult]]:
+    rows = [
+        "| scenario | controller | RMS error (m) | max error (m) | final error (m) "
+        "| pitch (deg) | max wheel torque (N m) | saturated | fell at (s) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    paper_runs: dict[str, twmr.SimResult] = {}
+    for i, (sname, sc) in enumerate(scenarios().items()):
+        for cname, ctor in CONTROLLERS.items():
+            r = twmr.simulate(sc, ctor(model_for(sc)))
+            if i == 0:
+                paper_runs[cname] = r
+            m = r.metrics()
+            fell = f"{r.fall_time:.2f}" if r.fallen else "-"
+            rows.append(
+                f"| {sname} | {cname} | {m['rms_position_error']:.4f} "
+                f"| {m['max_position_error']:.3f} | {m['final_position_error']:.4f} "
+                f"| {m['pitch_min_deg']:.1f} to {m['pitch_max_deg']:.1f} "
+                f"| {m['max_abs_wheel_torque']:.3f} | {100 * m['saturation_fraction']:.1f} % "
+                f"| {fell} |"
+            )
+    return "\n".join(rows) + "\n", paper_runs
+
+
+def compute_times(runs: dict[str, twmr.SimResult], rounds: int = 5) -> str:
+    # Side by side: each round replays every controller's own paper run once,
+    # in turn, so machine load affects all alike; median and 99th percentile
+    # over all ticks of all rounds.
+    samples: dict[str, list[np.ndarray]] = {k: [] for k in runs}
+    for _ in range(rounds):
+        for name, r in runs.items():
+            c = CONTROLLERS[name](model_for(r.scenario))
+            samples[name].append(twmr.baselines.tick_times(c, r))
+    rows = [
+        "| controller | median (us) | 99th percentile (us) | max (us) | ticks timed |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for name, s in samples.items():
+        ns = np.concatenate(s) / 1e3
+        rows.append(
+            f"| {name} | {np.median(ns):.2f} | {np.percentile(ns, 99):.2f} "
+            f"| {ns.max():.0f} | {len(ns)} |"
+        )
+    return "\n".join(rows) + "\n"
+
+
+def figure(runs: dict[str, twmr.SimResult], path: str) -> None:
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True)
+    for name, r in runs.items():
+        err = r.state[:, 0] - r.command[:, 0]
+        axes[0].plot(r.t, err, label=name, lw=1)
+        axes[1].plot(r.t, np.degrees(r.state[:, 2]), label=name, lw=1)
+        axes[2].plot(r.t, r.f_d, label=name, lw=0.8)
+    lim = next(iter(runs.values())).f_limit
+    axes[2].axhline(lim, color="k", ls=":", lw=0.8)
+    axes[2].axhline(-lim, color="k", ls=":", lw=0.8)
+    axes[0].set_ylabel("d - d^cmd (m)")
+    axes[0].set_ylim(-0.3, 0.3)
+    axes[1].set_ylabel("theta_p (deg)")
+    axes[2].set_ylabel("f_d (N)")
+    axes[2].set_xlabel("t (s)")
+    axes[0].set_title(
+        "Paper scenario (3 kg load unknown to every model): cascade error off scale (metres)"
+    )
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, ncol=4, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def robustness_map(path: str) -> str:
+    """Success (no fall, final error <= 0.05 m) over load mass and model error,
+    SEEDS random models per cell, the same models for every controller."""
+    grid = {name: np.zeros((len(ERRORS), len(LOADS))) for name in CONTROLLERS}
+    for i, err in enumerate(ERRORS):
+        for j, load in enumerate(LOADS):
+            rng = np.random.default_rng(1000 * i + j)
+            for _ in range(SEEDS):
+                truth = twmr.RobotParams(load_mass=load)
+                errors = rng.uniform(-err, err, twmr.analysis.N_MODEL_ERRORS)
+                model = twmr.analysis.perturbed_model(truth, errors)
+                sc = twmr.scenarios.paper(load_mass=load)
+                for name, ctor in CONTROLLERS.items():
+                    r = twmr.simulate(sc, ctor(model))
+                    ok = (not r.fallen) and r.metrics()["final_position_error"] <= 0.05
+                    grid[name][i, j] += ok / SEEDS
+    fig, axes = plt.subplots(1, len(grid), figsize=(4 * len(grid), 3.4), sharey=True)
+    for ax, (name, g) in zip(axes, grid.items(), strict=True):
+        im = ax.imshow(g, origin="lower", vmin=0, vmax=1, cmap="RdYlGn", aspect="auto")
+        ax.set_xticks(range(len(LOADS)), [f"{v:g}" for v in LOADS])
+        ax.set_yticks(range(len(ERRORS)), [f"{100 * v:.0f}" for v in ERRORS])
+        ax.set_xlabel("load mass (kg)")
+        ax.set_title(f"{name}: {100 * g.mean():.0f} % of cases")
+        for (a, b), v in np.ndenumerate(g):
+            ax.text(b, a, f"{v:.2f}", ha="center", va="center", fontsize=7)
+    axes[0].set_ylabel("model error bound (%)")
+    fig.suptitle(
+        f"Paper scenario, load unknown to the model, every model field off by up to the bound; "
+        f"{SEEDS} seeded models per cell"
+    )
+    fig.colorbar(im, ax=axes, shrink=0.8, label="success (no fall, final error <= 0.05 m)")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    rows = [
+        "| controller | " + " | ".join(f"+-{100 * e:.0f} %" for e in ERRORS) + " | all cases |",
+        "| --- | " + " | ".join("---" for _ in ERRORS) + " | --- |",
+    ]
+    for name, g in grid.items():
+        cells = " | ".join(f"{100 * g[i].mean():.0f} %" for i in range(len(ERRORS)))
+        rows.append(f"| {name} | {cells} | {100 * g.mean():.0f} % |")
+    return "\n".join(rows) + "\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--out", default="docs/figures", help="folder for the figures")
+    ap.add_argument("--no-map", action="store_true", help="skip the robustness map")
+    args = ap.parse_args()
+    os.makedirs(args.out, exist_ok=True)
+    t0 = time.time()
+    rows, runs = table()
+    print("## Scenarios\n")
+    print(rows)
+    figure(runs, os.path.join(args.out, "comparison.png"))
+    print("## Compute time per tick (paper scenario)\n")
+    print(compute_times(runs))
+    if not args.no_map:
+        print("## Robustness map\n")
+        print(robustness_map(os.path.join(args.out, "robustness_map.png")))
+    print(f"<!-- {time.time() - t0:.0f} s -->")
+
+
+if __name__ == "__main__":
+    main()
