@@ -18,3 +18,4 @@ cargo bench -- "$@"
 python scripts/bench_python.py --out target/bench/python.json
 scripts/callgrind.sh 2000 target/bench/callgrind.json
 python scripts/bench_report.py --doc BENCHMARKS.md
+python scripts/bench_batch.py --doc BENCHMARKS.md

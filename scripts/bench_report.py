@@ -69,7 +69,7 @@ def machine() -> list[str]:
         f"- OS: {platform.system()} {platform.release()}; {sh('rustc', '-V').strip()}",
         f"- load average when the report was written: {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f}"
         " (the machine is shared; quote medians and ratios)",
-        f"- written {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC",
+        f"- written {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC",
     ]
 
 

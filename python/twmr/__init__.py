@@ -7,6 +7,7 @@ A Rust core (``twmr._core``) with a Python harness. Start with
 
 from twmr import analysis, config, exceptions, plotting, scenarios  # noqa: E402
 from twmr._core import __version__
+from twmr.baselines import LqrController, MpcController
 from twmr.batch import simulate_batch, sweep
 from twmr.config import load_scenario
 from twmr.control import CascadeController, PfcController, SimResult, simulate
@@ -20,6 +21,8 @@ __all__ = [
     "CascadeController",
     "Hold",
     "LoadChange",
+    "LqrController",
+    "MpcController",
     "PfcController",
     "Plant",
     "Push",
