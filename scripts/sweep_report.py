@@ -22,12 +22,12 @@ def main(path: str) -> None:
     loads = pd.cut(df["load_mass"], np.linspace(0, 5, 6), include_lowest=True)
     errs = pd.cut(df["model_error"], np.linspace(0, 0.2, 5), include_lowest=True)
     table = df.groupby([errs, loads], observed=False)["success"].mean().unstack()
-    cols = [f"{c.left:g}-{c.right:g} kg" for c in table.columns]
+    cols = [f"{max(c.left, 0):g}-{c.right:g} kg" for c in table.columns]
     print("| model error | " + " | ".join(cols) + " |")
     print("| --- |" + " --- |" * len(cols))
     for idx, row in table.iterrows():
         cells = " | ".join(f"{100 * v:.0f} %" for v in row)
-        print(f"| {100 * idx.left:.0f}-{100 * idx.right:.0f} % | {cells} |")
+        print(f"| {max(100 * idx.left, 0):.0f}-{100 * idx.right:.0f} % | {cells} |")
 
 
 if __name__ == "__main__":

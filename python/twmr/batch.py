@@ -374,8 +374,9 @@ def plot_success(df: Any, *, x: str = "load_mass", y: str = "model_error", ax: A
         _, ax = plt.subplots(figsize=(7, 5))
     ok = df["success"] > 0.5
     size = max(2.0, min(30.0, 8000.0 / max(len(df), 1)))
-    ax.scatter(df.loc[~ok, x], df.loc[~ok, y], s=size, c="tab:red", label="failed", alpha=0.7)
-    ax.scatter(df.loc[ok, x], df.loc[ok, y], s=size, c="tab:green", label="tracked", alpha=0.5)
+    # Failures on top: they are the few points worth seeing.
+    ax.scatter(df.loc[ok, x], df.loc[ok, y], s=size, c="tab:green", label="tracked", alpha=0.4)
+    ax.scatter(df.loc[~ok, x], df.loc[~ok, y], s=2 * size, c="tab:red", label="failed", alpha=0.9)
     ax.set(xlabel=x, ylabel=y, title=f"success {100 * ok.mean():.1f} % of {len(df)} runs")
     ax.legend(loc="upper right")
     ax.grid(alpha=0.3)
