@@ -61,15 +61,7 @@ use core::f64::consts::TAU;
 use nalgebra::Vector4;
 
 fn check_positive(name: &'static str, value: f64, expected: &'static str) -> Result<(), CoreError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(CoreError::InvalidArgument {
-            name,
-            value,
-            expected,
-        })
-    }
+    crate::error::ensure(name, value, value > 0.0, expected)
 }
 
 fn check_finite(name: &'static str, value: f64) -> Result<(), CoreError> {
