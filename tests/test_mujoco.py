@@ -89,3 +89,12 @@ def test_pfc_balances_and_tracks_in_mujoco():
     diff = mc.compare(mj, tw)
     assert diff["max_position"] < 2e-3
     assert diff["max_pitch"] < 5e-3
+
+
+def test_odometry_reads_d_while_rolling():
+    robot = mc.MujocoRobot()
+    worst = 0.0
+    for _ in range(1200):  # the 0.3 s zero-torque fall: rolling, no slip
+        robot.step((0.0, 0.0, 0.0))
+        worst = max(worst, abs(robot.odometry()[0] - robot.state()[0]))
+    assert 0.0 < worst < 1e-4

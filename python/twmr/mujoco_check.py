@@ -226,6 +226,9 @@ class MujocoRobot:
         self._wheel_v = [
             int(self.model.jnt_dofadr[self.model.joint(n).id]) for n in ("wheel_r", "wheel_l")
         ]
+        self._wheel_q = [
+            int(self.model.jnt_qposadr[self.model.joint(n).id]) for n in ("wheel_r", "wheel_l")
+        ]
         if state is None:
             x0, _ = Plant(self.params).equilibrium()
             state = x0
@@ -256,6 +259,7 @@ class MujocoRobot:
         dat.qvel[self._wheel_v[1]] = (v - half * wphi) / r - wp
         mj.mj_forward(m, dat)
         self._d = d
+        self._odo0 = d / r - tp  # wheel angle (absolute) that reads d
 
     def state(self) -> F64:
         """The twmr state ``[d, phi_v, theta_p, theta_a, d', phi_v', theta_p', theta_a']``.
@@ -283,6 +287,19 @@ class MujocoRobot:
                 float(dat.qvel[self._arm_v]),
             ]
         )
+
+    def odometry(self) -> F64:
+        """The state as wheel encoders and a pitch sensor would give it: ``d``
+        and ``d'`` from the mean absolute wheel angle and rate, ``R_w (mean
+        hinge angle + theta_p)``, which is ``d`` only while the tyres do not
+        slip; the other entries as :meth:`state`."""
+        x = self.state()
+        dat, r = self.data, self.params.wheel_radius
+        hinge = 0.5 * sum(float(dat.qpos[i]) for i in self._wheel_q)
+        rate = 0.5 * sum(float(dat.qvel[i]) for i in self._wheel_v)
+        x[0] = r * (hinge + x[2] + self._odo0)
+        x[4] = r * (rate + x[6])
+        return x
 
     def roll(self) -> float:
         """The body's roll angle (rad); zero in twmr's model."""
@@ -374,6 +391,7 @@ def run_closed_loop(
     *,
     engine: str = "mujoco",
     contact: Contact | None = None,
+    odometry: bool = False,
 ) -> Run:
     """Run ``controller`` through ``tick()`` on ``scenario``'s robot.
 
@@ -382,7 +400,10 @@ def run_closed_loop(
     is ``"mujoco"`` (:class:`MujocoRobot`) or ``"twmr"`` (twmr's plant,
     RK4, the loop of :func:`twmr.simulate` written in Python). Only the
     scenario's command, robot, initial state, duration and physics step are
-    used (no events, no sensor model). ``controller`` is reset here.
+    used (no events, no sensor model). ``controller`` is reset here. With
+    ``odometry`` the MuJoCo controller measures ``d, d'`` from the wheel
+    angles (:meth:`MujocoRobot.odometry`) instead of the true axle motion;
+    the log holds the true state either way.
     """
     p = scenario.params
     x0 = scenario.resolved_initial_state()
@@ -402,7 +423,8 @@ def run_closed_loop(
         for k in range(n):
             t = k * ts
             x = robot.state()
-            u = np.asarray(controller.tick(t, x), dtype=float)
+            meas = robot.odometry() if odometry else x
+            u = np.asarray(controller.tick(t, meas), dtype=float)
             ts_.append(t)
             xs.append(x)
             taus.append(u)
