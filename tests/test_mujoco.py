@@ -2,9 +2,9 @@
 
 Skipped without MuJoCo (an optional dependency: ``pip install "twmr[mujoco]"``).
 Tolerances: twmr's plant is rigid rolling without slip; MuJoCo's contact is a
-soft constraint (5 ms time constant), which sinks the wheels by about 0.1 mm
+soft constraint (5 ms time constant), which sinks the wheels by 0.05 mm
 and lets them creep under traction. Over the 0.3 s zero-torque fall (the body
-reaches 0.84 rad, 4 rad/s) the measured differences are 0.14 mm in position
+reaches 0.84 rad, 4 rad/s) the measured differences are 0.13 mm in position
 and 0.6 mrad in pitch (docs/mujoco.md); the bounds below are about three
 times those, well below what a modelling error gives (the body's CoG 10 %
 higher moves the pitch at 0.3 s by 55 mrad and the position by 13 mm; see
@@ -79,16 +79,19 @@ def test_python_loop_on_twmr_plant_is_simulate():
 
 
 def test_pfc_balances_and_tracks_in_mujoco():
+    # 3 s: the hold and the first trapezoid corner, where the wheels slip
+    # briefly. Measured: 0.09 mm and 0.24 mrad apart, RMS errors equal to
+    # 0.01 mm; the bounds leave about five times that for other MuJoCo builds.
     sc = twmr.scenarios.paper().replace(duration=3.0)
     mj = mc.run_closed_loop(sc, twmr.PfcController())
     tw = mc.run_closed_loop(sc, twmr.PfcController(), engine="twmr")
     got, ref = mc.tracking(mj, sc), mc.tracking(tw, sc)
     assert got["fallen"] == 0.0
     assert got["max_abs_pitch"] < 0.5
-    assert got["rms_position_error"] == pytest.approx(ref["rms_position_error"], abs=2e-3)
+    assert got["rms_position_error"] == pytest.approx(ref["rms_position_error"], abs=5e-4)
     diff = mc.compare(mj, tw)
-    assert diff["max_position"] < 2e-3
-    assert diff["max_pitch"] < 5e-3
+    assert diff["max_position"] < 5e-4
+    assert diff["max_pitch"] < 1.5e-3
 
 
 def test_odometry_reads_d_while_rolling():

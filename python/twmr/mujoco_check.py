@@ -69,7 +69,7 @@ class Contact:
     timeconst, dampratio : float
         ``solref``: the contact behaves as a mass-spring-damper with this time
         constant (s) and damping ratio. 5 ms (MuJoCo's default is 20 ms) gives
-        a static sinkage of about 0.1 mm under this robot's weight, the order
+        a static sinkage of 0.05 mm under this robot's weight, the order
         of a hard tyre on a floor; MuJoCo needs it at least twice the
         timestep.
     solimp : tuple of 3 floats
