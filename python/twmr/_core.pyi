@@ -165,4 +165,5 @@ def simulate_batch(
 def sample_command(command: dict[str, Any], t: _ArrayLike) -> dict[str, _F64Array]:
     """The command (a dict from `twmr.Trapezoid(...).to_dict()` and the like) at
     the times `t` (s): a dict of arrays `d` (m), `d_dot` (m/s), `d_ddot`
-    (m/s^2)."""
+    (m/s^2), `phi` (rad) and `phi_dot` (rad/s) (the yaw command; zero unless
+    the samples have a yaw profile)."""

@@ -3,11 +3,13 @@
 :func:`twmr.scenarios.paper` builds the paper's experiment (section IV-B);
 :func:`twmr.config.load` reads a scenario from a TOML file.
 
-Commands (the position command ``d^cmd``; the yaw command is 0, eq. 48):
-:class:`Hold`, :class:`Step`, :class:`Trapezoid` (the paper's (50)) and
-:class:`Samples` (waypoints or a recorded trajectory, interpolated in the
-Rust core). Every command can be evaluated with :meth:`~Trapezoid.sample`,
-exactly as the controllers see it. Events: :class:`Push`, :class:`LoadChange`.
+Commands (the position command ``d^cmd``; the yaw command is 0, eq. 48,
+except for turning samples): :class:`Hold`, :class:`Step`, :class:`Trapezoid`
+(the paper's (50)) and :class:`Samples` (waypoints or a recorded trajectory,
+interpolated in the Rust core; with an optional yaw profile ``phi``, built
+from a planar path by :meth:`Samples.from_path`, see ``docs/turning.md``).
+Every command can be evaluated with :meth:`~Trapezoid.sample`, exactly as
+the controllers see it. Events: :class:`Push`, :class:`LoadChange`.
 
 Values are checked when an object is built: a bad one raises
 :class:`twmr.exceptions.InputError` (or ``InputTypeError``) naming the field.
@@ -58,7 +60,8 @@ class _Command:
 
     def sample(self, t: npt.ArrayLike) -> dict[str, F64]:
         """The command at times ``t`` (s), as the controllers see it: arrays
-        ``d`` (m), ``d_dot`` (m/s) and ``d_ddot`` (m/s^2)."""
+        ``d`` (m), ``d_dot`` (m/s), ``d_ddot`` (m/s^2), ``phi`` (rad) and
+        ``phi_dot`` (rad/s)."""
         return _core.sample_command(self.to_dict(), np.atleast_1d(np.asarray(t, dtype=float)))
 
     def position(self, t: npt.ArrayLike) -> F64:
@@ -144,11 +147,16 @@ class Samples(_Command):
         too (it may overshoot between sparse waypoints), at rest at both ends.
         ``"linear"``: straight lines; ``d''`` is 0, so the pitch command (49)
         gets no acceleration feedforward.
+    phi : sequence of float, optional
+        A yaw profile ``phi_v^cmd(t[i])`` (rad), interpolated the same way:
+        the yaw PD (48) tracks it and its derivative (turning). ``None``
+        (default): the paper's zero yaw command.
     """
 
     t: tuple[float, ...]
     d: tuple[float, ...]
     interpolation: str = "pchip"
+    phi: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         t = self._floats("t", self.t)
@@ -172,6 +180,13 @@ class Samples(_Command):
             )
         _set(self, "t", t)
         _set(self, "d", d)
+        if self.phi is not None:
+            phi = self._floats("phi", self.phi)
+            if len(phi) != len(t):
+                raise InputError(
+                    f"Samples `t` and `phi` differ in length ({len(t)} and {len(phi)})"
+                )
+            _set(self, "phi", phi)
 
     @staticmethod
     def _floats(name: str, values: Any) -> tuple[float, ...]:
@@ -188,13 +203,118 @@ class Samples(_Command):
     def from_points(
         cls, points: Iterable[Sequence[float]], *, interpolation: str = "pchip"
     ) -> Samples:
-        """From waypoints ``[(t0, d0), (t1, d1), ...]``."""
+        """From waypoints ``[(t0, d0), (t1, d1), ...]``, or with a yaw
+        ``[(t0, d0, phi0), ...]`` (s, m, rad; every waypoint the same size)."""
         pts = [tuple(p) for p in points]
+        size = len(pts[0]) if pts else 2
         for i, p in enumerate(pts):
-            if len(p) != 2:
-                raise InputError(f"waypoint {i} must be a pair (t, d), got {len(p)} values")
+            if len(p) not in (2, 3) or len(p) != size:
+                raise InputError(
+                    f"waypoint {i} must be a pair (t, d) or a triple (t, d, phi) like "
+                    f"waypoint 0, got {len(p)} values"
+                )
         return cls(
-            t=tuple(p[0] for p in pts), d=tuple(p[1] for p in pts), interpolation=interpolation
+            t=tuple(p[0] for p in pts),
+            d=tuple(p[1] for p in pts),
+            interpolation=interpolation,
+            phi=tuple(p[2] for p in pts) if size == 3 else None,
+        )
+
+    @classmethod
+    def from_path(
+        cls,
+        waypoints: Iterable[Sequence[float]],
+        *,
+        speed: float = 1.0,
+        accel: float = 0.5,
+        start: float = 1.0,
+        dt: float = 0.05,
+        interpolation: str = "spline",
+    ) -> Samples:
+        """A turning command along the planar path through ``waypoints``
+        ``[(x0, y0), (x1, y1), ...]`` (m).
+
+        The path is a cubic Hermite curve through the waypoints (chord-length
+        Catmull-Rom: tangents by finite differences, wrapping around if the
+        last waypoint repeats the first), so corners are rounded. It is moved
+        so that it starts at the robot's initial pose (the origin, heading
+        along +x). The robot travels it with a trapezoidal speed
+        profile (``accel`` m/s^2 up to ``speed`` m/s and down to rest at the
+        end) after standing still until ``start`` (s). The command is sampled
+        every ``dt`` (s): the arc length ``d(t)`` and the heading ``phi(t)`` of
+        the path's tangent (unwrapped), interpolated by ``interpolation``.
+        :func:`command_path` gives the planar path back from the command.
+        """
+        speed = _number("from_path", "speed", speed, minimum=0.0)
+        accel = _number("from_path", "accel", accel, minimum=0.0)
+        start = _number("from_path", "start", start, minimum=0.0)
+        dt = _number("from_path", "dt", dt, minimum=0.0)
+        if not (speed > 0 and accel > 0 and dt > 0):
+            raise InputError("from_path needs speed, accel and dt > 0")
+        pts = np.asarray([tuple(p) for p in waypoints], dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2:
+            raise InputError("from_path needs at least 2 waypoints (x, y)")
+        if not np.all(np.isfinite(pts)):
+            raise InputError("from_path waypoints must be finite")
+        chord = np.hypot(*np.diff(pts, axis=0).T)
+        if np.any(chord <= 0):
+            raise InputError("from_path waypoints must differ from their neighbours")
+        closed = len(pts) > 3 and np.allclose(pts[0], pts[-1])
+        if closed:
+            pts[-1] = pts[0]
+        # Cubic Hermite through the waypoints with finite-difference tangents
+        # (Catmull-Rom by chord length): the tangent, hence the heading, is
+        # continuous. Dense arc length and tangent heading along it.
+        tangent = np.empty_like(pts)
+        tangent[1:-1] = (pts[2:] - pts[:-2]) / (chord[1:] + chord[:-1])[:, None]
+        if closed:
+            tangent[0] = tangent[-1] = (pts[1] - pts[-2]) / (chord[0] + chord[-1])
+        else:
+            tangent[0] = (pts[1] - pts[0]) / chord[0]
+            tangent[-1] = (pts[-1] - pts[-2]) / chord[-1]
+        per = max(50, 4000 // len(chord))
+        x = np.linspace(0.0, 1.0, per, endpoint=False)
+        du = np.concatenate(
+            [
+                (6 * x * x - 6 * x)[:, None] * (pts[i] - pts[i + 1]) / chord[i]
+                + (3 * x * x - 4 * x + 1)[:, None] * tangent[i]
+                + (3 * x * x - 2 * x)[:, None] * tangent[i + 1]
+                for i in range(len(chord))
+            ]
+            + [tangent[-1:]]
+        )
+        uu = np.concatenate(
+            [c0 + x * h for c0, h in zip(np.cumsum(chord) - chord, chord, strict=True)]
+            + [[float(np.sum(chord))]]
+        )
+        ds = np.hypot(du[:, 0], du[:, 1])
+        s = np.concatenate([[0.0], np.cumsum(0.5 * (ds[1:] + ds[:-1]) * np.diff(uu))])
+        heading = np.unwrap(np.arctan2(du[:, 1], du[:, 0]))
+        heading = heading - heading[0]
+        length = float(s[-1])
+        # Trapezoidal speed profile over the length (triangular if short).
+        t_acc = min(speed / accel, math.sqrt(length / accel))
+        v_max = accel * t_acc
+        t_cruise = (length - accel * t_acc**2) / v_max
+        total = 2 * t_acc + t_cruise
+        n = max(2, math.ceil(total / dt) + 1)
+        tau = np.linspace(0.0, total, n)
+        d = np.where(
+            tau <= t_acc,
+            0.5 * accel * tau**2,
+            np.where(
+                tau <= t_acc + t_cruise,
+                0.5 * accel * t_acc**2 + v_max * (tau - t_acc),
+                length - 0.5 * accel * np.maximum(total - tau, 0.0) ** 2,
+            ),
+        )
+        d = np.clip(d, 0.0, length)
+        phi = np.interp(d, s, heading)
+        return cls(
+            t=tuple((tau + start).tolist()),
+            d=tuple(d.tolist()),
+            phi=tuple(phi.tolist()),
+            interpolation=interpolation,
         )
 
     @classmethod
@@ -261,21 +381,51 @@ class Samples(_Command):
             raise ConfigError(f"{path}: {e}") from None
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "kind": "samples",
             "t": list(self.t),
             "d": list(self.d),
             "interpolation": self.interpolation,
         }
+        if self.phi is not None:
+            out["phi"] = list(self.phi)
+        return out
 
     def __repr__(self) -> str:
         return (
             f"Samples({len(self.t)} samples, t {self.t[0]:g} to {self.t[-1]:g} s, "
-            f"interpolation={self.interpolation!r})"
+            f"interpolation={self.interpolation!r}{', with yaw' if self.phi else ''})"
         )
 
 
 Command = Hold | Step | Trapezoid | Samples
+
+
+def lemniscate(size: float = 4.0, n: int = 33) -> list[tuple[float, float]]:
+    """Waypoints ``(x, y)`` (m) of a figure-eight (the lemniscate of Gerono,
+    ``x = a sin u``, ``y = a sin u cos u``, ``a = size / 2``) through the
+    origin, closed (the last point is the first), for
+    :meth:`Samples.from_path`."""
+    a = 0.5 * _number("lemniscate", "size", size, minimum=0.0)
+    u = np.linspace(0.0, 2 * math.pi, max(int(n), 9))
+    pts = [(float(a * math.sin(x)), float(a * math.sin(x) * math.cos(x))) for x in u]
+    pts[-1] = pts[0]
+    return pts
+
+
+def command_path(command: Command, t: npt.ArrayLike) -> F64:
+    """The planar path ``(x, y)`` (m, shape ``(len(t), 2)``) that the
+    command asks for at the times ``t`` (s, increasing, from 0): the
+    integral of ``d'^cmd (cos phi^cmd, sin phi^cmd)`` from the origin
+    (trapezoidal rule), as the robot's pose is integrated."""
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    c = command.sample(t)
+    vx = c["d_dot"] * np.cos(c["phi"])
+    vy = c["d_dot"] * np.sin(c["phi"])
+    h = np.diff(t)
+    x = np.concatenate([[0.0], np.cumsum(0.5 * h * (vx[1:] + vx[:-1]))])
+    y = np.concatenate([[0.0], np.cumsum(0.5 * h * (vy[1:] + vy[:-1]))])
+    return np.column_stack([x, y])
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

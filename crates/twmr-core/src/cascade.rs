@@ -137,7 +137,7 @@ impl Controller for CascadeController {
         let theta_cmd = self.shared.theta_p_cmd(d_ddot_ref);
         let u = self.opts.kpp * (theta_cmd - x[2]) - self.opts.kdp * x[6];
         let f_d = self.shared.force_for(u);
-        let tau = self.shared.finish(x, f_d, c.phi);
+        let tau = self.shared.finish(x, f_d, c.phi, c.phi_dot);
         if integral.is_finite() {
             self.integral = integral;
         }

@@ -10,7 +10,8 @@
 //! (waypoints, or a recorded trajectory): [`Trajectory::samples`] fits a
 //! piecewise cubic once, and sampling it is a binary search and a Horner
 //! evaluation, with no allocation (the PFC samples its command at every
-//! coincidence point of every tick).
+//! coincidence point of every tick). Samples may carry a yaw profile
+//! `phi_v(t_i)` too ([`Trajectory::samples_with_yaw`]): a turning command.
 
 use crate::error::{ensure, CoreError};
 #[cfg(feature = "std")]
@@ -30,6 +31,10 @@ pub struct CommandSample {
     pub d_ddot: f64,
     /// `phi_v^cmd` (rad); zero in the paper, eq. (48).
     pub phi: f64,
+    /// `phi_v'^cmd` (rad/s), the derivative command of the yaw PD (48);
+    /// zero in the paper. Nonzero only for samples with a yaw profile
+    /// ([`Trajectory::samples_with_yaw`]).
+    pub phi_dot: f64,
 }
 
 /// A command for `d` (the yaw command is zero, eq. 48).
@@ -111,11 +116,24 @@ impl Interpolation {
 /// [`Interpolation::Pchip`] and [`Interpolation::Spline`] the slopes at the
 /// first and last sample are zero: the command starts and ends at rest.
 #[cfg(feature = "std")]
+///
+/// An optional yaw profile `phi_v(t_i)` (rad) at the same times is
+/// interpolated the same way (turning, [`Trajectory::samples_with_yaw`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sampled {
     t: Arc<[f64]>,
     coef: Arc<[[f64; 4]]>,
+    phi: Option<Arc<[[f64; 4]]>>,
     interpolation: Interpolation,
+}
+
+/// The value of the piecewise cubic `coef` at the end of its last segment.
+#[cfg(feature = "std")]
+fn last_value(t: &[f64], coef: &[[f64; 4]]) -> f64 {
+    let n = t.len();
+    let c = coef[n - 2];
+    let h = t[n - 1] - t[n - 2];
+    ((c[3] * h + c[2]) * h + c[1]) * h + c[0]
 }
 
 #[cfg(feature = "std")]
@@ -127,11 +145,10 @@ impl Sampled {
 
     /// The sampled positions `d_i` (m).
     pub fn positions(&self) -> impl Iterator<Item = f64> + '_ {
-        let last = self.coef.last().map(|c| {
-            let h = self.t[self.t.len() - 1] - self.t[self.t.len() - 2];
-            ((c[3] * h + c[2]) * h + c[1]) * h + c[0]
-        });
-        self.coef.iter().map(|c| c[0]).chain(last)
+        self.coef
+            .iter()
+            .map(|c| c[0])
+            .chain(core::iter::once(last_value(&self.t, &self.coef)))
     }
 
     /// The interpolation in use.
@@ -139,45 +156,74 @@ impl Sampled {
         self.interpolation
     }
 
+    /// The sampled yaw `phi_v(t_i)` (rad), if the samples have a yaw profile.
+    pub fn yaw(&self) -> Option<impl Iterator<Item = f64> + '_> {
+        self.phi.as_ref().map(|p| {
+            p.iter()
+                .map(|c| c[0])
+                .chain(core::iter::once(last_value(&self.t, p)))
+        })
+    }
+
     fn start(&self) -> Option<f64> {
-        if self.coef[0][0] != 0.0 {
-            return Some(0.0);
+        let moving = |coef: &[[f64; 4]]| -> Option<f64> {
+            if coef[0][0] != 0.0 {
+                return Some(0.0);
+            }
+            coef.iter()
+                .zip(self.t.iter())
+                .find(|(c, _)| c[1] != 0.0 || c[2] != 0.0 || c[3] != 0.0)
+                .map(|(_, &t)| t)
+        };
+        let d = moving(&self.coef);
+        match self.phi.as_deref().and_then(moving) {
+            Some(p) => Some(d.map_or(p, |d| d.min(p))),
+            None => d,
         }
-        self.coef
-            .iter()
-            .zip(self.t.iter())
-            .find(|(c, _)| c[1] != 0.0 || c[2] != 0.0 || c[3] != 0.0)
-            .map(|(_, &t)| t)
     }
 
     fn sample(&self, t: f64) -> CommandSample {
-        let n = self.t.len();
-        let at_rest = |d| CommandSample {
-            d,
-            ..CommandSample::default()
+        let (d, d_dot, d_ddot) = eval(&self.t, &self.coef, t);
+        let (phi, phi_dot) = match &self.phi {
+            Some(p) => {
+                let (phi, phi_dot, _) = eval(&self.t, p, t);
+                (phi, phi_dot)
+            }
+            None => (0.0, 0.0),
         };
-        if t.is_nan() {
-            return at_rest(f64::NAN);
-        }
-        if t <= self.t[0] {
-            return at_rest(self.coef[0][0]);
-        }
-        if t >= self.t[n - 1] {
-            let c = self.coef[n - 2];
-            let h = self.t[n - 1] - self.t[n - 2];
-            return at_rest(((c[3] * h + c[2]) * h + c[1]) * h + c[0]);
-        }
-        // First index with t_i > t, minus one: the segment holding t.
-        let i = self.t.partition_point(|&ti| ti <= t) - 1;
-        let [c0, c1, c2, c3] = self.coef[i];
-        let s = t - self.t[i];
         CommandSample {
-            d: ((c3 * s + c2) * s + c1) * s + c0,
-            d_dot: (3.0 * c3 * s + 2.0 * c2) * s + c1,
-            d_ddot: 6.0 * c3 * s + 2.0 * c2,
-            phi: 0.0,
+            d,
+            d_dot,
+            d_ddot,
+            phi,
+            phi_dot,
         }
     }
+}
+
+/// Value, first and second derivative of the piecewise cubic `coef` on the
+/// knots `t` at time `x`; constant (at rest) outside the knots.
+#[cfg(feature = "std")]
+fn eval(t: &[f64], coef: &[[f64; 4]], x: f64) -> (f64, f64, f64) {
+    let n = t.len();
+    if x.is_nan() {
+        return (f64::NAN, 0.0, 0.0);
+    }
+    if x <= t[0] {
+        return (coef[0][0], 0.0, 0.0);
+    }
+    if x >= t[n - 1] {
+        return (last_value(t, coef), 0.0, 0.0);
+    }
+    // First index with t_i > x, minus one: the segment holding x.
+    let i = t.partition_point(|&ti| ti <= x) - 1;
+    let [c0, c1, c2, c3] = coef[i];
+    let s = x - t[i];
+    (
+        ((c3 * s + c2) * s + c1) * s + c0,
+        (3.0 * c3 * s + 2.0 * c2) * s + c1,
+        6.0 * c3 * s + 2.0 * c2,
+    )
 }
 
 /// Slopes of the monotone cubic at the samples (Fritsch-Carlson with the
@@ -229,6 +275,42 @@ fn spline_slopes(h: &[f64], delta: &[f64]) -> Vec<f64> {
     m
 }
 
+/// The piecewise cubic through `(t_i, y_i)` (checked by the caller).
+#[cfg(feature = "std")]
+fn fit(t: &[f64], y: &[f64], interpolation: Interpolation) -> Vec<[f64; 4]> {
+    let h: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    let delta: Vec<f64> = y
+        .windows(2)
+        .zip(&h)
+        .map(|(w, hi)| (w[1] - w[0]) / hi)
+        .collect();
+    match interpolation {
+        Interpolation::Linear => y
+            .iter()
+            .zip(&delta)
+            .map(|(&yi, &de)| [yi, de, 0.0, 0.0])
+            .collect(),
+        Interpolation::Pchip | Interpolation::Spline => {
+            let m = if interpolation == Interpolation::Pchip {
+                pchip_slopes(&h, &delta)
+            } else {
+                spline_slopes(&h, &delta)
+            };
+            (0..h.len())
+                .map(|i| {
+                    let (hi, de) = (h[i], delta[i]);
+                    [
+                        y[i],
+                        m[i],
+                        (3.0 * de - 2.0 * m[i] - m[i + 1]) / hi,
+                        (m[i] + m[i + 1] - 2.0 * de) / (hi * hi),
+                    ]
+                })
+                .collect()
+        }
+    }
+}
+
 impl Trajectory {
     /// The paper's command (50), starting at `start` (s).
     pub const fn paper(start: f64) -> Self {
@@ -274,42 +356,53 @@ impl Trajectory {
         if let Some(w) = t.windows(2).find(|w| !(w[1].is_finite() && w[1] > w[0])) {
             return Err(bad("t", w[1], "finite, strictly increasing times"));
         }
-        let h: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-        let delta: Vec<f64> = d
-            .windows(2)
-            .zip(&h)
-            .map(|(w, hi)| (w[1] - w[0]) / hi)
-            .collect();
-        let coef: Vec<[f64; 4]> = match interpolation {
-            Interpolation::Linear => d
-                .iter()
-                .zip(&delta)
-                .map(|(&di, &de)| [di, de, 0.0, 0.0])
-                .collect(),
-            Interpolation::Pchip | Interpolation::Spline => {
-                let m = if interpolation == Interpolation::Pchip {
-                    pchip_slopes(&h, &delta)
-                } else {
-                    spline_slopes(&h, &delta)
-                };
-                (0..h.len())
-                    .map(|i| {
-                        let (hi, de) = (h[i], delta[i]);
-                        [
-                            d[i],
-                            m[i],
-                            (3.0 * de - 2.0 * m[i] - m[i + 1]) / hi,
-                            (m[i] + m[i + 1] - 2.0 * de) / (hi * hi),
-                        ]
-                    })
-                    .collect()
-            }
-        };
         Ok(Self::Samples(Sampled {
             t: t.into(),
-            coef: coef.into(),
+            coef: fit(t, d, interpolation).into(),
+            phi: None,
             interpolation,
         }))
+    }
+
+    /// Like [`Trajectory::samples`], with a yaw profile: `phi_v^cmd` (rad) at
+    /// the same times, interpolated the same way. The yaw PD (48) then gets
+    /// `phi_v^cmd` and its derivative as commands (turning; the paper's yaw
+    /// command is zero). Zero yaw samples give the same command as
+    /// [`Trajectory::samples`].
+    ///
+    /// # Errors
+    /// As [`Trajectory::samples`]; [`CoreError::Shape`] if `phi` differs in
+    /// length from `t`, [`CoreError::InvalidArgument`] for a non-finite yaw.
+    #[cfg(feature = "std")]
+    pub fn samples_with_yaw(
+        t: &[f64],
+        d: &[f64],
+        phi: &[f64],
+        interpolation: Interpolation,
+    ) -> Result<Self, CoreError> {
+        if t.len() != phi.len() {
+            return Err(CoreError::Shape {
+                name: "phi",
+                expected: t.len(),
+                got: phi.len(),
+            });
+        }
+        if let Some(&v) = phi.iter().find(|v| !v.is_finite()) {
+            return Err(CoreError::InvalidArgument {
+                name: "phi",
+                value: v,
+                expected: "finite yaw angles",
+            });
+        }
+        let Self::Samples(mut s) = Self::samples(t, d, interpolation)? else {
+            return Err(CoreError::InvalidArgument {
+                name: "t",
+                value: f64::NAN,
+                expected: "samples",
+            });
+        };
+        s.phi = Some(fit(t, phi, interpolation).into());
+        Ok(Self::Samples(s))
     }
 
     /// Check the parameters.
@@ -401,7 +494,7 @@ impl Trajectory {
                     d,
                     d_dot,
                     d_ddot,
-                    phi: 0.0,
+                    ..CommandSample::default()
                 }
             }
         }
@@ -526,6 +619,46 @@ mod tests {
         let m = l.sample(2.0);
         assert_eq!((m.d, m.d_dot, m.d_ddot), (2.0, 2.0, 0.0));
         assert_eq!(l.start(), Some(1.0));
+    }
+
+    #[cfg(feature = "std")]
+    #[test]
+    fn yaw_samples_are_interpolated_like_the_position() {
+        let t = [0.0, 1.0, 2.5, 4.0];
+        let d = [0.0, 0.5, 2.0, 3.0];
+        let phi = [0.0, 0.2, 1.0, 0.5];
+        let mode = Interpolation::Spline;
+        let plain = Trajectory::samples(&t, &d, mode).unwrap();
+        let zero = Trajectory::samples_with_yaw(&t, &d, &[0.0; 4], mode).unwrap();
+        let turn = Trajectory::samples_with_yaw(&t, &d, &phi, mode).unwrap();
+        let yaw_as_d = Trajectory::samples(&t, &phi, mode).unwrap();
+        assert_eq!(zero.start(), plain.start());
+        let h = 1e-6;
+        for i in 0..=50 {
+            let x = f64::from(i) * 0.1;
+            // Zero yaw samples: the same command as without, bit for bit.
+            assert_eq!(zero.sample(x), plain.sample(x));
+            let (s, y) = (turn.sample(x), yaw_as_d.sample(x));
+            assert_eq!((s.d, s.d_dot, s.d_ddot), {
+                let p = plain.sample(x);
+                (p.d, p.d_dot, p.d_ddot)
+            });
+            assert_eq!((s.phi, s.phi_dot), (y.d, y.d_dot));
+            if x > 0.0 && x < 4.0 {
+                let fd = (turn.sample(x + h).phi - turn.sample(x - h).phi) / (2.0 * h);
+                assert!((s.phi_dot - fd).abs() < 1e-5, "t = {x}");
+            }
+        }
+        let Trajectory::Samples(s) = &turn else {
+            unreachable!()
+        };
+        let back: Vec<f64> = s.yaw().unwrap().collect();
+        assert!(back.iter().zip(phi).all(|(a, b)| (a - b).abs() < 1e-12));
+        // Only the yaw moves: the command starts when the yaw does.
+        let spin = Trajectory::samples_with_yaw(&t, &[0.0; 4], &phi, mode).unwrap();
+        assert_eq!(spin.start(), Some(0.0));
+        assert!(Trajectory::samples_with_yaw(&t, &d, &phi[..3], mode).is_err());
+        assert!(Trajectory::samples_with_yaw(&t, &d, &[0.0, f64::NAN, 0.0, 0.0], mode).is_err());
     }
 
     #[cfg(feature = "std")]

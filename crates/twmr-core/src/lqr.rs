@@ -374,7 +374,7 @@ impl Controller for LqrController {
         // default; a non-finite u gives zero force.
         let u_lim = ConstraintMode::Saturate.apply(u, &bounds);
         let f_d = self.shared.force_for(u_lim);
-        let tau = self.shared.finish(x, f_d, c.phi);
+        let tau = self.shared.finish(x, f_d, c.phi, c.phi_dot);
         // Conditional integration: freeze the integral while the input is
         // saturated (anti-windup).
         let next = self.integral + self.opts.shared.ts * (x[0] - c.d);

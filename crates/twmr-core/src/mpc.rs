@@ -338,7 +338,7 @@ impl Controller for MpcController {
         // saturate exactly (and map a non-finite value to zero force).
         let u_lim = ConstraintMode::Saturate.apply(u, &bounds);
         let f_d = self.shared.force_for(u_lim);
-        let tau = self.shared.finish(x, f_d, c.phi);
+        let tau = self.shared.finish(x, f_d, c.phi, c.phi_dot);
         // Conditional integration, as the LQR: frozen at the bounds.
         let next = self.integral + self.opts.shared.ts * (x[0] - c.d);
         let margin = 1e-6 * (hi - lo).abs();

@@ -508,9 +508,11 @@ impl Shared {
 
     /// Close the tick: clamp `f_d` to `+-f_d^limit`, run the arm (47) and yaw
     /// (48) DOB + PD, split into wheel torques, and remember what was applied.
+    /// The yaw PD gets `phi_cmd` (rad) and `phi_dot_cmd` (rad/s), both zero
+    /// in the paper (48); a turning command sets them.
     /// A non-finite `f_d` latches a numerical fault and gives the fallback
     /// torque ([`Shared::fallback`]).
-    pub fn finish(&mut self, x: &State, f_d: f64, phi_cmd: f64) -> Torque {
+    pub fn finish(&mut self, x: &State, f_d: f64, phi_cmd: f64, phi_dot_cmd: f64) -> Torque {
         let p = &self.prior;
         if !f_d.is_finite() {
             self.status.numerical_fault = true;
@@ -520,8 +522,8 @@ impl Shared {
         // (47): keep the arm horizontal, theta_a^cmd = pi/2 - theta_p.
         let arm_gen = self.arm.command(FRAC_PI_2 - x[2], -x[6], x[3], x[7]);
         let tau_a = clamp(arm_gen / p.arm_gear_ratio, p.arm_torque_limit);
-        // (48): phi_v^cmd (zero in the paper).
-        let yaw_gen = self.yaw.command(phi_cmd, 0.0, x[1], x[5]);
+        // (48): phi_v^cmd and phi_v'^cmd (zero in the paper).
+        let yaw_gen = self.yaw.command(phi_cmd, phi_dot_cmd, x[1], x[5]);
         let (tr, tl) = wheel_torques(
             f_d,
             yaw_gen,

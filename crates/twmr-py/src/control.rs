@@ -405,7 +405,16 @@ pub(crate) fn trajectory(d: &Bound<'_, PyDict>) -> Res<Trajectory> {
             };
             let mode = Interpolation::from_name(&name)
                 .ok_or_else(|| unknown("interpolation", name, Interpolation::NAMES))?;
-            core(Trajectory::samples(&numbers("t")?, &numbers("d")?, mode))?
+            let (t, dd) = (numbers("t")?, numbers("d")?);
+            match d.get_item("phi")? {
+                Some(v) if !v.is_none() => core(Trajectory::samples_with_yaw(
+                    &t,
+                    &dd,
+                    &numbers("phi")?,
+                    mode,
+                ))?,
+                _ => core(Trajectory::samples(&t, &dd, mode))?,
+            }
         }
         other => {
             return Err(unknown(

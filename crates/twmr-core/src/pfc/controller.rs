@@ -256,7 +256,7 @@ impl Controller for PfcController {
         }
         let f_d = self.shared.force_for(u_lim);
         let c = self.command.sample(t);
-        let tau = self.shared.finish(x, f_d, c.phi);
+        let tau = self.shared.finish(x, f_d, c.phi, c.phi_dot);
         let info = &mut self.shared.info;
         info.d_cmd = s_now[0];
         info.theta_p_cmd = s_now[1];

@@ -1,0 +1,191 @@
+"""Turning: yaw commands, planar paths, and the nonholonomic terms of the model.
+
+The steady turn
+---------------
+At constant forward speed ``v = d'`` and yaw rate ``w = phi_v'``, with the
+pitch and the arm at rest (``theta_p' = theta_a' = 0``, the arm held at
+``psi = theta_p + theta_a``), every acceleration is zero and the rows of the
+model ``M q'' + C + G = F`` (plant.rs, eq. 5-10) reduce to ``C + G = F``. With
+``s = A sin(theta_p) + B sin(psi)`` (``A = m_b l_p + (m_a + m_l) L_p``,
+``B = m_a l_a + m_l l_l``) and ``tau_sum`` the total axle torque on the wheels
+(``F_1 = tau_sum / R_w``, ``F_3 = -tau_sum``; wheel friction acts between body
+and wheel, so it is inside ``tau_sum`` and drops out):
+
+- d row:     ``C_1 = -s w^2`` (nonholonomic)         ->  ``tau_sum = -R_w s w^2``
+- pitch row: ``C_3 = -1/2 dm22/dtheta_p w^2``, ``G_3 = -g s``
+  ->  ``-1/2 dm22/dtheta_p w^2 - g s = -tau_sum = R_w s w^2``
+- yaw row:   ``C_2 = s v w`` (nonholonomic)         ->  yaw torque ``= s v w``
+
+so the balance pitch in the turn solves
+
+    s(theta_p) (g + R_w w^2) + 1/2 w^2 dm22/dtheta_p (theta_p, psi) = 0,
+
+with ``m22 = m22c + p22 sin^2(theta_p) + q22 sin^2(psi) + 2 B L_p sin(theta_p)
+sin(psi)``. The centrifugal pitch torque ``1/2 dm22/dtheta_p w^2`` leans the
+body; the forward centrifugal force on the offset mass, ``s w^2``, has to be
+held by the wheels at the ground, ``R_w`` below the axle, which adds
+``R_w s w^2``. A naive Lagrangian of ``(d, phi_v)`` as if they were holonomic
+coordinates misses both nonholonomic terms (``-s phi'^2`` in the d row,
+``s v phi'`` in the yaw row): it predicts ``tau_sum = 0``, a yaw torque of 0,
+and the pitch of ``s g + 1/2 w^2 dm22/dtheta_p = 0``. The pitch does not depend
+on ``v``; the yaw torque does.
+
+The closed loop reaches that steady state whatever the controller (its
+observers remove the constant disturbances), so the simulated pitch checks the
+model's physics. At ``w = 2 rad/s`` the two predictions differ by 0.016 deg
+(2.8e-4 rad) and the simulation matches the nonholonomic one to 1e-8 deg.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+import twmr
+from twmr.scenario import command_path, lemniscate
+
+
+def _constants(p: twmr.RobotParams) -> tuple[float, float, float, float, float]:
+    """``A``, ``B``, ``p22``, ``q22``, ``B L_p`` of the model (plant.rs Consts)."""
+    a = p.body_mass * p.body_com_height + (p.arm_mass + p.load_mass) * p.arm_joint_height
+    b = p.arm_mass * p.arm_com_length + p.load_mass * p.load_distance
+    ibx, _, ibz = p.body_inertia
+    iax, _, iaz = p.arm_inertia
+    p22 = (
+        ibx
+        - ibz
+        + p.body_mass * p.body_com_height**2
+        + (p.arm_mass + p.load_mass) * p.arm_joint_height**2
+    )
+    q22 = iax - iaz + p.arm_mass * p.arm_com_length**2 + p.load_mass * p.load_distance**2
+    return a, b, p22, q22, b * p.arm_joint_height
+
+
+def steady_pitch(p: twmr.RobotParams, w: float, psi: float, *, nonholonomic: bool) -> float:
+    """The balance pitch (rad) of a steady turn at yaw rate ``w`` (rad/s) with
+    the arm at ``psi`` (rad), by the derivation in the module docstring."""
+    a, b, p22, q22, bl = _constants(p)
+    extra = p.wheel_radius * w * w if nonholonomic else 0.0
+
+    def f(tp: float) -> float:
+        s = a * math.sin(tp) + b * math.sin(psi)
+        dm22 = p22 * math.sin(2 * tp) + q22 * math.sin(2 * psi) + 2 * bl * math.sin(tp + psi)
+        return s * (p.gravity + extra) + 0.5 * dm22 * w * w
+
+    return float(brentq(f, -1.2, 1.2, xtol=1e-14))
+
+
+def steady_turn(v: float, w: float, t_end: float = 40.0, dt: float = 0.02) -> twmr.Samples:
+    """Speed ``v`` and yaw rate ``w`` ramped up smoothly between 1 s and 5 s,
+    then held (the samples run past the simulation, so it never stops)."""
+    t = np.arange(0.0, t_end + dt / 2, dt)
+    s = np.clip((t - 1.0) / 4.0, 0.0, 1.0)
+    # Integral of the smoothstep 3 s^2 - 2 s^3 over time.
+    x = 4.0 * (s**3 - 0.5 * s**4) + np.maximum(t - 5.0, 0.0)
+    return twmr.Samples(
+        t=tuple(t.tolist()),
+        d=tuple((v * x).tolist()),
+        phi=tuple((w * x).tolist()),
+        interpolation="spline",
+    )
+
+
+def _settled(v: float, w: float, duration: float = 25.0) -> dict[str, float]:
+    r = twmr.simulate(twmr.Scenario(command=steady_turn(v, w), duration=duration))
+    assert not r.fallen
+    m = r.t > duration - 3.0
+    x = r.state[m]
+    return {
+        "v": float(x[:, 4].mean()),
+        "w": float(x[:, 5].mean()),
+        "theta_p": float(x[:, 2].mean()),
+        "theta_p_std": float(x[:, 2].std()),
+        "psi": float((x[:, 2] + x[:, 3]).mean()),
+        "tau_r": float(r.tau[m, 0].mean()),
+        "tau_l": float(r.tau[m, 1].mean()),
+    }
+
+
+@pytest.mark.parametrize(("v", "w"), [(1.5, 2.0), (1.0, 3.0)])
+def test_turning_changes_the_pitch_as_the_nonholonomic_model_predicts(v: float, w: float) -> None:
+    p = twmr.RobotParams()
+    turn = _settled(v, w)
+    straight = _settled(v, 0.0)
+    assert turn["v"] == pytest.approx(v, abs=1e-6)
+    assert turn["w"] == pytest.approx(w, abs=1e-6)
+    assert turn["theta_p_std"] < 1e-6  # a steady state
+    full = steady_pitch(p, turn["w"], turn["psi"], nonholonomic=True)
+    naive = steady_pitch(p, turn["w"], turn["psi"], nonholonomic=False)
+    base = steady_pitch(p, 0.0, straight["psi"], nonholonomic=True)
+    tol = 1e-6  # rad
+    assert straight["theta_p"] == pytest.approx(base, abs=tol)
+    # Turning leans the body back (0.47 deg at 2 rad/s, 0.86 deg at 3 rad/s) ...
+    change = turn["theta_p"] - straight["theta_p"]
+    assert change < -math.radians(0.3)
+    assert change == pytest.approx(full - base, abs=tol)
+    # ... and the naive Lagrangian's pitch is off by far more than the tolerance.
+    assert abs(naive - full) > 100 * tol
+    assert abs(turn["theta_p"] - naive) > 100 * tol
+
+    # The two nonholonomic terms directly: the wheels' total axle torque holds
+    # the forward centrifugal force, tau_sum = -R_w s w^2, and the yaw torque
+    # is s v w; both would be 0 in the naive model.
+    a, b, *_ = _constants(p)
+    s = a * math.sin(turn["theta_p"]) + b * math.sin(turn["psi"])
+    n, r, h = p.wheel_gear_ratio, p.wheel_radius, 0.5 * p.tread
+    tau_sum = n * (turn["tau_r"] + turn["tau_l"])
+    yaw = n * (turn["tau_r"] - turn["tau_l"]) * h / r
+    assert tau_sum == pytest.approx(-r * s * turn["w"] ** 2, rel=1e-3)
+    assert yaw == pytest.approx(s * turn["v"] * turn["w"], rel=1e-3)
+    assert abs(s * turn["v"] * turn["w"]) > 0.05  # N m: not a vanishing check
+
+
+def test_zero_yaw_samples_change_nothing() -> None:
+    t = (0.0, 1.0, 4.0, 8.0)
+    d = (0.0, 0.0, 2.0, 3.0)
+    plain = twmr.Samples(t=t, d=d)
+    zero = twmr.Samples(t=t, d=d, phi=(0.0,) * 4)
+    assert "phi" not in plain.to_dict()
+    a = twmr.simulate(twmr.Scenario(command=plain, duration=9.0))
+    b = twmr.simulate(twmr.Scenario(command=zero, duration=9.0))
+    assert np.array_equal(a.state, b.state)
+    assert np.array_equal(a.tau, b.tau)
+    c = plain.sample(np.linspace(0, 9, 50))
+    assert not c["phi"].any() and not c["phi_dot"].any()
+
+
+def test_yaw_samples_are_interpolated_like_the_position() -> None:
+    c = twmr.Samples.from_points([(0, 0, 0), (1, 1, 0.5), (3, 2, 1.5)], interpolation="spline")
+    assert c.phi == (0.0, 0.5, 1.5)
+    s = c.sample([1.0, 2.0, 5.0])
+    assert s["phi"][0] == pytest.approx(0.5)
+    assert s["phi"][2] == pytest.approx(1.5) and s["phi_dot"][2] == 0.0
+    h = 1e-6
+    fd = (c.sample([2.0 + h])["phi"] - c.sample([2.0 - h])["phi"]) / (2 * h)
+    assert s["phi_dot"][1] == pytest.approx(fd[0], rel=1e-6)
+    with pytest.raises(twmr.exceptions.InputError):
+        twmr.Samples.from_points([(0, 0, 0), (1, 1)])
+    with pytest.raises(twmr.exceptions.InputError):
+        twmr.Samples(t=(0, 1), d=(0, 1), phi=(0,))
+
+
+def test_from_path_tracks_a_curve_and_a_figure_eight() -> None:
+    curve = twmr.Samples.from_path(
+        [(0, 0), (3, 0), (6, 2), (7, 5), (6, 8)], speed=1.0, accel=0.5, start=1.0
+    )
+    eight = twmr.Samples.from_path(lemniscate(6.0), speed=1.0, accel=0.5, start=1.0)
+    for c, bound, length in ((curve, 0.05, 13.07), (eight, 0.08, 18.29)):
+        assert c.d[-1] == pytest.approx(length, abs=0.01)
+        r = twmr.simulate(twmr.Scenario(command=c, duration=c.t[-1] + 3.0))
+        assert not r.fallen
+        want = command_path(c, r.t)
+        err = np.hypot(*(r.pose - want).T)
+        assert err.max() < bound
+    # The figure-eight closes on itself and turns both ways.
+    end = command_path(eight, np.linspace(0, eight.t[-1] + 1, 20001))[-1]
+    assert np.hypot(*end) < 0.02
+    phi_dot = eight.sample(np.linspace(0, eight.t[-1], 2001))["phi_dot"]
+    assert phi_dot.max() > 0.3 and phi_dot.min() < -0.3
