@@ -189,3 +189,24 @@ def test_from_path_tracks_a_curve_and_a_figure_eight() -> None:
     assert np.hypot(*end) < 0.02
     phi_dot = eight.sample(np.linspace(0, eight.t[-1], 2001))["phi_dot"]
     assert phi_dot.max() > 0.3 and phi_dot.min() < -0.3
+
+
+def test_scenario_files_carry_turning_commands(tmp_path) -> None:
+    from twmr import config
+
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    for name in ("curve.toml", "figure_eight.toml"):
+        cfg = config.load(root / "examples" / name)
+        c = cfg.scenario.command
+        assert isinstance(c, twmr.Samples) and c.phi is not None
+        # Written back as [t, d, phi] waypoints, read back equal.
+        f = tmp_path / name
+        f.write_text(config.dumps(cfg.scenario), encoding="utf-8")
+        assert config.load(f).scenario == cfg.scenario
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[command]\nkind = "path"\nspeed = 1.0\n', encoding="utf-8")
+    with pytest.raises(twmr.exceptions.ConfigError, match="either `points`"):
+        config.load(bad)
+    bad.write_text('[command]\nkind = "path"\npoints = [[0, 0], [1]]\n', encoding="utf-8")
+    with pytest.raises(twmr.exceptions.ConfigError, match=r"points\[1\]"):
+        config.load(bad)

@@ -25,11 +25,14 @@ Every table is optional; what is left out keeps the default shown::
     [model]                       # what the controller believes: by default the robot
     load_mass = 0.0               # above without its load; fields (and `file`) as in [robot]
 
-    [command]                     # kind = "hold", "step", "trapezoid", "waypoints" or "csv"
+    [command]                     # "hold", "step", "trapezoid", "waypoints", "csv" or "path"
     kind = "trapezoid"            # the paper's (50): start, accel, t_accel, t_cruise
     start = 1.0
     # kind = "step":      start, distance
     # kind = "waypoints": points = [[t, d], ...], interpolation = "pchip" | "spline" | "linear"
+    #                     or [[t, d, phi], ...] with a yaw command phi (rad): turning
+    # kind = "path":      points = [[x, y], ...] (m) or figure_eight = size (m), speed,
+    #                     accel, start, dt, interpolation (Samples.from_path)
     # kind = "csv":       file = "command.csv", interpolation, time_column, position_column
 
     [[events]]                    # any number of these
@@ -92,6 +95,7 @@ from twmr.scenario import (
     Scenario,
     Step,
     Trapezoid,
+    lemniscate,
 )
 
 if TYPE_CHECKING:
@@ -419,7 +423,39 @@ _COMMAND_FIELDS: dict[str, list[str]] = {
     "trapezoid": ["start", "accel", "t_accel", "t_cruise"],
     "waypoints": ["points", "interpolation"],
     "csv": ["file", "interpolation", "time_column", "position_column"],
+    "path": ["points", "figure_eight", "speed", "accel", "start", "dt", "interpolation"],
 }
+
+
+def _path(t: _Reader) -> Samples:
+    """``kind = "path"``: :meth:`Samples.from_path` through ``points``
+    ``[[x, y], ...]`` or along a figure-eight of ``figure_eight`` m."""
+    if t.has("points") == t.has("figure_eight"):
+        t.fail(None, "a path needs either `points` ([[x, y], ...]) or `figure_eight` (a size, m)")
+    if t.has("figure_eight"):
+        points: Any = lemniscate(t.number("figure_eight", positive=True))
+    else:
+        points = t.data["points"]
+        ok = isinstance(points, list) and len(points) >= 2
+        for i, p in enumerate(points if ok else []):
+            good = isinstance(p, list) and len(p) == 2
+            good = good and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in p)
+            if not good or not all(math.isfinite(x) for x in p):
+                t.fail(f"points[{i}]", f"expected a pair [x, y] of finite numbers, got {p!r}")
+        if not ok:
+            t.fail("points", f"expected at least 2 [x, y] pairs, got {_describe(points)}")
+    speed = t.number("speed", 1.0, positive=True)
+    accel = t.number("accel", 0.5, positive=True)
+    start = t.number("start", 1.0, minimum=0.0)
+    dt = t.number("dt", 0.05, positive=True)
+    interpolation = t.string("interpolation", "spline", INTERPOLATIONS)
+    return _wrap(
+        t.source,
+        t.where("points" if t.has("points") else "figure_eight"),
+        lambda: Samples.from_path(
+            points, speed=speed, accel=accel, start=start, dt=dt, interpolation=interpolation
+        ),
+    )
 
 
 def _command(t: _Reader, folder: Path) -> Command:
@@ -438,6 +474,8 @@ def _command(t: _Reader, folder: Path) -> Command:
             t_accel=t.number("t_accel", 5.0, minimum=0.0),
             t_cruise=t.number("t_cruise", 5.0, minimum=0.0),
         )
+    if kind == "path":
+        return _path(t)
     interpolation = t.string("interpolation", "pchip", INTERPOLATIONS)
     if kind == "waypoints":
         if not t.has("points"):
@@ -447,18 +485,30 @@ def _command(t: _Reader, folder: Path) -> Command:
             t.fail(
                 "points", f"expected an array of at least 2 [t, d] pairs, got {_describe(points)}"
             )
-        ts, ds = [], []
+        ts, ds, phis = [], [], []
+        size = len(points[0]) if isinstance(points[0], list) else 2
         for i, p in enumerate(points):
-            ok = isinstance(p, list) and len(p) == 2
+            ok = isinstance(p, list) and len(p) == size and size in (2, 3)
             ok = ok and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in p)
             if not ok or not all(math.isfinite(x) for x in p):
-                t.fail(f"points[{i}]", f"expected a pair [t, d] of finite numbers, got {p!r}")
+                t.fail(
+                    f"points[{i}]",
+                    f"expected a pair [t, d] of finite numbers, got {p!r} "
+                    "(or a triple [t, d, phi] in every point, for a yaw command)",
+                )
             ts.append(float(p[0]))
             ds.append(float(p[1]))
+            if size == 3:
+                phis.append(float(p[2]))
         return _wrap(
             t.source,
             t.where("points"),
-            lambda: Samples(t=tuple(ts), d=tuple(ds), interpolation=interpolation),
+            lambda: Samples(
+                t=tuple(ts),
+                d=tuple(ds),
+                interpolation=interpolation,
+                phi=tuple(phis) if size == 3 else None,
+            ),
         )
     # csv
     columns = {}
@@ -594,7 +644,9 @@ def dumps(
         cmd = {
             "kind": "waypoints",
             "interpolation": c.interpolation,
-            "points": [[a, b] for a, b in zip(c.t, c.d, strict=True)],
+            "points": [[a, b] for a, b in zip(c.t, c.d, strict=True)]
+            if c.phi is None
+            else [[a, b, f] for a, b, f in zip(c.t, c.d, c.phi, strict=True)],
         }
     else:
         cmd = c.to_dict()
