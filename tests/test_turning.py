@@ -42,40 +42,22 @@ import math
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
 
 import twmr
+from twmr.analysis import steady_turn_pitch
 from twmr.scenario import command_path, lemniscate
 
 
-def _constants(p: twmr.RobotParams) -> tuple[float, float, float, float, float]:
-    """``A``, ``B``, ``p22``, ``q22``, ``B L_p`` of the model (plant.rs Consts)."""
+def _constants(p: twmr.RobotParams) -> tuple[float, float]:
+    """``A`` and ``B`` of the model (plant.rs Consts)."""
     a = p.body_mass * p.body_com_height + (p.arm_mass + p.load_mass) * p.arm_joint_height
     b = p.arm_mass * p.arm_com_length + p.load_mass * p.load_distance
-    ibx, _, ibz = p.body_inertia
-    iax, _, iaz = p.arm_inertia
-    p22 = (
-        ibx
-        - ibz
-        + p.body_mass * p.body_com_height**2
-        + (p.arm_mass + p.load_mass) * p.arm_joint_height**2
-    )
-    q22 = iax - iaz + p.arm_mass * p.arm_com_length**2 + p.load_mass * p.load_distance**2
-    return a, b, p22, q22, b * p.arm_joint_height
+    return a, b
 
 
 def steady_pitch(p: twmr.RobotParams, w: float, psi: float, *, nonholonomic: bool) -> float:
-    """The balance pitch (rad) of a steady turn at yaw rate ``w`` (rad/s) with
-    the arm at ``psi`` (rad), by the derivation in the module docstring."""
-    a, b, p22, q22, bl = _constants(p)
-    extra = p.wheel_radius * w * w if nonholonomic else 0.0
-
-    def f(tp: float) -> float:
-        s = a * math.sin(tp) + b * math.sin(psi)
-        dm22 = p22 * math.sin(2 * tp) + q22 * math.sin(2 * psi) + 2 * bl * math.sin(tp + psi)
-        return s * (p.gravity + extra) + 0.5 * dm22 * w * w
-
-    return float(brentq(f, -1.2, 1.2, xtol=1e-14))
+    """The balance pitch (rad) of a steady turn (the derivation above)."""
+    return steady_turn_pitch(p, w, psi, nonholonomic=nonholonomic)
 
 
 def steady_turn(v: float, w: float, t_end: float = 40.0, dt: float = 0.02) -> twmr.Samples:
@@ -133,7 +115,7 @@ def test_turning_changes_the_pitch_as_the_nonholonomic_model_predicts(v: float, 
     # The two nonholonomic terms directly: the wheels' total axle torque holds
     # the forward centrifugal force, tau_sum = -R_w s w^2, and the yaw torque
     # is s v w; both would be 0 in the naive model.
-    a, b, *_ = _constants(p)
+    a, b = _constants(p)
     s = a * math.sin(turn["theta_p"]) + b * math.sin(turn["psi"])
     n, r, h = p.wheel_gear_ratio, p.wheel_radius, 0.5 * p.tread
     tau_sum = n * (turn["tau_r"] + turn["tau_l"])
@@ -210,3 +192,26 @@ def test_scenario_files_carry_turning_commands(tmp_path) -> None:
     bad.write_text('[command]\nkind = "path"\npoints = [[0, 0], [1]]\n', encoding="utf-8")
     with pytest.raises(twmr.exceptions.ConfigError, match=r"points\[1\]"):
         config.load(bad)
+
+
+def test_docs_snippet_runs_and_plot_path_draws_both_paths() -> None:
+    import re
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "turning.md").read_text("utf-8")
+    block = re.search(r"```python\n(.*?)```", doc, re.S)
+    assert block is not None
+    env: dict[str, object] = {}
+    exec(compile(block.group(1), "docs/turning.md", "exec"), env)
+    r = env["r"]
+    assert isinstance(r, twmr.SimResult)
+    fig = r.plot_path()
+    lines = fig.axes[0].get_lines()
+    assert [ln.get_label() for ln in lines] == ["command", "pfc", "start"]
+    assert np.allclose(lines[1].get_xydata(), r.pose)
+    plt.close("all")

@@ -13,6 +13,8 @@ must be below 1.
   and the design chosen from it (``docs/design.md``).
 - :func:`to_statespace`, :func:`plant_statespace`: ``control.StateSpace``
   objects for python-control (optional dependency).
+- :func:`steady_turn_pitch`: the balance pitch of a steady turn, with or
+  without the nonholonomic terms of the model (``docs/turning.md``).
 """
 
 from __future__ import annotations
@@ -534,3 +536,57 @@ def plant_statespace(
         tau = tau0 if tau is None else tau
     a, b = plant.linearize(state, tau)
     return to_statespace(a, b, name="twmr plant", **kwargs)
+
+
+def steady_turn_pitch(
+    params: RobotParams | None = None,
+    yaw_rate: float = 0.0,
+    psi: float = math.pi / 2,
+    *,
+    nonholonomic: bool = True,
+) -> float:
+    """The balance pitch ``theta_p`` (rad) of a steady turn at ``yaw_rate``
+    (rad/s) with the arm at the absolute angle ``psi`` (rad; horizontal by
+    default), at any constant speed.
+
+    With every acceleration zero, the d row of the model gives the wheels'
+    total axle torque ``tau_sum = -R_w s w^2`` (the nonholonomic ``-s phi'^2``,
+    ``s = A sin theta_p + B sin psi``) and the pitch row
+    ``-1/2 dm22/dtheta_p w^2 - g s = -tau_sum``, so ``theta_p`` solves
+    ``s (g + R_w w^2) + 1/2 w^2 dm22/dtheta_p = 0``. ``nonholonomic=False``
+    drops the ``R_w w^2`` (a naive Lagrangian of ``(d, phi_v)`` as holonomic
+    coordinates, ``tau_sum = 0``). Derivation: ``tests/test_turning.py``.
+    """
+    p = RobotParams() if params is None else params
+    a = p.body_mass * p.body_com_height + (p.arm_mass + p.load_mass) * p.arm_joint_height
+    b = p.arm_mass * p.arm_com_length + p.load_mass * p.load_distance
+    ibx, _, ibz = p.body_inertia
+    iax, _, iaz = p.arm_inertia
+    p22 = (
+        ibx
+        - ibz
+        + p.body_mass * p.body_com_height**2
+        + (p.arm_mass + p.load_mass) * p.arm_joint_height**2
+    )
+    q22 = iax - iaz + p.arm_mass * p.arm_com_length**2 + p.load_mass * p.load_distance**2
+    bl = b * p.arm_joint_height
+    w2 = float(yaw_rate) ** 2
+    extra = p.wheel_radius * w2 if nonholonomic else 0.0
+
+    def f(tp: float) -> float:
+        s = a * math.sin(tp) + b * math.sin(psi)
+        dm22 = p22 * math.sin(2 * tp) + q22 * math.sin(2 * psi) + 2 * bl * math.sin(tp + psi)
+        return s * (p.gravity + extra) + 0.5 * dm22 * w2
+
+    lo, hi = -1.4, 1.4
+    if not f(lo) < 0.0 < f(hi):
+        raise InputError(f"no balance pitch within +-{math.degrees(hi):.0f} deg")
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if f(mid) < 0.0:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo < 1e-15:
+            break
+    return 0.5 * (lo + hi)

@@ -398,6 +398,14 @@ class SimResult:
 
         return plotting.plot(self, signals, ax=ax, **kwargs)
 
+    def plot_path(self, ax: Any = None, **kwargs: Any) -> Any:
+        """Plot the planar path ``(x, y)`` of the axle centre against the
+        command's (turning commands, :meth:`twmr.Samples.from_path`). Returns
+        the matplotlib figure. See :func:`twmr.plotting.plot_path`."""
+        from twmr import plotting
+
+        return plotting.plot_path(self, ax=ax, **kwargs)
+
     # ------------------------------------------------------------ keep
 
     def save(self, path: str | os.PathLike[str]) -> Path:

@@ -3,7 +3,8 @@
 
 :func:`plot` draws one or several results, one panel per signal, sharing the
 time axis; :func:`plot_signal` draws one signal of one result on an axes of
-yours. Signals (:data:`SIGNALS`): ``position``, ``error``, ``velocity``,
+yours; :func:`plot_path` draws the planar path ``(x, y)`` against the
+command's. Signals (:data:`SIGNALS`): ``position``, ``error``, ``velocity``,
 ``pitch``, ``arm``, ``yaw``, ``force``, ``torque``, ``arm_torque``, ``load``.
 The command is drawn dashed black on top of the responses, limits dotted.
 Needs matplotlib (a dependency of twmr).
@@ -263,6 +264,49 @@ def plot(
             axes[0].set_title(title)
         if ax is None:
             fig.tight_layout()
+    return fig
+
+
+def plot_path(
+    results: SimResult | Sequence[SimResult],
+    *,
+    ax: Axes | None = None,
+    labels: Sequence[str] | None = None,
+    title: str | None = None,
+) -> Figure:
+    """The planar path: the axle centre's ``(x, y)`` of each result (solid)
+    and the path its command asks for (dashed black,
+    :func:`twmr.scenario.command_path`), on equal axes, with the start marked.
+    Returns the figure."""
+    import matplotlib.pyplot as plt
+
+    from twmr.scenario import command_path
+
+    rs = [results] if not isinstance(results, Sequence) else list(results)
+    if not rs:
+        raise InputError("no results to plot")
+    names = list(labels) if labels is not None else [r.controller_kind or r.controller for r in rs]
+    if len(names) != len(rs):
+        raise InputError(f"{len(rs)} results but {len(names)} labels")
+    with style():
+        if ax is None:
+            fig, ax = plt.subplots(figsize=(6.0, 5.0))
+        else:
+            fig = ax.get_figure()  # type: ignore[assignment]
+        want = command_path(rs[0].scenario.command, rs[0].t)
+        ax.plot(want[:, 0], want[:, 1], label="command", **COMMAND)
+        for i, (r, name) in enumerate(zip(rs, names, strict=True)):
+            ax.plot(r.pose[:, 0], r.pose[:, 1], color=color_of(r, i), label=name)
+        ax.plot([0.0], [0.0], "ko", ms=4, label="start")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.legend(loc="best")
+        if title is None:
+            title = rs[0].scenario.name
+        if title:
+            ax.set_title(title)
+        fig.tight_layout()
     return fig
 
 

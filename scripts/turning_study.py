@@ -1,0 +1,118 @@
+"""The measured numbers and figures behind docs/turning.md: the curve and the
+figure-eight of examples/*.toml (planar path, tracking error, pitch and yaw),
+and steady turns at several yaw rates against the model's prediction with and
+without the nonholonomic terms.
+
+Run: python scripts/turning_study.py --out docs/figures > /tmp/turning.md
+Deterministic (no noise); a few seconds. Not run in CI: tests/test_turning.py
+checks the same physics.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+import twmr  # noqa: E402
+from twmr import config, plotting  # noqa: E402
+from twmr.analysis import steady_turn_pitch  # noqa: E402
+from twmr.scenario import command_path  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def steady_turn(v: float, w: float, t_end: float = 40.0, dt: float = 0.02) -> twmr.Samples:
+    """Speed ``v`` and yaw rate ``w`` ramped up smoothly from 1 s to 5 s, then
+    held (as in tests/test_turning.py)."""
+    t = np.arange(0.0, t_end + dt / 2, dt)
+    s = np.clip((t - 1.0) / 4.0, 0.0, 1.0)
+    x = 4.0 * (s**3 - 0.5 * s**4) + np.maximum(t - 5.0, 0.0)
+    return twmr.Samples(
+        t=tuple(t.tolist()),
+        d=tuple((v * x).tolist()),
+        phi=tuple((w * x).tolist()),
+        interpolation="spline",
+    )
+
+
+def paths(out: Path) -> None:
+    print(
+        "| path | length (m) | max speed (m/s) | max yaw rate (rad/s) | max path error (m) "
+        "| final error (m) | max yaw error (deg) | pitch range (deg) |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for name in ("curve", "figure_eight"):
+        cfg = config.load(ROOT / "examples" / f"{name}.toml")
+        s = cfg.scenario
+        c = s.command
+        assert isinstance(c, twmr.Samples)
+        r = cfg.run()
+        assert not r.fallen
+        want = command_path(c, r.t)
+        err = np.hypot(*(r.pose - want).T)
+        moving = r.t >= c.t[0]
+        cmd = c.sample(r.t)
+        yaw_err = np.degrees(np.abs(r.state[:, 1] - cmd["phi"]))
+        pitch = np.degrees(r.state[moving, 2])
+        print(
+            f"| {s.name} | {c.d[-1]:.2f} | {cmd['d_dot'].max():.2f} "
+            f"| {np.abs(cmd['phi_dot']).max():.2f} | {err[moving].max():.3f} | {err[-1]:.3f} "
+            f"| {yaw_err.max():.2f} | {pitch.min():.2f} to {pitch.max():.2f} |"
+        )
+        fig = r.plot_path()
+        plotting.save(fig, out / f"turning_{name}_path.png")
+        plt.close(fig)
+        fig = r.plot(signals=("position", "pitch", "yaw"))
+        ax = fig.axes[2]
+        ax.plot(r.t, np.degrees(cmd["phi"]), label="command", **plotting.COMMAND)
+        ax.legend(loc="best")
+        plotting.save(fig, out / f"turning_{name}_signals.png")
+        plt.close(fig)
+    print()
+
+
+def steady(v: float = 1.5) -> None:
+    p = twmr.RobotParams()
+    duration = 25.0
+    base = None
+    print(f"Steady turns at v = {v} m/s (averages over the last 3 s of {duration:g} s):\n")
+    print(
+        "| yaw rate (rad/s) | simulated pitch (deg) | change (deg) | predicted change (deg) "
+        "| naive Lagrangian change (deg) | sim - prediction (deg) | naive - prediction (deg) |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for w in (0.0, 0.5, 1.0, 2.0, 3.0):
+        r = twmr.simulate(twmr.Scenario(command=steady_turn(v, w), duration=duration))
+        m = r.t > duration - 3.0
+        tp = float(r.state[m, 2].mean())
+        psi = float((r.state[m, 2] + r.state[m, 3]).mean())
+        full = steady_turn_pitch(p, w, psi)
+        naive = steady_turn_pitch(p, w, psi, nonholonomic=False)
+        if base is None:
+            base = (tp, full)
+        print(
+            f"| {w:g} | {math.degrees(tp):.4f} | {math.degrees(tp - base[0]):.4f} "
+            f"| {math.degrees(full - base[1]):.4f} | {math.degrees(naive - base[1]):.4f} "
+            f"| {math.degrees(tp - full):.1e} | {math.degrees(naive - full):.1e} |"
+        )
+    print()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "figures")
+    args = ap.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    paths(args.out)
+    steady()
+
+
+if __name__ == "__main__":
+    main()
