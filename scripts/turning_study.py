@@ -70,9 +70,6 @@ def paths(out: Path) -> None:
         plotting.save(fig, out / f"turning_{name}_path.png")
         plt.close(fig)
         fig = r.plot(signals=("position", "pitch", "yaw"))
-        ax = fig.axes[2]
-        ax.plot(r.t, np.degrees(cmd["phi"]), label="command", **plotting.COMMAND)
-        ax.legend(loc="best")
         plotting.save(fig, out / f"turning_{name}_signals.png")
         plt.close(fig)
     print()

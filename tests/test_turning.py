@@ -215,3 +215,37 @@ def test_docs_snippet_runs_and_plot_path_draws_both_paths() -> None:
     assert [ln.get_label() for ln in lines] == ["command", "pfc", "start"]
     assert np.allclose(lines[1].get_xydata(), r.pose)
     plt.close("all")
+
+
+def test_yaw_panel_draws_the_yaw_command_only_when_there_is_one() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    turn = twmr.Samples.from_points([(0, 0, 0), (1, 0, 0), (3, 1, 1.0)])
+    for command, n in ((turn, 2), (twmr.Step(start=0.5, distance=0.2), 1)):
+        r = twmr.simulate(twmr.Scenario(command=command, duration=3.5))
+        fig = r.plot(signals="yaw")
+        assert len(fig.axes[0].get_lines()) == n
+        plt.close(fig)
+
+
+def test_docs_tables_are_a_fresh_run(tmp_path) -> None:
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run(
+        [sys.executable, str(root / "scripts" / "turning_study.py"), "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    ).stdout
+    doc = (root / "docs" / "turning.md").read_text("utf-8")
+    rows = [line for line in out.splitlines() if line.startswith("| ")]
+    assert len(rows) == 3 + 6  # headers and rows of both tables
+    for row in rows:
+        assert row in doc, row

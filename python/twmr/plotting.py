@@ -168,6 +168,9 @@ def plot_signal(
         ax.plot(t, r.state[:, 3] * deg, color=c, label=lab)
     elif signal == "yaw":
         ax.plot(t, r.state[:, 1] * deg, color=c, label=lab)
+        # The yaw command, when there is one (turning samples; 0 otherwise).
+        if command and getattr(r.scenario.command, "phi", None) is not None:
+            ax.plot(t, r.scenario.command.sample(t)["phi"] * deg, label=cmd_label, **cmd_style)
     elif signal == "force":
         ax.plot(t, r.f_d, color=c, lw=0.7, label=label or "f_d")
         if limits:
