@@ -37,7 +37,8 @@ pub struct CommandSample {
     pub phi_dot: f64,
 }
 
-/// A command for `d` (the yaw command is zero, eq. 48).
+/// A command for `d` (the yaw command is zero, eq. 48, except for samples
+/// with a yaw profile).
 ///
 /// `Clone` but not `Copy`: a [`Trajectory::Samples`] command shares its
 /// samples (an `Arc`), so cloning it is cheap and allocation-free.
@@ -115,10 +116,10 @@ impl Interpolation {
 /// sample the command is `d_0`, after the last `d_n`, both at rest. With
 /// [`Interpolation::Pchip`] and [`Interpolation::Spline`] the slopes at the
 /// first and last sample are zero: the command starts and ends at rest.
-#[cfg(feature = "std")]
 ///
 /// An optional yaw profile `phi_v(t_i)` (rad) at the same times is
 /// interpolated the same way (turning, [`Trajectory::samples_with_yaw`]).
+#[cfg(feature = "std")]
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sampled {
     t: Arc<[f64]>,
