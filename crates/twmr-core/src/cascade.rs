@@ -141,11 +141,7 @@ impl Controller for CascadeController {
         if integral.is_finite() {
             self.integral = integral;
         }
-        let info = &mut self.shared.info;
-        info.d_cmd = c.d;
-        info.theta_p_cmd = theta_cmd;
-        info.u_pfc = u;
-        info.u_limited = u;
+        self.shared.record(c.d, theta_cmd, u, u);
         tau
     }
 

@@ -381,11 +381,7 @@ impl Controller for LqrController {
         if next.is_finite() && u == u_lim {
             self.integral = next;
         }
-        let info = &mut self.shared.info;
-        info.d_cmd = c.d;
-        info.theta_p_cmd = theta_cmd;
-        info.u_pfc = u;
-        info.u_limited = u_lim;
+        self.shared.record(c.d, theta_cmd, u, u_lim);
         tau
     }
 

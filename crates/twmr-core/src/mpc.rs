@@ -345,11 +345,7 @@ impl Controller for MpcController {
         if next.is_finite() && u_lim > lo + margin && u_lim < hi - margin {
             self.integral = next;
         }
-        let info = &mut self.shared.info;
-        info.d_cmd = c.d;
-        info.theta_p_cmd = theta_cmd;
-        info.u_pfc = u;
-        info.u_limited = u_lim;
+        self.shared.record(c.d, theta_cmd, u, u_lim);
         tau
     }
 

@@ -547,6 +547,17 @@ impl Shared {
         tau
     }
 
+    /// Record the signals only the controller knows: the commands `d^cmd` (m)
+    /// and `theta_p^cmd` (rad), and the input before and after its limits
+    /// (rad/s^2). The rest of [`TickInfo`] is filled by [`Shared::finish`].
+    pub fn record(&mut self, d_cmd: f64, theta_p_cmd: f64, u: f64, u_limited: f64) {
+        let info = &mut self.info;
+        info.d_cmd = d_cmd;
+        info.theta_p_cmd = theta_p_cmd;
+        info.u_pfc = u;
+        info.u_limited = u_limited;
+    }
+
     /// Remember `tau` as applied (the observers see it next tick).
     fn apply(&mut self, tau: Torque) {
         let p = &self.prior;

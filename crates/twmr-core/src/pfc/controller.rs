@@ -257,11 +257,7 @@ impl Controller for PfcController {
         let f_d = self.shared.force_for(u_lim);
         let c = self.command.sample(t);
         let tau = self.shared.finish(x, f_d, c.phi, c.phi_dot);
-        let info = &mut self.shared.info;
-        info.d_cmd = s_now[0];
-        info.theta_p_cmd = s_now[1];
-        info.u_pfc = u;
-        info.u_limited = u_lim;
+        self.shared.record(s_now[0], s_now[1], u, u_lim);
         tau
     }
 
