@@ -3,10 +3,10 @@ derived with Kane's method (sympy.physics.mechanics.KanesMethod).
 
 This module is a *reference* for the tests: it derives the equations of motion from
 the geometry alone (positions of points, orientations of frames, inertias, forces)
-and does not use any of the closed-form expressions of the design notes or of the
+and does not use any of the closed-form expressions of docs/model.md or of the
 Rust implementation.  It is used by ``test_derivation.py``.
 
-Model (see the test brief / NOTES section 1):
+Model (see the test brief / docs/model.md section 1):
 
 * N: inertial frame, N.z up.  A: yaw frame, A = N rotated by phi about N.z, so
   A.x = e_f (heading), A.y = e_l (left), A.z = e_z.

@@ -118,7 +118,7 @@ def test_options_are_checked_by_name():
 
 
 def test_printed_design_is_linearly_unstable_and_default_is_not():
-    # Design notes section 3: the printed n_h = 3 has a pole at 1.0017 per tick;
+    # docs/model.md section 3: the printed n_h = 3 has a pole at 1.0017 per tick;
     # the default (n_h = 2, T_CLRT = 0.4 s) is inside the unit circle.
     printed = twmr.analysis.pfc_closed_loop_poles({"preset": "paper"})
     default = twmr.analysis.pfc_closed_loop_poles({})

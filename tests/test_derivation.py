@@ -3,11 +3,11 @@
 `kane_model.py` (next to this file) derives the equations of motion of the robot
 with Kane's method from the geometry alone: frames, points, inertias, the rolling
 constraints as nonholonomic velocity constraints with dependent speeds, and the
-physical forces and torques.  It uses neither the design notes' closed forms nor
+physical forces and torques.  It uses neither the closed forms of docs/model.md nor
 the Rust code.  This file checks
 
 * the derivation itself against the hand-derived formulas of
-  /work/shared/design/NOTES.md section 1 and against physics it must satisfy
+  docs/model.md section 1 and against physics it must satisfy
   (energy balance, reflected rotor inertia, the generalized forces of the
   motors, the known nonholonomic correction to the naive Lagrangian), and
 * twmr's plant (`twmr.Plant`) against the derivation: mass matrix, bias C + G
@@ -137,7 +137,7 @@ def full(params: dict) -> dict:
 
 
 # ---------------------------------------------------------------------------
-# NOTES section 1, transcribed (the cross-check of the derivation)
+# docs/model.md section 1, transcribed (the cross-check of the derivation)
 # ---------------------------------------------------------------------------
 
 
@@ -230,7 +230,7 @@ def e_matrix(params: dict) -> np.ndarray:
 
 
 # Kane's mass matrix (independent speeds, constraints eliminated) must equal the
-# hand-derived m_ij of NOTES section 1 when the rotor inertias are zero, for any
+# hand-derived m_ij of docs/model.md section 1 when the rotor inertias are zero, for any
 # geometry: this cross-checks frames, points, inertias and the constraint
 # elimination (e.g. m11 = m_t + 2 I_ws/R^2 comes from the wheel spin w_r = v/R).
 @SETTINGS
@@ -247,7 +247,7 @@ def test_derivation_mass_matrix_matches_notes_default(q):
     check("derivation M vs NOTES (default)", km.mass_matrix({}, q), notes_mass_matrix({}, q))
 
 
-# At rest the bias is pure gravity; NOTES: G = [0, 0, -a1 sin tp + b1, b1].
+# At rest the bias is pure gravity; docs/model.md: G = [0, 0, -a1 sin tp + b1, b1].
 @SETTINGS
 @given(params=robot_params(rotors=True, friction=False), q=configs)
 def test_derivation_gravity_matches_notes(params, q):
@@ -256,7 +256,7 @@ def test_derivation_gravity_matches_notes(params, q):
 
 # Treating d as an ordinary coordinate (naive Lagrangian, T = 1/2 qd^T M qd, the
 # Christoffel symbols of Kane's own M) misses exactly -s phi'^2 in the d row and
-# +s v phi' in the yaw row (NOTES section 1); the difference must be exactly that.
+# +s v phi' in the yaw row (docs/model.md section 1); the difference must be exactly that.
 # Kane gets the nonholonomic terms from the acceleration of the axle centre,
 # d/dt(v e_f) = v' e_f + v phi' e_l.
 @SETTINGS

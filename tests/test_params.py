@@ -21,7 +21,7 @@ def test_fields_agree_with_the_core():
 
 
 def test_reference_robot_defaults():
-    # Design notes section 4 (the paper publishes no numbers).
+    # docs/model.md section 4 (the paper publishes no numbers).
     p = twmr.RobotParams()
     assert p.wheel_radius == 0.10 and p.load_mass == 3.0 and p.wheel_torque_limit == 1.25
     assert p.body_inertia == (0.30, 0.30, 0.05)

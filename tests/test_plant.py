@@ -84,7 +84,7 @@ def test_bad_scalars_and_options(plant):
 
 def test_equilibrium_balances_the_load(plant):
     # sin(theta_p) = b1/a1: 3 kg at 0.4 m with the arm horizontal leans the
-    # body back by 18.7 degrees (design notes section 4); nothing moves there.
+    # body back by 18.7 degrees (docs/model.md section 4); nothing moves there.
     x0, tau0 = plant.equilibrium()
     assert math.degrees(x0[2]) == pytest.approx(-18.66, abs=0.01)
     assert x0[2] + x0[3] == pytest.approx(math.pi / 2)

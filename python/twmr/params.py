@@ -1,6 +1,6 @@
 """Robot parameters: :class:`RobotParams`.
 
-Defaults are the reference robot of the design notes (section 4); the paper
+Defaults are the reference robot of docs/model.md (section 4); the paper
 publishes no numbers. Validation happens in the Rust core at construction, so
 an invalid set raises :class:`twmr.exceptions.ParameterError` naming the field.
 """

@@ -1,7 +1,7 @@
 """An independent pure-NumPy implementation of the plant and of the default
 PFC controller, used as an oracle for twmr and as its speed baseline.
 
-- :mod:`reference.plant`: the model of the design notes (section 1) with the
+- :mod:`reference.plant`: the model of docs/model.md (section 1) with the
   rotor and friction terms of the README; the Coriolis terms from the
   Christoffel symbols of ``M(q)`` plus the two nonholonomic terms, not from
   twmr's closed forms; RK4.

@@ -1,5 +1,5 @@
 """twmr's default PFC controller written out in NumPy, from the paper's
-equations and the choices twmr documents (design notes, sections 2 and 3).
+equations and the choices twmr documents (docs/model.md, sections 2 and 3).
 
 Only the default configuration: SPADO (15)-(17) with the a priori model's
 nominal inertias; the RTOB (41)-(44) with the Coriolis, friction and

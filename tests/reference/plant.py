@@ -1,4 +1,4 @@
-"""The robot's model in plain NumPy (design notes, section 1).
+"""The robot's model in plain NumPy (docs/model.md, section 1).
 
 ``M(q) q'' + C(q, q') + G(q) = E tau + Q_friction`` with
 ``q = [d, phi_v, theta_p, theta_a]``. ``M`` is the notes' inertia matrix with

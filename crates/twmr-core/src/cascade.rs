@@ -2,7 +2,7 @@
 //! compensator and SPADO.
 //!
 //! The paper gives the gains (Table II) but not the exact PI form or the lead
-//! transfer function (design notes, section 2 item 9). The choices, each
+//! transfer function (docs/model.md, section 2 item 9). The choices, each
 //! documented here:
 //! - position error `e = d^cmd - d` through the lead
 //!   `L(s) = (1 + alpha T1 s) / (1 + T1 s)`, alpha = 2.04, T1 = 1.75 s; written

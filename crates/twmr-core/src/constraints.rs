@@ -7,7 +7,7 @@
 //! `m_n31 > 0`. The force limit (37), `|f_d| <= f_d^limit = 2 n_w tau^limit / R_w`,
 //! is then an interval on `u` whose ends the paper calls (38) `u_min` (where
 //! `f_d = -f_d^limit`) and (39) `u_max` (where `f_d = +f_d^limit`). With
-//! `m_n31 > 0`, `u_max < u_min` numerically (design notes, section 2 item 6),
+//! `m_n31 > 0`, `u_max < u_min` numerically (docs/model.md, section 2 item 6),
 //! so (40) as printed has an empty middle case.
 //!
 //! Whatever the mode, [`ConstraintMode::apply`] returns a `u` whose force lies

@@ -269,7 +269,7 @@ impl SpadoConfig {
 /// Model (16): `m_n33 theta_p'' + tau_s^dis = -(m_n31 / m_n11) f_d`, the
 /// pitch dynamics (14) with the translational disturbance of (13) folded in
 /// through (15). (14) as printed reads `m_n31 theta_p'' + m_n33 theta_p'`; the
-/// second term must be `m_n33 theta_p''` (design notes section 2 item 2) and
+/// second term must be `m_n33 theta_p''` (docs/model.md section 2 item 2) and
 /// the first belongs to `d''` — (16) is the consistent form, and is what is
 /// implemented. Estimate (17):
 /// `tau_s^dis = LPF(-(m_n31/m_n11) f_d + g_sp m_n33 theta_p') - g_sp m_n33
@@ -365,7 +365,7 @@ pub struct RtobConfig {
     /// Option `coriolis` (41)-(42): subtract the model's Coriolis,
     /// centrifugal and nonholonomic terms `tau_c3`, `tau_c4` (rows 3 and 4 of
     /// `C(q, q')`, (7)) from the observer input. Default `true`; the
-    /// prototype of the design notes (section 3) left them out.
+    /// prototype of docs/model.md (section 3) left them out.
     pub coriolis: bool,
     /// Option `friction` (41)-(42): remove the model's friction torques
     /// `tau_p^fric`, `tau_a^fric` (rows 3 and 4 of
@@ -384,7 +384,7 @@ pub struct RtobConfig {
     /// closed form ([`Plant::pitch_arm_rows`]).
     pub inertia_rate: bool,
     /// `a1` is updated by (43) only when `|sin theta_p| > a1_guard`, and held
-    /// otherwise: (43) divides by `sin theta_p` (design notes section 2 item
+    /// otherwise: (43) divides by `sin theta_p` (docs/model.md section 2 item
     /// 7). Default 0.05 (-), must lie in `[0, 1)`.
     pub a1_guard: f64,
 }

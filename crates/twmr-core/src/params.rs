@@ -1,7 +1,7 @@
 //! Physical parameters of the robot, validated at construction.
 //!
 //! Names are the Python/TOML names; each field's doc gives the paper's symbol
-//! (Table I) and its unit. Defaults are the reference robot of the design notes
+//! (Table I) and its unit. Defaults are the reference robot of docs/model.md
 //! (section 4): the paper publishes no numbers.
 
 use crate::error::CoreError;

@@ -5,7 +5,7 @@
 //! (rolling without slip is nonholonomic); `tests/test_derivation.py` checks it
 //! against an independent symbolic derivation.
 //!
-//! Conventions (design notes, section 1):
+//! Conventions (docs/model.md, section 1):
 //! - `d` (m) is the distance travelled by the axle centre, `phi_v` (rad) the
 //!   yaw, `theta_p` (rad) the body pitch from vertical (positive leaning
 //!   towards +d), `theta_a` (rad) the arm angle relative to the body, so that
@@ -688,7 +688,7 @@ mod tests {
 
     #[test]
     fn reference_numbers_match_the_design_notes() {
-        // NOTES section 4: a1 = 49.05, b1 = -15.70 (arm horizontal, 3 kg),
+        // docs/model.md section 4: a1 = 49.05, b1 = -15.70 (arm horizontal, 3 kg),
         // nominal inertias at theta_p = 0, theta_a = 90 deg.
         let p = plant();
         assert!((p.a1() - 49.05).abs() < 1e-12);

@@ -3,7 +3,7 @@
 //! yaw torque into wheel torques.
 //!
 //! Two sets of nominal inertias are kept apart, both named options of the
-//! design notes (section 2, item 9 of issue #3): SPADO's (17), fixed at the
+//! docs/model.md (section 2, item 9 of issue #3): SPADO's (17), fixed at the
 //! a priori model, and the internal model's (21)-(22), which follow the load
 //! the controller has estimated.
 
@@ -71,7 +71,7 @@ pub enum B3Source {
     #[default]
     Linearized,
     /// Eq. (22)/(45) as printed: `B3 = -Ts m_n33 / (R_w m_n11 + m_n31)`
-    /// (unstable with the default design: design notes, section 3).
+    /// (unstable with the default design: docs/model.md, section 3).
     Paper45,
 }
 
@@ -118,7 +118,7 @@ pub struct SharedOptions {
     pub posture_average_time: f64,
     /// At reset, take the load implied by the measured posture, assuming the
     /// robot stands balanced at rest (`G3 = 0`: `a1 sin theta_p = b1`). Not in
-    /// the paper; the design notes (section 3) show the RTOB alone is too late.
+    /// the paper; docs/model.md (section 3) shows the RTOB alone is too late.
     pub load_from_initial_posture: bool,
     /// Posture `(theta_p, theta_a)` (rad) of the nominal inertias (section
     /// III-E: `(0, pi/2)`).
@@ -482,7 +482,7 @@ impl Shared {
         }
     }
 
-    /// The pitch command (49), read as the design notes do (section 2, item 1):
+    /// The pitch command (49), read as docs/model.md reads it (section 2, item 1):
     /// `theta_p^cmd = (R_w m_n11 + m_n31) / a1 * d''^cmd + b1 / a1` (rad).
     pub fn theta_p_cmd(&self, d_ddot_cmd: f64) -> f64 {
         (self.model_nominal.den(self.prior.wheel_radius) * d_ddot_cmd + self.b1) / self.a1

@@ -127,7 +127,7 @@ fn torques_within_limits_under_every_mode() {
 
 /// The design as printed (n_h = 3, T_CLRT = 0.2 s, B3 of (45), no preview)
 /// is linearly unstable: the internal model under the PFC law has a pole
-/// outside the unit circle (1.0017 per tick in the design notes), and in the
+/// outside the unit circle (1.0017 per tick in docs/model.md), and in the
 /// nonlinear simulation the robot falls. This test documents a defect of the
 /// paper, not of the implementation: it fails if the printed design ever
 /// balances.
@@ -184,7 +184,7 @@ fn cascade_oscillates_with_large_error() {
     assert!(casc.pitch.1 - casc.pitch.0 > pfc.pitch.1 - pfc.pitch.0);
 }
 
-/// Estimating the load matters (design notes, section 3): with the load
+/// Estimating the load matters (docs/model.md, section 3): with the load
 /// unknown and no estimation, the design without the `B3` margin falls during
 /// the hold, and the default (with the margin) stays up but misses the final
 /// position target (its `b1` is wrong, so it trades position for pitch).

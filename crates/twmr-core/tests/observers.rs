@@ -13,7 +13,7 @@ const TS: f64 = 1e-3;
 /// Plant substeps per observer tick (RK4 at 0.25 ms, observer at 1 ms).
 const SUB: usize = 4;
 
-/// Nominal inertias at theta_p = 0, theta_a = 90 deg (design notes section 4).
+/// Nominal inertias at theta_p = 0, theta_a = 90 deg (docs/model.md section 4).
 const MN11: f64 = 18.0;
 const MN31: f64 = 5.0;
 const MN33: f64 = 2.765;

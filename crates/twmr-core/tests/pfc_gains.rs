@@ -1,5 +1,5 @@
 //! Integration tests of the PFC precomputation through the public API
-//! (`twmr_core::pfc`): the reference robot of the design notes, section 4.
+//! (`twmr_core::pfc`): the reference robot of docs/model.md, section 4.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
@@ -12,7 +12,7 @@ use twmr_core::pfc::{
 const TS: f64 = 1e-3;
 const A1: f64 = 49.05;
 const B1: f64 = -15.70;
-/// The plant's `m33 + R_w m13` (NOTES section 3: B_3 must match the plant).
+/// The plant's `m33 + R_w m13` (docs/model.md section 3: B_3 must match the plant).
 const M33_PLANT: f64 = 3.265;
 
 fn reference_model() -> Result<InternalModel, PfcError> {
@@ -47,7 +47,7 @@ fn default_design_settles_a_position_step() -> Result<(), PfcError> {
     let model = reference_model()?;
     let gains = PfcGains::compute(&PfcDesign::default(), &model)?;
     assert_eq!(gains.coincidence_points(), &[100, 200]);
-    let lean = B1 / A1; // the model's balanced lean (NOTES item 1)
+    let lean = B1 / A1; // the model's balanced lean (docs/model.md section 2 item 1)
     let x0 = Vector4::new(0.0, lean, 0.0, 0.0);
     // Step of 0.5 m at k = 0, pitch command at the balanced lean.
     let x = simulate(&gains, &model, x0, 8000, |_| Vector2::new(0.5, lean))?;
@@ -82,7 +82,7 @@ fn closed_loop_radii_of_reference_designs() -> Result<(), PfcError> {
     let paper = rho(&PfcDesign::paper())?;
     let default = rho(&PfcDesign::default())?;
     println!("spectral radius: paper (n_h = 3) {paper:.6}, default (n_h = 2) {default:.6}");
-    // NOTES section 3: about 1.0017 and 0.985.
+    // docs/model.md section 3: about 1.0017 and 0.985.
     assert!((paper - 1.0017).abs() < 1e-4, "{paper}");
     assert!((default - 0.985).abs() < 1e-3, "{default}");
     let g = PfcGains::compute(&PfcDesign::default(), &model)?;

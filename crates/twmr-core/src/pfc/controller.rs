@@ -8,7 +8,7 @@
 //! 2. the output command `s = [d^cmd, theta_p^cmd]` (49) now and, with
 //!    preview, at the coincidence points `k + h_j` (28);
 //! 3. the PFC law (32)/(36) on the measured state (the realigned internal
-//!    model, design notes section 2 item 8) gives `u_pfc`;
+//!    model, docs/model.md section 2 item 8) gives `u_pfc`;
 //! 4. the constraint conditions (38)-(40)/(51) limit it;
 //! 5. SPADO's model (16) turns it into `f_d`, clamped to `+-f_d^limit` (37);
 //! 6. arm and yaw DOB + PD, and the wheel split (11).
@@ -42,7 +42,7 @@ pub struct PfcOptions {
     /// the paper.
     pub b3_scale: f64,
     /// Realign the internal model to the measured state every tick (default,
-    /// design notes section 2 item 8), or run it independently from the
+    /// docs/model.md section 2 item 8), or run it independently from the
     /// initial state with the limited input `u~_pfc` (18). The robot is
     /// open-loop unstable, so an independent model drifts from the robot.
     pub realign: bool,
@@ -54,7 +54,7 @@ impl PfcOptions {
     /// The default design: `n_h = 2`, `n_B = 3`, `T_CLRT = 0.4 s`, coincidence
     /// points rounded (200, 400 ticks), preview of the future command and the
     /// affine term `E_M` in the prediction. The printed `n_h = 3` is linearly
-    /// unstable (closed-loop eigenvalue 1.0017 per tick, design notes section
+    /// unstable (closed-loop eigenvalue 1.0017 per tick, docs/model.md section
     /// 3), and `T_CLRT = 0.2 s` overshoots and falls when the robot starts
     /// from its leaning posture with the 1.5 m/s^2 command.
     pub fn default_design() -> PfcDesign {
@@ -142,7 +142,7 @@ impl PfcController {
     }
 
     /// The internal model (18)-(24) from the current beliefs: `a1`, `b1` and
-    /// the model's nominal inertias; `E3 = -Ts b1 / den` (design notes,
+    /// the model's nominal inertias; `E3 = -Ts b1 / den` (docs/model.md,
     /// section 2 item 1: the paper's (24) prints the opposite sign).
     fn model_of(opts: &PfcOptions, shared: &Shared) -> InternalModel {
         let r = shared.prior().wheel_radius;

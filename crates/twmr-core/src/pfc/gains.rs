@@ -38,21 +38,21 @@
 //!   both. The gains computed here are therefore identical for either reading.
 //!   (Internally the columns of `G_F` are equilibrated before the solve, which
 //!   also leaves `mu_0` unchanged.)
-//! * **Pseudo-inverse (35), NOTES item 3.** `G_F` is `(2 n_h) x n_B` (tall for
+//! * **Pseudo-inverse (35), docs/model.md section 2 item 3.** `G_F` is `(2 n_h) x n_B` (tall for
 //!   the paper's 6x3), so `G_F^T (G_F G_F^T)^-1` as printed is singular. The
 //!   least-squares form `G_F^+ = (G_F^T W^2 G_F)^-1 G_F^T W^2` is used, with
 //!   optional diagonal output weights `W = diag(w_d, w_theta)` in (31).
-//! * **Sign of E (24), NOTES item 1.** With `G3 = -a1 sin(theta_p) + b1` the
+//! * **Sign of E (24), docs/model.md section 2 item 1.** With `G3 = -a1 sin(theta_p) + b1` the
 //!   linearized translational dynamics are
 //!   `den d'' = a1 theta_p - b1 - (m33 + R_w m13) theta_p''`, so
 //!   `E_3 = -Ts b1 / den` (the paper prints `+`). [`InternalModel::nominal`]
 //!   uses the minus sign; [`InternalModel::e3`] is a plain input so a caller
 //!   can choose otherwise.
-//! * **Affine term and preview (32), NOTES item 4.** The paper's (32) drops
+//! * **Affine term and preview (32), docs/model.md section 2 item 4.** The paper's (32) drops
 //!   `E_M` from the prediction and uses `s[k]` where (28) uses the future
 //!   command `s[k+h_j]`. Both are options ([`PfcDesign::affine`],
 //!   [`PfcDesign::preview`]); [`PfcDesign::paper`] turns both off.
-//! * **Coincidence points (30), NOTES item 5.** `T_CLRT / (Ts (n_h - j + 1))`
+//! * **Coincidence points (30), docs/model.md section 2 item 5.** `T_CLRT / (Ts (n_h - j + 1))`
 //!   is not an integer in general (200/3 for the paper); see
 //!   [`CoincidenceRounding`].
 //!
@@ -79,7 +79,7 @@
 //! and without preview `s[k+h_j]` is replaced by `s[k]`.
 //!
 //! **Equivalence with the printed (32).** For a constant command `s` and
-//! `y_P = C x` (the realigned model, NOTES item 8), without the affine term,
+//! `y_P = C x` (the realigned model, docs/model.md section 2 item 8), without the affine term,
 //! `t_j = s - alpha^{h_j}(s - y_P) - C A^{h_j} x
 //!      = (s - y_P)(1 - alpha^{h_j}) + y_P - C A^{h_j} x
 //!      = (s - y_P)(1 - alpha^{h_j}) + C (I - A^{h_j}) x`, which is exactly the
@@ -90,10 +90,10 @@
 //! `u = (kx - C^T ky) . x + const`, so the state obeys
 //! `x+ = (A + B (kx - C^T ky)^T) x + const`; see
 //! [`PfcGains::closed_loop_matrix`] and [`spectral_radius`]. For the
-//! reference robot (NOTES section 4, `B_3 = -Ts 3.265 / 6.8`) the largest
+//! reference robot (docs/model.md section 4, `B_3 = -Ts 3.265 / 6.8`) the largest
 //! eigenvalue magnitude is 1.00174 per tick for [`PfcDesign::paper`]
 //! (`n_h = 3`, unstable) and 0.98505 for [`PfcDesign::default`] (`n_h = 2`),
-//! as NOTES section 3 reports.
+//! as docs/model.md section 3 reports.
 //!
 //! # Numerics
 //!
@@ -248,10 +248,10 @@ pub struct PfcDesign {
     /// Rounding of the coincidence points (30).
     pub rounding: CoincidenceRounding,
     /// Use the future command `s[k+h_j]` in the reference trajectory (28)
-    /// (`true`), or `s[k]` as in the printed (32) (`false`). NOTES item 4.
+    /// (`true`), or `s[k]` as in the printed (32) (`false`). docs/model.md section 2 item 4.
     pub preview: bool,
     /// Include the affine term `E_M` (24) in the prediction (`true`), or drop
-    /// it as the printed (32) does (`false`). NOTES item 4.
+    /// it as the printed (32) does (`false`). docs/model.md section 2 item 4.
     pub affine: bool,
     /// Diagonal output weights `[w_d, w_theta]` of the cost (31),
     /// `J = sum_j ||W (y_hat - y_R)||^2`, `W = diag(w_d, w_theta)`; the paper
@@ -263,7 +263,7 @@ impl Default for PfcDesign {
     /// The working default: `Ts = 1 ms`, `T_CLRT = 0.2 s`, `n_h = 2`
     /// (coincidence points 100 and 200 ticks), `n_B = 3`, rounding to nearest,
     /// preview and affine term on, unit weights. The paper's `n_h = 3` is
-    /// unstable on the linear model (NOTES section 3); see [`PfcDesign::paper`].
+    /// unstable on the linear model (docs/model.md section 3); see [`PfcDesign::paper`].
     fn default() -> Self {
         Self {
             ts: 1e-3,
@@ -390,7 +390,7 @@ pub struct InternalModel {
     /// nominal `Ts`.
     pub b4: f64,
     /// `E_3`, the affine increment of `d_dot` per tick (24) (m/s); nominal
-    /// `-Ts b1 / den` (NOTES item 1: the paper prints `+`).
+    /// `-Ts b1 / den` (docs/model.md section 2 item 1: the paper prints `+`).
     pub e3: f64,
 }
 
@@ -401,7 +401,7 @@ impl InternalModel {
     ///
     /// `ts` sampling period (s), `r_w` wheel radius (m), `m_n11` (kg), `m_n31`
     /// (kg m), `m_n33` (kg m^2) nominal inertias (12), `a1` (25) (N m), `b1`
-    /// (26) (N m). NOTES section 3: the closed loop needs `B_3` to match the
+    /// (26) (N m). docs/model.md section 3: the closed loop needs `B_3` to match the
     /// plant, i.e. `m_n33` should be the plant's `m33 + R_w m13` (the
     /// "nominal inertia tuning" of (45)), not the SPADO value.
     ///
@@ -679,7 +679,7 @@ impl PfcGains {
     /// [`PfcGains::set_e3`].
     ///
     /// Solves the weighted least squares `min ||W (G_F mu - t)||^2` (31),
-    /// `G_F^+ = (G_F^T W^2 G_F)^-1 G_F^T W^2` (NOTES item 3), by Householder
+    /// `G_F^+ = (G_F^T W^2 G_F)^-1 G_F^T W^2` (docs/model.md section 2 item 3), by Householder
     /// QR of the column-equilibrated `W G_F` (fixed size, no heap).
     ///
     /// # Errors
@@ -841,7 +841,7 @@ impl PfcGains {
     /// `kx . x + sum_j g_j . s[k+h_j] + ky . (s[k] - y_P) + u_aff`.
     ///
     /// * `x`: internal-model state `[d, theta_p, d_dot, theta_p_dot]` (20)
-    ///   (realigned to the measurement, NOTES item 8);
+    ///   (realigned to the measurement, docs/model.md section 2 item 8);
     /// * `y_p`: measured output `[d, theta_p]` (m, rad), (28);
     /// * `s_now`: output command `s[k]` (m, rad);
     /// * `s_future`: `s_future[j] = s[k + h_j]` for `j < n_h` (the offsets are
@@ -1149,7 +1149,7 @@ mod tests {
     use super::*;
     use nalgebra::SMatrix;
 
-    /// Reference robot (NOTES section 4).
+    /// Reference robot (docs/model.md section 4).
     const TS: f64 = 1e-3;
     const A1: f64 = 49.05;
     const DEN: f64 = 6.8; // 0.1 * 18.0 + 5.0
@@ -1912,7 +1912,7 @@ mod tests {
         assert!(abs(m.den - DEN) < 1e-12);
         assert!(abs(m.b3 + TS * M33_SPADO / DEN) < 1e-18);
         assert_eq!(m.b4, TS);
-        // NOTES item 1: E_3 = -Ts b1 / den > 0 for b1 < 0.
+        // docs/model.md section 2 item 1: E_3 = -Ts b1 / den > 0 for b1 < 0.
         assert!(abs(m.e3 - TS * 15.70 / DEN) < 1e-18);
         // The balanced lean theta_p = b1 / a1 is an equilibrium of the model.
         let dm = ok(m.discretize(TS));
