@@ -300,10 +300,18 @@ def simulate_batch(
     thread count.
     """
     from twmr import _core
-    from twmr.control import _result
+    from twmr.control import _Controller, _result
+    from twmr.exceptions import InputTypeError
 
     scs = list(scenarios)
-    ctrls = list(controllers) if isinstance(controllers, Iterable) else [controllers] * len(scs)
+    one = isinstance(controllers, str) or not isinstance(controllers, Iterable)
+    ctrls = [controllers] * len(scs) if one else list(controllers)
+    for c in ctrls:
+        if not isinstance(c, _Controller):
+            raise InputTypeError(
+                "`controllers` must be a twmr controller (e.g. twmr.PfcController()) or one "
+                f"per scenario, got {type(c).__name__} {c!r}"
+            )
     outs = _core.simulate_batch([s.to_dict() for s in scs], ctrls, threads)
     return [_result(o, s, c) for o, s, c in zip(outs, scs, ctrls, strict=True)]
 
@@ -377,7 +385,13 @@ def plot_success(df: Any, *, x: str = "load_mass", y: str = "model_error", ax: A
     # Failures on top: they are the few points worth seeing.
     ax.scatter(df.loc[ok, x], df.loc[ok, y], s=size, c="tab:green", label="tracked", alpha=0.4)
     ax.scatter(df.loc[~ok, x], df.loc[~ok, y], s=2 * size, c="tab:red", label="failed", alpha=0.9)
-    ax.set(xlabel=x, ylabel=y, title=f"success {100 * ok.mean():.1f} % of {len(df)} runs")
+    from twmr.plotting import sweep_label
+
+    ax.set(
+        xlabel=sweep_label(x),
+        ylabel=sweep_label(y),
+        title=f"success {100 * ok.mean():.1f} % of {len(df)} runs",
+    )
     ax.legend(loc="upper right")
     ax.grid(alpha=0.3)
     return ax

@@ -23,6 +23,9 @@
     store as they complete (a rerun resumes), then print the success rate and
     plot the success region.
 
+``twmr --version`` prints the version.
+``--signals`` without ``--plot`` is a usage mistake (it would draw nothing).
+
 User mistakes (a bad file, an out-of-range value, a bad argument) print one
 line on stderr and exit with status 2, without a traceback.
 """
@@ -134,6 +137,9 @@ def _written(path: str, what: str) -> Path:
     return p
 
 
+_DEFAULT_SIGNALS = "position,pitch,force"
+
+
 def _simulate(args: argparse.Namespace) -> None:
     from twmr import config
 
@@ -142,7 +148,7 @@ def _simulate(args: argparse.Namespace) -> None:
         "csv": args.csv and _written(args.csv, "CSV"),
         "npz": args.npz and _written(args.npz, "result"),
     }
-    signals = [s.strip() for s in args.signals.split(",") if s.strip()]
+    signals = [s.strip() for s in (args.signals or _DEFAULT_SIGNALS).split(",") if s.strip()]
     from twmr import plotting
 
     for s in signals:
@@ -150,6 +156,8 @@ def _simulate(args: argparse.Namespace) -> None:
             raise ConfigError(
                 f"--signals: unknown signal {s!r}: expected one of {', '.join(plotting.SIGNALS)}"
             )
+    if args.signals is not None and not args.plot:
+        raise ConfigError("--signals chooses what --plot draws: give --plot PNG too")
     spec = config.load(args.scenario)
     kind = args.controller or spec.controller
     controller = spec.make_controller(kind)
@@ -239,6 +247,9 @@ class _Parser(argparse.ArgumentParser):
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``twmr`` console script; returns the exit status."""
     parser = _Parser(prog="twmr", description=__doc__.split("\n")[0])
+    from twmr import __version__
+
+    parser.add_argument("--version", action="version", version=f"twmr {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("params", help="print the robot parameters")
     p.add_argument("--toml", action="store_true", help="print TOML instead of a table")
@@ -262,9 +273,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     s.add_argument("--plot", metavar="PNG", help="write a figure of the run")
     s.add_argument(
         "--signals",
-        default="position,pitch,force",
+        default=None,
         metavar="LIST",
-        help="signals to plot, comma separated (default position,pitch,force; "
+        help="signals to plot with --plot, comma separated (default position,pitch,force; "
         "also error, velocity, arm, yaw, torque, arm_torque, load)",
     )
     s.add_argument("--csv", metavar="CSV", help="write the log as CSV")

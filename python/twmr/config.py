@@ -18,7 +18,7 @@ Every table is optional; what is left out keeps the default shown::
     file = "robot.toml"           # optional: start from a parameter file (relative to this file)
     body_mass = 10.0
 
-    [load]                        # shorthand for robot.load_mass and robot.load_distance
+    [load]                        # shorthand for robot.load_mass and robot.load_distance (not both)
     mass = 3.0                    # kg
     distance = 0.4                # m from the arm joint
 
@@ -307,6 +307,11 @@ def _parse(top: _Reader, base: Path) -> ScenarioFile:
     load_t = top.table("load")
     load_t.only(["mass", "distance"])
     changes = {}
+    robot_t = top.table("robot")
+    for key, field in (("mass", "load_mass"), ("distance", "load_distance")):
+        if load_t.has(key) and robot_t.has(field):
+            # Given twice: refuse rather than silently let one win.
+            load_t.fail(key, f"the load is given twice: here and as robot.{field}; keep one")
     if load_t.has("mass"):
         changes["load_mass"] = load_t.number("mass", minimum=0.0)
     if load_t.has("distance"):

@@ -498,11 +498,19 @@ def simulate(scenario: Scenario, controller: _Controller | None = None) -> SimRe
     ------
     twmr.exceptions.InputError, twmr.exceptions.ConfigError
         An invalid scenario (the message names the field).
+    twmr.exceptions.InputTypeError
+        ``scenario`` is not a :class:`Scenario`, or ``controller`` not a twmr
+        controller (a name such as ``"pfc"`` is not one).
     """
     if controller is None:
         controller = PfcController()
     if not isinstance(scenario, Scenario):
         raise InputTypeError(f"`scenario` must be a twmr.Scenario, got {type(scenario).__name__}")
+    if not isinstance(controller, _Controller):
+        raise InputTypeError(
+            "`controller` must be a twmr controller (e.g. twmr.PfcController() or "
+            f"twmr.CascadeController()), got {type(controller).__name__} {controller!r}"
+        )
     return _result(_core.simulate(scenario.to_dict(), controller), scenario, controller)
 
 

@@ -108,13 +108,28 @@ def _true_load(result: SimResult) -> tuple[np.ndarray, np.ndarray]:
     return np.array(t), np.array(m)
 
 
-def _mark_events(ax: Axes, result: SimResult) -> None:
-    """Thin vertical lines at the scenario's pushes and load changes."""
-    from twmr.scenario import Push
+def event_label(event: Any) -> str:
+    """What :func:`plot` calls an event in its legends: ``push``,
+    ``load change``, ``sensor fault: <kind>`` or ``actuator limit x<factor>``."""
+    from twmr.faults import ActuatorLimit, SensorFault
+    from twmr.scenario import LoadChange, Push
 
+    if isinstance(event, Push):
+        return "push"
+    if isinstance(event, LoadChange):
+        return "load change"
+    if isinstance(event, SensorFault):
+        return f"sensor fault: {event.fault}"
+    if isinstance(event, ActuatorLimit):
+        return f"actuator limit x{event.factor:g}"
+    raise InputError(f"unknown event {type(event).__name__}")
+
+
+def _mark_events(ax: Axes, result: SimResult) -> None:
+    """Thin vertical lines at the scenario's events (and the end of each fault)."""
     seen: set[str] = set()
     for e in result.scenario.events:
-        name = "push" if isinstance(e, Push) else "load change"
+        name = event_label(e)
         ax.axvline(
             e.time,
             color="0.45",
@@ -123,6 +138,41 @@ def _mark_events(ax: Axes, result: SimResult) -> None:
             label=name if name not in seen else None,
         )
         seen.add(name)
+
+
+def torque_limit(result: SimResult, t: np.ndarray, *, arm: bool = False) -> np.ndarray:
+    """The torque limit the motors have at times ``t`` (N m): the wheel (or,
+    with ``arm``, the arm) motor's limit, times the factor of every
+    :class:`twmr.ActuatorLimit` in force (from its ``time`` for its
+    ``duration``; the smallest where several overlap)."""
+    from twmr.faults import ActuatorLimit
+
+    p = result.scenario.params
+    base = p.arm_torque_limit if arm else p.wheel_torque_limit
+    lim = np.full(len(t), base)
+    for e in result.scenario.events:
+        if isinstance(e, ActuatorLimit):
+            # As the simulator clamps (crates/twmr-core/src/sim.rs): overlapping
+            # limits give the smallest.
+            on = (t + 1e-12 >= e.time) & (t < e.time + e.duration)
+            lim[on] = np.minimum(lim[on], e.factor * base)
+    return lim
+
+
+SWEEP_LABELS: dict[str, str] = {
+    "load_mass": "load mass (kg)",
+    "model_error": "model error (relative, per field)",
+    "push": "push impulse (N s)",
+    "push_time": "push time (s)",
+    "hold": "hold before the command (s)",
+}
+"""Axis labels, with units, of the fields of :func:`twmr.batch.paper_run`."""
+
+
+def sweep_label(field: str) -> str:
+    """The axis label of a sweep field (:data:`SWEEP_LABELS`; units in
+    brackets), or the field's name for one twmr does not know."""
+    return SWEEP_LABELS.get(field, field)
 
 
 def plot_signal(
@@ -185,15 +235,16 @@ def plot_signal(
             t, r.tau[:, 1], color=c, lw=0.8, ls="-.", label=f"{lab}: left" if label else "tau_l"
         )
         if limits:
-            lim = r.scenario.params.wheel_torque_limit
+            # Drawn over time: an ActuatorLimit lowers it while in force.
+            lim = torque_limit(r, t)
             for s in (1, -1):
-                ax.axhline(s * lim, label="limit" if s > 0 else None, **LIMIT)
+                ax.plot(t, s * lim, label="limit" if s > 0 else None, **LIMIT)
     elif signal == "arm_torque":
         ax.plot(t, r.tau[:, 2], color=c, lw=0.8, label=label or "tau_a")
         if limits:
-            lim = r.scenario.params.arm_torque_limit
+            lim = torque_limit(r, t, arm=True)
             for s in (1, -1):
-                ax.axhline(s * lim, label="limit" if s > 0 else None, **LIMIT)
+                ax.plot(t, s * lim, label="limit" if s > 0 else None, **LIMIT)
     else:  # load
         ax.plot(t, r.load_estimate, color=c, label=label or "estimate")
         if command:

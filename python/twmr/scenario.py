@@ -21,6 +21,7 @@ import csv
 import dataclasses
 import math
 import os
+import warnings
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -493,8 +494,9 @@ class Scenario:
     initial_state : array-like of 8, optional
         State at t = 0 (default: balanced at rest with the arm horizontal,
         :meth:`twmr.Plant.equilibrium`). Stored as a tuple.
-    events : sequence of Push or LoadChange
-        Pushes and load changes. Stored as a tuple.
+    events : sequence of Push, LoadChange, SensorFault or ActuatorLimit
+        Pushes, load changes and faults. Stored as a tuple. An event at or
+        after ``duration`` never happens: it is kept, with a ``UserWarning``.
     physics_dt : float
         Physics substep (s), a whole fraction of the controller's period.
     method : str
@@ -555,6 +557,15 @@ class Scenario:
                     f"ActuatorLimit, got {type(e).__name__}"
                 )
         _set(self, "events", events)
+        late = [f"{type(e).__name__} at {e.time:g} s" for e in events if e.time >= duration]
+        if late:
+            # Kept (a scenario may be lengthened later), but never silently.
+            warnings.warn(
+                f"Scenario: {len(late)} event(s) at or after the end of the run "
+                f"(duration {duration:g} s) will not happen: {', '.join(late)}",
+                UserWarning,
+                stacklevel=3,
+            )
         dt = _number("Scenario", "physics_dt", self.physics_dt)
         if dt <= 0:
             raise InputError(f"Scenario `physics_dt` must be > 0 s, got {dt!r}")

@@ -17,6 +17,7 @@ use twmr_core::{CoreError, RobotParams};
 
 mod command;
 mod control;
+mod envs;
 
 /// The members of the exception tree below `TwmrError`, each also a subclass
 /// of a builtin so that `except ValueError` catches it.
@@ -573,6 +574,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     }
     m.add_class::<PyPlant>()?;
     m.add_class::<control::PyController>()?;
+    m.add_class::<envs::PyVecPlant>()?;
     m.add_function(wrap_pyfunction!(control::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(control::simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(command::sample_command, m)?)?;
