@@ -23,6 +23,10 @@
     store as they complete (a rerun resumes), then print the success rate and
     plot the success region.
 
+``twmr animate RESULT.npz [RESULT.npz ...] --out run.gif|run.mp4 [--fps F] [--speed S]
+[--max-frames N]``
+    Animate saved results side by side (:func:`twmr.animation.animate`).
+
 ``twmr --version`` prints the version.
 ``--signals`` without ``--plot`` is a usage mistake (it would draw nothing).
 
@@ -237,6 +241,18 @@ def _sweep(args: argparse.Namespace) -> None:
         print(plot)
 
 
+def _animate(args: argparse.Namespace) -> None:
+    from twmr import animation
+    from twmr.control import SimResult
+
+    out = _written(args.out, "animation")
+    results = [SimResult.load(p) for p in args.results]
+    _say(args, f"twmr animate: {len(results)} run(s) to {out} ...")
+    print(
+        animation.animate(results, out, fps=args.fps, speed=args.speed, max_frames=args.max_frames)
+    )
+
+
 class _Parser(argparse.ArgumentParser):
     """Usage mistakes are one line (and exit status 2), like the others."""
 
@@ -290,6 +306,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     w.add_argument("--workers", type=int, metavar="N", help="worker processes (default: cores)")
     w.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     w.set_defaults(run=_sweep)
+    a = sub.add_parser("animate", help="a GIF or MP4 of saved results (side by side)")
+    a.add_argument("results", nargs="+", metavar="RESULT.npz", help="from --npz or SimResult.save")
+    a.add_argument("--out", required=True, metavar="FILE", help="run.gif (Pillow) or run.mp4")
+    a.add_argument("--fps", type=int, default=20, help="frames per second (20)")
+    a.add_argument("--speed", type=float, default=1.0, help="playback speed (1: real time)")
+    a.add_argument("--max-frames", type=int, default=400, metavar="N", help="at most N (400)")
+    a.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
+    a.set_defaults(run=_animate)
     try:
         args = parser.parse_args(argv)
     except SystemExit as e:  # --help (0) or a usage mistake (2, already printed)

@@ -406,6 +406,14 @@ class SimResult:
 
         return plotting.plot_path(self, ax=ax, **kwargs)
 
+    def animate(self, path: str | os.PathLike[str], *others: SimResult, **kwargs: Any) -> Path:
+        """Write a GIF or MP4 of the run (and of ``others`` side by side):
+        the robot from the side, its path from above when it turns. Returns
+        the path. Options: :func:`twmr.animation.animate`."""
+        from twmr import animation
+
+        return animation.animate([self, *others], path, **kwargs)
+
     # ------------------------------------------------------------ keep
 
     def save(self, path: str | os.PathLike[str]) -> Path:
