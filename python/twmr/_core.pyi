@@ -1,7 +1,7 @@
 """Type stubs of the Rust extension module ``twmr._core`` (hand-written;
 checked against the module by ``python -m mypy.stubtest twmr._core``)."""
 
-from typing import Any, Final, Self
+from typing import Any, Final, Self, final
 
 import numpy as np
 import numpy.typing as npt
@@ -17,6 +17,7 @@ __all__ = [
     "ParameterError",
     "Plant",
     "TwmrError",
+    "VecPlant",
     "__version__",
     "default_params",
     "param_fields",
@@ -167,3 +168,27 @@ def sample_command(command: dict[str, Any], t: _ArrayLike) -> dict[str, _F64Arra
     the times `t` (s): a dict of arrays `d` (m), `d_dot` (m/s), `d_ddot`
     (m/s^2), `phi` (rad) and `phi_dot` (rad/s) (the yaw command; zero unless
     the samples have a yaw profile)."""
+
+@final
+class VecPlant:
+    """`N` plants stepped together (`twmr.envs`): `params` one per robot,
+    `substeps` integrator steps of `dt` (s) per `step`, on `threads` worker
+    threads (`None`: one per core)."""
+
+    def __new__(
+        cls,
+        params: list[Any],
+        dt: float,
+        substeps: int,
+        method: str = "rk4",
+        threads: int | None = None,
+    ) -> Self: ...
+    def __len__(self) -> int: ...
+    @property
+    def period(self) -> float:
+        """`dt * substeps` (s)."""
+    def set_params(self, index: int, params: Any) -> None:
+        """Give robot `index` new parameters."""
+    def step(self, states: _F64Array, tau: _F64Array) -> None:
+        """Advance every robot by `period`, `states` (N, 8) in place, the
+        torques `tau` (N, 3) held; GIL released."""
