@@ -65,7 +65,10 @@ impl PyVecPlant {
         threads: Option<usize>,
     ) -> Res<Self> {
         if params.is_empty() {
-            return Err(raise(Kind::Input, "`params` must name at least one robot".into()));
+            return Err(raise(
+                Kind::Input,
+                "`params` must name at least one robot".into(),
+            ));
         }
         if !(dt.is_finite() && dt > 0.0) {
             return Err(raise(Kind::Input, format!("`dt` must be > 0 s, got {dt}")));
