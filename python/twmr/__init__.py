@@ -5,7 +5,7 @@ A Rust core (``twmr._core``) with a Python harness. Start with
 :func:`load_scenario`; see the README for a tour.
 """
 
-from twmr import analysis, config, exceptions, plotting, scenarios  # noqa: E402
+from twmr import analysis, animation, config, exceptions, plotting, scenarios  # noqa: E402
 from twmr._core import __version__
 from twmr.baselines import LqrController, MpcController
 from twmr.batch import simulate_batch, sweep
@@ -35,6 +35,7 @@ __all__ = [
     "Trapezoid",
     "__version__",
     "analysis",
+    "animation",
     "config",
     "exceptions",
     "load_scenario",

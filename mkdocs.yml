@@ -1,0 +1,74 @@
+# The documentation site: `pip install ".[docs]" && mkdocs build --strict`
+# (CI builds it so; `mkdocs serve` to browse). The home page is the README and
+# the benchmarks page BENCHMARKS.md, both pulled in by docs/hooks.py; the API
+# reference comes from the numpydoc docstrings (mkdocstrings); the tutorial
+# notebook is executed at build time (mkdocs-jupyter).
+site_name: twmr
+site_description: PFC with disturbance observers for a two-wheeled mobile robot with an arm
+docs_dir: docs
+site_dir: site
+strict: true
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+hooks:
+  - docs/hooks.py
+plugins:
+  - search
+  - mkdocs-jupyter:
+      execute: true
+      allow_errors: false
+      include_source: true
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [python]
+          options:
+            docstring_style: numpy
+            # The controllers document their **options as parameters (numpydoc
+            # allows it); griffe would call each one unknown.
+            docstring_options:
+              warn_unknown_params: false
+              warn_missing_types: false
+            show_source: false
+            show_root_heading: true
+            members_order: source
+            merge_init_into_class: true
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+  - pymdownx.highlight
+validation:
+  links:
+    not_found: warn
+    absolute_links: info
+    unrecognized_links: info
+nav:
+  - Home: index.md
+  - Tutorial: tutorial.ipynb
+  - The model: model.md
+  - Reproducing the paper: reproduction.md
+  - PFC designs: design.md
+  - Reliability: reliability.md
+  - Comparison: comparison.md
+  - Turning: turning.md
+  - Sweep: sweep.md
+  - MuJoCo check: mujoco.md
+  - Gymnasium environments: envs.md
+  - Benchmarks: benchmarks.md
+  - API reference:
+      - Simulation: api/simulation.md
+      - Scenarios and files: api/scenarios.md
+      - Robot and plant: api/robot.md
+      - Batches and analysis: api/analysis.md
+      - Plots and animation: api/plotting.md
+      - Environments: api/envs.md
+      - Errors: api/exceptions.md
+exclude_docs: |
+  hooks.py
+  figures/metrics.csv
