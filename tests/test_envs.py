@@ -175,7 +175,14 @@ def test_trapezoid_is_consistent():
     d, v, a = core.trapezoid(t, 0.5 * one, 0.8 * one, 1.2 * one, 1.0 * one)
     assert np.allclose(np.cumsum(v) * 1e-4, d, atol=2e-4)
     assert np.allclose(np.cumsum(a) * 1e-4, v, atol=2e-4)
-    assert np.isclose(d[-1], 0.8 * 1.2 * (1.2 + 1.0)) and v[-1] == 0 and a[-1] == 0
+    # The same command as the core's trapezoid (50); the acceleration jumps at
+    # the four switching instants, where either side is right.
+    ref = twmr.Trapezoid(start=0.5, accel=0.8, t_accel=1.2, t_cruise=1.0).sample(t)
+    assert np.allclose(d, ref["d"], atol=1e-12) and np.allclose(v, ref["d_dot"], atol=1e-12)
+    away = np.min(np.abs(t[:, None] - np.array([0.5, 1.7, 2.7, 3.9])), axis=1) > 1e-6
+    assert np.array_equal(a[away], ref["d_ddot"][away])
+    # (at rest up to rounding: the closed form subtracts two equal times)
+    assert np.isclose(d[-1], 0.8 * 1.2 * (1.2 + 1.0)) and abs(v[-1]) < 1e-12 and a[-1] == 0
 
 
 def test_make_vec_uses_the_rust_vector_env():

@@ -121,24 +121,24 @@ def _task(task: str | Task) -> Task:
 
 def trapezoid(t: F64, start: F64, accel: F64, t_accel: F64, t_cruise: F64) -> tuple[F64, F64, F64]:
     """The trapezoid (50), vectorised: position (m), velocity (m/s) and
-    acceleration (m/s^2) at times ``t`` since the episode's start."""
-    tau = np.maximum(t - start, 0.0)
-    t1, t2 = t_accel, t_accel + t_cruise
+    acceleration (m/s^2) at times ``t`` since the episode's start.
+
+    With ``s`` the time since ``start`` (clipped to the profile's end
+    ``2 t_accel + t_cruise``), ``u1 = min(s, t_accel)`` the time spent
+    accelerating, ``u2`` cruising and ``u3`` decelerating:
+    ``v = accel (u1 - u3)`` and ``d = accel (u1^2 / 2 + t_accel (u2 + u3) - u3^2 / 2)``.
+    """
+    t2 = t_accel + t_cruise
     t3 = t2 + t_accel
-    vmax = accel * t_accel
-    p1 = 0.5 * accel * t1**2
-    p2 = p1 + vmax * t_cruise
-    s = np.minimum(tau, t3)
-    u = s - t2
-    d = np.where(
-        s < t1,
-        0.5 * accel * s**2,
-        np.where(s < t2, p1 + vmax * (s - t1), p2 + vmax * u - 0.5 * accel * u**2),
-    )
-    v = np.where(s < t1, accel * s, np.where(s < t2, vmax, vmax - accel * u))
-    v = np.where(tau >= t3, 0.0, v)
-    a = np.where(tau <= 0, 0.0, np.where(s < t1, accel, np.where(s < t2, 0.0, -accel)))
-    a = np.where(tau >= t3, 0.0, a)
+    tau = t - start
+    s = np.clip(tau, 0.0, t3)
+    u1 = np.minimum(s, t_accel)
+    u2 = np.clip(s - t_accel, 0.0, t_cruise)
+    u3 = np.maximum(s - t2, 0.0)
+    d = accel * (0.5 * u1 * u1 + t_accel * (u2 + u3) - 0.5 * u3 * u3)
+    v = accel * (u1 - u3)
+    # At the switching instants, the convention of the core's command.
+    a = accel * (((tau > 0) & (tau <= t_accel)).astype(np.float64) - ((tau > t2) & (tau <= t3)))
     return d, v, a
 
 
@@ -163,6 +163,7 @@ class _Robots:
         )
         self.tau = np.zeros((n, 3))
         self._eq: dict[float, F64] = {}
+        self._update()
 
     def _equilibrium(self, params: RobotParams) -> F64:
         key = params.load_mass
@@ -197,14 +198,21 @@ class _Robots:
             self.cmd[idx, 1] = sign * rng.uniform(0.3, 1.0, m)
             self.cmd[idx, 2] = rng.uniform(0.5, 1.5, m)
             self.cmd[idx, 3] = rng.uniform(0.0, 2.0, m)
+        self._update()
 
     def command(self) -> tuple[F64, F64, F64]:
-        t: F64 = self.steps.astype(np.float64) * PERIOD
+        """``d^cmd``, ``v^cmd``, ``a^cmd`` at each robot's current step
+        (computed once per step, by :meth:`_update`)."""
+        return self._command
+
+    def _update(self) -> None:
         if not self.task.track:
             z = np.zeros(self.n)
-            return z, z, z
+            self._command = (z, z, z)
+            return
+        t: F64 = self.steps.astype(np.float64) * PERIOD
         c = self.cmd
-        return trapezoid(t, c[:, 0], c[:, 1], c[:, 2], c[:, 3])
+        self._command = trapezoid(t, c[:, 0], c[:, 1], c[:, 2], c[:, 3])
 
     def observe(self) -> npt.NDArray[np.float32]:
         d, v, a = self.command()
@@ -232,6 +240,7 @@ class _Robots:
         self.tau = np.ascontiguousarray(a * self.limits)
         self.plant.step(self.x, self.tau)
         self.steps += 1
+        self._update()
         d, _, _ = self.command()
         e = self.x[:, 0] - d
         reward = 1.0 - np.minimum(1.0, (e / 0.5) ** 2) - 0.01 * np.sum(a * a, axis=1)
