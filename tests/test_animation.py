@@ -125,7 +125,8 @@ def test_mp4_needs_ffmpeg(runs, tmp_path):
 
     if mpl_animation.writers.is_available("ffmpeg"):
         out = animation.animate(runs[0], tmp_path / "run.mp4", max_frames=4)
-        assert out.stat().st_size > 0
+        # An ISO media file: its first box is `ftyp`.
+        assert out.read_bytes()[4:8] == b"ftyp"
     else:
         with pytest.raises(ConfigError, match="ffmpeg"):
             animation.animate(runs[0], tmp_path / "run.mp4", max_frames=4)

@@ -192,3 +192,27 @@ def test_make_vec_uses_the_rust_vector_env():
     assert obs.shape == (4, 10)
     obs, rew, term, trunc, _ = v.step(v.action_space.sample())
     assert rew.shape == (4,) and obs.dtype == np.float32
+
+
+def test_vec_plant_releases_the_gil():
+    # While one thread is inside VecPlant.step (about 0.1 s of integration),
+    # the main thread keeps running Python. Had the step held the GIL, the
+    # main thread would stall for the whole step: its longest pause between
+    # two loop iterations would be about the step's duration `alone`.
+    import threading
+    import time
+
+    vp = _core.VecPlant([OTHER] * 1000, 1e-3, 200, "rk4", 1)
+    x = np.tile(twmr.Plant(OTHER).equilibrium()[0], (1000, 1))
+    tau = np.zeros((1000, 3))
+    t0 = time.perf_counter()
+    vp.step(x.copy(), tau)
+    alone = time.perf_counter() - t0
+    th = threading.Thread(target=vp.step, args=(x, tau))
+    last, gap = time.perf_counter(), 0.0
+    th.start()
+    while th.is_alive():
+        now = time.perf_counter()
+        gap, last = max(gap, now - last), now
+    th.join()
+    assert gap < 0.5 * alone, (gap, alone)
