@@ -132,6 +132,12 @@ def test_events_after_the_end_warn():
         twmr.Scenario(duration=4.0, events=[twmr.LoadChange(time=3.0, mass=0.0)])
 
 
+def test_two_load_changes_at_one_time_are_an_error():
+    twice = [twmr.LoadChange(time=1.0, mass=1.0), twmr.LoadChange(time=1.0, mass=2.0)]
+    with pytest.raises(twmr.exceptions.InputError, match="given twice at 1 s"):
+        twmr.Scenario(duration=2.0, events=twice)
+
+
 def test_a_load_given_twice_is_an_error():
     text = SHORT + "[robot]\nload_mass = 2.0\n[load]\nmass = 1.0\n"
     with pytest.raises(ConfigError, match="given twice"):

@@ -354,14 +354,14 @@ class SimResult:
         Raises
         ------
         ImportError
-            pandas is not installed (it is optional: ``pip install pandas``).
+            pandas is missing (a dependency of twmr: ``pip install pandas``).
         """
         try:
             import pandas as pd  # type: ignore[import-untyped, import-not-found, unused-ignore]
         except ImportError:
             raise ImportError(
-                "SimResult.to_pandas needs pandas, which twmr does not install: "
-                "pip install pandas (or pip install 'twmr[pandas]')"
+                "SimResult.to_pandas needs pandas (a dependency of twmr, missing here): "
+                "pip install pandas"
             ) from None
         cols = self.columns()
         t = cols.pop("t")

@@ -497,6 +497,7 @@ class Scenario:
     events : sequence of Push, LoadChange, SensorFault or ActuatorLimit
         Pushes, load changes and faults. Stored as a tuple. An event at or
         after ``duration`` never happens: it is kept, with a ``UserWarning``.
+        Two load changes at one time are an ``InputError``.
     physics_dt : float
         Physics substep (s), a whole fraction of the controller's period.
     method : str
@@ -557,6 +558,13 @@ class Scenario:
                     f"ActuatorLimit, got {type(e).__name__}"
                 )
         _set(self, "events", events)
+        times = [e.time for e in events if isinstance(e, LoadChange)]
+        if len(set(times)) != len(times):
+            twice = sorted({t for t in times if times.count(t) > 1})
+            raise InputError(
+                f"Scenario `events`: the load is given twice at {twice[0]:g} s "
+                "(two LoadChange events at one time); keep one"
+            )
         late = [f"{type(e).__name__} at {e.time:g} s" for e in events if e.time >= duration]
         if late:
             # Kept (a scenario may be lengthened later), but never silently.
