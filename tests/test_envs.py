@@ -135,16 +135,19 @@ def test_falling_terminates_and_the_vector_env_resets_next_step():
     assert np.all(rew == 0) and not term.any() and np.all(np.abs(obs[:, 1]) < 0.5)
 
 
-def test_vector_env_with_one_robot_equals_the_single_env():
-    single = core.TwmrEnv("load_unknown", params=OTHER)
-    vec = core.TwmrVectorEnv(num_envs=1, task="load_unknown", params=OTHER)
+@pytest.mark.parametrize("task", sorted(core.TASKS))
+def test_vector_env_with_one_robot_equals_the_single_env(task):
+    # The single env steps in scalar arithmetic, the vector env in numpy: the
+    # same operations in the same order, so the same bits.
+    single = core.TwmrEnv(task, params=OTHER)
+    vec = core.TwmrVectorEnv(num_envs=1, task=task, params=OTHER)
     o1, _ = single.reset(seed=7)
     o2, _ = vec.reset(seed=7)
     assert np.array_equal(o1, o2[0])
     rng = np.random.default_rng(0)
     # Same draws, same dynamics: identical until the episode ends (where the
     # vector env resets by itself).
-    for _ in range(30):
+    for _ in range(60):
         a = rng.uniform(-0.2, 0.2, 3).astype(np.float32)
         o1, r1, t1, *_ = single.step(a)
         o2, r2, t2, *_ = vec.step(a[None, :])

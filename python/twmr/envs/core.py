@@ -142,6 +142,23 @@ def trapezoid(t: F64, start: F64, accel: F64, t_accel: F64, t_cruise: F64) -> tu
     return d, v, a
 
 
+def _trapezoid_scalar(
+    t: float, start: float, accel: float, t_accel: float, t_cruise: float
+) -> tuple[float, float, float]:
+    """:func:`trapezoid` at one time, in Python floats (same operations)."""
+    t2 = t_accel + t_cruise
+    t3 = t2 + t_accel
+    tau = t - start
+    s = min(max(tau, 0.0), t3)
+    u1 = min(s, t_accel)
+    u2 = min(max(s - t_accel, 0.0), t_cruise)
+    u3 = max(s - t2, 0.0)
+    d = accel * (0.5 * u1 * u1 + t_accel * (u2 + u3) - 0.5 * u3 * u3)
+    v = accel * (u1 - u3)
+    a = accel * (float(0 < tau <= t_accel) - float(t2 < tau <= t3))
+    return d, v, a
+
+
 class _Robots:
     """The state of ``n`` robots and their episodes, as arrays."""
 
@@ -309,23 +326,25 @@ class TwmrEnv(gymnasium.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         self.observation_space: spaces.Box = obs  # type: ignore[assignment]
         self.action_space: spaces.Box = act  # type: ignore[assignment]
         self._render: _Render | None = None
+        self._obs = np.zeros(OBS_SIZE, dtype=np.float32)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
         self._robots.reset(np.array([0]), self.np_random)
-        return self._robots.observe()[0], {"load_mass": float(self._robots.load[0])}
+        self._obs = self._robots.observe()[0]
+        return self._obs, {"load_mass": float(self._robots.load[0])}
 
     def step(
         self, action: npt.ArrayLike
     ) -> tuple[npt.NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
-        reward, term, trunc = self._robots.step(np.asarray(action).reshape(1, 3))
+        reward, term, trunc = self._step_one(action)
         info = {
             "load_mass": float(self._robots.load[0]),
             "t": float(self._robots.steps[0] * PERIOD),
         }
-        return self._robots.observe()[0], float(reward[0]), bool(term[0]), bool(trunc[0]), info
+        return self._obs, reward, term, trunc, info
 
     def render(self) -> npt.NDArray[np.uint8] | None:
         if self.render_mode != "rgb_array":
@@ -333,6 +352,38 @@ class TwmrEnv(gymnasium.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         if self._render is None:
             self._render = _Render(self._robots)
         return self._render.frame(0)
+
+    def _step_one(self, action: npt.ArrayLike) -> tuple[float, bool, bool]:
+        """:meth:`_Robots.step` for one robot in scalar arithmetic (a few times
+        faster than numpy on arrays of one; the same operations in the same
+        order, so bit-identical to the vector env, as a test checks)."""
+        r = self._robots
+        a = np.asarray(action, dtype=np.float64).reshape(3).tolist()
+        if not all(math.isfinite(v) for v in a):
+            raise InputError("the action must be finite")
+        a = [max(-1.0, min(1.0, v)) for v in a]
+        lim = r.limits
+        r.tau[0, 0], r.tau[0, 1], r.tau[0, 2] = a[0] * lim[0], a[1] * lim[1], a[2] * lim[2]
+        r.plant.step(r.x, r.tau)
+        r.steps[0] += 1
+        t = float(r.steps[0]) * PERIOD
+        if r.task.track:
+            c = r.cmd[0].tolist()
+            d, v, acc = _trapezoid_scalar(t, c[0], c[1], c[2], c[3])
+        else:
+            d = v = acc = 0.0
+        r._command = (np.array([d]), np.array([v]), np.array([acc]))
+        x = r.x[0].tolist()
+        e = x[0] - d
+        reward = 1.0 - min(1.0, (e / 0.5) ** 2) - 0.01 * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+        fallen = not all(math.isfinite(q) for q in x)
+        fallen = fallen or abs(x[2]) > FALL_ANGLE or abs(e) > MAX_ERROR
+        trunc = bool(r.steps[0] >= r.task.max_episode_steps) and not fallen
+        self._obs = np.array(
+            [e, x[2], x[2] + x[3] - math.pi / 2, x[4] - v, x[1], x[6], x[7], x[5], v, acc],
+            dtype=np.float32,
+        )
+        return reward, fallen, trunc
 
     @property
     def state(self) -> F64:
