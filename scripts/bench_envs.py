@@ -138,7 +138,12 @@ def report(rows: list[tuple[str, dict[str, float]]], num_envs: int) -> str:
     for name, m in rows:
         lines.append(f"| {name} | {m['per_s']:.3g} | {m['per_cpu_s']:.3g} |")
     vec = max(m["per_s"] for name, m in rows if name.startswith("twmr/Track-v0, vector"))
+    one = next(
+        m for name, m in rows if name.startswith("twmr/Track-v0, vector") and "1 thread" in name
+    )
     met = "yes" if vec >= 1e6 else "no"
+    cores = os.cpu_count() or 1
+    extrapolated = one["per_cpu_s"] * cores
     return f"""{BEGIN}
 ## Gymnasium environments (issue 17)
 
@@ -157,6 +162,9 @@ Target: >= 1e6 vectorized robot steps per second on this machine (wall).
 Best vectorized twmr row: {vec:.3g} per second: met? **{met}**. "Steps per
 CPU-second" is the code's own cost (with two threads, the process's CPU time
 over both); wall figures are what the other users of the shared machine left.
+At the one-thread row's cost ({1e6 / one["per_cpu_s"]:.2f} us of CPU per robot
+step), {cores} free cores would give about {extrapolated:.2g} robot steps per
+second: an extrapolation, not a measurement.
 {END}
 """
 
