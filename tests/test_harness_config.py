@@ -202,7 +202,11 @@ def test_dumps_round_trips_exactly():
         command=twmr.Samples.from_points(
             [(0, 0), (0.5, 0.1), (2, 1.0 / 3)], interpolation="spline"
         ),
-        params=twmr.RobotParams(body_mass=8.5, body_inertia=(0.25, 0.3, 0.04)),
+        # 0.3 > 0.25 + 0.04 breaks the triangle inequality: the override is
+        # written to the file and read back with the rest.
+        params=twmr.RobotParams(
+            body_mass=8.5, body_inertia=(0.25, 0.3, 0.04), allow_implausible=True
+        ),
         duration=3.25,
         initial_state=(0.1, 0.0, -0.2, 1.7, 0.0, 0.0, 0.0, 0.0),
         events=[twmr.Push(time=1, force=-20, height=0.3), twmr.LoadChange(time=2, mass=1.5)],
@@ -221,6 +225,7 @@ def test_dumps_round_trips_exactly():
     assert back.scenario == sc
     assert back.controller == "cascade" and back.options["cascade"] == {"kpt": 0.4}
     assert back.model == model
+    assert back.scenario.params.allow_implausible and back.model.allow_implausible
     assert config.loads(twmr.scenarios.paper().to_toml()).scenario == twmr.scenarios.paper()
 
 

@@ -15,7 +15,8 @@ from twmr.exceptions import ConfigError, InputTypeError, ParameterError, TwmrErr
 def test_fields_agree_with_the_core():
     # The dataclass is the documented Python face of the Rust struct: same
     # names, same order, same defaults.
-    names = [f.name for f in dataclasses.fields(twmr.RobotParams)]
+    # (`allow_implausible` switches a check off; it is not a parameter.)
+    names = [f.name for f in dataclasses.fields(twmr.RobotParams) if f.name != "allow_implausible"]
     assert names == [row[0] for row in _core.param_fields()]
     assert twmr.RobotParams().to_dict() == _core.default_params()
 
@@ -82,12 +83,23 @@ finite_positive = st.floats(min_value=1e-6, max_value=1e3, allow_nan=False)
 @given(
     r=finite_positive,
     m=finite_positive,
-    i=st.tuples(finite_positive, finite_positive, finite_positive),
+    s=st.tuples(finite_positive, finite_positive, finite_positive),
 )
-def test_toml_round_trip_is_exact(r, m, i):
+def test_toml_round_trip_is_exact(r, m, s):
     # Floats are written with Rust's shortest round-trip representation, so
-    # reading the text back gives the very same bits.
-    p = twmr.RobotParams(wheel_radius=r, load_mass=m, arm_inertia=i)
+    # reading the text back gives the very same bits. The arm's principal
+    # inertias come from second moments (sum m x^2, sum m y^2, sum m z^2) =
+    # s, as I = (s_y + s_z, s_x + s_z, s_x + s_y): every rigid body's inertias
+    # have this form, so these are exactly the plausible triples.
+    # The wheel is a solid 1 kg disc of radius r (I_ws = r^2/2, I_wd = r^2/4).
+    i = (s[1] + s[2], s[0] + s[2], s[0] + s[1])
+    p = twmr.RobotParams(
+        wheel_radius=r,
+        wheel_spin_inertia=0.5 * r * r,
+        wheel_diametral_inertia=0.25 * r * r,
+        load_mass=m,
+        arm_inertia=i,
+    )
     assert twmr.RobotParams.from_toml(p.to_toml()) == p
 
 

@@ -18,6 +18,7 @@ __all__ = [
     "Plant",
     "TwmrError",
     "__version__",
+    "check_physical",
     "default_params",
     "param_fields",
     "params_from_toml",
@@ -105,6 +106,9 @@ def default_params() -> dict[str, Any]:
 
 def validate_params(params: Any) -> dict[str, Any]:
     """Validate parameters (a dict or a `RobotParams`) and return them as a dict."""
+
+def check_physical(params: Any) -> None:
+    """Raise `ParameterError` unless the parameters describe rigid bodies that can exist."""
 
 def params_to_toml(params: Any) -> str:
     """Parameters as TOML text (exact round trip)."""

@@ -116,7 +116,9 @@ def perturbed_model(
 ) -> RobotParams:
     """The model a controller believes: every field of :data:`MODEL_FIELDS`
     scaled by ``1 + e`` with its own relative error ``e`` (each inertia
-    component too, in order), and the load replaced by ``load_mass``.
+    component too, in order), and the load replaced by ``load_mass``. The
+    result is built with ``allow_implausible=True``: independent errors need
+    not keep the inertias physically consistent, and a belief need not be.
 
     Raises
     ------
@@ -133,7 +135,10 @@ def perturbed_model(
             changes[f] = tuple(x * (1 + next(it)) for x in v)
         else:
             changes[f] = v * (1 + next(it))
-    return truth.replace(load_mass=load_mass, **changes)
+    # Independent errors can break the plausibility check (the reference
+    # wheel is a thin disc, I_ws = 2 I_wd exactly): a belief need not be a
+    # robot that exists, so the check is off for it.
+    return truth.replace(load_mass=load_mass, allow_implausible=True, **changes)
 
 
 # --- Design analysis: which PFC designs stabilize, and a recommendation ------

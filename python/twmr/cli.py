@@ -45,7 +45,9 @@ from twmr.plant import Plant
 
 
 def _load(path: str | None) -> RobotParams:
-    return RobotParams() if path is None else RobotParams.from_toml(path)
+    # Always a file name here (RobotParams.from_toml would take a str with an
+    # `=` in it for TOML text).
+    return RobotParams() if path is None else RobotParams.from_toml(Path(path))
 
 
 def _params(args: argparse.Namespace) -> None:
@@ -62,11 +64,15 @@ def _params(args: argparse.Namespace) -> None:
 
 
 def _equilibrium(args: argparse.Namespace) -> None:
-    plant = Plant(_load(args.params))
-    x0, tau0 = plant.equilibrium(load_mass=args.load_mass, arm_angle=math.radians(args.arm_angle))
+    params = _load(args.params)
+    if args.load_mass is not None:
+        # The robot carrying that load: its a1, b1 and poles, not only its posture.
+        params = params.replace(load_mass=args.load_mass)
+    plant = Plant(params)
+    x0, tau0 = plant.equilibrium(arm_angle=math.radians(args.arm_angle))
     a, _ = plant.linearize(x0, tau0)
     poles = np.linalg.eigvals(a)
-    load = plant.params.load_mass if args.load_mass is None else args.load_mass
+    load = plant.params.load_mass
     print(f"load mass            {load:g} kg, arm at {args.arm_angle:g} deg from vertical")
     print(f"pitch theta_p        {math.degrees(x0[2]):.3f} deg")
     print(f"arm angle theta_a    {math.degrees(x0[3]):.3f} deg (relative to the body)")

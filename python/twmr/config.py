@@ -80,6 +80,8 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
 
+import numpy as np
+
 from twmr.exceptions import ConfigError, TwmrError
 from twmr.faults import ActuatorLimit, SensorFault
 from twmr.params import RobotParams
@@ -411,9 +413,10 @@ def _params(t: _Reader, base: RobotParams, folder: Path) -> RobotParams:
         except TwmrError as e:
             raise ConfigError(f"{f}: {e}") from None
     values = {k: v for k, v in t.data.items() if k != "file"}
+    flag = {k: v for k, v in values.items() if k == "allow_implausible"}
     for k, v in values.items():
         # Try each field alone first, so that the message names it.
-        _wrap(t.source, t.where(k), functools.partial(base.replace, **{k: v}))
+        _wrap(t.source, t.where(k), functools.partial(base.replace, **{**flag, k: v}))
     return _wrap(t.source, t.where(None), functools.partial(base.replace, **values))
 
 
@@ -589,15 +592,36 @@ def _check_options(t: _Reader, kind: str, model: RobotParams) -> None:
 # ---------------------------------------------------------------- writing
 
 
+def _toml_string(v: str) -> str:
+    """A TOML basic string: ``"`` and ``\\`` escaped, control characters as
+    ``\\uXXXX``, every other character (any Unicode, emoji included) as is.
+    (``json.dumps`` would write non-BMP characters as surrogate pairs, which
+    TOML refuses.)"""
+    out = []
+    for ch in v:
+        if ch in ('"', "\\"):
+            out.append("\\" + ch)
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04x}")
+        elif 0xD800 <= ord(ch) <= 0xDFFF:
+            raise ConfigError(f"cannot write a lone surrogate (U+{ord(ch):04X}) to TOML")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
 def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
+    if isinstance(v, (bool, np.bool_)):
         return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v) if math.isfinite(v) else ("nan" if math.isnan(v) else repr(v))
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        v = float(v)
+        return "nan" if math.isnan(v) else repr(v)
     if isinstance(v, str):
-        return json.dumps(v)
+        return _toml_string(v)
+    if isinstance(v, np.ndarray):
+        return _toml_value(v.tolist())
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     raise ConfigError(f"cannot write {type(v).__name__} to TOML")
@@ -632,10 +656,14 @@ def dumps(
     top["initial_state"] = "balanced" if s.initial_state is None else list(s.initial_state)
     parts.append("".join(f"{k} = {_toml_value(v)}\n" for k, v in top.items()))
     robot = _diff(s.params, RobotParams())
+    if s.params.allow_implausible:
+        robot["allow_implausible"] = True
     if robot:
         parts.append(_table("robot", robot))
     if model is not None:
         m = _diff(model, s.params.replace(load_mass=0.0))
+        if model.allow_implausible:
+            m["allow_implausible"] = True
         if m:
             parts.append(_table("model", m))
     c = s.command

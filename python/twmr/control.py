@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -19,11 +20,29 @@ import numpy as np
 import numpy.typing as npt
 
 from twmr import _core
-from twmr.exceptions import ConfigError, InputTypeError
+from twmr.exceptions import ConfigError, InputTypeError, TwmrError
 from twmr.params import RobotParams
 from twmr.scenario import Command, Scenario
 
 F64 = npt.NDArray[np.float64]
+
+
+def _plain(v: Any) -> Any:
+    """An option value in its canonical form: numpy scalars as Python scalars,
+    arrays, lists and tuples as tuples, mappings with plain values."""
+    if isinstance(v, np.bool_):
+        return bool(v)
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, np.floating):
+        return float(v)
+    if isinstance(v, np.ndarray):
+        return tuple(_plain(x) for x in v.tolist())
+    if isinstance(v, (list, tuple)):
+        return tuple(_plain(x) for x in v)
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    return v
 
 
 def _default_model() -> RobotParams:
@@ -39,9 +58,10 @@ class _Controller(_core.Controller):
 
     def __new__(cls, model: RobotParams | None = None, **options: Any) -> _Controller:
         model = _default_model() if model is None else model
+        options = {k: _plain(v) for k, v in options.items()}
         obj = super().__new__(cls, cls._kind, model, options)
         obj._model = model
-        obj._options = dict(options)
+        obj._options = options
         return obj
 
     def __init__(self, model: RobotParams | None = None, **options: Any) -> None:
@@ -54,7 +74,9 @@ class _Controller(_core.Controller):
 
     @property
     def options(self) -> dict[str, Any]:
-        """The options given at construction (the rest are defaults)."""
+        """The options given at construction (the rest are defaults), as plain
+        Python values: numpy scalars become ``float``/``int``/``bool`` and
+        sequences tuples, so they print, save and compare as given."""
         return dict(self._options)
 
     def reset(  # type: ignore[override]
@@ -181,6 +203,9 @@ COLUMNS: list[tuple[str, str]] = [
     ("tau_r", "N m"),
     ("tau_l", "N m"),
     ("tau_a", "N m"),
+    ("tau_r_cmd", "N m"),
+    ("tau_l_cmd", "N m"),
+    ("tau_a_cmd", "N m"),
     ("d_cmd", "m"),
     ("theta_p_cmd", "rad"),
     ("f_d", "N"),
@@ -199,13 +224,33 @@ _ARRAYS = (
     "state",
     "pose",
     "tau",
+    "tau_command",
     "f_d",
     "u_pfc",
     "u_limited",
     "estimates",
     "load_estimate",
 )
-_FORMAT = 1
+_FORMAT = 2
+"""Version of :meth:`SimResult.save`'s files: 2 added ``tau_command``."""
+_SHAPES = {
+    "t": 0,
+    "command": 2,
+    "state": 8,
+    "pose": 2,
+    "tau": 3,
+    "tau_command": 3,
+    "f_d": 0,
+    "u_pfc": 0,
+    "u_limited": 0,
+    "estimates": 3,
+    "load_estimate": 0,
+}
+MAX_LOAD_BYTES = 4 * 10**9
+"""The most bytes :meth:`SimResult.load` decompresses (a run of the longest
+duration the simulator allows, ``twmr_core::sim::MAX_TICKS`` ticks, takes
+about 2.2 GB); a file that declares more is refused before it is read."""
+_MAX_META_BYTES = 64 * 2**20
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -229,7 +274,12 @@ class SimResult:
     pose : ndarray (N, 2)
         Planar position of the axle centre (m).
     tau : ndarray (N, 3)
-        Applied motor torques (N m).
+        Applied motor torques (N m): the commanded ones clamped to the true
+        robot's motor limits (``scenario.params``), and to the reduced limits
+        of an active :class:`twmr.ActuatorLimit`.
+    tau_command : ndarray (N, 3)
+        Motor torques the controller commanded (N m). Results saved by twmr
+        before it logged them (format 1) load with NaN here.
     f_d, u_pfc, u_limited : ndarray (N,)
         Translational force (N), PFC input before and after the constraints
         (rad/s^2).
@@ -264,6 +314,7 @@ class SimResult:
     state: F64
     pose: F64
     tau: F64
+    tau_command: F64
     f_d: F64
     u_pfc: F64
     u_limited: F64
@@ -337,6 +388,7 @@ class SimResult:
             self.state,
             self.pose,
             self.tau,
+            self.tau_command,
             self.command,
             self.f_d[:, None],
             self.u_pfc[:, None],
@@ -426,7 +478,9 @@ class SimResult:
             "controller": self.controller,
             "controller_kind": self.controller_kind,
             "controller_options": self.controller_options,
-            "controller_model": None if model is None else model.to_dict(),
+            "controller_model": None
+            if model is None
+            else {**model.to_dict(), "allow_implausible": model.allow_implausible},
             "metrics": self.metrics(),
             "scenario": config.dumps(
                 self.scenario,
@@ -449,38 +503,130 @@ class SimResult:
     def load(cls, path: str | os.PathLike[str]) -> SimResult:
         """Read a result written by :meth:`save`.
 
+        The file is treated as untrusted: its members, their declared sizes,
+        dtypes and shapes and the stored metadata are checked before anything
+        large is read, and at most :data:`MAX_LOAD_BYTES` are decompressed.
+
         Raises
         ------
         twmr.exceptions.ConfigError
-            Not a file that :meth:`save` wrote (or unreadable).
+            Not a file that :meth:`save` wrote, unreadable, corrupt, or too
+            large; no other exception escapes for a bad file.
         """
-        from twmr import config
-
         p = Path(path)
         try:
-            with np.load(p, allow_pickle=False) as z:
-                data = {k: z[k] for k in z.files}
-        except (OSError, ValueError) as e:
-            why = e.strerror if isinstance(e, OSError) and e.strerror else "not an npz file"
-            raise ConfigError(f"{p}: cannot read the result: {why}") from None
-        if "meta" not in data or any(k not in data for k in _ARRAYS):
-            raise ConfigError(f"{p}: not a twmr result (SimResult.save writes those)")
-        meta = json.loads(str(data["meta"]))
-        if meta.get("format") != _FORMAT:
-            raise ConfigError(f"{p}: result format {meta.get('format')!r}, expected {_FORMAT}")
+            return cls._load(p)
+        except ConfigError:
+            raise
+        except (MemoryError, RecursionError, ValueError, TypeError, KeyError) as e:
+            raise ConfigError(f"{p}: not a valid twmr result ({type(e).__name__})") from None
+
+    @classmethod
+    def _load(cls, p: Path) -> SimResult:
+        from twmr import config
+
+        def bad(why: str) -> ConfigError:
+            return ConfigError(f"{p}: {why}")
+
+        try:
+            zf = zipfile.ZipFile(p)
+        except OSError as e:
+            raise bad(f"cannot read the result: {e.strerror or e}") from None
+        except (zipfile.BadZipFile, ValueError):
+            raise bad("cannot read the result: not an npz file") from None
+        with zf:
+            infos = {i.filename: i for i in zf.infolist()}
+            names = {n[:-4] for n in infos if n.endswith(".npy")}
+            if set(infos) != {n + ".npy" for n in names} or "meta" not in names:
+                raise bad("not a twmr result (SimResult.save writes those)")
+            total = sum(i.file_size for i in infos.values())
+            if total > MAX_LOAD_BYTES or infos["meta.npy"].file_size > _MAX_META_BYTES:
+                raise bad(
+                    f"the result would take {total:.3g} bytes, more than the limit of "
+                    f"{MAX_LOAD_BYTES:.3g} (twmr.control.MAX_LOAD_BYTES)"
+                )
+
+            def read(name: str) -> Any:
+                try:
+                    with zf.open(name + ".npy") as f:
+                        return np.lib.format.read_array(f, allow_pickle=False)
+                except (OSError, zipfile.BadZipFile, EOFError) as e:
+                    raise bad(f"member {name!r} is corrupt ({e})") from None
+
+            meta_arr = read("meta")
+            if meta_arr.shape != () or meta_arr.dtype.kind != "U":
+                raise bad("not a twmr result (no metadata)")
+            try:
+                meta = json.loads(str(meta_arr))
+            except (ValueError, RecursionError):
+                raise bad("the stored metadata is not valid JSON") from None
+            if not isinstance(meta, dict):
+                raise bad("the stored metadata is not a table")
+            fmt = meta.get("format")
+            if fmt not in (1, _FORMAT):
+                raise bad(f"result format {fmt!r}, expected {_FORMAT}")
+            expected = set(_ARRAYS) | {"meta"}
+            if fmt == 1:
+                expected.discard("tau_command")
+            if names != expected:
+                raise bad(
+                    "not a twmr result: members "
+                    f"{', '.join(sorted(names ^ expected))} differ from SimResult.save's"
+                )
+            arrays: dict[str, Any] = {}
+            n: int | None = None
+            for name, cols in _SHAPES.items():
+                if name not in names:
+                    continue
+                a = read(name)
+                if a.dtype != np.float64:
+                    raise bad(f"array {name!r} has dtype {a.dtype}, expected float64")
+                if n is None:
+                    n = len(a) if a.ndim == 1 else -1
+                want = (n,) if cols == 0 else (n, cols)
+                if a.shape != want:
+                    raise bad(f"array {name!r} has shape {a.shape}, expected {want}")
+                arrays[name] = a
+            if n is None or n < 1:
+                raise bad("the result has no ticks")
+            if "tau_command" not in arrays:
+                arrays["tau_command"] = np.full((n, 3), np.nan)
+
+        def field(key: str, kinds: type | tuple[type, ...]) -> Any:
+            if key not in meta or not isinstance(meta[key], kinds):
+                raise bad(f"stored metadata `{key}` is missing or of the wrong type")
+            return meta[key]
+
+        field("fallen", bool)
+        fall_time = meta.get("fall_time")
+        if fall_time is not None and not isinstance(fall_time, (int, float)):
+            raise bad("stored metadata `fall_time` is of the wrong type")
+        status = field("status", dict)
+        if not all(isinstance(k, str) and isinstance(v, bool) for k, v in status.items()):
+            raise bad("stored metadata `status` is of the wrong type")
+        field("f_limit", (int, float))
+        for key in ("controller", "controller_kind", "twmr_version", "scenario"):
+            field(key, str)
+        field("controller_options", dict)
+        model = meta.get("controller_model")
+        if model is not None and not isinstance(model, dict):
+            raise bad("stored metadata `controller_model` is of the wrong type")
         stored = config.loads(meta["scenario"], source=f"{p} (stored scenario)")
-        model = meta["controller_model"]
+        try:
+            controller_model = None if model is None else RobotParams(**model)
+        except TwmrError as e:
+            raise bad(f"stored controller model: {e}") from None
         return cls(
-            **{name: data[name] for name in _ARRAYS},
+            **arrays,
             fallen=bool(meta["fallen"]),
-            fall_time=meta["fall_time"],
-            status=dict(meta["status"]),
+            fall_time=None if fall_time is None else float(fall_time),
+            status=dict(status),
             f_limit=float(meta["f_limit"]),
             scenario=stored.scenario,
             controller=meta["controller"],
             controller_kind=meta["controller_kind"],
-            controller_options=dict(meta["controller_options"]),
-            controller_model=None if model is None else RobotParams(**model),
+            controller_options={k: _plain(v) for k, v in meta["controller_options"].items()},
+            controller_model=controller_model,
             version=meta["twmr_version"],
         )
 
@@ -514,6 +660,7 @@ def _result(out: dict[str, Any], scenario: Scenario, controller: Any) -> SimResu
         state=out["state"],
         pose=out["pose"],
         tau=out["tau"],
+        tau_command=out["tau_command"],
         f_d=out["f_d"],
         u_pfc=out["u_pfc"],
         u_limited=out["u_limited"],

@@ -10,7 +10,11 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Literal
 
+from twmr._checks import number
+from twmr.exceptions import InputError, InputTypeError
 from twmr.params import RobotParams
+
+FAULTS = ("freeze", "nan", "encoder_dropout", "gyro_bias")
 
 FaultKind = Literal["freeze", "nan", "encoder_dropout", "gyro_bias"]
 
@@ -33,6 +37,27 @@ class SensorFault:
     fault: FaultKind = "freeze"
     bias: float = 0.0
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "time", number("SensorFault", "time", self.time, minimum=0.0))
+        object.__setattr__(
+            self, "duration", number("SensorFault", "duration", self.duration, minimum=0.0)
+        )
+        if not isinstance(self.fault, str):
+            raise InputTypeError(
+                f"SensorFault `fault` must be a string, got {type(self.fault).__name__}"
+            )
+        if self.fault not in FAULTS:
+            raise InputError(
+                f"SensorFault `fault` must be one of {', '.join(FAULTS)}, got {self.fault!r}"
+            )
+        bias = number("SensorFault", "bias", self.bias)
+        if bias != 0.0 and self.fault != "gyro_bias":
+            raise InputError(
+                f"SensorFault `bias` is only for fault='gyro_bias', got bias={bias!r} "
+                f"with fault={self.fault!r}"
+            )
+        object.__setattr__(self, "bias", bias)
+
     def to_dict(self, params: RobotParams) -> dict[str, Any]:
         return {
             "kind": "sensor",
@@ -51,6 +76,16 @@ class ActuatorLimit:
     time: float
     duration: float
     factor: float = 0.5
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "time", number("ActuatorLimit", "time", self.time, minimum=0.0))
+        object.__setattr__(
+            self, "duration", number("ActuatorLimit", "duration", self.duration, minimum=0.0)
+        )
+        factor = number("ActuatorLimit", "factor", self.factor, minimum=0.0)
+        if factor > 1.0:
+            raise InputError(f"ActuatorLimit `factor` must be in [0, 1], got {factor!r}")
+        object.__setattr__(self, "factor", factor)
 
     def to_dict(self, params: RobotParams) -> dict[str, Any]:
         return {

@@ -82,13 +82,25 @@ class RobotParams:
     arm_coulomb_friction : float
         c_a, Coulomb friction at the arm joint (N m).
     friction_smoothing_velocity : float
-        omega_c: Coulomb friction is ``c * tanh(omega / omega_c)`` (rad/s). Not
-        in the paper; a smooth sign keeps fixed-step integration accurate.
+        omega_c: Coulomb friction is ``c * tanh(omega / omega_c)`` (rad/s), at
+        least 1e-9. Not in the paper; a smooth sign keeps fixed-step
+        integration accurate.
+    allow_implausible : bool
+        Skip the plausibility check (default False). Besides each field's
+        range, the parameters must describe rigid bodies that can exist: the
+        body's and the arm's principal inertias satisfy the triangle
+        inequality (each at most the sum of the other two), and so does the
+        wheel (``wheel_spin_inertia <= 2 * wheel_diametral_inertia``), whose
+        spin inertia is also at most its mass at the rim
+        (``wheel_mass * wheel_radius**2``). Set it to study such robots
+        anyway; it is not a parameter (``to_dict`` leaves it out, ``==``
+        ignores it) and scenario files take it in ``[robot]``.
 
     Raises
     ------
     twmr.exceptions.ParameterError
-        A value is out of its physical range (the message names the field).
+        A value is out of its physical range, or the set is implausible (the
+        message names the field).
     twmr.exceptions.InputTypeError
         A value is not a number (or not three numbers for the inertias).
 
@@ -126,16 +138,29 @@ class RobotParams:
     arm_viscous_friction: float = _D["arm_viscous_friction"]
     arm_coulomb_friction: float = _D["arm_coulomb_friction"]
     friction_smoothing_velocity: float = _D["friction_smoothing_velocity"]
+    allow_implausible: bool = dataclasses.field(default=False, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         # The core validates every field and returns them normalised to floats
         # (and inertia triples to tuples), so what is stored is what it checked.
         for name, value in _core.validate_params(self).items():
             object.__setattr__(self, name, value)
+        if not isinstance(self.allow_implausible, bool):
+            raise _core.InputTypeError(
+                "RobotParams `allow_implausible` must be True or False, "
+                f"got {type(self.allow_implausible).__name__}"
+            )
+        if not self.allow_implausible:
+            _core.check_physical(self)
 
     def to_dict(self) -> dict[str, Any]:
-        """The parameters as a plain ``dict`` (inertias as tuples)."""
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        """The parameters as a plain ``dict`` (inertias as tuples); without
+        ``allow_implausible``, which is a check, not a parameter."""
+        return {
+            f.name: getattr(self, f.name)
+            for f in dataclasses.fields(self)
+            if f.name != "allow_implausible"
+        }
 
     def replace(self, **changes: Any) -> RobotParams:
         """A copy with some fields changed (validated again).
@@ -145,7 +170,7 @@ class RobotParams:
         twmr.exceptions.ParameterError
             An unknown field name or an out-of-range value.
         """
-        unknown = sorted(set(changes) - set(_D))
+        unknown = sorted(set(changes) - set(_D) - {"allow_implausible"})
         if unknown:
             raise _core.ParameterError(f"unknown parameter(s): {', '.join(unknown)}")
         return dataclasses.replace(self, **changes)

@@ -29,6 +29,7 @@ import numpy as np
 import numpy.typing as npt
 
 from twmr import _core
+from twmr._checks import number as _number
 from twmr.exceptions import ConfigError, InputError, InputTypeError
 from twmr.faults import ActuatorLimit, SensorFault
 from twmr.params import RobotParams
@@ -36,20 +37,13 @@ from twmr.params import RobotParams
 F64 = npt.NDArray[np.float64]
 
 
-def _number(owner: str, name: str, value: Any, *, minimum: float | None = None) -> float:
-    """``value`` as a finite float, or an error naming ``owner.name``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputTypeError(f"{owner} `{name}` must be a number, got {type(value).__name__}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise InputError(f"{owner} `{name}` must be finite, got {v!r}")
-    if minimum is not None and v < minimum:
-        raise InputError(f"{owner} `{name}` must be >= {minimum:g}, got {v!r}")
-    return v
-
-
 def _set(obj: Any, name: str, value: Any) -> None:
     object.__setattr__(obj, name, value)
+
+
+MAX_SAMPLES = 10_000_000
+"""The most samples a command built here may have (:meth:`Samples.from_path`,
+:func:`lemniscate`): a larger request is refused before any array is made."""
 
 
 class _Command:
@@ -297,6 +291,13 @@ class Samples(_Command):
         v_max = accel * t_acc
         t_cruise = (length - accel * t_acc**2) / v_max
         total = 2 * t_acc + t_cruise
+        n_f = total / dt + 1
+        if not n_f <= MAX_SAMPLES:
+            raise InputError(
+                f"from_path `dt` = {dt!r} s asks for {n_f:.3g} samples over {total:.4g} s, "
+                f"more than the limit of {MAX_SAMPLES:.0e} (twmr.scenario.MAX_SAMPLES); "
+                "use a larger dt"
+            )
         n = max(2, math.ceil(total / dt) + 1)
         tau = np.linspace(0.0, total, n)
         d = np.where(
@@ -339,20 +340,34 @@ class Samples(_Command):
         """
         path = Path(path)
         try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as e:
-            raise ConfigError(f"{path}: cannot read the command samples: {e.strerror}") from None
+            # utf-8-sig: a byte-order mark (spreadsheet exports) is not part
+            # of the first cell.
+            text = path.read_text(encoding="utf-8-sig")
+        except (OSError, UnicodeDecodeError) as e:
+            why = e.strerror if isinstance(e, OSError) else "not UTF-8 text"
+            raise ConfigError(f"{path}: cannot read the command samples: {why}") from None
+        # `#` starts a comment, on a line of its own or after the values.
+        lines = [line.split("#", 1)[0] for line in text.splitlines()]
         rows = [
             (n, r)
-            for n, r in enumerate(csv.reader(text.splitlines()), start=1)
-            if r and not r[0].lstrip().startswith("#")
+            for n, r in enumerate(csv.reader(lines), start=1)
+            if r and any(c.strip() for c in r)
         ]
         if not rows:
             raise ConfigError(f"{path}: no samples")
         header: list[str] | None = None
-        try:
-            [float(c) for c in rows[0][1][:2]]
-        except ValueError:
+
+        def is_number(c: str) -> bool:
+            try:
+                float(c)
+            except ValueError:
+                return False
+            return True
+
+        first = [is_number(c) for c in rows[0][1]]
+        if not any(first):
+            # A header row names the columns; a row that is partly numbers is
+            # a malformed sample, reported below rather than taken as names.
             header = [c.strip() for c in rows[0][1]]
             rows = rows[1:]
 
@@ -407,7 +422,13 @@ def lemniscate(size: float = 4.0, n: int = 33) -> list[tuple[float, float]]:
     origin, closed (the last point is the first), for
     :meth:`Samples.from_path`."""
     a = 0.5 * _number("lemniscate", "size", size, minimum=0.0)
-    u = np.linspace(0.0, 2 * math.pi, max(int(n), 9))
+    count = _number("lemniscate", "n", n, minimum=0.0)
+    if count > MAX_SAMPLES:
+        raise InputError(
+            f"lemniscate `n` = {n!r} is more than the limit of {MAX_SAMPLES:.0e} points "
+            "(twmr.scenario.MAX_SAMPLES)"
+        )
+    u = np.linspace(0.0, 2 * math.pi, max(int(count), 9))
     pts = [(float(a * math.sin(x)), float(a * math.sin(x) * math.cos(x))) for x in u]
     pts[-1] = pts[0]
     return pts
@@ -525,6 +546,17 @@ class Scenario:
     name: str = "custom"
 
     def __post_init__(self) -> None:
+        if not isinstance(self.name, str):
+            raise InputTypeError(
+                f"Scenario `name` must be a string, got {type(self.name).__name__}"
+            )
+        try:
+            self.name.encode("utf-8")
+        except UnicodeEncodeError:
+            # A lone surrogate: no file format (TOML, JSON in UTF-8) can keep it.
+            raise InputError(
+                "Scenario `name` must be valid Unicode text (no lone surrogates)"
+            ) from None
         if not isinstance(self.command, (Hold, Step, Trapezoid, Samples)):
             raise InputTypeError(
                 "Scenario `command` must be a Hold, Step, Trapezoid or Samples, "

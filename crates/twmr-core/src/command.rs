@@ -440,6 +440,15 @@ impl Trajectory {
                     t_cruise,
                     t_cruise >= 0.0,
                     "a finite duration >= 0 s",
+                )?;
+                // Finite parts can still make an infinite profile: the peak
+                // speed a t_a and the distance a t_a (t_a + t_c) must be finite.
+                let distance = accel * t_accel * (t_accel + t_cruise);
+                ensure(
+                    "accel",
+                    accel,
+                    (accel * t_accel).is_finite() && distance.is_finite(),
+                    "an acceleration whose peak speed and distance are finite",
                 )
             }
         }

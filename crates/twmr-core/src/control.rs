@@ -57,12 +57,16 @@ pub struct Status {
     pub numerical_fault: bool,
     /// A model update (new gains) failed; the previous gains were kept.
     pub model_update_failed: bool,
+    /// [`Controller::tick`] was called before [`Controller::reset`]: there is
+    /// no command and no observer state to act on, so the tick output zero
+    /// torque.
+    pub not_reset: bool,
 }
 
 impl Status {
     /// `true` if any fault is latched.
     pub fn any(&self) -> bool {
-        self.bad_measurement || self.numerical_fault || self.model_update_failed
+        self.bad_measurement || self.numerical_fault || self.model_update_failed || self.not_reset
     }
 }
 

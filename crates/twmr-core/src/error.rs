@@ -61,6 +61,42 @@ pub enum CoreError {
         /// `|b1 / a1|`.
         ratio: f64,
     },
+    /// An input asks for more work or memory than a documented limit allows
+    /// (e.g. a run of too many ticks); refused before anything is allocated.
+    #[error(
+        "`{name}` = {value} asks for {requested:e} {what}, more than the limit of {limit:e} \
+         ({hint})"
+    )]
+    TooLarge {
+        /// The input that sets the size (the Python/TOML name).
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// The size it asks for.
+        requested: f64,
+        /// What is counted ("controller ticks", "physics substeps per tick", ...).
+        what: &'static str,
+        /// The limit.
+        limit: f64,
+        /// Where the limit is defined, or what to change.
+        hint: &'static str,
+    },
+    /// The physics substep does not divide the controller's sampling period.
+    #[error(
+        "`physics_dt` = {physics_dt} s must divide the controller's sampling period \
+         ts = {ts} s into a whole number of substeps (ts / physics_dt = {ratio})"
+    )]
+    StepRatio {
+        /// The physics substep (s).
+        physics_dt: f64,
+        /// The controller's sampling period (s).
+        ts: f64,
+        /// `ts / physics_dt`.
+        ratio: f64,
+    },
+    /// A long computation was stopped by its caller (Ctrl-C in Python).
+    #[error("interrupted")]
+    Interrupted,
     /// A PFC design or internal model that cannot be used (eq. 18-36).
     #[error(transparent)]
     Pfc(#[from] crate::pfc::PfcError),

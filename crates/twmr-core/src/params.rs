@@ -13,6 +13,9 @@ pub enum Constraint {
     Positive,
     /// Finite and zero or positive.
     NonNegative,
+    /// Finite and at least `1e-9` (a smoothing scale that divides: below
+    /// that, `x / scale` overflows and the dynamics turn `NaN`).
+    AtLeastNano,
 }
 
 impl Constraint {
@@ -20,6 +23,7 @@ impl Constraint {
         match self {
             Constraint::Positive => "a finite number > 0",
             Constraint::NonNegative => "a finite number >= 0",
+            Constraint::AtLeastNano => "a finite number >= 1e-9",
         }
     }
     fn holds(self, x: f64) -> bool {
@@ -27,6 +31,7 @@ impl Constraint {
             && match self {
                 Constraint::Positive => x > 0.0,
                 Constraint::NonNegative => x >= 0.0,
+                Constraint::AtLeastNano => x >= 1e-9,
             }
     }
 }
@@ -245,10 +250,67 @@ robot_params! {
     arm_coulomb_friction: f64 = 0.0, "c_a", "N m", NonNegative;
     /// omega_c: Coulomb friction is `c tanh(omega / omega_c)`, a smooth sign
     /// so that fixed-step integrators stay accurate (rad/s). Not in the paper.
-    friction_smoothing_velocity: f64 = 0.01, "omega_c", "rad/s", Positive;
+    friction_smoothing_velocity: f64 = 0.01, "omega_c", "rad/s", AtLeastNano;
 }
 
 impl RobotParams {
+    /// Check that the parameters describe rigid bodies that can exist, beyond
+    /// the range of each field that [`RobotParams::validate`] checks:
+    ///
+    /// - the principal inertias of the body and of the arm each satisfy the
+    ///   triangle inequality `I_i <= I_j + I_k` (true of every rigid body,
+    ///   since `I_x = sum m (y^2 + z^2)` and so on);
+    /// - the wheel, with principal inertias `(I_wd, I_ws, I_wd)`, satisfies it
+    ///   too: `I_ws <= 2 I_wd`;
+    /// - the wheel's spin inertia is at most that of its whole mass at the
+    ///   rim: `I_ws <= m_w R_w^2`.
+    ///
+    /// Each holds with a relative slack of `1e-9`. The dynamics run with any
+    /// validated set; this check is what `twmr.RobotParams` applies unless
+    /// built with `allow_implausible=True`.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidParameter`] naming the first field that breaks one.
+    pub fn check_physical(&self) -> Result<(), CoreError> {
+        let slack = 1.0 + 1e-9;
+        let triangle =
+            |i: [f64; 3]| (0..3).find(|&k| i[k] > slack * (i[(k + 1) % 3] + i[(k + 2) % 3]));
+        if let Some(k) = triangle(self.body_inertia) {
+            return Err(CoreError::InvalidParameter {
+                field: "body_inertia",
+                value: self.body_inertia[k],
+                expected: "principal inertias with each <= the sum of the other two \
+                           (the triangle inequality of a rigid body)",
+            });
+        }
+        if let Some(k) = triangle(self.arm_inertia) {
+            return Err(CoreError::InvalidParameter {
+                field: "arm_inertia",
+                value: self.arm_inertia[k],
+                expected: "principal inertias with each <= the sum of the other two \
+                           (the triangle inequality of a rigid body)",
+            });
+        }
+        if self.wheel_spin_inertia > slack * 2.0 * self.wheel_diametral_inertia {
+            return Err(CoreError::InvalidParameter {
+                field: "wheel_spin_inertia",
+                value: self.wheel_spin_inertia,
+                expected:
+                    "at most 2 * wheel_diametral_inertia (the triangle inequality of a rigid body)",
+            });
+        }
+        let rim = self.wheel_mass * self.wheel_radius * self.wheel_radius;
+        if self.wheel_spin_inertia > slack * rim {
+            return Err(CoreError::InvalidParameter {
+                field: "wheel_spin_inertia",
+                value: self.wheel_spin_inertia,
+                expected:
+                    "at most wheel_mass * wheel_radius^2 (all of the wheel's mass at its rim)",
+            });
+        }
+        Ok(())
+    }
+
     /// The field description called `name`.
     pub fn field_info(name: &str) -> Option<&'static FieldInfo> {
         FIELDS.iter().find(|f| f.name == name)

@@ -25,6 +25,12 @@ use crate::math::{self, Dual, Real};
 use crate::params::RobotParams;
 use nalgebra::{Matrix4, SMatrix, SVector, Vector3, Vector4};
 
+/// The longest step [`Plant::checked_step`] accepts (s). The body falls with a
+/// time constant of about `sqrt(l / g)`, 0.1-0.2 s for robots of this kind, so
+/// a fixed step of more than 0.1 s integrates no motion of the robot; it is
+/// refused rather than returning numbers that look like a state.
+pub const MAX_STEP: f64 = 0.1;
+
 /// Full state `[d, phi_v, theta_p, theta_a, d', phi_v', theta_p', theta_a']`
 /// (m, rad, rad, rad, m/s, rad/s, rad/s, rad/s).
 pub type State = SVector<f64, 8>;
@@ -592,11 +598,11 @@ impl Plant {
         check_finite("state", x.as_slice())?;
         check_finite("tau", tau.as_slice())?;
         check_finite("push", &[ext.push_force, ext.push_height])?;
-        if !(dt.is_finite() && dt > 0.0) {
+        if !(dt.is_finite() && dt > 0.0 && dt <= MAX_STEP) {
             return Err(CoreError::InvalidArgument {
                 name: "dt",
                 value: dt,
-                expected: "a finite step > 0 s",
+                expected: "a finite step > 0 s and <= 0.1 s (twmr_core::plant::MAX_STEP)",
             });
         }
         Ok(self.step(x, tau, ext, dt, method))

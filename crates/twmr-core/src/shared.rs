@@ -207,6 +207,8 @@ pub struct Shared {
     last_good_tau: Torque,
     bad_ticks: u32,
     resync_needed: bool,
+    /// [`Shared::reset`] has run since construction.
+    was_reset: bool,
     /// Exponential averages of `theta_p` and `psi` over the hold (rad).
     posture_avg: (f64, f64),
     /// Exponential average of the RTOB's `b1` over the hold (N m).
@@ -241,6 +243,13 @@ impl Shared {
                 "at least 1 tick",
             )?;
         }
+        // The hold averages with weight ts / posture_average_time.
+        ensure(
+            "posture_average_time",
+            opts.posture_average_time,
+            opts.posture_average_time > 0.0,
+            "a finite time > 0 s",
+        )?;
         let (tp, ta) = opts.nominal_posture;
         ensure("nominal_posture", tp + ta, true, "finite angles")?;
         let nominal = NominalInertias::from_plant(&model, tp, ta);
@@ -314,6 +323,7 @@ impl Shared {
             last_good_tau: Torque::zeros(),
             bad_ticks: 0,
             resync_needed: false,
+            was_reset: false,
             posture_avg: (0.0, FRAC_PI_2),
             b1_avg: None,
             status: Status::default(),
@@ -388,6 +398,7 @@ impl Shared {
             self.status.model_update_failed = true;
         }
         self.info = TickInfo::default();
+        self.was_reset = true;
     }
 
     /// Run the observers on the measurement of tick `t` (s), with last tick's
@@ -582,7 +593,15 @@ impl Shared {
     /// latches `bad_measurement` (until reset) and returns `false`: the caller
     /// outputs [`Shared::fallback`] and skips the observers. Control resumes
     /// with the next finite measurement.
+    ///
+    /// Before the first [`Shared::reset`] every tick is refused the same way
+    /// and latches `not_reset`; its fallback is zero torque, since no good
+    /// torque was ever output.
     pub fn accept(&mut self, t: f64, x: &State) -> bool {
+        if !self.was_reset {
+            self.status.not_reset = true;
+            return false;
+        }
         let ok = t.is_finite() && x.iter().all(|v| v.is_finite());
         if !ok {
             self.status.bad_measurement = true;

@@ -14,6 +14,32 @@ use crate::params::RobotParams;
 use crate::plant::{External, Integrator, Plant, Pose, State, Torque};
 use std::vec::Vec;
 
+/// The most controller ticks one run may have: 10^7 (2.8 h at 1 kHz). Every
+/// tick is logged (about 200 bytes), so this caps a run's log near 2 GB;
+/// a longer run is refused by [`Scenario::validate`] before anything is
+/// allocated.
+pub const MAX_TICKS: usize = 10_000_000;
+/// The most physics substeps per controller tick: 10^4 (e.g. a 1 ms period
+/// at a 0.1 us substep).
+pub const MAX_SUBSTEPS: usize = 10_000;
+/// The most physics steps (ticks times substeps) one run may take: 10^9,
+/// a few minutes of RK4 on one core.
+pub const MAX_PHYSICS_STEPS: usize = 1_000_000_000;
+/// The most controller ticks of all the runs of one batch together: the
+/// logs of a batch are all held at once.
+pub const MAX_BATCH_TICKS: usize = 20_000_000;
+/// Ticks between two calls of the interrupt check of [`simulate_with`].
+pub const INTERRUPT_INTERVAL: usize = 4096;
+
+/// How big a run is, from [`Scenario::validate`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RunSize {
+    /// Controller ticks, `round(duration / ts)`, at least 1.
+    pub ticks: usize,
+    /// Physics substeps per tick, `ts / physics_dt`.
+    pub substeps: usize,
+}
+
 /// What happens during a run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum EventKind {
@@ -157,8 +183,12 @@ pub struct SimLog {
     pub state: Vec<State>,
     /// Planar position of the axle centre (m).
     pub pose: Vec<Pose>,
-    /// Applied motor torques (N m).
+    /// Applied motor torques (N m): the commanded ones clamped to the true
+    /// robot's motor limits (times the factor of an active
+    /// [`EventKind::ActuatorLimit`]).
     pub tau: Vec<Torque>,
+    /// Motor torques the controller commanded (N m).
+    pub tau_command: Vec<Torque>,
     /// The controller's internal signals.
     pub info: Vec<TickInfo>,
     /// Time at which `|theta_p|` exceeded the fall angle, if it did (s).
@@ -253,11 +283,16 @@ impl Sensor {
 }
 
 impl Scenario {
-    /// Check the scenario before running it.
+    /// Check the scenario before running it with a controller of sampling
+    /// period `controller_ts` (s), and size the run.
     ///
     /// # Errors
-    /// [`CoreError`] naming the offending field.
-    pub fn validate(&self, controller_ts: f64) -> Result<usize, CoreError> {
+    /// [`CoreError`] naming the offending field: an invalid value, a
+    /// `physics_dt` that does not divide the period
+    /// ([`CoreError::StepRatio`]), a duration shorter than half a period, or a
+    /// run over [`MAX_TICKS`], [`MAX_SUBSTEPS`] or [`MAX_PHYSICS_STEPS`]
+    /// ([`CoreError::TooLarge`]).
+    pub fn validate(&self, controller_ts: f64) -> Result<RunSize, CoreError> {
         self.params.validate()?;
         check_finite("initial_state", self.initial_state.as_slice())?;
         self.command.validate()?;
@@ -292,14 +327,58 @@ impl Scenario {
             c.sensor.pitch_noise >= 0.0,
             ">= 0 rad",
         )?;
-        let ratio = controller_ts / c.physics_dt;
-        let n_sub = ratio.round();
         ensure(
-            "physics_dt",
-            c.physics_dt,
-            n_sub >= 1.0 && (ratio - n_sub).abs() < 1e-9 * ratio.max(1.0),
-            "a whole fraction of the controller's sampling period",
+            "controller ts",
+            controller_ts,
+            controller_ts > 0.0,
+            "a finite sampling period > 0 s",
         )?;
+        let ratio = controller_ts / c.physics_dt;
+        if ratio > MAX_SUBSTEPS as f64 + 0.5 {
+            return Err(CoreError::TooLarge {
+                name: "physics_dt",
+                value: c.physics_dt,
+                requested: ratio,
+                what: "physics substeps per controller tick",
+                limit: MAX_SUBSTEPS as f64,
+                hint: "twmr_core::sim::MAX_SUBSTEPS; use a larger physics_dt",
+            });
+        }
+        let n_sub = ratio.round();
+        if !(n_sub >= 1.0 && (ratio - n_sub).abs() < 1e-9 * ratio.max(1.0)) {
+            return Err(CoreError::StepRatio {
+                physics_dt: c.physics_dt,
+                ts: controller_ts,
+                ratio,
+            });
+        }
+        let ticks = (self.duration / controller_ts).round();
+        ensure(
+            "duration",
+            self.duration,
+            ticks >= 1.0,
+            "at least half of the controller's sampling period",
+        )?;
+        if ticks > MAX_TICKS as f64 {
+            return Err(CoreError::TooLarge {
+                name: "duration",
+                value: self.duration,
+                requested: ticks,
+                what: "controller ticks",
+                limit: MAX_TICKS as f64,
+                hint: "twmr_core::sim::MAX_TICKS; split the run or use a shorter duration",
+            });
+        }
+        if ticks * n_sub > MAX_PHYSICS_STEPS as f64 {
+            return Err(CoreError::TooLarge {
+                name: "duration",
+                value: self.duration,
+                requested: ticks * n_sub,
+                what: "physics steps",
+                limit: MAX_PHYSICS_STEPS as f64,
+                hint: "twmr_core::sim::MAX_PHYSICS_STEPS; use a larger physics_dt or a shorter run",
+            });
+        }
         for e in &self.events {
             ensure("event time", e.time, e.time >= 0.0, "a finite time >= 0 s")?;
             match e.kind {
@@ -347,30 +426,54 @@ impl Scenario {
                 }
             }
         }
-        Ok(n_sub as usize)
+        Ok(RunSize {
+            ticks: ticks as usize,
+            substeps: n_sub as usize,
+        })
     }
 }
 
 /// Run `scenario` in closed loop with `controller` (reset first).
 ///
-/// All buffers are allocated before the loop; the loop itself does not
-/// allocate.
+/// All buffers are allocated before the loop, after [`Scenario::validate`]
+/// has bounded their size; the loop itself does not allocate.
+///
+/// The plant applies the controller's torques clamped to the true robot's
+/// motor limits (`scenario.params`), whatever limits the controller's own
+/// model claims; the log keeps both ([`SimLog::tau`], [`SimLog::tau_command`]).
 ///
 /// # Errors
-/// [`CoreError`] if the scenario is invalid (see [`Scenario::validate`]).
+/// [`CoreError`] if the scenario is invalid or too large (see
+/// [`Scenario::validate`]).
 pub fn simulate<C: Controller + ?Sized>(
     scenario: &Scenario,
     controller: &mut C,
 ) -> Result<SimLog, CoreError> {
+    simulate_with(scenario, controller, &mut || false)
+}
+
+/// [`simulate`], calling `interrupted` every [`INTERRUPT_INTERVAL`] ticks;
+/// when it returns `true` the run stops.
+///
+/// # Errors
+/// As [`simulate`], and [`CoreError::Interrupted`] when `interrupted` said so.
+pub fn simulate_with<C: Controller + ?Sized>(
+    scenario: &Scenario,
+    controller: &mut C,
+    interrupted: &mut dyn FnMut() -> bool,
+) -> Result<SimLog, CoreError> {
     let ts = controller.ts();
-    let n_sub = scenario.validate(ts)?;
+    let RunSize {
+        ticks: n_ticks,
+        substeps: n_sub,
+    } = scenario.validate(ts)?;
     let mut plant = Plant::new(scenario.params)?;
-    let n_ticks = (scenario.duration / ts).round() as usize;
     let mut log = SimLog {
         t: Vec::with_capacity(n_ticks),
         state: Vec::with_capacity(n_ticks),
         pose: Vec::with_capacity(n_ticks),
         tau: Vec::with_capacity(n_ticks),
+        tau_command: Vec::with_capacity(n_ticks),
         info: Vec::with_capacity(n_ticks),
         fall_time: None,
         status: Status::default(),
@@ -414,6 +517,9 @@ pub fn simulate<C: Controller + ?Sized>(
     let mut pose = Pose::zeros();
     controller.reset(&scenario.command, &x);
     for k in 0..n_ticks {
+        if k % INTERRUPT_INTERVAL == INTERRUPT_INTERVAL - 1 && interrupted() {
+            return Err(CoreError::Interrupted);
+        }
         let t = k as f64 * ts;
         while next_load < loads.len() && loads[next_load].0 <= t + 1e-12 {
             plant.set_load_mass(loads[next_load].1)?;
@@ -442,19 +548,24 @@ pub fn simulate<C: Controller + ?Sized>(
         if !faulty {
             last_clean = measured;
         }
-        let mut tau = controller.tick(t, &measured);
-        for &(start, end, factor) in &limits {
+        let command = controller.tick(t, &measured);
+        // The true robot's motors: its limits, scaled by any active
+        // actuator-limit event (the controller is not told).
+        let mut factor = 1.0f64;
+        for &(start, end, f) in &limits {
             if t + 1e-12 >= start && t < end {
-                for i in 0..3 {
-                    let lim = factor * limit[i];
-                    tau[i] = tau[i].clamp(-lim, lim);
-                }
+                factor = factor.min(f);
             }
+        }
+        let mut tau = command;
+        for i in 0..3 {
+            tau[i] = crate::control::clamp(command[i], factor * limit[i]);
         }
         log.t.push(t);
         log.state.push(x);
         log.pose.push(pose);
         log.tau.push(tau);
+        log.tau_command.push(command);
         log.info.push(controller.info());
         for s in 0..n_sub {
             let t_sub = t + s as f64 * dt;

@@ -4,6 +4,7 @@ use crate::{core, params_from_py, raise, vector, Error, Kind, Res};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
+use std::sync::atomic::Ordering;
 use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::{Interpolation, Trajectory};
 use twmr_core::constraints::ConstraintMode;
@@ -14,11 +15,18 @@ use twmr_core::pfc::{CoincidenceRounding, PfcController, PfcOptions};
 use twmr_core::plant::{Integrator, State, Torque};
 use twmr_core::shared::{B3Source, LatchSource, LoadEstimation, SharedOptions};
 use twmr_core::sim::{
-    simulate as run_sim, Event, EventKind, Scenario, SensorFault, SensorModel, SimConfig, SimLog,
+    simulate_with as run_sim, Event, EventKind, Scenario, SensorFault, SensorModel, SimConfig,
+    SimLog, MAX_BATCH_TICKS,
 };
 use twmr_core::{CoreError, RobotParams};
 
 fn f64_of(v: &Bound<'_, PyAny>, key: &str) -> Res<f64> {
+    if v.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(raise(
+            Kind::InputType,
+            format!("option `{key}` must be a number, got bool"),
+        ));
+    }
     v.extract::<f64>().map_err(|_| {
         raise(
             Kind::InputType,
@@ -512,7 +520,12 @@ fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
             method,
             fall_angle: num(d, "fall_angle")?,
             sensor: SensorModel {
-                encoder_counts: u32::try_from(counts).unwrap_or(u32::MAX),
+                encoder_counts: u32::try_from(counts).map_err(|_| {
+                    raise(
+                        Kind::Input,
+                        format!("`encoder_counts` = {counts}: expected at most {}", u32::MAX),
+                    )
+                })?,
                 gyro_noise: num(d, "gyro_noise")?,
                 pitch_noise: num(d, "pitch_noise")?,
                 one_tick_delay: bool_of(&get("one_tick_delay")?, "one_tick_delay")?,
@@ -532,6 +545,7 @@ fn status_dict<'py>(py: Python<'py>, s: &Status) -> Res<Bound<'py, PyDict>> {
     d.set_item("bad_measurement", s.bad_measurement)?;
     d.set_item("numerical_fault", s.numerical_fault)?;
     d.set_item("model_update_failed", s.model_update_failed)?;
+    d.set_item("not_reset", s.not_reset)?;
     d.set_item("ok", !s.any())?;
     Ok(d)
 }
@@ -778,6 +792,12 @@ fn log_dict<'py>(py: Python<'py>, log: &SimLog, sc: &Scenario) -> Res<Bound<'py,
         "tau",
         flat(3, &|i, v| v.extend_from_slice(log.tau[i].as_slice()))?,
     )?;
+    d.set_item(
+        "tau_command",
+        flat(3, &|i, v| {
+            v.extend_from_slice(log.tau_command[i].as_slice())
+        })?,
+    )?;
     let col = |f: &dyn Fn(&TickInfo) -> f64| -> Vec<f64> { info.iter().map(f).collect() };
     d.set_item(
         "command",
@@ -820,8 +840,10 @@ pub(crate) fn simulate<'py>(
 ) -> Res<Bound<'py, PyDict>> {
     let sc = self::scenario(scenario)?;
     let mut ctrl = controller.borrow().inner.clone();
-    let log = py.detach(|| run_sim(&sc, ctrl.get()));
-    log_dict(py, &core(log)?, &sc)
+    let log = crate::detached(py, |stop| {
+        run_sim(&sc, ctrl.get(), &mut || stop.load(Ordering::Relaxed))
+    })?;
+    log_dict(py, &log, &sc)
 }
 
 /// Run many scenarios, each with (a copy of) its controller, on `threads`
@@ -859,14 +881,30 @@ pub(crate) fn simulate_batch<'py>(
         .num_threads(threads.unwrap_or(0))
         .build()
         .map_err(|e| raise(Kind::Config, format!("cannot start worker threads: {e}")))?;
-    let logs: Vec<Result<SimLog, CoreError>> = py.detach(|| {
-        pool.install(|| {
+    // The logs of a batch are all held at once: bound their total before
+    // running anything (each run is bounded by its own validation too).
+    let mut total = 0usize;
+    for (sc, c) in scs.iter().zip(ctrls.iter_mut()) {
+        total = total.saturating_add(core(sc.validate(c.get().ts()))?.ticks);
+    }
+    if total > MAX_BATCH_TICKS {
+        return core(Err(CoreError::TooLarge {
+            name: "scenarios",
+            value: scs.len() as f64,
+            requested: total as f64,
+            what: "controller ticks in all",
+            limit: MAX_BATCH_TICKS as f64,
+            hint: "twmr_core::sim::MAX_BATCH_TICKS; run the batch in parts",
+        }));
+    }
+    let logs: Vec<Result<SimLog, CoreError>> = crate::detached(py, |stop| {
+        Ok(pool.install(|| {
             scs.par_iter()
                 .zip(ctrls.par_iter_mut())
-                .map(|(sc, c)| run_sim(sc, c.get()))
+                .map(|(sc, c)| run_sim(sc, c.get(), &mut || stop.load(Ordering::Relaxed)))
                 .collect()
-        })
-    });
+        }))
+    })?;
     logs.into_iter()
         .zip(&scs)
         .map(|(log, sc)| log_dict(py, &core(log)?, sc))

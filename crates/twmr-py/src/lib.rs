@@ -116,10 +116,15 @@ impl From<CoreError> for Error {
 impl From<Error> for PyErr {
     fn from(Error(e): Error) -> PyErr {
         let kind = match &e {
+            CoreError::Interrupted => {
+                return pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted")
+            }
             CoreError::InvalidParameter { .. } => Kind::Parameter,
             CoreError::NonFinite { .. }
             | CoreError::Shape { .. }
-            | CoreError::InvalidArgument { .. } => Kind::Input,
+            | CoreError::InvalidArgument { .. }
+            | CoreError::TooLarge { .. }
+            | CoreError::StepRatio { .. } => Kind::Input,
             CoreError::NoEquilibrium { .. } => Kind::Numerical,
             CoreError::UnknownName { .. } | CoreError::Config { .. } | CoreError::Pfc(_) => {
                 Kind::Config
@@ -138,6 +143,75 @@ type Arrays2<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 fn core<T>(r: Result<T, CoreError>) -> Res<T> {
     r.map_err(|e| PyErr::from(Error(e)))
 }
+
+/// How often a long call checks for Ctrl-C while its work runs.
+const SIGNAL_POLL: std::time::Duration = std::time::Duration::from_millis(20);
+
+/// Run `work` with the GIL released, on a worker thread, while this thread
+/// checks for signals (Ctrl-C) every 20 ms. On a signal the `stop` flag
+/// handed to `work` is set; `work` polls it at a bounded interval and returns
+/// [`CoreError::Interrupted`], and the signal's exception (`KeyboardInterrupt`)
+/// is raised. A panic inside `work` (a bug) is caught and raised as
+/// `TwmrError`, so no `PanicException` (a `BaseException`) reaches Python.
+fn detached<R: Send>(
+    py: Python<'_>,
+    work: impl FnOnce(&std::sync::atomic::AtomicBool) -> Result<R, CoreError> + Send,
+) -> Res<R> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::mpsc;
+    let stop = AtomicBool::new(false);
+    let mut signal: Option<PyErr> = None;
+    let outcome = py.detach(|| {
+        std::thread::scope(|s| {
+            let (tx, rx) = mpsc::channel();
+            let stop = &stop;
+            s.spawn(move || {
+                let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| work(stop)));
+                // The receiver waits for this; it cannot be gone.
+                let _ = tx.send(r);
+            });
+            loop {
+                match rx.recv_timeout(SIGNAL_POLL) {
+                    Ok(r) => break Some(r),
+                    Err(mpsc::RecvTimeoutError::Timeout) => {
+                        if signal.is_none() {
+                            if let Err(e) = Python::attach(|py| py.check_signals()) {
+                                signal = Some(e);
+                                stop.store(true, Ordering::Relaxed);
+                            }
+                        }
+                    }
+                    Err(mpsc::RecvTimeoutError::Disconnected) => break None,
+                }
+            }
+        })
+    });
+    if let Some(e) = signal {
+        return Err(e);
+    }
+    match outcome {
+        Some(Ok(r)) => core(r),
+        Some(Err(payload)) => {
+            let msg = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(raise(
+                Kind::Base,
+                format!("internal error in twmr (a bug, please report it): {msg}"),
+            ))
+        }
+        None => Err(raise(
+            Kind::Base,
+            "internal error in twmr: worker lost".into(),
+        )),
+    }
+}
+
+/// The most steps [`PyPlant::rollout`] takes in one call: its output is
+/// `(n_steps + 1) x 8` floats, so this caps it at 640 MB.
+const MAX_ROLLOUT_STEPS: usize = 10_000_000;
 
 /// A length-`N` float vector from any 1-D array-like, checked for shape and
 /// finiteness.
@@ -193,7 +267,19 @@ fn array2<'py, const R: usize, const C: usize>(
     PyArray2::from_vec2(py, &rows).unwrap_or_else(|_| PyArray2::zeros(py, [R, C], false))
 }
 
+/// `True`/`False` are ints to Python but never a physical quantity here.
+fn reject_bool(obj: &Bound<'_, PyAny>, name: &str, what: &str) -> Res<()> {
+    if obj.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(raise(
+            Kind::InputType,
+            format!("`{name}` must be {what}, got bool"),
+        ));
+    }
+    Ok(())
+}
+
 fn scalar(obj: &Bound<'_, PyAny>, name: &str) -> Res<f64> {
+    reject_bool(obj, name, "a number")?;
     obj.extract::<f64>().map_err(|_| {
         raise(
             Kind::InputType,
@@ -211,6 +297,20 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
 
 fn field_value(name: &str, is_vector: bool, v: &Bound<'_, PyAny>) -> Res<FieldValue> {
     if is_vector {
+        let text = v.is_instance_of::<pyo3::types::PyBytes>()
+            || v.is_instance_of::<pyo3::types::PyByteArray>()
+            || v.is_instance_of::<pyo3::types::PyString>();
+        if text {
+            return Err(raise(
+                Kind::InputType,
+                format!("`{name}` must be three numbers, got {}", type_name(v)),
+            ));
+        }
+        if let Ok(items) = v.try_iter() {
+            for item in items {
+                reject_bool(&item?, name, "three numbers")?;
+            }
+        }
         let xs: Vec<f64> = v.extract().map_err(|_| {
             raise(
                 Kind::InputType,
@@ -458,17 +558,33 @@ impl PyPlant {
         let tau = vector::<3>(tau, "tau")?;
         let m = integrator(method)?;
         core(self.inner.checked_step(&x0, &tau, &External::NONE, dt, m))?;
+        let len = match n_steps.checked_add(1).and_then(|n| n.checked_mul(8)) {
+            Some(len) if n_steps <= MAX_ROLLOUT_STEPS => len,
+            _ => {
+                return core(Err(CoreError::TooLarge {
+                    name: "n_steps",
+                    value: n_steps as f64,
+                    requested: n_steps as f64,
+                    what: "rollout steps",
+                    limit: MAX_ROLLOUT_STEPS as f64,
+                    hint: "10^7 steps in one call; call rollout again from the last state",
+                }))
+            }
+        };
         let plant = &self.inner;
-        let flat = py.detach(|| {
-            let mut out = Vec::with_capacity((n_steps + 1) * 8);
+        let flat = detached(py, |stop| {
+            let mut out = Vec::with_capacity(len);
             let mut x = x0;
             out.extend_from_slice(x.as_slice());
-            for _ in 0..n_steps {
+            for k in 0..n_steps {
+                if k % 65_536 == 65_535 && stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    return Err(CoreError::Interrupted);
+                }
                 x = plant.step(&x, &tau, &External::NONE, dt, m);
                 out.extend_from_slice(x.as_slice());
             }
-            out
-        });
+            Ok(out)
+        })?;
         let arr = numpy::ndarray::Array2::from_shape_vec((n_steps + 1, 8), flat)
             .map_err(|e| raise(Kind::Input, e.to_string()))?;
         Ok(numpy::IntoPyArray::into_pyarray(arr, py))
@@ -521,6 +637,7 @@ fn param_fields<'py>(py: Python<'py>) -> Res<Bound<'py, PyList>> {
             let c = match f.constraint {
                 twmr_core::params::Constraint::Positive => "positive",
                 twmr_core::params::Constraint::NonNegative => "non-negative",
+                twmr_core::params::Constraint::AtLeastNano => "at least 1e-9",
             };
             PyTuple::new(
                 py,
@@ -554,6 +671,13 @@ fn validate_params<'py>(py: Python<'py>, params: &Bound<'py, PyAny>) -> Res<Boun
 }
 
 /// Parameters as TOML text (exact round trip).
+/// Check that `params` describe rigid bodies that can exist
+/// (`RobotParams::check_physical`); raises `ParameterError` if not.
+#[pyfunction]
+fn check_physical(params: &Bound<'_, PyAny>) -> Res<()> {
+    core(params_from_py(params)?.check_physical())
+}
+
 #[pyfunction]
 fn params_to_toml(params: &Bound<'_, PyAny>) -> Res<String> {
     Ok(params_from_py(params)?.to_toml_string())
@@ -580,6 +704,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(param_fields, m)?)?;
     m.add_function(wrap_pyfunction!(default_params, m)?)?;
     m.add_function(wrap_pyfunction!(validate_params, m)?)?;
+    m.add_function(wrap_pyfunction!(check_physical, m)?)?;
     m.add_function(wrap_pyfunction!(params_to_toml, m)?)?;
     m.add_function(wrap_pyfunction!(params_from_toml, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
