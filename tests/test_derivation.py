@@ -69,7 +69,9 @@ def _twmr():
 
 def plant_for(params: dict):
     twmr = _twmr()
-    return twmr.Plant(twmr.RobotParams(**params))
+    # The equations hold for any parameter values, physical or not: the
+    # perturbed sets need not pass RobotParams' plausibility check.
+    return twmr.Plant(twmr.RobotParams(**params, allow_implausible=True))
 
 
 # ---------------------------------------------------------------------------

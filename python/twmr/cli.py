@@ -160,7 +160,11 @@ def _simulate(args: argparse.Namespace) -> None:
     kind = args.controller or spec.controller
     controller = spec.make_controller(kind)
     _say(args, f"twmr simulate: {spec.scenario.name}, {controller!r}, {spec.scenario.duration:g} s")
-    result = simulate(spec.scenario, controller)
+    try:
+        result = simulate(spec.scenario, controller)
+    except TwmrError as e:
+        # Name the file, as the errors found while reading it do.
+        raise type(e)(f"{args.scenario}: {e}") from None
     m = result.metrics()
     print(f"{'scenario':<22} {spec.scenario.name}")
     print(f"{'controller':<22} {result.controller}")

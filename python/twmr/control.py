@@ -518,8 +518,10 @@ class SimResult:
             return cls._load(p)
         except ConfigError:
             raise
-        except (MemoryError, RecursionError, ValueError, TypeError, KeyError) as e:
-            raise ConfigError(f"{p}: not a valid twmr result ({type(e).__name__})") from None
+        except Exception as e:
+            # An untrusted file: whatever it makes the readers raise (zlib,
+            # numpy's header parser, MemoryError, ...) is a bad file.
+            raise ConfigError(f"{p}: not a valid twmr result ({type(e).__name__}: {e})") from None
 
     @classmethod
     def _load(cls, p: Path) -> SimResult:
@@ -550,8 +552,8 @@ class SimResult:
                 try:
                     with zf.open(name + ".npy") as f:
                         return np.lib.format.read_array(f, allow_pickle=False)
-                except (OSError, zipfile.BadZipFile, EOFError) as e:
-                    raise bad(f"member {name!r} is corrupt ({e})") from None
+                except Exception as e:
+                    raise bad(f"member {name!r} is corrupt ({type(e).__name__}: {e})") from None
 
             meta_arr = read("meta")
             if meta_arr.shape != () or meta_arr.dtype.kind != "U":
