@@ -46,6 +46,11 @@
 //!   would carry a bias of about `-(g Ts / 2) m w'` (4.8 % of the inertial
 //!   force for the RTOB, 1.3 % for SPADO). `K -> g` as `Ts -> 0`.
 //!
+//! The literal `g` can be selected ([`ObserverGain::Printed`], option
+//! `observer_gain` of [`crate::shared::SharedOptions`]); it scales the rate
+//! term of `r[k]` by `g Ts / (1 - e^{-g Ts})`, which is the DOB form with
+//! `K = g`.
+//!
 //! Consequences: in steady state (constant disturbance) the estimate is the
 //! disturbance exactly. The first sample after construction or reset only
 //! records `p` (there is no rate difference yet); the estimate keeps its
@@ -142,6 +147,38 @@ impl LowPass {
 // The shared observer core
 // ---------------------------------------------------------------------------
 
+/// The gain `K` on the rate in the DOB form of every observer (SPADO (17),
+/// the RTOB (41)-(42), the DOBs of (47)-(48)), see the module docs. A named
+/// option (the paper prints the continuous-time observers only).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ObserverGain {
+    /// (Default.) `K = (1 - e^{-g Ts}) / Ts`: the observer recovers the
+    /// step-mean disturbance exactly, also while accelerating.
+    #[default]
+    Exact,
+    /// `K = g`, the cut-off as printed in (17), (41)-(42): the estimate
+    /// carries a bias of about `-(g Ts / 2) m w'` while the axis accelerates.
+    Printed,
+}
+
+impl ObserverGain {
+    /// The factor on the rate term of `r[k]`: 1 for [`ObserverGain::Exact`],
+    /// `g Ts / (1 - e^{-g Ts})` for [`ObserverGain::Printed`] (-).
+    pub fn rate_scale(self, cutoff: f64, ts: f64) -> f64 {
+        match self {
+            Self::Exact => 1.0,
+            Self::Printed => {
+                let one_minus_a = 1.0 - math::exp(-cutoff * ts);
+                if one_minus_a > 0.0 {
+                    cutoff * ts / one_minus_a
+                } else {
+                    1.0
+                }
+            }
+        }
+    }
+}
+
 /// `est[k] = LPF(u[k-1] - (p[k] - p[k-1]) / Ts)`, see the module docs.
 #[derive(Clone, Debug, PartialEq)]
 struct Core {
@@ -149,6 +186,9 @@ struct Core {
     inv_ts: f64,
     p_prev: f64,
     primed: bool,
+    /// [`ObserverGain::rate_scale`]: 1 unless the printed gain is selected.
+    rate_scale: f64,
+    cutoff: f64,
 }
 
 impl Core {
@@ -160,7 +200,13 @@ impl Core {
             inv_ts: 1.0 / ts,
             p_prev: 0.0,
             primed: false,
+            rate_scale: 1.0,
+            cutoff,
         })
+    }
+
+    fn set_gain(&mut self, gain: ObserverGain) {
+        self.rate_scale = gain.rate_scale(self.cutoff, 1.0 / self.inv_ts);
     }
 
     fn estimate(&self) -> f64 {
@@ -190,7 +236,7 @@ impl Core {
 
     /// The measured disturbance `r[k]` of the step that just ended.
     fn raw(&self, u_step: f64, p: f64) -> f64 {
-        u_step - (p - self.p_prev) * self.inv_ts
+        u_step - self.rate_scale * (p - self.p_prev) * self.inv_ts
     }
 
     /// Filter `r` (finite, from [`Core::raw`]) and record `p`.
@@ -300,6 +346,12 @@ impl Spado {
             config,
             rejected: 0,
         })
+    }
+
+    /// The same observer with the rate gain `gain` ([`ObserverGain`]).
+    pub fn with_gain(mut self, gain: ObserverGain) -> Self {
+        self.core.set_gain(gain);
+        self
     }
 
     /// The configuration.
@@ -516,6 +568,13 @@ impl Rtob {
             b1_init,
             rejected: 0,
         })
+    }
+
+    /// The same observers with the rate gain `gain` ([`ObserverGain`]).
+    pub fn with_gain(mut self, gain: ObserverGain) -> Self {
+        self.pitch.set_gain(gain);
+        self.arm.set_gain(gain);
+        self
     }
 
     /// The configuration.
@@ -776,6 +835,12 @@ impl Dob {
             config,
             rejected: 0,
         })
+    }
+
+    /// The same DOB with the rate gain `gain` ([`ObserverGain`]).
+    pub fn with_gain(mut self, gain: ObserverGain) -> Self {
+        self.core.set_gain(gain);
+        self
     }
 
     /// The configuration.

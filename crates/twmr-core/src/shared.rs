@@ -11,7 +11,7 @@ use crate::constraints::{force_limit, InputBounds};
 use crate::control::{clamp, wheel_torques, NominalInertias, Status, TickInfo};
 use crate::error::{ensure, CoreError};
 use crate::math;
-use crate::observers::{Dob, DobPdConfig, Rtob, RtobConfig, Spado, SpadoConfig};
+use crate::observers::{Dob, DobPdConfig, ObserverGain, Rtob, RtobConfig, Spado, SpadoConfig};
 use crate::params::RobotParams;
 use crate::plant::{Plant, State, Torque};
 use core::f64::consts::{FRAC_PI_2, TAU};
@@ -33,6 +33,17 @@ pub enum LoadEstimation {
     /// The paper's (43)-(44) read literally: every `period` ticks `a1` and
     /// `b1` come from the RTOB; with `update_inertias`, the internal model's
     /// nominal inertias follow the load implied by `b1` too.
+    ///
+    /// Guard (not in the paper): an update is accepted only when the RTOB's
+    /// `a1` is finite and `> 0` (and `b1` finite); otherwise the model keeps
+    /// its last `a1`, `b1`. `a1 = {m_b l_p + (m_a + m_l) L_p} g` (25) is
+    /// positive for every physical robot, and the internal model (21) and the
+    /// pitch command (49) divide by it: a zero `a1` from (43) (e.g. the
+    /// pitch and arm estimates equal for a moment) would make the command
+    /// infinite, a negative one would flip the sign of the model's gravity
+    /// term and so of the gains. (43) itself is guarded by
+    /// [`RtobConfig::a1_guard`] near `sin theta_p = 0`. Tested by
+    /// `continuous_estimation_rejects_a_non_positive_a1`.
     Continuous {
         /// Ticks between model updates (>= 1).
         period: u32,
@@ -97,6 +108,22 @@ pub struct PdDobGains {
     pub cutoff: f64,
 }
 
+/// How `b1` enters the pitch command (49). A named option: (49) is garbled
+/// in print (design notes, section 2 item 1).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PitchCommand {
+    /// (Default.) `theta_p^cmd = (R_w m_n11 + m_n31) / a1 * d''^cmd + b1 / a1`:
+    /// with `G3 = -a1 sin theta_p + b1` (8), (25)-(26), the robot at rest is
+    /// balanced at `sin theta_p = b1 / a1`, so `+b1/a1` is the lean that holds
+    /// the load (negative: a load held forward makes the body lean back).
+    #[default]
+    Balanced,
+    /// `theta_p^cmd = (R_w m_n11 + m_n31) / a1 * d''^cmd - b1 / a1`, the sign
+    /// printed in (49): it commands the lean of the mirrored load, which is no
+    /// equilibrium of the robot.
+    Paper49,
+}
+
 /// Options shared by both methods.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SharedOptions {
@@ -140,6 +167,12 @@ pub struct SharedOptions {
     /// `nominal_posture`. The internal model's (21), (22), (45) always follow
     /// the believed load.
     pub spado_nominal: [Option<f64>; 3],
+    /// The rate gain of every observer, SPADO (17), RTOB (41)-(42) and the
+    /// DOBs of (47)-(48): [`ObserverGain::Exact`] (default) or the printed
+    /// `g` ([`ObserverGain::Printed`]).
+    pub observer_gain: ObserverGain,
+    /// The sign of `b1` in the pitch command (49) ([`PitchCommand`]).
+    pub pitch_command: PitchCommand,
 }
 
 impl Default for SharedOptions {
@@ -166,6 +199,8 @@ impl Default for SharedOptions {
             spado_nominal: [None; 3],
             fault_hold_ticks: 20,
             hold_tracking_period: 0,
+            observer_gain: ObserverGain::Exact,
+            pitch_command: PitchCommand::Balanced,
         }
     }
 }
@@ -183,6 +218,10 @@ pub fn load_from_posture(p: &RobotParams, theta_p: f64, theta_a: f64) -> Option<
     let m = num / den;
     (den.abs() > 1e-6 && m.is_finite() && m >= -1e-9).then_some(m.max(0.0))
 }
+
+/// The largest load mass (kg) the controller will believe; see
+/// `Shared::set_load`.
+pub const MAX_LOAD_BELIEF: f64 = 100.0;
 
 /// The parts both controllers share. Not used on its own.
 #[derive(Clone, Debug)]
@@ -267,10 +306,11 @@ impl Shared {
                 m_n33: spado_nominal.m33,
             },
             opts.ts,
-        )?;
+        )?
+        .with_gain(opts.observer_gain);
         let a1 = model.a1();
         let b1 = model.b1(0.0, FRAC_PI_2);
-        let rtob = Rtob::new(opts.rtob, opts.ts, a1, b1)?;
+        let rtob = Rtob::new(opts.rtob, opts.ts, a1, b1)?.with_gain(opts.observer_gain);
         let arm = Dob::new(
             DobPdConfig {
                 kp: opts.arm.kp,
@@ -279,7 +319,8 @@ impl Shared {
                 m_n: nominal.m44,
             },
             opts.ts,
-        )?;
+        )?
+        .with_gain(opts.observer_gain);
         let yaw = Dob::new(
             DobPdConfig {
                 kp: opts.yaw.kp,
@@ -288,7 +329,8 @@ impl Shared {
                 m_n: nominal.m22,
             },
             opts.ts,
-        )?;
+        )?
+        .with_gain(opts.observer_gain);
         Ok(Self {
             opts,
             prior,
@@ -356,10 +398,26 @@ impl Shared {
         self.f_limit
     }
 
+    /// Put the load mass `m` (kg) into the model: `a1`, `b1` (25)-(26) and
+    /// the internal model's nominal inertias follow it.
+    ///
+    /// Two guards, neither in the paper:
+    /// - the belief is clamped to `0..=`[`MAX_LOAD_BELIEF`] kg: (44) gives the
+    ///   load through `b1 / sin psi`, so a transient of the RTOB (or a `psi`
+    ///   near the guard of [`crate::observers::load_mass_from_b1`]) can imply
+    ///   a negative or an enormous mass, and a wild estimate must not reach
+    ///   the model (a negative mass has no inertia, and 100 kg is far beyond
+    ///   what the robot lifts). Tested by `load_belief_is_clamped`.
+    /// - `b1` is recomputed at the nominal arm posture `psi = pi/2` (the arm
+    ///   horizontal, which the arm loop (47) holds), not at the measured
+    ///   `psi`: `b1` enters the model as the load's *parameter*, the
+    ///   torque of the horizontal arm, and the arm's momentary angle during a
+    ///   transient would otherwise leak into the pitch command (49) and
+    ///   `E_M` (24). The paper's (26) writes `sin(theta_p + theta_a)`; at the
+    ///   held posture the two agree. Tested by
+    ///   `latched_b1_is_the_horizontal_arm_value`.
     fn set_load(&mut self, m: f64) {
-        // Bound the belief to something physical; a wild estimate must not
-        // reach the model (a 100 kg load is far beyond what the robot lifts).
-        let m = m.clamp(0.0, 100.0);
+        let m = m.clamp(0.0, MAX_LOAD_BELIEF);
         if self.model.set_load_mass(m).is_err() {
             self.status.model_update_failed = true;
             return;
@@ -482,10 +540,15 @@ impl Shared {
         }
     }
 
-    /// The pitch command (49), read as the design notes do (section 2, item 1):
-    /// `theta_p^cmd = (R_w m_n11 + m_n31) / a1 * d''^cmd + b1 / a1` (rad).
+    /// The pitch command (49): by default as the design notes read it
+    /// (section 2, item 1), `theta_p^cmd = (R_w m_n11 + m_n31) / a1 * d''^cmd
+    /// + b1 / a1` (rad); with [`PitchCommand::Paper49`] the printed `-b1/a1`.
     pub fn theta_p_cmd(&self, d_ddot_cmd: f64) -> f64 {
-        (self.model_nominal.den(self.prior.wheel_radius) * d_ddot_cmd + self.b1) / self.a1
+        let b1 = match self.opts.pitch_command {
+            PitchCommand::Balanced => self.b1,
+            PitchCommand::Paper49 => -self.b1,
+        };
+        (self.model_nominal.den(self.prior.wheel_radius) * d_ddot_cmd + b1) / self.a1
     }
 
     /// SPADO's estimate `tau_s^dis` (N m), eq. (17).
@@ -590,5 +653,91 @@ impl Shared {
             self.resync_needed = true;
         }
         ok
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+    use super::*;
+
+    /// A robot other than the reference one (the guards hold for any).
+    fn robot() -> RobotParams {
+        RobotParams {
+            body_mass: 12.0,
+            arm_mass: 1.5,
+            load_distance: 0.35,
+            load_mass: 0.0,
+            ..RobotParams::default()
+        }
+    }
+
+    fn at_rest(theta_p: f64, theta_a: f64) -> State {
+        State::from([0.0, 0.0, theta_p, theta_a, 0.0, 0.0, 0.0, 0.0])
+    }
+
+    /// Shared::set_load clamps the belief to 0..=MAX_LOAD_BELIEF: 250 kg is
+    /// believed as 100 kg, -3 kg as 0 kg (the model refuses a negative mass,
+    /// so without the clamp the update would fail and be flagged).
+    #[test]
+    fn load_belief_is_clamped() {
+        let mut s = Shared::new(robot(), SharedOptions::default()).unwrap();
+        s.set_load(250.0);
+        assert_eq!(s.model().params().load_mass, MAX_LOAD_BELIEF);
+        s.set_load(1.0);
+        s.set_load(-3.0);
+        assert_eq!(s.model().params().load_mass, 0.0);
+        assert!(!s.status.model_update_failed);
+        // a1 (25) follows the clamped belief.
+        let p = robot();
+        let a1 = (p.body_mass * p.body_com_height + p.arm_mass * p.arm_joint_height) * p.gravity;
+        assert!((s.a1_b1().0 - a1).abs() < 1e-9);
+    }
+
+    /// The load read at reset from a posture whose arm is not horizontal
+    /// (`psi = pi/2 + 0.4`) enters the model as the horizontal arm's `b1`
+    /// (26) with `sin psi = 1`, `-(m_a l_a + m_l l_l) g`, not as the measured
+    /// arm's, which is `cos 0.4 = 0.92` times that.
+    #[test]
+    fn latched_b1_is_the_horizontal_arm_value() {
+        let p = robot();
+        let mut s = Shared::new(p, SharedOptions::default()).unwrap();
+        let (tp, psi) = (-0.2, FRAC_PI_2 + 0.4);
+        let m = load_from_posture(&p, tp, psi - tp).unwrap();
+        assert!(m > 0.5, "the posture must imply a load: {m}");
+        s.reset(&at_rest(tp, psi - tp), None);
+        assert!((s.model().params().load_mass - m).abs() < 1e-12);
+        let horizontal = -(p.arm_mass * p.arm_com_length + m * p.load_distance) * p.gravity;
+        let b1 = s.a1_b1().1;
+        assert!((b1 - horizontal).abs() < 1e-9, "{b1} vs {horizontal}");
+        assert!((b1 - horizontal * math::sin(psi)).abs() > 0.05 * horizontal.abs());
+    }
+
+    /// With `LoadEstimation::Continuous`, an RTOB `a1 <= 0` never reaches
+    /// the model. A wheel force of -1e5 N reported as applied over one step
+    /// at rest drives the pitch RTOB's estimate up by `(1 - a) R_w 1e5`
+    /// (about 900 N m), so (43) at `sin theta_p = sin 0.3` gives a negative
+    /// `a1`; the model keeps its positive one and the pitch command stays
+    /// finite.
+    #[test]
+    fn continuous_estimation_rejects_a_non_positive_a1() {
+        let opts = SharedOptions {
+            load_estimation: LoadEstimation::Continuous {
+                period: 1,
+                update_inertias: false,
+            },
+            load_from_initial_posture: false,
+            ..SharedOptions::default()
+        };
+        let mut s = Shared::new(robot(), opts).unwrap();
+        let x = at_rest(0.3, FRAC_PI_2 - 0.3);
+        s.reset(&x, None);
+        let a1_before = s.a1_b1().0;
+        assert!(s.observe(0.0, &x)); // primes the RTOB
+        s.last_f_d = -1e5;
+        s.observe(1e-3, &x);
+        assert!(s.rtob.a1() < 0.0, "the RTOB must propose a1 <= 0: {}", s.rtob.a1());
+        assert_eq!(s.a1_b1().0, a1_before);
+        assert!(s.theta_p_cmd(0.0).is_finite());
     }
 }

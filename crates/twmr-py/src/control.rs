@@ -10,9 +10,10 @@ use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::{Controller, Status, TickInfo};
 use twmr_core::lqr::{AugmentedModel, LqrController, LqrOptions, LqrWeights};
 use twmr_core::mpc::{MpcController, MpcOptions};
-use twmr_core::pfc::{CoincidenceRounding, PfcController, PfcOptions};
+use twmr_core::observers::ObserverGain;
+use twmr_core::pfc::{CoincidenceRounding, EmSign, PfcController, PfcOptions};
 use twmr_core::plant::{Integrator, State, Torque};
-use twmr_core::shared::{B3Source, LatchSource, LoadEstimation, SharedOptions};
+use twmr_core::shared::{B3Source, LatchSource, LoadEstimation, PitchCommand, SharedOptions};
 use twmr_core::sim::{
     simulate as run_sim, Event, EventKind, Scenario, SensorFault, SensorModel, SimConfig, SimLog,
 };
@@ -82,12 +83,12 @@ macro_rules! shared_keys {
          a1_guard, arm_kp, arm_kd, arm_cutoff, yaw_kp, yaw_kd, yaw_cutoff, load_estimation, \
          load_update_period, update_inertias, load_from_initial_posture, nominal_theta_p, \
          nominal_theta_a, spado_m_n11, spado_m_n31, spado_m_n33, hold_tracking_period, \
-         fault_hold_ticks, latch_source, posture_average_time"
+         fault_hold_ticks, latch_source, posture_average_time, observer_gain, pitch_command"
     };
 }
 const PFC_KEYS: &str = concat!(
     "preset, n_h, n_b, t_clrt, rounding, preview, affine, output_weights, constraint, b3, b3_scale, \
-     realign, ",
+     realign, e_m_sign, ",
     shared_keys!()
 );
 const CASCADE_KEYS: &str = concat!("kpp, kdp, kpt, kit, lead_alpha, lead_t1, ", shared_keys!());
@@ -174,6 +175,20 @@ fn set_shared(o: &mut SharedOptions, key: &str, v: &Bound<'_, PyAny>) -> Res<boo
             }
         }
         "posture_average_time" => o.posture_average_time = f64_of(v, key)?,
+        "observer_gain" => {
+            o.observer_gain = match str_of(v, key)?.as_str() {
+                "exact" => ObserverGain::Exact,
+                "printed" => ObserverGain::Printed,
+                other => return Err(unknown("observer_gain", other.into(), "exact, printed")),
+            }
+        }
+        "pitch_command" => {
+            o.pitch_command = match str_of(v, key)?.as_str() {
+                "balanced" => PitchCommand::Balanced,
+                "paper_49" => PitchCommand::Paper49,
+                other => return Err(unknown("pitch_command", other.into(), "balanced, paper_49")),
+            }
+        }
         "hold_tracking_period" => {
             o.hold_tracking_period = u32::try_from(usize_of(v, key)?).unwrap_or(u32::MAX)
         }
@@ -254,6 +269,13 @@ pub(crate) fn pfc_options(options: &Bound<'_, PyDict>) -> Res<PfcOptions> {
                     .ok_or_else(|| unknown("constraint", name, ConstraintMode::NAMES))?;
             }
             "realign" => o.realign = bool_of(&v, &key)?,
+            "e_m_sign" => {
+                o.e_m_sign = match str_of(&v, &key)?.as_str() {
+                    "consistent" => EmSign::Consistent,
+                    "paper_24" => EmSign::Paper24,
+                    other => return Err(unknown("e_m_sign", other.into(), "consistent, paper_24")),
+                }
+            }
             "b3_scale" => o.b3_scale = f64_of(&v, &key)?,
             "b3" => {
                 o.b3 = match str_of(&v, &key)?.as_str() {

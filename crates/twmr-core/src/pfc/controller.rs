@@ -20,8 +20,37 @@ use crate::control::{Controller, Status, TickInfo};
 use crate::error::CoreError;
 use crate::params::RobotParams;
 use crate::plant::{State, Torque};
-use crate::shared::{B3Source, Shared, SharedOptions};
+use crate::observers::ObserverGain;
+use crate::shared::{B3Source, LoadEstimation, PitchCommand, Shared, SharedOptions};
 use nalgebra::{Vector2, Vector4};
+
+/// The sign of `b1` in the affine term `E_M` (24) of the internal model. A
+/// named option: the printed sign contradicts the paper's own gravity terms
+/// (design notes, section 2 item 1).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum EmSign {
+    /// (Default.) `E3 = -Ts b1 / (R_w m_n11 + m_n31)`: eliminating `f_d`
+    /// from the `d` and `theta_p` rows with `G3 = -a1 sin theta_p + b1` (8)
+    /// gives `(R_w m11 + m31) d'' = a1 theta_p - b1 - ...`, so the balanced
+    /// lean `theta_p = b1 / a1` is an equilibrium of the model.
+    #[default]
+    Consistent,
+    /// `E3 = +Ts b1 / (R_w m_n11 + m_n31)`, as printed in (24). It acts only
+    /// where `E_M` does: in the prediction with `affine` on, and in the
+    /// independent internal model (18) with `realign` off.
+    Paper24,
+}
+
+impl EmSign {
+    /// `E3` (m/s per tick) for `b1` (N m), `den = R_w m_n11 + m_n31` (kg m)
+    /// and period `ts` (s).
+    pub fn e3(self, b1: f64, den: f64, ts: f64) -> f64 {
+        match self {
+            Self::Consistent => -ts * b1 / den,
+            Self::Paper24 => ts * b1 / den,
+        }
+    }
+}
 
 /// Options of [`PfcController`]; each a named choice where the paper is silent
 /// or inconsistent.
@@ -46,6 +75,8 @@ pub struct PfcOptions {
     /// initial state with the limited input `u~_pfc` (18). The robot is
     /// open-loop unstable, so an independent model drifts from the robot.
     pub realign: bool,
+    /// The sign of `b1` in `E_M` (24) ([`EmSign`]).
+    pub e_m_sign: EmSign,
     /// Observers, arm and yaw loops, load estimation.
     pub shared: SharedOptions,
 }
@@ -64,24 +95,63 @@ impl PfcOptions {
         }
     }
 
-    /// The controller exactly as printed: `n_h = 3`, `n_B = 3`,
-    /// `T_CLRT = 0.2 s`, no preview (32), no `E_M` in the prediction (32),
-    /// `B3` of (45), the literal constraint condition (40), and the RTOB
-    /// feeding `a1`, `b1` into the model every tick (43)-(44).
+    /// The controller exactly as printed. Every option, with the equation it
+    /// comes from (`paper_preset_is_the_printed_method` checks this list):
+    ///
+    /// - design (section III-B, (27)-(32), Table II): `n_h = 3`, `n_B = 3`,
+    ///   `T_CLRT = 0.2 s`, `Ts = 1 ms`, coincidence points (30) rounded to
+    ///   67, 100, 200 ticks (the paper gives no rule for 66.7), unit output
+    ///   weights (31), no preview and no `E_M` in the prediction (32);
+    /// - `E_M` (24) with its printed sign `+Ts b1 / den` (it acts only in the
+    ///   prediction, which (32) drops, so it changes nothing here);
+    /// - `B3` of (45), no margin (`b3_scale = 1`);
+    /// - the literal condition (40);
+    /// - the RTOB (41)-(42) with the Coriolis and friction terms they print
+    ///   and *without* the inertia-rate term `(M' q')_i` (not in the paper);
+    ///   (43) unguarded (`a1_guard = 0`: only an exact `sin theta_p = 0` is
+    ///   skipped); `a1`, `b1` into the model every tick (43)-(44), the
+    ///   nominal inertias fixed at (12) with `theta_p = 0`,
+    ///   `theta_a = pi/2` (section III-E);
+    /// - no load read from the initial posture (not in the paper);
+    /// - the pitch command (49) with its printed `-b1/a1`;
+    /// - every observer with the printed rate gain `g` (17), (41)-(42);
+    /// - Table II gains for SPADO, RTOB, arm (47) and yaw (48).
+    ///
+    /// Not printed and kept, because the paper says nothing and the method
+    /// cannot run without a choice: the internal model realigned to the
+    /// measured state (design notes, section 2 item 8); the safety guards of
+    /// [`LoadEstimation::Continuous`] (an RTOB `a1 <= 0` is not accepted) and
+    /// of the load belief (clamped to 0-100 kg, `b1` at the horizontal arm);
+    /// the fault handling of non-finite measurements (`fault_hold_ticks`).
+    /// The terms beyond the paper that the default controller adds and this
+    /// preset leaves out: preview, `E_M` in the prediction, the linearized
+    /// `B3` and its 1.15 margin, `T_CLRT = 0.4 s` and `n_h = 2`, saturation
+    /// in place of (40), the RTOB's inertia-rate term, the guard of (43),
+    /// the load from the initial posture and its latch at the motion start,
+    /// the exact observer gain, and the balanced sign of (24) and (49).
     pub fn paper() -> Self {
+        let d = SharedOptions::default();
         Self {
             design: PfcDesign::paper(),
             constraint: ConstraintMode::Paper40,
             b3: B3Source::Paper45,
             b3_scale: 1.0,
             realign: true,
+            e_m_sign: EmSign::Paper24,
             shared: SharedOptions {
-                load_estimation: crate::shared::LoadEstimation::Continuous {
+                rtob: crate::observers::RtobConfig {
+                    inertia_rate: false,
+                    a1_guard: 0.0,
+                    ..d.rtob
+                },
+                load_estimation: LoadEstimation::Continuous {
                     period: 1,
                     update_inertias: false,
                 },
                 load_from_initial_posture: false,
-                ..SharedOptions::default()
+                observer_gain: ObserverGain::Printed,
+                pitch_command: PitchCommand::Paper49,
+                ..d
             },
         }
     }
@@ -95,6 +165,7 @@ impl Default for PfcOptions {
             b3: B3Source::Linearized,
             b3_scale: 1.15,
             realign: true,
+            e_m_sign: EmSign::Consistent,
             shared: SharedOptions::default(),
         }
     }
@@ -142,8 +213,9 @@ impl PfcController {
     }
 
     /// The internal model (18)-(24) from the current beliefs: `a1`, `b1` and
-    /// the model's nominal inertias; `E3 = -Ts b1 / den` (design notes,
-    /// section 2 item 1: the paper's (24) prints the opposite sign).
+    /// the model's nominal inertias; `E3 = -Ts b1 / den` by default (design
+    /// notes, section 2 item 1: the paper's (24) prints the opposite sign,
+    /// [`EmSign`]).
     fn model_of(opts: &PfcOptions, shared: &Shared) -> InternalModel {
         let r = shared.prior().wheel_radius;
         let n = shared.model_nominal();
@@ -154,7 +226,7 @@ impl PfcController {
             den,
             b3: opts.b3.b3(n, r, opts.design.ts) * opts.b3_scale,
             b4: opts.design.ts,
-            e3: -opts.design.ts * b1 / den,
+            e3: opts.e_m_sign.e3(b1, den, opts.design.ts),
         }
     }
 
