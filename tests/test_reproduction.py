@@ -27,6 +27,81 @@ def test_doc_tables_are_a_fresh_run(results):
     assert tables["analysis"] == reproduce.analysis_table()
 
 
+# The numbers docs/reproduction.md quotes that are inputs, not results: the
+# scenario and robot (section "Setup"), the designs' options, the paper's own
+# figures and the targets it is judged by, the thresholds the text names.
+# Everything else that is a digit must sit in a generated table or a value
+# marker, so that it is checked against the fresh run.
+REPRODUCTION_INPUTS = [
+    "3 kg load 0.4 m",
+    "1.25 N m",
+    "0.25 ms",
+    "1 s hold",
+    "21 s",
+    "t = 0",
+    "n_h = 3",
+    "n_h = 2",
+    "n_B = 3",
+    "T_CLRT = 0.2 s",
+    "T_CLRT = 0.4 s",
+    "0.2 s",
+    "1.15",
+    "target 0.10",
+    "target 0.02",
+    "-50 to +40 degrees",
+    "first 0.1 s",
+    "-55 degrees",
+    "1 kHz",
+    "6x3",
+    "near 0",
+    "preset: 0,",
+    "every 10 ticks",
+    "0-100 kg",
+    "RK4",
+    "B3",
+]
+
+
+def test_doc_sentences_quote_a_fresh_run(results):
+    # Every marked number is what the fresh run gives (formatted as the text
+    # shows it), and every generated value is quoted somewhere.
+    text = DOC.read_text(encoding="utf-8")
+    fresh = reproduce.prose_values(results)
+    marked = reproduce.marked_values(text)
+    assert {k for k, _ in marked} == set(fresh)
+    for key, value in marked:
+        assert value == fresh[key], f"{key}: the doc says {value!r}, a fresh run {fresh[key]!r}"
+    # No number of a sentence escapes the check.
+    assert reproduce.unmarked_numbers(text, REPRODUCTION_INPUTS) == []
+
+
+def test_unmarked_numbers_finds_a_stray_figure():
+    # The scanner itself: a measured figure typed into a sentence is found,
+    # the same figure in a marker or a generated table is not.
+    doc = "The robot falls at 1.60 s (49).\n<!-- metrics:begin -->\n| 2.5 |\n<!-- metrics:end -->\n"
+    assert len(reproduce.unmarked_numbers(doc, [])) == 3  # the digits 1, 6, 0
+    assert reproduce.unmarked_numbers(doc.replace("1.60", "<!--v:x-->1.60<!--/v-->"), []) == []
+    assert reproduce.fill_values("at <!--v:a-->?<!--/v--> s", {"a": "2"}) == "at <!--v:a-->2<!--/v--> s"
+
+
+def test_the_sentences_claims_hold(results):
+    # The qualitative claims around the numbers: the printed preset and each
+    # of its readings fall, the default does not; (40) and (51) sit at the
+    # limit on every tick; (51) ends further from the target than (40).
+    for key in ("pfc_printed", "pfc_printed_readings", "pfc_printed_inertia_rate", "n_h_3_alone"):
+        assert results[key].fallen, key
+    assert not results["pfc"].fallen
+    m = {k: r.metrics() for k, r in results.items()}
+    assert m["paper_40"]["saturation_fraction"] == m["relay_51"]["saturation_fraction"] == 1.0
+    assert m["relay_51"]["final_position_error"] > m["paper_40"]["final_position_error"]
+    # "With the load known to the model the term hardly matters": the
+    # inertia-rate term moves the fall by less than a fifth of what it does
+    # with the load unknown.
+    v = {k: float(x) for k, x in reproduce.prose_values(results).items() if k.endswith("fall")}
+    unknown = abs(v["readings_fall"] - v["old_fall"])
+    assert abs(v["known_ir_fall"] - v["known_fall"]) < 0.2 * unknown
+
+
 def test_reproduce_command_writes_figures_and_tables(tmp_path):
     pytest.importorskip("matplotlib")
     out = subprocess.run(

@@ -83,9 +83,16 @@ class PfcController(_Controller):
         The robot the controller believes. Default: the reference robot with
         ``load_mass=0`` (the load is left for the observers to find).
     preset : {"default", "paper"}
-        ``"paper"``: the method exactly as printed (n_h = 3, no preview, no
-        E_M in (32), B3 of (45), condition (40), RTOB into the model every
-        tick). Options given with it override it.
+        ``"paper"``: the method exactly as printed, every term beyond the
+        paper off: n_h = 3, n_B = 3, T_CLRT = 0.2 s, no preview and no E_M in
+        (32), E_M with the printed sign of (24), B3 of (45) without margin,
+        condition (40), the RTOB (41)-(42) without the inertia-rate term and
+        (43) unguarded (``a1_guard=0``), a1 and b1 into the model every tick
+        (43)-(44), no load read from the initial posture, the printed
+        ``-b1/a1`` of (49) and the printed observer gain ``g``. Kept, because
+        the paper is silent: the realigned internal model and the safety
+        guards of the load estimate (see ``load_estimation``). Options given
+        with it override it.
     n_h, n_b, t_clrt : int, int, float
         Coincidence points (30), basis functions (27), closed-loop response
         time (29) (s). Default 2, 3, 0.4.
@@ -102,9 +109,28 @@ class PfcController(_Controller):
         Torque constraint conditions (38)-(40), (51).
     b3 : {"linearized", "paper_45"}
         B3 of the internal model: the linearized robot's ratio (default) or (45).
+    e_m_sign : {"consistent", "paper_24"}
+        The sign of b1 in E_M (24): ``-Ts b1/den`` (default; the balanced lean
+        ``b1/a1`` is then an equilibrium of the model) or the printed
+        ``+Ts b1/den``. Acts where E_M does: with ``affine`` or without
+        ``realign``.
+    pitch_command : {"balanced", "paper_49"}
+        The pitch command (49): ``den/a1 d''cmd + b1/a1`` (default, the lean
+        that balances the load) or the printed ``- b1/a1``.
+    observer_gain : {"exact", "printed"}
+        The rate gain of every observer (SPADO (17), RTOB (41)-(42), the DOBs
+        of (47)-(48)): ``(1 - exp(-g Ts))/Ts`` (default, exact for a held
+        input) or the printed cut-off ``g`` (a bias of about ``g Ts/2`` of the
+        inertial force while accelerating).
     load_estimation : {"latch_at_start", "continuous", "off"}
         How the RTOB's estimates (43)-(44) reach the model; with
         ``"continuous"``, ``load_update_period`` (ticks) and ``update_inertias``.
+        Guards, not in the paper: with ``"continuous"`` an RTOB update is
+        accepted only when its a1 is finite and > 0 (a1 (25) is positive for
+        every robot, and (21), (49) divide by it); every load belief is
+        clamped to 0-100 kg (a transient of (44) can imply any mass); and b1
+        enters the model at the horizontal arm, ``psi = pi/2`` (the posture
+        the arm loop (47) holds), not at the measured arm angle.
     load_from_initial_posture : bool
         Read the load from the balanced posture at reset.
     ts, spado_cutoff, rtob_cutoff_pitch, rtob_cutoff_arm, a1_guard

@@ -11,12 +11,16 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
+import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from twmr import analysis, scenarios
 from twmr.control import CascadeController, PfcController, SimResult, simulate
+from twmr.params import RobotParams
 from twmr.scenario import Scenario
 
 
@@ -38,6 +42,14 @@ def _pfc(**o: Any) -> Callable[[], PfcController]:
 
 _P = scenarios.paper
 _G = scenarios.paper_grab
+# The preset's printed forms replaced by twmr's readings (the preset before
+# issue 19 had these, and the RTOB's inertia-rate term too).
+_READINGS: dict[str, Any] = {
+    "e_m_sign": "consistent",
+    "pitch_command": "balanced",
+    "observer_gain": "exact",
+    "a1_guard": 0.05,
+}
 
 EXPERIMENTS: list[Experiment] = [
     Experiment("pfc", "PFC (default)", "the proposed method, twmr's defaults", _P, _pfc()),
@@ -47,10 +59,50 @@ EXPERIMENTS: list[Experiment] = [
     Experiment(
         "pfc_printed",
         "PFC as printed",
-        "n_h = 3, T_CLRT = 0.2 s, (32), (40), (45), RTOB every tick",
+        "n_h = 3, T_CLRT = 0.2 s, (32), (40), (45), (24), (49), RTOB (41)-(44) every tick",
         _P,
         PfcController.paper,
         {"preset": "paper"},
+    ),
+    Experiment(
+        "pfc_printed_readings",
+        "PFC as printed, twmr's readings",
+        "the preset with twmr's signs of (24), (49), exact observer gain, (43) guarded",
+        _P,
+        lambda: PfcController.paper(**_READINGS),
+        {"preset": "paper", **_READINGS},
+    ),
+    Experiment(
+        "pfc_printed_inertia_rate",
+        "PFC as printed, twmr's readings, RTOB M' q'",
+        "the same with the RTOB's inertia-rate term: the preset before issue 19",
+        _P,
+        lambda: PfcController.paper(**_READINGS, rtob_inertia_rate=True),
+        {"preset": "paper", **_READINGS, "rtob_inertia_rate": True},
+    ),
+    Experiment(
+        "e_m_paper_24",
+        "PFC, E_M sign of (24)",
+        "item 1: E3 = +Ts b1 / den as printed",
+        _P,
+        _pfc(e_m_sign="paper_24"),
+        {"e_m_sign": "paper_24"},
+    ),
+    Experiment(
+        "pitch_paper_49",
+        "PFC, (49) as printed",
+        "item 1: theta_p^cmd with -b1/a1",
+        _P,
+        _pfc(pitch_command="paper_49"),
+        {"pitch_command": "paper_49"},
+    ),
+    Experiment(
+        "gain_printed",
+        "PFC, observer gain g",
+        "the printed g in place of (1 - e^(-g Ts))/Ts",
+        _P,
+        _pfc(observer_gain="printed"),
+        {"observer_gain": "printed"},
     ),
     Experiment(
         "paper_40",
@@ -107,6 +159,14 @@ EXPERIMENTS: list[Experiment] = [
         _P,
         _pfc(n_h=3, t_clrt=0.2),
         {"n_h": 3, "t_clrt": 0.2},
+    ),
+    Experiment(
+        "n_h_3_alone",
+        "PFC, n_h = 3 alone",
+        "the printed n_h, everything else at twmr's defaults",
+        _P,
+        _pfc(n_h=3),
+        {"n_h": 3},
     ),
     Experiment(
         "t_clrt_02",
@@ -368,6 +428,140 @@ def write(
     return [*paths, csv_path, md]
 
 
+_VALUE = re.compile(r"<!--v:([a-z0-9_]+)-->(.*?)<!--/v-->", re.S)
+
+
+def _first_below(r: SimResult, deg: float) -> float:
+    """The first time (s) the pitch is below ``deg`` degrees (nan: never)."""
+    below = np.degrees(r.state[:, 2]) < deg
+    return float(r.t[np.argmax(below)]) if below.any() else math.nan
+
+
+def _sign_flips(r: SimResult) -> float:
+    """The share of ticks on which ``f_d`` has the opposite sign of the tick before."""
+    s = np.sign(r.f_d)
+    return float(np.mean(s[1:] * s[:-1] < 0))
+
+
+def _before(r: SimResult, t: float) -> np.ndarray:
+    return r.t < t
+
+
+def prose_values(results: dict[str, SimResult]) -> dict[str, str]:
+    """Every number quoted in the sentences of ``docs/reproduction.md``,
+    formatted as the text shows it, from ``results`` (keys ``v`` of the
+    ``<!--v:KEY-->...<!--/v-->`` markers)."""
+    m = {k: r.metrics() for k, r in results.items()}
+    pfc, printed = results["pfc"], results["pfc_printed"]
+    readings, old = results["pfc_printed_readings"], results["pfc_printed_inertia_rate"]
+    radius = {name: rm for name, _, rm, _ in linear_analysis()}
+    pts = PfcController().gains()["coincidence_points"]
+    printed_pts = PfcController.paper().gains()["coincidence_points"]
+    ts = PfcController().ts
+    g_rtob = 2 * math.pi * 15.0  # Table II
+    exact_gain = (1 - math.exp(-g_rtob * ts)) / ts
+    start = scenarios.paper().command.start  # type: ignore[attr-defined]
+    early_old, early_readings = _before(old, 0.1), _before(readings, 0.1)
+    # The inertia-rate term with the load known to the model.
+    known = {
+        ir: simulate(
+            scenarios.paper(),
+            PfcController.paper(RobotParams(), **_READINGS, rtob_inertia_rate=ir),
+        )
+        for ir in (False, True)
+    }
+    v: dict[str, float | str] = {
+        "f_limit": f"{pfc.f_limit:.0f}",
+        "initial_lean": f"{-math.degrees(pfc.state[0, 2]):.1f}",
+        "load_at_reset": f"{pfc.load_estimate[0]:.4f}",
+        "load_latched": f"{pfc.load_estimate[-1]:.4f}",
+        "preview_points": " s and ".join(f"{h * ts:g}" for h in pts) + " s",
+        "printed_points": ", ".join(str(int(h)) for h in printed_pts),
+        "default_points": ", ".join(str(int(h)) for h in pts),
+        "gain_diff_rtob": f"{100 * (1 - exact_gain / g_rtob):.1f}",
+        "pfc_rms": f"{m['pfc']['rms_position_error']:.3f}",
+        "pfc_final": f"{m['pfc']['final_position_error']:.3f}",
+        "pfc_pitch": f"{m['pfc']['pitch_min_deg']:.1f} to {m['pfc']['pitch_max_deg']:.1f}",
+        "margin_cost": f"{m['pfc']['rms_position_error'] - m['no_margin']['rms_position_error']:.4f}",
+        "cascade_max": f"{m['cascade']['max_position_error']:.1f}",
+        "cascade_pitch": f"{m['cascade']['pitch_min_deg']:.1f} to "
+        f"+{m['cascade']['pitch_max_deg']:.1f}",
+        "printed_fall": f"{printed.fall_time:.3f}",
+        "printed_cmd0": f"{math.degrees(printed.command[0, 1]):+.1f}",
+        "printed_a1_max": f"{np.max(printed.estimates[:, 0]):.0f}",
+        "printed_a1_nominal": f"{printed.estimates[0, 0]:.1f}",
+        "printed_fall_side": "forward" if printed.state[-1, 2] > 0 else "backward",
+        "readings_fall": f"{readings.fall_time:.3f}",
+        "readings_55": f"{_first_below(readings, -55.0):.3f}",
+        "readings_a1_med": f"{np.median(readings.estimates[early_readings, 0]):.1f}",
+        "known_fall": f"{known[False].fall_time:.3f}",
+        "known_ir_fall": f"{known[True].fall_time:.3f}",
+        "a1_true": f"{known[False].estimates[0, 0]:.1f}",
+        "old_fall": f"{old.fall_time:.3f}",
+        "old_after_start": f"{old.fall_time - start:.2f}",
+        "old_55": f"{_first_below(old, -55.0):.3f}",
+        "old_a1_med": f"{np.median(old.estimates[early_old, 0]):.1f}",
+        "printed_radius": f"{radius['printed, B3 of (45)']:.4f}",
+        "n_h_3_fall": f"{results['n_h_3_alone'].fall_time:.2f}",
+        "n_h_3_t02_fall": f"{results['n_h_3'].fall_time:.2f}",
+        "p40_sat": f"{100 * m['paper_40']['saturation_fraction']:.1f}",
+        "r51_sat": f"{100 * m['relay_51']['saturation_fraction']:.1f}",
+        "p40_flips": f"{100 * _sign_flips(results['paper_40']):.1f}",
+        "r51_flips": f"{100 * _sign_flips(results['relay_51']):.1f}",
+        "p40_rms": f"{m['paper_40']['rms_position_error']:.3f}",
+        "r51_rms": f"{m['relay_51']['rms_position_error']:.3f}",
+        "p40_final": f"{m['paper_40']['final_position_error']:.3f}",
+        "r51_final": f"{m['relay_51']['final_position_error']:.3f}",
+        "no_estimation_final": f"{m['no_estimation']['final_position_error']:.2f}",
+        "grab_final": f"{m['grab_pfc']['final_position_error']:.2f}",
+        "no_preview_rms": f"{m['no_preview']['rms_position_error']:.2f}",
+        "no_affine_final": f"{m['no_affine']['final_position_error']:.3f}",
+        "independent_fall": f"{results['independent'].fall_time:.2f}",
+        "b3_paper_radius": f"{radius['default, B3 of (45), no margin']:.3f}",
+        "continuous_printed_fall": f"{results['continuous_printed'].fall_time:.1f}",
+        "continuous_rms": f"{m['continuous']['rms_position_error']:.3f}",
+        "e_m_final": f"{m['e_m_paper_24']['final_position_error']:.3f}",
+        "pitch49_final": f"{m['pitch_paper_49']['final_position_error']:.3f}",
+        "gain_final": f"{m['gain_printed']['final_position_error']:.4f}",
+        "default_final": f"{m['pfc']['final_position_error']:.4f}",
+    }
+    return {k: str(x) for k, x in v.items()}
+
+
+def fill_values(text: str, values: dict[str, str]) -> str:
+    """Replace the text of every ``<!--v:KEY-->...<!--/v-->`` marker with
+    ``values[KEY]``; a key without a value raises ``KeyError``."""
+    return _VALUE.sub(lambda mt: f"<!--v:{mt[1]}-->{values[mt[1]]}<!--/v-->", text)
+
+
+def marked_values(text: str) -> list[tuple[str, str]]:
+    """``(key, text)`` of every value marker in ``text``, in order."""
+    return [(mt[1], mt[2]) for mt in _VALUE.finditer(text)]
+
+
+def unmarked_numbers(text: str, allowed: list[str]) -> list[str]:
+    """The numbers of ``text``'s prose that no marker produced: outside
+    generated tables (``<!-- x:begin -->`` .. ``<!-- x:end -->``), value
+    markers, code and headings, after removing equation, figure, section and
+    item references and the phrases in ``allowed`` (the inputs the docs
+    quote: parameters, options, targets). Each is returned with its context."""
+    text = re.sub(r"<!-- (\w+):begin -->.*?<!-- \1:end -->", " ", text, flags=re.S)
+    text = _VALUE.sub(" ", text)
+    text = re.sub(r"```.*?```", " ", text, flags=re.S)
+    text = re.sub(r"`[^`]*`", " ", text)
+    text = re.sub(r"^#.*$", " ", text, flags=re.M)
+    text = re.sub(r"\]\([^)]*\)", "]", text)  # link targets
+    text = re.sub(r"\(\d+\)|\b(Fig|Figs|section|item|items|issue|Table)\.? ?\d+(\(\w\))?", " ", text)
+    text = re.sub(r"\(\d+\)-\(\d+\)|\d+\)-\(\d+|\(\d+\)", " ", text)
+    text = re.sub(r"\| \d+ \|", "|", " ".join(text.split()))  # table row numbers
+    for phrase in sorted(allowed, key=len, reverse=True):
+        text = text.replace(phrase, " ")
+    out = []
+    for mt in re.finditer(r"\d", text):
+        out.append(text[max(0, mt.start() - 30) : mt.end() + 30].replace("\n", " "))
+    return out
+
+
 MARKERS = {
     "metrics": ("<!-- metrics:begin -->", "<!-- metrics:end -->"),
     "analysis": ("<!-- analysis:begin -->", "<!-- analysis:end -->"),
@@ -376,7 +570,8 @@ MARKERS = {
 
 def update_doc(path: str | Path, results: dict[str, SimResult]) -> None:
     """Rewrite the tables between the markers of a Markdown file (the docs'
-    ``reproduction.md``) with the figures of ``results``."""
+    ``reproduction.md``) and every value marker of its sentences
+    (:func:`prose_values`) with the figures of ``results``."""
     path = Path(path)
     text = path.read_text(encoding="utf-8")
     tables = {"metrics": metrics_table(results), "analysis": analysis_table()}
@@ -384,6 +579,7 @@ def update_doc(path: str | Path, results: dict[str, SimResult]) -> None:
         head, rest = text.split(begin, 1)
         _, tail = rest.split(end, 1)
         text = f"{head}{begin}\n{tables[key]}{end}{tail}"
+    text = fill_values(text, prose_values(results))
     path.write_text(text, encoding="utf-8")
 
 
