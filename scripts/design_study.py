@@ -3,8 +3,11 @@ figures of named designs, the recommendation per load, and (``--validate``)
 the closed-loop check of the candidates on the robustness cases of
 docs/reliability.md.
 
-Run: python scripts/design_study.py --out docs/figures --validate > /tmp/design.md
-Seeded; about two minutes with ``--validate``, a few seconds without.
+Run: python scripts/design_study.py --out docs/figures --validate --doc docs/design.md
+``--doc`` rewrites the tables between the doc's markers and every number of its
+sentences (the ``<!--v:KEY-->...<!--/v-->`` markers, :func:`prose_values`);
+tests/test_design_doc.py checks the doc against a fresh run. Seeded; under a
+minute with ``--validate``, a few seconds without.
 """
 
 from __future__ import annotations
@@ -13,11 +16,13 @@ import argparse
 import math
 import os
 import sys
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 import twmr
-from twmr import analysis
+from twmr import analysis, reproduce
 
 sys.path.insert(0, os.path.dirname(__file__))
 from reliability_study import case  # noqa: E402
@@ -88,33 +93,35 @@ def recommendations() -> str:
     return "\n".join(rows) + "\n"
 
 
-def validation(n: int = 40) -> str:
-    cands = {
-        "default (T_CLRT 0.4 s)": {},
-        "T_CLRT 0.6 s": {"t_clrt": 0.6},
-        "T_CLRT 0.6 s, weights (1, 0.1)": {"t_clrt": 0.6, "output_weights": (1.0, 0.1)},
-    }
-    rows = [
-        "| design | paper: RMS / final error (m) | noisy sensors: final error (m) "
-        "| tracked, model error 10 % | 20 % | 20 %, pitch offset +-10 deg | stayed up, all cases "
-        "| largest load (kg, of 0-12) |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
-    ]
+CANDIDATES: dict[str, dict[str, Any]] = {
+    "default (T_CLRT 0.4 s)": {},
+    "T_CLRT 0.6 s": {"t_clrt": 0.6},
+    "T_CLRT 0.6 s, weights (1, 0.1)": {"t_clrt": 0.6, "output_weights": (1.0, 0.1)},
+}
+LEVELS = ((0.1, 0.0), (0.2, 0.0), (0.2, 10.0))  # (model error, initial pitch offset deg)
+
+
+def validation_data(n: int = 40) -> dict[str, dict[str, Any]]:
+    """The closed-loop check of :data:`CANDIDATES`, per design: the paper
+    scenario's metrics, the noisy-sensor run, and per level of
+    :data:`LEVELS` the ``(load, fallen, final error)`` of each seeded case;
+    ``best_load`` the largest load (kg, 0-12 in 0.5 kg steps) carried."""
     noisy = twmr.scenarios.paper().replace(encoder_counts=1024, gyro_noise=0.01, pitch_noise=0.002)
-    for name, o in cands.items():
-        m = twmr.simulate(twmr.scenarios.paper(), twmr.PfcController(**o)).metrics()
-        mn = twmr.simulate(noisy, twmr.PfcController(**o)).metrics()
-        cells, up_all, total = [], 0, 0
-        for err, pitch in ((0.1, 0.0), (0.2, 0.0), (0.2, 10.0)):
+    out: dict[str, dict[str, Any]] = {}
+    for name, o in CANDIDATES.items():
+        d: dict[str, Any] = {
+            "paper": twmr.simulate(twmr.scenarios.paper(), twmr.PfcController(**o)).metrics(),
+            "noisy": twmr.simulate(noisy, twmr.PfcController(**o)).metrics(),
+            "cases": [],
+        }
+        for err, pitch in LEVELS:
             rng = np.random.default_rng(1)
-            ok = 0
+            cases = []
             for _ in range(n):
                 sc, model = case(rng, err, pitch)
                 r = twmr.simulate(sc, twmr.PfcController(model, **o))
-                up_all += not r.fallen
-                total += 1
-                ok += (not r.fallen) and r.metrics()["final_position_error"] <= 0.05
-            cells.append(f"{ok}/{n}")
+                cases.append((sc.params.load_mass, r.fallen, r.metrics()["final_position_error"]))
+            d["cases"].append(cases)
         best = 0.0
         for load in np.arange(0.0, 12.01, 0.5):
             if twmr.simulate(
@@ -122,18 +129,234 @@ def validation(n: int = 40) -> str:
             ).fallen:
                 break
             best = float(load)
+        d["best_load"] = best
+        out[name] = d
+    return out
+
+
+def _tracked(cases: list[tuple[float, bool, float]]) -> list[bool]:
+    return [(not fell) and err <= 0.05 for _, fell, err in cases]
+
+
+def validation(data: dict[str, dict[str, Any]]) -> str:
+    rows = [
+        "| design | paper: RMS / final error (m) | noisy sensors: final error (m) "
+        "| tracked, model error 10 % | 20 % | 20 %, pitch offset +-10 deg | stayed up, all cases "
+        "| largest load (kg, of 0-12) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, d in data.items():
+        m, mn = d["paper"], d["noisy"]
+        cells = [f"{sum(_tracked(c))}/{len(c)}" for c in d["cases"]]
+        up = sum(not fell for c in d["cases"] for _, fell, _ in c)
+        total = sum(len(c) for c in d["cases"])
         rows.append(
             f"| {name} | {m['rms_position_error']:.4f} / {m['final_position_error']:.4f} "
-            f"| {mn['final_position_error']:.3f} | {' | '.join(cells)} | {up_all}/{total} "
-            f"| {best:g} |"
+            f"| {mn['final_position_error']:.3f} | {' | '.join(cells)} | {up}/{total} "
+            f"| {d['best_load']:g} |"
         )
     return "\n".join(rows) + "\n"
+
+
+def b3_error_range(err: float, n: int = 2000) -> tuple[float, float]:
+    """The range of the model's relative ``B3`` error (22) when every field of
+    :data:`twmr.analysis.MODEL_FIELDS` is off by up to ``err`` (uniform,
+    seeded), the 3 kg load known: ``B3`` is proportional to
+    ``(m33 + R_w m13) / (R_w m11 + m31)`` at ``theta_p = 0, theta_a = pi/2``."""
+
+    def ratio(p: twmr.RobotParams) -> float:
+        m = twmr.Plant(p).mass_matrix([0.0, 0.0, 0.0, math.pi / 2])
+        r = p.wheel_radius
+        return float((m[2, 2] + r * m[0, 2]) / (r * m[0, 0] + m[2, 0]))
+
+    truth = twmr.RobotParams()
+    rng = np.random.default_rng(1)
+    e = [
+        ratio(
+            analysis.perturbed_model(
+                truth, rng.uniform(-err, err, analysis.N_MODEL_ERRORS), load_mass=3.0
+            )
+        )
+        / ratio(truth)
+        - 1
+        for _ in range(n)
+    ]
+    return min(e), max(e)
+
+
+def _unstable_below(params: twmr.RobotParams, o: dict[str, Any]) -> float:
+    """The smallest B3 error (relative, negative, 0.5 % steps) at which the
+    design ``o`` (with ``b3_scale``) is unstable on the robot."""
+    for e in np.arange(0.0, -0.3001, -0.005):
+        dm = analysis.design_map(
+            params,
+            n_h=(o["n_h"],),
+            n_b=(o["n_b"],),
+            t_clrt=[o["t_clrt"]],
+            output_weights=[(1.0, 1.0)],
+            b3_scale=o["b3_scale"],
+            b3_errors=[float(e)],
+        )
+        if dm.radius_worst.item() >= 1.0:
+            return float(e)
+    return math.nan
+
+
+def prose_values(
+    params: twmr.RobotParams, data: dict[str, dict[str, Any]] | None
+) -> dict[str, str]:
+    """Every number quoted in the sentences of docs/design.md (the closed-loop
+    ones only with ``data`` from :func:`validation_data`)."""
+    dm = analysis.design_map(params)
+    ih3, ih2 = dm.n_h.index(3), dm.n_h.index(2)
+    w0 = dm.output_weights.index((1.0, 1.0))
+    # The printed family: n_h = 3, n_B = 3, unit weights, over T_CLRT.
+    rm3 = dm.radius_model[ih3, dm.n_b.index(3), :, w0]
+    decay3 = dm.decay_rate("model")[ih3, dm.n_b.index(3), :, w0]
+    both3 = np.fmax(dm.radius_model[ih3], dm.radius_plant[ih3])
+    stable3 = both3 < 1.0
+    t3 = np.broadcast_to(dm.t_clrt[None, :, None], both3.shape)
+    t = dm.t_clrt
+
+    def first_t(mask: np.ndarray) -> str:
+        return f"{t[np.argmax(mask)]:.1f}" if mask.any() else "never"
+
+    robust = dm.radius_worst[ih2, dm.n_b.index(3), :, w0] < 1.0
+    stable22 = dm.radius_plant[ih2, dm.n_b.index(2), :, w0] < 1.0
+    lin: dict[str, dict[str, float]] = {}
+    for name, o in {
+        "t02": {"t_clrt": 0.2},
+        "default": {},
+        "no_margin": {"b3_scale": 1.0},
+    }.items():
+        o = {"n_h": 2, "n_b": 3, "t_clrt": 0.4, "b3_scale": 1.15, **o}
+        d = {
+            e: analysis.design_map(
+                params,
+                n_h=(o["n_h"],),
+                n_b=(o["n_b"],),
+                t_clrt=[o["t_clrt"]],
+                output_weights=[(1.0, 1.0)],
+                b3_scale=o["b3_scale"],
+                b3_errors=np.linspace(-e, e, int(round(e / 0.025)) * 2 + 1),
+            )
+            for e in (0.1, 0.2)
+        }
+        lin[name] = {
+            "model": d[0.1].decay_rate("model").item(),
+            "plant": d[0.1].decay_rate("plant").item(),
+            "worst10": d[0.1].decay_rate("worst").item(),
+            "worst20": d[0.2].decay_rate("worst").item(),
+            "unstable_below": _unstable_below(params, o),
+        }
+    recs = {
+        (load, obj): analysis.recommend_design(load_mass=load, objective=obj, b3_error=err)
+        for load in (0.0, 3.0, 5.0, 1.0)
+        for obj, err in (("offset", 0.1), ("speed", 0.2))
+    }
+    speed_t = sorted({r["options"]["t_clrt"] for (_, obj), r in recs.items() if obj == "speed"})
+    speed_off = [r["offset"] for (_, obj), r in recs.items() if obj == "speed"]
+    printed = twmr.simulate(twmr.scenarios.paper(), twmr.PfcController.paper())
+    n_h_3 = twmr.simulate(twmr.scenarios.paper(), twmr.PfcController(n_h=3))
+    start = twmr.scenarios.paper().command.start  # type: ignore[attr-defined]
+    t02 = twmr.simulate(twmr.scenarios.paper(), twmr.PfcController(t_clrt=0.2)).metrics()
+    b10, b20 = b3_error_range(0.1), b3_error_range(0.2)
+
+    def pct(lo_hi: tuple[float, float]) -> str:
+        return f"{100 * lo_hi[0]:+.0f} % to {100 * lo_hi[1]:+.0f} %"
+
+    v: dict[str, str] = {
+        "b3_err_10": pct(b10),
+        "b3_err_20": pct(b20),
+        "n_h_3_radius": f"{np.nanmin(rm3):.4f}-{np.nanmax(rm3):.4f}",
+        "n_h_3_growth": f"{np.nanmin(decay3):+.2f} to {np.nanmax(decay3):+.2f}",
+        "n_h_3_stable": f"{int(stable3.sum())}",
+        "n_h_3_total": f"{int(np.isfinite(both3).sum())}",
+        "n_h_3_stable_t": f"{t3[stable3].min():.1f}",
+        "n_h_3_best": f"{np.log(both3[stable3].min()) / dm.ts:+.2f}",
+        "printed_after_start": f"{printed.fall_time - start:.2f}",
+        "printed_fall": f"{printed.fall_time:.3f}",
+        "n_h_3_fall": f"{n_h_3.fall_time:.2f}",
+        "robust_from": first_t(robust),
+        "n_b_2_stable_from": first_t(stable22),
+        "t02_plant": f"{lin['t02']['plant']:+.2f}",
+        "t02_worst10": f"{lin['t02']['worst10']:+.2f}",
+        "t02_sat": f"{100 * t02['saturation_fraction']:.0f}",
+        "no_margin_model": f"{lin['no_margin']['model']:+.1f}",
+        "no_margin_unstable": f"{-100 * lin['no_margin']['unstable_below']:.1f}",
+        "default_unstable": f"{-100 * lin['default']['unstable_below']:.1f}",
+        "default_worst10": f"{lin['default']['worst10']:+.2f}",
+        "rec_no_load_t": f"{recs[(0.0, 'offset')]['options']['t_clrt']:.1f}",
+        "rec_speed_t": " and ".join(f"{x:.1f}" for x in speed_t),
+        "rec_speed_offset": f"{min(speed_off):.2f}-{max(speed_off):.2f}",
+        "rec_default_offset": f"{recs[(3.0, 'offset')]['offset']:.2f}",
+    }
+    if data is not None:
+        names = list(CANDIDATES)
+        dflt, slow, slow_w = (data[k] for k in names)
+        fails20 = [
+            err
+            for (_, fell, err), ok in zip(dflt["cases"][1], _tracked(dflt["cases"][1]), strict=True)
+            if not ok and not fell
+        ]
+        miss10 = [
+            (load, err)
+            for (load, fell, err), ok in zip(
+                slow["cases"][0], _tracked(slow["cases"][0]), strict=True
+            )
+            if not ok
+        ]
+        noisy = sorted({f"{d['noisy']['final_position_error']:.3f}" for d in data.values()})
+        fell = [sum(fell for c in d["cases"] for _, fell, _ in c) for d in data.values()]
+        v.update(
+            {
+                "chk_d10": f"{sum(_tracked(dflt['cases'][0]))}/{len(dflt['cases'][0])}",
+                "chk_d20": f"{sum(_tracked(dflt['cases'][1]))}/{len(dflt['cases'][1])}",
+                "chk_s20": f"{sum(_tracked(slow['cases'][1]))}/{len(slow['cases'][1])}",
+                "chk_w20": f"{sum(_tracked(slow_w['cases'][1]))}/{len(slow_w['cases'][1])}",
+                "chk_s10": f"{sum(_tracked(slow['cases'][0]))}/{len(slow['cases'][0])}",
+                "chk_fail20": f"{min(fails20):.2f}-{max(fails20):.2f}" if fails20 else "none",
+                "chk_rms_slow": f"{slow['paper']['rms_position_error']:.4f}",
+                "chk_rms_default": f"{dflt['paper']['rms_position_error']:.4f}",
+                "chk_load_slow": f"{slow['best_load']:g}",
+                "chk_load_default": f"{dflt['best_load']:g}",
+                "chk_fell": ", ".join(str(x) for x in fell),
+                "chk_noisy": noisy[0] if len(noisy) == 1 else f"{noisy[0]}-{noisy[-1]}",
+                "chk_miss10_load": f"{miss10[0][0]:.1f}" if miss10 else "none",
+                "chk_miss10_err": f"{miss10[0][1]:.3f}" if miss10 else "none",
+            }
+        )
+    return v
+
+
+def write_doc(
+    path: str | Path, params: twmr.RobotParams, data: dict[str, dict[str, Any]] | None
+) -> None:
+    """Rewrite the tables and the value markers of docs/design.md (the
+    closed-loop table and its values only with ``data``)."""
+    path = Path(path)
+    text = path.read_text(encoding="utf-8")
+    tables = {"named": linear_table(params), "recommend": recommendations()}
+    if data is not None:
+        tables["check"] = validation(data)
+    for key, table in tables.items():
+        begin, end = f"<!-- {key}:begin -->", f"<!-- {key}:end -->"
+        head, rest = text.split(begin, 1)
+        _, tail = rest.split(end, 1)
+        text = f"{head}{begin}\n{table}{end}{tail}"
+    values = prose_values(params, data)
+    if data is None:
+        old = dict(reproduce.marked_values(text))
+        values = {**{k: x for k, x in old.items() if k.startswith("chk_")}, **values}
+    text = reproduce.fill_values(text, values)
+    path.write_text(text, encoding="utf-8")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", default="docs/figures")
-    ap.add_argument("--validate", action="store_true", help="closed-loop check (minutes)")
+    ap.add_argument("--validate", action="store_true", help="closed-loop check (under a minute)")
+    ap.add_argument("--doc", help="rewrite this Markdown file (docs/design.md)")
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
     params = twmr.RobotParams()
@@ -153,9 +376,12 @@ def main() -> None:
     print("## Recommendations\n")
     print(recommendations())
     print(f"recommended for 3 kg: {rec}\n")
-    if args.validate:
+    data = validation_data() if args.validate else None
+    if data is not None:
         print("## Closed-loop check\n")
-        print(validation())
+        print(validation(data))
+    if args.doc:
+        write_doc(args.doc, params, data)
 
 
 if __name__ == "__main__":
