@@ -81,7 +81,10 @@ def test_unmarked_numbers_finds_a_stray_figure():
     doc = "The robot falls at 1.60 s (49).\n<!-- metrics:begin -->\n| 2.5 |\n<!-- metrics:end -->\n"
     assert len(reproduce.unmarked_numbers(doc, [])) == 3  # the digits 1, 6, 0
     assert reproduce.unmarked_numbers(doc.replace("1.60", "<!--v:x-->1.60<!--/v-->"), []) == []
-    assert reproduce.fill_values("at <!--v:a-->?<!--/v--> s", {"a": "2"}) == "at <!--v:a-->2<!--/v--> s"
+    assert (
+        reproduce.fill_values("at <!--v:a-->?<!--/v--> s", {"a": "2"})
+        == "at <!--v:a-->2<!--/v--> s"
+    )
 
 
 def test_the_sentences_claims_hold(results):

@@ -21,7 +21,7 @@ import numpy as np
 from twmr import analysis, scenarios
 from twmr.control import CascadeController, PfcController, SimResult, simulate
 from twmr.params import RobotParams
-from twmr.scenario import Scenario
+from twmr.scenario import Scenario, Trapezoid
 
 
 @dataclasses.dataclass(frozen=True)
@@ -443,6 +443,10 @@ def _sign_flips(r: SimResult) -> float:
     return float(np.mean(s[1:] * s[:-1] < 0))
 
 
+def _fall(r: SimResult) -> float:
+    return math.nan if r.fall_time is None else r.fall_time
+
+
 def _before(r: SimResult, t: float) -> np.ndarray:
     return r.t < t
 
@@ -460,7 +464,9 @@ def prose_values(results: dict[str, SimResult]) -> dict[str, str]:
     ts = PfcController().ts
     g_rtob = 2 * math.pi * 15.0  # Table II
     exact_gain = (1 - math.exp(-g_rtob * ts)) / ts
-    start = scenarios.paper().command.start  # type: ignore[attr-defined]
+    command = scenarios.paper().command
+    assert isinstance(command, Trapezoid)
+    start = command.start
     early_old, early_readings = _before(old, 0.1), _before(readings, 0.1)
     # The inertia-rate term with the load known to the model.
     known = {
@@ -470,6 +476,7 @@ def prose_values(results: dict[str, SimResult]) -> dict[str, str]:
         )
         for ir in (False, True)
     }
+    cost = m["pfc"]["rms_position_error"] - m["no_margin"]["rms_position_error"]
     v: dict[str, float | str] = {
         "f_limit": f"{pfc.f_limit:.0f}",
         "initial_lean": f"{-math.degrees(pfc.state[0, 2]):.1f}",
@@ -482,7 +489,7 @@ def prose_values(results: dict[str, SimResult]) -> dict[str, str]:
         "pfc_rms": f"{m['pfc']['rms_position_error']:.3f}",
         "pfc_final": f"{m['pfc']['final_position_error']:.3f}",
         "pfc_pitch": f"{m['pfc']['pitch_min_deg']:.1f} to {m['pfc']['pitch_max_deg']:.1f}",
-        "margin_cost": f"{m['pfc']['rms_position_error'] - m['no_margin']['rms_position_error']:.4f}",
+        "margin_cost": f"{cost:.4f}",
         "cascade_max": f"{m['cascade']['max_position_error']:.1f}",
         "cascade_pitch": f"{m['cascade']['pitch_min_deg']:.1f} to "
         f"+{m['cascade']['pitch_max_deg']:.1f}",
@@ -498,7 +505,7 @@ def prose_values(results: dict[str, SimResult]) -> dict[str, str]:
         "known_ir_fall": f"{known[True].fall_time:.3f}",
         "a1_true": f"{known[False].estimates[0, 0]:.1f}",
         "old_fall": f"{old.fall_time:.3f}",
-        "old_after_start": f"{old.fall_time - start:.2f}",
+        "old_after_start": f"{_fall(old) - start:.2f}",
         "old_55": f"{_first_below(old, -55.0):.3f}",
         "old_a1_med": f"{np.median(old.estimates[early_old, 0]):.1f}",
         "printed_radius": f"{radius['printed, B3 of (45)']:.4f}",
@@ -551,7 +558,9 @@ def unmarked_numbers(text: str, allowed: list[str]) -> list[str]:
     text = re.sub(r"`[^`]*`", " ", text)
     text = re.sub(r"^#.*$", " ", text, flags=re.M)
     text = re.sub(r"\]\([^)]*\)", "]", text)  # link targets
-    text = re.sub(r"\(\d+\)|\b(Fig|Figs|section|item|items|issue|Table)\.? ?\d+(\(\w\))?", " ", text)
+    text = re.sub(
+        r"\(\d+\)|\b(Fig|Figs|section|item|items|issue|Table)\.? ?\d+(\(\w\))?", " ", text
+    )
     text = re.sub(r"\(\d+\)-\(\d+\)|\d+\)-\(\d+|\(\d+\)", " ", text)
     text = re.sub(r"\| \d+ \|", "|", " ".join(text.split()))  # table row numbers
     for phrase in sorted(allowed, key=len, reverse=True):

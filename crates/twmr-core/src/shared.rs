@@ -736,7 +736,11 @@ mod tests {
         assert!(s.observe(0.0, &x)); // primes the RTOB
         s.last_f_d = -1e5;
         s.observe(1e-3, &x);
-        assert!(s.rtob.a1() < 0.0, "the RTOB must propose a1 <= 0: {}", s.rtob.a1());
+        assert!(
+            s.rtob.a1() < 0.0,
+            "the RTOB must propose a1 <= 0: {}",
+            s.rtob.a1()
+        );
         assert_eq!(s.a1_b1().0, a1_before);
         assert!(s.theta_p_cmd(0.0).is_finite());
     }

@@ -9,10 +9,10 @@ use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::Controller;
 use twmr_core::observers::{ObserverGain, RtobConfig, Spado, SpadoConfig};
 use twmr_core::pfc::{CoincidenceRounding, EmSign, PfcController, PfcDesign, PfcOptions};
+use twmr_core::plant::{External, Integrator};
 use twmr_core::shared::{
     B3Source, LatchSource, LoadEstimation, PdDobGains, PitchCommand, SharedOptions,
 };
-use twmr_core::plant::{External, Integrator};
 use twmr_core::{Plant, RobotParams, State};
 
 use core::f64::consts::{FRAC_PI_2, TAU};
@@ -128,8 +128,8 @@ fn paper_preset_is_the_printed_method() {
     assert_eq!(hold_tracking_period, 0);
     assert_eq!(latch_source, LatchSource::RtobAverage); // unused with Continuous
     assert_eq!(posture_average_time, 0.25); // unused with Continuous
-    // Section III-E: nominal inertias (12) at theta_p = 0, theta_a = pi/2,
-    // SPADO's from the a priori model.
+                                            // Section III-E: nominal inertias (12) at theta_p = 0, theta_a = pi/2,
+                                            // SPADO's from the a priori model.
     assert_eq!(nominal_posture, (0.0, FRAC_PI_2));
     assert_eq!(spado_nominal, [None; 3]);
     // Acts only on non-finite measurements, which the paper does not treat.
@@ -152,7 +152,10 @@ fn new_options_default_to_the_consistent_forms() {
 
 fn controller(model: RobotParams, opts: PfcOptions) -> PfcController {
     let mut c = PfcController::new(model, opts).unwrap();
-    let (x0, _) = Plant::new(model).unwrap().equilibrium(None, FRAC_PI_2).unwrap();
+    let (x0, _) = Plant::new(model)
+        .unwrap()
+        .equilibrium(None, FRAC_PI_2)
+        .unwrap();
     c.reset(&Trajectory::Hold, &x0);
     c
 }
@@ -192,7 +195,10 @@ fn pitch_command_sign_of_49() {
         let mut opts = PfcOptions::default();
         opts.shared.pitch_command = pc;
         let mut c = controller(model, opts);
-        let (x0, _) = Plant::new(model).unwrap().equilibrium(None, FRAC_PI_2).unwrap();
+        let (x0, _) = Plant::new(model)
+            .unwrap()
+            .equilibrium(None, FRAC_PI_2)
+            .unwrap();
         c.tick(0.0, &x0);
         let (a1, b1) = c.shared().a1_b1();
         let cmd = c.info().theta_p_cmd;

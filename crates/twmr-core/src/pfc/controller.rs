@@ -18,9 +18,9 @@ use crate::command::Trajectory;
 use crate::constraints::ConstraintMode;
 use crate::control::{Controller, Status, TickInfo};
 use crate::error::CoreError;
+use crate::observers::ObserverGain;
 use crate::params::RobotParams;
 use crate::plant::{State, Torque};
-use crate::observers::ObserverGain;
 use crate::shared::{B3Source, LoadEstimation, PitchCommand, Shared, SharedOptions};
 use nalgebra::{Vector2, Vector4};
 
