@@ -13,7 +13,7 @@ from twmr import reproduce
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "design.md"
 sys.path.insert(0, str(ROOT / "scripts"))
-design_study = pytest.importorskip("design_study")
+import design_study  # noqa: E402
 
 # The numbers docs/design.md quotes that are inputs: the grid and the rule
 # of the recommendation, the designs' options, the error ranges asked for,
@@ -118,3 +118,6 @@ def test_design_doc_claims_hold(fresh):
     tracked = [sum(design_study._tracked(d["cases"][1])) for d in data.values()]
     assert tracked[0] == max(tracked)
     assert values["chk_d10"] == "40/40"
+    # "T_CLRT = 0.6 s cuts the RMS error ... and carries more".
+    assert float(values["chk_rms_slow"]) < float(values["chk_rms_default"])
+    assert float(values["chk_load_slow"]) > float(values["chk_load_default"])
