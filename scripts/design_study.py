@@ -268,7 +268,7 @@ def prose_values(
     v: dict[str, str] = {
         "b3_err_10": pct(b10),
         "b3_err_20": pct(b20),
-        "n_h_3_radius": f"{np.nanmin(rm3):.4f}-{np.nanmax(rm3):.4f}",
+        "n_h_3_radius": f"{np.nanmin(rm3):.5f}-{np.nanmax(rm3):.5f}",
         "n_h_3_growth": f"{np.nanmin(decay3):+.2f} to {np.nanmax(decay3):+.2f}",
         "n_h_3_stable": f"{int(stable3.sum())}",
         "n_h_3_total": f"{int(np.isfinite(both3).sum())}",
