@@ -112,8 +112,7 @@ class PfcController(_Controller):
     e_m_sign : {"consistent", "paper_24"}
         The sign of b1 in E_M (24): ``-Ts b1/den`` (default; the balanced lean
         ``b1/a1`` is then an equilibrium of the model) or the printed
-        ``+Ts b1/den``. Acts where E_M does: with ``affine`` or without
-        ``realign``.
+        ``+Ts b1/den``. Acts where E_M does, i.e. with ``affine`` on.
     pitch_command : {"balanced", "paper_49"}
         The pitch command (49): ``den/a1 d''cmd + b1/a1`` (default, the lean
         that balances the load) or the printed ``- b1/a1``.

@@ -36,8 +36,8 @@ pub enum EmSign {
     #[default]
     Consistent,
     /// `E3 = +Ts b1 / (R_w m_n11 + m_n31)`, as printed in (24). It acts only
-    /// where `E_M` does: in the prediction with `affine` on, and in the
-    /// independent internal model (18) with `realign` off.
+    /// where `E_M` does, i.e. with `affine` on: in the prediction and, with
+    /// `realign` off, in the independent internal model (18).
     Paper24,
 }
 
