@@ -52,7 +52,9 @@ from twmr.plant import Plant
 
 
 def _load(path: str | None) -> RobotParams:
-    return RobotParams() if path is None else RobotParams.from_toml(path)
+    # Always a file name here (RobotParams.from_toml would take a str with an
+    # `=` in it for TOML text).
+    return RobotParams() if path is None else RobotParams.from_toml(Path(path))
 
 
 def _params(args: argparse.Namespace) -> None:
@@ -69,11 +71,15 @@ def _params(args: argparse.Namespace) -> None:
 
 
 def _equilibrium(args: argparse.Namespace) -> None:
-    plant = Plant(_load(args.params))
-    x0, tau0 = plant.equilibrium(load_mass=args.load_mass, arm_angle=math.radians(args.arm_angle))
+    params = _load(args.params)
+    if args.load_mass is not None:
+        # The robot carrying that load: its a1, b1 and poles, not only its posture.
+        params = params.replace(load_mass=args.load_mass)
+    plant = Plant(params)
+    x0, tau0 = plant.equilibrium(arm_angle=math.radians(args.arm_angle))
     a, _ = plant.linearize(x0, tau0)
     poles = np.linalg.eigvals(a)
-    load = plant.params.load_mass if args.load_mass is None else args.load_mass
+    load = plant.params.load_mass
     print(f"load mass            {load:g} kg, arm at {args.arm_angle:g} deg from vertical")
     print(f"pitch theta_p        {math.degrees(x0[2]):.3f} deg")
     print(f"arm angle theta_a    {math.degrees(x0[3]):.3f} deg (relative to the body)")
@@ -166,7 +172,11 @@ def _simulate(args: argparse.Namespace) -> None:
     kind = args.controller or spec.controller
     controller = spec.make_controller(kind)
     _say(args, f"twmr simulate: {spec.scenario.name}, {controller!r}, {spec.scenario.duration:g} s")
-    result = simulate(spec.scenario, controller)
+    try:
+        result = simulate(spec.scenario, controller)
+    except TwmrError as e:
+        # Name the file, as the errors found while reading it do.
+        raise type(e)(f"{args.scenario}: {e}") from None
     m = result.metrics()
     print(f"{'scenario':<22} {spec.scenario.name}")
     print(f"{'controller':<22} {result.controller}")
