@@ -622,8 +622,8 @@ impl Plant {
     /// the arm held at absolute angle `arm_angle` (rad; `pi/2`: horizontal),
     /// and the motor torques that hold it.
     ///
-    /// Balance needs `G3 = 0`: `sin(theta_p) = b1 / a1` (eq. 25-26, design
-    /// notes section 2 item 1); the load held forward makes the body lean
+    /// Balance needs `G3 = 0`: `sin(theta_p) = b1 / a1` (eq. 25-26,
+    /// docs/model.md section 2 item 1); the load held forward makes the body lean
     /// back. The arm motor holds `n_a tau_a = b1`; the wheels need no torque.
     ///
     /// # Errors

@@ -17,8 +17,8 @@ use crate::plant::{Plant, State, Torque};
 use core::f64::consts::{FRAC_PI_2, TAU};
 
 /// How the controller learns the load it carries (the paper: the RTOB, eq.
-/// (41)-(44), "updates the internal model"). A named option; see the design
-/// notes, section 3, for why the literal reading is fragile.
+/// (41)-(44), "updates the internal model"). A named option; see
+/// docs/model.md, section 3, for why the literal reading is fragile.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LoadEstimation {
     /// Never: `a1`, `b1` and the nominal inertias stay those of the a priori
