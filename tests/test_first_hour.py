@@ -132,10 +132,18 @@ def test_events_after_the_end_warn():
         twmr.Scenario(duration=4.0, events=[twmr.LoadChange(time=3.0, mass=0.0)])
 
 
-def test_two_load_changes_at_one_time_are_an_error():
-    twice = [twmr.LoadChange(time=1.0, mass=1.0), twmr.LoadChange(time=1.0, mass=2.0)]
-    with pytest.raises(twmr.exceptions.InputError, match="given twice at 1 s"):
-        twmr.Scenario(duration=2.0, events=twice)
+def test_two_load_changes_at_one_time_warn_and_the_last_applies():
+    twice = [twmr.LoadChange(time=0.1, mass=0.5), twmr.LoadChange(time=0.1, mass=2.0)]
+    with pytest.warns(UserWarning, match="given twice at 0.1 s"):
+        sc = twmr.Scenario(command=twmr.Hold(), params=LIGHT, duration=0.3, events=twice)
+    # As the warning says, the last one listed applies: the run is the one
+    # with only the 2 kg event, tick for tick, and not the one with 0.5 kg.
+    c = twmr.PfcController(LIGHT.replace(load_mass=0.0))
+    both = twmr.simulate(sc, c)
+    last = twmr.simulate(sc.replace(events=twice[1:]), c)
+    first = twmr.simulate(sc.replace(events=twice[:1]), c)
+    assert np.array_equal(both.state, last.state)
+    assert not np.array_equal(both.state, first.state)
 
 
 def test_a_load_given_twice_is_an_error():

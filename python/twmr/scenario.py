@@ -518,7 +518,7 @@ class Scenario:
     events : sequence of Push, LoadChange, SensorFault or ActuatorLimit
         Pushes, load changes and faults. Stored as a tuple. An event at or
         after ``duration`` never happens: it is kept, with a ``UserWarning``.
-        Two load changes at one time are an ``InputError``.
+        Two load changes at one time warn too (the last one listed applies).
     physics_dt : float
         Physics substep (s), a whole fraction of the controller's period.
     method : str
@@ -592,10 +592,14 @@ class Scenario:
         _set(self, "events", events)
         times = [e.time for e in events if isinstance(e, LoadChange)]
         if len(set(times)) != len(times):
+            # Never silent; the simulator applies them in order (a stable sort
+            # by time), so the last one listed is the load from then on.
             twice = sorted({t for t in times if times.count(t) > 1})
-            raise InputError(
-                f"Scenario `events`: the load is given twice at {twice[0]:g} s "
-                "(two LoadChange events at one time); keep one"
+            warnings.warn(
+                f"Scenario: the load is given twice at {twice[0]:g} s (two LoadChange "
+                "events at one time): the last one listed applies",
+                UserWarning,
+                stacklevel=3,
             )
         late = [f"{type(e).__name__} at {e.time:g} s" for e in events if e.time >= duration]
         if late:
