@@ -219,3 +219,20 @@ def test_vec_plant_releases_the_gil():
         gap, last = max(gap, now - last), now
     th.join()
     assert gap < 0.5 * alone, (gap, alone)
+
+
+def test_balanced_states_are_the_plants_equilibria():
+    # The closed form sin(theta_p) = b1 / a1 (G3 = 0, arm horizontal) the
+    # load_unknown reset uses is the core's equilibrium, for any load.
+    loads = np.array([0.0, 0.7, 2.5, 4.9])
+    xs = core.balanced_states(OTHER, loads)
+    for m, x in zip(loads, xs, strict=True):
+        x_eq, _ = twmr.Plant(OTHER.replace(load_mass=float(m))).equilibrium()
+        assert np.allclose(x, x_eq, rtol=0, atol=1e-12)
+    # A long arm and a heavy load: |b1| > a1, no posture balances (the core
+    # agrees).
+    far = OTHER.replace(load_distance=2.0)
+    with pytest.raises(twmr.exceptions.NumericalError):
+        core.balanced_states(far, np.array([100.0]))
+    with pytest.raises(twmr.exceptions.NumericalError):
+        twmr.Plant(far.replace(load_mass=100.0)).equilibrium()

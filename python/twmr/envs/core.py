@@ -159,6 +159,33 @@ def _trapezoid_scalar(
     return d, v, a
 
 
+def balanced_states(params: RobotParams, loads: F64) -> F64:
+    """The balanced states at rest of ``params`` carrying each of ``loads``
+    (kg), arm horizontal, in closed form: ``G3 = 0`` gives
+    ``sin(theta_p) = b1 / a1`` with ``a1`` (25), ``b1`` (26) at ``psi = pi/2``
+    (docs/model.md section 2 item 1), and ``theta_a = pi/2 - theta_p``; what
+    :meth:`twmr.Plant.equilibrium` returns (a test checks it), for many loads
+    at once.
+
+    Raises
+    ------
+    twmr.exceptions.NumericalError
+        A load too heavy to balance (``|b1| >= a1``).
+    """
+    p = params
+    a1 = (p.body_mass * p.body_com_height + (p.arm_mass + loads) * p.arm_joint_height) * p.gravity
+    b1 = -(p.arm_mass * p.arm_com_length + loads * p.load_distance) * p.gravity
+    ratio = b1 / a1
+    if np.any(np.abs(ratio) >= 1.0):
+        from twmr.exceptions import NumericalError
+
+        raise NumericalError("no balanced posture: a load makes |b1| >= a1")
+    x = np.zeros((len(loads), 8))
+    x[:, 2] = np.arcsin(ratio)
+    x[:, 3] = math.pi / 2 - x[:, 2]
+    return x
+
+
 class _Robots:
     """The state of ``n`` robots and their episodes, as arrays."""
 
@@ -203,8 +230,10 @@ class _Robots:
                 self.params[i] = p
                 self.plant.set_params(int(i), p)
             self.load[idx] = loads
-        for i in idx:
-            self.x[i] = self._equilibrium(self.params[i])
+        if lr is None:  # one robot for all: one equilibrium, broadcast
+            self.x[idx] = self._equilibrium(self.base)
+        else:
+            self.x[idx] = balanced_states(self.base, self.load[idx])
         self.x[idx, 2] += rng.uniform(-0.05, 0.05, m)
         self.x[idx, 6] += rng.uniform(-0.05, 0.05, m)
         self.steps[idx] = 0
