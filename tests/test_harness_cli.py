@@ -116,7 +116,7 @@ def test_simulate_controller_override(tmp_path):
         ),
         (["simulate"], "twmr simulate: error: the following arguments are required: SCENARIO.toml"),
         (
-            ["simulate", "x.toml", "--controller", "mpc"],
+            ["simulate", "x.toml", "--controller", "pid"],
             "twmr simulate: error: argument --controller",
         ),
         (["simulate", EXAMPLES / "paper.toml", "--signals", "speed"], "unknown signal 'speed'"),

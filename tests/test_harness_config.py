@@ -81,7 +81,10 @@ def _err(text, tmp_path=None):
         ('duration = "x"', 'run.toml: duration: expected a number, got a string ("x")'),
         ("duration = -1", "run.toml: duration: expected a number > 0, got -1.0"),
         ("durration = 3", "run.toml: durration: unknown field (did you mean `duration`?)"),
-        ('controller = "mpc"', 'run.toml: controller: expected one of pfc, cascade, got "mpc"'),
+        (
+            'controller = "pid"',
+            'run.toml: controller: expected one of pfc, cascade, lqr, mpc, got "pid"',
+        ),
         (
             '[command]\nkind = "trapezoid"\naccel = "fast"',
             'run.toml: command.accel: expected a number, got a string ("fast")',

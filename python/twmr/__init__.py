@@ -5,7 +5,7 @@ A Rust core (``twmr._core``) with a Python harness. Start with
 :func:`load_scenario`; see the README for a tour.
 """
 
-from twmr import analysis, config, exceptions, plotting, scenarios  # noqa: E402
+from twmr import analysis, config, exceptions, kinds, plotting, scenarios  # noqa: E402
 from twmr._core import __version__
 from twmr.baselines import LqrController, MpcController
 from twmr.batch import simulate_batch, sweep
@@ -37,6 +37,7 @@ __all__ = [
     "analysis",
     "config",
     "exceptions",
+    "kinds",
     "load_scenario",
     "plotting",
     "scenarios",

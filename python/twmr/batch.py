@@ -24,7 +24,13 @@ from typing import Any
 
 import numpy as np
 
-from twmr.exceptions import ConfigError
+from twmr.exceptions import ConfigError, TwmrError
+from twmr.params import RobotParams
+
+_ROBOT_FIELDS = frozenset(f.name for f in dataclasses.fields(RobotParams)) - {
+    "load_mass",
+    "allow_implausible",
+}
 
 RunFn = Callable[[dict[str, Any], int], dict[str, Any]]
 
@@ -121,8 +127,14 @@ def paper_run(point: dict[str, Any], seed: int) -> dict[str, Any]:
       ``1 +- model_error`` with the run's seed;
     - ``push`` (N s, default 0) at ``push_time`` (s, default 8): a 0.1 s push;
     - ``hold`` (s, default 1): the hold before the command;
-    - ``controller``: ``"pfc"`` (default) or ``"cascade"``; any other key is
-      passed to the controller as an option.
+    - ``duration`` (s, default the paper's): the length of the run;
+    - ``controller``: a kind of :data:`twmr.kinds.KINDS` (``"pfc"``, the
+      default, ``"cascade"``, ``"lqr"``, ``"mpc"``);
+    - any field of :class:`twmr.RobotParams` (``body_mass``, ...): the true
+      robot's (``load_mass`` as above); the controller's model is the true
+      robot, without its load and with the model error;
+
+    any other key is passed to the controller as an option.
 
     Returns the run's :meth:`~twmr.SimResult.metrics` plus ``success`` (no fall
     and final error within 0.05 m).
@@ -135,16 +147,18 @@ def paper_run(point: dict[str, Any], seed: int) -> dict[str, Any]:
     push = float(p.pop("push", 0.0))
     push_time = float(p.pop("push_time", 8.0))
     hold = float(p.pop("hold", 1.0))
+    duration = p.pop("duration", None)
     kind = p.pop("controller", "pfc")
-    truth = twmr.RobotParams(load_mass=load)
+    robot = {k: p.pop(k) for k in list(p) if k in _ROBOT_FIELDS}
+    truth = twmr.RobotParams(**robot, load_mass=load)
     rng = np.random.default_rng(seed)
     errors = rng.uniform(-err, err, twmr.analysis.N_MODEL_ERRORS)
     model = twmr.analysis.perturbed_model(truth, errors)
     events = (twmr.Push(time=push_time, force=push / 0.1, duration=0.1),) if push else ()
-    sc = twmr.scenarios.paper(hold=hold, load_mass=load).replace(events=events)
-    ctor = {"pfc": twmr.PfcController, "cascade": twmr.CascadeController}.get(kind)
-    if ctor is None:
-        raise ConfigError(f"unknown controller `{kind}` (pfc, cascade)")
+    sc = twmr.scenarios.paper(hold=hold, load_mass=load).replace(params=truth, events=events)
+    if duration is not None:
+        sc = sc.replace(duration=float(duration))
+    ctor = twmr.kinds.get(kind).cls
     r = twmr.simulate(sc, ctor(model, **p))
     m = r.metrics()
     m["success"] = float((not r.fallen) and m["final_position_error"] <= 0.05)
@@ -297,13 +311,19 @@ def simulate_batch(
     with the GIL released. ``controllers`` is one controller for every
     scenario, or one per scenario. The results (:class:`twmr.SimResult`) are
     bit-identical to calling :func:`twmr.simulate` on each, whatever the
-    thread count.
+    thread count. A controller built without a model believes each
+    scenario's robot without its load, as in :func:`twmr.simulate`.
     """
     from twmr import _core
     from twmr.control import _result
 
     scs = list(scenarios)
     ctrls = list(controllers) if isinstance(controllers, Iterable) else [controllers] * len(scs)
+    # As simulate: a controller without a model believes each scenario's robot.
+    ctrls = [
+        c.for_robot(s.params) if hasattr(c, "for_robot") else c
+        for c, s in zip(ctrls, scs, strict=False)
+    ]
     outs = _core.simulate_batch([s.to_dict() for s in scs], ctrls, threads)
     return [_result(o, s, c) for o, s, c in zip(outs, scs, ctrls, strict=True)]
 
@@ -331,9 +351,11 @@ def load_sweep(source: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str
         raise ConfigError(f"{path}: cannot read the sweep file: {e.strerror}") from None
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: {e}") from None
-    unknown = set(data) - {"space", "sweep"}
+    unknown = set(data) - {"space", "sweep", "robot"}
     if unknown:
-        raise ConfigError(f"{path}: unknown table(s) {sorted(unknown)} (expected [space], [sweep])")
+        raise ConfigError(
+            f"{path}: unknown table(s) {sorted(unknown)} (expected [space], [sweep], [robot])"
+        )
     if not isinstance(data.get("space"), dict) or not data["space"]:
         raise ConfigError(f"{path}: a [space] table with at least one field is required")
     space: dict[str, Any] = {}
@@ -350,6 +372,19 @@ def load_sweep(source: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str
                 )
         else:
             space[k] = v
+    # [robot]: the true robot's fields, held fixed over the sweep (a field in
+    # [space] as well varies instead).
+    robot = data.get("robot", {})
+    if not isinstance(robot, dict):
+        raise ConfigError(f"{path}: robot: expected a table of RobotParams fields")
+    for k, v in robot.items():
+        if k not in _ROBOT_FIELDS and k != "load_mass":
+            raise ConfigError(f"{path}: robot.{k}: not a field of twmr.RobotParams")
+        try:
+            RobotParams(**{k: v})
+        except TwmrError as e:
+            raise ConfigError(f"{path}: robot.{k}: {e}") from None
+        space.setdefault(k, v)
     opts = dict(data.get("sweep", {}))
     known = {"samples", "seed", "store", "x", "y"}
     if set(opts) - known:

@@ -38,6 +38,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from twmr import kinds
 from twmr.control import simulate
 from twmr.exceptions import ConfigError, TwmrError
 from twmr.params import RobotParams
@@ -267,7 +268,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     s = sub.add_parser("simulate", help="run a scenario file (TOML)")
     s.add_argument("scenario", metavar="SCENARIO.toml", help="the scenario file")
     s.add_argument(
-        "--controller", choices=["pfc", "cascade"], help="controller (default: the file's, or pfc)"
+        "--controller", choices=kinds.NAMES, help="controller (default: the file's, or pfc)"
     )
     s.add_argument("--plot", metavar="PNG", help="write a figure of the run")
     s.add_argument(

@@ -11,7 +11,7 @@ Every table is optional; what is left out keeps the default shown::
 
     name = "my experiment"        # a label for plots and reprs
     duration = 20.0               # s
-    controller = "pfc"            # "pfc" or "cascade" (twmr simulate --controller overrides)
+    controller = "pfc"            # "pfc", "cascade", "lqr" or "mpc" (--controller overrides)
     initial_state = "balanced"    # "balanced" (at rest, arm horizontal), "upright", or 8 numbers
 
     [robot]                       # the real robot; fields of twmr.RobotParams (`twmr params`)
@@ -51,6 +51,10 @@ Every table is optional; what is left out keeps the default shown::
     n_h = 2
     [cascade]                     # options of twmr.CascadeController, e.g.
     kpt = 0.5
+    [lqr]                         # options of twmr.LqrController, e.g.
+    q_position = 1000.0
+    [mpc]                         # options of twmr.MpcController, e.g.
+    horizon = 12
 
     [simulation]
     physics_dt = 0.00025          # s
@@ -82,6 +86,7 @@ from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
 
 import numpy as np
 
+from twmr import kinds
 from twmr.exceptions import ConfigError, TwmrError
 from twmr.faults import ActuatorLimit, SensorFault
 from twmr.params import RobotParams
@@ -101,10 +106,11 @@ from twmr.scenario import (
 )
 
 if TYPE_CHECKING:
-    from twmr.control import CascadeController, PfcController, SimResult
+    from twmr.control import SimResult, _Controller
 
 _T = TypeVar("_T")
-CONTROLLERS = ("pfc", "cascade")
+CONTROLLERS = kinds.NAMES
+"""The controller kinds a file may name (:data:`twmr.kinds.KINDS`)."""
 _ROBOT_FIELDS = [f.name for f in dataclasses.fields(RobotParams)]
 _UPRIGHT = (0.0, 0.0, 0.0, math.pi / 2, 0.0, 0.0, 0.0, 0.0)
 
@@ -219,9 +225,9 @@ class ScenarioFile:
     scenario : Scenario
         The experiment.
     controller : str
-        ``"pfc"`` or ``"cascade"``: the file's choice.
+        The file's choice, one of :data:`CONTROLLERS`.
     options : dict
-        The controllers' options by kind (``{"pfc": {...}, "cascade": {...}}``).
+        The controllers' options by kind (``{"pfc": {...}, "mpc": {...}}``).
     model : RobotParams
         The robot the controller believes (default: the robot without its load).
     source : str
@@ -234,16 +240,12 @@ class ScenarioFile:
     model: RobotParams = dataclasses.field(default_factory=lambda: RobotParams(load_mass=0.0))
     source: str = "<string>"
 
-    def make_controller(self, kind: str | None = None) -> PfcController | CascadeController:
-        """The controller of the file, or of ``kind`` (``"pfc"``, ``"cascade"``)
-        with that kind's options from the file."""
-        from twmr.control import CascadeController, PfcController
-
+    def make_controller(self, kind: str | None = None) -> _Controller:
+        """The controller of the file, or of ``kind`` (one of
+        :data:`CONTROLLERS`) with that kind's options from the file; it
+        believes the file's model."""
         kind = self.controller if kind is None else kind
-        if kind not in CONTROLLERS:
-            raise ConfigError(f"unknown controller {kind!r}: expected one of pfc, cascade")
-        cls = PfcController if kind == "pfc" else CascadeController
-        return cls(self.model, **self.options.get(kind, {}))
+        return kinds.get(kind).cls(self.model, **self.options.get(kind, {}))
 
     def run(self, kind: str | None = None) -> SimResult:
         """Simulate the scenario with :meth:`make_controller`'s controller."""
@@ -296,8 +298,7 @@ _TOP = [
     "model",
     "command",
     "events",
-    "pfc",
-    "cascade",
+    *CONTROLLERS,
     "simulation",
     "sensors",
 ]
@@ -385,7 +386,8 @@ def _parse(top: _Reader, base: Path) -> ScenarioFile:
     for kind in CONTROLLERS:
         t = top.table(kind)
         options[kind] = dict(t.data)
-        _check_options(t, kind, model)
+        if t.data or kind == controller:
+            _check_options(t, kind, model)
     return ScenarioFile(
         scenario=scenario, controller=controller, options=options, model=model, source=top.source
     )
@@ -413,10 +415,11 @@ def _params(t: _Reader, base: RobotParams, folder: Path) -> RobotParams:
         except TwmrError as e:
             raise ConfigError(f"{f}: {e}") from None
     values = {k: v for k, v in t.data.items() if k != "file"}
-    flag = {k: v for k, v in values.items() if k == "allow_implausible"}
     for k, v in values.items():
-        # Try each field alone first, so that the message names it.
-        _wrap(t.source, t.where(k), functools.partial(base.replace, **{**flag, k: v}))
+        # Try each field alone first, so that the message names it; the
+        # plausibility check relates fields, so it waits for the whole set.
+        alone = {k: v} if k == "allow_implausible" else {"allow_implausible": True, k: v}
+        _wrap(t.source, t.where(k), functools.partial(base.replace, **alone))
     return _wrap(t.source, t.where(None), functools.partial(base.replace, **values))
 
 
@@ -571,9 +574,7 @@ def _events(top: _Reader) -> tuple[Event, ...]:
 
 
 def _check_options(t: _Reader, kind: str, model: RobotParams) -> None:
-    from twmr.control import CascadeController, PfcController
-
-    cls = PfcController if kind == "pfc" else CascadeController
+    cls = kinds.get(kind).cls
     try:
         cls(model, **t.data)
         return

@@ -55,13 +55,16 @@ class _Controller(_core.Controller):
     _kind = ""
     _model: RobotParams
     _options: dict[str, Any]
+    _explicit_model: bool
 
     def __new__(cls, model: RobotParams | None = None, **options: Any) -> _Controller:
+        explicit = model is not None
         model = _default_model() if model is None else model
         options = {k: _plain(v) for k, v in options.items()}
         obj = super().__new__(cls, cls._kind, model, options)
         obj._model = model
         obj._options = options
+        obj._explicit_model = explicit
         return obj
 
     def __init__(self, model: RobotParams | None = None, **options: Any) -> None:
@@ -90,9 +93,33 @@ class _Controller(_core.Controller):
             initial_state, _ = Plant(self._model).equilibrium()
         super().reset(command.to_dict(), initial_state)
 
+    @property
+    def explicit_model(self) -> bool:
+        """Whether the controller was given its model. One that was not
+        believes the reference robot without its load when stepped by hand,
+        and the scenario's robot without its load in :func:`simulate`."""
+        return self._explicit_model
+
+    def for_robot(self, params: RobotParams) -> _Controller:
+        """The controller :func:`simulate` runs on a scenario of the robot
+        ``params``: this one if its model was given, else a copy with the
+        same options believing ``params`` without its load (the load is what
+        the observers find)."""
+        if self._explicit_model:
+            return self
+        return type(self)(params.replace(load_mass=0.0), **self._options)
+
     def __repr__(self) -> str:
-        opts = ", ".join(f"{k}={v!r}" for k, v in self._options.items())
-        return f"{type(self).__name__}({opts})"
+        parts = [f"{k}={v!r}" for k, v in self._options.items()]
+        belief = {
+            k: v for k, v in self._model.to_dict().items() if v != _default_model().to_dict()[k]
+        }
+        if belief:
+            # The belief is part of what the controller is: show where it
+            # differs from the reference robot without its load.
+            fields = ", ".join(f"{k}={v!r}" for k, v in {"load_mass": 0.0, **belief}.items())
+            parts.append(f"model=RobotParams({fields})")
+        return f"{type(self).__name__}({', '.join(parts)})"
 
 
 class PfcController(_Controller):
@@ -640,7 +667,10 @@ def simulate(scenario: Scenario, controller: _Controller | None = None) -> SimRe
     The whole run is in Rust with the GIL released: the plant at
     ``scenario.physics_dt`` (RK4 by default), the controller at its period
     with zero-order hold, logging every tick. The controller object you pass
-    is not changed.
+    is not changed. A controller built without a model believes the
+    scenario's robot without its load (:meth:`PfcController.for_robot`), as a
+    scenario file's controller believes the file's robot; the belief is in the
+    result's ``controller`` (its repr) and ``controller_model``.
 
     Raises
     ------
@@ -651,6 +681,8 @@ def simulate(scenario: Scenario, controller: _Controller | None = None) -> SimRe
         controller = PfcController()
     if not isinstance(scenario, Scenario):
         raise InputTypeError(f"`scenario` must be a twmr.Scenario, got {type(scenario).__name__}")
+    if isinstance(controller, _Controller):
+        controller = controller.for_robot(scenario.params)
     return _result(_core.simulate(scenario.to_dict(), controller), scenario, controller)
 
 

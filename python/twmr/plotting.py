@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from twmr import kinds
 from twmr.exceptions import InputError
 
 if TYPE_CHECKING:
@@ -32,7 +33,7 @@ DPI = 110
 """Resolution of saved figures (dots per inch)."""
 PANEL = (8.0, 2.6)
 """Width and height of one panel of :func:`plot` (inches)."""
-COLORS = {"pfc": "tab:blue", "cascade": "tab:red"}
+COLORS = {k.name: k.color for k in kinds.KINDS.values()}
 """Colour of each controller kind; other results cycle through :data:`CYCLE`."""
 CYCLE = ("tab:green", "tab:purple", "tab:orange", "tab:brown", "tab:cyan", "tab:olive")
 COMMAND: dict[str, Any] = {"color": "k", "ls": "--", "lw": 1.1, "zorder": 3}
