@@ -5,15 +5,18 @@ A Rust core (``twmr._core``) with a Python harness. Start with
 :func:`load_scenario`; see the README for a tour.
 """
 
-from twmr import analysis, config, exceptions, plotting, scenarios  # noqa: E402
+from twmr import analysis, config, exceptions, identification, plotting, scenarios  # noqa: E402
 from twmr._core import __version__
 from twmr.baselines import LqrController, MpcController
 from twmr.batch import simulate_batch, sweep
 from twmr.config import load_scenario
 from twmr.control import CascadeController, PfcController, SimResult, simulate
 from twmr.faults import ActuatorLimit, SensorFault
+from twmr.identification import identify
+from twmr.log import Log, read_log
 from twmr.params import RobotParams
 from twmr.plant import Plant
+from twmr.replay import replay
 from twmr.scenario import Hold, LoadChange, Push, Samples, Scenario, Step, Trapezoid
 
 __all__ = [
@@ -21,6 +24,7 @@ __all__ = [
     "CascadeController",
     "Hold",
     "LoadChange",
+    "Log",
     "LqrController",
     "MpcController",
     "PfcController",
@@ -37,8 +41,12 @@ __all__ = [
     "analysis",
     "config",
     "exceptions",
+    "identification",
+    "identify",
     "load_scenario",
     "plotting",
+    "read_log",
+    "replay",
     "scenarios",
     "simulate",
     "simulate_batch",

@@ -384,6 +384,16 @@ class SimResult:
             raise ConfigError(f"{p}: cannot write the CSV: {e.strerror}") from None
         return p
 
+    def to_log(self, path: str | os.PathLike[str], **options: Any) -> Path:
+        """Write the run as a robot log (``docs/log_format.md``): what the
+        controller measured, the applied torques, the command and the
+        metadata :func:`twmr.replay` needs to repeat the run exactly. Options:
+        ``truth`` (add the true state), ``raw`` (encoder counts and gyro).
+        See :func:`twmr.log.write_log`."""
+        from twmr import log
+
+        return log.write_log(self, path, **options)
+
     def plot(
         self,
         ax: Any = None,

@@ -41,3 +41,29 @@ def paper_grab(*, load_mass: float = 3.0) -> Scenario:
         events=(LoadChange(time=0.0, mass=load_mass),),
         name=f"grab {load_mass:g} kg at t = 0",
     )
+
+
+def excitation(
+    *,
+    params: RobotParams | None = None,
+    duration: float = 30.0,
+    encoder_counts: int = 1024,
+    gyro_noise: float = 0.01,
+    sensor_seed: int = 1,
+    **command: float,
+) -> Scenario:
+    """The identification experiment: the multi-sine position and yaw command
+    of :func:`twmr.identification.excitation_command` (``**command`` are its
+    options) for ``duration`` seconds, with 1024-count encoders and a gyro
+    with 0.01 rad/s noise (``docs/identification.md``)."""
+    from twmr.identification import excitation_command
+
+    return Scenario(
+        command=excitation_command(duration, **command),  # type: ignore[arg-type]
+        params=RobotParams() if params is None else params,
+        duration=duration,
+        encoder_counts=encoder_counts,
+        gyro_noise=gyro_noise,
+        sensor_seed=sensor_seed,
+        name=f"excitation ({duration:g} s multi-sine)",
+    )

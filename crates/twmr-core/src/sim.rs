@@ -155,6 +155,10 @@ pub struct SimLog {
     pub t: Vec<f64>,
     /// True states.
     pub state: Vec<State>,
+    /// What the controller was given at each tick: the true state after the
+    /// sensor model, the delay and any sensor fault (a log of the closed
+    /// loop replays from it).
+    pub measured: Vec<State>,
     /// Planar position of the axle centre (m).
     pub pose: Vec<Pose>,
     /// Applied motor torques (N m).
@@ -369,6 +373,7 @@ pub fn simulate<C: Controller + ?Sized>(
     let mut log = SimLog {
         t: Vec::with_capacity(n_ticks),
         state: Vec::with_capacity(n_ticks),
+        measured: Vec::with_capacity(n_ticks),
         pose: Vec::with_capacity(n_ticks),
         tau: Vec::with_capacity(n_ticks),
         info: Vec::with_capacity(n_ticks),
@@ -453,6 +458,7 @@ pub fn simulate<C: Controller + ?Sized>(
         }
         log.t.push(t);
         log.state.push(x);
+        log.measured.push(measured);
         log.pose.push(pose);
         log.tau.push(tau);
         log.info.push(controller.info());

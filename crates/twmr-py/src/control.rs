@@ -771,6 +771,10 @@ fn log_dict<'py>(py: Python<'py>, log: &SimLog, sc: &Scenario) -> Res<Bound<'py,
         flat(8, &|i, v| v.extend_from_slice(log.state[i].as_slice()))?,
     )?;
     d.set_item(
+        "measured",
+        flat(8, &|i, v| v.extend_from_slice(log.measured[i].as_slice()))?,
+    )?;
+    d.set_item(
         "pose",
         flat(2, &|i, v| v.extend_from_slice(log.pose[i].as_slice()))?,
     )?;

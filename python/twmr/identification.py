@@ -1,0 +1,800 @@
+"""Parameter identification from a log: :func:`identify`, the regressor, and
+the excitation command.
+
+The equation of motion ``M(q) q'' + C(q, q') + G(q) - F(q') = E tau``
+(eq. 5-10, ``F`` the friction) is linear in 15 **base parameters**
+(:data:`BASE`): the combinations of masses, lengths and inertias the model
+actually contains, and the four friction coefficients::
+
+    Y(q, q', q'') theta = E tau
+
+:func:`regressor` is ``Y``, derived by hand from the plant's terms (twmr-core
+``plant.rs``) and checked against the plant (``tests/test_identification.py``
+to 1e-12 at random states and robots); :func:`base_parameters` maps a
+:class:`~twmr.RobotParams` to ``theta``.
+
+:func:`identify` estimates ``theta`` from a log by weighted least squares on
+the accelerations a Savitzky-Golay filter estimates from the logged positions
+(see :func:`savgol`), reports the standard errors and the parameters the log
+does not excite, fixes those from a prior, and builds a ``RobotParams`` whose
+base parameters are the identified ones (so its accelerations are the
+identified model's). The method and the measured accuracy are in
+``docs/identification.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from twmr.exceptions import InputError, NumericalError
+from twmr.log import Log, as_log
+from twmr.params import RobotParams
+from twmr.scenario import Samples
+
+F64 = npt.NDArray[np.float64]
+
+BASE: tuple[str, ...] = (
+    "m11",
+    "A",
+    "B",
+    "BL",
+    "m13c",
+    "m33c",
+    "m34c",
+    "m44",
+    "m22c",
+    "p22",
+    "q22",
+    "b_w",
+    "c_w",
+    "b_a",
+    "c_a",
+)
+"""The base parameters, in the order of the regressor's columns."""
+
+BASE_DOC: dict[str, tuple[str, str]] = {
+    "m11": ("m_t + 2 (I_ws + n_w^2 J_mw) / R_w^2, m_t = m_b + m_a + m_l + 2 m_w", "kg"),
+    "A": ("m_b l_p + (m_a + m_l) L_p (a1 = A g, eq. 25)", "kg m"),
+    "B": ("m_a l_a + m_l l_l (b1 = -B g sin psi, eq. 26)", "kg m"),
+    "BL": ("B L_p", "kg m^2"),
+    "m13c": ("-2 n_w^2 J_mw / R_w", "kg m"),
+    "m33c": (
+        "I_by + I_ay + m_b l_p^2 + (m_a + m_l) L_p^2 + m_a l_a^2 + m_l l_l^2 + 2 n_w^2 J_mw",
+        "kg m^2",
+    ),
+    "m34c": ("I_ay + m_a l_a^2 + m_l l_l^2", "kg m^2"),
+    "m44": ("I_ay + m_a l_a^2 + m_l l_l^2 + n_a^2 J_ma", "kg m^2"),
+    "m22c": ("2 I_wd + L_t^2 (m_w / 2 + (I_ws + n_w^2 J_mw) / (2 R_w^2)) + I_bz + I_az", "kg m^2"),
+    "p22": ("I_bx - I_bz + m_b l_p^2 + (m_a + m_l) L_p^2", "kg m^2"),
+    "q22": ("I_ax - I_az + m_a l_a^2 + m_l l_l^2", "kg m^2"),
+    "b_w": ("wheel viscous friction", "N m s/rad"),
+    "c_w": ("wheel Coulomb friction", "N m"),
+    "b_a": ("arm viscous friction", "N m s/rad"),
+    "c_a": ("arm Coulomb friction", "N m"),
+}
+"""What each base parameter is (in the symbols of the README) and its unit."""
+
+GEOMETRY: tuple[str, ...] = (
+    "gravity",
+    "wheel_radius",
+    "tread",
+    "wheel_gear_ratio",
+    "arm_gear_ratio",
+    "wheel_torque_limit",
+    "arm_torque_limit",
+    "friction_smoothing_velocity",
+)
+"""Fields taken from the prior as they are: the kinematics, the gear ratios
+and the limits (a ruler and the data sheets give them; the dynamics scale
+with them, so a log cannot tell them from the inertial parameters)."""
+
+# The RobotParams field that absorbs each base parameter when a robot is
+# built from them (field, index into a vector field or None).
+FREE: dict[str, tuple[str, int | None]] = {
+    "m11": ("body_mass", None),
+    "A": ("body_com_height", None),
+    "B": ("load_mass", None),
+    "BL": ("arm_joint_height", None),
+    "m13c": ("wheel_rotor_inertia", None),
+    "m33c": ("body_inertia", 1),
+    "m34c": ("arm_inertia", 1),
+    "m44": ("arm_rotor_inertia", None),
+    "m22c": ("body_inertia", 2),
+    "p22": ("body_inertia", 0),
+    "q22": ("arm_inertia", 0),
+    "b_w": ("wheel_viscous_friction", None),
+    "c_w": ("wheel_coulomb_friction", None),
+    "b_a": ("arm_viscous_friction", None),
+    "c_a": ("arm_coulomb_friction", None),
+}
+
+
+def base_parameters(params: RobotParams) -> F64:
+    """The base parameters :data:`BASE` of a robot (the model's ``Consts``)."""
+    p = params
+    ibx, iby, ibz = p.body_inertia
+    iax, iay, iaz = p.arm_inertia
+    r, lt = p.wheel_radius, p.tread
+    mb, ma, ml, mw = p.body_mass, p.arm_mass, p.load_mass, p.wheel_mass
+    lp, big_lp, la, ll = p.body_com_height, p.arm_joint_height, p.arm_com_length, p.load_distance
+    jw = p.wheel_rotor_inertia * p.wheel_gear_ratio**2
+    ja = p.arm_rotor_inertia * p.arm_gear_ratio**2
+    a = mb * lp + (ma + ml) * big_lp
+    b = ma * la + ml * ll
+    arm_pt = ma * la * la + ml * ll * ll
+    return np.array(
+        [
+            mb + ma + ml + 2 * mw + 2 * (p.wheel_spin_inertia + jw) / (r * r),
+            a,
+            b,
+            b * big_lp,
+            -2 * jw / r,
+            iby + iay + mb * lp * lp + (ma + ml) * big_lp**2 + arm_pt + 2 * jw,
+            iay + arm_pt,
+            iay + arm_pt + ja,
+            2 * p.wheel_diametral_inertia
+            + lt * lt * (0.5 * mw + (p.wheel_spin_inertia + jw) / (2 * r * r))
+            + ibz
+            + iaz,
+            ibx - ibz + mb * lp * lp + (ma + ml) * big_lp**2,
+            iax - iaz + arm_pt,
+            p.wheel_viscous_friction,
+            p.wheel_coulomb_friction,
+            p.arm_viscous_friction,
+            p.arm_coulomb_friction,
+        ]
+    )
+
+
+def input_torques(params: RobotParams, tau: npt.ArrayLike) -> F64:
+    """``E tau`` (eq. 9) for motor torques ``tau`` of shape (N, 3): (N, 4)."""
+    t = np.atleast_2d(np.asarray(tau, dtype=float))
+    n, r, h, na = (
+        params.wheel_gear_ratio,
+        params.wheel_radius,
+        0.5 * params.tread,
+        params.arm_gear_ratio,
+    )
+    s = t[:, 0] + t[:, 1]
+    return np.column_stack([n / r * s, h * n / r * (t[:, 0] - t[:, 1]), -n * s, na * t[:, 2]])
+
+
+def regressor(params: RobotParams, q: npt.ArrayLike, qd: npt.ArrayLike, qdd: npt.ArrayLike) -> F64:
+    """The regressor ``Y`` at N samples: shape (N, 4, 15), with
+    ``Y @ base_parameters(p) = M q'' + C + G - F`` for every robot with the
+    geometry (:data:`GEOMETRY`) of ``params``.
+
+    ``q``, ``qd``, ``qdd``: arrays (N, 4) (or (4,)) of ``[d, phi_v, theta_p,
+    theta_a]`` and their derivatives. Rows: the d, yaw, pitch and arm
+    equations; columns: :data:`BASE`.
+    """
+    q, qd, qdd = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (q, qd, qdd))
+    if q.shape[1:] != (4,) or qd.shape != q.shape or qdd.shape != q.shape:
+        raise InputError(f"q, qd, qdd must be (N, 4), got {q.shape}, {qd.shape}, {qdd.shape}")
+    g, r, h = params.gravity, params.wheel_radius, 0.5 * params.tread
+    inv_wc = 1.0 / params.friction_smoothing_velocity
+    tp, ta = q[:, 2], q[:, 3]
+    v, wf, wp, wa = qd.T
+    ad, af, ap, aa = qdd.T
+    sp, cp, sa, ca = np.sin(tp), np.cos(tp), np.sin(ta), np.cos(ta)
+    spsi, cpsi = np.sin(tp + ta), np.cos(tp + ta)
+    s_tp_psi = np.sin(2 * tp + ta)
+    wpsi = wp + wa
+    # Wheel spin relative to the body (right, left) and the Coulomb signs.
+    w_fwd, w_turn = v / r - wp, wf * h / r
+    wr, wl = w_fwd + w_turn, w_fwd - w_turn
+    tr, tl, tarm = np.tanh(wr * inv_wc), np.tanh(wl * inv_wc), np.tanh(wa * inv_wc)
+    n = len(q)
+    y = np.zeros((n, 4, len(BASE)))
+    c = {k: i for i, k in enumerate(BASE)}
+    # Row 1 (d): m11 d'' + m13 tp'' + m14 ta'' + C1 - F1 = E1 tau.
+    y[:, 0, c["m11"]] = ad
+    y[:, 0, c["A"]] = cp * ap - sp * wp**2 - sp * wf**2
+    y[:, 0, c["B"]] = cpsi * (ap + aa) - spsi * wpsi**2 - spsi * wf**2
+    y[:, 0, c["m13c"]] = ap
+    y[:, 0, c["b_w"]] = (wr + wl) / r
+    y[:, 0, c["c_w"]] = (tr + tl) / r
+    # Row 2 (yaw): m22 phi'' + C2 - F2 = E2 tau.
+    y[:, 1, c["m22c"]] = af
+    y[:, 1, c["p22"]] = sp**2 * af + 2 * sp * cp * wp * wf
+    y[:, 1, c["q22"]] = spsi**2 * af + 2 * spsi * cpsi * wpsi * wf
+    y[:, 1, c["BL"]] = 2 * sp * spsi * af + (2 * s_tp_psi * wp + 2 * sp * cpsi * wa) * wf
+    y[:, 1, c["A"]] = sp * v * wf
+    y[:, 1, c["B"]] = spsi * v * wf
+    y[:, 1, c["b_w"]] = h / r * (wr - wl)
+    y[:, 1, c["c_w"]] = h / r * (tr - tl)
+    # Row 3 (pitch): m13 d'' + m33 tp'' + m34 ta'' + C3 + G3 - F3 = E3 tau.
+    y[:, 2, c["A"]] = cp * ad - g * sp
+    y[:, 2, c["B"]] = cpsi * ad - g * spsi
+    y[:, 2, c["m13c"]] = ad
+    y[:, 2, c["m33c"]] = ap
+    y[:, 2, c["m34c"]] = aa
+    y[:, 2, c["BL"]] = 2 * ca * ap + ca * aa - sa * (2 * wp * wa + wa**2) - s_tp_psi * wf**2
+    y[:, 2, c["p22"]] = -sp * cp * wf**2
+    y[:, 2, c["q22"]] = -spsi * cpsi * wf**2
+    y[:, 2, c["b_w"]] = -(wr + wl)
+    y[:, 2, c["c_w"]] = -(tr + tl)
+    # Row 4 (arm): m14 d'' + m34 tp'' + m44 ta'' + C4 + G4 - F4 = E4 tau.
+    y[:, 3, c["B"]] = cpsi * ad - g * spsi
+    y[:, 3, c["m34c"]] = ap
+    y[:, 3, c["m44"]] = aa
+    y[:, 3, c["BL"]] = ca * ap + sa * wp**2 - sp * cpsi * wf**2
+    y[:, 3, c["q22"]] = -spsi * cpsi * wf**2
+    y[:, 3, c["b_a"]] = wa
+    y[:, 3, c["c_a"]] = tarm
+    return y
+
+
+# ------------------------------------------------------------------ filter
+
+
+def savgol_coefficients(window: int, order: int, deriv: int, dt: float) -> F64:
+    """Savitzky-Golay convolution weights: the ``deriv``-th derivative at the
+    centre of a least-squares polynomial of ``order`` fitted over ``window``
+    samples ``dt`` apart (``window`` odd)."""
+    if window % 2 != 1 or window <= order:
+        raise InputError(f"the filter window must be odd and > order, got {window}, {order}")
+    half = window // 2
+    x = np.arange(-half, half + 1, dtype=float)
+    v = np.vander(x, order + 1, increasing=True)
+    coef: F64 = np.linalg.pinv(v)[deriv] * math.factorial(deriv) / dt**deriv
+    return coef
+
+
+def savgol(y: npt.ArrayLike, window: int, order: int, deriv: int, dt: float) -> F64:
+    """Savitzky-Golay filter of the columns of ``y`` (N, k), valid part only:
+    returns (N - window + 1, k), row ``i`` at sample ``i + window // 2``."""
+    a = np.asarray(y, dtype=float)
+    a2 = a[:, None] if a.ndim == 1 else a
+    coef = savgol_coefficients(window, order, deriv, dt)
+    n = len(a2) - window + 1
+    if n < 1:
+        raise InputError(f"the log ({len(a2)} rows) is shorter than the filter window {window}")
+    # A sliding dot product; the kernel is reversed for np.convolve semantics.
+    out = np.column_stack(
+        [np.convolve(a2[:, j], coef[::-1], mode="valid") for j in range(a2.shape[1])]
+    )
+    return out[:, 0] if a.ndim == 1 else out
+
+
+def zoh_kernel(window: int, order: int, dt: float) -> F64:
+    """The weights ``w`` (``window - 1``) with which the Savitzky-Golay
+    second derivative of positions sampled at ``t_0 .. t_{W-1}`` equals
+    ``sum_k w_k a_k`` when the acceleration is ``a_k`` over each tick
+    ``[t_k, t_{k+1})`` (a zero-order-hold torque on a linear system).
+
+    With ``x(t_j) = x_0 + v_0 (t_j - t_0) + int (t_j - s)_+ a(s) ds`` and the
+    filter annihilating constants and ramps, ``sum_j c_j x(t_j) =
+    int K(s) a(s) ds`` with ``K(s) = sum_j c_j (t_j - s)_+``; over tick ``k``
+    that integrates to ``dt^2 sum_{j > k} c_j (j - k - 1/2)``. The weights
+    sum to 1 (the filter is exact for a constant acceleration). Row ``i`` of
+    a ``np.convolve(..., "valid")`` with the reversed kernel over
+    ``tau[:-1]`` is aligned with the filtered sample ``i + window // 2``.
+    """
+    c = savgol_coefficients(window, order, 2, dt)
+    j = np.arange(window)
+    w = np.array([dt * dt * np.sum(c[k + 1 :] * (j[k + 1 :] - k - 0.5)) for k in range(window - 1)])
+    return w
+
+
+# ------------------------------------------------------------------ identify
+
+
+class ExcitationWarning(UserWarning):
+    """The log excites the parameters too little (see :func:`identify`)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Identification:
+    """What :func:`identify` found.
+
+    Attributes
+    ----------
+    names : tuple of str
+        :data:`BASE`.
+    value, stderr : ndarray (15,)
+        The base parameters (identified, or the prior's where fixed) and their
+        standard errors (0 where fixed).
+    identified : ndarray of bool (15,)
+        Which were estimated (the others are fixed from the prior).
+    prior : ndarray (15,)
+        The prior robot's base parameters.
+    robot : RobotParams
+        A robot with these base parameters (the fixed fields from the prior).
+    not_identifiable : list of str
+        The RobotParams fields the log cannot tell apart, set from the prior.
+    condition_number : float
+        Of the column-scaled, weighted regressor (1 is ideal; see the warning).
+    residual_rms : ndarray (4,)
+        RMS equation residual of the d, yaw, pitch and arm rows (N, N m, N m, N m).
+    samples : int
+        Rows of the regression (after filtering and decimation).
+    warnings : list of str
+        What the excitation check found.
+    """
+
+    names: tuple[str, ...]
+    value: F64
+    stderr: F64
+    identified: npt.NDArray[np.bool_]
+    prior: F64
+    robot: RobotParams
+    not_identifiable: list[str]
+    condition_number: float
+    residual_rms: F64
+    samples: int
+    warnings: list[str]
+
+    def table(self, true: RobotParams | None = None) -> list[dict[str, Any]]:
+        """One dict per base parameter: ``name``, ``value``, ``stderr``,
+        ``identified`` and, with ``true``, ``true`` and ``error`` (relative)."""
+        ref = None if true is None else base_parameters(true)
+        rows = []
+        for i, n in enumerate(self.names):
+            row: dict[str, Any] = {
+                "name": n,
+                "value": float(self.value[i]),
+                "stderr": float(self.stderr[i]),
+                "identified": bool(self.identified[i]),
+                "unit": BASE_DOC[n][1],
+            }
+            if ref is not None:
+                row["true"] = float(ref[i])
+                row["error"] = (
+                    float((self.value[i] - ref[i]) / abs(ref[i])) if ref[i] != 0 else float("nan")
+                )
+            rows.append(row)
+        return rows
+
+    def __repr__(self) -> str:
+        k = int(self.identified.sum())
+        return (
+            f"Identification({k} of {len(self.names)} base parameters from {self.samples} "
+            f"samples, condition number {self.condition_number:.3g})"
+        )
+
+
+def _equations(
+    lg: Log, prior: RobotParams, window: int, order: int, pitch_from: str, step: int
+) -> tuple[F64, F64]:
+    """The regression ``Y theta = rhs`` from a log: (n, 4, 15) and (n, 4).
+
+    Positions are smoothed and differentiated by a Savitzky-Golay filter of
+    ``window`` samples. The equation is the filtered equation of motion:
+    ``M(q_c) SG''(q) = K * (E tau - h(q, q'))`` at each centre ``c``, with
+    ``K`` the kernel through which the filter sees the accelerations
+    (:func:`zoh_kernel`) and ``h`` the gravity, velocity and friction terms
+    evaluated along the smoothed trajectory. This is exact for a constant
+    ``M`` over the window, so torque chatter at the tick rate and friction
+    switching within a window are modelled rather than left in the residual.
+    """
+    dt = lg.period
+    pos = lg.state[:, :4]
+    q = savgol(pos, window, order, 0, dt)
+    qd = savgol(pos, window, order, 1, dt)
+    qdd = savgol(pos, window, order, 2, dt)
+    if pitch_from == "gyro":
+        gyro = lg.state[:, 6]
+        qd[:, 2] = savgol(gyro, window, order, 0, dt)
+        qdd[:, 2] = savgol(gyro, window, order, 1, dt)
+    elif pitch_from != "angle":
+        raise InputError(f"`pitch_from` must be 'angle' or 'gyro', got {pitch_from!r}")
+    half = window // 2
+    k = zoh_kernel(window, order, dt)
+    # h(q, q') at every smoothed sample, averaged over each tick (the
+    # trapezoid of its ends) to match the kernel's per-tick weights.
+    zero = np.zeros_like(q)
+    h = regressor(prior, q, qd, zero)
+    h_tick = 0.5 * (h[1:] + h[:-1])
+    n_h = len(h_tick) - len(k) + 1
+    if n_h < 1:
+        raise InputError(f"the log ({len(lg.t)} rows) is too short for the filter window")
+    flat = h_tick.reshape(len(h_tick), -1)
+    hk = np.column_stack(
+        [np.convolve(flat[:, j], k[::-1], mode="valid") for j in range(flat.shape[1])]
+    ).reshape(n_h, 4, len(BASE))
+    # Centres: sample `half + i` of `q` (= log row 2 half + i) for hk[i].
+    idx = np.arange(0, n_h, step)
+    qc, qddc = q[half + idx], qdd[half + idx]
+    y_acc = regressor(prior, qc, np.zeros_like(qc), qddc) - regressor(
+        prior, qc, np.zeros_like(qc), np.zeros_like(qc)
+    )
+    y = y_acc + hk[idx]
+    # Torques: log rows from `half + i` over a window of W - 1 ticks whose
+    # filtered position centre is row 2 half + i.
+    tau_k = np.column_stack(
+        [np.convolve(lg.tau[half:-1, j], k[::-1], mode="valid") for j in range(3)]
+    )
+    rhs = input_torques(prior, tau_k[idx])
+    return y, rhs
+
+
+def _fit(
+    y: F64, rhs: F64, theta_fixed: F64, free: npt.NDArray[np.bool_], condition_limit: float
+) -> tuple[F64, F64, float, F64, npt.NDArray[np.bool_]]:
+    """Weighted least squares: ``(theta, stderr, condition, row_rms, free)``."""
+    free = free.copy()
+    weights = np.ones(4)
+    for _ in range(2):  # OLS, then WLS with per-row weights from its residuals
+        while True:
+            yf = y[:, :, free] * np.sqrt(weights)[None, :, None]
+            a = yf.reshape(-1, int(free.sum()))
+            scale = np.sqrt(np.sum(a**2, axis=0))
+            # Singular values and right vectors of the column-scaled matrix
+            # from its Gram matrix (15 x 15: fast; accurate enough since the
+            # accepted condition number is small).
+            an = a / scale
+            ev, v = np.linalg.eigh(an.T @ an)
+            ev, v = ev[::-1], v[:, ::-1]
+            s = np.sqrt(np.maximum(ev, 0.0))
+            vt = v.T
+            cond = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+            if cond <= condition_limit:
+                break
+            # The weakest direction: fix the base parameter with the largest
+            # share in it (at the prior) and try again.
+            free[np.flatnonzero(free)[int(np.argmax(np.abs(vt[-1])))]] = False
+        known = np.einsum("nrk,k->nr", y[:, :, ~free], theta_fixed[~free])
+        bf = ((rhs - known) * np.sqrt(weights)).reshape(-1)
+        sol = vt.T @ ((vt @ (an.T @ bf)) / s**2) / scale
+        res = (bf - a @ sol).reshape(-1, 4) / np.sqrt(weights)
+        var = np.mean(res**2, axis=0)
+        weights = 1.0 / np.maximum(var, 1e-300)
+    theta = theta_fixed.copy()
+    theta[free] = sol
+    # The WLS covariance sigma^2 (A^T A)^-1 of the weighted rows, through the
+    # SVD of the column-scaled matrix.
+    dof = max(1, a.shape[0] - a.shape[1])
+    sigma2 = float(np.sum((bf - a @ sol) ** 2) / dof)
+    cov = (vt.T / s**2) @ vt / np.outer(scale, scale) * sigma2
+    stderr = np.zeros(len(BASE))
+    stderr[free] = np.sqrt(np.diag(cov))
+    return theta, stderr, cond, np.sqrt(var), free
+
+
+def identify(
+    log: Log | Any,
+    *,
+    prior: RobotParams | None = None,
+    window: float = 0.05,
+    order: int = 3,
+    decimate: int | None = None,
+    pitch_from: str = "angle",
+    fix: Sequence[str] = (),
+    condition_limit: float = 100.0,
+    relative_stderr_limit: float = 0.05,
+) -> Identification:
+    """Identify the robot's base parameters from a log.
+
+    Parameters
+    ----------
+    log : Log or path
+        A log (:func:`twmr.read_log`) of the robot moving; uniformly sampled.
+    prior : RobotParams, optional
+        The prior robot (default: the reference robot ``RobotParams()``). Its
+        geometry (:data:`GEOMETRY`) is taken as it is; the base parameters
+        the log cannot identify, and the fields that no base parameter
+        determines, keep its values.
+    window : float
+        Savitzky-Golay window (s), rounded to an odd number of samples.
+    order : int
+        Savitzky-Golay polynomial order (3: the acceleration of a cubic is
+        exact, so ``q''`` is unbiased where the motion is smooth over the
+        window).
+    decimate : int, optional
+        Keep every ``decimate``-th filtered sample (default: a quarter of the
+        window, so the residuals of neighbouring rows are nearly independent
+        and the standard errors honest).
+    pitch_from : {"angle", "gyro"}
+        Pitch rate and acceleration from the logged pitch angle (filtered like
+        the encoders) or from the gyro column ``theta_p_dot``.
+    fix : sequence of str
+        Base parameters to fix without trying (e.g. the friction of a robot
+        known to have none).
+    condition_limit : float
+        The largest condition number of the column-scaled, weighted
+        regressor accepted: while it is larger, the base parameter with the
+        largest share in the weakest direction is not identifiable from the
+        log and is fixed at the prior.
+    relative_stderr_limit : float
+        Identified inertial parameters with a larger relative standard error
+        are reported in the warnings.
+
+    Returns
+    -------
+    Identification
+
+    Warns
+    -----
+    ExcitationWarning
+        Some parameters were not identifiable, or are poorly determined: the
+        log excites too little (record :func:`excitation_command`).
+
+    Raises
+    ------
+    twmr.exceptions.InputError
+        A log too short for the filter, an unknown base parameter in ``fix``.
+    twmr.exceptions.NumericalError
+        No robot has the identified base parameters (e.g. a negative inertia).
+    """
+    lg = as_log(log)
+    prior = RobotParams() if prior is None else prior
+    unknown = [f for f in fix if f not in BASE]
+    if unknown:
+        raise InputError(f"`fix`: unknown base parameter(s) {', '.join(unknown)}; see BASE")
+    if not 1 <= order <= 6:
+        raise InputError(f"`order` must be 1 to 6, got {order}")
+    dt = lg.period
+    w = max(order + 2, int(round(window / dt)))
+    w += 1 - w % 2
+    step = max(1, w // 4) if decimate is None else int(decimate)
+    if step < 1:
+        raise InputError(f"`decimate` must be >= 1, got {decimate}")
+    y, rhs = _equations(lg, prior, w, order, pitch_from, step)
+    theta_prior = base_parameters(prior)
+    free = np.array([n not in fix for n in BASE])
+    # Columns the log never excites (e.g. the yaw row if the robot never
+    # turns) are not identifiable at all.
+    col_norm = np.sqrt(np.sum(y**2, axis=(0, 1)))
+    free &= col_norm > 1e-12 * max(float(col_norm.max()), 1e-300)
+    theta_fixed = theta_prior
+    robot: RobotParams = prior
+    clamped: list[str] = []
+    for _ in range(3):
+        theta, stderr, cond, rms, free = _fit(y, rhs, theta_fixed, free, condition_limit)
+        robot, clamped = robot_from_base(theta, prior=prior, identified=free)
+        # What the fixed base parameters are in the robot built (they move
+        # with the fields the identified ones changed): fit again with those.
+        new_fixed = base_parameters(robot)
+        for n in clamped:
+            free[BASE.index(n)] = False
+        if np.allclose(new_fixed[~free], theta_fixed[~free], rtol=1e-12, atol=0) and not clamped:
+            break
+        theta_fixed = new_fixed
+    theta = np.where(free, theta, base_parameters(robot))
+    notes: list[str] = []
+    excited_too_little = [n for n, f in zip(BASE, free, strict=True) if not f and n not in fix]
+    if excited_too_little:
+        notes.append(
+            "not identifiable from this log (fixed from the prior): "
+            + ", ".join(excited_too_little)
+        )
+    rel = stderr / np.maximum(np.abs(theta), 1e-300)
+    poor = [
+        n
+        for n, r, f in zip(BASE, rel, free, strict=True)
+        if f and r > relative_stderr_limit and n not in ("b_w", "c_w", "b_a", "c_a")
+    ]
+    if poor:
+        notes.append(
+            f"poorly determined (relative standard error over {relative_stderr_limit:.0%}): "
+            + ", ".join(poor)
+        )
+    if excited_too_little or poor:
+        warnings.warn(
+            "the log excites the robot too little: "
+            + "; ".join(notes)
+            + " (record twmr.identification.excitation_command, or fix them)",
+            ExcitationWarning,
+            stacklevel=2,
+        )
+    fixed_names = [n for n, f in zip(BASE, free, strict=True) if not f]
+    return Identification(
+        names=BASE,
+        value=theta,
+        stderr=stderr,
+        identified=free,
+        prior=theta_prior,
+        robot=robot,
+        not_identifiable=_not_identifiable(prior, fixed_names),
+        condition_number=cond,
+        residual_rms=rms,
+        samples=len(y),
+        warnings=notes,
+    )
+
+
+def _get(p: dict[str, Any], field: tuple[str, int | None]) -> float:
+    name, i = field
+    return float(p[name] if i is None else p[name][i])
+
+
+def _set(p: dict[str, Any], field: tuple[str, int | None], value: float) -> None:
+    name, i = field
+    if i is None:
+        p[name] = value
+    else:
+        v = list(p[name])
+        v[i] = value
+        p[name] = tuple(v)
+
+
+# Free fields allowed to be 0 (the others must stay > 0).
+_NONNEGATIVE = {
+    "load_mass",
+    "wheel_rotor_inertia",
+    "arm_rotor_inertia",
+    "wheel_viscous_friction",
+    "wheel_coulomb_friction",
+    "arm_viscous_friction",
+    "arm_coulomb_friction",
+}
+
+
+def _not_identifiable(prior: RobotParams, fixed: Sequence[str]) -> list[str]:
+    """The RobotParams fields no identified base parameter determines."""
+    free_fields = {
+        FREE[n][0] + ("" if FREE[n][1] is None else f"[{FREE[n][1]}]")
+        for n in BASE
+        if n not in fixed
+    }
+    out = []
+    for name, value in prior.to_dict().items():
+        if name in GEOMETRY:
+            continue
+        if isinstance(value, tuple):
+            out += [f"{name}[{i}]" for i in range(len(value)) if f"{name}[{i}]" not in free_fields]
+        elif name not in free_fields:
+            out.append(name)
+    return out
+
+
+def robot_from_base(
+    theta: npt.ArrayLike,
+    *,
+    prior: RobotParams,
+    identified: npt.ArrayLike | None = None,
+) -> tuple[RobotParams, list[str]]:
+    """A :class:`RobotParams` with the base parameters ``theta``.
+
+    Each identified base parameter is matched by changing one field
+    (:data:`FREE`: the body mass, CoG height and inertias, the load mass, the
+    arm joint height, the arm inertias, the rotor inertias, the friction),
+    all solved together by Newton's method from ``prior``; every other field
+    keeps the prior's value. A rotor inertia, load or friction coefficient
+    that would come out negative (an estimate within its error of zero) is
+    set to zero and its base parameter reported.
+
+    Returns
+    -------
+    robot : RobotParams
+    clamped : list of str
+        The base parameters whose field was set to zero.
+
+    Raises
+    ------
+    twmr.exceptions.NumericalError
+        No valid robot has these base parameters (a negative mass, length or
+        inertia would be needed).
+    """
+    target = np.asarray(theta, dtype=float)
+    mask = (
+        np.ones(len(BASE), dtype=bool)
+        if identified is None
+        else np.asarray(identified, dtype=bool).copy()
+    )
+    d = prior.to_dict()
+    clamped: list[str] = []
+    for _ in range(len(BASE)):
+        rows = np.flatnonzero(mask)
+        fields = [FREE[BASE[i]] for i in rows]
+        x = np.array([_get(d, f) for f in fields])
+
+        def base_of(
+            xv: F64, fields: list[tuple[str, int | None]] = fields, rows: Any = rows
+        ) -> F64:
+            dd = dict(d)
+            for f, v in zip(fields, xv, strict=True):
+                _set(dd, f, float(v))
+            out: F64 = base_parameters(_Unchecked(dd))[rows]  # type: ignore[arg-type]
+            return out
+
+        tgt = target[rows]
+        for _ in range(30):
+            r = base_of(x) - tgt
+            if np.all(np.abs(r) <= 1e-13 * np.maximum(np.abs(tgt), 1e-6)):
+                break
+            jac = np.empty((len(x), len(x)))
+            for j in range(len(x)):
+                hx = 1e-6 * max(abs(x[j]), 1e-3)
+                xp, xm = x.copy(), x.copy()
+                xp[j] += hx
+                xm[j] -= hx
+                jac[:, j] = (base_of(xp) - base_of(xm)) / (2 * hx)
+            try:
+                x = x - np.linalg.solve(jac, r)
+            except np.linalg.LinAlgError:
+                raise NumericalError("the base parameters do not determine a robot") from None
+        negative = [
+            i for i, f, v in zip(rows, fields, x, strict=True) if v < 0 and f[0] in _NONNEGATIVE
+        ]
+        if not negative:
+            break
+        for i in negative:
+            _set(d, FREE[BASE[i]], 0.0)
+            mask[i] = False
+            clamped.append(BASE[i])
+    for f, v in zip(fields, x, strict=True):
+        _set(d, f, float(v))
+    try:
+        robot = RobotParams(**d)
+    except ValueError as e:
+        raise NumericalError(
+            f"no valid robot has the identified base parameters ({e}); check the log and the "
+            "prior's geometry, or fix parameters"
+        ) from None
+    return robot, clamped
+
+
+class _Unchecked:
+    """Attribute access to a parameter dict without validation (Newton's
+    iterates may pass through invalid values)."""
+
+    def __init__(self, d: dict[str, Any]) -> None:
+        self.__dict__.update(d)
+
+
+# ------------------------------------------------------------------ excitation
+
+
+def excitation_command(
+    duration: float = 30.0,
+    *,
+    amplitude: float = 0.3,
+    yaw_amplitude: float = 0.6,
+    f_min: float = 0.1,
+    f_max: float = 1.5,
+    n_sines: int = 8,
+    ramp: float = 2.0,
+    start: float = 1.0,
+    dt: float = 0.01,
+    seed: int = 0,
+) -> Samples:
+    """A multi-sine position and yaw command that excites every base parameter.
+
+    ``d^cmd`` and ``phi^cmd`` are each a sum of ``n_sines`` sines at
+    log-spaced frequencies in ``[f_min, f_max]`` (Hz; yaw at frequencies
+    interleaved with the position's so the two are uncorrelated), Schroeder
+    phases (a low crest factor: large excitation for a given peak), RMS
+    ``amplitude`` (m) and ``yaw_amplitude`` (rad), faded in and out over
+    ``ramp`` seconds after a hold of ``start`` seconds, sampled every ``dt``
+    and interpolated by a cubic spline. Accelerating the robot back and forth
+    swings its pitch (and, through the arm loop (47), the arm joint), which
+    excites the pitch and arm rows; turning while leaning excites the yaw row.
+    """
+    if not (duration > 2 * ramp + start and amplitude >= 0 and 0 < f_min < f_max and n_sines >= 1):
+        raise InputError(
+            "excitation_command needs duration > 2 ramp + start, amplitude >= 0, "
+            "0 < f_min < f_max and n_sines >= 1"
+        )
+    t = np.arange(0.0, duration + 0.5 * dt, dt)
+    f = np.geomspace(f_min, f_max, 2 * n_sines)
+    fd, fy = f[0::2], f[1::2]
+    rng = np.random.default_rng(seed)
+
+    def multisine(freqs: F64, rms: float) -> F64:
+        k = np.arange(1, len(freqs) + 1)
+        phase = -np.pi * k * (k - 1) / len(freqs) + rng.uniform(0, 0.1)
+        tt = np.maximum(t - start, 0.0)
+        # Each sine's amplitude falls with frequency so that the acceleration
+        # (the torques) is spread evenly: a ~ (2 pi f)^2 x.
+        amp = (f_min / freqs) ** 1.0
+        x = np.sum(amp[:, None] * np.sin(2 * np.pi * freqs[:, None] * tt + phase[:, None]), axis=0)
+        x -= x[0]
+        out: F64 = x * rms / max(float(np.sqrt(np.mean(x**2))), 1e-300)
+        return out
+
+    window = np.clip((t - start) / ramp, 0.0, 1.0) * np.clip((duration - t) / ramp, 0.0, 1.0)
+    window = window**2 * (3 - 2 * window)  # smoothstep
+    d = multisine(fd, amplitude) * window
+    phi = multisine(fy, yaw_amplitude) * window
+    return Samples(
+        t=tuple(t.tolist()), d=tuple(d.tolist()), interpolation="spline", phi=tuple(phi.tolist())
+    )
