@@ -23,6 +23,11 @@
     store as they complete (a rerun resumes), then print the success rate and
     plot the success region.
 
+``twmr replay LOG --controller KIND``, ``twmr identify LOG --out robot.toml``,
+``twmr design robot.toml``
+    Robot logs: replay, parameter identification, a PFC design for the
+    identified robot (see :mod:`twmr._cli_logs` and ``docs/identification.md``).
+
 User mistakes (a bad file, an out-of-range value, a bad argument) print one
 line on stderr and exit with status 2, without a traceback.
 """
@@ -279,6 +284,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     w.add_argument("--workers", type=int, metavar="N", help="worker processes (default: cores)")
     w.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     w.set_defaults(run=_sweep)
+    from twmr import _cli_logs  # replay, identify, design (robot logs)
+
+    _cli_logs.add_parsers(sub)
     try:
         args = parser.parse_args(argv)
     except SystemExit as e:  # --help (0) or a usage mistake (2, already printed)

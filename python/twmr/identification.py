@@ -25,6 +25,7 @@ identified model's). The method and the measured accuracy are in
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import warnings
 from collections.abc import Sequence
@@ -303,7 +304,9 @@ class Identification:
         The base parameters (identified, or the prior's where fixed) and their
         standard errors (0 where fixed).
     identified : ndarray of bool (15,)
-        Which were estimated (the others are fixed from the prior).
+        Which the log determines (less than 5 % of the parameter lies in the
+        directions it cannot identify); the others are wholly or partly
+        the prior's (see ``warnings``).
     prior : ndarray (15,)
         The prior robot's base parameters.
     robot : RobotParams
@@ -314,6 +317,10 @@ class Identification:
         Of the column-scaled, weighted regressor (1 is ideal; see the warning).
     residual_rms : ndarray (4,)
         RMS equation residual of the d, yaw, pitch and arm rows (N, N m, N m, N m).
+    at_zero : list of str
+        Base parameters estimated below zero (a rotor inertia or friction
+        within its error of zero) and set to zero; their ``stderr`` is that
+        of the estimate.
     samples : int
         Rows of the regression (after filtering and decimation).
     warnings : list of str
@@ -327,6 +334,7 @@ class Identification:
     prior: F64
     robot: RobotParams
     not_identifiable: list[str]
+    at_zero: list[str]
     condition_number: float
     residual_rms: F64
     samples: int
@@ -417,46 +425,59 @@ def _equations(
 
 
 def _fit(
-    y: F64, rhs: F64, theta_fixed: F64, free: npt.NDArray[np.bool_], condition_limit: float
-) -> tuple[F64, F64, float, F64, npt.NDArray[np.bool_]]:
-    """Weighted least squares: ``(theta, stderr, condition, row_rms, free)``."""
-    free = free.copy()
+    y: F64, rhs: F64, theta_ref: F64, free: npt.NDArray[np.bool_], condition_limit: float
+) -> tuple[F64, F64, float, F64, F64, list[F64]]:
+    """Weighted least squares with the weak directions kept at the prior.
+
+    The columns ``free`` of ``y`` are estimated, the others held at
+    ``theta_ref``. In the column-scaled, row-weighted regressor, directions
+    of parameter space whose singular value is below ``1 / condition_limit``
+    of the largest are not identifiable: the estimate is ``theta_ref`` plus
+    the least-squares correction in the span of the other directions (a
+    truncated SVD about the prior), so those directions keep the prior's
+    value. Returns ``(theta, stderr, condition, row_rms, share,
+    directions)``: ``share[i]`` is how much of parameter ``i`` lies in the
+    unidentifiable directions (0: fully identified, 1: not at all), and
+    ``directions`` the unidentifiable directions (unit vectors in the
+    space of ``theta``).
+    """
     weights = np.ones(4)
+    idx = np.flatnonzero(free)
     for _ in range(2):  # OLS, then WLS with per-row weights from its residuals
-        while True:
-            yf = y[:, :, free] * np.sqrt(weights)[None, :, None]
-            a = yf.reshape(-1, int(free.sum()))
-            scale = np.sqrt(np.sum(a**2, axis=0))
-            # Singular values and right vectors of the column-scaled matrix
-            # from its Gram matrix (15 x 15: fast; accurate enough since the
-            # accepted condition number is small).
-            an = a / scale
-            ev, v = np.linalg.eigh(an.T @ an)
-            ev, v = ev[::-1], v[:, ::-1]
-            s = np.sqrt(np.maximum(ev, 0.0))
-            vt = v.T
-            cond = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
-            if cond <= condition_limit:
-                break
-            # The weakest direction: fix the base parameter with the largest
-            # share in it (at the prior) and try again.
-            free[np.flatnonzero(free)[int(np.argmax(np.abs(vt[-1])))]] = False
-        known = np.einsum("nrk,k->nr", y[:, :, ~free], theta_fixed[~free])
-        bf = ((rhs - known) * np.sqrt(weights)).reshape(-1)
-        sol = vt.T @ ((vt @ (an.T @ bf)) / s**2) / scale
-        res = (bf - a @ sol).reshape(-1, 4) / np.sqrt(weights)
+        sw = np.sqrt(weights)
+        a = (y[:, :, idx] * sw[None, :, None]).reshape(-1, len(idx))
+        scale = np.sqrt(np.sum(a**2, axis=0))
+        an = a / scale
+        # Singular values and right vectors of the scaled matrix from its
+        # Gram matrix (15 x 15: fast, and accurate for the directions kept).
+        ev, v = np.linalg.eigh(an.T @ an)
+        ev, v = ev[::-1], v[:, ::-1]
+        s = np.sqrt(np.maximum(ev, 0.0))
+        keep = s >= s[0] / condition_limit
+        vk, sk = v[:, keep], s[keep]
+        b0 = ((rhs - np.einsum("nrk,k->nr", y, theta_ref)) * sw).reshape(-1)
+        delta_n = vk @ ((vk.T @ (an.T @ b0)) / sk**2)
+        res = (b0 - an @ delta_n).reshape(-1, 4) / sw
         var = np.mean(res**2, axis=0)
         weights = 1.0 / np.maximum(var, 1e-300)
-    theta = theta_fixed.copy()
-    theta[free] = sol
-    # The WLS covariance sigma^2 (A^T A)^-1 of the weighted rows, through the
-    # SVD of the column-scaled matrix.
-    dof = max(1, a.shape[0] - a.shape[1])
-    sigma2 = float(np.sum((bf - a @ sol) ** 2) / dof)
-    cov = (vt.T / s**2) @ vt / np.outer(scale, scale) * sigma2
+    theta = theta_ref.copy()
+    theta[idx] += delta_n / scale
+    # Covariance of the estimate: sigma^2 V_k S_k^-2 V_k^T in scaled units.
+    dof = max(1, a.shape[0] - int(keep.sum()))
+    sigma2 = float(np.sum((b0 - an @ delta_n) ** 2) / dof)
+    cov = (vk / sk**2) @ vk.T / np.outer(scale, scale) * sigma2
     stderr = np.zeros(len(BASE))
-    stderr[free] = np.sqrt(np.diag(cov))
-    return theta, stderr, cond, np.sqrt(var), free
+    stderr[idx] = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    share = np.zeros(len(BASE))
+    share[idx] = np.sum(v[:, ~keep] ** 2, axis=1)
+    share[~free] = 1.0
+    directions = []
+    for j in np.flatnonzero(~keep):
+        d = np.zeros(len(BASE))
+        d[idx] = v[:, j] / scale
+        directions.append(d / np.linalg.norm(d))
+    cond = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+    return theta, stderr, cond, np.sqrt(var), share, directions
 
 
 def identify(
@@ -499,10 +520,10 @@ def identify(
         Base parameters to fix without trying (e.g. the friction of a robot
         known to have none).
     condition_limit : float
-        The largest condition number of the column-scaled, weighted
-        regressor accepted: while it is larger, the base parameter with the
-        largest share in the weakest direction is not identifiable from the
-        log and is fixed at the prior.
+        Directions of parameter space whose singular value in the
+        column-scaled, weighted regressor is below ``1 / condition_limit`` of
+        the largest are not identifiable from the log: they keep the prior's
+        value (a truncated SVD about the prior) and are reported.
     relative_stderr_limit : float
         Identified inertial parameters with a larger relative standard error
         are reported in the warnings.
@@ -544,40 +565,76 @@ def identify(
     # turns) are not identifiable at all.
     col_norm = np.sqrt(np.sum(y**2, axis=(0, 1)))
     free &= col_norm > 1e-12 * max(float(col_norm.max()), 1e-300)
-    theta_fixed = theta_prior
+    theta_ref = theta_prior
     robot: RobotParams = prior
-    clamped: list[str] = []
-    for _ in range(3):
-        theta, stderr, cond, rms, free = _fit(y, rhs, theta_fixed, free, condition_limit)
-        robot, clamped = robot_from_base(theta, prior=prior, identified=free)
-        # What the fixed base parameters are in the robot built (they move
-        # with the fields the identified ones changed): fit again with those.
-        new_fixed = base_parameters(robot)
+    at_zero: list[str] = []
+    se_last = np.zeros(len(BASE))
+    est_last = theta_prior.copy()
+    for _ in range(len(BASE)):
+        theta, stderr, cond, rms, share, directions = _fit(y, rhs, theta_ref, free, condition_limit)
+        se_last = np.where(free, stderr, se_last)
+        est_last = np.where(free, theta, est_last)
+        robot, clamped = robot_from_base(theta, prior=prior, identified=free, weak=directions)
+        at_zero += clamped
         for n in clamped:
             free[BASE.index(n)] = False
-        if np.allclose(new_fixed[~free], theta_fixed[~free], rtol=1e-12, atol=0) and not clamped:
+        # The base parameters held at the prior move with the fields the
+        # identified ones changed (robot_from_base): fit again about those.
+        new_ref = np.where(free, theta_ref, base_parameters(robot))
+        if not clamped and np.allclose(new_ref, theta_ref, rtol=1e-12, atol=0):
             break
-        theta_fixed = new_fixed
-    theta = np.where(free, theta, base_parameters(robot))
+        theta_ref = new_ref
+    zero_idx = [BASE.index(n) for n in at_zero]
+    stderr[zero_idx] = se_last[zero_idx]
+    identified = share < 0.05
+    identified[zero_idx] = True
+    # What is reported: the estimate where the log determines it, else what
+    # the robot built has (the prior's fields there).
+    theta = np.where(free & identified, theta, base_parameters(robot))
+    stderr = np.where(identified, stderr, 0.0)
     notes: list[str] = []
-    excited_too_little = [n for n, f in zip(BASE, free, strict=True) if not f and n not in fix]
+    excited_too_little = [
+        n for n, f in zip(BASE, free, strict=True) if not f and n not in fix and n not in at_zero
+    ]
     if excited_too_little:
         notes.append(
-            "not identifiable from this log (fixed from the prior): "
-            + ", ".join(excited_too_little)
+            "not excited at all by this log (kept at the prior): " + ", ".join(excited_too_little)
         )
+    for d in directions:
+        big = np.flatnonzero(np.abs(d) >= 0.2)
+        combo = " ".join(f"{d[i]:+.2f} {BASE[i]}" for i in big[np.argsort(-np.abs(d[big]))])
+        notes.append(
+            f"not identifiable from this log: the direction {combo} (kept at the prior; "
+            "only the combinations orthogonal to it are identified)"
+        )
+    if at_zero:
+        notes.append(
+            "estimated below zero, set to zero: "
+            + ", ".join(
+                f"{n} ({est_last[BASE.index(n)]:.3g} +- {se_last[BASE.index(n)]:.2g})"
+                for n in at_zero
+            )
+        )
+    beyond = [n for n in at_zero if est_last[BASE.index(n)] < -3 * se_last[BASE.index(n)]]
     rel = stderr / np.maximum(np.abs(theta), 1e-300)
     poor = [
         n
-        for n, r, f in zip(BASE, rel, free, strict=True)
-        if f and r > relative_stderr_limit and n not in ("b_w", "c_w", "b_a", "c_a")
+        for n, r, f, v, e in zip(BASE, rel, identified, theta, stderr, strict=True)
+        if f
+        and r > relative_stderr_limit
+        and not (n in _ZEROABLE and abs(v) < 3 * e)
+        and n not in at_zero
     ]
     if poor:
         notes.append(
             f"poorly determined (relative standard error over {relative_stderr_limit:.0%}): "
             + ", ".join(poor)
         )
-    if excited_too_little or poor:
+    if beyond:
+        notes.append(
+            "below zero by more than 3 standard errors (a model mismatch?): " + ", ".join(beyond)
+        )
+    if excited_too_little or directions or poor or beyond:
         warnings.warn(
             "the log excites the robot too little: "
             + "; ".join(notes)
@@ -585,15 +642,16 @@ def identify(
             ExcitationWarning,
             stacklevel=2,
         )
-    fixed_names = [n for n, f in zip(BASE, free, strict=True) if not f]
+    fixed_names = [n for n, f in zip(BASE, identified, strict=True) if not f]
     return Identification(
         names=BASE,
         value=theta,
         stderr=stderr,
-        identified=free,
+        identified=identified,
         prior=theta_prior,
         robot=robot,
-        not_identifiable=_not_identifiable(prior, fixed_names),
+        not_identifiable=_not_identifiable(prior, [n for n in fixed_names if n not in at_zero]),
+        at_zero=at_zero,
         condition_number=cond,
         residual_rms=rms,
         samples=len(y),
@@ -615,6 +673,9 @@ def _set(p: dict[str, Any], field: tuple[str, int | None], value: float) -> None
         v[i] = value
         p[name] = tuple(v)
 
+
+# Base parameters that may be 0 (a robot without rotor inertia or friction).
+_ZEROABLE = {"m13c", "b_w", "c_w", "b_a", "c_a"}
 
 # Free fields allowed to be 0 (the others must stay > 0).
 _NONNEGATIVE = {
@@ -651,6 +712,7 @@ def robot_from_base(
     *,
     prior: RobotParams,
     identified: npt.ArrayLike | None = None,
+    weak: Sequence[npt.ArrayLike] = (),
 ) -> tuple[RobotParams, list[str]]:
     """A :class:`RobotParams` with the base parameters ``theta``.
 
@@ -658,9 +720,14 @@ def robot_from_base(
     (:data:`FREE`: the body mass, CoG height and inertias, the load mass, the
     arm joint height, the arm inertias, the rotor inertias, the friction),
     all solved together by Newton's method from ``prior``; every other field
-    keeps the prior's value. A rotor inertia, load or friction coefficient
-    that would come out negative (an estimate within its error of zero) is
-    set to zero and its base parameter reported.
+    keeps the prior's value. ``weak`` are directions of parameter space the
+    log does not identify (unit vectors over :data:`BASE`, in the units
+    ``theta`` is scaled by, e.g. from :func:`identify`): for each, the field
+    of the parameter with the largest share in it keeps the prior's value,
+    and only the combinations orthogonal to the weak directions are matched.
+    A rotor inertia, load or friction coefficient that would come out
+    negative (an estimate within its error of zero) is set to zero and its
+    base parameter reported.
 
     Returns
     -------
@@ -680,11 +747,54 @@ def robot_from_base(
         if identified is None
         else np.asarray(identified, dtype=bool).copy()
     )
+    weak_dirs = [np.asarray(w, dtype=float) for w in weak]
+    # For each weak direction, the fields that may keep the prior's value,
+    # the parameter with the largest share first; the next is tried when
+    # the first gives no valid robot (e.g. a negative inertia).
+    options = [
+        [int(i) for i in np.argsort(-np.abs(w)) if abs(w[i]) >= 0.2][:3]
+        or [int(np.argmax(np.abs(w)))]
+        for w in weak_dirs
+    ]
+    error: ValueError | None = None
+    for choice in itertools.product(*options):
+        if len(set(choice)) < len(choice):
+            continue
+        try:
+            return _solve(target, mask.copy(), weak_dirs, list(choice), prior)
+        except ValueError as e:
+            error = e
+    raise NumericalError(
+        f"no valid robot has the identified base parameters ({error}); check the log and the "
+        "prior's geometry, or fix parameters"
+    ) from None
+
+
+def _solve(
+    target: F64,
+    mask: npt.NDArray[np.bool_],
+    weak_dirs: list[F64],
+    keep_prior: list[int],
+    prior: RobotParams,
+) -> tuple[RobotParams, list[str]]:
+    """:func:`robot_from_base` with the fields of ``keep_prior`` at the prior."""
     d = prior.to_dict()
     clamped: list[str] = []
     for _ in range(len(BASE)):
         rows = np.flatnonzero(mask)
-        fields = [FREE[BASE[i]] for i in rows]
+        # The combinations to match: the identified subspace, i.e. the
+        # orthogonal complement of the weak directions within `rows`.
+        basis = np.eye(len(rows))
+        for w in weak_dirs:
+            wr = w[rows]
+            if np.linalg.norm(wr) < 1e-12:
+                continue
+            wr = wr / np.linalg.norm(wr)
+            basis = basis - np.outer(basis @ wr, wr)
+        keep_fields = [int(i) for i in rows if int(i) not in keep_prior]
+        u, _, _ = np.linalg.svd(basis)
+        combos = u[:, : len(keep_fields)].T  # (k, len(rows))
+        fields = [FREE[BASE[i]] for i in keep_fields]
         x = np.array([_get(d, f) for f in fields])
 
         def base_of(
@@ -696,10 +806,11 @@ def robot_from_base(
             out: F64 = base_parameters(_Unchecked(dd))[rows]  # type: ignore[arg-type]
             return out
 
-        tgt = target[rows]
+        tgt = combos @ target[rows]
+        ref = np.maximum(np.abs(combos) @ np.abs(target[rows]), 1e-6)
         for _ in range(30):
-            r = base_of(x) - tgt
-            if np.all(np.abs(r) <= 1e-13 * np.maximum(np.abs(tgt), 1e-6)):
+            r = combos @ base_of(x) - tgt
+            if np.all(np.abs(r) <= 1e-13 * ref):
                 break
             jac = np.empty((len(x), len(x)))
             for j in range(len(x)):
@@ -707,13 +818,15 @@ def robot_from_base(
                 xp, xm = x.copy(), x.copy()
                 xp[j] += hx
                 xm[j] -= hx
-                jac[:, j] = (base_of(xp) - base_of(xm)) / (2 * hx)
+                jac[:, j] = combos @ (base_of(xp) - base_of(xm)) / (2 * hx)
             try:
                 x = x - np.linalg.solve(jac, r)
             except np.linalg.LinAlgError:
                 raise NumericalError("the base parameters do not determine a robot") from None
         negative = [
-            i for i, f, v in zip(rows, fields, x, strict=True) if v < 0 and f[0] in _NONNEGATIVE
+            i
+            for i, f, v in zip(keep_fields, fields, x, strict=True)
+            if v < 0 and f[0] in _NONNEGATIVE
         ]
         if not negative:
             break
@@ -723,13 +836,7 @@ def robot_from_base(
             clamped.append(BASE[i])
     for f, v in zip(fields, x, strict=True):
         _set(d, f, float(v))
-    try:
-        robot = RobotParams(**d)
-    except ValueError as e:
-        raise NumericalError(
-            f"no valid robot has the identified base parameters ({e}); check the log and the "
-            "prior's geometry, or fix parameters"
-        ) from None
+    robot = RobotParams(**d)  # ParameterError (a ValueError) if invalid
     return robot, clamped
 
 
@@ -747,10 +854,10 @@ class _Unchecked:
 def excitation_command(
     duration: float = 30.0,
     *,
-    amplitude: float = 0.3,
-    yaw_amplitude: float = 0.6,
+    amplitude: float = 0.15,
+    yaw_amplitude: float = 0.5,
     f_min: float = 0.1,
-    f_max: float = 1.5,
+    f_max: float = 1.0,
     n_sines: int = 8,
     ramp: float = 2.0,
     start: float = 1.0,

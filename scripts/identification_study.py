@@ -1,0 +1,271 @@
+"""The figures of docs/identification.md, from a fresh run.
+
+    python scripts/identification_study.py            # print the tables
+    python scripts/identification_study.py --doc docs/identification.md
+
+For the reference robot (with the paper's 3 kg load) and for another robot
+(lighter, with rotor inertias and friction): record a 30 s log of the
+excitation command (1024-count encoders, 0.01 rad/s gyro noise) with a PFC
+that knows only a prior robot (every inertial field off by 20 %, no load, no
+friction), identify it, and measure
+
+- the base parameters: true, identified, standard error, error;
+- the accelerations of the identified robot against the true robot's at
+  random states of the operating range (median relative error);
+- the paper scenario on the true robot with a PFC designed from the
+  identified robot (``recommend_design``, the identified robot as its model);
+- the time to identify the 30 s log (median of 5);
+- whether the log replays bit-identically (PFC, cascade, LQR, MPC).
+
+``tests/test_identification.py`` checks the tables of the doc against
+:func:`study` on the reference robot.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import sys
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import twmr
+
+INERTIAL = (
+    "wheel_mass",
+    "wheel_spin_inertia",
+    "wheel_diametral_inertia",
+    "body_mass",
+    "body_com_height",
+    "body_inertia",
+    "arm_mass",
+    "arm_com_length",
+    "arm_inertia",
+)
+
+
+def other_robot() -> twmr.RobotParams:
+    """A robot other than the reference one: lighter body, different arm and
+    load, rotor inertias and friction at the wheels and the arm."""
+    return twmr.RobotParams(
+        body_mass=8.0,
+        body_com_height=0.22,
+        body_inertia=(0.25, 0.22, 0.06),
+        arm_mass=1.5,
+        arm_inertia=(0.02, 0.025, 0.003),
+        load_mass=2.0,
+        load_distance=0.35,
+        wheel_rotor_inertia=2e-5,
+        arm_rotor_inertia=1e-5,
+        wheel_viscous_friction=0.05,
+        wheel_coulomb_friction=0.03,
+        arm_viscous_friction=0.05,
+        arm_coulomb_friction=0.02,
+    )
+
+
+def prior_of(true: twmr.RobotParams, error: float = 0.2) -> twmr.RobotParams:
+    """The prior: the true geometry, every inertial field times
+    ``1 + error``, no load, no rotor inertia, no friction."""
+    changes: dict[str, Any] = {}
+    for name in INERTIAL:
+        v = getattr(true, name)
+        changes[name] = (
+            tuple(x * (1 + error) for x in v) if isinstance(v, tuple) else v * (1 + error)
+        )
+    return true.replace(
+        **changes,
+        load_mass=0.0,
+        wheel_rotor_inertia=0.0,
+        arm_rotor_inertia=0.0,
+        wheel_viscous_friction=0.0,
+        wheel_coulomb_friction=0.0,
+        arm_viscous_friction=0.0,
+        arm_coulomb_friction=0.0,
+    )
+
+
+def random_states(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """States and torques of the operating range: pitch -0.6 to 0.3 rad, the
+    arm within 0.1 rad of horizontal (the arm loop (47) holds it there),
+    speed +-1.5 m/s, yaw rate +-2 rad/s, pitch and arm rates +-1 rad/s,
+    torques within the limits of the reference robot."""
+    rng = np.random.default_rng(seed)
+    tp = rng.uniform(-0.6, 0.3, n)
+    ta = np.pi / 2 - tp + rng.uniform(-0.1, 0.1, n)
+    x = np.column_stack(
+        [
+            rng.uniform(-1, 1, n),
+            rng.uniform(-1, 1, n),
+            tp,
+            ta,
+            rng.uniform(-1.5, 1.5, n),
+            rng.uniform(-2, 2, n),
+            rng.uniform(-1, 1, n),
+            rng.uniform(-1, 1, n),
+        ]
+    )
+    tau = np.column_stack(
+        [rng.uniform(-1.25, 1.25, n), rng.uniform(-1.25, 1.25, n), rng.uniform(-2, 2, n)]
+    )
+    return x, tau
+
+
+def acceleration_error(true: twmr.RobotParams, ident: twmr.RobotParams, n: int = 1000) -> dict:
+    """Median relative error of each acceleration (d, yaw, pitch, arm) and of
+    their vector, identified against true, at ``n`` random states."""
+    x, tau = random_states(n)
+    pt, pi = twmr.Plant(true), twmr.Plant(ident)
+    a_t = np.array([pt.dynamics(xi, ti)[4:] for xi, ti in zip(x, tau, strict=True)])
+    a_i = np.array([pi.dynamics(xi, ti)[4:] for xi, ti in zip(x, tau, strict=True)])
+    rel = np.abs(a_i - a_t) / np.abs(a_t)
+    vec = np.linalg.norm(a_i - a_t, axis=1) / np.linalg.norm(a_t, axis=1)
+    return {
+        "median_d": float(np.median(rel[:, 0])),
+        "median_yaw": float(np.median(rel[:, 1])),
+        "median_pitch": float(np.median(rel[:, 2])),
+        "median_arm": float(np.median(rel[:, 3])),
+        "median_vector": float(np.median(vec)),
+        "p95_vector": float(np.percentile(vec, 95)),
+    }
+
+
+def record(true: twmr.RobotParams, prior: twmr.RobotParams, duration: float = 30.0) -> Any:
+    """The excitation run on ``true`` with a PFC that believes ``prior``."""
+    sc = twmr.scenarios.excitation(params=true, duration=duration)
+    return twmr.simulate(sc, twmr.PfcController(prior))
+
+
+def study(true: twmr.RobotParams, *, duration: float = 30.0, design: bool = True) -> dict:
+    """Everything the doc reports for one robot."""
+    prior = prior_of(true)
+    run = record(true, prior, duration)
+    log = twmr.log.result_log(run)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ident = twmr.identify(log, prior=prior)
+    times = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            twmr.identify(log, prior=prior)
+        times.append(time.perf_counter() - t0)
+    out: dict[str, Any] = {
+        "run": run,
+        "ident": ident,
+        "table": ident.table(true),
+        "warnings": [str(w.message) for w in caught],
+        "accel": acceleration_error(true, ident.robot),
+        "time": float(np.median(times)),
+        "fallen": run.fallen,
+        "max_pitch_deg": float(np.degrees(np.max(np.abs(run.state[:, 2])))),
+    }
+    if design:
+        d = twmr.analysis.recommend_design(ident.robot)
+        # The paper's command on the logged robot (its own load).
+        paper = twmr.scenarios.paper().replace(params=true)
+        res = twmr.simulate(paper, twmr.PfcController(ident.robot, **d["options"]))
+        out["design"] = d["options"]
+        out["paper"] = res.metrics()
+    replays = {}
+    for c in (twmr.PfcController(prior), twmr.CascadeController(prior)):
+        sc = twmr.scenarios.excitation(params=true, duration=6.0)
+        r = twmr.simulate(sc, c)
+        replays[type(c).__name__] = twmr.replay(twmr.log.result_log(r), c).identical()
+    replays["PfcController (30 s log)"] = twmr.replay(log, twmr.PfcController(prior)).identical()
+    out["replay"] = replays
+    return out
+
+
+def tables(results: dict[str, dict]) -> str:
+    """The Markdown tables of the doc (between the markers)."""
+    lines = []
+    for name, r in results.items():
+        lines.append(
+            f"**{name}** (identified in {r['time'] * 1000:.0f} ms; "
+            f"{r['ident'].samples} regression rows, condition number "
+            f"{r['ident'].condition_number:.3g}; the robot "
+            f"{'fell' if r['fallen'] else 'stayed balanced'}, pitch within "
+            f"{r['max_pitch_deg']:.1f} deg)"
+        )
+        lines.append("")
+        lines.append("| base parameter | unit | true | identified | std. error | error |")
+        lines.append("| --- | --- | --- | --- | --- | --- |")
+        zero = set(r["ident"].at_zero)
+        for row in r["table"]:
+            if row["identified"] or row["name"] in zero:
+                se = f"{row['stderr']:.2g}"
+                note = " (set to 0)" if row["name"] in zero else ""
+            else:
+                se = "fixed (prior)"
+                note = ""
+            err = row["error"]
+            shown = f"{100 * err:+.2f} %" if math.isfinite(err) else "-"
+            lines.append(
+                f"| `{row['name']}` | {row['unit']} | {row['true']:.6g} | "
+                f"{row['value']:.6g}{note} | {se} | {shown} |"
+            )
+        lines.append("")
+        a = r["accel"]
+        lines.append(
+            f"Accelerations of the identified robot against the true robot at 1000 random "
+            f"states: median relative error d'' {100 * a['median_d']:.3f} %, yaw "
+            f"{100 * a['median_yaw']:.3f} %, pitch {100 * a['median_pitch']:.3f} %, arm "
+            f"{100 * a['median_arm']:.3f} %; of the acceleration vector "
+            f"{100 * a['median_vector']:.3f} % (95th percentile {100 * a['p95_vector']:.3f} %)."
+        )
+        if "paper" in r:
+            m, o = r["paper"], r["design"]
+            lines.append("")
+            lines.append(
+                f"PFC designed from the identified robot (n_h = {o['n_h']}, n_b = {o['n_b']}, "
+                f"T_CLRT = {o['t_clrt']:g} s, weights {tuple(o['output_weights'])}, "
+                f"b3_scale = {o['b3_scale']:g}), the identified robot as its model, on the "
+                f"paper scenario with the true robot (its load): RMS position error "
+                f"{m['rms_position_error']:.4f} m, final {m['final_position_error']:.4f} m, "
+                f"{'fell' if m['fallen'] else 'no fall'}."
+            )
+        lines.append("")
+        lines.append(
+            "Replay bit-identical: "
+            + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in r["replay"].items())
+            + "."
+        )
+        lines.append("")
+    return "\n".join(lines).rstrip() + "\n"
+
+
+BEGIN, END = "<!-- identification-study:begin -->", "<!-- identification-study:end -->"
+
+
+def update_doc(path: Path, text: str) -> None:
+    doc = path.read_text(encoding="utf-8")
+    pattern = re.compile(re.escape(BEGIN) + ".*?" + re.escape(END), re.S)
+    if not pattern.search(doc):
+        raise SystemExit(f"{path}: no {BEGIN} ... {END} markers")
+    path.write_text(pattern.sub(lambda _: f"{BEGIN}\n{text}{END}", doc), encoding="utf-8")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--doc", type=Path, help="rewrite the tables of this Markdown file")
+    args = ap.parse_args(argv)
+    results = {
+        "Reference robot, 3 kg load": study(twmr.RobotParams()),
+        "Other robot (8 kg body, 2 kg load, rotor inertia, friction)": study(other_robot()),
+    }
+    text = tables(results)
+    sys.stdout.write(text)
+    if args.doc:
+        update_doc(args.doc, text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
