@@ -157,6 +157,7 @@ def study(true: twmr.RobotParams, *, duration: float = 30.0, design: bool = True
             twmr.identify(log, prior=prior)
         times.append(time.perf_counter() - t0)
     out: dict[str, Any] = {
+        "true_robot": true,
         "run": run,
         "ident": ident,
         "table": ident.table(true),
@@ -211,6 +212,22 @@ def tables(results: dict[str, dict]) -> str:
                 f"| `{row['name']}` | {row['unit']} | {row['true']:.6g} | "
                 f"{row['value']:.6g}{note} | {se} | {shown} |"
             )
+        ident = r["ident"]
+        for w in ident.weak_directions:
+            # The combination of the weak parameters that the log does
+            # identify: for two parameters, the one orthogonal to w.
+            big = [i for i in range(len(w)) if abs(w[i]) >= 0.2]
+            if len(big) == 2:
+                i, j = big
+                ci, cj = (w[j], -w[i]) if w[j] > 0 else (-w[j], w[i])
+                tb = twmr.identification.base_parameters(r["true_robot"])
+                true_c = ci * tb[i] + cj * tb[j]
+                got_c = ci * ident.value[i] + cj * ident.value[j]
+                names = f"{ci:.3f} {ident.names[i]} {cj:+.3f} {ident.names[j]}"
+                lines.append(
+                    f"| `{names}` (identified combination) | kg m^2 | {true_c:.6g} | "
+                    f"{got_c:.6g} | - | {100 * (got_c - true_c) / abs(true_c):+.2f} % |"
+                )
         lines.append("")
         a = r["accel"]
         lines.append(

@@ -182,7 +182,7 @@ def add_parsers(sub: Any) -> None:
     i.add_argument("log", metavar="LOG")
     i.add_argument("--out", metavar="TOML", help="write the identified robot (RobotParams)")
     i.add_argument("--prior", metavar="FILE", help="prior robot: geometry and what is fixed")
-    i.add_argument("--window", type=float, default=0.05, metavar="S", help="filter window (s)")
+    i.add_argument("--window", type=float, default=0.1, metavar="S", help="filter window (s)")
     i.add_argument("--pitch-from", choices=["angle", "gyro"], default="angle")
     i.add_argument(
         "--compare", action="store_true", help="compare with the true robot of a simulated log"

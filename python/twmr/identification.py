@@ -321,6 +321,9 @@ class Identification:
         Base parameters estimated below zero (a rotor inertia or friction
         within its error of zero) and set to zero; their ``stderr`` is that
         of the estimate.
+    weak_directions : list of ndarray (15,)
+        Unit directions of base-parameter space the log does not identify
+        (kept at the prior; e.g. ``m22c - q22`` when the arm stays level).
     samples : int
         Rows of the regression (after filtering and decimation).
     warnings : list of str
@@ -335,6 +338,7 @@ class Identification:
     robot: RobotParams
     not_identifiable: list[str]
     at_zero: list[str]
+    weak_directions: list[F64]
     condition_number: float
     residual_rms: F64
     samples: int
@@ -425,7 +429,12 @@ def _equations(
 
 
 def _fit(
-    y: F64, rhs: F64, theta_ref: F64, free: npt.NDArray[np.bool_], condition_limit: float
+    y: F64,
+    rhs: F64,
+    theta_ref: F64,
+    free: npt.NDArray[np.bool_],
+    condition_limit: float,
+    lags: int,
 ) -> tuple[F64, F64, float, F64, F64, list[F64]]:
     """Weighted least squares with the weak directions kept at the prior.
 
@@ -462,10 +471,21 @@ def _fit(
         weights = 1.0 / np.maximum(var, 1e-300)
     theta = theta_ref.copy()
     theta[idx] += delta_n / scale
-    # Covariance of the estimate: sigma^2 V_k S_k^-2 V_k^T in scaled units.
-    dof = max(1, a.shape[0] - int(keep.sum()))
-    sigma2 = float(np.sum((b0 - an @ delta_n) ** 2) / dof)
-    cov = (vk / sk**2) @ vk.T / np.outer(scale, scale) * sigma2
+    # Covariance of the estimate: the sandwich H^-1 G H^-1 with H^-1 the
+    # truncated inverse V_k S_k^-2 V_k^T of the scaled normal matrix and G
+    # the Newey-West (Bartlett) estimate of the covariance of the score
+    # sum_i a_i r_i, over `lags` neighbouring samples: the residuals of
+    # overlapping filter windows are correlated, and their variance changes
+    # along the run, which the textbook sigma^2 (A^T A)^-1 would ignore.
+    r_all = (b0 - an @ delta_n).reshape(-1, 4)
+    g = np.einsum("nrk,nr->nk", an.reshape(-1, 4, an.shape[1]), r_all)
+    score = g.T @ g
+    for lag in range(1, lags + 1):
+        c = g[lag:].T @ g[:-lag]
+        score += (1 - lag / (lags + 1)) * (c + c.T)
+    dof = len(g) / max(1.0, len(g) - float(keep.sum()))
+    h_inv = (vk / sk**2) @ vk.T
+    cov = h_inv @ score @ h_inv / np.outer(scale, scale) * dof
     stderr = np.zeros(len(BASE))
     stderr[idx] = np.sqrt(np.maximum(np.diag(cov), 0.0))
     share = np.zeros(len(BASE))
@@ -484,7 +504,7 @@ def identify(
     log: Log | Any,
     *,
     prior: RobotParams | None = None,
-    window: float = 0.05,
+    window: float = 0.1,
     order: int = 3,
     decimate: int | None = None,
     pitch_from: str = "angle",
@@ -571,7 +591,9 @@ def identify(
     se_last = np.zeros(len(BASE))
     est_last = theta_prior.copy()
     for _ in range(len(BASE)):
-        theta, stderr, cond, rms, share, directions = _fit(y, rhs, theta_ref, free, condition_limit)
+        theta, stderr, cond, rms, share, directions = _fit(
+            y, rhs, theta_ref, free, condition_limit, lags=2 * max(1, -(-w // step))
+        )
         se_last = np.where(free, stderr, se_last)
         est_last = np.where(free, theta, est_last)
         robot, clamped = robot_from_base(theta, prior=prior, identified=free, weak=directions)
@@ -652,6 +674,7 @@ def identify(
         robot=robot,
         not_identifiable=_not_identifiable(prior, [n for n in fixed_names if n not in at_zero]),
         at_zero=at_zero,
+        weak_directions=directions,
         condition_number=cond,
         residual_rms=rms,
         samples=len(y),
