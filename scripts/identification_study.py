@@ -141,7 +141,9 @@ def record(true: twmr.RobotParams, prior: twmr.RobotParams, duration: float = 30
     return twmr.simulate(sc, twmr.PfcController(prior))
 
 
-def study(true: twmr.RobotParams, *, duration: float = 30.0, design: bool = True) -> dict:
+def study(
+    true: twmr.RobotParams, *, duration: float = 30.0, design: bool = True, timing_runs: int = 5
+) -> dict:
     """Everything the doc reports for one robot."""
     prior = prior_of(true)
     run = record(true, prior, duration)
@@ -150,7 +152,7 @@ def study(true: twmr.RobotParams, *, duration: float = 30.0, design: bool = True
         warnings.simplefilter("always")
         ident = twmr.identify(log, prior=prior)
     times = []
-    for _ in range(5):
+    for _ in range(timing_runs):
         t0 = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -174,6 +176,27 @@ def study(true: twmr.RobotParams, *, duration: float = 30.0, design: bool = True
         res = twmr.simulate(paper, twmr.PfcController(ident.robot, **d["options"]))
         out["design"] = d["options"]
         out["paper"] = res.metrics()
+    # The filter window's trade: the largest error of the inertial base
+    # parameters the log identifies, and the friction errors.
+    windows = {}
+    for win in (0.05, 0.1, 0.2):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            iw = twmr.identify(log, prior=prior, window=win)
+        rows = {row["name"]: row for row in iw.table(true)}
+        inertial = [
+            abs(row["error"])
+            for n, row in rows.items()
+            if row["identified"]
+            and n not in ("b_w", "c_w", "b_a", "c_a")
+            and math.isfinite(row["error"])
+            and n not in iw.at_zero
+        ]
+        windows[win] = {
+            "inertial": max(inertial),
+            **{n: rows[n]["error"] for n in ("b_w", "c_w", "b_a", "c_a")},
+        }
+    out["windows"] = windows
     replays = {}
     for c in (twmr.PfcController(prior), twmr.CascadeController(prior)):
         sc = twmr.scenarios.excitation(params=true, duration=6.0)
@@ -204,7 +227,11 @@ def tables(results: dict[str, dict]) -> str:
                 se = f"{row['stderr']:.2g}"
                 note = " (set to 0)" if row["name"] in zero else ""
             else:
-                se = "fixed (prior)"
+                weak = any(
+                    abs(w[r["ident"].names.index(row["name"])]) > 0
+                    for w in r["ident"].weak_directions
+                )
+                se = "split from the prior" if weak else "fixed (prior)"
                 note = ""
             err = row["error"]
             shown = f"{100 * err:+.2f} %" if math.isfinite(err) else "-"
@@ -248,6 +275,15 @@ def tables(results: dict[str, dict]) -> str:
                 f"{m['rms_position_error']:.4f} m, final {m['final_position_error']:.4f} m, "
                 f"{'fell' if m['fallen'] else 'no fall'}."
             )
+        lines.append("")
+        lines.append("| window | largest inertial error | b_w | c_w | b_a | c_a |")
+        lines.append("| --- | --- | --- | --- | --- | --- |")
+        for win, wr in r["windows"].items():
+            fr = " | ".join(
+                f"{100 * wr[n]:+.1f} %" if math.isfinite(wr[n]) else "-"
+                for n in ("b_w", "c_w", "b_a", "c_a")
+            )
+            lines.append(f"| {win:g} s | {100 * wr['inertial']:.2f} % | {fr} |")
         lines.append("")
         lines.append(
             "Replay bit-identical: "

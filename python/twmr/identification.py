@@ -304,9 +304,8 @@ class Identification:
         The base parameters (identified, or the prior's where fixed) and their
         standard errors (0 where fixed).
     identified : ndarray of bool (15,)
-        Which the log determines (less than 5 % of the parameter lies in the
-        directions it cannot identify); the others are wholly or partly
-        the prior's (see ``warnings``).
+        Which the log determines: estimated, and not part of a direction it
+        cannot identify (``weak_directions``; those keep the prior's split).
     prior : ndarray (15,)
         The prior robot's base parameters.
     robot : RobotParams
@@ -596,6 +595,12 @@ def identify(
         )
         se_last = np.where(free, stderr, se_last)
         est_last = np.where(free, theta, est_last)
+        # The weak directions restricted to the parameters with a real share
+        # in them (|component| >= 0.2): the robot then matches every other
+        # identified parameter exactly, and only the weak group's split is
+        # the prior's.
+        sparse = [np.where(np.abs(dv) >= 0.2, dv, 0.0) for dv in directions]
+        directions = [dv / np.linalg.norm(dv) for dv in sparse if np.linalg.norm(dv) > 0]
         robot, clamped = robot_from_base(theta, prior=prior, identified=free, weak=directions)
         at_zero += clamped
         for n in clamped:
@@ -608,7 +613,9 @@ def identify(
         theta_ref = new_ref
     zero_idx = [BASE.index(n) for n in at_zero]
     stderr[zero_idx] = se_last[zero_idx]
-    identified = share < 0.05
+    identified = free.copy()
+    for dv in directions:
+        identified[np.abs(dv) > 0] = False
     identified[zero_idx] = True
     # What is reported: the estimate where the log determines it, else what
     # the robot built has (the prior's fields there).

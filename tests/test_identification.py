@@ -1,0 +1,225 @@
+"""Parameter identification: the regressor against the plant, the filter,
+identification from an excitation log, the excitation check, the CLI, and
+the figures of docs/identification.md against a fresh run."""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+import subprocess
+import sys
+import tomllib
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import twmr
+from twmr import identification as idn
+
+ROOT = Path(__file__).resolve().parents[1]
+FRICTION = dict(
+    wheel_viscous_friction=0.05,
+    wheel_coulomb_friction=0.03,
+    arm_viscous_friction=0.05,
+    arm_coulomb_friction=0.02,
+)
+OTHER = twmr.RobotParams(
+    body_mass=8.0,
+    body_com_height=0.22,
+    body_inertia=(0.25, 0.22, 0.06),
+    arm_mass=1.5,
+    arm_inertia=(0.02, 0.025, 0.003),
+    load_mass=2.0,
+    load_distance=0.35,
+    wheel_rotor_inertia=2e-5,
+    arm_rotor_inertia=1e-5,
+    **FRICTION,
+)
+
+
+def _study():
+    spec = importlib.util.spec_from_file_location(
+        "identification_study", ROOT / "scripts" / "identification_study.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@given(
+    scale=st.floats(0.5, 2.0),
+    seed=st.integers(0, 2**32 - 1),
+    robot=st.sampled_from([twmr.RobotParams(), OTHER, OTHER.replace(tread=0.5, gravity=9.7)]),
+)
+def test_regressor_times_base_parameters_is_the_plants_equation(scale, seed, robot):
+    # Y(q, q', q'') theta(p) must equal M(q) q'' + C(q, q') + G(q) - F(q')
+    # (the left side of eq. 5 with the friction moved over) computed by the
+    # Rust plant, for any robot with that geometry and any state: to rounding
+    # (1e-12 of the largest term).
+    p = robot.replace(body_mass=robot.body_mass * scale, arm_com_length=0.2 * scale)
+    plant = twmr.Plant(p)
+    rng = np.random.default_rng(seed)
+    theta = idn.base_parameters(p)
+    for _ in range(20):
+        q = rng.uniform(-np.pi, np.pi, 4)
+        qd = rng.uniform(-3, 3, 4)
+        qdd = rng.uniform(-10, 10, 4)
+        lhs = plant.mass_matrix(q) @ qdd + plant.bias(q, qd) - plant.friction(q, qd)
+        y = idn.regressor(p, q, qd, qdd)[0] @ theta
+        assert np.max(np.abs(y - lhs)) <= 1e-12 * max(1.0, np.max(np.abs(lhs)))
+        # And E tau is the input side: the torques that give q'' solve it.
+        tau = rng.uniform(-1, 1, 3)
+        acc = plant.dynamics(np.concatenate([q, qd]), tau)[4:]
+        y2 = idn.regressor(p, q, qd, acc)[0] @ theta
+        e_tau = idn.input_torques(p, tau)[0]
+        assert np.max(np.abs(y2 - e_tau)) <= 1e-12 * max(1.0, np.max(np.abs(e_tau)))
+
+
+def test_robot_from_base_parameters_inverts_base_parameters():
+    # Changing the base parameters by a few percent and building a robot
+    # from them must give back exactly those base parameters.
+    theta = idn.base_parameters(OTHER) * np.linspace(0.97, 1.03, len(idn.BASE))
+    robot, clamped = idn.robot_from_base(theta, prior=OTHER)
+    assert clamped == []
+    assert np.allclose(idn.base_parameters(robot), theta, rtol=1e-12, atol=1e-15)
+
+
+def test_zoh_kernel_makes_the_filtered_acceleration_exact():
+    # Positions of a zero-order-hold acceleration sequence (exact double
+    # integration per tick): the Savitzky-Golay second derivative at the
+    # window centre equals the kernel applied to the per-tick accelerations.
+    rng = np.random.default_rng(3)
+    dt, w = 1e-3, 41
+    a = rng.normal(size=w - 1)
+    x, v = [0.3], 0.7
+    for ak in a:
+        x.append(x[-1] + v * dt + 0.5 * ak * dt * dt)
+        v += ak * dt
+    sg = idn.savgol(np.array(x), w, 3, 2, dt)[0]
+    k = idn.zoh_kernel(w, 3, dt)
+    assert sg == pytest.approx(k @ a, rel=1e-9)
+    assert k.sum() == pytest.approx(1.0, rel=1e-12)
+
+
+@pytest.fixture(scope="module")
+def other_log():
+    # 30 s of the excitation command on a robot other than the reference one
+    # (rotor inertias, friction), 1024-count encoders and 0.01 rad/s gyro
+    # noise, with a PFC that believes a prior 20 % off and without load.
+    prior = _study().prior_of(OTHER)
+    run = twmr.simulate(twmr.scenarios.excitation(params=OTHER), twmr.PfcController(prior))
+    assert not run.fallen
+    return twmr.log.result_log(run), prior
+
+
+def test_identification_recovers_the_identifiable_inertial_parameters(other_log):
+    log, prior = other_log
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", idn.ExcitationWarning)
+        ident = twmr.identify(log, prior=prior)
+    true = idn.base_parameters(OTHER)
+    inertial = [i for i, n in enumerate(idn.BASE) if n not in ("b_w", "c_w", "b_a", "c_a")]
+    for i in inertial:
+        if ident.identified[i]:
+            assert abs(ident.value[i] - true[i]) <= 0.02 * abs(true[i]), idn.BASE[i]
+    # The arm is held level (47), so sin(psi) ~ 1: m22c and q22 enter the
+    # yaw row only as their sum, which must be reported as the one weak
+    # direction, while their sum is identified.
+    names = {idn.BASE[i] for i in inertial if not ident.identified[i]}
+    assert names == {"m22c", "q22"}
+    j, k = idn.BASE.index("m22c"), idn.BASE.index("q22")
+    assert ident.value[j] + ident.value[k] == pytest.approx(true[j] + true[k], rel=0.02)
+    # The robot built has the identified base parameters.
+    built = idn.base_parameters(ident.robot)
+    assert np.allclose(built[ident.identified], ident.value[ident.identified], rtol=1e-9)
+    # Accelerations within 2 % (median) at random operating states.
+    err = _study().acceleration_error(OTHER, ident.robot, n=300)
+    assert err["median_vector"] < 0.02
+
+
+def test_too_little_excitation_is_reported():
+    # The paper's trapezoid never turns the robot: the yaw row is never
+    # excited, and the check must name its parameters (kept at the prior).
+    run = twmr.simulate(twmr.scenarios.paper().replace(duration=8.0))
+    with pytest.warns(idn.ExcitationWarning, match="not excited at all.*m22c, p22, q22"):
+        ident = twmr.identify(twmr.log.result_log(run))
+    yaw = [idn.BASE.index(n) for n in ("m22c", "p22", "q22")]
+    assert not ident.identified[yaw].any()
+    # Their own fields (the roll and yaw inertias) keep the prior's values.
+    prior = twmr.RobotParams()
+    assert ident.robot.body_inertia[0] == prior.body_inertia[0]
+    assert ident.robot.body_inertia[2] == prior.body_inertia[2]
+    assert ident.robot.arm_inertia[0] == prior.arm_inertia[0]
+    # Standing still with real encoders: the motion is within a few counts,
+    # so what is estimated is poorly determined or not identifiable.
+    hold = twmr.scenarios.paper().replace(duration=5.0, command=twmr.Hold(), encoder_counts=1024)
+    with pytest.warns(idn.ExcitationWarning):
+        twmr.identify(twmr.log.result_log(twmr.simulate(hold)))
+
+
+def test_identify_is_fast(other_log):
+    # The target is < 1 s for a 30 s log (docs/identification.md gives the
+    # measured figure); this bounds it loosely against a loaded CI machine.
+    import time
+
+    log, prior = other_log
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        twmr.identify(log, prior=prior)
+    assert time.perf_counter() - t0 < 5.0
+
+
+def _cli(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "twmr", *args], capture_output=True, text=True, timeout=300
+    )
+
+
+def test_cli_replay_identify_design(tmp_path, other_log):
+    log, prior = other_log
+    path = log.write(tmp_path / "run.csv")
+    (tmp_path / "prior.toml").write_text(prior.to_toml(), encoding="utf-8")
+    out = _cli("replay", str(path), "--controller", "pfc")
+    assert out.returncode == 0 and "bit-identical" in out.stdout, out.stderr
+    out = _cli(
+        "identify", str(path), "--prior", str(tmp_path / "prior.toml"), "--out",
+        str(tmp_path / "robot.toml"), "--compare",
+    )
+    assert out.returncode == 0, out.stderr
+    assert "m22c" in out.stdout and "warning" in out.stdout
+    robot = twmr.RobotParams.from_toml(tmp_path / "robot.toml")
+    assert robot.body_mass > 0
+    out = _cli("design", str(tmp_path / "robot.toml"))
+    assert out.returncode == 0, out.stderr
+    table = tomllib.loads(out.stdout)["pfc"]
+    twmr.PfcController(robot, **table)  # the printed table is a valid design
+    assert "decay rate" in out.stdout
+    bad = _cli("identify", str(tmp_path / "nope.csv"))
+    assert bad.returncode == 2 and "nope.csv" in bad.stderr
+
+
+def test_doc_tables_match_a_fresh_run():
+    # docs/identification.md quotes scripts/identification_study.py; the
+    # tables (all but the timing, which depends on the machine) must be what
+    # a fresh run gives.
+    mod = _study()
+    doc = (ROOT / "docs" / "identification.md").read_text(encoding="utf-8")
+    block = doc.split(mod.BEGIN)[1].split(mod.END)[0].strip()
+    fresh = mod.tables(
+        {
+            "Reference robot, 3 kg load": mod.study(twmr.RobotParams(), timing_runs=1),
+            "Other robot (8 kg body, 2 kg load, rotor inertia, friction)": mod.study(
+                mod.other_robot(), timing_runs=1
+            ),
+        }
+    ).strip()
+
+    def untimed(s: str) -> str:
+        return re.sub(r"identified in \d+ ms", "identified in - ms", s)
+
+    assert untimed(block) == untimed(fresh)
