@@ -225,7 +225,8 @@ def tables(results: dict[str, dict]) -> str:
         for row in r["table"]:
             if row["identified"] or row["name"] in zero:
                 se = f"{row['stderr']:.2g}"
-                note = " (set to 0)" if row["name"] in zero else ""
+                field = twmr.identification.FREE[row["name"]][0]
+                note = f" (`{field}` set to 0)" if row["name"] in zero else ""
             else:
                 weak = any(
                     abs(w[r["ident"].names.index(row["name"])]) > 0
