@@ -57,7 +57,7 @@ def other_robot() -> twmr.RobotParams:
         body_com_height=0.22,
         body_inertia=(0.25, 0.22, 0.06),
         arm_mass=1.5,
-        arm_inertia=(0.02, 0.025, 0.003),
+        arm_inertia=(0.022, 0.02, 0.003),
         load_mass=2.0,
         load_distance=0.35,
         wheel_rotor_inertia=2e-5,
@@ -207,6 +207,125 @@ def study(
     return out
 
 
+def encoder_log(
+    run: Any,
+    params: twmr.RobotParams,
+    *,
+    counts: int = 1024,
+    gyro_noise: float = 0.01,
+    seed: int = 1,
+) -> twmr.Log:
+    """A log of a MuJoCo run (true states) as 1024-count encoders and a noisy
+    gyro would have measured it: the sensor model of twmr's simulator
+    (wheel angles relative to the body and the arm angle quantized to a
+    count, velocities differenced from the counts, Gaussian gyro noise)
+    applied afterwards. The controller of the run saw the true state."""
+    x = run.state
+    r, tread = params.wheel_radius, params.tread
+    sw = 2 * np.pi / (counts * params.wheel_gear_ratio)
+    sa = 2 * np.pi / (counts * params.arm_gear_ratio)
+    wr = np.round(((x[:, 0] + 0.5 * tread * x[:, 1]) / r - x[:, 2]) / sw) * sw
+    wl = np.round(((x[:, 0] - 0.5 * tread * x[:, 1]) / r - x[:, 2]) / sw) * sw
+    m = x.copy()
+    m[:, 0] = 0.5 * r * (wr + wl) + r * x[:, 2]
+    m[:, 1] = r / tread * (wr - wl)
+    m[:, 3] = np.round(x[:, 3] / sa) * sa
+    dt = float(np.median(np.diff(run.t)))
+    for i, j in ((0, 4), (1, 5), (3, 7)):
+        m[1:, j] = np.diff(m[:, i]) / dt
+        m[0, j] = 0.0
+    m[:, 6] += gyro_noise * np.random.default_rng(seed).standard_normal(len(m))
+    return twmr.Log(t=run.t, state=m, tau=run.tau, meta={"robot": params.to_dict()})
+
+
+def mujoco_study(true: twmr.RobotParams, *, duration: float = 30.0) -> dict:
+    """The excitation run in MuJoCo (its contact physics, not twmr's
+    equations), identified from its encoder log; and the PFC designed from
+    that identification on the paper scenario in MuJoCo."""
+    from twmr import mujoco_check as mc
+
+    prior = prior_of(true)
+    sc = twmr.scenarios.excitation(params=true, duration=duration)
+    run = mc.run_closed_loop(sc, twmr.PfcController(prior))
+    log = encoder_log(run, true)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ident = twmr.identify(log, prior=prior)
+    d = twmr.analysis.recommend_design(ident.robot)
+    paper = twmr.scenarios.paper().replace(params=true)
+    track = mc.tracking(
+        mc.run_closed_loop(paper, twmr.PfcController(ident.robot, **d["options"])), paper
+    )
+    return {
+        "true_robot": true,
+        "ident": ident,
+        "table": ident.table(true),
+        "accel": acceleration_error(true, ident.robot),
+        "max_pitch_deg": float(np.degrees(np.max(np.abs(run.state[:, 2])))),
+        "max_slip": float(np.max(np.abs(run.slip))),
+        "paper": track,
+        "design": d["options"],
+    }
+
+
+def mujoco_tables(results: dict[str, dict]) -> str:
+    """The MuJoCo section's Markdown."""
+    lines = []
+    for name, r in results.items():
+        lines.append(
+            f"**{name}, in MuJoCo** ({r['ident'].samples} regression rows; pitch within "
+            f"{r['max_pitch_deg']:.1f} deg, wheel slip up to {r['max_slip']:.3f} m/s)"
+        )
+        lines.append("")
+        lines.append("| base parameter | true | identified | std. error | error |")
+        lines.append("| --- | --- | --- | --- | --- |")
+        for row in r["table"]:
+            ok = row["identified"] or row["name"] in r["ident"].at_zero
+            err = row["error"]
+            shown = f"{100 * err:+.2f} %" if math.isfinite(err) else "-"
+            se = f"{row['stderr']:.2g}" if ok else "prior"
+            lines.append(
+                f"| `{row['name']}` | {row['true']:.6g} | {row['value']:.6g} | {se} | {shown} |"
+            )
+        lines += combination_rows(r, unit=False)
+        a, m, o = r["accel"], r["paper"], r["design"]
+        lines.append("")
+        lines.append(
+            f"Accelerations against the true robot (twmr's plant) at 1000 random states: "
+            f"median relative error of the vector {100 * a['median_vector']:.3f} % "
+            f"(95th percentile {100 * a['p95_vector']:.3f} %). PFC designed from this "
+            f"identification (n_h = {o['n_h']}, n_b = {o['n_b']}, T_CLRT = {o['t_clrt']:g} s, "
+            f"weights {tuple(o['output_weights'])}) on the paper scenario in MuJoCo: RMS "
+            f"position error {m['rms_position_error']:.4f} m, "
+            f"{'fell' if m['fallen'] else 'no fall'}."
+        )
+        lines.append("")
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def combination_rows(r: dict, *, unit: bool) -> list[str]:
+    """Table rows of the combinations of weakly identified parameter pairs
+    that the log does identify (the one orthogonal to the weak direction)."""
+    lines = []
+    ident = r["ident"]
+    for w in ident.weak_directions:
+        big = [i for i in range(len(w)) if abs(w[i]) >= 0.2]
+        if len(big) != 2:
+            continue
+        i, j = big
+        ci, cj = (w[j], -w[i]) if w[j] > 0 else (-w[j], w[i])
+        tb = twmr.identification.base_parameters(r["true_robot"])
+        true_c = ci * tb[i] + cj * tb[j]
+        got_c = ci * ident.value[i] + cj * ident.value[j]
+        names = f"{ci:.3f} {ident.names[i]} {cj:+.3f} {ident.names[j]}"
+        u = " kg m^2 |" if unit else ""
+        lines.append(
+            f"| `{names}` (identified combination) |{u} {true_c:.6g} | "
+            f"{got_c:.6g} | - | {100 * (got_c - true_c) / abs(true_c):+.2f} % |"
+        )
+    return lines
+
+
 def tables(results: dict[str, dict]) -> str:
     """The Markdown tables of the doc (between the markers)."""
     lines = []
@@ -240,22 +359,7 @@ def tables(results: dict[str, dict]) -> str:
                 f"| `{row['name']}` | {row['unit']} | {row['true']:.6g} | "
                 f"{row['value']:.6g}{note} | {se} | {shown} |"
             )
-        ident = r["ident"]
-        for w in ident.weak_directions:
-            # The combination of the weak parameters that the log does
-            # identify: for two parameters, the one orthogonal to w.
-            big = [i for i in range(len(w)) if abs(w[i]) >= 0.2]
-            if len(big) == 2:
-                i, j = big
-                ci, cj = (w[j], -w[i]) if w[j] > 0 else (-w[j], w[i])
-                tb = twmr.identification.base_parameters(r["true_robot"])
-                true_c = ci * tb[i] + cj * tb[j]
-                got_c = ci * ident.value[i] + cj * ident.value[j]
-                names = f"{ci:.3f} {ident.names[i]} {cj:+.3f} {ident.names[j]}"
-                lines.append(
-                    f"| `{names}` (identified combination) | kg m^2 | {true_c:.6g} | "
-                    f"{got_c:.6g} | - | {100 * (got_c - true_c) / abs(true_c):+.2f} % |"
-                )
+        lines += combination_rows(r, unit=True)
         lines.append("")
         a = r["accel"]
         lines.append(
@@ -296,19 +400,21 @@ def tables(results: dict[str, dict]) -> str:
 
 
 BEGIN, END = "<!-- identification-study:begin -->", "<!-- identification-study:end -->"
+MJ_BEGIN, MJ_END = "<!-- identification-mujoco:begin -->", "<!-- identification-mujoco:end -->"
 
 
-def update_doc(path: Path, text: str) -> None:
+def update_doc(path: Path, text: str, begin: str = BEGIN, end: str = END) -> None:
     doc = path.read_text(encoding="utf-8")
-    pattern = re.compile(re.escape(BEGIN) + ".*?" + re.escape(END), re.S)
+    pattern = re.compile(re.escape(begin) + ".*?" + re.escape(end), re.S)
     if not pattern.search(doc):
-        raise SystemExit(f"{path}: no {BEGIN} ... {END} markers")
-    path.write_text(pattern.sub(lambda _: f"{BEGIN}\n{text}{END}", doc), encoding="utf-8")
+        raise SystemExit(f"{path}: no {begin} ... {end} markers")
+    path.write_text(pattern.sub(lambda _: f"{begin}\n{text}{end}", doc), encoding="utf-8")
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--doc", type=Path, help="rewrite the tables of this Markdown file")
+    ap.add_argument("--no-mujoco", action="store_true", help="skip the MuJoCo section")
     args = ap.parse_args(argv)
     results = {
         "Reference robot, 3 kg load": study(twmr.RobotParams()),
@@ -318,6 +424,16 @@ def main(argv: list[str] | None = None) -> int:
     sys.stdout.write(text)
     if args.doc:
         update_doc(args.doc, text)
+    if not args.no_mujoco:
+        mj = mujoco_tables(
+            {
+                "Reference robot, 3 kg load": mujoco_study(twmr.RobotParams()),
+                "Other robot": mujoco_study(other_robot()),
+            }
+        )
+        sys.stdout.write(mj)
+        if args.doc:
+            update_doc(args.doc, mj, MJ_BEGIN, MJ_END)
     return 0
 
 

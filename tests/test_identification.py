@@ -32,7 +32,7 @@ OTHER = twmr.RobotParams(
     body_com_height=0.22,
     body_inertia=(0.25, 0.22, 0.06),
     arm_mass=1.5,
-    arm_inertia=(0.02, 0.025, 0.003),
+    arm_inertia=(0.022, 0.02, 0.003),
     load_mass=2.0,
     load_distance=0.35,
     wheel_rotor_inertia=2e-5,
@@ -187,8 +187,13 @@ def test_cli_replay_identify_design(tmp_path, other_log):
     out = _cli("replay", str(path), "--controller", "pfc")
     assert out.returncode == 0 and "bit-identical" in out.stdout, out.stderr
     out = _cli(
-        "identify", str(path), "--prior", str(tmp_path / "prior.toml"), "--out",
-        str(tmp_path / "robot.toml"), "--compare",
+        "identify",
+        str(path),
+        "--prior",
+        str(tmp_path / "prior.toml"),
+        "--out",
+        str(tmp_path / "robot.toml"),
+        "--compare",
     )
     assert out.returncode == 0, out.stderr
     assert "m22c" in out.stdout and "warning" in out.stdout
@@ -223,3 +228,17 @@ def test_doc_tables_match_a_fresh_run():
         return re.sub(r"identified in \d+ ms", "identified in - ms", s)
 
     assert untimed(block) == untimed(fresh)
+
+
+def test_a_mujoco_log_identifies_within_5_percent():
+    # MuJoCo's rigid bodies and contacts, not twmr's equations, make the log
+    # (encoder counts and gyro noise applied to its trajectory): every base
+    # parameter the log identifies, friction included, within 5 %, and the
+    # PFC designed from it tracks the paper scenario in MuJoCo (RMS <= 0.025 m).
+    pytest.importorskip("mujoco")
+    r = _study().mujoco_study(OTHER)
+    for row in r["table"]:
+        if row["identified"] and row["name"] not in r["ident"].at_zero:
+            assert abs(row["error"]) <= 0.05, row
+    assert r["accel"]["median_vector"] < 0.02
+    assert not r["paper"]["fallen"] and r["paper"]["rms_position_error"] <= 0.025

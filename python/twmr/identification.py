@@ -638,7 +638,8 @@ def identify(
         )
     if at_zero:
         notes.append(
-            "estimated below zero, set to zero: "
+            "estimated with the wrong sign, their field (a rotor inertia or friction) set "
+            "to zero: "
             + ", ".join(
                 f"{n} ({est_last[BASE.index(n)]:.3g} +- {se_last[BASE.index(n)]:.2g})"
                 for n in at_zero
