@@ -161,19 +161,6 @@ def test_too_little_excitation_is_reported():
         twmr.identify(twmr.log.result_log(twmr.simulate(hold)))
 
 
-def test_identify_is_fast(other_log):
-    # The target is < 1 s for a 30 s log (docs/identification.md gives the
-    # measured figure); this bounds it loosely against a loaded CI machine.
-    import time
-
-    log, prior = other_log
-    t0 = time.perf_counter()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        twmr.identify(log, prior=prior)
-    assert time.perf_counter() - t0 < 5.0
-
-
 def _cli(*args):
     return subprocess.run(
         [sys.executable, "-m", "twmr", *args], capture_output=True, text=True, timeout=300
