@@ -229,3 +229,23 @@ def test_a_mujoco_log_identifies_within_5_percent():
             assert abs(row["error"]) <= 0.05, row
     assert r["accel"]["median_vector"] < 0.02
     assert not r["paper"]["fallen"] and r["paper"]["rms_position_error"] <= 0.025
+
+
+def test_a_noisy_pitch_estimate_needs_the_gyro(other_log):
+    # 0.002 rad of white noise on the logged pitch becomes ~0.5 rad/s^2 of
+    # noise in its filtered second derivative (noise gain 262 /s^2), an
+    # error in the variables that wrecks the fit; the gyro's integral has
+    # no such noise (0.01 rad/s, integrated), so pitch_from="gyro" keeps the
+    # identified inertial parameters within 5 %.
+    _, prior = other_log
+    sc = twmr.scenarios.excitation(params=OTHER).replace(pitch_noise=0.002)
+    log = twmr.log.result_log(twmr.simulate(sc, twmr.PfcController(prior)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", idn.ExcitationWarning)
+        ident = twmr.identify(log, prior=prior, pitch_from="gyro")
+        true = idn.base_parameters(OTHER)
+        for i, n in enumerate(idn.BASE):
+            if ident.identified[i] and n not in ("b_w", "c_w", "b_a", "c_a"):
+                assert abs(ident.value[i] - true[i]) <= 0.05 * abs(true[i]), n
+        with pytest.raises(twmr.exceptions.NumericalError):
+            twmr.identify(log, prior=prior, pitch_from="angle")

@@ -392,9 +392,14 @@ def _equations(
     qd = savgol(pos, window, order, 1, dt)
     qdd = savgol(pos, window, order, 2, dt)
     if pitch_from == "gyro":
+        # The pitch rate is the smoothed gyro; the acceleration the filter's
+        # second derivative of the gyro's integral (trapezoid rule), so that
+        # it sees the accelerations through the same kernel as the encoders
+        # (a constant gyro bias integrates to a ramp, which it ignores).
         gyro = lg.state[:, 6]
+        angle = np.concatenate([[0.0], np.cumsum(0.5 * (gyro[1:] + gyro[:-1]) * dt)])
         qd[:, 2] = savgol(gyro, window, order, 0, dt)
-        qdd[:, 2] = savgol(gyro, window, order, 1, dt)
+        qdd[:, 2] = savgol(angle, window, order, 2, dt)
     elif pitch_from != "angle":
         raise InputError(f"`pitch_from` must be 'angle' or 'gyro', got {pitch_from!r}")
     half = window // 2
@@ -533,8 +538,12 @@ def identify(
         window, so the residuals of neighbouring rows are nearly independent
         and the standard errors honest).
     pitch_from : {"angle", "gyro"}
-        Pitch rate and acceleration from the logged pitch angle (filtered like
-        the encoders) or from the gyro column ``theta_p_dot``.
+        Pitch acceleration from the logged pitch angle, filtered like the
+        encoders (default; for a pitch estimate with little noise), or from
+        the gyro column ``theta_p_dot``: its integral filtered like the
+        encoders (a constant bias drops out), for a noisy pitch estimate
+        (0.002 rad of white noise already ruins the angle's second
+        derivative; ``tests/test_identification.py``).
     fix : sequence of str
         Base parameters to fix without trying (e.g. the friction of a robot
         known to have none).
