@@ -152,7 +152,8 @@ def time_ticks(
 def simulate(scenario: dict[str, Any], controller: Controller) -> dict[str, Any]:
     """Run a scenario (a dict from `twmr.Scenario.to_dict()`) in closed loop with
     a copy of `controller` (it is reset first; the caller's object is left as
-    it was). Releases the GIL. Returns a dict of numpy arrays."""
+    it was). Releases the GIL. Returns a dict of numpy arrays (`state`: the true
+    states; `measured`: what the controller was given, after the sensor model)."""
 
 def simulate_batch(
     scenarios: list[dict[str, Any]], controllers: list[Controller], threads: int | None = None

@@ -815,7 +815,8 @@ fn log_dict<'py>(py: Python<'py>, log: &SimLog, sc: &Scenario) -> Res<Bound<'py,
 
 /// Run a scenario (a dict from `twmr.Scenario.to_dict()`) in closed loop with
 /// a copy of `controller` (it is reset first; the caller's object is left as
-/// it was). Releases the GIL. Returns a dict of numpy arrays.
+/// it was). Releases the GIL. Returns a dict of numpy arrays (`state`: the true
+/// states; `measured`: what the controller was given, after the sensor model).
 #[pyfunction]
 pub(crate) fn simulate<'py>(
     py: Python<'py>,
