@@ -249,3 +249,12 @@ def test_a_noisy_pitch_estimate_needs_the_gyro(other_log):
                 assert abs(ident.value[i] - true[i]) <= 0.05 * abs(true[i]), n
         with pytest.raises(twmr.exceptions.NumericalError):
             twmr.identify(log, prior=prior, pitch_from="angle")
+
+
+def test_a_log_too_long_is_refused_before_work(monkeypatch, other_log):
+    # The regressor holds 60 numbers per row: a log beyond MAX_ROWS is refused
+    # with a clear error instead of exhausting memory.
+    log, prior = other_log
+    monkeypatch.setattr(idn, "MAX_ROWS", len(log) - 1)
+    with pytest.raises(twmr.exceptions.InputError, match="rows, more than"):
+        twmr.identify(log, prior=prior)

@@ -288,6 +288,10 @@ def zoh_kernel(window: int, order: int, dt: float) -> F64:
 # ------------------------------------------------------------------ identify
 
 
+MAX_ROWS = 2_000_000
+"""The longest log :func:`identify` takes (33 min at 1 kHz)."""
+
+
 class ExcitationWarning(UserWarning):
     """The log excites the parameters too little (see :func:`identify`)."""
 
@@ -569,11 +573,17 @@ def identify(
     Raises
     ------
     twmr.exceptions.InputError
-        A log too short for the filter, an unknown base parameter in ``fix``.
+        A log too short for the filter or longer than :data:`MAX_ROWS`, an
+        unknown base parameter in ``fix``.
     twmr.exceptions.NumericalError
         No robot has the identified base parameters (e.g. a negative inertia).
     """
     lg = as_log(log)
+    if len(lg) > MAX_ROWS:
+        raise InputError(
+            f"identify: {len(lg)} rows, more than the {MAX_ROWS} it takes (the regressor "
+            "at every row would need ~0.5 kB each); identify a part (Log.slice)"
+        )
     prior = RobotParams() if prior is None else prior
     unknown = [f for f in fix if f not in BASE]
     if unknown:
@@ -909,7 +919,8 @@ def excitation_command(
     ``d^cmd`` and ``phi^cmd`` are each a sum of ``n_sines`` sines at
     log-spaced frequencies in ``[f_min, f_max]`` (Hz; yaw at frequencies
     interleaved with the position's so the two are uncorrelated), Schroeder
-    phases (a low crest factor: large excitation for a given peak), RMS
+    phases (a low crest factor: large excitation for a given peak),
+    amplitudes falling as 1/f (equal speed amplitudes), RMS
     ``amplitude`` (m) and ``yaw_amplitude`` (rad), faded in and out over
     ``ramp`` seconds after a hold of ``start`` seconds, sampled every ``dt``
     and interpolated by a cubic spline. Accelerating the robot back and forth
@@ -930,9 +941,10 @@ def excitation_command(
         k = np.arange(1, len(freqs) + 1)
         phase = -np.pi * k * (k - 1) / len(freqs) + rng.uniform(0, 0.1)
         tt = np.maximum(t - start, 0.0)
-        # Each sine's amplitude falls with frequency so that the acceleration
-        # (the torques) is spread evenly: a ~ (2 pi f)^2 x.
-        amp = (f_min / freqs) ** 1.0
+        # Each sine's amplitude falls as 1/f: every sine has the same speed
+        # amplitude, so the low ones do not dominate the travel and the high
+        # ones (acceleration ~ f) do not saturate the motors.
+        amp = f_min / freqs
         x = np.sum(amp[:, None] * np.sin(2 * np.pi * freqs[:, None] * tt + phase[:, None]), axis=0)
         x -= x[0]
         out: F64 = x * rms / max(float(np.sqrt(np.mean(x**2))), 1e-300)
