@@ -197,6 +197,25 @@ def study(
             **{n: rows[n]["error"] for n in ("b_w", "c_w", "b_a", "c_a")},
         }
     out["windows"] = windows
+    # Repeatability: the same experiment with other noise seeds.
+    worst = []
+    for seed in (2, 3, 4, 5):
+        sc = twmr.scenarios.excitation(params=true, duration=duration, sensor_seed=seed)
+        lg = twmr.log.result_log(twmr.simulate(sc, twmr.PfcController(prior)))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            iw = twmr.identify(lg, prior=prior)
+        worst.append(
+            max(
+                abs(row["error"])
+                for row in iw.table(true)
+                if row["identified"]
+                and row["name"] not in ("b_w", "c_w", "b_a", "c_a")
+                and row["name"] not in iw.at_zero
+                and math.isfinite(row["error"])
+            )
+        )
+    out["seeds"] = worst
     replays = {}
     for c in (twmr.PfcController(prior), twmr.CascadeController(prior)):
         sc = twmr.scenarios.excitation(params=true, duration=6.0)
@@ -389,6 +408,12 @@ def tables(results: dict[str, dict]) -> str:
                 for n in ("b_w", "c_w", "b_a", "c_a")
             )
             lines.append(f"| {win:g} s | {100 * wr['inertial']:.2f} % | {fr} |")
+        lines.append("")
+        lines.append(
+            "With the noise seeds 2 to 5 instead of 1, the largest inertial error is "
+            + ", ".join(f"{100 * v:.2f} %" for v in r["seeds"])
+            + "."
+        )
         lines.append("")
         lines.append(
             "Replay bit-identical: "
