@@ -89,7 +89,7 @@ def _err(text, tmp_path=None):
         (
             '[command]\nkind = "ramp"',
             "run.toml: command.kind: expected one of hold, step, trapezoid, waypoints, csv, "
-            'path, got "ramp"',
+            'path, excitation, got "ramp"',
         ),
         ("[command]\nstart = 1", "run.toml: command.kind: missing (expected one of hold, step,"),
         (

@@ -258,3 +258,19 @@ def test_a_log_too_long_is_refused_before_work(monkeypatch, other_log):
     monkeypatch.setattr(idn, "MAX_ROWS", len(log) - 1)
     with pytest.raises(twmr.exceptions.InputError, match="rows, more than"):
         twmr.identify(log, prior=prior)
+
+
+def test_the_excitation_scenario_file_is_the_excitation_scenario(tmp_path):
+    # examples/excitation.toml (kind = "excitation") is twmr.scenarios.excitation(),
+    # and `twmr simulate --log` writes a log that identify reads.
+    spec = twmr.load_scenario(ROOT / "examples" / "excitation.toml")
+    assert spec.scenario == twmr.scenarios.excitation()
+    out = _cli(
+        "simulate",
+        str(ROOT / "examples" / "excitation.toml"),
+        "--log",
+        str(tmp_path / "run.csv"),
+        "--quiet",
+    )
+    assert out.returncode == 0, out.stderr
+    assert len(twmr.read_log(tmp_path / "run.csv")) == 30000

@@ -173,6 +173,8 @@ def _simulate(args: argparse.Namespace) -> None:
         print(result.to_csv(outputs["csv"]))
     if outputs["npz"]:
         print(result.save(outputs["npz"]))
+    if args.log:  # a robot log (docs/log_format.md), for twmr replay / identify
+        print(result.to_log(_written(args.log, "log")))
     if outputs["plot"]:
         import matplotlib
 
@@ -274,6 +276,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     s.add_argument("--csv", metavar="CSV", help="write the log as CSV")
     s.add_argument("--npz", metavar="NPZ", help="write the result (SimResult.save)")
+    s.add_argument("--log", metavar="LOG", help="write a robot log (CSV or .parquet)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
     s.set_defaults(run=_simulate)
     w = sub.add_parser("sweep", help="run a sweep file (TOML) on local processes")

@@ -25,7 +25,8 @@ Every table is optional; what is left out keeps the default shown::
     [model]                       # what the controller believes: by default the robot
     load_mass = 0.0               # above without its load; fields (and `file`) as in [robot]
 
-    [command]                     # "hold", "step", "trapezoid", "waypoints", "csv" or "path"
+    [command]                     # "hold", "step", "trapezoid", "waypoints", "csv", "path"
+                                  # or "excitation"
     kind = "trapezoid"            # the paper's (50): start, accel, t_accel, t_cruise
     start = 1.0
     # kind = "step":      start, distance
@@ -34,6 +35,8 @@ Every table is optional; what is left out keeps the default shown::
     # kind = "path":      points = [[x, y], ...] (m) or figure_eight = size (m), speed,
     #                     accel, start, dt, interpolation (Samples.from_path)
     # kind = "csv":       file = "command.csv", interpolation, time_column, position_column
+    # kind = "excitation": the multi-sine for identification: duration (s), amplitude (m),
+    #                     yaw_amplitude (rad), f_min, f_max (Hz), n_sines, ramp, start, seed
 
     [[events]]                    # any number of these
     kind = "push"                 # time (s), force (N), duration (s, 0.1), height (m, body CoG)
@@ -424,6 +427,17 @@ _COMMAND_FIELDS: dict[str, list[str]] = {
     "waypoints": ["points", "interpolation"],
     "csv": ["file", "interpolation", "time_column", "position_column"],
     "path": ["points", "figure_eight", "speed", "accel", "start", "dt", "interpolation"],
+    "excitation": [
+        "duration",
+        "amplitude",
+        "yaw_amplitude",
+        "f_min",
+        "f_max",
+        "n_sines",
+        "ramp",
+        "start",
+        "seed",
+    ],
 }
 
 
@@ -476,6 +490,25 @@ def _command(t: _Reader, folder: Path) -> Command:
         )
     if kind == "path":
         return _path(t)
+    if kind == "excitation":  # identification (docs/identification.md)
+        from twmr.identification import excitation_command
+
+        kw = {
+            k: t.number(k, positive=True)
+            for k in ("amplitude", "yaw_amplitude", "f_min", "f_max", "ramp")
+            if t.has(k)
+        }
+        return _wrap(
+            t.source,
+            t.where("duration"),
+            lambda: excitation_command(
+                t.number("duration", 30.0, positive=True),
+                **kw,
+                start=t.number("start", 1.0),
+                n_sines=t.integer("n_sines", 8),
+                seed=t.integer("seed", 0),
+            ),
+        )
     interpolation = t.string("interpolation", "pchip", INTERPOLATIONS)
     if kind == "waypoints":
         if not t.has("points"):
