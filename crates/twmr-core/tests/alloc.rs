@@ -174,7 +174,7 @@ fn controller_ticks_do_not_allocate() {
 
 #[test]
 fn simulator_allocates_only_its_buffers_before_the_loop() {
-    // A run allocates its five log buffers (t, state, pose, tau, info) and,
+    // A run allocates its six log buffers (t, state, measured, pose, tau, info) and,
     // with events, the four event lists (loads, pushes, sensor faults,
     // actuator limits), all before the loop: the count does not depend on the
     // duration, so the loop allocates nothing.
@@ -192,7 +192,7 @@ fn simulator_allocates_only_its_buffers_before_the_loop() {
             kind: EventKind::LoadChange { mass: 2.5 },
         },
     ];
-    for (events, expected) in [(vec![], 5), (push_and_load, 9)] {
+    for (events, expected) in [(vec![], 6), (push_and_load, 10)] {
         for duration in [0.5, 2.5] {
             let sc = Scenario {
                 events: events.clone(),
