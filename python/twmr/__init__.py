@@ -5,15 +5,26 @@ A Rust core (``twmr._core``) with a Python harness. Start with
 :func:`load_scenario`; see the README for a tour.
 """
 
-from twmr import analysis, config, exceptions, kinds, plotting, scenarios  # noqa: E402
+from twmr import (  # noqa: E402
+    analysis,
+    config,
+    exceptions,
+    identification,
+    kinds,
+    plotting,
+    scenarios,
+)
 from twmr._core import __version__
 from twmr.baselines import LqrController, MpcController
 from twmr.batch import simulate_batch, sweep
 from twmr.config import load_scenario
 from twmr.control import CascadeController, PfcController, SimResult, simulate
 from twmr.faults import ActuatorLimit, SensorFault
+from twmr.identification import identify
+from twmr.log import Log, read_log
 from twmr.params import RobotParams
 from twmr.plant import Plant
+from twmr.replay import replay
 from twmr.scenario import Hold, LoadChange, Push, Samples, Scenario, Step, Trapezoid
 
 __all__ = [
@@ -21,6 +32,7 @@ __all__ = [
     "CascadeController",
     "Hold",
     "LoadChange",
+    "Log",
     "LqrController",
     "MpcController",
     "PfcController",
@@ -37,9 +49,13 @@ __all__ = [
     "analysis",
     "config",
     "exceptions",
+    "identification",
+    "identify",
     "kinds",
     "load_scenario",
     "plotting",
+    "read_log",
+    "replay",
     "scenarios",
     "simulate",
     "simulate_batch",

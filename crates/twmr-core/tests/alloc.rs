@@ -174,8 +174,8 @@ fn controller_ticks_do_not_allocate() {
 
 #[test]
 fn simulator_allocates_only_its_buffers_before_the_loop() {
-    // A run allocates its six log buffers (t, state, pose, applied and
-    // commanded tau, info) and,
+    // A run allocates its seven log buffers (t, state, measured, pose,
+    // applied and commanded tau, info) and,
     // with events, the four event lists (loads, pushes, sensor faults,
     // actuator limits), all before the loop: the count does not depend on the
     // duration, so the loop allocates nothing.
@@ -193,7 +193,7 @@ fn simulator_allocates_only_its_buffers_before_the_loop() {
             kind: EventKind::LoadChange { mass: 2.5 },
         },
     ];
-    for (events, expected) in [(vec![], 6), (push_and_load, 10)] {
+    for (events, expected) in [(vec![], 7), (push_and_load, 11)] {
         for duration in [0.5, 2.5] {
             let sc = Scenario {
                 events: events.clone(),

@@ -807,6 +807,10 @@ fn log_dict<'py>(py: Python<'py>, log: &SimLog, sc: &Scenario) -> Res<Bound<'py,
         flat(8, &|i, v| v.extend_from_slice(log.state[i].as_slice()))?,
     )?;
     d.set_item(
+        "measured",
+        flat(8, &|i, v| v.extend_from_slice(log.measured[i].as_slice()))?,
+    )?;
+    d.set_item(
         "pose",
         flat(2, &|i, v| v.extend_from_slice(log.pose[i].as_slice()))?,
     )?;
@@ -853,7 +857,8 @@ fn log_dict<'py>(py: Python<'py>, log: &SimLog, sc: &Scenario) -> Res<Bound<'py,
 
 /// Run a scenario (a dict from `twmr.Scenario.to_dict()`) in closed loop with
 /// a copy of `controller` (it is reset first; the caller's object is left as
-/// it was). Releases the GIL. Returns a dict of numpy arrays.
+/// it was). Releases the GIL. Returns a dict of numpy arrays (`state`: the true
+/// states; `measured`: what the controller was given, after the sensor model).
 #[pyfunction]
 pub(crate) fn simulate<'py>(
     py: Python<'py>,
