@@ -184,7 +184,10 @@ def test_cli_replay_identify_design(tmp_path, other_log):
     )
     assert out.returncode == 0, out.stderr
     assert "m22c" in out.stdout and "warning" in out.stdout
-    robot = twmr.RobotParams.from_toml(tmp_path / "robot.toml")
+    # The arm's split is partly the prior's (the log cannot tell the yaw
+    # inertias apart), which can break the arm's triangle inequality: the
+    # identification warns and keeps the robot with allow_implausible.
+    robot = twmr.RobotParams.from_toml(tmp_path / "robot.toml", allow_implausible=True)
     assert robot.body_mass > 0
     out = _cli("design", str(tmp_path / "robot.toml"))
     assert out.returncode == 0, out.stderr

@@ -140,7 +140,9 @@ def _identify(args: argparse.Namespace) -> None:
 def _design(args: argparse.Namespace) -> None:
     from twmr.analysis import recommend_design
 
-    robot = RobotParams.from_toml(Path(args.robot))
+    # An identified robot may break a triangle inequality where the log left
+    # a split to the prior (twmr identify warns); its design is still asked for.
+    robot = RobotParams.from_toml(Path(args.robot), allow_implausible=True)
     d = recommend_design(
         robot, load_mass=args.load_mass, objective=args.objective, b3_error=args.b3_error
     )

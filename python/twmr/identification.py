@@ -34,7 +34,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from twmr.exceptions import InputError, NumericalError
+from twmr import _core
+from twmr.exceptions import InputError, NumericalError, TwmrError
 from twmr.log import Log, as_log
 from twmr.params import RobotParams
 from twmr.scenario import Samples
@@ -683,6 +684,16 @@ def identify(
         notes.append(
             "below zero by more than 3 standard errors (a model mismatch?): " + ", ".join(beyond)
         )
+    try:
+        _core.check_physical(robot)
+    except TwmrError as e:
+        implausible = (
+            f"the identified robot is not a plausible rigid body ({e}); it is kept with "
+            "allow_implausible=True (read its file with RobotParams.from_toml(path, "
+            "allow_implausible=True))"
+        )
+        notes.append(implausible)
+        warnings.warn(implausible, UserWarning, stacklevel=2)
     if excited_too_little or directions or poor or beyond:
         warnings.warn(
             "the log excites the robot too little: "
@@ -886,7 +897,11 @@ def _solve(
             clamped.append(BASE[i])
     for f, v in zip(fields, x, strict=True):
         _set(d, f, float(v))
-    robot = RobotParams(**d)  # ParameterError (a ValueError) if invalid
+    # ParameterError (a ValueError) if a field is out of range. The
+    # plausibility check (triangle inequalities) is not applied: a split of
+    # the base parameters kept at the prior's values for what the log cannot
+    # tell apart need not be a rigid body; identify() reports it.
+    robot = RobotParams(**d, allow_implausible=True)
     return robot, clamped
 
 

@@ -224,7 +224,9 @@ class Log:
     def robot(self) -> RobotParams | None:
         """The true robot of a simulated log (metadata ``robot``), else ``None``."""
         r = self.meta.get("robot")
-        return None if r is None else RobotParams(**r)
+        # The robot that was simulated: valid then, whatever the
+        # plausibility check says of it.
+        return None if r is None else RobotParams(**{**r, "allow_implausible": True})
 
     def true_state(self) -> F64 | None:
         """The ``true_*`` columns of a simulated log as (N, 8), else ``None``."""

@@ -182,7 +182,9 @@ class RobotParams:
         return text
 
     @classmethod
-    def from_toml(cls, source: str | os.PathLike[str]) -> RobotParams:
+    def from_toml(
+        cls, source: str | os.PathLike[str], *, allow_implausible: bool = False
+    ) -> RobotParams:
         """Read parameters from a TOML file or TOML text.
 
         Parameters
@@ -191,6 +193,8 @@ class RobotParams:
             A path (``os.PathLike``, or a ``str`` with no ``=`` and no newline)
             or the TOML text itself. Keys sit at the top level or under
             ``[robot]``; missing keys keep the reference robot's values.
+        allow_implausible : bool
+            As for the constructor: skip the plausibility check.
 
         Raises
         ------
@@ -212,7 +216,7 @@ class RobotParams:
                 raise ConfigError(f"{path}: {e}") from None
         else:
             values = _core.params_from_toml(source)
-        return cls(**values)
+        return cls(**values, allow_implausible=allow_implausible)
 
     @staticmethod
     def symbols() -> list[tuple[str, str, str]]:

@@ -134,7 +134,9 @@ def replay(
         The log (read with :func:`twmr.read_log` if a path).
     controller : PfcController, CascadeController, LqrController or MpcController
         The controller to replay; a fresh one with its model and options is
-        used, the object passed is left as it is.
+        used, the object passed is left as it is. One built without a model
+        believes the log's robot without its load when the log names one (a
+        simulated log), as :func:`twmr.simulate` does.
     command : Command, optional
         The command to reset it to. Default: the log's (metadata), else its
         ``d_cmd`` column linearly interpolated, else :class:`twmr.Hold`.
@@ -159,7 +161,12 @@ def replay(
         raise InputTypeError(
             f"`controller` must be a twmr controller, got {type(controller).__name__}"
         )
-    fresh = type(controller)(controller.model, **controller.options)
+    # As in twmr.simulate: a controller given no model believes the robot of a
+    # simulated log, without its load (a real robot's log names none: then
+    # the controller's own belief, the reference robot, is used).
+    robot = lg.robot()
+    base = controller if robot is None else controller.for_robot(robot)
+    fresh = type(base)(base.model, **base.options)
     ts = fresh.ts
     if not abs(lg.period - ts) <= 1e-9 * ts:
         raise InputError(
