@@ -9,7 +9,7 @@ use twmr_core::command::{Interpolation, Trajectory};
 use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::{Controller, Status, TickInfo};
 use twmr_core::lqr::{AugmentedModel, LqrController, LqrOptions, LqrWeights};
-use twmr_core::mpc::{MpcController, MpcOptions};
+use twmr_core::mpc::{MpcController, MpcOptions, MpcSolver};
 use twmr_core::pfc::{CoincidenceRounding, PfcController, PfcOptions};
 use twmr_core::plant::{Integrator, State, Torque};
 use twmr_core::shared::{B3Source, LatchSource, LoadEstimation, SharedOptions};
@@ -97,7 +97,11 @@ macro_rules! lqr_keys {
     };
 }
 const LQR_KEYS: &str = concat!(lqr_keys!(), shared_keys!());
-const MPC_KEYS: &str = concat!(lqr_keys!(), "horizon, block, max_iter, ", shared_keys!());
+const MPC_KEYS: &str = concat!(
+    lqr_keys!(),
+    "horizon, block, solver, max_iter, ",
+    shared_keys!()
+);
 
 /// Set one shared option; `Ok(false)` if `key` is not a shared option.
 fn set_shared(o: &mut SharedOptions, key: &str, v: &Bound<'_, PyAny>) -> Res<bool> {
@@ -339,6 +343,11 @@ pub(crate) fn mpc_options(options: &Bound<'_, PyDict>) -> Res<MpcOptions> {
             "horizon" => o.horizon = usize_of(&v, &key)?,
             "block" => o.block = usize_of(&v, &key)?,
             "max_iter" => o.max_iter = u32::try_from(usize_of(&v, &key)?).unwrap_or(u32::MAX),
+            "solver" => {
+                let name = str_of(&v, &key)?;
+                o.solver = MpcSolver::from_name(&name)
+                    .ok_or_else(|| unknown("solver", name, MpcSolver::NAMES))?;
+            }
             k => {
                 if !set_lqr(&mut o.weights, &mut o.b3, &mut o.b3_scale, k, &v)?
                     && !set_shared(&mut o.shared, k, &v)?
