@@ -467,11 +467,12 @@ mod tests {
     #[test]
     fn one_variable_is_the_clipped_minimizer() {
         let mut h = QpMatrix::zeros();
-        h[(0, 0)] = 2.0;
+        // h = 4: the factor is 2, so -q/h is exact in floating point.
+        h[(0, 0)] = 4.0;
         let qp = BoxQp::new(1, &h).unwrap();
         let mut s = ActiveSetSolver::new(10);
         let mut x = QpVector::zeros();
-        for (q0, expect) in [(-1.0, 0.5), (-10.0, 1.0), (10.0, -2.0)] {
+        for (q0, expect) in [(-2.0, 0.5), (-40.0, 1.0), (40.0, -2.0)] {
             let mut q = QpVector::zeros();
             q[0] = q0;
             let mut lo = QpVector::zeros();
