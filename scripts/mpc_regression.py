@@ -67,7 +67,7 @@ def compare(new: dict[str, dict[str, object]], old: dict[str, dict[str, object]]
     for k in changed:
         print(f"  {k}: {old[k]} -> {new[k]}")
     for name in ("paper (3 kg unknown, 1 s hold)",):
-        print(f"{name}: RMS {old[name]['rms']:.6f} -> {new[name]['rms']:.6f} m")
+        print(f"{name}: RMS {old[name]['rms']:.10f} -> {new[name]['rms']:.10f} m")
     ok_old = sum(bool(v["success"]) for k, v in old.items() if k.startswith("map"))
     ok_new = sum(bool(v["success"]) for k, v in new.items() if k.startswith("map"))
     n = sum(k.startswith("map") for k in new)

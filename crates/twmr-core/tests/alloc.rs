@@ -14,6 +14,7 @@ use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::Trajectory;
 use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::Controller;
+use twmr_core::mpc::{MpcController, MpcOptions};
 use twmr_core::pfc::{PfcController, PfcOptions};
 use twmr_core::shared::LoadEstimation;
 use twmr_core::sim::{simulate, Event, EventKind, Scenario, SimConfig};
@@ -170,6 +171,49 @@ fn controller_ticks_do_not_allocate() {
     }
     let mut c = CascadeController::new(belief(), CascadeOptions::default()).unwrap();
     assert_ticks_do_not_allocate("cascade", &mut c, &log.t, &log.state);
+    // The MPC with its active-set QP: the default (no bound active along
+    // this run; the model, Hessian and factor rebuilt at reset and at the
+    // latch), a torque limit of 0.1 N m (bounds active, the iterations run),
+    // and a model update every tick.
+    let weak = RobotParams {
+        wheel_torque_limit: 0.1,
+        ..belief()
+    };
+    let continuous = MpcOptions {
+        shared: twmr_core::shared::SharedOptions {
+            load_estimation: LoadEstimation::Continuous {
+                period: 1,
+                update_inertias: true,
+            },
+            ..Default::default()
+        },
+        ..MpcOptions::default()
+    };
+    for (name, model, opts) in [
+        ("mpc", belief(), MpcOptions::default()),
+        ("mpc 0.1 N m", weak, MpcOptions::default()),
+        ("mpc continuous", belief(), continuous),
+    ] {
+        let mut c = MpcController::new(model, opts).unwrap();
+        assert_ticks_do_not_allocate(name, &mut c, &log.t, &log.state);
+        if name == "mpc 0.1 N m" {
+            // The active-set path did run: some solve ended with bounds
+            // active (the last solve's point is at a bound or a failure was
+            // counted, each a path past the unconstrained step).
+            assert!(active_ticks(&mut c, &log.t, &log.state) > 0, "{name}");
+        }
+    }
+}
+
+/// Ticks along the run at which the MPC's QP had a bound active.
+fn active_ticks(c: &mut MpcController, t: &[f64], x: &[State]) -> usize {
+    c.reset(&Trajectory::paper(1.0), &x[0]);
+    let mut n = 0;
+    for (ti, xi) in t.iter().zip(x) {
+        c.tick(*ti, xi);
+        n += usize::from(c.last_iterations() > 0);
+    }
+    n
 }
 
 #[test]

@@ -68,6 +68,23 @@ fn controllers() -> Vec<(String, Box<dyn Controller>)> {
         "lqr".into(),
         Box::new(LqrController::new(belief(), LqrOptions::default()).unwrap()),
     ));
+    // The MPC (active-set QP): as configured by default, and with a torque
+    // limit low enough that its bounds are active on most hostile inputs.
+    // (A model update every tick is covered by tests/alloc.rs; with its two
+    // Riccati solutions per tick it would double this test's time in a
+    // debug build.)
+    out.push((
+        "mpc".into(),
+        Box::new(MpcController::new(belief(), MpcOptions::default()).unwrap()),
+    ));
+    let weak = RobotParams {
+        wheel_torque_limit: 0.1,
+        ..belief()
+    };
+    out.push((
+        "mpc 0.1 N m".into(),
+        Box::new(MpcController::new(weak, MpcOptions::default()).unwrap()),
+    ));
     out
 }
 
@@ -174,9 +191,9 @@ fn controllers_are_send() {
     assert_send::<Plant>();
 }
 
-/// The MPC (a QP per tick, too slow in a debug build for the properties
-/// above) on a fixed set of hostile inputs: finite torques within the limits,
-/// faults flagged and latched, zero torque after the hold.
+/// The MPC with a shorter horizon (the properties above run the default) on
+/// a fixed set of hostile inputs: finite torques within the limits, faults
+/// flagged and latched, zero torque after the hold.
 #[test]
 fn mpc_contract_on_hostile_inputs() {
     let opts = MpcOptions {

@@ -331,8 +331,8 @@ impl MpcController {
 
     /// The linear term `q = Gamma' Qbar (f - r)` of the QP from `x0` at time
     /// `t` into `self.q`: the free response `f` and the reference `r` block
-    /// by block (the command sampled once per block boundary), then the
-    /// adjoint recursion.
+    /// by block (the command sampled once per block boundary, `horizon + 1`
+    /// samples), then the adjoint recursion.
     fn linear_term(&mut self, t: f64, x0: &Vector5<f64>) {
         let n = self.qp.qp.n();
         let m = self.qp.model;
@@ -341,7 +341,12 @@ impl MpcController {
         for i in 0..n {
             f = m.a * f + m.e;
             f[4] -= m.dt * d_ref;
-            let c = self.command.sample(t + ((i + 1) as f64) * m.dt);
+            // The reference at the end of block i, `t_i + dt` with
+            // `t_i = t + i dt` (not `t + (i + 1) dt`: the command's
+            // acceleration steps, and the two times may straddle a step by
+            // one rounding); its position, continuous, serves as the
+            // integral's `d^cmd` over the next block.
+            let c = self.command.sample(t + (i as f64) * m.dt + m.dt);
             d_ref = c.d;
             self.deviation[i] = f - self.reference(&c);
         }
