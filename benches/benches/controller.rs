@@ -11,9 +11,13 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use twmr_benches::Clock;
-use twmr_benches::{cascade, default_options, pfc, record, update_every_tick, warmed_up};
+use twmr_benches::{
+    cascade, default_options, mpc, percentile, pfc, record, record_with, tick_times,
+    update_every_tick, warmed_up,
+};
 use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::Controller;
+use twmr_core::mpc::{MpcOptions, MpcSolver};
 use twmr_core::pfc::PfcOptions;
 use twmr_core::State;
 
@@ -42,6 +46,41 @@ fn tick(c: &mut Criterion<Clock>) {
         pfc(update_every_tick(true)),
     );
     along(c, "tick/cascade", cascade());
+    along(c, "tick/mpc", mpc(MpcOptions::default()));
+    let clarabel = MpcOptions {
+        solver: MpcSolver::Clarabel,
+        ..MpcOptions::default()
+    };
+    along(c, "tick/mpc_clarabel", mpc(clarabel));
+}
+
+/// The tail of the tick time, which criterion's means of many iterations do
+/// not show: every tick of the MPC's and the PFC's own paper runs (21,000
+/// ticks, the latch and the whole motion), timed one by one with the
+/// benches' clock, five rounds; median, 99th percentile and maximum are
+/// printed (`tick_tail/*`, read by `scripts/bench_report.py` from the
+/// output) and the 5 us target on the MPC's 99th percentile is asserted.
+fn tick_tail(_: &mut Criterion<Clock>) {
+    let clock = Clock::from_env();
+    let mut m = mpc(MpcOptions::default());
+    let rec_m = record_with(&mut m);
+    let mut p = pfc(default_options());
+    let rec_p = record_with(&mut p);
+    let (mut tm, mut tp) = (Vec::new(), Vec::new());
+    for _ in 0..5 {
+        tm.extend(tick_times(&mut m, &rec_m, 1, &clock));
+        tp.extend(tick_times(&mut p, &rec_p, 1, &clock));
+    }
+    for (name, v) in [("mpc", &mut tm), ("pfc", &mut tp)] {
+        let (med, p99) = (percentile(v, 50.0), percentile(v, 99.0));
+        let max = percentile(v, 100.0);
+        println!(
+            "tick_tail/{name}: median {med:.1} ns, p99 {p99:.1} ns, max {max:.1} ns over {} ticks",
+            v.len()
+        );
+    }
+    let p99 = percentile(&mut tm, 99.0);
+    assert!(p99 <= 5000.0, "MPC tick p99 {p99} ns > 5 us");
 }
 
 /// One operating point: name, options, the recorded tick to warm up to, the
@@ -98,6 +137,6 @@ fn operating_range(c: &mut Criterion<Clock>) {
 criterion_group! {
     name = benches;
     config = twmr_benches::criterion();
-    targets = tick, operating_range
+    targets = tick, tick_tail, operating_range
 }
 criterion_main!(benches);

@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::Trajectory;
 use twmr_core::control::Controller;
+use twmr_core::mpc::{MpcController, MpcOptions};
 use twmr_core::pfc::{PfcController, PfcOptions};
 use twmr_core::shared::LoadEstimation;
 use twmr_core::sim::{simulate, Scenario, SimConfig};
@@ -70,6 +71,52 @@ pub fn update_every_tick(update_inertias: bool) -> PfcOptions {
 /// The cascade PI/PD baseline.
 pub fn cascade() -> CascadeController {
     CascadeController::new(belief(), CascadeOptions::default()).expect("valid cascade")
+}
+
+/// The MPC baseline (default: the active-set QP) with the default PFC's
+/// belief.
+pub fn mpc(opts: MpcOptions) -> MpcController {
+    MpcController::new(belief(), opts).expect("valid MPC")
+}
+
+/// The paper scenario run by `c` (its own closed loop), recorded.
+pub fn record_with<C: Controller>(c: &mut C) -> Recording {
+    let sc = paper_scenario(1.0);
+    let log = simulate(&sc, c).expect("paper scenario runs");
+    assert!(log.fall_time.is_none(), "the controller does not fall");
+    Recording {
+        command: sc.command,
+        t: log.t,
+        x: log.state,
+    }
+}
+
+/// The time of each tick of `c` replaying `rec` from its start, `rounds`
+/// times (reset before each), with `clock`: every tick of the run, so the
+/// tail (the latch, ticks with bounds active) is in it. Nanoseconds.
+pub fn tick_times<C: Controller>(
+    c: &mut C,
+    rec: &Recording,
+    rounds: usize,
+    clock: &Clock,
+) -> Vec<f64> {
+    let mut out = Vec::with_capacity(rounds * rec.t.len());
+    for _ in 0..rounds {
+        c.reset(&rec.command, &rec.x[0]);
+        for (t, x) in rec.t.iter().zip(&rec.x) {
+            let start = clock.now();
+            std::hint::black_box(c.tick(std::hint::black_box(*t), std::hint::black_box(x)));
+            out.push(clock.now().saturating_sub(start).as_nanos() as f64);
+        }
+    }
+    out
+}
+
+/// The `p`-th percentile (0 to 100) of `v` (nearest rank; sorts `v`).
+pub fn percentile(v: &mut [f64], p: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let k = ((p / 100.0) * (v.len() as f64 - 1.0)).round() as usize;
+    v[k.min(v.len() - 1)]
 }
 
 /// A recorded closed-loop run of the default PFC on the paper scenario:
@@ -135,7 +182,8 @@ impl Clock {
         }
     }
 
-    fn now(&self) -> Duration {
+    /// The current reading of this clock (from an arbitrary origin).
+    pub fn now(&self) -> Duration {
         if self.thread_cpu {
             let mut ts = libc::timespec {
                 tv_sec: 0,
