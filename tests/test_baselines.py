@@ -85,6 +85,23 @@ def test_tick_times_replays_a_run():
     assert np.all(ns > 0) and np.median(ns) < 1e6
 
 
+def test_mpc_solvers_solve_the_same_qp():
+    # The active set (default) and Clarabel solve the same strictly convex QP,
+    # whose minimizer is unique, so the closed loops coincide up to
+    # Clarabel's tolerance (1e-8): the first 2 s of the paper scenario on a
+    # robot heavier than the reference one, with a torque limit at which the
+    # bounds become active.
+    p = twmr.RobotParams(body_mass=1.3 * twmr.RobotParams().body_mass, wheel_torque_limit=0.1)
+    sc = twmr.scenarios.paper().replace(params=p, duration=2.0)
+    model = p.replace(load_mass=0.0)
+    a = twmr.simulate(sc, twmr.MpcController(model, horizon=8, block=50))
+    b = twmr.simulate(sc, twmr.MpcController(model, horizon=8, block=50, solver="clarabel"))
+    assert not a.fallen
+    assert np.max(np.abs(a.state[:, 0] - b.state[:, 0])) < 1e-6
+    with pytest.raises(ValueError, match="active_set, clarabel"):
+        twmr.MpcController(solver="osqp")
+
+
 def test_comparison_doc_shows_its_tables_and_figures():
     from pathlib import Path
 

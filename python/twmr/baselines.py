@@ -69,7 +69,7 @@ class LqrController(_Controller):
 
 
 class MpcController(_Controller):
-    """Constrained linear MPC with integral action and SPADO (Clarabel QP).
+    """Constrained linear MPC with integral action and SPADO (box-constrained QP).
 
     Parameters
     ----------
@@ -81,9 +81,15 @@ class MpcController(_Controller):
     q_position, q_pitch, q_velocity, q_pitch_rate, q_integral, r : float
         The LQR's per-tick cost (scaled by ``block`` per block); the terminal
         cost is the blocked model's Riccati solution.
+    solver : str
+        ``"active_set"`` (default): twmr's dense active-set QP solver, the
+        unconstrained step first, warm-started, allocation-free;
+        ``"clarabel"``: Clarabel (interior point), the same QP, about 100
+        times slower.
     max_iter : int
-        Interior-point iterations per solve (default 50). A failed solve falls
-        back to the LQR law (counted in ``design()["solver_failures"]``).
+        Iterations per solve (default 50): active-set iterations, or
+        Clarabel's interior-point iterations. A failed solve falls back to
+        the LQR law (counted in ``design()["solver_failures"]``).
     b3, b3_scale, **options
         As for :class:`LqrController`.
     """
