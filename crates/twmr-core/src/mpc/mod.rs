@@ -145,8 +145,8 @@ impl Default for MpcOptions {
 struct Condensed {
     /// Blocked model.
     model: AugmentedModel,
-    /// The stage weight per block, `block Q`.
-    w_stage: Matrix5<f64>,
+    /// The stage weight per block, `block Q` (diagonal: its diagonal).
+    w_stage: Vector5<f64>,
     /// The terminal weight, the blocked model's Riccati solution `P`.
     w_terminal: Matrix5<f64>,
     /// `H = Gamma' Qbar Gamma + R` and its factor.
@@ -199,7 +199,7 @@ impl Condensed {
         let qp = BoxQp::new(n, &h)?;
         Ok(Self {
             model,
-            w_stage: q,
+            w_stage: q.diagonal(),
             w_terminal: p,
             qp,
             k_tick,
@@ -351,14 +351,10 @@ impl MpcController {
             self.deviation[i] = f - self.reference(&c);
         }
         let at = m.a.transpose();
-        let mut l = Vector5::zeros();
-        for i in (0..n).rev() {
-            let w = if i + 1 == n {
-                &self.qp.w_terminal
-            } else {
-                &self.qp.w_stage
-            };
-            l = at * l + w * self.deviation[i];
+        let mut l = self.qp.w_terminal * self.deviation[n - 1];
+        self.q[n - 1] = m.b.dot(&l);
+        for i in (0..n - 1).rev() {
+            l = at * l + self.qp.w_stage.component_mul(&self.deviation[i]);
             self.q[i] = m.b.dot(&l);
         }
     }

@@ -104,6 +104,8 @@ pub struct BoxQp {
     n: usize,
     h: QpMatrix,
     l: QpMatrix,
+    /// `1 / L_ii`: the unconstrained step multiplies instead of dividing.
+    inv_diag: QpVector,
 }
 
 impl BoxQp {
@@ -134,7 +136,16 @@ impl BoxQp {
                 expected: "a finite, symmetric positive definite matrix",
             });
         }
-        Ok(Self { n, h: sym, l })
+        let mut inv_diag = QpVector::zeros();
+        for i in 0..n {
+            inv_diag[i] = 1.0 / l[(i, i)];
+        }
+        Ok(Self {
+            n,
+            h: sym,
+            l,
+            inv_diag,
+        })
     }
 
     /// The number of variables.
@@ -147,12 +158,24 @@ impl BoxQp {
         &self.h
     }
 
-    /// The unconstrained minimizer `-H^-1 q` into `x` (`n^2` multiply-adds).
+    /// The unconstrained minimizer `-H^-1 q` into `x` (`n^2` multiply-adds,
+    /// no division).
     pub fn unconstrained(&self, q: &QpVector, x: &mut QpVector) {
-        for i in 0..self.n {
-            x[i] = -q[i];
+        let (n, l, d) = (self.n, &self.l, &self.inv_diag);
+        for i in 0..n {
+            let mut s = -q[i];
+            for k in 0..i {
+                s -= l[(i, k)] * x[k];
+            }
+            x[i] = s * d[i];
         }
-        cholesky_solve(&self.l, self.n, x);
+        for i in (0..n).rev() {
+            let mut s = x[i];
+            for k in (i + 1)..n {
+                s -= l[(k, i)] * x[k];
+            }
+            x[i] = s * d[i];
+        }
     }
 
     /// The objective `1/2 x' H x + q' x`.
