@@ -12,8 +12,9 @@ computes the pitch acceleration:
   integral frozen while saturated.
 - :class:`MpcController`: the same cost over a finite horizon of blocks with
   the force limit as a hard constraint and the command previewed, a condensed
-  QP solved by Clarabel at every tick; the terminal cost is the Riccati
-  solution. Its ticks allocate (the solver does).
+  box-constrained QP solved at every tick by twmr's dense active-set solver
+  (allocation-free; Clarabel as ``solver="clarabel"``); the terminal cost is
+  the Riccati solution.
 
 See ``docs/comparison.md`` for the measured comparison.
 """

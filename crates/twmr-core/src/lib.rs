@@ -15,7 +15,8 @@
 //! - [`cascade`]: the conventional cascade PI/PD of Fig. 6.
 //! - [`lqr`], [`mpc`]: stronger baselines than the paper's (not in it):
 //!   discrete LQR with integral action, and constrained linear MPC solved by
-//!   Clarabel (`std` feature), both on the PFC's model with its SPADO.
+//!   a dense active-set QP ([`mpc::qp`], fixed-size, no heap; Clarabel as an
+//!   option with `std`), both on the PFC's model with its SPADO.
 //! - [`shared`]: what both methods share (observers, load estimation, arm
 //!   and yaw loops); [`control`]: the [`control::Controller`] interface.
 //! - [`command`]: command trajectories, (50).
