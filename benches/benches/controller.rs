@@ -10,11 +10,11 @@
 //!   "constant work per tick" figure.
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
-use twmr_benches::Clock;
 use twmr_benches::{
     cascade, default_options, mpc, percentile, pfc, record, record_with, tick_times,
     update_every_tick, warmed_up,
 };
+use twmr_benches::{Clock, Recording};
 use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::Controller;
 use twmr_core::mpc::{MpcOptions, MpcSolver};
@@ -25,8 +25,11 @@ const FROM: usize = 2000;
 const TO: usize = 4000;
 
 fn along<C: Controller>(c: &mut Criterion<Clock>, name: &str, ctrl: C) {
-    let rec = record();
-    let mut ctrl = warmed_up(ctrl, &rec, FROM);
+    along_run(c, name, ctrl, &record());
+}
+
+fn along_run<C: Controller>(c: &mut Criterion<Clock>, name: &str, ctrl: C, rec: &Recording) {
+    let mut ctrl = warmed_up(ctrl, rec, FROM);
     let mut k = FROM;
     c.bench_function(name, |b| {
         b.iter(|| {
@@ -52,6 +55,10 @@ fn tick(c: &mut Criterion<Clock>) {
         ..MpcOptions::default()
     };
     along(c, "tick/mpc_clarabel", mpc(clarabel));
+    // Along the MPC's own paper run (the PFC's run reaches states where the
+    // MPC's bounds are active and the active-set iterations run).
+    let own = record_with(&mut mpc(MpcOptions::default()));
+    along_run(c, "tick/mpc_own_run", mpc(MpcOptions::default()), &own);
 }
 
 /// The tail of the tick time, which criterion's means of many iterations do
