@@ -369,3 +369,66 @@ fn iteration_cap_falls_back_to_lqr() {
         assert!(tau[2].abs() <= truth.arm_torque_limit);
     }
 }
+
+/// The Hessian the MPC builds by the adjoint recursion is the condensed cost
+/// `H = Gamma' Qbar Gamma + block r I` written out directly: `Gamma` with
+/// block row `i`, column `j <= i` equal to `A^(i-j) B` (the state after
+/// block `i + 1` from the input held on block `j`), `Qbar` the stage weight
+/// `block Q` on every block but the last and the Riccati solution `P` of the
+/// blocked model on the last. On a robot other than the reference one, with
+/// a horizon of 7 blocks of 30 ticks.
+#[test]
+fn hessian_is_the_condensed_cost() {
+    use nalgebra::DMatrix;
+    use twmr_core::lqr::lqr_gain;
+    let truth = RobotParams {
+        body_mass: 0.8 * RobotParams::default().body_mass,
+        wheel_radius: 1.2 * RobotParams::default().wheel_radius,
+        ..RobotParams::default()
+    };
+    let opts = MpcOptions {
+        horizon: 7,
+        block: 30,
+        ..MpcOptions::default()
+    };
+    let mut c = MpcController::new(truth, opts).unwrap();
+    let (x0, _) = Plant::new(truth)
+        .unwrap()
+        .equilibrium(None, FRAC_PI_2)
+        .unwrap();
+    c.reset(&Trajectory::paper(1.0), &x0);
+    let m = *c.model();
+    let blk = opts.block as f64;
+    let q = opts.weights.q() * blk;
+    let r = opts.weights.r * blk;
+    let (_, p) = lqr_gain(&m.a, &m.b, &q, r).unwrap();
+    let n = opts.horizon;
+    let mut gamma = DMatrix::<f64>::zeros(5 * n, n);
+    for i in 0..n {
+        for j in 0..=i {
+            let mut v = m.b;
+            for _ in 0..(i - j) {
+                v = m.a * v;
+            }
+            gamma.view_mut((5 * i, j), (5, 1)).copy_from(&v);
+        }
+    }
+    let mut qbar = DMatrix::<f64>::zeros(5 * n, 5 * n);
+    for i in 0..n {
+        let w = if i + 1 == n { p } else { q };
+        qbar.view_mut((5 * i, 5 * i), (5, 5)).copy_from(&w);
+    }
+    let h = gamma.transpose() * qbar * &gamma + DMatrix::<f64>::identity(n, n) * r;
+    let (qp, ..) = c.last_qp();
+    assert_eq!(qp.n(), n);
+    let scale = h.amax();
+    for i in 0..n {
+        for j in 0..n {
+            let d = (qp.hessian()[(i, j)] - 0.5 * (h[(i, j)] + h[(j, i)])).abs();
+            assert!(
+                d <= 1e-12 * scale,
+                "H[{i}, {j}] differs by {d:e} (scale {scale:e})"
+            );
+        }
+    }
+}
