@@ -52,7 +52,9 @@ use crate::shared::{B3Source, Shared, SharedOptions};
 use nalgebra::{Matrix5, RowVector5, Vector5};
 use qp::{ActiveSetSolver, BoxQp, QpMatrix, QpStatus, QpVector, MAX_VARS};
 
-/// The longest horizon (blocks): the QP's storage is fixed-size.
+/// The longest horizon (blocks): the QP's storage is fixed-size, sized for
+/// it (an [`MpcController`] takes about 30 KB, mostly the Hessian, its
+/// factor and the active set's workspace, three 32 x 32 matrices).
 pub const MAX_HORIZON: usize = MAX_VARS;
 
 /// The QP solver of [`MpcController`]. Not in the paper (the MPC is a
@@ -524,8 +526,9 @@ impl Controller for MpcController {
                 -(self.qp.k_tick * e)[0]
             }
         };
-        // The solver's solution is within the bounds up to its tolerance;
-        // saturate exactly (and map a non-finite value to zero force).
+        // The active set's solution is within the bounds exactly, Clarabel's
+        // up to its tolerance, the LQR fallback not at all: saturate (and map
+        // a non-finite value to zero force).
         let u_lim = ConstraintMode::Saturate.apply(u, &bounds);
         let f_d = self.shared.force_for(u_lim);
         let tau = self.shared.finish(x, f_d, c.phi, c.phi_dot);
