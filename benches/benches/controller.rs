@@ -4,6 +4,9 @@
 //!   scenario (ticks 2000..4000, the motion under way, the load latched),
 //!   cycling; `no_update` is the default PFC, `update_*` recompute the model
 //!   and the gains every tick.
+//! - `tick/mpc*`: the MPC baseline (active-set QP; `mpc_clarabel` with
+//!   Clarabel) along the same run, and along its own (`mpc_own_run`);
+//!   `tick_tail` times single ticks for the MPC's 99th percentile.
 //! - `operating_range/*`: the default PFC ticked at fixed states chosen to
 //!   exercise every branch: saturated or not, the RTOB's `a1` guard active or
 //!   not, each constraint mode. The spread of these medians is the
@@ -65,8 +68,10 @@ fn tick(c: &mut Criterion<Clock>) {
 /// not show: every tick of the MPC's and the PFC's own paper runs (21,000
 /// ticks, the latch and the whole motion), timed one by one with the
 /// benches' clock, five rounds; median, 99th percentile and maximum are
-/// printed (`tick_tail/*`, read by `scripts/bench_report.py` from the
-/// output) and the 5 us target on the MPC's 99th percentile is asserted.
+/// printed on stdout (`tick_tail/*`; not in criterion's reports, so
+/// `scripts/bench_report.py` does not show them: `BENCHMARKS.md`'s MPC
+/// section quotes them) and the 5 us target on the MPC's 99th percentile is
+/// asserted. Each time includes two reads of the clock.
 fn tick_tail(_: &mut Criterion<Clock>) {
     let clock = Clock::from_env();
     let mut m = mpc(MpcOptions::default());
