@@ -5,13 +5,16 @@
 //! free of the setup and of timing noise.
 //!
 //! `WHAT` is `tick` (default PFC along the recorded paper run),
-//! `tick_update` (model and gains updated every tick), `rk4` (one plant RK4
+//! `tick_update` (model and gains updated every tick), `mpc` (the MPC
+//! baseline, active-set QP, along the same run), `rk4` (one plant RK4
 //! step) or `sim_tick` (one simulator tick: controller plus four RK4
 //! substeps with the pose, through `sim::simulate` of N ticks).
 #![allow(clippy::expect_used, clippy::unwrap_used, clippy::panic)]
 
 use std::hint::black_box;
-use twmr_benches::{default_options, paper_scenario, pfc, record, update_every_tick, warmed_up};
+use twmr_benches::{
+    default_options, mpc, paper_scenario, pfc, record, update_every_tick, warmed_up,
+};
 use twmr_core::control::Controller;
 use twmr_core::{External, Integrator, Plant, RobotParams, State, Torque};
 
@@ -30,6 +33,15 @@ fn main() {
             let rec = record();
             let (from, to) = (2000, 4000);
             let mut c = warmed_up(pfc(opts), &rec, from);
+            for i in 0..n {
+                let k = from + i % (to - from);
+                acc += c.tick(black_box(rec.t[k]), black_box(&rec.x[k]))[0];
+            }
+        }
+        "mpc" => {
+            let rec = record();
+            let (from, to) = (2000, 4000);
+            let mut c = warmed_up(mpc(twmr_core::mpc::MpcOptions::default()), &rec, from);
             for i in 0..n {
                 let k = from + i % (to - from);
                 acc += c.tick(black_box(rec.t[k]), black_box(&rec.x[k]))[0];
@@ -57,7 +69,7 @@ fn main() {
             let log = twmr_core::sim::simulate(&sc, &mut c).expect("runs");
             acc = log.state.last().map_or(0.0, |x| x[0]);
         }
-        other => panic!("unknown workload {other}: tick, tick_update, rk4, sim_tick"),
+        other => panic!("unknown workload {other}: tick, tick_update, mpc, rk4, sim_tick"),
     }
     println!("{what} {n} {acc}");
 }
