@@ -73,6 +73,10 @@ def test_unknown_options_and_bad_weights_are_config_errors():
         twmr.LqrController(r=0.0)
     with pytest.raises(ValueError, match="horizon"):
         twmr.MpcController(horizon=0)
+    # The QP's storage is fixed-size (32 variables): a longer horizon is
+    # refused before any work, with the bound in the message.
+    with pytest.raises(ValueError, match="1 to 32"):
+        twmr.MpcController(horizon=33)
     assert twmr.PfcController().baseline_design() is None
 
 
