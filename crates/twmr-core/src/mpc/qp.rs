@@ -508,6 +508,34 @@ mod tests {
         }
     }
 
+    /// A variable with `lo == hi` is fixed there and never released: with a
+    /// diagonal `H` the variables decouple, so the others take their own
+    /// clipped minimizers (`-q_i / h_i`, exact with `h_i = 4`).
+    #[test]
+    fn equal_bounds_fix_a_variable() {
+        let mut h = QpMatrix::zeros();
+        h[(0, 0)] = 4.0;
+        h[(1, 1)] = 4.0;
+        h[(2, 2)] = 4.0;
+        let qp = BoxQp::new(3, &h).unwrap();
+        let mut s = ActiveSetSolver::new(10);
+        let mut q = QpVector::zeros();
+        q[0] = -40.0; // unconstrained 10, fixed at 1
+        q[1] = 2.0; // unconstrained -0.5, free
+        q[2] = 40.0; // unconstrained -10, at its lower bound -1
+        let mut lo = QpVector::repeat(-1.0);
+        let mut hi = QpVector::repeat(1.0);
+        lo[0] = 1.0;
+        hi[0] = 1.0;
+        let mut x = QpVector::zeros();
+        for _ in 0..2 {
+            let out = s.solve(&qp, &q, &lo, &hi, &mut x);
+            assert_eq!(out.status, QpStatus::Optimal);
+            assert_eq!((x[0], x[1], x[2]), (1.0, -0.5, -1.0));
+            assert_eq!(out.active, 2);
+        }
+    }
+
     /// Non-finite data and an empty box are refused, not solved; a Hessian
     /// that is not positive definite is refused at construction.
     #[test]
