@@ -25,10 +25,11 @@
 //!    blocks (the blocking variable joins the set), or, at the minimizer,
 //!    release the working variable whose Lagrange multiplier is most
 //!    negative; stop when every multiplier is `>= -tol`. Each iteration
-//!    lowers the objective or changes the set at equal objective, so in exact
-//!    arithmetic no set repeats and the method terminates; the count is
-//!    nonetheless capped (`max_iter`), which bounds the worst-case time to
-//!    `max_iter` factorizations.
+//!    adds or releases one bound, and a step of nonzero length lowers the
+//!    objective, so with strict convexity the method terminates in exact
+//!    arithmetic unless degenerate (zero-length) steps cycle; the count is
+//!    capped (`max_iter`) in any case, which bounds the worst-case time to
+//!    `max_iter` factorizations of at most `n` variables.
 //!
 //! **Failure modes** ([`QpStatus`]): the iteration cap reached
 //! ([`QpStatus::IterationLimit`]: the returned point is feasible but not
