@@ -338,14 +338,6 @@ impl MpcController {
     fn linear_term(&mut self, t: f64, x0: &Vector5<f64>) {
         let n = self.qp.qp.n();
         let m = self.qp.model;
-        // theta_p^cmd (49) = (den d''^cmd + b1) / a1, with one division per
-        // tick instead of one per block.
-        let (a1, b1) = self.shared.a1_b1();
-        let den = self
-            .shared
-            .model_nominal()
-            .den(self.shared.prior().wheel_radius);
-        let inv_a1 = 1.0 / a1;
         let mut f = *x0;
         let mut d_ref = self.command.sample(t).d;
         for i in 0..n {
@@ -358,8 +350,9 @@ impl MpcController {
             // integral's `d^cmd` over the next block.
             let c = self.command.sample(t + (i as f64) * m.dt + m.dt);
             d_ref = c.d;
-            let theta = (den * c.d_ddot + b1) * inv_a1;
-            self.deviation[i] = f - Vector5::new(c.d, theta, c.d_dot, 0.0, 0.0);
+            // theta_p^cmd (49) through `Shared`, the one definition of it
+            // (whatever options it has), not a copy of its formula.
+            self.deviation[i] = f - self.reference(&c);
         }
         let at = m.a.transpose();
         let mut l = self.qp.w_terminal * self.deviation[n - 1];
