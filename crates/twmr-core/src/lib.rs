@@ -20,11 +20,20 @@
 //!   and yaw loops); [`control`]: the [`control::Controller`] interface.
 //! - [`command`]: command trajectories, (50).
 //! - [`sim`]: the closed-loop simulator (needs the heap; `std` feature).
-//! - [`math`]: the one gate to `sin`, `cos`, `sqrt`, ... (for a later `no_std`
-//!   build with `libm`).
+//! - [`math`]: the one gate to `sin`, `cos`, `sqrt`, ... (the platform's with
+//!   `std`, the `libm` crate's without).
 //!
 //! Pure Rust on fixed-size `nalgebra` types; no Python here (the bindings live
-//! in `twmr-py`).
+//! in `twmr-py`, the C ABI in `twmr-ffi`).
+//!
+//! ## Features
+//! - `std` (default): the simulator, TOML configuration, sampled commands
+//!   ([`command::Trajectory::samples`]) and the MPC (Clarabel needs the heap).
+//! - Without it (`default-features = false`) the crate is `#![no_std]` and
+//!   does not use `alloc`: params, plant, observers, PFC gains and
+//!   controller, constraints, cascade and LQR build for a microcontroller
+//!   (checked in CI by `crates/twmr-nostd-check`, a `#![no_std]` binary with
+//!   `panic = "abort"` and its own panic handler).
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 

@@ -1,8 +1,11 @@
 //! The one place where twmr reaches transcendental functions.
 //!
 //! Everything in the plant, the observers and the controllers calls `sin`,
-//! `cos`, `sqrt`, ... through this module, so that a `no_std` build only has to
-//! swap these bodies for `libm` calls.
+//! `cos`, `sqrt`, ... through this module. With the `std` feature (the
+//! default) they are the methods of `f64`, that is the platform's libm (glibc
+//! on Linux, so results are bit-identical to earlier releases); without it,
+//! the `libm` crate's portable implementations (a port of musl's), which may
+//! differ from the platform's in the last bit.
 //!
 //! [`Real`] abstracts over the scalar type of the dynamics so the same code
 //! evaluates in `f64` (simulation) and in [`Dual`] numbers (exact forward-mode
@@ -13,49 +16,105 @@ use core::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 /// Sine of `x` (radians).
 #[inline(always)]
 pub fn sin(x: f64) -> f64 {
-    x.sin()
+    #[cfg(feature = "std")]
+    {
+        x.sin()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::sin(x)
+    }
 }
 
 /// Cosine of `x` (radians).
 #[inline(always)]
 pub fn cos(x: f64) -> f64 {
-    x.cos()
+    #[cfg(feature = "std")]
+    {
+        x.cos()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::cos(x)
+    }
 }
 
 /// `(sin x, cos x)` in one call.
 #[inline(always)]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    x.sin_cos()
+    #[cfg(feature = "std")]
+    {
+        x.sin_cos()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::sincos(x)
+    }
 }
 
 /// Square root; `NaN` for negative input.
 #[inline(always)]
 pub fn sqrt(x: f64) -> f64 {
-    x.sqrt()
+    #[cfg(feature = "std")]
+    {
+        x.sqrt()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::sqrt(x)
+    }
 }
 
 /// Hyperbolic tangent.
 #[inline(always)]
 pub fn tanh(x: f64) -> f64 {
-    x.tanh()
+    #[cfg(feature = "std")]
+    {
+        x.tanh()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::tanh(x)
+    }
 }
 
 /// Natural exponential.
 #[inline(always)]
 pub fn exp(x: f64) -> f64 {
-    x.exp()
+    #[cfg(feature = "std")]
+    {
+        x.exp()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::exp(x)
+    }
 }
 
 /// Natural logarithm; `NaN` for negative input.
 #[inline(always)]
 pub fn ln(x: f64) -> f64 {
-    x.ln()
+    #[cfg(feature = "std")]
+    {
+        x.ln()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::log(x)
+    }
 }
 
 /// Arc sine (radians); `NaN` outside `[-1, 1]`.
 #[inline(always)]
 pub fn asin(x: f64) -> f64 {
-    x.asin()
+    #[cfg(feature = "std")]
+    {
+        x.asin()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::asin(x)
+    }
 }
 
 /// The scalar operations the dynamics need.
