@@ -1,0 +1,232 @@
+//! What a robot runs, without std or alloc: the controllers of `twmr-core`
+//! built with `default-features = false`, driven in closed loop on the plant,
+//! plus two probes for BENCHMARKS.md's "on the robot" table: the size of each
+//! controller's state and the stack high-water mark of one tick.
+//!
+//! The library is `#![no_std]` whatever the features of `twmr-core`, so the
+//! same code measures the default (std) build (from `twmr-benches`) and the
+//! no_std one (the `twmr-nostd-check` binary built with `--profile nostd`).
+#![no_std]
+
+use core::f64::consts::FRAC_PI_2;
+use twmr_core::cascade::{CascadeController, CascadeOptions};
+use twmr_core::command::Trajectory;
+use twmr_core::control::Controller;
+use twmr_core::lqr::{LqrController, LqrOptions};
+use twmr_core::pfc::{PfcController, PfcOptions};
+use twmr_core::plant::{External, Integrator, Plant, State, Torque};
+use twmr_core::{CoreError, RobotParams};
+
+/// The controllers a robot runs (the MPC needs std for now).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// The proposed method, default options.
+    Pfc,
+    /// The cascade PI/PD baseline (Table II).
+    Cascade,
+    /// Discrete LQR with integral action.
+    Lqr,
+}
+
+impl Kind {
+    /// All of them, in table order.
+    pub const ALL: [Kind; 3] = [Kind::Pfc, Kind::Cascade, Kind::Lqr];
+
+    /// Its name in tables and on the command line.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Kind::Pfc => "pfc",
+            Kind::Cascade => "cascade",
+            Kind::Lqr => "lqr",
+        }
+    }
+
+    /// The kind named `name`.
+    pub fn from_name(name: &[u8]) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name().as_bytes() == name)
+    }
+
+    /// `core::mem::size_of` of the controller's state (bytes).
+    pub const fn state_size(self) -> usize {
+        match self {
+            Kind::Pfc => core::mem::size_of::<PfcController>(),
+            Kind::Cascade => core::mem::size_of::<CascadeController>(),
+            Kind::Lqr => core::mem::size_of::<LqrController>(),
+        }
+    }
+}
+
+/// One of the controllers, on the stack (no `Box<dyn Controller>`: no heap;
+/// the size of the largest is what a robot reserves anyway).
+#[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)]
+pub enum AnyController {
+    /// See [`Kind::Pfc`].
+    Pfc(PfcController),
+    /// See [`Kind::Cascade`].
+    Cascade(CascadeController),
+    /// See [`Kind::Lqr`].
+    Lqr(LqrController),
+}
+
+impl AnyController {
+    /// The controller of `kind` with default options believing the robot is
+    /// `model`.
+    ///
+    /// # Errors
+    /// As the controllers' constructors.
+    pub fn new(kind: Kind, model: RobotParams) -> Result<Self, CoreError> {
+        Ok(match kind {
+            Kind::Pfc => Self::Pfc(PfcController::new(model, PfcOptions::default())?),
+            Kind::Cascade => {
+                Self::Cascade(CascadeController::new(model, CascadeOptions::default())?)
+            }
+            Kind::Lqr => Self::Lqr(LqrController::new(model, LqrOptions::default())?),
+        })
+    }
+
+    /// The controller as the trait object.
+    pub fn get(&mut self) -> &mut dyn Controller {
+        match self {
+            Self::Pfc(c) => c,
+            Self::Cascade(c) => c,
+            Self::Lqr(c) => c,
+        }
+    }
+}
+
+/// The paper's scenario (IV-B) for `ticks` controller ticks: the robot with
+/// its 3 kg load, balanced at rest, the controller's model without the load,
+/// the trapezoid (50) after a 1 s hold, RK4 at a quarter of the period.
+pub struct PaperRun {
+    /// The real robot.
+    pub plant: Plant,
+    /// Its state.
+    pub x: State,
+    /// The controller.
+    pub controller: AnyController,
+    /// Substeps per tick.
+    pub n_sub: usize,
+    /// The controller's period (s).
+    pub ts: f64,
+    /// Ticks done.
+    pub k: usize,
+    /// Sum of the squared position errors so far (m^2).
+    pub sq_err: f64,
+}
+
+impl PaperRun {
+    /// Set up the run.
+    ///
+    /// # Errors
+    /// As [`Plant::new`], [`Plant::equilibrium`] and the controllers.
+    pub fn new(kind: Kind) -> Result<Self, CoreError> {
+        let robot = RobotParams::default();
+        let model = RobotParams {
+            load_mass: 0.0,
+            ..robot
+        };
+        let plant = Plant::new(robot)?;
+        let (x, _) = plant.equilibrium(None, FRAC_PI_2)?;
+        let mut controller = AnyController::new(kind, model)?;
+        let c = controller.get();
+        c.reset(&Trajectory::paper(1.0), &x);
+        let ts = c.ts();
+        Ok(Self {
+            plant,
+            x,
+            controller,
+            n_sub: 4,
+            ts,
+            k: 0,
+            sq_err: 0.0,
+        })
+    }
+
+    /// One tick of the controller (timed or probed by the caller).
+    #[inline(never)]
+    pub fn tick(&mut self) -> Torque {
+        let t = self.k as f64 * self.ts;
+        self.controller.get().tick(t, &self.x)
+    }
+
+    /// The plant over one period with `tau` held; accumulates the error.
+    pub fn advance(&mut self, tau: &Torque) {
+        let t = self.k as f64 * self.ts;
+        let e = self.x[0] - Trajectory::paper(1.0).sample(t).d;
+        self.sq_err += e * e;
+        let dt = self.ts / self.n_sub as f64;
+        for _ in 0..self.n_sub {
+            self.x = self
+                .plant
+                .step(&self.x, tau, &External::NONE, dt, Integrator::Rk4);
+        }
+        self.k += 1;
+    }
+
+    /// RMS position error so far (m).
+    pub fn rms(&self) -> f64 {
+        twmr_core::math::sqrt(self.sq_err / self.k.max(1) as f64)
+    }
+}
+
+/// The byte painted below the stack pointer by [`stack_high_water`].
+const PAINT: u8 = 0xA5;
+
+/// Bytes of stack painted below the caller's frame.
+pub const PAINT_BYTES: usize = 32 * 1024;
+
+/// The stack pointer (x86_64 only; elsewhere the address of a local).
+#[inline(always)]
+fn stack_pointer() -> usize {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let sp: usize;
+        // SAFETY: reads the stack pointer into a register; no memory access.
+        unsafe { core::arch::asm!("mov {}, rsp", out(reg) sp, options(nomem, nostack)) };
+        sp
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let marker = 0u8;
+        core::hint::black_box(&marker) as *const u8 as usize
+    }
+}
+
+#[inline(never)]
+fn paint(top: usize) {
+    // Stay 256 bytes below this function's own frame.
+    let start = stack_pointer() - 256;
+    let mut p = top - PAINT_BYTES;
+    while p < start {
+        // SAFETY: stack memory below the live frames, within the thread's
+        // stack (PAINT_BYTES is far below the 8 MiB main-thread stack); no
+        // Rust object lives there. The measurement only runs on a host.
+        unsafe { core::ptr::write_volatile(p as *mut u8, PAINT) };
+        p += 1;
+    }
+}
+
+#[inline(never)]
+fn lowest_touched(top: usize) -> usize {
+    let mut p = top - PAINT_BYTES;
+    // SAFETY: as in `paint`; reads the bytes written there (or by the probe).
+    while p < top && unsafe { core::ptr::read_volatile(p as *const u8) } == PAINT {
+        p += 1;
+    }
+    p
+}
+
+/// The stack high-water mark of `f` in bytes: paint `PAINT_BYTES` below the
+/// current stack pointer, run `f`, and find the lowest byte it changed. It
+/// counts `f`'s frame, every call below it and the call itself (return
+/// address); a byte that `f` happened to write with the paint value would be
+/// missed, so the figure is exact to within the few bytes of such a frame
+/// edge. Host measurement only (it writes below the stack pointer).
+#[inline(never)]
+pub fn stack_high_water<R>(f: impl FnOnce() -> R) -> (usize, R) {
+    let top = stack_pointer();
+    paint(top);
+    let r = core::hint::black_box(f());
+    (top - lowest_touched(top), r)
+}
