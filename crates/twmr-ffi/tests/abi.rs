@@ -1,0 +1,409 @@
+//! The C ABI called as C would call it, checked against twmr-core directly.
+
+use core::ffi::c_void;
+use core::ptr::{null, null_mut};
+use twmr::*;
+use twmr_core::command::Trajectory;
+use twmr_core::pfc::{PfcController, PfcOptions};
+use twmr_core::sim::{simulate, Scenario, SimConfig};
+use twmr_core::RobotParams;
+
+/// Storage aligned for a double, like the C example's union.
+#[repr(C, align(8))]
+struct Storage<const N: usize>([u8; N]);
+
+fn params_default() -> TwmrRobotParams {
+    let mut p = core::mem::MaybeUninit::<TwmrRobotParams>::uninit();
+    // SAFETY: a valid out-pointer.
+    assert_eq!(
+        unsafe { twmr_robot_params_default(p.as_mut_ptr()) },
+        TwmrStatus::Ok
+    );
+    // SAFETY: written by the call above.
+    unsafe { p.assume_init() }
+}
+
+fn options_default() -> TwmrControllerOptions {
+    let mut o = TwmrControllerOptions {
+        kind: 99,
+        preset: 99,
+        ts: f64::NAN,
+    };
+    // SAFETY: a valid out-pointer.
+    assert_eq!(
+        unsafe { twmr_controller_options_default(&mut o) },
+        TwmrStatus::Ok
+    );
+    o
+}
+
+#[test]
+fn params_round_trip_every_field_of_the_core() {
+    // The C struct carries every field of RobotParams: the default written
+    // through the ABI is the core's default, and a changed field survives.
+    let p = params_default();
+    assert_eq!(RobotParams::from(&p), RobotParams::default());
+    let mut q = p;
+    q.body_mass = 12.5;
+    q.arm_inertia[1] = 0.04;
+    let r = RobotParams::from(&q);
+    assert_eq!((r.body_mass, r.arm_inertia[1]), (12.5, 0.04));
+    assert_eq!(TwmrRobotParams::from(&r), q);
+    // As many doubles as the core has parameters (vectors count 3).
+    let n: usize = twmr_core::params::FIELDS
+        .iter()
+        .map(|f| if f.is_vector { 3 } else { 1 })
+        .sum();
+    assert_eq!(core::mem::size_of::<TwmrRobotParams>(), 8 * n);
+    // SAFETY: valid pointers.
+    assert_eq!(unsafe { twmr_robot_params_validate(&q) }, TwmrStatus::Ok);
+    q.wheel_radius = -1.0;
+    // SAFETY: valid pointer.
+    assert_eq!(
+        unsafe { twmr_robot_params_validate(&q) },
+        TwmrStatus::InvalidParameter
+    );
+}
+
+#[test]
+fn bad_pointers_storage_and_options_are_refused_with_codes() {
+    let model = params_default();
+    let opts = options_default();
+    let mut st = Storage::<TWMR_CONTROLLER_STORAGE_SIZE>([0; TWMR_CONTROLLER_STORAGE_SIZE]);
+    let base = st.0.as_mut_ptr().cast::<c_void>();
+    let mut h: *mut TwmrController = null_mut();
+    let size = twmr_controller_size();
+    assert!(size <= TWMR_CONTROLLER_STORAGE_SIZE && twmr_controller_align() <= TWMR_STORAGE_ALIGN);
+    // SAFETY (all calls below): pointers are NULL or valid for the sizes given.
+    unsafe {
+        assert_eq!(
+            twmr_controller_init(null_mut(), size, &model, &opts, &mut h),
+            TwmrStatus::NullPointer
+        );
+        assert_eq!(
+            twmr_controller_init(base, size, null(), &opts, &mut h),
+            TwmrStatus::NullPointer
+        );
+        assert_eq!(
+            twmr_controller_init(base, size - 1, &model, &opts, &mut h),
+            TwmrStatus::StorageTooSmall
+        );
+        assert_eq!(
+            twmr_controller_init(base.cast::<u8>().add(1).cast(), size, &model, &opts, &mut h),
+            TwmrStatus::StorageMisaligned
+        );
+        let bad_kind = TwmrControllerOptions { kind: 7, ..opts };
+        assert_eq!(
+            twmr_controller_init(base, size, &model, &bad_kind, &mut h),
+            TwmrStatus::InvalidArgument
+        );
+        let bad_ts = TwmrControllerOptions { ts: 0.0, ..opts };
+        assert_eq!(
+            twmr_controller_init(base, size, &model, &bad_ts, &mut h),
+            TwmrStatus::InvalidArgument
+        );
+        // The paper preset exists for the PFC only.
+        let lqr_paper = TwmrControllerOptions {
+            kind: TwmrControllerKind::Lqr as u32,
+            preset: TwmrPreset::Paper as u32,
+            ..opts
+        };
+        assert_eq!(
+            twmr_controller_init(base, size, &model, &lqr_paper, &mut h),
+            TwmrStatus::InvalidArgument
+        );
+        let bad_model = TwmrRobotParams {
+            body_mass: f64::NAN,
+            ..model
+        };
+        assert_eq!(
+            twmr_controller_init(base, size, &bad_model, &opts, &mut h),
+            TwmrStatus::InvalidParameter
+        );
+        assert!(h.is_null(), "no handle after a failure");
+        assert_eq!(
+            twmr_controller_init(base, size, &model, &opts, &mut h),
+            TwmrStatus::Ok
+        );
+        assert_eq!(h.cast::<c_void>(), base);
+        let x = [0.0; 8];
+        let mut tau = [7.0; 3];
+        assert_eq!(
+            twmr_controller_tick(h, 0.0, null(), tau.as_mut_ptr()),
+            TwmrStatus::NullPointer
+        );
+        assert_eq!(tau, [7.0; 3], "outputs untouched on error");
+        let bad_cmd = TwmrCommand {
+            kind: 9,
+            start: 0.0,
+            distance: 0.0,
+            accel: 0.0,
+            t_accel: 0.0,
+            t_cruise: 0.0,
+        };
+        assert_eq!(
+            twmr_controller_reset(h, &bad_cmd, x.as_ptr()),
+            TwmrStatus::InvalidArgument
+        );
+        let neg = TwmrCommand {
+            kind: TwmrCommandKind::Step as u32,
+            start: -1.0,
+            ..bad_cmd
+        };
+        assert_eq!(
+            twmr_controller_reset(h, &neg, x.as_ptr()),
+            TwmrStatus::InvalidArgument
+        );
+        // A NaN measurement is no error: a finite fallback torque within the
+        // limits and a latched fault.
+        let hold = TwmrCommand {
+            kind: TwmrCommandKind::Hold as u32,
+            ..bad_cmd
+        };
+        assert_eq!(twmr_controller_reset(h, &hold, x.as_ptr()), TwmrStatus::Ok);
+        let nan = [f64::NAN; 8];
+        assert_eq!(
+            twmr_controller_tick(h, 0.0, nan.as_ptr(), tau.as_mut_ptr()),
+            TwmrStatus::Ok
+        );
+        assert!(tau.iter().all(|t| t.is_finite()));
+        assert!(tau[0].abs() <= model.wheel_torque_limit && tau[2].abs() <= model.arm_torque_limit);
+        let mut s = TwmrControllerStatus::default();
+        assert_eq!(twmr_controller_status(h, &mut s), TwmrStatus::Ok);
+        assert!(s.bad_measurement);
+        twmr_controller_drop(h);
+        twmr_controller_drop(null_mut());
+        // Every code has a message.
+        for code in 0..=9 {
+            let m = core::ffi::CStr::from_ptr(twmr_status_message(code));
+            assert!(!m.to_bytes().is_empty() && m.to_bytes() != b"unknown status code");
+        }
+    }
+}
+
+/// The closed loop of the C example, in Rust through the ABI.
+fn abi_run(
+    robot: &TwmrRobotParams,
+    model: &TwmrRobotParams,
+    kind: u32,
+    ticks: usize,
+) -> Vec<[f64; 3]> {
+    let mut cs = Storage::<TWMR_CONTROLLER_STORAGE_SIZE>([0; TWMR_CONTROLLER_STORAGE_SIZE]);
+    let mut ps = Storage::<TWMR_PLANT_STORAGE_SIZE>([0; TWMR_PLANT_STORAGE_SIZE]);
+    let opts = TwmrControllerOptions {
+        kind,
+        ..options_default()
+    };
+    let (mut c, mut p) = (null_mut(), null_mut());
+    let (mut x, mut hold) = ([0.0; 8], [0.0; 3]);
+    let mut cmd = core::mem::MaybeUninit::<TwmrCommand>::uninit();
+    let mut out = Vec::with_capacity(ticks);
+    // SAFETY: storage and pointers valid for the sizes given.
+    unsafe {
+        let cp = cs.0.as_mut_ptr().cast();
+        let pp = ps.0.as_mut_ptr().cast();
+        assert_eq!(
+            twmr_plant_init(pp, TWMR_PLANT_STORAGE_SIZE, robot, &mut p),
+            TwmrStatus::Ok
+        );
+        assert_eq!(
+            twmr_controller_init(cp, TWMR_CONTROLLER_STORAGE_SIZE, model, &opts, &mut c),
+            TwmrStatus::Ok
+        );
+        assert_eq!(
+            twmr_plant_equilibrium(p, TWMR_ARM_HORIZONTAL, x.as_mut_ptr(), hold.as_mut_ptr()),
+            TwmrStatus::Ok
+        );
+        assert_eq!(twmr_command_paper(1.0, cmd.as_mut_ptr()), TwmrStatus::Ok);
+        assert_eq!(
+            twmr_controller_reset(c, cmd.as_ptr(), x.as_ptr()),
+            TwmrStatus::Ok
+        );
+        let ts = twmr_controller_ts(c);
+        for k in 0..ticks {
+            let mut tau = [0.0; 3];
+            let t = k as f64 * ts;
+            assert_eq!(
+                twmr_controller_tick(c, t, x.as_ptr(), tau.as_mut_ptr()),
+                TwmrStatus::Ok
+            );
+            out.push(tau);
+            for _ in 0..4 {
+                let xp = x.as_mut_ptr();
+                assert_eq!(
+                    twmr_plant_step(p, xp, tau.as_ptr(), 0.0, 0.0, ts / 4.0, 0, xp),
+                    TwmrStatus::Ok
+                );
+            }
+        }
+        twmr_controller_drop(c);
+        twmr_plant_drop(p);
+    }
+    out
+}
+
+#[test]
+fn the_abi_loop_reproduces_the_core_simulator_bit_for_bit_on_another_robot() {
+    // A heavier, taller robot than the reference one with a 2 kg load the
+    // controller does not know: the loop of controller ticks and RK4 plant
+    // substeps through the C ABI computes the same torques, to the bit, as
+    // twmr-core's simulator (which twmr.simulate runs), because both do the
+    // same floating-point operations in the same order.
+    let mut robot = params_default();
+    robot.body_mass = 12.0;
+    robot.arm_joint_height = 0.55;
+    robot.load_mass = 2.0;
+    let model = TwmrRobotParams {
+        load_mass: 0.0,
+        ..robot
+    };
+    let ticks = 3000; // 3 s: the hold, the load latch and 2 s of the trapezoid
+    for kind in [TwmrControllerKind::Pfc, TwmrControllerKind::Lqr] {
+        let abi = abi_run(&robot, &model, kind as u32, ticks);
+        let core_robot = RobotParams::from(&robot);
+        let plant = twmr_core::Plant::new(core_robot).expect("plant");
+        let (x0, _) = plant
+            .equilibrium(None, core::f64::consts::FRAC_PI_2)
+            .expect("equilibrium");
+        let scenario = Scenario {
+            params: core_robot,
+            initial_state: x0,
+            command: Trajectory::paper(1.0),
+            duration: ticks as f64 * 1e-3,
+            events: Vec::new(),
+            config: SimConfig::default(),
+        };
+        let core_model = RobotParams::from(&model);
+        let log = match kind {
+            TwmrControllerKind::Pfc => {
+                let mut c = PfcController::new(core_model, PfcOptions::default()).expect("pfc");
+                simulate(&scenario, &mut c)
+            }
+            _ => {
+                let mut c = twmr_core::lqr::LqrController::new(core_model, Default::default())
+                    .expect("lqr");
+                simulate(&scenario, &mut c)
+            }
+        }
+        .expect("simulate");
+        assert_eq!(log.tau.len(), ticks);
+        for (k, (a, b)) in abi.iter().zip(&log.tau).enumerate() {
+            assert_eq!(
+                a.map(f64::to_bits),
+                [b[0].to_bits(), b[1].to_bits(), b[2].to_bits()],
+                "{kind:?} tick {k}"
+            );
+        }
+        // And it balanced: torques moved, the load was carried.
+        assert!(abi.iter().any(|t| t[0] != 0.0));
+    }
+}
+
+#[test]
+fn plant_step_refuses_bad_input_and_matches_the_core() {
+    let robot = params_default();
+    let mut ps = Storage::<TWMR_PLANT_STORAGE_SIZE>([0; TWMR_PLANT_STORAGE_SIZE]);
+    let mut p = null_mut();
+    assert!(twmr_plant_size() <= TWMR_PLANT_STORAGE_SIZE);
+    // SAFETY: valid storage and pointers.
+    unsafe {
+        assert_eq!(
+            twmr_plant_init(
+                ps.0.as_mut_ptr().cast(),
+                TWMR_PLANT_STORAGE_SIZE,
+                &robot,
+                &mut p
+            ),
+            TwmrStatus::Ok
+        );
+        let x = [0.0, 0.0, 0.1, 1.5, 0.2, 0.0, 0.0, 0.0];
+        let tau = [0.3, -0.1, 0.5];
+        let mut out = [0.0; 8];
+        for (dt, integ, want) in [
+            (0.0, 0, TwmrStatus::InvalidArgument),
+            (1e-3, 2, TwmrStatus::InvalidArgument),
+            (f64::NAN, 0, TwmrStatus::InvalidArgument),
+        ] {
+            assert_eq!(
+                twmr_plant_step(
+                    p,
+                    x.as_ptr(),
+                    tau.as_ptr(),
+                    0.0,
+                    0.0,
+                    dt,
+                    integ,
+                    out.as_mut_ptr()
+                ),
+                want
+            );
+        }
+        let nan_tau = [f64::NAN, 0.0, 0.0];
+        assert_eq!(
+            twmr_plant_step(
+                p,
+                x.as_ptr(),
+                nan_tau.as_ptr(),
+                0.0,
+                0.0,
+                1e-3,
+                0,
+                out.as_mut_ptr()
+            ),
+            TwmrStatus::NonFinite
+        );
+        assert_eq!(
+            twmr_plant_step(
+                p,
+                x.as_ptr(),
+                tau.as_ptr(),
+                5.0,
+                0.3,
+                1e-3,
+                1,
+                out.as_mut_ptr()
+            ),
+            TwmrStatus::Ok
+        );
+        let core = twmr_core::Plant::new(RobotParams::default()).expect("plant");
+        let want = core.step(
+            &x.into(),
+            &tau.into(),
+            &twmr_core::External {
+                push_force: 5.0,
+                push_height: 0.3,
+            },
+            1e-3,
+            twmr_core::Integrator::SemiImplicitEuler,
+        );
+        assert_eq!(out.as_slice(), want.as_slice());
+        // A load that cannot be balanced: 10 kg at 1 m from the joint,
+        // b1 = (2 * 0.2 + 10 * 1) g exceeds a1 = (10 * 0.25 + 12 * 0.5) g, and
+        // leaning cannot cancel the moment (|sin theta_p| = b1 / a1 > 1).
+        let far = TwmrRobotParams {
+            load_distance: 1.0,
+            ..robot
+        };
+        twmr_plant_drop(p);
+        assert_eq!(
+            twmr_plant_init(
+                ps.0.as_mut_ptr().cast(),
+                TWMR_PLANT_STORAGE_SIZE,
+                &far,
+                &mut p
+            ),
+            TwmrStatus::Ok
+        );
+        assert_eq!(twmr_plant_set_load_mass(p, 10.0), TwmrStatus::Ok);
+        let (mut xs, mut ts) = ([0.0; 8], [0.0; 3]);
+        assert_eq!(
+            twmr_plant_equilibrium(p, TWMR_ARM_HORIZONTAL, xs.as_mut_ptr(), ts.as_mut_ptr()),
+            TwmrStatus::NoEquilibrium
+        );
+        assert_eq!(
+            twmr_plant_set_load_mass(p, -1.0),
+            TwmrStatus::InvalidParameter
+        );
+        twmr_plant_drop(p);
+    }
+}
