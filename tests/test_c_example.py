@@ -1,0 +1,111 @@
+"""The C example (examples/c/paper.c) against the Python package.
+
+The example runs the paper scenario through the C ABI (crates/twmr-ffi): the
+controller ticks and the plant's RK4 substeps are the same Rust functions, in
+the same order, as the simulator behind ``twmr.simulate``, so its torques must
+equal Python's bit for bit, not merely closely. The test builds the static
+library (one ``cargo build``, a no-op when CI has built it already), compiles
+the example with gcc as C99 with ``-Wall -Wextra -Werror``, runs it, and
+compares. Without gcc or cargo it skips, except under CI (``CI`` set), where
+it fails instead: the check must not silently vanish there.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import twmr
+from twmr import scenarios
+
+ROOT = Path(__file__).resolve().parents[1]
+CONTROLLERS = {
+    "pfc": twmr.PfcController,
+    "cascade": twmr.CascadeController,
+    "lqr": twmr.LqrController,
+}
+
+
+def _need(tool: str) -> str:
+    path = shutil.which(tool)
+    if path is None:
+        if os.environ.get("CI"):
+            pytest.fail(f"{tool} is required in CI for the C example")
+        pytest.skip(f"{tool} not found")
+    return path
+
+
+@pytest.fixture(scope="module")
+def paper_binary(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    cargo, gcc = _need("cargo"), _need("gcc")
+    subprocess.run([cargo, "build", "--release", "-q", "-p", "twmr-ffi"], cwd=ROOT, check=True)
+    meta = subprocess.run(
+        [cargo, "metadata", "--format-version", "1", "--no-deps"],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    lib = Path(json.loads(meta.stdout)["target_directory"]) / "release" / "libtwmr.a"
+    exe = tmp_path_factory.mktemp("c") / "paper"
+    subprocess.run(
+        [
+            gcc,
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-pedantic",
+            "-O2",
+            "-I",
+            str(ROOT / "crates/twmr-ffi/include"),
+            str(ROOT / "examples/c/paper.c"),
+            str(lib),
+            "-lm",
+            "-lpthread",
+            "-ldl",
+            "-o",
+            str(exe),
+        ],
+        check=True,
+    )
+    return exe
+
+
+def _metric(out: str, name: str) -> float:
+    m = re.search(rf"^{name}\s+(\S+)", out, re.MULTILINE)
+    assert m is not None, out
+    return float(m.group(1))
+
+
+@pytest.mark.parametrize("kind", sorted(CONTROLLERS))
+def test_c_example_torques_are_bit_identical_to_python(
+    paper_binary: Path, tmp_path: Path, kind: str
+) -> None:
+    # The paper scenario: 3 kg load the controller's model lacks, 1 s hold,
+    # trapezoid (50), 21 s at 1 kHz.
+    torques = tmp_path / "tau.bin"
+    run = subprocess.run(
+        [str(paper_binary), kind, str(torques)], check=True, capture_output=True, text=True
+    )
+    c_tau = np.fromfile(torques, dtype=np.float64).reshape(-1, 3)
+    res = twmr.simulate(scenarios.paper(), CONTROLLERS[kind]())
+    assert c_tau.shape == res.tau.shape == (21000, 3)
+    # Bit for bit: compare the IEEE-754 patterns, not values within a tolerance.
+    same = c_tau.view(np.uint64) == np.ascontiguousarray(res.tau).view(np.uint64)
+    assert same.all(), f"first difference at tick {np.argwhere(~same.all(axis=1))[0][0]}"
+    # The printed metrics are Python's: identical states give the same RMS
+    # error up to the order of summation (numpy sums pairwise), far below the
+    # 6 printed decimals.
+    m = res.metrics()
+    assert re.search(r"^rms_position_error\s+\d+\.\d{6} m$", run.stdout, re.MULTILINE)
+    assert abs(_metric(run.stdout, "rms_position_error") - m["rms_position_error"]) <= 5e-7
+    assert abs(_metric(run.stdout, "max_position_error") - m["max_position_error"]) <= 5e-7
+    assert _metric(run.stdout, "fallen") == m["fallen"]
