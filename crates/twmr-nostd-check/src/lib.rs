@@ -194,23 +194,22 @@ fn stack_pointer() -> usize {
 }
 
 #[inline(never)]
-fn paint(top: usize) {
-    // Stay 256 bytes below this function's own frame.
-    let start = stack_pointer() - 256;
-    let mut p = top - PAINT_BYTES;
-    while p < start {
-        // SAFETY: stack memory below the live frames, within the thread's
-        // stack (PAINT_BYTES is far below the 8 MiB main-thread stack); no
-        // Rust object lives there. The measurement only runs on a host.
-        unsafe { core::ptr::write_volatile(p as *mut u8, PAINT) };
-        p += 1;
-    }
+fn paint() {
+    // A local buffer of the paint: the stack pointer moves below it (so the
+    // pages are mapped, even under valgrind) and the bytes are an ordinary
+    // object while they are written. It is dead once this returns, and the
+    // probed call reuses that stack.
+    let mut buf = [PAINT; PAINT_BYTES];
+    core::hint::black_box(&mut buf);
 }
 
 #[inline(never)]
 fn lowest_touched(top: usize) -> usize {
     let mut p = top - PAINT_BYTES;
-    // SAFETY: as in `paint`; reads the bytes written there (or by the probe).
+    // SAFETY: stack memory just below the live frames, within the thread's
+    // stack (PAINT_BYTES is far below the 8 MiB main-thread stack), written
+    // by `paint` and then by the probe; no Rust object lives there now. A
+    // host-only measurement.
     while p < top && unsafe { core::ptr::read_volatile(p as *const u8) } == PAINT {
         p += 1;
     }
@@ -218,15 +217,16 @@ fn lowest_touched(top: usize) -> usize {
 }
 
 /// The stack high-water mark of `f` in bytes: paint `PAINT_BYTES` below the
-/// current stack pointer, run `f`, and find the lowest byte it changed. It
+/// current stack pointer (a local buffer of a callee), run `f`, and find the
+/// lowest byte it changed. It
 /// counts `f`'s frame, every call below it and the call itself (return
 /// address); a byte that `f` happened to write with the paint value would be
 /// missed, so the figure is exact to within the few bytes of such a frame
-/// edge. Host measurement only (it writes below the stack pointer).
+/// edge. Host measurement only (it reads below the stack pointer).
 #[inline(never)]
 pub fn stack_high_water<R>(f: impl FnOnce() -> R) -> (usize, R) {
     let top = stack_pointer();
-    paint(top);
+    paint();
     let r = core::hint::black_box(f());
     (top - lowest_touched(top), r)
 }

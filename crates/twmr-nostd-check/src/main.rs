@@ -8,8 +8,9 @@
 //! dependency used std or alloc, it would not compile (no `std` crate, no
 //! global allocator); CI also checks with `nm` that no `std::` symbol and no
 //! `__rust_alloc` is in it. In the ordinary (unwinding) profiles, as under
-//! `cargo clippy --workspace`, it is an ordinary std program with the same
-//! behaviour.
+//! `cargo clippy --workspace`, or with the `std` feature (twmr-core with std,
+//! for the default build's figures), it is an ordinary std program with the
+//! same behaviour.
 //!
 //! - no argument: each controller runs the paper scenario (21 s) in closed
 //!   loop; prints its state size, the stack high-water of its ticks (the most
@@ -19,8 +20,8 @@
 //!   if a controller fails or the robot falls.
 //! - `tick KIND N`: only `N` ticks of the paper run with controller `KIND`
 //!   (`pfc`, `cascade`, `lqr`), for callgrind's instruction counts.
-#![cfg_attr(panic = "abort", no_std)]
-#![cfg_attr(panic = "abort", no_main)]
+#![cfg_attr(all(panic = "abort", not(feature = "std")), no_std)]
+#![cfg_attr(all(panic = "abort", not(feature = "std")), no_main)]
 
 use core::fmt::Write as _;
 use twmr_nostd_check::{stack_high_water, Kind, PaperRun};
@@ -147,7 +148,7 @@ fn run(args: &[&[u8]]) -> i32 {
     }
 }
 
-#[cfg(panic = "abort")]
+#[cfg(all(panic = "abort", not(feature = "std")))]
 #[panic_handler]
 fn panic(_: &core::panic::PanicInfo) -> ! {
     extern "C" {
@@ -159,7 +160,7 @@ fn panic(_: &core::panic::PanicInfo) -> ! {
 
 /// # Safety
 /// Called by the C runtime with `argc` valid C strings in `argv`.
-#[cfg(panic = "abort")]
+#[cfg(all(panic = "abort", not(feature = "std")))]
 #[no_mangle]
 pub unsafe extern "C" fn main(argc: i32, argv: *const *const core::ffi::c_char) -> i32 {
     let mut args: [&[u8]; 3] = [&[]; 3];
@@ -174,7 +175,7 @@ pub unsafe extern "C" fn main(argc: i32, argv: *const *const core::ffi::c_char) 
     run(&args[..n])
 }
 
-#[cfg(not(panic = "abort"))]
+#[cfg(not(all(panic = "abort", not(feature = "std"))))]
 fn main() {
     let args: Vec<Vec<u8>> = std::env::args_os()
         .skip(1)

@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# BENCHMARKS.md's "on the robot" table: for the default (std) and the no_std
+# build of twmr-core, each controller's state size (core::mem::size_of), the
+# stack high-water of its ticks (painted stack, crates/twmr-nostd-check), the
+# instructions per tick (callgrind: the inclusive cost of the tick function
+# over the whole 21 s paper run, divided by its 21,000 calls, so ticks that
+# recompute gains are averaged in), and the heap use of each whole program
+# (memcheck).
+#
+# Both builds are the same binary, crates/twmr-nostd-check in the `nostd`
+# profile (release + LTO + panic=abort, #![no_std] #![no_main]); they differ
+# only in twmr-core's `std` feature: the platform's libm (glibc) or the
+# `libm` crate for sin/cos/sqrt, and the std-only command variant.
+#
+# Usage: scripts/robot_figures.sh   (needs valgrind; about a minute)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+command -v valgrind >/dev/null || { echo "valgrind is not installed" >&2; exit 1; }
+target=${CARGO_TARGET_DIR:-target}
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+cargo build -q -p twmr-nostd-check --profile nostd
+cp "$target/nostd/twmr-nostd-check" "$tmp/no_std"
+cargo build -q -p twmr-nostd-check --profile nostd --features std
+cp "$target/nostd/twmr-nostd-check" "$tmp/std"
+# Leave the no_std binary in place for CI's symbol check.
+cargo build -q -p twmr-nostd-check --profile nostd
+
+ticks=21000
+echo "| controller | build | state (bytes) | stack, most of any tick (bytes) | stack, an ordinary tick (bytes) | instructions per tick (mean over the run) | RMS error (m) |"
+echo "| --- | --- | ---: | ---: | ---: | ---: | ---: |"
+for kind in pfc cascade lqr; do
+  for build in std no_std; do
+    bin="$tmp/$build"
+    row=$("$bin" | awk -v k="$kind" '$1 == k')
+    read -r _ state smax slast rms _ <<<"$row"
+    valgrind --tool=callgrind --callgrind-out-file="$tmp/cg" "$bin" tick "$kind" "$ticks" >/dev/null 2>&1
+    ir=$(callgrind_annotate --inclusive=yes "$tmp/cg" 2>/dev/null |
+      awk '/PaperRun::tick/ { gsub(",", "", $1); print $1; exit }')
+    label=$([ "$build" = std ] && echo "default (std)" || echo "no_std")
+    echo "| $kind | $label | $state | $smax | $slast | $((ir / ticks)) | $rms |"
+  done
+done
+echo
+for build in std no_std; do
+  for kind in pfc cascade lqr; do
+    heap=$(valgrind --tool=memcheck "$tmp/$build" tick "$kind" "$ticks" 2>&1 >/dev/null |
+      sed -n 's/.*total heap usage: \(.*\)$/\1/p')
+    echo "- $build, $kind, the whole program (set-up and $ticks ticks with the plant), memcheck: ${heap:-no heap summary}"
+  done
+done
