@@ -12,7 +12,9 @@
 # only in twmr-core's `std` feature: the platform's libm (glibc) or the
 # `libm` crate for sin/cos/sqrt, and the std-only command variant.
 #
-# Usage: scripts/robot_figures.sh   (needs valgrind; about a minute)
+# Usage: scripts/robot_figures.sh [--doc BENCHMARKS.md]   (needs valgrind;
+# about a minute). With --doc, the output replaces the text between the
+# markers `<!-- robot:begin -->` and `<!-- robot:end -->` of that file.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 command -v valgrind >/dev/null || { echo "valgrind is not installed" >&2; exit 1; }
@@ -26,7 +28,13 @@ cp "$target/nostd/twmr-nostd-check" "$tmp/std"
 # Leave the no_std binary in place for CI's symbol check.
 cargo build -q -p twmr-nostd-check --profile nostd
 
+doc=""
+if [ "${1:-}" = "--doc" ]; then doc=${2:?--doc needs a file}; fi
+if [ -n "$doc" ]; then exec 3>&1 >"$tmp/out"; fi
+
 ticks=21000
+echo "x86_64, $(rustc --version | cut -d' ' -f1-2); \`scripts/robot_figures.sh --doc BENCHMARKS.md\`."
+echo
 echo "| controller | build | state (bytes) | stack, most of any tick (bytes) | stack, an ordinary tick (bytes) | instructions per tick (mean over the run) | RMS error (m) |"
 echo "| --- | --- | ---: | ---: | ---: | ---: | ---: |"
 for kind in pfc cascade lqr; do
@@ -49,3 +57,18 @@ for build in std no_std; do
     echo "- $build, $kind, the whole program (set-up and $ticks ticks with the plant), memcheck: ${heap:-no heap summary}"
   done
 done
+
+if [ -n "$doc" ]; then
+  exec 1>&3
+  python3 - "$doc" "$tmp/out" <<'PY'
+import sys
+from pathlib import Path
+
+doc, body = Path(sys.argv[1]), Path(sys.argv[2]).read_text()
+text = doc.read_text()
+begin, end = "<!-- robot:begin -->", "<!-- robot:end -->"
+i, j = text.index(begin) + len(begin), text.index(end)
+doc.write_text(text[:i] + "\n" + body + text[j:])
+PY
+  cat "$tmp/out"
+fi
