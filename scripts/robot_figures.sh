@@ -58,6 +58,51 @@ for build in std no_std; do
   done
 done
 
+# The C library without std (twmr-ffi --no-default-features: #![no_std], no
+# alloc, the libm crate's math, a halting panic handler), linked into the C
+# example; its torques against the std library's.
+cargo build -q -p twmr-ffi --no-default-features --profile nostd
+cargo build -q --release -p twmr-ffi
+inc=crates/twmr-ffi/include
+gcc -std=c99 -O2 -I "$inc" examples/c/paper.c "$target/release/libtwmr.a" -lm -lpthread -ldl -o "$tmp/paper_std"
+gcc -std=c99 -O2 -I "$inc" examples/c/paper.c "$target/nostd/libtwmr.a" -lm -Wl,--gc-sections -o "$tmp/paper_no_std"
+leaks=$(nm -C "$tmp/paper_no_std" | grep -cE '\bstd::|\balloc::|__rust_alloc|__rdl_alloc' || true)
+echo
+echo "The C example linked with the no_std \`libtwmr.a\` ($leaks std or alloc symbols in it):"
+echo
+for kind in pfc cascade lqr; do
+  "$tmp/paper_std" "$kind" "$tmp/std.bin" >"$tmp/std.txt"
+  "$tmp/paper_no_std" "$kind" "$tmp/no_std.bin" >"$tmp/no_std.txt"
+  python3 - "$kind" "$tmp" <<'PY'
+import struct
+import sys
+from pathlib import Path
+
+kind, tmp = sys.argv[1], Path(sys.argv[2])
+
+
+def doubles(name: str) -> list[float]:
+    b = (tmp / name).read_bytes()
+    return list(struct.unpack(f"{len(b) // 8}d", b))
+
+
+def rms(name: str) -> str:
+    for line in (tmp / name).read_text().splitlines():
+        if line.startswith("rms_position_error"):
+            return line.split()[1]
+    return "?"
+
+
+a, b = doubles("std.bin"), doubles("no_std.bin")
+diff = max(abs(x - y) for x, y in zip(a, b, strict=True))
+same = sum(x == y for x, y in zip(a, b, strict=True)) / len(a)
+print(
+    f"- {kind}: RMS error {rms('no_std.txt')} m (std library: {rms('std.txt')} m); torques "
+    f"differ from the std library's by at most {diff:.1e} N m ({100 * same:.1f} % bit-identical)"
+)
+PY
+done
+
 if [ -n "$doc" ]; then
   exec 1>&3
   python3 - "$doc" "$tmp/out" <<'PY'

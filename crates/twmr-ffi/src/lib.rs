@@ -11,9 +11,12 @@
 //!   [`TWMR_CONTROLLER_STORAGE_SIZE`], [`TWMR_STORAGE_ALIGN`], checked at
 //!   compile time), then `twmr_controller_init` constructs the object there.
 //!   `twmr_controller_drop` ends its life; the storage is the caller's again.
-//! - **Errors are codes** ([`TwmrStatus`]), never panics: every function
-//!   catches a panic (`catch_unwind`) and returns [`TwmrStatus::Panic`]
-//!   instead (none is known to occur: twmr-core denies unwrap/expect/panic).
+//! - **Errors are codes** ([`TwmrStatus`]), never panics: with `std` every
+//!   function catches a panic (`catch_unwind`) and returns
+//!   [`TwmrStatus::Panic`] instead (none is known to occur: twmr-core denies
+//!   unwrap/expect/panic). Without `std` (firmware, `panic = "abort"`) a
+//!   panic cannot be caught: the panic handler below halts the core, for the
+//!   watchdog to reset it.
 //!   A null pointer or a misaligned or too small storage is refused.
 //! - Enumerated options are `uint32_t` fields (a Rust enum read from C memory
 //!   with an unknown value would be undefined behaviour); the enums of the
@@ -22,9 +25,11 @@
 //!   different threads at once; one object must not be used from two threads
 //!   at once.
 #![warn(missing_docs)]
+#![cfg_attr(not(feature = "std"), no_std)]
 
 use core::ffi::c_void;
 use core::mem::{align_of, size_of};
+#[cfg(feature = "std")]
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::Trajectory;
@@ -74,11 +79,32 @@ impl From<CoreError> for TwmrStatus {
 }
 
 /// Run `f`, turning a panic into [`TwmrStatus::Panic`].
+#[cfg(feature = "std")]
 fn guard(f: impl FnOnce() -> Result<(), TwmrStatus>) -> TwmrStatus {
     match catch_unwind(AssertUnwindSafe(f)) {
         Ok(Ok(())) => TwmrStatus::Ok,
         Ok(Err(e)) => e,
         Err(_) => TwmrStatus::Panic,
+    }
+}
+
+/// Run `f` (no_std: a panic goes to the panic handler, which halts).
+#[cfg(not(feature = "std"))]
+fn guard(f: impl FnOnce() -> Result<(), TwmrStatus>) -> TwmrStatus {
+    match f() {
+        Ok(()) => TwmrStatus::Ok,
+        Err(e) => e,
+    }
+}
+
+/// The no_std build's panic handler: halt (spin) so that the robot's
+/// watchdog resets it. twmr-core has no `unwrap`, `expect` or `panic!`
+/// (denied by lint), so only a bug (an index out of range) could get here.
+#[cfg(all(not(feature = "std"), not(test)))]
+#[panic_handler]
+fn panic(_: &core::panic::PanicInfo) -> ! {
+    loop {
+        core::hint::spin_loop();
     }
 }
 
@@ -760,9 +786,10 @@ pub unsafe extern "C" fn twmr_controller_ts(controller: *const TwmrController) -
 pub unsafe extern "C" fn twmr_controller_drop(controller: *mut TwmrController) {
     if !controller.is_null() {
         // SAFETY: a live handle, constructed by `twmr_controller_init`.
-        let _ = catch_unwind(AssertUnwindSafe(|| unsafe {
-            core::ptr::drop_in_place(controller)
-        }));
+        let _ = guard(|| {
+            unsafe { core::ptr::drop_in_place(controller) };
+            Ok(())
+        });
     }
 }
 
@@ -938,8 +965,9 @@ pub unsafe extern "C" fn twmr_plant_step(
 pub unsafe extern "C" fn twmr_plant_drop(plant: *mut TwmrPlant) {
     if !plant.is_null() {
         // SAFETY: a live handle, constructed by `twmr_plant_init`.
-        let _ = catch_unwind(AssertUnwindSafe(|| unsafe {
-            core::ptr::drop_in_place(plant)
-        }));
+        let _ = guard(|| {
+            unsafe { core::ptr::drop_in_place(plant) };
+            Ok(())
+        });
     }
 }
