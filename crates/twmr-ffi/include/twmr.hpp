@@ -1,0 +1,92 @@
+// twmr.hpp: a small C++11 RAII wrapper over the C API of twmr.h (written by
+// hand; twmr.h is generated). No heap and no exceptions: the objects hold
+// their storage inline, and construction reports its status through ok() /
+// status() instead of throwing, so it also builds with -fno-exceptions.
+//
+// Thread safety as in twmr.h: one object must not be used from two threads at
+// once; distinct objects are independent.
+//
+//     twmr::Plant plant(robot);
+//     twmr::Controller pfc(model, options);
+//     if (!plant.ok() || !pfc.ok()) { ... twmr_status_message(pfc.status()) ... }
+//     pfc.reset(command, x0);
+//     TwmrStatus s = pfc.tick(t, x, tau);
+#ifndef TWMR_HPP
+#define TWMR_HPP
+
+#include "twmr.h"
+
+namespace twmr {
+
+// A controller in storage of its own (TWMR_CONTROLLER_STORAGE_SIZE bytes).
+class Controller {
+public:
+    Controller(const TwmrRobotParams &model, const TwmrControllerOptions &options)
+        : handle_(nullptr),
+          status_(twmr_controller_init(storage_, sizeof storage_, &model, &options, &handle_)) {}
+    ~Controller() { twmr_controller_drop(handle_); }
+    Controller(const Controller &) = delete;
+    Controller &operator=(const Controller &) = delete;
+
+    // Whether construction succeeded, and its status code.
+    bool ok() const { return status_ == TWMR_STATUS_OK; }
+    TwmrStatus status() const { return status_; }
+
+    // See twmr_controller_reset: initial is 8 doubles.
+    TwmrStatus reset(const TwmrCommand &command, const double *initial) {
+        return twmr_controller_reset(handle_, &command, initial);
+    }
+    // See twmr_controller_tick: measured is 8 doubles, tau_out 3 (N m).
+    TwmrStatus tick(double t, const double *measured, double *tau_out) {
+        return twmr_controller_tick(handle_, t, measured, tau_out);
+    }
+    TwmrStatus status_flags(TwmrControllerStatus &out) const {
+        return twmr_controller_status(handle_, &out);
+    }
+    TwmrStatus info(TwmrTickInfo &out) const { return twmr_controller_info(handle_, &out); }
+    // The sampling period (s); NaN if construction failed.
+    double ts() const { return twmr_controller_ts(handle_); }
+    TwmrController *get() { return handle_; }
+
+private:
+    alignas(TWMR_STORAGE_ALIGN) unsigned char storage_[TWMR_CONTROLLER_STORAGE_SIZE];
+    TwmrController *handle_;
+    TwmrStatus status_;
+};
+
+// The plant in storage of its own (TWMR_PLANT_STORAGE_SIZE bytes).
+class Plant {
+public:
+    explicit Plant(const TwmrRobotParams &params)
+        : handle_(nullptr),
+          status_(twmr_plant_init(storage_, sizeof storage_, &params, &handle_)) {}
+    ~Plant() { twmr_plant_drop(handle_); }
+    Plant(const Plant &) = delete;
+    Plant &operator=(const Plant &) = delete;
+
+    bool ok() const { return status_ == TWMR_STATUS_OK; }
+    TwmrStatus status() const { return status_; }
+
+    // See twmr_plant_equilibrium: state_out 8 doubles, tau_out 3.
+    TwmrStatus equilibrium(double arm_angle, double *state_out, double *tau_out) const {
+        return twmr_plant_equilibrium(handle_, arm_angle, state_out, tau_out);
+    }
+    // See twmr_plant_step (no push); state may alias state_out.
+    TwmrStatus step(const double *state, const double *tau, double dt, double *state_out,
+                    TwmrIntegrator integrator = TWMR_INTEGRATOR_RK4) const {
+        return twmr_plant_step(handle_, state, tau, 0.0, 0.0, dt, integrator, state_out);
+    }
+    TwmrStatus set_load_mass(double load_mass) {
+        return twmr_plant_set_load_mass(handle_, load_mass);
+    }
+    TwmrPlant *get() { return handle_; }
+
+private:
+    alignas(TWMR_STORAGE_ALIGN) unsigned char storage_[TWMR_PLANT_STORAGE_SIZE];
+    TwmrPlant *handle_;
+    TwmrStatus status_;
+};
+
+}  // namespace twmr
+
+#endif  // TWMR_HPP
