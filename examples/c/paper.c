@@ -30,6 +30,12 @@ static union {
     unsigned char bytes[TWMR_PLANT_STORAGE_SIZE];
 } plant_storage;
 
+/* Clamp to [-lim, lim], NaN to 0: the true robot's motors. */
+static double clamp(double x, double lim) {
+    if (x != x) return 0.0;
+    return x > lim ? lim : (x < -lim ? -lim : x);
+}
+
 static int check(TwmrStatus s, const char *what) {
     if (s != TWMR_STATUS_OK) {
         fprintf(stderr, "%s: %s\n", what, twmr_status_message(s));
@@ -97,6 +103,11 @@ int main(int argc, char **argv) {
     for (k = 0; k < n_ticks; ++k) {
         double t = (double)k * ts;
         if (check(twmr_controller_tick(controller, t, x, tau), "tick")) return 1;
+        /* The real robot's motors deliver at most its limits (the controller
+         * already keeps to its model's, which are the same here). */
+        tau[0] = clamp(tau[0], robot.wheel_torque_limit);
+        tau[1] = clamp(tau[1], robot.wheel_torque_limit);
+        tau[2] = clamp(tau[2], robot.arm_torque_limit);
         if (check(twmr_controller_info(controller, &info), "info")) return 1;
         if (out != NULL && fwrite(tau, sizeof tau[0], 3, out) != 3) {
             perror("write");
