@@ -275,21 +275,18 @@ impl RobotParams {
         let slack = 1.0 + 1e-9;
         let triangle =
             |i: [f64; 3]| (0..3).find(|&k| i[k] > slack * (i[(k + 1) % 3] + i[(k + 2) % 3]));
-        if let Some(k) = triangle(self.body_inertia) {
-            return Err(CoreError::InvalidParameter {
-                field: "body_inertia",
-                value: self.body_inertia[k],
-                expected: "principal inertias with each <= the sum of the other two \
-                           (the triangle inequality of a rigid body)",
-            });
-        }
-        if let Some(k) = triangle(self.arm_inertia) {
-            return Err(CoreError::InvalidParameter {
-                field: "arm_inertia",
-                value: self.arm_inertia[k],
-                expected: "principal inertias with each <= the sum of the other two \
-                           (the triangle inequality of a rigid body)",
-            });
+        for (field, inertia) in [
+            ("body_inertia", self.body_inertia),
+            ("arm_inertia", self.arm_inertia),
+        ] {
+            if let Some(k) = triangle(inertia) {
+                return Err(CoreError::InvalidParameter {
+                    field,
+                    value: inertia[k],
+                    expected: "principal inertias with each <= the sum of the other two \
+                               (the triangle inequality of a rigid body)",
+                });
+            }
         }
         if self.wheel_spin_inertia > slack * 2.0 * self.wheel_diametral_inertia {
             return Err(CoreError::InvalidParameter {
