@@ -4,16 +4,23 @@
 //!   scenario (ticks 2000..4000, the motion under way, the load latched),
 //!   cycling; `no_update` is the default PFC, `update_*` recompute the model
 //!   and the gains every tick.
+//! - `tick/mpc*`: the MPC baseline (active-set QP; `mpc_clarabel` with
+//!   Clarabel) along the same run, and along its own (`mpc_own_run`);
+//!   `tick_tail` times single ticks for the MPC's 99th percentile.
 //! - `operating_range/*`: the default PFC ticked at fixed states chosen to
 //!   exercise every branch: saturated or not, the RTOB's `a1` guard active or
 //!   not, each constraint mode. The spread of these medians is the
 //!   "constant work per tick" figure.
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
-use twmr_benches::Clock;
-use twmr_benches::{cascade, default_options, pfc, record, update_every_tick, warmed_up};
+use twmr_benches::{
+    cascade, default_options, mpc, percentile, pfc, record, record_with, tick_times,
+    update_every_tick, warmed_up,
+};
+use twmr_benches::{Clock, Recording};
 use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::Controller;
+use twmr_core::mpc::{MpcOptions, MpcSolver};
 use twmr_core::pfc::PfcOptions;
 use twmr_core::State;
 
@@ -21,8 +28,11 @@ const FROM: usize = 2000;
 const TO: usize = 4000;
 
 fn along<C: Controller>(c: &mut Criterion<Clock>, name: &str, ctrl: C) {
-    let rec = record();
-    let mut ctrl = warmed_up(ctrl, &rec, FROM);
+    along_run(c, name, ctrl, &record());
+}
+
+fn along_run<C: Controller>(c: &mut Criterion<Clock>, name: &str, ctrl: C, rec: &Recording) {
+    let mut ctrl = warmed_up(ctrl, rec, FROM);
     let mut k = FROM;
     c.bench_function(name, |b| {
         b.iter(|| {
@@ -42,6 +52,47 @@ fn tick(c: &mut Criterion<Clock>) {
         pfc(update_every_tick(true)),
     );
     along(c, "tick/cascade", cascade());
+    along(c, "tick/mpc", mpc(MpcOptions::default()));
+    let clarabel = MpcOptions {
+        solver: MpcSolver::Clarabel,
+        ..MpcOptions::default()
+    };
+    along(c, "tick/mpc_clarabel", mpc(clarabel));
+    // Along the MPC's own paper run (the PFC's run reaches states where the
+    // MPC's bounds are active and the active-set iterations run).
+    let own = record_with(&mut mpc(MpcOptions::default()));
+    along_run(c, "tick/mpc_own_run", mpc(MpcOptions::default()), &own);
+}
+
+/// The tail of the tick time, which criterion's means of many iterations do
+/// not show: every tick of the MPC's and the PFC's own paper runs (21,000
+/// ticks, the latch and the whole motion), timed one by one with the
+/// benches' clock, five rounds; median, 99th percentile and maximum are
+/// printed on stdout (`tick_tail/*`; not in criterion's reports, so
+/// `scripts/bench_report.py` does not show them: `BENCHMARKS.md`'s MPC
+/// section quotes them) and the 5 us target on the MPC's 99th percentile is
+/// asserted. Each time includes two reads of the clock.
+fn tick_tail(_: &mut Criterion<Clock>) {
+    let clock = Clock::from_env();
+    let mut m = mpc(MpcOptions::default());
+    let rec_m = record_with(&mut m);
+    let mut p = pfc(default_options());
+    let rec_p = record_with(&mut p);
+    let (mut tm, mut tp) = (Vec::new(), Vec::new());
+    for _ in 0..5 {
+        tm.extend(tick_times(&mut m, &rec_m, 1, &clock));
+        tp.extend(tick_times(&mut p, &rec_p, 1, &clock));
+    }
+    for (name, v) in [("mpc", &mut tm), ("pfc", &mut tp)] {
+        let (med, p99) = (percentile(v, 50.0), percentile(v, 99.0));
+        let max = percentile(v, 100.0);
+        println!(
+            "tick_tail/{name}: median {med:.1} ns, p99 {p99:.1} ns, max {max:.1} ns over {} ticks",
+            v.len()
+        );
+    }
+    let p99 = percentile(&mut tm, 99.0);
+    assert!(p99 <= 5000.0, "MPC tick p99 {p99} ns > 5 us");
 }
 
 /// One operating point: name, options, the recorded tick to warm up to, the
@@ -98,6 +149,6 @@ fn operating_range(c: &mut Criterion<Clock>) {
 criterion_group! {
     name = benches;
     config = twmr_benches::criterion();
-    targets = tick, operating_range
+    targets = tick, tick_tail, operating_range
 }
 criterion_main!(benches);

@@ -23,6 +23,11 @@
     store as they complete (a rerun resumes), then print the success rate and
     plot the success region.
 
+``twmr replay LOG --controller KIND``, ``twmr identify LOG --out robot.toml``,
+``twmr design robot.toml``
+    Robot logs: replay, parameter identification, a PFC design for the
+    identified robot (see :mod:`twmr._cli_logs` and ``docs/identification.md``).
+
 ``twmr animate RESULT.npz [RESULT.npz ...] --out run.gif|run.mp4 [--fps F] [--speed S]
 [--max-frames N]``
     Animate saved results side by side (:func:`twmr.animation.animate`).
@@ -45,6 +50,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from twmr import kinds
 from twmr.control import simulate
 from twmr.exceptions import ConfigError, TwmrError
 from twmr.params import RobotParams
@@ -190,6 +196,8 @@ def _simulate(args: argparse.Namespace) -> None:
         print(result.to_csv(outputs["csv"]))
     if outputs["npz"]:
         print(result.save(outputs["npz"]))
+    if args.log:  # a robot log (docs/log_format.md), for twmr replay / identify
+        print(result.to_log(_written(args.log, "log")))
     if outputs["plot"]:
         import matplotlib
 
@@ -294,7 +302,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     s = sub.add_parser("simulate", help="run a scenario file (TOML)")
     s.add_argument("scenario", metavar="SCENARIO.toml", help="the scenario file")
     s.add_argument(
-        "--controller", choices=["pfc", "cascade"], help="controller (default: the file's, or pfc)"
+        "--controller", choices=kinds.NAMES, help="controller (default: the file's, or pfc)"
     )
     s.add_argument("--plot", metavar="PNG", help="write a figure of the run")
     s.add_argument(
@@ -306,6 +314,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     s.add_argument("--csv", metavar="CSV", help="write the log as CSV")
     s.add_argument("--npz", metavar="NPZ", help="write the result (SimResult.save)")
+    s.add_argument("--log", metavar="LOG", help="write a robot log (CSV or .parquet)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
     s.set_defaults(run=_simulate)
     w = sub.add_parser("sweep", help="run a sweep file (TOML) on local processes")
@@ -316,6 +325,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     w.add_argument("--workers", type=int, metavar="N", help="worker processes (default: cores)")
     w.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     w.set_defaults(run=_sweep)
+    from twmr import _cli_logs  # replay, identify, design (robot logs)
+
+    _cli_logs.add_parsers(sub)
     a = sub.add_parser("animate", help="a GIF or MP4 of saved results (side by side)")
     a.add_argument("results", nargs="+", metavar="RESULT.npz", help="from --npz or SimResult.save")
     a.add_argument("--out", required=True, metavar="FILE", help="run.gif (Pillow) or run.mp4")

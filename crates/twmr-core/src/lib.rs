@@ -15,16 +15,26 @@
 //! - [`cascade`]: the conventional cascade PI/PD of Fig. 6.
 //! - [`lqr`], [`mpc`]: stronger baselines than the paper's (not in it):
 //!   discrete LQR with integral action, and constrained linear MPC solved by
-//!   Clarabel (`std` feature), both on the PFC's model with its SPADO.
+//!   a dense active-set QP ([`mpc::qp`], fixed-size, no heap; Clarabel as an
+//!   option with `std`), both on the PFC's model with its SPADO.
 //! - [`shared`]: what both methods share (observers, load estimation, arm
 //!   and yaw loops); [`control`]: the [`control::Controller`] interface.
 //! - [`command`]: command trajectories, (50).
 //! - [`sim`]: the closed-loop simulator (needs the heap; `std` feature).
-//! - [`math`]: the one gate to `sin`, `cos`, `sqrt`, ... (for a later `no_std`
-//!   build with `libm`).
+//! - [`math`]: the one gate to `sin`, `cos`, `sqrt`, ... (the platform's with
+//!   `std`, the `libm` crate's without).
 //!
 //! Pure Rust on fixed-size `nalgebra` types; no Python here (the bindings live
-//! in `twmr-py`).
+//! in `twmr-py`, the C ABI in `twmr-ffi`).
+//!
+//! ## Features
+//! - `std` (default): the simulator, TOML configuration, sampled commands
+//!   ([`command::Trajectory::samples`]) and the MPC (Clarabel needs the heap).
+//! - Without it (`default-features = false`) the crate is `#![no_std]` and
+//!   does not use `alloc`: params, plant, observers, PFC gains and
+//!   controller, constraints, cascade and LQR build for a microcontroller
+//!   (checked in CI by `crates/twmr-nostd-check`, a `#![no_std]` binary with
+//!   `panic = "abort"` and its own panic handler).
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 

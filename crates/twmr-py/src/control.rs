@@ -10,7 +10,7 @@ use twmr_core::command::{Interpolation, Trajectory};
 use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::{Controller, Status, TickInfo};
 use twmr_core::lqr::{AugmentedModel, LqrController, LqrOptions, LqrWeights};
-use twmr_core::mpc::{MpcController, MpcOptions};
+use twmr_core::mpc::{MpcController, MpcOptions, MpcSolver};
 use twmr_core::observers::ObserverGain;
 use twmr_core::pfc::{CoincidenceRounding, EmSign, PfcController, PfcOptions};
 use twmr_core::plant::{Integrator, State, Torque};
@@ -106,7 +106,11 @@ macro_rules! lqr_keys {
     };
 }
 const LQR_KEYS: &str = concat!(lqr_keys!(), shared_keys!());
-const MPC_KEYS: &str = concat!(lqr_keys!(), "horizon, block, max_iter, ", shared_keys!());
+const MPC_KEYS: &str = concat!(
+    lqr_keys!(),
+    "horizon, block, solver, max_iter, ",
+    shared_keys!()
+);
 
 /// Set one shared option; `Ok(false)` if `key` is not a shared option.
 fn set_shared(o: &mut SharedOptions, key: &str, v: &Bound<'_, PyAny>) -> Res<bool> {
@@ -369,6 +373,11 @@ pub(crate) fn mpc_options(options: &Bound<'_, PyDict>) -> Res<MpcOptions> {
             "horizon" => o.horizon = usize_of(&v, &key)?,
             "block" => o.block = usize_of(&v, &key)?,
             "max_iter" => o.max_iter = u32::try_from(usize_of(&v, &key)?).unwrap_or(u32::MAX),
+            "solver" => {
+                let name = str_of(&v, &key)?;
+                o.solver = MpcSolver::from_name(&name)
+                    .ok_or_else(|| unknown("solver", name, MpcSolver::NAMES))?;
+            }
             k => {
                 if !set_lqr(&mut o.weights, &mut o.b3, &mut o.b3_scale, k, &v)?
                     && !set_shared(&mut o.shared, k, &v)?
@@ -807,6 +816,10 @@ fn log_dict<'py>(py: Python<'py>, log: &SimLog, sc: &Scenario) -> Res<Bound<'py,
         flat(8, &|i, v| v.extend_from_slice(log.state[i].as_slice()))?,
     )?;
     d.set_item(
+        "measured",
+        flat(8, &|i, v| v.extend_from_slice(log.measured[i].as_slice()))?,
+    )?;
+    d.set_item(
         "pose",
         flat(2, &|i, v| v.extend_from_slice(log.pose[i].as_slice()))?,
     )?;
@@ -853,7 +866,8 @@ fn log_dict<'py>(py: Python<'py>, log: &SimLog, sc: &Scenario) -> Res<Bound<'py,
 
 /// Run a scenario (a dict from `twmr.Scenario.to_dict()`) in closed loop with
 /// a copy of `controller` (it is reset first; the caller's object is left as
-/// it was). Releases the GIL. Returns a dict of numpy arrays.
+/// it was). Releases the GIL. Returns a dict of numpy arrays (`state`: the true
+/// states; `measured`: what the controller was given, after the sensor model).
 #[pyfunction]
 pub(crate) fn simulate<'py>(
     py: Python<'py>,
