@@ -59,6 +59,9 @@ nav:
   - Turning: turning.md
   - Sweep: sweep.md
   - MuJoCo check: mujoco.md
+  - Identification from logs: identification.md
+  - The log format: log_format.md
+  - Limits and input checks: limits.md
   - Gymnasium environments: envs.md
   - Benchmarks: benchmarks.md
   - API reference:
@@ -67,6 +70,7 @@ nav:
       - Robot and plant: api/robot.md
       - Batches and analysis: api/analysis.md
       - Plots and animation: api/plotting.md
+      - Logs, replay, identification: api/logs.md
       - Environments: api/envs.md
       - Errors: api/exceptions.md
 exclude_docs: |
