@@ -7,6 +7,7 @@ A Rust core (``twmr._core``) with a Python harness. Start with
 
 from twmr import (  # noqa: E402
     analysis,
+    animation,
     config,
     exceptions,
     identification,
@@ -47,6 +48,7 @@ __all__ = [
     "Trapezoid",
     "__version__",
     "analysis",
+    "animation",
     "config",
     "exceptions",
     "identification",

@@ -28,6 +28,13 @@
     Robot logs: replay, parameter identification, a PFC design for the
     identified robot (see :mod:`twmr._cli_logs` and ``docs/identification.md``).
 
+``twmr animate RESULT.npz [RESULT.npz ...] --out run.gif|run.mp4 [--fps F] [--speed S]
+[--max-frames N]``
+    Animate saved results side by side (:func:`twmr.animation.animate`).
+
+``twmr --version`` prints the version.
+``--signals`` without ``--plot`` is a usage mistake (it would draw nothing).
+
 User mistakes (a bad file, an out-of-range value, a bad argument) print one
 line on stderr and exit with status 2, without a traceback.
 """
@@ -146,6 +153,9 @@ def _written(path: str, what: str) -> Path:
     return p
 
 
+_DEFAULT_SIGNALS = "position,pitch,force"
+
+
 def _simulate(args: argparse.Namespace) -> None:
     from twmr import config
 
@@ -154,7 +164,7 @@ def _simulate(args: argparse.Namespace) -> None:
         "csv": args.csv and _written(args.csv, "CSV"),
         "npz": args.npz and _written(args.npz, "result"),
     }
-    signals = [s.strip() for s in args.signals.split(",") if s.strip()]
+    signals = [s.strip() for s in (args.signals or _DEFAULT_SIGNALS).split(",") if s.strip()]
     from twmr import plotting
 
     for s in signals:
@@ -162,6 +172,8 @@ def _simulate(args: argparse.Namespace) -> None:
             raise ConfigError(
                 f"--signals: unknown signal {s!r}: expected one of {', '.join(plotting.SIGNALS)}"
             )
+    if args.signals is not None and not args.plot:
+        raise ConfigError("--signals chooses what --plot draws: give --plot PNG too")
     spec = config.load(args.scenario)
     kind = args.controller or spec.controller
     controller = spec.make_controller(kind)
@@ -247,6 +259,18 @@ def _sweep(args: argparse.Namespace) -> None:
         print(plot)
 
 
+def _animate(args: argparse.Namespace) -> None:
+    from twmr import animation
+    from twmr.control import SimResult
+
+    out = _written(args.out, "animation")
+    results = [SimResult.load(p) for p in args.results]
+    _say(args, f"twmr animate: {len(results)} run(s) to {out} ...")
+    print(
+        animation.animate(results, out, fps=args.fps, speed=args.speed, max_frames=args.max_frames)
+    )
+
+
 class _Parser(argparse.ArgumentParser):
     """Usage mistakes are one line (and exit status 2), like the others."""
 
@@ -257,6 +281,9 @@ class _Parser(argparse.ArgumentParser):
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``twmr`` console script; returns the exit status."""
     parser = _Parser(prog="twmr", description=__doc__.split("\n")[0])
+    from twmr import __version__
+
+    parser.add_argument("--version", action="version", version=f"twmr {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("params", help="print the robot parameters")
     p.add_argument("--toml", action="store_true", help="print TOML instead of a table")
@@ -280,9 +307,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     s.add_argument("--plot", metavar="PNG", help="write a figure of the run")
     s.add_argument(
         "--signals",
-        default="position,pitch,force",
+        default=None,
         metavar="LIST",
-        help="signals to plot, comma separated (default position,pitch,force; "
+        help="signals to plot with --plot, comma separated (default position,pitch,force; "
         "also error, velocity, arm, yaw, torque, arm_torque, load)",
     )
     s.add_argument("--csv", metavar="CSV", help="write the log as CSV")
@@ -301,6 +328,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     from twmr import _cli_logs  # replay, identify, design (robot logs)
 
     _cli_logs.add_parsers(sub)
+    a = sub.add_parser("animate", help="a GIF or MP4 of saved results (side by side)")
+    a.add_argument("results", nargs="+", metavar="RESULT.npz", help="from --npz or SimResult.save")
+    a.add_argument("--out", required=True, metavar="FILE", help="run.gif (Pillow) or run.mp4")
+    a.add_argument("--fps", type=int, default=20, help="frames per second (20)")
+    a.add_argument("--speed", type=float, default=1.0, help="playback speed (1: real time)")
+    a.add_argument("--max-frames", type=int, default=400, metavar="N", help="at most N (400)")
+    a.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
+    a.set_defaults(run=_animate)
     try:
         args = parser.parse_args(argv)
     except SystemExit as e:  # --help (0) or a usage mistake (2, already printed)

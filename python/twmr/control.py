@@ -458,14 +458,14 @@ class SimResult:
         Raises
         ------
         ImportError
-            pandas is not installed (it is optional: ``pip install pandas``).
+            pandas is missing (a dependency of twmr: ``pip install pandas``).
         """
         try:
             import pandas as pd  # type: ignore[import-untyped, import-not-found, unused-ignore]
         except ImportError:
             raise ImportError(
-                "SimResult.to_pandas needs pandas, which twmr does not install: "
-                "pip install pandas (or pip install 'twmr[pandas]')"
+                "SimResult.to_pandas needs pandas (a dependency of twmr, missing here): "
+                "pip install pandas"
             ) from None
         cols = self.columns()
         t = cols.pop("t")
@@ -519,6 +519,14 @@ class SimResult:
         from twmr import plotting
 
         return plotting.plot_path(self, ax=ax, **kwargs)
+
+    def animate(self, path: str | os.PathLike[str], *others: SimResult, **kwargs: Any) -> Path:
+        """Write a GIF or MP4 of the run (and of ``others`` side by side):
+        the robot from the side, its path from above when it turns. Returns
+        the path. Options: :func:`twmr.animation.animate`."""
+        from twmr import animation
+
+        return animation.animate([self, *others], path, **kwargs)
 
     # ------------------------------------------------------------ keep
 
@@ -711,13 +719,20 @@ def simulate(scenario: Scenario, controller: _Controller | None = None) -> SimRe
     ------
     twmr.exceptions.InputError, twmr.exceptions.ConfigError
         An invalid scenario (the message names the field).
+    twmr.exceptions.InputTypeError
+        ``scenario`` is not a :class:`Scenario`, or ``controller`` not a twmr
+        controller (a name such as ``"pfc"`` is not one).
     """
     if controller is None:
         controller = PfcController()
     if not isinstance(scenario, Scenario):
         raise InputTypeError(f"`scenario` must be a twmr.Scenario, got {type(scenario).__name__}")
-    if isinstance(controller, _Controller):
-        controller = controller.for_robot(scenario.params)
+    if not isinstance(controller, _Controller):
+        raise InputTypeError(
+            "`controller` must be a twmr controller (e.g. twmr.PfcController() or "
+            f"twmr.CascadeController()), got {type(controller).__name__} {controller!r}"
+        )
+    controller = controller.for_robot(scenario.params)
     return _result(_core.simulate(scenario.to_dict(), controller), scenario, controller)
 
 

@@ -67,7 +67,7 @@ fn paper_preset_is_the_printed_method() {
     assert_eq!((b3, b3_scale), (B3Source::Paper45, 1.0));
     // (40) as printed.
     assert_eq!(constraint, ConstraintMode::Paper40);
-    // The paper is silent (design notes section 2 item 8): realigned.
+    // The paper is silent (docs/model.md section 2 item 8): realigned.
     assert!(realign);
 
     let SharedOptions {

@@ -9,7 +9,7 @@ extern crate std;
 use super::*;
 use nalgebra::SMatrix;
 
-/// Reference robot (NOTES section 4).
+/// Reference robot (docs/model.md section 4).
 const TS: f64 = 1e-3;
 const A1: f64 = 49.05;
 const DEN: f64 = 6.8; // 0.1 * 18.0 + 5.0
@@ -769,7 +769,7 @@ fn nominal_model_signs() {
     assert!(abs(m.den - DEN) < 1e-12);
     assert!(abs(m.b3 + TS * M33_SPADO / DEN) < 1e-18);
     assert_eq!(m.b4, TS);
-    // NOTES item 1: E_3 = -Ts b1 / den > 0 for b1 < 0.
+    // docs/model.md section 2 item 1: E_3 = -Ts b1 / den > 0 for b1 < 0.
     assert!(abs(m.e3 - TS * 15.70 / DEN) < 1e-18);
     // The balanced lean theta_p = b1 / a1 is an equilibrium of the model.
     let dm = ok(m.discretize(TS));
