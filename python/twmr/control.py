@@ -111,9 +111,8 @@ class _Controller(_core.Controller):
 
     def __repr__(self) -> str:
         parts = [f"{k}={v!r}" for k, v in self._options.items()]
-        belief = {
-            k: v for k, v in self._model.to_dict().items() if v != _default_model().to_dict()[k]
-        }
+        default = _default_model().to_dict()
+        belief = {k: v for k, v in self._model.to_dict().items() if v != default[k]}
         if belief:
             # The belief is part of what the controller is: show where it
             # differs from the reference robot without its load.
