@@ -16,12 +16,11 @@
 //!   (derivative on the measurement);
 //! - SPADO turns it into `f_d` by (16), clamped to `+-f_d^limit` (37).
 
-use crate::command::Trajectory;
-use crate::control::{Controller, Status, TickInfo};
+use crate::balancer::{Balancer, LawInput, LawOutput, PitchLaw};
 use crate::error::CoreError;
 use crate::math;
 use crate::params::RobotParams;
-use crate::plant::{State, Torque};
+use crate::plant::State;
 use crate::shared::{Shared, SharedOptions};
 
 /// Options of [`CascadeController`] (Table II defaults).
@@ -57,15 +56,63 @@ impl Default for CascadeOptions {
     }
 }
 
-/// The cascade PI/PD baseline.
+/// The cascade's pitch law: lead + PI on the position, the pitch command
+/// (49) from its output, PD on the pitch. No limits on `u` (the force is
+/// clamped by the common tick, (37)).
 #[derive(Clone, Debug)]
-pub struct CascadeController {
+pub struct CascadeLaw {
     opts: CascadeOptions,
-    shared: Shared,
     lead_state: f64,
     lead_a: f64,
     integral: f64,
-    command: Trajectory,
+}
+
+/// The cascade PI/PD baseline (Fig. 6): [`CascadeLaw`] in the common tick
+/// of [`Balancer`].
+pub type CascadeController = Balancer<CascadeLaw>;
+
+impl CascadeLaw {
+    /// The options.
+    pub fn options(&self) -> &CascadeOptions {
+        &self.opts
+    }
+}
+
+impl PitchLaw for CascadeLaw {
+    /// Nothing to design: the gains are fixed (Table II); the model's `a1`,
+    /// `b1` enter through the pitch command (49) each tick.
+    fn design(&mut self, _shared: &Shared) -> Result<(), CoreError> {
+        Ok(())
+    }
+
+    fn reset(&mut self, _initial: &State) {
+        self.lead_state = 0.0;
+        self.integral = 0.0;
+    }
+
+    fn law(&mut self, shared: &Shared, input: &LawInput<'_>) -> LawOutput {
+        let (c, x) = (&input.sample, input.x);
+        let e = c.d - x[0];
+        // Lead: alpha e - (alpha - 1) LPF_{1/T1}(e), the LPF discretized like
+        // the observers' (exact zero-order hold).
+        self.lead_state = self.lead_a * self.lead_state + (1.0 - self.lead_a) * e;
+        let e_lead = self.opts.lead_alpha * e - (self.opts.lead_alpha - 1.0) * self.lead_state;
+        let ts = self.opts.shared.ts;
+        let integral = self.integral + ts * e_lead;
+        let d_ddot_ref = self.opts.kpt * (e_lead + self.opts.kit * integral);
+        let theta_cmd = shared.theta_p_cmd(d_ddot_ref);
+        let u = self.opts.kpp * (theta_cmd - x[2]) - self.opts.kdp * x[6];
+        if integral.is_finite() {
+            self.integral = integral;
+        }
+        LawOutput {
+            u,
+            u_limited: u,
+            d_cmd: c.d,
+            theta_p_cmd: theta_cmd,
+            fault: false,
+        }
+    }
 }
 
 impl CascadeController {
@@ -91,69 +138,17 @@ impl CascadeController {
                 });
             }
         }
-        Ok(Self {
+        let law = CascadeLaw {
             lead_a: math::exp(-opts.shared.ts / opts.lead_t1),
             opts,
-            shared,
             lead_state: 0.0,
             integral: 0.0,
-            command: Trajectory::Hold,
-        })
+        };
+        Ok(Balancer::from_parts(shared, law))
     }
 
     /// The options.
     pub fn options(&self) -> &CascadeOptions {
-        &self.opts
-    }
-
-    /// The shared parts, for inspection.
-    pub fn shared(&self) -> &Shared {
-        &self.shared
-    }
-}
-
-impl Controller for CascadeController {
-    fn reset(&mut self, command: &Trajectory, initial: &State) {
-        self.command.clone_from(command);
-        self.shared.reset(initial, command.start());
-        self.lead_state = 0.0;
-        self.integral = 0.0;
-    }
-
-    fn tick(&mut self, t: f64, x: &State) -> Torque {
-        if !self.shared.accept(t, x) {
-            return self.shared.fallback();
-        }
-        self.shared.observe(t, x);
-        let c = self.command.sample(t);
-        let e = c.d - x[0];
-        // Lead: alpha e - (alpha - 1) LPF_{1/T1}(e), the LPF discretized like
-        // the observers' (exact zero-order hold).
-        self.lead_state = self.lead_a * self.lead_state + (1.0 - self.lead_a) * e;
-        let e_lead = self.opts.lead_alpha * e - (self.opts.lead_alpha - 1.0) * self.lead_state;
-        let ts = self.opts.shared.ts;
-        let integral = self.integral + ts * e_lead;
-        let d_ddot_ref = self.opts.kpt * (e_lead + self.opts.kit * integral);
-        let theta_cmd = self.shared.theta_p_cmd(d_ddot_ref);
-        let u = self.opts.kpp * (theta_cmd - x[2]) - self.opts.kdp * x[6];
-        let f_d = self.shared.force_for(u);
-        let tau = self.shared.finish(x, f_d, c.phi, c.phi_dot);
-        if integral.is_finite() {
-            self.integral = integral;
-        }
-        self.shared.record(c.d, theta_cmd, u, u);
-        tau
-    }
-
-    fn info(&self) -> TickInfo {
-        self.shared.info
-    }
-
-    fn status(&self) -> Status {
-        self.shared.status
-    }
-
-    fn ts(&self) -> f64 {
-        self.opts.shared.ts
+        &self.law().opts
     }
 }

@@ -77,7 +77,9 @@ pub trait Controller {
     fn reset(&mut self, command: &Trajectory, initial: &State);
     /// One tick at time `t` (s) from the measured state; returns motor torques
     /// within the limits (N m), finite in every case. Never panics and does not
-    /// allocate.
+    /// allocate (one exception: the MPC with its optional Clarabel solver,
+    /// `std` only, allocates in the solver). Every controller of this crate
+    /// runs the one tick of [`crate::balancer::Balancer`].
     fn tick(&mut self, t: f64, measured: &State) -> Torque;
     /// The internal signals of the last tick.
     fn info(&self) -> TickInfo;

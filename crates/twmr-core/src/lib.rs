@@ -18,7 +18,9 @@
 //!   a dense active-set QP ([`mpc::qp`], fixed-size, no heap; Clarabel as an
 //!   option with `std`), both on the PFC's model with its SPADO.
 //! - [`shared`]: what both methods share (observers, load estimation, arm
-//!   and yaw loops); [`control`]: the [`control::Controller`] interface.
+//!   and yaw loops); [`control`]: the [`control::Controller`] interface;
+//!   [`balancer`]: the one tick every controller runs, around its
+//!   [`balancer::PitchLaw`].
 //! - [`command`]: command trajectories, (50).
 //! - [`sim`]: the closed-loop simulator (needs the heap; `std` feature).
 //! - [`math`]: the one gate to `sin`, `cos`, `sqrt`, ... (the platform's with
@@ -38,6 +40,7 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 
+pub mod balancer;
 pub mod cascade;
 pub mod command;
 pub mod constraints;

@@ -18,13 +18,12 @@
 //! anti-windup). Gains are recomputed when the load estimate changes the
 //! model (once, at the motion start, by default).
 
-use crate::command::Trajectory;
+use crate::balancer::{Balancer, LawInput, LawOutput, PitchLaw};
 use crate::constraints::ConstraintMode;
-use crate::control::{Controller, Status, TickInfo};
 use crate::error::{ensure, CoreError};
 use crate::params::RobotParams;
 use crate::pfc::InternalModel;
-use crate::plant::{State, Torque};
+use crate::plant::State;
 use crate::shared::{B3Source, Shared, SharedOptions};
 use nalgebra::{Matrix5, RowVector5, Vector5};
 
@@ -254,16 +253,76 @@ impl Default for LqrOptions {
     }
 }
 
-/// Discrete LQR with integral action and SPADO. See the module docs.
+/// The LQR's pitch law: `u = -K e` on the augmented error (position,
+/// pitch, velocity, pitch rate, position integral), saturated by the bounds
+/// (38)-(39), with conditional integration.
 #[derive(Clone, Debug)]
-pub struct LqrController {
+pub struct LqrLaw {
     opts: LqrOptions,
-    shared: Shared,
     model: AugmentedModel,
     k: RowVector5<f64>,
     x_riccati: Matrix5<f64>,
     integral: f64,
-    command: Trajectory,
+}
+
+/// Discrete LQR with integral action and SPADO (see the module docs):
+/// [`LqrLaw`] in the common tick of [`Balancer`].
+pub type LqrController = Balancer<LqrLaw>;
+
+impl LqrLaw {
+    fn design_for(
+        opts: &LqrOptions,
+        shared: &Shared,
+    ) -> Result<(AugmentedModel, RowVector5<f64>, Matrix5<f64>), CoreError> {
+        let ts = opts.shared.ts;
+        let im = internal_model(shared, opts.b3, opts.b3_scale, ts);
+        let m = AugmentedModel::new(&im, ts, ts)?;
+        let (k, x) = lqr_gain(&m.a, &m.b, &opts.weights.q(), opts.weights.r)?;
+        Ok((m, k, x))
+    }
+}
+
+impl PitchLaw for LqrLaw {
+    fn design(&mut self, shared: &Shared) -> Result<(), CoreError> {
+        let (m, k, x) = Self::design_for(&self.opts, shared)?;
+        self.model = m;
+        self.k = k;
+        self.x_riccati = x;
+        Ok(())
+    }
+
+    fn reset(&mut self, _initial: &State) {
+        self.integral = 0.0;
+    }
+
+    fn law(&mut self, shared: &Shared, input: &LawInput<'_>) -> LawOutput {
+        let (c, x) = (&input.sample, input.x);
+        let theta_cmd = shared.theta_p_cmd(c.d_ddot);
+        let e = Vector5::new(
+            x[0] - c.d,
+            x[2] - theta_cmd,
+            x[4] - c.d_dot,
+            x[6],
+            self.integral,
+        );
+        let u = -(self.k * e)[0];
+        // Saturation of f_d (37) through the bounds (38)-(39), as the PFC's
+        // default; a non-finite u gives zero force.
+        let u_lim = ConstraintMode::Saturate.apply(u, &input.bounds);
+        // Conditional integration: freeze the integral while the input is
+        // saturated (anti-windup).
+        let next = self.integral + self.opts.shared.ts * (x[0] - c.d);
+        if next.is_finite() && u == u_lim {
+            self.integral = next;
+        }
+        LawOutput {
+            u,
+            u_limited: u_lim,
+            d_cmd: c.d,
+            theta_p_cmd: theta_cmd,
+            fault: false,
+        }
+    }
 }
 
 impl LqrController {
@@ -281,120 +340,35 @@ impl LqrController {
             "a finite factor > 0",
         )?;
         let shared = Shared::new(model, opts.shared)?;
-        let (m, k, x) = Self::design(&opts, &shared)?;
-        Ok(Self {
+        let (m, k, x) = LqrLaw::design_for(&opts, &shared)?;
+        let law = LqrLaw {
             opts,
-            shared,
             model: m,
             k,
             x_riccati: x,
             integral: 0.0,
-            command: Trajectory::Hold,
-        })
-    }
-
-    fn design(
-        opts: &LqrOptions,
-        shared: &Shared,
-    ) -> Result<(AugmentedModel, RowVector5<f64>, Matrix5<f64>), CoreError> {
-        let ts = opts.shared.ts;
-        let im = internal_model(shared, opts.b3, opts.b3_scale, ts);
-        let m = AugmentedModel::new(&im, ts, ts)?;
-        let (k, x) = lqr_gain(&m.a, &m.b, &opts.weights.q(), opts.weights.r)?;
-        Ok((m, k, x))
-    }
-
-    fn update_gains(&mut self) {
-        match Self::design(&self.opts, &self.shared) {
-            Ok((m, k, x)) => {
-                self.model = m;
-                self.k = k;
-                self.x_riccati = x;
-            }
-            Err(_) => self.shared.status.model_update_failed = true,
-        }
+        };
+        Ok(Balancer::from_parts(shared, law))
     }
 
     /// The options.
     pub fn options(&self) -> &LqrOptions {
-        &self.opts
+        &self.law().opts
     }
 
     /// The gain in use (`u = -K e`).
     pub fn gain(&self) -> RowVector5<f64> {
-        self.k
+        self.law().k
     }
 
     /// The Riccati solution in use.
     pub fn riccati(&self) -> Matrix5<f64> {
-        self.x_riccati
+        self.law().x_riccati
     }
 
     /// The discrete model the gain was designed for.
     pub fn model(&self) -> &AugmentedModel {
-        &self.model
-    }
-
-    /// The shared parts, for inspection.
-    pub fn shared(&self) -> &Shared {
-        &self.shared
-    }
-}
-
-impl Controller for LqrController {
-    fn reset(&mut self, command: &Trajectory, initial: &State) {
-        self.command.clone_from(command);
-        self.shared.reset(initial, command.start());
-        self.update_gains();
-        self.integral = 0.0;
-    }
-
-    fn tick(&mut self, t: f64, x: &State) -> Torque {
-        if !self.shared.accept(t, x) {
-            return self.shared.fallback();
-        }
-        if self.shared.observe(t, x) {
-            self.update_gains();
-        }
-        let c = self.command.sample(t);
-        let theta_cmd = self.shared.theta_p_cmd(c.d_ddot);
-        let e = Vector5::new(
-            x[0] - c.d,
-            x[2] - theta_cmd,
-            x[4] - c.d_dot,
-            x[6],
-            self.integral,
-        );
-        let u = -(self.k * e)[0];
-        if !u.is_finite() {
-            self.shared.status.numerical_fault = true;
-        }
-        let bounds = self.shared.bounds();
-        // Saturation of f_d (37) through the bounds (38)-(39), as the PFC's
-        // default; a non-finite u gives zero force.
-        let u_lim = ConstraintMode::Saturate.apply(u, &bounds);
-        let f_d = self.shared.force_for(u_lim);
-        let tau = self.shared.finish(x, f_d, c.phi, c.phi_dot);
-        // Conditional integration: freeze the integral while the input is
-        // saturated (anti-windup).
-        let next = self.integral + self.opts.shared.ts * (x[0] - c.d);
-        if next.is_finite() && u == u_lim {
-            self.integral = next;
-        }
-        self.shared.record(c.d, theta_cmd, u, u_lim);
-        tau
-    }
-
-    fn info(&self) -> TickInfo {
-        self.shared.info
-    }
-
-    fn status(&self) -> Status {
-        self.shared.status
-    }
-
-    fn ts(&self) -> f64 {
-        self.opts.shared.ts
+        &self.law().model
     }
 }
 

@@ -223,7 +223,8 @@ pub fn load_from_posture(p: &RobotParams, theta_p: f64, theta_a: f64) -> Option<
 /// `Shared::set_load`.
 pub const MAX_LOAD_BELIEF: f64 = 100.0;
 
-/// The parts both controllers share. Not used on its own.
+/// The parts every controller shares; the state of the common tick of
+/// [`crate::balancer::Balancer`]. Not used on its own.
 #[derive(Clone, Debug)]
 pub struct Shared {
     opts: SharedOptions,
@@ -252,10 +253,11 @@ pub struct Shared {
     posture_avg: (f64, f64),
     /// Exponential average of the RTOB's `b1` over the hold (N m).
     b1_avg: Option<f64>,
-    /// Faults, latched until reset.
-    pub status: Status,
-    /// The signals of the last tick.
-    pub info: TickInfo,
+    /// Faults, latched until reset (written by the common tick,
+    /// [`crate::balancer::Balancer`]; read through [`Shared::status`]).
+    pub(crate) status: Status,
+    /// The signals of the last tick ([`Shared::info`]).
+    pub(crate) info: TickInfo,
 }
 
 impl Shared {
@@ -371,6 +373,16 @@ impl Shared {
             status: Status::default(),
             info: TickInfo::default(),
         })
+    }
+
+    /// Faults latched since reset.
+    pub fn status(&self) -> Status {
+        self.status
+    }
+
+    /// The signals of the last tick.
+    pub fn info(&self) -> TickInfo {
+        self.info
     }
 
     /// The options.

@@ -41,13 +41,13 @@
 
 pub mod qp;
 
+use crate::balancer::{Balancer, LawInput, LawOutput, PitchLaw};
 use crate::command::{CommandSample, Trajectory};
 use crate::constraints::ConstraintMode;
-use crate::control::{Controller, Status, TickInfo};
 use crate::error::{ensure, CoreError};
 use crate::lqr::{internal_model, lqr_gain, AugmentedModel, LqrWeights};
 use crate::params::RobotParams;
-use crate::plant::{State, Torque};
+use crate::plant::State;
 use crate::shared::{B3Source, Shared, SharedOptions};
 use nalgebra::{Matrix5, RowVector5, Vector5};
 use qp::{ActiveSetSolver, BoxQp, QpMatrix, QpStatus, QpVector, MAX_VARS};
@@ -209,15 +209,15 @@ impl Condensed {
     }
 }
 
-/// Constrained linear MPC with integral action and SPADO. See the module docs.
+/// The MPC's pitch law: the condensed box QP over the horizon, its first
+/// move applied (the per-tick LQR as the fallback when no solution is
+/// found), saturated by the bounds (38)-(39), with conditional integration.
 #[derive(Clone, Debug)]
-pub struct MpcController {
+pub struct MpcLaw {
     opts: MpcOptions,
-    shared: Shared,
     qp: Condensed,
     solver: ActiveSetSolver,
     integral: f64,
-    command: Trajectory,
     failures: u64,
     iterations: u32,
     status: Option<QpStatus>,
@@ -228,6 +228,10 @@ pub struct MpcController {
     bounds: (f64, f64),
     solution: QpVector,
 }
+
+/// Constrained linear MPC with integral action and SPADO (see the module
+/// docs): [`MpcLaw`] in the common tick of [`Balancer`].
+pub type MpcController = Balancer<MpcLaw>;
 
 impl MpcController {
     /// A controller that believes the robot is `model`.
@@ -263,13 +267,11 @@ impl MpcController {
         )?;
         let shared = Shared::new(model, opts.shared)?;
         let qp = Condensed::new(&opts, &shared)?;
-        Ok(Self {
+        let law = MpcLaw {
             opts,
-            shared,
             qp,
             solver: ActiveSetSolver::new(opts.max_iter),
             integral: 0.0,
-            command: Trajectory::Hold,
             failures: 0,
             iterations: 0,
             status: None,
@@ -277,41 +279,35 @@ impl MpcController {
             q: QpVector::zeros(),
             bounds: (0.0, 0.0),
             solution: QpVector::zeros(),
-        })
-    }
-
-    fn update_model(&mut self) {
-        match Condensed::new(&self.opts, &self.shared) {
-            Ok(qp) => self.qp = qp,
-            Err(_) => self.shared.status.model_update_failed = true,
-        }
+        };
+        Ok(Balancer::from_parts(shared, law))
     }
 
     /// The options.
     pub fn options(&self) -> &MpcOptions {
-        &self.opts
+        &self.law().opts
     }
 
     /// Solves that gave no solution since reset (the LQR fallback was used).
     pub fn solver_failures(&self) -> u64 {
-        self.failures
+        self.law().failures
     }
 
     /// Iterations of the last solve (active-set iterations, 0 when the
     /// unconstrained step was the solution; or Clarabel's).
     pub fn last_iterations(&self) -> u32 {
-        self.iterations
+        self.law().iterations
     }
 
     /// How the last active-set solve ended (`None` before the first, or with
     /// Clarabel).
     pub fn last_status(&self) -> Option<QpStatus> {
-        self.status
+        self.law().status
     }
 
     /// The blocked model of the prediction.
     pub fn model(&self) -> &AugmentedModel {
-        &self.qp.model
+        &self.law().qp.model
     }
 
     /// The QP of the last tick: the fixed part (Hessian), the linear term
@@ -319,27 +315,25 @@ impl MpcController {
     /// and the solution returned (its first entry applied, unless the
     /// solve failed).
     pub fn last_qp(&self) -> (&BoxQp, &QpVector, (f64, f64), &QpVector) {
-        (&self.qp.qp, &self.q, self.bounds, &self.solution)
+        let l = self.law();
+        (&l.qp.qp, &l.q, l.bounds, &l.solution)
     }
+}
 
-    /// The shared parts, for inspection.
-    pub fn shared(&self) -> &Shared {
-        &self.shared
-    }
-
-    fn reference(&self, c: &CommandSample) -> Vector5<f64> {
-        Vector5::new(c.d, self.shared.theta_p_cmd(c.d_ddot), c.d_dot, 0.0, 0.0)
+impl MpcLaw {
+    fn reference(shared: &Shared, c: &CommandSample) -> Vector5<f64> {
+        Vector5::new(c.d, shared.theta_p_cmd(c.d_ddot), c.d_dot, 0.0, 0.0)
     }
 
     /// The linear term `q = Gamma' Qbar (f - r)` of the QP from `x0` at time
     /// `t` into `self.q`: the free response `f` and the reference `r` block
     /// by block (the command sampled once per block boundary, `horizon + 1`
     /// samples), then the adjoint recursion.
-    fn linear_term(&mut self, t: f64, x0: &Vector5<f64>) {
+    fn linear_term(&mut self, shared: &Shared, command: &Trajectory, t: f64, x0: &Vector5<f64>) {
         let n = self.qp.qp.n();
         let m = self.qp.model;
         let mut f = *x0;
-        let mut d_ref = self.command.sample(t).d;
+        let mut d_ref = command.sample(t).d;
         for i in 0..n {
             f = m.a * f + m.e;
             f[4] -= m.dt * d_ref;
@@ -348,11 +342,11 @@ impl MpcController {
             // acceleration steps, and the two times may straddle a step by
             // one rounding); its position, continuous, serves as the
             // integral's `d^cmd` over the next block.
-            let c = self.command.sample(t + (i as f64) * m.dt + m.dt);
+            let c = command.sample(t + (i as f64) * m.dt + m.dt);
             d_ref = c.d;
             // theta_p^cmd (49) through `Shared`, the one definition of it
             // (whatever options it has), not a copy of its formula.
-            self.deviation[i] = f - self.reference(&c);
+            self.deviation[i] = f - Self::reference(shared, &c);
         }
         let at = m.a.transpose();
         let mut l = self.qp.w_terminal * self.deviation[n - 1];
@@ -365,8 +359,10 @@ impl MpcController {
 
     /// Solve the QP from `x0` at time `t` within `[lo, hi]`; `None` if the
     /// solver gives no solution.
-    fn solve(&mut self, t: f64, x0: &Vector5<f64>, lo: f64, hi: f64) -> Option<f64> {
-        self.linear_term(t, x0);
+    fn solve(&mut self, input: &LawInput<'_>, shared: &Shared, x0: &Vector5<f64>) -> Option<f64> {
+        let b = &input.bounds;
+        let (lo, hi) = (b.u_min.min(b.u_max), b.u_min.max(b.u_max));
+        self.linear_term(shared, input.command, input.t, x0);
         self.bounds = (lo, hi);
         match self.opts.solver {
             MpcSolver::ActiveSet => {
@@ -484,11 +480,13 @@ pub fn clarabel_box_qp(
     }
 }
 
-impl Controller for MpcController {
-    fn reset(&mut self, command: &Trajectory, initial: &State) {
-        self.command.clone_from(command);
-        self.shared.reset(initial, command.start());
-        self.update_model();
+impl PitchLaw for MpcLaw {
+    fn design(&mut self, shared: &Shared) -> Result<(), CoreError> {
+        self.qp = Condensed::new(&self.opts, shared)?;
+        Ok(())
+    }
+
+    fn reset(&mut self, _initial: &State) {
         self.solver.reset();
         self.integral = 0.0;
         self.failures = 0;
@@ -496,54 +494,38 @@ impl Controller for MpcController {
         self.status = None;
     }
 
-    fn tick(&mut self, t: f64, x: &State) -> Torque {
-        if !self.shared.accept(t, x) {
-            return self.shared.fallback();
-        }
-        if self.shared.observe(t, x) {
-            self.update_model();
-        }
-        let c = self.command.sample(t);
-        let theta_cmd = self.shared.theta_p_cmd(c.d_ddot);
-        let bounds = self.shared.bounds();
+    fn law(&mut self, shared: &Shared, input: &LawInput<'_>) -> LawOutput {
+        let (c, x, bounds) = (&input.sample, input.x, &input.bounds);
+        let theta_cmd = shared.theta_p_cmd(c.d_ddot);
         let (lo, hi) = (
             bounds.u_min.min(bounds.u_max),
             bounds.u_min.max(bounds.u_max),
         );
         let x0 = Vector5::new(x[0], x[2], x[4], x[6], self.integral);
-        let u = match self.solve(t, &x0, lo, hi) {
+        let u = match self.solve(input, shared, &x0) {
             Some(u) => u,
             None => {
                 self.failures += 1;
-                let e = x0 - self.reference(&c);
+                let e = x0 - Self::reference(shared, c);
                 -(self.qp.k_tick * e)[0]
             }
         };
         // The active set's solution is within the bounds exactly, Clarabel's
         // up to its tolerance, the LQR fallback not at all: saturate (and map
         // a non-finite value to zero force).
-        let u_lim = ConstraintMode::Saturate.apply(u, &bounds);
-        let f_d = self.shared.force_for(u_lim);
-        let tau = self.shared.finish(x, f_d, c.phi, c.phi_dot);
+        let u_lim = ConstraintMode::Saturate.apply(u, bounds);
         // Conditional integration, as the LQR: frozen at the bounds.
         let next = self.integral + self.opts.shared.ts * (x[0] - c.d);
         let margin = 1e-6 * (hi - lo).abs();
         if next.is_finite() && u_lim > lo + margin && u_lim < hi - margin {
             self.integral = next;
         }
-        self.shared.record(c.d, theta_cmd, u, u_lim);
-        tau
-    }
-
-    fn info(&self) -> TickInfo {
-        self.shared.info
-    }
-
-    fn status(&self) -> Status {
-        self.shared.status
-    }
-
-    fn ts(&self) -> f64 {
-        self.opts.shared.ts
+        LawOutput {
+            u,
+            u_limited: u_lim,
+            d_cmd: c.d,
+            theta_p_cmd: theta_cmd,
+            fault: false,
+        }
     }
 }

@@ -1,7 +1,8 @@
 //! The proposed method (Fig. 2): SPADO + PFC + torque constraint conditions +
 //! RTOB, with the arm and yaw DOB + PD of Fig. 5.
 //!
-//! One tick, allocation-free:
+//! One tick, allocation-free (steps 1, 5 and 6 are the common tick of
+//! [`crate::balancer`], steps 2-4 are [`PfcLaw`]):
 //! 1. the observers take the measurement and last tick's applied inputs;
 //!    if the load estimate changed the internal model, the gains are
 //!    recomputed in closed form ([`PfcGains::compute`]);
@@ -14,13 +15,12 @@
 //! 6. arm and yaw DOB + PD, and the wheel split (11).
 
 use super::gains::{DiscreteModel, InternalModel, PfcDesign, PfcGains, MAX_NH};
-use crate::command::Trajectory;
+use crate::balancer::{Balancer, LawInput, LawOutput, PitchLaw};
 use crate::constraints::ConstraintMode;
-use crate::control::{Controller, Status, TickInfo};
 use crate::error::CoreError;
 use crate::observers::ObserverGain;
 use crate::params::RobotParams;
-use crate::plant::{State, Torque};
+use crate::plant::State;
 use crate::shared::{B3Source, LoadEstimation, PitchCommand, Shared, SharedOptions};
 use nalgebra::{Vector2, Vector4};
 
@@ -171,47 +171,22 @@ impl Default for PfcOptions {
     }
 }
 
-/// The proposed controller. See the module docs for one tick.
+/// The PFC's pitch law: (28)-(36) on the realigned (or independent)
+/// internal model, then the constraint conditions (38)-(40)/(51). The rest
+/// of the method is the common tick of [`Balancer`].
 #[derive(Clone, Debug)]
-pub struct PfcController {
+pub struct PfcLaw {
     opts: PfcOptions,
-    shared: Shared,
     gains: PfcGains,
     model: DiscreteModel,
     /// The independent internal model's state (used when `realign` is off).
     x_model: Vector4<f64>,
-    command: Trajectory,
 }
 
-impl PfcController {
-    /// A controller that believes the robot is `model` (the load is usually
-    /// not in it: the observers must find it).
-    ///
-    /// # Errors
-    /// [`CoreError`] for invalid parameters, options or a PFC design whose
-    /// gains do not exist (e.g. coincidence points that coincide, singular
-    /// `G_F`).
-    pub fn new(model: RobotParams, mut opts: PfcOptions) -> Result<Self, CoreError> {
-        opts.design.ts = opts.shared.ts;
-        if !(opts.b3_scale.is_finite() && opts.b3_scale > 0.0) {
-            return Err(CoreError::InvalidArgument {
-                name: "b3_scale",
-                value: opts.b3_scale,
-                expected: "a finite factor > 0",
-            });
-        }
-        let shared = Shared::new(model, opts.shared)?;
-        let (gains, model) = Self::gains(&opts, &shared)?;
-        Ok(Self {
-            opts,
-            shared,
-            gains,
-            model,
-            x_model: Vector4::zeros(),
-            command: Trajectory::Hold,
-        })
-    }
+/// The proposed controller (Fig. 2): [`PfcLaw`] in the common tick.
+pub type PfcController = Balancer<PfcLaw>;
 
+impl PfcLaw {
     /// The internal model (18)-(24) from the current beliefs: `a1`, `b1` and
     /// the model's nominal inertias; `E3 = -Ts b1 / den` by default
     /// (docs/model.md, section 2 item 1: the paper's (24) prints the opposite
@@ -238,21 +213,6 @@ impl PfcController {
         ))
     }
 
-    fn update_gains(&mut self) {
-        match Self::gains(&self.opts, &self.shared) {
-            Ok((g, m)) => {
-                self.gains = g;
-                self.model = m;
-            }
-            Err(_) => self.shared.status.model_update_failed = true,
-        }
-    }
-
-    /// The internal model the gains were computed for.
-    pub fn internal_model(&self) -> InternalModel {
-        Self::model_of(&self.opts, &self.shared)
-    }
-
     /// The options.
     pub fn options(&self) -> &PfcOptions {
         &self.opts
@@ -262,39 +222,32 @@ impl PfcController {
     pub fn gains_in_use(&self) -> &PfcGains {
         &self.gains
     }
-
-    /// The shared parts (observers, model), for inspection.
-    pub fn shared(&self) -> &Shared {
-        &self.shared
-    }
-
-    fn output_command(&self, t: f64) -> Vector2<f64> {
-        let c = self.command.sample(t);
-        Vector2::new(c.d, self.shared.theta_p_cmd(c.d_ddot))
-    }
 }
 
-impl Controller for PfcController {
-    fn reset(&mut self, command: &Trajectory, initial: &State) {
-        self.command.clone_from(command);
-        self.shared.reset(initial, command.start());
-        self.update_gains();
+impl PitchLaw for PfcLaw {
+    fn design(&mut self, shared: &Shared) -> Result<(), CoreError> {
+        let (g, m) = Self::gains(&self.opts, shared)?;
+        self.gains = g;
+        self.model = m;
+        Ok(())
+    }
+
+    fn reset(&mut self, initial: &State) {
         self.x_model = Vector4::new(initial[0], initial[2], initial[4], initial[6]);
     }
 
-    fn tick(&mut self, t: f64, x: &State) -> Torque {
-        if !self.shared.accept(t, x) {
-            return self.shared.fallback();
-        }
-        if self.shared.observe(t, x) {
-            self.update_gains();
-        }
+    fn law(&mut self, shared: &Shared, input: &LawInput<'_>) -> LawOutput {
+        let (t, x) = (input.t, input.x);
         let ts = self.opts.design.ts;
-        let s_now = self.output_command(t);
+        let output_command = |t: f64| {
+            let c = input.command.sample(t);
+            Vector2::new(c.d, shared.theta_p_cmd(c.d_ddot))
+        };
+        let s_now = Vector2::new(input.sample.d, shared.theta_p_cmd(input.sample.d_ddot));
         let mut s_future = [s_now; MAX_NH];
         if self.opts.design.preview {
             for (s, &h) in s_future.iter_mut().zip(self.gains.coincidence_points()) {
-                *s = self.output_command(t + h as f64 * ts);
+                *s = output_command(t + h as f64 * ts);
             }
         }
         let measured = Vector4::new(x[0], x[2], x[4], x[6]);
@@ -305,15 +258,12 @@ impl Controller for PfcController {
         };
         let y_p = Vector2::new(x[0], x[2]);
         let u = self.gains.control(&x_m, &y_p, &s_now, &s_future);
-        if !u.is_finite() {
-            // The constraint modes map a non-finite u to zero force; flag it.
-            self.shared.status.numerical_fault = true;
-        }
-        let bounds = self.shared.bounds();
-        let u_lim = self.opts.constraint.apply(u, &bounds);
+        let u_lim = self.opts.constraint.apply(u, &input.bounds);
+        let mut fault = false;
         if !self.opts.realign {
             // (18) with the input actually applied; E only if the prediction
-            // uses it, so model and prediction agree.
+            // uses it, so model and prediction agree. A non-finite step is
+            // not taken, and flagged.
             let e = if self.opts.design.affine {
                 self.model.e()
             } else {
@@ -323,25 +273,59 @@ impl Controller for PfcController {
             if next.iter().all(|v| v.is_finite()) {
                 self.x_model = next;
             } else {
-                self.shared.status.numerical_fault = true;
+                fault = true;
             }
         }
-        let f_d = self.shared.force_for(u_lim);
-        let c = self.command.sample(t);
-        let tau = self.shared.finish(x, f_d, c.phi, c.phi_dot);
-        self.shared.record(s_now[0], s_now[1], u, u_lim);
-        tau
+        LawOutput {
+            u,
+            u_limited: u_lim,
+            d_cmd: s_now[0],
+            theta_p_cmd: s_now[1],
+            fault,
+        }
+    }
+}
+
+impl PfcController {
+    /// A controller that believes the robot is `model` (the load is usually
+    /// not in it: the observers must find it).
+    ///
+    /// # Errors
+    /// [`CoreError`] for invalid parameters, options or a PFC design whose
+    /// gains do not exist (e.g. coincidence points that coincide, singular
+    /// `G_F`).
+    pub fn new(model: RobotParams, mut opts: PfcOptions) -> Result<Self, CoreError> {
+        opts.design.ts = opts.shared.ts;
+        if !(opts.b3_scale.is_finite() && opts.b3_scale > 0.0) {
+            return Err(CoreError::InvalidArgument {
+                name: "b3_scale",
+                value: opts.b3_scale,
+                expected: "a finite factor > 0",
+            });
+        }
+        let shared = Shared::new(model, opts.shared)?;
+        let (gains, model) = PfcLaw::gains(&opts, &shared)?;
+        let law = PfcLaw {
+            opts,
+            gains,
+            model,
+            x_model: Vector4::zeros(),
+        };
+        Ok(Balancer::from_parts(shared, law))
     }
 
-    fn info(&self) -> TickInfo {
-        self.shared.info
+    /// The internal model the gains were computed for.
+    pub fn internal_model(&self) -> InternalModel {
+        PfcLaw::model_of(&self.law().opts, self.shared())
     }
 
-    fn status(&self) -> Status {
-        self.shared.status
+    /// The options.
+    pub fn options(&self) -> &PfcOptions {
+        &self.law().opts
     }
 
-    fn ts(&self) -> f64 {
-        self.opts.design.ts
+    /// The gains in use.
+    pub fn gains_in_use(&self) -> &PfcGains {
+        &self.law().gains
     }
 }

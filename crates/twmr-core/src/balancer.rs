@@ -1,0 +1,180 @@
+//! The one tick every controller runs: [`Balancer`] around a [`PitchLaw`].
+//!
+//! The paper's two methods (Fig. 2 and Fig. 6) and the two stronger
+//! baselines differ only in how they choose the pitch acceleration `u`
+//! (rad/s^2) that SPADO's model (16) turns into the translational force.
+//! Everything else is one sequence, here:
+//!
+//! 1. **accept** the measurement ([`Shared::accept`]): a non-finite entry, or a
+//!    tick before reset, gives the fallback torque and skips the rest;
+//! 2. **observe** ([`Shared::observe`]): SPADO (17), the RTOB (41)-(44), the
+//!    arm and yaw DOBs, and the load estimation; if the internal model
+//!    changed, the law is **redesigned** ([`PitchLaw::design`]: gains in
+//!    closed form, a Riccati solution, a condensed QP);
+//! 3. **command** `s = [d^cmd, ...]` sampled at `t`, and the **bounds**
+//!    (38)-(39) on `u` from the force limit (37);
+//! 4. the **law** ([`PitchLaw::law`]): `u` before and after its limits, the
+//!    commands it followed; a non-finite `u` latches a numerical fault;
+//! 5. the **force** `f_d` for the limited `u` by SPADO's model (16);
+//! 6. **finish** ([`Shared::finish`]): clamp `f_d` (37), the arm (47) and yaw
+//!    (48) DOB + PD, the wheel split (11);
+//! 7. **record** the tick's signals ([`TickInfo`]).
+//!
+//! A feature that concerns every controller (limits on the force, the
+//! command, fault handling) belongs in this sequence or in [`Shared`], once.
+//!
+//! # Adding a controller
+//! Implement [`PitchLaw`] for a struct holding the law's options and state,
+//! and give `Balancer<YourLaw>` a constructor (see
+//! [`crate::cascade::CascadeLaw`], the smallest). The tick, status, fallback
+//! and logging come with [`Balancer`].
+
+use crate::command::{CommandSample, Trajectory};
+use crate::constraints::InputBounds;
+use crate::control::{Controller, Status, TickInfo};
+use crate::error::CoreError;
+use crate::plant::{State, Torque};
+use crate::shared::Shared;
+
+/// What a [`PitchLaw`] sees in one tick.
+#[derive(Clone, Copy, Debug)]
+pub struct LawInput<'a> {
+    /// The tick's time (s).
+    pub t: f64,
+    /// The measured state (finite in every entry).
+    pub x: &'a State,
+    /// The command being followed (for preview: sample it at later times).
+    pub command: &'a Trajectory,
+    /// The command at `t`.
+    pub sample: CommandSample,
+    /// The bounds (38)-(39) on `u` this tick.
+    pub bounds: InputBounds,
+}
+
+/// What a [`PitchLaw`] decides in one tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LawOutput {
+    /// `u` before the limits (rad/s^2); may be non-finite, which latches
+    /// [`Status::numerical_fault`].
+    pub u: f64,
+    /// `u` after them (rad/s^2), what SPADO's model (16) turns into `f_d`.
+    pub u_limited: f64,
+    /// The position command followed, `d^cmd` (m), for the log.
+    pub d_cmd: f64,
+    /// The pitch command followed, `theta_p^cmd` (rad), for the log.
+    pub theta_p_cmd: f64,
+    /// Another of the law's computations became non-finite this tick (its
+    /// state was kept); latches [`Status::numerical_fault`].
+    pub fault: bool,
+}
+
+/// The part of a controller that chooses the pitch acceleration.
+///
+/// Implementations must not allocate or panic in [`PitchLaw::law`] and
+/// [`PitchLaw::reset`], with one documented exception: the MPC's optional
+/// Clarabel solver ([`crate::mpc::MpcSolver`], `std` only) allocates.
+pub trait PitchLaw {
+    /// (Re)design from the current beliefs of `shared` (its `a1`, `b1` and
+    /// nominal inertias): called at reset and whenever the observers change
+    /// the internal model. On an error the previous design is kept and
+    /// [`Status::model_update_failed`] latches.
+    ///
+    /// # Errors
+    /// The law's, e.g. gains that do not exist for the model.
+    fn design(&mut self, shared: &Shared) -> Result<(), CoreError>;
+    /// Forget the last run's state (integrals, internal models, warm
+    /// starts) and start from `initial`. Called after [`PitchLaw::design`].
+    fn reset(&mut self, initial: &State);
+    /// One tick's pitch acceleration.
+    fn law(&mut self, shared: &Shared, input: &LawInput<'_>) -> LawOutput;
+}
+
+/// A controller: the shared observers and loops ([`Shared`]), a pitch law,
+/// and the command, run through the one tick of the module docs.
+#[derive(Clone, Debug)]
+pub struct Balancer<L> {
+    shared: Shared,
+    law: L,
+    command: Trajectory,
+}
+
+impl<L: PitchLaw> Balancer<L> {
+    /// Put together `shared` and a law already designed for it. Use the
+    /// controllers' own constructors (e.g. [`crate::pfc::PfcController::new`]).
+    pub(crate) fn from_parts(shared: Shared, law: L) -> Self {
+        Self {
+            shared,
+            law,
+            command: Trajectory::Hold,
+        }
+    }
+
+    /// The shared parts (observers, model), for inspection.
+    pub fn shared(&self) -> &Shared {
+        &self.shared
+    }
+
+    /// The pitch law, for inspection.
+    pub fn law(&self) -> &L {
+        &self.law
+    }
+
+    /// The command being followed.
+    pub fn command(&self) -> &Trajectory {
+        &self.command
+    }
+
+    fn redesign(&mut self) {
+        if self.law.design(&self.shared).is_err() {
+            self.shared.status.model_update_failed = true;
+        }
+    }
+}
+
+impl<L: PitchLaw> Controller for Balancer<L> {
+    fn reset(&mut self, command: &Trajectory, initial: &State) {
+        self.command.clone_from(command);
+        self.shared.reset(initial, command.start());
+        self.redesign();
+        self.law.reset(initial);
+    }
+
+    fn tick(&mut self, t: f64, x: &State) -> Torque {
+        if !self.shared.accept(t, x) {
+            return self.shared.fallback();
+        }
+        if self.shared.observe(t, x) {
+            self.redesign();
+        }
+        let sample = self.command.sample(t);
+        let input = LawInput {
+            t,
+            x,
+            command: &self.command,
+            sample,
+            bounds: self.shared.bounds(),
+        };
+        let out = self.law.law(&self.shared, &input);
+        if out.fault || !out.u.is_finite() {
+            // The limits map a non-finite u to zero force; flag it.
+            self.shared.status.numerical_fault = true;
+        }
+        let f_d = self.shared.force_for(out.u_limited);
+        let tau = self.shared.finish(x, f_d, sample.phi, sample.phi_dot);
+        self.shared
+            .record(out.d_cmd, out.theta_p_cmd, out.u, out.u_limited);
+        tau
+    }
+
+    fn info(&self) -> TickInfo {
+        self.shared.info
+    }
+
+    fn status(&self) -> Status {
+        self.shared.status
+    }
+
+    fn ts(&self) -> f64 {
+        self.shared.options().ts
+    }
+}
