@@ -68,6 +68,20 @@ pub struct LawOutput {
     pub fault: bool,
 }
 
+impl LawOutput {
+    /// `u` and `u_limited` (rad/s^2) following `d_cmd` (m) and `theta_p_cmd`
+    /// (rad), with no other fault.
+    pub fn new(u: f64, u_limited: f64, d_cmd: f64, theta_p_cmd: f64) -> Self {
+        Self {
+            u,
+            u_limited,
+            d_cmd,
+            theta_p_cmd,
+            fault: false,
+        }
+    }
+}
+
 /// The part of a controller that chooses the pitch acceleration.
 ///
 /// Implementations must not allocate or panic in [`PitchLaw::law`] and

@@ -105,13 +105,7 @@ impl PitchLaw for CascadeLaw {
         if integral.is_finite() {
             self.integral = integral;
         }
-        LawOutput {
-            u,
-            u_limited: u,
-            d_cmd: c.d,
-            theta_p_cmd: theta_cmd,
-            fault: false,
-        }
+        LawOutput::new(u, u, c.d, theta_cmd)
     }
 }
 

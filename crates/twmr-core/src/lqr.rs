@@ -22,7 +22,7 @@ use crate::balancer::{Balancer, LawInput, LawOutput, PitchLaw};
 use crate::constraints::ConstraintMode;
 use crate::error::{ensure, CoreError};
 use crate::params::RobotParams;
-use crate::pfc::InternalModel;
+use crate::pfc::{EmSign, InternalModel};
 use crate::plant::State;
 use crate::shared::{B3Source, Shared, SharedOptions};
 use nalgebra::{Matrix5, RowVector5, Vector5};
@@ -211,23 +211,6 @@ pub fn lqr_gain(
     Ok((k, x))
 }
 
-/// The PFC's internal model (21)-(24) from the current beliefs of `shared`
-/// (its `a1`, `b1` and nominal inertias), with `B3` from `b3` scaled by
-/// `b3_scale`, for period `ts` (s).
-pub fn internal_model(shared: &Shared, b3: B3Source, b3_scale: f64, ts: f64) -> InternalModel {
-    let r = shared.prior().wheel_radius;
-    let n = shared.model_nominal();
-    let (a1, b1) = shared.a1_b1();
-    let den = n.den(r);
-    InternalModel {
-        a1,
-        den,
-        b3: b3.b3(n, r, ts) * b3_scale,
-        b4: ts,
-        e3: -ts * b1 / den,
-    }
-}
-
 /// Options of [`LqrController`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LqrOptions {
@@ -275,7 +258,7 @@ impl LqrLaw {
         shared: &Shared,
     ) -> Result<(AugmentedModel, RowVector5<f64>, Matrix5<f64>), CoreError> {
         let ts = opts.shared.ts;
-        let im = internal_model(shared, opts.b3, opts.b3_scale, ts);
+        let im = shared.internal_model(opts.b3, opts.b3_scale, ts, EmSign::Consistent);
         let m = AugmentedModel::new(&im, ts, ts)?;
         let (k, x) = lqr_gain(&m.a, &m.b, &opts.weights.q(), opts.weights.r)?;
         Ok((m, k, x))
@@ -315,13 +298,7 @@ impl PitchLaw for LqrLaw {
         if next.is_finite() && u == u_lim {
             self.integral = next;
         }
-        LawOutput {
-            u,
-            u_limited: u_lim,
-            d_cmd: c.d,
-            theta_p_cmd: theta_cmd,
-            fault: false,
-        }
+        LawOutput::new(u, u_lim, c.d, theta_cmd)
     }
 }
 

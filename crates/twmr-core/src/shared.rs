@@ -13,6 +13,7 @@ use crate::error::{ensure, CoreError};
 use crate::math;
 use crate::observers::{Dob, DobPdConfig, ObserverGain, Rtob, RtobConfig, Spado, SpadoConfig};
 use crate::params::RobotParams;
+use crate::pfc::{EmSign, InternalModel};
 use crate::plant::{Plant, State, Torque};
 use core::f64::consts::{FRAC_PI_2, TAU};
 
@@ -413,6 +414,30 @@ impl Shared {
     /// `(a1, b1)` currently in the model (N m).
     pub fn a1_b1(&self) -> (f64, f64) {
         (self.a1, self.b1)
+    }
+
+    /// The internal model (18)-(24) of the current beliefs (`a1`, `b1` and
+    /// the nominal inertias, which follow the estimated load) for period
+    /// `ts` (s): `B3` from `b3` (22)/(45) times `b3_scale`, `B4 = Ts`, and
+    /// `E3` with the sign `e_m_sign` (24) (docs/model.md, section 2 item 1).
+    /// Every model-based law (PFC, LQR, MPC) designs on it.
+    pub fn internal_model(
+        &self,
+        b3: B3Source,
+        b3_scale: f64,
+        ts: f64,
+        e_m_sign: EmSign,
+    ) -> InternalModel {
+        let r = self.prior.wheel_radius;
+        let n = &self.model_nominal;
+        let den = n.den(r);
+        InternalModel {
+            a1: self.a1,
+            den,
+            b3: b3.b3(n, r, ts) * b3_scale,
+            b4: ts,
+            e3: e_m_sign.e3(self.b1, den, ts),
+        }
     }
 
     /// `f_d^limit` (N), eq. (37).

@@ -45,8 +45,9 @@ use crate::balancer::{Balancer, LawInput, LawOutput, PitchLaw};
 use crate::command::{CommandSample, Trajectory};
 use crate::constraints::ConstraintMode;
 use crate::error::{ensure, CoreError};
-use crate::lqr::{internal_model, lqr_gain, AugmentedModel, LqrWeights};
+use crate::lqr::{lqr_gain, AugmentedModel, LqrWeights};
 use crate::params::RobotParams;
+use crate::pfc::EmSign;
 use crate::plant::State;
 use crate::shared::{B3Source, Shared, SharedOptions};
 use nalgebra::{Matrix5, RowVector5, Vector5};
@@ -161,7 +162,7 @@ impl Condensed {
     /// Allocation-free: every matrix is fixed-size.
     fn new(opts: &MpcOptions, shared: &Shared) -> Result<Self, CoreError> {
         let ts = opts.shared.ts;
-        let im = internal_model(shared, opts.b3, opts.b3_scale, ts);
+        let im = shared.internal_model(opts.b3, opts.b3_scale, ts, EmSign::Consistent);
         let tick_model = AugmentedModel::new(&im, ts, ts)?;
         let (k_tick, _) = lqr_gain(
             &tick_model.a,
@@ -520,12 +521,6 @@ impl PitchLaw for MpcLaw {
         if next.is_finite() && u_lim > lo + margin && u_lim < hi - margin {
             self.integral = next;
         }
-        LawOutput {
-            u,
-            u_limited: u_lim,
-            d_cmd: c.d,
-            theta_p_cmd: theta_cmd,
-            fault: false,
-        }
+        LawOutput::new(u, u_lim, c.d, theta_cmd)
     }
 }

@@ -187,22 +187,11 @@ pub struct PfcLaw {
 pub type PfcController = Balancer<PfcLaw>;
 
 impl PfcLaw {
-    /// The internal model (18)-(24) from the current beliefs: `a1`, `b1` and
-    /// the model's nominal inertias; `E3 = -Ts b1 / den` by default
-    /// (docs/model.md, section 2 item 1: the paper's (24) prints the opposite
-    /// sign, [`EmSign`]).
+    /// The internal model (18)-(24) from the current beliefs of `shared`
+    /// ([`Shared::internal_model`]) with this law's `B3` (22)/(45), its
+    /// margin and the sign of `E_M` (24) ([`EmSign`]).
     fn model_of(opts: &PfcOptions, shared: &Shared) -> InternalModel {
-        let r = shared.prior().wheel_radius;
-        let n = shared.model_nominal();
-        let (a1, b1) = shared.a1_b1();
-        let den = n.den(r);
-        InternalModel {
-            a1,
-            den,
-            b3: opts.b3.b3(n, r, opts.design.ts) * opts.b3_scale,
-            b4: opts.design.ts,
-            e3: opts.e_m_sign.e3(b1, den, opts.design.ts),
-        }
+        shared.internal_model(opts.b3, opts.b3_scale, opts.design.ts, opts.e_m_sign)
     }
 
     fn gains(opts: &PfcOptions, shared: &Shared) -> Result<(PfcGains, DiscreteModel), CoreError> {
