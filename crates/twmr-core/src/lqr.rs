@@ -211,6 +211,13 @@ pub fn lqr_gain(
     Ok((k, x))
 }
 
+/// The checks of the options the LQR and the MPC share: the weights and a
+/// `B3` margin `b3_scale` that is a finite factor > 0.
+pub(crate) fn check_model_law(weights: &LqrWeights, b3_scale: f64) -> Result<(), CoreError> {
+    weights.validate()?;
+    ensure("b3_scale", b3_scale, b3_scale > 0.0, "a finite factor > 0")
+}
+
 /// Options of [`LqrController`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LqrOptions {
@@ -309,13 +316,7 @@ impl LqrController {
     /// [`CoreError`] for invalid parameters, options or weights without a
     /// stabilizing solution.
     pub fn new(model: RobotParams, opts: LqrOptions) -> Result<Self, CoreError> {
-        opts.weights.validate()?;
-        ensure(
-            "b3_scale",
-            opts.b3_scale,
-            opts.b3_scale > 0.0,
-            "a finite factor > 0",
-        )?;
+        check_model_law(&opts.weights, opts.b3_scale)?;
         let shared = Shared::new(model, opts.shared)?;
         let (m, k, x) = LqrLaw::design_for(&opts, &shared)?;
         let law = LqrLaw {

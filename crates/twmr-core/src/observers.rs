@@ -269,6 +269,41 @@ impl Core {
 // SPADO
 // ---------------------------------------------------------------------------
 
+/// The part of the API that SPADO and the DOB share, both one [`Core`] and a
+/// count of rejected samples: the rate gain, resync, reset, the count.
+macro_rules! single_core_api {
+    ($t:ident) => {
+        impl $t {
+            /// The same observer with the rate gain `gain` ([`ObserverGain`]).
+            pub fn with_gain(mut self, gain: ObserverGain) -> Self {
+                self.core.set_gain(gain);
+                self
+            }
+
+            /// Keep the estimate but forget the previous sample (see the
+            /// module docs): call after a gap in the measurements.
+            pub fn resync(&mut self) {
+                self.core.resync();
+            }
+
+            /// Estimate 0, no sample recorded, rejection count 0.
+            pub fn reset(&mut self) {
+                self.core.reset(0.0);
+                self.rejected = 0;
+            }
+
+            /// Samples skipped because an input was not finite, since the
+            /// last reset.
+            pub fn rejected(&self) -> u64 {
+                self.rejected
+            }
+        }
+    };
+}
+
+single_core_api!(Spado);
+single_core_api!(Dob);
+
 /// Configuration of [`Spado`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SpadoConfig {
@@ -348,12 +383,6 @@ impl Spado {
         })
     }
 
-    /// The same observer with the rate gain `gain` ([`ObserverGain`]).
-    pub fn with_gain(mut self, gain: ObserverGain) -> Self {
-        self.core.set_gain(gain);
-        self
-    }
-
     /// The configuration.
     pub fn config(&self) -> &SpadoConfig {
         &self.config
@@ -383,23 +412,6 @@ impl Spado {
             self.rejected += 1;
         }
         self.core.estimate()
-    }
-
-    /// Keep the estimate but forget the previous sample (see the module
-    /// docs): call after a gap in the measurements.
-    pub fn resync(&mut self) {
-        self.core.resync();
-    }
-
-    /// Estimate 0, no sample recorded, rejection count 0.
-    pub fn reset(&mut self) {
-        self.core.reset(0.0);
-        self.rejected = 0;
-    }
-
-    /// Samples skipped because an input was not finite, since the last reset.
-    pub fn rejected(&self) -> u64 {
-        self.rejected
     }
 }
 
@@ -837,12 +849,6 @@ impl Dob {
         })
     }
 
-    /// The same DOB with the rate gain `gain` ([`ObserverGain`]).
-    pub fn with_gain(mut self, gain: ObserverGain) -> Self {
-        self.core.set_gain(gain);
-        self
-    }
-
     /// The configuration.
     pub fn config(&self) -> &DobPdConfig {
         &self.config
@@ -892,22 +898,5 @@ impl Dob {
     ) -> f64 {
         self.observe(u_applied_prev, xdot);
         self.command(x_cmd, xdot_cmd, x, xdot)
-    }
-
-    /// Keep the estimate but forget the previous sample: call after a gap in
-    /// the measurements.
-    pub fn resync(&mut self) {
-        self.core.resync();
-    }
-
-    /// Estimate 0, no sample recorded, rejection count 0.
-    pub fn reset(&mut self) {
-        self.core.reset(0.0);
-        self.rejected = 0;
-    }
-
-    /// Samples skipped because an input was not finite, since the last reset.
-    pub fn rejected(&self) -> u64 {
-        self.rejected
     }
 }

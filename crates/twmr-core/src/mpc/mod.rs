@@ -45,7 +45,7 @@ use crate::balancer::{Balancer, LawInput, LawOutput, PitchLaw};
 use crate::command::{CommandSample, Trajectory};
 use crate::constraints::ConstraintMode;
 use crate::error::{ensure, CoreError};
-use crate::lqr::{lqr_gain, AugmentedModel, LqrWeights};
+use crate::lqr::{check_model_law, lqr_gain, AugmentedModel, LqrWeights};
 use crate::params::RobotParams;
 use crate::pfc::EmSign;
 use crate::plant::State;
@@ -241,13 +241,7 @@ impl MpcController {
     /// [`CoreError`] for invalid parameters, options or weights without a
     /// stabilizing solution.
     pub fn new(model: RobotParams, opts: MpcOptions) -> Result<Self, CoreError> {
-        opts.weights.validate()?;
-        ensure(
-            "b3_scale",
-            opts.b3_scale,
-            opts.b3_scale > 0.0,
-            "a finite factor > 0",
-        )?;
+        check_model_law(&opts.weights, opts.b3_scale)?;
         ensure(
             "horizon",
             opts.horizon as f64,
