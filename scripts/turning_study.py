@@ -86,7 +86,10 @@ def steady(v: float = 1.5) -> None:
     )
     print("|---|---|---|---|---|---|---|")
     for w in (0.0, 0.5, 1.0, 2.0, 3.0):
-        r = twmr.simulate(twmr.Scenario(command=steady_turn(v, w), duration=duration))
+        # Shaping off: the samples stop dead at 40 s, after the run (see
+        # tests/test_turning.py).
+        c = twmr.PfcController(shaping=False)
+        r = twmr.simulate(twmr.Scenario(command=steady_turn(v, w), duration=duration), c)
         m = r.t > duration - 3.0
         tp = float(r.state[m, 2].mean())
         psi = float((r.state[m, 2] + r.state[m, 3]).mean())

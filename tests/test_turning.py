@@ -76,7 +76,12 @@ def steady_turn(v: float, w: float, t_end: float = 40.0, dt: float = 0.02) -> tw
 
 
 def _settled(v: float, w: float, duration: float = 25.0) -> dict[str, float]:
-    r = twmr.simulate(twmr.Scenario(command=steady_turn(v, w), duration=duration))
+    # Command shaping off: the samples end (at 40 s, after the run) with a
+    # stop from full speed within one 20 ms segment, which shaping would make
+    # feasible by slowing the whole command down; this test is about the
+    # steady turn before it.
+    c = twmr.PfcController(shaping=False)
+    r = twmr.simulate(twmr.Scenario(command=steady_turn(v, w), duration=duration), c)
     assert not r.fallen
     m = r.t > duration - 3.0
     x = r.state[m]

@@ -132,6 +132,8 @@ class Controller:
     @property
     def status(self) -> dict[str, bool]:
         """Latched faults."""
+    def shaping(self) -> dict[str, Any]:
+        """What command shaping did to the command of the last `reset`."""
     def info(self) -> dict[str, float]:
         """The internal signals of the last tick."""
     @property

@@ -156,6 +156,20 @@ def _written(path: str, what: str) -> Path:
 _DEFAULT_SIGNALS = "position,pitch,force"
 
 
+def _shaping_line(s: dict[str, Any]) -> str:
+    """One line on what command shaping did (``SimResult.shaping``)."""
+    why = {
+        "step": "a step (infinite acceleration)",
+        "acceleration": f"acceleration {s['peak_accel']:.3g} m/s^2",
+        "speed": f"speed {s['peak_speed']:.3g} m/s",
+        "speed_jump": "velocity jumps between samples",
+    }.get(s["reason"], s["reason"])
+    limits = f"limits {s['accel_limit']:.3g} m/s^2, {s['speed_limit']:.3g} m/s"
+    if not s["applied"]:
+        return f"no (shaping off): {why} beyond the {limits}"
+    return f"{why} beyond the {limits}; arrives {s['delay']:.2f} s later"
+
+
 def _simulate(args: argparse.Namespace) -> None:
     from twmr import config
 
@@ -189,6 +203,9 @@ def _simulate(args: argparse.Namespace) -> None:
     for key, label, unit, fmt in _METRICS:
         print(f"{label:<22} {m[key]:{fmt}} {unit}")
     print(f"{'fell at':<22} {'-' if not result.fallen else f'{result.fall_time:.3f} s'}")
+    shaping = result.shaping or {}
+    if shaping.get("reason", "feasible") != "feasible":
+        print(f"{'command shaped':<22} {_shaping_line(shaping)}")
     if not result.status.get("ok", True):
         bad = ", ".join(k for k, v in result.status.items() if v and k != "ok")
         print(f"{'controller faults':<22} {bad}")

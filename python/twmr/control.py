@@ -358,6 +358,13 @@ class SimResult:
         The robot the controller believed.
     version : str
         The twmr version that made the run.
+    shaping : dict or None
+        What command shaping did (``reason``: ``"feasible"``, ``"step"``,
+        ``"acceleration"``, ``"speed"`` or ``"speed_jump"``; ``applied``;
+        ``accel_limit`` (m/s^2) and ``speed_limit`` (m/s); the raw command's
+        ``peak_accel`` and ``peak_speed``; ``delay``, how much later the shaped
+        command arrives (s)). ``command`` holds the command as followed.
+        ``None`` for results saved before shaping existed.
     """
 
     t: F64
@@ -381,6 +388,7 @@ class SimResult:
     controller_options: dict[str, Any] = dataclasses.field(default_factory=dict)
     controller_model: RobotParams | None = None
     version: str = _core.__version__
+    shaping: dict[str, Any] | None = None
 
     def metrics(self) -> dict[str, float]:
         """Headline figures of the run.
@@ -543,6 +551,7 @@ class SimResult:
             "fallen": self.fallen,
             "fall_time": self.fall_time,
             "status": self.status,
+            "shaping": self.shaping,
             "f_limit": self.f_limit,
             "controller": self.controller,
             "controller_kind": self.controller_kind,
@@ -675,6 +684,11 @@ class SimResult:
         status = field("status", dict)
         if not all(isinstance(k, str) and isinstance(v, bool) for k, v in status.items()):
             raise bad("stored metadata `status` is of the wrong type")
+        shaping = meta.get("shaping")
+        if shaping is not None and not (
+            isinstance(shaping, dict) and all(isinstance(k, str) for k in shaping)
+        ):
+            raise bad("stored metadata `shaping` is of the wrong type")
         field("f_limit", (int, float))
         for key in ("controller", "controller_kind", "twmr_version", "scenario"):
             field(key, str)
@@ -692,6 +706,7 @@ class SimResult:
             fallen=bool(meta["fallen"]),
             fall_time=None if fall_time is None else float(fall_time),
             status=dict(status),
+            shaping=None if shaping is None else dict(shaping),
             f_limit=float(meta["f_limit"]),
             scenario=stored.scenario,
             controller=meta["controller"],
@@ -752,6 +767,7 @@ def _result(out: dict[str, Any], scenario: Scenario, controller: Any) -> SimResu
         fallen=bool(out["fallen"]),
         fall_time=out["fall_time"],
         status=dict(out["status"]),
+        shaping=dict(out["shaping"]),
         f_limit=float(out["f_limit"]),
         scenario=scenario,
         controller=repr(controller),

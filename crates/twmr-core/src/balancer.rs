@@ -11,7 +11,8 @@
 //!    arm and yaw DOBs, and the load estimation; if the internal model
 //!    changed, the law is **redesigned** ([`PitchLaw::design`]: gains in
 //!    closed form, a Riccati solution, a condensed QP);
-//! 3. **command** `s = [d^cmd, ...]` sampled at `t`, and the **bounds**
+//! 3. **command** `s = [d^cmd, ...]` sampled at `t` (the command as shaped
+//!    at reset, [`crate::shaping`]), and the **bounds**
 //!    (38)-(39) on `u` from the force limit (37);
 //! 4. the **law** ([`PitchLaw::law`]): `u` before and after its limits, the
 //!    commands it followed; a non-finite `u` latches a numerical fault;
@@ -34,6 +35,7 @@ use crate::constraints::InputBounds;
 use crate::control::{Controller, Status, TickInfo};
 use crate::error::CoreError;
 use crate::plant::{State, Torque};
+use crate::shaping::{ShapedCommand, ShapingReport};
 use crate::shared::Shared;
 
 /// What a [`PitchLaw`] sees in one tick.
@@ -43,8 +45,9 @@ pub struct LawInput<'a> {
     pub t: f64,
     /// The measured state (finite in every entry).
     pub x: &'a State,
-    /// The command being followed (for preview: sample it at later times).
-    pub command: &'a Trajectory,
+    /// The command being followed, shaped ([`crate::shaping`]; for
+    /// preview, sample it at later times).
+    pub command: &'a ShapedCommand,
     /// The command at `t`.
     pub sample: CommandSample,
     /// The bounds (38)-(39) on `u` this tick.
@@ -109,7 +112,7 @@ pub trait PitchLaw {
 pub struct Balancer<L> {
     shared: Shared,
     law: L,
-    command: Trajectory,
+    command: ShapedCommand,
 }
 
 impl<L: PitchLaw> Balancer<L> {
@@ -119,7 +122,7 @@ impl<L: PitchLaw> Balancer<L> {
         Self {
             shared,
             law,
-            command: Trajectory::Hold,
+            command: ShapedCommand::default(),
         }
     }
 
@@ -133,8 +136,8 @@ impl<L: PitchLaw> Balancer<L> {
         &self.law
     }
 
-    /// The command being followed.
-    pub fn command(&self) -> &Trajectory {
+    /// The command being followed (as given and as shaped).
+    pub fn command(&self) -> &ShapedCommand {
         &self.command
     }
 
@@ -147,8 +150,17 @@ impl<L: PitchLaw> Balancer<L> {
 
 impl<L: PitchLaw> Controller for Balancer<L> {
     fn reset(&mut self, command: &Trajectory, initial: &State) {
-        self.command.clone_from(command);
         self.shared.reset(initial, command.start());
+        // Shaped for the model the reset left (its load read from the
+        // initial posture); the shaped command may start later.
+        let shaping = self.shared.options().shaping;
+        self.command = ShapedCommand::new(
+            command,
+            shaping.limits(&self.shared),
+            shaping.min_phase_time,
+            shaping.enabled,
+        );
+        self.shared.set_motion_start(self.command.start());
         self.redesign();
         self.law.reset(initial);
     }
@@ -190,5 +202,9 @@ impl<L: PitchLaw> Controller for Balancer<L> {
 
     fn ts(&self) -> f64 {
         self.shared.options().ts
+    }
+
+    fn shaping(&self) -> ShapingReport {
+        self.command.report()
     }
 }

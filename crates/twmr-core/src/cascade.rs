@@ -38,6 +38,14 @@ pub struct CascadeOptions {
     pub lead_alpha: f64,
     /// `T1`, time constant of the phase-lead compensator (s).
     pub lead_t1: f64,
+    /// Clamp the PI's output `d''^ref` to the acceleration limit of command
+    /// shaping ([`crate::shaping::ShapingOptions::limits`]), and hold the
+    /// integral while it is clamped. Not in the paper (Fig. 6 has no limit);
+    /// default off, so the paper's baseline is as printed. The cascade
+    /// follows no acceleration feedforward: a large position error gives a
+    /// large `d''^ref` and, by (49), a lean beyond what the robot recovers
+    /// from (docs/shaping.md).
+    pub limit_reference: bool,
     /// Observers, arm and yaw loops, load estimation.
     pub shared: SharedOptions,
 }
@@ -51,6 +59,7 @@ impl Default for CascadeOptions {
             kit: 0.065,
             lead_alpha: 2.04,
             lead_t1: 1.75,
+            limit_reference: false,
             shared: SharedOptions::default(),
         }
     }
@@ -65,6 +74,8 @@ pub struct CascadeLaw {
     lead_state: f64,
     lead_a: f64,
     integral: f64,
+    /// `|d''^ref|` bound (m/s^2), `inf` unless `limit_reference`.
+    accel_limit: f64,
 }
 
 /// The cascade PI/PD baseline (Fig. 6): [`CascadeLaw`] in the common tick
@@ -79,9 +90,15 @@ impl CascadeLaw {
 }
 
 impl PitchLaw for CascadeLaw {
-    /// Nothing to design: the gains are fixed (Table II); the model's `a1`,
-    /// `b1` enter through the pitch command (49) each tick.
-    fn design(&mut self, _shared: &Shared) -> Result<(), CoreError> {
+    /// The gains are fixed (Table II), and the model's `a1`, `b1` enter
+    /// through the pitch command (49) each tick; only the bound of
+    /// `limit_reference` follows the model.
+    fn design(&mut self, shared: &Shared) -> Result<(), CoreError> {
+        self.accel_limit = if self.opts.limit_reference {
+            shared.options().shaping.limits(shared).accel
+        } else {
+            f64::INFINITY
+        };
         Ok(())
     }
 
@@ -99,10 +116,18 @@ impl PitchLaw for CascadeLaw {
         let e_lead = self.opts.lead_alpha * e - (self.opts.lead_alpha - 1.0) * self.lead_state;
         let ts = self.opts.shared.ts;
         let integral = self.integral + ts * e_lead;
-        let d_ddot_ref = self.opts.kpt * (e_lead + self.opts.kit * integral);
+        let raw = self.opts.kpt * (e_lead + self.opts.kit * integral);
+        // NaN passes (and is flagged by the tick), unlike `control::clamp`.
+        let d_ddot_ref = if raw.abs() > self.accel_limit {
+            self.accel_limit.copysign(raw)
+        } else {
+            raw
+        };
         let theta_cmd = shared.theta_p_cmd(d_ddot_ref);
         let u = self.opts.kpp * (theta_cmd - x[2]) - self.opts.kdp * x[6];
-        if integral.is_finite() {
+        // Conditional integration while clamped (always open without
+        // `limit_reference`: the bound is then infinite).
+        if integral.is_finite() && raw == d_ddot_ref {
             self.integral = integral;
         }
         LawOutput::new(u, u, c.d, theta_cmd)
@@ -137,6 +162,7 @@ impl CascadeController {
             opts,
             lead_state: 0.0,
             integral: 0.0,
+            accel_limit: f64::INFINITY,
         };
         Ok(Balancer::from_parts(shared, law))
     }

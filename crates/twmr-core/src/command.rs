@@ -511,6 +511,52 @@ impl Trajectory {
     }
 }
 
+/// The largest speed, acceleration and velocity jump of a sampled command
+/// (for command shaping, [`crate::shaping`]).
+#[cfg(feature = "std")]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Peaks {
+    /// `max |d'|` (m/s).
+    pub speed: f64,
+    /// `max |d''|` within the segments (m/s^2).
+    pub accel: f64,
+    /// `max |d'(t_i+) - d'(t_i-)|` over the samples, the first and last
+    /// included (the command is at rest outside them) (m/s).
+    pub speed_jump: f64,
+}
+
+#[cfg(feature = "std")]
+impl Sampled {
+    /// The peaks of the position profile, from the cubics' coefficients:
+    /// `d''` is linear in each segment (its extremes at the ends), `d'`
+    /// quadratic (at the ends or the vertex `s = -c2 / (3 c3)`).
+    pub fn peaks(&self) -> Peaks {
+        let mut p = Peaks::default();
+        let mut v_prev = 0.0;
+        for (i, c) in self.coef.iter().enumerate() {
+            let h = self.t[i + 1] - self.t[i];
+            let [_, c1, c2, c3] = *c;
+            let dv = |s: f64| (3.0 * c3 * s + 2.0 * c2) * s + c1;
+            let mut speed = dv(0.0).abs().max(dv(h).abs());
+            if c3 != 0.0 {
+                let s = -c2 / (3.0 * c3);
+                if s > 0.0 && s < h {
+                    speed = speed.max(dv(s).abs());
+                }
+            }
+            p.speed = p.speed.max(speed);
+            p.accel = p
+                .accel
+                .max((2.0 * c2).abs())
+                .max((2.0 * c2 + 6.0 * c3 * h).abs());
+            p.speed_jump = p.speed_jump.max((c1 - v_prev).abs());
+            v_prev = dv(h);
+        }
+        p.speed_jump = p.speed_jump.max(v_prev.abs());
+        p
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

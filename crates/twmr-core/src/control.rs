@@ -4,6 +4,7 @@
 
 use crate::command::Trajectory;
 use crate::plant::{State, Torque};
+use crate::shaping::ShapingReport;
 
 /// Internal signals of one tick, for logging (`NaN` where a controller has no
 /// such signal).
@@ -87,6 +88,12 @@ pub trait Controller {
     fn status(&self) -> Status;
     /// The sampling period (s).
     fn ts(&self) -> f64;
+    /// What command shaping did to the command of the last reset
+    /// ([`crate::shaping`]); a controller without shaping reports the
+    /// default (feasible, not applied).
+    fn shaping(&self) -> ShapingReport {
+        ShapingReport::default()
+    }
 }
 
 /// Split the translational force `f_d` (N, eq. 11) and the yaw generalized

@@ -21,7 +21,8 @@
 //!   and yaw loops); [`control`]: the [`control::Controller`] interface;
 //!   [`balancer`]: the one tick every controller runs, around its
 //!   [`balancer::PitchLaw`].
-//! - [`command`]: command trajectories, (50).
+//! - [`command`]: command trajectories, (50); [`shaping`]: any command
+//!   made feasible for the robot the controller believes (not in the paper).
 //! - [`sim`]: the closed-loop simulator (needs the heap; `std` feature).
 //! - [`math`]: the one gate to `sin`, `cos`, `sqrt`, ... (the platform's with
 //!   `std`, the `libm` crate's without).
@@ -54,6 +55,7 @@ pub mod observers;
 pub mod params;
 pub mod pfc;
 pub mod plant;
+pub mod shaping;
 pub mod shared;
 #[cfg(feature = "std")]
 pub mod sim;

@@ -15,6 +15,7 @@ use crate::observers::{Dob, DobPdConfig, ObserverGain, Rtob, RtobConfig, Spado, 
 use crate::params::RobotParams;
 use crate::pfc::{EmSign, InternalModel};
 use crate::plant::{Plant, State, Torque};
+use crate::shaping::ShapingOptions;
 use core::f64::consts::{FRAC_PI_2, TAU};
 
 /// How the controller learns the load it carries (the paper: the RTOB, eq.
@@ -174,6 +175,9 @@ pub struct SharedOptions {
     pub observer_gain: ObserverGain,
     /// The sign of `b1` in the pitch command (49) ([`PitchCommand`]).
     pub pitch_command: PitchCommand,
+    /// Command shaping: infeasible commands made feasible at reset
+    /// ([`crate::shaping`]; not in the paper).
+    pub shaping: ShapingOptions,
 }
 
 impl Default for SharedOptions {
@@ -202,6 +206,7 @@ impl Default for SharedOptions {
             hold_tracking_period: 0,
             observer_gain: ObserverGain::Exact,
             pitch_command: PitchCommand::Balanced,
+            shaping: ShapingOptions::default(),
         }
     }
 }
@@ -294,6 +299,7 @@ impl Shared {
         )?;
         let (tp, ta) = opts.nominal_posture;
         ensure("nominal_posture", tp + ta, true, "finite angles")?;
+        opts.shaping.validate()?;
         let nominal = NominalInertias::from_plant(&model, tp, ta);
         let [m11, m31, m33] = opts.spado_nominal;
         let spado_nominal = NominalInertias {
@@ -494,6 +500,13 @@ impl Shared {
         }
         self.info = TickInfo::default();
         self.was_reset = true;
+    }
+
+    /// The time (s) the command starts moving (latches the load with
+    /// [`LoadEstimation::LatchAtStart`]): set after [`Shared::reset`] once
+    /// the command is shaped for the model it left.
+    pub(crate) fn set_motion_start(&mut self, motion_start: Option<f64>) {
+        self.motion_start = motion_start;
     }
 
     /// Run the observers on the measurement of tick `t` (s), with last tick's

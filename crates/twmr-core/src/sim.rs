@@ -199,6 +199,8 @@ pub struct SimLog {
     pub fall_time: Option<f64>,
     /// The controller's latched faults at the end.
     pub status: Status,
+    /// What command shaping did to the command ([`crate::shaping`]).
+    pub shaping: crate::shaping::ShapingReport,
 }
 
 struct Rng(u64);
@@ -482,6 +484,7 @@ pub fn simulate_with<C: Controller + ?Sized>(
         info: Vec::with_capacity(n_ticks),
         fall_time: None,
         status: Status::default(),
+        shaping: crate::shaping::ShapingReport::default(),
     };
     // Load changes take effect at the first tick at or after their time;
     // pushes are evaluated at every physics substep.
@@ -591,5 +594,6 @@ pub fn simulate_with<C: Controller + ?Sized>(
         }
     }
     log.status = controller.status();
+    log.shaping = controller.shaping();
     Ok(log)
 }

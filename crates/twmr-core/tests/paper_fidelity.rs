@@ -86,6 +86,7 @@ fn paper_preset_is_the_printed_method() {
         spado_nominal,
         observer_gain,
         pitch_command,
+        shaping,
     } = shared;
     assert_eq!(ts, 1e-3);
     // Table II: g_sp = 2 pi 4 (17).
@@ -138,6 +139,8 @@ fn paper_preset_is_the_printed_method() {
     assert_eq!(observer_gain, ObserverGain::Printed);
     // (49): -b1 / a1 as printed.
     assert_eq!(pitch_command, PitchCommand::Paper49);
+    // Not in the paper: commands are followed as given.
+    assert!(!shaping.enabled);
 }
 
 /// The defaults stay those of before the options existed.

@@ -91,7 +91,9 @@ macro_rules! shared_keys {
          a1_guard, arm_kp, arm_kd, arm_cutoff, yaw_kp, yaw_kd, yaw_cutoff, load_estimation, \
          load_update_period, update_inertias, load_from_initial_posture, nominal_theta_p, \
          nominal_theta_a, spado_m_n11, spado_m_n31, spado_m_n33, hold_tracking_period, \
-         fault_hold_ticks, latch_source, posture_average_time, observer_gain, pitch_command"
+         fault_hold_ticks, latch_source, posture_average_time, observer_gain, pitch_command, \
+         shaping, shaping_force_fraction, shaping_friction, shaping_pitch_limit, \
+         shaping_max_accel, shaping_max_speed, shaping_min_phase_time"
     };
 }
 const PFC_KEYS: &str = concat!(
@@ -99,7 +101,10 @@ const PFC_KEYS: &str = concat!(
      realign, e_m_sign, ",
     shared_keys!()
 );
-const CASCADE_KEYS: &str = concat!("kpp, kdp, kpt, kit, lead_alpha, lead_t1, ", shared_keys!());
+const CASCADE_KEYS: &str = concat!(
+    "kpp, kdp, kpt, kit, lead_alpha, lead_t1, limit_reference, ",
+    shared_keys!()
+);
 macro_rules! lqr_keys {
     () => {
         "q_position, q_pitch, q_velocity, q_pitch_rate, q_integral, r, b3, b3_scale, "
@@ -207,6 +212,13 @@ fn set_shared(o: &mut SharedOptions, key: &str, v: &Bound<'_, PyAny>) -> Res<boo
         "fault_hold_ticks" => {
             o.fault_hold_ticks = u32::try_from(usize_of(v, key)?).unwrap_or(u32::MAX)
         }
+        "shaping" => o.shaping.enabled = bool_of(v, key)?,
+        "shaping_force_fraction" => o.shaping.force_fraction = f64_of(v, key)?,
+        "shaping_friction" => o.shaping.friction = f64_of(v, key)?,
+        "shaping_pitch_limit" => o.shaping.pitch_limit = f64_of(v, key)?,
+        "shaping_max_accel" => o.shaping.max_accel = f64_of(v, key)?,
+        "shaping_max_speed" => o.shaping.max_speed = f64_of(v, key)?,
+        "shaping_min_phase_time" => o.shaping.min_phase_time = f64_of(v, key)?,
         "nominal_theta_p" => o.nominal_posture.0 = f64_of(v, key)?,
         "nominal_theta_a" => o.nominal_posture.1 = f64_of(v, key)?,
         "spado_m_n11" | "spado_m_n31" | "spado_m_n33" => {
@@ -316,6 +328,7 @@ pub(crate) fn cascade_options(options: &Bound<'_, PyDict>) -> Res<CascadeOptions
             "kit" => o.kit = f64_of(&v, &key)?,
             "lead_alpha" => o.lead_alpha = f64_of(&v, &key)?,
             "lead_t1" => o.lead_t1 = f64_of(&v, &key)?,
+            "limit_reference" => o.limit_reference = bool_of(&v, &key)?,
             k => {
                 if !set_shared(&mut o.shared, k, &v)? {
                     return Err(unknown("CascadeController option", k.into(), CASCADE_KEYS));
@@ -571,6 +584,22 @@ fn num_or<'py>(d: &Bound<'py, PyDict>, key: &str) -> Res<Bound<'py, PyAny>> {
         .ok_or_else(|| raise(Kind::Config, format!("event is missing `{key}`")))
 }
 
+/// What command shaping did, as a dict (`twmr.SimResult.shaping`).
+pub(crate) fn shaping_dict<'py>(
+    py: Python<'py>,
+    r: &twmr_core::shaping::ShapingReport,
+) -> Res<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("reason", r.reason.name())?;
+    d.set_item("applied", r.applied)?;
+    d.set_item("accel_limit", r.accel_limit)?;
+    d.set_item("speed_limit", r.speed_limit)?;
+    d.set_item("peak_accel", r.peak_accel)?;
+    d.set_item("peak_speed", r.peak_speed)?;
+    d.set_item("delay", r.delay)?;
+    Ok(d)
+}
+
 fn status_dict<'py>(py: Python<'py>, s: &Status) -> Res<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("bad_measurement", s.bad_measurement)?;
@@ -727,6 +756,14 @@ impl PyController {
         status_dict(py, &s)
     }
 
+    /// What command shaping did to the command of the last `reset`: a dict
+    /// with `reason`, `applied`, `accel_limit`, `speed_limit`, `peak_accel`,
+    /// `peak_speed`, `delay` (see `twmr.SimResult.shaping`).
+    fn shaping<'py>(&mut self, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
+        let r = self.inner.get().shaping();
+        shaping_dict(py, &r)
+    }
+
     /// The internal signals of the last tick.
     fn info<'py>(&mut self, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
         let i = self.inner.get().info();
@@ -852,6 +889,7 @@ fn log_dict<'py>(py: Python<'py>, log: &SimLog, sc: &Scenario) -> Res<Bound<'py,
     d.set_item("fallen", log.fall_time.is_some())?;
     d.set_item("fall_time", log.fall_time)?;
     d.set_item("status", status_dict(py, &log.status)?)?;
+    d.set_item("shaping", shaping_dict(py, &log.shaping)?)?;
     let p = &sc.params;
     d.set_item(
         "f_limit",

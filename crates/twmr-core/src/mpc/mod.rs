@@ -42,13 +42,14 @@
 pub mod qp;
 
 use crate::balancer::{Balancer, LawInput, LawOutput, PitchLaw};
-use crate::command::{CommandSample, Trajectory};
+use crate::command::CommandSample;
 use crate::constraints::ConstraintMode;
 use crate::error::{ensure, CoreError};
 use crate::lqr::{check_model_law, lqr_gain, AugmentedModel, LqrWeights};
 use crate::params::RobotParams;
 use crate::pfc::EmSign;
 use crate::plant::State;
+use crate::shaping::ShapedCommand;
 use crate::shared::{B3Source, Shared, SharedOptions};
 use nalgebra::{Matrix5, RowVector5, Vector5};
 use qp::{ActiveSetSolver, BoxQp, QpMatrix, QpStatus, QpVector, MAX_VARS};
@@ -324,7 +325,7 @@ impl MpcLaw {
     /// `t` into `self.q`: the free response `f` and the reference `r` block
     /// by block (the command sampled once per block boundary, `horizon + 1`
     /// samples), then the adjoint recursion.
-    fn linear_term(&mut self, shared: &Shared, command: &Trajectory, t: f64, x0: &Vector5<f64>) {
+    fn linear_term(&mut self, shared: &Shared, command: &ShapedCommand, t: f64, x0: &Vector5<f64>) {
         let n = self.qp.qp.n();
         let m = self.qp.model;
         let mut f = *x0;

@@ -114,6 +114,7 @@ impl PfcOptions {
     ///   `theta_a = pi/2` (section III-E);
     /// - no load read from the initial posture (not in the paper);
     /// - the pitch command (49) with its printed `-b1/a1`;
+    /// - the command followed as given (no shaping, [`crate::shaping`]);
     /// - every observer with the printed rate gain `g` (17), (41)-(42);
     /// - Table II gains for SPADO, RTOB, arm (47) and yaw (48).
     ///
@@ -128,6 +129,7 @@ impl PfcOptions {
     /// `B3` and its 1.15 margin, `T_CLRT = 0.4 s` and `n_h = 2`, saturation
     /// in place of (40), the RTOB's inertia-rate term, the guard of (43),
     /// the load from the initial posture and its latch at the motion start,
+    /// command shaping,
     /// the exact observer gain, and the balanced sign of (24) and (49).
     pub fn paper() -> Self {
         let d = SharedOptions::default();
@@ -151,6 +153,10 @@ impl PfcOptions {
                 load_from_initial_posture: false,
                 observer_gain: ObserverGain::Printed,
                 pitch_command: PitchCommand::Paper49,
+                shaping: crate::shaping::ShapingOptions {
+                    enabled: false,
+                    ..d.shaping
+                },
                 ..d
             },
         }
