@@ -24,7 +24,7 @@ head = ("load (kg)", "controller", "RMS error (m)", "pitch (deg)", "fell at (s)"
 print(" ".join(f"{h:>{w}}" for h, w in zip(head, (9, 10, 14, 16, 11), strict=True)))
 survived = {}
 for load in (0.0, 1.0, 2.0, 3.0, 4.0, 5.0):
-    scenario = twmr.scenarios.paper(load_mass=load)  # the controllers' model has no load
+    scenario = twmr.presets.paper(load_mass=load)  # the controllers' model has no load
     for name, controller in controllers.items():
         r = twmr.simulate(scenario, controller)
         m = r.metrics()

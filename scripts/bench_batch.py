@@ -22,7 +22,7 @@ BEGIN, END = "<!-- batch:begin -->", "<!-- batch:end -->"
 
 
 def measure(repeats: int) -> dict[str, float]:
-    scs = [twmr.scenarios.paper(load_mass=0.25 * i) for i in range(16)]
+    scs = [twmr.presets.paper(load_mass=0.25 * i) for i in range(16)]
     c = twmr.PfcController()
     ticks = sum(len(r.t) for r in twmr.simulate_batch(scs, c, threads=1))
     out: dict[str, float] = {"runs": len(scs), "ticks": ticks}

@@ -68,7 +68,7 @@ def main() -> None:
     args = ap.parse_args()
 
     out: dict[str, object] = {}
-    paper = twmr.scenarios.paper()
+    paper = twmr.presets.paper()
     pfc = twmr.PfcController()
     out["simulate_21s"] = timed(lambda: twmr.simulate(paper, pfc), repeat=15)
     sim = out["simulate_21s"]
@@ -90,7 +90,7 @@ def main() -> None:
     out["tick"] = timed(ticks, repeat=7, per=n)
     print(f"tick from Python: {out['tick']['cpu']['median'] * 1e6:.2f} us CPU", flush=True)
 
-    short = twmr.scenarios.paper(hold=0.5).replace(duration=1.0)
+    short = twmr.presets.paper(hold=0.5).replace(duration=1.0)
     prior = twmr.RobotParams(load_mass=0.0)
     ref = reference_simulate(short, prior)
     got = twmr.simulate(short, twmr.PfcController(prior))

@@ -34,10 +34,10 @@ SEEDS = 4
 
 
 def scenarios() -> dict[str, twmr.Scenario]:
-    base = twmr.scenarios.paper()
+    base = twmr.presets.paper()
     return {
         "paper (3 kg unknown, 1 s hold)": base,
-        "load grabbed at t = 0": twmr.scenarios.paper_grab(),
+        "load grabbed at t = 0": twmr.presets.paper_grab(),
         "sensor noise (1024-count encoders, gyro 0.01 rad/s)": base.replace(
             encoder_counts=1024, gyro_noise=0.01, pitch_noise=0.002
         ),
@@ -136,7 +136,7 @@ def robustness_map(path: str) -> str:
                 truth = twmr.RobotParams(load_mass=load)
                 errors = rng.uniform(-err, err, twmr.analysis.N_MODEL_ERRORS)
                 model = twmr.analysis.perturbed_model(truth, errors)
-                sc = twmr.scenarios.paper(load_mass=load)
+                sc = twmr.presets.paper(load_mass=load)
                 for name, ctor in CONTROLLERS.items():
                     r = twmr.simulate(sc, ctor(model))
                     ok = (not r.fallen) and r.metrics()["final_position_error"] <= 0.05

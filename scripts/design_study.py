@@ -106,11 +106,11 @@ def validation_data(n: int = 40) -> dict[str, dict[str, Any]]:
     scenario's metrics, the noisy-sensor run, and per level of
     :data:`LEVELS` the ``(load, fallen, final error)`` of each seeded case;
     ``best_load`` the largest load (kg, 0-12 in 0.5 kg steps) carried."""
-    noisy = twmr.scenarios.paper().replace(encoder_counts=1024, gyro_noise=0.01, pitch_noise=0.002)
+    noisy = twmr.presets.paper().replace(encoder_counts=1024, gyro_noise=0.01, pitch_noise=0.002)
     out: dict[str, dict[str, Any]] = {}
     for name, o in CANDIDATES.items():
         d: dict[str, Any] = {
-            "paper": twmr.simulate(twmr.scenarios.paper(), twmr.PfcController(**o)).metrics(),
+            "paper": twmr.simulate(twmr.presets.paper(), twmr.PfcController(**o)).metrics(),
             "noisy": twmr.simulate(noisy, twmr.PfcController(**o)).metrics(),
             "cases": [],
         }
@@ -125,7 +125,7 @@ def validation_data(n: int = 40) -> dict[str, dict[str, Any]]:
         best = 0.0
         for load in np.arange(0.0, 12.01, 0.5):
             if twmr.simulate(
-                twmr.scenarios.paper(load_mass=float(load)), twmr.PfcController(**o)
+                twmr.presets.paper(load_mass=float(load)), twmr.PfcController(**o)
             ).fallen:
                 break
             best = float(load)
@@ -256,10 +256,10 @@ def prose_values(
     }
     speed_t = sorted({r["options"]["t_clrt"] for (_, obj), r in recs.items() if obj == "speed"})
     speed_off = [r["offset"] for (_, obj), r in recs.items() if obj == "speed"]
-    printed = twmr.simulate(twmr.scenarios.paper(), twmr.PfcController.paper())
-    n_h_3 = twmr.simulate(twmr.scenarios.paper(), twmr.PfcController(n_h=3))
-    start = twmr.scenarios.paper().command.start  # type: ignore[attr-defined]
-    t02 = twmr.simulate(twmr.scenarios.paper(), twmr.PfcController(t_clrt=0.2)).metrics()
+    printed = twmr.simulate(twmr.presets.paper(), twmr.PfcController.paper())
+    n_h_3 = twmr.simulate(twmr.presets.paper(), twmr.PfcController(n_h=3))
+    start = twmr.presets.paper().command.start  # type: ignore[attr-defined]
+    t02 = twmr.simulate(twmr.presets.paper(), twmr.PfcController(t_clrt=0.2)).metrics()
     b10, b20 = b3_error_range(0.1), b3_error_range(0.2)
 
     def pct(lo_hi: tuple[float, float]) -> str:

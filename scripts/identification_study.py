@@ -137,7 +137,7 @@ def acceleration_error(true: twmr.RobotParams, ident: twmr.RobotParams, n: int =
 
 def record(true: twmr.RobotParams, prior: twmr.RobotParams, duration: float = 30.0) -> Any:
     """The excitation run on ``true`` with a PFC that believes ``prior``."""
-    sc = twmr.scenarios.excitation(params=true, duration=duration)
+    sc = twmr.presets.excitation(params=true, duration=duration)
     return twmr.simulate(sc, twmr.PfcController(prior))
 
 
@@ -172,7 +172,7 @@ def study(
     if design:
         d = twmr.analysis.recommend_design(ident.robot)
         # The paper's command on the logged robot (its own load).
-        paper = twmr.scenarios.paper().replace(params=true)
+        paper = twmr.presets.paper().replace(params=true)
         res = twmr.simulate(paper, twmr.PfcController(ident.robot, **d["options"]))
         out["design"] = d["options"]
         out["paper"] = res.metrics()
@@ -200,7 +200,7 @@ def study(
     # Repeatability: the same experiment with other noise seeds.
     worst = []
     for seed in (2, 3, 4, 5):
-        sc = twmr.scenarios.excitation(params=true, duration=duration, sensor_seed=seed)
+        sc = twmr.presets.excitation(params=true, duration=duration, sensor_seed=seed)
         lg = twmr.log.result_log(twmr.simulate(sc, twmr.PfcController(prior)))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -218,7 +218,7 @@ def study(
     out["seeds"] = worst
     replays = {}
     for c in (twmr.PfcController(prior), twmr.CascadeController(prior)):
-        sc = twmr.scenarios.excitation(params=true, duration=6.0)
+        sc = twmr.presets.excitation(params=true, duration=6.0)
         r = twmr.simulate(sc, c)
         replays[type(c).__name__] = twmr.replay(twmr.log.result_log(r), c).identical()
     replays["PfcController (30 s log)"] = twmr.replay(log, twmr.PfcController(prior)).identical()
@@ -264,14 +264,14 @@ def mujoco_study(true: twmr.RobotParams, *, duration: float = 30.0) -> dict:
     from twmr import mujoco_check as mc
 
     prior = prior_of(true)
-    sc = twmr.scenarios.excitation(params=true, duration=duration)
+    sc = twmr.presets.excitation(params=true, duration=duration)
     run = mc.run_closed_loop(sc, twmr.PfcController(prior))
     log = encoder_log(run, true)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         ident = twmr.identify(log, prior=prior)
     d = twmr.analysis.recommend_design(ident.robot)
-    paper = twmr.scenarios.paper().replace(params=true)
+    paper = twmr.presets.paper().replace(params=true)
     track = mc.tracking(
         mc.run_closed_loop(paper, twmr.PfcController(ident.robot, **d["options"])), paper
     )

@@ -53,7 +53,7 @@ def run(skip_map: bool, options: dict[str, object]) -> dict[str, dict[str, objec
                 truth = twmr.RobotParams(load_mass=load)
                 errors = rng.uniform(-err, err, twmr.analysis.N_MODEL_ERRORS)
                 model = twmr.analysis.perturbed_model(truth, errors)
-                sc = twmr.scenarios.paper(load_mass=load)
+                sc = twmr.presets.paper(load_mass=load)
                 out[f"map error {err:g} load {load:g} seed {s}"] = case(sc, model, **options)
     return out
 

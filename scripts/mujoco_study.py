@@ -154,7 +154,7 @@ def main() -> None:
     table_open_loop(cases)
     figure_open_loop(cases[0][1], cases[0][2], os.path.join(args.out, "mujoco_open_loop.png"))
 
-    sc = twmr.scenarios.paper()
+    sc = twmr.presets.paper()
     print("## Closed loop, paper scenario (21 s)\n")
     print(HEADER)
     results = {}

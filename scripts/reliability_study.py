@@ -31,7 +31,7 @@ def case(
     x0[2] += math.radians(rng.uniform(-pitch_deg, pitch_deg))
     x0[3] = math.pi / 2 - x0[2]
     impulse = rng.uniform(-push_max, push_max)
-    sc = twmr.scenarios.paper().replace(
+    sc = twmr.presets.paper().replace(
         params=truth,
         initial_state=x0,
         events=(twmr.Push(time=rng.uniform(1.0, 16.0), force=impulse / 0.1, duration=0.1),),
@@ -70,7 +70,7 @@ def largest() -> str:
     for name, ctor in [("PFC", twmr.PfcController), ("cascade", twmr.CascadeController)]:
         best, err_at = 0.0, float("nan")
         for m in np.arange(0.0, 12.01, 0.5):
-            r = twmr.simulate(twmr.scenarios.paper(load_mass=float(m)), ctor())
+            r = twmr.simulate(twmr.presets.paper(load_mass=float(m)), ctor())
             if r.fallen:
                 break
             best, err_at = float(m), r.metrics()["final_position_error"]
@@ -79,7 +79,7 @@ def largest() -> str:
             lo, hi = 0.0, 200.0
             for _ in range(16):
                 mid = 0.5 * (lo + hi)
-                sc = twmr.scenarios.paper().replace(
+                sc = twmr.presets.paper().replace(
                     events=(twmr.Push(time=8.0, force=sign * mid / 0.1, duration=0.1),)
                 )
                 lo, hi = (mid, hi) if not twmr.simulate(sc, ctor()).fallen else (lo, mid)
@@ -121,7 +121,7 @@ def faults() -> str:
             else f"survives, final error {m['final_position_error']:.3f} m"
         )
 
-    base = twmr.scenarios.paper()
+    base = twmr.presets.paper()
     for name, ev in FAULTS.items():
         sc = base.replace(events=ev)
         rows.append(

@@ -42,7 +42,7 @@ BEGIN, END = "<!-- sensing table: begin -->", "<!-- sensing table: end -->"
 
 
 def row(sensing: str, controller: str) -> str:
-    sc = twmr.scenarios.paper().replace(**SENSING[sensing])  # type: ignore[arg-type]
+    sc = twmr.presets.paper().replace(**SENSING[sensing])  # type: ignore[arg-type]
     r = twmr.simulate(sc, CONTROLLERS[controller]())
     m = r.metrics()
     sign = np.sign(r.tau[:, 0])

@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 import twmr  # noqa: E402
 from twmr import config, plotting  # noqa: E402
 from twmr.analysis import steady_turn_pitch  # noqa: E402
-from twmr.scenario import command_path  # noqa: E402
+from twmr.commands import command_path  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import twmr
-from twmr.control import COLUMNS
 from twmr.exceptions import ConfigError, InputError
+from twmr.result import COLUMNS
 
 
 @pytest.fixture(scope="module")

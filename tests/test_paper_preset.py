@@ -42,7 +42,7 @@ def test_pitch_command_49_mirrors_the_balanced_lean():
     cmds = {}
     for value in ("balanced", "paper_49"):
         c = twmr.PfcController(OTHER, pitch_command=value)
-        c.reset(twmr.scenario.Hold(), x0)
+        c.reset(twmr.commands.Hold(), x0)
         c.tick(0.0, x0)
         cmds[value] = c.info()["theta_p_cmd"]
     import math

@@ -45,7 +45,7 @@ import pytest
 
 import twmr
 from twmr.analysis import steady_turn_pitch
-from twmr.scenario import command_path, lemniscate
+from twmr.commands import command_path, lemniscate
 
 
 def _constants(p: twmr.RobotParams) -> tuple[float, float]:

@@ -4,7 +4,7 @@
  * observers find it), balanced at rest; after a 1 s hold it follows the
  * trapezoid (50) to 75 m; 21 s at 1 kHz, the plant integrated by RK4 at four
  * substeps per tick. The same run as Python's
- *     twmr.simulate(twmr.scenarios.paper(), twmr.PfcController())
+ *     twmr.simulate(twmr.presets.paper(), twmr.PfcController())
  * and its torques are bit-identical to it (tests/test_c_example.py).
  *
  * Usage: paper [pfc|cascade|lqr [TORQUES_FILE]]

@@ -1,11 +1,11 @@
 """twmr: predictive functional control of a two-wheeled mobile robot with an arm.
 
 A Rust core (``twmr._core``) with a Python harness. Start with
-:func:`simulate` on :func:`scenarios.paper`, or a scenario file with
+:func:`simulate` on :func:`presets.paper`, or a scenario file with
 :func:`load_scenario`; see the README for a tour.
 """
 
-from twmr import (  # noqa: E402
+from twmr import (
     analysis,
     animation,
     config,
@@ -13,20 +13,27 @@ from twmr import (  # noqa: E402
     identification,
     kinds,
     plotting,
-    scenarios,
+    presets,
 )
 from twmr._core import __version__
 from twmr.baselines import LqrController, MpcController
-from twmr.batch import simulate_batch, sweep
+from twmr.batch import sweep
+from twmr.commands import Hold, Samples, Step, Trapezoid
 from twmr.config import load_scenario
-from twmr.control import CascadeController, PfcController, SimResult, simulate
-from twmr.faults import ActuatorLimit, SensorFault
+from twmr.controllers import CascadeController, PfcController
+from twmr.events import ActuatorLimit, LoadChange, Push, SensorFault
 from twmr.identification import identify
 from twmr.log import Log, read_log
 from twmr.params import RobotParams
 from twmr.plant import Plant
 from twmr.replay import replay
-from twmr.scenario import Hold, LoadChange, Push, Samples, Scenario, Step, Trapezoid
+from twmr.result import SimResult
+from twmr.scenario import Scenario
+from twmr.sim import simulate, simulate_batch
+
+scenarios = presets
+"""The former name of :mod:`twmr.presets` (``twmr.scenarios.paper()``), kept
+so that code written for it runs unchanged."""
 
 __all__ = [
     "ActuatorLimit",
@@ -56,6 +63,7 @@ __all__ = [
     "kinds",
     "load_scenario",
     "plotting",
+    "presets",
     "read_log",
     "replay",
     "scenarios",

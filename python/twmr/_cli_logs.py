@@ -32,7 +32,7 @@ KINDS = ("pfc", "cascade", "lqr", "mpc")
 
 def _controller(kind: str, model: RobotParams | None, options: dict[str, Any]) -> Any:
     from twmr.baselines import LqrController, MpcController
-    from twmr.control import CascadeController, PfcController
+    from twmr.controllers import CascadeController, PfcController
 
     cls = {
         "pfc": PfcController,

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from twmr.control import PfcController
+from twmr.controllers import PfcController
 from twmr.exceptions import InputError
 from twmr.params import RobotParams
 from twmr.plant import Plant

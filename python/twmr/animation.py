@@ -39,8 +39,8 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from twmr.control import SimResult
     from twmr.params import RobotParams
+    from twmr.result import SimResult
 
 FPS = 20
 """Frames per second of :func:`animate` (the run is decimated to it)."""
@@ -60,7 +60,7 @@ def _deg(x: float) -> float:
 def load_mass_at(result: SimResult, t: float) -> float:
     """The true load mass (kg) at time ``t``: the robot's, changed by every
     :class:`twmr.LoadChange` up to ``t``."""
-    from twmr.scenario import LoadChange
+    from twmr.events import LoadChange
 
     m = result.scenario.params.load_mass
     for e in sorted(
@@ -209,7 +209,7 @@ class TopView:
     path so far (solid) and the heading (an arrow of 0.4 m)."""
 
     def __init__(self, ax: Axes, result: SimResult, *, color: str = "tab:blue") -> None:
-        from twmr.scenario import command_path
+        from twmr.commands import command_path
 
         self.ax, self.r = ax, result
         want = command_path(result.scenario.command, result.t)
@@ -236,7 +236,7 @@ class TopView:
 
 
 def _limit_factor(result: SimResult, t: float) -> float:
-    from twmr.faults import ActuatorLimit
+    from twmr.events import ActuatorLimit
 
     f = 1.0
     for e in result.scenario.events:
@@ -308,7 +308,7 @@ class _Scene:
 
 
 def _results(results: SimResult | Sequence[SimResult]) -> list[SimResult]:
-    from twmr.control import SimResult
+    from twmr.result import SimResult
 
     rs = [results] if isinstance(results, SimResult) else list(results)
     if not rs:

@@ -26,8 +26,9 @@ from typing import Any
 import numpy as np
 
 from twmr import _core
-from twmr.control import SimResult, _Controller
+from twmr.controllers import _Controller
 from twmr.exceptions import InputError
+from twmr.result import SimResult
 
 __all__ = ["LqrController", "MpcController", "tick_times"]
 

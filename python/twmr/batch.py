@@ -18,12 +18,14 @@ import itertools
 import math
 import os
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from twmr import analysis, kinds, presets
+from twmr.events import Push
 from twmr.exceptions import ConfigError, TwmrError
 from twmr.params import RobotParams
 
@@ -139,8 +141,6 @@ def paper_run(point: dict[str, Any], seed: int) -> dict[str, Any]:
     Returns the run's :meth:`~twmr.SimResult.metrics` plus ``success`` (no fall
     and final error within 0.05 m).
     """
-    import twmr
-
     p = dict(point)
     load = float(p.pop("load_mass", 3.0))
     err = float(p.pop("model_error", 0.0))
@@ -150,15 +150,19 @@ def paper_run(point: dict[str, Any], seed: int) -> dict[str, Any]:
     duration = p.pop("duration", None)
     kind = p.pop("controller", "pfc")
     robot = {k: p.pop(k) for k in list(p) if k in _ROBOT_FIELDS}
-    truth = twmr.RobotParams(**robot, load_mass=load)
+    truth = RobotParams(**robot, load_mass=load)
     rng = np.random.default_rng(seed)
-    errors = rng.uniform(-err, err, twmr.analysis.N_MODEL_ERRORS)
-    model = twmr.analysis.perturbed_model(truth, errors)
-    events = (twmr.Push(time=push_time, force=push / 0.1, duration=0.1),) if push else ()
-    sc = twmr.scenarios.paper(hold=hold, load_mass=load).replace(params=truth, events=events)
+    errors = rng.uniform(-err, err, analysis.N_MODEL_ERRORS)
+    model = analysis.perturbed_model(truth, errors)
+    events = (Push(time=push_time, force=push / 0.1, duration=0.1),) if push else ()
+    sc = presets.paper(hold=hold, load_mass=load).replace(params=truth, events=events)
     if duration is not None:
         sc = sc.replace(duration=float(duration))
-    ctor = twmr.kinds.get(kind).cls
+    ctor = kinds.get(kind).cls
+    # `twmr.simulate`, looked up when the run starts, so that a test or a
+    # user may wrap it (the package's attribute, not a copy of it).
+    import twmr
+
     r = twmr.simulate(sc, ctor(model, **p))
     m = r.metrics()
     m["success"] = float((not r.fallen) and m["final_position_error"] <= 0.05)
@@ -302,38 +306,6 @@ def _progress(total: int, initial: int, enabled: bool) -> Callable[[int | None],
             bar.update(n)
 
     return update
-
-
-def simulate_batch(
-    scenarios: Sequence[Any], controllers: Any, *, threads: int | None = None
-) -> list[Any]:
-    """Run many scenarios in Rust on ``threads`` threads (default: all cores)
-    with the GIL released. ``controllers`` is one controller for every
-    scenario, or one per scenario. The results (:class:`twmr.SimResult`) are
-    bit-identical to calling :func:`twmr.simulate` on each, whatever the
-    thread count. A controller built without a model believes each
-    scenario's robot without its load, as in :func:`twmr.simulate`.
-    """
-    from twmr import _core
-    from twmr.control import _Controller, _result
-    from twmr.exceptions import InputTypeError
-
-    scs = list(scenarios)
-    one = isinstance(controllers, str) or not isinstance(controllers, Iterable)
-    ctrls = [controllers] * len(scs) if one else list(controllers)
-    for c in ctrls:
-        if not isinstance(c, _Controller):
-            raise InputTypeError(
-                "`controllers` must be a twmr controller (e.g. twmr.PfcController()) or one "
-                f"per scenario, got {type(c).__name__} {c!r}"
-            )
-    # As simulate: a controller without a model believes each scenario's robot.
-    ctrls = [
-        c.for_robot(s.params) if hasattr(c, "for_robot") else c
-        for c, s in zip(ctrls, scs, strict=False)
-    ]
-    outs = _core.simulate_batch([s.to_dict() for s in scs], ctrls, threads)
-    return [_result(o, s, c) for o, s, c in zip(outs, scs, ctrls, strict=True)]
 
 
 def load_sweep(source: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, Any]]:

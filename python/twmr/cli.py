@@ -51,10 +51,10 @@ from typing import Any, NoReturn
 import numpy as np
 
 from twmr import kinds
-from twmr.control import simulate
 from twmr.exceptions import ConfigError, TwmrError
 from twmr.params import RobotParams
 from twmr.plant import Plant
+from twmr.sim import simulate
 
 
 def _load(path: str | None) -> RobotParams:
@@ -261,7 +261,7 @@ def _sweep(args: argparse.Namespace) -> None:
 
 def _animate(args: argparse.Namespace) -> None:
     from twmr import animation
-    from twmr.control import SimResult
+    from twmr.result import SimResult
 
     out = _written(args.out, "animation")
     results = [SimResult.load(p) for p in args.results]

@@ -90,26 +90,15 @@ from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
 import numpy as np
 
 from twmr import kinds
+from twmr.commands import INTERPOLATIONS, Command, Hold, Samples, Step, Trapezoid, lemniscate
+from twmr.events import ActuatorLimit, Event, LoadChange, Push, SensorFault
 from twmr.exceptions import ConfigError, TwmrError
-from twmr.faults import ActuatorLimit, SensorFault
 from twmr.params import RobotParams
-from twmr.scenario import (
-    INTERPOLATIONS,
-    METHODS,
-    Command,
-    Event,
-    Hold,
-    LoadChange,
-    Push,
-    Samples,
-    Scenario,
-    Step,
-    Trapezoid,
-    lemniscate,
-)
+from twmr.scenario import METHODS, Scenario
 
 if TYPE_CHECKING:
-    from twmr.control import SimResult, _Controller
+    from twmr.controllers import _Controller
+    from twmr.result import SimResult
 
 _T = TypeVar("_T")
 CONTROLLERS = kinds.NAMES
@@ -252,7 +241,7 @@ class ScenarioFile:
 
     def run(self, kind: str | None = None) -> SimResult:
         """Simulate the scenario with :meth:`make_controller`'s controller."""
-        from twmr.control import simulate
+        from twmr.sim import simulate
 
         return simulate(self.scenario, self.make_controller(kind))
 
@@ -685,7 +674,7 @@ def dumps(
 ) -> str:
     """A scenario file for ``scenario`` (and optionally the controller kind,
     the options by kind, and the controller's model); :func:`loads` reads it
-    back to an equal :class:`Scenario`. A :class:`~twmr.scenario.Samples`
+    back to an equal :class:`Scenario`. A :class:`~twmr.commands.Samples`
     command is written inline as waypoints."""
     s = scenario
     parts = ["# twmr scenario file (see twmr.config)\n"]

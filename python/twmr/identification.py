@@ -35,10 +35,10 @@ import numpy as np
 import numpy.typing as npt
 
 from twmr import _core
+from twmr.commands import Samples
 from twmr.exceptions import InputError, NumericalError, TwmrError
 from twmr.log import Log, as_log
 from twmr.params import RobotParams
-from twmr.scenario import Samples
 
 F64 = npt.NDArray[np.float64]
 

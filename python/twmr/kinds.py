@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 
 from twmr.baselines import LqrController, MpcController
-from twmr.control import CascadeController, PfcController, _Controller
+from twmr.controllers import CascadeController, PfcController, _Controller
 
 
 @dataclasses.dataclass(frozen=True)

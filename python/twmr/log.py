@@ -30,12 +30,12 @@ import numpy as np
 import numpy.typing as npt
 
 from twmr import _core
+from twmr.commands import Command, Hold, Samples, Step, Trapezoid
 from twmr.exceptions import ConfigError, InputError, InputTypeError
 from twmr.params import RobotParams
-from twmr.scenario import Command, Hold, Samples, Step, Trapezoid
 
 if TYPE_CHECKING:
-    from twmr.control import SimResult
+    from twmr.result import SimResult
 
 F64 = npt.NDArray[np.float64]
 
@@ -463,7 +463,7 @@ def _parse_meta(text: str | None, src: str) -> dict[str, Any]:
 def _controller_of(result: SimResult) -> Any:
     """A fresh controller like the one that made ``result``."""
     from twmr.baselines import LqrController, MpcController
-    from twmr.control import CascadeController, PfcController
+    from twmr.controllers import CascadeController, PfcController
 
     kinds = {
         "pfc": PfcController,
@@ -480,7 +480,7 @@ def _controller_of(result: SimResult) -> Any:
 
 
 def _ideal_sensing(result: SimResult) -> bool:
-    from twmr.faults import SensorFault
+    from twmr.events import SensorFault
 
     sc = result.scenario
     return (

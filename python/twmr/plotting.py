@@ -27,7 +27,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from twmr.control import SimResult
+    from twmr.result import SimResult
 
 DPI = 110
 """Resolution of saved figures (dots per inch)."""
@@ -95,7 +95,7 @@ def _check(signals: Sequence[str]) -> list[str]:
 
 
 def _true_load(result: SimResult) -> tuple[np.ndarray, np.ndarray]:
-    from twmr.scenario import LoadChange
+    from twmr.events import LoadChange
 
     t = [0.0]
     m = [result.scenario.params.load_mass]
@@ -112,8 +112,7 @@ def _true_load(result: SimResult) -> tuple[np.ndarray, np.ndarray]:
 def event_label(event: Any) -> str:
     """What :func:`plot` calls an event in its legends: ``push``,
     ``load change``, ``sensor fault: <kind>`` or ``actuator limit x<factor>``."""
-    from twmr.faults import ActuatorLimit, SensorFault
-    from twmr.scenario import LoadChange, Push
+    from twmr.events import ActuatorLimit, LoadChange, Push, SensorFault
 
     if isinstance(event, Push):
         return "push"
@@ -146,7 +145,7 @@ def torque_limit(result: SimResult, t: np.ndarray, *, arm: bool = False) -> np.n
     with ``arm``, the arm) motor's limit, times the factor of every
     :class:`twmr.ActuatorLimit` in force (from its ``time`` for its
     ``duration``; the smallest where several overlap)."""
-    from twmr.faults import ActuatorLimit
+    from twmr.events import ActuatorLimit
 
     p = result.scenario.params
     base = p.arm_torque_limit if arm else p.wheel_torque_limit
@@ -331,11 +330,11 @@ def plot_path(
 ) -> Figure:
     """The planar path: the axle centre's ``(x, y)`` of each result (solid)
     and the path its command asks for (dashed black,
-    :func:`twmr.scenario.command_path`), on equal axes, with the start marked.
+    :func:`twmr.commands.command_path`), on equal axes, with the start marked.
     Returns the figure."""
     import matplotlib.pyplot as plt
 
-    from twmr.scenario import command_path
+    from twmr.commands import command_path
 
     rs = [results] if not isinstance(results, Sequence) else list(results)
     if not rs:

@@ -21,9 +21,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from twmr.commands import Command, Hold, Samples
 from twmr.exceptions import ConfigError, InputError, InputTypeError
 from twmr.log import TORQUE, Log, as_log
-from twmr.scenario import Command, Hold, Samples
 
 F64 = npt.NDArray[np.float64]
 
@@ -154,7 +154,7 @@ def replay(
     twmr.exceptions.InputTypeError
         ``controller`` is not a twmr controller.
     """
-    from twmr.control import _Controller
+    from twmr.controllers import _Controller
 
     lg = as_log(log)
     if not isinstance(controller, _Controller):

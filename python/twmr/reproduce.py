@@ -18,10 +18,13 @@ from typing import Any
 
 import numpy as np
 
-from twmr import analysis, scenarios
-from twmr.control import CascadeController, PfcController, SimResult, simulate
+from twmr import analysis, presets
+from twmr.commands import Trapezoid
+from twmr.controllers import CascadeController, PfcController
 from twmr.params import RobotParams
-from twmr.scenario import Scenario, Trapezoid
+from twmr.result import SimResult
+from twmr.scenario import Scenario
+from twmr.sim import simulate
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,8 +43,8 @@ def _pfc(**o: Any) -> Callable[[], PfcController]:
     return lambda: PfcController(**o)
 
 
-_P = scenarios.paper
-_G = scenarios.paper_grab
+_P = presets.paper
+_G = presets.paper_grab
 # The preset's printed forms replaced by twmr's readings (the preset before
 # issue 19 had these, and the RTOB's inertia-rate term too).
 _READINGS: dict[str, Any] = {
@@ -464,14 +467,14 @@ def prose_values(results: dict[str, SimResult]) -> dict[str, str]:
     ts = PfcController().ts
     g_rtob = 2 * math.pi * 15.0  # Table II
     exact_gain = (1 - math.exp(-g_rtob * ts)) / ts
-    command = scenarios.paper().command
+    command = presets.paper().command
     assert isinstance(command, Trapezoid)
     start = command.start
     early_old, early_readings = _before(old, 0.1), _before(readings, 0.1)
     # The inertia-rate term with the load known to the model.
     known = {
         ir: simulate(
-            scenarios.paper(),
+            presets.paper(),
             PfcController.paper(RobotParams(), **_READINGS, rtob_inertia_rate=ir),
         )
         for ir in (False, True)

@@ -14,8 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from twmr.commands import Trapezoid
+from twmr.events import LoadChange
 from twmr.params import RobotParams
-from twmr.scenario import LoadChange, Scenario, Trapezoid
+from twmr.scenario import Scenario
 
 
 def paper(*, hold: float = 1.0, load_mass: float = 3.0) -> Scenario:

@@ -1,8 +1,11 @@
-"""Fault events for scenarios: sensor faults and actuator saturation.
+"""Events of a scenario: pushes, load changes, sensor faults and actuator saturation.
 
-Add them to ``Scenario(events=...)`` next to :class:`twmr.Push` and
-:class:`twmr.LoadChange`. The controller is never told; it sees only the
-faulty measurements (or the weaker motors).
+Add them to ``Scenario(events=...)``. The controller is never told; it feels
+the push, carries the changed load, sees only the faulty measurements (or
+has the weaker motors).
+
+Values are checked when an event is built: a bad one raises
+:class:`twmr.exceptions.InputError` (or ``InputTypeError``) naming the field.
 """
 
 from __future__ import annotations
@@ -94,3 +97,50 @@ class ActuatorLimit:
             "duration": self.duration,
             "factor": self.factor,
         }
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class Push:
+    """A horizontal push on the body: ``force`` (N) for ``duration`` (s) at
+    ``height`` (m along the body axis; ``None``: the body's centre of gravity).
+    The impulse is ``force * duration`` (N s)."""
+
+    time: float
+    force: float
+    duration: float = 0.1
+    height: float | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "time", number("Push", "time", self.time, minimum=0.0))
+        object.__setattr__(self, "force", number("Push", "force", self.force))
+        object.__setattr__(self, "duration", number("Push", "duration", self.duration, minimum=0.0))
+        if self.height is not None:
+            object.__setattr__(self, "height", number("Push", "height", self.height))
+
+    def to_dict(self, params: RobotParams) -> dict[str, Any]:
+        h = params.body_com_height if self.height is None else self.height
+        return {
+            "kind": "push",
+            "time": self.time,
+            "force": self.force,
+            "duration": self.duration,
+            "height": h,
+        }
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class LoadChange:
+    """The load becomes ``mass`` (kg) at ``time`` (s); the controller is not told."""
+
+    time: float
+    mass: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "time", number("LoadChange", "time", self.time, minimum=0.0))
+        object.__setattr__(self, "mass", number("LoadChange", "mass", self.mass, minimum=0.0))
+
+    def to_dict(self, params: RobotParams) -> dict[str, Any]:
+        return {"kind": "load", "time": self.time, "mass": self.mass}
+
+
+Event = Push | LoadChange | SensorFault | ActuatorLimit
