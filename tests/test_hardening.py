@@ -258,7 +258,7 @@ def test_not_an_npz_and_a_decompression_bomb(tmp_path, monkeypatch):
     # Members that declare more bytes than the cap are refused before any
     # decompression (the cap is lowered here to keep the test small: 4 MB of
     # zeros compress to a few kB).
-    monkeypatch.setattr(twmr.result, "MAX_LOAD_BYTES", 10**6)
+    monkeypatch.setattr(twmr.result_io, "MAX_LOAD_BYTES", 10**6)
     bomb = _rewrite(_saved(tmp_path), tmp_path / "bomb.npz", {"f_d.npy": b"\0" * (4 * 10**6)})
     assert bomb.stat().st_size < 10**5
     with pytest.raises(ConfigError, match="MAX_LOAD_BYTES"):

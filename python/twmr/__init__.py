@@ -5,6 +5,9 @@ A Rust core (``twmr._core``) with a Python harness. Start with
 :func:`load_scenario`; see the README for a tour.
 """
 
+# Every module that implements a hook of a lower layer (twmr._hooks) is
+# imported here, so that SimResult.save, .plot, ... and Scenario.to_toml work
+# whichever twmr module a user imports first.
 from twmr import (
     analysis,
     animation,
@@ -12,8 +15,10 @@ from twmr import (
     exceptions,
     identification,
     kinds,
+    log,
     plotting,
     presets,
+    result_io,
 )
 from twmr._core import __version__
 from twmr.baselines import LqrController, MpcController
@@ -62,10 +67,12 @@ __all__ = [
     "identify",
     "kinds",
     "load_scenario",
+    "log",
     "plotting",
     "presets",
     "read_log",
     "replay",
+    "result_io",
     "scenarios",
     "simulate",
     "simulate_batch",

@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from twmr.exceptions import ConfigError, InputError
+from twmr.result import animate_hook
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -467,3 +468,7 @@ class Renderer:
         self.canvas.draw()  # type: ignore[no-untyped-call]
         rgba = np.asarray(self.canvas.buffer_rgba())  # type: ignore[no-untyped-call]
         return np.array(rgba[..., :3], dtype=np.uint8)
+
+
+# The work of SimResult's method (see twmr._hooks).
+animate_hook.implement(animate)

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from twmr import _core
+from twmr._rust import core as _core
 from twmr.controllers import _Controller
 from twmr.exceptions import InputError
 from twmr.result import SimResult

@@ -26,8 +26,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from twmr import _core
 from twmr._checks import number as _number
+from twmr._rust import core as _core
 from twmr.exceptions import ConfigError, InputError, InputTypeError
 
 F64 = npt.NDArray[np.float64]

@@ -85,20 +85,20 @@ import os
 import tomllib
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
+from typing import Any, NoReturn, TypeVar
 
 import numpy as np
 
 from twmr import kinds
 from twmr.commands import INTERPOLATIONS, Command, Hold, Samples, Step, Trapezoid, lemniscate
+from twmr.controllers import _Controller
 from twmr.events import ActuatorLimit, Event, LoadChange, Push, SensorFault
 from twmr.exceptions import ConfigError, TwmrError
+from twmr.identification import excitation_command
 from twmr.params import RobotParams
-from twmr.scenario import METHODS, Scenario
-
-if TYPE_CHECKING:
-    from twmr.controllers import _Controller
-    from twmr.result import SimResult
+from twmr.result import SimResult
+from twmr.scenario import METHODS, Scenario, to_toml_hook
+from twmr.sim import simulate
 
 _T = TypeVar("_T")
 CONTROLLERS = kinds.NAMES
@@ -241,8 +241,6 @@ class ScenarioFile:
 
     def run(self, kind: str | None = None) -> SimResult:
         """Simulate the scenario with :meth:`make_controller`'s controller."""
-        from twmr.sim import simulate
-
         return simulate(self.scenario, self.make_controller(kind))
 
 
@@ -491,8 +489,6 @@ def _command(t: _Reader, folder: Path) -> Command:
     if kind == "path":
         return _path(t)
     if kind == "excitation":  # identification (docs/identification.md)
-        from twmr.identification import excitation_command
-
         kw = {
             k: t.number(k, positive=True)
             for k in ("amplitude", "yaw_amplitude", "f_min", "f_max", "ramp")
@@ -749,3 +745,7 @@ def dumps(
         if opts:
             parts.append(_table(kind, opts))
     return "\n".join(parts)
+
+
+# The work of Scenario.to_toml (see twmr._hooks).
+to_toml_hook.implement(dumps)

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from twmr import _core
+from twmr._rust import core as _core
 from twmr.commands import Command
 from twmr.params import RobotParams
 

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from twmr import _core
+from twmr._rust import core as _core
 from twmr.commands import Samples
 from twmr.exceptions import InputError, NumericalError, TwmrError
 from twmr.log import Log, as_log

@@ -29,10 +29,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from twmr import _core
+from twmr import kinds
+from twmr._rust import core as _core
 from twmr.commands import Command, Hold, Samples, Step, Trapezoid
 from twmr.exceptions import ConfigError, InputError, InputTypeError
 from twmr.params import RobotParams
+from twmr.result import to_log_hook
 
 if TYPE_CHECKING:
     from twmr.result import SimResult
@@ -462,21 +464,12 @@ def _parse_meta(text: str | None, src: str) -> dict[str, Any]:
 
 def _controller_of(result: SimResult) -> Any:
     """A fresh controller like the one that made ``result``."""
-    from twmr.baselines import LqrController, MpcController
-    from twmr.controllers import CascadeController, PfcController
-
-    kinds = {
-        "pfc": PfcController,
-        "cascade": CascadeController,
-        "lqr": LqrController,
-        "mpc": MpcController,
-    }
-    cls = kinds.get(result.controller_kind)
-    if cls is None:
+    kind = kinds.KINDS.get(result.controller_kind)
+    if kind is None:
         raise InputError(
             f"cannot rebuild the controller of this result (kind {result.controller_kind!r})"
         )
-    return cls(result.controller_model, **result.controller_options)
+    return kind.cls(result.controller_model, **result.controller_options)
 
 
 def _ideal_sensing(result: SimResult) -> bool:
@@ -587,3 +580,7 @@ def as_log(log: Log | str | os.PathLike[str]) -> Log:
     if isinstance(log, (str, os.PathLike)):
         return read_log(log)
     raise InputTypeError(f"expected a twmr Log or a path, got {type(log).__name__}")
+
+
+# The work of SimResult's method (see twmr._hooks).
+to_log_hook.implement(write_log)

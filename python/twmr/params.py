@@ -12,7 +12,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from twmr import _core
+from twmr._rust import core as _core
 from twmr.exceptions import ConfigError
 
 _D: dict[str, Any] = _core.default_params()

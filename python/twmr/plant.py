@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from twmr import _core
+from twmr._rust import core as _core
 from twmr.params import RobotParams
 
 

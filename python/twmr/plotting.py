@@ -22,6 +22,7 @@ import numpy as np
 
 from twmr import kinds
 from twmr.exceptions import InputError
+from twmr.result import plot_hook, plot_path_hook
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -372,3 +373,8 @@ def save(fig: Figure, path: str | Path) -> Path:
     fig.savefig(p, dpi=DPI)
     plt.close(fig)
     return p
+
+
+# The work of SimResult's method (see twmr._hooks).
+plot_hook.implement(plot)
+plot_path_hook.implement(plot_path)

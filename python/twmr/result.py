@@ -1,15 +1,17 @@
 """The result of a closed-loop run: :class:`SimResult`.
 
-:func:`twmr.simulate` makes one; this module holds the data and what is
+:func:`twmr.simulate` makes one. This module holds the data and what is
 computed from it alone (:meth:`SimResult.metrics`, :meth:`SimResult.columns`).
+The methods that write, read, plot or animate a result are thin: their work is
+done in the layers above (:mod:`twmr.result_io`, :mod:`twmr.log`,
+:mod:`twmr.plotting`, :mod:`twmr.animation`), through the hooks declared at
+the end of this module (see :mod:`twmr._hooks`).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
-import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -17,8 +19,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from twmr import _core
-from twmr.exceptions import ConfigError, TwmrError
+from twmr._hooks import Hook
+from twmr._rust import core as _core
 from twmr.params import RobotParams
 from twmr.scenario import Scenario
 
@@ -67,26 +69,6 @@ _ARRAYS = (
     "estimates",
     "load_estimate",
 )
-_FORMAT = 2
-"""Version of :meth:`SimResult.save`'s files: 2 added ``tau_command``."""
-_SHAPES = {
-    "t": 0,
-    "command": 2,
-    "state": 8,
-    "pose": 2,
-    "tau": 3,
-    "tau_command": 3,
-    "f_d": 0,
-    "u_pfc": 0,
-    "u_limited": 0,
-    "estimates": 3,
-    "load_estimate": 0,
-}
-MAX_LOAD_BYTES = 4 * 10**9
-"""The most bytes :meth:`SimResult.load` decompresses (a run of the longest
-duration the simulator allows, ``twmr_core::sim::MAX_TICKS`` ticks, takes
-about 2.2 GB); a file that declares more is refused before it is read."""
-_MAX_META_BYTES = 64 * 2**20
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -237,40 +219,21 @@ class SimResult:
 
     def to_pandas(self) -> Any:
         """The log as a ``pandas.DataFrame`` indexed by ``t`` (s), one column
-        per signal of :data:`COLUMNS`; ``df.attrs`` holds the metrics.
+        per signal of :data:`COLUMNS`; ``df.attrs`` holds the metrics
+        (:func:`twmr.result_io.to_pandas`).
 
         Raises
         ------
         ImportError
             pandas is missing (a dependency of twmr: ``pip install pandas``).
         """
-        try:
-            import pandas as pd  # type: ignore[import-untyped, import-not-found, unused-ignore]
-        except ImportError:
-            raise ImportError(
-                "SimResult.to_pandas needs pandas (a dependency of twmr, missing here): "
-                "pip install pandas"
-            ) from None
-        cols = self.columns()
-        t = cols.pop("t")
-        df = pd.DataFrame(cols, index=pd.Index(t, name="t"))
-        df.attrs.update(self.metrics())
-        return df
+        return to_pandas_hook(self)
 
     def to_csv(self, path: str | os.PathLike[str]) -> Path:
         """Write the log as CSV: a header row of the names of :data:`COLUMNS`
         (SI units, angles in rad), then one row per tick at full precision;
-        returns the path."""
-        p = Path(path)
-        cols = self.columns()
-        table = np.column_stack(list(cols.values()))
-        try:
-            with p.open("w", encoding="utf-8", newline="") as f:
-                f.write(",".join(cols) + "\n")
-                np.savetxt(f, table, delimiter=",", fmt="%.17g")
-        except OSError as e:
-            raise ConfigError(f"{p}: cannot write the CSV: {e.strerror}") from None
-        return p
+        returns the path (:func:`twmr.result_io.to_csv`)."""
+        return to_csv_hook(self, path)
 
     def to_log(self, path: str | os.PathLike[str], **options: Any) -> Path:
         """Write the run as a robot log (``docs/log_format.md``): what the
@@ -278,9 +241,7 @@ class SimResult:
         metadata :func:`twmr.replay` needs to repeat the run exactly. Options:
         ``truth`` (add the true state), ``raw`` (encoder counts and gyro).
         See :func:`twmr.log.write_log`."""
-        from twmr import log
-
-        return log.write_log(self, path, **options)
+        return to_log_hook(self, path, **options)
 
     def plot(
         self,
@@ -292,74 +253,37 @@ class SimResult:
         with the command and the limits. With ``ax`` (one axes per signal)
         draw there. Returns the matplotlib figure. More options:
         :func:`twmr.plotting.plot`."""
-        from twmr import plotting
-
-        return plotting.plot(self, signals, ax=ax, **kwargs)
+        return plot_hook(self, signals, ax=ax, **kwargs)
 
     def plot_path(self, ax: Any = None, **kwargs: Any) -> Any:
         """Plot the planar path ``(x, y)`` of the axle centre against the
         command's (turning commands, :meth:`twmr.Samples.from_path`). Returns
         the matplotlib figure. See :func:`twmr.plotting.plot_path`."""
-        from twmr import plotting
-
-        return plotting.plot_path(self, ax=ax, **kwargs)
+        return plot_path_hook(self, ax=ax, **kwargs)
 
     def animate(self, path: str | os.PathLike[str], *others: SimResult, **kwargs: Any) -> Path:
         """Write a GIF or MP4 of the run (and of ``others`` side by side):
         the robot from the side, its path from above when it turns. Returns
         the path. Options: :func:`twmr.animation.animate`."""
-        from twmr import animation
-
-        return animation.animate([self, *others], path, **kwargs)
+        return animate_hook([self, *others], path, **kwargs)
 
     # ------------------------------------------------------------ keep
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Save as a compressed ``.npz``: every array exactly, the scenario
         (as a scenario file, with the controller, its options and model), the
-        metrics and the twmr version. :meth:`load` reads it back."""
-        from twmr import config
-
-        p = Path(path)
-        model = self.controller_model
-        meta = {
-            "format": _FORMAT,
-            "twmr_version": self.version,
-            "fallen": self.fallen,
-            "fall_time": self.fall_time,
-            "status": self.status,
-            "f_limit": self.f_limit,
-            "controller": self.controller,
-            "controller_kind": self.controller_kind,
-            "controller_options": self.controller_options,
-            "controller_model": None
-            if model is None
-            else {**model.to_dict(), "allow_implausible": model.allow_implausible},
-            "metrics": self.metrics(),
-            "scenario": config.dumps(
-                self.scenario,
-                controller=self.controller_kind or None,
-                options={self.controller_kind: self.controller_options}
-                if self.controller_kind
-                else None,
-                model=model,
-            ),
-        }
-        arrays = {name: getattr(self, name) for name in _ARRAYS}
-        try:
-            with p.open("wb") as f:
-                np.savez_compressed(f, meta=np.array(json.dumps(meta)), **arrays)
-        except OSError as e:
-            raise ConfigError(f"{p}: cannot write the result: {e.strerror}") from None
-        return p
+        metrics and the twmr version. :meth:`load` reads it back
+        (:func:`twmr.result_io.save`)."""
+        return save_hook(self, path)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> SimResult:
-        """Read a result written by :meth:`save`.
+        """Read a result written by :meth:`save` (:func:`twmr.result_io.load`).
 
         The file is treated as untrusted: its members, their declared sizes,
         dtypes and shapes and the stored metadata are checked before anything
-        large is read, and at most :data:`MAX_LOAD_BYTES` are decompressed.
+        large is read, and at most :data:`twmr.result_io.MAX_LOAD_BYTES` are
+        decompressed.
 
         Raises
         ------
@@ -367,122 +291,21 @@ class SimResult:
             Not a file that :meth:`save` wrote, unreadable, corrupt, or too
             large; no other exception escapes for a bad file.
         """
-        p = Path(path)
-        try:
-            return cls._load(p)
-        except ConfigError:
-            raise
-        except Exception as e:
-            # An untrusted file: whatever it makes the readers raise (zlib,
-            # numpy's header parser, MemoryError, ...) is a bad file.
-            raise ConfigError(f"{p}: not a valid twmr result ({type(e).__name__}: {e})") from None
+        return load_hook(cls, path)
 
-    @classmethod
-    def _load(cls, p: Path) -> SimResult:
-        from twmr import config
-        from twmr.controllers import _plain
 
-        def bad(why: str) -> ConfigError:
-            return ConfigError(f"{p}: {why}")
-
-        try:
-            zf = zipfile.ZipFile(p)
-        except OSError as e:
-            raise bad(f"cannot read the result: {e.strerror or e}") from None
-        except (zipfile.BadZipFile, ValueError):
-            raise bad("cannot read the result: not an npz file") from None
-        with zf:
-            infos = {i.filename: i for i in zf.infolist()}
-            names = {n[:-4] for n in infos if n.endswith(".npy")}
-            if set(infos) != {n + ".npy" for n in names} or "meta" not in names:
-                raise bad("not a twmr result (SimResult.save writes those)")
-            total = sum(i.file_size for i in infos.values())
-            if total > MAX_LOAD_BYTES or infos["meta.npy"].file_size > _MAX_META_BYTES:
-                raise bad(
-                    f"the result would take {total:.3g} bytes, more than the limit of "
-                    f"{MAX_LOAD_BYTES:.3g} (twmr.result.MAX_LOAD_BYTES)"
-                )
-
-            def read(name: str) -> Any:
-                try:
-                    with zf.open(name + ".npy") as f:
-                        return np.lib.format.read_array(f, allow_pickle=False)
-                except Exception as e:
-                    raise bad(f"member {name!r} is corrupt ({type(e).__name__}: {e})") from None
-
-            meta_arr = read("meta")
-            if meta_arr.shape != () or meta_arr.dtype.kind != "U":
-                raise bad("not a twmr result (no metadata)")
-            try:
-                meta = json.loads(str(meta_arr))
-            except (ValueError, RecursionError):
-                raise bad("the stored metadata is not valid JSON") from None
-            if not isinstance(meta, dict):
-                raise bad("the stored metadata is not a table")
-            fmt = meta.get("format")
-            if fmt not in (1, _FORMAT):
-                raise bad(f"result format {fmt!r}, expected {_FORMAT}")
-            expected = set(_ARRAYS) | {"meta"}
-            if fmt == 1:
-                expected.discard("tau_command")
-            if names != expected:
-                raise bad(
-                    "not a twmr result: members "
-                    f"{', '.join(sorted(names ^ expected))} differ from SimResult.save's"
-                )
-            arrays: dict[str, Any] = {}
-            n: int | None = None
-            for name, cols in _SHAPES.items():
-                if name not in names:
-                    continue
-                a = read(name)
-                if a.dtype != np.float64:
-                    raise bad(f"array {name!r} has dtype {a.dtype}, expected float64")
-                if n is None:
-                    n = len(a) if a.ndim == 1 else -1
-                want = (n,) if cols == 0 else (n, cols)
-                if a.shape != want:
-                    raise bad(f"array {name!r} has shape {a.shape}, expected {want}")
-                arrays[name] = a
-            if n is None or n < 1:
-                raise bad("the result has no ticks")
-            if "tau_command" not in arrays:
-                arrays["tau_command"] = np.full((n, 3), np.nan)
-
-        def field(key: str, kinds: type | tuple[type, ...]) -> Any:
-            if key not in meta or not isinstance(meta[key], kinds):
-                raise bad(f"stored metadata `{key}` is missing or of the wrong type")
-            return meta[key]
-
-        field("fallen", bool)
-        fall_time = meta.get("fall_time")
-        if fall_time is not None and not isinstance(fall_time, (int, float)):
-            raise bad("stored metadata `fall_time` is of the wrong type")
-        status = field("status", dict)
-        if not all(isinstance(k, str) and isinstance(v, bool) for k, v in status.items()):
-            raise bad("stored metadata `status` is of the wrong type")
-        field("f_limit", (int, float))
-        for key in ("controller", "controller_kind", "twmr_version", "scenario"):
-            field(key, str)
-        field("controller_options", dict)
-        model = meta.get("controller_model")
-        if model is not None and not isinstance(model, dict):
-            raise bad("stored metadata `controller_model` is of the wrong type")
-        stored = config.loads(meta["scenario"], source=f"{p} (stored scenario)")
-        try:
-            controller_model = None if model is None else RobotParams(**model)
-        except TwmrError as e:
-            raise bad(f"stored controller model: {e}") from None
-        return cls(
-            **arrays,
-            fallen=bool(meta["fallen"]),
-            fall_time=None if fall_time is None else float(fall_time),
-            status=dict(status),
-            f_limit=float(meta["f_limit"]),
-            scenario=stored.scenario,
-            controller=meta["controller"],
-            controller_kind=meta["controller_kind"],
-            controller_options={k: _plain(v) for k, v in meta["controller_options"].items()},
-            controller_model=controller_model,
-            version=meta["twmr_version"],
-        )
+# The methods whose work is done in a higher layer (see twmr._hooks).
+save_hook: Hook[[SimResult, str | os.PathLike[str]], Path] = Hook(
+    "SimResult.save", "twmr.result_io"
+)
+load_hook: Hook[[type[SimResult], str | os.PathLike[str]], SimResult] = Hook(
+    "SimResult.load", "twmr.result_io"
+)
+to_csv_hook: Hook[[SimResult, str | os.PathLike[str]], Path] = Hook(
+    "SimResult.to_csv", "twmr.result_io"
+)
+to_pandas_hook: Hook[[SimResult], Any] = Hook("SimResult.to_pandas", "twmr.result_io")
+to_log_hook: Hook[..., Path] = Hook("SimResult.to_log", "twmr.log")
+plot_hook: Hook[..., Any] = Hook("SimResult.plot", "twmr.plotting")
+plot_path_hook: Hook[..., Any] = Hook("SimResult.plot_path", "twmr.plotting")
+animate_hook: Hook[..., Path] = Hook("SimResult.animate", "twmr.animation")

@@ -20,6 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from twmr._checks import number as _number
+from twmr._hooks import Hook
 from twmr.commands import Command, Hold, Samples, Step, Trapezoid
 from twmr.events import ActuatorLimit, Event, LoadChange, Push, SensorFault
 from twmr.exceptions import InputError, InputTypeError
@@ -198,12 +199,14 @@ class Scenario:
     def to_toml(
         self, *, controller: str | None = None, options: dict[str, Any] | None = None
     ) -> str:
-        """The scenario as a scenario file (see :mod:`twmr.config`);
+        """The scenario as a scenario file (:func:`twmr.config.dumps`);
         :func:`twmr.config.loads` reads it back to an equal ``Scenario``."""
-        from twmr import config
-
-        return config.dumps(self, controller=controller, options=options)
+        return to_toml_hook(self, controller=controller, options=options)
 
     def replace(self, **changes: Any) -> Scenario:
         """A copy with some fields changed."""
         return dataclasses.replace(self, **changes)
+
+
+# Scenario.to_toml's work is done by the scenario files' layer (see twmr._hooks).
+to_toml_hook: Hook[..., str] = Hook("Scenario.to_toml", "twmr.config")

@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-from twmr import _core
+from twmr._rust import core as _core
 from twmr.controllers import PfcController, _Controller
 from twmr.exceptions import InputTypeError
 from twmr.result import SimResult

@@ -41,7 +41,7 @@ import numpy.typing as npt
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from twmr import _core
+from twmr._rust import core as _core
 from twmr.exceptions import InputError
 from twmr.params import RobotParams
 from twmr.plant import Plant
