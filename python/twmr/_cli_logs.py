@@ -24,23 +24,13 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+from twmr import kinds
 from twmr.exceptions import ConfigError
 from twmr.params import RobotParams
 
-KINDS = ("pfc", "cascade", "lqr", "mpc")
-
 
 def _controller(kind: str, model: RobotParams | None, options: dict[str, Any]) -> Any:
-    from twmr.baselines import LqrController, MpcController
-    from twmr.controllers import CascadeController, PfcController
-
-    cls = {
-        "pfc": PfcController,
-        "cascade": CascadeController,
-        "lqr": LqrController,
-        "mpc": MpcController,
-    }[kind]
-    return cls(model, **options)
+    return kinds.get(kind).cls(model, **options)
 
 
 def _set_options(pairs: list[str]) -> dict[str, Any]:
@@ -174,7 +164,7 @@ def add_parsers(sub: Any) -> None:
     """Add ``replay``, ``identify`` and ``design`` to the ``twmr`` subparsers."""
     p = sub.add_parser("replay", help="replay a log through a controller")
     p.add_argument("log", metavar="LOG", help="a log (CSV or .parquet; docs/log_format.md)")
-    p.add_argument("--controller", choices=KINDS, required=True, help="controller kind")
+    p.add_argument("--controller", choices=kinds.NAMES, required=True, help="controller kind")
     p.add_argument("--model", metavar="FILE", help="the controller's robot (RobotParams TOML)")
     p.add_argument("--scenario", metavar="FILE", help="take [model] and the options from a file")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="a controller option")

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from twmr import analysis, presets
+from twmr import analysis, kinds, presets
 from twmr.commands import Trapezoid
 from twmr.controllers import CascadeController, PfcController
 from twmr.params import RobotParams
@@ -335,7 +335,7 @@ def _figures(results: dict[str, SimResult], out: Path) -> list[Path]:
     from twmr import plotting
 
     paths: list[Path] = []
-    label = {"pfc": "PFC (proposed)", "cascade": "cascade PI/PD"}
+    label = {k: kinds.get(k).label for k in ("pfc", "cascade")}
 
     def pair() -> tuple[Any, Any]:
         fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
