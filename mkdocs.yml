@@ -65,6 +65,7 @@ nav:
   - Sensing: sensing.md
   - Gymnasium environments: envs.md
   - Benchmarks: benchmarks.md
+  - The package's layers: layers.md
   - API reference:
       - Simulation: api/simulation.md
       - Scenarios and files: api/scenarios.md
