@@ -63,6 +63,7 @@ nav:
   - The log format: log_format.md
   - Limits and input checks: limits.md
   - Sensing: sensing.md
+  - Command shaping: shaping.md
   - Gymnasium environments: envs.md
   - Benchmarks: benchmarks.md
   - The package's layers: layers.md
