@@ -62,7 +62,8 @@ def commands() -> dict[str, Any]:
     for dist in (0.2, 0.5, 1.0, 2.0, 5.0, 10.0):
         out[f"step {dist:g} m"] = twmr.Step(start=1.0, distance=dist)
     for a in (3.0, 10.0, 100.0):
-        out[f"trapezoid {a:g} m/s^2"] = twmr.Trapezoid(start=1.0, accel=a, t_accel=1.0, t_cruise=1.0)
+        trapezoid = twmr.Trapezoid(start=1.0, accel=a, t_accel=1.0, t_cruise=1.0)
+        out[f"trapezoid {a:g} m/s^2"] = trapezoid
     for seed in (1, 2, 3):
         out[f"waypoints #{seed}"] = waypoints(seed)
     return out
@@ -123,7 +124,8 @@ def rewrite(doc: Path) -> None:
     text = doc.read_text(encoding="utf-8")
     for robot in ROBOTS:
         m = _marker(robot)
-        pat = re.compile(rf"(<!-- {re.escape(m)}: begin -->\n).*?(\n<!-- {re.escape(m)}: end -->)", re.S)
+        begin, end = re.escape(f"<!-- {m}: begin -->"), re.escape(f"<!-- {m}: end -->")
+        pat = re.compile(rf"({begin}\n).*?(\n{end})", re.S)
         if not pat.search(text):
             sys.exit(f"{doc}: no markers for {robot!r}")
         text = pat.sub(lambda g, r=robot: g.group(1) + table(r) + g.group(2), text)

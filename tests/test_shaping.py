@@ -18,9 +18,7 @@ import twmr
 from twmr import cli
 
 ROOT = Path(__file__).resolve().parent.parent
-HEAVY = twmr.RobotParams(
-    body_mass=25.0, body_inertia=(0.75, 0.75, 0.12), load_mass=5.0
-)
+HEAVY = twmr.RobotParams(body_mass=25.0, body_inertia=(0.75, 0.75, 0.12), load_mass=5.0)
 
 
 def _study():
