@@ -46,7 +46,7 @@ Every table is optional; what is left out keeps the default shown::
     kind = "load"                 # the load becomes `mass` (kg) at `time` (s)
     time = 6.0
     mass = 0.0
-    # kind = "sensor":   time, duration, fault = "freeze" | "nan" | "encoder_dropout"
+    # kind = "sensor":   time, duration, fault = "freeze" | "nan" | "encoder_dropout" | "imu_dropout"
     #                    | "gyro_bias", bias (rad/s, for gyro_bias)
     # kind = "actuator": time, duration, factor (0.5: motors at half their limits)
 
@@ -92,7 +92,7 @@ import numpy as np
 from twmr import kinds
 from twmr.commands import INTERPOLATIONS, Command, Hold, Samples, Step, Trapezoid, lemniscate
 from twmr.controllers import _Controller
-from twmr.events import ActuatorLimit, Event, LoadChange, Push, SensorFault
+from twmr.events import FAULTS, ActuatorLimit, Event, LoadChange, Push, SensorFault
 from twmr.exceptions import ConfigError, TwmrError
 from twmr.identification import excitation_command
 from twmr.params import RobotParams
@@ -560,7 +560,7 @@ def _events(top: _Reader) -> tuple[Event, ...]:
         kind = t.string("kind", None, ("push", "load", "sensor", "actuator"))
         if kind == "sensor":
             t.only(["kind", "time", "duration", "fault", "bias"])
-            fault = t.string("fault", None, ("freeze", "nan", "encoder_dropout", "gyro_bias"))
+            fault = t.string("fault", None, FAULTS)
             out.append(
                 SensorFault(
                     time=t.number("time", minimum=0.0),

@@ -17,9 +17,9 @@ from twmr._checks import number
 from twmr.exceptions import InputError, InputTypeError
 from twmr.params import RobotParams
 
-FAULTS = ("freeze", "nan", "encoder_dropout", "gyro_bias")
+FAULTS = ("freeze", "nan", "encoder_dropout", "imu_dropout", "gyro_bias")
 
-FaultKind = Literal["freeze", "nan", "encoder_dropout", "gyro_bias"]
+FaultKind = Literal["freeze", "nan", "encoder_dropout", "imu_dropout", "gyro_bias"]
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -28,11 +28,12 @@ class SensorFault:
 
     Parameters
     ----------
-    fault : {"freeze", "nan", "encoder_dropout", "gyro_bias"}
+    fault : {"freeze", "nan", "encoder_dropout", "imu_dropout", "gyro_bias"}
         ``freeze``: every channel repeats the last measurement before the
         fault; ``nan``: every channel reads NaN; ``encoder_dropout``: ``d``,
         ``phi_v`` and ``theta_a`` hold their last value and their rates read
-        zero; ``gyro_bias``: the pitch rate reads ``bias`` (rad/s) too high.
+        zero; ``imu_dropout``: ``theta_p`` and its rate hold their last value;
+        ``gyro_bias``: the pitch rate reads ``bias`` (rad/s) too high.
     """
 
     time: float

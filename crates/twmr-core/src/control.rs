@@ -62,12 +62,25 @@ pub struct Status {
     /// no command and no observer state to act on, so the tick output zero
     /// torque.
     pub not_reset: bool,
+    /// Every channel repeated for [`crate::monitor::MonitorOptions::stale_ticks`]
+    /// ticks ([`crate::monitor`]).
+    pub frozen: bool,
+    /// The pitch and its rate repeated while the encoders changed.
+    pub imu_stale: bool,
+    /// The encoders repeated with zero rates while the body rotated.
+    pub encoders_stale: bool,
 }
 
 impl Status {
     /// `true` if any fault is latched.
     pub fn any(&self) -> bool {
-        self.bad_measurement || self.numerical_fault || self.model_update_failed || self.not_reset
+        self.bad_measurement
+            || self.numerical_fault
+            || self.model_update_failed
+            || self.not_reset
+            || self.frozen
+            || self.imu_stale
+            || self.encoders_stale
     }
 }
 

@@ -49,6 +49,7 @@ pub mod control;
 pub mod error;
 pub mod lqr;
 pub mod math;
+pub mod monitor;
 #[cfg(feature = "std")]
 pub mod mpc;
 pub mod observers;

@@ -11,6 +11,7 @@ use crate::constraints::{force_limit, InputBounds};
 use crate::control::{clamp, wheel_torques, NominalInertias, Status, TickInfo};
 use crate::error::{ensure, CoreError};
 use crate::math;
+use crate::monitor::{Monitor, MonitorOptions};
 use crate::observers::{Dob, DobPdConfig, ObserverGain, Rtob, RtobConfig, Spado, SpadoConfig};
 use crate::params::RobotParams;
 use crate::pfc::{EmSign, InternalModel};
@@ -178,6 +179,9 @@ pub struct SharedOptions {
     /// Command shaping: infeasible commands made feasible at reset
     /// ([`crate::shaping`]; not in the paper).
     pub shaping: ShapingOptions,
+    /// Detection of stale and lost channels ([`crate::monitor`]; not in the
+    /// paper).
+    pub monitor: MonitorOptions,
 }
 
 impl Default for SharedOptions {
@@ -207,6 +211,7 @@ impl Default for SharedOptions {
             observer_gain: ObserverGain::Exact,
             pitch_command: PitchCommand::Balanced,
             shaping: ShapingOptions::default(),
+            monitor: MonitorOptions::default(),
         }
     }
 }
@@ -259,6 +264,8 @@ pub struct Shared {
     posture_avg: (f64, f64),
     /// Exponential average of the RTOB's `b1` over the hold (N m).
     b1_avg: Option<f64>,
+    /// Stale and lost channels.
+    monitor: Monitor,
     /// Faults, latched until reset (written by the common tick,
     /// [`crate::balancer::Balancer`]; read through [`Shared::status`]).
     pub(crate) status: Status,
@@ -300,6 +307,7 @@ impl Shared {
         let (tp, ta) = opts.nominal_posture;
         ensure("nominal_posture", tp + ta, true, "finite angles")?;
         opts.shaping.validate()?;
+        opts.monitor.validate()?;
         let nominal = NominalInertias::from_plant(&model, tp, ta);
         let [m11, m31, m33] = opts.spado_nominal;
         let spado_nominal = NominalInertias {
@@ -377,6 +385,15 @@ impl Shared {
             was_reset: false,
             posture_avg: (0.0, FRAC_PI_2),
             b1_avg: None,
+            monitor: Monitor::new(
+                opts.monitor,
+                force_limit(
+                    prior.wheel_gear_ratio,
+                    prior.wheel_torque_limit,
+                    prior.wheel_radius,
+                ) / nominal.m11,
+                opts.ts,
+            ),
             status: Status::default(),
             info: TickInfo::default(),
         })
@@ -390,6 +407,11 @@ impl Shared {
     /// The signals of the last tick.
     pub fn info(&self) -> TickInfo {
         self.info
+    }
+
+    /// The channel monitor ([`crate::monitor`]).
+    pub fn monitor(&self) -> &Monitor {
+        &self.monitor
     }
 
     /// The options.
@@ -716,10 +738,13 @@ impl Shared {
             return false;
         }
         let ok = t.is_finite() && x.iter().all(|v| v.is_finite());
-        if !ok {
+        if ok {
+            self.monitor.observe(x, &mut self.status);
+        } else {
             self.status.bad_measurement = true;
             self.bad_ticks = self.bad_ticks.saturating_add(1);
             self.resync_needed = true;
+            self.monitor.forget();
         }
         ok
     }

@@ -86,6 +86,9 @@ pub enum SensorFault {
     /// The encoders stop counting: `d`, `phi_v` and `theta_a` hold their
     /// last value before the fault and their rates read zero.
     EncoderDropout,
+    /// The IMU stops: `theta_p` and `theta_p'` hold their last value before
+    /// the fault.
+    ImuDropout,
     /// The pitch-rate gyro reads `bias` (rad/s) too high.
     GyroBias {
         /// Bias (rad/s).
@@ -547,6 +550,11 @@ pub fn simulate_with<C: Controller + ?Sized>(
                         }
                         for i in [4, 5, 7] {
                             measured[i] = 0.0;
+                        }
+                    }
+                    SensorFault::ImuDropout => {
+                        for i in [2, 6] {
+                            measured[i] = last_clean[i];
                         }
                     }
                     SensorFault::GyroBias { bias } => measured[6] += bias,

@@ -87,6 +87,7 @@ fn paper_preset_is_the_printed_method() {
         observer_gain,
         pitch_command,
         shaping,
+        monitor,
     } = shared;
     assert_eq!(ts, 1e-3);
     // Table II: g_sp = 2 pi 4 (17).
@@ -141,6 +142,8 @@ fn paper_preset_is_the_printed_method() {
     assert_eq!(pitch_command, PitchCommand::Paper49);
     // Not in the paper: commands are followed as given.
     assert!(!shaping.enabled);
+    // Not in the paper, and it acts on nothing: it only names stale channels.
+    assert_eq!(monitor, twmr_core::monitor::MonitorOptions::default());
 }
 
 /// The defaults stay those of before the options existed.

@@ -93,7 +93,8 @@ macro_rules! shared_keys {
          nominal_theta_a, spado_m_n11, spado_m_n31, spado_m_n33, hold_tracking_period, \
          fault_hold_ticks, latch_source, posture_average_time, observer_gain, pitch_command, \
          shaping, shaping_force_fraction, shaping_friction, shaping_pitch_limit, \
-         shaping_max_accel, shaping_max_speed, shaping_min_phase_time"
+         shaping_max_accel, shaping_max_speed, shaping_min_phase_time, stale_ticks, \
+         rotation_rate"
     };
 }
 const PFC_KEYS: &str = concat!(
@@ -212,6 +213,10 @@ fn set_shared(o: &mut SharedOptions, key: &str, v: &Bound<'_, PyAny>) -> Res<boo
         "fault_hold_ticks" => {
             o.fault_hold_ticks = u32::try_from(usize_of(v, key)?).unwrap_or(u32::MAX)
         }
+        "stale_ticks" => {
+            o.monitor.stale_ticks = u32::try_from(usize_of(v, key)?).unwrap_or(u32::MAX)
+        }
+        "rotation_rate" => o.monitor.rotation_rate = f64_of(v, key)?,
         "shaping" => o.shaping.enabled = bool_of(v, key)?,
         "shaping_force_fraction" => o.shaping.force_fraction = f64_of(v, key)?,
         "shaping_friction" => o.shaping.friction = f64_of(v, key)?,
@@ -518,6 +523,7 @@ fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
                     "freeze" => SensorFault::Freeze,
                     "nan" => SensorFault::NotANumber,
                     "encoder_dropout" => SensorFault::EncoderDropout,
+                    "imu_dropout" => SensorFault::ImuDropout,
                     "gyro_bias" => SensorFault::GyroBias {
                         bias: num(e, "bias")?,
                     },
@@ -525,7 +531,7 @@ fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
                         return Err(unknown(
                             "sensor fault",
                             other.into(),
-                            "freeze, nan, encoder_dropout, gyro_bias",
+                            "freeze, nan, encoder_dropout, imu_dropout, gyro_bias",
                         ))
                     }
                 };
@@ -606,6 +612,9 @@ fn status_dict<'py>(py: Python<'py>, s: &Status) -> Res<Bound<'py, PyDict>> {
     d.set_item("numerical_fault", s.numerical_fault)?;
     d.set_item("model_update_failed", s.model_update_failed)?;
     d.set_item("not_reset", s.not_reset)?;
+    d.set_item("frozen", s.frozen)?;
+    d.set_item("imu_stale", s.imu_stale)?;
+    d.set_item("encoders_stale", s.encoders_stale)?;
     d.set_item("ok", !s.any())?;
     Ok(d)
 }
