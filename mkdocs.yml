@@ -64,6 +64,7 @@ nav:
   - Limits and input checks: limits.md
   - Sensing: sensing.md
   - Command shaping: shaping.md
+  - Stale and lost channels: faults.md
   - Gymnasium environments: envs.md
   - Benchmarks: benchmarks.md
   - The package's layers: layers.md

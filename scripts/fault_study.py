@@ -3,9 +3,9 @@
 The paper scenario (3 kg unknown to the model) with one sensor fault: every
 channel frozen, the encoders stopped (positions held, rates 0) or the IMU
 stopped (pitch and pitch rate held), at standstill (0.5 s), while
-accelerating (3 s) or at cruise, 7.5 m/s (8 s), for 20-200 ms. A cell: the
-detection latency (ms after the fault starts, from `status`) and whether the
-robot fell, for the PFC, the LQR and the MPC.
+accelerating (3 s) or at cruise, 7.5 m/s (8 s), for 20 ms to 1 s: the
+detection latency of a 200 ms fault (ms after it starts, from `status`) and
+whether the robot fell, for the PFC, the LQR and the MPC.
 
     python scripts/fault_study.py              # print the table
     python scripts/fault_study.py --doc F      # rewrite it in F (docs/faults.md)
@@ -26,7 +26,7 @@ import twmr
 
 FLAG = {"freeze": "frozen", "encoder_dropout": "encoders_stale", "imu_dropout": "imu_stale"}
 WHEN = {"standstill": 0.5, "accelerating": 3.0, "cruise": 8.0}
-DURATIONS = (0.02, 0.05, 0.1, 0.2)
+DURATIONS = (0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
 CONTROLLERS: dict[str, Any] = {
     "PFC": twmr.PfcController,
     "LQR": twmr.LqrController,
@@ -61,20 +61,19 @@ def latency(fault: str, t0: float, make: Any) -> float | None:
 
 
 def table() -> str:
-    head = "| fault | when | " + " | ".join(
-        f"{k} {d * 1e3:g} ms" for k in CONTROLLERS for d in DURATIONS
+    head = "| fault | when | controller | detected after | " + " | ".join(
+        f"{d * 1e3:g} ms" for d in DURATIONS
     )
-    lines = [head + " |", "|---|---|" + "---|" * (len(CONTROLLERS) * len(DURATIONS))]
+    lines = [head + " |", "|---|---|---|---|" + "---|" * len(DURATIONS)]
     for fault in FLAG:
         for when, t0 in WHEN.items():
-            row = [fault, when]
-            for make in CONTROLLERS.values():
+            for name, make in CONTROLLERS.items():
                 lat = latency(fault, t0, make)
+                row = [fault, when, name, "never" if lat is None else f"{lat:g} ms"]
                 for dur in DURATIONS:
                     r = twmr.simulate(_scenario(fault, t0, dur, 21.0), make())
-                    seen = "-" if lat is None or lat > dur * 1e3 else f"{lat:g} ms"
-                    row.append(f"{seen}, {'fell' if r.fallen else 'ok'}")
-            lines.append("| " + " | ".join(row) + " |")
+                    row.append("fell" if r.fallen else "ok")
+                lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
 
 

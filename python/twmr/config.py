@@ -46,8 +46,8 @@ Every table is optional; what is left out keeps the default shown::
     kind = "load"                 # the load becomes `mass` (kg) at `time` (s)
     time = 6.0
     mass = 0.0
-    # kind = "sensor":   time, duration, fault = "freeze" | "nan" | "encoder_dropout" | "imu_dropout"
-    #                    | "gyro_bias", bias (rad/s, for gyro_bias)
+    # kind = "sensor":   time, duration, fault = "freeze" | "nan" | "encoder_dropout"
+    #                    | "imu_dropout" | "gyro_bias", bias (rad/s, for gyro_bias)
     # kind = "actuator": time, duration, factor (0.5: motors at half their limits)
 
     [pfc]                         # options of twmr.PfcController, e.g.

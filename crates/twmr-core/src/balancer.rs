@@ -6,7 +6,9 @@
 //! Everything else is one sequence, here:
 //!
 //! 1. **accept** the measurement ([`Shared::accept`]): a non-finite entry, or a
-//!    tick before reset, gives the fallback torque and skips the rest;
+//!    tick before reset, gives the fallback torque and skips the rest; the
+//!    channel monitor ([`crate::monitor`]) names stale channels, and
+//!    dead-reckons `d`, `d'` while the encoders are stale;
 //! 2. **observe** ([`Shared::observe`]): SPADO (17), the RTOB (41)-(44), the
 //!    arm and yaw DOBs, and the load estimation; if the internal model
 //!    changed, the law is **redesigned** ([`PitchLaw::design`]: gains in
@@ -165,10 +167,11 @@ impl<L: PitchLaw> Controller for Balancer<L> {
         self.law.reset(initial);
     }
 
-    fn tick(&mut self, t: f64, x: &State) -> Torque {
-        if !self.shared.accept(t, x) {
+    fn tick(&mut self, t: f64, measured: &State) -> Torque {
+        let Some(x) = self.shared.accept_and_monitor(t, measured) else {
             return self.shared.fallback();
-        }
+        };
+        let x = &x;
         if self.shared.observe(t, x) {
             self.redesign();
         }

@@ -24,10 +24,12 @@
 //!
 //! A flag is raised once its rule has held for `stale_ticks` ticks, so the
 //! detection latency is `stale_ticks` ticks; it latches until reset, and
-//! [`Monitor::active`] tells whether the condition still holds. Detection
-//! only names the fault: the controller acts on the measurements as before
-//! (a false alarm then costs nothing; docs/reliability.md gives which faults
-//! the robot survives).
+//! [`Monitor::active`] tells whether the condition still holds.
+//!
+//! The one degraded mode ([`MonitorOptions::dead_reckoning`]): while the
+//! encoders are stale, `d` and `d'` come from dead reckoning on the IMU. A
+//! frozen measurement or a stale IMU leaves nothing to balance on and is only
+//! named. docs/faults.md gives which faults the robot survives.
 
 use crate::control::Status;
 use crate::error::{ensure, CoreError};
@@ -41,6 +43,12 @@ pub struct MonitorOptions {
     /// `|theta_p'|` (rad/s) above which the body counts as rotating
     /// (default 0.05; five standard deviations of a 0.01 rad/s gyro).
     pub rotation_rate: f64,
+    /// While the encoders are stale, replace `d` and `d'` by dead reckoning
+    /// from the IMU (default on): from the last moving sample, integrate
+    /// `d'' = (a1 theta_p - b1) / (R_w m_n11 + m_n31)`, the balance of (49)
+    /// read backwards (the lean an acceleration needs is the acceleration a
+    /// lean gives). Off: detection only.
+    pub dead_reckoning: bool,
 }
 
 impl Default for MonitorOptions {
@@ -48,6 +56,7 @@ impl Default for MonitorOptions {
         Self {
             stale_ticks: 10,
             rotation_rate: 0.05,
+            dead_reckoning: true,
         }
     }
 }
@@ -99,6 +108,10 @@ pub struct Monitor {
     /// impossible drop of the speed.
     enc_evidence: bool,
     active: Active,
+    /// Dead-reckoned `(d, d')` (m, m/s), integrated from the last moving
+    /// sample during a run of repeated encoders.
+    reckoned: (f64, f64),
+    ts: f64,
 }
 
 impl Monitor {
@@ -114,6 +127,8 @@ impl Monitor {
             enc: 0,
             enc_evidence: false,
             active: Active::default(),
+            reckoned: (0.0, 0.0),
+            ts,
         }
     }
 
@@ -133,11 +148,14 @@ impl Monitor {
     }
 
     /// Take the finite measurement `x`; raise the flags of `status` whose
-    /// rule has held for `stale_ticks` ticks.
-    pub fn observe(&mut self, x: &State, status: &mut Status) {
+    /// rule has held for `stale_ticks` ticks. `accel` (m/s^2) is this
+    /// tick's dead-reckoning acceleration `(a1 theta_p - b1) / den`.
+    /// Returns the measurement to act on: `x`, or, with `dead_reckoning`
+    /// while the encoders are stale, `x` with the reckoned `d` and `d'`.
+    pub fn observe(&mut self, x: &State, accel: f64, status: &mut Status) -> State {
         let Some(p) = self.prev else {
             self.prev = Some(*x);
-            return;
+            return *x;
         };
         let same = |i: usize| x[i].to_bits() == p[i].to_bits();
         let bump = |n: u32, hold: bool| if hold { n.saturating_add(1) } else { 0 };
@@ -152,7 +170,12 @@ impl Monitor {
             if self.enc == 0 {
                 // The first tick of the run: did the speed fall to 0 at once?
                 self.enc_evidence = (x[4] - p[4]).abs() > self.max_dv;
+                self.reckoned = (p[0], p[4]);
             }
+            // Semi-implicit Euler from the last moving sample.
+            let (d, v) = self.reckoned;
+            let v = v + self.ts * if accel.is_finite() { accel } else { 0.0 };
+            self.reckoned = (d + self.ts * v, v);
             self.enc_evidence |= x[6].abs() > self.opts.rotation_rate;
         } else {
             self.enc_evidence = false;
@@ -168,5 +191,120 @@ impl Monitor {
         status.imu_stale |= self.active.imu;
         status.encoders_stale |= self.active.encoders;
         self.prev = Some(*x);
+        let mut out = *x;
+        if self.active.encoders && self.opts.dead_reckoning {
+            out[0] = self.reckoned.0;
+            out[4] = self.reckoned.1;
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A robot balancing at rest with 1024-count encoders: positions
+    /// quantized (they repeat), rates exactly 0, the pitch and its rate
+    /// changing a little every tick. Nothing may be flagged.
+    fn at_rest(k: u32) -> State {
+        let s = f64::from(k) * 1e-3;
+        State::from([
+            0.0,
+            0.0,
+            -0.2 + 1e-4 * s.sin(),
+            1.77,
+            0.0,
+            0.0,
+            1e-4 * s.cos(),
+            0.0,
+        ])
+    }
+
+    fn run(m: &mut Monitor, xs: impl Iterator<Item = State>) -> (Status, Option<usize>) {
+        let mut st = Status::default();
+        let mut first = None;
+        for (i, x) in xs.enumerate() {
+            m.observe(&x, 0.0, &mut st);
+            if first.is_none() && st.any() {
+                first = Some(i);
+            }
+        }
+        (st, first)
+    }
+
+    #[test]
+    fn a_robot_at_rest_with_quantized_encoders_is_not_flagged() {
+        let mut m = Monitor::new(MonitorOptions::default(), 26.0, 1e-3);
+        let (st, _) = run(&mut m, (0..5000).map(at_rest));
+        assert_eq!(st, Status::default());
+    }
+
+    /// A freeze is flagged on the tenth repeat, and only as a freeze; the
+    /// same for the IMU alone while the wheels turn.
+    #[test]
+    fn repeats_are_flagged_after_stale_ticks() {
+        let mut m = Monitor::new(MonitorOptions::default(), 26.0, 1e-3);
+        let frozen = at_rest(99);
+        let xs = (0..100)
+            .map(at_rest)
+            .chain(core::iter::repeat_n(frozen, 30));
+        let (st, first) = run(&mut m, xs);
+        assert!(st.frozen && !st.imu_stale && !st.encoders_stale, "{st:?}");
+        assert_eq!(first, Some(100 + 9));
+        let mut m = Monitor::new(MonitorOptions::default(), 26.0, 1e-3);
+        let moving = |k: u32| {
+            let mut x = at_rest(k);
+            x[0] = 1e-3 * f64::from(k);
+            x[4] = 1.0;
+            x
+        };
+        let stuck_imu = |k: u32| {
+            let mut x = moving(k);
+            x[2] = at_rest(99)[2];
+            x[6] = at_rest(99)[6];
+            x
+        };
+        let xs = (0..100).map(moving).chain((100..130).map(stuck_imu));
+        let (st, first) = run(&mut m, xs);
+        assert!(st.imu_stale && !st.frozen && !st.encoders_stale, "{st:?}");
+        assert_eq!(first, Some(100 + 9));
+    }
+
+    /// At cruise (pitch rate near 0) the encoders stop: their speed falls
+    /// from 7.5 m/s to 0 in one tick, far beyond `2 a Ts`, so the run of
+    /// repeats is flagged, and dead reckoning carries `d` on at 7.5 m/s
+    /// (`accel` 0 here).
+    #[test]
+    fn a_dropout_at_cruise_is_flagged_and_reckoned() {
+        let mut m = Monitor::new(MonitorOptions::default(), 26.0, 1e-3);
+        let cruise = |k: u32| {
+            let mut x = at_rest(k);
+            x[0] = 7.5e-3 * f64::from(k);
+            x[4] = 7.5;
+            x
+        };
+        let mut st = Status::default();
+        let mut out = State::zeros();
+        for k in 0..100 {
+            out = m.observe(&cruise(k), 0.0, &mut st);
+        }
+        assert_eq!(out, cruise(99));
+        let mut held = cruise(99);
+        held[4] = 0.0;
+        for k in 100..130 {
+            let mut x = held;
+            x[2] = at_rest(k)[2];
+            x[6] = at_rest(k)[6];
+            out = m.observe(&x, 0.0, &mut st);
+        }
+        assert!(st.encoders_stale && !st.frozen && !st.imu_stale, "{st:?}");
+        assert!((out[4] - 7.5).abs() < 1e-12, "{}", out[4]);
+        assert!(
+            (out[0] - cruise(129)[0]).abs() < 1e-9,
+            "{} vs {}",
+            out[0],
+            cruise(129)[0]
+        );
     }
 }

@@ -733,20 +733,28 @@ impl Shared {
     /// and latches `not_reset`; its fallback is zero torque, since no good
     /// torque was ever output.
     pub fn accept(&mut self, t: f64, x: &State) -> bool {
+        self.accept_and_monitor(t, x).is_some()
+    }
+
+    /// [`Shared::accept`] and the channel monitor ([`crate::monitor`]):
+    /// `None` where `accept` refuses the tick, else the measurement to act on
+    /// (`x`, or `x` with dead-reckoned `d`, `d'` while the encoders are
+    /// stale).
+    pub fn accept_and_monitor(&mut self, t: f64, x: &State) -> Option<State> {
         if !self.was_reset {
             self.status.not_reset = true;
-            return false;
+            return None;
         }
-        let ok = t.is_finite() && x.iter().all(|v| v.is_finite());
-        if ok {
-            self.monitor.observe(x, &mut self.status);
-        } else {
+        if !(t.is_finite() && x.iter().all(|v| v.is_finite())) {
             self.status.bad_measurement = true;
             self.bad_ticks = self.bad_ticks.saturating_add(1);
             self.resync_needed = true;
             self.monitor.forget();
+            return None;
         }
-        ok
+        let den = self.model_nominal.den(self.prior.wheel_radius);
+        let accel = (self.a1 * x[2] - self.b1) / den;
+        Some(self.monitor.observe(x, accel, &mut self.status))
     }
 }
 
