@@ -67,19 +67,25 @@ def test_one_tick_delay_is_survived():
     assert not r.fallen and r.metrics()["final_position_error"] <= 0.05
 
 
-@pytest.mark.parametrize(
-    "fault",
-    [
-        twmr.SensorFault(time=5.0, duration=0.2, fault="freeze"),
-        twmr.SensorFault(time=5.0, duration=0.1, fault="encoder_dropout"),
-    ],
-)
-def test_faults_it_does_not_survive_are_reported_not_hidden(fault):
-    # A frozen or dropped-out sensor gives finite, plausible values: nothing
-    # flags it, and at 7.5 m/s the controller acts on a stale state. Recorded
-    # here so that a fix shows up as a failing test to update.
+def test_a_freeze_it_does_not_survive_is_reported_not_hidden():
+    # A frozen sensor gives finite, plausible values; at 7.5 m/s the
+    # controller acts on a stale state for 200 ms and falls, but the channel
+    # monitor names the freeze (docs/faults.md).
+    fault = twmr.SensorFault(time=5.0, duration=0.2, fault="freeze")
     r = twmr.simulate(twmr.scenarios.paper().replace(events=(fault,)), twmr.PfcController())
-    assert r.fallen
+    assert r.fallen and r.status["frozen"] and not r.status["ok"]
+
+
+def test_an_encoder_dropout_is_dead_reckoned_through():
+    # 100 ms of encoders holding their last value with zero rates: flagged,
+    # and survived on dead reckoning from the IMU; without it the PFC falls.
+    fault = twmr.SensorFault(time=5.0, duration=0.1, fault="encoder_dropout")
+    sc = twmr.scenarios.paper().replace(events=(fault,))
+    r = twmr.simulate(sc, twmr.PfcController())
+    assert not r.fallen and r.status["encoders_stale"]
+    assert r.metrics()["final_position_error"] <= 0.05
+    off = twmr.simulate(sc, twmr.PfcController(dead_reckoning=False))
+    assert off.fallen and off.status["encoders_stale"]
 
 
 @given(
