@@ -36,6 +36,8 @@ import numpy as np
 
 import twmr
 
+FRICTION = ("b_w", "c_w", "b_a", "c_a")
+
 INERTIAL = (
     "wheel_mass",
     "wheel_spin_inertia",
@@ -179,7 +181,7 @@ def study(
     # The filter window's trade: the largest error of the inertial base
     # parameters the log identifies, and the friction errors.
     windows = {}
-    for win in (0.05, 0.1, 0.2):
+    for win in (0.1, 0.15, 0.2):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             iw = twmr.identify(log, prior=prior, window=win)
@@ -197,7 +199,9 @@ def study(
             **{n: rows[n]["error"] for n in ("b_w", "c_w", "b_a", "c_a")},
         }
     out["windows"] = windows
-    # Repeatability: the same experiment with other noise seeds.
+    # Repeatability: the same experiment with other noise seeds; the
+    # largest error of the identified inertial parameters and of the
+    # friction (the log's true value non-zero).
     worst = []
     for seed in (2, 3, 4, 5):
         sc = twmr.scenarios.excitation(params=true, duration=duration, sensor_seed=seed)
@@ -205,14 +209,16 @@ def study(
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             iw = twmr.identify(lg, prior=prior)
+        errs = {
+            row["name"]: abs(row["error"])
+            for row in iw.table(true)
+            if row["identified"] and row["name"] not in iw.at_zero and math.isfinite(row["error"])
+        }
+        friction = [e for n, e in errs.items() if n in FRICTION]
         worst.append(
-            max(
-                abs(row["error"])
-                for row in iw.table(true)
-                if row["identified"]
-                and row["name"] not in ("b_w", "c_w", "b_a", "c_a")
-                and row["name"] not in iw.at_zero
-                and math.isfinite(row["error"])
+            (
+                max(e for n, e in errs.items() if n not in FRICTION),
+                max(friction) if friction else float("nan"),
             )
         )
     out["seeds"] = worst
@@ -409,9 +415,15 @@ def tables(results: dict[str, dict]) -> str:
             )
             lines.append(f"| {win:g} s | {100 * wr['inertial']:.2f} % | {fr} |")
         lines.append("")
+        friction = [f for _, f in r["seeds"] if math.isfinite(f)]
         lines.append(
             "With the noise seeds 2 to 5 instead of 1, the largest inertial error is "
-            + ", ".join(f"{100 * v:.2f} %" for v in r["seeds"])
+            + ", ".join(f"{100 * v:.2f} %" for v, _ in r["seeds"])
+            + (
+                "; the largest friction error " + ", ".join(f"{100 * f:.2f} %" for f in friction)
+                if friction
+                else ""
+            )
             + "."
         )
         lines.append("")

@@ -79,6 +79,88 @@ def test_regressor_times_base_parameters_is_the_plants_equation(scale, seed, rob
         assert np.max(np.abs(y2 - e_tau)) <= 1e-12 * max(1.0, np.max(np.abs(e_tau)))
 
 
+@pytest.mark.parametrize("robot", [twmr.RobotParams(), OTHER.replace(tread=0.5)])
+def test_mass_matrix_its_rate_and_the_acceleration_columns_are_the_plants(robot):
+    # mass_matrix(theta(p)) is the plant's M(q) (eq. 6) to rounding; the
+    # acceleration columns of the regressor times theta are M(q) q''; and
+    # mass_rate_regressor(q, q') theta is dM/dt q' = (dM/dq . q') q', which
+    # a central difference of M along q' gives to O(eps^2) (~1e-9 here).
+    plant = twmr.Plant(robot)
+    theta = idn.base_parameters(robot)
+    rng = np.random.default_rng(7)
+    q = rng.uniform(-np.pi, np.pi, (20, 4))
+    qd = rng.uniform(-3, 3, (20, 4))
+    a = rng.uniform(-10, 10, (20, 4))
+    m = idn.mass_matrix(robot, theta, q)
+    for i in range(len(q)):
+        assert np.max(np.abs(m[i] - plant.mass_matrix(q[i]))) <= 1e-12 * np.max(np.abs(m[i]))
+    zero = np.zeros_like(q)
+    acc = idn.regressor(robot, q, zero, a) - idn.regressor(robot, q, zero, zero)
+    assert np.max(np.abs(idn._acc_regressor(robot, q, a) - acc)) <= 1e-12
+    eps = 1e-5
+    dm = (
+        idn.mass_matrix(robot, theta, q + eps * qd) - idn.mass_matrix(robot, theta, q - eps * qd)
+    ) / (2 * eps)
+    mdot_qd = np.einsum("nij,nj->ni", dm, qd)
+    assert np.max(np.abs(idn.mass_rate_regressor(robot, q, qd) @ theta - mdot_qd)) <= 1e-7 * max(
+        1.0, float(np.max(np.abs(mdot_qd)))
+    )
+
+
+def test_tick_mean_tanh_is_the_mean_along_a_linear_ramp():
+    # A zero-order-hold torque makes the velocity linear along a tick; the
+    # Coulomb term's mean over the tick is int tanh(v(s)/w_c) ds / dt, which
+    # a fine midpoint rule (10^5 points, error ~1e-10 here) must reproduce,
+    # for ramps across zero, within the smoothing band, far from it, and
+    # ramps so short that the closed form's difference quotient switches to
+    # its series.
+    wc = 0.01
+    rng = np.random.default_rng(5)
+    v0 = np.concatenate([rng.uniform(-0.05, 0.05, 30), [0.3, -0.2, 0.004, 2.0]])
+    v1 = np.concatenate([rng.uniform(-0.05, 0.05, 30), [-0.4, -0.2 + 1e-9, 0.004 + 5e-6, 2.1]])
+    s = (np.arange(100_000) + 0.5) / 100_000
+    quad = np.tanh((v0[:, None] + s[None, :] * (v1 - v0)[:, None]) / wc).mean(axis=1)
+    assert np.max(np.abs(idn.tick_mean_tanh(v0, v1, wc) - quad)) <= 1e-8
+
+
+def test_the_fine_velocity_recovers_the_chatter_the_filter_averages_away():
+    # With 1024-count encoders the PFC's wheel torque chatters from tick to
+    # tick, so the true wheel speed (relative to the body) ripples about the
+    # filter's smooth velocity by far more than the friction smoothing
+    # velocity (0.01 rad/s): a tanh of the smooth velocity misses most
+    # crossings of zero, which biased the Coulomb friction 6-7 % low.
+    # The model's response to the torque (fine_velocity) restores the
+    # ripple: with the true robot as the model its error is below 2 % of
+    # the ripple (the residual is the filter's smooth error), and with
+    # the 20 %-off prior (no rotor inertia) still below a third of it,
+    # which the second pass (about the first identification) removes.
+    prior = _study().prior_of(OTHER)
+    sc = twmr.scenarios.excitation(params=OTHER, duration=6.0)
+    run = twmr.simulate(sc, twmr.PfcController(prior))
+    log = twmr.log.result_log(run)
+    w, step = 151, 37
+    half = w // 2
+    filt = idn._Filtered(log, prior, w, 3, "angle", step)
+    truth = run.state[2 * half : len(run.state) - 2 * half, 4:8]
+    r, h = OTHER.wheel_radius, 0.5 * OTHER.tread
+
+    def wheel(v):
+        return (v[:, 0] + h * v[:, 1]) / r - v[:, 2]
+
+    def rms(x):
+        return float(np.sqrt(np.mean(x**2)))
+
+    ripple = rms(wheel(filt.qd[half:-half]) - wheel(truth))
+    assert ripple > 10 * OTHER.friction_smoothing_velocity
+    fine_true = filt.fine_velocity(idn.base_parameters(OTHER))
+    fine_prior = filt.fine_velocity(idn.base_parameters(prior))
+    assert rms(wheel(fine_true) - wheel(truth)) < 0.02 * ripple
+    assert rms(wheel(fine_prior) - wheel(truth)) < ripple / 3
+    arm_ripple = rms(filt.qd[half:-half, 3] - truth[:, 3])
+    assert arm_ripple > 2 * OTHER.friction_smoothing_velocity
+    assert rms(fine_true[:, 3] - truth[:, 3]) < 0.02 * arm_ripple
+
+
 def test_robot_from_base_parameters_inverts_base_parameters():
     # Changing the base parameters by a few percent and building a robot
     # from them must give back exactly those base parameters.
@@ -122,10 +204,13 @@ def test_identification_recovers_the_identifiable_inertial_parameters(other_log)
         warnings.simplefilter("ignore", idn.ExcitationWarning)
         ident = twmr.identify(log, prior=prior)
     true = idn.base_parameters(OTHER)
+    # Every base parameter the log identifies, the friction included (this
+    # robot has viscous and Coulomb friction at the wheels and the arm),
+    # within 2 % of the true robot's (the issue's target).
+    assert ident.at_zero == []
+    for i in np.flatnonzero(ident.identified):
+        assert abs(ident.value[i] - true[i]) <= 0.02 * abs(true[i]), idn.BASE[i]
     inertial = [i for i, n in enumerate(idn.BASE) if n not in ("b_w", "c_w", "b_a", "c_a")]
-    for i in inertial:
-        if ident.identified[i]:
-            assert abs(ident.value[i] - true[i]) <= 0.02 * abs(true[i]), idn.BASE[i]
     # The arm is held level (47), so sin(psi) ~ 1: m22c and q22 enter the
     # yaw row only as their sum, which must be reported as the one weak
     # direction, while their sum is identified.

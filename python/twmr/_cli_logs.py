@@ -98,7 +98,8 @@ def _identify(args: argparse.Namespace) -> None:
     prior = RobotParams.from_toml(Path(args.prior)) if args.prior else None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ExcitationWarning)
-        ident = identify(lg, prior=prior, window=args.window, pitch_from=args.pitch_from)
+        window = {} if args.window is None else {"window": args.window}
+        ident = identify(lg, prior=prior, pitch_from=args.pitch_from, **window)
     true = lg.robot() if args.compare else None
     head = f"{'base parameter':<16} {'identified':>12} {'std error':>10}"
     if true is not None:
@@ -184,7 +185,9 @@ def add_parsers(sub: Any) -> None:
     i.add_argument("log", metavar="LOG")
     i.add_argument("--out", metavar="TOML", help="write the identified robot (RobotParams)")
     i.add_argument("--prior", metavar="FILE", help="prior robot: geometry and what is fixed")
-    i.add_argument("--window", type=float, default=0.1, metavar="S", help="filter window (s)")
+    i.add_argument(
+        "--window", type=float, default=None, metavar="S", help="filter window (s; default 0.15)"
+    )
     i.add_argument("--pitch-from", choices=["angle", "gyro"], default="angle")
     i.add_argument(
         "--compare", action="store_true", help="compare with the true robot of a simulated log"

@@ -14,11 +14,14 @@ to 1e-12 at random states and robots); :func:`base_parameters` maps a
 :class:`~twmr.RobotParams` to ``theta``.
 
 :func:`identify` estimates ``theta`` from a log by weighted least squares on
-the accelerations a Savitzky-Golay filter estimates from the logged positions
-(see :func:`savgol`), reports the standard errors and the parameters the log
-does not excite, fixes those from a prior, and builds a ``RobotParams`` whose
-base parameters are the identified ones (so its accelerations are the
-identified model's). The method and the measured accuracy are in
+the filtered equation of motion: the accelerations a Savitzky-Golay filter
+estimates from the logged positions (see :func:`savgol`), the torques through
+the same kernel (:func:`zoh_kernel`), and the velocity terms and friction
+along a velocity that restores the torque chatter's ripple the filter
+averages away (``_Filtered.fine_velocity``); it reports the standard errors
+and the parameters the log does not excite, fixes those from a prior, and
+builds a ``RobotParams`` whose base parameters are the identified ones (so
+its accelerations are the identified model's). The method and the measured accuracy are in
 ``docs/identification.md``.
 """
 
@@ -377,64 +380,244 @@ class Identification:
         )
 
 
-def _equations(
-    lg: Log, prior: RobotParams, window: int, order: int, pitch_from: str, step: int
-) -> tuple[F64, F64]:
-    """The regression ``Y theta = rhs`` from a log: (n, 4, 15) and (n, 4).
+def mass_matrix(params: RobotParams, theta: npt.ArrayLike, q: npt.ArrayLike) -> F64:
+    """The mass matrix ``M(q)`` (N, 4, 4) of the robot with base parameters
+    ``theta`` and the geometry of ``params``, at N configurations ``q``
+    (N, 4): the coefficients of ``q''`` in :func:`regressor` times ``theta``."""
+    th = np.asarray(theta, dtype=float)
+    qq = np.atleast_2d(np.asarray(q, dtype=float))
+    c = {k: float(th[i]) for i, k in enumerate(BASE)}
+    tp, ta = qq[:, 2], qq[:, 3]
+    sp, cp, ca = np.sin(tp), np.cos(tp), np.cos(ta)
+    spsi, cpsi = np.sin(tp + ta), np.cos(tp + ta)
+    m = np.zeros((len(qq), 4, 4))
+    m[:, 0, 0] = c["m11"]
+    m[:, 0, 2] = m[:, 2, 0] = c["A"] * cp + c["B"] * cpsi + c["m13c"]
+    m[:, 0, 3] = m[:, 3, 0] = c["B"] * cpsi
+    m[:, 1, 1] = c["m22c"] + c["p22"] * sp**2 + c["q22"] * spsi**2 + 2 * c["BL"] * sp * spsi
+    m[:, 2, 2] = c["m33c"] + 2 * c["BL"] * ca
+    m[:, 2, 3] = m[:, 3, 2] = c["m34c"] + c["BL"] * ca
+    m[:, 3, 3] = c["m44"]
+    return m
 
-    Positions are smoothed and differentiated by a Savitzky-Golay filter of
-    ``window`` samples. The equation is the filtered equation of motion:
-    ``M(q_c) SG''(q) = K * (E tau - h(q, q'))`` at each centre ``c``, with
-    ``K`` the kernel through which the filter sees the accelerations
-    (:func:`zoh_kernel`) and ``h`` the gravity, velocity and friction terms
-    evaluated along the smoothed trajectory. This is exact for a constant
-    ``M`` over the window, so torque chatter at the tick rate and friction
-    switching within a window are modelled rather than left in the residual.
-    """
-    dt = lg.period
-    pos = lg.state[:, :4]
-    q = savgol(pos, window, order, 0, dt)
-    qd = savgol(pos, window, order, 1, dt)
-    qdd = savgol(pos, window, order, 2, dt)
-    if pitch_from == "gyro":
-        # The pitch rate is the smoothed gyro; the acceleration the filter's
-        # second derivative of the gyro's integral (trapezoid rule), so that
-        # it sees the accelerations through the same kernel as the encoders
-        # (a constant gyro bias integrates to a ramp, which it ignores).
-        gyro = lg.state[:, 6]
-        angle = np.concatenate([[0.0], np.cumsum(0.5 * (gyro[1:] + gyro[:-1]) * dt)])
-        qd[:, 2] = savgol(gyro, window, order, 0, dt)
-        qdd[:, 2] = savgol(angle, window, order, 2, dt)
-    elif pitch_from != "angle":
-        raise InputError(f"`pitch_from` must be 'angle' or 'gyro', got {pitch_from!r}")
-    half = window // 2
-    k = zoh_kernel(window, order, dt)
-    # h(q, q') at every smoothed sample, averaged over each tick (the
-    # trapezoid of its ends) to match the kernel's per-tick weights.
-    zero = np.zeros_like(q)
-    h = regressor(prior, q, qd, zero)
-    h_tick = 0.5 * (h[1:] + h[:-1])
-    n_h = len(h_tick) - len(k) + 1
-    if n_h < 1:
-        raise InputError(f"the log ({len(lg.t)} rows) is too short for the filter window")
-    flat = h_tick.reshape(len(h_tick), -1)
-    hk = np.column_stack(
-        [np.convolve(flat[:, j], k[::-1], mode="valid") for j in range(flat.shape[1])]
-    ).reshape(n_h, 4, len(BASE))
-    # Centres: sample `half + i` of `q` (= log row 2 half + i) for hk[i].
-    idx = np.arange(0, n_h, step)
-    qc, qddc = q[half + idx], qdd[half + idx]
-    y_acc = regressor(prior, qc, np.zeros_like(qc), qddc) - regressor(
-        prior, qc, np.zeros_like(qc), np.zeros_like(qc)
-    )
-    y = y_acc + hk[idx]
-    # Torques: log rows from `half + i` over a window of W - 1 ticks whose
-    # filtered position centre is row 2 half + i.
-    tau_k = np.column_stack(
-        [np.convolve(lg.tau[half:-1, j], k[::-1], mode="valid") for j in range(3)]
-    )
-    rhs = input_torques(prior, tau_k[idx])
-    return y, rhs
+
+def mass_rate_regressor(params: RobotParams, q: npt.ArrayLike, qd: npt.ArrayLike) -> F64:
+    """``Y_mdot`` (N, 4, 15) with ``Y_mdot @ theta = dM/dt(q, q') q'`` for the
+    robot with base parameters ``theta`` (``M`` of :func:`mass_matrix`,
+    which depends on the pitch and the arm angle only)."""
+    q, qd = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (q, qd))
+    tp, ta = q[:, 2], q[:, 3]
+    v, wf, wp, wa = qd.T
+    sp, cp, sa = np.sin(tp), np.cos(tp), np.sin(ta)
+    spsi, cpsi = np.sin(tp + ta), np.cos(tp + ta)
+    wpsi = wp + wa
+    c = {k: i for i, k in enumerate(BASE)}
+    y = np.zeros((len(q), 4, len(BASE)))
+    y[:, 0, c["A"]] = -sp * wp**2
+    y[:, 0, c["B"]] = -spsi * wpsi**2
+    y[:, 1, c["p22"]] = 2 * sp * cp * wp * wf
+    y[:, 1, c["q22"]] = 2 * spsi * cpsi * wpsi * wf
+    y[:, 1, c["BL"]] = 2 * (cp * spsi * wp + sp * cpsi * wpsi) * wf
+    y[:, 2, c["A"]] = -sp * wp * v
+    y[:, 2, c["B"]] = -spsi * wpsi * v
+    y[:, 2, c["BL"]] = -sa * wa * (2 * wp + wa)
+    y[:, 3, c["B"]] = -spsi * wpsi * v
+    y[:, 3, c["BL"]] = -sa * wa * wp
+    return y
+
+
+def _logcosh(x: F64) -> F64:
+    ax = np.abs(x)
+    out: F64 = ax + np.log1p(np.exp(-2.0 * ax)) - math.log(2.0)
+    return out
+
+
+def tick_mean_tanh(v0: npt.ArrayLike, v1: npt.ArrayLike, scale: float) -> F64:
+    """The mean of ``tanh(v / scale)`` over a tick along which ``v`` goes
+    linearly from ``v0`` to ``v1`` (a constant acceleration: a zero-order-hold
+    torque): ``scale (logcosh(v1 / scale) - logcosh(v0 / scale)) / (v1 -
+    v0)``, and ``tanh(m) - tanh(m) sech(m)^2 dv^2 / 12`` (``m`` the midpoint,
+    ``dv = (v1 - v0) / scale``; error O(dv^4)) where ``|dv| < 1e-3``, whose
+    difference quotient would lose digits."""
+    a = np.asarray(v0, dtype=float) / scale
+    b = np.asarray(v1, dtype=float) / scale
+    dv = b - a
+    small = np.abs(dv) < 1e-3
+    safe = np.where(small, 1.0, dv)
+    exact = (_logcosh(b) - _logcosh(a)) / safe
+    th = np.tanh(0.5 * (a + b))
+    approx = th - th * (1.0 - th * th) * dv * dv / 12.0
+    out: F64 = np.where(small, approx, exact)
+    return out
+
+
+def _acc_regressor(params: RobotParams, q: F64, a: F64) -> F64:
+    """The columns of :func:`regressor` that multiply ``q''``, at ``q''
+    = a``: ``_acc_regressor(p, q, a) @ theta = M(q) a``."""
+    del params  # the acceleration terms do not involve the geometry
+    tp, ta = q[:, 2], q[:, 3]
+    ad, af, ap, aa = a.T
+    sp, cp, ca = np.sin(tp), np.cos(tp), np.cos(ta)
+    spsi, cpsi = np.sin(tp + ta), np.cos(tp + ta)
+    c = {k: i for i, k in enumerate(BASE)}
+    y = np.zeros((len(q), 4, len(BASE)))
+    y[:, 0, c["m11"]] = ad
+    y[:, 0, c["A"]] = cp * ap
+    y[:, 0, c["B"]] = cpsi * (ap + aa)
+    y[:, 0, c["m13c"]] = ap
+    y[:, 1, c["m22c"]] = af
+    y[:, 1, c["p22"]] = sp**2 * af
+    y[:, 1, c["q22"]] = spsi**2 * af
+    y[:, 1, c["BL"]] = 2 * sp * spsi * af
+    y[:, 2, c["A"]] = cp * ad
+    y[:, 2, c["B"]] = cpsi * ad
+    y[:, 2, c["m13c"]] = ad
+    y[:, 2, c["m33c"]] = ap
+    y[:, 2, c["m34c"]] = aa
+    y[:, 2, c["BL"]] = 2 * ca * ap + ca * aa
+    y[:, 3, c["B"]] = cpsi * ad
+    y[:, 3, c["m34c"]] = ap
+    y[:, 3, c["m44"]] = aa
+    y[:, 3, c["BL"]] = ca * ap
+    return y
+
+
+def _window_sums(x: F64, kernel: F64, starts: slice, count: int) -> F64:
+    """``sum_l kernel[l] x[s + l]`` for the ``count`` window starts ``s`` of
+    the slice ``starts`` (a strided sum: no copy of the windows)."""
+    out = np.zeros((count,) + x.shape[1:])
+    step = starts.step or 1
+    for lag, kl in enumerate(kernel):
+        first = starts.start + lag
+        out += kl * x[first : first + step * (count - 1) + 1 : step]
+    return out
+
+
+def _per_sample(tick_kernel: F64) -> F64:
+    """The weights on the W samples of a window that apply ``tick_kernel``
+    (W - 1 weights) to the trapezoid means of its ticks."""
+    out = np.zeros(len(tick_kernel) + 1)
+    out[:-1] += 0.5 * tick_kernel
+    out[1:] += 0.5 * tick_kernel
+    return out
+
+
+class _Filtered:
+    """The filtered log, from which :meth:`equations` builds the regression
+    for a model of the robot (the model shapes only the velocity ripple
+    within a filter window, :meth:`fine_velocity`, and the small terms of
+    ``M``'s variation along the window)."""
+
+    def __init__(
+        self, lg: Log, prior: RobotParams, window: int, order: int, pitch_from: str, step: int
+    ) -> None:
+        dt = lg.period
+        pos = lg.state[:, :4]
+        self.prior, self.window, self.order, self.dt = prior, window, order, dt
+        self.q = savgol(pos, window, order, 0, dt)
+        self.qd = savgol(pos, window, order, 1, dt)
+        self.qdd = savgol(pos, window, order, 2, dt)
+        if pitch_from == "gyro":
+            # The pitch rate is the smoothed gyro; the acceleration the filter's
+            # second derivative of the gyro's integral (trapezoid rule), so that
+            # it sees the accelerations through the same kernel as the encoders
+            # (a constant gyro bias integrates to a ramp, which it ignores).
+            gyro = lg.state[:, 6]
+            angle = np.concatenate([[0.0], np.cumsum(0.5 * (gyro[1:] + gyro[:-1]) * dt)])
+            self.qd[:, 2] = savgol(gyro, window, order, 0, dt)
+            self.qdd[:, 2] = savgol(angle, window, order, 2, dt)
+        elif pitch_from != "angle":
+            raise InputError(f"`pitch_from` must be 'angle' or 'gyro', got {pitch_from!r}")
+        half = window // 2
+        n = len(self.q)  # smoothed sample s is log row half + s
+        # Filtered centres c (smoothed samples) whose window of ticks
+        # [c - half, c + half - 1] lies where the fine velocity is defined
+        # (smoothed samples [half, n - half), fine sample j = s - half).
+        self.centres = np.arange(window - 1, n - window + 1, step)
+        if len(self.centres) < 1:
+            raise InputError(f"the log ({len(lg.t)} rows) is too short for the filter window")
+        self.starts = slice(int(self.centres[0]) - 2 * half, None, step)
+        self.k = zoh_kernel(window, order, dt)
+        # -K' over each tick (K piecewise linear): g_k = sum_{j > k} c_j.
+        c2 = savgol_coefficients(window, order, 2, dt)
+        self.g = np.cumsum(c2[::-1])[::-1][1:] * dt
+        # The torque over the tick from smoothed sample s to s + 1 is log
+        # row half + s.
+        self.e_tau = input_torques(prior, lg.tau[half : half + n - 1])
+        self.h_smooth = regressor(prior, self.q[:-1], self.qd[:-1], np.zeros_like(self.q[:-1]))
+        c = self.centres
+        # Torques of the window of centre c: log rows c .. c + W - 2.
+        tau_k = _window_sums(lg.tau, self.k, slice(int(c[0]), None, step), len(c))
+        self.rhs = input_torques(prior, tau_k)
+        self.y_acc = _acc_regressor(prior, self.q[c], self.qdd[c])
+
+    def fine_velocity(self, theta: F64) -> F64:
+        """The velocity at every smoothed sample of ``[half, n - half)``: the
+        filter's velocity (which averages the torque's tick-to-tick chatter
+        away) plus the ripple the model ``theta`` predicts.
+
+        The model's accelerations ``a = M^-1 (E tau - h)`` along the smoothed
+        trajectory, integrated exactly over each zero-order-hold tick, give
+        a velocity ``v_m`` and a position ``x_m``; ``v_m - SG'(x_m)`` is what
+        the filter's velocity misses of them, the ripple. An error of the
+        model that is smooth over the window (a bias, a drift) is removed
+        with the filter's own trend; what remains is the model's error in
+        the high-frequency response ``M^-1 E`` to the torque, i.e. the
+        relative error of its inertias times the ripple."""
+        dt, w = self.dt, self.window
+        half = w // 2
+        m = mass_matrix(self.prior, theta, self.q[:-1])
+        f = self.e_tau - self.h_smooth @ theta
+        a = np.linalg.solve(m, f[:, :, None])[:, :, 0]
+        v = np.zeros((len(self.q), 4))
+        v[1:] = np.cumsum(a * dt, axis=0)
+        x = np.zeros_like(v)
+        x[1:] = np.cumsum(v[:-1] * dt + 0.5 * a * dt * dt, axis=0)
+        ripple = v[half:-half] - savgol(x, w, self.order, 1, dt)
+        out: F64 = self.qd[half:-half] + ripple
+        return out
+
+    def equations(self, theta: F64) -> tuple[F64, F64]:
+        """The regression ``Y theta = rhs``, (n, 4, 15) and (n, 4), with the
+        model ``theta`` for the velocity ripple (:meth:`fine_velocity`).
+
+        At each centre ``c`` the equation of motion integrated against the
+        filter's kernel ``K`` (:func:`zoh_kernel`): ``int K M(q) q'' ds +
+        int K (h - F) ds = int K E tau ds``. The first term is ``M(q_c)
+        SG''(q)`` plus ``int K (M(q) - M(q_c)) q'' ds``, which integrates by
+        parts to ``sum_k g_k int_k (M(q) - M(q_c)) q' ds - int K dM/dt q'
+        ds`` (``g_k = -K'`` on tick ``k``): exact for any ``M`` along the
+        window, where the constant-``M`` approximation would leave the
+        change of ``M`` times the chattering accelerations in the residual.
+        The velocity terms and the friction take the fine velocity; the
+        velocity is linear along a tick (a zero-order-hold torque), so the
+        trapezoid of each tick's ends is exact for the terms linear in it,
+        and the Coulomb terms ``tanh(w / omega_c)``, which switch within a
+        fraction of a tick, take their exact tick mean
+        (:func:`tick_mean_tanh`)."""
+        p, w, n_c, starts = self.prior, self.window, len(self.centres), self.starts
+        half = w // 2
+        vf = self.fine_velocity(theta)
+        qf = self.q[half:-half]
+        cw, ca = BASE.index("c_w"), BASE.index("c_a")
+        h = regressor(p, qf, vf, np.zeros_like(qf)) - mass_rate_regressor(p, qf, vf)
+        h[:, :, [cw, ca]] = 0.0
+        total = _window_sums(h, _per_sample(self.k), starts, n_c)
+        g_s = _per_sample(self.g)
+        total += _window_sums(_acc_regressor(p, qf, vf), g_s, starts, n_c)
+        total -= _acc_regressor(p, self.q[self.centres], _window_sums(vf, g_s, starts, n_c))
+        r, hh, wc = p.wheel_radius, 0.5 * p.tread, p.friction_smoothing_velocity
+        wr = (vf[:, 0] + hh * vf[:, 1]) / r - vf[:, 2]
+        wl = (vf[:, 0] - hh * vf[:, 1]) / r - vf[:, 2]
+        tr, tl, ta = (
+            _window_sums(tick_mean_tanh(x[:-1], x[1:], wc), self.k, starts, n_c)
+            for x in (wr, wl, vf[:, 3])
+        )
+        total[:, 0, cw] += (tr + tl) / r
+        total[:, 1, cw] += hh / r * (tr - tl)
+        total[:, 2, cw] -= tr + tl
+        total[:, 3, ca] += ta
+        return self.y_acc + total, self.rhs
 
 
 def _fit(
@@ -509,17 +692,63 @@ def _fit(
     return theta, stderr, cond, np.sqrt(var), share, directions
 
 
+def _clamped_fit(
+    y: F64,
+    rhs: F64,
+    theta_prior: F64,
+    free: npt.NDArray[np.bool_],
+    prior: RobotParams,
+    condition_limit: float,
+    lags: int,
+) -> tuple[
+    F64, F64, float, F64, list[F64], RobotParams, list[str], F64, F64, npt.NDArray[np.bool_]
+]:
+    """:func:`_fit`, and a robot built from it, repeated while fields are
+    set to zero (a rotor inertia or friction estimated below zero) or the
+    base parameters held at the prior move with the fields changed."""
+    free = free.copy()
+    theta_ref = theta_prior
+    robot: RobotParams = prior
+    at_zero: list[str] = []
+    se_last = np.zeros(len(BASE))
+    est_last = theta_prior.copy()
+    for _ in range(len(BASE)):
+        theta, stderr, cond, rms, _share, directions = _fit(
+            y, rhs, theta_ref, free, condition_limit, lags=lags
+        )
+        se_last = np.where(free, stderr, se_last)
+        est_last = np.where(free, theta, est_last)
+        # The weak directions restricted to the parameters with a real share
+        # in them (|component| >= 0.2): the robot then matches every other
+        # identified parameter exactly, and only the weak group's split is
+        # the prior's.
+        sparse = [np.where(np.abs(dv) >= 0.2, dv, 0.0) for dv in directions]
+        directions = [dv / np.linalg.norm(dv) for dv in sparse if np.linalg.norm(dv) > 0]
+        robot, clamped = robot_from_base(theta, prior=prior, identified=free, weak=directions)
+        at_zero += clamped
+        for n in clamped:
+            free[BASE.index(n)] = False
+        # The base parameters held at the prior move with the fields the
+        # identified ones changed (robot_from_base): fit again about those.
+        new_ref = np.where(free, theta_ref, base_parameters(robot))
+        if not clamped and np.allclose(new_ref, theta_ref, rtol=1e-12, atol=0):
+            break
+        theta_ref = new_ref
+    return theta, stderr, cond, rms, directions, robot, at_zero, se_last, est_last, free
+
+
 def identify(
     log: Log | Any,
     *,
     prior: RobotParams | None = None,
-    window: float = 0.1,
+    window: float = 0.15,
     order: int = 3,
     decimate: int | None = None,
     pitch_from: str = "angle",
     fix: Sequence[str] = (),
     condition_limit: float = 100.0,
     relative_stderr_limit: float = 0.05,
+    model_passes: int = 2,
 ) -> Identification:
     """Identify the robot's base parameters from a log.
 
@@ -533,7 +762,9 @@ def identify(
         the log cannot identify, and the fields that no base parameter
         determines, keep its values.
     window : float
-        Savitzky-Golay window (s), rounded to an odd number of samples.
+        Savitzky-Golay window (s), rounded to an odd number of samples
+        (0.15 s: the trade of quantization noise against smoothing,
+        ``docs/identification.md``).
     order : int
         Savitzky-Golay polynomial order (3: the acceleration of a cubic is
         exact, so ``q''`` is unbiased where the motion is smooth over the
@@ -560,6 +791,14 @@ def identify(
     relative_stderr_limit : float
         Identified inertial parameters with a larger relative standard error
         are reported in the warnings.
+    model_passes : int
+        How many times the regression is built and solved: the velocity
+        within each filter window (for the friction and the velocity terms)
+        is the filter's plus the ripple a model predicts from the logged
+        torque (:meth:`_Filtered.fine_velocity`); the first pass models with
+        the prior, each next one with the robot the previous pass
+        identified (2: a third moves the estimates of the excitation logs of
+        ``docs/identification.md`` by about 1e-5 of themselves).
 
     Returns
     -------
@@ -597,40 +836,25 @@ def identify(
     step = max(1, w // 4) if decimate is None else int(decimate)
     if step < 1:
         raise InputError(f"`decimate` must be >= 1, got {decimate}")
-    y, rhs = _equations(lg, prior, w, order, pitch_from, step)
+    if not 1 <= model_passes <= 10:
+        raise InputError(f"`model_passes` must be 1 to 10, got {model_passes}")
+    filt = _Filtered(lg, prior, w, order, pitch_from, step)
     theta_prior = base_parameters(prior)
-    free = np.array([n not in fix for n in BASE])
-    # Columns the log never excites (e.g. the yaw row if the robot never
-    # turns) are not identifiable at all.
-    col_norm = np.sqrt(np.sum(y**2, axis=(0, 1)))
-    free &= col_norm > 1e-12 * max(float(col_norm.max()), 1e-300)
-    theta_ref = theta_prior
-    robot: RobotParams = prior
-    at_zero: list[str] = []
-    se_last = np.zeros(len(BASE))
-    est_last = theta_prior.copy()
-    for _ in range(len(BASE)):
-        theta, stderr, cond, rms, share, directions = _fit(
-            y, rhs, theta_ref, free, condition_limit, lags=2 * max(1, -(-w // step))
+    theta_model = theta_prior
+    for _pass in range(model_passes):
+        y, rhs = filt.equations(theta_model)
+        free = np.array([n not in fix for n in BASE])
+        # Columns the log never excites (e.g. the yaw row if the robot never
+        # turns) are not identifiable at all.
+        col_norm = np.sqrt(np.sum(y**2, axis=(0, 1)))
+        free &= col_norm > 1e-12 * max(float(col_norm.max()), 1e-300)
+        theta, stderr, cond, rms, directions, robot, at_zero, se_last, est_last, free = (
+            _clamped_fit(
+                y, rhs, theta_prior, free, prior, condition_limit, 2 * max(1, -(-w // step))
+            )
         )
-        se_last = np.where(free, stderr, se_last)
-        est_last = np.where(free, theta, est_last)
-        # The weak directions restricted to the parameters with a real share
-        # in them (|component| >= 0.2): the robot then matches every other
-        # identified parameter exactly, and only the weak group's split is
-        # the prior's.
-        sparse = [np.where(np.abs(dv) >= 0.2, dv, 0.0) for dv in directions]
-        directions = [dv / np.linalg.norm(dv) for dv in sparse if np.linalg.norm(dv) > 0]
-        robot, clamped = robot_from_base(theta, prior=prior, identified=free, weak=directions)
-        at_zero += clamped
-        for n in clamped:
-            free[BASE.index(n)] = False
-        # The base parameters held at the prior move with the fields the
-        # identified ones changed (robot_from_base): fit again about those.
-        new_ref = np.where(free, theta_ref, base_parameters(robot))
-        if not clamped and np.allclose(new_ref, theta_ref, rtol=1e-12, atol=0):
-            break
-        theta_ref = new_ref
+        # The next pass models the velocity ripple with the identified robot.
+        theta_model = base_parameters(robot)
     zero_idx = [BASE.index(n) for n in at_zero]
     stderr[zero_idx] = se_last[zero_idx]
     identified = free.copy()
