@@ -97,6 +97,13 @@ def test_mass_matrix_its_rate_and_the_acceleration_columns_are_the_plants(robot)
     zero = np.zeros_like(q)
     acc = idn.regressor(robot, q, zero, a) - idn.regressor(robot, q, zero, zero)
     assert np.max(np.abs(idn._acc_regressor(robot, q, a) - acc)) <= 1e-12
+    # The closed form of regressor(q, q', 0) - mass_rate_regressor(q, q')
+    # (the Coulomb columns, handled per tick, left out).
+    diff = idn.regressor(robot, q, qd, zero) - idn.mass_rate_regressor(robot, q, qd)
+    diff[:, :, [idn.BASE.index("c_w"), idn.BASE.index("c_a")]] = 0.0
+    assert np.max(np.abs(idn._bias_less_mass_rate(robot, q, qd) - diff)) <= 1e-12 * max(
+        1.0, float(np.max(np.abs(diff)))
+    )
     eps = 1e-5
     dm = (
         idn.mass_matrix(robot, theta, q + eps * qd) - idn.mass_matrix(robot, theta, q - eps * qd)

@@ -426,6 +426,40 @@ def mass_rate_regressor(params: RobotParams, q: npt.ArrayLike, qd: npt.ArrayLike
     return y
 
 
+def _bias_less_mass_rate(params: RobotParams, q: F64, qd: F64) -> F64:
+    """``regressor(q, q', 0) - mass_rate_regressor(q, q')`` without the
+    Coulomb columns (zero): the gravity, velocity and viscous terms less
+    ``dM/dt q'``, in closed form (many terms cancel; tested against the
+    difference)."""
+    g, r, h = params.gravity, params.wheel_radius, 0.5 * params.tread
+    tp, ta = q[:, 2], q[:, 3]
+    v, wf, wp, wa = qd.T
+    sp, cp, sa = np.sin(tp), np.cos(tp), np.sin(ta)
+    spsi, cpsi = np.sin(tp + ta), np.cos(tp + ta)
+    wpsi = wp + wa
+    w_fwd, w_turn = v / r - wp, wf * h / r
+    wf2 = wf * wf
+    c = {k: i for i, k in enumerate(BASE)}
+    y = np.zeros((len(q), 4, len(BASE)))
+    y[:, 0, c["A"]] = -sp * wf2
+    y[:, 0, c["B"]] = -spsi * wf2
+    y[:, 0, c["b_w"]] = 2 * w_fwd / r
+    y[:, 1, c["A"]] = sp * v * wf
+    y[:, 1, c["B"]] = spsi * v * wf
+    y[:, 1, c["b_w"]] = 2 * h / r * w_turn
+    y[:, 2, c["A"]] = sp * (wp * v - g)
+    y[:, 2, c["B"]] = spsi * (wpsi * v - g)
+    y[:, 2, c["BL"]] = -np.sin(2 * tp + ta) * wf2
+    y[:, 2, c["p22"]] = -sp * cp * wf2
+    y[:, 2, c["q22"]] = -spsi * cpsi * wf2
+    y[:, 2, c["b_w"]] = -2 * w_fwd
+    y[:, 3, c["B"]] = spsi * (wpsi * v - g)
+    y[:, 3, c["BL"]] = sa * wp * wpsi - sp * cpsi * wf2
+    y[:, 3, c["q22"]] = -spsi * cpsi * wf2
+    y[:, 3, c["b_a"]] = wa
+    return y
+
+
 def _logcosh(x: F64) -> F64:
     ax = np.abs(x)
     out: F64 = ax + np.log1p(np.exp(-2.0 * ax)) - math.log(2.0)
@@ -600,8 +634,7 @@ class _Filtered:
         vf = self.fine_velocity(theta)
         qf = self.q[half:-half]
         cw, ca = BASE.index("c_w"), BASE.index("c_a")
-        h = regressor(p, qf, vf, np.zeros_like(qf)) - mass_rate_regressor(p, qf, vf)
-        h[:, :, [cw, ca]] = 0.0
+        h = _bias_less_mass_rate(p, qf, vf)
         total = _window_sums(h, _per_sample(self.k), starts, n_c)
         g_s = _per_sample(self.g)
         total += _window_sums(_acc_regressor(p, qf, vf), g_s, starts, n_c)
