@@ -297,14 +297,28 @@ def test_doc_tables_match_a_fresh_run():
     mod = _study()
     doc = (ROOT / "docs" / "identification.md").read_text(encoding="utf-8")
     block = doc.split(mod.BEGIN)[1].split(mod.END)[0].strip()
-    fresh = mod.tables(
-        {
-            "Reference robot, 3 kg load": mod.study(twmr.RobotParams(), timing_runs=1),
-            "Other robot (8 kg body, 2 kg load, rotor inertia, friction)": mod.study(
-                mod.other_robot(), timing_runs=1
-            ),
-        }
-    ).strip()
+    results = {
+        "Reference robot, 3 kg load": mod.study(twmr.RobotParams(), timing_runs=1),
+        "Other robot (8 kg body, 2 kg load, rotor inertia, friction)": mod.study(
+            mod.other_robot(), timing_runs=1
+        ),
+    }
+    fresh = mod.tables(results).strip()
+    # And the fresh run meets the targets on both robots: every
+    # identified base parameter (the other robot's friction included)
+    # within 2 %, with every noise seed; accelerations within 2 % (median);
+    # the PFC designed from the identified robot tracks the paper scenario
+    # on the true robot with RMS <= 0.025 m without falling; the log replays
+    # bit-identically.
+    for r in results.values():
+        for row in r["table"]:
+            if row["identified"] and row["name"] not in r["ident"].at_zero:
+                if np.isfinite(row["error"]):
+                    assert abs(row["error"]) <= 0.02, row
+        assert all(max(v, 0 if np.isnan(f) else f) <= 0.02 for v, f in r["seeds"])
+        assert r["accel"]["median_vector"] < 0.02
+        assert not r["paper"]["fallen"] and r["paper"]["rms_position_error"] <= 0.025
+        assert all(r["replay"].values())
 
     def untimed(s: str) -> str:
         return re.sub(r"identified in \d+ ms", "identified in - ms", s)
