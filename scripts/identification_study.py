@@ -436,8 +436,71 @@ def tables(results: dict[str, dict]) -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
+def more_robots() -> dict[str, twmr.RobotParams]:
+    """Two further robots with friction, beyond the doc's two: the reference
+    robot with rotor inertias and friction, and a heavier, taller body."""
+    return {
+        "reference + friction": twmr.RobotParams(
+            wheel_viscous_friction=0.03,
+            wheel_coulomb_friction=0.05,
+            arm_viscous_friction=0.02,
+            arm_coulomb_friction=0.04,
+            wheel_rotor_inertia=1e-5,
+            arm_rotor_inertia=2e-5,
+        ),
+        "heavy (14 kg body)": twmr.RobotParams(
+            body_mass=14.0,
+            body_com_height=0.3,
+            body_inertia=(0.5, 0.45, 0.12),
+            load_mass=1.0,
+            wheel_viscous_friction=0.08,
+            wheel_coulomb_friction=0.02,
+            arm_viscous_friction=0.03,
+            arm_coulomb_friction=0.03,
+            wheel_rotor_inertia=3e-5,
+            arm_rotor_inertia=1e-5,
+        ),
+    }
+
+
+def more_table(seeds: tuple[int, ...] = (1, 2)) -> str:
+    """The four largest errors of the identified base parameters of
+    :func:`more_robots` (30 s excitation logs, the 20 %-off prior), with the
+    default condition limit (100: the m22c/q22 split kept at the prior) and
+    with 1000 (the split estimated)."""
+    lines = [
+        "| robot | seed | condition limit | largest errors (std. error) "
+        "| warned as poorly determined |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for name, true in more_robots().items():
+        prior = prior_of(true)
+        tb = twmr.identification.base_parameters(true)
+        for seed in seeds:
+            sc = twmr.scenarios.excitation(params=true, sensor_seed=seed)
+            lg = twmr.log.result_log(twmr.simulate(sc, twmr.PfcController(prior)))
+            for limit in (100.0, 1000.0):
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    r = twmr.identify(lg, prior=prior, condition_limit=limit)
+                rows = [
+                    (n, (r.value[i] - tb[i]) / abs(tb[i]), r.stderr[i] / abs(tb[i]))
+                    for i, n in enumerate(r.names)
+                    if r.identified[i] and n not in r.at_zero and tb[i] != 0
+                ]
+                rows.sort(key=lambda x: -abs(x[1]))
+                shown = ", ".join(
+                    f"`{n}` {100 * e:+.2f} % ({100 * se:.1f} %)" for n, e, se in rows[:4]
+                )
+                poor = [w for w in r.warnings if w.startswith("poorly determined")]
+                flagged = poor[0].split(": ", 1)[1] if poor else "-"
+                lines.append(f"| {name} | {seed} | {limit:g} | {shown} | {flagged} |")
+    return "\n".join(lines) + "\n"
+
+
 BEGIN, END = "<!-- identification-study:begin -->", "<!-- identification-study:end -->"
 MJ_BEGIN, MJ_END = "<!-- identification-mujoco:begin -->", "<!-- identification-mujoco:end -->"
+MORE_BEGIN, MORE_END = "<!-- identification-more:begin -->", "<!-- identification-more:end -->"
 
 
 def update_doc(path: Path, text: str, begin: str = BEGIN, end: str = END) -> None:
@@ -459,8 +522,11 @@ def main(argv: list[str] | None = None) -> int:
     }
     text = tables(results)
     sys.stdout.write(text)
+    more = more_table()
+    sys.stdout.write(more)
     if args.doc:
         update_doc(args.doc, text)
+        update_doc(args.doc, more, MORE_BEGIN, MORE_END)
     if not args.no_mujoco:
         mj = mujoco_tables(
             {

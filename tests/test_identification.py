@@ -326,6 +326,16 @@ def test_doc_tables_match_a_fresh_run():
     assert untimed(block) == untimed(fresh)
 
 
+def test_doc_more_robots_table_matches_a_fresh_run():
+    # The table of the two further robots in docs/identification.md (where
+    # the 2 % is not met, said there) is what a fresh run gives (four 30 s
+    # logs, eight identifications: a few seconds).
+    mod = _study()
+    doc = (ROOT / "docs" / "identification.md").read_text(encoding="utf-8")
+    block = doc.split(mod.MORE_BEGIN)[1].split(mod.MORE_END)[0].strip()
+    assert block == mod.more_table().strip()
+
+
 def test_a_mujoco_log_identifies_within_5_percent():
     # MuJoCo's rigid bodies and contacts, not twmr's equations, make the log
     # (encoder counts and gyro noise applied to its trajectory): every base
