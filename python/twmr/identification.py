@@ -427,10 +427,44 @@ def mass_rate_regressor(params: RobotParams, q: npt.ArrayLike, qd: npt.ArrayLike
 
 
 def _bias_less_mass_rate(params: RobotParams, q: F64, qd: F64) -> F64:
-    """``regressor(q, q', 0) - mass_rate_regressor(q, q')`` without the
-    Coulomb columns (zero): the gravity, velocity and viscous terms less
-    ``dM/dt q'``, in closed form (many terms cancel; tested against the
-    difference)."""
+    """:func:`_bias_terms` as an (N, 4, 15) array."""
+    return _dense(_bias_terms(params, q, qd), len(q))
+
+
+def _acc_regressor(params: RobotParams, q: F64, a: F64) -> F64:
+    """:func:`_acc_terms` as an (N, 4, 15) array: ``_acc_regressor(p, q, a)
+    @ theta = M(q) a``."""
+    return _dense(_acc_terms(params, q, a), len(q))
+
+
+def _dense(entries: dict[tuple[int, int], F64], n: int) -> F64:
+    """The (n, 4, 15) regressor whose non-zero entries are ``entries``
+    ((row, column) -> values at the n samples)."""
+    y = np.zeros((n, 4, len(BASE)))
+    for (row, col), val in entries.items():
+        y[:, row, col] = val
+    return y
+
+
+def _window_sums_sparse(
+    entries: dict[tuple[int, int], F64], kernel: F64, starts: slice, count: int
+) -> F64:
+    """:func:`_window_sums` of :func:`_dense` ``(entries)``, summing only the
+    non-zero entries (a third of the regressor's 60)."""
+    keys = list(entries)
+    packed = np.column_stack([entries[k] for k in keys])
+    sums = _window_sums(packed, kernel, starts, count)
+    out = np.zeros((count, 4, len(BASE)))
+    for j, (row, col) in enumerate(keys):
+        out[:, row, col] = sums[:, j]
+    return out
+
+
+def _bias_terms(params: RobotParams, q: F64, qd: F64) -> dict[tuple[int, int], F64]:
+    """The non-zero entries of ``regressor(q, q', 0) -
+    mass_rate_regressor(q, q')`` without the Coulomb columns (zero): the
+    gravity, velocity and viscous terms less ``dM/dt q'``, in closed form
+    (many terms cancel; tested against the difference)."""
     g, r, h = params.gravity, params.wheel_radius, 0.5 * params.tread
     tp, ta = q[:, 2], q[:, 3]
     v, wf, wp, wa = qd.T
@@ -440,24 +474,24 @@ def _bias_less_mass_rate(params: RobotParams, q: F64, qd: F64) -> F64:
     w_fwd, w_turn = v / r - wp, wf * h / r
     wf2 = wf * wf
     c = {k: i for i, k in enumerate(BASE)}
-    y = np.zeros((len(q), 4, len(BASE)))
-    y[:, 0, c["A"]] = -sp * wf2
-    y[:, 0, c["B"]] = -spsi * wf2
-    y[:, 0, c["b_w"]] = 2 * w_fwd / r
-    y[:, 1, c["A"]] = sp * v * wf
-    y[:, 1, c["B"]] = spsi * v * wf
-    y[:, 1, c["b_w"]] = 2 * h / r * w_turn
-    y[:, 2, c["A"]] = sp * (wp * v - g)
-    y[:, 2, c["B"]] = spsi * (wpsi * v - g)
-    y[:, 2, c["BL"]] = -np.sin(2 * tp + ta) * wf2
-    y[:, 2, c["p22"]] = -sp * cp * wf2
-    y[:, 2, c["q22"]] = -spsi * cpsi * wf2
-    y[:, 2, c["b_w"]] = -2 * w_fwd
-    y[:, 3, c["B"]] = spsi * (wpsi * v - g)
-    y[:, 3, c["BL"]] = sa * wp * wpsi - sp * cpsi * wf2
-    y[:, 3, c["q22"]] = -spsi * cpsi * wf2
-    y[:, 3, c["b_a"]] = wa
-    return y
+    e: dict[tuple[int, int], F64] = {}
+    e[0, c["A"]] = -sp * wf2
+    e[0, c["B"]] = -spsi * wf2
+    e[0, c["b_w"]] = 2 * w_fwd / r
+    e[1, c["A"]] = sp * v * wf
+    e[1, c["B"]] = spsi * v * wf
+    e[1, c["b_w"]] = 2 * h / r * w_turn
+    e[2, c["A"]] = sp * (wp * v - g)
+    e[2, c["B"]] = spsi * (wpsi * v - g)
+    e[2, c["BL"]] = -np.sin(2 * tp + ta) * wf2
+    e[2, c["p22"]] = -sp * cp * wf2
+    e[2, c["q22"]] = -spsi * cpsi * wf2
+    e[2, c["b_w"]] = -2 * w_fwd
+    e[3, c["B"]] = spsi * (wpsi * v - g)
+    e[3, c["BL"]] = sa * wp * wpsi - sp * cpsi * wf2
+    e[3, c["q22"]] = -spsi * cpsi * wf2
+    e[3, c["b_a"]] = wa
+    return e
 
 
 def _logcosh(x: F64) -> F64:
@@ -485,35 +519,35 @@ def tick_mean_tanh(v0: npt.ArrayLike, v1: npt.ArrayLike, scale: float) -> F64:
     return out
 
 
-def _acc_regressor(params: RobotParams, q: F64, a: F64) -> F64:
-    """The columns of :func:`regressor` that multiply ``q''``, at ``q''
-    = a``: ``_acc_regressor(p, q, a) @ theta = M(q) a``."""
+def _acc_terms(params: RobotParams, q: F64, a: F64) -> dict[tuple[int, int], F64]:
+    """The non-zero entries of the columns of :func:`regressor` that
+    multiply ``q''``, at ``q'' = a``."""
     del params  # the acceleration terms do not involve the geometry
     tp, ta = q[:, 2], q[:, 3]
     ad, af, ap, aa = a.T
     sp, cp, ca = np.sin(tp), np.cos(tp), np.cos(ta)
     spsi, cpsi = np.sin(tp + ta), np.cos(tp + ta)
     c = {k: i for i, k in enumerate(BASE)}
-    y = np.zeros((len(q), 4, len(BASE)))
-    y[:, 0, c["m11"]] = ad
-    y[:, 0, c["A"]] = cp * ap
-    y[:, 0, c["B"]] = cpsi * (ap + aa)
-    y[:, 0, c["m13c"]] = ap
-    y[:, 1, c["m22c"]] = af
-    y[:, 1, c["p22"]] = sp**2 * af
-    y[:, 1, c["q22"]] = spsi**2 * af
-    y[:, 1, c["BL"]] = 2 * sp * spsi * af
-    y[:, 2, c["A"]] = cp * ad
-    y[:, 2, c["B"]] = cpsi * ad
-    y[:, 2, c["m13c"]] = ad
-    y[:, 2, c["m33c"]] = ap
-    y[:, 2, c["m34c"]] = aa
-    y[:, 2, c["BL"]] = 2 * ca * ap + ca * aa
-    y[:, 3, c["B"]] = cpsi * ad
-    y[:, 3, c["m34c"]] = ap
-    y[:, 3, c["m44"]] = aa
-    y[:, 3, c["BL"]] = ca * ap
-    return y
+    e: dict[tuple[int, int], F64] = {}
+    e[0, c["m11"]] = ad
+    e[0, c["A"]] = cp * ap
+    e[0, c["B"]] = cpsi * (ap + aa)
+    e[0, c["m13c"]] = ap
+    e[1, c["m22c"]] = af
+    e[1, c["p22"]] = sp**2 * af
+    e[1, c["q22"]] = spsi**2 * af
+    e[1, c["BL"]] = 2 * sp * spsi * af
+    e[2, c["A"]] = cp * ad
+    e[2, c["B"]] = cpsi * ad
+    e[2, c["m13c"]] = ad
+    e[2, c["m33c"]] = ap
+    e[2, c["m34c"]] = aa
+    e[2, c["BL"]] = 2 * ca * ap + ca * aa
+    e[3, c["B"]] = cpsi * ad
+    e[3, c["m34c"]] = ap
+    e[3, c["m44"]] = aa
+    e[3, c["BL"]] = ca * ap
+    return e
 
 
 def _window_sums(x: F64, kernel: F64, starts: slice, count: int) -> F64:
@@ -634,10 +668,9 @@ class _Filtered:
         vf = self.fine_velocity(theta)
         qf = self.q[half:-half]
         cw, ca = BASE.index("c_w"), BASE.index("c_a")
-        h = _bias_less_mass_rate(p, qf, vf)
-        total = _window_sums(h, _per_sample(self.k), starts, n_c)
+        total = _window_sums_sparse(_bias_terms(p, qf, vf), _per_sample(self.k), starts, n_c)
         g_s = _per_sample(self.g)
-        total += _window_sums(_acc_regressor(p, qf, vf), g_s, starts, n_c)
+        total += _window_sums_sparse(_acc_terms(p, qf, vf), g_s, starts, n_c)
         total -= _acc_regressor(p, self.q[self.centres], _window_sums(vf, g_s, starts, n_c))
         r, hh, wc = p.wheel_radius, 0.5 * p.tread, p.friction_smoothing_velocity
         wr = (vf[:, 0] + hh * vf[:, 1]) / r - vf[:, 2]
