@@ -233,6 +233,27 @@ def test_identification_recovers_the_identifiable_inertial_parameters(other_log)
     assert err["median_vector"] < 0.02
 
 
+def test_a_prior_that_disagrees_with_the_log_along_the_weak_direction_is_reported(other_log):
+    # The m22c/q22 split is kept at the prior (weak in the yaw row), but q22
+    # also enters the pitch and arm rows weakly: a prior 20 % off there makes
+    # the fit worse, and estimating the split too lowers the residual sum of
+    # squares far beyond chance (one parameter: ~1 / rows). The check must
+    # say so, and estimate the split near the truth; with the true robot as
+    # the prior it must not fire (nothing to gain).
+    log, prior = other_log
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", idn.ExcitationWarning)
+        wrong = twmr.identify(log, prior=prior)
+        right = twmr.identify(log, prior=OTHER)
+    note = [w for w in wrong.warnings if "disagrees" in w]
+    assert len(note) == 1
+    true = idn.base_parameters(OTHER)
+    for name in ("m22c", "q22"):
+        got = float(re.search(name + r" = ([0-9.e+-]+) ", note[0]).group(1))
+        assert got == pytest.approx(true[idn.BASE.index(name)], rel=0.03), name
+    assert not [w for w in right.warnings if "disagrees" in w]
+
+
 def test_too_little_excitation_is_reported():
     # The paper's trapezoid never turns the robot: the yaw row is never
     # excited, and the check must name its parameters (kept at the prior).

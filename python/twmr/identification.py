@@ -296,6 +296,14 @@ MAX_ROWS = 2_000_000
 """The longest log :func:`identify` takes (33 min at 1 kHz)."""
 
 
+PRIOR_CONFLICT = 0.005
+"""The drop of the weighted residual sum of squares, when the directions
+:func:`identify` keeps at the prior are estimated too, above which it warns
+that the prior disagrees with the log there (a 20 %-off prior of the yaw
+inertias gives 0.7-46 % on the excitation logs of ``docs/identification.md``,
+the true robot as the prior less than 0.1 %)."""
+
+
 class ExcitationWarning(UserWarning):
     """The log excites the parameters too little (see :func:`identify`)."""
 
@@ -946,6 +954,25 @@ def identify(
             f"not identifiable from this log: the direction {combo} (kept at the prior; "
             "only the combinations orthogonal to it are identified)"
         )
+    if directions:
+        # Does the log disagree with the prior along the weak directions? A
+        # fit that estimates them too can lower the weighted residual sum of
+        # squares by chance by about (their number) / (rows) only.
+        lags = 2 * max(1, -(-w // step))
+        th_all, se_all, _, rms_all, _, _ = _fit(y, rhs, theta, free, 1e12, lags)
+        drop = 1.0 - float(np.mean((rms_all / np.maximum(rms, 1e-300)) ** 2))
+        if drop > PRIOR_CONFLICT:
+            weak_names = sorted(
+                {int(i) for dv in directions for i in np.flatnonzero(np.abs(dv) > 0)}
+            )
+            notes.append(
+                "the prior disagrees with the log along the direction(s) kept at it: "
+                f"estimating them too lowers the residual sum of squares by {drop:.1%} "
+                f"(by chance about {len(directions) / rhs.size:.3%}), which a wrong prior "
+                "there biases other estimates by; their estimate from the log: "
+                + ", ".join(f"{BASE[i]} = {th_all[i]:.4g} +- {se_all[i]:.2g}" for i in weak_names)
+                + " (identify(..., condition_limit=1e6) uses it; or measure them)"
+            )
     if at_zero:
         notes.append(
             "estimated with the wrong sign, their field (a rotor inertia or friction) set "
