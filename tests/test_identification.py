@@ -130,7 +130,7 @@ def test_tick_mean_tanh_is_the_mean_along_a_linear_ramp():
     assert np.max(np.abs(idn.tick_mean_tanh(v0, v1, wc) - quad)) <= 1e-8
 
 
-def test_the_fine_velocity_recovers_the_chatter_the_filter_averages_away():
+def test_the_fine_state_recovers_what_the_filter_averages_away():
     # With 1024-count encoders the PFC's wheel torque chatters from tick to
     # tick, so the true wheel speed (relative to the body) ripples about the
     # filter's smooth velocity by far more than the friction smoothing
@@ -166,6 +166,17 @@ def test_the_fine_velocity_recovers_the_chatter_the_filter_averages_away():
     arm_ripple = rms(filt.qd[half:-half, 3] - truth[:, 3])
     assert arm_ripple > 2 * OTHER.friction_smoothing_velocity
     assert rms(fine_true[:, 3] - truth[:, 3]) < 0.02 * arm_ripple
+    # The positions likewise: the cubic smoothing misses 0.2 mrad of the
+    # pitch (RMS), i.e. ~8e-3 N m of this robot's gravity torque A g
+    # cos(theta_p) dtheta_p; the fine positions with the true model miss
+    # under a tenth of that, with the prior under half.
+    pos = run.state[2 * half : len(run.state) - 2 * half, :4]
+    smooth_err = rms(filt.q[half:-half, 2] - pos[:, 2])
+    assert smooth_err > 1e-4
+    q_true, _ = filt.fine_state(idn.base_parameters(OTHER))
+    q_prior, _ = filt.fine_state(idn.base_parameters(prior))
+    assert rms(q_true[:, 2] - pos[:, 2]) < 0.1 * smooth_err
+    assert rms(q_prior[:, 2] - pos[:, 2]) < 0.5 * smooth_err
 
 
 def test_robot_from_base_parameters_inverts_base_parameters():

@@ -300,7 +300,7 @@ PRIOR_CONFLICT = 0.005
 """The drop of the weighted residual sum of squares, when the directions
 :func:`identify` keeps at the prior are estimated too, above which it warns
 that the prior disagrees with the log there (a 20 %-off prior of the yaw
-inertias gives 0.7-46 % on the excitation logs of ``docs/identification.md``,
+inertias gives 0.5-48 % on the excitation logs of ``docs/identification.md``,
 the true robot as the prior less than 0.1 %)."""
 
 
@@ -628,14 +628,20 @@ class _Filtered:
         self.y_acc = _acc_regressor(prior, self.q[c], self.qdd[c])
 
     def fine_velocity(self, theta: F64) -> F64:
-        """The velocity at every smoothed sample of ``[half, n - half)``: the
-        filter's velocity (which averages the torque's tick-to-tick chatter
-        away) plus the ripple the model ``theta`` predicts.
+        """The velocity of :meth:`fine_state`."""
+        return self.fine_state(theta)[1]
+
+    def fine_state(self, theta: F64) -> tuple[F64, F64]:
+        """The positions and velocities at every smoothed sample of
+        ``[half, n - half)``: the filter's (which average the torque's
+        tick-to-tick chatter away, and smooth the motion to a cubic over the
+        window) plus what the model ``theta`` predicts they miss.
 
         The model's accelerations ``a = M^-1 (E tau - h)`` along the smoothed
         trajectory, integrated exactly over each zero-order-hold tick, give
-        a velocity ``v_m`` and a position ``x_m``; ``v_m - SG'(x_m)`` is what
-        the filter's velocity misses of them, the ripple. An error of the
+        a velocity ``v_m`` and a position ``x_m``; ``v_m - SG'(x_m)`` and
+        ``x_m - SG(x_m)`` are what the filter misses of them: the ripple, and
+        the motion that is not a cubic over the window. An error of the
         model that is smooth over the window (a bias, a drift) is removed
         with the filter's own trend; what remains is the model's error in
         the high-frequency response ``M^-1 E`` to the torque, i.e. the
@@ -649,13 +655,14 @@ class _Filtered:
         v[1:] = np.cumsum(a * dt, axis=0)
         x = np.zeros_like(v)
         x[1:] = np.cumsum(v[:-1] * dt + 0.5 * a * dt * dt, axis=0)
-        ripple = v[half:-half] - savgol(x, w, self.order, 1, dt)
-        out: F64 = self.qd[half:-half] + ripple
-        return out
+        vel: F64 = self.qd[half:-half] + v[half:-half] - savgol(x, w, self.order, 1, dt)
+        pos: F64 = self.q[half:-half] + x[half:-half] - savgol(x, w, self.order, 0, dt)
+        return pos, vel
 
     def equations(self, theta: F64) -> tuple[F64, F64]:
         """The regression ``Y theta = rhs``, (n, 4, 15) and (n, 4), with the
-        model ``theta`` for the velocity ripple (:meth:`fine_velocity`).
+        model ``theta`` for what the filter misses of the motion
+        (:meth:`fine_state`).
 
         At each centre ``c`` the equation of motion integrated against the
         filter's kernel ``K`` (:func:`zoh_kernel`): ``int K M(q) q'' ds +
@@ -665,16 +672,15 @@ class _Filtered:
         ds`` (``g_k = -K'`` on tick ``k``): exact for any ``M`` along the
         window, where the constant-``M`` approximation would leave the
         change of ``M`` times the chattering accelerations in the residual.
-        The velocity terms and the friction take the fine velocity; the
+        The gravity, velocity and friction terms and ``M`` take the fine
+        positions and velocities (:meth:`fine_state`); the
         velocity is linear along a tick (a zero-order-hold torque), so the
         trapezoid of each tick's ends is exact for the terms linear in it,
         and the Coulomb terms ``tanh(w / omega_c)``, which switch within a
         fraction of a tick, take their exact tick mean
         (:func:`tick_mean_tanh`)."""
-        p, w, n_c, starts = self.prior, self.window, len(self.centres), self.starts
-        half = w // 2
-        vf = self.fine_velocity(theta)
-        qf = self.q[half:-half]
+        p, n_c, starts = self.prior, len(self.centres), self.starts
+        qf, vf = self.fine_state(theta)
         cw, ca = BASE.index("c_w"), BASE.index("c_a")
         total = _window_sums_sparse(_bias_terms(p, qf, vf), _per_sample(self.k), starts, n_c)
         g_s = _per_sample(self.g)
@@ -971,7 +977,8 @@ def identify(
                 f"(by chance about {len(directions) / rhs.size:.3%}), which a wrong prior "
                 "there biases other estimates by; their estimate from the log: "
                 + ", ".join(f"{BASE[i]} = {th_all[i]:.4g} +- {se_all[i]:.2g}" for i in weak_names)
-                + " (identify(..., condition_limit=1e6) uses it; or measure them)"
+                + " (a weak direction's estimate, less certain than its standard error "
+                "says; identify(..., condition_limit=1e6) uses it; or measure them)"
             )
     if at_zero:
         notes.append(
