@@ -22,12 +22,13 @@ import numpy as np
 
 from twmr import kinds
 from twmr.exceptions import InputError
+from twmr.result import plot_hook, plot_path_hook
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from twmr.control import SimResult
+    from twmr.result import SimResult
 
 DPI = 110
 """Resolution of saved figures (dots per inch)."""
@@ -95,7 +96,7 @@ def _check(signals: Sequence[str]) -> list[str]:
 
 
 def _true_load(result: SimResult) -> tuple[np.ndarray, np.ndarray]:
-    from twmr.scenario import LoadChange
+    from twmr.events import LoadChange
 
     t = [0.0]
     m = [result.scenario.params.load_mass]
@@ -112,8 +113,7 @@ def _true_load(result: SimResult) -> tuple[np.ndarray, np.ndarray]:
 def event_label(event: Any) -> str:
     """What :func:`plot` calls an event in its legends: ``push``,
     ``load change``, ``sensor fault: <kind>`` or ``actuator limit x<factor>``."""
-    from twmr.faults import ActuatorLimit, SensorFault
-    from twmr.scenario import LoadChange, Push
+    from twmr.events import ActuatorLimit, LoadChange, Push, SensorFault
 
     if isinstance(event, Push):
         return "push"
@@ -146,7 +146,7 @@ def torque_limit(result: SimResult, t: np.ndarray, *, arm: bool = False) -> np.n
     with ``arm``, the arm) motor's limit, times the factor of every
     :class:`twmr.ActuatorLimit` in force (from its ``time`` for its
     ``duration``; the smallest where several overlap)."""
-    from twmr.faults import ActuatorLimit
+    from twmr.events import ActuatorLimit
 
     p = result.scenario.params
     base = p.arm_torque_limit if arm else p.wheel_torque_limit
@@ -331,11 +331,11 @@ def plot_path(
 ) -> Figure:
     """The planar path: the axle centre's ``(x, y)`` of each result (solid)
     and the path its command asks for (dashed black,
-    :func:`twmr.scenario.command_path`), on equal axes, with the start marked.
+    :func:`twmr.commands.command_path`), on equal axes, with the start marked.
     Returns the figure."""
     import matplotlib.pyplot as plt
 
-    from twmr.scenario import command_path
+    from twmr.commands import command_path
 
     rs = [results] if not isinstance(results, Sequence) else list(results)
     if not rs:
@@ -373,3 +373,8 @@ def save(fig: Figure, path: str | Path) -> Path:
     fig.savefig(p, dpi=DPI)
     plt.close(fig)
     return p
+
+
+# The work of SimResult's method (see twmr._hooks).
+plot_hook.implement(plot)
+plot_path_hook.implement(plot_path)
