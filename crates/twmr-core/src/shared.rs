@@ -182,6 +182,13 @@ pub struct SharedOptions {
     /// Detection of stale and lost channels ([`crate::monitor`]; not in the
     /// paper).
     pub monitor: MonitorOptions,
+    /// The friction coefficient `mu_hat` of a traction bound added to the
+    /// force limit (37): `|f_d| <= min(f_d^limit, mu_hat N_hat)`, with
+    /// `N_hat` the believed robot's weight (its load estimate included), so
+    /// that the constraint conditions (38)-(40) keep the wheel force within
+    /// what the ground transmits. `inf` (default): the paper's (37) alone.
+    /// Not in the paper.
+    pub traction_limit: f64,
 }
 
 impl Default for SharedOptions {
@@ -212,6 +219,7 @@ impl Default for SharedOptions {
             pitch_command: PitchCommand::Balanced,
             shaping: ShapingOptions::default(),
             monitor: MonitorOptions::default(),
+            traction_limit: f64::INFINITY,
         }
     }
 }
@@ -308,6 +316,13 @@ impl Shared {
         ensure("nominal_posture", tp + ta, true, "finite angles")?;
         opts.shaping.validate()?;
         opts.monitor.validate()?;
+        if opts.traction_limit.is_nan() || opts.traction_limit <= 0.0 {
+            return Err(CoreError::InvalidArgument {
+                name: "traction_limit",
+                value: opts.traction_limit,
+                expected: "a friction coefficient > 0 (inf for none)",
+            });
+        }
         let nominal = NominalInertias::from_plant(&model, tp, ta);
         let [m11, m31, m33] = opts.spado_nominal;
         let spado_nominal = NominalInertias {
@@ -360,11 +375,7 @@ impl Shared {
         Ok(Self {
             opts,
             prior,
-            f_limit: force_limit(
-                prior.wheel_gear_ratio,
-                prior.wheel_torque_limit,
-                prior.wheel_radius,
-            ),
+            f_limit: Self::limit_for(&opts, &prior),
             model,
             spado_nominal,
             model_nominal: nominal,
@@ -468,9 +479,22 @@ impl Shared {
         }
     }
 
-    /// `f_d^limit` (N), eq. (37).
+    /// `f_d^limit` (N), eq. (37), or the traction bound
+    /// `traction_limit * N_hat` if it is lower.
     pub fn force_limit(&self) -> f64 {
         self.f_limit
+    }
+
+    /// The force limit for the believed robot `p`: (37), and the traction
+    /// bound of [`SharedOptions::traction_limit`] with `N_hat` its weight.
+    fn limit_for(opts: &SharedOptions, p: &RobotParams) -> f64 {
+        let motors = force_limit(p.wheel_gear_ratio, p.wheel_torque_limit, p.wheel_radius);
+        if opts.traction_limit.is_finite() {
+            let mass = p.body_mass + p.arm_mass + p.load_mass + 2.0 * p.wheel_mass;
+            motors.min(opts.traction_limit * mass * p.gravity)
+        } else {
+            motors
+        }
     }
 
     /// Put the load mass `m` (kg) into the model: `a1`, `b1` (25)-(26) and
@@ -501,6 +525,7 @@ impl Shared {
         self.b1 = self.model.b1(0.0, FRAC_PI_2);
         let (tp, ta) = self.opts.nominal_posture;
         self.model_nominal = NominalInertias::from_plant(&self.model, tp, ta);
+        self.f_limit = Self::limit_for(&self.opts, self.model.params());
     }
 
     /// Start a run from `initial`, following a command that starts moving at

@@ -88,6 +88,7 @@ fn paper_preset_is_the_printed_method() {
         pitch_command,
         shaping,
         monitor,
+        traction_limit,
     } = shared;
     assert_eq!(ts, 1e-3);
     // Table II: g_sp = 2 pi 4 (17).
@@ -144,6 +145,8 @@ fn paper_preset_is_the_printed_method() {
     assert!(!shaping.enabled);
     // Not in the paper, and it acts on nothing: it only names stale channels.
     assert_eq!(monitor, twmr_core::monitor::MonitorOptions::default());
+    // (37) alone.
+    assert!(traction_limit.is_infinite());
 }
 
 /// The defaults stay those of before the options existed.

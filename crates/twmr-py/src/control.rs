@@ -94,7 +94,7 @@ macro_rules! shared_keys {
          fault_hold_ticks, latch_source, posture_average_time, observer_gain, pitch_command, \
          shaping, shaping_force_fraction, shaping_friction, shaping_pitch_limit, \
          shaping_max_accel, shaping_max_speed, shaping_min_phase_time, stale_ticks, \
-         rotation_rate, dead_reckoning"
+         rotation_rate, dead_reckoning, traction_limit"
     };
 }
 const PFC_KEYS: &str = concat!(
@@ -218,6 +218,7 @@ fn set_shared(o: &mut SharedOptions, key: &str, v: &Bound<'_, PyAny>) -> Res<boo
         }
         "rotation_rate" => o.monitor.rotation_rate = f64_of(v, key)?,
         "dead_reckoning" => o.monitor.dead_reckoning = bool_of(v, key)?,
+        "traction_limit" => o.traction_limit = f64_of(v, key)?,
         "shaping" => o.shaping.enabled = bool_of(v, key)?,
         "shaping_force_fraction" => o.shaping.force_fraction = f64_of(v, key)?,
         "shaping_friction" => o.shaping.friction = f64_of(v, key)?,
