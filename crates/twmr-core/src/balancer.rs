@@ -14,8 +14,8 @@
 //!    changed, the law is **redesigned** ([`PitchLaw::design`]: gains in
 //!    closed form, a Riccati solution, a condensed QP);
 //! 3. **command** `s = [d^cmd, ...]` sampled at `t` (the command as shaped
-//!    at reset, [`crate::shaping`]), and the **bounds**
-//!    (38)-(39) on `u` from the force limit (37);
+//!    at reset, [`crate::shaping`]); the **bounds** (38)-(39) on `u` from the
+//!    force limit (37) are [`Shared::bounds`], for the laws that use them;
 //! 4. the **law** ([`PitchLaw::law`]): `u` before and after its limits, the
 //!    commands it followed; a non-finite `u` latches a numerical fault;
 //! 5. the **force** `f_d` for the limited `u` by SPADO's model (16);
@@ -33,7 +33,6 @@
 //! and logging come with [`Balancer`].
 
 use crate::command::{CommandSample, Trajectory};
-use crate::constraints::InputBounds;
 use crate::control::{Controller, Status, TickInfo};
 use crate::error::CoreError;
 use crate::plant::{State, Torque};
@@ -52,8 +51,6 @@ pub struct LawInput<'a> {
     pub command: &'a ShapedCommand,
     /// The command at `t`.
     pub sample: CommandSample,
-    /// The bounds (38)-(39) on `u` this tick.
-    pub bounds: InputBounds,
 }
 
 /// What a [`PitchLaw`] decides in one tick.
@@ -181,7 +178,6 @@ impl<L: PitchLaw> Controller for Balancer<L> {
             x,
             command: &self.command,
             sample,
-            bounds: self.shared.bounds(),
         };
         let out = self.law.law(&self.shared, &input);
         if out.fault || !out.u.is_finite() {

@@ -298,7 +298,7 @@ impl PitchLaw for LqrLaw {
         let u = -(self.k * e)[0];
         // Saturation of f_d (37) through the bounds (38)-(39), as the PFC's
         // default; a non-finite u gives zero force.
-        let u_lim = ConstraintMode::Saturate.apply(u, &input.bounds);
+        let u_lim = ConstraintMode::Saturate.apply(u, &shared.bounds());
         // Conditional integration: freeze the integral while the input is
         // saturated (anti-windup).
         let next = self.integral + self.opts.shared.ts * (x[0] - c.d);

@@ -148,35 +148,49 @@ impl Monitor {
     }
 
     /// Take the finite measurement `x`; raise the flags of `status` whose
-    /// rule has held for `stale_ticks` ticks. `accel` (m/s^2) is this
-    /// tick's dead-reckoning acceleration `(a1 theta_p - b1) / den`.
-    /// Returns the measurement to act on: `x`, or, with `dead_reckoning`
-    /// while the encoders are stale, `x` with the reckoned `d` and `d'`.
-    pub fn observe(&mut self, x: &State, accel: f64, status: &mut Status) -> State {
+    /// rule has held for `stale_ticks` ticks. `accel` gives this tick's
+    /// dead-reckoning acceleration `(a1 theta_p - b1) / den` (m/s^2), called
+    /// only during a run of repeated encoders. Returns the measurement to act
+    /// on: `x`, or, with `dead_reckoning` while the encoders are stale, `x`
+    /// with the reckoned `d` and `d'`.
+    pub fn observe(
+        &mut self,
+        x: &State,
+        accel: impl FnOnce() -> f64,
+        status: &mut Status,
+    ) -> State {
         let Some(p) = self.prev else {
             self.prev = Some(*x);
             return *x;
         };
-        let same = |i: usize| x[i].to_bits() == p[i].to_bits();
+        // Bit i: channel i repeats the previous sample exactly.
+        let mut same = 0u8;
+        for i in 0..8 {
+            if x[i].to_bits() == p[i].to_bits() {
+                same |= 1 << i;
+            }
+        }
+        const ENCODERS: u8 = 0b0000_1011; // d, phi_v, theta_a
+        const IMU: u8 = 0b0100_0100; // theta_p, theta_p'
+        let all = same == u8::MAX;
+        let encoders_same = same & ENCODERS == ENCODERS;
+        let imu_same = same & IMU == IMU;
         let bump = |n: u32, hold: bool| if hold { n.saturating_add(1) } else { 0 };
-        let all = (0..8).all(same);
-        let encoders_same = [0, 1, 3].into_iter().all(same);
-        let encoders_zero = [4, 5, 7].into_iter().all(|i| x[i] == 0.0);
-        let imu_same = same(2) && same(6);
         self.all = bump(self.all, all);
         self.imu = bump(self.imu, imu_same && !encoders_same);
-        let enc_run = encoders_same && encoders_zero && !all;
+        let enc_run = encoders_same && !all && x[4] == 0.0 && x[5] == 0.0 && x[7] == 0.0;
         if enc_run {
             if self.enc == 0 {
                 // The first tick of the run: did the speed fall to 0 at once?
                 self.enc_evidence = (x[4] - p[4]).abs() > self.max_dv;
                 self.reckoned = (p[0], p[4]);
             }
-            // Semi-implicit Euler from the last moving sample.
-            let (d, v) = self.reckoned;
-            let v = v + self.ts * if accel.is_finite() { accel } else { 0.0 };
-            self.reckoned = (d + self.ts * v, v);
             self.enc_evidence |= x[6].abs() > self.opts.rotation_rate;
+            // Semi-implicit Euler from the last moving sample.
+            let a = accel();
+            let (d, v) = self.reckoned;
+            let v = v + self.ts * if a.is_finite() { a } else { 0.0 };
+            self.reckoned = (d + self.ts * v, v);
         } else {
             self.enc_evidence = false;
         }
@@ -225,7 +239,7 @@ mod tests {
         let mut st = Status::default();
         let mut first = None;
         for (i, x) in xs.enumerate() {
-            m.observe(&x, 0.0, &mut st);
+            m.observe(&x, || 0.0, &mut st);
             if first.is_none() && st.any() {
                 first = Some(i);
             }
@@ -287,7 +301,7 @@ mod tests {
         let mut st = Status::default();
         let mut out = State::zeros();
         for k in 0..100 {
-            out = m.observe(&cruise(k), 0.0, &mut st);
+            out = m.observe(&cruise(k), || 0.0, &mut st);
         }
         assert_eq!(out, cruise(99));
         let mut held = cruise(99);
@@ -296,7 +310,7 @@ mod tests {
             let mut x = held;
             x[2] = at_rest(k)[2];
             x[6] = at_rest(k)[6];
-            out = m.observe(&x, 0.0, &mut st);
+            out = m.observe(&x, || 0.0, &mut st);
         }
         assert!(st.encoders_stale && !st.frozen && !st.imu_stale, "{st:?}");
         assert!((out[4] - 7.5).abs() < 1e-12, "{}", out[4]);

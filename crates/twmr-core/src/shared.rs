@@ -777,8 +777,9 @@ impl Shared {
             self.monitor.forget();
             return None;
         }
+        let (a1, b1) = (self.a1, self.b1);
         let den = self.model_nominal.den(self.prior.wheel_radius);
-        let accel = (self.a1 * x[2] - self.b1) / den;
+        let accel = || (a1 * x[2] - b1) / den;
         Some(self.monitor.observe(x, accel, &mut self.status))
     }
 }

@@ -353,11 +353,15 @@ impl MpcLaw {
         }
     }
 
-    /// Solve the QP from `x0` at time `t` within `[lo, hi]`; `None` if the
-    /// solver gives no solution.
-    fn solve(&mut self, input: &LawInput<'_>, shared: &Shared, x0: &Vector5<f64>) -> Option<f64> {
-        let b = &input.bounds;
-        let (lo, hi) = (b.u_min.min(b.u_max), b.u_min.max(b.u_max));
+    /// Solve the QP from `x0` at the tick of `input` within `[lo, hi]`;
+    /// `None` if the solver gives no solution.
+    fn solve(
+        &mut self,
+        input: &LawInput<'_>,
+        shared: &Shared,
+        x0: &Vector5<f64>,
+        (lo, hi): (f64, f64),
+    ) -> Option<f64> {
         self.linear_term(shared, input.command, input.t, x0);
         self.bounds = (lo, hi);
         match self.opts.solver {
@@ -491,14 +495,14 @@ impl PitchLaw for MpcLaw {
     }
 
     fn law(&mut self, shared: &Shared, input: &LawInput<'_>) -> LawOutput {
-        let (c, x, bounds) = (&input.sample, input.x, &input.bounds);
+        let (c, x, bounds) = (&input.sample, input.x, &shared.bounds());
         let theta_cmd = shared.theta_p_cmd(c.d_ddot);
         let (lo, hi) = (
             bounds.u_min.min(bounds.u_max),
             bounds.u_min.max(bounds.u_max),
         );
         let x0 = Vector5::new(x[0], x[2], x[4], x[6], self.integral);
-        let u = match self.solve(input, shared, &x0) {
+        let u = match self.solve(input, shared, &x0, (lo, hi)) {
             Some(u) => u,
             None => {
                 self.failures += 1;

@@ -253,7 +253,7 @@ impl PitchLaw for PfcLaw {
         };
         let y_p = Vector2::new(x[0], x[2]);
         let u = self.gains.control(&x_m, &y_p, &s_now, &s_future);
-        let u_lim = self.opts.constraint.apply(u, &input.bounds);
+        let u_lim = self.opts.constraint.apply(u, &shared.bounds());
         let mut fault = false;
         if !self.opts.realign {
             // (18) with the input actually applied; E only if the prediction
