@@ -37,7 +37,7 @@ use crate::control::{Controller, Status, TickInfo};
 use crate::error::CoreError;
 use crate::plant::{State, Torque};
 use crate::shaping::{ShapedCommand, ShapingReport};
-use crate::shared::Shared;
+use crate::shared::{Shared, Verdict};
 
 /// What a [`PitchLaw`] sees in one tick.
 #[derive(Clone, Copy, Debug)]
@@ -165,10 +165,18 @@ impl<L: PitchLaw> Controller for Balancer<L> {
     }
 
     fn tick(&mut self, t: f64, measured: &State) -> Torque {
-        let Some(x) = self.shared.accept_and_monitor(t, measured) else {
-            return self.shared.fallback();
+        let reckoned;
+        let x = match self.shared.accept_and_monitor(t, measured) {
+            Verdict::Refused => return self.shared.fallback(),
+            Verdict::Accepted => measured,
+            Verdict::Reckoned { d, d_dot } => {
+                let mut x = *measured;
+                x[0] = d;
+                x[4] = d_dot;
+                reckoned = x;
+                &reckoned
+            }
         };
-        let x = &x;
         if self.shared.observe(t, x) {
             self.redesign();
         }

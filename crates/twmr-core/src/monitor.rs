@@ -150,18 +150,18 @@ impl Monitor {
     /// Take the finite measurement `x`; raise the flags of `status` whose
     /// rule has held for `stale_ticks` ticks. `accel` gives this tick's
     /// dead-reckoning acceleration `(a1 theta_p - b1) / den` (m/s^2), called
-    /// only during a run of repeated encoders. Returns the measurement to act
-    /// on: `x`, or, with `dead_reckoning` while the encoders are stale, `x`
-    /// with the reckoned `d` and `d'`.
+    /// only during a run of repeated encoders. Returns, with
+    /// `dead_reckoning` while the encoders are stale, the reckoned `d` (m)
+    /// and `d'` (m/s) to act on in place of the measured ones.
     pub fn observe(
         &mut self,
         x: &State,
         accel: impl FnOnce() -> f64,
         status: &mut Status,
-    ) -> State {
+    ) -> Option<(f64, f64)> {
         let Some(p) = self.prev else {
             self.prev = Some(*x);
-            return *x;
+            return None;
         };
         // Bit i: channel i repeats the previous sample exactly.
         let mut same = 0u8;
@@ -205,12 +205,7 @@ impl Monitor {
         status.imu_stale |= self.active.imu;
         status.encoders_stale |= self.active.encoders;
         self.prev = Some(*x);
-        let mut out = *x;
-        if self.active.encoders && self.opts.dead_reckoning {
-            out[0] = self.reckoned.0;
-            out[4] = self.reckoned.1;
-        }
-        out
+        (self.active.encoders && self.opts.dead_reckoning).then_some(self.reckoned)
     }
 }
 
@@ -299,13 +294,12 @@ mod tests {
             x
         };
         let mut st = Status::default();
-        let mut out = State::zeros();
         for k in 0..100 {
-            out = m.observe(&cruise(k), || 0.0, &mut st);
+            assert_eq!(m.observe(&cruise(k), || 0.0, &mut st), None);
         }
-        assert_eq!(out, cruise(99));
         let mut held = cruise(99);
         held[4] = 0.0;
+        let mut out = None;
         for k in 100..130 {
             let mut x = held;
             x[2] = at_rest(k)[2];
@@ -313,11 +307,11 @@ mod tests {
             out = m.observe(&x, || 0.0, &mut st);
         }
         assert!(st.encoders_stale && !st.frozen && !st.imu_stale, "{st:?}");
-        assert!((out[4] - 7.5).abs() < 1e-12, "{}", out[4]);
+        let (d, v) = out.unwrap();
+        assert!((v - 7.5).abs() < 1e-12, "{v}");
         assert!(
-            (out[0] - cruise(129)[0]).abs() < 1e-9,
-            "{} vs {}",
-            out[0],
+            (d - cruise(129)[0]).abs() < 1e-9,
+            "{d} vs {}",
             cruise(129)[0]
         );
     }

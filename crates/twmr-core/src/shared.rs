@@ -238,6 +238,23 @@ pub fn load_from_posture(p: &RobotParams, theta_p: f64, theta_a: f64) -> Option<
     (den.abs() > 1e-6 && m.is_finite() && m >= -1e-9).then_some(m.max(0.0))
 }
 
+/// What [`Shared::accept_and_monitor`] makes of a tick's measurement.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Verdict {
+    /// Refused (non-finite, or before reset): output the fallback torque.
+    Refused,
+    /// Act on it as measured.
+    Accepted,
+    /// Act on it with `d` (m) and `d'` (m/s) dead-reckoned in place of the
+    /// stale encoders' ([`crate::monitor::MonitorOptions::dead_reckoning`]).
+    Reckoned {
+        /// `d` (m).
+        d: f64,
+        /// `d'` (m/s).
+        d_dot: f64,
+    },
+}
+
 /// The largest load mass (kg) the controller will believe; see
 /// `Shared::set_load`.
 pub const MAX_LOAD_BELIEF: f64 = 100.0;
@@ -758,29 +775,29 @@ impl Shared {
     /// and latches `not_reset`; its fallback is zero torque, since no good
     /// torque was ever output.
     pub fn accept(&mut self, t: f64, x: &State) -> bool {
-        self.accept_and_monitor(t, x).is_some()
+        self.accept_and_monitor(t, x) != Verdict::Refused
     }
 
-    /// [`Shared::accept`] and the channel monitor ([`crate::monitor`]):
-    /// `None` where `accept` refuses the tick, else the measurement to act on
-    /// (`x`, or `x` with dead-reckoned `d`, `d'` while the encoders are
-    /// stale).
-    pub fn accept_and_monitor(&mut self, t: f64, x: &State) -> Option<State> {
+    /// [`Shared::accept`] and the channel monitor ([`crate::monitor`]).
+    pub fn accept_and_monitor(&mut self, t: f64, x: &State) -> Verdict {
         if !self.was_reset {
             self.status.not_reset = true;
-            return None;
+            return Verdict::Refused;
         }
         if !(t.is_finite() && x.iter().all(|v| v.is_finite())) {
             self.status.bad_measurement = true;
             self.bad_ticks = self.bad_ticks.saturating_add(1);
             self.resync_needed = true;
             self.monitor.forget();
-            return None;
+            return Verdict::Refused;
         }
         let (a1, b1) = (self.a1, self.b1);
         let den = self.model_nominal.den(self.prior.wheel_radius);
         let accel = || (a1 * x[2] - b1) / den;
-        Some(self.monitor.observe(x, accel, &mut self.status))
+        match self.monitor.observe(x, accel, &mut self.status) {
+            None => Verdict::Accepted,
+            Some((d, d_dot)) => Verdict::Reckoned { d, d_dot },
+        }
     }
 }
 
