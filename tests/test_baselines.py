@@ -52,16 +52,21 @@ def test_mpc_tracks_the_start_of_the_paper_scenario():
 
 def test_mpc_handles_a_tight_force_limit_that_makes_the_lqr_fall():
     # With 0.1 N m per wheel motor (f_d^limit = 40 N) the constraint binds
-    # during the start: the MPC plans within it and stays up; the LQR,
-    # saturated, falls.
+    # during the start of the command as given (shaping off): the MPC plans
+    # within it and stays up; the LQR, saturated, falls.
     truth = twmr.RobotParams(wheel_torque_limit=0.1)
     sc = twmr.scenarios.paper().replace(params=truth, duration=2.0)
     model = truth.replace(load_mass=0.0)
-    r = twmr.simulate(sc, twmr.MpcController(model, horizon=8, block=50))
+    r = twmr.simulate(sc, twmr.MpcController(model, horizon=8, block=50, shaping=False))
     assert not r.fallen
     assert np.all(np.abs(r.f_d) <= r.f_limit * (1 + 1e-12))
     assert np.any(np.abs(r.f_d) >= r.f_limit * (1 - 1e-4))
-    assert twmr.simulate(sc, twmr.LqrController(model)).fallen
+    assert twmr.simulate(sc, twmr.LqrController(model, shaping=False)).fallen
+    # Shaping slows the paper's 1.5 m/s^2 down to what 40 N allows
+    # (docs/shaping.md), and the LQR stays up too.
+    shaped = twmr.simulate(sc, twmr.LqrController(model))
+    assert shaped.shaping["applied"] and shaped.shaping["accel_limit"] < 1.5
+    assert not shaped.fallen
 
 
 def test_unknown_options_and_bad_weights_are_config_errors():

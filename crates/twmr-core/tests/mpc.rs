@@ -10,6 +10,8 @@ use twmr_core::command::Trajectory;
 use twmr_core::control::Controller;
 use twmr_core::mpc::qp::{ActiveSetSolver, BoxQp, QpMatrix, QpStatus, QpVector, MAX_VARS};
 use twmr_core::mpc::{clarabel_box_qp, MpcController, MpcOptions, MpcSolver};
+use twmr_core::shaping::ShapingOptions;
+use twmr_core::shared::SharedOptions;
 use twmr_core::sim::{simulate, Scenario, SimConfig};
 use twmr_core::{Plant, RobotParams};
 
@@ -252,7 +254,13 @@ fn compare_along_run(truth: RobotParams, duration: f64, every: usize) -> (usize,
         load_mass: 0.0,
         ..truth
     };
-    let opts = MpcOptions::default();
+    // The command as given: shaping would slow it down until no bound is
+    // active (its acceleration limit follows the force limit, 37), and the
+    // active bounds are what is compared.
+    let opts = MpcOptions {
+        shared: unshaped(),
+        ..MpcOptions::default()
+    };
     let mut c = MpcController::new(model, opts).unwrap();
     let log = simulate(&sc, &mut c).unwrap();
     assert!(log.fall_time.is_none());
@@ -282,6 +290,17 @@ fn compare_along_run(truth: RobotParams, duration: f64, every: usize) -> (usize,
     assert_eq!(c.solver_failures(), 0);
     eprintln!("largest condition number of the Hessians: {kappa:.3e}");
     (compared, active, worst)
+}
+
+/// Shared options with command shaping off (`twmr_core::shaping`).
+fn unshaped() -> SharedOptions {
+    SharedOptions {
+        shaping: ShapingOptions {
+            enabled: false,
+            ..ShapingOptions::default()
+        },
+        ..SharedOptions::default()
+    }
 }
 
 /// The QPs of the paper run (the first 6 s: the hold, the latch, the
@@ -349,8 +368,10 @@ fn iteration_cap_falls_back_to_lqr() {
         ..RobotParams::default()
     };
     let sc = scenario(truth, 2.5);
+    // Unshaped, so that the torque limit binds (as above).
     let opts = MpcOptions {
         max_iter: 1,
+        shared: unshaped(),
         ..MpcOptions::default()
     };
     let mut c = MpcController::new(
