@@ -52,6 +52,7 @@ pub mod params;
 pub mod pfc;
 pub mod plant;
 pub mod shared;
+pub mod slip;
 #[cfg(feature = "std")]
 pub mod sim;
 

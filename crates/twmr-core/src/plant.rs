@@ -98,33 +98,33 @@ impl Integrator {
 /// Combinations of parameters used by the dynamics, precomputed whenever the
 /// parameters (or the load) change.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Consts {
-    g: f64,
-    r: f64,
-    half_tread: f64,
-    n_w: f64,
-    n_a: f64,
+pub(crate) struct Consts {
+    pub(crate) g: f64,
+    pub(crate) r: f64,
+    pub(crate) half_tread: f64,
+    pub(crate) n_w: f64,
+    pub(crate) n_a: f64,
     /// `m_b l_p + (m_a + m_l) L_p` (kg m); `a1 = A g`, eq. (25).
-    a: f64,
+    pub(crate) a: f64,
     /// `m_a l_a + m_l l_l` (kg m); `b1 = -B g sin(psi)`, eq. (26).
-    b: f64,
+    pub(crate) b: f64,
     /// `B L_p` (kg m^2).
-    bl: f64,
-    m11: f64,
+    pub(crate) bl: f64,
+    pub(crate) m11: f64,
     /// Constant part of `m13` (rotor reflection, `-2 n_w^2 J_mw / R_w`).
-    m13c: f64,
-    m33c: f64,
-    m34c: f64,
-    m44: f64,
-    m22c: f64,
+    pub(crate) m13c: f64,
+    pub(crate) m33c: f64,
+    pub(crate) m34c: f64,
+    pub(crate) m44: f64,
+    pub(crate) m22c: f64,
     /// Coefficients of `m22 = m22c + p sin^2 tp + q sin^2 psi + 2 L_p B sin tp sin psi`.
-    p22: f64,
-    q22: f64,
-    b_w: f64,
-    c_w: f64,
-    b_a: f64,
-    c_a: f64,
-    inv_omega_c: f64,
+    pub(crate) p22: f64,
+    pub(crate) q22: f64,
+    pub(crate) b_w: f64,
+    pub(crate) c_w: f64,
+    pub(crate) b_a: f64,
+    pub(crate) c_a: f64,
+    pub(crate) inv_omega_c: f64,
 }
 
 impl Consts {
@@ -177,25 +177,25 @@ impl Consts {
 
 /// Trigonometric and inertial terms at one configuration, shared by the mass
 /// matrix, the bias and the dynamics (each sine and cosine computed once).
-struct Config<T> {
-    sp: T,
-    cp: T,
-    sa: T,
-    spsi: T,
-    cpsi: T,
-    m13: T,
-    m14: T,
-    m22: T,
-    m33: T,
-    m34: T,
+pub(crate) struct Config<T> {
+    pub(crate) sp: T,
+    pub(crate) cp: T,
+    pub(crate) sa: T,
+    pub(crate) spsi: T,
+    pub(crate) cpsi: T,
+    pub(crate) m13: T,
+    pub(crate) m14: T,
+    pub(crate) m22: T,
+    pub(crate) m33: T,
+    pub(crate) m34: T,
     /// `d m22 / d theta_p`, `d m22 / d theta_a`.
-    dm22_p: T,
-    dm22_a: T,
+    pub(crate) dm22_p: T,
+    pub(crate) dm22_a: T,
 }
 
 impl Consts {
     #[inline(always)]
-    fn config<T: Real>(&self, tp: T, ta: T) -> Config<T> {
+    pub(crate) fn config<T: Real>(&self, tp: T, ta: T) -> Config<T> {
         let (sp, cp) = tp.sin_cos();
         let (sa, ca) = ta.sin_cos();
         // psi = tp + ta by the angle-sum identities: no extra sin/cos.
@@ -228,7 +228,7 @@ impl Consts {
     /// Coriolis and centrifugal terms `C(q, q')`, eq. (7), including the two
     /// nonholonomic terms `-s phi'^2` (d row) and `+s v phi'` (yaw row).
     #[inline(always)]
-    fn coriolis<T: Real>(&self, k: &Config<T>, qd: [T; 4]) -> [T; 4] {
+    pub(crate) fn coriolis<T: Real>(&self, k: &Config<T>, qd: [T; 4]) -> [T; 4] {
         let [v, wphi, wp, wa] = qd;
         let wpsi = wp + wa;
         let s = k.sp.scale(self.a) + k.spsi.scale(self.b);
@@ -245,7 +245,7 @@ impl Consts {
 
     /// Gravity `G(q)`, eq. (8): `G3 = -a1 sin tp + b1`, `G4 = b1`.
     #[inline(always)]
-    fn gravity<T: Real>(&self, k: &Config<T>) -> [T; 4] {
+    pub(crate) fn gravity<T: Real>(&self, k: &Config<T>) -> [T; 4] {
         let b1 = -k.spsi.scale(self.b * self.g);
         [
             T::cst(0.0),
@@ -391,6 +391,11 @@ impl Plant {
     /// The parameters.
     pub fn params(&self) -> &RobotParams {
         &self.params
+    }
+
+    /// The precomputed model constants (for the contact model, `crate::slip`).
+    pub(crate) fn consts(&self) -> &Consts {
+        &self.k
     }
 
     /// Change the load mass (kg) during a run; the state is kept as it is.
