@@ -16,6 +16,7 @@ __all__ = [
     "NumericalError",
     "ParameterError",
     "Plant",
+    "Sensor",
     "TwmrError",
     "VecPlant",
     "__version__",
@@ -27,6 +28,8 @@ __all__ = [
     "sample_command",
     "simulate",
     "simulate_batch",
+    "slip_rollout",
+    "slip_state",
     "time_ticks",
     "validate_params",
 ]
@@ -197,3 +200,30 @@ class VecPlant:
     def step(self, states: _F64Array, tau: _F64Array) -> None:
         """Advance every robot by `period`, `states` (N, 8) in place, the
         torques `tau` (N, 3) held; GIL released."""
+
+@final
+class Sensor:
+    """The simulator's sensor model of a scenario (a dict from
+    `twmr.Scenario.to_dict()`), for loops outside `simulate`."""
+
+    def __new__(cls, scenario: dict[str, Any]) -> Sensor: ...
+    def measure(self, state: _ArrayLike, wheels: _ArrayLike, ts: float) -> _F64Array:
+        """What the controller is given for the true state (8) and the true
+        wheel angles and rates relative to the body (4)."""
+
+def slip_rollout(
+    params: Any,
+    friction: float,
+    state: _ArrayLike,
+    tau: _ArrayLike,
+    dt: float,
+    n_steps: int,
+    *,
+    slip_velocity: float = 0.1,
+    method: str = "rk4",
+) -> _F64Array:
+    """Integrate the slip model `n_steps` fixed steps with constant torque
+    from the slip state `state` (12); returns the states `(n_steps + 1, 12)`."""
+
+def slip_state(params: Any, state: _ArrayLike) -> _F64Array:
+    """The slip state (12) of a rolling state (8)."""

@@ -70,6 +70,16 @@ Every table is optional; what is left out keeps the default shown::
     pitch_noise = 0.0             # rad
     one_tick_delay = false
     seed = 1
+    odometry = false              # d, phi_v from the wheel angles (slip corrupts them)
+    gyro_bias = 0.0               # rad/s
+    [sensors.imu]                 # present: the pitch from an IMU estimate
+    time_constant = 0.5           # s, complementary filter
+    accel_noise = 0.0             # m/s^2
+    height = 0.0                  # m, accelerometer on the body axis
+
+    [contact]                     # absent: the wheels roll without slip
+    friction = 1.0                # tyre-floor friction coefficient (slip model)
+    slip_velocity = 0.1           # m/s, regularization of the friction law
 
 The examples under ``examples/`` show each feature.
 """
@@ -107,6 +117,9 @@ from twmr.scenario import (
     Trapezoid,
     lemniscate,
 )
+from twmr.sensing import SENSOR_KEYS
+from twmr.sensing import from_toml as sensing_from_toml
+from twmr.sensing import to_toml as sensing_toml
 
 if TYPE_CHECKING:
     from twmr.control import SimResult, _Controller
@@ -304,6 +317,7 @@ _TOP = [
     *CONTROLLERS,
     "simulation",
     "sensors",
+    "contact",
 ]
 
 
@@ -363,7 +377,10 @@ def _parse(top: _Reader, base: Path) -> ScenarioFile:
             sim.fail("fall_angle_deg", f"expected an angle in (0, 180] deg, got {deg!r}")
         fall = math.radians(deg)
     sensors = top.table("sensors")
-    sensors.only(["encoder_counts", "gyro_noise", "pitch_noise", "one_tick_delay", "seed"])
+    sensors.only(
+        ["encoder_counts", "gyro_noise", "pitch_noise", "one_tick_delay", "seed", *SENSOR_KEYS]
+    )
+    sensing = sensing_from_toml(sensors, top.table("contact"))
 
     scenario = _wrap(
         top.source,
@@ -383,6 +400,7 @@ def _parse(top: _Reader, base: Path) -> ScenarioFile:
             one_tick_delay=sensors.boolean("one_tick_delay", False),
             sensor_seed=sensors.integer("seed", 1),
             name=top.string("name", "custom"),
+            **sensing,
         ),
     )
     if scenario.initial_state is None:
@@ -753,9 +771,15 @@ def dumps(
                 "pitch_noise": s.pitch_noise,
                 "one_tick_delay": s.one_tick_delay,
                 "seed": s.sensor_seed,
+                **sensing_toml(s)[0],
             },
         )
     )
+    _, imu, contact = sensing_toml(s)
+    if imu is not None:
+        parts.append(_table("sensors.imu", imu))
+    if contact is not None:
+        parts.append(_table("contact", contact))
     for kind, opts in (options or {}).items():
         if opts:
             parts.append(_table(kind, opts))

@@ -34,6 +34,9 @@ from twmr._checks import number as _number
 from twmr.exceptions import ConfigError, InputError, InputTypeError
 from twmr.faults import ActuatorLimit, SensorFault
 from twmr.params import RobotParams
+from twmr.sensing import DEFAULT_SLIP_VELOCITY, Imu
+from twmr.sensing import check_scenario as check_sensing
+from twmr.sensing import scenario_keys as sensing_keys
 
 F64 = npt.NDArray[np.float64]
 
@@ -529,6 +532,14 @@ class Scenario:
         The optional sensor model (off by default): encoder counts per motor
         revolution (0: ideal), gyro and pitch noise standard deviations
         (rad/s, rad), a one-tick measurement delay, and the noise seed.
+    odometry, gyro_bias, imu
+        Wheel-encoder odometry for ``d`` and ``phi_v`` (slip corrupts it), a
+        constant gyro bias (rad/s), and the pitch from an IMU estimate
+        (a :class:`twmr.sensing.Imu`, or ``None``); see :mod:`twmr.sensing`.
+    friction, slip_velocity
+        ``None`` (default): the wheels roll without slip. A number: the
+        tyre-floor friction coefficient of the slip contact model, with its
+        regularization velocity (m/s); see :mod:`twmr.sensing`.
     name : str
         A label for plots and reprs.
     """
@@ -547,6 +558,11 @@ class Scenario:
     one_tick_delay: bool = False
     sensor_seed: int = 1
     name: str = "custom"
+    odometry: bool = False
+    gyro_bias: float = 0.0
+    imu: Imu | None = None
+    friction: float | None = None
+    slip_velocity: float = DEFAULT_SLIP_VELOCITY
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str):
@@ -631,6 +647,7 @@ class Scenario:
                 f"Scenario `one_tick_delay` must be True or False, got {self.one_tick_delay!r}"
             )
         _set(self, "one_tick_delay", bool(self.one_tick_delay))
+        check_sensing(self)
 
     def resolved_initial_state(self) -> F64:
         """The initial state, computing the balanced posture if none is given."""
@@ -657,6 +674,7 @@ class Scenario:
             "pitch_noise": self.pitch_noise,
             "one_tick_delay": self.one_tick_delay,
             "sensor_seed": self.sensor_seed,
+            **sensing_keys(self),
         }
 
     def to_toml(

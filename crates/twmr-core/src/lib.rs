@@ -52,9 +52,9 @@ pub mod params;
 pub mod pfc;
 pub mod plant;
 pub mod shared;
-pub mod slip;
 #[cfg(feature = "std")]
 pub mod sim;
+pub mod slip;
 
 pub use error::CoreError;
 pub use params::RobotParams;

@@ -117,6 +117,19 @@ pub fn asin(x: f64) -> f64 {
     }
 }
 
+/// Four-quadrant arc tangent of `y / x` (radians, in `[-pi, pi]`).
+#[inline(always)]
+pub fn atan2(y: f64, x: f64) -> f64 {
+    #[cfg(feature = "std")]
+    {
+        y.atan2(x)
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::atan2(y, x)
+    }
+}
+
 /// The scalar operations the dynamics need.
 pub trait Real:
     Copy

@@ -12,6 +12,7 @@ use crate::error::{check_finite, ensure, CoreError};
 use crate::math;
 use crate::params::RobotParams;
 use crate::plant::{External, Integrator, Plant, Pose, State, Torque};
+use crate::slip::{SlipContact, SlipPlant, SlipState, MAX_STIFF_STEP_EULER, MAX_STIFF_STEP_RK4};
 use std::vec::Vec;
 
 /// The most controller ticks one run may have: 10^7 (2.8 h at 1 kHz). Every
@@ -102,6 +103,56 @@ pub struct Event {
     pub kind: EventKind,
 }
 
+/// A pitch estimate from an IMU (gyro and accelerometer on the body), in
+/// place of a measured pitch angle.
+///
+/// The accelerometer at `height` (m) along the body axis from the axle
+/// measures the specific force `a - g` in body axes,
+/// `f_x = a_x cos(theta_p) - (a_z + g) sin(theta_p)`,
+/// `f_z = a_x sin(theta_p) + (a_z + g) cos(theta_p)` with the point's
+/// acceleration `a_x = d'' + h (cos(theta_p) theta_p'' - sin(theta_p) theta_p'^2)`,
+/// `a_z = -h (sin(theta_p) theta_p'' + cos(theta_p) theta_p'^2)` (the
+/// simulator takes `d''` and `theta_p''` as the differences of the true rates
+/// over the last tick), each component with white noise `accel_noise`; its
+/// tilt `atan2(-f_x, f_z)` is `theta_p` at rest and off by about `-d'' / g`
+/// while the robot accelerates. A complementary filter fuses it with the
+/// gyro (the measured pitch rate, noise and bias included):
+/// `est <- k (est + ts gyro) + (1 - k) tilt`, `k = T / (T + ts)`, `T`
+/// the `time_constant`; it starts at the first tilt. A gyro bias `b` leaves a
+/// steady error of about `b T`. Not in the paper (its robot measured the
+/// pitch; the paper does not say how).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImuModel {
+    /// Time constant `T` of the complementary filter (s): below it the
+    /// accelerometer's tilt dominates, above it the integrated gyro.
+    pub time_constant: f64,
+    /// Standard deviation of each accelerometer component (m/s^2).
+    pub accel_noise: f64,
+    /// Mounting height of the accelerometer along the body axis (m).
+    pub height: f64,
+}
+
+impl Default for ImuModel {
+    fn default() -> Self {
+        Self {
+            time_constant: 0.5,
+            accel_noise: 0.0,
+            height: 0.0,
+        }
+    }
+}
+
+/// How the wheels meet the floor.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum GroundContact {
+    /// Rolling without slip, the paper's model (eq. 1-10); the default.
+    #[default]
+    Rolling,
+    /// Regularized Coulomb friction with the wheel spin free
+    /// ([`crate::slip`]).
+    Slip(SlipContact),
+}
+
 /// Optional sensor imperfections (all off by default).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SensorModel {
@@ -118,6 +169,19 @@ pub struct SensorModel {
     pub one_tick_delay: bool,
     /// Seed of the noise generator (runs are reproducible).
     pub seed: u64,
+    /// Wheel-encoder odometry: `d`, `phi_v` and their rates from the wheel
+    /// angles relative to the body and the pitch, `d = R_w ((alpha_r +
+    /// alpha_l) / 2 + theta_p)`, `phi_v = R_w / L_t (alpha_r - alpha_l)`
+    /// (eq. 1-2 inverted), so a slipping wheel corrupts them. With
+    /// `encoder_counts > 0` this is always so (the rates differenced); with
+    /// `0` and this flag the angles and rates are exact. The pitch in it is
+    /// the true one, or the IMU's estimate with [`SensorModel::imu`] (and its
+    /// rate the gyro's). With rolling contact the odometry equals the truth.
+    pub odometry: bool,
+    /// Constant bias of the pitch-rate gyro (rad/s).
+    pub gyro_bias: f64,
+    /// The pitch from an IMU estimate instead of a pitch measurement.
+    pub imu: Option<ImuModel>,
 }
 
 impl Default for SensorModel {
@@ -128,6 +192,9 @@ impl Default for SensorModel {
             pitch_noise: 0.0,
             one_tick_delay: false,
             seed: 1,
+            odometry: false,
+            gyro_bias: 0.0,
+            imu: None,
         }
     }
 }
@@ -143,6 +210,8 @@ pub struct SimConfig {
     pub fall_angle: f64,
     /// Sensor imperfections.
     pub sensor: SensorModel,
+    /// The wheel-ground contact (default: rolling without slip).
+    pub contact: GroundContact,
 }
 
 impl Default for SimConfig {
@@ -152,6 +221,7 @@ impl Default for SimConfig {
             method: Integrator::Rk4,
             fall_angle: 75f64.to_radians(),
             sensor: SensorModel::default(),
+            contact: GroundContact::Rolling,
         }
     }
 }
@@ -199,8 +269,13 @@ pub struct SimLog {
     pub fall_time: Option<f64>,
     /// The controller's latched faults at the end.
     pub status: Status,
+    /// With [`GroundContact::Slip`] only (empty otherwise): the true wheel
+    /// angles relative to the body and their rates `[alpha_r, alpha_l,
+    /// alpha_r', alpha_l']` (rad, rad/s), one entry per tick.
+    pub wheels: Vec<[f64; 4]>,
 }
 
+#[derive(Clone, Debug)]
 struct Rng(u64);
 
 impl Rng {
@@ -218,17 +293,40 @@ impl Rng {
     }
 }
 
-struct Sensor {
+/// The sensor model of a run (public so that other loops, such as the
+/// MuJoCo check's, measure the same way; [`SensorModel`] describes it).
+#[derive(Clone, Debug)]
+pub struct Sensor {
     model: SensorModel,
     rng: Rng,
     prev_quantized: Option<[f64; 3]>,
     pending: Option<State>,
     step_wheel: f64,
     step_arm: f64,
+    r: f64,
+    tread: f64,
+    /// The IMU's pitch estimate and the true rates of the last tick.
+    pitch_est: Option<f64>,
+    prev_rates: Option<[f64; 2]>,
+    g: f64,
+}
+
+/// The wheel angles relative to the body and their rates `[alpha_r,
+/// alpha_l, alpha_r', alpha_l']` of a rolling state (eq. 1-2).
+pub fn rolling_wheels(x: &State, r: f64, tread: f64) -> [f64; 4] {
+    let h = 0.5 * tread;
+    [
+        (x[0] + h * x[1]) / r - x[2],
+        (x[0] - h * x[1]) / r - x[2],
+        (x[4] + h * x[5]) / r - x[6],
+        (x[4] - h * x[5]) / r - x[6],
+    ]
 }
 
 impl Sensor {
-    fn new(model: SensorModel, p: &RobotParams) -> Self {
+    /// The sensors of robot `p` (its wheel radius, tread, gear ratios and
+    /// gravity) with imperfections `model`.
+    pub fn new(model: SensorModel, p: &RobotParams) -> Self {
         let counts = f64::from(model.encoder_counts);
         let tau = core::f64::consts::TAU;
         Self {
@@ -246,19 +344,60 @@ impl Sensor {
             } else {
                 0.0
             },
+            r: p.wheel_radius,
+            tread: p.tread,
+            pitch_est: None,
+            prev_rates: None,
+            g: p.gravity,
         }
     }
 
-    fn measure(&mut self, x: &State, ts: f64, r: f64, tread: f64) -> State {
+    /// What the controller is given for the true state `x` (the axle's true
+    /// motion) and the true wheel angles and rates `wheels` (`[alpha_r,
+    /// alpha_l, alpha_r', alpha_l']`, rad and rad/s; [`rolling_wheels`] for a
+    /// rolling plant), one call per controller tick of period `ts` (s).
+    pub fn measure(&mut self, x: &State, wheels: &[f64; 4], ts: f64) -> State {
+        let (r, tread) = (self.r, self.tread);
         let mut m = *x;
+        // The pitch the robot knows: measured, or the IMU's estimate.
+        let mut pitch = x[2];
+        if let Some(imu) = self.model.imu {
+            let mut gyro = x[6] + self.model.gyro_bias;
+            if self.model.gyro_noise > 0.0 {
+                gyro += self.model.gyro_noise * self.rng.gauss();
+            }
+            let (dd, tpdd) = match self.prev_rates {
+                Some([v, w]) => ((x[4] - v) / ts, (x[6] - w) / ts),
+                None => (0.0, 0.0),
+            };
+            self.prev_rates = Some([x[4], x[6]]);
+            let (sp, cp) = math::sin_cos(x[2]);
+            let (h, w2) = (imu.height, x[6] * x[6]);
+            let ax = dd + h * (cp * tpdd - sp * w2);
+            let az = -h * (sp * tpdd + cp * w2);
+            let mut fx = ax * cp - (az + self.g) * sp;
+            let mut fz = ax * sp + (az + self.g) * cp;
+            if imu.accel_noise > 0.0 {
+                fx += imu.accel_noise * self.rng.gauss();
+                fz += imu.accel_noise * self.rng.gauss();
+            }
+            let tilt = math::atan2(-fx, fz);
+            let k = imu.time_constant / (imu.time_constant + ts);
+            let est = match self.pitch_est {
+                Some(e) => k * (e + ts * gyro) + (1.0 - k) * tilt,
+                None => tilt,
+            };
+            self.pitch_est = Some(est);
+            pitch = est;
+            m[2] = est;
+            m[6] = gyro;
+        }
         if self.step_wheel > 0.0 {
-            // Wheel angles relative to the body, from d and phi_v (eq. 1-2).
+            // Wheel angles relative to the body, quantized at the joint.
             let q = |v: f64, s: f64| (v / s).round() * s;
-            let wr = (x[0] + 0.5 * tread * x[1]) / r - x[2];
-            let wl = (x[0] - 0.5 * tread * x[1]) / r - x[2];
-            let (wr, wl) = (q(wr, self.step_wheel), q(wl, self.step_wheel));
+            let (wr, wl) = (q(wheels[0], self.step_wheel), q(wheels[1], self.step_wheel));
             let ta = q(x[3], self.step_arm);
-            let d = 0.5 * r * (wr + wl) + r * x[2];
+            let d = 0.5 * r * (wr + wl) + r * pitch;
             let phi = r / tread * (wr - wl);
             let now = [d, phi, ta];
             let prev = self.prev_quantized.unwrap_or(now);
@@ -269,12 +408,22 @@ impl Sensor {
             m[5] = (now[1] - prev[1]) / ts;
             m[7] = (now[2] - prev[2]) / ts;
             self.prev_quantized = Some(now);
+        } else if self.model.odometry {
+            m[0] = 0.5 * r * (wheels[0] + wheels[1]) + r * pitch;
+            m[1] = r / tread * (wheels[0] - wheels[1]);
+            m[4] = 0.5 * r * (wheels[2] + wheels[3]) + r * m[6];
+            m[5] = r / tread * (wheels[2] - wheels[3]);
         }
         if self.model.pitch_noise > 0.0 {
             m[2] += self.model.pitch_noise * self.rng.gauss();
         }
-        if self.model.gyro_noise > 0.0 {
-            m[6] += self.model.gyro_noise * self.rng.gauss();
+        if self.model.imu.is_none() {
+            if self.model.gyro_noise > 0.0 {
+                m[6] += self.model.gyro_noise * self.rng.gauss();
+            }
+            if self.model.gyro_bias != 0.0 {
+                m[6] += self.model.gyro_bias;
+            }
         }
         if self.model.one_tick_delay {
             let out = self.pending.unwrap_or(m);
@@ -332,6 +481,27 @@ impl Scenario {
             ">= 0 rad",
         )?;
         ensure(
+            "gyro_bias",
+            c.sensor.gyro_bias,
+            true,
+            "a finite bias (rad/s)",
+        )?;
+        if let Some(imu) = c.sensor.imu {
+            ensure(
+                "imu_time_constant",
+                imu.time_constant,
+                imu.time_constant > 0.0,
+                "a finite time constant > 0 s",
+            )?;
+            ensure(
+                "accel_noise",
+                imu.accel_noise,
+                imu.accel_noise >= 0.0,
+                ">= 0 m/s^2",
+            )?;
+            ensure("imu_height", imu.height, true, "a finite height (m)")?;
+        }
+        ensure(
             "controller ts",
             controller_ts,
             controller_ts > 0.0,
@@ -355,6 +525,27 @@ impl Scenario {
                 ts: controller_ts,
                 ratio,
             });
+        }
+        if let GroundContact::Slip(contact) = c.contact {
+            let sp = SlipPlant::new(self.params, contact)?;
+            // The friction law is stiff where it is linear: refuse a step
+            // that an explicit integrator cannot follow (crate::slip docs).
+            let lambda_dt = sp.stiffness(&sp.from_rolling(&self.initial_state)) * c.physics_dt;
+            let limit = match c.method {
+                Integrator::Rk4 => MAX_STIFF_STEP_RK4,
+                Integrator::SemiImplicitEuler => MAX_STIFF_STEP_EULER,
+            };
+            if lambda_dt.is_nan() || lambda_dt > limit {
+                return Err(CoreError::TooLarge {
+                    name: "slip_velocity",
+                    value: contact.slip_velocity,
+                    requested: lambda_dt,
+                    what: "slip stiffness times physics_dt (lambda dt)",
+                    limit,
+                    hint: "use a larger slip_velocity, a smaller physics_dt or less friction \
+                           (twmr_core::slip::SlipPlant::stiffness)",
+                });
+            }
         }
         let ticks = (self.duration / controller_ts).round();
         ensure(
@@ -472,6 +663,10 @@ pub fn simulate_with<C: Controller + ?Sized>(
         substeps: n_sub,
     } = scenario.validate(ts)?;
     let mut plant = Plant::new(scenario.params)?;
+    let mut slip = match scenario.config.contact {
+        GroundContact::Rolling => None,
+        GroundContact::Slip(c) => Some(SlipPlant::new(scenario.params, c)?),
+    };
     let mut log = SimLog {
         t: Vec::with_capacity(n_ticks),
         state: Vec::with_capacity(n_ticks),
@@ -482,6 +677,7 @@ pub fn simulate_with<C: Controller + ?Sized>(
         info: Vec::with_capacity(n_ticks),
         fall_time: None,
         status: Status::default(),
+        wheels: Vec::with_capacity(if slip.is_some() { n_ticks } else { 0 }),
     };
     // Load changes take effect at the first tick at or after their time;
     // pushes are evaluated at every physics substep.
@@ -519,6 +715,10 @@ pub fn simulate_with<C: Controller + ?Sized>(
     let (r, tread) = (scenario.params.wheel_radius, scenario.params.tread);
     let mut sensor = Sensor::new(cfg.sensor, &scenario.params);
     let mut x = scenario.initial_state;
+    let mut xs: SlipState = match &slip {
+        Some(sp) => sp.from_rolling(&x),
+        None => SlipState::zeros(),
+    };
     let mut pose = Pose::zeros();
     controller.reset(&scenario.command, &x);
     for k in 0..n_ticks {
@@ -528,9 +728,16 @@ pub fn simulate_with<C: Controller + ?Sized>(
         let t = k as f64 * ts;
         while next_load < loads.len() && loads[next_load].0 <= t + 1e-12 {
             plant.set_load_mass(loads[next_load].1)?;
+            if let Some(sp) = slip.as_mut() {
+                sp.set_load_mass(loads[next_load].1)?;
+            }
             next_load += 1;
         }
-        let mut measured = sensor.measure(&x, ts, r, tread);
+        let wheels = match &slip {
+            Some(_) => SlipPlant::wheels(&xs),
+            None => rolling_wheels(&x, r, tread),
+        };
+        let mut measured = sensor.measure(&x, &wheels, ts);
         let mut faulty = false;
         for &(start, end, fault) in &faults {
             if t + 1e-12 >= start && t < end {
@@ -573,6 +780,9 @@ pub fn simulate_with<C: Controller + ?Sized>(
         log.tau.push(tau);
         log.tau_command.push(command);
         log.info.push(controller.info());
+        if slip.is_some() {
+            log.wheels.push(wheels);
+        }
         for s in 0..n_sub {
             let t_sub = t + s as f64 * dt;
             let mut ext = External::NONE;
@@ -582,7 +792,17 @@ pub fn simulate_with<C: Controller + ?Sized>(
                     ext.push_height = height;
                 }
             }
-            (x, pose) = plant.step_with_pose(&x, &pose, &tau, &ext, dt, cfg.method);
+            match &slip {
+                Some(sp) => {
+                    (xs, pose) = sp.step_with_pose(&xs, &pose, &tau, &ext, dt, cfg.method);
+                }
+                None => {
+                    (x, pose) = plant.step_with_pose(&x, &pose, &tau, &ext, dt, cfg.method);
+                }
+            }
+        }
+        if slip.is_some() {
+            x = SlipPlant::rolling(&xs);
         }
         // A NaN pitch counts as fallen too.
         if x[2].is_nan() || x[2].abs() > cfg.fall_angle {

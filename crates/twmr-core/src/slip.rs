@@ -239,9 +239,7 @@ impl SlipPlant {
     /// The true motion of the robot as a rolling-model state (the axle
     /// centre's `d`, not the wheels').
     pub fn rolling(xs: &SlipState) -> State {
-        State::from([
-            xs[0], xs[1], xs[2], xs[3], xs[6], xs[7], xs[8], xs[9],
-        ])
+        State::from([xs[0], xs[1], xs[2], xs[3], xs[6], xs[7], xs[8], xs[9]])
     }
 
     /// The wheel angles relative to the body and their rates
@@ -335,9 +333,7 @@ impl SlipPlant {
         let inv_iw = 1.0 / self.iw;
         let ar = (tr - r * fr + self.jw * tpdd) * inv_iw - tpdd;
         let al = (tl - r * fl + self.jw * tpdd) * inv_iw - tpdd;
-        let xd = SlipState::from([
-            v, wphi, wp, wa, war, wal, dd, phidd, tpdd, tadd, ar, al,
-        ]);
+        let xd = SlipState::from([v, wphi, wp, wa, war, wal, dd, phidd, tpdd, tadd, ar, al]);
         let half = 0.5 * normal;
         (
             xd,
@@ -530,7 +526,10 @@ mod tests {
         // Balanced at rest: no slip, no traction, N = m_t g.
         let p = RobotParams::default();
         let sp = SlipPlant::new(p, SlipContact::new(1.0)).unwrap();
-        let (x0, tau0) = sp.plant().equilibrium(None, core::f64::consts::FRAC_PI_2).unwrap();
+        let (x0, tau0) = sp
+            .plant()
+            .equilibrium(None, core::f64::consts::FRAC_PI_2)
+            .unwrap();
         let xs = sp.from_rolling(&x0);
         let f = sp.contact_forces(&xs, &tau0, &External::NONE);
         let m_t = p.body_mass + p.arm_mass + p.load_mass + 2.0 * p.wheel_mass;

@@ -187,7 +187,11 @@ fn traction_stays_within_the_friction_cone() {
         let p0 = vertical(&xs);
         let (mut saturated, mut impulse) = (0, 0.0);
         let torque = |k: usize| {
-            let sign = if (k / 100) % 2 == 0 { 1.0 } else { -1.0 };
+            let sign = if (k / 100).is_multiple_of(2) {
+                1.0
+            } else {
+                -1.0
+            };
             Torque::new(sign * lim, sign * lim, 0.0)
         };
         let net = |s: &SlipState, tau: &Torque| {
@@ -201,7 +205,10 @@ fn traction_stays_within_the_friction_cone() {
                 assert!(f.normal[i] > 0.0, "on the floor");
                 assert!(f.traction[i].abs() <= mu * f.normal[i] * (1.0 + 1e-12));
                 if f.slip[i].abs() > 0.5 {
-                    assert!(f.traction[i].abs() > 0.99 * mu * f.normal[i], "{k} {i} {f:?}");
+                    assert!(
+                        f.traction[i].abs() > 0.99 * mu * f.normal[i],
+                        "{k} {i} {f:?}"
+                    );
                     saturated += 1;
                 }
             }
@@ -209,7 +216,10 @@ fn traction_stays_within_the_friction_cone() {
             impulse += 0.5 * dt * (net(&xs, &tau) + net(&next, &tau));
             xs = next;
         }
-        assert!(saturated > 100, "the wheels really slid ({saturated} samples)");
+        assert!(
+            saturated > 100,
+            "the wheels really slid ({saturated} samples)"
+        );
         let change = vertical(&xs) - p0;
         assert!(change.abs() > 0.5, "the body swung ({change} N s)");
         assert!(

@@ -467,7 +467,7 @@ pub(crate) fn trajectory(d: &Bound<'_, PyDict>) -> Res<Trajectory> {
     Ok(t)
 }
 
-fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
+pub(crate) fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
     let get = |k: &str| -> Res<Bound<'_, PyAny>> {
         d.get_item(k)?
             .ok_or_else(|| raise(Kind::Config, format!("scenario is missing `{k}`")))
@@ -540,7 +540,7 @@ fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
         .ok_or_else(|| unknown("integrator", method, Integrator::NAMES))?;
     let counts = usize_of(&get("encoder_counts")?, "encoder_counts")?;
     let seed = usize_of(&get("sensor_seed")?, "sensor_seed")?;
-    Ok(Scenario {
+    let mut sc = Scenario {
         params,
         initial_state,
         command,
@@ -561,9 +561,13 @@ fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
                 pitch_noise: num(d, "pitch_noise")?,
                 one_tick_delay: bool_of(&get("one_tick_delay")?, "one_tick_delay")?,
                 seed: seed as u64,
+                ..SensorModel::default()
             },
+            ..SimConfig::default()
         },
-    })
+    };
+    crate::sensing::extras(d, &mut sc.config)?;
+    Ok(sc)
 }
 
 fn num_or<'py>(d: &Bound<'py, PyDict>, key: &str) -> Res<Bound<'py, PyAny>> {
@@ -852,6 +856,7 @@ fn log_dict<'py>(py: Python<'py>, log: &SimLog, sc: &Scenario) -> Res<Bound<'py,
     d.set_item("fallen", log.fall_time.is_some())?;
     d.set_item("fall_time", log.fall_time)?;
     d.set_item("status", status_dict(py, &log.status)?)?;
+    crate::sensing::wheels_item(py, &d, log)?;
     let p = &sc.params;
     d.set_item(
         "f_limit",

@@ -18,6 +18,7 @@ use twmr_core::{CoreError, RobotParams};
 mod command;
 mod control;
 mod envs;
+mod sensing;
 
 /// The members of the exception tree below `TwmrError`, each also a subclass
 /// of a builtin so that `except ValueError` catches it.
@@ -699,6 +700,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyPlant>()?;
     m.add_class::<control::PyController>()?;
     m.add_class::<envs::PyVecPlant>()?;
+    m.add_class::<sensing::PySensor>()?;
+    m.add_function(wrap_pyfunction!(sensing::slip_rollout, m)?)?;
+    m.add_function(wrap_pyfunction!(sensing::slip_state, m)?)?;
     m.add_function(wrap_pyfunction!(control::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(control::simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(command::sample_command, m)?)?;

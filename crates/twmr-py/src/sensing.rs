@@ -1,0 +1,194 @@
+//! Bindings of the slip contact model (`twmr_core::slip`) and of the sensor
+//! model (`twmr_core::sim::Sensor`), and the scenario keys they add. Kept
+//! apart from `control.rs`, which only calls [`extras`] and [`wheels_item`].
+
+use crate::{core, detached, integrator, params_from_py, raise, vector, Kind, Res};
+use numpy::{PyArray1, PyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use twmr_core::plant::{External, State};
+use twmr_core::sim::{GroundContact, ImuModel, Scenario, Sensor, SimConfig, SimLog};
+use twmr_core::slip::{SlipContact, SlipPlant, SlipState};
+use twmr_core::CoreError;
+
+fn opt<'py>(d: &Bound<'py, PyDict>, key: &str) -> Res<Option<Bound<'py, PyAny>>> {
+    Ok(d.get_item(key)?.filter(|v| !v.is_none()))
+}
+
+fn float(v: &Bound<'_, PyAny>, key: &str) -> Res<f64> {
+    crate::reject_bool(v, key, "a number")?;
+    crate::scalar(v, key)
+}
+
+/// The scenario keys of the contact and the new sensor channels, all
+/// optional (a dict without them gives today's defaults): `friction`
+/// (`None`: rolling contact), `slip_velocity`, `odometry`, `gyro_bias`,
+/// `imu` (`None` or a dict with `time_constant`, `accel_noise`, `height`).
+pub(crate) fn extras(d: &Bound<'_, PyDict>, config: &mut SimConfig) -> Res<()> {
+    if let Some(mu) = opt(d, "friction")? {
+        let mut c = SlipContact::new(float(&mu, "friction")?);
+        if let Some(v) = opt(d, "slip_velocity")? {
+            c.slip_velocity = float(&v, "slip_velocity")?;
+        }
+        core(c.validate())?;
+        config.contact = GroundContact::Slip(c);
+    }
+    if let Some(v) = opt(d, "odometry")? {
+        config.sensor.odometry = v.extract::<bool>().map_err(|_| {
+            raise(
+                Kind::InputType,
+                "scenario `odometry` must be True or False".into(),
+            )
+        })?;
+    }
+    if let Some(v) = opt(d, "gyro_bias")? {
+        config.sensor.gyro_bias = float(&v, "gyro_bias")?;
+    }
+    if let Some(imu) = opt(d, "imu")? {
+        let imu = imu
+            .cast::<PyDict>()
+            .map_err(|_| raise(Kind::InputType, "scenario `imu` must be a dict".into()))?;
+        let mut m = ImuModel::default();
+        if let Some(v) = opt(imu, "time_constant")? {
+            m.time_constant = float(&v, "imu_time_constant")?;
+        }
+        if let Some(v) = opt(imu, "accel_noise")? {
+            m.accel_noise = float(&v, "accel_noise")?;
+        }
+        if let Some(v) = opt(imu, "height")? {
+            m.height = float(&v, "imu_height")?;
+        }
+        config.sensor.imu = Some(m);
+    }
+    Ok(())
+}
+
+/// `wheels` of a run's log: the true wheel angles and rates (n x 4) with the
+/// slip contact, `None` with rolling contact.
+pub(crate) fn wheels_item<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, log: &SimLog) -> Res<()> {
+    if log.wheels.is_empty() {
+        d.set_item("wheels", py.None())?;
+        return Ok(());
+    }
+    let flat: Vec<f64> = log.wheels.iter().flatten().copied().collect();
+    let a = numpy::ndarray::Array2::from_shape_vec((log.wheels.len(), 4), flat)
+        .map_err(|e| raise(Kind::Input, e.to_string()))?;
+    d.set_item("wheels", numpy::IntoPyArray::into_pyarray(a, py))?;
+    Ok(())
+}
+
+/// The simulator's sensor model as an object, for loops outside
+/// `simulate` (the MuJoCo check): `measure(state, wheels, ts)` once per tick.
+#[pyclass(name = "Sensor", module = "twmr._core")]
+pub(crate) struct PySensor {
+    inner: Sensor,
+}
+
+#[pymethods]
+impl PySensor {
+    /// The sensors of a scenario (a dict from `twmr.Scenario.to_dict()`).
+    #[new]
+    fn new(scenario: &Bound<'_, PyDict>) -> Res<Self> {
+        let sc: Scenario = crate::control::scenario(scenario)?;
+        Ok(Self {
+            inner: Sensor::new(sc.config.sensor, &sc.params),
+        })
+    }
+
+    /// What the controller is given for the true state (8) and the true
+    /// wheel angles and rates relative to the body (4).
+    fn measure<'py>(
+        &mut self,
+        py: Python<'py>,
+        state: &Bound<'py, PyAny>,
+        wheels: &Bound<'py, PyAny>,
+        ts: f64,
+    ) -> Res<Bound<'py, PyArray1<f64>>> {
+        let x: State = vector::<8>(state, "state")?;
+        let w = vector::<4>(wheels, "wheels")?;
+        if !(ts.is_finite() && ts > 0.0) {
+            return core(Err(CoreError::InvalidArgument {
+                name: "ts",
+                value: ts,
+                expected: "a finite sampling period > 0 s",
+            }));
+        }
+        let m = self.inner.measure(&x, &[w[0], w[1], w[2], w[3]], ts);
+        Ok(PyArray1::from_slice(py, m.as_slice()))
+    }
+}
+
+/// The most steps of one [`slip_rollout`]: (n + 1) x 12 floats, 960 MB.
+const MAX_SLIP_STEPS: usize = 10_000_000;
+
+/// Integrate the slip model `n_steps` fixed steps with constant torque from
+/// the slip state `state` (12); returns the states `(n_steps + 1, 12)`.
+/// The default `slip_velocity` is `SlipContact::DEFAULT_SLIP_VELOCITY`
+/// (tested in tests/test_slip.py).
+#[pyfunction]
+#[pyo3(signature = (params, friction, state, tau, dt, n_steps, *, slip_velocity=0.1, method="rk4"))]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn slip_rollout<'py>(
+    py: Python<'py>,
+    params: &Bound<'py, PyAny>,
+    friction: f64,
+    state: &Bound<'py, PyAny>,
+    tau: &Bound<'py, PyAny>,
+    dt: f64,
+    n_steps: usize,
+    slip_velocity: f64,
+    method: &str,
+) -> Res<Bound<'py, PyArray2<f64>>> {
+    let p = params_from_py(params)?;
+    let sp = core(SlipPlant::new(
+        p,
+        SlipContact {
+            friction,
+            slip_velocity,
+        },
+    ))?;
+    let x0: SlipState = vector::<12>(state, "state")?;
+    let tau = vector::<3>(tau, "tau")?;
+    let m = integrator(method)?;
+    core(sp.checked_step(&x0, &tau, &External::NONE, dt, m))?;
+    if n_steps > MAX_SLIP_STEPS {
+        return core(Err(CoreError::TooLarge {
+            name: "n_steps",
+            value: n_steps as f64,
+            requested: n_steps as f64,
+            what: "rollout steps",
+            limit: MAX_SLIP_STEPS as f64,
+            hint: "10^7 steps in one call; call slip_rollout again from the last state",
+        }));
+    }
+    let flat = detached(py, |stop| {
+        let mut out = Vec::with_capacity((n_steps + 1) * 12);
+        let mut x = x0;
+        out.extend_from_slice(x.as_slice());
+        for k in 0..n_steps {
+            if k % 65_536 == 65_535 && stop.load(std::sync::atomic::Ordering::Relaxed) {
+                return Err(CoreError::Interrupted);
+            }
+            x = sp.step(&x, &tau, &External::NONE, dt, m);
+            out.extend_from_slice(x.as_slice());
+        }
+        Ok(out)
+    })?;
+    let arr = numpy::ndarray::Array2::from_shape_vec((n_steps + 1, 12), flat)
+        .map_err(|e| raise(Kind::Input, e.to_string()))?;
+    Ok(numpy::IntoPyArray::into_pyarray(arr, py))
+}
+
+/// The slip state (12) of a rolling state (8): the wheels turning as rolling
+/// asks, their angles relative to the body.
+#[pyfunction]
+pub(crate) fn slip_state<'py>(
+    py: Python<'py>,
+    params: &Bound<'py, PyAny>,
+    state: &Bound<'py, PyAny>,
+) -> Res<Bound<'py, PyArray1<f64>>> {
+    let p = params_from_py(params)?;
+    let sp = core(SlipPlant::new(p, SlipContact::new(1.0)))?;
+    let x: State = vector::<8>(state, "state")?;
+    Ok(PyArray1::from_slice(py, sp.from_rolling(&x).as_slice()))
+}
