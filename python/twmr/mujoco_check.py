@@ -92,6 +92,7 @@ def mjcf(
     timestep: float = 0.00025,
     integrator: str = "implicitfast",
     contact: Contact | None = None,
+    load_body: bool = False,
 ) -> str:
     """The MJCF (XML) of the robot ``params`` on a flat floor.
 
@@ -105,6 +106,8 @@ def mjcf(
     torque ``gear * ctrl``, clipped to the torque limits. Rotor inertia is the
     joints' ``armature`` (``n^2 J``), axle friction their ``damping`` and
     ``frictionloss`` (MuJoCo's dry friction is a constraint, twmr's a tanh).
+    With ``load_body`` the load body is there even without a load (mass
+    1e-6 kg), so that a load change can set its mass during a run.
     """
     p = params if params is not None else RobotParams()
     c = contact if contact is not None else Contact()
@@ -136,10 +139,11 @@ def mjcf(
       </body>"""
 
     load = ""
-    if p.load_mass > 0.0:
+    if p.load_mass > 0.0 or load_body:
+        m_load = max(p.load_mass, 1e-6)
         load = f"""
         <body name="load" pos="0 0 {p.load_distance:.17g}">
-          <inertial pos="0 0 0" mass="{p.load_mass:.17g}" diaginertia="1e-9 1e-9 1e-9"/>
+          <inertial pos="0 0 0" mass="{m_load:.17g}" diaginertia="1e-9 1e-9 1e-9"/>
           <geom type="sphere" size="0.03" contype="0" conaffinity="0" mass="0" rgba=".8 .2 .2 1"/>
         </body>"""
     wl = p.wheel_torque_limit
@@ -213,10 +217,17 @@ class MujocoRobot:
         timestep: float = 0.00025,
         integrator: str = "implicitfast",
         contact: Contact | None = None,
+        load_body: bool = False,
     ) -> None:
         mj = _mujoco()
         self.params = params if params is not None else RobotParams()
-        self.xml = mjcf(self.params, timestep=timestep, integrator=integrator, contact=contact)
+        self.xml = mjcf(
+            self.params,
+            timestep=timestep,
+            integrator=integrator,
+            contact=contact,
+            load_body=load_body,
+        )
         self.model: Any = mj.MjModel.from_xml_string(self.xml)
         self.data: Any = mj.MjData(self.model)
         self._mj = mj
@@ -260,6 +271,8 @@ class MujocoRobot:
         mj.mj_forward(m, dat)
         self._d = d
         self._odo0 = d / r - tp  # wheel angle (absolute) that reads d
+        # twmr's wheel angles at this state (the hinges start at zero).
+        self._alpha0 = [(d + half * phi) / r - tp, (d - half * phi) / r - tp]
 
     def state(self) -> F64:
         """The twmr state ``[d, phi_v, theta_p, theta_a, d', phi_v', theta_p', theta_a']``.
@@ -300,6 +313,36 @@ class MujocoRobot:
         x[0] = r * (hinge + x[2] + self._odo0)
         x[4] = r * (rate + x[6])
         return x
+
+    def wheels(self) -> F64:
+        """The wheel angles relative to the body and their rates
+        ``[alpha_r, alpha_l, alpha_r', alpha_l']`` (rad, rad/s) in twmr's
+        convention (``twmr.sensing.slip_state``: at the initial state they
+        read ``(d +/- L_t phi_v / 2) / R_w - theta_p``), what wheel encoders
+        count."""
+        dat = self.data
+        q = [float(dat.qpos[i]) + a0 for i, a0 in zip(self._wheel_q, self._alpha0, strict=True)]
+        w = [float(dat.qvel[i]) for i in self._wheel_v]
+        return np.array([q[0], q[1], w[0], w[1]])
+
+    def set_load_mass(self, mass: float) -> None:
+        """Change the load's mass (kg) during a run (the model needs its load
+        body: a load at the start, or ``load_body=True``)."""
+        self.model.body_mass[self.model.body("load").id] = max(float(mass), 1e-6)
+
+    def push(self, force: float, height: float) -> None:
+        """Hold a horizontal push of ``force`` (N, along the heading) on the
+        body at ``height`` (m along its axis from the axle) until changed
+        (``push(0, 0)`` ends it)."""
+        m, dat = self.model, self.data
+        bid = m.body("body").id
+        yaw = _euler_zyx(dat.qpos[3:7])[0]
+        f = np.array([force * math.cos(yaw), force * math.sin(yaw), 0.0])
+        rot = np.asarray(dat.xmat[bid], dtype=float).reshape(3, 3)
+        point = np.asarray(dat.xpos[bid], dtype=float) + height * rot[:, 2]
+        arm = point - np.asarray(dat.xipos[bid], dtype=float)
+        dat.xfrc_applied[bid, 0:3] = f
+        dat.xfrc_applied[bid, 3:6] = np.cross(arm, f)
 
     def roll(self) -> float:
         """The body's roll angle (rad); zero in twmr's model."""
@@ -385,6 +428,86 @@ def open_loop(
     return mj_run, tw_run
 
 
+def _uses_sensors(sc: Scenario) -> bool:
+    return bool(
+        sc.encoder_counts
+        or sc.gyro_noise
+        or sc.pitch_noise
+        or sc.one_tick_delay
+        or sc.odometry
+        or sc.gyro_bias
+        or sc.imu is not None
+    )
+
+
+class _Events:
+    """The scenario's events, applied as :func:`twmr.simulate` applies them
+    (``twmr_core::sim``): load changes at the first tick at or after their
+    time, pushes at every physics step, sensor faults on the measurement
+    after the sensor model, actuator limits on the commanded torque."""
+
+    def __init__(self, sc: Scenario) -> None:
+        evs = [e.to_dict(sc.params) for e in sc.events]
+        self.loads = sorted(
+            ((e["time"], e["mass"]) for e in evs if e["kind"] == "load"), key=lambda e: e[0]
+        )
+        self.pushes = [
+            (e["time"], e["time"] + e["duration"], e["force"], e["height"])
+            for e in evs
+            if e["kind"] == "push"
+        ]
+        self.faults = [e for e in evs if e["kind"] == "sensor"]
+        self.limits = [e for e in evs if e["kind"] == "actuator"]
+        self.next_load = 0
+        self.last_clean: F64 | None = None
+        p = sc.params
+        self.limit = np.array([p.wheel_torque_limit, p.wheel_torque_limit, p.arm_torque_limit])
+
+    def load(self, t: float) -> float | None:
+        mass = None
+        while self.next_load < len(self.loads) and self.loads[self.next_load][0] <= t + 1e-12:
+            mass = self.loads[self.next_load][1]
+            self.next_load += 1
+        return mass
+
+    def push(self, t: float) -> tuple[float, float]:
+        force, height = 0.0, 0.0
+        for start, end, f, h in self.pushes:
+            if start <= t < end:
+                force += f
+                height = h
+        return force, height
+
+    def measure(self, t: float, m: F64) -> F64:
+        if self.last_clean is None:
+            self.last_clean = m.copy()
+        faulty = False
+        out = m.copy()
+        for e in self.faults:
+            if t + 1e-12 >= e["time"] and t < e["time"] + e["duration"]:
+                faulty = True
+                if e["fault"] == "freeze":
+                    out = self.last_clean.copy()
+                elif e["fault"] == "nan":
+                    out = np.full(8, np.nan)
+                elif e["fault"] == "encoder_dropout":
+                    out[[0, 1, 3]] = self.last_clean[[0, 1, 3]]
+                    out[[4, 5, 7]] = 0.0
+                elif e["fault"] == "gyro_bias":
+                    out[6] += e["bias"]
+        if not faulty:
+            self.last_clean = out.copy()
+        return out
+
+    def torque(self, t: float, u: F64) -> F64:
+        factor = 1.0
+        for e in self.limits:
+            if t + 1e-12 >= e["time"] and t < e["time"] + e["duration"]:
+                factor = min(factor, e["factor"])
+        lim = factor * self.limit
+        return np.asarray(np.clip(u, -lim, lim), dtype=float)
+
+
 def run_closed_loop(
     scenario: Scenario,
     controller: _Controller,
@@ -397,20 +520,34 @@ def run_closed_loop(
 
     Each controller period ``ts``: measure the state, ``tau = tick(t, x)``,
     hold ``tau`` over ``ts / scenario.physics_dt`` physics steps. ``engine``
-    is ``"mujoco"`` (:class:`MujocoRobot`) or ``"twmr"`` (twmr's plant,
-    RK4, the loop of :func:`twmr.simulate` written in Python). Only the
-    scenario's command, robot, initial state, duration and physics step are
-    used (no events, no sensor model). ``controller`` is reset here. With
-    ``odometry`` the MuJoCo controller measures ``d, d'`` from the wheel
-    angles (:meth:`MujocoRobot.odometry`) instead of the true axle motion;
-    the log holds the true state either way.
+    is ``"mujoco"`` (:class:`MujocoRobot`) or ``"twmr"`` (twmr's rolling
+    plant, RK4, the loop of :func:`twmr.simulate` written in Python; for the
+    slip model, ``scenario.friction``, use :func:`twmr.simulate`). The
+    scenario's command, robot, initial state, duration, physics step,
+    events (pushes, load changes, sensor faults, actuator limits) and
+    sensor model (``encoder_counts``, noise, delay, ``odometry``,
+    ``gyro_bias``, ``imu``: :class:`twmr.sensing.Sensors`, the simulator's
+    own code, given MuJoCo's wheel hinge angles) are used. MuJoCo's floor
+    friction is ``contact`` (default: ``Contact(friction=scenario.friction)``
+    when the scenario has a friction, else :class:`Contact`'s). ``odometry``
+    is ``scenario.replace(odometry=True)``: the controller measures ``d, d'``
+    from the wheel angles instead of the true axle motion. ``controller`` is
+    reset here. The log holds the true state either way.
     """
+    from twmr.sensing import Sensors
+
+    if odometry:
+        scenario = scenario.replace(odometry=True)
     p = scenario.params
     x0 = scenario.resolved_initial_state()
     dt = scenario.physics_dt
     ts = float(controller.ts)
     sub = int(round(ts / dt))
     n = int(round(scenario.duration / ts))
+    if contact is None and scenario.friction is not None:
+        contact = Contact(friction=scenario.friction)
+    events = _Events(scenario)
+    sensors = Sensors(scenario) if _uses_sensors(scenario) else None
     controller.reset(scenario.command, x0)
     ts_: list[float] = []
     xs: list[F64] = []
@@ -419,11 +556,16 @@ def run_closed_loop(
     slips: list[F64] = []
     trac: list[float] = []
     if engine == "mujoco":
-        robot = MujocoRobot(p, x0, timestep=dt, contact=contact)
+        has_load_events = bool(events.loads)
+        robot = MujocoRobot(p, x0, timestep=dt, contact=contact, load_body=has_load_events)
         for k in range(n):
             t = k * ts
+            mass = events.load(t)
+            if mass is not None:
+                robot.set_load_mass(mass)
             x = robot.state()
-            meas = robot.odometry() if odometry else x
+            meas = sensors.measure(x, robot.wheels(), ts) if sensors is not None else x
+            meas = events.measure(t, meas)
             u = np.asarray(controller.tick(t, meas), dtype=float)
             ts_.append(t)
             xs.append(x)
@@ -431,7 +573,13 @@ def run_closed_loop(
             rolls.append(robot.roll())
             slips.append(robot.slip())
             trac.append(robot.traction())
-            robot.step(u, sub)
+            u = events.torque(t, u)
+            if events.pushes:
+                for s in range(sub):
+                    robot.push(*events.push(t + s * dt))
+                    robot.step(u)
+            else:
+                robot.step(u, sub)
         return Run(
             np.array(ts_),
             np.array(xs),
@@ -441,15 +589,24 @@ def run_closed_loop(
             np.array(trac),
         )
     if engine == "twmr":
+        if scenario.friction is not None or events.pushes or events.loads:
+            raise ValueError(
+                "engine='twmr' runs the rolling plant without pushes or load changes; "
+                "for the slip model and events use twmr.simulate"
+            )
+        from twmr.sensing import rolling_wheels
+
         plant = Plant(p)
         x = x0.copy()
         for k in range(n):
             t = k * ts
-            u = np.asarray(controller.tick(t, x), dtype=float)
+            meas = sensors.measure(x, rolling_wheels(p, x), ts) if sensors is not None else x
+            meas = events.measure(t, meas)
+            u = np.asarray(controller.tick(t, meas), dtype=float)
             ts_.append(t)
             xs.append(x)
             taus.append(u)
-            x = np.asarray(plant.rollout(x, u, dt, sub))[-1]
+            x = np.asarray(plant.rollout(x, events.torque(t, u), dt, sub))[-1]
         return Run(np.array(ts_), np.array(xs), np.array(taus))
     raise ValueError(f"engine must be 'mujoco' or 'twmr', got {engine!r}")
 

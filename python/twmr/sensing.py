@@ -178,6 +178,22 @@ def slip_rollout(
     )
 
 
+def rolling_wheels(params: RobotParams, state: npt.ArrayLike) -> F64:
+    """The wheel angles relative to the body and their rates ``[alpha_r,
+    alpha_l, alpha_r', alpha_l']`` of a rolling state (eq. 1-2),
+    ``twmr_core::sim::rolling_wheels``."""
+    x = np.asarray(state, dtype=float)
+    r, h = params.wheel_radius, 0.5 * params.tread
+    return np.array(
+        [
+            (x[0] + h * x[1]) / r - x[2],
+            (x[0] - h * x[1]) / r - x[2],
+            (x[4] + h * x[5]) / r - x[6],
+            (x[4] - h * x[5]) / r - x[6],
+        ]
+    )
+
+
 def slip_velocities(params: RobotParams, xs: npt.ArrayLike) -> F64:
     """Slip velocity of each contact point (m/s, right and left; n x 2) of
     slip states ``xs`` (n x 12): ``d' +/- (L_t / 2) phi_v' - R_w (alpha' +
@@ -231,3 +247,17 @@ def to_toml(sc: Any) -> tuple[dict[str, Any], dict[str, Any] | None, dict[str, A
     if sc.friction is not None:
         contact = {"friction": sc.friction, "slip_velocity": sc.slip_velocity}
     return sensors, imu, contact
+
+
+def simulate_with_wheels(scenario: Any, controller: Any) -> tuple[Any, F64 | None]:
+    """:func:`twmr.simulate` and the true wheel angles and rates of each tick
+    (n x 4, ``[alpha_r, alpha_l, alpha_r', alpha_l']``) with the slip contact
+    (``None`` with rolling contact, where they follow from the state)."""
+    from twmr.control import _result
+
+    ctrl = controller.for_robot(scenario.params)
+    out = _core.simulate(scenario.to_dict(), ctrl)
+    wheels = out["wheels"]
+    return _result(out, scenario, ctrl), (
+        None if wheels is None else np.asarray(wheels, dtype=float)
+    )

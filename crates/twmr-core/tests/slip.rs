@@ -16,6 +16,7 @@ fn robots() -> [RobotParams; 2] {
             wheel_radius: 0.15,
             wheel_mass: 2.0,
             wheel_spin_inertia: 0.02,
+            wheel_diametral_inertia: 0.011,
             wheel_rotor_inertia: 2e-5,
             load_mass: 5.0,
             ..RobotParams::default()
