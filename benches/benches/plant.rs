@@ -1,9 +1,12 @@
 //! Plant timings: one evaluation of the dynamics and one RK4 step (with and
-//! without the planar pose, which the simulator integrates alongside).
+//! without the planar pose, which the simulator integrates alongside), and
+//! the same for the slip contact model (`twmr_core::slip`), at a state
+//! where both wheels slip.
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use twmr_benches::Clock;
 use twmr_core::plant::Pose;
+use twmr_core::slip::{SlipContact, SlipPlant};
 use twmr_core::{External, Integrator, Plant, RobotParams, State, Torque};
 
 fn plant(c: &mut Criterion<Clock>) {
@@ -17,6 +20,25 @@ fn plant(c: &mut Criterion<Clock>) {
         b.iter(|| {
             p.step(
                 black_box(&x),
+                black_box(&tau),
+                &External::NONE,
+                2.5e-4,
+                Integrator::Rk4,
+            )
+        })
+    });
+    let sp = SlipPlant::new(RobotParams::default(), SlipContact::new(1.0))
+        .expect("reference robot is valid");
+    let mut xs = sp.from_rolling(&x);
+    xs[10] += 3.0; // the right wheel spins 0.3 m/s past rolling
+    xs[11] -= 0.2;
+    c.bench_function("plant/slip_dynamics", |b| {
+        b.iter(|| sp.dynamics(black_box(&xs), black_box(&tau), &External::NONE))
+    });
+    c.bench_function("plant/slip_rk4_step", |b| {
+        b.iter(|| {
+            sp.step(
+                black_box(&xs),
                 black_box(&tau),
                 &External::NONE,
                 2.5e-4,
