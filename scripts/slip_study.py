@@ -35,7 +35,7 @@ from twmr import sensing
 # as travel.
 SLIP_VELOCITY = 0.01
 SLIP_DT = 2.5e-5
-FRICTIONS = (2.0, 1.0, 0.6)
+FRICTIONS = (2.0, 1.0, 0.8, 0.6)
 CONTROLLERS: dict[str, Callable[[], Any]] = {
     "PFC": twmr.PfcController,
     "LQR": twmr.LqrController,

@@ -33,6 +33,9 @@ def test_there_is_an_example_for_every_feature():
         "[cascade]",
         "[simulation]",
         "[sensors]",
+        "[sensors.imu]",
+        "odometry = true",
+        "[contact]",
         'initial_state = "upright"',
     ]:
         assert feature in text, feature
