@@ -228,3 +228,24 @@ def test_mujoco_loop_applies_pushes_and_load_changes():
     dropped = base.replace(events=(twmr.LoadChange(time=0.3, mass=0.0),))
     c = mc.run_closed_loop(dropped, twmr.LqrController())
     assert np.abs(c.state[:, 2] - a.state[:, 2]).max() > 0.01
+
+
+def test_a_log_of_a_slipping_run_counts_the_slipping_wheels():
+    # The log's raw encoder columns are the counts of the true wheel angles
+    # (the slip model's, not the rolling kinematics', which differ once the
+    # wheels spin), and its measured state is what the controller was
+    # given (the run repeated), not the true one.
+    from twmr.log import result_log
+
+    sc = _short(OTHER, 2.0).replace(friction=0.6, encoder_counts=1024, odometry=True)
+    r, wheels = sensing.simulate_with_wheels(sc, twmr.MpcController())
+    assert wheels is not None
+    log = result_log(r)
+    step = 2 * math.pi / (1024 * OTHER.wheel_gear_ratio)
+    enc = log.extra["enc_r"]
+    assert np.abs(enc - wheels[:, 0] / step).max() <= 0.5 + 1e-9
+    rolling = (r.state[:, 0] + 0.5 * OTHER.tread * r.state[:, 1]) / OTHER.wheel_radius
+    assert np.abs(enc * step - (rolling - r.state[:, 2])).max() > 10 * step
+    assert log.meta["sensor"]["friction"] == 0.6 and log.meta["sensor"]["odometry"]
+    # The measured d is the odometry's (the slip counted), not the truth.
+    assert np.abs(log.state[:, 0] - r.state[:, 0]).max() > 1e-3

@@ -33,6 +33,7 @@ from twmr import _core
 from twmr.exceptions import ConfigError, InputError, InputTypeError
 from twmr.params import RobotParams
 from twmr.scenario import Command, Hold, Samples, Step, Trapezoid
+from twmr.sensing import sensor_meta
 
 if TYPE_CHECKING:
     from twmr.control import SimResult
@@ -488,6 +489,9 @@ def _ideal_sensing(result: SimResult) -> bool:
         and sc.gyro_noise == 0.0
         and sc.pitch_noise == 0.0
         and not sc.one_tick_delay
+        and not sc.odometry
+        and sc.gyro_bias == 0.0
+        and sc.imu is None
         and not any(isinstance(e, SensorFault) for e in sc.events)
     )
 
@@ -546,6 +550,13 @@ def result_log(result: SimResult, *, truth: bool = False, raw: bool = True) -> L
         # twmr-core sim.rs): wheel angles relative to the body, arm angle.
         wr = (x[:, 0] + 0.5 * tread * x[:, 1]) / r - x[:, 2]
         wl = (x[:, 0] - 0.5 * tread * x[:, 1]) / r - x[:, 2]
+        if sc.encoder_counts > 0 and sc.friction is not None:
+            # Slipping wheels: their angles are not the rolling ones.
+            from twmr.sensing import simulate_with_wheels
+
+            _, wheels = simulate_with_wheels(sc, _controller_of(result))
+            assert wheels is not None
+            wr, wl = wheels[:, 0], wheels[:, 1]
         if sc.encoder_counts > 0:
             sw = 2 * math.pi / (sc.encoder_counts * p.wheel_gear_ratio)
             sa = 2 * math.pi / (sc.encoder_counts * p.arm_gear_ratio)
@@ -565,6 +576,7 @@ def result_log(result: SimResult, *, truth: bool = False, raw: bool = True) -> L
             "gyro_noise": sc.gyro_noise,
             "pitch_noise": sc.pitch_noise,
             "one_tick_delay": sc.one_tick_delay,
+            **sensor_meta(sc),
             "channels": {k: v for k, v in RAW_CHANNELS.items() if k in extra},
         },
         "command": sc.command.to_dict(),

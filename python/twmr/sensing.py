@@ -102,6 +102,23 @@ def check_scenario(sc: Any) -> None:
         )
 
 
+def sensor_meta(sc: Any) -> dict[str, Any]:
+    """This module's entries of a log's sensor description
+    (:func:`twmr.log.result_log`), only those not at their default, so that
+    the logs of runs without them are unchanged."""
+    out: dict[str, Any] = {}
+    if sc.odometry:
+        out["odometry"] = True
+    if sc.gyro_bias != 0.0:
+        out["gyro_bias"] = sc.gyro_bias
+    if sc.imu is not None:
+        out["imu"] = sc.imu.to_dict()
+    if sc.friction is not None:
+        out["friction"] = sc.friction
+        out["slip_velocity"] = sc.slip_velocity
+    return out
+
+
 def scenario_keys(sc: Any) -> dict[str, Any]:
     """The keys of this module in ``Scenario.to_dict()``."""
     return {
