@@ -539,7 +539,9 @@ class Scenario:
     friction, slip_velocity
         ``None`` (default): the wheels roll without slip. A number: the
         tyre-floor friction coefficient of the slip contact model, with its
-        regularization velocity (m/s); see :mod:`twmr.sensing`.
+        regularization velocity (m/s); see :mod:`twmr.sensing`. On encoder
+        odometry use ``slip_velocity=0.01`` with ``physics_dt=2.5e-5``: the
+        encoders count the default's creep as travel (docs/mujoco.md).
     name : str
         A label for plots and reprs.
     """

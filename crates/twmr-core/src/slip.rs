@@ -91,7 +91,11 @@ pub struct SlipContact {
     pub friction: f64,
     /// Regularization velocity `v_s` of the friction law (m/s): below it the
     /// force grows linearly with the slip velocity (a tyre's creep). Smaller
-    /// is closer to ideal Coulomb friction and stiffer to integrate.
+    /// is closer to ideal Coulomb friction and stiffer to integrate. Wheel
+    /// encoders count the creep as travel: for runs on encoder odometry use
+    /// 0.01 m/s (with a 25 us step), where the closed loop has converged in
+    /// `v_s` (docs/mujoco.md); the default's creep makes a controller on
+    /// odometry look worse than it is.
     pub slip_velocity: f64,
 }
 

@@ -238,3 +238,61 @@ fn rolling_state_round_trips() {
     let x = State::from([0.3, 0.2, -0.1, 1.4, 0.5, -0.3, 0.7, 0.1]);
     assert_eq!(SlipPlant::rolling(&sp.from_rolling(&x)), x);
 }
+
+/// In the simulator: with the slip contact and encoder odometry the
+/// controller is given the wheels' `d` (the slip counted), the log keeps the
+/// true wheel angles, the physics is the slip model's (its true `d` differs
+/// from the odometry once the wheels spin at the first corner); with
+/// rolling contact the wheel log stays empty; and a friction law too stiff
+/// for the step is refused before the run.
+#[test]
+fn the_simulator_runs_the_slip_model_and_refuses_a_stiff_step() {
+    use twmr_core::command::Trajectory;
+    use twmr_core::lqr::{LqrController, LqrOptions};
+    use twmr_core::sim::{simulate, GroundContact, Scenario, SimConfig};
+
+    let truth = RobotParams::default();
+    let (x0, _) = Plant::new(truth)
+        .unwrap()
+        .equilibrium(None, FRAC_PI_2)
+        .unwrap();
+    let belief = RobotParams {
+        load_mass: 0.0,
+        ..truth
+    };
+    let mut sc = Scenario {
+        params: truth,
+        initial_state: x0,
+        command: Trajectory::paper(1.0),
+        duration: 2.0,
+        events: vec![],
+        config: SimConfig::default(),
+    };
+    let mut ctrl = LqrController::new(belief, LqrOptions::default()).unwrap();
+    let rolling = simulate(&sc, &mut ctrl).unwrap();
+    assert!(rolling.wheels.is_empty());
+    sc.config.contact = GroundContact::Slip(contact(1.0, 0.1));
+    sc.config.sensor.odometry = true;
+    let log = simulate(&sc, &mut ctrl).unwrap();
+    assert_eq!(log.wheels.len(), log.t.len());
+    let r = truth.wheel_radius;
+    let mut worst = 0.0f64;
+    for ((m, x), w) in log.measured.iter().zip(&log.state).zip(&log.wheels) {
+        let odo = 0.5 * r * (w[0] + w[1]) + r * x[2];
+        assert!((m[0] - odo).abs() < 1e-12);
+        worst = worst.max((m[0] - x[0]).abs());
+    }
+    assert!(
+        worst > 1e-3,
+        "the wheels slipped: odometry off by {worst} m"
+    );
+    sc.config.contact = GroundContact::Slip(contact(2.0, 0.001));
+    let e = simulate(&sc, &mut ctrl).unwrap_err();
+    assert!(matches!(
+        e,
+        twmr_core::CoreError::TooLarge {
+            name: "slip_velocity",
+            ..
+        }
+    ));
+}
