@@ -265,7 +265,9 @@ def mujoco_study(true: twmr.RobotParams, *, duration: float = 30.0) -> dict:
 
     prior = prior_of(true)
     sc = twmr.scenarios.excitation(params=true, duration=duration)
-    run = mc.run_closed_loop(sc, twmr.PfcController(prior))
+    # The controller on the exact state (the run docs/identification.md
+    # documents); the log's encoders and gyro are applied to it afterwards.
+    run = mc.run_closed_loop(sc, twmr.PfcController(prior), sensors=False)
     log = encoder_log(run, true)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -161,7 +161,8 @@ def simulate(scenario: dict[str, Any], controller: Controller) -> dict[str, Any]
     """Run a scenario (a dict from `twmr.Scenario.to_dict()`) in closed loop with
     a copy of `controller` (it is reset first; the caller's object is left as
     it was). Releases the GIL. Returns a dict of numpy arrays (`state`: the true
-    states; `measured`: what the controller was given, after the sensor model)."""
+    states; `measured`: what the controller was given, after the sensor model;
+    `wheels`: the true wheel angles and rates with the slip contact, else None)."""
 
 def simulate_batch(
     scenarios: list[dict[str, Any]], controllers: list[Controller], threads: int | None = None

@@ -515,6 +515,7 @@ def run_closed_loop(
     engine: str = "mujoco",
     contact: Contact | None = None,
     odometry: bool = False,
+    sensors: bool = True,
 ) -> Run:
     """Run ``controller`` through ``tick()`` on ``scenario``'s robot.
 
@@ -531,8 +532,11 @@ def run_closed_loop(
     friction is ``contact`` (default: ``Contact(friction=scenario.friction)``
     when the scenario has a friction, else :class:`Contact`'s). ``odometry``
     is ``scenario.replace(odometry=True)``: the controller measures ``d, d'``
-    from the wheel angles instead of the true axle motion. ``controller`` is
-    reset here. The log holds the true state either way.
+    from the wheel angles instead of the true axle motion. With ``sensors``
+    false the controller is given the exact state whatever the scenario's
+    sensor model (as before the sensor model was applied here; events still
+    apply). ``controller`` is reset here. The log holds the true state either
+    way.
     """
     from twmr.sensing import Sensors
 
@@ -547,7 +551,7 @@ def run_closed_loop(
     if contact is None and scenario.friction is not None:
         contact = Contact(friction=scenario.friction)
     events = _Events(scenario)
-    sensors = Sensors(scenario) if _uses_sensors(scenario) else None
+    meter = Sensors(scenario) if sensors and _uses_sensors(scenario) else None
     controller.reset(scenario.command, x0)
     ts_: list[float] = []
     xs: list[F64] = []
@@ -564,7 +568,7 @@ def run_closed_loop(
             if mass is not None:
                 robot.set_load_mass(mass)
             x = robot.state()
-            meas = sensors.measure(x, robot.wheels(), ts) if sensors is not None else x
+            meas = meter.measure(x, robot.wheels(), ts) if meter is not None else x
             meas = events.measure(t, meas)
             u = np.asarray(controller.tick(t, meas), dtype=float)
             ts_.append(t)
@@ -600,7 +604,7 @@ def run_closed_loop(
         x = x0.copy()
         for k in range(n):
             t = k * ts
-            meas = sensors.measure(x, rolling_wheels(p, x), ts) if sensors is not None else x
+            meas = meter.measure(x, rolling_wheels(p, x), ts) if meter is not None else x
             meas = events.measure(t, meas)
             u = np.asarray(controller.tick(t, meas), dtype=float)
             ts_.append(t)
