@@ -249,3 +249,22 @@ def test_a_log_of_a_slipping_run_counts_the_slipping_wheels():
     assert log.meta["sensor"]["friction"] == 0.6 and log.meta["sensor"]["odometry"]
     # The measured d is the odometry's (the slip counted), not the truth.
     assert np.abs(log.state[:, 0] - r.state[:, 0]).max() > 1e-3
+
+
+def test_mujoco_wheel_angles_give_its_odometry():
+    # MujocoRobot.wheels() in twmr's convention: the simulator's odometry
+    # from them is MujocoRobot.odometry() (R_w (mean hinge angle + theta_p)
+    # from the start), also while the wheels spin on a slippery floor.
+    pytest.importorskip("mujoco")
+    from twmr import mujoco_check as mc
+
+    x0 = twmr.Plant(OTHER).equilibrium()[0]
+    robot = mc.MujocoRobot(OTHER, x0, contact=mc.Contact(friction=0.3))
+    s = sensing.Sensors(twmr.Scenario(params=OTHER, odometry=True))
+    worst_slip = 0.0
+    for _ in range(200):
+        robot.step((1.0, 1.0, 0.0))
+        m = s.measure(robot.state(), robot.wheels(), 2.5e-4)
+        np.testing.assert_allclose(m[[0, 4]], robot.odometry()[[0, 4]], atol=1e-12)
+        worst_slip = max(worst_slip, float(np.abs(robot.slip()).max()))
+    assert worst_slip > 1.0
