@@ -63,8 +63,10 @@ nav:
   - The log format: log_format.md
   - Limits and input checks: limits.md
   - Sensing: sensing.md
+  - Command shaping: shaping.md
   - Gymnasium environments: envs.md
   - Benchmarks: benchmarks.md
+  - The package's layers: layers.md
   - API reference:
       - Simulation: api/simulation.md
       - Scenarios and files: api/scenarios.md

@@ -215,7 +215,7 @@ def closed_loop_table() -> tuple[str, dict[str, Any]]:
         sc = twmr.scenarios.paper().replace(friction=mu)
         mj = mc.run_closed_loop(sc, twmr.PfcController())
         ssc = slip_scenario(mu, odometry=False)
-        r, wheels = sensing.simulate_with_wheels(ssc, twmr.PfcController())
+        r, wheels = twmr.sim.simulate_with_wheels(ssc, twmr.PfcController())
         x = np.asarray(r.state)
         n = min(len(x), len(mj.t))
         assert wheels is not None

@@ -61,7 +61,7 @@ def test_slip_model_with_good_grip_tracks_like_rolling(params):
     # the wheels do spin there (slip > 0.5 m/s: the model is exercised).
     sc = _short(params)
     ref = twmr.simulate(sc, twmr.PfcController())
-    r, wheels = sensing.simulate_with_wheels(sc.replace(friction=1.0), twmr.PfcController())
+    r, wheels = twmr.sim.simulate_with_wheels(sc.replace(friction=1.0), twmr.PfcController())
     assert wheels is not None and not r.fallen
     x = r.state
     slip = x[:, 4] - params.wheel_radius * (0.5 * (wheels[:, 2] + wheels[:, 3]) + x[:, 6])
@@ -118,7 +118,7 @@ def test_simulate_and_the_python_loop_share_the_sensor_model():
     # an IMU, a sensor fault and an actuator limit it reproduces simulate()
     # bit for bit, on a robot other than the reference one.
     from twmr import mujoco_check as mc
-    from twmr.faults import ActuatorLimit, SensorFault
+    from twmr.events import ActuatorLimit, SensorFault
 
     sc = _short(OTHER, 1.5).replace(
         encoder_counts=1024,
@@ -238,7 +238,7 @@ def test_a_log_of_a_slipping_run_counts_the_slipping_wheels():
     from twmr.log import result_log
 
     sc = _short(OTHER, 2.0).replace(friction=0.6, encoder_counts=1024, odometry=True)
-    r, wheels = sensing.simulate_with_wheels(sc, twmr.MpcController())
+    r, wheels = twmr.sim.simulate_with_wheels(sc, twmr.MpcController())
     assert wheels is not None
     log = result_log(r)
     step = 2 * math.pi / (1024 * OTHER.wheel_gear_ratio)

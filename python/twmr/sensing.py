@@ -17,7 +17,8 @@ and ``[contact]``, see :mod:`twmr.config`):
   ``slip_velocity`` (m/s) its regularization.
 
 :class:`Sensors` runs the same sensor model outside :func:`twmr.simulate`
-(the MuJoCo check measures through it). See ``docs/mujoco.md``.
+(the MuJoCo check measures through it); :func:`twmr.sim.simulate_with_wheels`
+also returns the slip model's wheel angles. See ``docs/mujoco.md``.
 """
 
 from __future__ import annotations
@@ -28,8 +29,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from twmr import _core
 from twmr._checks import number as _number
+from twmr._rust import core as _core
 from twmr.exceptions import InputError, InputTypeError
 from twmr.params import RobotParams
 
@@ -264,17 +265,3 @@ def to_toml(sc: Any) -> tuple[dict[str, Any], dict[str, Any] | None, dict[str, A
     if sc.friction is not None:
         contact = {"friction": sc.friction, "slip_velocity": sc.slip_velocity}
     return sensors, imu, contact
-
-
-def simulate_with_wheels(scenario: Any, controller: Any) -> tuple[Any, F64 | None]:
-    """:func:`twmr.simulate` and the true wheel angles and rates of each tick
-    (n x 4, ``[alpha_r, alpha_l, alpha_r', alpha_l']``) with the slip contact
-    (``None`` with rolling contact, where they follow from the state)."""
-    from twmr.control import _result
-
-    ctrl = controller.for_robot(scenario.params)
-    out = _core.simulate(scenario.to_dict(), ctrl)
-    wheels = out["wheels"]
-    return _result(out, scenario, ctrl), (
-        None if wheels is None else np.asarray(wheels, dtype=float)
-    )

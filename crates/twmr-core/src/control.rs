@@ -4,6 +4,7 @@
 
 use crate::command::Trajectory;
 use crate::plant::{State, Torque};
+use crate::shaping::ShapingReport;
 
 /// Internal signals of one tick, for logging (`NaN` where a controller has no
 /// such signal).
@@ -77,7 +78,9 @@ pub trait Controller {
     fn reset(&mut self, command: &Trajectory, initial: &State);
     /// One tick at time `t` (s) from the measured state; returns motor torques
     /// within the limits (N m), finite in every case. Never panics and does not
-    /// allocate.
+    /// allocate (one exception: the MPC with its optional Clarabel solver,
+    /// `std` only, allocates in the solver). Every controller of this crate
+    /// runs the one tick of [`crate::balancer::Balancer`].
     fn tick(&mut self, t: f64, measured: &State) -> Torque;
     /// The internal signals of the last tick.
     fn info(&self) -> TickInfo;
@@ -85,6 +88,12 @@ pub trait Controller {
     fn status(&self) -> Status;
     /// The sampling period (s).
     fn ts(&self) -> f64;
+    /// What command shaping did to the command of the last reset
+    /// ([`crate::shaping`]); a controller without shaping reports the
+    /// default (feasible, not applied).
+    fn shaping(&self) -> ShapingReport {
+        ShapingReport::default()
+    }
 }
 
 /// Split the translational force `f_d` (N, eq. 11) and the yaw generalized

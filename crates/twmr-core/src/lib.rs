@@ -18,8 +18,11 @@
 //!   a dense active-set QP ([`mpc::qp`], fixed-size, no heap; Clarabel as an
 //!   option with `std`), both on the PFC's model with its SPADO.
 //! - [`shared`]: what both methods share (observers, load estimation, arm
-//!   and yaw loops); [`control`]: the [`control::Controller`] interface.
-//! - [`command`]: command trajectories, (50).
+//!   and yaw loops); [`control`]: the [`control::Controller`] interface;
+//!   [`balancer`]: the one tick every controller runs, around its
+//!   [`balancer::PitchLaw`].
+//! - [`command`]: command trajectories, (50); [`shaping`]: any command
+//!   made feasible for the robot the controller believes (not in the paper).
 //! - [`sim`]: the closed-loop simulator (needs the heap; `std` feature).
 //! - [`math`]: the one gate to `sin`, `cos`, `sqrt`, ... (the platform's with
 //!   `std`, the `libm` crate's without).
@@ -38,6 +41,7 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 
+pub mod balancer;
 pub mod cascade;
 pub mod command;
 pub mod constraints;
@@ -51,6 +55,7 @@ pub mod observers;
 pub mod params;
 pub mod pfc;
 pub mod plant;
+pub mod shaping;
 pub mod shared;
 #[cfg(feature = "std")]
 pub mod sim;

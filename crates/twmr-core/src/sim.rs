@@ -269,6 +269,8 @@ pub struct SimLog {
     pub fall_time: Option<f64>,
     /// The controller's latched faults at the end.
     pub status: Status,
+    /// What command shaping did to the command ([`crate::shaping`]).
+    pub shaping: crate::shaping::ShapingReport,
     /// With [`GroundContact::Slip`] only (empty otherwise): the true wheel
     /// angles relative to the body and their rates `[alpha_r, alpha_l,
     /// alpha_r', alpha_l']` (rad, rad/s), one entry per tick.
@@ -677,6 +679,7 @@ pub fn simulate_with<C: Controller + ?Sized>(
         info: Vec::with_capacity(n_ticks),
         fall_time: None,
         status: Status::default(),
+        shaping: crate::shaping::ShapingReport::default(),
         wheels: Vec::with_capacity(if slip.is_some() { n_ticks } else { 0 }),
     };
     // Load changes take effect at the first tick at or after their time;
@@ -811,5 +814,6 @@ pub fn simulate_with<C: Controller + ?Sized>(
         }
     }
     log.status = controller.status();
+    log.shaping = controller.shaping();
     Ok(log)
 }
