@@ -25,6 +25,9 @@ from twmr.commands import Command, Hold, Samples, Step, Trapezoid
 from twmr.events import ActuatorLimit, Event, LoadChange, Push, SensorFault
 from twmr.exceptions import InputError, InputTypeError
 from twmr.params import RobotParams
+from twmr.sensing import DEFAULT_SLIP_VELOCITY, Imu
+from twmr.sensing import check_scenario as check_sensing
+from twmr.sensing import scenario_keys as sensing_keys
 
 F64 = npt.NDArray[np.float64]
 
@@ -66,6 +69,16 @@ class Scenario:
         The optional sensor model (off by default): encoder counts per motor
         revolution (0: ideal), gyro and pitch noise standard deviations
         (rad/s, rad), a one-tick measurement delay, and the noise seed.
+    odometry, gyro_bias, imu
+        Wheel-encoder odometry for ``d`` and ``phi_v`` (slip corrupts it), a
+        constant gyro bias (rad/s), and the pitch from an IMU estimate
+        (a :class:`twmr.sensing.Imu`, or ``None``); see :mod:`twmr.sensing`.
+    friction, slip_velocity
+        ``None`` (default): the wheels roll without slip. A number: the
+        tyre-floor friction coefficient of the slip contact model, with its
+        regularization velocity (m/s); see :mod:`twmr.sensing`. On encoder
+        odometry use ``slip_velocity=0.01`` with ``physics_dt=2.5e-5``: the
+        encoders count the default's creep as travel (docs/mujoco.md).
     name : str
         A label for plots and reprs.
     """
@@ -84,6 +97,11 @@ class Scenario:
     one_tick_delay: bool = False
     sensor_seed: int = 1
     name: str = "custom"
+    odometry: bool = False
+    gyro_bias: float = 0.0
+    imu: Imu | None = None
+    friction: float | None = None
+    slip_velocity: float = DEFAULT_SLIP_VELOCITY
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str):
@@ -168,6 +186,7 @@ class Scenario:
                 f"Scenario `one_tick_delay` must be True or False, got {self.one_tick_delay!r}"
             )
         _set(self, "one_tick_delay", bool(self.one_tick_delay))
+        check_sensing(self)
 
     def resolved_initial_state(self) -> F64:
         """The initial state, computing the balanced posture if none is given."""
@@ -194,6 +213,7 @@ class Scenario:
             "pitch_noise": self.pitch_noise,
             "one_tick_delay": self.one_tick_delay,
             "sensor_seed": self.sensor_seed,
+            **sensing_keys(self),
         }
 
     def to_toml(

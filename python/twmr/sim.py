@@ -49,6 +49,16 @@ def simulate(scenario: Scenario, controller: _Controller | None = None) -> SimRe
     return _result(_core.simulate(scenario.to_dict(), controller), scenario, controller)
 
 
+def simulate_with_wheels(scenario: Scenario, controller: Any) -> tuple[SimResult, Any]:
+    """:func:`simulate` and the true wheel angles and rates of each tick
+    (n x 4 ndarray, ``[alpha_r, alpha_l, alpha_r', alpha_l']``) with the slip
+    contact (``scenario.friction``; :mod:`twmr.sensing`), ``None`` with rolling
+    contact, where they follow from the state."""
+    ctrl = controller.for_robot(scenario.params)
+    out = _core.simulate(scenario.to_dict(), ctrl)
+    return _result(out, scenario, ctrl), out["wheels"]
+
+
 def _result(out: dict[str, Any], scenario: Scenario, controller: Any) -> SimResult:
     """A :class:`SimResult` from the simulator's dict of arrays."""
     return SimResult(

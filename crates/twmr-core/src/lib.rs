@@ -60,6 +60,7 @@ pub mod shaping;
 pub mod shared;
 #[cfg(feature = "std")]
 pub mod sim;
+pub mod slip;
 
 pub use error::CoreError;
 pub use params::RobotParams;
