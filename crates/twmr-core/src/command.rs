@@ -6,18 +6,27 @@
 //! (`start`, s), during which the command stays at its initial value; the
 //! paper scenario uses it to let the observers settle (documented there).
 //!
-//! With the `std` feature a command can also be given by samples `(t_i, d_i)`
-//! (waypoints, or a recorded trajectory): [`Trajectory::samples`] fits a
-//! piecewise cubic once, and sampling it is a binary search and a Horner
+//! A command can also be given by samples `(t_i, d_i)` (waypoints, or a
+//! recorded trajectory): the fit computes a piecewise cubic once, one
+//! [`Knot`] per sample, and sampling it is a binary search and a Horner
 //! evaluation, with no allocation (the PFC samples its command at every
 //! coincidence point of every tick). Samples may carry a yaw profile
-//! `phi_v(t_i)` too ([`Trajectory::samples_with_yaw`]): a turning command.
+//! `phi_v(t_i)` too: a turning command. Two ways to hold the knots, with the
+//! same fit ([`fit_knots`]) and the same evaluation, hence bit-identical
+//! commands for the same samples:
+//!
+//! - with `std`, [`Trajectory::samples`] / [`Trajectory::samples_with_yaw`]
+//!   fit into a shared heap buffer (an `Arc`, what the Python package uses);
+//! - without a heap (`no_std`, firmware, the C ABI), [`fit_knots`] fits into
+//!   storage the caller provides (a `static` array of fixed capacity, or
+//!   [`knots`] at compile time) and [`Trajectory::from_knots`] follows it
+//!   ([`Trajectory::StaticSamples`], which borrows the `'static` knots).
 
 use crate::error::{ensure, CoreError};
 #[cfg(feature = "std")]
 use std::sync::Arc;
 #[cfg(feature = "std")]
-use std::vec::Vec;
+use std::vec;
 
 /// Position, velocity and acceleration of the command at one instant
 /// (m, m/s, m/s^2).
@@ -41,7 +50,8 @@ pub struct CommandSample {
 /// with a yaw profile).
 ///
 /// `Clone` but not `Copy`: a [`Trajectory::Samples`] command shares its
-/// samples (an `Arc`), so cloning it is cheap and allocation-free.
+/// samples (an `Arc`), so cloning it is cheap and allocation-free; a
+/// [`Trajectory::StaticSamples`] command borrows them.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Trajectory {
     /// Stand still at `d = 0`.
@@ -66,10 +76,15 @@ pub enum Trajectory {
         /// Duration of the cruise (s).
         t_cruise: f64,
     },
-    /// Interpolated samples `(t_i, d_i)`; build it with
+    /// Interpolated samples `(t_i, d_i)` on the heap; build it with
     /// [`Trajectory::samples`].
     #[cfg(feature = "std")]
     Samples(Sampled),
+    /// Interpolated samples in `'static` storage the caller owns (no heap,
+    /// also without `std`); build it with [`fit_knots`] (or [`knots`]) and
+    /// [`Trajectory::from_knots`]. The same command as
+    /// [`Trajectory::Samples`] for the same samples, bit for bit.
+    StaticSamples(StaticSamples),
 }
 
 /// How [`Trajectory::samples`] interpolates between samples.
@@ -111,45 +126,494 @@ impl Interpolation {
     }
 }
 
-/// A piecewise cubic through samples `(t_i, d_i)`: on `[t_i, t_{i+1}]`,
-/// `d = c0 + c1 s + c2 s^2 + c3 s^3` with `s = t - t_i`. Before the first
-/// sample the command is `d_0`, after the last `d_n`, both at rest. With
-/// [`Interpolation::Pchip`] and [`Interpolation::Spline`] the slopes at the
-/// first and last sample are zero: the command starts and ends at rest.
+/// One sample of a fitted piecewise cubic: the sample time and the cubic's
+/// coefficients on the segment that starts there, for `d` and for the yaw.
 ///
-/// An optional yaw profile `phi_v(t_i)` (rad) at the same times is
-/// interpolated the same way (turning, [`Trajectory::samples_with_yaw`]).
+/// On `[t_i, t_{i+1}]`, `d = c0 + c1 s + c2 s^2 + c3 s^3` with `s = t - t_i`
+/// (and the same for `phi_v`). The last knot holds the final value at rest
+/// (`[d_n, 0, 0, 0]`). Before the first sample the command is `d_0`, after
+/// the last `d_n`, both at rest. With [`Interpolation::Pchip`] and
+/// [`Interpolation::Spline`] the slopes at the first and last sample are
+/// zero: the command starts and ends at rest.
+///
+/// 72 bytes, `#[repr(C)]` (the C ABI's `TwmrKnot` has the same layout).
+/// Only [`fit_knots`] writes one; [`Knot::ZERO`] fills storage before.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Knot {
+    t: f64,
+    d: [f64; 4],
+    phi: [f64; 4],
+}
+
+impl Knot {
+    /// An empty knot, to initialize storage (`[Knot::ZERO; N]`).
+    pub const ZERO: Self = Self {
+        t: 0.0,
+        d: [0.0; 4],
+        phi: [0.0; 4],
+    };
+
+    /// The sample time `t_i` (s).
+    pub const fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// The sampled position `d_i` (m).
+    pub const fn position(&self) -> f64 {
+        self.d[0]
+    }
+
+    /// The sampled yaw `phi_v(t_i)` (rad); 0 without a yaw profile.
+    pub const fn yaw(&self) -> f64 {
+        self.phi[0]
+    }
+
+    /// Whether every number in it is finite.
+    fn is_finite(&self) -> bool {
+        self.t.is_finite()
+            && self.d.iter().all(|c| c.is_finite())
+            && self.phi.iter().all(|c| c.is_finite())
+    }
+}
+
+/// `t[i + 1] - t[i]`.
+const fn step(t: &[f64], i: usize) -> f64 {
+    t[i + 1] - t[i]
+}
+
+/// The slope of the samples on segment `i`.
+const fn secant(t: &[f64], y: &[f64], i: usize) -> f64 {
+    (y[i + 1] - y[i]) / step(t, i)
+}
+
+/// The coefficients of one channel of a knot (`d`, or the yaw).
+const fn channel(k: &mut Knot, yaw: bool) -> &mut [f64; 4] {
+    if yaw {
+        &mut k.phi
+    } else {
+        &mut k.d
+    }
+}
+
+/// Why samples were refused: the fields of a [`CoreError`], in a `Copy`
+/// type (a `const fn` cannot drop a `CoreError`, which has a destructor with
+/// `std`).
+#[derive(Clone, Copy)]
+enum Refusal {
+    Shape {
+        name: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    Invalid {
+        name: &'static str,
+        value: f64,
+        expected: &'static str,
+    },
+}
+
+impl Refusal {
+    const fn into_error(self) -> CoreError {
+        match self {
+            Self::Shape {
+                name,
+                expected,
+                got,
+            } => CoreError::Shape {
+                name,
+                expected,
+                got,
+            },
+            Self::Invalid {
+                name,
+                value,
+                expected,
+            } => CoreError::InvalidArgument {
+                name,
+                value,
+                expected,
+            },
+        }
+    }
+}
+
+/// The checks of [`Trajectory::samples`] and [`Trajectory::samples_with_yaw`]
+/// (in that order: the yaw's first).
+const fn check_samples(t: &[f64], d: &[f64], phi: Option<&[f64]>) -> Result<(), Refusal> {
+    let n = t.len();
+    if let Some(p) = phi {
+        if p.len() != n {
+            return Err(Refusal::Shape {
+                name: "phi",
+                expected: n,
+                got: p.len(),
+            });
+        }
+        let mut i = 0;
+        while i < n {
+            if !p[i].is_finite() {
+                return Err(Refusal::Invalid {
+                    name: "phi",
+                    value: p[i],
+                    expected: "finite yaw angles",
+                });
+            }
+            i += 1;
+        }
+    }
+    if d.len() != n {
+        return Err(Refusal::Shape {
+            name: "d",
+            expected: n,
+            got: d.len(),
+        });
+    }
+    if n < 2 {
+        return Err(Refusal::Invalid {
+            name: "t",
+            value: n as f64,
+            expected: "at least 2 samples",
+        });
+    }
+    let mut i = 0;
+    while i < n {
+        if !d[i].is_finite() {
+            return Err(Refusal::Invalid {
+                name: "d",
+                value: d[i],
+                expected: "finite positions",
+            });
+        }
+        i += 1;
+    }
+    if !(t[0].is_finite() && t[0] >= 0.0) {
+        return Err(Refusal::Invalid {
+            name: "t",
+            value: t[0],
+            expected: "a finite first time >= 0 s",
+        });
+    }
+    let mut i = 1;
+    while i < n {
+        if !(t[i].is_finite() && t[i] > t[i - 1]) {
+            return Err(Refusal::Invalid {
+                name: "t",
+                value: t[i],
+                expected: "finite, strictly increasing times",
+            });
+        }
+        i += 1;
+    }
+    Ok(())
+}
+
+/// Slopes of the monotone cubic at the samples (Fritsch-Carlson with the
+/// weighted harmonic mean of PCHIP; zero at the ends), into `c1`.
+const fn pchip_slopes(t: &[f64], y: &[f64], out: &mut [Knot], yaw: bool) {
+    let n = t.len();
+    let mut i = 1;
+    while i + 1 < n {
+        let (d0, d1) = (secant(t, y, i - 1), secant(t, y, i));
+        if d0 * d1 > 0.0 {
+            let w1 = 2.0 * step(t, i) + step(t, i - 1);
+            let w2 = step(t, i) + 2.0 * step(t, i - 1);
+            channel(&mut out[i], yaw)[1] = (w1 + w2) / (w1 / d0 + w2 / d1);
+        }
+        i += 1;
+    }
+}
+
+/// Slopes of the cubic spline with zero end slopes (clamped at rest), into
+/// `c1`: the tridiagonal system of `d''` continuity, solved by the Thomas
+/// algorithm, with the diagonal and right-hand side of interior row `j` kept
+/// in `c2`, `c3` of knot `j + 1` meanwhile (no scratch memory).
+const fn spline_slopes(t: &[f64], y: &[f64], out: &mut [Knot], yaw: bool) {
+    let n = t.len();
+    if n < 3 {
+        return;
+    }
+    // Unknowns m_1 .. m_{n-2}; row i (1-based interior index):
+    // h_i m_{i-1} + 2 (h_{i-1} + h_i) m_i + h_{i-1} m_{i+1}
+    //   = 3 (h_i delta_{i-1} + h_{i-1} delta_i), with m_0 = m_{n-1} = 0.
+    let k = n - 2;
+    let mut i = 1;
+    while i + 1 < n {
+        let c = channel(&mut out[i], yaw);
+        c[2] = 2.0 * (step(t, i - 1) + step(t, i));
+        c[3] = 3.0 * (step(t, i) * secant(t, y, i - 1) + step(t, i - 1) * secant(t, y, i));
+        i += 1;
+    }
+    // Row j has lower coefficient h_{j+1} (j >= 1) and upper h_j (j < k - 1).
+    let mut j = 1;
+    while j < k {
+        let [_, _, diag_prev, rhs_prev] = *channel(&mut out[j], yaw);
+        let w = step(t, j + 1) / diag_prev;
+        let c = channel(&mut out[j + 1], yaw);
+        c[2] -= w * step(t, j - 1);
+        c[3] -= w * rhs_prev;
+        j += 1;
+    }
+    let c = channel(&mut out[k], yaw);
+    c[1] = c[3] / c[2];
+    let mut j = k - 1;
+    while j > 0 {
+        j -= 1;
+        let m_next = channel(&mut out[j + 2], yaw)[1];
+        let c = channel(&mut out[j + 1], yaw);
+        c[1] = (c[3] - step(t, j) * m_next) / c[2];
+    }
+}
+
+/// The piecewise cubic through `(t_i, y_i)` (checked by the caller) into one
+/// channel of `out[..n]`.
+const fn fit_channel(
+    t: &[f64],
+    y: &[f64],
+    interpolation: Interpolation,
+    out: &mut [Knot],
+    yaw: bool,
+) {
+    let n = t.len();
+    let mut i = 0;
+    while i < n {
+        *channel(&mut out[i], yaw) = [0.0; 4];
+        i += 1;
+    }
+    match interpolation {
+        Interpolation::Linear => {
+            let mut i = 0;
+            while i + 1 < n {
+                *channel(&mut out[i], yaw) = [y[i], secant(t, y, i), 0.0, 0.0];
+                i += 1;
+            }
+        }
+        Interpolation::Pchip | Interpolation::Spline => {
+            if matches!(interpolation, Interpolation::Pchip) {
+                pchip_slopes(t, y, out, yaw);
+            } else {
+                spline_slopes(t, y, out, yaw);
+            }
+            let mut i = 0;
+            while i + 1 < n {
+                let (hi, de) = (step(t, i), secant(t, y, i));
+                let m0 = channel(&mut out[i], yaw)[1];
+                let m1 = channel(&mut out[i + 1], yaw)[1];
+                *channel(&mut out[i], yaw) = [
+                    y[i],
+                    m0,
+                    (3.0 * de - 2.0 * m0 - m1) / hi,
+                    (m0 + m1 - 2.0 * de) / (hi * hi),
+                ];
+                i += 1;
+            }
+        }
+    }
+    // The value at the end of the last segment, at rest from there on.
+    let [c0, c1, c2, c3] = *channel(&mut out[n - 2], yaw);
+    let h = step(t, n - 2);
+    *channel(&mut out[n - 1], yaw) = [((c3 * h + c2) * h + c1) * h + c0, 0.0, 0.0, 0.0];
+}
+
+/// [`fit_knots`], with a `Copy` error.
+const fn fit_into(
+    t: &[f64],
+    d: &[f64],
+    phi: Option<&[f64]>,
+    interpolation: Interpolation,
+    out: &mut [Knot],
+) -> Result<usize, Refusal> {
+    match check_samples(t, d, phi) {
+        Ok(()) => {}
+        Err(e) => return Err(e),
+    }
+    let n = t.len();
+    if out.len() < n {
+        return Err(Refusal::Invalid {
+            name: "knots",
+            value: out.len() as f64,
+            expected: "storage for at least one knot per sample",
+        });
+    }
+    let mut i = 0;
+    while i < n {
+        out[i] = Knot::ZERO;
+        out[i].t = t[i];
+        i += 1;
+    }
+    fit_channel(t, d, interpolation, out, false);
+    if let Some(p) = phi {
+        fit_channel(t, p, interpolation, out, true);
+    }
+    Ok(n)
+}
+
+/// Fit the piecewise cubic through the samples `(t[i], d[i])` (s, m), and a
+/// yaw profile `phi[i]` (rad) if given, interpolated by `interpolation`,
+/// into the caller's storage: one [`Knot`] per sample, written to
+/// `out[..t.len()]`; returns the number of knots written. No allocation (a
+/// `const fn`: usable at compile time, see [`knots`]); the fit behind
+/// [`Trajectory::samples`], so the knots give the same command bit for bit.
+/// Follow them with [`Trajectory::from_knots`].
+///
+/// # Errors
+/// As [`Trajectory::samples_with_yaw`] (or [`Trajectory::samples`] without
+/// `phi`); [`CoreError::InvalidArgument`] if `out` has fewer knots than
+/// there are samples. Nothing is written on an error.
+pub const fn fit_knots(
+    t: &[f64],
+    d: &[f64],
+    phi: Option<&[f64]>,
+    interpolation: Interpolation,
+    out: &mut [Knot],
+) -> Result<usize, CoreError> {
+    match fit_into(t, d, phi, interpolation, out) {
+        Ok(n) => Ok(n),
+        Err(e) => Err(e.into_error()),
+    }
+}
+
+/// [`fit_knots`] into an array of `N` knots, e.g. for a `static` computed at
+/// compile time (the command in flash, no fit at run time); `None` where
+/// [`fit_knots`] would return an error (call it for the reason). An `Option`
+/// because a `static` cannot hold a `Result` with a [`CoreError`] (it has a
+/// destructor with `std`).
+///
+/// ```
+/// use twmr_core::command::{knots, Interpolation, Knot, Trajectory};
+/// const T: [f64; 4] = [0.0, 1.0, 2.0, 3.0];
+/// const D: [f64; 4] = [0.0, 0.5, 1.5, 2.0];
+/// static KNOTS: [Knot; 4] = match knots(&T, &D, None, Interpolation::Pchip) {
+///     Some(k) => k,
+///     None => panic!("the samples are refused"), // a compile-time error
+/// };
+/// let command = Trajectory::from_knots(&KNOTS).unwrap();
+/// assert_eq!(command.sample(3.5).d, 2.0);
+/// ```
+pub const fn knots<const N: usize>(
+    t: &[f64; N],
+    d: &[f64; N],
+    phi: Option<&[f64; N]>,
+    interpolation: Interpolation,
+) -> Option<[Knot; N]> {
+    let mut out = [Knot::ZERO; N];
+    let phi: Option<&[f64]> = match phi {
+        Some(p) => Some(p),
+        None => None,
+    };
+    match fit_into(t, d, phi, interpolation, &mut out) {
+        Ok(_) => Some(out),
+        Err(_) => None,
+    }
+}
+
+/// Which channel of the knots [`eval`] reads.
+#[derive(Clone, Copy)]
+enum Channel {
+    D,
+    Yaw,
+}
+
+/// Value, first and second derivative of one channel of the piecewise cubic
+/// `knots` at time `x`; constant (at rest) outside the knots.
+fn eval(knots: &[Knot], channel: Channel, x: f64) -> (f64, f64, f64) {
+    let coef = |k: &Knot| match channel {
+        Channel::D => k.d,
+        Channel::Yaw => k.phi,
+    };
+    let (Some(first), Some(last)) = (knots.first(), knots.last()) else {
+        return (0.0, 0.0, 0.0);
+    };
+    if x.is_nan() {
+        return (f64::NAN, 0.0, 0.0);
+    }
+    if x <= first.t {
+        return (coef(first)[0], 0.0, 0.0);
+    }
+    if x >= last.t {
+        return (coef(last)[0], 0.0, 0.0);
+    }
+    // First index with t_i > x, minus one: the segment holding x (>= 0,
+    // since t_0 < x).
+    let i = knots.partition_point(|k| k.t <= x).saturating_sub(1);
+    let Some(k) = knots.get(i) else {
+        return (coef(last)[0], 0.0, 0.0);
+    };
+    let [c0, c1, c2, c3] = coef(k);
+    let s = x - k.t;
+    (
+        ((c3 * s + c2) * s + c1) * s + c0,
+        (3.0 * c3 * s + 2.0 * c2) * s + c1,
+        6.0 * c3 * s + 2.0 * c2,
+    )
+}
+
+/// The command of the knots at `t` (without a yaw profile the yaw command is
+/// exactly zero).
+fn sample_knots(knots: &[Knot], yaw: bool, t: f64) -> CommandSample {
+    let (d, d_dot, d_ddot) = eval(knots, Channel::D, t);
+    let (phi, phi_dot) = if yaw {
+        let (phi, phi_dot, _) = eval(knots, Channel::Yaw, t);
+        (phi, phi_dot)
+    } else {
+        (0.0, 0.0)
+    };
+    CommandSample {
+        d,
+        d_dot,
+        d_ddot,
+        phi,
+        phi_dot,
+    }
+}
+
+/// When the knots' command leaves 0 (s).
+fn start_knots(knots: &[Knot], yaw: bool) -> Option<f64> {
+    let segments = knots.get(..knots.len().saturating_sub(1)).unwrap_or(&[]);
+    let moving = |coef: fn(&Knot) -> [f64; 4]| -> Option<f64> {
+        if coef(segments.first()?)[0] != 0.0 {
+            return Some(0.0);
+        }
+        segments
+            .iter()
+            .find(|k| {
+                let c = coef(k);
+                c[1] != 0.0 || c[2] != 0.0 || c[3] != 0.0
+            })
+            .map(|k| k.t)
+    };
+    let d = moving(|k| k.d);
+    match if yaw { moving(|k| k.phi) } else { None } {
+        Some(p) => Some(d.map_or(p, |d| d.min(p))),
+        None => d,
+    }
+}
+
+/// Interpolated samples on the heap (shared, an `Arc`): see [`Knot`] for
+/// the curve, [`Trajectory::samples`] to build one.
 #[cfg(feature = "std")]
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sampled {
-    t: Arc<[f64]>,
-    coef: Arc<[[f64; 4]]>,
-    phi: Option<Arc<[[f64; 4]]>>,
+    knots: Arc<[Knot]>,
+    yaw: bool,
     interpolation: Interpolation,
-}
-
-/// The value of the piecewise cubic `coef` at the end of its last segment.
-#[cfg(feature = "std")]
-fn last_value(t: &[f64], coef: &[[f64; 4]]) -> f64 {
-    let n = t.len();
-    let c = coef[n - 2];
-    let h = t[n - 1] - t[n - 2];
-    ((c[3] * h + c[2]) * h + c[1]) * h + c[0]
 }
 
 #[cfg(feature = "std")]
 impl Sampled {
+    /// The knots (one per sample).
+    pub fn knots(&self) -> &[Knot] {
+        &self.knots
+    }
+
     /// The sample times (s).
-    pub fn times(&self) -> &[f64] {
-        &self.t
+    pub fn times(&self) -> impl Iterator<Item = f64> + '_ {
+        self.knots.iter().map(Knot::time)
     }
 
     /// The sampled positions `d_i` (m).
     pub fn positions(&self) -> impl Iterator<Item = f64> + '_ {
-        self.coef
-            .iter()
-            .map(|c| c[0])
-            .chain(core::iter::once(last_value(&self.t, &self.coef)))
+        self.knots.iter().map(Knot::position)
     }
 
     /// The interpolation in use.
@@ -159,156 +623,28 @@ impl Sampled {
 
     /// The sampled yaw `phi_v(t_i)` (rad), if the samples have a yaw profile.
     pub fn yaw(&self) -> Option<impl Iterator<Item = f64> + '_> {
-        self.phi.as_ref().map(|p| {
-            p.iter()
-                .map(|c| c[0])
-                .chain(core::iter::once(last_value(&self.t, p)))
-        })
-    }
-
-    fn start(&self) -> Option<f64> {
-        let moving = |coef: &[[f64; 4]]| -> Option<f64> {
-            if coef[0][0] != 0.0 {
-                return Some(0.0);
-            }
-            coef.iter()
-                .zip(self.t.iter())
-                .find(|(c, _)| c[1] != 0.0 || c[2] != 0.0 || c[3] != 0.0)
-                .map(|(_, &t)| t)
-        };
-        let d = moving(&self.coef);
-        match self.phi.as_deref().and_then(moving) {
-            Some(p) => Some(d.map_or(p, |d| d.min(p))),
-            None => d,
-        }
-    }
-
-    fn sample(&self, t: f64) -> CommandSample {
-        let (d, d_dot, d_ddot) = eval(&self.t, &self.coef, t);
-        let (phi, phi_dot) = match &self.phi {
-            Some(p) => {
-                let (phi, phi_dot, _) = eval(&self.t, p, t);
-                (phi, phi_dot)
-            }
-            None => (0.0, 0.0),
-        };
-        CommandSample {
-            d,
-            d_dot,
-            d_ddot,
-            phi,
-            phi_dot,
-        }
+        self.yaw.then(|| self.knots.iter().map(Knot::yaw))
     }
 }
 
-/// Value, first and second derivative of the piecewise cubic `coef` on the
-/// knots `t` at time `x`; constant (at rest) outside the knots.
-#[cfg(feature = "std")]
-fn eval(t: &[f64], coef: &[[f64; 4]], x: f64) -> (f64, f64, f64) {
-    let n = t.len();
-    if x.is_nan() {
-        return (f64::NAN, 0.0, 0.0);
-    }
-    if x <= t[0] {
-        return (coef[0][0], 0.0, 0.0);
-    }
-    if x >= t[n - 1] {
-        return (last_value(t, coef), 0.0, 0.0);
-    }
-    // First index with t_i > x, minus one: the segment holding x.
-    let i = t.partition_point(|&ti| ti <= x) - 1;
-    let [c0, c1, c2, c3] = coef[i];
-    let s = x - t[i];
-    (
-        ((c3 * s + c2) * s + c1) * s + c0,
-        (3.0 * c3 * s + 2.0 * c2) * s + c1,
-        6.0 * c3 * s + 2.0 * c2,
-    )
+/// Interpolated samples in `'static` storage the caller owns (no heap):
+/// [`fit_knots`] then [`Trajectory::from_knots`]. `Copy`; a controller keeps
+/// only the reference (16 bytes) and a flag, whatever the number of samples.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StaticSamples {
+    knots: &'static [Knot],
+    yaw: bool,
 }
 
-/// Slopes of the monotone cubic at the samples (Fritsch-Carlson with the
-/// weighted harmonic mean of PCHIP; zero at the ends).
-#[cfg(feature = "std")]
-fn pchip_slopes(h: &[f64], delta: &[f64]) -> Vec<f64> {
-    let n = h.len() + 1;
-    let mut m = vec![0.0; n];
-    for i in 1..n - 1 {
-        let (d0, d1) = (delta[i - 1], delta[i]);
-        if d0 * d1 > 0.0 {
-            let w1 = 2.0 * h[i] + h[i - 1];
-            let w2 = h[i] + 2.0 * h[i - 1];
-            m[i] = (w1 + w2) / (w1 / d0 + w2 / d1);
-        }
+impl StaticSamples {
+    /// The knots (one per sample).
+    pub const fn knots(&self) -> &'static [Knot] {
+        self.knots
     }
-    m
-}
 
-/// Slopes of the cubic spline with zero end slopes (clamped at rest): the
-/// tridiagonal system of `d''` continuity, solved by the Thomas algorithm.
-#[cfg(feature = "std")]
-fn spline_slopes(h: &[f64], delta: &[f64]) -> Vec<f64> {
-    let n = h.len() + 1;
-    let mut m = vec![0.0; n];
-    if n < 3 {
-        return m;
-    }
-    // Unknowns m_1 .. m_{n-2}; row i (1-based interior index):
-    // h_i m_{i-1} + 2 (h_{i-1} + h_i) m_i + h_{i-1} m_{i+1}
-    //   = 3 (h_i delta_{i-1} + h_{i-1} delta_i), with m_0 = m_{n-1} = 0.
-    let k = n - 2;
-    let mut diag = Vec::with_capacity(k);
-    let mut rhs = Vec::with_capacity(k);
-    for i in 1..n - 1 {
-        diag.push(2.0 * (h[i - 1] + h[i]));
-        rhs.push(3.0 * (h[i] * delta[i - 1] + h[i - 1] * delta[i]));
-    }
-    // Row j has lower coefficient h_{j+1} (j >= 1) and upper h_j (j < k - 1).
-    for j in 1..k {
-        let w = h[j + 1] / diag[j - 1];
-        diag[j] -= w * h[j - 1];
-        rhs[j] -= w * rhs[j - 1];
-    }
-    m[k] = rhs[k - 1] / diag[k - 1];
-    for j in (0..k - 1).rev() {
-        m[j + 1] = (rhs[j] - h[j] * m[j + 2]) / diag[j];
-    }
-    m
-}
-
-/// The piecewise cubic through `(t_i, y_i)` (checked by the caller).
-#[cfg(feature = "std")]
-fn fit(t: &[f64], y: &[f64], interpolation: Interpolation) -> Vec<[f64; 4]> {
-    let h: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-    let delta: Vec<f64> = y
-        .windows(2)
-        .zip(&h)
-        .map(|(w, hi)| (w[1] - w[0]) / hi)
-        .collect();
-    match interpolation {
-        Interpolation::Linear => y
-            .iter()
-            .zip(&delta)
-            .map(|(&yi, &de)| [yi, de, 0.0, 0.0])
-            .collect(),
-        Interpolation::Pchip | Interpolation::Spline => {
-            let m = if interpolation == Interpolation::Pchip {
-                pchip_slopes(&h, &delta)
-            } else {
-                spline_slopes(&h, &delta)
-            };
-            (0..h.len())
-                .map(|i| {
-                    let (hi, de) = (h[i], delta[i]);
-                    [
-                        y[i],
-                        m[i],
-                        (3.0 * de - 2.0 * m[i] - m[i + 1]) / hi,
-                        (m[i] + m[i + 1] - 2.0 * de) / (hi * hi),
-                    ]
-                })
-                .collect()
-        }
+    /// Whether the samples have a yaw profile (a nonzero yaw coefficient).
+    pub const fn has_yaw(&self) -> bool {
+        self.yaw
     }
 }
 
@@ -324,8 +660,9 @@ impl Trajectory {
     }
 
     /// A command through the samples `(t[i], d[i])` (s, m), interpolated by
-    /// `interpolation` (see [`Sampled`]). Fitting allocates; sampling the
-    /// result does not.
+    /// `interpolation` (see [`Knot`]). Fitting allocates (the knots, in an
+    /// `Arc`); sampling the result does not. Without a heap: [`fit_knots`]
+    /// and [`Trajectory::from_knots`], the same command bit for bit.
     ///
     /// # Errors
     /// [`CoreError::Shape`] if `t` and `d` differ in length,
@@ -333,36 +670,7 @@ impl Trajectory {
     /// value, a negative first time or times that do not increase strictly.
     #[cfg(feature = "std")]
     pub fn samples(t: &[f64], d: &[f64], interpolation: Interpolation) -> Result<Self, CoreError> {
-        if t.len() != d.len() {
-            return Err(CoreError::Shape {
-                name: "d",
-                expected: t.len(),
-                got: d.len(),
-            });
-        }
-        let bad = |name, value, expected| CoreError::InvalidArgument {
-            name,
-            value,
-            expected,
-        };
-        if t.len() < 2 {
-            return Err(bad("t", t.len() as f64, "at least 2 samples"));
-        }
-        if let Some(&v) = d.iter().find(|v| !v.is_finite()) {
-            return Err(bad("d", v, "finite positions"));
-        }
-        if !(t[0].is_finite() && t[0] >= 0.0) {
-            return Err(bad("t", t[0], "a finite first time >= 0 s"));
-        }
-        if let Some(w) = t.windows(2).find(|w| !(w[1].is_finite() && w[1] > w[0])) {
-            return Err(bad("t", w[1], "finite, strictly increasing times"));
-        }
-        Ok(Self::Samples(Sampled {
-            t: t.into(),
-            coef: fit(t, d, interpolation).into(),
-            phi: None,
-            interpolation,
-        }))
+        Self::fit_shared(t, d, None, interpolation)
     }
 
     /// Like [`Trajectory::samples`], with a yaw profile: `phi_v^cmd` (rad) at
@@ -381,29 +689,60 @@ impl Trajectory {
         phi: &[f64],
         interpolation: Interpolation,
     ) -> Result<Self, CoreError> {
-        if t.len() != phi.len() {
-            return Err(CoreError::Shape {
-                name: "phi",
-                expected: t.len(),
-                got: phi.len(),
-            });
-        }
-        if let Some(&v) = phi.iter().find(|v| !v.is_finite()) {
-            return Err(CoreError::InvalidArgument {
-                name: "phi",
-                value: v,
-                expected: "finite yaw angles",
-            });
-        }
-        let Self::Samples(mut s) = Self::samples(t, d, interpolation)? else {
-            return Err(CoreError::InvalidArgument {
-                name: "t",
-                value: f64::NAN,
-                expected: "samples",
-            });
+        Self::fit_shared(t, d, Some(phi), interpolation)
+    }
+
+    #[cfg(feature = "std")]
+    fn fit_shared(
+        t: &[f64],
+        d: &[f64],
+        phi: Option<&[f64]>,
+        interpolation: Interpolation,
+    ) -> Result<Self, CoreError> {
+        // Checked before the allocation, which is then one knot per sample.
+        check_samples(t, d, phi).map_err(Refusal::into_error)?;
+        let mut knots = vec![Knot::ZERO; t.len()];
+        fit_knots(t, d, phi, interpolation, &mut knots)?;
+        Ok(Self::Samples(Sampled {
+            knots: knots.into(),
+            yaw: phi.is_some(),
+            interpolation,
+        }))
+    }
+
+    /// Follow the knots written by [`fit_knots`] (or [`knots`]), in storage
+    /// that lives as long as the program (a `static`): no heap, and the
+    /// controller keeps only the reference. The yaw command is the knots'
+    /// yaw profile if any of its coefficients is nonzero, else exactly zero.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidArgument`] for fewer than 2 knots, a non-finite
+    /// number in one, a negative first time or times that do not increase
+    /// strictly (e.g. storage that [`fit_knots`] did not fill).
+    pub fn from_knots(knots: &'static [Knot]) -> Result<Self, CoreError> {
+        let bad = |value, expected| CoreError::InvalidArgument {
+            name: "knots",
+            value,
+            expected,
         };
-        s.phi = Some(fit(t, phi, interpolation).into());
-        Ok(Self::Samples(s))
+        let first = match knots {
+            [first, _, ..] => first,
+            _ => return Err(bad(knots.len() as f64, "at least 2 knots")),
+        };
+        if let Some(k) = knots.iter().find(|k| !k.is_finite()) {
+            return Err(bad(k.t, "knots of finite numbers (written by fit_knots)"));
+        }
+        if first.t < 0.0 {
+            return Err(bad(first.t, "a first time >= 0 s"));
+        }
+        if let Some(w) = knots.windows(2).find(|w| w[1].t <= w[0].t) {
+            return Err(bad(
+                w[1].t,
+                "strictly increasing times (written by fit_knots)",
+            ));
+        }
+        let yaw = knots.iter().any(|k| k.phi.iter().any(|&c| c != 0.0));
+        Ok(Self::StaticSamples(StaticSamples { knots, yaw }))
     }
 
     /// Check the parameters.
@@ -417,6 +756,7 @@ impl Trajectory {
             // Checked when it was built.
             #[cfg(feature = "std")]
             Self::Samples(_) => Ok(()),
+            Self::StaticSamples(_) => Ok(()),
             Self::Step { start, distance } => {
                 ensure("start", start, start >= 0.0, "a finite time >= 0 s")?;
                 ensure("distance", distance, true, "a finite distance")
@@ -461,7 +801,8 @@ impl Trajectory {
             Self::Hold => None,
             Self::Step { start, .. } | Self::Trapezoid { start, .. } => Some(start),
             #[cfg(feature = "std")]
-            Self::Samples(ref s) => s.start(),
+            Self::Samples(ref s) => start_knots(&s.knots, s.yaw),
+            Self::StaticSamples(s) => start_knots(s.knots, s.yaw),
         }
     }
 
@@ -470,7 +811,8 @@ impl Trajectory {
         match *self {
             Self::Hold => CommandSample::default(),
             #[cfg(feature = "std")]
-            Self::Samples(ref s) => s.sample(t),
+            Self::Samples(ref s) => sample_knots(&s.knots, s.yaw, t),
+            Self::StaticSamples(s) => sample_knots(s.knots, s.yaw, t),
             Self::Step { start, distance } => CommandSample {
                 d: if t >= start { distance } else { 0.0 },
                 ..CommandSample::default()
@@ -514,6 +856,211 @@ impl Trajectory {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The implementation of sampled commands before the knots (kept as
+    /// the oracle of `fit_is_bit_identical_to_the_former_implementation`):
+    /// separate `Arc`s of times and coefficients, `Vec`s in the fit.
+    #[cfg(feature = "std")]
+    #[allow(dead_code, clippy::needless_range_loop)]
+    mod legacy {
+        use super::super::{CommandSample, Interpolation};
+        use std::sync::Arc;
+        use std::vec::Vec;
+
+        /// A piecewise cubic through samples `(t_i, d_i)`: on `[t_i, t_{i+1}]`,
+        /// `d = c0 + c1 s + c2 s^2 + c3 s^3` with `s = t - t_i`. Before the first
+        /// sample the command is `d_0`, after the last `d_n`, both at rest. With
+        /// [`Interpolation::Pchip`] and [`Interpolation::Spline`] the slopes at the
+        /// first and last sample are zero: the command starts and ends at rest.
+        ///
+        /// An optional yaw profile `phi_v(t_i)` (rad) at the same times is
+        /// interpolated the same way (turning, [`Trajectory::samples_with_yaw`]).
+        #[derive(Clone, Debug, PartialEq)]
+        pub struct Sampled {
+            pub t: Arc<[f64]>,
+            pub coef: Arc<[[f64; 4]]>,
+            pub phi: Option<Arc<[[f64; 4]]>>,
+            pub interpolation: Interpolation,
+        }
+
+        /// The value of the piecewise cubic `coef` at the end of its last segment.
+        fn last_value(t: &[f64], coef: &[[f64; 4]]) -> f64 {
+            let n = t.len();
+            let c = coef[n - 2];
+            let h = t[n - 1] - t[n - 2];
+            ((c[3] * h + c[2]) * h + c[1]) * h + c[0]
+        }
+
+        impl Sampled {
+            /// The sample times (s).
+            pub fn times(&self) -> &[f64] {
+                &self.t
+            }
+
+            /// The sampled positions `d_i` (m).
+            pub fn positions(&self) -> impl Iterator<Item = f64> + '_ {
+                self.coef
+                    .iter()
+                    .map(|c| c[0])
+                    .chain(core::iter::once(last_value(&self.t, &self.coef)))
+            }
+
+            /// The interpolation in use.
+            pub fn interpolation(&self) -> Interpolation {
+                self.interpolation
+            }
+
+            /// The sampled yaw `phi_v(t_i)` (rad), if the samples have a yaw profile.
+            pub fn yaw(&self) -> Option<impl Iterator<Item = f64> + '_> {
+                self.phi.as_ref().map(|p| {
+                    p.iter()
+                        .map(|c| c[0])
+                        .chain(core::iter::once(last_value(&self.t, p)))
+                })
+            }
+
+            pub fn start(&self) -> Option<f64> {
+                let moving = |coef: &[[f64; 4]]| -> Option<f64> {
+                    if coef[0][0] != 0.0 {
+                        return Some(0.0);
+                    }
+                    coef.iter()
+                        .zip(self.t.iter())
+                        .find(|(c, _)| c[1] != 0.0 || c[2] != 0.0 || c[3] != 0.0)
+                        .map(|(_, &t)| t)
+                };
+                let d = moving(&self.coef);
+                match self.phi.as_deref().and_then(moving) {
+                    Some(p) => Some(d.map_or(p, |d| d.min(p))),
+                    None => d,
+                }
+            }
+
+            pub fn sample(&self, t: f64) -> CommandSample {
+                let (d, d_dot, d_ddot) = eval(&self.t, &self.coef, t);
+                let (phi, phi_dot) = match &self.phi {
+                    Some(p) => {
+                        let (phi, phi_dot, _) = eval(&self.t, p, t);
+                        (phi, phi_dot)
+                    }
+                    None => (0.0, 0.0),
+                };
+                CommandSample {
+                    d,
+                    d_dot,
+                    d_ddot,
+                    phi,
+                    phi_dot,
+                }
+            }
+        }
+
+        /// Value, first and second derivative of the piecewise cubic `coef` on the
+        /// knots `t` at time `x`; constant (at rest) outside the knots.
+        fn eval(t: &[f64], coef: &[[f64; 4]], x: f64) -> (f64, f64, f64) {
+            let n = t.len();
+            if x.is_nan() {
+                return (f64::NAN, 0.0, 0.0);
+            }
+            if x <= t[0] {
+                return (coef[0][0], 0.0, 0.0);
+            }
+            if x >= t[n - 1] {
+                return (last_value(t, coef), 0.0, 0.0);
+            }
+            // First index with t_i > x, minus one: the segment holding x.
+            let i = t.partition_point(|&ti| ti <= x) - 1;
+            let [c0, c1, c2, c3] = coef[i];
+            let s = x - t[i];
+            (
+                ((c3 * s + c2) * s + c1) * s + c0,
+                (3.0 * c3 * s + 2.0 * c2) * s + c1,
+                6.0 * c3 * s + 2.0 * c2,
+            )
+        }
+
+        /// Slopes of the monotone cubic at the samples (Fritsch-Carlson with the
+        /// weighted harmonic mean of PCHIP; zero at the ends).
+        fn pchip_slopes(h: &[f64], delta: &[f64]) -> Vec<f64> {
+            let n = h.len() + 1;
+            let mut m = vec![0.0; n];
+            for i in 1..n - 1 {
+                let (d0, d1) = (delta[i - 1], delta[i]);
+                if d0 * d1 > 0.0 {
+                    let w1 = 2.0 * h[i] + h[i - 1];
+                    let w2 = h[i] + 2.0 * h[i - 1];
+                    m[i] = (w1 + w2) / (w1 / d0 + w2 / d1);
+                }
+            }
+            m
+        }
+
+        /// Slopes of the cubic spline with zero end slopes (clamped at rest): the
+        /// tridiagonal system of `d''` continuity, solved by the Thomas algorithm.
+        fn spline_slopes(h: &[f64], delta: &[f64]) -> Vec<f64> {
+            let n = h.len() + 1;
+            let mut m = vec![0.0; n];
+            if n < 3 {
+                return m;
+            }
+            // Unknowns m_1 .. m_{n-2}; row i (1-based interior index):
+            // h_i m_{i-1} + 2 (h_{i-1} + h_i) m_i + h_{i-1} m_{i+1}
+            //   = 3 (h_i delta_{i-1} + h_{i-1} delta_i), with m_0 = m_{n-1} = 0.
+            let k = n - 2;
+            let mut diag = Vec::with_capacity(k);
+            let mut rhs = Vec::with_capacity(k);
+            for i in 1..n - 1 {
+                diag.push(2.0 * (h[i - 1] + h[i]));
+                rhs.push(3.0 * (h[i] * delta[i - 1] + h[i - 1] * delta[i]));
+            }
+            // Row j has lower coefficient h_{j+1} (j >= 1) and upper h_j (j < k - 1).
+            for j in 1..k {
+                let w = h[j + 1] / diag[j - 1];
+                diag[j] -= w * h[j - 1];
+                rhs[j] -= w * rhs[j - 1];
+            }
+            m[k] = rhs[k - 1] / diag[k - 1];
+            for j in (0..k - 1).rev() {
+                m[j + 1] = (rhs[j] - h[j] * m[j + 2]) / diag[j];
+            }
+            m
+        }
+
+        /// The piecewise cubic through `(t_i, y_i)` (checked by the caller).
+        pub fn fit(t: &[f64], y: &[f64], interpolation: Interpolation) -> Vec<[f64; 4]> {
+            let h: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+            let delta: Vec<f64> = y
+                .windows(2)
+                .zip(&h)
+                .map(|(w, hi)| (w[1] - w[0]) / hi)
+                .collect();
+            match interpolation {
+                Interpolation::Linear => y
+                    .iter()
+                    .zip(&delta)
+                    .map(|(&yi, &de)| [yi, de, 0.0, 0.0])
+                    .collect(),
+                Interpolation::Pchip | Interpolation::Spline => {
+                    let m = if interpolation == Interpolation::Pchip {
+                        pchip_slopes(&h, &delta)
+                    } else {
+                        spline_slopes(&h, &delta)
+                    };
+                    (0..h.len())
+                        .map(|i| {
+                            let (hi, de) = (h[i], delta[i]);
+                            [
+                                y[i],
+                                m[i],
+                                (3.0 * de - 2.0 * m[i] - m[i + 1]) / hi,
+                                (m[i] + m[i + 1] - 2.0 * de) / (hi * hi),
+                            ]
+                        })
+                        .collect()
+                }
+            }
+        }
+    }
 
     #[test]
     fn trapezoid_is_equation_50() {
@@ -685,5 +1232,238 @@ mod tests {
         assert_eq!(flat.start(), None);
         assert!(flat.validate().is_ok());
         assert_eq!(Interpolation::from_name("cubic"), None);
+    }
+
+    /// The bits of every field, for comparisons that a tolerance cannot
+    /// blur.
+    fn bits(s: CommandSample) -> [u64; 5] {
+        [s.d, s.d_dot, s.d_ddot, s.phi, s.phi_dot].map(f64::to_bits)
+    }
+
+    /// A deterministic xorshift in [0, 1).
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// Sample sets of every shape the fit distinguishes: 2 samples (no
+    /// interior slope), 3 (one spline row), many; uneven gaps; plateaus
+    /// (pchip's zero slopes), sign changes of the secant, a start at t > 0.
+    #[cfg(feature = "std")]
+    fn sample_sets() -> Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+        let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+        let mut sets = vec![];
+        for &n in &[2usize, 3, 4, 5, 8, 30, 211] {
+            for _ in 0..4 {
+                let mut t = vec![rng.next() * 2.0];
+                for _ in 1..n {
+                    let last = t[t.len() - 1];
+                    t.push(last + 0.01 + 2.0 * rng.next());
+                }
+                let d: Vec<f64> = (0..n)
+                    .map(|_| {
+                        let u = rng.next();
+                        if u < 0.2 {
+                            1.0 // repeated values: plateaus
+                        } else {
+                            10.0 * (u - 0.5)
+                        }
+                    })
+                    .collect();
+                let phi: Vec<f64> = (0..n).map(|_| 3.0 * (rng.next() - 0.5)).collect();
+                sets.push((t, d, phi));
+            }
+        }
+        sets
+    }
+
+    /// Where to compare: every sample time, between them, outside them.
+    #[cfg(feature = "std")]
+    fn probe_times(t: &[f64]) -> Vec<f64> {
+        let mut x = vec![t[0] - 1.0, t[t.len() - 1] + 1.0, 0.0];
+        for w in t.windows(2) {
+            x.extend([w[0], 0.5 * (w[0] + w[1]), w[0] + 0.1 * (w[1] - w[0]), w[1]]);
+            x.push(w[1] - 1e-9 * (w[1] - w[0]));
+        }
+        x
+    }
+
+    const MODES: [Interpolation; 3] = [
+        Interpolation::Linear,
+        Interpolation::Pchip,
+        Interpolation::Spline,
+    ];
+
+    #[cfg(feature = "std")]
+    #[test]
+    fn fit_is_bit_identical_to_the_former_implementation() {
+        // The knots (one fit for the heap and the static storage, Thomas
+        // algorithm in place) replaced separate Vec-based slopes and
+        // coefficient arrays; the same floating-point operations in the same
+        // order must give the same bits, so every command sample of the old
+        // and the new implementation must be equal bit for bit.
+        for (t, d, phi) in sample_sets() {
+            for mode in MODES {
+                for yaw in [false, true] {
+                    let new = if yaw {
+                        Trajectory::samples_with_yaw(&t, &d, &phi, mode).unwrap()
+                    } else {
+                        Trajectory::samples(&t, &d, mode).unwrap()
+                    };
+                    let old = legacy::Sampled {
+                        t: t.as_slice().into(),
+                        coef: legacy::fit(&t, &d, mode).into(),
+                        phi: yaw.then(|| legacy::fit(&t, &phi, mode).into()),
+                        interpolation: mode,
+                    };
+                    assert_eq!(new.start(), old.start(), "{mode:?}, n = {}", t.len());
+                    for x in probe_times(&t) {
+                        assert_eq!(
+                            bits(new.sample(x)),
+                            bits(old.sample(x)),
+                            "{mode:?}, yaw {yaw}, n = {}, t = {x}",
+                            t.len()
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    /// `'static` storage for a test (the firmware's `static` array).
+    #[cfg(feature = "std")]
+    fn leak(n: usize) -> &'static mut [Knot] {
+        std::vec![Knot::ZERO; n].leak()
+    }
+
+    #[cfg(feature = "std")]
+    #[test]
+    fn static_knots_give_the_heap_command_bit_for_bit() {
+        // The same fit and the same evaluation over knots in storage the
+        // caller owns: the command must equal the Arc one's bit for bit, with
+        // spare capacity in the storage (only the prefix is followed).
+        for (t, d, phi) in sample_sets() {
+            for mode in MODES {
+                for yaw in [false, true] {
+                    let storage = leak(t.len() + 3);
+                    let n =
+                        fit_knots(&t, &d, yaw.then_some(phi.as_slice()), mode, storage).unwrap();
+                    assert_eq!(n, t.len());
+                    let knots: &'static [Knot] = &storage[..n];
+                    let fixed = Trajectory::from_knots(knots).unwrap();
+                    let heap = if yaw {
+                        Trajectory::samples_with_yaw(&t, &d, &phi, mode).unwrap()
+                    } else {
+                        Trajectory::samples(&t, &d, mode).unwrap()
+                    };
+                    let Trajectory::Samples(h) = &heap else {
+                        unreachable!()
+                    };
+                    assert_eq!(h.knots(), knots);
+                    assert_eq!(fixed.start(), heap.start());
+                    for x in probe_times(&t) {
+                        assert_eq!(bits(fixed.sample(x)), bits(heap.sample(x)), "t = {x}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn knots_at_compile_time_equal_the_run_time_fit() {
+        // `knots` is a const fn: evaluated by the compiler (IEEE arithmetic,
+        // correctly rounded like the machine's), the static must hold the
+        // same bits as the fit at run time.
+        const T: [f64; 5] = [0.5, 1.0, 2.5, 4.0, 6.0];
+        const D: [f64; 5] = [0.0, 0.5, 2.0, 2.0, -1.0];
+        const PHI: [f64; 5] = [0.0, 0.1, -0.2, 0.4, 0.0];
+        static SPLINE: [Knot; 5] = match knots(&T, &D, Some(&PHI), Interpolation::Spline) {
+            Some(k) => k,
+            None => [Knot::ZERO; 5],
+        };
+        let mut run_time = [Knot::ZERO; 5];
+        let n = fit_knots(
+            core::hint::black_box(&T),
+            &D,
+            Some(&PHI),
+            Interpolation::Spline,
+            &mut run_time,
+        )
+        .unwrap();
+        assert_eq!(n, 5);
+        assert!(SPLINE
+            .iter()
+            .zip(&run_time)
+            .all(|(a, b)| a.t.to_bits() == b.t.to_bits()
+                && a.d.map(f64::to_bits) == b.d.map(f64::to_bits)
+                && a.phi.map(f64::to_bits) == b.phi.map(f64::to_bits)));
+        let c = Trajectory::from_knots(&SPLINE).unwrap();
+        // Through the samples, at rest outside them, the yaw followed.
+        for (i, k) in SPLINE.iter().enumerate() {
+            assert!((c.sample(T[i]).d - D[i]).abs() < 1e-12);
+            assert!((k.yaw() - PHI[i]).abs() < 1e-12 && k.time() == T[i]);
+        }
+        assert_eq!(c.sample(0.0), CommandSample::default());
+        assert_eq!(c.sample(7.0).d, -1.0);
+        assert_eq!(c.start(), Some(0.5));
+        let Trajectory::StaticSamples(s) = c else {
+            unreachable!()
+        };
+        assert!(s.has_yaw() && s.knots().len() == 5);
+    }
+
+    #[test]
+    fn bad_knots_and_small_storage_are_refused() {
+        const T: [f64; 3] = [0.0, 1.0, 2.0];
+        const D: [f64; 3] = [0.0, 1.0, 1.5];
+        // Too small: an error, and nothing written.
+        let mut small = [Knot::ZERO; 2];
+        assert!(matches!(
+            fit_knots(&T, &D, None, Interpolation::Pchip, &mut small),
+            Err(CoreError::InvalidArgument { name: "knots", .. })
+        ));
+        assert_eq!(small, [Knot::ZERO; 2]);
+        // The samples' own checks, as `Trajectory::samples`'s.
+        let mut out = [Knot::ZERO; 3];
+        assert!(fit_knots(&[0.0, 0.0, 1.0], &D, None, Interpolation::Pchip, &mut out).is_err());
+        assert!(fit_knots(&T, &D[..2], None, Interpolation::Pchip, &mut out).is_err());
+        assert!(fit_knots(
+            &T,
+            &D,
+            Some(&[0.0, f64::NAN, 0.0]),
+            Interpolation::Pchip,
+            &mut out
+        )
+        .is_err());
+        // Storage the fit did not fill (all times 0), or a single knot.
+        static EMPTY: [Knot; 4] = [Knot::ZERO; 4];
+        assert!(Trajectory::from_knots(&EMPTY).is_err());
+        assert!(Trajectory::from_knots(&EMPTY[..1]).is_err());
+        static NAN: [Knot; 2] = [
+            Knot::ZERO,
+            Knot {
+                t: 1.0,
+                d: [f64::NAN, 0.0, 0.0, 0.0],
+                phi: [0.0; 4],
+            },
+        ];
+        assert!(Trajectory::from_knots(&NAN).is_err());
+        // Zero yaw samples: no yaw profile, the plain command exactly.
+        static FLAT_YAW: [Knot; 3] = match knots(&T, &D, Some(&[0.0; 3]), Interpolation::Spline) {
+            Some(k) => k,
+            None => [Knot::ZERO; 3],
+        };
+        // Refused samples at compile time: None.
+        const REFUSED: Option<[Knot; 3]> = knots(&[0.0, 0.0, 1.0], &D, None, Interpolation::Pchip);
+        assert!(REFUSED.is_none());
+        let Ok(Trajectory::StaticSamples(s)) = Trajectory::from_knots(&FLAT_YAW) else {
+            panic!("FLAT_YAW is a fit")
+        };
+        assert!(!s.has_yaw());
     }
 }
