@@ -1,7 +1,10 @@
 //! What a robot runs, without std or alloc: the controllers of `twmr-core`
 //! built with `default-features = false`, driven in closed loop on the plant,
-//! plus two probes for BENCHMARKS.md's "on the robot" table: the size of each
-//! controller's state and the stack high-water mark of one tick.
+//! following the paper's trapezoid (50) or the same motion given as samples
+//! (knots fitted at compile time into a `static`, with a yaw profile: a
+//! sampled command without a heap), plus two probes for BENCHMARKS.md's "on
+//! the robot" table: the size of each controller's state and the stack
+//! high-water mark of one tick.
 //!
 //! The library is `#![no_std]` whatever the features of `twmr-core`, so the
 //! same code measures the default (std) build (from `twmr-benches`) and the
@@ -10,7 +13,7 @@
 
 use core::f64::consts::FRAC_PI_2;
 use twmr_core::cascade::{CascadeController, CascadeOptions};
-use twmr_core::command::Trajectory;
+use twmr_core::command::{knots, Interpolation, Knot, Trajectory};
 use twmr_core::control::Controller;
 use twmr_core::lqr::{LqrController, LqrOptions};
 use twmr_core::pfc::{PfcController, PfcOptions};
@@ -56,6 +59,108 @@ impl Kind {
     }
 }
 
+/// What the controller follows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Command {
+    /// The paper's trapezoid (50) after a 1 s hold.
+    Paper,
+    /// The same motion as [`SAMPLES`] samples (one per second, a cubic
+    /// spline) with a yaw profile, from [`SAMPLED_KNOTS`] (a `static` fitted
+    /// at compile time). The spline, because its `d''` is continuous: PCHIP
+    /// through samples this sparse bends sharply at the trapezoid's corners
+    /// and the PFC tracks it to 8 cm RMS instead of 0.7 cm.
+    Samples,
+}
+
+impl Command {
+    /// Both, in table order.
+    pub const ALL: [Command; 2] = [Command::Paper, Command::Samples];
+
+    /// The suffix of a run's name (`pfc`, `pfc/samples`).
+    pub const fn suffix(self) -> &'static str {
+        match self {
+            Command::Paper => "",
+            Command::Samples => "/samples",
+        }
+    }
+
+    /// The trajectory.
+    ///
+    /// # Errors
+    /// [`Trajectory::from_knots`]'s, if the compile-time fit refused the
+    /// samples (then [`SAMPLED_KNOTS`] is all zeros).
+    pub fn trajectory(self) -> Result<Trajectory, CoreError> {
+        match self {
+            Command::Paper => Ok(Trajectory::paper(1.0)),
+            Command::Samples => Trajectory::from_knots(&SAMPLED_KNOTS),
+        }
+    }
+}
+
+/// Number of samples of [`Command::Samples`]: one per second, 0 to 21 s.
+pub const SAMPLES: usize = 22;
+
+/// The paper's position (50) after a 1 s hold at `t` (s), in a `const fn`.
+const fn paper_position(t: f64) -> f64 {
+    let tau = t - 1.0;
+    if tau <= 0.0 {
+        0.0
+    } else if tau <= 5.0 {
+        0.75 * tau * tau
+    } else if tau <= 10.0 {
+        18.75 + 7.5 * (tau - 5.0)
+    } else if tau <= 15.0 {
+        let s = tau - 10.0;
+        56.25 + 7.5 * s - 0.75 * s * s
+    } else {
+        75.0
+    }
+}
+
+/// The sample times (s), positions (m) and yaw (rad: a turn to 0.4 rad
+/// during the cruise and back), computed at compile time.
+const SAMPLE_T: [f64; SAMPLES] = {
+    let mut t = [0.0; SAMPLES];
+    let mut i = 0;
+    while i < SAMPLES {
+        t[i] = i as f64;
+        i += 1;
+    }
+    t
+};
+const SAMPLE_D: [f64; SAMPLES] = {
+    let mut d = [0.0; SAMPLES];
+    let mut i = 0;
+    while i < SAMPLES {
+        d[i] = paper_position(SAMPLE_T[i]);
+        i += 1;
+    }
+    d
+};
+const SAMPLE_PHI: [f64; SAMPLES] = {
+    let mut phi = [0.0; SAMPLES];
+    let mut i = 0;
+    while i < SAMPLES {
+        phi[i] = if i >= 7 && i <= 11 { 0.4 } else { 0.0 };
+        i += 1;
+    }
+    phi
+};
+
+/// The knots of [`Command::Samples`]: fitted by the compiler (a `const fn`),
+/// in read-only memory (flash on a microcontroller); no fit at run time, no
+/// heap. All zeros if the fit refused the samples, which
+/// [`Trajectory::from_knots`] then refuses.
+pub static SAMPLED_KNOTS: [Knot; SAMPLES] = match knots(
+    &SAMPLE_T,
+    &SAMPLE_D,
+    Some(&SAMPLE_PHI),
+    Interpolation::Spline,
+) {
+    Some(k) => k,
+    None => [Knot::ZERO; SAMPLES],
+};
+
 /// One of the controllers, on the stack (no `Box<dyn Controller>`: no heap;
 /// the size of the largest is what a robot reserves anyway).
 #[derive(Clone, Debug)]
@@ -97,8 +202,11 @@ impl AnyController {
 
 /// The paper's scenario (IV-B) for `ticks` controller ticks: the robot with
 /// its 3 kg load, balanced at rest, the controller's model without the load,
-/// the trapezoid (50) after a 1 s hold, RK4 at a quarter of the period.
+/// the trapezoid (50) after a 1 s hold (or [`Command::Samples`]), RK4 at a
+/// quarter of the period.
 pub struct PaperRun {
+    /// What the controller follows (the position error is measured from it).
+    pub command: Trajectory,
     /// The real robot.
     pub plant: Plant,
     /// Its state.
@@ -120,7 +228,7 @@ impl PaperRun {
     ///
     /// # Errors
     /// As [`Plant::new`], [`Plant::equilibrium`] and the controllers.
-    pub fn new(kind: Kind) -> Result<Self, CoreError> {
+    pub fn new(kind: Kind, command: Command) -> Result<Self, CoreError> {
         let robot = RobotParams::default();
         let model = RobotParams {
             load_mass: 0.0,
@@ -128,11 +236,13 @@ impl PaperRun {
         };
         let plant = Plant::new(robot)?;
         let (x, _) = plant.equilibrium(None, FRAC_PI_2)?;
+        let command = command.trajectory()?;
         let mut controller = AnyController::new(kind, model)?;
         let c = controller.get();
-        c.reset(&Trajectory::paper(1.0), &x);
+        c.reset(&command, &x);
         let ts = c.ts();
         Ok(Self {
+            command,
             plant,
             x,
             controller,
@@ -153,7 +263,7 @@ impl PaperRun {
     /// The plant over one period with `tau` held; accumulates the error.
     pub fn advance(&mut self, tau: &Torque) {
         let t = self.k as f64 * self.ts;
-        let e = self.x[0] - Trajectory::paper(1.0).sample(t).d;
+        let e = self.x[0] - self.command.sample(t).d;
         self.sq_err += e * e;
         let dt = self.ts / self.n_sub as f64;
         for _ in 0..self.n_sub {

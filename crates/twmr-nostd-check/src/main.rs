@@ -13,18 +13,23 @@
 //! same behaviour.
 //!
 //! - no argument: each controller runs the paper scenario (21 s) in closed
-//!   loop; prints its state size, the stack high-water of its ticks (the most
+//!   loop, following the trapezoid (50) (rows `pfc`, ...) and then the same
+//!   motion as compile-time knots with a yaw profile (rows `pfc/samples`,
+//!   ...); prints its state size, the stack high-water of its ticks (the most
 //!   over every tick of the run, which includes ticks that recompute the
 //!   PFC's gains, and that of the last, ordinary tick) and the RMS position
-//!   error; exits non-zero
-//!   if a controller fails or the robot falls.
-//! - `tick KIND N`: only `N` ticks of the paper run with controller `KIND`
-//!   (`pfc`, `cascade`, `lqr`), for callgrind's instruction counts.
+//!   error; exits non-zero if a controller fails or the robot falls, or if
+//!   the PFC's or the LQR's RMS error from the sampled command exceeds 5 cm
+//!   (they track it to about 0.7 and 3 cm; a command not followed would be
+//!   metres off; the cascade does not track even the trapezoid, see
+//!   BENCHMARKS.md).
+//! - `tick RUN N`: only `N` ticks of the run `RUN` (`pfc`, `cascade`, `lqr`,
+//!   or one of them with `/samples`), for callgrind's instruction counts.
 #![cfg_attr(all(panic = "abort", not(feature = "std")), no_std)]
 #![cfg_attr(all(panic = "abort", not(feature = "std")), no_main)]
 
 use core::fmt::Write as _;
-use twmr_nostd_check::{stack_high_water, Kind, PaperRun};
+use twmr_nostd_check::{stack_high_water, Command, Kind, PaperRun};
 
 // The C library: the start-up code that calls `main`, and `write`, `abort`,
 // `memcpy`, `memset` (no_std links no default libraries).
@@ -80,8 +85,16 @@ fn parse(s: &[u8]) -> Option<usize> {
     })
 }
 
-fn ticks_only(kind: Kind, n: usize) -> i32 {
-    let Ok(mut run) = PaperRun::new(kind) else {
+/// The run named `name` (`pfc`, `pfc/samples`, ...).
+fn run_named(name: &[u8]) -> Option<(Kind, Command)> {
+    Command::ALL.into_iter().find_map(|c| {
+        let stem = name.strip_suffix(c.suffix().as_bytes())?;
+        Some((Kind::from_name(stem)?, c))
+    })
+}
+
+fn ticks_only(kind: Kind, command: Command, n: usize) -> i32 {
+    let Ok(mut run) = PaperRun::new(kind, command) else {
         return 2;
     };
     for _ in 0..n {
@@ -96,13 +109,21 @@ fn report() -> i32 {
     let mut failed = 0;
     let _ = writeln!(
         out,
-        "{:<8} {:>12} {:>16} {:>16} {:>12}  upright",
+        "{:<16} {:>12} {:>16} {:>16} {:>12}  upright",
         "kind", "state bytes", "stack max bytes", "stack last tick", "rms error m"
     );
     out.flush();
-    for kind in Kind::ALL {
-        let Ok(mut run) = PaperRun::new(kind) else {
-            let _ = writeln!(out, "{}: could not be built", kind.name());
+    for (command, kind) in Command::ALL
+        .into_iter()
+        .flat_map(|c| Kind::ALL.into_iter().map(move |k| (c, k)))
+    {
+        let Ok(mut run) = PaperRun::new(kind, command) else {
+            let _ = writeln!(
+                out,
+                "{}{}: could not be built",
+                kind.name(),
+                command.suffix()
+            );
             out.flush();
             failed += 1;
             continue;
@@ -121,10 +142,17 @@ fn report() -> i32 {
                 break;
             }
         }
+        // The sampled command is tracked (the cascade does not track even
+        // the trapezoid: about 2.8 m RMS).
+        let tracks = command == Command::Paper || kind == Kind::Cascade || run.rms() < 0.05;
+        // One field, `pfc/samples`, padded to 16 columns.
+        let pad = 16usize.saturating_sub(kind.name().len() + command.suffix().len());
         let _ = writeln!(
             out,
-            "{:<8} {:>12} {:>16} {:>16} {:>12.6}  {}",
+            "{}{}{:pad$} {:>12} {:>16} {:>16} {:>12.6}  {}",
             kind.name(),
+            command.suffix(),
+            "",
             kind.state_size(),
             stack,
             last,
@@ -132,7 +160,7 @@ fn report() -> i32 {
             upright
         );
         out.flush();
-        failed += i32::from(!upright);
+        failed += i32::from(!upright || !tracks);
     }
     failed
 }
@@ -140,8 +168,8 @@ fn report() -> i32 {
 fn run(args: &[&[u8]]) -> i32 {
     match args {
         [] => report(),
-        [b"tick", kind, n] => match (Kind::from_name(kind), parse(n)) {
-            (Some(k), Some(n)) => ticks_only(k, n),
+        [b"tick", name, n] => match (run_named(name), parse(n)) {
+            (Some((k, c)), Some(n)) => ticks_only(k, c, n),
             _ => 64,
         },
         _ => 64,
