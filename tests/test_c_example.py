@@ -1,4 +1,5 @@
-"""The C example (examples/c/paper.c) against the Python package.
+"""The C examples (examples/c/paper.c, examples/c/samples.c) against the
+Python package.
 
 The example runs the paper scenario through the C ABI (crates/twmr-ffi): the
 controller ticks and the plant's RK4 substeps are the same Rust functions, in
@@ -12,6 +13,7 @@ it fails instead: the check must not silently vanish there.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import re
@@ -43,8 +45,8 @@ def _need(tool: str) -> str:
 
 
 @pytest.fixture(scope="module")
-def paper_binary(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    cargo, gcc = _need("cargo"), _need("gcc")
+def static_library() -> Path:
+    cargo = _need("cargo")
     subprocess.run([cargo, "build", "--release", "-q", "-p", "twmr-ffi"], cwd=ROOT, check=True)
     meta = subprocess.run(
         [cargo, "metadata", "--format-version", "1", "--no-deps"],
@@ -53,8 +55,12 @@ def paper_binary(tmp_path_factory: pytest.TempPathFactory) -> Path:
         capture_output=True,
         text=True,
     )
-    lib = Path(json.loads(meta.stdout)["target_directory"]) / "release" / "libtwmr.a"
-    exe = tmp_path_factory.mktemp("c") / "paper"
+    return Path(json.loads(meta.stdout)["target_directory"]) / "release" / "libtwmr.a"
+
+
+def _compile(name: str, lib: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    gcc = _need("gcc")
+    exe = tmp_path_factory.mktemp("c") / name
     subprocess.run(
         [
             gcc,
@@ -66,7 +72,7 @@ def paper_binary(tmp_path_factory: pytest.TempPathFactory) -> Path:
             "-O2",
             "-I",
             str(ROOT / "crates/twmr-ffi/include"),
-            str(ROOT / "examples/c/paper.c"),
+            str(ROOT / f"examples/c/{name}.c"),
             str(lib),
             "-lm",
             "-lpthread",
@@ -77,6 +83,16 @@ def paper_binary(tmp_path_factory: pytest.TempPathFactory) -> Path:
         check=True,
     )
     return exe
+
+
+@pytest.fixture(scope="module")
+def paper_binary(static_library: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _compile("paper", static_library, tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def samples_binary(static_library: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _compile("samples", static_library, tmp_path_factory)
 
 
 def _metric(out: str, name: str) -> float:
@@ -108,4 +124,55 @@ def test_c_example_torques_are_bit_identical_to_python(
     assert re.search(r"^rms_position_error\s+\d+\.\d{6} m$", run.stdout, re.MULTILINE)
     assert abs(_metric(run.stdout, "rms_position_error") - m["rms_position_error"]) <= 5e-7
     assert abs(_metric(run.stdout, "max_position_error") - m["max_position_error"]) <= 5e-7
+    assert _metric(run.stdout, "fallen") == m["fallen"]
+
+
+def _paper_waypoints() -> twmr.Samples:
+    # examples/c/samples.c's command: the trapezoid (50) after a 1 s hold at
+    # t = 0, 1, ..., 21 s, written with the C program's formulas (every value
+    # a multiple of 1/4, exact in binary, so both sides have the same
+    # doubles), and a yaw of 0.4 rad from 7 s to 11 s; a cubic spline.
+    t = [float(i) for i in range(22)]
+    d = []
+    for ti in t:
+        tau = ti - 1.0
+        if tau <= 0.0:
+            d.append(0.0)
+        elif tau <= 5.0:
+            d.append(0.75 * tau * tau)
+        elif tau <= 10.0:
+            d.append(18.75 + 7.5 * (tau - 5.0))
+        elif tau <= 15.0:
+            s = tau - 10.0
+            d.append(56.25 + 7.5 * s - 0.75 * s * s)
+        else:
+            d.append(75.0)
+    phi = [0.4 if 7 <= i <= 11 else 0.0 for i in range(22)]
+    return twmr.Samples(t=tuple(t), d=tuple(d), interpolation="spline", phi=tuple(phi))
+
+
+@pytest.mark.parametrize("kind", sorted(CONTROLLERS))
+def test_c_sampled_command_without_heap_is_bit_identical_to_python_samples(
+    samples_binary: Path, tmp_path: Path, kind: str
+) -> None:
+    # The C program fits the waypoints into its own static knot array and the
+    # controller reads them from there (no heap); Python's `Samples` command
+    # is fitted into a shared heap buffer. Both paths run the same fit and the
+    # same evaluation (crates/twmr-core/src/command.rs), so the closed loops
+    # are the same floating-point computation: torques equal to the bit.
+    torques = tmp_path / "tau.bin"
+    run = subprocess.run(
+        [str(samples_binary), kind, str(torques)], check=True, capture_output=True, text=True
+    )
+    c_tau = np.fromfile(torques, dtype=np.float64).reshape(-1, 3)
+    scenario = dataclasses.replace(scenarios.paper(), command=_paper_waypoints())
+    res = twmr.simulate(scenario, CONTROLLERS[kind]())
+    assert c_tau.shape == res.tau.shape == (21000, 3)
+    same = c_tau.view(np.uint64) == np.ascontiguousarray(res.tau).view(np.uint64)
+    assert same.all(), f"first difference at tick {np.argwhere(~same.all(axis=1))[0][0]}"
+    # The run turned (the yaw profile was followed: the wheels differ) and the
+    # printed RMS error is Python's, to its 6 decimals.
+    assert np.abs(res.tau[:, 0] - res.tau[:, 1]).max() > 1e-3
+    m = res.metrics()
+    assert abs(_metric(run.stdout, "rms_position_error") - m["rms_position_error"]) <= 5e-7
     assert _metric(run.stdout, "fallen") == m["fallen"]

@@ -308,6 +308,16 @@ const fn check_samples(t: &[f64], d: &[f64], phi: Option<&[f64]>) -> Result<(), 
     Ok(())
 }
 
+/// Check samples as [`fit_knots`] does, without fitting: the errors of
+/// [`Trajectory::samples_with_yaw`] (or [`Trajectory::samples`] without
+/// `phi`).
+///
+/// # Errors
+/// As [`Trajectory::samples_with_yaw`].
+pub fn validate_samples(t: &[f64], d: &[f64], phi: Option<&[f64]>) -> Result<(), CoreError> {
+    check_samples(t, d, phi).map_err(Refusal::into_error)
+}
+
 /// Slopes of the monotone cubic at the samples (Fritsch-Carlson with the
 /// weighted harmonic mean of PCHIP; zero at the ends), into `c1`.
 const fn pchip_slopes(t: &[f64], y: &[f64], out: &mut [Knot], yaw: bool) {

@@ -127,6 +127,9 @@ enum TwmrCommandKind
   // at `accel` (m/s^2) for `t_accel` (s), cruise `t_cruise` (s),
   // decelerate for `t_accel`, then stand; the motion begins at `start` (s).
   TWMR_COMMAND_KIND_TRAPEZOID = 2,
+  // Interpolated samples: the `n_knots` knots at `knots`, written by
+  // `twmr_samples_fit` (see `twmr_command_samples`).
+  TWMR_COMMAND_KIND_SAMPLES = 3,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -152,6 +155,31 @@ enum TwmrIntegrator
 typedef enum TwmrIntegrator TwmrIntegrator;
 #else
 typedef uint32_t TwmrIntegrator;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+// Values of the `interpolation` argument of `twmr_samples_fit`.
+enum TwmrInterpolation
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  // Straight lines: d' piecewise constant, d'' zero (no acceleration
+  // feedforward in the pitch command (49)).
+  TWMR_INTERPOLATION_LINEAR = 0,
+  // Monotone piecewise cubic (PCHIP): no overshoot between samples, d'
+  // continuous, at rest at the first and last sample (the Python
+  // package's default).
+  TWMR_INTERPOLATION_PCHIP = 1,
+  // Cubic spline: d'' continuous too (it may overshoot between sparse
+  // samples), at rest at both ends.
+  TWMR_INTERPOLATION_SPLINE = 2,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum TwmrInterpolation TwmrInterpolation;
+#else
+typedef uint32_t TwmrInterpolation;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
@@ -224,8 +252,23 @@ typedef struct {
   double friction_smoothing_velocity;
 } TwmrRobotParams;
 
-// A position command for the controller (the yaw command is zero). Fields a
-// kind does not use are ignored.
+// One knot of a sampled command: a sample time and the piecewise cubic's
+// coefficients from there to the next sample, for the position and the yaw
+// (72 bytes). Written by `twmr_samples_fit`; read-only to the caller (and
+// read at every tick by the controllers that follow it).
+typedef struct {
+  // Sample time t_i (s).
+  double t;
+  // Position on [t_i, t_{i+1}]: d = d[0] + d[1] s + d[2] s^2 + d[3] s^3,
+  // s = t - t_i (m, m/s, m/s^2, m/s^3); d[0] is the sample d_i.
+  double d[4];
+  // Yaw phi_v on the same segment, likewise (rad, rad/s, ...); zero
+  // without a yaw profile.
+  double phi[4];
+} TwmrKnot;
+
+// A position command for the controller (the yaw command is zero, except for
+// samples with a yaw profile). Fields a kind does not use are ignored.
 typedef struct {
   // One of `TwmrCommandKind`.
   uint32_t kind;
@@ -239,6 +282,13 @@ typedef struct {
   double t_accel;
   // Duration of the cruise (s), >= 0.
   double t_cruise;
+  // The knots of `TWMR_COMMAND_KIND_SAMPLES` (caller storage, written by
+  // `twmr_samples_fit`). A controller reset with this command reads them
+  // at every tick, without copying: they must stay valid and unchanged
+  // until the controller is reset with another command or dropped.
+  const TwmrKnot *knots;
+  // Number of knots at `knots` (>= 2).
+  size_t n_knots;
 } TwmrCommand;
 
 // How to build a controller. Fill with `twmr_controller_options_default`.
@@ -307,6 +357,46 @@ TwmrStatus twmr_robot_params_default(TwmrRobotParams *out);
 // `params` is NULL or points to a readable `TwmrRobotParams`.
 TwmrStatus twmr_robot_params_validate(const TwmrRobotParams *params);
 
+// Fit the command through the `n` samples `(t[i], d[i])` (s, m; `t[0] >= 0`,
+// strictly increasing, `n >= 2`) and, if `phi` is not NULL, the yaw profile
+// `phi[i]` (rad), interpolated by `interpolation` (one of
+// `TwmrInterpolation`), into the caller's `knots` (room for `capacity`
+// knots, `capacity >= n`): writes `knots[0..n]`. Then
+// `twmr_command_samples(knots, n, &command)`.
+//
+// The same fit as the Python package's `twmr.Samples`, so the controller's
+// torques are bit-identical to `twmr.simulate`'s for the same samples. No
+// allocation; O(n) time, for set-up rather than the control loop.
+// Errors: `TWMR_STATUS_NULL_POINTER`, `TWMR_STATUS_INVALID_ARGUMENT` (too
+// few samples, a non-finite value, times not increasing, an unknown
+// interpolation, `capacity < n`); nothing is written then.
+//
+// # Safety
+// `t`, `d` are NULL or point to `n` readable doubles, `phi` is NULL or
+// points to `n` readable doubles; `knots` is NULL or points to `capacity`
+// writable knots, not overlapping the samples.
+TwmrStatus twmr_samples_fit(const double *t,
+                            const double *d,
+                            const double *phi,
+                            size_t n,
+                            uint32_t interpolation,
+                            TwmrKnot *knots,
+                            size_t capacity);
+
+// Write the command that follows the `n` knots at `knots` (written by
+// `twmr_samples_fit`) to `out`, after checking them (>= 2 knots, finite,
+// times increasing). The controller reset with it reads the knots at every
+// tick: keep them valid and unchanged until it is reset with another command
+// or dropped. Several controllers (on several threads) may follow the same
+// knots: they only read them.
+//
+// Errors: `TWMR_STATUS_NULL_POINTER`, `TWMR_STATUS_INVALID_ARGUMENT`.
+//
+// # Safety
+// `knots` is NULL or points to `n` readable knots; `out` is NULL or points
+// to writable memory for one `TwmrCommand`.
+TwmrStatus twmr_command_samples(const TwmrKnot *knots, size_t n, TwmrCommand *out);
+
 // Write the paper's command (50) starting at `start` (s) to `out`:
 // 1.5 m/s^2 for 5 s, cruise 7.5 m/s for 5 s, decelerate 5 s, stand at 75 m.
 //
@@ -347,14 +437,17 @@ TwmrStatus twmr_controller_init(void *storage,
                                 TwmrController **out);
 
 // Start a run: forget all internal state and follow `command` from the
-// robot's `initial` state (8 doubles, see the header's preamble).
+// robot's `initial` state (8 doubles, see the header's preamble). A
+// `TWMR_COMMAND_KIND_SAMPLES` command's knots are not copied: they must stay
+// valid and unchanged until the next reset or `twmr_controller_drop`.
 //
 // Errors: `TWMR_STATUS_NULL_POINTER`, `TWMR_STATUS_INVALID_ARGUMENT` (an
 // invalid command), `TWMR_STATUS_NON_FINITE` (initial state); the
 // controller is unchanged then.
 //
 // # Safety
-// `controller` is NULL or a live handle; `command` is NULL or valid;
+// `controller` is NULL or a live handle; `command` is NULL or valid (for
+// samples: `knots` NULL or `n_knots` readable knots, kept as said above);
 // `initial` is NULL or points to 8 readable doubles.
 TwmrStatus twmr_controller_reset(TwmrController *controller,
                                  const TwmrCommand *command,

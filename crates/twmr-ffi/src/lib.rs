@@ -32,7 +32,7 @@ use core::mem::{align_of, size_of};
 #[cfg(feature = "std")]
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use twmr_core::cascade::{CascadeController, CascadeOptions};
-use twmr_core::command::Trajectory;
+use twmr_core::command::{fit_knots, validate_samples, Interpolation, Knot, Trajectory};
 use twmr_core::control::Controller;
 use twmr_core::lqr::{LqrController, LqrOptions};
 use twmr_core::pfc::{PfcController, PfcOptions};
@@ -288,10 +288,13 @@ pub enum TwmrCommandKind {
     /// at `accel` (m/s^2) for `t_accel` (s), cruise `t_cruise` (s),
     /// decelerate for `t_accel`, then stand; the motion begins at `start` (s).
     Trapezoid = 2,
+    /// Interpolated samples: the `n_knots` knots at `knots`, written by
+    /// `twmr_samples_fit` (see `twmr_command_samples`).
+    Samples = 3,
 }
 
-/// A position command for the controller (the yaw command is zero). Fields a
-/// kind does not use are ignored.
+/// A position command for the controller (the yaw command is zero, except for
+/// samples with a yaw profile). Fields a kind does not use are ignored.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TwmrCommand {
@@ -307,10 +310,21 @@ pub struct TwmrCommand {
     pub t_accel: f64,
     /// Duration of the cruise (s), >= 0.
     pub t_cruise: f64,
+    /// The knots of `TWMR_COMMAND_KIND_SAMPLES` (caller storage, written by
+    /// `twmr_samples_fit`). A controller reset with this command reads them
+    /// at every tick, without copying: they must stay valid and unchanged
+    /// until the controller is reset with another command or dropped.
+    pub knots: *const TwmrKnot,
+    /// Number of knots at `knots` (>= 2).
+    pub n_knots: usize,
 }
 
 impl TwmrCommand {
-    fn to_core(self) -> Result<Trajectory, TwmrStatus> {
+    /// # Safety
+    /// For `TWMR_COMMAND_KIND_SAMPLES`, `knots` is NULL or points to
+    /// `n_knots` readable knots that outlive every use of the trajectory
+    /// (the caller's promise, documented on `TwmrCommand::knots`).
+    unsafe fn to_core(self) -> Result<Trajectory, TwmrStatus> {
         let t = match self.kind {
             0 => Trajectory::Hold,
             1 => Trajectory::Step {
@@ -323,11 +337,187 @@ impl TwmrCommand {
                 t_accel: self.t_accel,
                 t_cruise: self.t_cruise,
             },
+            // SAFETY: forwarded (the caller's promise on `knots`).
+            3 => Trajectory::from_knots(unsafe { knots_of(self.knots, self.n_knots) }?)?,
             _ => return Err(TwmrStatus::InvalidArgument),
         };
         t.validate()?;
         Ok(t)
     }
+}
+
+/// The most knots a command may have: their bytes must fit an `isize` (a
+/// Rust slice's limit).
+const MAX_KNOTS: usize = isize::MAX as usize / size_of::<TwmrKnot>();
+
+/// The caller's knots as twmr-core's (the same `#[repr(C)]` layout).
+///
+/// # Safety
+/// `p` is NULL or points to `n` initialized knots that stay valid and
+/// unchanged while the returned slice is used (the contract of
+/// `TwmrCommand::knots`: until the controller's next reset or its drop).
+unsafe fn knots_of(p: *const TwmrKnot, n: usize) -> Result<&'static [Knot], TwmrStatus> {
+    if p.is_null() {
+        return Err(TwmrStatus::NullPointer);
+    }
+    if !p.is_aligned() {
+        return Err(TwmrStatus::StorageMisaligned);
+    }
+    if n > MAX_KNOTS {
+        return Err(TwmrStatus::InvalidArgument);
+    }
+    // SAFETY: non-null, aligned, `n` knots by the caller's promise, and
+    // `TwmrKnot` and `Knot` have the same layout (asserted below). The
+    // `'static` is the caller's promise on the knots' lifetime.
+    Ok(unsafe { core::slice::from_raw_parts(p.cast::<Knot>(), n) })
+}
+
+/// One knot of a sampled command: a sample time and the piecewise cubic's
+/// coefficients from there to the next sample, for the position and the yaw
+/// (72 bytes). Written by `twmr_samples_fit`; read-only to the caller (and
+/// read at every tick by the controllers that follow it).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TwmrKnot {
+    /// Sample time t_i (s).
+    pub t: f64,
+    /// Position on [t_i, t_{i+1}]: d = d[0] + d[1] s + d[2] s^2 + d[3] s^3,
+    /// s = t - t_i (m, m/s, m/s^2, m/s^3); d[0] is the sample d_i.
+    pub d: [f64; 4],
+    /// Yaw phi_v on the same segment, likewise (rad, rad/s, ...); zero
+    /// without a yaw profile.
+    pub phi: [f64; 4],
+}
+
+// The layout of twmr-core's `Knot` (`#[repr(C)]`, the same fields in the
+// same order; the order is checked by the tests through its accessors).
+const _: () = assert!(size_of::<TwmrKnot>() == size_of::<Knot>());
+const _: () = assert!(align_of::<TwmrKnot>() == align_of::<Knot>());
+const _: () = assert!(size_of::<TwmrKnot>() == 72);
+
+/// Values of the `interpolation` argument of `twmr_samples_fit`.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TwmrInterpolation {
+    /// Straight lines: d' piecewise constant, d'' zero (no acceleration
+    /// feedforward in the pitch command (49)).
+    Linear = 0,
+    /// Monotone piecewise cubic (PCHIP): no overshoot between samples, d'
+    /// continuous, at rest at the first and last sample (the Python
+    /// package's default).
+    Pchip = 1,
+    /// Cubic spline: d'' continuous too (it may overshoot between sparse
+    /// samples), at rest at both ends.
+    Spline = 2,
+}
+
+/// Fit the command through the `n` samples `(t[i], d[i])` (s, m; `t[0] >= 0`,
+/// strictly increasing, `n >= 2`) and, if `phi` is not NULL, the yaw profile
+/// `phi[i]` (rad), interpolated by `interpolation` (one of
+/// `TwmrInterpolation`), into the caller's `knots` (room for `capacity`
+/// knots, `capacity >= n`): writes `knots[0..n]`. Then
+/// `twmr_command_samples(knots, n, &command)`.
+///
+/// The same fit as the Python package's `twmr.Samples`, so the controller's
+/// torques are bit-identical to `twmr.simulate`'s for the same samples. No
+/// allocation; O(n) time, for set-up rather than the control loop.
+/// Errors: `TWMR_STATUS_NULL_POINTER`, `TWMR_STATUS_INVALID_ARGUMENT` (too
+/// few samples, a non-finite value, times not increasing, an unknown
+/// interpolation, `capacity < n`); nothing is written then.
+///
+/// # Safety
+/// `t`, `d` are NULL or point to `n` readable doubles, `phi` is NULL or
+/// points to `n` readable doubles; `knots` is NULL or points to `capacity`
+/// writable knots, not overlapping the samples.
+#[no_mangle]
+pub unsafe extern "C" fn twmr_samples_fit(
+    t: *const f64,
+    d: *const f64,
+    phi: *const f64,
+    n: usize,
+    interpolation: u32,
+    knots: *mut TwmrKnot,
+    capacity: usize,
+) -> TwmrStatus {
+    guard(|| {
+        if t.is_null() || d.is_null() || knots.is_null() {
+            return Err(TwmrStatus::NullPointer);
+        }
+        let mode = match interpolation {
+            0 => Interpolation::Linear,
+            1 => Interpolation::Pchip,
+            2 => Interpolation::Spline,
+            _ => return Err(TwmrStatus::InvalidArgument),
+        };
+        if n > MAX_KNOTS || capacity < n {
+            return Err(TwmrStatus::InvalidArgument);
+        }
+        if !knots.is_aligned() {
+            return Err(TwmrStatus::StorageMisaligned);
+        }
+        // SAFETY: non-null, `n` doubles each by the caller's promise (n is
+        // small enough for a slice: checked against MAX_KNOTS).
+        let (t, d) = unsafe {
+            (
+                core::slice::from_raw_parts(t, n),
+                core::slice::from_raw_parts(d, n),
+            )
+        };
+        // SAFETY: likewise, when not NULL.
+        let phi = (!phi.is_null()).then(|| unsafe { core::slice::from_raw_parts(phi, n) });
+        // Refuse bad samples before writing anything.
+        validate_samples(t, d, phi)?;
+        let out = knots.cast::<Knot>();
+        for i in 0..n {
+            // SAFETY: `i < n <= capacity` writable knots; initializes them
+            // before the slice below exists (the storage may be
+            // uninitialized C memory).
+            unsafe { out.add(i).write(Knot::ZERO) };
+        }
+        // SAFETY: `n` knots, initialized just above, exclusively ours for
+        // this call (they do not overlap the samples: the caller's promise).
+        let out = unsafe { core::slice::from_raw_parts_mut(out, n) };
+        fit_knots(t, d, phi, mode, out)?;
+        Ok(())
+    })
+}
+
+/// Write the command that follows the `n` knots at `knots` (written by
+/// `twmr_samples_fit`) to `out`, after checking them (>= 2 knots, finite,
+/// times increasing). The controller reset with it reads the knots at every
+/// tick: keep them valid and unchanged until it is reset with another command
+/// or dropped. Several controllers (on several threads) may follow the same
+/// knots: they only read them.
+///
+/// Errors: `TWMR_STATUS_NULL_POINTER`, `TWMR_STATUS_INVALID_ARGUMENT`.
+///
+/// # Safety
+/// `knots` is NULL or points to `n` readable knots; `out` is NULL or points
+/// to writable memory for one `TwmrCommand`.
+#[no_mangle]
+pub unsafe extern "C" fn twmr_command_samples(
+    knots: *const TwmrKnot,
+    n: usize,
+    out: *mut TwmrCommand,
+) -> TwmrStatus {
+    guard(|| {
+        // SAFETY: the caller passes NULL or a valid pointer.
+        let out = unsafe { out.as_mut() }.ok_or(TwmrStatus::NullPointer)?;
+        let command = TwmrCommand {
+            kind: TwmrCommandKind::Samples as u32,
+            start: 0.0,
+            distance: 0.0,
+            accel: 0.0,
+            t_accel: 0.0,
+            t_cruise: 0.0,
+            knots,
+            n_knots: n,
+        };
+        // SAFETY: `knots` as the caller promises; the slice is dropped here.
+        unsafe { command.to_core() }?;
+        *out = command;
+        Ok(())
+    })
 }
 
 /// Write the paper's command (50) starting at `start` (s) to `out`:
@@ -356,6 +546,8 @@ pub unsafe extern "C" fn twmr_command_paper(start: f64, out: *mut TwmrCommand) -
             accel,
             t_accel,
             t_cruise,
+            knots: core::ptr::null(),
+            n_knots: 0,
         };
         Ok(())
     })
@@ -572,14 +764,17 @@ pub unsafe extern "C" fn twmr_controller_init(
 }
 
 /// Start a run: forget all internal state and follow `command` from the
-/// robot's `initial` state (8 doubles, see the header's preamble).
+/// robot's `initial` state (8 doubles, see the header's preamble). A
+/// `TWMR_COMMAND_KIND_SAMPLES` command's knots are not copied: they must stay
+/// valid and unchanged until the next reset or `twmr_controller_drop`.
 ///
 /// Errors: `TWMR_STATUS_NULL_POINTER`, `TWMR_STATUS_INVALID_ARGUMENT` (an
 /// invalid command), `TWMR_STATUS_NON_FINITE` (initial state); the
 /// controller is unchanged then.
 ///
 /// # Safety
-/// `controller` is NULL or a live handle; `command` is NULL or valid;
+/// `controller` is NULL or a live handle; `command` is NULL or valid (for
+/// samples: `knots` NULL or `n_knots` readable knots, kept as said above);
 /// `initial` is NULL or points to 8 readable doubles.
 #[no_mangle]
 pub unsafe extern "C" fn twmr_controller_reset(
@@ -596,7 +791,9 @@ pub unsafe extern "C" fn twmr_controller_reset(
         // SAFETY: as above, 8 doubles.
         let x = unsafe { read_state(initial) }?;
         twmr_core::error::check_finite("initial", x.as_slice())?;
-        let traj = cmd.to_core()?;
+        // SAFETY: for samples, the knots as the caller promises (see
+        // `TwmrCommand::knots`).
+        let traj = unsafe { cmd.to_core() }?;
         c.inner.get().reset(&traj, &x);
         Ok(())
     })

@@ -3,7 +3,7 @@
 use core::ffi::c_void;
 use core::ptr::{null, null_mut};
 use twmr::*;
-use twmr_core::command::Trajectory;
+use twmr_core::command::{Interpolation, Trajectory};
 use twmr_core::pfc::{PfcController, PfcOptions};
 use twmr_core::sim::{simulate, Scenario, SimConfig};
 use twmr_core::RobotParams;
@@ -140,6 +140,8 @@ fn bad_pointers_storage_and_options_are_refused_with_codes() {
             accel: 0.0,
             t_accel: 0.0,
             t_cruise: 0.0,
+            knots: null(),
+            n_knots: 0,
         };
         assert_eq!(
             twmr_controller_reset(h, &bad_cmd, x.as_ptr()),
@@ -181,11 +183,22 @@ fn bad_pointers_storage_and_options_are_refused_with_codes() {
     }
 }
 
+/// The paper's command (50) after a 1 s hold, through the ABI.
+fn paper_command() -> TwmrCommand {
+    let mut cmd = core::mem::MaybeUninit::<TwmrCommand>::uninit();
+    // SAFETY: a valid out-pointer; written by the call when it returns Ok.
+    unsafe {
+        assert_eq!(twmr_command_paper(1.0, cmd.as_mut_ptr()), TwmrStatus::Ok);
+        cmd.assume_init()
+    }
+}
+
 /// The closed loop of the C example, in Rust through the ABI.
 fn abi_run(
     robot: &TwmrRobotParams,
     model: &TwmrRobotParams,
     kind: u32,
+    command: &TwmrCommand,
     ticks: usize,
 ) -> Vec<[f64; 3]> {
     let mut cs = Storage::<TWMR_CONTROLLER_STORAGE_SIZE>([0; TWMR_CONTROLLER_STORAGE_SIZE]);
@@ -196,7 +209,6 @@ fn abi_run(
     };
     let (mut c, mut p) = (null_mut(), null_mut());
     let (mut x, mut hold) = ([0.0; 8], [0.0; 3]);
-    let mut cmd = core::mem::MaybeUninit::<TwmrCommand>::uninit();
     let mut out = Vec::with_capacity(ticks);
     // SAFETY: storage and pointers valid for the sizes given.
     unsafe {
@@ -214,9 +226,8 @@ fn abi_run(
             twmr_plant_equilibrium(p, TWMR_ARM_HORIZONTAL, x.as_mut_ptr(), hold.as_mut_ptr()),
             TwmrStatus::Ok
         );
-        assert_eq!(twmr_command_paper(1.0, cmd.as_mut_ptr()), TwmrStatus::Ok);
         assert_eq!(
-            twmr_controller_reset(c, cmd.as_ptr(), x.as_ptr()),
+            twmr_controller_reset(c, command, x.as_ptr()),
             TwmrStatus::Ok
         );
         let ts = twmr_controller_ts(c);
@@ -259,7 +270,7 @@ fn the_abi_loop_reproduces_the_core_simulator_bit_for_bit_on_another_robot() {
     };
     let ticks = 3000; // 3 s: the hold, the load latch and 2 s of the trapezoid
     for kind in [TwmrControllerKind::Pfc, TwmrControllerKind::Lqr] {
-        let abi = abi_run(&robot, &model, kind as u32, ticks);
+        let abi = abi_run(&robot, &model, kind as u32, &paper_command(), ticks);
         let core_robot = RobotParams::from(&robot);
         let plant = twmr_core::Plant::new(core_robot).expect("plant");
         let (x0, _) = plant
@@ -405,5 +416,197 @@ fn plant_step_refuses_bad_input_and_matches_the_core() {
             TwmrStatus::InvalidParameter
         );
         twmr_plant_drop(p);
+    }
+}
+
+/// Samples of the paper's trapezoid every 0.25 s to 21 s (from the core's
+/// command) and a yaw turn.
+fn samples() -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let analytic = Trajectory::paper(1.0);
+    let t: Vec<f64> = (0..=84).map(|i| f64::from(i) * 0.25).collect();
+    let d = t.iter().map(|&ti| analytic.sample(ti).d).collect();
+    let phi = t.iter().map(|&ti| 0.2 * (0.5 * ti).sin()).collect();
+    (t, d, phi)
+}
+
+#[test]
+fn sampled_commands_through_the_abi_are_bit_identical_to_the_heap_samples_on_another_robot() {
+    // The C caller fits the samples into its own knot array and the
+    // controller follows it from there (no heap); twmr-core's simulator with
+    // the heap command of the same samples (what twmr.simulate runs for a
+    // `twmr.Samples`) must give the same torques to the bit: the fit and the
+    // evaluation are the same code, and the loop the same operations. On a
+    // robot other than the reference one, with a load its model lacks.
+    let mut robot = params_default();
+    robot.body_mass = 11.0;
+    robot.wheel_radius = 0.09;
+    robot.load_mass = 2.5;
+    let model = TwmrRobotParams {
+        load_mass: 0.0,
+        ..robot
+    };
+    let (t, d, phi) = samples();
+    let n = t.len();
+    let ticks = 3000;
+    for (mode, interp) in [
+        (TwmrInterpolation::Spline, Interpolation::Spline),
+        (TwmrInterpolation::Pchip, Interpolation::Pchip),
+    ] {
+        // Spare capacity, as a fixed-size firmware array would have.
+        let mut knots = vec![TwmrKnot::default(); n + 10];
+        let mut cmd = paper_command();
+        // SAFETY: n doubles each, capacity knots, a valid out-pointer; the
+        // knots outlive the runs below.
+        unsafe {
+            assert_eq!(
+                twmr_samples_fit(
+                    t.as_ptr(),
+                    d.as_ptr(),
+                    phi.as_ptr(),
+                    n,
+                    mode as u32,
+                    knots.as_mut_ptr(),
+                    knots.len()
+                ),
+                TwmrStatus::Ok
+            );
+            assert_eq!(
+                twmr_command_samples(knots.as_ptr(), n, &mut cmd),
+                TwmrStatus::Ok
+            );
+        }
+        assert_eq!(cmd.kind, TwmrCommandKind::Samples as u32);
+        // The C struct's fields are the core knot's, in its order.
+        let heap = Trajectory::samples_with_yaw(&t, &d, &phi, interp).expect("samples");
+        let Trajectory::Samples(h) = &heap else {
+            panic!("a heap command")
+        };
+        for (a, b) in knots.iter().zip(h.knots()) {
+            assert_eq!((a.t, a.d[0], a.phi[0]), (b.time(), b.position(), b.yaw()));
+        }
+        assert!(knots[n..].iter().all(|k| *k == TwmrKnot::default()));
+        let core_robot = RobotParams::from(&robot);
+        let plant = twmr_core::Plant::new(core_robot).expect("plant");
+        let (x0, _) = plant
+            .equilibrium(None, core::f64::consts::FRAC_PI_2)
+            .expect("equilibrium");
+        let scenario = Scenario {
+            params: core_robot,
+            initial_state: x0,
+            command: heap.clone(),
+            duration: ticks as f64 * 1e-3,
+            events: Vec::new(),
+            config: SimConfig::default(),
+        };
+        let mut c =
+            PfcController::new(RobotParams::from(&model), PfcOptions::default()).expect("pfc");
+        let log = simulate(&scenario, &mut c).expect("simulate");
+        let abi = abi_run(&robot, &model, TwmrControllerKind::Pfc as u32, &cmd, ticks);
+        for (k, (a, b)) in abi.iter().zip(&log.tau).enumerate() {
+            assert_eq!(
+                a.map(f64::to_bits),
+                [b[0].to_bits(), b[1].to_bits(), b[2].to_bits()],
+                "{mode:?} tick {k}"
+            );
+        }
+        // It moved and turned: the wheels' torques differ (the yaw loop).
+        assert!(abi.iter().any(|t| (t[0] - t[1]).abs() > 1e-3));
+    }
+}
+
+#[test]
+fn bad_samples_and_knots_are_refused_through_the_abi() {
+    let (t, d, _) = samples();
+    let n = t.len();
+    let mut knots = vec![TwmrKnot::default(); n];
+    let fit = |t: &[f64], d: &[f64], phi: *const f64, mode: u32, knots: &mut [TwmrKnot]| {
+        // SAFETY: the slices' lengths bound what is read and written.
+        unsafe {
+            twmr_samples_fit(
+                t.as_ptr(),
+                d.as_ptr(),
+                phi,
+                t.len().min(d.len()),
+                mode,
+                knots.as_mut_ptr(),
+                knots.len(),
+            )
+        }
+    };
+    // Too little room, an unknown interpolation, times not increasing, a
+    // non-finite sample, a single sample: refused, nothing written.
+    let mut bad_t = t.clone();
+    bad_t[5] = bad_t[4];
+    let mut bad_d = d.clone();
+    bad_d[3] = f64::INFINITY;
+    for (tt, dd, mode, room) in [
+        (&t, &d, 1, n - 1),
+        (&t, &d, 3, n),
+        (&bad_t, &d, 1, n),
+        (&t, &bad_d, 1, n),
+        (&t[..1].to_vec(), &d[..1].to_vec(), 1, n),
+    ] {
+        assert_eq!(
+            fit(tt, dd, null(), mode, &mut knots[..room]),
+            TwmrStatus::InvalidArgument
+        );
+        assert!(knots.iter().all(|k| *k == TwmrKnot::default()));
+    }
+    // SAFETY: NULL pointers are refused before anything is read.
+    unsafe {
+        assert_eq!(
+            twmr_samples_fit(null(), d.as_ptr(), null(), n, 1, knots.as_mut_ptr(), n),
+            TwmrStatus::NullPointer
+        );
+        assert_eq!(
+            twmr_samples_fit(t.as_ptr(), d.as_ptr(), null(), n, 1, null_mut(), n),
+            TwmrStatus::NullPointer
+        );
+    }
+    // Knots the fit did not write (all zero times), NULL knots, one knot.
+    let mut cmd = paper_command();
+    let before = cmd;
+    // SAFETY: valid pointers and lengths (or NULL).
+    unsafe {
+        assert_eq!(
+            twmr_command_samples(knots.as_ptr(), n, &mut cmd),
+            TwmrStatus::InvalidArgument
+        );
+        assert_eq!(
+            twmr_command_samples(null(), n, &mut cmd),
+            TwmrStatus::NullPointer
+        );
+        assert_eq!(fit(&t, &d, null(), 1, &mut knots), TwmrStatus::Ok);
+        assert_eq!(
+            twmr_command_samples(knots.as_ptr(), 1, &mut cmd),
+            TwmrStatus::InvalidArgument
+        );
+        assert_eq!(cmd, before, "the command is untouched on error");
+        // A reset with a samples command whose knots are NULL is refused too.
+        let raw = TwmrCommand {
+            kind: TwmrCommandKind::Samples as u32,
+            knots: null(),
+            n_knots: n,
+            ..before
+        };
+        let mut cs = Storage::<TWMR_CONTROLLER_STORAGE_SIZE>([0; TWMR_CONTROLLER_STORAGE_SIZE]);
+        let mut h = null_mut();
+        let (model, opts) = (params_default(), options_default());
+        assert_eq!(
+            twmr_controller_init(
+                cs.0.as_mut_ptr().cast(),
+                TWMR_CONTROLLER_STORAGE_SIZE,
+                &model,
+                &opts,
+                &mut h
+            ),
+            TwmrStatus::Ok
+        );
+        let x = [0.0; 8];
+        assert_eq!(
+            twmr_controller_reset(h, &raw, x.as_ptr()),
+            TwmrStatus::NullPointer
+        );
+        twmr_controller_drop(h);
     }
 }
