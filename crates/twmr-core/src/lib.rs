@@ -28,11 +28,14 @@
 //! in `twmr-py`, the C ABI in `twmr-ffi`).
 //!
 //! ## Features
-//! - `std` (default): the simulator, TOML configuration, sampled commands
-//!   ([`command::Trajectory::samples`]) and the MPC (Clarabel needs the heap).
+//! - `std` (default): the simulator, TOML configuration, sampled commands on
+//!   the heap ([`command::Trajectory::samples`], an `Arc`) and the MPC's
+//!   Clarabel solver option (it needs the heap).
 //! - Without it (`default-features = false`) the crate is `#![no_std]` and
 //!   does not use `alloc`: params, plant, observers, PFC gains and
-//!   controller, constraints, cascade and LQR build for a microcontroller
+//!   controller, constraints, cascade, LQR, the MPC with its active-set QP,
+//!   and sampled commands in caller storage ([`command::fit_knots`],
+//!   [`command::Trajectory::from_knots`]) build for a microcontroller
 //!   (checked in CI by `crates/twmr-nostd-check`, a `#![no_std]` binary with
 //!   `panic = "abort"` and its own panic handler).
 #![cfg_attr(not(feature = "std"), no_std)]
@@ -45,7 +48,6 @@ pub mod control;
 pub mod error;
 pub mod lqr;
 pub mod math;
-#[cfg(feature = "std")]
 pub mod mpc;
 pub mod observers;
 pub mod params;

@@ -16,11 +16,12 @@ use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::{knots, Interpolation, Knot, Trajectory};
 use twmr_core::control::Controller;
 use twmr_core::lqr::{LqrController, LqrOptions};
+use twmr_core::mpc::{MpcController, MpcOptions};
 use twmr_core::pfc::{PfcController, PfcOptions};
 use twmr_core::plant::{External, Integrator, Plant, State, Torque};
 use twmr_core::{CoreError, RobotParams};
 
-/// The controllers a robot runs (the MPC needs std for now).
+/// The controllers a robot runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kind {
     /// The proposed method, default options.
@@ -29,11 +30,14 @@ pub enum Kind {
     Cascade,
     /// Discrete LQR with integral action.
     Lqr,
+    /// Constrained linear MPC with the active-set QP (its default solver,
+    /// the one without a heap).
+    Mpc,
 }
 
 impl Kind {
     /// All of them, in table order.
-    pub const ALL: [Kind; 3] = [Kind::Pfc, Kind::Cascade, Kind::Lqr];
+    pub const ALL: [Kind; 4] = [Kind::Pfc, Kind::Cascade, Kind::Lqr, Kind::Mpc];
 
     /// Its name in tables and on the command line.
     pub const fn name(self) -> &'static str {
@@ -41,6 +45,7 @@ impl Kind {
             Kind::Pfc => "pfc",
             Kind::Cascade => "cascade",
             Kind::Lqr => "lqr",
+            Kind::Mpc => "mpc",
         }
     }
 
@@ -55,6 +60,7 @@ impl Kind {
             Kind::Pfc => core::mem::size_of::<PfcController>(),
             Kind::Cascade => core::mem::size_of::<CascadeController>(),
             Kind::Lqr => core::mem::size_of::<LqrController>(),
+            Kind::Mpc => core::mem::size_of::<MpcController>(),
         }
     }
 }
@@ -172,6 +178,8 @@ pub enum AnyController {
     Cascade(CascadeController),
     /// See [`Kind::Lqr`].
     Lqr(LqrController),
+    /// See [`Kind::Mpc`].
+    Mpc(MpcController),
 }
 
 impl AnyController {
@@ -187,6 +195,7 @@ impl AnyController {
                 Self::Cascade(CascadeController::new(model, CascadeOptions::default())?)
             }
             Kind::Lqr => Self::Lqr(LqrController::new(model, LqrOptions::default())?),
+            Kind::Mpc => Self::Mpc(MpcController::new(model, MpcOptions::default())?),
         })
     }
 
@@ -196,6 +205,7 @@ impl AnyController {
             Self::Pfc(c) => c,
             Self::Cascade(c) => c,
             Self::Lqr(c) => c,
+            Self::Mpc(c) => c,
         }
     }
 }
@@ -283,8 +293,10 @@ impl PaperRun {
 /// The byte painted below the stack pointer by [`stack_high_water`].
 const PAINT: u8 = 0xA5;
 
-/// Bytes of stack painted below the caller's frame.
-pub const PAINT_BYTES: usize = 32 * 1024;
+/// Bytes of stack painted below the caller's frame: more than any tick uses
+/// (the MPC's most is about 64 KiB, at a model update); a probe that reaches it is reported as
+/// a failure by the binary, not as a figure.
+pub const PAINT_BYTES: usize = 128 * 1024;
 
 /// The stack pointer (x86_64 only; elsewhere the address of a local).
 #[inline(always)]
@@ -315,11 +327,19 @@ fn paint() {
 
 #[inline(never)]
 fn lowest_touched(top: usize) -> usize {
-    let mut p = top - PAINT_BYTES;
-    // SAFETY: stack memory just below the live frames, within the thread's
-    // stack (PAINT_BYTES is far below the 8 MiB main-thread stack), written
-    // by `paint` and then by the probe; no Rust object lives there now. A
-    // host-only measurement.
+    const WORD: usize = core::mem::size_of::<u64>();
+    const PAINT_WORD: u64 = u64::from_ne_bytes([PAINT; WORD]);
+    // Eight bytes at a time from an aligned address, then byte by byte: the
+    // same first changed byte as a byte-wise scan (the few bytes below the
+    // first aligned word are the paint's, unless the probe saturated).
+    let mut p = (top - PAINT_BYTES).next_multiple_of(WORD);
+    // SAFETY (both loops): stack memory just below the live frames, within
+    // the thread's stack (PAINT_BYTES is far below the 8 MiB main-thread
+    // stack), written by `paint` and then by the probe; no Rust object lives
+    // there now; `p` is aligned for the u64 reads. A host-only measurement.
+    while p + WORD <= top && unsafe { core::ptr::read_volatile(p as *const u64) } == PAINT_WORD {
+        p += WORD;
+    }
     while p < top && unsafe { core::ptr::read_volatile(p as *const u8) } == PAINT {
         p += 1;
     }

@@ -29,7 +29,7 @@
 #![cfg_attr(all(panic = "abort", not(feature = "std")), no_main)]
 
 use core::fmt::Write as _;
-use twmr_nostd_check::{stack_high_water, Command, Kind, PaperRun};
+use twmr_nostd_check::{stack_high_water, Command, Kind, PaperRun, PAINT_BYTES};
 
 // The C library: the start-up code that calls `main`, and `write`, `abort`,
 // `memcpy`, `memset` (no_std links no default libraries).
@@ -160,7 +160,12 @@ fn report() -> i32 {
             upright
         );
         out.flush();
-        failed += i32::from(!upright || !tracks);
+        // A probe that reached the end of the painted stack measured nothing.
+        if stack >= PAINT_BYTES {
+            let _ = writeln!(out, "stack probe saturated: raise PAINT_BYTES");
+            out.flush();
+        }
+        failed += i32::from(!upright || !tracks || stack >= PAINT_BYTES);
     }
     failed
 }
