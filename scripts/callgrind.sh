@@ -12,7 +12,8 @@ n=${1:-2000}
 out=${2:-target/bench/callgrind.json}
 command -v valgrind >/dev/null || { echo "valgrind is not installed" >&2; exit 1; }
 cargo build --release -q -p twmr-benches --bin tick_count
-bin=target/release/tick_count
+# Where cargo put it (a shared CARGO_TARGET_DIR, or ./target).
+bin=${CARGO_TARGET_DIR:-target}/release/tick_count
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 ir() { # workload count -> total instructions executed

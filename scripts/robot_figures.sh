@@ -10,7 +10,9 @@
 # Both builds are the same binary, crates/twmr-nostd-check in the `nostd`
 # profile (release + LTO + panic=abort, #![no_std] #![no_main]); they differ
 # only in twmr-core's `std` feature: the platform's libm (glibc) or the
-# `libm` crate for sin/cos/sqrt, and the std-only command variant.
+# `libm` crate for sin/cos/sqrt, and the std-only command variant. Each
+# controller follows the paper's trapezoid (rows `pfc`, ...) and the same
+# motion as 22 samples with a yaw turn, knots in a static (rows `pfc/samples`).
 #
 # Usage: scripts/robot_figures.sh [--doc BENCHMARKS.md]   (needs valgrind;
 # about a minute). With --doc, the output replaces the text between the
@@ -37,7 +39,8 @@ echo "x86_64, $(rustc --version | cut -d' ' -f1-2); \`scripts/robot_figures.sh -
 echo
 echo "| controller | build | state (bytes) | stack, most of any tick (bytes) | stack, an ordinary tick (bytes) | instructions per tick (mean over the run) | RMS error (m) |"
 echo "| --- | --- | ---: | ---: | ---: | ---: | ---: |"
-for kind in pfc cascade lqr; do
+runs="pfc cascade lqr mpc pfc/samples cascade/samples lqr/samples mpc/samples"
+for kind in $runs; do
   for build in std no_std; do
     bin="$tmp/$build"
     row=$("$bin" | awk -v k="$kind" '$1 == k')
@@ -51,7 +54,7 @@ for kind in pfc cascade lqr; do
 done
 echo
 for build in std no_std; do
-  for kind in pfc cascade lqr; do
+  for kind in pfc cascade lqr mpc pfc/samples; do
     heap=$(valgrind --tool=memcheck "$tmp/$build" tick "$kind" "$ticks" 2>&1 >/dev/null |
       sed -n 's/.*total heap usage: \(.*\)$/\1/p')
     echo "- $build, $kind, the whole program (set-up and $ticks ticks with the plant), memcheck: ${heap:-no heap summary}"
@@ -66,14 +69,18 @@ cargo build -q --release -p twmr-ffi
 inc=crates/twmr-ffi/include
 gcc -std=c99 -O2 -I "$inc" examples/c/paper.c "$target/release/libtwmr.a" -lm -lpthread -ldl -o "$tmp/paper_std"
 gcc -std=c99 -O2 -I "$inc" examples/c/paper.c "$target/nostd/libtwmr.a" -lm -Wl,--gc-sections -o "$tmp/paper_no_std"
-leaks=$(nm -C "$tmp/paper_no_std" | grep -cE '\bstd::|\balloc::|__rust_alloc|__rdl_alloc' || true)
+gcc -std=c99 -O2 -I "$inc" examples/c/samples.c "$target/release/libtwmr.a" -lm -lpthread -ldl -o "$tmp/samples_std"
+gcc -std=c99 -O2 -I "$inc" examples/c/samples.c "$target/nostd/libtwmr.a" -lm -Wl,--gc-sections -o "$tmp/samples_no_std"
+leaks=$(cat <(nm -C "$tmp/paper_no_std") <(nm -C "$tmp/samples_no_std") | grep -cE '\bstd::|\balloc::|__rust_alloc|__rdl_alloc' || true)
 echo
-echo "The C example linked with the no_std \`libtwmr.a\` ($leaks std or alloc symbols in it):"
+echo "The C examples (\`paper.c\`; \`samples.c\`, rows \`/samples\`) linked with the no_std \`libtwmr.a\` ($leaks std or alloc symbols in them):"
 echo
-for kind in pfc cascade lqr; do
-  "$tmp/paper_std" "$kind" "$tmp/std.bin" >"$tmp/std.txt"
-  "$tmp/paper_no_std" "$kind" "$tmp/no_std.bin" >"$tmp/no_std.txt"
-  python3 - "$kind" "$tmp" <<'PY'
+for run in pfc cascade lqr pfc/samples cascade/samples lqr/samples; do
+  kind=${run%/samples}
+  example=$([ "$kind" = "$run" ] && echo paper || echo samples)
+  "$tmp/${example}_std" "$kind" "$tmp/std.bin" >"$tmp/std.txt"
+  "$tmp/${example}_no_std" "$kind" "$tmp/no_std.bin" >"$tmp/no_std.txt"
+  python3 - "$run" "$tmp" <<'PY'
 import struct
 import sys
 from pathlib import Path
