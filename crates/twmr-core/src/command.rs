@@ -517,40 +517,44 @@ pub const fn knots<const N: usize>(
     }
 }
 
-/// Which channel of the knots [`eval`] reads.
-#[derive(Clone, Copy)]
-enum Channel {
-    D,
-    Yaw,
+/// Where a time falls among the knots.
+enum Segment<'a> {
+    /// No knots (not built by this module).
+    Empty,
+    /// The time is NaN.
+    Nan,
+    /// Before the first knot or after the last: at rest at its value.
+    Rest(&'a Knot),
+    /// Inside the segment starting at the knot, `s` after it.
+    Inside(&'a Knot, f64),
 }
 
-/// Value, first and second derivative of one channel of the piecewise cubic
-/// `knots` at time `x`; constant (at rest) outside the knots.
-fn eval(knots: &[Knot], channel: Channel, x: f64) -> (f64, f64, f64) {
-    let coef = |k: &Knot| match channel {
-        Channel::D => k.d,
-        Channel::Yaw => k.phi,
-    };
+/// The segment of `knots` holding `x` (one binary search, for both channels).
+fn locate(knots: &[Knot], x: f64) -> Segment<'_> {
     let (Some(first), Some(last)) = (knots.first(), knots.last()) else {
-        return (0.0, 0.0, 0.0);
+        return Segment::Empty;
     };
     if x.is_nan() {
-        return (f64::NAN, 0.0, 0.0);
+        return Segment::Nan;
     }
     if x <= first.t {
-        return (coef(first)[0], 0.0, 0.0);
+        return Segment::Rest(first);
     }
     if x >= last.t {
-        return (coef(last)[0], 0.0, 0.0);
+        return Segment::Rest(last);
     }
     // First index with t_i > x, minus one: the segment holding x (>= 0,
     // since t_0 < x).
     let i = knots.partition_point(|k| k.t <= x).saturating_sub(1);
-    let Some(k) = knots.get(i) else {
-        return (coef(last)[0], 0.0, 0.0);
-    };
-    let [c0, c1, c2, c3] = coef(k);
-    let s = x - k.t;
+    match knots.get(i) {
+        Some(k) => Segment::Inside(k, x - k.t),
+        None => Segment::Rest(last),
+    }
+}
+
+/// Value, first and second derivative of the cubic `c` at `s`.
+#[inline(always)]
+fn cubic([c0, c1, c2, c3]: [f64; 4], s: f64) -> (f64, f64, f64) {
     (
         ((c3 * s + c2) * s + c1) * s + c0,
         (3.0 * c3 * s + 2.0 * c2) * s + c1,
@@ -558,15 +562,26 @@ fn eval(knots: &[Knot], channel: Channel, x: f64) -> (f64, f64, f64) {
     )
 }
 
-/// The command of the knots at `t` (without a yaw profile the yaw command is
-/// exactly zero).
+/// The command of the knots at `t`: position, velocity, acceleration, and
+/// the yaw and its rate (exactly zero without a yaw profile); constant (at
+/// rest) outside the knots.
 fn sample_knots(knots: &[Knot], yaw: bool, t: f64) -> CommandSample {
-    let (d, d_dot, d_ddot) = eval(knots, Channel::D, t);
-    let (phi, phi_dot) = if yaw {
-        let (phi, phi_dot, _) = eval(knots, Channel::Yaw, t);
-        (phi, phi_dot)
-    } else {
-        (0.0, 0.0)
+    let ((d, d_dot, d_ddot), (phi, phi_dot)) = match locate(knots, t) {
+        Segment::Empty => ((0.0, 0.0, 0.0), (0.0, 0.0)),
+        Segment::Nan => (
+            (f64::NAN, 0.0, 0.0),
+            (if yaw { f64::NAN } else { 0.0 }, 0.0),
+        ),
+        Segment::Rest(k) => ((k.d[0], 0.0, 0.0), (if yaw { k.phi[0] } else { 0.0 }, 0.0)),
+        Segment::Inside(k, s) => {
+            let yaw = if yaw {
+                let (phi, phi_dot, _) = cubic(k.phi, s);
+                (phi, phi_dot)
+            } else {
+                (0.0, 0.0)
+            };
+            (cubic(k.d, s), yaw)
+        }
     };
     CommandSample {
         d,
