@@ -564,7 +564,10 @@ fn cubic([c0, c1, c2, c3]: [f64; 4], s: f64) -> (f64, f64, f64) {
 
 /// The command of the knots at `t`: position, velocity, acceleration, and
 /// the yaw and its rate (exactly zero without a yaw profile); constant (at
-/// rest) outside the knots.
+/// rest) outside the knots. Not inlined: it keeps [`Trajectory::sample`]
+/// small enough to inline into the controllers' ticks for the closed-form
+/// commands.
+#[inline(never)]
 fn sample_knots(knots: &[Knot], yaw: bool, t: f64) -> CommandSample {
     let ((d, d_dot, d_ddot), (phi, phi_dot)) = match locate(knots, t) {
         Segment::Empty => ((0.0, 0.0, 0.0), (0.0, 0.0)),
@@ -832,6 +835,7 @@ impl Trajectory {
     }
 
     /// The command at time `t` (s).
+    #[inline]
     pub fn sample(&self, t: f64) -> CommandSample {
         match *self {
             Self::Hold => CommandSample::default(),
