@@ -882,6 +882,65 @@ impl Trajectory {
     }
 }
 
+/// The largest speed, acceleration and velocity jump of a sampled command
+/// (for command shaping, [`crate::shaping`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Peaks {
+    /// `max |d'|` (m/s).
+    pub speed: f64,
+    /// `max |d''|` within the segments (m/s^2).
+    pub accel: f64,
+    /// `max |d'(t_i+) - d'(t_i-)|` over the samples, the first and last
+    /// included (the command is at rest outside them) (m/s).
+    pub speed_jump: f64,
+}
+
+/// The peaks of the position profile of `knots`, from the cubics'
+/// coefficients: `d''` is linear in each segment (its extremes at the ends),
+/// `d'` quadratic (at the ends or the vertex `s = -c2 / (3 c3)`). The same
+/// for the heap ([`Sampled::peaks`]) and the static samples
+/// ([`StaticSamples::peaks`]).
+pub fn peaks(knots: &[Knot]) -> Peaks {
+    let mut p = Peaks::default();
+    let mut v_prev = 0.0;
+    for w in knots.windows(2) {
+        let h = w[1].t - w[0].t;
+        let [_, c1, c2, c3] = w[0].d;
+        let dv = |s: f64| (3.0 * c3 * s + 2.0 * c2) * s + c1;
+        let mut speed = dv(0.0).abs().max(dv(h).abs());
+        if c3 != 0.0 {
+            let s = -c2 / (3.0 * c3);
+            if s > 0.0 && s < h {
+                speed = speed.max(dv(s).abs());
+            }
+        }
+        p.speed = p.speed.max(speed);
+        p.accel = p
+            .accel
+            .max((2.0 * c2).abs())
+            .max((2.0 * c2 + 6.0 * c3 * h).abs());
+        p.speed_jump = p.speed_jump.max((c1 - v_prev).abs());
+        v_prev = dv(h);
+    }
+    p.speed_jump = p.speed_jump.max(v_prev.abs());
+    p
+}
+
+#[cfg(feature = "std")]
+impl Sampled {
+    /// The peaks of the position profile ([`peaks`]).
+    pub fn peaks(&self) -> Peaks {
+        peaks(&self.knots)
+    }
+}
+
+impl StaticSamples {
+    /// The peaks of the position profile ([`peaks`]).
+    pub fn peaks(&self) -> Peaks {
+        peaks(self.knots)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -892,9 +951,39 @@ mod tests {
     #[cfg(feature = "std")]
     #[allow(dead_code, clippy::needless_range_loop)]
     mod legacy {
-        use super::super::{CommandSample, Interpolation};
+        use super::super::{CommandSample, Interpolation, Peaks};
         use std::sync::Arc;
         use std::vec::Vec;
+
+        impl Sampled {
+            /// The former `Sampled::peaks`, over separate times and
+            /// coefficients.
+            pub fn peaks(&self) -> Peaks {
+                let mut p = Peaks::default();
+                let mut v_prev = 0.0;
+                for (i, c) in self.coef.iter().enumerate() {
+                    let h = self.t[i + 1] - self.t[i];
+                    let [_, c1, c2, c3] = *c;
+                    let dv = |s: f64| (3.0 * c3 * s + 2.0 * c2) * s + c1;
+                    let mut speed = dv(0.0).abs().max(dv(h).abs());
+                    if c3 != 0.0 {
+                        let s = -c2 / (3.0 * c3);
+                        if s > 0.0 && s < h {
+                            speed = speed.max(dv(s).abs());
+                        }
+                    }
+                    p.speed = p.speed.max(speed);
+                    p.accel = p
+                        .accel
+                        .max((2.0 * c2).abs())
+                        .max((2.0 * c2 + 6.0 * c3 * h).abs());
+                    p.speed_jump = p.speed_jump.max((c1 - v_prev).abs());
+                    v_prev = dv(h);
+                }
+                p.speed_jump = p.speed_jump.max(v_prev.abs());
+                p
+            }
+        }
 
         /// A piecewise cubic through samples `(t_i, d_i)`: on `[t_i, t_{i+1}]`,
         /// `d = c0 + c1 s + c2 s^2 + c3 s^3` with `s = t - t_i`. Before the first
@@ -1351,6 +1440,15 @@ mod tests {
                         interpolation: mode,
                     };
                     assert_eq!(new.start(), old.start(), "{mode:?}, n = {}", t.len());
+                    // The peaks that command shaping scales by, bit for bit.
+                    let Trajectory::Samples(s) = &new else {
+                        unreachable!()
+                    };
+                    let (pn, po) = (s.peaks(), old.peaks());
+                    assert_eq!(
+                        [pn.speed, pn.accel, pn.speed_jump].map(f64::to_bits),
+                        [po.speed, po.accel, po.speed_jump].map(f64::to_bits)
+                    );
                     for x in probe_times(&t) {
                         assert_eq!(
                             bits(new.sample(x)),
@@ -1394,6 +1492,10 @@ mod tests {
                         unreachable!()
                     };
                     assert_eq!(h.knots(), knots);
+                    let Trajectory::StaticSamples(f) = &fixed else {
+                        unreachable!()
+                    };
+                    assert_eq!(f.peaks(), h.peaks());
                     assert_eq!(fixed.start(), heap.start());
                     for x in probe_times(&t) {
                         assert_eq!(bits(fixed.sample(x)), bits(heap.sample(x)), "t = {x}");

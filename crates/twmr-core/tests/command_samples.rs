@@ -70,8 +70,16 @@ fn sampled_trapezoid_tracks_like_the_analytic_one_without_allocating() {
         events: vec![],
         config: SimConfig::default(),
     };
+    // Command shaping off: PCHIP through these samples bends at the
+    // trapezoid's corners to 3.4 m/s^2 (`Sampled::peaks`), above the default
+    // shaping limit (a tenth of (37), about 2.6 m/s^2 here), so shaping would
+    // slow the whole command by sqrt(3.4 / 2.6) and it would end metres
+    // behind the analytic one (4.2 m RMS); the subject here is the
+    // interpolation, not shaping.
+    let mut opts = PfcOptions::default();
+    opts.shared.shaping.enabled = false;
     let rms = |command| {
-        let mut c = PfcController::new(belief, PfcOptions::default()).unwrap();
+        let mut c = PfcController::new(belief, opts).unwrap();
         let log = simulate(&scenario(command), &mut c).unwrap();
         assert!(log.fall_time.is_none());
         let n = log.t.len();
