@@ -294,8 +294,8 @@ impl PaperRun {
 const PAINT: u8 = 0xA5;
 
 /// Bytes of stack painted below the caller's frame: more than any tick uses
-/// (the MPC's most is about 82 KiB, at a model update); a probe that reaches it is reported as
-/// a failure by the binary, not as a figure.
+/// (the MPC's most is about 82 KiB, at a model update); a probe that reaches
+/// it is reported as a failure by the binary, not as a figure.
 pub const PAINT_BYTES: usize = 128 * 1024;
 
 /// The stack pointer (x86_64 only; elsewhere the address of a local).
