@@ -8,7 +8,9 @@ use twmr_core::command::Trajectory;
 use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::Controller;
 use twmr_core::observers::{ObserverGain, RtobConfig, Spado, SpadoConfig};
-use twmr_core::pfc::{CoincidenceRounding, EmSign, PfcController, PfcDesign, PfcOptions};
+use twmr_core::pfc::{
+    CoincidenceRounding, EmSign, OffsetFree, PfcController, PfcDesign, PfcOptions,
+};
 use twmr_core::plant::{External, Integrator};
 use twmr_core::shared::{
     B3Source, LatchSource, LoadEstimation, PdDobGains, PitchCommand, SharedOptions,
@@ -41,6 +43,8 @@ fn paper_preset_is_the_printed_method() {
         b3_scale,
         realign,
         e_m_sign,
+        offset_free,
+        offset_time_constant,
         shared,
     } = PfcOptions::paper();
     let PfcDesign {
@@ -69,6 +73,13 @@ fn paper_preset_is_the_printed_method() {
     assert_eq!(constraint, ConstraintMode::Paper40);
     // The paper is silent (docs/model.md section 2 item 8): realigned.
     assert!(realign);
+    // (18)-(36) have no integral action and no disturbance state; the
+    // filter's time constant is then unused (kept at the default's).
+    assert_eq!(offset_free, OffsetFree::Off);
+    assert_eq!(
+        offset_time_constant,
+        PfcOptions::default().offset_time_constant
+    );
 
     let SharedOptions {
         ts,

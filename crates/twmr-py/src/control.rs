@@ -12,7 +12,7 @@ use twmr_core::control::{Controller, Status, TickInfo};
 use twmr_core::lqr::{AugmentedModel, LqrController, LqrOptions, LqrWeights};
 use twmr_core::mpc::{MpcController, MpcOptions, MpcSolver};
 use twmr_core::observers::ObserverGain;
-use twmr_core::pfc::{CoincidenceRounding, EmSign, PfcController, PfcOptions};
+use twmr_core::pfc::{CoincidenceRounding, EmSign, OffsetFree, PfcController, PfcOptions};
 use twmr_core::plant::{Integrator, State, Torque};
 use twmr_core::shared::{B3Source, LatchSource, LoadEstimation, PitchCommand, SharedOptions};
 use twmr_core::sim::{
@@ -96,7 +96,7 @@ macro_rules! shared_keys {
 }
 const PFC_KEYS: &str = concat!(
     "preset, n_h, n_b, t_clrt, rounding, preview, affine, output_weights, constraint, b3, b3_scale, \
-     realign, e_m_sign, ",
+     realign, e_m_sign, offset_free, offset_time_constant, ",
     shared_keys!()
 );
 const CASCADE_KEYS: &str = concat!("kpp, kdp, kpt, kit, lead_alpha, lead_t1, ", shared_keys!());
@@ -289,6 +289,12 @@ pub(crate) fn pfc_options(options: &Bound<'_, PyDict>) -> Res<PfcOptions> {
                 }
             }
             "b3_scale" => o.b3_scale = f64_of(&v, &key)?,
+            "offset_free" => {
+                let name = str_of(&v, &key)?;
+                o.offset_free = OffsetFree::from_name(&name)
+                    .ok_or_else(|| unknown("offset_free", name, OffsetFree::NAMES))?;
+            }
+            "offset_time_constant" => o.offset_time_constant = f64_of(&v, &key)?,
             "b3" => {
                 o.b3 = match str_of(&v, &key)?.as_str() {
                     "linearized" => B3Source::Linearized,

@@ -22,7 +22,7 @@ use crate::observers::ObserverGain;
 use crate::params::RobotParams;
 use crate::plant::State;
 use crate::shared::{B3Source, LoadEstimation, PitchCommand, Shared, SharedOptions};
-use nalgebra::{Vector2, Vector4};
+use nalgebra::{Matrix4, Vector2, Vector4};
 
 /// The sign of `b1` in the affine term `E_M` (24) of the internal model. A
 /// named option: the printed sign contradicts the paper's own gravity terms
@@ -52,6 +52,73 @@ impl EmSign {
     }
 }
 
+/// Integral action in the PFC. Not in the paper: its PFC (18)-(36) has none,
+/// so a wrong model leaves a steady position error (the law's static offset,
+/// `docs/design.md`; the robustness map of `docs/comparison.md`). A named
+/// option, off in [`PfcOptions::paper`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum OffsetFree {
+    /// No integral action: the PFC as printed ([`PfcOptions::paper`]).
+    Off,
+    /// The classic PFC offset compensation, a disturbance state of the
+    /// internal model (18)-(24): the one-step prediction error of its `d_dot`
+    /// row on the measurements, updated every tick,
+    ///
+    /// ```text
+    /// r[k] = v[k] - v[k-1] - (Ts a1 / den) theta_p[k-1]
+    ///        - (B3 / b3_scale) (theta_p_dot[k] - theta_p_dot[k-1]) / Ts - E3
+    /// ```
+    ///
+    /// (`v = d_dot`; the measured pitch acceleration stands for the input,
+    /// `B4 = Ts`), low-pass filtered with [`PfcOptions::offset_time_constant`]
+    /// into `w`, is
+    /// added to `E3` (24) in the prediction, and the pitch command (49) is
+    /// moved to the lean at which the model with `E3 + w` is at rest,
+    /// `theta_p^cmd + delta`, `delta = -w den / (Ts a1)`. At a constant
+    /// command the model then has the robot's equilibrium, so the closed
+    /// loop's fixed point is on the position command whatever the model
+    /// error: the offset goes to zero. Cost: a few flops per tick.
+    /// (Default.)
+    #[default]
+    Disturbance,
+    /// As [`OffsetFree::Disturbance`], but `w` is updated only while the
+    /// command is at rest (zero velocity and acceleration) and held during
+    /// the motion: a re-latch of the balance at standstill.
+    DisturbanceAtRest,
+    /// The disturbance `w` of [`OffsetFree::Disturbance`], entering the law
+    /// the same way, but integrated from the position error instead of
+    /// estimated from the prediction error:
+    /// `w[k+1] = w[k] + (Ts / T_i) (d[k] - d^cmd[k]) / S`, frozen while `u`
+    /// is limited (38)-(40). `S` is the design's static sensitivity, the
+    /// steady position offset of the closed loop on its own model per unit of
+    /// an unmodelled `E3`, `S = [(I - A_M - B_M k_eff^T)^-1]_{0,2}` (the
+    /// offset of `docs/design.md`); so on the model the offset decays with
+    /// the time constant `T_i` = [`PfcOptions::offset_time_constant`], and
+    /// at a fixed point `d = d^cmd` whatever the model error.
+    PositionIntegral,
+}
+
+impl OffsetFree {
+    /// The option's names, in the order of the variants.
+    pub const NAMES: &'static str = "off, disturbance, disturbance_at_rest, position_integral";
+
+    /// The variant named `name` (see [`OffsetFree::NAMES`]).
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "off" => Some(Self::Off),
+            "disturbance" => Some(Self::Disturbance),
+            "disturbance_at_rest" => Some(Self::DisturbanceAtRest),
+            "position_integral" => Some(Self::PositionIntegral),
+            _ => None,
+        }
+    }
+}
+
+/// The default [`PfcOptions::offset_time_constant`] (s): of 1, 2, 3 and 5 s,
+/// 2 and 3 s gave the best robustness map (`docs/comparison.md`), 2 s
+/// converges faster.
+pub const DEFAULT_OFFSET_TIME_CONSTANT: f64 = 2.0;
+
 /// Options of [`PfcController`]; each a named choice where the paper is silent
 /// or inconsistent.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -77,20 +144,30 @@ pub struct PfcOptions {
     pub realign: bool,
     /// The sign of `b1` in `E_M` (24) ([`EmSign`]).
     pub e_m_sign: EmSign,
+    /// Integral action ([`OffsetFree`]); not in the paper.
+    pub offset_free: OffsetFree,
+    /// Time constant (s, > 0) of the disturbance filter of
+    /// [`OffsetFree::Disturbance`]; unused when it is off.
+    pub offset_time_constant: f64,
     /// Observers, arm and yaw loops, load estimation.
     pub shared: SharedOptions,
 }
 
 impl PfcOptions {
-    /// The default design: `n_h = 2`, `n_B = 3`, `T_CLRT = 0.4 s`, coincidence
-    /// points rounded (200, 400 ticks), preview of the future command and the
+    /// The default design: `n_h = 2`, `n_B = 3`, `T_CLRT = 0.6 s`, coincidence
+    /// points rounded (300, 600 ticks), preview of the future command and the
     /// affine term `E_M` in the prediction. The printed `n_h = 3` is linearly
     /// unstable (closed-loop eigenvalue 1.0017 per tick, docs/model.md section
     /// 3), and `T_CLRT = 0.2 s` overshoots and falls when the robot starts
-    /// from its leaning posture with the 1.5 m/s^2 command.
+    /// from its leaning posture with the 1.5 m/s^2 command. `T_CLRT = 0.6 s`
+    /// is the fastest `n_h = 2` design that stays stable for model `B3`
+    /// errors of +-20 % (`docs/design.md`); without integral action its
+    /// larger static offset made 0.4 s the better choice, with
+    /// [`OffsetFree::Disturbance`] (the default) the offset is gone and the
+    /// robustness decides (`docs/comparison.md`).
     pub fn default_design() -> PfcDesign {
         PfcDesign {
-            t_clrt: 0.4,
+            t_clrt: 0.6,
             ..PfcDesign::default()
         }
     }
@@ -125,7 +202,8 @@ impl PfcOptions {
     /// the fault handling of non-finite measurements (`fault_hold_ticks`).
     /// The terms beyond the paper that the default controller adds and this
     /// preset leaves out: preview, `E_M` in the prediction, the linearized
-    /// `B3` and its 1.15 margin, `T_CLRT = 0.4 s` and `n_h = 2`, saturation
+    /// `B3` and its 1.15 margin, `T_CLRT = 0.6 s` and `n_h = 2`, the
+    /// disturbance state ([`OffsetFree`]), saturation
     /// in place of (40), the RTOB's inertia-rate term, the guard of (43),
     /// the load from the initial posture and its latch at the motion start,
     /// the exact observer gain, and the balanced sign of (24) and (49).
@@ -138,6 +216,8 @@ impl PfcOptions {
             b3_scale: 1.0,
             realign: true,
             e_m_sign: EmSign::Paper24,
+            offset_free: OffsetFree::Off,
+            offset_time_constant: DEFAULT_OFFSET_TIME_CONSTANT,
             shared: SharedOptions {
                 rtob: crate::observers::RtobConfig {
                     inertia_rate: false,
@@ -166,6 +246,8 @@ impl Default for PfcOptions {
             b3_scale: 1.15,
             realign: true,
             e_m_sign: EmSign::Consistent,
+            offset_free: OffsetFree::Disturbance,
+            offset_time_constant: DEFAULT_OFFSET_TIME_CONSTANT,
             shared: SharedOptions::default(),
         }
     }
@@ -181,6 +263,21 @@ pub struct PfcLaw {
     model: DiscreteModel,
     /// The independent internal model's state (used when `realign` is off).
     x_model: Vector4<f64>,
+    /// The disturbance state `w` of [`OffsetFree::Disturbance`] (m/s per
+    /// tick, added to `E3`).
+    w: f64,
+    /// `u` per unit of `w`: `d u_aff / d e3 - (g_sum + ky)_theta / c` with
+    /// `c = Ts a1 / den`, the effect of `w` in the prediction and of the
+    /// moved pitch command (0 if not finite).
+    kw: f64,
+    /// `-1 / c`: the pitch command's shift per unit of `w` (rad per m/s).
+    dtheta_per_w: f64,
+    /// [`OffsetFree::PositionIntegral`]: `Ts / (T_i S)`, `w` per tick per m
+    /// of position error (0 if not finite).
+    ki: f64,
+    /// `(theta_p, d_dot, theta_p_dot)` of the last tick, for the prediction
+    /// error; `None` after reset.
+    last: Option<(f64, f64, f64)>,
 }
 
 /// The proposed controller (Fig. 2): [`PfcLaw`] in the common tick.
@@ -213,9 +310,73 @@ impl PfcLaw {
     }
 }
 
+impl PfcLaw {
+    /// `(kw, dtheta_per_w, ki)` for gains `g` on model `m` (see the fields).
+    fn disturbance_gains(opts: &PfcOptions, g: &PfcGains, m: &DiscreteModel) -> (f64, f64, f64) {
+        let c = m.n()[(2, 1)];
+        let dtheta = -1.0 / c;
+        let kw = g.u_aff_per_e3() + (g.g_sum()[1] + g.ky()[1]) * dtheta;
+        let a_cl = g.closed_loop_matrix(&m.a(), &m.b());
+        let sensitivity = (Matrix4::identity() - a_cl)
+            .try_inverse()
+            .map_or(f64::NAN, |inv| inv[(0, 2)]);
+        let ki = opts.design.ts / (opts.offset_time_constant * sensitivity);
+        let ki = if ki.is_finite() { ki } else { 0.0 };
+        if kw.is_finite() && dtheta.is_finite() {
+            (kw, dtheta, ki)
+        } else {
+            (0.0, 0.0, 0.0)
+        }
+    }
+
+    /// The `d_dot` row's acceleration per tick on the model `m` at pitch
+    /// `theta_p`, without the input: `c theta_p + E3` (m/s).
+    fn free_increment(m: &DiscreteModel, theta_p: f64) -> f64 {
+        m.n()[(2, 1)] * theta_p + m.e()[2]
+    }
+
+    /// [`OffsetFree::Disturbance`]: update `w` from this tick's measurement
+    /// `x` (finite) and return it (0 when off).
+    fn disturbance(&mut self, x: &State, at_rest: bool) -> f64 {
+        let at_rest_only = match self.opts.offset_free {
+            OffsetFree::Off | OffsetFree::PositionIntegral => return self.w,
+            OffsetFree::Disturbance => false,
+            OffsetFree::DisturbanceAtRest => true,
+        };
+        let time_constant = self.opts.offset_time_constant;
+        let now = (x[2], x[4], x[6]);
+        if let Some((tp, v, tpd)) = self.last {
+            if at_rest || !at_rest_only {
+                let ts = self.opts.design.ts;
+                let m = &self.model;
+                // B3 without the margin b3_scale: the margin is a deliberate
+                // error of the model, and the residual must not feed it back.
+                let b3 = m.b()[2] / self.opts.b3_scale;
+                let r = now.1 - v - Self::free_increment(m, tp) - b3 * (now.2 - tpd) / ts;
+                let k = (ts / time_constant).min(1.0);
+                let w = self.w + k * (r - self.w);
+                if w.is_finite() {
+                    self.w = w;
+                }
+            }
+        }
+        self.last = Some(now);
+        self.w
+    }
+}
+
 impl PitchLaw for PfcLaw {
     fn design(&mut self, shared: &Shared) -> Result<(), CoreError> {
         let (g, m) = Self::gains(&self.opts, shared)?;
+        // Keep the disturbance-corrected model's acceleration at the last
+        // measured pitch: w absorbs only what the new model still misses.
+        if let Some((tp, _, _)) = self.last {
+            let w = self.w + Self::free_increment(&self.model, tp) - Self::free_increment(&m, tp);
+            if w.is_finite() {
+                self.w = w;
+            }
+        }
+        (self.kw, self.dtheta_per_w, self.ki) = Self::disturbance_gains(&self.opts, &g, &m);
         self.gains = g;
         self.model = m;
         Ok(())
@@ -223,6 +384,8 @@ impl PitchLaw for PfcLaw {
 
     fn reset(&mut self, initial: &State) {
         self.x_model = Vector4::new(initial[0], initial[2], initial[4], initial[6]);
+        self.w = 0.0;
+        self.last = None;
     }
 
     fn law(&mut self, shared: &Shared, input: &LawInput<'_>) -> LawOutput {
@@ -246,8 +409,17 @@ impl PitchLaw for PfcLaw {
             self.x_model
         };
         let y_p = Vector2::new(x[0], x[2]);
-        let u = self.gains.control(&x_m, &y_p, &s_now, &s_future);
+        let at_rest = input.sample.d_dot == 0.0 && input.sample.d_ddot == 0.0;
+        let w = self.disturbance(x, at_rest);
+        let u = self.gains.control(&x_m, &y_p, &s_now, &s_future) + self.kw * w;
         let u_lim = self.opts.constraint.apply(u, &input.bounds);
+        if self.opts.offset_free == OffsetFree::PositionIntegral && u_lim == u {
+            // Next tick's w; frozen while limited (no wind-up).
+            let next = w + self.ki * (x[0] - s_now[0]);
+            if next.is_finite() {
+                self.w = next;
+            }
+        }
         let mut fault = false;
         if !self.opts.realign {
             // (18) with the input actually applied; E only if the prediction
@@ -269,7 +441,7 @@ impl PitchLaw for PfcLaw {
             u,
             u_limited: u_lim,
             d_cmd: s_now[0],
-            theta_p_cmd: s_now[1],
+            theta_p_cmd: s_now[1] + self.dtheta_per_w * w,
             fault,
         }
     }
@@ -292,13 +464,27 @@ impl PfcController {
                 expected: "a finite factor > 0",
             });
         }
+        let tc = opts.offset_time_constant;
+        if !(tc.is_finite() && tc > 0.0) {
+            return Err(CoreError::InvalidArgument {
+                name: "offset_time_constant",
+                value: tc,
+                expected: "a finite time > 0 s",
+            });
+        }
         let shared = Shared::new(model, opts.shared)?;
         let (gains, model) = PfcLaw::gains(&opts, &shared)?;
+        let (kw, dtheta_per_w, ki) = PfcLaw::disturbance_gains(&opts, &gains, &model);
         let law = PfcLaw {
             opts,
             gains,
             model,
             x_model: Vector4::zeros(),
+            w: 0.0,
+            kw,
+            dtheta_per_w,
+            ki,
+            last: None,
         };
         Ok(Balancer::from_parts(shared, law))
     }

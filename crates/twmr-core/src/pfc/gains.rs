@@ -900,6 +900,14 @@ impl PfcGains {
         self.u_aff
     }
 
+    /// `d u_aff / d e3`: the law's constant per unit of `E_3` (24) (rad/s^2
+    /// per m/s), whether or not the affine term is on. A disturbance `w`
+    /// added to `E_3` in the prediction adds `w` times this to `u`
+    /// ([`crate::pfc::OffsetFree`]).
+    pub fn u_aff_per_e3(&self) -> f64 {
+        self.u_aff_per_e3
+    }
+
     /// The coincidence points `h_j` (30) in ticks, `n_h` entries.
     pub fn coincidence_points(&self) -> &[usize] {
         self.h.get(..self.n_h).unwrap_or(&[])
