@@ -13,6 +13,8 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from collections.abc import Callable
+from typing import Any
 
 import matplotlib
 
@@ -22,8 +24,38 @@ import numpy as np  # noqa: E402
 
 import twmr  # noqa: E402
 
-CONTROLLERS = {
+# The offset-free PFC (issue 12): ways of adding integral action to the PFC,
+# each on the same robustness grid as the controllers. Options of
+# twmr.PfcController; the default is offset_free="disturbance", tau 2 s,
+# T_CLRT 0.6 s.
+PLAIN = {"offset_free": "off", "t_clrt": 0.4}
+PFC_VARIANTS: dict[str, dict[str, object]] = {
+    "no integral action, T_CLRT 0.4 s (the default before)": PLAIN,
+    "no integral action, T_CLRT 0.6 s": {"offset_free": "off"},
+    "disturbance, tau 1 s, T_CLRT 0.4 s": {"t_clrt": 0.4, "offset_time_constant": 1.0},
+    "disturbance, tau 3 s, T_CLRT 0.4 s": {"t_clrt": 0.4, "offset_time_constant": 3.0},
+    "disturbance at rest, tau 3 s, T_CLRT 0.4 s": {
+        "t_clrt": 0.4,
+        "offset_free": "disturbance_at_rest",
+        "offset_time_constant": 3.0,
+    },
+    "position integral, tau 3 s, T_CLRT 0.4 s": {
+        "t_clrt": 0.4,
+        "offset_free": "position_integral",
+        "offset_time_constant": 3.0,
+    },
+    "disturbance, tau 1 s": {"offset_time_constant": 1.0},
+    "disturbance, tau 2 s (default)": {},
+    "disturbance, tau 3 s": {"offset_time_constant": 3.0},
+    "disturbance, tau 5 s": {"offset_time_constant": 5.0},
+    "disturbance, tau 2 s, weights (1, 0.1)": {"output_weights": (1.0, 0.1)},
+    "disturbance at rest, tau 2 s": {"offset_free": "disturbance_at_rest"},
+    "position integral, tau 2 s": {"offset_free": "position_integral"},
+    "disturbance, tau 2 s, B3 margin 1.3": {"b3_scale": 1.3},
+}
+CONTROLLERS: dict[str, Callable[[twmr.RobotParams], Any]] = {
     "PFC": twmr.PfcController,
+    "PFC plain": lambda model: twmr.PfcController(model, **PLAIN),
     "cascade": twmr.CascadeController,
     "LQR": twmr.LqrController,
     "MPC": twmr.MpcController,
@@ -125,10 +157,13 @@ def figure(runs: dict[str, twmr.SimResult], path: str) -> None:
     plt.close(fig)
 
 
-def robustness_map(path: str) -> str:
-    """Success (no fall, final error <= 0.05 m) over load mass and model error,
-    SEEDS random models per cell, the same models for every controller."""
-    grid = {name: np.zeros((len(ERRORS), len(LOADS))) for name in CONTROLLERS}
+def robustness_grid(
+    controllers: dict[str, Callable[[twmr.RobotParams], Any]],
+) -> dict[str, np.ndarray]:
+    """Success (no fall, final error <= 0.05 m) over model error (rows) and
+    load mass (columns), SEEDS random models per cell, the same models for
+    every controller."""
+    grid = {name: np.zeros((len(ERRORS), len(LOADS))) for name in controllers}
     for i, err in enumerate(ERRORS):
         for j, load in enumerate(LOADS):
             rng = np.random.default_rng(1000 * i + j)
@@ -137,10 +172,42 @@ def robustness_map(path: str) -> str:
                 errors = rng.uniform(-err, err, twmr.analysis.N_MODEL_ERRORS)
                 model = twmr.analysis.perturbed_model(truth, errors)
                 sc = twmr.scenarios.paper(load_mass=load)
-                for name, ctor in CONTROLLERS.items():
+                for name, ctor in controllers.items():
                     r = twmr.simulate(sc, ctor(model))
                     ok = (not r.fallen) and r.metrics()["final_position_error"] <= 0.05
                     grid[name][i, j] += ok / SEEDS
+    return grid
+
+
+def variant_map() -> str:
+    """The PFC variants of PFC_VARIANTS on the robustness grid, with the paper
+    scenario's RMS and final errors and the cases that failed."""
+    ctors = {
+        name: (lambda model, o=o: twmr.PfcController(model, **o))
+        for name, o in PFC_VARIANTS.items()
+    }
+    grid = robustness_grid(ctors)
+    paper = twmr.scenarios.paper()
+    rows = [
+        "| PFC variant | paper: RMS / final error (m) | "
+        + " | ".join(f"+-{100 * e:.0f} %" for e in ERRORS)
+        + " | all cases | failed |",
+        "| --- | --- | " + " | ".join("---" for _ in ERRORS) + " | --- | --- |",
+    ]
+    for name, g in grid.items():
+        m = twmr.simulate(paper, ctors[name](model_for(paper))).metrics()
+        cells = " | ".join(f"{100 * g[i].mean():.0f} %" for i in range(len(ERRORS)))
+        failed = int(round((1 - g).sum() * SEEDS))
+        rows.append(
+            f"| {name} | {m['rms_position_error']:.4f} / {m['final_position_error']:.4f} "
+            f"| {cells} | {100 * g.mean():.1f} % | {failed} of {g.size * SEEDS} |"
+        )
+    return "\n".join(rows) + "\n"
+
+
+def robustness_map(path: str) -> str:
+    """The robustness grid of the controllers, as a figure and a table."""
+    grid = robustness_grid(CONTROLLERS)
     fig, axes = plt.subplots(1, len(grid), figsize=(4 * len(grid), 3.4), sharey=True)
     for ax, (name, g) in zip(axes, grid.items(), strict=True):
         im = ax.imshow(g, origin="lower", vmin=0, vmax=1, cmap="RdYlGn", aspect="auto")
@@ -164,7 +231,10 @@ def robustness_map(path: str) -> str:
     ]
     for name, g in grid.items():
         cells = " | ".join(f"{100 * g[i].mean():.0f} %" for i in range(len(ERRORS)))
-        rows.append(f"| {name} | {cells} | {100 * g.mean():.0f} % |")
+        failed = int(round((1 - g).sum() * SEEDS))
+        rows.append(
+            f"| {name} | {cells} | {100 * g.mean():.0f} % ({failed} of {g.size * SEEDS} failed) |"
+        )
     return "\n".join(rows) + "\n"
 
 
@@ -172,6 +242,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", default="docs/figures", help="folder for the figures")
     ap.add_argument("--no-map", action="store_true", help="skip the robustness map")
+    ap.add_argument(
+        "--no-variants", action="store_true", help="skip the map of the PFC's offset-free variants"
+    )
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
     t0 = time.time()
@@ -184,6 +257,9 @@ def main() -> None:
     if not args.no_map:
         print("## Robustness map\n")
         print(robustness_map(os.path.join(args.out, "robustness_map.png")))
+    if not args.no_variants:
+        print("## The offset-free PFC: variants on the robustness grid\n")
+        print(variant_map())
     print(f"<!-- {time.time() - t0:.0f} s -->")
 
 

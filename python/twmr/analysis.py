@@ -173,8 +173,10 @@ class DesignMap:
     offset : ndarray
         The steady position offset (m) the law leaves on the robot for a
         constant unit error (1 m/s^2) in the translational acceleration, the
-        kind of error a wrong model leaves: the PFC has no integral action, so
-        this static sensitivity sets its final error under model error.
+        kind of error a wrong model leaves, without integral action
+        (``offset_free="off"``): this static sensitivity then sets the final
+        error under model error. With the disturbance state (the default,
+        ``offset_free="disturbance"``) the fixed point has no offset.
     """
 
     n_h: tuple[int, ...]
@@ -303,8 +305,9 @@ def recommend_design(
     params: RobotParams | None = None,
     load_mass: float | None = None,
     *,
-    objective: str = "offset",
-    b3_error: float = 0.10,
+    offset_free: bool = True,
+    objective: str | None = None,
+    b3_error: float | None = None,
     b3_scales: Sequence[float] = (1.0, 1.15, 1.3),
     min_worst_decay: float = 1.0,
     t_clrt: Sequence[float] | np.ndarray | None = None,
@@ -317,19 +320,28 @@ def recommend_design(
     1 s in 0.1 s steps unless ``t_clrt`` is given) and the ``B3`` margins
     ``b3_scales``, keep the designs whose closed loop on the robot decays at
     ``min_worst_decay`` (1/s) or faster for every model ``B3`` error within
-    ``+-b3_error`` (default 10 %: what 10 % errors on every mass, length and
-    inertia of the model give, -9 % to +12 %); of those take
+    ``+-b3_error``; of those take
 
-    - ``objective="offset"`` (default): the smallest steady position offset
-      under a constant model error (:attr:`DesignMap.offset`), i.e. the best
-      final accuracy, since the PFC has no integral action;
+    - ``objective="offset"``: the smallest steady position offset under a
+      constant model error (:attr:`DesignMap.offset`), i.e. the best final
+      accuracy of a PFC without integral action;
     - ``objective="speed"``: the fastest nominal closed loop.
+
+    With ``offset_free`` (default) the PFC has its disturbance state
+    (``offset_free="disturbance"``, :class:`PfcController`), which removes the
+    offset whatever the design, so only robustness and speed are left: the
+    defaults are then ``objective="speed"`` and ``b3_error=0.2`` (what 20 %
+    errors on every mass, length and inertia of the model give, -20 % to
+    +22 %). Without it (``offset_free=False``, the PFC of the paper) they are
+    ``objective="offset"`` and ``b3_error=0.1`` (10 % errors: -11 % to
+    +10 %), and the options ask for ``offset_free="off"``.
 
     Returns
     -------
     dict
         ``options`` (for :class:`PfcController`: ``n_h``, ``n_b``,
-        ``t_clrt``, ``output_weights``, ``b3_scale``), ``decay_rate`` and
+        ``t_clrt``, ``output_weights``, ``b3_scale``, and ``offset_free="off"``
+        without ``offset_free``), ``decay_rate`` and
         ``worst_decay_rate`` (1/s), ``radius_plant`` and ``radius_worst``
         (per tick), ``offset`` (m per m/s^2), and ``candidates``, the number
         of designs that met the margin.
@@ -339,6 +351,10 @@ def recommend_design(
     twmr.exceptions.InputError
         No design on the grid meets the margin, or an unknown ``objective``.
     """
+    if objective is None:
+        objective = "speed" if offset_free else "offset"
+    if b3_error is None:
+        b3_error = 0.2 if offset_free else 0.1
     if objective not in ("offset", "speed"):
         raise InputError(f"`objective` must be 'offset' or 'speed', got {objective!r}")
     params = RobotParams() if params is None else params
@@ -367,6 +383,7 @@ def recommend_design(
                     "t_clrt": float(dm.t_clrt[idx[2]]),
                     "output_weights": dm.output_weights[idx[3]],
                     "b3_scale": float(scale),
+                    **({} if offset_free else {"offset_free": "off"}),
                 },
                 "decay_rate": float(dm.decay_rate("plant")[idx]),
                 "worst_decay_rate": float(worst[idx]),
