@@ -26,36 +26,38 @@ import twmr  # noqa: E402
 
 # The offset-free PFC (issue 12): ways of adding integral action to the PFC,
 # each on the same robustness grid as the controllers. Options of
-# twmr.PfcController; the default is offset_free="disturbance", tau 2 s,
-# T_CLRT 0.6 s.
-PLAIN = {"offset_free": "off", "t_clrt": 0.4}
+# twmr.PfcController; preset="offset_free" is the default with
+# offset_free="disturbance" (tau 2 s) and T_CLRT 0.6 s.
+OF = {"preset": "offset_free"}
 PFC_VARIANTS: dict[str, dict[str, object]] = {
-    "no integral action, T_CLRT 0.4 s (the default before)": PLAIN,
-    "no integral action, T_CLRT 0.6 s": {"offset_free": "off"},
-    "disturbance, tau 1 s, T_CLRT 0.4 s": {"t_clrt": 0.4, "offset_time_constant": 1.0},
-    "disturbance, tau 3 s, T_CLRT 0.4 s": {"t_clrt": 0.4, "offset_time_constant": 3.0},
+    "default: no integral action, T_CLRT 0.4 s": {},
+    "no integral action, T_CLRT 0.6 s": {"t_clrt": 0.6},
+    "disturbance, tau 1 s, T_CLRT 0.4 s": {**OF, "t_clrt": 0.4, "offset_time_constant": 1.0},
+    "disturbance, tau 3 s, T_CLRT 0.4 s": {**OF, "t_clrt": 0.4, "offset_time_constant": 3.0},
     "disturbance at rest, tau 3 s, T_CLRT 0.4 s": {
+        **OF,
         "t_clrt": 0.4,
         "offset_free": "disturbance_at_rest",
         "offset_time_constant": 3.0,
     },
     "position integral, tau 3 s, T_CLRT 0.4 s": {
+        **OF,
         "t_clrt": 0.4,
         "offset_free": "position_integral",
         "offset_time_constant": 3.0,
     },
-    "disturbance, tau 1 s": {"offset_time_constant": 1.0},
-    "disturbance, tau 2 s (default)": {},
-    "disturbance, tau 3 s": {"offset_time_constant": 3.0},
-    "disturbance, tau 5 s": {"offset_time_constant": 5.0},
-    "disturbance, tau 2 s, weights (1, 0.1)": {"output_weights": (1.0, 0.1)},
-    "disturbance at rest, tau 2 s": {"offset_free": "disturbance_at_rest"},
-    "position integral, tau 2 s": {"offset_free": "position_integral"},
-    "disturbance, tau 2 s, B3 margin 1.3": {"b3_scale": 1.3},
+    "disturbance, tau 1 s": {**OF, "offset_time_constant": 1.0},
+    "disturbance, tau 2 s (preset offset_free)": OF,
+    "disturbance, tau 3 s": {**OF, "offset_time_constant": 3.0},
+    "disturbance, tau 5 s": {**OF, "offset_time_constant": 5.0},
+    "disturbance, tau 2 s, weights (1, 0.1)": {**OF, "output_weights": (1.0, 0.1)},
+    "disturbance at rest, tau 2 s": {**OF, "offset_free": "disturbance_at_rest"},
+    "position integral, tau 2 s": {**OF, "offset_free": "position_integral"},
+    "disturbance, tau 2 s, B3 margin 1.3": {**OF, "b3_scale": 1.3},
 }
 CONTROLLERS: dict[str, Callable[[twmr.RobotParams], Any]] = {
     "PFC": twmr.PfcController,
-    "PFC plain": lambda model: twmr.PfcController(model, **PLAIN),
+    "PFC offset-free": lambda model: twmr.PfcController(model, preset="offset_free"),
     "cascade": twmr.CascadeController,
     "LQR": twmr.LqrController,
     "MPC": twmr.MpcController,

@@ -36,7 +36,7 @@ DESIGNS: dict[str, dict[str, object]] = {
     "n_h 2, T_CLRT 0.3 s": {"t_clrt": 0.3},
     "default (n_h 2, n_B 3, T_CLRT 0.4 s, margin 1.15)": {},
     "default without the B3 margin": {"b3_scale": 1.0},
-    "n_h 2, T_CLRT 0.6 s": {"t_clrt": 0.6},
+    "offset-free preset (n_h 2, n_B 3, T_CLRT 0.6 s, margin 1.15)": {"t_clrt": 0.6},
     "n_h 2, T_CLRT 0.6 s, weights (1, 0.1)": {"t_clrt": 0.6, "output_weights": (1.0, 0.1)},
     "n_h 2, T_CLRT 0.8 s": {"t_clrt": 0.8},
 }
@@ -75,6 +75,10 @@ def linear_table(params: twmr.RobotParams) -> str:
     return "\n".join(rows) + "\n"
 
 
+# recommend_design's two rules: (offset_free, objective, b3_error).
+RULES = ((False, "offset", 0.1), (True, "speed", 0.2))
+
+
 def recommendations() -> str:
     rows = [
         "| load (kg) | rule | n_h | n_B | T_CLRT (s) | weights | B3 margin "
@@ -82,11 +86,14 @@ def recommendations() -> str:
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for load in (0.0, 1.0, 3.0, 5.0):
-        for objective, err in (("offset", 0.1), ("speed", 0.2)):
-            r = analysis.recommend_design(load_mass=load, objective=objective, b3_error=err)
+        for offset_free, objective, err in RULES:
+            r = analysis.recommend_design(load_mass=load, offset_free=offset_free)
             o = r["options"]
+            rule = f"{objective}, B3 +-{100 * err:.0f} %" + (
+                ", disturbance state" if offset_free else ", no integral action"
+            )
             rows.append(
-                f"| {load:g} | {objective}, B3 +-{100 * err:.0f} % | {o['n_h']} | {o['n_b']} "
+                f"| {load:g} | {rule} | {o['n_h']} | {o['n_b']} "
                 f"| {o['t_clrt']:.1f} | {o['output_weights']} | {o['b3_scale']} "
                 f"| {r['decay_rate']:+.2f} | {r['worst_decay_rate']:+.2f} | {r['offset']:.3f} |"
             )
@@ -94,9 +101,10 @@ def recommendations() -> str:
 
 
 CANDIDATES: dict[str, dict[str, Any]] = {
-    "default (T_CLRT 0.4 s)": {},
-    "T_CLRT 0.6 s": {"t_clrt": 0.6},
-    "T_CLRT 0.6 s, weights (1, 0.1)": {"t_clrt": 0.6, "output_weights": (1.0, 0.1)},
+    "offset-free (T_CLRT 0.6 s, disturbance state)": {"preset": "offset_free"},
+    "offset-free, weights (1, 0.1)": {"preset": "offset_free", "output_weights": (1.0, 0.1)},
+    "default (T_CLRT 0.4 s, no integral action)": {},
+    "T_CLRT 0.6 s, no integral action": {"t_clrt": 0.6},
 }
 LEVELS = ((0.1, 0.0), (0.2, 0.0), (0.2, 10.0))  # (model error, initial pitch offset deg)
 
@@ -250,16 +258,21 @@ def prose_values(
             "unstable_below": _unstable_below(params, o),
         }
     recs = {
-        (load, obj): analysis.recommend_design(load_mass=load, objective=obj, b3_error=err)
+        (load, obj): analysis.recommend_design(load_mass=load, offset_free=free)
         for load in (0.0, 3.0, 5.0, 1.0)
-        for obj, err in (("offset", 0.1), ("speed", 0.2))
+        for free, obj, _ in RULES
     }
     speed_t = sorted({r["options"]["t_clrt"] for (_, obj), r in recs.items() if obj == "speed"})
     speed_off = [r["offset"] for (_, obj), r in recs.items() if obj == "speed"]
     printed = twmr.simulate(twmr.scenarios.paper(), twmr.PfcController.paper())
-    n_h_3 = twmr.simulate(twmr.scenarios.paper(), twmr.PfcController(n_h=3))
+    # The printed n_h = 3 and T_CLRT = 0.2 s in the plain PFC of before (no
+    # integral action, T_CLRT 0.4 s otherwise), as the sentences compare them.
+    plain = {"offset_free": "off", "t_clrt": 0.4}
+    n_h_3 = twmr.simulate(twmr.scenarios.paper(), twmr.PfcController(**plain, n_h=3))
     start = twmr.scenarios.paper().command.start  # type: ignore[attr-defined]
-    t02 = twmr.simulate(twmr.scenarios.paper(), twmr.PfcController(t_clrt=0.2)).metrics()
+    t02 = twmr.simulate(
+        twmr.scenarios.paper(), twmr.PfcController(**{**plain, "t_clrt": 0.2})
+    ).metrics()
     b10, b20 = b3_error_range(0.1), b3_error_range(0.2)
 
     def pct(lo_hi: tuple[float, float]) -> str:
@@ -290,40 +303,41 @@ def prose_values(
         "rec_speed_t": " and ".join(f"{x:.1f}" for x in speed_t),
         "rec_speed_offset": f"{min(speed_off):.2f}-{max(speed_off):.2f}",
         "rec_default_offset": f"{recs[(3.0, 'offset')]['offset']:.2f}",
+        "rec_speed_w": str(recs[(3.0, "speed")]["options"]["output_weights"]),
     }
     if data is not None:
-        names = list(CANDIDATES)
-        dflt, slow, slow_w = (data[k] for k in names)
+        dflt, w01, plain04, plain06 = (data[k] for k in CANDIDATES)
+
+        def tracked(d: dict[str, Any], level: int) -> str:
+            return f"{sum(_tracked(d['cases'][level]))}/{len(d['cases'][level])}"
+
         fails20 = [
             err
-            for (_, fell, err), ok in zip(dflt["cases"][1], _tracked(dflt["cases"][1]), strict=True)
-            if not ok and not fell
-        ]
-        miss10 = [
-            (load, err)
-            for (load, fell, err), ok in zip(
-                slow["cases"][0], _tracked(slow["cases"][0]), strict=True
+            for (_, fell, err), ok in zip(
+                plain04["cases"][1], _tracked(plain04["cases"][1]), strict=True
             )
-            if not ok
+            if not ok and not fell
         ]
         noisy = sorted({f"{d['noisy']['final_position_error']:.3f}" for d in data.values()})
         fell = [sum(fell for c in d["cases"] for _, fell, _ in c) for d in data.values()]
         v.update(
             {
-                "chk_d10": f"{sum(_tracked(dflt['cases'][0]))}/{len(dflt['cases'][0])}",
-                "chk_d20": f"{sum(_tracked(dflt['cases'][1]))}/{len(dflt['cases'][1])}",
-                "chk_s20": f"{sum(_tracked(slow['cases'][1]))}/{len(slow['cases'][1])}",
-                "chk_w20": f"{sum(_tracked(slow_w['cases'][1]))}/{len(slow_w['cases'][1])}",
-                "chk_s10": f"{sum(_tracked(slow['cases'][0]))}/{len(slow['cases'][0])}",
+                "chk_d10": tracked(dflt, 0),
+                "chk_d20": tracked(dflt, 1),
+                "chk_d20p": tracked(dflt, 2),
+                "chk_p20": tracked(plain04, 1),
+                "chk_s20": tracked(plain06, 1),
+                "chk_s10": tracked(plain06, 0),
+                "chk_w20": tracked(w01, 1),
                 "chk_fail20": f"{min(fails20):.2f}-{max(fails20):.2f}" if fails20 else "none",
-                "chk_rms_slow": f"{slow['paper']['rms_position_error']:.4f}",
                 "chk_rms_default": f"{dflt['paper']['rms_position_error']:.4f}",
-                "chk_load_slow": f"{slow['best_load']:g}",
+                "chk_rms_plain": f"{plain04['paper']['rms_position_error']:.4f}",
+                "chk_noisy_default": f"{dflt['noisy']['final_position_error']:.4f}",
+                "chk_noisy_plain": f"{plain04['noisy']['final_position_error']:.4f}",
                 "chk_load_default": f"{dflt['best_load']:g}",
+                "chk_load_plain": f"{plain04['best_load']:g}",
                 "chk_fell": ", ".join(str(x) for x in fell),
                 "chk_noisy": noisy[0] if len(noisy) == 1 else f"{noisy[0]}-{noisy[-1]}",
-                "chk_miss10_load": f"{miss10[0][0]:.1f}" if miss10 else "none",
-                "chk_miss10_err": f"{miss10[0][1]:.3f}" if miss10 else "none",
             }
         )
     return v
@@ -368,7 +382,7 @@ def main() -> None:
         marks={
             "printed": {"n_h": 3, "n_b": 3, "t_clrt": 0.2},
             "default": {"n_h": 2, "n_b": 3, "t_clrt": 0.4},
-            "0.6 s": {"n_h": 2, "n_b": 3, "t_clrt": 0.6, "output_weights": (1.0, 0.1)},
+            "offset-free": {"n_h": 2, "n_b": 3, "t_clrt": 0.6},
         },
     )
     print("## Named designs (3 kg load known to the model)\n")

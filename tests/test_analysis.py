@@ -31,10 +31,9 @@ def test_printed_design_is_unstable_and_the_default_stable_in_the_map(dmap):
     assert dmap.radius_model[printed] == pytest.approx(1.0018, abs=1e-4)
     # The eigenvalue of 1.0017-1.0018 per tick is a growth of about 1.8 /s.
     assert dmap.decay_rate("model")[printed] == pytest.approx(1.8, abs=0.1)
-    # The default before the disturbance state (T_CLRT = 0.4 s) is stable ...
     default = dmap.index(2, 3, 0.4, (1.0, 1.0))
     assert dmap.radius_plant[default] < 1 and dmap.radius_plant_no_margin[default] < 1
-    # ... but a model B3 20 % low makes it unstable; T_CLRT = 0.6 s is not.
+    # ... but a model B3 20 % low makes the default unstable; T_CLRT = 0.6 s is not.
     assert dmap.radius_worst[default] > 1
     assert dmap.radius_worst[dmap.index(2, 3, 0.6, (1.0, 0.1))] < 1
     # The worst case includes the nominal one.
@@ -44,9 +43,7 @@ def test_printed_design_is_unstable_and_the_default_stable_in_the_map(dmap):
 
 def test_recommendation_for_the_paper_load_is_the_default():
     # Without integral action the rule takes the smallest static offset over
-    # the designs robust to B3 errors of +-10 %: the default before the
-    # disturbance state (T_CLRT 0.4 s), which PfcController builds with
-    # offset_free="off" and t_clrt=0.4.
+    # the designs robust to B3 errors of +-10 %: twmr's default.
     rec = analysis.recommend_design(load_mass=3.0, offset_free=False)
     assert rec["options"] == {
         "n_h": 2,
@@ -54,21 +51,23 @@ def test_recommendation_for_the_paper_load_is_the_default():
         "t_clrt": 0.4,
         "output_weights": (1.0, 1.0),
         "b3_scale": 1.15,
-        "offset_free": "off",
     }
     assert rec["worst_decay_rate"] <= -1.0 and rec["decay_rate"] <= rec["worst_decay_rate"]
+    # ... which is what PfcController() builds.
     default, chosen = (
-        twmr.PfcController(twmr.RobotParams(), t_clrt=0.4),
+        twmr.PfcController(twmr.RobotParams()),
         twmr.PfcController(twmr.RobotParams(), **rec["options"]),
     )
     np.testing.assert_array_equal(default.gains()["kx"], chosen.gains()["kx"])
-    # With the disturbance state the offset is gone for every design, so the
-    # rule asks for robustness to B3 errors of +-20 % and takes the fastest:
-    # the slower reference trajectory of T_CLRT = 0.6 s, the default's.
+    # With the disturbance state (the default of the rule) the offset is gone
+    # for every design, so the rule asks for robustness to B3 errors of
+    # +-20 % and takes the fastest: the slower reference trajectory of
+    # T_CLRT = 0.6 s, that of preset="offset_free".
     fast = analysis.recommend_design(load_mass=3.0, t_clrt=[0.4, 0.5, 0.6, 0.7])
     assert fast["options"]["t_clrt"] == 0.6 and fast["worst_decay_rate"] <= -1.0
-    assert "offset_free" not in fast["options"]
-    assert twmr.PfcController(twmr.RobotParams()).gains()["coincidence_points"] == [300, 600]
+    assert fast["options"]["offset_free"] == "disturbance"
+    preset = twmr.PfcController(twmr.RobotParams(), preset="offset_free")
+    assert preset.gains()["coincidence_points"] == [300, 600]
     with pytest.raises(twmr.exceptions.InputError):
         analysis.recommend_design(min_worst_decay=1e3, t_clrt=[0.4])
     with pytest.raises(twmr.exceptions.InputError):

@@ -67,6 +67,12 @@ DESIGN_INPUTS = [
     "0.05 m",
     "120 cases",
     "0.6 s designs",
+    "time constant `offset_time_constant`, 2 s",
+    "margin 1.15 (1.3",
+    "margin 1.3",
+    "(24)",
+    "(49)",
+    "+-10\n  deg",
     "B3",
 ]
 
@@ -106,8 +112,10 @@ def test_design_doc_sentences_quote_a_fresh_run(fresh):
 def test_design_doc_claims_hold(fresh):
     # The qualitative claims around the numbers. The printed family (n_h 3,
     # n_B 3, unit weights) is unstable for every T_CLRT; the stable n_h = 3
-    # designs are slower than the default; the default has the most tracked
-    # cases at 20 % model error and all of them at 10 %.
+    # designs are slower than the design without margin; the default (the
+    # first candidate, with the disturbance state) has the most tracked cases
+    # at 20 % model error and all of them at 10 %, and tracks the paper
+    # scenario closer than the default before it.
     import numpy as np
 
     params, data, values = fresh
@@ -118,6 +126,5 @@ def test_design_doc_claims_hold(fresh):
     tracked = [sum(design_study._tracked(d["cases"][1])) for d in data.values()]
     assert tracked[0] == max(tracked)
     assert values["chk_d10"] == "40/40"
-    # "T_CLRT = 0.6 s cuts the RMS error ... and carries more".
-    assert float(values["chk_rms_slow"]) < float(values["chk_rms_default"])
-    assert float(values["chk_load_slow"]) > float(values["chk_load_default"])
+    assert float(values["chk_rms_default"]) < float(values["chk_rms_plain"])
+    assert float(values["chk_load_default"]) >= float(values["chk_load_plain"])

@@ -2,8 +2,8 @@
 //!
 //! - `tick/*`: one tick along a recorded closed-loop run of the paper
 //!   scenario (ticks 2000..4000, the motion under way, the load latched),
-//!   cycling; `no_update` is the default PFC (`no_update_plain` without its
-//!   disturbance state, T_CLRT = 0.4 s), `update_*` recompute the model
+//!   cycling; `no_update` is the default PFC (`no_update_offset_free` the
+//!   offset-free one, `PfcOptions::offset_free`), `update_*` recompute the model
 //!   and the gains every tick.
 //! - `tick/mpc*`: the MPC baseline (active-set QP; `mpc_clarabel` with
 //!   Clarabel) along the same run, and along its own (`mpc_own_run`);
@@ -46,17 +46,12 @@ fn along_run<C: Controller>(c: &mut Criterion<Clock>, name: &str, ctrl: C, rec: 
 
 fn tick(c: &mut Criterion<Clock>) {
     along(c, "tick/no_update", pfc(default_options()));
-    // The default before the disturbance state (issue 12): T_CLRT = 0.4 s,
-    // no integral action; beside the default for a before/after.
-    let plain = PfcOptions {
-        offset_free: twmr_core::pfc::OffsetFree::Off,
-        design: twmr_core::pfc::PfcDesign {
-            t_clrt: 0.4,
-            ..PfcOptions::default_design()
-        },
-        ..default_options()
-    };
-    along(c, "tick/no_update_plain", pfc(plain));
+    // The offset-free PFC (issue 12), beside the default for a before/after.
+    along(
+        c,
+        "tick/no_update_offset_free",
+        pfc(PfcOptions::offset_free()),
+    );
     along(c, "tick/update_a1_b1", pfc(update_every_tick(false)));
     along(
         c,

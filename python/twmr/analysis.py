@@ -175,8 +175,8 @@ class DesignMap:
         constant unit error (1 m/s^2) in the translational acceleration, the
         kind of error a wrong model leaves, without integral action
         (``offset_free="off"``): this static sensitivity then sets the final
-        error under model error. With the disturbance state (the default,
-        ``offset_free="disturbance"``) the fixed point has no offset.
+        error under model error (the default). With the disturbance state
+        (``offset_free="disturbance"``) the fixed point has no offset.
     """
 
     n_h: tuple[int, ...]
@@ -327,21 +327,22 @@ def recommend_design(
       accuracy of a PFC without integral action;
     - ``objective="speed"``: the fastest nominal closed loop.
 
-    With ``offset_free`` (default) the PFC has its disturbance state
-    (``offset_free="disturbance"``, :class:`PfcController`), which removes the
-    offset whatever the design, so only robustness and speed are left: the
-    defaults are then ``objective="speed"`` and ``b3_error=0.2`` (what 20 %
-    errors on every mass, length and inertia of the model give, -20 % to
-    +22 %). Without it (``offset_free=False``, the PFC of the paper) they are
-    ``objective="offset"`` and ``b3_error=0.1`` (10 % errors: -11 % to
-    +10 %), and the options ask for ``offset_free="off"``.
+    With ``offset_free`` (default) the design is for the PFC with its
+    disturbance state (``offset_free="disturbance"`` of
+    :class:`PfcController`, which the options then ask for), which removes
+    the offset whatever the design, so only robustness and speed are left:
+    the defaults are then ``objective="speed"`` and ``b3_error=0.2`` (what
+    20 % errors on every mass, length and inertia of the model give, -20 %
+    to +22 %). Without it (``offset_free=False``, the PFC of the paper and
+    twmr's default) they are ``objective="offset"`` and ``b3_error=0.1``
+    (10 % errors: -11 % to +10 %).
 
     Returns
     -------
     dict
         ``options`` (for :class:`PfcController`: ``n_h``, ``n_b``,
-        ``t_clrt``, ``output_weights``, ``b3_scale``, and ``offset_free="off"``
-        without ``offset_free``), ``decay_rate`` and
+        ``t_clrt``, ``output_weights``, ``b3_scale``, and
+        ``offset_free="disturbance"`` with ``offset_free``), ``decay_rate`` and
         ``worst_decay_rate`` (1/s), ``radius_plant`` and ``radius_worst``
         (per tick), ``offset`` (m per m/s^2), and ``candidates``, the number
         of designs that met the margin.
@@ -383,7 +384,7 @@ def recommend_design(
                     "t_clrt": float(dm.t_clrt[idx[2]]),
                     "output_weights": dm.output_weights[idx[3]],
                     "b3_scale": float(scale),
-                    **({} if offset_free else {"offset_free": "off"}),
+                    **({"offset_free": "disturbance"} if offset_free else {}),
                 },
                 "decay_rate": float(dm.decay_rate("plant")[idx]),
                 "worst_decay_rate": float(worst[idx]),

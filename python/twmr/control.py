@@ -130,7 +130,7 @@ class PfcController(_Controller):
     model : RobotParams, optional
         The robot the controller believes. Default: the reference robot with
         ``load_mass=0`` (the load is left for the observers to find).
-    preset : {"default", "paper"}
+    preset : {"default", "paper", "offset_free"}
         ``"paper"``: the method exactly as printed, every term beyond the
         paper off: n_h = 3, n_B = 3, T_CLRT = 0.2 s, no preview and no E_M in
         (32), E_M with the printed sign of (24), B3 of (45) without margin,
@@ -139,8 +139,12 @@ class PfcController(_Controller):
         (43)-(44), no load read from the initial posture, the printed
         ``-b1/a1`` of (49) and the printed observer gain ``g``. Kept, because
         the paper is silent: the realigned internal model and the safety
-        guards of the load estimate (see ``load_estimation``). Options given
-        with it override it.
+        guards of the load estimate (see ``load_estimation``).
+        ``"offset_free"``: the default with the disturbance state
+        (``offset_free="disturbance"``) and ``t_clrt=0.6``, the robust design
+        that integral action makes the better one (``docs/comparison.md``:
+        robustness map 99 % against the default's 85 %). Options given with
+        a preset override it.
     n_h, n_b, t_clrt : int, int, float
         Coincidence points (30), basis functions (27), closed-loop response
         time (29) (s). Default 2, 3, 0.4.
@@ -161,6 +165,19 @@ class PfcController(_Controller):
         The sign of b1 in E_M (24): ``-Ts b1/den`` (default; the balanced lean
         ``b1/a1`` is then an equilibrium of the model) or the printed
         ``+Ts b1/den``. Acts where E_M does, i.e. with ``affine`` on.
+    offset_free : {"off", "disturbance", "disturbance_at_rest", "position_integral"}
+        Integral action, not in the paper. ``"off"`` (default): none, as in
+        the paper. ``"disturbance"``: the one-step prediction error of the
+        internal model's ``d_dot`` row, filtered with ``offset_time_constant``
+        (s, default 2), is added to E_M (24) in the prediction and moves the
+        pitch command (49) to the lean at which the corrected model is at
+        rest, so a wrong model leaves no steady position error; with
+        ``t_clrt=0.6`` it is ``preset="offset_free"``.
+        ``"disturbance_at_rest"``: updated only while the command is at rest;
+        ``"position_integral"``: the same state integrated from the position
+        error (both worse on the robustness map, ``docs/comparison.md``).
+    offset_time_constant : float
+        Time constant of ``offset_free`` (s, > 0).
     pitch_command : {"balanced", "paper_49"}
         The pitch command (49): ``den/a1 d''cmd + b1/a1`` (default, the lean
         that balances the load) or the printed ``- b1/a1``.

@@ -8,7 +8,7 @@ use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::Trajectory;
 use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::Controller;
-use twmr_core::pfc::{spectral_radius, OffsetFree, PfcController, PfcDesign, PfcOptions};
+use twmr_core::pfc::{spectral_radius, OffsetFree, PfcController, PfcOptions};
 use twmr_core::shared::LoadEstimation;
 use twmr_core::sim::{simulate, Scenario, SimConfig, SimLog};
 use twmr_core::{Plant, RobotParams};
@@ -185,30 +185,25 @@ fn cascade_oscillates_with_large_error() {
 }
 
 /// Estimating the load matters (docs/model.md, section 3): with the load
-/// unknown and no estimation, the plain PFC (no integral action, `T_CLRT =
-/// 0.4 s`) without the `B3` margin falls during the hold, and with the
-/// margin stays up but misses the final position target (its `b1` is wrong,
-/// so it trades position for pitch). The default's disturbance state
-/// ([`OffsetFree::Disturbance`]) absorbs the wrong `b1` as an unmodelled
+/// unknown and no estimation, the design without the `B3` margin falls
+/// during the hold, and the default (with the margin) stays up but misses
+/// the final position target (its `b1` is wrong, so it trades position for
+/// pitch). The offset-free PFC's disturbance state
+/// ([`PfcOptions::offset_free`]) absorbs the wrong `b1` as an unmodelled
 /// `E3` (24), so it ends on the target even without load estimation.
 #[test]
 fn without_load_estimation_it_falls_or_misses_the_target() {
     let no_estimation = |b3_scale: f64, offset_free: OffsetFree| PfcOptions {
         b3_scale,
-        offset_free,
-        design: if offset_free == OffsetFree::Off {
-            PfcDesign {
-                t_clrt: 0.4,
-                ..PfcDesign::default()
-            }
-        } else {
-            PfcOptions::default_design()
-        },
         shared: twmr_core::shared::SharedOptions {
             load_estimation: LoadEstimation::Off,
             ..Default::default()
         },
-        ..PfcOptions::default()
+        ..if offset_free == OffsetFree::Off {
+            PfcOptions::default()
+        } else {
+            PfcOptions::offset_free()
+        }
     };
     let log = simulate(
         &paper_scenario(),

@@ -240,7 +240,14 @@ pub(crate) fn pfc_options(options: &Bound<'_, PyDict>) -> Res<PfcOptions> {
             "preset" => match str_of(&v, &key)?.as_str() {
                 "paper" => o = PfcOptions::paper(),
                 "default" => o = PfcOptions::default(),
-                other => return Err(unknown("preset", other.into(), "default, paper")),
+                "offset_free" => o = PfcOptions::offset_free(),
+                other => {
+                    return Err(unknown(
+                        "preset",
+                        other.into(),
+                        "default, paper, offset_free",
+                    ))
+                }
             },
             "n_h" => o.design.n_h = usize_of(&v, &key)?,
             "n_b" => o.design.n_b = usize_of(&v, &key)?,

@@ -58,7 +58,8 @@ impl EmSign {
 /// option, off in [`PfcOptions::paper`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum OffsetFree {
-    /// No integral action: the PFC as printed ([`PfcOptions::paper`]).
+    /// (Default.) No integral action, as in the paper.
+    #[default]
     Off,
     /// The classic PFC offset compensation, a disturbance state of the
     /// internal model (18)-(24): the one-step prediction error of its `d_dot`
@@ -77,9 +78,8 @@ pub enum OffsetFree {
     /// `theta_p^cmd + delta`, `delta = -w den / (Ts a1)`. At a constant
     /// command the model then has the robot's equilibrium, so the closed
     /// loop's fixed point is on the position command whatever the model
-    /// error: the offset goes to zero. Cost: a few flops per tick.
-    /// (Default.)
-    #[default]
+    /// error: the offset goes to zero. Cost: a few flops per tick. On in
+    /// [`PfcOptions::offset_free`].
     Disturbance,
     /// As [`OffsetFree::Disturbance`], but `w` is updated only while the
     /// command is at rest (zero velocity and acceleration) and held during
@@ -114,9 +114,9 @@ impl OffsetFree {
     }
 }
 
-/// The default [`PfcOptions::offset_time_constant`] (s): of 1, 2, 3 and 5 s,
-/// 2 and 3 s gave the best robustness map (`docs/comparison.md`), 2 s
-/// converges faster.
+/// The default [`PfcOptions::offset_time_constant`] (s): of 1, 2, 3 and 5 s
+/// in [`PfcOptions::offset_free`], 2 and 3 s gave the best robustness map
+/// (`docs/comparison.md`), 2 s converges faster.
 pub const DEFAULT_OFFSET_TIME_CONSTANT: f64 = 2.0;
 
 /// Options of [`PfcController`]; each a named choice where the paper is silent
@@ -154,21 +154,36 @@ pub struct PfcOptions {
 }
 
 impl PfcOptions {
-    /// The default design: `n_h = 2`, `n_B = 3`, `T_CLRT = 0.6 s`, coincidence
-    /// points rounded (300, 600 ticks), preview of the future command and the
+    /// The default design: `n_h = 2`, `n_B = 3`, `T_CLRT = 0.4 s`, coincidence
+    /// points rounded (200, 400 ticks), preview of the future command and the
     /// affine term `E_M` in the prediction. The printed `n_h = 3` is linearly
     /// unstable (closed-loop eigenvalue 1.0017 per tick, docs/model.md section
     /// 3), and `T_CLRT = 0.2 s` overshoots and falls when the robot starts
-    /// from its leaning posture with the 1.5 m/s^2 command. `T_CLRT = 0.6 s`
-    /// is the fastest `n_h = 2` design that stays stable for model `B3`
-    /// errors of +-20 % (`docs/design.md`); without integral action its
-    /// larger static offset made 0.4 s the better choice, with
-    /// [`OffsetFree::Disturbance`] (the default) the offset is gone and the
-    /// robustness decides (`docs/comparison.md`).
+    /// from its leaning posture with the 1.5 m/s^2 command.
     pub fn default_design() -> PfcDesign {
         PfcDesign {
-            t_clrt: 0.6,
+            t_clrt: 0.4,
             ..PfcDesign::default()
+        }
+    }
+
+    /// The offset-free PFC: the default with the disturbance state
+    /// ([`OffsetFree::Disturbance`], time constant
+    /// [`DEFAULT_OFFSET_TIME_CONSTANT`]) and `T_CLRT = 0.6 s`, the fastest
+    /// `n_h = 2` design that stays stable for model `B3` errors of +-20 %
+    /// (`docs/design.md`). Without integral action its larger static offset
+    /// makes `T_CLRT = 0.4 s` the better default; with the disturbance state
+    /// the offset is gone and the robustness decides: the robustness map of
+    /// `docs/comparison.md` goes from 85 % (the default) to 99 %, the paper
+    /// scenario's RMS error from 0.019 to 0.009 m. Not in the paper.
+    pub fn offset_free() -> Self {
+        Self {
+            design: PfcDesign {
+                t_clrt: 0.6,
+                ..Self::default_design()
+            },
+            offset_free: OffsetFree::Disturbance,
+            ..Self::default()
         }
     }
 
@@ -202,8 +217,7 @@ impl PfcOptions {
     /// the fault handling of non-finite measurements (`fault_hold_ticks`).
     /// The terms beyond the paper that the default controller adds and this
     /// preset leaves out: preview, `E_M` in the prediction, the linearized
-    /// `B3` and its 1.15 margin, `T_CLRT = 0.6 s` and `n_h = 2`, the
-    /// disturbance state ([`OffsetFree`]), saturation
+    /// `B3` and its 1.15 margin, `T_CLRT = 0.4 s` and `n_h = 2`, saturation
     /// in place of (40), the RTOB's inertia-rate term, the guard of (43),
     /// the load from the initial posture and its latch at the motion start,
     /// the exact observer gain, and the balanced sign of (24) and (49).
@@ -246,7 +260,7 @@ impl Default for PfcOptions {
             b3_scale: 1.15,
             realign: true,
             e_m_sign: EmSign::Consistent,
-            offset_free: OffsetFree::Disturbance,
+            offset_free: OffsetFree::Off,
             offset_time_constant: DEFAULT_OFFSET_TIME_CONSTANT,
             shared: SharedOptions::default(),
         }
