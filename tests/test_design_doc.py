@@ -67,12 +67,11 @@ DESIGN_INPUTS = [
     "0.05 m",
     "120 cases",
     "0.6 s designs",
-    "time constant `offset_time_constant`, 2 s",
     "margin 1.15 (1.3",
-    "margin 1.3",
-    "(24)",
-    "(49)",
-    "+-10\n  deg",
+    "+-10 deg",
+    "at 10 %",
+    "weights (1, 0.1)",
+    "Weights (1, 0.1)",
     "B3",
 ]
 

@@ -344,7 +344,8 @@ def recommend_design(
         ``t_clrt``, ``output_weights``, ``b3_scale``, and
         ``offset_free="disturbance"`` with ``offset_free``), ``decay_rate`` and
         ``worst_decay_rate`` (1/s), ``radius_plant`` and ``radius_worst``
-        (per tick), ``offset`` (m per m/s^2), and ``candidates``, the number
+        (per tick), ``offset`` (m per m/s^2, of the law without its disturbance
+        state), and ``candidates``, the number
         of designs that met the margin.
 
     Raises
