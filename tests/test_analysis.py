@@ -44,7 +44,7 @@ def test_printed_design_is_unstable_and_the_default_stable_in_the_map(dmap):
 def test_recommendation_for_the_paper_load_is_the_default():
     # Without integral action the rule takes the smallest static offset over
     # the designs robust to B3 errors of +-10 %: twmr's default.
-    rec = analysis.recommend_design(load_mass=3.0, offset_free=False)
+    rec = analysis.recommend_design(load_mass=3.0)
     assert rec["options"] == {
         "n_h": 2,
         "n_b": 3,
@@ -59,11 +59,11 @@ def test_recommendation_for_the_paper_load_is_the_default():
         twmr.PfcController(twmr.RobotParams(), **rec["options"]),
     )
     np.testing.assert_array_equal(default.gains()["kx"], chosen.gains()["kx"])
-    # With the disturbance state (the default of the rule) the offset is gone
+    # With the disturbance state (offset_free=True) the offset is gone
     # for every design, so the rule asks for robustness to B3 errors of
     # +-20 % and takes the fastest: the slower reference trajectory of
     # T_CLRT = 0.6 s, that of preset="offset_free".
-    fast = analysis.recommend_design(load_mass=3.0, t_clrt=[0.4, 0.5, 0.6, 0.7])
+    fast = analysis.recommend_design(load_mass=3.0, offset_free=True, t_clrt=[0.4, 0.5, 0.6, 0.7])
     assert fast["options"]["t_clrt"] == 0.6 and fast["worst_decay_rate"] <= -1.0
     assert fast["options"]["offset_free"] == "disturbance"
     preset = twmr.PfcController(twmr.RobotParams(), preset="offset_free")

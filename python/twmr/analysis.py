@@ -305,7 +305,7 @@ def recommend_design(
     params: RobotParams | None = None,
     load_mass: float | None = None,
     *,
-    offset_free: bool = True,
+    offset_free: bool = False,
     objective: str | None = None,
     b3_error: float | None = None,
     b3_scales: Sequence[float] = (1.0, 1.15, 1.3),
@@ -327,15 +327,15 @@ def recommend_design(
       accuracy of a PFC without integral action;
     - ``objective="speed"``: the fastest nominal closed loop.
 
-    With ``offset_free`` (default) the design is for the PFC with its
+    With ``offset_free=True`` the design is for the PFC with its
     disturbance state (``offset_free="disturbance"`` of
     :class:`PfcController`, which the options then ask for), which removes
     the offset whatever the design, so only robustness and speed are left:
     the defaults are then ``objective="speed"`` and ``b3_error=0.2`` (what
     20 % errors on every mass, length and inertia of the model give, -20 %
-    to +22 %). Without it (``offset_free=False``, the PFC of the paper and
-    twmr's default) they are ``objective="offset"`` and ``b3_error=0.1``
-    (10 % errors: -11 % to +10 %).
+    to +22 %). Without it (``offset_free=False``, the default: the PFC of the
+    paper and twmr's default PFC) they are ``objective="offset"`` and
+    ``b3_error=0.1`` (10 % errors: -11 % to +10 %).
 
     Returns
     -------
