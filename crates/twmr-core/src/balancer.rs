@@ -28,9 +28,10 @@
 //!
 //! # Adding a controller
 //! Implement [`PitchLaw`] for a struct holding the law's options and state,
-//! and give `Balancer<YourLaw>` a constructor (see
-//! [`crate::cascade::CascadeLaw`], the smallest). The tick, status, fallback
-//! and logging come with [`Balancer`].
+//! give `Balancer<YourLaw>` a constructor (see
+//! [`crate::cascade::CascadeLaw`], the smallest), and add the law to
+//! `controller_for_laws!` at the end of this file. The tick, status,
+//! fallback and logging come with [`Balancer`].
 
 use crate::command::{CommandSample, Trajectory};
 use crate::control::{Controller, Status, TickInfo};
@@ -147,8 +148,9 @@ impl<L: PitchLaw> Balancer<L> {
     }
 }
 
-impl<L: PitchLaw> Controller for Balancer<L> {
-    fn reset(&mut self, command: &Trajectory, initial: &State) {
+impl<L: PitchLaw> Balancer<L> {
+    /// [`Controller::reset`], for every law.
+    fn reset_impl(&mut self, command: &Trajectory, initial: &State) {
         self.shared.reset(initial, command.start());
         // Shaped for the model the reset left (its load read from the
         // initial posture); the shaped command may start later.
@@ -164,7 +166,8 @@ impl<L: PitchLaw> Controller for Balancer<L> {
         self.law.reset(initial);
     }
 
-    fn tick(&mut self, t: f64, measured: &State) -> Torque {
+    /// [`Controller::tick`], for every law: the sequence of the module docs.
+    fn tick_impl(&mut self, t: f64, measured: &State) -> Torque {
         let reckoned;
         let x = match self.shared.accept_and_monitor(t, measured) {
             Verdict::Refused => return self.shared.fallback(),
@@ -198,20 +201,47 @@ impl<L: PitchLaw> Controller for Balancer<L> {
             .record(out.d_cmd, out.theta_p_cmd, out.u, out.u_limited);
         tau
     }
-
-    fn info(&self) -> TickInfo {
-        self.shared.info
-    }
-
-    fn status(&self) -> Status {
-        self.shared.status
-    }
-
-    fn ts(&self) -> f64 {
-        self.shared.options().ts
-    }
-
-    fn shaping(&self) -> ShapingReport {
-        self.command.report()
-    }
 }
+
+/// The [`Controller`] of each law: one concrete impl per law, so that the
+/// tick is compiled (and its calls into [`Shared`] inlined) in this crate
+/// rather than in each crate that uses it. A generic impl over every
+/// `PitchLaw` made the PFC's tick about 40 % slower from another crate
+/// (criterion, `tick/no_update`, the same session: 90 ns before the common
+/// tick, 128 ns with a generic impl). A new law adds its type here.
+macro_rules! controller_for_laws {
+    ($($law:ty),* $(,)?) => {$(
+        impl Controller for Balancer<$law> {
+            fn reset(&mut self, command: &Trajectory, initial: &State) {
+                self.reset_impl(command, initial);
+            }
+
+            fn tick(&mut self, t: f64, measured: &State) -> Torque {
+                self.tick_impl(t, measured)
+            }
+
+            fn info(&self) -> TickInfo {
+                self.shared.info
+            }
+
+            fn status(&self) -> Status {
+                self.shared.status
+            }
+
+            fn ts(&self) -> f64 {
+                self.shared.options().ts
+            }
+
+            fn shaping(&self) -> ShapingReport {
+                self.command.report()
+            }
+        }
+    )*};
+}
+
+controller_for_laws!(
+    crate::pfc::PfcLaw,
+    crate::cascade::CascadeLaw,
+    crate::lqr::LqrLaw,
+    crate::mpc::MpcLaw,
+);
