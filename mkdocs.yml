@@ -68,6 +68,7 @@ nav:
   - Gymnasium environments: envs.md
   - Benchmarks: benchmarks.md
   - The package's layers: layers.md
+  - Adding a controller: adding_a_controller.md
   - API reference:
       - Simulation: api/simulation.md
       - Scenarios and files: api/scenarios.md
