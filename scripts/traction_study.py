@@ -1,42 +1,91 @@
-"""The traction bound on encoder odometry: the paragraph of docs/shaping.md.
+"""Encoder odometry on the slip model: the tables of docs/shaping.md.
 
-The paper scenario on twmr's slip model (scripts/slip_study.py's setup), the
-position from encoder odometry, for the PFC and the LQR with and without
-`traction_limit=1.0`, at friction 2.0, 1.0 and 0.6: fall time, true-position
-RMS against the command as given, final error.
+The paper scenario (3 kg unknown) on twmr's slip model (scripts/slip_study.py's
+setup: slip velocity 0.01 m/s, 25 us steps), the position from encoder
+odometry, at friction 2.0, 1.0 and 0.6: fall time, or the true-position RMS
+against the command as given and the final error (m). The controllers plain,
+with the traction bound (`traction_limit=1.0`), and with slip detection and
+traction control (`slip_speed=0.3`).
 
-    python scripts/traction_study.py
+    python scripts/traction_study.py                # print the tables
+    python scripts/traction_study.py --doc F        # rewrite them in F
+
+``tests/test_odometry.py`` reruns the slip-detection table's 0.6 column.
 """
 
+from __future__ import annotations
+
+import argparse
+import re
 import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 import twmr
 
-sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 import slip_study as ss  # noqa: E402
 
-variants = {
+FRICTIONS = (2.0, 1.0, 0.6)
+TRACTION: dict[str, Callable[[], Any]] = {
     "PFC": lambda: twmr.PfcController(),
-    "PFC traction 1.0": lambda: twmr.PfcController(traction_limit=1.0),
-    "PFC offset_free": lambda: twmr.PfcController(preset="offset_free"),
-    "PFC t_clrt 0.6": lambda: twmr.PfcController(t_clrt=0.6),
-    "PFC offset_free traction": lambda: twmr.PfcController(
-        preset="offset_free", traction_limit=1.0
-    ),
+    "PFC, traction_limit=1.0": lambda: twmr.PfcController(traction_limit=1.0),
     "LQR": lambda: twmr.LqrController(),
-    "LQR traction": lambda: twmr.LqrController(traction_limit=1.0),
+    "LQR, traction_limit=1.0": lambda: twmr.LqrController(traction_limit=1.0),
 }
-for mu in (2.0, 1.0, 0.6):
-    for name, make in variants.items():
-        sc = ss.slip_scenario(mu)
-        r = twmr.simulate(sc, make())
-        m = ss._summary(np.asarray(r.t), np.asarray(r.state), sc)
-        print(
-            mu,
-            name,
-            f"fell {r.fall_time:.3f}" if r.fallen else "ok",
-            f"rms {m['rms']:.4f} final {m['final']:.4f}",
-            flush=True,
-        )
+SLIP: dict[str, Callable[[], Any]] = {
+    "PFC, slip_speed=0.3": lambda: twmr.PfcController(slip_speed=0.3),
+    "PFC offset_free, slip_speed=0.3": lambda: twmr.PfcController(
+        preset="offset_free", slip_speed=0.3
+    ),
+    "LQR, slip_speed=0.3": lambda: twmr.LqrController(slip_speed=0.3),
+    "MPC, slip_speed=0.3": lambda: twmr.MpcController(slip_speed=0.3),
+}
+
+
+def cell(make: Callable[[], Any], mu: float) -> str:
+    sc = ss.slip_scenario(mu)
+    r = twmr.simulate(sc, make())
+    if r.fallen:
+        return f"fell at {r.fall_time:.3f} s"
+    m = ss._summary(np.asarray(r.t), np.asarray(r.state), sc)
+    slip = ", slip seen" if r.status.get("wheel_slip") else ""
+    return f"{m['rms']:.4f} / {m['final']:.4f}{slip}"
+
+
+def table(rows: dict[str, Callable[[], Any]], frictions: tuple[float, ...] = FRICTIONS) -> str:
+    head = "| controller | " + " | ".join(f"friction {mu:g}" for mu in frictions) + " |"
+    lines = [head, "|---" * (len(frictions) + 1) + "|"]
+    for name, make in rows.items():
+        lines.append(f"| {name} | " + " | ".join(cell(make, mu) for mu in frictions) + " |")
+    return "\n".join(lines)
+
+
+TABLES = {"traction": lambda: table(TRACTION), "slip": lambda: table(SLIP)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--doc", type=Path, help="rewrite the tables in this file")
+    args = ap.parse_args()
+    if not args.doc:
+        for name, make in TABLES.items():
+            print(f"{name}:\n\n{make()}\n")
+        return
+    text = args.doc.read_text(encoding="utf-8")
+    for name, make in TABLES.items():
+        begin = re.escape(f"<!-- odometry table: {name}: begin -->")
+        end = re.escape(f"<!-- odometry table: {name}: end -->")
+        pat = re.compile(rf"({begin}\n).*?(\n{end})", re.S)
+        if not pat.search(text):
+            sys.exit(f"{args.doc}: no markers for {name!r}")
+        body = make()
+        text = pat.sub(lambda m, b=body: m.group(1) + b + m.group(2), text)
+    args.doc.write_text(text, encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()

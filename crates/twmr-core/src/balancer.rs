@@ -195,7 +195,11 @@ impl<L: PitchLaw> Balancer<L> {
             // The limits map a non-finite u to zero force; flag it.
             self.shared.status.numerical_fault = true;
         }
-        let f_d = self.shared.force_for(out.u_limited);
+        let mut f_d = self.shared.force_for(out.u_limited);
+        if self.shared.monitor().active().slipping {
+            // Traction control: less force while a wheel spins.
+            f_d *= self.shared.options().monitor.slip_force_factor;
+        }
         let tau = self.shared.finish(x, f_d, sample.phi, sample.phi_dot);
         self.shared
             .record(out.d_cmd, out.theta_p_cmd, out.u, out.u_limited);

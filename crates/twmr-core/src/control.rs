@@ -69,6 +69,8 @@ pub struct Status {
     pub imu_stale: bool,
     /// The encoders repeated with zero rates while the body rotated.
     pub encoders_stale: bool,
+    /// A wheel slipped ([`crate::monitor::MonitorOptions::slip_speed`]).
+    pub wheel_slip: bool,
 }
 
 impl Status {
@@ -81,6 +83,7 @@ impl Status {
             || self.frozen
             || self.imu_stale
             || self.encoders_stale
+            || self.wheel_slip
     }
 }
 

@@ -49,6 +49,24 @@ pub struct MonitorOptions {
     /// read backwards (the lean an acceleration needs is the acceleration a
     /// lean gives). Off: detection only.
     pub dead_reckoning: bool,
+    /// Slip detection (m/s; `inf`, the default, for none): the encoders'
+    /// speed `d'` is compared with an estimate that integrates the same
+    /// dead-reckoning acceleration and is pulled to the encoders with
+    /// `slip_time_constant`; a gap above `slip_speed` is a wheel spinning
+    /// (or locked). While it lasts, `d` and `d'` come from the estimate (so
+    /// odometry does not integrate the spin: afterwards `d` is the encoders'
+    /// less the distance they gained in the slip), and the wheel force is
+    /// scaled by `slip_force_factor` (traction control). The slip ends when
+    /// the gap falls below half of `slip_speed`, or after `max_slip_time`.
+    pub slip_speed: f64,
+    /// Time constant (s) of the pull of the speed estimate to the encoders
+    /// (default 0.2).
+    pub slip_time_constant: f64,
+    /// The factor on the wheel force while a slip lasts (default 0.5).
+    pub slip_force_factor: f64,
+    /// The longest slip (s, default 0.5): then the encoders are believed
+    /// again.
+    pub max_slip_time: f64,
 }
 
 impl Default for MonitorOptions {
@@ -57,6 +75,10 @@ impl Default for MonitorOptions {
             stale_ticks: 10,
             rotation_rate: 0.05,
             dead_reckoning: true,
+            slip_speed: f64::INFINITY,
+            slip_time_constant: 0.2,
+            slip_force_factor: 0.5,
+            max_slip_time: 0.5,
         }
     }
 }
@@ -72,6 +94,25 @@ impl MonitorOptions {
             f64::from(self.stale_ticks),
             self.stale_ticks >= 1,
             "at least 1 tick",
+        )?;
+        if self.slip_speed.is_nan() || self.slip_speed <= 0.0 {
+            return Err(CoreError::InvalidArgument {
+                name: "slip_speed",
+                value: self.slip_speed,
+                expected: "a speed > 0 m/s (inf for no slip detection)",
+            });
+        }
+        for (name, v) in [
+            ("slip_time_constant", self.slip_time_constant),
+            ("max_slip_time", self.max_slip_time),
+        ] {
+            ensure(name, v, v > 0.0, "a finite time > 0 s")?;
+        }
+        ensure(
+            "slip_force_factor",
+            self.slip_force_factor,
+            (0.0..=1.0).contains(&self.slip_force_factor),
+            "a factor in [0, 1]",
         )?;
         ensure(
             "rotation_rate",
@@ -91,6 +132,8 @@ pub struct Active {
     pub imu: bool,
     /// The encoders repeat with zero rates while the body rotates.
     pub encoders: bool,
+    /// A wheel slips (the encoders' speed departs from the estimate).
+    pub slipping: bool,
 }
 
 /// The channel monitor (module docs). Allocation-free.
@@ -112,6 +155,13 @@ pub struct Monitor {
     /// sample during a run of repeated encoders.
     reckoned: (f64, f64),
     ts: f64,
+    /// Slip detection: the estimated `(d, d')` (m, m/s), whether it was
+    /// started, the encoders' position gained in slips (m), and the ticks
+    /// of the current slip.
+    estimate: (f64, f64),
+    estimating: bool,
+    slip_offset: f64,
+    slip_ticks: u32,
 }
 
 impl Monitor {
@@ -129,6 +179,10 @@ impl Monitor {
             active: Active::default(),
             reckoned: (0.0, 0.0),
             ts,
+            estimate: (0.0, 0.0),
+            estimating: false,
+            slip_offset: 0.0,
+            slip_ticks: 0,
         }
     }
 
@@ -140,6 +194,9 @@ impl Monitor {
         self.enc = 0;
         self.enc_evidence = false;
         self.active = Active::default();
+        self.estimating = false;
+        self.slip_offset = 0.0;
+        self.slip_ticks = 0;
     }
 
     /// What holds now.
@@ -162,6 +219,17 @@ impl Monitor {
         let Some(p) = self.prev else {
             self.prev = Some(*x);
             return None;
+        };
+        // The acceleration, computed at most once, when a rule needs it.
+        let mut accel = Some(accel);
+        let mut cache: Option<f64> = None;
+        let mut a = move || match cache {
+            Some(v) => v,
+            None => {
+                let v = accel.take().map_or(0.0, |f| f());
+                cache = Some(v);
+                v
+            }
         };
         // Bit i: channel i repeats the previous sample exactly.
         let mut same = 0u8;
@@ -187,7 +255,7 @@ impl Monitor {
             }
             self.enc_evidence |= x[6].abs() > self.opts.rotation_rate;
             // Semi-implicit Euler from the last moving sample.
-            let a = accel();
+            let a = a();
             let (d, v) = self.reckoned;
             let v = v + self.ts * if a.is_finite() { a } else { 0.0 };
             self.reckoned = (d + self.ts * v, v);
@@ -200,12 +268,69 @@ impl Monitor {
             frozen: self.all >= n,
             imu: self.imu >= n,
             encoders: self.enc >= n && self.enc_evidence,
+            slipping: self.active.slipping,
         };
         status.frozen |= self.active.frozen;
         status.imu_stale |= self.active.imu;
         status.encoders_stale |= self.active.encoders;
         self.prev = Some(*x);
-        (self.active.encoders && self.opts.dead_reckoning).then_some(self.reckoned)
+        if self.active.encoders && self.opts.dead_reckoning {
+            return Some(self.reckoned);
+        }
+        if self.opts.slip_speed.is_finite() {
+            let out = self.slip(x, a());
+            status.wheel_slip |= self.active.slipping;
+            return out;
+        }
+        None
+    }
+
+    /// Slip detection ([`MonitorOptions::slip_speed`]) on the sample `x`
+    /// with this tick's dead-reckoning acceleration `a` (m/s^2); the `d`,
+    /// `d'` to act on, if not the measured ones.
+    fn slip(&mut self, x: &State, a: f64) -> Option<(f64, f64)> {
+        let ts = self.ts;
+        let a = if a.is_finite() { a } else { 0.0 };
+        let d_enc = x[0] - self.slip_offset;
+        if !self.estimating {
+            self.estimate = (d_enc, x[4]);
+            self.estimating = true;
+        }
+        let (d, v) = self.estimate;
+        let v = v + ts * a;
+        let mut d = d + ts * v;
+        let mut v = v;
+        let gap = x[4] - v;
+        let limit = self.opts.slip_speed;
+        if self.active.slipping {
+            self.slip_ticks = self.slip_ticks.saturating_add(1);
+            let too_long = f64::from(self.slip_ticks) * ts > self.opts.max_slip_time;
+            if gap.abs() < 0.5 * limit || too_long {
+                // Traction again: the encoders from here, less what they
+                // gained while the wheel spun.
+                self.active.slipping = false;
+                self.slip_offset = x[0] - d;
+                if too_long {
+                    v = x[4];
+                }
+            }
+        } else if gap.abs() > limit {
+            self.active.slipping = true;
+            self.slip_ticks = 0;
+        }
+        if !self.active.slipping {
+            let k = (ts / self.opts.slip_time_constant).min(1.0);
+            v += k * (x[4] - v);
+            d += k * ((x[0] - self.slip_offset) - d);
+        }
+        self.estimate = (d, v);
+        if self.active.slipping {
+            Some((d, v))
+        } else if self.slip_offset != 0.0 {
+            Some((x[0] - self.slip_offset, x[4]))
+        } else {
+            None
+        }
     }
 }
 

@@ -94,7 +94,8 @@ macro_rules! shared_keys {
          fault_hold_ticks, latch_source, posture_average_time, observer_gain, pitch_command, \
          shaping, shaping_force_fraction, shaping_friction, shaping_pitch_limit, \
          shaping_max_accel, shaping_max_speed, shaping_min_phase_time, stale_ticks, \
-         rotation_rate, dead_reckoning, traction_limit"
+         rotation_rate, dead_reckoning, traction_limit, slip_speed, \
+         slip_time_constant, slip_force_factor, max_slip_time"
     };
 }
 const PFC_KEYS: &str = concat!(
@@ -219,6 +220,10 @@ fn set_shared(o: &mut SharedOptions, key: &str, v: &Bound<'_, PyAny>) -> Res<boo
         "rotation_rate" => o.monitor.rotation_rate = f64_of(v, key)?,
         "dead_reckoning" => o.monitor.dead_reckoning = bool_of(v, key)?,
         "traction_limit" => o.traction_limit = f64_of(v, key)?,
+        "slip_speed" => o.monitor.slip_speed = f64_of(v, key)?,
+        "slip_time_constant" => o.monitor.slip_time_constant = f64_of(v, key)?,
+        "slip_force_factor" => o.monitor.slip_force_factor = f64_of(v, key)?,
+        "max_slip_time" => o.monitor.max_slip_time = f64_of(v, key)?,
         "shaping" => o.shaping.enabled = bool_of(v, key)?,
         "shaping_force_fraction" => o.shaping.force_fraction = f64_of(v, key)?,
         "shaping_friction" => o.shaping.friction = f64_of(v, key)?,
@@ -634,6 +639,7 @@ fn status_dict<'py>(py: Python<'py>, s: &Status) -> Res<Bound<'py, PyDict>> {
     d.set_item("frozen", s.frozen)?;
     d.set_item("imu_stale", s.imu_stale)?;
     d.set_item("encoders_stale", s.encoders_stale)?;
+    d.set_item("wheel_slip", s.wheel_slip)?;
     d.set_item("ok", !s.any())?;
     Ok(d)
 }
