@@ -56,15 +56,39 @@ def cell(make: Callable[[], Any], mu: float) -> str:
     return f"{m['rms']:.4f} / {m['final']:.4f}{slip}"
 
 
-def table(rows: dict[str, Callable[[], Any]], frictions: tuple[float, ...] = FRICTIONS) -> str:
+def mujoco_cell(make: Callable[[], Any], mu: float) -> str:
+    """The same in MuJoCo (its contact physics; `pip install ".[mujoco]"`)."""
+    from twmr import mujoco_check as mc
+
+    sc = twmr.scenarios.paper().replace(friction=mu, odometry=True)
+    m = ss._summary(*_run(mc.run_closed_loop(sc, make())), sc)
+    if m["fall_time"] is not None:
+        return f"fell at {m['fall_time']:.3f} s"
+    return f"{m['rms']:.4f} / {m['final']:.4f}"
+
+
+def _run(run: Any) -> tuple[np.ndarray, np.ndarray]:
+    return np.asarray(run.t), np.asarray(run.state)
+
+
+def table(
+    rows: dict[str, Callable[[], Any]],
+    frictions: tuple[float, ...] = FRICTIONS,
+    one: Callable[[Callable[[], Any], float], str] = cell,
+) -> str:
     head = "| controller | " + " | ".join(f"friction {mu:g}" for mu in frictions) + " |"
     lines = [head, "|---" * (len(frictions) + 1) + "|"]
     for name, make in rows.items():
-        lines.append(f"| {name} | " + " | ".join(cell(make, mu) for mu in frictions) + " |")
+        lines.append(f"| {name} | " + " | ".join(one(make, mu) for mu in frictions) + " |")
     return "\n".join(lines)
 
 
-TABLES = {"traction": lambda: table(TRACTION), "slip": lambda: table(SLIP)}
+MUJOCO: dict[str, Callable[[], Any]] = {"PFC": TRACTION["PFC"], **SLIP}
+TABLES = {
+    "traction": lambda: table(TRACTION),
+    "slip": lambda: table(SLIP),
+    "slip mujoco": lambda: table(MUJOCO, one=mujoco_cell),
+}
 
 
 def main() -> None:
