@@ -84,10 +84,33 @@ def table(
 
 
 MUJOCO: dict[str, Callable[[], Any]] = {"PFC": TRACTION["PFC"], **SLIP}
+NOISY: dict[str, Callable[[], Any]] = {
+    "PFC": TRACTION["PFC"],
+    **SLIP,
+    "cascade": lambda: twmr.CascadeController(),
+}
+
+
+def noisy_cell(make: Callable[[], Any], mu: float) -> str:
+    """With 1024-count encoders and 0.01 rad/s gyro noise besides: RMS /
+    final (m), the share of ticks at the force limit, the right wheel
+    torque's sign changes per second."""
+    sc = ss.slip_scenario(mu).replace(encoder_counts=1024, gyro_noise=0.01)
+    r = twmr.simulate(sc, make())
+    if r.fallen:
+        return f"fell at {r.fall_time:.3f} s"
+    m = ss._summary(np.asarray(r.t), np.asarray(r.state), sc)
+    sign = np.sign(r.tau[:, 0])
+    changes = float(np.sum(sign[1:] * sign[:-1] < 0)) / float(r.t[-1] - r.t[0])
+    sat = 100 * r.metrics()["saturation_fraction"]
+    return f"{m['rms']:.4f} / {m['final']:.4f}, {sat:.1f} %, {changes:.0f}/s"
+
+
 TABLES = {
     "traction": lambda: table(TRACTION),
     "slip": lambda: table(SLIP),
     "slip mujoco": lambda: table(MUJOCO, one=mujoco_cell),
+    "noisy": lambda: table(NOISY, one=noisy_cell),
 }
 
 
