@@ -6,28 +6,19 @@ sensor fault; about 10 s); it is rerun here and compared as text.
 
 from __future__ import annotations
 
-import importlib.util
-import re
 from pathlib import Path
+
+import _docs
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def _study():
-    spec = importlib.util.spec_from_file_location(
-        "fault_study", ROOT / "scripts" / "fault_study.py"
-    )
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return _docs.script("fault_study")
 
 
 def _documented() -> str:
-    doc = (ROOT / "docs" / "faults.md").read_text(encoding="utf-8")
-    m = re.search(r"<!-- fault table: begin -->\n(.*?)\n<!-- fault table: end -->", doc, re.S)
-    assert m is not None
-    return m.group(1)
+    return _docs.between("faults.md", "fault table")
 
 
 def test_table_matches_a_fresh_run() -> None:

@@ -4,7 +4,6 @@ the figures of docs/identification.md against a fresh run."""
 
 from __future__ import annotations
 
-import importlib.util
 import re
 import subprocess
 import sys
@@ -12,6 +11,7 @@ import tomllib
 import warnings
 from pathlib import Path
 
+import _docs
 import numpy as np
 import pytest
 from hypothesis import given
@@ -42,12 +42,7 @@ OTHER = twmr.RobotParams(
 
 
 def _study():
-    spec = importlib.util.spec_from_file_location(
-        "identification_study", ROOT / "scripts" / "identification_study.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return _docs.script("identification_study")
 
 
 @given(

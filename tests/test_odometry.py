@@ -7,10 +7,9 @@ second per run.
 
 from __future__ import annotations
 
-import importlib.util
-import re
 from pathlib import Path
 
+import _docs
 import numpy as np
 import pytest
 
@@ -20,24 +19,12 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _study():
-    spec = importlib.util.spec_from_file_location(
-        "traction_study", ROOT / "scripts" / "traction_study.py"
-    )
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return _docs.script("traction_study")
 
 
 def _documented_column(name: str, col: int) -> list[str]:
-    doc = (ROOT / "docs" / "faults.md").read_text(encoding="utf-8")
-    m = re.search(
-        rf"<!-- odometry table: {name}: begin -->\n(.*?)\n<!-- odometry table: {name}: end -->",
-        doc,
-        re.S,
-    )
-    assert m is not None
-    rows = [[c.strip() for c in line.strip("|").split("|")] for line in m.group(1).splitlines()[2:]]
+    text = _docs.between("faults.md", f"odometry table: {name}")
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in text.splitlines()[2:]]
     return [r[col] for r in rows]
 
 

@@ -8,28 +8,19 @@ is regenerated.
 
 from __future__ import annotations
 
-import importlib.util
-import re
 from pathlib import Path
+
+import _docs
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def _study():
-    spec = importlib.util.spec_from_file_location(
-        "sensing_study", ROOT / "scripts" / "sensing_study.py"
-    )
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return _docs.script("sensing_study")
 
 
 def _documented() -> str:
-    doc = (ROOT / "docs" / "sensing.md").read_text(encoding="utf-8")
-    m = re.search(r"<!-- sensing table: begin -->\n(.*?)\n<!-- sensing table: end -->", doc, re.S)
-    assert m is not None
-    return m.group(1)
+    return _docs.between("sensing.md", "sensing table")
 
 
 def test_table_matches_a_fresh_run():

@@ -7,11 +7,11 @@ pass-through bit for bit) are tested in crates/twmr-core/tests/shaping.rs.
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import re
 from pathlib import Path
 
+import _docs
 import pytest
 
 import twmr
@@ -22,25 +22,11 @@ HEAVY = twmr.RobotParams(body_mass=25.0, body_inertia=(0.75, 0.75, 0.12), load_m
 
 
 def _study():
-    spec = importlib.util.spec_from_file_location(
-        "shaping_study", ROOT / "scripts" / "shaping_study.py"
-    )
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return _docs.script("shaping_study")
 
 
 def _documented(robot: str) -> str:
-    doc = (ROOT / "docs" / "shaping.md").read_text(encoding="utf-8")
-    m = re.search(
-        rf"<!-- shaping table: {re.escape(robot)}: begin -->\n(.*?)\n"
-        rf"<!-- shaping table: {re.escape(robot)}: end -->",
-        doc,
-        re.S,
-    )
-    assert m is not None
-    return m.group(1)
+    return _docs.between("shaping.md", f"shaping table: {robot}")
 
 
 def test_the_25_kg_robots_table_is_a_fresh_run() -> None:

@@ -7,11 +7,11 @@ the reference one (OTHER).
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import re
 from pathlib import Path
 
+import _docs
 import numpy as np
 import pytest
 
@@ -30,11 +30,7 @@ OTHER = twmr.RobotParams(
 
 
 def _study():
-    spec = importlib.util.spec_from_file_location("slip_study", ROOT / "scripts" / "slip_study.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return _docs.script("slip_study")
 
 
 def _short(params: twmr.RobotParams, duration: float = 3.0) -> twmr.Scenario:

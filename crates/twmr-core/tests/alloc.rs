@@ -7,7 +7,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use core::f64::consts::FRAC_PI_2;
+mod common;
+
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use twmr_core::cascade::{CascadeController, CascadeOptions};
@@ -17,8 +18,8 @@ use twmr_core::control::Controller;
 use twmr_core::mpc::{MpcController, MpcOptions};
 use twmr_core::pfc::{PfcController, PfcOptions};
 use twmr_core::shared::LoadEstimation;
-use twmr_core::sim::{simulate, Event, EventKind, Scenario, SimConfig};
-use twmr_core::{Plant, RobotParams, State};
+use twmr_core::sim::{simulate, Event, EventKind, Scenario};
+use twmr_core::{RobotParams, State};
 
 thread_local! {
     // `const` and `Cell<u64>` (no destructor): using it allocates nothing.
@@ -68,26 +69,11 @@ fn allocations<R>(f: impl FnOnce() -> R) -> (u64, R) {
 }
 
 fn paper_scenario(hold: f64, duration: f64) -> Scenario {
-    let truth = RobotParams::default();
-    let (x0, _) = Plant::new(truth)
-        .unwrap()
-        .equilibrium(None, FRAC_PI_2)
-        .unwrap();
-    Scenario {
-        params: truth,
-        initial_state: x0,
-        command: Trajectory::paper(hold),
-        duration,
-        events: vec![],
-        config: SimConfig::default(),
-    }
+    common::balanced(RobotParams::default(), Trajectory::paper(hold), duration)
 }
 
 fn belief() -> RobotParams {
-    RobotParams {
-        load_mass: 0.0,
-        ..RobotParams::default()
-    }
+    common::without_load(RobotParams::default())
 }
 
 fn pfc_variants() -> Vec<(&'static str, PfcOptions)> {

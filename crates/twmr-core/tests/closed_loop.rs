@@ -3,40 +3,26 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use core::f64::consts::FRAC_PI_2;
+mod common;
+
 use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::Trajectory;
 use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::Controller;
 use twmr_core::pfc::{spectral_radius, OffsetFree, PfcController, PfcOptions};
 use twmr_core::shared::LoadEstimation;
-use twmr_core::sim::{simulate, Scenario, SimConfig, SimLog};
-use twmr_core::{Plant, RobotParams};
+use twmr_core::sim::{simulate, Scenario, SimLog};
+use twmr_core::RobotParams;
 
 /// The robot holds the 3 kg load, balanced at rest (leaning back 18.7 deg),
 /// when the trapezoid (50) starts after a 1 s hold; the controller's model has
 /// no load.
 fn paper_scenario() -> Scenario {
-    let truth = RobotParams::default();
-    let (x0, _) = Plant::new(truth)
-        .unwrap()
-        .equilibrium(None, FRAC_PI_2)
-        .unwrap();
-    Scenario {
-        params: truth,
-        initial_state: x0,
-        command: Trajectory::paper(1.0),
-        duration: 21.0,
-        events: vec![],
-        config: SimConfig::default(),
-    }
+    common::balanced(RobotParams::default(), Trajectory::paper(1.0), 21.0)
 }
 
 fn belief() -> RobotParams {
-    RobotParams {
-        load_mass: 0.0,
-        ..RobotParams::default()
-    }
+    common::without_load(RobotParams::default())
 }
 
 struct Metrics {

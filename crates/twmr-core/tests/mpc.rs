@@ -5,6 +5,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
 use core::f64::consts::FRAC_PI_2;
 use twmr_core::command::Trajectory;
 use twmr_core::control::Controller;
@@ -12,7 +14,7 @@ use twmr_core::mpc::qp::{ActiveSetSolver, BoxQp, QpMatrix, QpStatus, QpVector, M
 use twmr_core::mpc::{clarabel_box_qp, MpcController, MpcOptions, MpcSolver};
 use twmr_core::shaping::ShapingOptions;
 use twmr_core::shared::SharedOptions;
-use twmr_core::sim::{simulate, Scenario, SimConfig};
+use twmr_core::sim::{simulate, Scenario};
 use twmr_core::{Plant, RobotParams};
 
 /// A small deterministic generator (SplitMix64), uniform in [-1, 1).
@@ -230,18 +232,7 @@ fn warm_start_and_iteration_cap() {
 }
 
 fn scenario(truth: RobotParams, duration: f64) -> Scenario {
-    let (x0, _) = Plant::new(truth)
-        .unwrap()
-        .equilibrium(None, FRAC_PI_2)
-        .unwrap();
-    Scenario {
-        params: truth,
-        initial_state: x0,
-        command: Trajectory::paper(1.0),
-        duration,
-        events: vec![],
-        config: SimConfig::default(),
-    }
+    common::balanced(truth, Trajectory::paper(1.0), duration)
 }
 
 /// Replay a closed-loop run of the MPC tick by tick (it is deterministic, so

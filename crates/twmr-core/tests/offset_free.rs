@@ -4,6 +4,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
 use core::f64::consts::FRAC_PI_2;
 use twmr_core::command::Trajectory;
 use twmr_core::pfc::{OffsetFree, PfcController, PfcOptions};
@@ -27,15 +29,7 @@ fn robot() -> RobotParams {
 /// end by a constant horizontal force of `force` N at the body's height.
 fn pushed(force: f64) -> Scenario {
     let truth = robot();
-    let (x0, _) = Plant::new(truth)
-        .unwrap()
-        .equilibrium(None, FRAC_PI_2)
-        .unwrap();
     Scenario {
-        params: truth,
-        initial_state: x0,
-        command: Trajectory::Hold,
-        duration: 20.0,
         events: vec![Event {
             time: 0.5,
             kind: EventKind::Push {
@@ -44,7 +38,7 @@ fn pushed(force: f64) -> Scenario {
                 height: truth.body_com_height,
             },
         }],
-        config: SimConfig::default(),
+        ..common::balanced(truth, Trajectory::Hold, 20.0)
     }
 }
 

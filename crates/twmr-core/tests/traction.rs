@@ -9,7 +9,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use core::f64::consts::FRAC_PI_2;
+mod common;
+
 use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::Trajectory;
 use twmr_core::control::Controller;
@@ -18,8 +19,8 @@ use twmr_core::mpc::{MpcController, MpcOptions};
 use twmr_core::pfc::{PfcController, PfcOptions};
 use twmr_core::shaping::ShapingOptions;
 use twmr_core::shared::SharedOptions;
-use twmr_core::sim::{simulate, Scenario, SimConfig};
-use twmr_core::{Plant, RobotParams};
+use twmr_core::sim::simulate;
+use twmr_core::RobotParams;
 
 fn truth() -> RobotParams {
     RobotParams {
@@ -31,10 +32,7 @@ fn truth() -> RobotParams {
 }
 
 fn controllers(shared: SharedOptions) -> Vec<(&'static str, Box<dyn Controller>)> {
-    let belief = RobotParams {
-        load_mass: 0.0,
-        ..truth()
-    };
+    let belief = common::without_load(truth());
     vec![
         (
             "pfc",
@@ -94,18 +92,11 @@ fn controllers(shared: SharedOptions) -> Vec<(&'static str, Box<dyn Controller>)
 #[test]
 fn the_wheel_force_stays_within_the_traction_bound() {
     let p = truth();
-    let (x0, _) = Plant::new(p).unwrap().equilibrium(None, FRAC_PI_2).unwrap();
-    let sc = Scenario {
-        params: p,
-        initial_state: x0,
-        command: Trajectory::Step {
-            start: 0.5,
-            distance: 2.0,
-        },
-        duration: 3.0,
-        events: vec![],
-        config: SimConfig::default(),
+    let step = Trajectory::Step {
+        start: 0.5,
+        distance: 2.0,
     };
+    let sc = common::balanced(p, step, 3.0);
     let mu = 0.2;
     let raw = SharedOptions {
         shaping: ShapingOptions {
