@@ -562,29 +562,15 @@ impl Plant {
         dt: f64,
         method: Integrator,
     ) -> (State, Pose) {
-        let planar = |s: &State| {
-            let (sphi, cphi) = math::sin_cos(s[1]);
-            Pose::new(s[4] * cphi, s[4] * sphi)
-        };
-        match method {
-            Integrator::Rk4 => {
-                let f = |s: &State| self.dynamics(s, tau, ext);
-                let k1 = f(x);
-                let x2 = x + k1 * (0.5 * dt);
-                let k2 = f(&x2);
-                let x3 = x + k2 * (0.5 * dt);
-                let k3 = f(&x3);
-                let x4 = x + k3 * dt;
-                let k4 = f(&x4);
-                let xn = x + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0);
-                let p = planar(x) + (planar(&x2) + planar(&x3)) * 2.0 + planar(&x4);
-                (xn, pose + p * (dt / 6.0))
-            }
-            Integrator::SemiImplicitEuler => {
-                let xn = self.step(x, tau, ext, dt, method);
-                (xn, pose + planar(&xn) * dt)
-            }
-        }
+        step_with_pose(
+            x,
+            pose,
+            dt,
+            method,
+            4,
+            |s| self.dynamics(s, tau, ext),
+            |s| self.step(s, tau, ext, dt, method),
+        )
     }
 
     /// [`Plant::step`] with its inputs checked first.
@@ -600,16 +586,7 @@ impl Plant {
         dt: f64,
         method: Integrator,
     ) -> Result<State, CoreError> {
-        check_finite("state", x.as_slice())?;
-        check_finite("tau", tau.as_slice())?;
-        check_finite("push", &[ext.push_force, ext.push_height])?;
-        if !(dt.is_finite() && dt > 0.0 && dt <= MAX_STEP) {
-            return Err(CoreError::InvalidArgument {
-                name: "dt",
-                value: dt,
-                expected: "a finite step > 0 s and <= 0.1 s (twmr_core::plant::MAX_STEP)",
-            });
-        }
+        check_step(x.as_slice(), tau, ext, dt)?;
         Ok(self.step(x, tau, ext, dt, method))
     }
 
@@ -685,6 +662,66 @@ impl Plant {
             }
         }
         (a, b)
+    }
+}
+
+/// The checks of a step's inputs ([`Plant::checked_step`] and the slip
+/// model's): a finite state, torque and push, and `0 < dt <= MAX_STEP`.
+pub(crate) fn check_step(
+    x: &[f64],
+    tau: &Torque,
+    ext: &External,
+    dt: f64,
+) -> Result<(), CoreError> {
+    check_finite("state", x)?;
+    check_finite("tau", tau.as_slice())?;
+    check_finite("push", &[ext.push_force, ext.push_height])?;
+    if !(dt.is_finite() && dt > 0.0 && dt <= MAX_STEP) {
+        return Err(CoreError::InvalidArgument {
+            name: "dt",
+            value: dt,
+            expected: "a finite step > 0 s and <= 0.1 s (twmr_core::plant::MAX_STEP)",
+        });
+    }
+    Ok(())
+}
+
+/// One step of `dt` (s) of a state `x` whose entry `v` is the forward speed
+/// `d'` and entry 1 the yaw `phi_v`, with the planar position of the axle
+/// centre carried along (`x' = d' cos phi_v`, `y' = d' sin phi_v`): RK4 on
+/// `f` (the pose with the same stages), or `euler` and the pose from the
+/// new state. The one integrator of [`Plant::step_with_pose`] and the slip
+/// model's.
+pub(crate) fn step_with_pose<const N: usize>(
+    x: &nalgebra::SVector<f64, N>,
+    pose: &Pose,
+    dt: f64,
+    method: Integrator,
+    v: usize,
+    f: impl Fn(&nalgebra::SVector<f64, N>) -> nalgebra::SVector<f64, N>,
+    euler: impl Fn(&nalgebra::SVector<f64, N>) -> nalgebra::SVector<f64, N>,
+) -> (nalgebra::SVector<f64, N>, Pose) {
+    let planar = |s: &nalgebra::SVector<f64, N>| {
+        let (sphi, cphi) = math::sin_cos(s[1]);
+        Pose::new(s[v] * cphi, s[v] * sphi)
+    };
+    match method {
+        Integrator::Rk4 => {
+            let k1 = f(x);
+            let x2 = x + k1 * (0.5 * dt);
+            let k2 = f(&x2);
+            let x3 = x + k2 * (0.5 * dt);
+            let k3 = f(&x3);
+            let x4 = x + k3 * dt;
+            let k4 = f(&x4);
+            let xn = x + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0);
+            let p = planar(x) + (planar(&x2) + planar(&x3)) * 2.0 + planar(&x4);
+            (xn, pose + p * (dt / 6.0))
+        }
+        Integrator::SemiImplicitEuler => {
+            let xn = euler(x);
+            (xn, pose + planar(&xn) * dt)
+        }
     }
 }
 

@@ -64,7 +64,7 @@
 //! (1/s). An explicit integrator needs `lambda dt` below about 2
 //! ([`SlipPlant::stiffness`]; the simulator refuses larger steps).
 
-use crate::error::{check_finite, CoreError};
+use crate::error::CoreError;
 use crate::math;
 use crate::params::RobotParams;
 use crate::plant::{External, Integrator, Plant, Pose, State, Torque};
@@ -401,29 +401,15 @@ impl SlipPlant {
         dt: f64,
         method: Integrator,
     ) -> (SlipState, Pose) {
-        let planar = |s: &SlipState| {
-            let (sphi, cphi) = math::sin_cos(s[1]);
-            Pose::new(s[6] * cphi, s[6] * sphi)
-        };
-        match method {
-            Integrator::Rk4 => {
-                let f = |s: &SlipState| self.dynamics(s, tau, ext);
-                let k1 = f(x);
-                let x2 = x + k1 * (0.5 * dt);
-                let k2 = f(&x2);
-                let x3 = x + k2 * (0.5 * dt);
-                let k3 = f(&x3);
-                let x4 = x + k3 * dt;
-                let k4 = f(&x4);
-                let xn = x + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0);
-                let p = planar(x) + (planar(&x2) + planar(&x3)) * 2.0 + planar(&x4);
-                (xn, pose + p * (dt / 6.0))
-            }
-            Integrator::SemiImplicitEuler => {
-                let xn = self.step(x, tau, ext, dt, method);
-                (xn, pose + planar(&xn) * dt)
-            }
-        }
+        crate::plant::step_with_pose(
+            x,
+            pose,
+            dt,
+            method,
+            6,
+            |s| self.dynamics(s, tau, ext),
+            |s| self.step(s, tau, ext, dt, method),
+        )
     }
 
     /// [`SlipPlant::step`] with its inputs checked first.
@@ -440,16 +426,7 @@ impl SlipPlant {
         dt: f64,
         method: Integrator,
     ) -> Result<SlipState, CoreError> {
-        check_finite("state", x.as_slice())?;
-        check_finite("tau", tau.as_slice())?;
-        check_finite("push", &[ext.push_force, ext.push_height])?;
-        if !(dt.is_finite() && dt > 0.0 && dt <= crate::plant::MAX_STEP) {
-            return Err(CoreError::InvalidArgument {
-                name: "dt",
-                value: dt,
-                expected: "a finite step > 0 s and <= 0.1 s (twmr_core::plant::MAX_STEP)",
-            });
-        }
+        crate::plant::check_step(x.as_slice(), tau, ext, dt)?;
         Ok(self.step(x, tau, ext, dt, method))
     }
 
