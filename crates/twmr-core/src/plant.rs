@@ -529,25 +529,7 @@ impl Plant {
         dt: f64,
         method: Integrator,
     ) -> State {
-        let f = |s: &State| self.dynamics(s, tau, ext);
-        match method {
-            Integrator::Rk4 => {
-                let k1 = f(x);
-                let k2 = f(&(x + k1 * (0.5 * dt)));
-                let k3 = f(&(x + k2 * (0.5 * dt)));
-                let k4 = f(&(x + k3 * dt));
-                x + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0)
-            }
-            Integrator::SemiImplicitEuler => {
-                let xd = f(x);
-                let mut out = *x;
-                for i in 0..4 {
-                    out[4 + i] = x[4 + i] + dt * xd[4 + i];
-                    out[i] = x[i] + dt * out[4 + i];
-                }
-                out
-            }
-        }
+        step::<8, 4>(x, dt, method, |s| self.dynamics(s, tau, ext))
     }
 
     /// One step of the state together with the planar position of the axle
@@ -662,6 +644,36 @@ impl Plant {
             }
         }
         (a, b)
+    }
+}
+
+/// One step of `dt` (s) of `x' = f(x)` for a state of `N = 2 H` entries,
+/// `H` positions then their rates: RK4, or semi-implicit Euler (rates
+/// first, positions from the new rates). The one integrator of
+/// [`Plant::step`] and the slip model's.
+pub(crate) fn step<const N: usize, const H: usize>(
+    x: &nalgebra::SVector<f64, N>,
+    dt: f64,
+    method: Integrator,
+    f: impl Fn(&nalgebra::SVector<f64, N>) -> nalgebra::SVector<f64, N>,
+) -> nalgebra::SVector<f64, N> {
+    match method {
+        Integrator::Rk4 => {
+            let k1 = f(x);
+            let k2 = f(&(x + k1 * (0.5 * dt)));
+            let k3 = f(&(x + k2 * (0.5 * dt)));
+            let k4 = f(&(x + k3 * dt));
+            x + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0)
+        }
+        Integrator::SemiImplicitEuler => {
+            let xd = f(x);
+            let mut out = *x;
+            for i in 0..H {
+                out[H + i] = x[H + i] + dt * xd[H + i];
+                out[i] = x[i] + dt * out[H + i];
+            }
+            out
+        }
     }
 }
 

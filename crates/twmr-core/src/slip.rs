@@ -369,25 +369,7 @@ impl SlipPlant {
         dt: f64,
         method: Integrator,
     ) -> SlipState {
-        let f = |s: &SlipState| self.dynamics(s, tau, ext);
-        match method {
-            Integrator::Rk4 => {
-                let k1 = f(x);
-                let k2 = f(&(x + k1 * (0.5 * dt)));
-                let k3 = f(&(x + k2 * (0.5 * dt)));
-                let k4 = f(&(x + k3 * dt));
-                x + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0)
-            }
-            Integrator::SemiImplicitEuler => {
-                let xd = f(x);
-                let mut out = *x;
-                for i in 0..6 {
-                    out[6 + i] = x[6 + i] + dt * xd[6 + i];
-                    out[i] = x[i] + dt * out[6 + i];
-                }
-                out
-            }
-        }
+        crate::plant::step::<12, 6>(x, dt, method, |s| self.dynamics(s, tau, ext))
     }
 
     /// [`SlipPlant::step`] with the planar position of the axle centre, as
