@@ -310,6 +310,17 @@ typedef struct {
   bool numerical_fault;
   // A model update (new gains) failed; the previous gains were kept.
   bool model_update_failed;
+  // A tick came before the first `twmr_controller_reset` (zero torque).
+  bool not_reset;
+  // Every measured channel repeated for 10 ticks (a frozen sensor path).
+  bool frozen;
+  // The pitch and its rate repeated while the encoders changed.
+  bool imu_stale;
+  // The encoders repeated with zero rates while the body rotated (their
+  // `d` and `d'` were then dead-reckoned).
+  bool encoders_stale;
+  // A wheel slipped (with slip detection on).
+  bool wheel_slip;
 } TwmrControllerStatus;
 
 // Internal signals of the last tick (NaN where a controller has none).

@@ -881,6 +881,17 @@ pub struct TwmrControllerStatus {
     pub numerical_fault: bool,
     /// A model update (new gains) failed; the previous gains were kept.
     pub model_update_failed: bool,
+    /// A tick came before the first `twmr_controller_reset` (zero torque).
+    pub not_reset: bool,
+    /// Every measured channel repeated for 10 ticks (a frozen sensor path).
+    pub frozen: bool,
+    /// The pitch and its rate repeated while the encoders changed.
+    pub imu_stale: bool,
+    /// The encoders repeated with zero rates while the body rotated (their
+    /// `d` and `d'` were then dead-reckoned).
+    pub encoders_stale: bool,
+    /// A wheel slipped (with slip detection on).
+    pub wheel_slip: bool,
 }
 
 /// Write the controller's latched faults to `out`.
@@ -902,6 +913,11 @@ pub unsafe extern "C" fn twmr_controller_status(
             bad_measurement: s.bad_measurement,
             numerical_fault: s.numerical_fault,
             model_update_failed: s.model_update_failed,
+            not_reset: s.not_reset,
+            frozen: s.frozen,
+            imu_stale: s.imu_stale,
+            encoders_stale: s.encoders_stale,
+            wheel_slip: s.wheel_slip,
         };
         Ok(())
     })

@@ -172,7 +172,21 @@ fn bad_pointers_storage_and_options_are_refused_with_codes() {
         assert!(tau[0].abs() <= model.wheel_torque_limit && tau[2].abs() <= model.arm_torque_limit);
         let mut s = TwmrControllerStatus::default();
         assert_eq!(twmr_controller_status(h, &mut s), TwmrStatus::Ok);
-        assert!(s.bad_measurement);
+        assert!(s.bad_measurement && !s.frozen);
+        // The same finite measurement 12 ticks running: a frozen sensor path
+        // (twmr_core::monitor), latched after 10 repeats.
+        for k in 1..=12 {
+            let t = f64::from(k) * 1e-3;
+            assert_eq!(
+                twmr_controller_tick(h, t, x.as_ptr(), tau.as_mut_ptr()),
+                TwmrStatus::Ok
+            );
+        }
+        assert_eq!(twmr_controller_status(h, &mut s), TwmrStatus::Ok);
+        assert!(
+            s.frozen && !s.imu_stale && !s.encoders_stale && !s.not_reset,
+            "{s:?}"
+        );
         twmr_controller_drop(h);
         twmr_controller_drop(null_mut());
         // Every code has a message.
