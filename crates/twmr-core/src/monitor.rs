@@ -44,10 +44,10 @@ pub struct MonitorOptions {
     /// (default 0.05; five standard deviations of a 0.01 rad/s gyro).
     pub rotation_rate: f64,
     /// While the encoders are stale, replace `d` and `d'` by dead reckoning
-    /// from the IMU (default on): from the last moving sample, integrate
-    /// `d'' = (a1 theta_p - b1) / (R_w m_n11 + m_n31)`, the balance of (49)
-    /// read backwards (the lean an acceleration needs is the acceleration a
-    /// lean gives). Off: detection only.
+    /// from the IMU (default on): from the last moving sample, integrate the
+    /// linearized balance `den d'' = a1 theta_p - b1 - (m_n33 + R_w m_n31)
+    /// theta_p''` (`den = R_w m_n11 + m_n31`; at a steady lean it is (49)
+    /// read backwards). Off: detection only.
     pub dead_reckoning: bool,
     /// Slip detection (m/s; `inf`, the default, for none): the encoders'
     /// speed `d'` is compared with an estimate that integrates the same
@@ -206,14 +206,15 @@ impl Monitor {
 
     /// Take the finite measurement `x`; raise the flags of `status` whose
     /// rule has held for `stale_ticks` ticks. `accel` gives this tick's
-    /// dead-reckoning acceleration `(a1 theta_p - b1) / den` (m/s^2), called
-    /// only during a run of repeated encoders. Returns, with
+    /// dead-reckoning terms `((a1 theta_p - b1) / den, (m_n33 + R_w m_n31) /
+    /// den)` ([`Monitor::speed_change`]), called only when a rule needs
+    /// them. Returns, with
     /// `dead_reckoning` while the encoders are stale, the reckoned `d` (m)
     /// and `d'` (m/s) to act on in place of the measured ones.
     pub fn observe(
         &mut self,
         x: &State,
-        accel: impl FnOnce() -> f64,
+        accel: impl FnOnce() -> (f64, f64),
         status: &mut Status,
     ) -> Option<(f64, f64)> {
         let Some(p) = self.prev else {
@@ -222,11 +223,11 @@ impl Monitor {
         };
         // The acceleration, computed at most once, when a rule needs it.
         let mut accel = Some(accel);
-        let mut cache: Option<f64> = None;
+        let mut cache: Option<(f64, f64)> = None;
         let mut a = move || match cache {
             Some(v) => v,
             None => {
-                let v = accel.take().map_or(0.0, |f| f());
+                let v = accel.take().map_or((0.0, 0.0), |f| f());
                 cache = Some(v);
                 v
             }
@@ -255,9 +256,9 @@ impl Monitor {
             }
             self.enc_evidence |= x[6].abs() > self.opts.rotation_rate;
             // Semi-implicit Euler from the last moving sample.
-            let a = a();
+            let dv = Self::speed_change(a(), x, &p, self.ts);
             let (d, v) = self.reckoned;
-            let v = v + self.ts * if a.is_finite() { a } else { 0.0 };
+            let v = v + dv;
             self.reckoned = (d + self.ts * v, v);
         } else {
             self.enc_evidence = false;
@@ -278,26 +279,42 @@ impl Monitor {
             return Some(self.reckoned);
         }
         if self.opts.slip_speed.is_finite() {
-            let out = self.slip(x, a());
+            let dv = Self::speed_change(a(), x, &p, self.ts);
+            let out = self.slip(x, dv);
             status.wheel_slip |= self.active.slipping;
             return out;
         }
         None
     }
 
+    /// The change of `d'` (m/s) over the tick from `p` to `x` by the
+    /// linearized balance (the `d` and `theta_p` rows with `f_d`
+    /// eliminated): `den d'' = a1 theta_p - b1 - (m_n33 + R_w m_n31)
+    /// theta_p''`, integrated over the tick with `(a, c) = ((a1 theta_p -
+    /// b1) / den, (m_n33 + R_w m_n31) / den)`: `Ts a - c (theta_p'[k] -
+    /// theta_p'[k-1])` (the rate term needs no differentiated gyro). 0 if
+    /// not finite.
+    fn speed_change((a, c): (f64, f64), x: &State, p: &State, ts: f64) -> f64 {
+        let dv = ts * a - c * (x[6] - p[6]);
+        if dv.is_finite() {
+            dv
+        } else {
+            0.0
+        }
+    }
+
     /// Slip detection ([`MonitorOptions::slip_speed`]) on the sample `x`
-    /// with this tick's dead-reckoning acceleration `a` (m/s^2); the `d`,
+    /// with this tick's change of the estimated speed `dv` (m/s); the `d`,
     /// `d'` to act on, if not the measured ones.
-    fn slip(&mut self, x: &State, a: f64) -> Option<(f64, f64)> {
+    fn slip(&mut self, x: &State, dv: f64) -> Option<(f64, f64)> {
         let ts = self.ts;
-        let a = if a.is_finite() { a } else { 0.0 };
         let d_enc = x[0] - self.slip_offset;
         if !self.estimating {
             self.estimate = (d_enc, x[4]);
             self.estimating = true;
         }
         let (d, v) = self.estimate;
-        let v = v + ts * a;
+        let v = v + dv;
         let mut d = d + ts * v;
         let mut v = v;
         let gap = x[4] - v;
@@ -359,7 +376,7 @@ mod tests {
         let mut st = Status::default();
         let mut first = None;
         for (i, x) in xs.enumerate() {
-            m.observe(&x, || 0.0, &mut st);
+            m.observe(&x, || (0.0, 0.0), &mut st);
             if first.is_none() && st.any() {
                 first = Some(i);
             }
@@ -420,7 +437,7 @@ mod tests {
         };
         let mut st = Status::default();
         for k in 0..100 {
-            assert_eq!(m.observe(&cruise(k), || 0.0, &mut st), None);
+            assert_eq!(m.observe(&cruise(k), || (0.0, 0.0), &mut st), None);
         }
         let mut held = cruise(99);
         held[4] = 0.0;
@@ -429,7 +446,7 @@ mod tests {
             let mut x = held;
             x[2] = at_rest(k)[2];
             x[6] = at_rest(k)[6];
-            out = m.observe(&x, || 0.0, &mut st);
+            out = m.observe(&x, || (0.0, 0.0), &mut st);
         }
         assert!(st.encoders_stale && !st.frozen && !st.imu_stale, "{st:?}");
         let (d, v) = out.unwrap();

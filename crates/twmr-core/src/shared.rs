@@ -792,8 +792,10 @@ impl Shared {
             return Verdict::Refused;
         }
         let (a1, b1) = (self.a1, self.b1);
-        let den = self.model_nominal.den(self.prior.wheel_radius);
-        let accel = || (a1 * x[2] - b1) / den;
+        let (n, r) = (&self.model_nominal, self.prior.wheel_radius);
+        let den = n.den(r);
+        let rate = (n.m33 + r * n.m31) / den;
+        let accel = || ((a1 * x[2] - b1) / den, rate);
         match self.monitor.observe(x, accel, &mut self.status) {
             None => Verdict::Accepted,
             Some((d, d_dot)) => Verdict::Reckoned { d, d_dot },
