@@ -276,6 +276,29 @@ fn spline_slopes(h: &[f64], delta: &[f64]) -> Vec<f64> {
     m
 }
 
+/// [`fit`], refusing a fit with a non-finite coefficient: finite samples can
+/// still give one, when the times are so close that a slope or its square
+/// overflows (found by fuzzing, `fuzz/fuzz_targets/trajectory_samples.rs`:
+/// times 1e-322 s apart made `h^2 = 0` and the command `NaN`).
+#[cfg(feature = "std")]
+fn fit_finite(
+    t: &[f64],
+    y: &[f64],
+    interpolation: Interpolation,
+    name: &'static str,
+) -> Result<Vec<[f64; 4]>, CoreError> {
+    let coef = fit(t, y, interpolation);
+    match coef.iter().position(|c| !c.iter().all(|v| v.is_finite())) {
+        None => Ok(coef),
+        Some(i) => Err(CoreError::InvalidArgument {
+            name,
+            value: y[i + 1] - y[i],
+            expected: "samples whose fit is finite: a change over a time step so short that \
+                       its slope overflows cannot be followed",
+        }),
+    }
+}
+
 /// The piecewise cubic through `(t_i, y_i)` (checked by the caller).
 #[cfg(feature = "std")]
 fn fit(t: &[f64], y: &[f64], interpolation: Interpolation) -> Vec<[f64; 4]> {
@@ -330,7 +353,9 @@ impl Trajectory {
     /// # Errors
     /// [`CoreError::Shape`] if `t` and `d` differ in length,
     /// [`CoreError::InvalidArgument`] for fewer than 2 samples, a non-finite
-    /// value, a negative first time or times that do not increase strictly.
+    /// value, a negative first time, times that do not increase strictly, or
+    /// samples whose fit overflows (a change over a time step too short for
+    /// its slope to be finite).
     #[cfg(feature = "std")]
     pub fn samples(t: &[f64], d: &[f64], interpolation: Interpolation) -> Result<Self, CoreError> {
         if t.len() != d.len() {
@@ -359,7 +384,7 @@ impl Trajectory {
         }
         Ok(Self::Samples(Sampled {
             t: t.into(),
-            coef: fit(t, d, interpolation).into(),
+            coef: fit_finite(t, d, interpolation, "d")?.into(),
             phi: None,
             interpolation,
         }))
@@ -402,7 +427,7 @@ impl Trajectory {
                 expected: "samples",
             });
         };
-        s.phi = Some(fit(t, phi, interpolation).into());
+        s.phi = Some(fit_finite(t, phi, interpolation, "phi")?.into());
         Ok(Self::Samples(s))
     }
 
@@ -565,6 +590,53 @@ mod tests {
                 "t = {t}: d'' {} vs {a}",
                 s.d_ddot
             );
+        }
+    }
+
+    /// Regression (found by `fuzz/fuzz_targets/trajectory_samples.rs`):
+    /// finite, strictly increasing samples whose times are so close that the
+    /// cubic's coefficients overflow. With `h = 9.7e-323 s`, `h^2` underflows
+    /// to 0, so `c3 = (m_0 + m_1 - 2 delta) / h^2` is infinite and the
+    /// command was `NaN` inside the segment: the controller would have
+    /// faulted on every tick of it. Such samples are now refused, naming the
+    /// position (or the yaw); samples 1 ms apart with a 1 m change, and the
+    /// same change over 1e-100 s (`c3 = 2e300`, still finite),
+    /// are kept and sample finite. Checked for every interpolation.
+    #[cfg(feature = "std")]
+    #[test]
+    fn samples_whose_fit_overflows_are_refused() {
+        let tiny = [1.24e-322, 2.2e-322];
+        for mode in [
+            Interpolation::Linear,
+            Interpolation::Pchip,
+            Interpolation::Spline,
+        ] {
+            // The linear fit's slope -26 /s stays finite: only the cubics
+            // divide by h^2.
+            let r = Trajectory::samples(&tiny, &[2.53e-321, 0.0], mode);
+            if mode == Interpolation::Linear {
+                assert!(r.is_ok());
+            } else {
+                let e = r.unwrap_err();
+                assert!(
+                    matches!(e, CoreError::InvalidArgument { name: "d", .. }),
+                    "{mode:?}: {e}"
+                );
+            }
+            // A slope that overflows even linearly: 1e300 m in 1e-10 s.
+            let e = Trajectory::samples(&[0.0, 1e-10], &[0.0, 1e300], mode).unwrap_err();
+            assert!(matches!(e, CoreError::InvalidArgument { name: "d", .. }));
+            let e = Trajectory::samples_with_yaw(&[0.0, 1e-10], &[0.0, 1.0], &[0.0, 1e300], mode)
+                .unwrap_err();
+            assert!(matches!(e, CoreError::InvalidArgument { name: "phi", .. }));
+            for t1 in [1e-3, 1e-100] {
+                let c = Trajectory::samples(&[0.0, t1], &[0.0, 1.0], mode).unwrap();
+                for x in [0.25 * t1, 0.5 * t1, 0.75 * t1] {
+                    let s = c.sample(x);
+                    assert!(s.d.is_finite() && s.d_dot.is_finite() && s.d_ddot.is_finite());
+                    assert!((0.0..=1.0).contains(&s.d), "{mode:?} {t1}: {}", s.d);
+                }
+            }
         }
     }
 
