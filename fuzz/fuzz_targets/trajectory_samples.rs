@@ -94,10 +94,16 @@ fuzz_target!(|input: Input| {
     };
     let (d_lo, d_hi) = range(&d);
     let (p_lo, p_hi) = range(&phi);
-    // Rounding of the cubic's terms, each at most a few times the largest
-    // sample, relative to that sample.
-    let d_tol = 1e-9 * d_lo.abs().max(d_hi.abs());
-    let p_tol = 1e-9 * p_lo.abs().max(p_hi.abs());
+    // Rounding: a few ulps of the largest sample for linear and PCHIP
+    // (their slopes are bounded by the samples' own) and at the spline's
+    // ends (Trajectory::samples refuses a fit that does not end within
+    // FIT_END_TOLERANCE, 1e-9 of the largest sample plus 1e-12, of its last
+    // sample). The 1e-12 (a picometre or picoradian, far below anything
+    // physical) covers underflow: with samples near 1e-262 the cubic's
+    // terms are subnormal.
+    let (rel, abs) = twmr_core::command::FIT_END_TOLERANCE;
+    let d_tol = rel * d_lo.abs().max(d_hi.abs()) + abs;
+    let p_tol = rel * p_lo.abs().max(p_hi.abs()) + abs;
     let span = t[n - 1] - t[0];
     let times = input
         .raw_times

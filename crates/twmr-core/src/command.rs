@@ -276,10 +276,23 @@ fn spline_slopes(h: &[f64], delta: &[f64]) -> Vec<f64> {
     m
 }
 
-/// [`fit`], refusing a fit with a non-finite coefficient: finite samples can
-/// still give one, when the times are so close that a slope or its square
-/// overflows (found by fuzzing, `fuzz/fuzz_targets/trajectory_samples.rs`:
-/// times 1e-322 s apart made `h^2 = 0` and the command `NaN`).
+/// How far the fit may end from its last sample: `1e-9` of the largest
+/// sample plus `1e-12` (m or rad, far below anything physical). A fit of
+/// ordinary samples ends within a few ulps of it.
+#[cfg(feature = "std")]
+pub const FIT_END_TOLERANCE: (f64, f64) = (1e-9, 1e-12);
+
+/// [`fit`], refusing a fit that double precision cannot represent, both
+/// found by fuzzing (`fuzz/fuzz_targets/trajectory_samples.rs`):
+/// - a non-finite coefficient, when the times are so close that a slope or
+///   its square overflows (times 1e-322 s apart made `h^2 = 0` and the
+///   command `NaN`);
+/// - a fit that does not reach its last sample within
+///   [`FIT_END_TOLERANCE`]: the command after the last sample is the cubic
+///   at the end of its last step, and with steps of 1e300 s its terms
+///   underflow (the command stood at -1.3e124 m for a last sample of 0), or
+///   with a spline over steps whose lengths differ by 1e9 the slopes lose
+///   their precision.
 #[cfg(feature = "std")]
 fn fit_finite(
     t: &[f64],
@@ -288,15 +301,26 @@ fn fit_finite(
     name: &'static str,
 ) -> Result<Vec<[f64; 4]>, CoreError> {
     let coef = fit(t, y, interpolation);
-    match coef.iter().position(|c| !c.iter().all(|v| v.is_finite())) {
-        None => Ok(coef),
-        Some(i) => Err(CoreError::InvalidArgument {
+    if let Some(i) = coef.iter().position(|c| !c.iter().all(|v| v.is_finite())) {
+        return Err(CoreError::InvalidArgument {
             name,
             value: y[i + 1] - y[i],
             expected: "samples whose fit is finite: a change over a time step so short that \
                        its slope overflows cannot be followed",
-        }),
+        });
     }
+    let end = last_value(t, &coef);
+    let scale = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let (rel, abs) = FIT_END_TOLERANCE;
+    if !((end - y[y.len() - 1]).abs() <= rel * scale + abs) {
+        return Err(CoreError::InvalidArgument {
+            name,
+            value: end,
+            expected: "samples whose fit ends at the last sample: time steps too long, too \
+                       short or too uneven for double precision",
+        });
+    }
+    Ok(coef)
 }
 
 /// The piecewise cubic through `(t_i, y_i)` (checked by the caller).
@@ -354,8 +378,9 @@ impl Trajectory {
     /// [`CoreError::Shape`] if `t` and `d` differ in length,
     /// [`CoreError::InvalidArgument`] for fewer than 2 samples, a non-finite
     /// value, a negative first time, times that do not increase strictly, or
-    /// samples whose fit overflows (a change over a time step too short for
-    /// its slope to be finite).
+    /// samples whose fit double precision cannot represent (a change over a
+    /// time step too short for its slope to be finite, or a fit that does not
+    /// end at the last sample within [`FIT_END_TOLERANCE`]).
     #[cfg(feature = "std")]
     pub fn samples(t: &[f64], d: &[f64], interpolation: Interpolation) -> Result<Self, CoreError> {
         if t.len() != d.len() {
@@ -601,7 +626,9 @@ mod tests {
     /// faulted on every tick of it. Such samples are now refused, naming the
     /// position (or the yaw); samples 1 ms apart with a 1 m change, and the
     /// same change over 1e-100 s (`c3 = 2e300`, still finite),
-    /// are kept and sample finite. Checked for every interpolation.
+    /// are kept and sample finite. Steps of 1e300 s underflow the cubics'
+    /// terms: refused too, since such a fit never reaches its last sample.
+    /// Checked for every interpolation.
     #[cfg(feature = "std")]
     #[test]
     fn samples_whose_fit_overflows_are_refused() {
@@ -629,6 +656,19 @@ mod tests {
             let e = Trajectory::samples_with_yaw(&[0.0, 1e-10], &[0.0, 1.0], &[0.0, 1e300], mode)
                 .unwrap_err();
             assert!(matches!(e, CoreError::InvalidArgument { name: "phi", .. }));
+            // Steps of 1e300 s: the cubic's terms underflow and the fit
+            // would stand at -1.3e124 m after its last sample, 0 m.
+            let e = Trajectory::samples(&[1.5e-303, 2e300], &[-1.3e124, 3.9e-310], mode);
+            if mode == Interpolation::Linear {
+                // The line's slope (6.5e-177 /s) is still a normal number.
+                let c = e.unwrap();
+                assert!(c.sample(3e300).d.abs() <= FIT_END_TOLERANCE.0 * 1.3e124);
+            } else {
+                assert!(matches!(
+                    e.unwrap_err(),
+                    CoreError::InvalidArgument { name: "d", .. }
+                ));
+            }
             for t1 in [1e-3, 1e-100] {
                 let c = Trajectory::samples(&[0.0, t1], &[0.0, 1.0], mode).unwrap();
                 for x in [0.25 * t1, 0.5 * t1, 0.75 * t1] {
