@@ -355,8 +355,9 @@ def load_sweep(source: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str
     path = Path(source)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as e:
-        raise ConfigError(f"{path}: cannot read the sweep file: {e.strerror}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        why = e.strerror if isinstance(e, OSError) else "not UTF-8 text"
+        raise ConfigError(f"{path}: cannot read the sweep file: {why}") from None
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: {e}") from None
     unknown = set(data) - {"space", "sweep", "robot"}

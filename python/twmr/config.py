@@ -269,8 +269,9 @@ def load(path: str | os.PathLike[str]) -> ScenarioFile:
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
-    except OSError as e:
-        raise ConfigError(f"{p}: cannot read the scenario file: {e.strerror}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        why = e.strerror if isinstance(e, OSError) else "not UTF-8 text"
+        raise ConfigError(f"{p}: cannot read the scenario file: {why}") from None
     return loads(text, source=str(p), base_dir=p.parent)
 
 

@@ -403,18 +403,22 @@ def read_log(path: str | os.PathLike[str], *, max_gap: float = 1.5, allow_nan: b
         meta_text: str | None = None
         header: list[str] | None = None
         line_no = 0
-        for line in f:
-            line_no += 1
-            s = line.strip()
-            if not s:
-                continue
-            if s.startswith("#"):
-                body = s[1:].strip()
-                if body.startswith(_META_KEY + ":"):
-                    meta_text = body[len(_META_KEY) + 1 :]
-                continue
-            header = [c.strip() for c in s.split(",")]
-            break
+        try:
+            for line in f:
+                line_no += 1
+                s = line.strip()
+                if not s:
+                    continue
+                if s.startswith("#"):
+                    body = s[1:].strip()
+                    if body.startswith(_META_KEY + ":"):
+                        meta_text = body[len(_META_KEY) + 1 :]
+                    continue
+                header = [c.strip() for c in s.split(",")]
+                break
+        except UnicodeDecodeError:
+            # Found by fuzzing (fuzz/python/fuzz_parsers.py log_csv).
+            raise ConfigError(f"{src}: cannot read the log: not UTF-8 text") from None
         if header is None:
             raise ConfigError(f"{src}: no header row (expected {', '.join(REQUIRED)})")
         meta = _parse_meta(meta_text, src)

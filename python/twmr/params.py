@@ -208,8 +208,9 @@ class RobotParams:
             path = Path(source)
             try:
                 text = path.read_text(encoding="utf-8")
-            except OSError as e:
-                raise ConfigError(f"{path}: cannot read parameters: {e.strerror}") from None
+            except (OSError, UnicodeDecodeError) as e:
+                why = e.strerror if isinstance(e, OSError) else "not UTF-8 text"
+                raise ConfigError(f"{path}: cannot read parameters: {why}") from None
             try:
                 values = _core.params_from_toml(text)
             except ConfigError as e:
