@@ -62,6 +62,7 @@ nav:
   - Identification from logs: identification.md
   - The log format: log_format.md
   - Limits and input checks: limits.md
+  - Fuzzing: fuzzing.md
   - Sensing: sensing.md
   - Gymnasium environments: envs.md
   - Benchmarks: benchmarks.md

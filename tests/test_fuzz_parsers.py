@@ -205,3 +205,24 @@ def test_non_utf8_file_is_a_config_error(
     p.write_bytes(data)
     with pytest.raises(ConfigError, match=name):
         read(p)  # type: ignore[operator]
+
+
+def test_docs_name_every_fuzz_target() -> None:
+    """docs/fuzzing.md lists every cargo-fuzz target of fuzz/Cargo.toml and
+    every atheris target of fuzz/python/fuzz_parsers.py, and CI runs every
+    cargo-fuzz target (it loops over `cargo fuzz list`)."""
+    import re
+    import tomllib
+
+    doc = (ROOT / "docs" / "fuzzing.md").read_text(encoding="utf-8")
+    manifest = tomllib.loads((ROOT / "fuzz" / "Cargo.toml").read_text(encoding="utf-8"))
+    rust = [b["name"] for b in manifest["bin"]]
+    assert sorted(rust) == sorted(p.stem for p in (ROOT / "fuzz" / "fuzz_targets").glob("*.rs"))
+    harness = (ROOT / "fuzz" / "python" / "fuzz_parsers.py").read_text(encoding="utf-8")
+    m = re.search(r"for f in \(([^)]*)\)", harness)
+    assert m is not None
+    python = [n.strip() for n in m.group(1).split(",") if n.strip()]
+    assert len(rust) == 4 and len(python) == 5
+    for name in rust + python:
+        assert f"| `{name}` |" in doc, name
+    assert "$(cargo fuzz list)" in (ROOT / ".ci" / "run").read_text(encoding="utf-8")
