@@ -312,7 +312,8 @@ fn fit_finite(
     let end = last_value(t, &coef);
     let scale = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let (rel, abs) = FIT_END_TOLERANCE;
-    if !((end - y[y.len() - 1]).abs() <= rel * scale + abs) {
+    let off = (end - y[y.len() - 1]).abs();
+    if off.is_nan() || off > rel * scale + abs {
         return Err(CoreError::InvalidArgument {
             name,
             value: end,
