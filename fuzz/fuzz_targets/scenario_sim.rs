@@ -10,6 +10,10 @@
 //! torque finite and within the controller's limits and every applied one
 //! within the true robot's.
 #![no_main]
+// `..Default::default()` on structs whose fields are all given: the sensor
+// model and the simulation settings are growing (issue 11), and a new field
+// should keep its default here rather than break the build.
+#![allow(clippy::needless_update)]
 
 #[path = "../common/mod.rs"]
 mod common;
