@@ -64,8 +64,12 @@ nav:
   - Limits and input checks: limits.md
   - Fuzzing: fuzzing.md
   - Sensing: sensing.md
+  - Command shaping: shaping.md
+  - Stale and lost channels: faults.md
   - Gymnasium environments: envs.md
   - Benchmarks: benchmarks.md
+  - The package's layers: layers.md
+  - Adding a controller: adding_a_controller.md
   - API reference:
       - Simulation: api/simulation.md
       - Scenarios and files: api/scenarios.md

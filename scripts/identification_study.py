@@ -36,6 +36,8 @@ import numpy as np
 
 import twmr
 
+FRICTION = ("b_w", "c_w", "b_a", "c_a")
+
 INERTIAL = (
     "wheel_mass",
     "wheel_spin_inertia",
@@ -137,7 +139,7 @@ def acceleration_error(true: twmr.RobotParams, ident: twmr.RobotParams, n: int =
 
 def record(true: twmr.RobotParams, prior: twmr.RobotParams, duration: float = 30.0) -> Any:
     """The excitation run on ``true`` with a PFC that believes ``prior``."""
-    sc = twmr.scenarios.excitation(params=true, duration=duration)
+    sc = twmr.presets.excitation(params=true, duration=duration)
     return twmr.simulate(sc, twmr.PfcController(prior))
 
 
@@ -172,14 +174,14 @@ def study(
     if design:
         d = twmr.analysis.recommend_design(ident.robot)
         # The paper's command on the logged robot (its own load).
-        paper = twmr.scenarios.paper().replace(params=true)
+        paper = twmr.presets.paper().replace(params=true)
         res = twmr.simulate(paper, twmr.PfcController(ident.robot, **d["options"]))
         out["design"] = d["options"]
         out["paper"] = res.metrics()
     # The filter window's trade: the largest error of the inertial base
     # parameters the log identifies, and the friction errors.
     windows = {}
-    for win in (0.05, 0.1, 0.2):
+    for win in (0.1, 0.15, 0.2):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             iw = twmr.identify(log, prior=prior, window=win)
@@ -197,28 +199,32 @@ def study(
             **{n: rows[n]["error"] for n in ("b_w", "c_w", "b_a", "c_a")},
         }
     out["windows"] = windows
-    # Repeatability: the same experiment with other noise seeds.
+    # Repeatability: the same experiment with other noise seeds; the
+    # largest error of the identified inertial parameters and of the
+    # friction (the log's true value non-zero).
     worst = []
     for seed in (2, 3, 4, 5):
-        sc = twmr.scenarios.excitation(params=true, duration=duration, sensor_seed=seed)
+        sc = twmr.presets.excitation(params=true, duration=duration, sensor_seed=seed)
         lg = twmr.log.result_log(twmr.simulate(sc, twmr.PfcController(prior)))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             iw = twmr.identify(lg, prior=prior)
+        errs = {
+            row["name"]: abs(row["error"])
+            for row in iw.table(true)
+            if row["identified"] and row["name"] not in iw.at_zero and math.isfinite(row["error"])
+        }
+        friction = [e for n, e in errs.items() if n in FRICTION]
         worst.append(
-            max(
-                abs(row["error"])
-                for row in iw.table(true)
-                if row["identified"]
-                and row["name"] not in ("b_w", "c_w", "b_a", "c_a")
-                and row["name"] not in iw.at_zero
-                and math.isfinite(row["error"])
+            (
+                max(e for n, e in errs.items() if n not in FRICTION),
+                max(friction) if friction else float("nan"),
             )
         )
     out["seeds"] = worst
     replays = {}
     for c in (twmr.PfcController(prior), twmr.CascadeController(prior)):
-        sc = twmr.scenarios.excitation(params=true, duration=6.0)
+        sc = twmr.presets.excitation(params=true, duration=6.0)
         r = twmr.simulate(sc, c)
         replays[type(c).__name__] = twmr.replay(twmr.log.result_log(r), c).identical()
     replays["PfcController (30 s log)"] = twmr.replay(log, twmr.PfcController(prior)).identical()
@@ -264,14 +270,16 @@ def mujoco_study(true: twmr.RobotParams, *, duration: float = 30.0) -> dict:
     from twmr import mujoco_check as mc
 
     prior = prior_of(true)
-    sc = twmr.scenarios.excitation(params=true, duration=duration)
-    run = mc.run_closed_loop(sc, twmr.PfcController(prior))
+    sc = twmr.presets.excitation(params=true, duration=duration)
+    # The controller on the exact state (the run docs/identification.md
+    # documents); the log's encoders and gyro are applied to it afterwards.
+    run = mc.run_closed_loop(sc, twmr.PfcController(prior), sensors=False)
     log = encoder_log(run, true)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         ident = twmr.identify(log, prior=prior)
     d = twmr.analysis.recommend_design(ident.robot)
-    paper = twmr.scenarios.paper().replace(params=true)
+    paper = twmr.presets.paper().replace(params=true)
     track = mc.tracking(
         mc.run_closed_loop(paper, twmr.PfcController(ident.robot, **d["options"])), paper
     )
@@ -409,9 +417,15 @@ def tables(results: dict[str, dict]) -> str:
             )
             lines.append(f"| {win:g} s | {100 * wr['inertial']:.2f} % | {fr} |")
         lines.append("")
+        friction = [f for _, f in r["seeds"] if math.isfinite(f)]
         lines.append(
             "With the noise seeds 2 to 5 instead of 1, the largest inertial error is "
-            + ", ".join(f"{100 * v:.2f} %" for v in r["seeds"])
+            + ", ".join(f"{100 * v:.2f} %" for v, _ in r["seeds"])
+            + (
+                "; the largest friction error " + ", ".join(f"{100 * f:.2f} %" for f in friction)
+                if friction
+                else ""
+            )
             + "."
         )
         lines.append("")
@@ -424,8 +438,71 @@ def tables(results: dict[str, dict]) -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
+def more_robots() -> dict[str, twmr.RobotParams]:
+    """Two further robots with friction, beyond the doc's two: the reference
+    robot with rotor inertias and friction, and a heavier, taller body."""
+    return {
+        "reference + friction": twmr.RobotParams(
+            wheel_viscous_friction=0.03,
+            wheel_coulomb_friction=0.05,
+            arm_viscous_friction=0.02,
+            arm_coulomb_friction=0.04,
+            wheel_rotor_inertia=1e-5,
+            arm_rotor_inertia=2e-5,
+        ),
+        "heavy (14 kg body)": twmr.RobotParams(
+            body_mass=14.0,
+            body_com_height=0.3,
+            body_inertia=(0.5, 0.45, 0.12),
+            load_mass=1.0,
+            wheel_viscous_friction=0.08,
+            wheel_coulomb_friction=0.02,
+            arm_viscous_friction=0.03,
+            arm_coulomb_friction=0.03,
+            wheel_rotor_inertia=3e-5,
+            arm_rotor_inertia=1e-5,
+        ),
+    }
+
+
+def more_table(seeds: tuple[int, ...] = (1, 2)) -> str:
+    """The four largest errors of the identified base parameters of
+    :func:`more_robots` (30 s excitation logs, the 20 %-off prior), with the
+    default condition limit (100: the m22c/q22 split kept at the prior) and
+    with 1000 (the split estimated)."""
+    lines = [
+        "| robot | seed | condition limit | largest errors (std. error) "
+        "| warned as poorly determined |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for name, true in more_robots().items():
+        prior = prior_of(true)
+        tb = twmr.identification.base_parameters(true)
+        for seed in seeds:
+            sc = twmr.scenarios.excitation(params=true, sensor_seed=seed)
+            lg = twmr.log.result_log(twmr.simulate(sc, twmr.PfcController(prior)))
+            for limit in (100.0, 1000.0):
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    r = twmr.identify(lg, prior=prior, condition_limit=limit)
+                rows = [
+                    (n, (r.value[i] - tb[i]) / abs(tb[i]), r.stderr[i] / abs(tb[i]))
+                    for i, n in enumerate(r.names)
+                    if r.identified[i] and n not in r.at_zero and tb[i] != 0
+                ]
+                rows.sort(key=lambda x: -abs(x[1]))
+                shown = ", ".join(
+                    f"`{n}` {100 * e:+.2f} % ({100 * se:.1f} %)" for n, e, se in rows[:4]
+                )
+                poor = [w for w in r.warnings if w.startswith("poorly determined")]
+                flagged = poor[0].split(": ", 1)[1] if poor else "-"
+                lines.append(f"| {name} | {seed} | {limit:g} | {shown} | {flagged} |")
+    return "\n".join(lines) + "\n"
+
+
 BEGIN, END = "<!-- identification-study:begin -->", "<!-- identification-study:end -->"
 MJ_BEGIN, MJ_END = "<!-- identification-mujoco:begin -->", "<!-- identification-mujoco:end -->"
+MORE_BEGIN, MORE_END = "<!-- identification-more:begin -->", "<!-- identification-more:end -->"
 
 
 def update_doc(path: Path, text: str, begin: str = BEGIN, end: str = END) -> None:
@@ -447,8 +524,11 @@ def main(argv: list[str] | None = None) -> int:
     }
     text = tables(results)
     sys.stdout.write(text)
+    more = more_table()
+    sys.stdout.write(more)
     if args.doc:
         update_doc(args.doc, text)
+        update_doc(args.doc, more, MORE_BEGIN, MORE_END)
     if not args.no_mujoco:
         mj = mujoco_tables(
             {

@@ -2,7 +2,8 @@
 //!
 //! - `tick/*`: one tick along a recorded closed-loop run of the paper
 //!   scenario (ticks 2000..4000, the motion under way, the load latched),
-//!   cycling; `no_update` is the default PFC, `update_*` recompute the model
+//!   cycling; `no_update` is the default PFC (`no_update_offset_free` the
+//!   offset-free one, `PfcOptions::offset_free`), `update_*` recompute the model
 //!   and the gains every tick.
 //! - `tick/mpc*`: the MPC baseline (active-set QP; `mpc_clarabel` with
 //!   Clarabel) along the same run, and along its own (`mpc_own_run`);
@@ -45,6 +46,12 @@ fn along_run<C: Controller>(c: &mut Criterion<Clock>, name: &str, ctrl: C, rec: 
 
 fn tick(c: &mut Criterion<Clock>) {
     along(c, "tick/no_update", pfc(default_options()));
+    // The offset-free PFC (issue 12), beside the default for a before/after.
+    along(
+        c,
+        "tick/no_update_offset_free",
+        pfc(PfcOptions::offset_free()),
+    );
     along(c, "tick/update_a1_b1", pfc(update_every_tick(false)));
     along(
         c,

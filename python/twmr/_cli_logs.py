@@ -24,23 +24,13 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+from twmr import kinds
 from twmr.exceptions import ConfigError
 from twmr.params import RobotParams
 
-KINDS = ("pfc", "cascade", "lqr", "mpc")
-
 
 def _controller(kind: str, model: RobotParams | None, options: dict[str, Any]) -> Any:
-    from twmr.baselines import LqrController, MpcController
-    from twmr.control import CascadeController, PfcController
-
-    cls = {
-        "pfc": PfcController,
-        "cascade": CascadeController,
-        "lqr": LqrController,
-        "mpc": MpcController,
-    }[kind]
-    return cls(model, **options)
+    return kinds.get(kind).cls(model, **options)
 
 
 def _set_options(pairs: list[str]) -> dict[str, Any]:
@@ -98,7 +88,8 @@ def _identify(args: argparse.Namespace) -> None:
     prior = RobotParams.from_toml(Path(args.prior)) if args.prior else None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ExcitationWarning)
-        ident = identify(lg, prior=prior, window=args.window, pitch_from=args.pitch_from)
+        window = {} if args.window is None else {"window": args.window}
+        ident = identify(lg, prior=prior, pitch_from=args.pitch_from, **window)
     true = lg.robot() if args.compare else None
     head = f"{'base parameter':<16} {'identified':>12} {'std error':>10}"
     if true is not None:
@@ -174,7 +165,7 @@ def add_parsers(sub: Any) -> None:
     """Add ``replay``, ``identify`` and ``design`` to the ``twmr`` subparsers."""
     p = sub.add_parser("replay", help="replay a log through a controller")
     p.add_argument("log", metavar="LOG", help="a log (CSV or .parquet; docs/log_format.md)")
-    p.add_argument("--controller", choices=KINDS, required=True, help="controller kind")
+    p.add_argument("--controller", choices=kinds.NAMES, required=True, help="controller kind")
     p.add_argument("--model", metavar="FILE", help="the controller's robot (RobotParams TOML)")
     p.add_argument("--scenario", metavar="FILE", help="take [model] and the options from a file")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="a controller option")
@@ -184,7 +175,9 @@ def add_parsers(sub: Any) -> None:
     i.add_argument("log", metavar="LOG")
     i.add_argument("--out", metavar="TOML", help="write the identified robot (RobotParams)")
     i.add_argument("--prior", metavar="FILE", help="prior robot: geometry and what is fixed")
-    i.add_argument("--window", type=float, default=0.1, metavar="S", help="filter window (s)")
+    i.add_argument(
+        "--window", type=float, default=None, metavar="S", help="filter window (s; default 0.15)"
+    )
     i.add_argument("--pitch-from", choices=["angle", "gyro"], default="angle")
     i.add_argument(
         "--compare", action="store_true", help="compare with the true robot of a simulated log"

@@ -47,7 +47,7 @@ Every table is optional; what is left out keeps the default shown::
     time = 6.0
     mass = 0.0
     # kind = "sensor":   time, duration, fault = "freeze" | "nan" | "encoder_dropout"
-    #                    | "gyro_bias", bias (rad/s, for gyro_bias)
+    #                    | "imu_dropout" | "gyro_bias", bias (rad/s, for gyro_bias)
     # kind = "actuator": time, duration, factor (0.5: motors at half their limits)
 
     [pfc]                         # options of twmr.PfcController, e.g.
@@ -70,6 +70,16 @@ Every table is optional; what is left out keeps the default shown::
     pitch_noise = 0.0             # rad
     one_tick_delay = false
     seed = 1
+    odometry = false              # d, phi_v from the wheel angles (slip corrupts them)
+    gyro_bias = 0.0               # rad/s
+    [sensors.imu]                 # present: the pitch from an IMU estimate
+    time_constant = 0.5           # s, complementary filter
+    accel_noise = 0.0             # m/s^2
+    height = 0.0                  # m, accelerometer on the body axis
+
+    [contact]                     # absent: the wheels roll without slip
+    friction = 1.0                # tyre-floor friction coefficient (slip model)
+    slip_velocity = 0.1           # m/s, regularization of the friction law
 
 The examples under ``examples/`` show each feature.
 """
@@ -85,31 +95,23 @@ import os
 import tomllib
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
+from typing import Any, NoReturn, TypeVar
 
 import numpy as np
 
 from twmr import kinds
+from twmr.commands import INTERPOLATIONS, Command, Hold, Samples, Step, Trapezoid, lemniscate
+from twmr.controllers import _Controller
+from twmr.events import FAULTS, ActuatorLimit, Event, LoadChange, Push, SensorFault
 from twmr.exceptions import ConfigError, TwmrError
-from twmr.faults import ActuatorLimit, SensorFault
+from twmr.identification import excitation_command
 from twmr.params import RobotParams
-from twmr.scenario import (
-    INTERPOLATIONS,
-    METHODS,
-    Command,
-    Event,
-    Hold,
-    LoadChange,
-    Push,
-    Samples,
-    Scenario,
-    Step,
-    Trapezoid,
-    lemniscate,
-)
-
-if TYPE_CHECKING:
-    from twmr.control import SimResult, _Controller
+from twmr.result import SimResult
+from twmr.scenario import METHODS, Scenario, to_toml_hook
+from twmr.sensing import SENSOR_KEYS
+from twmr.sensing import from_toml as sensing_from_toml
+from twmr.sensing import to_toml as sensing_toml
+from twmr.sim import simulate
 
 _T = TypeVar("_T")
 CONTROLLERS = kinds.NAMES
@@ -252,8 +254,6 @@ class ScenarioFile:
 
     def run(self, kind: str | None = None) -> SimResult:
         """Simulate the scenario with :meth:`make_controller`'s controller."""
-        from twmr.control import simulate
-
         return simulate(self.scenario, self.make_controller(kind))
 
 
@@ -305,6 +305,7 @@ _TOP = [
     *CONTROLLERS,
     "simulation",
     "sensors",
+    "contact",
 ]
 
 
@@ -364,7 +365,10 @@ def _parse(top: _Reader, base: Path) -> ScenarioFile:
             sim.fail("fall_angle_deg", f"expected an angle in (0, 180] deg, got {deg!r}")
         fall = math.radians(deg)
     sensors = top.table("sensors")
-    sensors.only(["encoder_counts", "gyro_noise", "pitch_noise", "one_tick_delay", "seed"])
+    sensors.only(
+        ["encoder_counts", "gyro_noise", "pitch_noise", "one_tick_delay", "seed", *SENSOR_KEYS]
+    )
+    sensing = sensing_from_toml(sensors, top.table("contact"))
 
     scenario = _wrap(
         top.source,
@@ -384,6 +388,7 @@ def _parse(top: _Reader, base: Path) -> ScenarioFile:
             one_tick_delay=sensors.boolean("one_tick_delay", False),
             sensor_seed=sensors.integer("seed", 1),
             name=top.string("name", "custom"),
+            **sensing,
         ),
     )
     if scenario.initial_state is None:
@@ -503,8 +508,6 @@ def _command(t: _Reader, folder: Path) -> Command:
     if kind == "path":
         return _path(t)
     if kind == "excitation":  # identification (docs/identification.md)
-        from twmr.identification import excitation_command
-
         kw = {
             k: t.number(k, positive=True)
             for k in ("amplitude", "yaw_amplitude", "f_min", "f_max", "ramp")
@@ -576,7 +579,7 @@ def _events(top: _Reader) -> tuple[Event, ...]:
         kind = t.string("kind", None, ("push", "load", "sensor", "actuator"))
         if kind == "sensor":
             t.only(["kind", "time", "duration", "fault", "bias"])
-            fault = t.string("fault", None, ("freeze", "nan", "encoder_dropout", "gyro_bias"))
+            fault = t.string("fault", None, FAULTS)
             out.append(
                 SensorFault(
                     time=t.number("time", minimum=0.0),
@@ -686,7 +689,7 @@ def dumps(
 ) -> str:
     """A scenario file for ``scenario`` (and optionally the controller kind,
     the options by kind, and the controller's model); :func:`loads` reads it
-    back to an equal :class:`Scenario`. A :class:`~twmr.scenario.Samples`
+    back to an equal :class:`Scenario`. A :class:`~twmr.commands.Samples`
     command is written inline as waypoints."""
     s = scenario
     parts = ["# twmr scenario file (see twmr.config)\n"]
@@ -754,10 +757,20 @@ def dumps(
                 "pitch_noise": s.pitch_noise,
                 "one_tick_delay": s.one_tick_delay,
                 "seed": s.sensor_seed,
+                **sensing_toml(s)[0],
             },
         )
     )
+    _, imu, contact = sensing_toml(s)
+    if imu is not None:
+        parts.append(_table("sensors.imu", imu))
+    if contact is not None:
+        parts.append(_table("contact", contact))
     for kind, opts in (options or {}).items():
         if opts:
             parts.append(_table(kind, opts))
     return "\n".join(parts)
+
+
+# The work of Scenario.to_toml (see twmr._hooks).
+to_toml_hook.implement(dumps)

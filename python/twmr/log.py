@@ -29,13 +29,16 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from twmr import _core
+from twmr import kinds
+from twmr._rust import core as _core
+from twmr.commands import Command, Hold, Samples, Step, Trapezoid
 from twmr.exceptions import ConfigError, InputError, InputTypeError
 from twmr.params import RobotParams
-from twmr.scenario import Command, Hold, Samples, Step, Trapezoid
+from twmr.result import to_log_hook
+from twmr.sensing import sensor_meta
 
 if TYPE_CHECKING:
-    from twmr.control import SimResult
+    from twmr.result import SimResult
 
 F64 = npt.NDArray[np.float64]
 
@@ -466,25 +469,16 @@ def _parse_meta(text: str | None, src: str) -> dict[str, Any]:
 
 def _controller_of(result: SimResult) -> Any:
     """A fresh controller like the one that made ``result``."""
-    from twmr.baselines import LqrController, MpcController
-    from twmr.control import CascadeController, PfcController
-
-    kinds = {
-        "pfc": PfcController,
-        "cascade": CascadeController,
-        "lqr": LqrController,
-        "mpc": MpcController,
-    }
-    cls = kinds.get(result.controller_kind)
-    if cls is None:
+    kind = kinds.KINDS.get(result.controller_kind)
+    if kind is None:
         raise InputError(
             f"cannot rebuild the controller of this result (kind {result.controller_kind!r})"
         )
-    return cls(result.controller_model, **result.controller_options)
+    return kind.cls(result.controller_model, **result.controller_options)
 
 
 def _ideal_sensing(result: SimResult) -> bool:
-    from twmr.faults import SensorFault
+    from twmr.events import SensorFault
 
     sc = result.scenario
     return (
@@ -492,6 +486,9 @@ def _ideal_sensing(result: SimResult) -> bool:
         and sc.gyro_noise == 0.0
         and sc.pitch_noise == 0.0
         and not sc.one_tick_delay
+        and not sc.odometry
+        and sc.gyro_bias == 0.0
+        and sc.imu is None
         and not any(isinstance(e, SensorFault) for e in sc.events)
     )
 
@@ -550,6 +547,10 @@ def result_log(result: SimResult, *, truth: bool = False, raw: bool = True) -> L
         # twmr-core sim.rs): wheel angles relative to the body, arm angle.
         wr = (x[:, 0] + 0.5 * tread * x[:, 1]) / r - x[:, 2]
         wl = (x[:, 0] - 0.5 * tread * x[:, 1]) / r - x[:, 2]
+        if sc.encoder_counts > 0 and sc.friction is not None:
+            # Slipping wheels: their angles are not the rolling ones.
+            wheels = _core.simulate(sc.to_dict(), _controller_of(result))["wheels"]
+            wr, wl = wheels[:, 0], wheels[:, 1]
         if sc.encoder_counts > 0:
             sw = 2 * math.pi / (sc.encoder_counts * p.wheel_gear_ratio)
             sa = 2 * math.pi / (sc.encoder_counts * p.arm_gear_ratio)
@@ -569,6 +570,7 @@ def result_log(result: SimResult, *, truth: bool = False, raw: bool = True) -> L
             "gyro_noise": sc.gyro_noise,
             "pitch_noise": sc.pitch_noise,
             "one_tick_delay": sc.one_tick_delay,
+            **sensor_meta(sc),
             "channels": {k: v for k, v in RAW_CHANNELS.items() if k in extra},
         },
         "command": sc.command.to_dict(),
@@ -591,3 +593,7 @@ def as_log(log: Log | str | os.PathLike[str]) -> Log:
     if isinstance(log, (str, os.PathLike)):
         return read_log(log)
     raise InputTypeError(f"expected a twmr Log or a path, got {type(log).__name__}")
+
+
+# The work of SimResult's method (see twmr._hooks).
+to_log_hook.implement(write_log)

@@ -4,6 +4,7 @@
 
 use crate::command::Trajectory;
 use crate::plant::{State, Torque};
+use crate::shaping::ShapingReport;
 
 /// Internal signals of one tick, for logging (`NaN` where a controller has no
 /// such signal).
@@ -61,12 +62,28 @@ pub struct Status {
     /// no command and no observer state to act on, so the tick output zero
     /// torque.
     pub not_reset: bool,
+    /// Every channel repeated for [`crate::monitor::MonitorOptions::stale_ticks`]
+    /// ticks ([`crate::monitor`]).
+    pub frozen: bool,
+    /// The pitch and its rate repeated while the encoders changed.
+    pub imu_stale: bool,
+    /// The encoders repeated with zero rates while the body rotated.
+    pub encoders_stale: bool,
+    /// A wheel slipped ([`crate::monitor::MonitorOptions::slip_speed`]).
+    pub wheel_slip: bool,
 }
 
 impl Status {
     /// `true` if any fault is latched.
     pub fn any(&self) -> bool {
-        self.bad_measurement || self.numerical_fault || self.model_update_failed || self.not_reset
+        self.bad_measurement
+            || self.numerical_fault
+            || self.model_update_failed
+            || self.not_reset
+            || self.frozen
+            || self.imu_stale
+            || self.encoders_stale
+            || self.wheel_slip
     }
 }
 
@@ -77,7 +94,9 @@ pub trait Controller {
     fn reset(&mut self, command: &Trajectory, initial: &State);
     /// One tick at time `t` (s) from the measured state; returns motor torques
     /// within the limits (N m), finite in every case. Never panics and does not
-    /// allocate.
+    /// allocate (one exception: the MPC with its optional Clarabel solver,
+    /// `std` only, allocates in the solver). Every controller of this crate
+    /// runs the one tick of [`crate::balancer::Balancer`].
     fn tick(&mut self, t: f64, measured: &State) -> Torque;
     /// The internal signals of the last tick.
     fn info(&self) -> TickInfo;
@@ -85,6 +104,12 @@ pub trait Controller {
     fn status(&self) -> Status;
     /// The sampling period (s).
     fn ts(&self) -> f64;
+    /// What command shaping did to the command of the last reset
+    /// ([`crate::shaping`]); a controller without shaping reports the
+    /// default (feasible, not applied).
+    fn shaping(&self) -> ShapingReport {
+        ShapingReport::default()
+    }
 }
 
 /// Split the translational force `f_d` (N, eq. 11) and the yaw generalized

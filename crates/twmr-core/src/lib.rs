@@ -18,8 +18,11 @@
 //!   a dense active-set QP ([`mpc::qp`], fixed-size, no heap; Clarabel as an
 //!   option with `std`), both on the PFC's model with its SPADO.
 //! - [`shared`]: what both methods share (observers, load estimation, arm
-//!   and yaw loops); [`control`]: the [`control::Controller`] interface.
-//! - [`command`]: command trajectories, (50).
+//!   and yaw loops); [`control`]: the [`control::Controller`] interface;
+//!   [`balancer`]: the one tick every controller runs, around its
+//!   [`balancer::PitchLaw`].
+//! - [`command`]: command trajectories, (50); [`shaping`]: any command
+//!   made feasible for the robot the controller believes (not in the paper).
 //! - [`sim`]: the closed-loop simulator (needs the heap; `std` feature).
 //! - [`math`]: the one gate to `sin`, `cos`, `sqrt`, ... (the platform's with
 //!   `std`, the `libm` crate's without).
@@ -28,16 +31,20 @@
 //! in `twmr-py`, the C ABI in `twmr-ffi`).
 //!
 //! ## Features
-//! - `std` (default): the simulator, TOML configuration, sampled commands
-//!   ([`command::Trajectory::samples`]) and the MPC (Clarabel needs the heap).
+//! - `std` (default): the simulator, TOML configuration, sampled commands on
+//!   the heap ([`command::Trajectory::samples`], an `Arc`) and the MPC's
+//!   Clarabel solver option (it needs the heap).
 //! - Without it (`default-features = false`) the crate is `#![no_std]` and
 //!   does not use `alloc`: params, plant, observers, PFC gains and
-//!   controller, constraints, cascade and LQR build for a microcontroller
+//!   controller, constraints, cascade, LQR, the MPC with its active-set QP,
+//!   and sampled commands in caller storage ([`command::fit_knots`],
+//!   [`command::Trajectory::from_knots`]) build for a microcontroller
 //!   (checked in CI by `crates/twmr-nostd-check`, a `#![no_std]` binary with
 //!   `panic = "abort"` and its own panic handler).
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 
+pub mod balancer;
 pub mod cascade;
 pub mod command;
 pub mod constraints;
@@ -45,15 +52,17 @@ pub mod control;
 pub mod error;
 pub mod lqr;
 pub mod math;
-#[cfg(feature = "std")]
+pub mod monitor;
 pub mod mpc;
 pub mod observers;
 pub mod params;
 pub mod pfc;
 pub mod plant;
+pub mod shaping;
 pub mod shared;
 #[cfg(feature = "std")]
 pub mod sim;
+pub mod slip;
 
 pub use error::CoreError;
 pub use params::RobotParams;

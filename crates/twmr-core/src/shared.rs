@@ -11,9 +11,12 @@ use crate::constraints::{force_limit, InputBounds};
 use crate::control::{clamp, wheel_torques, NominalInertias, Status, TickInfo};
 use crate::error::{ensure, CoreError};
 use crate::math;
+use crate::monitor::{Monitor, MonitorOptions};
 use crate::observers::{Dob, DobPdConfig, ObserverGain, Rtob, RtobConfig, Spado, SpadoConfig};
 use crate::params::RobotParams;
+use crate::pfc::{EmSign, InternalModel};
 use crate::plant::{Plant, State, Torque};
+use crate::shaping::ShapingOptions;
 use core::f64::consts::{FRAC_PI_2, TAU};
 
 /// How the controller learns the load it carries (the paper: the RTOB, eq.
@@ -173,6 +176,19 @@ pub struct SharedOptions {
     pub observer_gain: ObserverGain,
     /// The sign of `b1` in the pitch command (49) ([`PitchCommand`]).
     pub pitch_command: PitchCommand,
+    /// Command shaping: infeasible commands made feasible at reset
+    /// ([`crate::shaping`]; not in the paper).
+    pub shaping: ShapingOptions,
+    /// Detection of stale and lost channels ([`crate::monitor`]; not in the
+    /// paper).
+    pub monitor: MonitorOptions,
+    /// The friction coefficient `mu_hat` of a traction bound added to the
+    /// force limit (37): `|f_d| <= min(f_d^limit, mu_hat N_hat)`, with
+    /// `N_hat` the believed robot's weight (its load estimate included), so
+    /// that the constraint conditions (38)-(40) keep the wheel force within
+    /// what the ground transmits. `inf` (default): the paper's (37) alone.
+    /// Not in the paper.
+    pub traction_limit: f64,
 }
 
 impl Default for SharedOptions {
@@ -201,6 +217,9 @@ impl Default for SharedOptions {
             hold_tracking_period: 0,
             observer_gain: ObserverGain::Exact,
             pitch_command: PitchCommand::Balanced,
+            shaping: ShapingOptions::default(),
+            monitor: MonitorOptions::default(),
+            traction_limit: f64::INFINITY,
         }
     }
 }
@@ -219,11 +238,29 @@ pub fn load_from_posture(p: &RobotParams, theta_p: f64, theta_a: f64) -> Option<
     (den.abs() > 1e-6 && m.is_finite() && m >= -1e-9).then_some(m.max(0.0))
 }
 
+/// What [`Shared::accept_and_monitor`] makes of a tick's measurement.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Verdict {
+    /// Refused (non-finite, or before reset): output the fallback torque.
+    Refused,
+    /// Act on it as measured.
+    Accepted,
+    /// Act on it with `d` (m) and `d'` (m/s) dead-reckoned in place of the
+    /// stale encoders' ([`crate::monitor::MonitorOptions::dead_reckoning`]).
+    Reckoned {
+        /// `d` (m).
+        d: f64,
+        /// `d'` (m/s).
+        d_dot: f64,
+    },
+}
+
 /// The largest load mass (kg) the controller will believe; see
 /// `Shared::set_load`.
 pub const MAX_LOAD_BELIEF: f64 = 100.0;
 
-/// The parts both controllers share. Not used on its own.
+/// The parts every controller shares; the state of the common tick of
+/// [`crate::balancer::Balancer`]. Not used on its own.
 #[derive(Clone, Debug)]
 pub struct Shared {
     opts: SharedOptions,
@@ -252,10 +289,13 @@ pub struct Shared {
     posture_avg: (f64, f64),
     /// Exponential average of the RTOB's `b1` over the hold (N m).
     b1_avg: Option<f64>,
-    /// Faults, latched until reset.
-    pub status: Status,
-    /// The signals of the last tick.
-    pub info: TickInfo,
+    /// Stale and lost channels.
+    monitor: Monitor,
+    /// Faults, latched until reset (written by the common tick,
+    /// [`crate::balancer::Balancer`]; read through [`Shared::status`]).
+    pub(crate) status: Status,
+    /// The signals of the last tick ([`Shared::info`]).
+    pub(crate) info: TickInfo,
 }
 
 impl Shared {
@@ -291,6 +331,15 @@ impl Shared {
         )?;
         let (tp, ta) = opts.nominal_posture;
         ensure("nominal_posture", tp + ta, true, "finite angles")?;
+        opts.shaping.validate()?;
+        opts.monitor.validate()?;
+        if opts.traction_limit.is_nan() || opts.traction_limit <= 0.0 {
+            return Err(CoreError::InvalidArgument {
+                name: "traction_limit",
+                value: opts.traction_limit,
+                expected: "a friction coefficient > 0 (inf for none)",
+            });
+        }
         let nominal = NominalInertias::from_plant(&model, tp, ta);
         let [m11, m31, m33] = opts.spado_nominal;
         let spado_nominal = NominalInertias {
@@ -343,11 +392,7 @@ impl Shared {
         Ok(Self {
             opts,
             prior,
-            f_limit: force_limit(
-                prior.wheel_gear_ratio,
-                prior.wheel_torque_limit,
-                prior.wheel_radius,
-            ),
+            f_limit: Self::limit_for(&opts, &prior),
             model,
             spado_nominal,
             model_nominal: nominal,
@@ -368,9 +413,33 @@ impl Shared {
             was_reset: false,
             posture_avg: (0.0, FRAC_PI_2),
             b1_avg: None,
+            monitor: Monitor::new(
+                opts.monitor,
+                force_limit(
+                    prior.wheel_gear_ratio,
+                    prior.wheel_torque_limit,
+                    prior.wheel_radius,
+                ) / nominal.m11,
+                opts.ts,
+            ),
             status: Status::default(),
             info: TickInfo::default(),
         })
+    }
+
+    /// Faults latched since reset.
+    pub fn status(&self) -> Status {
+        self.status
+    }
+
+    /// The signals of the last tick.
+    pub fn info(&self) -> TickInfo {
+        self.info
+    }
+
+    /// The channel monitor ([`crate::monitor`]).
+    pub fn monitor(&self) -> &Monitor {
+        &self.monitor
     }
 
     /// The options.
@@ -403,9 +472,46 @@ impl Shared {
         (self.a1, self.b1)
     }
 
-    /// `f_d^limit` (N), eq. (37).
+    /// The internal model (18)-(24) of the current beliefs (`a1`, `b1` and
+    /// the nominal inertias, which follow the estimated load) for period
+    /// `ts` (s): `B3` from `b3` (22)/(45) times `b3_scale`, `B4 = Ts`, and
+    /// `E3` with the sign `e_m_sign` (24) (docs/model.md, section 2 item 1).
+    /// Every model-based law (PFC, LQR, MPC) designs on it.
+    pub fn internal_model(
+        &self,
+        b3: B3Source,
+        b3_scale: f64,
+        ts: f64,
+        e_m_sign: EmSign,
+    ) -> InternalModel {
+        let r = self.prior.wheel_radius;
+        let n = &self.model_nominal;
+        let den = n.den(r);
+        InternalModel {
+            a1: self.a1,
+            den,
+            b3: b3.b3(n, r, ts) * b3_scale,
+            b4: ts,
+            e3: e_m_sign.e3(self.b1, den, ts),
+        }
+    }
+
+    /// `f_d^limit` (N), eq. (37), or the traction bound
+    /// `traction_limit * N_hat` if it is lower.
     pub fn force_limit(&self) -> f64 {
         self.f_limit
+    }
+
+    /// The force limit for the believed robot `p`: (37), and the traction
+    /// bound of [`SharedOptions::traction_limit`] with `N_hat` its weight.
+    fn limit_for(opts: &SharedOptions, p: &RobotParams) -> f64 {
+        let motors = force_limit(p.wheel_gear_ratio, p.wheel_torque_limit, p.wheel_radius);
+        if opts.traction_limit.is_finite() {
+            let mass = p.body_mass + p.arm_mass + p.load_mass + 2.0 * p.wheel_mass;
+            motors.min(opts.traction_limit * mass * p.gravity)
+        } else {
+            motors
+        }
     }
 
     /// Put the load mass `m` (kg) into the model: `a1`, `b1` (25)-(26) and
@@ -436,6 +542,7 @@ impl Shared {
         self.b1 = self.model.b1(0.0, FRAC_PI_2);
         let (tp, ta) = self.opts.nominal_posture;
         self.model_nominal = NominalInertias::from_plant(&self.model, tp, ta);
+        self.f_limit = Self::limit_for(&self.opts, self.model.params());
     }
 
     /// Start a run from `initial`, following a command that starts moving at
@@ -457,6 +564,13 @@ impl Shared {
         }
         self.info = TickInfo::default();
         self.was_reset = true;
+    }
+
+    /// The time (s) the command starts moving (latches the load with
+    /// [`LoadEstimation::LatchAtStart`]): set after [`Shared::reset`] once
+    /// the command is shaped for the model it left.
+    pub(crate) fn set_motion_start(&mut self, motion_start: Option<f64>) {
+        self.motion_start = motion_start;
     }
 
     /// Run the observers on the measurement of tick `t` (s), with last tick's
@@ -661,17 +775,29 @@ impl Shared {
     /// and latches `not_reset`; its fallback is zero torque, since no good
     /// torque was ever output.
     pub fn accept(&mut self, t: f64, x: &State) -> bool {
+        self.accept_and_monitor(t, x) != Verdict::Refused
+    }
+
+    /// [`Shared::accept`] and the channel monitor ([`crate::monitor`]).
+    pub fn accept_and_monitor(&mut self, t: f64, x: &State) -> Verdict {
         if !self.was_reset {
             self.status.not_reset = true;
-            return false;
+            return Verdict::Refused;
         }
-        let ok = t.is_finite() && x.iter().all(|v| v.is_finite());
-        if !ok {
+        if !(t.is_finite() && x.iter().all(|v| v.is_finite())) {
             self.status.bad_measurement = true;
             self.bad_ticks = self.bad_ticks.saturating_add(1);
             self.resync_needed = true;
+            self.monitor.forget();
+            return Verdict::Refused;
         }
-        ok
+        let (a1, b1) = (self.a1, self.b1);
+        let den = self.model_nominal.den(self.prior.wheel_radius);
+        let accel = || (a1 * x[2] - b1) / den;
+        match self.monitor.observe(x, accel, &mut self.status) {
+            None => Verdict::Accepted,
+            Some((d, d_dot)) => Verdict::Reckoned { d, d_dot },
+        }
     }
 }
 

@@ -12,7 +12,7 @@ use twmr_core::control::{Controller, Status, TickInfo};
 use twmr_core::lqr::{AugmentedModel, LqrController, LqrOptions, LqrWeights};
 use twmr_core::mpc::{MpcController, MpcOptions, MpcSolver};
 use twmr_core::observers::ObserverGain;
-use twmr_core::pfc::{CoincidenceRounding, EmSign, PfcController, PfcOptions};
+use twmr_core::pfc::{CoincidenceRounding, EmSign, OffsetFree, PfcController, PfcOptions};
 use twmr_core::plant::{Integrator, State, Torque};
 use twmr_core::shared::{B3Source, LatchSource, LoadEstimation, PitchCommand, SharedOptions};
 use twmr_core::sim::{
@@ -91,15 +91,22 @@ macro_rules! shared_keys {
          a1_guard, arm_kp, arm_kd, arm_cutoff, yaw_kp, yaw_kd, yaw_cutoff, load_estimation, \
          load_update_period, update_inertias, load_from_initial_posture, nominal_theta_p, \
          nominal_theta_a, spado_m_n11, spado_m_n31, spado_m_n33, hold_tracking_period, \
-         fault_hold_ticks, latch_source, posture_average_time, observer_gain, pitch_command"
+         fault_hold_ticks, latch_source, posture_average_time, observer_gain, pitch_command, \
+         shaping, shaping_force_fraction, shaping_friction, shaping_pitch_limit, \
+         shaping_max_accel, shaping_max_speed, shaping_min_phase_time, stale_ticks, \
+         rotation_rate, dead_reckoning, traction_limit, slip_speed, \
+         slip_time_constant, slip_force_factor, max_slip_time"
     };
 }
 const PFC_KEYS: &str = concat!(
     "preset, n_h, n_b, t_clrt, rounding, preview, affine, output_weights, constraint, b3, b3_scale, \
-     realign, e_m_sign, ",
+     realign, e_m_sign, offset_free, offset_time_constant, ",
     shared_keys!()
 );
-const CASCADE_KEYS: &str = concat!("kpp, kdp, kpt, kit, lead_alpha, lead_t1, ", shared_keys!());
+const CASCADE_KEYS: &str = concat!(
+    "kpp, kdp, kpt, kit, lead_alpha, lead_t1, limit_reference, ",
+    shared_keys!()
+);
 macro_rules! lqr_keys {
     () => {
         "q_position, q_pitch, q_velocity, q_pitch_rate, q_integral, r, b3, b3_scale, "
@@ -207,6 +214,23 @@ fn set_shared(o: &mut SharedOptions, key: &str, v: &Bound<'_, PyAny>) -> Res<boo
         "fault_hold_ticks" => {
             o.fault_hold_ticks = u32::try_from(usize_of(v, key)?).unwrap_or(u32::MAX)
         }
+        "stale_ticks" => {
+            o.monitor.stale_ticks = u32::try_from(usize_of(v, key)?).unwrap_or(u32::MAX)
+        }
+        "rotation_rate" => o.monitor.rotation_rate = f64_of(v, key)?,
+        "dead_reckoning" => o.monitor.dead_reckoning = bool_of(v, key)?,
+        "traction_limit" => o.traction_limit = f64_of(v, key)?,
+        "slip_speed" => o.monitor.slip_speed = f64_of(v, key)?,
+        "slip_time_constant" => o.monitor.slip_time_constant = f64_of(v, key)?,
+        "slip_force_factor" => o.monitor.slip_force_factor = f64_of(v, key)?,
+        "max_slip_time" => o.monitor.max_slip_time = f64_of(v, key)?,
+        "shaping" => o.shaping.enabled = bool_of(v, key)?,
+        "shaping_force_fraction" => o.shaping.force_fraction = f64_of(v, key)?,
+        "shaping_friction" => o.shaping.friction = f64_of(v, key)?,
+        "shaping_pitch_limit" => o.shaping.pitch_limit = f64_of(v, key)?,
+        "shaping_max_accel" => o.shaping.max_accel = f64_of(v, key)?,
+        "shaping_max_speed" => o.shaping.max_speed = f64_of(v, key)?,
+        "shaping_min_phase_time" => o.shaping.min_phase_time = f64_of(v, key)?,
         "nominal_theta_p" => o.nominal_posture.0 = f64_of(v, key)?,
         "nominal_theta_a" => o.nominal_posture.1 = f64_of(v, key)?,
         "spado_m_n11" | "spado_m_n31" | "spado_m_n33" => {
@@ -240,7 +264,14 @@ pub(crate) fn pfc_options(options: &Bound<'_, PyDict>) -> Res<PfcOptions> {
             "preset" => match str_of(&v, &key)?.as_str() {
                 "paper" => o = PfcOptions::paper(),
                 "default" => o = PfcOptions::default(),
-                other => return Err(unknown("preset", other.into(), "default, paper")),
+                "offset_free" => o = PfcOptions::offset_free(),
+                other => {
+                    return Err(unknown(
+                        "preset",
+                        other.into(),
+                        "default, paper, offset_free",
+                    ))
+                }
             },
             "n_h" => o.design.n_h = usize_of(&v, &key)?,
             "n_b" => o.design.n_b = usize_of(&v, &key)?,
@@ -289,6 +320,12 @@ pub(crate) fn pfc_options(options: &Bound<'_, PyDict>) -> Res<PfcOptions> {
                 }
             }
             "b3_scale" => o.b3_scale = f64_of(&v, &key)?,
+            "offset_free" => {
+                let name = str_of(&v, &key)?;
+                o.offset_free = OffsetFree::from_name(&name)
+                    .ok_or_else(|| unknown("offset_free", name, OffsetFree::NAMES))?;
+            }
+            "offset_time_constant" => o.offset_time_constant = f64_of(&v, &key)?,
             "b3" => {
                 o.b3 = match str_of(&v, &key)?.as_str() {
                     "linearized" => B3Source::Linearized,
@@ -316,6 +353,7 @@ pub(crate) fn cascade_options(options: &Bound<'_, PyDict>) -> Res<CascadeOptions
             "kit" => o.kit = f64_of(&v, &key)?,
             "lead_alpha" => o.lead_alpha = f64_of(&v, &key)?,
             "lead_t1" => o.lead_t1 = f64_of(&v, &key)?,
+            "limit_reference" => o.limit_reference = bool_of(&v, &key)?,
             k => {
                 if !set_shared(&mut o.shared, k, &v)? {
                     return Err(unknown("CascadeController option", k.into(), CASCADE_KEYS));
@@ -467,7 +505,7 @@ pub(crate) fn trajectory(d: &Bound<'_, PyDict>) -> Res<Trajectory> {
     Ok(t)
 }
 
-fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
+pub(crate) fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
     let get = |k: &str| -> Res<Bound<'_, PyAny>> {
         d.get_item(k)?
             .ok_or_else(|| raise(Kind::Config, format!("scenario is missing `{k}`")))
@@ -505,6 +543,7 @@ fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
                     "freeze" => SensorFault::Freeze,
                     "nan" => SensorFault::NotANumber,
                     "encoder_dropout" => SensorFault::EncoderDropout,
+                    "imu_dropout" => SensorFault::ImuDropout,
                     "gyro_bias" => SensorFault::GyroBias {
                         bias: num(e, "bias")?,
                     },
@@ -512,7 +551,7 @@ fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
                         return Err(unknown(
                             "sensor fault",
                             other.into(),
-                            "freeze, nan, encoder_dropout, gyro_bias",
+                            "freeze, nan, encoder_dropout, imu_dropout, gyro_bias",
                         ))
                     }
                 };
@@ -540,7 +579,7 @@ fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
         .ok_or_else(|| unknown("integrator", method, Integrator::NAMES))?;
     let counts = usize_of(&get("encoder_counts")?, "encoder_counts")?;
     let seed = usize_of(&get("sensor_seed")?, "sensor_seed")?;
-    Ok(Scenario {
+    let mut sc = Scenario {
         params,
         initial_state,
         command,
@@ -561,14 +600,34 @@ fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
                 pitch_noise: num(d, "pitch_noise")?,
                 one_tick_delay: bool_of(&get("one_tick_delay")?, "one_tick_delay")?,
                 seed: seed as u64,
+                ..SensorModel::default()
             },
+            ..SimConfig::default()
         },
-    })
+    };
+    crate::sensing::extras(d, &mut sc.config)?;
+    Ok(sc)
 }
 
 fn num_or<'py>(d: &Bound<'py, PyDict>, key: &str) -> Res<Bound<'py, PyAny>> {
     d.get_item(key)?
         .ok_or_else(|| raise(Kind::Config, format!("event is missing `{key}`")))
+}
+
+/// What command shaping did, as a dict (`twmr.SimResult.shaping`).
+pub(crate) fn shaping_dict<'py>(
+    py: Python<'py>,
+    r: &twmr_core::shaping::ShapingReport,
+) -> Res<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("reason", r.reason.name())?;
+    d.set_item("applied", r.applied)?;
+    d.set_item("accel_limit", r.accel_limit)?;
+    d.set_item("speed_limit", r.speed_limit)?;
+    d.set_item("peak_accel", r.peak_accel)?;
+    d.set_item("peak_speed", r.peak_speed)?;
+    d.set_item("delay", r.delay)?;
+    Ok(d)
 }
 
 fn status_dict<'py>(py: Python<'py>, s: &Status) -> Res<Bound<'py, PyDict>> {
@@ -577,6 +636,10 @@ fn status_dict<'py>(py: Python<'py>, s: &Status) -> Res<Bound<'py, PyDict>> {
     d.set_item("numerical_fault", s.numerical_fault)?;
     d.set_item("model_update_failed", s.model_update_failed)?;
     d.set_item("not_reset", s.not_reset)?;
+    d.set_item("frozen", s.frozen)?;
+    d.set_item("imu_stale", s.imu_stale)?;
+    d.set_item("encoders_stale", s.encoders_stale)?;
+    d.set_item("wheel_slip", s.wheel_slip)?;
     d.set_item("ok", !s.any())?;
     Ok(d)
 }
@@ -727,6 +790,14 @@ impl PyController {
         status_dict(py, &s)
     }
 
+    /// What command shaping did to the command of the last `reset`: a dict
+    /// with `reason`, `applied`, `accel_limit`, `speed_limit`, `peak_accel`,
+    /// `peak_speed`, `delay` (see `twmr.SimResult.shaping`).
+    fn shaping<'py>(&mut self, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
+        let r = self.inner.get().shaping();
+        shaping_dict(py, &r)
+    }
+
     /// The internal signals of the last tick.
     fn info<'py>(&mut self, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
         let i = self.inner.get().info();
@@ -852,6 +923,8 @@ fn log_dict<'py>(py: Python<'py>, log: &SimLog, sc: &Scenario) -> Res<Bound<'py,
     d.set_item("fallen", log.fall_time.is_some())?;
     d.set_item("fall_time", log.fall_time)?;
     d.set_item("status", status_dict(py, &log.status)?)?;
+    d.set_item("shaping", shaping_dict(py, &log.shaping)?)?;
+    crate::sensing::wheels_item(py, &d, log)?;
     let p = &sc.params;
     d.set_item(
         "f_limit",

@@ -1,7 +1,8 @@
 //! The proposed method (Fig. 2): SPADO + PFC + torque constraint conditions +
 //! RTOB, with the arm and yaw DOB + PD of Fig. 5.
 //!
-//! One tick, allocation-free:
+//! One tick, allocation-free (steps 1, 5 and 6 are the common tick of
+//! [`crate::balancer`], steps 2-4 are [`PfcLaw`]):
 //! 1. the observers take the measurement and last tick's applied inputs;
 //!    if the load estimate changed the internal model, the gains are
 //!    recomputed in closed form ([`PfcGains::compute`]);
@@ -14,15 +15,14 @@
 //! 6. arm and yaw DOB + PD, and the wheel split (11).
 
 use super::gains::{DiscreteModel, InternalModel, PfcDesign, PfcGains, MAX_NH};
-use crate::command::Trajectory;
+use crate::balancer::{Balancer, LawInput, LawOutput, PitchLaw};
 use crate::constraints::ConstraintMode;
-use crate::control::{Controller, Status, TickInfo};
 use crate::error::CoreError;
 use crate::observers::ObserverGain;
 use crate::params::RobotParams;
-use crate::plant::{State, Torque};
+use crate::plant::State;
 use crate::shared::{B3Source, LoadEstimation, PitchCommand, Shared, SharedOptions};
-use nalgebra::{Vector2, Vector4};
+use nalgebra::{Matrix4, Vector2, Vector4};
 
 /// The sign of `b1` in the affine term `E_M` (24) of the internal model. A
 /// named option: the printed sign contradicts the paper's own gravity terms
@@ -52,6 +52,73 @@ impl EmSign {
     }
 }
 
+/// Integral action in the PFC. Not in the paper: its PFC (18)-(36) has none,
+/// so a wrong model leaves a steady position error (the law's static offset,
+/// `docs/design.md`; the robustness map of `docs/comparison.md`). A named
+/// option, off in [`PfcOptions::paper`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum OffsetFree {
+    /// (Default.) No integral action, as in the paper.
+    #[default]
+    Off,
+    /// The classic PFC offset compensation, a disturbance state of the
+    /// internal model (18)-(24): the one-step prediction error of its `d_dot`
+    /// row on the measurements, updated every tick,
+    ///
+    /// ```text
+    /// r[k] = v[k] - v[k-1] - (Ts a1 / den) theta_p[k-1]
+    ///        - (B3 / b3_scale) (theta_p_dot[k] - theta_p_dot[k-1]) / Ts - E3
+    /// ```
+    ///
+    /// (`v = d_dot`; the measured pitch acceleration stands for the input,
+    /// `B4 = Ts`), low-pass filtered with [`PfcOptions::offset_time_constant`]
+    /// into `w`, is
+    /// added to `E3` (24) in the prediction, and the pitch command (49) is
+    /// moved to the lean at which the model with `E3 + w` is at rest,
+    /// `theta_p^cmd + delta`, `delta = -w den / (Ts a1)`. At a constant
+    /// command the model then has the robot's equilibrium, so the closed
+    /// loop's fixed point is on the position command whatever the model
+    /// error: the offset goes to zero. Cost: a few flops per tick. On in
+    /// [`PfcOptions::offset_free`].
+    Disturbance,
+    /// As [`OffsetFree::Disturbance`], but `w` is updated only while the
+    /// command is at rest (zero velocity and acceleration) and held during
+    /// the motion: a re-latch of the balance at standstill.
+    DisturbanceAtRest,
+    /// The disturbance `w` of [`OffsetFree::Disturbance`], entering the law
+    /// the same way, but integrated from the position error instead of
+    /// estimated from the prediction error:
+    /// `w[k+1] = w[k] + (Ts / T_i) (d[k] - d^cmd[k]) / S`, frozen while `u`
+    /// is limited (38)-(40). `S` is the design's static sensitivity, the
+    /// steady position offset of the closed loop on its own model per unit of
+    /// an unmodelled `E3`, `S = [(I - A_M - B_M k_eff^T)^-1]_{0,2}` (the
+    /// offset of `docs/design.md`); so on the model the offset decays with
+    /// the time constant `T_i` = [`PfcOptions::offset_time_constant`], and
+    /// at a fixed point `d = d^cmd` whatever the model error.
+    PositionIntegral,
+}
+
+impl OffsetFree {
+    /// The option's names, in the order of the variants.
+    pub const NAMES: &'static str = "off, disturbance, disturbance_at_rest, position_integral";
+
+    /// The variant named `name` (see [`OffsetFree::NAMES`]).
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "off" => Some(Self::Off),
+            "disturbance" => Some(Self::Disturbance),
+            "disturbance_at_rest" => Some(Self::DisturbanceAtRest),
+            "position_integral" => Some(Self::PositionIntegral),
+            _ => None,
+        }
+    }
+}
+
+/// The default [`PfcOptions::offset_time_constant`] (s): of 1, 2, 3 and 5 s
+/// in [`PfcOptions::offset_free`], 2 and 3 s gave the best robustness map
+/// (`docs/comparison.md`), 2 s converges faster.
+pub const DEFAULT_OFFSET_TIME_CONSTANT: f64 = 2.0;
+
 /// Options of [`PfcController`]; each a named choice where the paper is silent
 /// or inconsistent.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -77,6 +144,11 @@ pub struct PfcOptions {
     pub realign: bool,
     /// The sign of `b1` in `E_M` (24) ([`EmSign`]).
     pub e_m_sign: EmSign,
+    /// Integral action ([`OffsetFree`]); not in the paper.
+    pub offset_free: OffsetFree,
+    /// Time constant (s, > 0) of the disturbance filter of
+    /// [`OffsetFree::Disturbance`]; unused when it is off.
+    pub offset_time_constant: f64,
     /// Observers, arm and yaw loops, load estimation.
     pub shared: SharedOptions,
 }
@@ -92,6 +164,26 @@ impl PfcOptions {
         PfcDesign {
             t_clrt: 0.4,
             ..PfcDesign::default()
+        }
+    }
+
+    /// The offset-free PFC: the default with the disturbance state
+    /// ([`OffsetFree::Disturbance`], time constant
+    /// [`DEFAULT_OFFSET_TIME_CONSTANT`]) and `T_CLRT = 0.6 s`, the fastest
+    /// `n_h = 2` design that stays stable for model `B3` errors of +-20 %
+    /// (`docs/design.md`). Without integral action its larger static offset
+    /// makes `T_CLRT = 0.4 s` the better default; with the disturbance state
+    /// the offset is gone and the robustness decides: the robustness map of
+    /// `docs/comparison.md` goes from 85 % (the default) to 99 %, the paper
+    /// scenario's RMS error from 0.019 to 0.009 m. Not in the paper.
+    pub fn offset_free() -> Self {
+        Self {
+            design: PfcDesign {
+                t_clrt: 0.6,
+                ..Self::default_design()
+            },
+            offset_free: OffsetFree::Disturbance,
+            ..Self::default()
         }
     }
 
@@ -114,6 +206,7 @@ impl PfcOptions {
     ///   `theta_a = pi/2` (section III-E);
     /// - no load read from the initial posture (not in the paper);
     /// - the pitch command (49) with its printed `-b1/a1`;
+    /// - the command followed as given (no shaping, [`crate::shaping`]);
     /// - every observer with the printed rate gain `g` (17), (41)-(42);
     /// - Table II gains for SPADO, RTOB, arm (47) and yaw (48).
     ///
@@ -128,6 +221,7 @@ impl PfcOptions {
     /// `B3` and its 1.15 margin, `T_CLRT = 0.4 s` and `n_h = 2`, saturation
     /// in place of (40), the RTOB's inertia-rate term, the guard of (43),
     /// the load from the initial posture and its latch at the motion start,
+    /// command shaping,
     /// the exact observer gain, and the balanced sign of (24) and (49).
     pub fn paper() -> Self {
         let d = SharedOptions::default();
@@ -138,6 +232,8 @@ impl PfcOptions {
             b3_scale: 1.0,
             realign: true,
             e_m_sign: EmSign::Paper24,
+            offset_free: OffsetFree::Off,
+            offset_time_constant: DEFAULT_OFFSET_TIME_CONSTANT,
             shared: SharedOptions {
                 rtob: crate::observers::RtobConfig {
                     inertia_rate: false,
@@ -151,6 +247,10 @@ impl PfcOptions {
                 load_from_initial_posture: false,
                 observer_gain: ObserverGain::Printed,
                 pitch_command: PitchCommand::Paper49,
+                shaping: crate::shaping::ShapingOptions {
+                    enabled: false,
+                    ..d.shaping
+                },
                 ..d
             },
         }
@@ -166,21 +266,205 @@ impl Default for PfcOptions {
             b3_scale: 1.15,
             realign: true,
             e_m_sign: EmSign::Consistent,
+            offset_free: OffsetFree::Off,
+            offset_time_constant: DEFAULT_OFFSET_TIME_CONSTANT,
             shared: SharedOptions::default(),
         }
     }
 }
 
-/// The proposed controller. See the module docs for one tick.
+/// The PFC's pitch law: (28)-(36) on the realigned (or independent)
+/// internal model, then the constraint conditions (38)-(40)/(51). The rest
+/// of the method is the common tick of [`Balancer`].
 #[derive(Clone, Debug)]
-pub struct PfcController {
+pub struct PfcLaw {
     opts: PfcOptions,
-    shared: Shared,
     gains: PfcGains,
     model: DiscreteModel,
     /// The independent internal model's state (used when `realign` is off).
     x_model: Vector4<f64>,
-    command: Trajectory,
+    /// The disturbance state `w` of [`OffsetFree::Disturbance`] (m/s per
+    /// tick, added to `E3`).
+    w: f64,
+    /// `u` per unit of `w`: `d u_aff / d e3 - (g_sum + ky)_theta / c` with
+    /// `c = Ts a1 / den`, the effect of `w` in the prediction and of the
+    /// moved pitch command (0 if not finite).
+    kw: f64,
+    /// `-1 / c`: the pitch command's shift per unit of `w` (rad per m/s).
+    dtheta_per_w: f64,
+    /// [`OffsetFree::PositionIntegral`]: `Ts / (T_i S)`, `w` per tick per m
+    /// of position error (0 if not finite).
+    ki: f64,
+    /// `(theta_p, d_dot, theta_p_dot)` of the last tick, for the prediction
+    /// error; `None` after reset.
+    last: Option<(f64, f64, f64)>,
+}
+
+/// The proposed controller (Fig. 2): [`PfcLaw`] in the common tick.
+pub type PfcController = Balancer<PfcLaw>;
+
+impl PfcLaw {
+    /// The internal model (18)-(24) from the current beliefs of `shared`
+    /// ([`Shared::internal_model`]) with this law's `B3` (22)/(45), its
+    /// margin and the sign of `E_M` (24) ([`EmSign`]).
+    fn model_of(opts: &PfcOptions, shared: &Shared) -> InternalModel {
+        shared.internal_model(opts.b3, opts.b3_scale, opts.design.ts, opts.e_m_sign)
+    }
+
+    fn gains(opts: &PfcOptions, shared: &Shared) -> Result<(PfcGains, DiscreteModel), CoreError> {
+        let m = Self::model_of(opts, shared);
+        Ok((
+            PfcGains::compute(&opts.design, &m)?,
+            m.discretize(opts.design.ts)?,
+        ))
+    }
+
+    /// The options.
+    pub fn options(&self) -> &PfcOptions {
+        &self.opts
+    }
+
+    /// The gains in use.
+    pub fn gains_in_use(&self) -> &PfcGains {
+        &self.gains
+    }
+}
+
+impl PfcLaw {
+    /// `(kw, dtheta_per_w, ki)` for gains `g` on model `m` (see the fields).
+    fn disturbance_gains(opts: &PfcOptions, g: &PfcGains, m: &DiscreteModel) -> (f64, f64, f64) {
+        let c = m.n()[(2, 1)];
+        let dtheta = -1.0 / c;
+        let kw = g.u_aff_per_e3() + (g.g_sum()[1] + g.ky()[1]) * dtheta;
+        let a_cl = g.closed_loop_matrix(&m.a(), &m.b());
+        let sensitivity = (Matrix4::identity() - a_cl)
+            .try_inverse()
+            .map_or(f64::NAN, |inv| inv[(0, 2)]);
+        let ki = opts.design.ts / (opts.offset_time_constant * sensitivity);
+        let ki = if ki.is_finite() { ki } else { 0.0 };
+        if kw.is_finite() && dtheta.is_finite() {
+            (kw, dtheta, ki)
+        } else {
+            (0.0, 0.0, 0.0)
+        }
+    }
+
+    /// The `d_dot` row's acceleration per tick on the model `m` at pitch
+    /// `theta_p`, without the input: `c theta_p + E3` (m/s).
+    fn free_increment(m: &DiscreteModel, theta_p: f64) -> f64 {
+        m.n()[(2, 1)] * theta_p + m.e()[2]
+    }
+
+    /// [`OffsetFree::Disturbance`]: update `w` from this tick's measurement
+    /// `x` (finite) and return it (0 when off).
+    fn disturbance(&mut self, x: &State, at_rest: bool) -> f64 {
+        let at_rest_only = match self.opts.offset_free {
+            OffsetFree::Off | OffsetFree::PositionIntegral => return self.w,
+            OffsetFree::Disturbance => false,
+            OffsetFree::DisturbanceAtRest => true,
+        };
+        let time_constant = self.opts.offset_time_constant;
+        let now = (x[2], x[4], x[6]);
+        if let Some((tp, v, tpd)) = self.last {
+            if at_rest || !at_rest_only {
+                let ts = self.opts.design.ts;
+                let m = &self.model;
+                // B3 without the margin b3_scale: the margin is a deliberate
+                // error of the model, and the residual must not feed it back.
+                let b3 = m.b()[2] / self.opts.b3_scale;
+                let r = now.1 - v - Self::free_increment(m, tp) - b3 * (now.2 - tpd) / ts;
+                let k = (ts / time_constant).min(1.0);
+                let w = self.w + k * (r - self.w);
+                if w.is_finite() {
+                    self.w = w;
+                }
+            }
+        }
+        self.last = Some(now);
+        self.w
+    }
+}
+
+impl PitchLaw for PfcLaw {
+    fn design(&mut self, shared: &Shared) -> Result<(), CoreError> {
+        let (g, m) = Self::gains(&self.opts, shared)?;
+        // Keep the disturbance-corrected model's acceleration at the last
+        // measured pitch: w absorbs only what the new model still misses.
+        if let Some((tp, _, _)) = self.last {
+            let w = self.w + Self::free_increment(&self.model, tp) - Self::free_increment(&m, tp);
+            if w.is_finite() {
+                self.w = w;
+            }
+        }
+        (self.kw, self.dtheta_per_w, self.ki) = Self::disturbance_gains(&self.opts, &g, &m);
+        self.gains = g;
+        self.model = m;
+        Ok(())
+    }
+
+    fn reset(&mut self, initial: &State) {
+        self.x_model = Vector4::new(initial[0], initial[2], initial[4], initial[6]);
+        self.w = 0.0;
+        self.last = None;
+    }
+
+    fn law(&mut self, shared: &Shared, input: &LawInput<'_>) -> LawOutput {
+        let (t, x) = (input.t, input.x);
+        let ts = self.opts.design.ts;
+        let output_command = |t: f64| {
+            let c = input.command.sample(t);
+            Vector2::new(c.d, shared.theta_p_cmd(c.d_ddot))
+        };
+        let s_now = Vector2::new(input.sample.d, shared.theta_p_cmd(input.sample.d_ddot));
+        let mut s_future = [s_now; MAX_NH];
+        if self.opts.design.preview {
+            for (s, &h) in s_future.iter_mut().zip(self.gains.coincidence_points()) {
+                *s = output_command(t + h as f64 * ts);
+            }
+        }
+        let measured = Vector4::new(x[0], x[2], x[4], x[6]);
+        let x_m = if self.opts.realign {
+            measured
+        } else {
+            self.x_model
+        };
+        let y_p = Vector2::new(x[0], x[2]);
+        let at_rest = input.sample.d_dot == 0.0 && input.sample.d_ddot == 0.0;
+        let w = self.disturbance(x, at_rest);
+        let u = self.gains.control(&x_m, &y_p, &s_now, &s_future) + self.kw * w;
+        let u_lim = self.opts.constraint.apply(u, &shared.bounds());
+        if self.opts.offset_free == OffsetFree::PositionIntegral && u_lim == u {
+            // Next tick's w; frozen while limited (no wind-up).
+            let next = w + self.ki * (x[0] - s_now[0]);
+            if next.is_finite() {
+                self.w = next;
+            }
+        }
+        let mut fault = false;
+        if !self.opts.realign {
+            // (18) with the input actually applied; E only if the prediction
+            // uses it, so model and prediction agree. A non-finite step is
+            // not taken, and flagged.
+            let e = if self.opts.design.affine {
+                self.model.e()
+            } else {
+                Vector4::zeros()
+            };
+            let next = self.model.a() * self.x_model + self.model.b() * u_lim + e;
+            if next.iter().all(|v| v.is_finite()) {
+                self.x_model = next;
+            } else {
+                fault = true;
+            }
+        }
+        LawOutput {
+            u,
+            u_limited: u_lim,
+            d_cmd: s_now[0],
+            theta_p_cmd: s_now[1] + self.dtheta_per_w * w,
+            fault,
+        }
+    }
 }
 
 impl PfcController {
@@ -200,148 +484,43 @@ impl PfcController {
                 expected: "a finite factor > 0",
             });
         }
+        let tc = opts.offset_time_constant;
+        if !(tc.is_finite() && tc > 0.0) {
+            return Err(CoreError::InvalidArgument {
+                name: "offset_time_constant",
+                value: tc,
+                expected: "a finite time > 0 s",
+            });
+        }
         let shared = Shared::new(model, opts.shared)?;
-        let (gains, model) = Self::gains(&opts, &shared)?;
-        Ok(Self {
+        let (gains, model) = PfcLaw::gains(&opts, &shared)?;
+        let (kw, dtheta_per_w, ki) = PfcLaw::disturbance_gains(&opts, &gains, &model);
+        let law = PfcLaw {
             opts,
-            shared,
             gains,
             model,
             x_model: Vector4::zeros(),
-            command: Trajectory::Hold,
-        })
-    }
-
-    /// The internal model (18)-(24) from the current beliefs: `a1`, `b1` and
-    /// the model's nominal inertias; `E3 = -Ts b1 / den` by default
-    /// (docs/model.md, section 2 item 1: the paper's (24) prints the opposite
-    /// sign, [`EmSign`]).
-    fn model_of(opts: &PfcOptions, shared: &Shared) -> InternalModel {
-        let r = shared.prior().wheel_radius;
-        let n = shared.model_nominal();
-        let (a1, b1) = shared.a1_b1();
-        let den = n.den(r);
-        InternalModel {
-            a1,
-            den,
-            b3: opts.b3.b3(n, r, opts.design.ts) * opts.b3_scale,
-            b4: opts.design.ts,
-            e3: opts.e_m_sign.e3(b1, den, opts.design.ts),
-        }
-    }
-
-    fn gains(opts: &PfcOptions, shared: &Shared) -> Result<(PfcGains, DiscreteModel), CoreError> {
-        let m = Self::model_of(opts, shared);
-        Ok((
-            PfcGains::compute(&opts.design, &m)?,
-            m.discretize(opts.design.ts)?,
-        ))
-    }
-
-    fn update_gains(&mut self) {
-        match Self::gains(&self.opts, &self.shared) {
-            Ok((g, m)) => {
-                self.gains = g;
-                self.model = m;
-            }
-            Err(_) => self.shared.status.model_update_failed = true,
-        }
+            w: 0.0,
+            kw,
+            dtheta_per_w,
+            ki,
+            last: None,
+        };
+        Ok(Balancer::from_parts(shared, law))
     }
 
     /// The internal model the gains were computed for.
     pub fn internal_model(&self) -> InternalModel {
-        Self::model_of(&self.opts, &self.shared)
+        PfcLaw::model_of(&self.law().opts, self.shared())
     }
 
     /// The options.
     pub fn options(&self) -> &PfcOptions {
-        &self.opts
+        &self.law().opts
     }
 
     /// The gains in use.
     pub fn gains_in_use(&self) -> &PfcGains {
-        &self.gains
-    }
-
-    /// The shared parts (observers, model), for inspection.
-    pub fn shared(&self) -> &Shared {
-        &self.shared
-    }
-
-    fn output_command(&self, t: f64) -> Vector2<f64> {
-        let c = self.command.sample(t);
-        Vector2::new(c.d, self.shared.theta_p_cmd(c.d_ddot))
-    }
-}
-
-impl Controller for PfcController {
-    fn reset(&mut self, command: &Trajectory, initial: &State) {
-        self.command.clone_from(command);
-        self.shared.reset(initial, command.start());
-        self.update_gains();
-        self.x_model = Vector4::new(initial[0], initial[2], initial[4], initial[6]);
-    }
-
-    fn tick(&mut self, t: f64, x: &State) -> Torque {
-        if !self.shared.accept(t, x) {
-            return self.shared.fallback();
-        }
-        if self.shared.observe(t, x) {
-            self.update_gains();
-        }
-        let ts = self.opts.design.ts;
-        let s_now = self.output_command(t);
-        let mut s_future = [s_now; MAX_NH];
-        if self.opts.design.preview {
-            for (s, &h) in s_future.iter_mut().zip(self.gains.coincidence_points()) {
-                *s = self.output_command(t + h as f64 * ts);
-            }
-        }
-        let measured = Vector4::new(x[0], x[2], x[4], x[6]);
-        let x_m = if self.opts.realign {
-            measured
-        } else {
-            self.x_model
-        };
-        let y_p = Vector2::new(x[0], x[2]);
-        let u = self.gains.control(&x_m, &y_p, &s_now, &s_future);
-        if !u.is_finite() {
-            // The constraint modes map a non-finite u to zero force; flag it.
-            self.shared.status.numerical_fault = true;
-        }
-        let bounds = self.shared.bounds();
-        let u_lim = self.opts.constraint.apply(u, &bounds);
-        if !self.opts.realign {
-            // (18) with the input actually applied; E only if the prediction
-            // uses it, so model and prediction agree.
-            let e = if self.opts.design.affine {
-                self.model.e()
-            } else {
-                Vector4::zeros()
-            };
-            let next = self.model.a() * self.x_model + self.model.b() * u_lim + e;
-            if next.iter().all(|v| v.is_finite()) {
-                self.x_model = next;
-            } else {
-                self.shared.status.numerical_fault = true;
-            }
-        }
-        let f_d = self.shared.force_for(u_lim);
-        let c = self.command.sample(t);
-        let tau = self.shared.finish(x, f_d, c.phi, c.phi_dot);
-        self.shared.record(s_now[0], s_now[1], u, u_lim);
-        tau
-    }
-
-    fn info(&self) -> TickInfo {
-        self.shared.info
-    }
-
-    fn status(&self) -> Status {
-        self.shared.status
-    }
-
-    fn ts(&self) -> f64 {
-        self.opts.design.ts
+        &self.law().gains
     }
 }

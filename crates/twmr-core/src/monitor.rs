@@ -1,0 +1,443 @@
+//! Stale and lost channels: a measurement that stops changing where the
+//! robot cannot be still. Not in the paper (its measurements are exact).
+//!
+//! A sensor that freezes, or an encoder that stops counting, gives finite,
+//! plausible values, which [`crate::shared::Shared::accept`] cannot refuse.
+//! [`Monitor`] runs in the common tick ([`crate::balancer::Balancer`]) on
+//! every finite measurement and names what it finds in
+//! [`crate::control::Status`]. Its rules, over the last `stale_ticks` ticks
+//! (default 10, 10 ms at 1 kHz):
+//!
+//! - **frozen**: all eight channels repeat the previous sample bit for bit.
+//!   A real sensor has noise, and a moving robot changes its position: ten
+//!   repeats in a row happen only if the data path stopped.
+//! - **IMU stale**: the pitch and the pitch rate repeat bit for bit while a
+//!   wheel or arm encoder changes: the body cannot hold an exactly constant
+//!   angle and rate while the wheels move under it.
+//! - **encoders stale**: the wheel and arm encoders repeat bit for bit and
+//!   their rates read exactly 0 while the body rotates (`|theta_p'|` above
+//!   `rotation_rate` on some tick: a balancing robot moves its wheels to
+//!   follow its pitch), or right after a drop of the speed that no force of
+//!   the robot could give (`|delta d'| > 2 f_d^limit / m_n11 * Ts`: at
+//!   cruise the pitch rate is near 0, but the encoder's speed falls to 0 at
+//!   once).
+//!
+//! A flag is raised once its rule has held for `stale_ticks` ticks, so the
+//! detection latency is `stale_ticks` ticks; it latches until reset, and
+//! [`Monitor::active`] tells whether the condition still holds.
+//!
+//! The one degraded mode ([`MonitorOptions::dead_reckoning`]): while the
+//! encoders are stale, `d` and `d'` come from dead reckoning on the IMU. A
+//! frozen measurement or a stale IMU leaves nothing to balance on and is only
+//! named. docs/faults.md gives which faults the robot survives.
+
+use crate::control::Status;
+use crate::error::{ensure, CoreError};
+use crate::plant::State;
+
+/// Options of the [`Monitor`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MonitorOptions {
+    /// Ticks a rule must hold before its flag is raised (>= 1; default 10).
+    pub stale_ticks: u32,
+    /// `|theta_p'|` (rad/s) above which the body counts as rotating
+    /// (default 0.05; five standard deviations of a 0.01 rad/s gyro).
+    pub rotation_rate: f64,
+    /// While the encoders are stale, replace `d` and `d'` by dead reckoning
+    /// from the IMU (default on): from the last moving sample, integrate
+    /// `d'' = (a1 theta_p - b1) / (R_w m_n11 + m_n31)`, the balance of (49)
+    /// read backwards (the lean an acceleration needs is the acceleration a
+    /// lean gives). Off: detection only.
+    pub dead_reckoning: bool,
+    /// Slip detection (m/s; `inf`, the default, for none): the encoders'
+    /// speed `d'` is compared with an estimate that integrates the same
+    /// dead-reckoning acceleration and is pulled to the encoders with
+    /// `slip_time_constant`; a gap above `slip_speed` is a wheel spinning
+    /// (or locked). While it lasts, `d` and `d'` come from the estimate (so
+    /// odometry does not integrate the spin: afterwards `d` is the encoders'
+    /// less the distance they gained in the slip), and the wheel force is
+    /// scaled by `slip_force_factor` (traction control). The slip ends when
+    /// the gap falls below half of `slip_speed`, or after `max_slip_time`.
+    pub slip_speed: f64,
+    /// Time constant (s) of the pull of the speed estimate to the encoders
+    /// (default 0.2).
+    pub slip_time_constant: f64,
+    /// The factor on the wheel force while a slip lasts (default 0.5).
+    pub slip_force_factor: f64,
+    /// The longest slip (s, default 0.5): then the encoders are believed
+    /// again.
+    pub max_slip_time: f64,
+}
+
+impl Default for MonitorOptions {
+    fn default() -> Self {
+        Self {
+            stale_ticks: 10,
+            rotation_rate: 0.05,
+            dead_reckoning: true,
+            slip_speed: f64::INFINITY,
+            slip_time_constant: 0.2,
+            slip_force_factor: 0.5,
+            max_slip_time: 0.5,
+        }
+    }
+}
+
+impl MonitorOptions {
+    /// Check the options.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidArgument`] naming the option.
+    pub fn validate(&self) -> Result<(), CoreError> {
+        ensure(
+            "stale_ticks",
+            f64::from(self.stale_ticks),
+            self.stale_ticks >= 1,
+            "at least 1 tick",
+        )?;
+        if self.slip_speed.is_nan() || self.slip_speed <= 0.0 {
+            return Err(CoreError::InvalidArgument {
+                name: "slip_speed",
+                value: self.slip_speed,
+                expected: "a speed > 0 m/s (inf for no slip detection)",
+            });
+        }
+        for (name, v) in [
+            ("slip_time_constant", self.slip_time_constant),
+            ("max_slip_time", self.max_slip_time),
+        ] {
+            ensure(name, v, v > 0.0, "a finite time > 0 s")?;
+        }
+        ensure(
+            "slip_force_factor",
+            self.slip_force_factor,
+            (0.0..=1.0).contains(&self.slip_force_factor),
+            "a factor in [0, 1]",
+        )?;
+        ensure(
+            "rotation_rate",
+            self.rotation_rate,
+            self.rotation_rate >= 0.0,
+            "a finite rate >= 0 rad/s",
+        )
+    }
+}
+
+/// Which stale condition holds now (see the module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Active {
+    /// Every channel repeats.
+    pub frozen: bool,
+    /// The pitch and its rate repeat while the encoders change.
+    pub imu: bool,
+    /// The encoders repeat with zero rates while the body rotates.
+    pub encoders: bool,
+    /// A wheel slips (the encoders' speed departs from the estimate).
+    pub slipping: bool,
+}
+
+/// The channel monitor (module docs). Allocation-free.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Monitor {
+    opts: MonitorOptions,
+    /// `2 f_d^limit / m_n11 * Ts` (m/s): twice the largest change of `d'`
+    /// the force limit can give in one tick.
+    max_dv: f64,
+    prev: Option<State>,
+    all: u32,
+    imu: u32,
+    enc: u32,
+    /// The current run of repeated encoders has seen a rotation or an
+    /// impossible drop of the speed.
+    enc_evidence: bool,
+    active: Active,
+    /// Dead-reckoned `(d, d')` (m, m/s), integrated from the last moving
+    /// sample during a run of repeated encoders.
+    reckoned: (f64, f64),
+    ts: f64,
+    /// Slip detection: the estimated `(d, d')` (m, m/s), whether it was
+    /// started, the encoders' position gained in slips (m), and the ticks
+    /// of the current slip.
+    estimate: (f64, f64),
+    estimating: bool,
+    slip_offset: f64,
+    slip_ticks: u32,
+}
+
+impl Monitor {
+    /// A monitor for a robot whose force limit over `m_n11` is
+    /// `accel_limit` (m/s^2), sampled every `ts` (s).
+    pub fn new(opts: MonitorOptions, accel_limit: f64, ts: f64) -> Self {
+        Self {
+            opts,
+            max_dv: 2.0 * accel_limit * ts,
+            prev: None,
+            all: 0,
+            imu: 0,
+            enc: 0,
+            enc_evidence: false,
+            active: Active::default(),
+            reckoned: (0.0, 0.0),
+            ts,
+            estimate: (0.0, 0.0),
+            estimating: false,
+            slip_offset: 0.0,
+            slip_ticks: 0,
+        }
+    }
+
+    /// Forget the history (after a gap in the measurements, or a reset).
+    pub fn forget(&mut self) {
+        self.prev = None;
+        self.all = 0;
+        self.imu = 0;
+        self.enc = 0;
+        self.enc_evidence = false;
+        self.active = Active::default();
+        self.estimating = false;
+        self.slip_offset = 0.0;
+        self.slip_ticks = 0;
+    }
+
+    /// What holds now.
+    pub fn active(&self) -> Active {
+        self.active
+    }
+
+    /// Take the finite measurement `x`; raise the flags of `status` whose
+    /// rule has held for `stale_ticks` ticks. `accel` gives this tick's
+    /// dead-reckoning acceleration `(a1 theta_p - b1) / den` (m/s^2), called
+    /// only during a run of repeated encoders. Returns, with
+    /// `dead_reckoning` while the encoders are stale, the reckoned `d` (m)
+    /// and `d'` (m/s) to act on in place of the measured ones.
+    pub fn observe(
+        &mut self,
+        x: &State,
+        accel: impl FnOnce() -> f64,
+        status: &mut Status,
+    ) -> Option<(f64, f64)> {
+        let Some(p) = self.prev else {
+            self.prev = Some(*x);
+            return None;
+        };
+        // The acceleration, computed at most once, when a rule needs it.
+        let mut accel = Some(accel);
+        let mut cache: Option<f64> = None;
+        let mut a = move || match cache {
+            Some(v) => v,
+            None => {
+                let v = accel.take().map_or(0.0, |f| f());
+                cache = Some(v);
+                v
+            }
+        };
+        // Bit i: channel i repeats the previous sample exactly.
+        let mut same = 0u8;
+        for i in 0..8 {
+            if x[i].to_bits() == p[i].to_bits() {
+                same |= 1 << i;
+            }
+        }
+        const ENCODERS: u8 = 0b0000_1011; // d, phi_v, theta_a
+        const IMU: u8 = 0b0100_0100; // theta_p, theta_p'
+        let all = same == u8::MAX;
+        let encoders_same = same & ENCODERS == ENCODERS;
+        let imu_same = same & IMU == IMU;
+        let bump = |n: u32, hold: bool| if hold { n.saturating_add(1) } else { 0 };
+        self.all = bump(self.all, all);
+        self.imu = bump(self.imu, imu_same && !encoders_same);
+        let enc_run = encoders_same && !all && x[4] == 0.0 && x[5] == 0.0 && x[7] == 0.0;
+        if enc_run {
+            if self.enc == 0 {
+                // The first tick of the run: did the speed fall to 0 at once?
+                self.enc_evidence = (x[4] - p[4]).abs() > self.max_dv;
+                self.reckoned = (p[0], p[4]);
+            }
+            self.enc_evidence |= x[6].abs() > self.opts.rotation_rate;
+            // Semi-implicit Euler from the last moving sample.
+            let a = a();
+            let (d, v) = self.reckoned;
+            let v = v + self.ts * if a.is_finite() { a } else { 0.0 };
+            self.reckoned = (d + self.ts * v, v);
+        } else {
+            self.enc_evidence = false;
+        }
+        self.enc = bump(self.enc, enc_run);
+        let n = self.opts.stale_ticks;
+        self.active = Active {
+            frozen: self.all >= n,
+            imu: self.imu >= n,
+            encoders: self.enc >= n && self.enc_evidence,
+            slipping: self.active.slipping,
+        };
+        status.frozen |= self.active.frozen;
+        status.imu_stale |= self.active.imu;
+        status.encoders_stale |= self.active.encoders;
+        self.prev = Some(*x);
+        if self.active.encoders && self.opts.dead_reckoning {
+            return Some(self.reckoned);
+        }
+        if self.opts.slip_speed.is_finite() {
+            let out = self.slip(x, a());
+            status.wheel_slip |= self.active.slipping;
+            return out;
+        }
+        None
+    }
+
+    /// Slip detection ([`MonitorOptions::slip_speed`]) on the sample `x`
+    /// with this tick's dead-reckoning acceleration `a` (m/s^2); the `d`,
+    /// `d'` to act on, if not the measured ones.
+    fn slip(&mut self, x: &State, a: f64) -> Option<(f64, f64)> {
+        let ts = self.ts;
+        let a = if a.is_finite() { a } else { 0.0 };
+        let d_enc = x[0] - self.slip_offset;
+        if !self.estimating {
+            self.estimate = (d_enc, x[4]);
+            self.estimating = true;
+        }
+        let (d, v) = self.estimate;
+        let v = v + ts * a;
+        let mut d = d + ts * v;
+        let mut v = v;
+        let gap = x[4] - v;
+        let limit = self.opts.slip_speed;
+        if self.active.slipping {
+            self.slip_ticks = self.slip_ticks.saturating_add(1);
+            let too_long = f64::from(self.slip_ticks) * ts > self.opts.max_slip_time;
+            if gap.abs() < 0.5 * limit || too_long {
+                // Traction again: the encoders from here, less what they
+                // gained while the wheel spun.
+                self.active.slipping = false;
+                self.slip_offset = x[0] - d;
+                if too_long {
+                    v = x[4];
+                }
+            }
+        } else if gap.abs() > limit {
+            self.active.slipping = true;
+            self.slip_ticks = 0;
+        }
+        if !self.active.slipping {
+            let k = (ts / self.opts.slip_time_constant).min(1.0);
+            v += k * (x[4] - v);
+            d += k * ((x[0] - self.slip_offset) - d);
+        }
+        self.estimate = (d, v);
+        if self.active.slipping {
+            Some((d, v))
+        } else if self.slip_offset != 0.0 {
+            Some((x[0] - self.slip_offset, x[4]))
+        } else {
+            None
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A robot balancing at rest with 1024-count encoders: positions
+    /// quantized (they repeat), rates exactly 0, the pitch and its rate
+    /// changing a little every tick. Nothing may be flagged.
+    fn at_rest(k: u32) -> State {
+        let s = f64::from(k) * 1e-3;
+        State::from([
+            0.0,
+            0.0,
+            -0.2 + 1e-4 * s.sin(),
+            1.77,
+            0.0,
+            0.0,
+            1e-4 * s.cos(),
+            0.0,
+        ])
+    }
+
+    fn run(m: &mut Monitor, xs: impl Iterator<Item = State>) -> (Status, Option<usize>) {
+        let mut st = Status::default();
+        let mut first = None;
+        for (i, x) in xs.enumerate() {
+            m.observe(&x, || 0.0, &mut st);
+            if first.is_none() && st.any() {
+                first = Some(i);
+            }
+        }
+        (st, first)
+    }
+
+    #[test]
+    fn a_robot_at_rest_with_quantized_encoders_is_not_flagged() {
+        let mut m = Monitor::new(MonitorOptions::default(), 26.0, 1e-3);
+        let (st, _) = run(&mut m, (0..5000).map(at_rest));
+        assert_eq!(st, Status::default());
+    }
+
+    /// A freeze is flagged on the tenth repeat, and only as a freeze; the
+    /// same for the IMU alone while the wheels turn.
+    #[test]
+    fn repeats_are_flagged_after_stale_ticks() {
+        let mut m = Monitor::new(MonitorOptions::default(), 26.0, 1e-3);
+        let frozen = at_rest(99);
+        let xs = (0..100)
+            .map(at_rest)
+            .chain(core::iter::repeat_n(frozen, 30));
+        let (st, first) = run(&mut m, xs);
+        assert!(st.frozen && !st.imu_stale && !st.encoders_stale, "{st:?}");
+        assert_eq!(first, Some(100 + 9));
+        let mut m = Monitor::new(MonitorOptions::default(), 26.0, 1e-3);
+        let moving = |k: u32| {
+            let mut x = at_rest(k);
+            x[0] = 1e-3 * f64::from(k);
+            x[4] = 1.0;
+            x
+        };
+        let stuck_imu = |k: u32| {
+            let mut x = moving(k);
+            x[2] = at_rest(99)[2];
+            x[6] = at_rest(99)[6];
+            x
+        };
+        let xs = (0..100).map(moving).chain((100..130).map(stuck_imu));
+        let (st, first) = run(&mut m, xs);
+        assert!(st.imu_stale && !st.frozen && !st.encoders_stale, "{st:?}");
+        assert_eq!(first, Some(100 + 9));
+    }
+
+    /// At cruise (pitch rate near 0) the encoders stop: their speed falls
+    /// from 7.5 m/s to 0 in one tick, far beyond `2 a Ts`, so the run of
+    /// repeats is flagged, and dead reckoning carries `d` on at 7.5 m/s
+    /// (`accel` 0 here).
+    #[test]
+    fn a_dropout_at_cruise_is_flagged_and_reckoned() {
+        let mut m = Monitor::new(MonitorOptions::default(), 26.0, 1e-3);
+        let cruise = |k: u32| {
+            let mut x = at_rest(k);
+            x[0] = 7.5e-3 * f64::from(k);
+            x[4] = 7.5;
+            x
+        };
+        let mut st = Status::default();
+        for k in 0..100 {
+            assert_eq!(m.observe(&cruise(k), || 0.0, &mut st), None);
+        }
+        let mut held = cruise(99);
+        held[4] = 0.0;
+        let mut out = None;
+        for k in 100..130 {
+            let mut x = held;
+            x[2] = at_rest(k)[2];
+            x[6] = at_rest(k)[6];
+            out = m.observe(&x, || 0.0, &mut st);
+        }
+        assert!(st.encoders_stale && !st.frozen && !st.imu_stale, "{st:?}");
+        let (d, v) = out.unwrap();
+        assert!((v - 7.5).abs() < 1e-12, "{v}");
+        assert!(
+            (d - cruise(129)[0]).abs() < 1e-9,
+            "{d} vs {}",
+            cruise(129)[0]
+        );
+    }
+}
