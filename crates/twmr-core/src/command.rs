@@ -517,6 +517,11 @@ pub const fn knots<const N: usize>(
     }
 }
 
+/// How far [`Trajectory::samples`] lets its fit end from the last sample:
+/// `1e-9` of the largest sample plus `1e-12` (m or rad, far below anything
+/// physical). A fit of ordinary samples ends within a few ulps of it.
+pub const FIT_END_TOLERANCE: (f64, f64) = (1e-9, 1e-12);
+
 /// Where a time falls among the knots.
 enum Segment<'a> {
     /// No knots (not built by this module).
@@ -695,7 +700,10 @@ impl Trajectory {
     /// # Errors
     /// [`CoreError::Shape`] if `t` and `d` differ in length,
     /// [`CoreError::InvalidArgument`] for fewer than 2 samples, a non-finite
-    /// value, a negative first time or times that do not increase strictly.
+    /// value, a negative first time, times that do not increase strictly, or
+    /// samples whose fit double precision cannot represent (a change over a
+    /// time step too short for its slope to be finite, or a fit that does not
+    /// end at the last sample within [`FIT_END_TOLERANCE`]).
     #[cfg(feature = "std")]
     pub fn samples(t: &[f64], d: &[f64], interpolation: Interpolation) -> Result<Self, CoreError> {
         Self::fit_shared(t, d, None, interpolation)
@@ -731,6 +739,48 @@ impl Trajectory {
         check_samples(t, d, phi).map_err(Refusal::into_error)?;
         let mut knots = vec![Knot::ZERO; t.len()];
         fit_knots(t, d, phi, interpolation, &mut knots)?;
+        // Finite samples can still give a fit that is not: times so close
+        // that a slope or its square overflows (found by fuzzing,
+        // fuzz/fuzz_targets/trajectory_samples.rs: times 1e-322 s apart made
+        // `h^2 = 0` and the command NaN inside the segment). The static path
+        // refuses such knots in `from_knots`.
+        let bad = |c: &[f64; 4]| !c.iter().all(|v| v.is_finite());
+        if let Some(i) = knots.iter().position(|k| bad(&k.d) || bad(&k.phi)) {
+            let (name, y) = if bad(&knots[i].d) {
+                ("d", d)
+            } else {
+                ("phi", phi.unwrap_or(d))
+            };
+            return Err(CoreError::InvalidArgument {
+                name,
+                value: y.get(i + 1).map_or(f64::NAN, |v| v - y[i]),
+                expected: "samples whose fit is finite: a change over a time step so short \
+                           that its slope overflows cannot be followed",
+            });
+        }
+        // The command after the last sample is the cubic at the end of the
+        // last step (the last knot's value): with steps of 1e300 s its terms
+        // underflow (the command stood at -1.3e124 m for a last sample of
+        // 0), and a spline over steps whose lengths differ by 1e9 loses its
+        // end; both found by the same target.
+        let (rel, abs) = FIT_END_TOLERANCE;
+        let channels = [(Some(d), "d", false), (phi, "phi", true)];
+        for (y, name, yaw) in channels {
+            let (Some(y), Some(last)) = (y, knots.last()) else {
+                continue;
+            };
+            let end = if yaw { last.phi[0] } else { last.d[0] };
+            let scale = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let off = (end - y[y.len() - 1]).abs();
+            if off.is_nan() || off > rel * scale + abs {
+                return Err(CoreError::InvalidArgument {
+                    name,
+                    value: end,
+                    expected: "samples whose fit ends at the last sample: time steps too \
+                               long, too short or too uneven for double precision",
+                });
+            }
+        }
         Ok(Self::Samples(Sampled {
             knots: knots.into(),
             yaw: phi.is_some(),
@@ -1230,6 +1280,68 @@ mod tests {
                 "t = {t}: d'' {} vs {a}",
                 s.d_ddot
             );
+        }
+    }
+
+    /// Regression (found by `fuzz/fuzz_targets/trajectory_samples.rs`):
+    /// finite, strictly increasing samples whose times are so close that the
+    /// cubic's coefficients overflow. With `h = 9.7e-323 s`, `h^2` underflows
+    /// to 0, so `c3 = (m_0 + m_1 - 2 delta) / h^2` is infinite and the
+    /// command was `NaN` inside the segment: the controller would have
+    /// faulted on every tick of it. Such samples are now refused, naming the
+    /// position (or the yaw); samples 1 ms apart with a 1 m change, and the
+    /// same change over 1e-100 s (`c3 = 2e300`, still finite), are kept and
+    /// sample finite. Steps of 1e300 s underflow the cubics' terms: refused
+    /// too, since such a fit never reaches its last sample
+    /// ([`FIT_END_TOLERANCE`]). Checked for every interpolation.
+    #[cfg(feature = "std")]
+    #[test]
+    fn samples_whose_fit_overflows_are_refused() {
+        let tiny = [1.24e-322, 2.2e-322];
+        for mode in [
+            Interpolation::Linear,
+            Interpolation::Pchip,
+            Interpolation::Spline,
+        ] {
+            // The linear fit's slope -26 /s stays finite: only the cubics
+            // divide by h^2.
+            let r = Trajectory::samples(&tiny, &[2.53e-321, 0.0], mode);
+            if mode == Interpolation::Linear {
+                assert!(r.is_ok());
+            } else {
+                let e = r.unwrap_err();
+                assert!(
+                    matches!(e, CoreError::InvalidArgument { name: "d", .. }),
+                    "{mode:?}: {e}"
+                );
+            }
+            // A slope that overflows even linearly: 1e300 m in 1e-10 s.
+            let e = Trajectory::samples(&[0.0, 1e-10], &[0.0, 1e300], mode).unwrap_err();
+            assert!(matches!(e, CoreError::InvalidArgument { name: "d", .. }));
+            let e = Trajectory::samples_with_yaw(&[0.0, 1e-10], &[0.0, 1.0], &[0.0, 1e300], mode)
+                .unwrap_err();
+            assert!(matches!(e, CoreError::InvalidArgument { name: "phi", .. }));
+            for t1 in [1e-3, 1e-100] {
+                let c = Trajectory::samples(&[0.0, t1], &[0.0, 1.0], mode).unwrap();
+                for x in [0.25 * t1, 0.5 * t1, 0.75 * t1] {
+                    let s = c.sample(x);
+                    assert!(s.d.is_finite() && s.d_dot.is_finite() && s.d_ddot.is_finite());
+                    assert!((0.0..=1.0).contains(&s.d), "{mode:?} {t1}: {}", s.d);
+                }
+            }
+            // Steps of 1e300 s: the cubic's terms underflow, and the fit
+            // would stand at -1.3e124 m after its last sample, 0 m.
+            let e = Trajectory::samples(&[1.5e-303, 2e300], &[-1.3e124, 3.9e-310], mode);
+            if mode == Interpolation::Linear {
+                // The line's slope (6.5e-177 /s) is still a normal number.
+                let c = e.unwrap();
+                assert!(c.sample(3e300).d.abs() <= FIT_END_TOLERANCE.0 * 1.3e124);
+            } else {
+                assert!(matches!(
+                    e.unwrap_err(),
+                    CoreError::InvalidArgument { name: "d", .. }
+                ));
+            }
         }
     }
 
