@@ -100,16 +100,26 @@ pub enum CoreError {
     /// A PFC design or internal model that cannot be used (eq. 18-36).
     #[error(transparent)]
     Pfc(#[from] crate::pfc::PfcError),
-    /// An unknown name was given for an enumerated option.
-    #[cfg(feature = "std")]
+    /// An unknown name was given for an enumerated option (or an unknown
+    /// option name; see [`crate::options`]).
     #[error("unknown {what} `{name}`: expected one of {expected}")]
     UnknownName {
         /// What kind of name ("integrator", "parameter", ...).
         what: &'static str,
         /// The name given.
-        name: std::string::String,
+        name: GivenName,
         /// The accepted names, comma separated.
         expected: &'static str,
+    },
+    /// An option was given that only applies when another option has a
+    /// certain value (e.g. `load_update_period` without
+    /// `load_estimation = "continuous"`).
+    #[error("option `{name}` needs {needs}")]
+    OptionNeeds {
+        /// The option given.
+        name: &'static str,
+        /// What it needs, in words (`load_estimation="continuous"`).
+        needs: &'static str,
     },
     /// A configuration file could not be read.
     #[cfg(feature = "std")]
@@ -118,6 +128,60 @@ pub enum CoreError {
         /// What went wrong, including the field where known.
         message: std::string::String,
     },
+}
+
+/// The name carried by [`CoreError::UnknownName`]: a `String` with `std`.
+#[cfg(feature = "std")]
+pub type GivenName = std::string::String;
+
+/// The name carried by [`CoreError::UnknownName`]: without `std` (no heap),
+/// its first [`GivenName::CAPACITY`] bytes, cut at a character boundary.
+#[cfg(not(feature = "std"))]
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub struct GivenName {
+    bytes: [u8; GivenName::CAPACITY],
+    len: u8,
+}
+
+#[cfg(not(feature = "std"))]
+impl GivenName {
+    /// How many bytes of the name are kept.
+    pub const CAPACITY: usize = 32;
+
+    /// The (possibly shortened) name.
+    pub fn as_str(&self) -> &str {
+        core::str::from_utf8(&self.bytes[..usize::from(self.len)]).unwrap_or("")
+    }
+}
+
+#[cfg(not(feature = "std"))]
+impl From<&str> for GivenName {
+    fn from(s: &str) -> Self {
+        let mut len = s.len().min(Self::CAPACITY);
+        while !s.is_char_boundary(len) {
+            len -= 1;
+        }
+        let mut bytes = [0u8; Self::CAPACITY];
+        bytes[..len].copy_from_slice(&s.as_bytes()[..len]);
+        Self {
+            bytes,
+            len: len as u8,
+        }
+    }
+}
+
+#[cfg(not(feature = "std"))]
+impl core::fmt::Display for GivenName {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+#[cfg(not(feature = "std"))]
+impl core::fmt::Debug for GivenName {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        core::fmt::Debug::fmt(self.as_str(), f)
+    }
 }
 
 /// Check that every entry of `v` is finite.

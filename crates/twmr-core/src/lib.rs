@@ -19,6 +19,9 @@
 //!   option with `std`), both on the PFC's model with its SPADO.
 //! - [`shared`]: what both methods share (observers, load estimation, arm
 //!   and yaw loops); [`control`]: the [`control::Controller`] interface.
+//! - [`options`]: the controllers' options by name (one table per
+//!   controller, as [`params`] has for the parameters), and the names of
+//!   every enumerated option ([`options::Named`]).
 //! - [`command`]: command trajectories, (50).
 //! - [`sim`]: the closed-loop simulator (needs the heap; `std` feature).
 //! - [`math`]: the one gate to `sin`, `cos`, `sqrt`, ... (the platform's with
@@ -48,6 +51,7 @@ pub mod math;
 #[cfg(feature = "std")]
 pub mod mpc;
 pub mod observers;
+pub mod options;
 pub mod params;
 pub mod pfc;
 pub mod plant;

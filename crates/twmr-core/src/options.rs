@@ -1,0 +1,767 @@
+//! The controllers' options by name: one declaration per controller.
+//!
+//! As [`crate::params`] does for the robot's parameters, this module is the
+//! one place where the names of the controllers' options (the Python keyword
+//! and TOML names), their documentation, unit and kind are written. Each
+//! options struct ([`PfcOptions`], [`CascadeOptions`], [`LqrOptions`],
+//! `MpcOptions`) implements [`Options`]: a static table of [`OptionInfo`], in
+//! the order options are applied, each with a getter and a setter into the
+//! struct. The defaults are the struct's `Default` (read through the getter),
+//! the ranges are checked where they always were, by the controller's `new`;
+//! the setters check the kind of the value, whole numbers against their type,
+//! enumerated names ([`Named`]) and options that depend on another one.
+//!
+//! A binding (Python, a configuration file) needs no option name of its own:
+//! it reads a value of the [`OptionKind`] each [`OptionInfo`] asks for, in
+//! the table's order, and hands it to [`OptionInfo::set`]. No heap: names are
+//! `&'static str`, values [`OptionValue`], and the tables are `static`.
+//!
+//! The options shared by every controller (observers, arm and yaw loops,
+//! load estimation), the `B3` of the PFC, LQR and MPC models and the LQR's
+//! cost weights (LQR and MPC) are each declared once and included in the
+//! tables of the controllers that have them.
+
+use crate::cascade::{CascadeController, CascadeOptions};
+use crate::command::Interpolation;
+use crate::constraints::ConstraintMode;
+use crate::error::CoreError;
+use crate::lqr::{LqrController, LqrOptions};
+use crate::observers::ObserverGain;
+use crate::params::RobotParams;
+use crate::pfc::{CoincidenceRounding, EmSign, PfcController, PfcOptions};
+use crate::plant::Integrator;
+use crate::shared::{B3Source, LatchSource, LoadEstimation, PitchCommand};
+
+/// What kind of value an option takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OptionKind {
+    /// A real number ([`OptionValue::Number`]).
+    Number,
+    /// `true` or `false` ([`OptionValue::Flag`]).
+    Flag,
+    /// A whole number from 0 to `max` ([`OptionValue::Count`]).
+    Count {
+        /// The largest value the field holds.
+        max: u64,
+    },
+    /// One of the names `names` (comma separated) ([`OptionValue::Name`]).
+    Name {
+        /// The accepted names, as [`Named::NAMES`].
+        names: &'static str,
+    },
+    /// Two real numbers ([`OptionValue::Pair`]).
+    Pair,
+}
+
+impl OptionKind {
+    /// A short name of the kind (`"number"`, `"flag"`, `"count"`, `"name"`,
+    /// `"pair"`), for schemas.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Number => "number",
+            Self::Flag => "flag",
+            Self::Count { .. } => "count",
+            Self::Name { .. } => "name",
+            Self::Pair => "pair",
+        }
+    }
+
+    /// What a value of this kind is, in words.
+    pub fn expected(self) -> &'static str {
+        match self {
+            Self::Number => "a number",
+            Self::Flag => "true or false",
+            Self::Count { .. } => "a whole number >= 0",
+            Self::Name { .. } => "a name",
+            Self::Pair => "two numbers",
+        }
+    }
+}
+
+/// The value of one option, borrowed from the caller for names.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum OptionValue<'a> {
+    /// A real number.
+    Number(f64),
+    /// A flag.
+    Flag(bool),
+    /// A whole number.
+    Count(u64),
+    /// A name (of a [`Named`] enum).
+    Name(&'a str),
+    /// Two numbers.
+    Pair([f64; 2]),
+    /// No value: the option is derived from others (e.g. SPADO's nominal
+    /// inertias from the model) or does not apply (e.g. `load_update_period`
+    /// without continuous load estimation). Only getters return it.
+    Unset,
+}
+
+/// A Rust type an option field has, and its conversion from and to
+/// [`OptionValue`].
+pub trait OptionType: Sized + Copy {
+    /// The kind of value.
+    const KIND: OptionKind;
+    /// The value of `self`.
+    fn to_value(self) -> OptionValue<'static>;
+    /// `self` from `v`, the value given for the option `name`.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidArgument`] if `v` is of another kind or out of the
+    /// type's range; [`CoreError::UnknownName`] for an unknown name.
+    fn from_value(name: &'static str, v: OptionValue<'_>) -> Result<Self, CoreError>;
+}
+
+fn wrong_kind(name: &'static str, kind: OptionKind) -> CoreError {
+    CoreError::InvalidArgument {
+        name,
+        value: f64::NAN,
+        expected: kind.expected(),
+    }
+}
+
+impl OptionType for f64 {
+    const KIND: OptionKind = OptionKind::Number;
+    fn to_value(self) -> OptionValue<'static> {
+        OptionValue::Number(self)
+    }
+    fn from_value(name: &'static str, v: OptionValue<'_>) -> Result<Self, CoreError> {
+        match v {
+            OptionValue::Number(x) => Ok(x),
+            _ => Err(wrong_kind(name, Self::KIND)),
+        }
+    }
+}
+
+impl OptionType for bool {
+    const KIND: OptionKind = OptionKind::Flag;
+    fn to_value(self) -> OptionValue<'static> {
+        OptionValue::Flag(self)
+    }
+    fn from_value(name: &'static str, v: OptionValue<'_>) -> Result<Self, CoreError> {
+        match v {
+            OptionValue::Flag(x) => Ok(x),
+            _ => Err(wrong_kind(name, Self::KIND)),
+        }
+    }
+}
+
+impl OptionType for [f64; 2] {
+    const KIND: OptionKind = OptionKind::Pair;
+    fn to_value(self) -> OptionValue<'static> {
+        OptionValue::Pair(self)
+    }
+    fn from_value(name: &'static str, v: OptionValue<'_>) -> Result<Self, CoreError> {
+        match v {
+            OptionValue::Pair(x) => Ok(x),
+            _ => Err(wrong_kind(name, Self::KIND)),
+        }
+    }
+}
+
+macro_rules! count_type {
+    ($($t:ty, $expected:literal);+) => {$(
+        impl OptionType for $t {
+            const KIND: OptionKind = OptionKind::Count { max: <$t>::MAX as u64 };
+            fn to_value(self) -> OptionValue<'static> {
+                OptionValue::Count(self as u64)
+            }
+            fn from_value(name: &'static str, v: OptionValue<'_>) -> Result<Self, CoreError> {
+                match v {
+                    OptionValue::Count(n) => <$t>::try_from(n).map_err(|_| {
+                        CoreError::InvalidArgument { name, value: n as f64, expected: $expected }
+                    }),
+                    _ => Err(wrong_kind(name, Self::KIND)),
+                }
+            }
+        }
+    )+};
+}
+count_type!(u32, "a whole number < 2^32"; usize, "a whole number that fits in usize");
+
+/// `None` is [`OptionValue::Unset`] (a value derived from others, or an
+/// option that does not apply); a value given is always `Some`.
+impl<T: OptionType> OptionType for Option<T> {
+    const KIND: OptionKind = T::KIND;
+    fn to_value(self) -> OptionValue<'static> {
+        match self {
+            Some(x) => x.to_value(),
+            None => OptionValue::Unset,
+        }
+    }
+    fn from_value(name: &'static str, v: OptionValue<'_>) -> Result<Self, CoreError> {
+        T::from_value(name, v).map(Some)
+    }
+}
+
+/// An enum whose values have names (the Python/TOML names).
+pub trait Named: Copy + PartialEq + 'static {
+    /// What the names are names of, for messages (`"rounding"`).
+    const WHAT: &'static str;
+    /// Every value, in order.
+    const ALL: &'static [Self];
+    /// Every name, comma separated, in the order of [`Named::ALL`].
+    const NAMES: &'static str;
+    /// The name of `self`.
+    fn name(self) -> &'static str;
+    /// The value named `name`, if any.
+    fn lookup(name: &str) -> Option<Self> {
+        Self::ALL.iter().copied().find(|v| v.name() == name)
+    }
+    /// The value named `name`.
+    ///
+    /// # Errors
+    /// [`CoreError::UnknownName`] listing [`Named::NAMES`].
+    fn parse(name: &str) -> Result<Self, CoreError> {
+        Self::lookup(name).ok_or_else(|| CoreError::UnknownName {
+            what: Self::WHAT,
+            name: name.into(),
+            expected: Self::NAMES,
+        })
+    }
+}
+
+/// `impl Named` (and [`OptionType`]) for an enum: either from a list of
+/// `Variant => "name"` (which also gives the enum inherent `NAMES`, `name`
+/// and `from_name`, as the older enums have), or, with `inherent`, from the
+/// enum's own `NAMES` and `name` (the enums that had them before this module).
+macro_rules! named {
+    ($t:ty, $what:literal, { $v0:ident => $n0:literal $(, $v:ident => $n:literal)* $(,)? }) => {
+        impl $t {
+            /// The accepted names, comma separated (as used in Python and TOML).
+            pub const NAMES: &'static str = concat!($n0 $(, ", ", $n)*);
+
+            /// The value named `name` (see [`Named::parse`] for an error
+            /// that lists the names).
+            pub fn from_name(name: &str) -> Option<Self> {
+                <Self as Named>::lookup(name)
+            }
+
+            /// The name of this value.
+            pub const fn name(self) -> &'static str {
+                match self {
+                    Self::$v0 => $n0,
+                    $(Self::$v => $n,)*
+                }
+            }
+        }
+        named!($t, $what, inherent [$v0 $(, $v)*]);
+    };
+    ($t:ty, $what:literal, inherent [$($v:ident),+]) => {
+        impl Named for $t {
+            const WHAT: &'static str = $what;
+            const ALL: &'static [Self] = &[$(Self::$v),+];
+            const NAMES: &'static str = <$t>::NAMES;
+            fn name(self) -> &'static str {
+                <$t>::name(self)
+            }
+        }
+        impl OptionType for $t {
+            const KIND: OptionKind = OptionKind::Name { names: <$t>::NAMES };
+            fn to_value(self) -> OptionValue<'static> {
+                OptionValue::Name(<$t>::name(self))
+            }
+            fn from_value(name: &'static str, v: OptionValue<'_>) -> Result<Self, CoreError> {
+                match v {
+                    OptionValue::Name(s) => <Self as Named>::parse(s),
+                    _ => Err(wrong_kind(name, Self::KIND)),
+                }
+            }
+        }
+    };
+}
+
+named!(Integrator, "integrator", inherent [Rk4, SemiImplicitEuler]);
+named!(Interpolation, "interpolation", inherent [Linear, Pchip, Spline]);
+named!(ConstraintMode, "constraint", inherent [Saturate, Paper40, Relay51]);
+#[cfg(feature = "std")]
+named!(crate::mpc::MpcSolver, "solver", inherent [ActiveSet, Clarabel]);
+named!(CoincidenceRounding, "rounding", { Round => "round", Floor => "floor", Ceil => "ceil" });
+named!(B3Source, "b3", { Linearized => "linearized", Paper45 => "paper_45" });
+named!(EmSign, "e_m_sign", { Consistent => "consistent", Paper24 => "paper_24" });
+named!(PitchCommand, "pitch_command", { Balanced => "balanced", Paper49 => "paper_49" });
+named!(ObserverGain, "observer_gain", { Exact => "exact", Printed => "printed" });
+named!(LatchSource, "latch_source", {
+    Rtob => "rtob",
+    RtobAverage => "rtob_average",
+    AveragePosture => "average_posture",
+});
+
+/// The mode of [`LoadEstimation`] without its data: the value of the option
+/// `load_estimation`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LoadMode {
+    /// [`LoadEstimation::Off`].
+    Off,
+    /// [`LoadEstimation::LatchAtStart`].
+    LatchAtStart,
+    /// [`LoadEstimation::Continuous`] (period and `update_inertias` are the
+    /// options `load_update_period`, `update_inertias`).
+    Continuous,
+}
+named!(LoadMode, "load_estimation", {
+    Off => "off",
+    LatchAtStart => "latch_at_start",
+    Continuous => "continuous",
+});
+
+impl LoadMode {
+    /// The `load_update_period` and `update_inertias` a switch to
+    /// [`LoadMode::Continuous`] starts from when the estimation was not
+    /// continuous before: every 10 ticks, inertias fixed.
+    pub const CONTINUOUS: LoadEstimation = LoadEstimation::Continuous {
+        period: 10,
+        update_inertias: false,
+    };
+
+    /// The mode of `e`.
+    pub fn of(e: LoadEstimation) -> Self {
+        match e {
+            LoadEstimation::Off => Self::Off,
+            LoadEstimation::LatchAtStart => Self::LatchAtStart,
+            LoadEstimation::Continuous { .. } => Self::Continuous,
+        }
+    }
+
+    /// `e` switched to this mode, keeping its period and `update_inertias`
+    /// if it was continuous already.
+    pub fn apply(self, e: LoadEstimation) -> LoadEstimation {
+        match (self, e) {
+            (Self::Off, _) => LoadEstimation::Off,
+            (Self::LatchAtStart, _) => LoadEstimation::LatchAtStart,
+            (Self::Continuous, c @ LoadEstimation::Continuous { .. }) => c,
+            (Self::Continuous, _) => Self::CONTINUOUS,
+        }
+    }
+}
+
+/// The data of [`LoadEstimation::Continuous`], `None` for the other modes.
+fn continuous(e: &mut LoadEstimation) -> Option<(&mut u32, &mut bool)> {
+    match e {
+        LoadEstimation::Continuous {
+            period,
+            update_inertias,
+        } => Some((period, update_inertias)),
+        _ => None,
+    }
+}
+
+const NEEDS_CONTINUOUS: &str = "load_estimation=\"continuous\"";
+
+/// The PFC's presets: the value of the option `preset`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Preset {
+    /// [`PfcOptions::default`].
+    Default,
+    /// [`PfcOptions::paper`], the method as printed.
+    Paper,
+}
+named!(Preset, "preset", { Default => "default", Paper => "paper" });
+
+impl Preset {
+    /// The options of the preset.
+    pub fn options(self) -> PfcOptions {
+        match self {
+            Self::Default => PfcOptions::default(),
+            Self::Paper => PfcOptions::paper(),
+        }
+    }
+
+    /// The preset `o` is, if it is one unchanged.
+    pub fn of(o: &PfcOptions) -> Option<Self> {
+        Self::ALL.iter().copied().find(|p| p.options() == *o)
+    }
+}
+
+/// One option of the options struct `O`: its name, documentation, unit,
+/// kind, and how to read and write it.
+pub struct OptionInfo<O: 'static> {
+    /// The Python/TOML name.
+    pub name: &'static str,
+    /// What it does, with the paper's equation numbers.
+    pub doc: &'static str,
+    /// SI unit, `""` for none.
+    pub unit: &'static str,
+    /// The kind of value it takes.
+    pub kind: OptionKind,
+    get: fn(&O) -> OptionValue<'static>,
+    set: fn(&mut O, OptionValue<'_>) -> Result<(), CoreError>,
+}
+
+impl<O> core::fmt::Debug for OptionInfo<O> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("OptionInfo")
+            .field("name", &self.name)
+            .field("unit", &self.unit)
+            .field("kind", &self.kind)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<O> OptionInfo<O> {
+    /// The option's value in `o`.
+    pub fn get(&self, o: &O) -> OptionValue<'static> {
+        (self.get)(o)
+    }
+
+    /// Set the option in `o` to `v`.
+    ///
+    /// # Errors
+    /// As [`OptionType::from_value`], and [`CoreError::OptionNeeds`] for an
+    /// option that does not apply with the others' values.
+    pub fn set(&self, o: &mut O, v: OptionValue<'_>) -> Result<(), CoreError> {
+        (self.set)(o, v)
+    }
+}
+
+impl<O: Default> OptionInfo<O> {
+    /// The option's default (its value in `O::default()`).
+    pub fn default_value(&self) -> OptionValue<'static> {
+        (self.get)(&O::default())
+    }
+}
+
+/// An options struct whose options have names.
+pub trait Options: Copy + Default + 'static {
+    /// What an option of this struct is called in messages
+    /// (`"PfcController option"`).
+    const WHAT: &'static str;
+    /// Every option's name, comma separated, in the order of
+    /// [`Options::OPTIONS`].
+    const NAMES: &'static str;
+    /// Every option, in the order they are applied: an option that resets
+    /// others (`preset`) or that others depend on (`load_estimation`) comes
+    /// before them.
+    const OPTIONS: &'static [OptionInfo<Self>];
+
+    /// The option called `name`.
+    ///
+    /// # Errors
+    /// [`CoreError::UnknownName`] listing [`Options::NAMES`].
+    fn option(name: &str) -> Result<&'static OptionInfo<Self>, CoreError> {
+        Self::OPTIONS
+            .iter()
+            .find(|o| o.name == name)
+            .ok_or_else(|| CoreError::UnknownName {
+                what: Self::WHAT,
+                name: name.into(),
+                expected: Self::NAMES,
+            })
+    }
+
+    /// Set the option called `name` to `v`.
+    ///
+    /// # Errors
+    /// As [`Options::option`] and [`OptionInfo::set`].
+    fn set(&mut self, name: &str, v: OptionValue<'_>) -> Result<(), CoreError> {
+        Self::option(name)?.set(self, v)
+    }
+
+    /// The value of the option called `name`.
+    ///
+    /// # Errors
+    /// As [`Options::option`].
+    fn get(&self, name: &str) -> Result<OptionValue<'static>, CoreError> {
+        Ok(Self::option(name)?.get(self))
+    }
+}
+
+/// A controller built from a robot model and an [`Options`] struct.
+pub trait Configured: Sized {
+    /// Its options.
+    type Options: Options;
+    /// The controller believing `model`, with `options`.
+    ///
+    /// # Errors
+    /// The controller's `new`: options out of range, a design without gains.
+    fn configure(model: RobotParams, options: Self::Options) -> Result<Self, CoreError>;
+}
+
+macro_rules! configured {
+    ($($c:ty => $o:ty),+) => {$(
+        impl Configured for $c {
+            type Options = $o;
+            fn configure(model: RobotParams, options: $o) -> Result<Self, CoreError> {
+                <$c>::new(model, options)
+            }
+        }
+    )+};
+}
+configured!(PfcController => PfcOptions, CascadeController => CascadeOptions,
+    LqrController => LqrOptions);
+#[cfg(feature = "std")]
+configured!(crate::mpc::MpcController => crate::mpc::MpcOptions);
+
+/// The controller kinds, by the name Python, TOML files and the command
+/// line use (the `kind` of `twmr._core.Controller`). A binding matches on it,
+/// so a kind added here does not build until each binding registers it.
+#[cfg(feature = "std")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControllerKind {
+    /// [`PfcController`], the proposed method.
+    Pfc,
+    /// [`CascadeController`], the conventional cascade PI/PD.
+    Cascade,
+    /// [`LqrController`].
+    Lqr,
+    /// [`crate::mpc::MpcController`].
+    Mpc,
+}
+#[cfg(feature = "std")]
+named!(ControllerKind, "controller kind", {
+    Pfc => "pfc",
+    Cascade => "cascade",
+    Lqr => "lqr",
+    Mpc => "mpc",
+});
+
+/// The table of an options struct, from `[groups...] { Struct, "what"; own
+/// options }`: each group macro appends its options and hands on to the next;
+/// the last, `options!`, writes the `impl Options`. An option is
+/// `name: Type, "unit", "doc" = |o| place;` (read and written at `place`) or
+/// `... = |o| value, set |o, v| result;` (a getter expression and a setter
+/// returning `Result<(), CoreError>`, for options that are not one field).
+macro_rules! options {
+    ([] { $o_ty:ty, $what:literal;
+        $( $name:ident : $ty:ty, $unit:literal, $doc:literal
+            = |$o:ident| $get:expr $(, set |$so:ident, $v:ident| $set:expr)? ; )+
+    }) => {
+        impl Options for $o_ty {
+            const WHAT: &'static str = $what;
+            const NAMES: &'static str = options!(@join $(stringify!($name)),+);
+            const OPTIONS: &'static [OptionInfo<Self>] = &[$(
+                OptionInfo {
+                    name: stringify!($name),
+                    doc: $doc,
+                    unit: $unit,
+                    kind: <$ty as OptionType>::KIND,
+                    get: |$o: &$o_ty| <$ty as OptionType>::to_value($get),
+                    set: |$o: &mut $o_ty, value: OptionValue<'_>| {
+                        let value = <$ty as OptionType>::from_value(stringify!($name), value)?;
+                        options!(@set $o, value, $get $(, |$so, $v| $set)?)
+                    },
+                },
+            )+];
+        }
+    };
+    ([$next:ident $(, $rest:ident)*] { $($acc:tt)* }) => {
+        $next! { [$($rest),*] { $($acc)* } }
+    };
+    (@join $first:expr $(, $rest:expr)*) => { concat!($first $(, ", ", $rest)*) };
+    (@set $o:ident, $value:ident, $place:expr) => {{
+        $place = $value;
+        Ok(())
+    }};
+    (@set $o:ident, $value:ident, $place:expr, |$so:ident, $v:ident| $set:expr) => {{
+        let ($so, $v) = ($o, $value);
+        $set
+    }};
+}
+
+/// The options of [`crate::shared::SharedOptions`], in every controller's `shared` field.
+macro_rules! shared_options {
+    ([$next:ident $(, $rest:ident)*] { $($acc:tt)* }) => { $next! { [$($rest),*] { $($acc)*
+        ts: f64, "s", "Controller sampling period Ts (Table II: 1 ms)."
+            = |o| o.shared.ts;
+        spado_cutoff: f64, "rad/s", "SPADO cut-off g_sp (17) (Table II: 2 pi 4)."
+            = |o| o.shared.spado_cutoff;
+        rtob_cutoff_pitch: f64, "rad/s", "Cut-off g_rp of the pitch RTOB (41) (Table II: 2 pi 15)."
+            = |o| o.shared.rtob.cutoff_pitch;
+        rtob_cutoff_arm: f64, "rad/s", "Cut-off g_ra of the arm RTOB (42) (Table II: 2 pi 15)."
+            = |o| o.shared.rtob.cutoff_arm;
+        rtob_coriolis: bool, "", "Remove the model's Coriolis terms from the RTOB's input (41)-(42)."
+            = |o| o.shared.rtob.coriolis;
+        rtob_friction: bool, "", "Remove the model's friction torques from the RTOB's input (41)-(42)."
+            = |o| o.shared.rtob.friction;
+        rtob_inertia_rate: bool, "", "Add the rate of the inertia matrix (M' q')_i to the RTOB's \
+            input, which makes it an exact momentum observer (not in (41)-(42); off as printed)."
+            = |o| o.shared.rtob.inertia_rate;
+        a1_guard: f64, "", "Update a1 by (43) only when |sin theta_p| > a1_guard, in [0, 1)."
+            = |o| o.shared.rtob.a1_guard;
+        arm_kp: f64, "1/s^2", "Arm PD (47): K_pf (Table II: 100)."
+            = |o| o.shared.arm.kp;
+        arm_kd: f64, "1/s", "Arm PD (47): K_df (Table II: 20)."
+            = |o| o.shared.arm.kd;
+        arm_cutoff: f64, "rad/s", "Arm DOB cut-off g_ad (47) (Table II: 2 pi 5)."
+            = |o| o.shared.arm.cutoff;
+        yaw_kp: f64, "1/s^2", "Yaw PD (48): K_pr (Table II: 100)."
+            = |o| o.shared.yaw.kp;
+        yaw_kd: f64, "1/s", "Yaw PD (48): K_dr (Table II: 20)."
+            = |o| o.shared.yaw.kd;
+        yaw_cutoff: f64, "rad/s", "Yaw DOB cut-off g_rd (48) (Table II: 2 pi 4)."
+            = |o| o.shared.yaw.cutoff;
+        load_estimation: LoadMode, "", "How the RTOB's estimates (43)-(44) reach the model: \
+            latched at the motion start, continuously (the paper's literal reading) or never."
+            = |o| LoadMode::of(o.shared.load_estimation),
+            set |o, v| {
+                o.shared.load_estimation = v.apply(o.shared.load_estimation);
+                Ok(())
+            };
+        load_update_period: Option<u32>, "ticks", "With load_estimation=\"continuous\": ticks \
+            between model updates (43)-(44), >= 1."
+            = |o| match o.shared.load_estimation {
+                LoadEstimation::Continuous { period, .. } => Some(period),
+                _ => None,
+            },
+            set |o, v| match (continuous(&mut o.shared.load_estimation), v) {
+                (Some((period, _)), Some(v)) => {
+                    *period = v;
+                    Ok(())
+                }
+                _ => Err(CoreError::OptionNeeds {
+                    name: "load_update_period",
+                    needs: NEEDS_CONTINUOUS,
+                }),
+            };
+        update_inertias: Option<bool>, "", "With load_estimation=\"continuous\": the internal \
+            model's nominal inertias follow the load implied by b1 (44) too."
+            = |o| match o.shared.load_estimation {
+                LoadEstimation::Continuous { update_inertias, .. } => Some(update_inertias),
+                _ => None,
+            },
+            set |o, v| match (continuous(&mut o.shared.load_estimation), v) {
+                (Some((_, inertias)), Some(v)) => {
+                    *inertias = v;
+                    Ok(())
+                }
+                _ => Err(CoreError::OptionNeeds {
+                    name: "update_inertias",
+                    needs: NEEDS_CONTINUOUS,
+                }),
+            };
+        load_from_initial_posture: bool, "", "At reset, take the load implied by the measured \
+            posture read as balanced (G3 = 0, (8)); not in the paper."
+            = |o| o.shared.load_from_initial_posture;
+        nominal_theta_p: f64, "rad", "Pitch of the posture of the nominal inertias (12) \
+            (section III-E: 0)."
+            = |o| o.shared.nominal_posture.0;
+        nominal_theta_a: f64, "rad", "Arm angle of the posture of the nominal inertias (12) \
+            (section III-E: pi/2)."
+            = |o| o.shared.nominal_posture.1;
+        spado_m_n11: Option<f64>, "kg", "SPADO's nominal inertia m_n11 (12), (16)-(17); unset: \
+            the a priori model's at the nominal posture."
+            = |o| o.shared.spado_nominal[0];
+        spado_m_n31: Option<f64>, "kg m", "SPADO's nominal inertia m_n31 (12), (16)-(17); unset: \
+            the a priori model's at the nominal posture."
+            = |o| o.shared.spado_nominal[1];
+        spado_m_n33: Option<f64>, "kg m^2", "SPADO's nominal inertia m_n33 (12), (16)-(17); \
+            unset: the a priori model's at the nominal posture."
+            = |o| o.shared.spado_nominal[2];
+        hold_tracking_period: u32, "ticks", "With load_estimation=\"latch_at_start\", also follow \
+            the RTOB's load estimate every this many ticks while the command holds; 0: only latch."
+            = |o| o.shared.hold_tracking_period;
+        fault_hold_ticks: u32, "ticks", "While measurements are bad, hold the last good torque \
+            this many ticks, then output zero torque; not in the paper."
+            = |o| o.shared.fault_hold_ticks;
+        latch_source: LatchSource, "", "What the latch at the motion start reads: the RTOB's b1 \
+            (44), its average over the hold, or the averaged posture."
+            = |o| o.shared.latch_source;
+        posture_average_time: f64, "s", "Time constant of the averages over the hold \
+            (latch_source)."
+            = |o| o.shared.posture_average_time;
+        observer_gain: ObserverGain, "", "The rate gain of every observer, (17), (41)-(42), \
+            (47)-(48): exact for a held input, or the printed cut-off g."
+            = |o| o.shared.observer_gain;
+        pitch_command: PitchCommand, "", "The sign of b1 in the pitch command (49): the balanced \
+            lean +b1/a1, or the printed -b1/a1."
+            = |o| o.shared.pitch_command;
+    } } };
+}
+
+/// `B3` of the internal model, PFC, LQR and MPC.
+macro_rules! b3_options {
+    ([$next:ident $(, $rest:ident)*] { $($acc:tt)* }) => { $next! { [$($rest),*] { $($acc)*
+        b3: B3Source, "", "B3 of the internal model (22): the linearized robot's ratio, or (45) \
+            as printed."
+            = |o| o.b3;
+        b3_scale: f64, "", "Multiply the model's B3 (22), (45) by this factor (> 0); not in \
+            the paper."
+            = |o| o.b3_scale;
+    } } };
+}
+
+/// The LQR's cost weights, LQR and MPC.
+macro_rules! weight_options {
+    ([$next:ident $(, $rest:ident)*] { $($acc:tt)* }) => { $next! { [$($rest),*] { $($acc)*
+        q_position: f64, "1/m^2", "Cost weight of the position error (not in the paper)."
+            = |o| o.weights.q_position;
+        q_pitch: f64, "1/rad^2", "Cost weight of the pitch error."
+            = |o| o.weights.q_pitch;
+        q_velocity: f64, "s^2/m^2", "Cost weight of the velocity error."
+            = |o| o.weights.q_velocity;
+        q_pitch_rate: f64, "s^2/rad^2", "Cost weight of the pitch rate."
+            = |o| o.weights.q_pitch_rate;
+        q_integral: f64, "1/(m s)^2", "Cost weight of the integral of the position error; 0: \
+            no integral action."
+            = |o| o.weights.q_integral;
+        r: f64, "s^4/rad^2", "Cost weight of the input, the pitch acceleration (> 0)."
+            = |o| o.weights.r;
+    } } };
+}
+
+options!([b3_options, shared_options, options] { PfcOptions, "PfcController option";
+    preset: Option<Preset>, "", "\"paper\": the method as printed (PfcOptions::paper), \
+        \"default\": the defaults. Applied first: options given with it override it."
+        = |o| Preset::of(o),
+        set |o, v| {
+            if let Some(p) = v {
+                *o = p.options();
+            }
+            Ok(())
+        };
+    n_h: usize, "", "Number of coincidence points n_h (30)-(31)."
+        = |o| o.design.n_h;
+    n_b: usize, "", "Number of basis functions n_B (27)."
+        = |o| o.design.n_b;
+    t_clrt: f64, "s", "Closed-loop response time T_CLRT (29)-(30)."
+        = |o| o.design.t_clrt;
+    rounding: CoincidenceRounding, "", "How the coincidence points (30) become ticks."
+        = |o| o.design.rounding;
+    preview: bool, "", "Use the future command at the coincidence points in (28), or the \
+        current one as (32) does."
+        = |o| o.design.preview;
+    affine: bool, "", "Include E_M (24) in the prediction, or drop it as (32) does."
+        = |o| o.design.affine;
+    output_weights: [f64; 2], "", "Weights of the position and pitch errors in (31)."
+        = |o| o.design.output_weights;
+    constraint: ConstraintMode, "", "Torque constraint conditions (38)-(40), (51)."
+        = |o| o.constraint;
+    realign: bool, "", "Realign the internal model to the measured state each tick, or run it \
+        independently (18)."
+        = |o| o.realign;
+    e_m_sign: EmSign, "", "The sign of b1 in E_M (24): consistent with (8), or as printed."
+        = |o| o.e_m_sign;
+});
+
+options!([shared_options, options] { CascadeOptions, "CascadeController option";
+    kpp: f64, "1/s^2", "Pitch PD of the cascade (Fig. 6): K_pp (Table II: 100)."
+        = |o| o.kpp;
+    kdp: f64, "1/s", "Pitch PD of the cascade (Fig. 6): K_dp (Table II: 20)."
+        = |o| o.kdp;
+    kpt: f64, "1/s^2", "Position PI of the cascade (Fig. 6): K_pt (Table II: 0.5)."
+        = |o| o.kpt;
+    kit: f64, "1/s", "Position PI of the cascade (Fig. 6): K_it (Table II: 0.065)."
+        = |o| o.kit;
+    lead_alpha: f64, "", "Phase lead (1 + alpha T1 s) / (1 + T1 s) (Fig. 6): alpha (2.04)."
+        = |o| o.lead_alpha;
+    lead_t1: f64, "s", "Phase lead (Fig. 6): T1 (1.75 s)."
+        = |o| o.lead_t1;
+});
+
+options!([weight_options, b3_options, shared_options, options] {
+    LqrOptions, "LqrController option";
+});
+
+#[cfg(feature = "std")]
+options!([weight_options, b3_options, shared_options, options] {
+    crate::mpc::MpcOptions, "MpcController option";
+    horizon: usize, "blocks", "Blocks in the horizon (decision variables), 1 to MAX_HORIZON."
+        = |o| o.horizon;
+    block: usize, "ticks", "Ticks per block, 1 to 1000."
+        = |o| o.block;
+    solver: crate::mpc::MpcSolver, "", "The QP solver: the allocation-free active set or \
+        Clarabel (allocates)."
+        = |o| o.solver;
+    max_iter: u32, "", "Iterations allowed per solve (>= 1)."
+        = |o| o.max_iter;
+});
