@@ -21,6 +21,7 @@ __all__ = [
     "__version__",
     "check_physical",
     "default_params",
+    "option_schema",
     "param_fields",
     "params_from_toml",
     "params_to_toml",
@@ -140,11 +141,24 @@ class Controller:
     def baseline_design(self) -> dict[str, Any] | None:
         """For the LQR: the gain `k` (the law `u = -k e`), the Riccati solution
         `riccati` and the discrete model (`a`, `b`, `e`, `dt`); for the MPC:
-        its blocked prediction model (`a`, `b`, `e`, `dt`), `solver_failures`
-        and `last_iterations`; `None` for the others."""
+        its blocked prediction model (`a`, `b`, `e`, `dt`), `solver_failures`,
+        `last_iterations` and its options (`horizon`, `block`, ...; `None`
+        where unset); `None` for the others."""
     def pfc_gains(self) -> dict[str, Any] | None:
         """For the PFC: the gains in use (`kx`, `ky`, `g`, `u_aff`,
         `coincidence_points`); `None` for the cascade."""
+
+def option_schema(
+    kind: str,
+) -> list[
+    tuple[
+        str, str, float | int | bool | str | tuple[float, float] | None, str, str, tuple[str, ...]
+    ]
+]:
+    """`(name, kind, default, unit, doc, choices)` of every option of the
+    controller `kind` ("pfc", "cascade", "lqr", "mpc"), in the order they are
+    applied. `kind` is "number", "flag", "count", "name" (one of `choices`) or
+    "pair"; `default` is `None` where the value is derived from others."""
 
 def time_ticks(
     controller: Controller, command: dict[str, Any], t: _F64Array, states: _F64Array

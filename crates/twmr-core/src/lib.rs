@@ -23,6 +23,8 @@
 //!   controller, as [`params`] has for the parameters), and the names of
 //!   every enumerated option ([`options::Named`]).
 //! - [`command`]: command trajectories, (50).
+//! - [`wire`]: the wire form of a scenario, a command and an event (their
+//!   field names, once), read through a binding's [`wire::Record`].
 //! - [`sim`]: the closed-loop simulator (needs the heap; `std` feature).
 //! - [`math`]: the one gate to `sin`, `cos`, `sqrt`, ... (the platform's with
 //!   `std`, the `libm` crate's without).
@@ -58,6 +60,8 @@ pub mod plant;
 pub mod shared;
 #[cfg(feature = "std")]
 pub mod sim;
+#[cfg(feature = "std")]
+pub mod wire;
 
 pub use error::CoreError;
 pub use params::RobotParams;

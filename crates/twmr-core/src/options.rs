@@ -112,7 +112,7 @@ pub trait OptionType: Sized + Copy {
     fn from_value(name: &'static str, v: OptionValue<'_>) -> Result<Self, CoreError>;
 }
 
-fn wrong_kind(name: &'static str, kind: OptionKind) -> CoreError {
+pub(crate) fn wrong_kind(name: &'static str, kind: OptionKind) -> CoreError {
     CoreError::InvalidArgument {
         name,
         value: f64::NAN,
@@ -234,7 +234,7 @@ macro_rules! named {
             /// The value named `name` (see [`Named::parse`] for an error
             /// that lists the names).
             pub fn from_name(name: &str) -> Option<Self> {
-                <Self as Named>::lookup(name)
+                <Self as $crate::options::Named>::lookup(name)
             }
 
             /// The name of this value.
@@ -248,7 +248,7 @@ macro_rules! named {
         named!($t, $what, inherent [$v0 $(, $v)*]);
     };
     ($t:ty, $what:literal, inherent [$($v:ident),+]) => {
-        impl Named for $t {
+        impl $crate::options::Named for $t {
             const WHAT: &'static str = $what;
             const ALL: &'static [Self] = &[$(Self::$v),+];
             const NAMES: &'static str = <$t>::NAMES;
@@ -256,20 +256,24 @@ macro_rules! named {
                 <$t>::name(self)
             }
         }
-        impl OptionType for $t {
-            const KIND: OptionKind = OptionKind::Name { names: <$t>::NAMES };
-            fn to_value(self) -> OptionValue<'static> {
-                OptionValue::Name(<$t>::name(self))
+        impl $crate::options::OptionType for $t {
+            const KIND: $crate::options::OptionKind = $crate::options::OptionKind::Name { names: <$t>::NAMES };
+            fn to_value(self) -> $crate::options::OptionValue<'static> {
+                $crate::options::OptionValue::Name(<$t>::name(self))
             }
-            fn from_value(name: &'static str, v: OptionValue<'_>) -> Result<Self, CoreError> {
+            fn from_value(name: &'static str, v: $crate::options::OptionValue<'_>,
+            ) -> Result<Self, $crate::CoreError> {
                 match v {
-                    OptionValue::Name(s) => <Self as Named>::parse(s),
-                    _ => Err(wrong_kind(name, Self::KIND)),
+                    $crate::options::OptionValue::Name(s) => <Self as $crate::options::Named>::parse(s),
+                    _ => Err($crate::options::wrong_kind(name, Self::KIND)),
                 }
             }
         }
     };
 }
+
+#[cfg(feature = "std")]
+pub(crate) use named;
 
 named!(Integrator, "integrator", inherent [Rk4, SemiImplicitEuler]);
 named!(Interpolation, "interpolation", inherent [Linear, Pchip, Spline]);

@@ -1,393 +1,155 @@
 //! Bindings of the controllers and the simulator.
+//!
+//! Conversion only: the controllers' option names, kinds and defaults are
+//! the core's tables ([`twmr_core::options`]), the wire form of scenarios,
+//! commands and events is the core's [`twmr_core::wire`]; this file reads
+//! Python values of the kinds they ask for. A controller kind is one line of
+//! [`kinds!`].
 
-use crate::{core, params_from_py, raise, vector, Error, Kind, Res};
+use crate::{core, params_from_py, raise, type_name, vector, Error, Kind, Res};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple};
 use std::sync::atomic::Ordering;
-use twmr_core::cascade::{CascadeController, CascadeOptions};
-use twmr_core::command::{Interpolation, Trajectory};
-use twmr_core::constraints::ConstraintMode;
+use twmr_core::cascade::CascadeController;
+use twmr_core::command::Trajectory;
 use twmr_core::control::{Controller, Status, TickInfo};
-use twmr_core::lqr::{AugmentedModel, LqrController, LqrOptions, LqrWeights};
-use twmr_core::mpc::{MpcController, MpcOptions, MpcSolver};
-use twmr_core::observers::ObserverGain;
-use twmr_core::pfc::{CoincidenceRounding, EmSign, PfcController, PfcOptions};
-use twmr_core::plant::{Integrator, State, Torque};
-use twmr_core::shared::{B3Source, LatchSource, LoadEstimation, PitchCommand, SharedOptions};
-use twmr_core::sim::{
-    simulate_with as run_sim, Event, EventKind, Scenario, SensorFault, SensorModel, SimConfig,
-    SimLog, MAX_BATCH_TICKS,
-};
+use twmr_core::lqr::{AugmentedModel, LqrController};
+use twmr_core::mpc::{MpcController, MpcOptions};
+use twmr_core::options::{Configured, ControllerKind, Named, OptionKind, OptionValue, Options};
+use twmr_core::pfc::PfcController;
+use twmr_core::plant::{State, Torque};
+use twmr_core::sim::{simulate_with as run_sim, Scenario, SimLog, MAX_BATCH_TICKS};
+use twmr_core::wire::{self, Record};
 use twmr_core::{CoreError, RobotParams};
 
-fn f64_of(v: &Bound<'_, PyAny>, key: &str) -> Res<f64> {
-    if v.is_instance_of::<pyo3::types::PyBool>() {
-        return Err(raise(
-            Kind::InputType,
-            format!("option `{key}` must be a number, got bool"),
-        ));
-    }
-    v.extract::<f64>().map_err(|_| {
+/// The value of the option `name`, of the kind the core's table asks for.
+fn option_value<'a>(name: &str, kind: OptionKind, v: &'a Bound<'_, PyAny>) -> Res<OptionValue<'a>> {
+    let bad = |what: &str| {
         raise(
             Kind::InputType,
-            format!(
-                "option `{key}` must be a number, got {}",
-                crate::type_name(v)
-            ),
+            format!("option `{name}` must be {what}, got {}", type_name(v)),
         )
-    })
-}
-
-fn bool_of(v: &Bound<'_, PyAny>, key: &str) -> Res<bool> {
-    v.extract::<bool>().map_err(|_| {
-        raise(
-            Kind::InputType,
-            format!(
-                "option `{key}` must be True or False, got {}",
-                crate::type_name(v)
-            ),
-        )
-    })
-}
-
-fn str_of(v: &Bound<'_, PyAny>, key: &str) -> Res<String> {
-    v.extract::<String>().map_err(|_| {
-        raise(
-            Kind::InputType,
-            format!(
-                "option `{key}` must be a string, got {}",
-                crate::type_name(v)
-            ),
-        )
-    })
-}
-
-fn usize_of(v: &Bound<'_, PyAny>, key: &str) -> Res<usize> {
-    v.extract::<usize>().map_err(|_| {
-        raise(
-            Kind::InputType,
-            format!(
-                "option `{key}` must be a whole number >= 0, got {}",
-                crate::type_name(v)
-            ),
-        )
-    })
-}
-
-fn unknown(what: &'static str, name: String, expected: &'static str) -> PyErr {
-    PyErr::from(Error(CoreError::UnknownName {
-        what,
-        name,
-        expected,
-    }))
-}
-
-/// The options both controllers accept.
-macro_rules! shared_keys {
-    () => {
-        "ts, spado_cutoff, rtob_cutoff_pitch, rtob_cutoff_arm, rtob_coriolis, rtob_friction, \
-         rtob_inertia_rate, \
-         a1_guard, arm_kp, arm_kd, arm_cutoff, yaw_kp, yaw_kd, yaw_cutoff, load_estimation, \
-         load_update_period, update_inertias, load_from_initial_posture, nominal_theta_p, \
-         nominal_theta_a, spado_m_n11, spado_m_n31, spado_m_n33, hold_tracking_period, \
-         fault_hold_ticks, latch_source, posture_average_time, observer_gain, pitch_command"
     };
-}
-const PFC_KEYS: &str = concat!(
-    "preset, n_h, n_b, t_clrt, rounding, preview, affine, output_weights, constraint, b3, b3_scale, \
-     realign, e_m_sign, ",
-    shared_keys!()
-);
-const CASCADE_KEYS: &str = concat!("kpp, kdp, kpt, kit, lead_alpha, lead_t1, ", shared_keys!());
-macro_rules! lqr_keys {
-    () => {
-        "q_position, q_pitch, q_velocity, q_pitch_rate, q_integral, r, b3, b3_scale, "
-    };
-}
-const LQR_KEYS: &str = concat!(lqr_keys!(), shared_keys!());
-const MPC_KEYS: &str = concat!(
-    lqr_keys!(),
-    "horizon, block, solver, max_iter, ",
-    shared_keys!()
-);
-
-/// Set one shared option; `Ok(false)` if `key` is not a shared option.
-fn set_shared(o: &mut SharedOptions, key: &str, v: &Bound<'_, PyAny>) -> Res<bool> {
-    match key {
-        "ts" => o.ts = f64_of(v, key)?,
-        "spado_cutoff" => o.spado_cutoff = f64_of(v, key)?,
-        "rtob_cutoff_pitch" => o.rtob.cutoff_pitch = f64_of(v, key)?,
-        "rtob_cutoff_arm" => o.rtob.cutoff_arm = f64_of(v, key)?,
-        "rtob_coriolis" => o.rtob.coriolis = bool_of(v, key)?,
-        "rtob_friction" => o.rtob.friction = bool_of(v, key)?,
-        "rtob_inertia_rate" => o.rtob.inertia_rate = bool_of(v, key)?,
-        "a1_guard" => o.rtob.a1_guard = f64_of(v, key)?,
-        "arm_kp" => o.arm.kp = f64_of(v, key)?,
-        "arm_kd" => o.arm.kd = f64_of(v, key)?,
-        "arm_cutoff" => o.arm.cutoff = f64_of(v, key)?,
-        "yaw_kp" => o.yaw.kp = f64_of(v, key)?,
-        "yaw_kd" => o.yaw.kd = f64_of(v, key)?,
-        "yaw_cutoff" => o.yaw.cutoff = f64_of(v, key)?,
-        "load_estimation" => {
-            let (period, inertias) = match o.load_estimation {
-                LoadEstimation::Continuous {
-                    period,
-                    update_inertias,
-                } => (period, update_inertias),
-                _ => (10, false),
-            };
-            o.load_estimation = match str_of(v, key)?.as_str() {
-                "off" => LoadEstimation::Off,
-                "latch_at_start" => LoadEstimation::LatchAtStart,
-                "continuous" => LoadEstimation::Continuous {
-                    period,
-                    update_inertias: inertias,
-                },
-                other => {
-                    return Err(unknown(
-                        "load_estimation",
-                        other.into(),
-                        "off, latch_at_start, continuous",
+    Ok(match kind {
+        OptionKind::Number if v.is_instance_of::<PyBool>() => return Err(bad("a number")),
+        OptionKind::Number => OptionValue::Number(v.extract().map_err(|_| bad("a number"))?),
+        OptionKind::Flag => OptionValue::Flag(v.extract().map_err(|_| bad("True or False"))?),
+        OptionKind::Count { .. } => {
+            OptionValue::Count(v.extract().map_err(|_| bad("a whole number >= 0"))?)
+        }
+        OptionKind::Name { .. } => OptionValue::Name(
+            v.cast::<PyString>()
+                .map_err(|_| bad("a string"))?
+                .to_str()?,
+        ),
+        OptionKind::Pair => {
+            let w: Vec<f64> = v.extract().map_err(|_| bad("two numbers"))?;
+            match w.as_slice() {
+                [a, b] => OptionValue::Pair([*a, *b]),
+                _ => {
+                    return Err(raise(
+                        Kind::Input,
+                        format!("option `{name}` must be two numbers, got {}", w.len()),
                     ))
                 }
             }
         }
-        "load_update_period" | "update_inertias" => {
-            if let LoadEstimation::Continuous {
-                period,
-                update_inertias,
-            } = &mut o.load_estimation
-            {
-                if key == "load_update_period" {
-                    *period = u32::try_from(usize_of(v, key)?).unwrap_or(u32::MAX);
-                } else {
-                    *update_inertias = bool_of(v, key)?;
-                }
-            } else {
-                return Err(raise(
-                    Kind::Config,
-                    format!("option `{key}` needs load_estimation=\"continuous\""),
-                ));
-            }
-        }
-        "load_from_initial_posture" => o.load_from_initial_posture = bool_of(v, key)?,
-        "latch_source" => {
-            o.latch_source = match str_of(v, key)?.as_str() {
-                "rtob" => LatchSource::Rtob,
-                "rtob_average" => LatchSource::RtobAverage,
-                "average_posture" => LatchSource::AveragePosture,
-                other => {
-                    return Err(unknown(
-                        "latch_source",
-                        other.into(),
-                        "rtob, rtob_average, average_posture",
-                    ))
-                }
-            }
-        }
-        "posture_average_time" => o.posture_average_time = f64_of(v, key)?,
-        "observer_gain" => {
-            o.observer_gain = match str_of(v, key)?.as_str() {
-                "exact" => ObserverGain::Exact,
-                "printed" => ObserverGain::Printed,
-                other => return Err(unknown("observer_gain", other.into(), "exact, printed")),
-            }
-        }
-        "pitch_command" => {
-            o.pitch_command = match str_of(v, key)?.as_str() {
-                "balanced" => PitchCommand::Balanced,
-                "paper_49" => PitchCommand::Paper49,
-                other => return Err(unknown("pitch_command", other.into(), "balanced, paper_49")),
-            }
-        }
-        "hold_tracking_period" => {
-            o.hold_tracking_period = u32::try_from(usize_of(v, key)?).unwrap_or(u32::MAX)
-        }
-        "fault_hold_ticks" => {
-            o.fault_hold_ticks = u32::try_from(usize_of(v, key)?).unwrap_or(u32::MAX)
-        }
-        "nominal_theta_p" => o.nominal_posture.0 = f64_of(v, key)?,
-        "nominal_theta_a" => o.nominal_posture.1 = f64_of(v, key)?,
-        "spado_m_n11" | "spado_m_n31" | "spado_m_n33" => {
-            let i = match key {
-                "spado_m_n11" => 0,
-                "spado_m_n31" => 1,
-                _ => 2,
-            };
-            o.spado_nominal[i] = Some(f64_of(v, key)?);
-        }
-        _ => return Ok(false),
-    }
-    Ok(true)
+    })
 }
 
-/// Options are applied in a fixed order so that `load_estimation` is set
-/// before the options that depend on it.
-fn ordered<'py>(options: &Bound<'py, PyDict>) -> Res<Vec<(String, Bound<'py, PyAny>)>> {
-    let mut items: Vec<(String, Bound<'py, PyAny>)> = Vec::new();
-    for (k, v) in options.iter() {
-        items.push((k.extract()?, v));
+/// The options `O` from a dict: unknown names are refused first, then each
+/// option given is set in the order of the core's table (`preset` and
+/// `load_estimation` before the options they change).
+fn options<O: Options>(d: &Bound<'_, PyDict>) -> Res<O> {
+    for k in d.keys() {
+        core(O::option(&k.extract::<String>()?))?;
     }
-    items.sort_by_key(|(k, _)| k != "load_estimation" && k != "preset");
-    Ok(items)
-}
-
-pub(crate) fn pfc_options(options: &Bound<'_, PyDict>) -> Res<PfcOptions> {
-    let mut o = PfcOptions::default();
-    for (key, v) in ordered(options)? {
-        match key.as_str() {
-            "preset" => match str_of(&v, &key)?.as_str() {
-                "paper" => o = PfcOptions::paper(),
-                "default" => o = PfcOptions::default(),
-                other => return Err(unknown("preset", other.into(), "default, paper")),
-            },
-            "n_h" => o.design.n_h = usize_of(&v, &key)?,
-            "n_b" => o.design.n_b = usize_of(&v, &key)?,
-            "t_clrt" => o.design.t_clrt = f64_of(&v, &key)?,
-            "rounding" => {
-                o.design.rounding = match str_of(&v, &key)?.as_str() {
-                    "round" => CoincidenceRounding::Round,
-                    "floor" => CoincidenceRounding::Floor,
-                    "ceil" => CoincidenceRounding::Ceil,
-                    other => return Err(unknown("rounding", other.into(), "round, floor, ceil")),
-                }
-            }
-            "preview" => o.design.preview = bool_of(&v, &key)?,
-            "affine" => o.design.affine = bool_of(&v, &key)?,
-            "output_weights" => {
-                let w: Vec<f64> = v.extract().map_err(|_| {
-                    raise(
-                        Kind::InputType,
-                        "option `output_weights` must be two numbers".into(),
-                    )
-                })?;
-                match w.as_slice() {
-                    [a, b] => o.design.output_weights = [*a, *b],
-                    _ => {
-                        return Err(raise(
-                            Kind::Input,
-                            format!(
-                                "option `output_weights` must be two numbers, got {}",
-                                w.len()
-                            ),
-                        ))
-                    }
-                }
-            }
-            "constraint" => {
-                let name = str_of(&v, &key)?;
-                o.constraint = ConstraintMode::from_name(&name)
-                    .ok_or_else(|| unknown("constraint", name, ConstraintMode::NAMES))?;
-            }
-            "realign" => o.realign = bool_of(&v, &key)?,
-            "e_m_sign" => {
-                o.e_m_sign = match str_of(&v, &key)?.as_str() {
-                    "consistent" => EmSign::Consistent,
-                    "paper_24" => EmSign::Paper24,
-                    other => return Err(unknown("e_m_sign", other.into(), "consistent, paper_24")),
-                }
-            }
-            "b3_scale" => o.b3_scale = f64_of(&v, &key)?,
-            "b3" => {
-                o.b3 = match str_of(&v, &key)?.as_str() {
-                    "linearized" => B3Source::Linearized,
-                    "paper_45" => B3Source::Paper45,
-                    other => return Err(unknown("b3", other.into(), "linearized, paper_45")),
-                }
-            }
-            k => {
-                if !set_shared(&mut o.shared, k, &v)? {
-                    return Err(unknown("PfcController option", k.into(), PFC_KEYS));
-                }
-            }
+    let mut o = O::default();
+    for info in O::OPTIONS {
+        if let Some(v) = d.get_item(info.name)? {
+            core(info.set(&mut o, option_value(info.name, info.kind, &v)?))?;
         }
     }
     Ok(o)
 }
 
-pub(crate) fn cascade_options(options: &Bound<'_, PyDict>) -> Res<CascadeOptions> {
-    let mut o = CascadeOptions::default();
-    for (key, v) in ordered(options)? {
-        match key.as_str() {
-            "kpp" => o.kpp = f64_of(&v, &key)?,
-            "kdp" => o.kdp = f64_of(&v, &key)?,
-            "kpt" => o.kpt = f64_of(&v, &key)?,
-            "kit" => o.kit = f64_of(&v, &key)?,
-            "lead_alpha" => o.lead_alpha = f64_of(&v, &key)?,
-            "lead_t1" => o.lead_t1 = f64_of(&v, &key)?,
-            k => {
-                if !set_shared(&mut o.shared, k, &v)? {
-                    return Err(unknown("CascadeController option", k.into(), CASCADE_KEYS));
+fn build<C: Configured>(model: RobotParams, options: &Bound<'_, PyDict>) -> Res<C> {
+    core(C::configure(model, self::options(options)?))
+}
+
+fn py_value<'py>(py: Python<'py>, v: OptionValue<'_>) -> Res<Bound<'py, PyAny>> {
+    Ok(match v {
+        OptionValue::Number(x) => x.into_pyobject(py)?.into_any(),
+        OptionValue::Flag(b) => PyBool::new(py, b).to_owned().into_any(),
+        OptionValue::Count(n) => n.into_pyobject(py)?.into_any(),
+        OptionValue::Name(s) => s.into_pyobject(py)?.into_any(),
+        OptionValue::Pair(p) => PyTuple::new(py, p)?.into_any(),
+        OptionValue::Unset => py.None().into_bound(py),
+    })
+}
+
+/// The rows of [`option_schema`] for the options `O`.
+fn schema_of<O: Options>(py: Python<'_>) -> Res<Bound<'_, PyList>> {
+    let mut rows = Vec::with_capacity(O::OPTIONS.len());
+    for i in O::OPTIONS {
+        let choices = match i.kind {
+            OptionKind::Name { names } => names.split(", ").collect(),
+            _ => Vec::new(),
+        };
+        let default = py_value(py, i.default_value())?;
+        let choices = PyTuple::new(py, choices)?;
+        rows.push((i.name, i.kind.name(), default, i.unit, i.doc, choices));
+    }
+    PyList::new(py, rows)
+}
+
+/// The one registration of each controller kind: its [`ControllerKind`] and
+/// its core type. A kind the core adds does not build until it is listed.
+macro_rules! kinds {
+    ($($kind:ident => $ty:ty),+ $(,)?) => {
+        /// Any controller, for the simulator.
+        #[derive(Clone)]
+        pub(crate) enum AnyController {
+            $($kind(Box<$ty>),)+
+        }
+
+        impl AnyController {
+            fn new(kind: ControllerKind, model: RobotParams, o: &Bound<'_, PyDict>) -> Res<Self> {
+                Ok(match kind {
+                    $(ControllerKind::$kind => Self::$kind(Box::new(build::<$ty>(model, o)?)),)+
+                })
+            }
+
+            fn get(&mut self) -> &mut dyn Controller {
+                match self {
+                    $(Self::$kind(c) => c.as_mut(),)+
                 }
             }
         }
-    }
-    Ok(o)
-}
 
-/// Set one option of the LQR's cost or model; `Ok(false)` if `key` is none.
-fn set_lqr(
-    w: &mut LqrWeights,
-    b3: &mut B3Source,
-    b3_scale: &mut f64,
-    key: &str,
-    v: &Bound<'_, PyAny>,
-) -> Res<bool> {
-    match key {
-        "q_position" => w.q_position = f64_of(v, key)?,
-        "q_pitch" => w.q_pitch = f64_of(v, key)?,
-        "q_velocity" => w.q_velocity = f64_of(v, key)?,
-        "q_pitch_rate" => w.q_pitch_rate = f64_of(v, key)?,
-        "q_integral" => w.q_integral = f64_of(v, key)?,
-        "r" => w.r = f64_of(v, key)?,
-        "b3_scale" => *b3_scale = f64_of(v, key)?,
-        "b3" => {
-            *b3 = match str_of(v, key)?.as_str() {
-                "linearized" => B3Source::Linearized,
-                "paper_45" => B3Source::Paper45,
-                other => return Err(unknown("b3", other.into(), "linearized, paper_45")),
+        fn schema(py: Python<'_>, kind: ControllerKind) -> Res<Bound<'_, PyList>> {
+            match kind {
+                $(ControllerKind::$kind => schema_of::<<$ty as Configured>::Options>(py),)+
             }
         }
-        _ => return Ok(false),
-    }
-    Ok(true)
+    };
 }
 
-pub(crate) fn lqr_options(options: &Bound<'_, PyDict>) -> Res<LqrOptions> {
-    let mut o = LqrOptions::default();
-    for (key, v) in ordered(options)? {
-        if !set_lqr(&mut o.weights, &mut o.b3, &mut o.b3_scale, &key, &v)?
-            && !set_shared(&mut o.shared, &key, &v)?
-        {
-            return Err(unknown("LqrController option", key, LQR_KEYS));
-        }
-    }
-    Ok(o)
-}
+kinds!(
+    Pfc => PfcController,
+    Cascade => CascadeController,
+    Lqr => LqrController,
+    Mpc => MpcController,
+);
 
-pub(crate) fn mpc_options(options: &Bound<'_, PyDict>) -> Res<MpcOptions> {
-    let mut o = MpcOptions::default();
-    for (key, v) in ordered(options)? {
-        match key.as_str() {
-            "horizon" => o.horizon = usize_of(&v, &key)?,
-            "block" => o.block = usize_of(&v, &key)?,
-            "max_iter" => o.max_iter = u32::try_from(usize_of(&v, &key)?).unwrap_or(u32::MAX),
-            "solver" => {
-                let name = str_of(&v, &key)?;
-                o.solver = MpcSolver::from_name(&name)
-                    .ok_or_else(|| unknown("solver", name, MpcSolver::NAMES))?;
-            }
-            k => {
-                if !set_lqr(&mut o.weights, &mut o.b3, &mut o.b3_scale, k, &v)?
-                    && !set_shared(&mut o.shared, k, &v)?
-                {
-                    return Err(unknown("MpcController option", k.into(), MPC_KEYS));
-                }
-            }
-        }
-    }
-    Ok(o)
+/// `(name, kind, default, unit, doc, choices)` of every option of the
+/// controller `kind` ("pfc", "cascade", "lqr", "mpc"), in the order they are
+/// applied. `kind` is "number", "flag", "count", "name" (one of `choices`) or
+/// "pair"; `default` is `None` where the value is derived from others.
+#[pyfunction]
+pub(crate) fn option_schema<'py>(py: Python<'py>, kind: &str) -> Res<Bound<'py, PyList>> {
+    schema(py, core(ControllerKind::parse(kind))?)
 }
 
 fn model_dict<'py>(py: Python<'py>, m: &AugmentedModel) -> Res<Bound<'py, PyDict>> {
@@ -399,176 +161,128 @@ fn model_dict<'py>(py: Python<'py>, m: &AugmentedModel) -> Res<Bound<'py, PyDict
     Ok(d)
 }
 
-fn num(d: &Bound<'_, PyDict>, key: &str) -> Res<f64> {
-    match d.get_item(key)? {
-        Some(v) => f64_of(&v, key),
-        None => Err(raise(Kind::Config, format!("missing field `{key}`"))),
+/// A Python dict read as a [`Record`] of the wire form; `what` names it in
+/// messages ("scenario", "command", "event").
+struct Dict<'py> {
+    d: Bound<'py, PyDict>,
+    what: &'static str,
+}
+
+/// The error of [`Dict`]: a Python error, or the core's mapped onto one.
+struct WireError(PyErr);
+
+impl From<PyErr> for WireError {
+    fn from(e: PyErr) -> Self {
+        Self(e)
     }
 }
 
+impl From<CoreError> for WireError {
+    fn from(e: CoreError) -> Self {
+        Self(PyErr::from(Error(e)))
+    }
+}
+
+impl<'py> Dict<'py> {
+    fn get(&self, key: &str) -> Res<Bound<'py, PyAny>> {
+        self.d
+            .get_item(key)?
+            .ok_or_else(|| raise(Kind::Config, format!("{} is missing `{key}`", self.what)))
+    }
+
+    /// The field `key` extracted as `T`, else an error saying it must be `expected`.
+    fn typed<T: for<'a> FromPyObject<'a, 'py>>(&self, key: &str, expected: &str) -> Res<T> {
+        let v = self.get(key)?;
+        let bad = || {
+            raise(
+                Kind::InputType,
+                format!(
+                    "{} `{key}` must be {expected}, got {}",
+                    self.what,
+                    type_name(&v)
+                ),
+            )
+        };
+        if v.is_instance_of::<PyBool>() && expected == "a number" {
+            return Err(bad());
+        }
+        v.extract::<T>().map_err(|_| bad())
+    }
+
+    fn nested(&self, v: Bound<'py, PyAny>, key: &str, what: &'static str) -> Res<Self> {
+        let d = v.cast_into::<PyDict>().map_err(|_| {
+            raise(
+                Kind::InputType,
+                format!("{} `{key}` must be a dict", self.what),
+            )
+        })?;
+        Ok(Self { d, what })
+    }
+}
+
+impl Record for Dict<'_> {
+    type Error = WireError;
+    fn number(&self, key: &'static str) -> Result<f64, WireError> {
+        Ok(self.typed(key, "a number")?)
+    }
+    fn count(&self, key: &'static str) -> Result<u64, WireError> {
+        Ok(self.typed(key, "a whole number >= 0")?)
+    }
+    fn flag(&self, key: &'static str) -> Result<bool, WireError> {
+        Ok(self.typed(key, "True or False")?)
+    }
+    fn text(&self, key: &'static str) -> Result<String, WireError> {
+        Ok(self.typed(key, "a string")?)
+    }
+    fn has(&self, key: &'static str) -> Result<bool, WireError> {
+        Ok(self.d.get_item(key)?.is_some_and(|v| !v.is_none()))
+    }
+    fn numbers(&self, key: &'static str) -> Result<Vec<f64>, WireError> {
+        Ok(self.typed(key, "a sequence of numbers")?)
+    }
+    fn state(&self, key: &'static str) -> Result<State, WireError> {
+        Ok(vector::<8>(&self.get(key)?, key)?)
+    }
+    fn params(&self, key: &'static str) -> Result<RobotParams, WireError> {
+        Ok(params_from_py(&self.get(key)?)?)
+    }
+    fn record(&self, key: &'static str) -> Result<Self, WireError> {
+        Ok(self.nested(self.get(key)?, key, key)?)
+    }
+    fn records(&self, key: &'static str, item: &'static str) -> Result<Vec<Self>, WireError> {
+        let v = self.get(key)?;
+        let list = v.cast::<PyList>().map_err(|_| {
+            raise(
+                Kind::InputType,
+                format!("{} `{key}` must be a list", self.what),
+            )
+        })?;
+        let each = format!("each {item}");
+        let items = list.iter().map(|e| {
+            let d = e
+                .cast_into::<PyDict>()
+                .map_err(|_| raise(Kind::InputType, format!("{each} must be a dict")))?;
+            Ok(Self { d, what: item })
+        });
+        Ok(items.collect::<Res<_>>()?)
+    }
+}
+
+/// A command from its dict (`twmr.Trapezoid(...).to_dict()` and the like).
 pub(crate) fn trajectory(d: &Bound<'_, PyDict>) -> Res<Trajectory> {
-    let kind: String = match d.get_item("kind")? {
-        Some(v) => str_of(&v, "kind")?,
-        None => return Err(raise(Kind::Config, "command needs a `kind`".into())),
+    let d = Dict {
+        d: d.clone(),
+        what: "command",
     };
-    let t = match kind.as_str() {
-        "hold" => Trajectory::Hold,
-        "step" => Trajectory::Step {
-            start: num(d, "start")?,
-            distance: num(d, "distance")?,
-        },
-        "trapezoid" => Trajectory::Trapezoid {
-            start: num(d, "start")?,
-            accel: num(d, "accel")?,
-            t_accel: num(d, "t_accel")?,
-            t_cruise: num(d, "t_cruise")?,
-        },
-        "samples" => {
-            let numbers = |key: &str| -> Res<Vec<f64>> {
-                let v = d
-                    .get_item(key)?
-                    .ok_or_else(|| raise(Kind::Config, format!("missing field `{key}`")))?;
-                v.extract::<Vec<f64>>().map_err(|_| {
-                    raise(
-                        Kind::InputType,
-                        format!(
-                            "command `{key}` must be a sequence of numbers, got {}",
-                            crate::type_name(&v)
-                        ),
-                    )
-                })
-            };
-            let name = match d.get_item("interpolation")? {
-                Some(v) => str_of(&v, "interpolation")?,
-                None => "pchip".into(),
-            };
-            let mode = Interpolation::from_name(&name)
-                .ok_or_else(|| unknown("interpolation", name, Interpolation::NAMES))?;
-            let (t, dd) = (numbers("t")?, numbers("d")?);
-            match d.get_item("phi")? {
-                Some(v) if !v.is_none() => core(Trajectory::samples_with_yaw(
-                    &t,
-                    &dd,
-                    &numbers("phi")?,
-                    mode,
-                ))?,
-                _ => core(Trajectory::samples(&t, &dd, mode))?,
-            }
-        }
-        other => {
-            return Err(unknown(
-                "command kind",
-                other.into(),
-                "hold, step, trapezoid, samples",
-            ))
-        }
-    };
-    core(t.validate())?;
-    Ok(t)
+    wire::trajectory(&d).map_err(|e| e.0)
 }
 
 fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
-    let get = |k: &str| -> Res<Bound<'_, PyAny>> {
-        d.get_item(k)?
-            .ok_or_else(|| raise(Kind::Config, format!("scenario is missing `{k}`")))
+    let d = Dict {
+        d: d.clone(),
+        what: "scenario",
     };
-    let params = params_from_py(&get("params")?)?;
-    let command = get("command")?;
-    let command = trajectory(
-        command
-            .cast::<PyDict>()
-            .map_err(|_| raise(Kind::InputType, "scenario `command` must be a dict".into()))?,
-    )?;
-    let initial_state: State = vector::<8>(&get("initial_state")?, "initial_state")?;
-    let mut events = Vec::new();
-    let list = get("events")?;
-    let list = list
-        .cast::<PyList>()
-        .map_err(|_| raise(Kind::InputType, "scenario `events` must be a list".into()))?;
-    for e in list.iter() {
-        let e = e
-            .cast::<PyDict>()
-            .map_err(|_| raise(Kind::InputType, "each event must be a dict".into()))?;
-        let kind: String = str_of(&num_or(e, "kind")?, "kind")?;
-        let time = num(e, "time")?;
-        let kind = match kind.as_str() {
-            "push" => EventKind::Push {
-                force: num(e, "force")?,
-                duration: num(e, "duration")?,
-                height: num(e, "height")?,
-            },
-            "load" => EventKind::LoadChange {
-                mass: num(e, "mass")?,
-            },
-            "sensor" => {
-                let fault = match str_of(&num_or(e, "fault")?, "fault")?.as_str() {
-                    "freeze" => SensorFault::Freeze,
-                    "nan" => SensorFault::NotANumber,
-                    "encoder_dropout" => SensorFault::EncoderDropout,
-                    "gyro_bias" => SensorFault::GyroBias {
-                        bias: num(e, "bias")?,
-                    },
-                    other => {
-                        return Err(unknown(
-                            "sensor fault",
-                            other.into(),
-                            "freeze, nan, encoder_dropout, gyro_bias",
-                        ))
-                    }
-                };
-                EventKind::SensorFault {
-                    fault,
-                    duration: num(e, "duration")?,
-                }
-            }
-            "actuator" => EventKind::ActuatorLimit {
-                factor: num(e, "factor")?,
-                duration: num(e, "duration")?,
-            },
-            other => {
-                return Err(unknown(
-                    "event kind",
-                    other.into(),
-                    "push, load, sensor, actuator",
-                ))
-            }
-        };
-        events.push(Event { time, kind });
-    }
-    let method = str_of(&get("method")?, "method")?;
-    let method = Integrator::from_name(&method)
-        .ok_or_else(|| unknown("integrator", method, Integrator::NAMES))?;
-    let counts = usize_of(&get("encoder_counts")?, "encoder_counts")?;
-    let seed = usize_of(&get("sensor_seed")?, "sensor_seed")?;
-    Ok(Scenario {
-        params,
-        initial_state,
-        command,
-        duration: num(d, "duration")?,
-        events,
-        config: SimConfig {
-            physics_dt: num(d, "physics_dt")?,
-            method,
-            fall_angle: num(d, "fall_angle")?,
-            sensor: SensorModel {
-                encoder_counts: u32::try_from(counts).map_err(|_| {
-                    raise(
-                        Kind::Input,
-                        format!("`encoder_counts` = {counts}: expected at most {}", u32::MAX),
-                    )
-                })?,
-                gyro_noise: num(d, "gyro_noise")?,
-                pitch_noise: num(d, "pitch_noise")?,
-                one_tick_delay: bool_of(&get("one_tick_delay")?, "one_tick_delay")?,
-                seed: seed as u64,
-            },
-        },
-    })
-}
-
-fn num_or<'py>(d: &Bound<'py, PyDict>, key: &str) -> Res<Bound<'py, PyAny>> {
-    d.get_item(key)?
-        .ok_or_else(|| raise(Kind::Config, format!("event is missing `{key}`")))
+    wire::scenario(&d).map_err(|e| e.0)
 }
 
 fn status_dict<'py>(py: Python<'py>, s: &Status) -> Res<Bound<'py, PyDict>> {
@@ -599,26 +313,6 @@ fn info_dict<'py>(py: Python<'py>, i: &TickInfo) -> Res<Bound<'py, PyDict>> {
     Ok(d)
 }
 
-/// Any controller, for the simulator.
-#[derive(Clone)]
-pub(crate) enum AnyController {
-    Pfc(Box<PfcController>),
-    Cascade(Box<CascadeController>),
-    Lqr(Box<LqrController>),
-    Mpc(Box<MpcController>),
-}
-
-impl AnyController {
-    fn get(&mut self) -> &mut dyn Controller {
-        match self {
-            AnyController::Pfc(c) => c.as_mut(),
-            AnyController::Cascade(c) => c.as_mut(),
-            AnyController::Lqr(c) => c.as_mut(),
-            AnyController::Mpc(c) => c.as_mut(),
-        }
-    }
-}
-
 /// A controller usable from Python: `reset`, `tick`, `status`.
 #[pyclass(name = "Controller", module = "twmr._core", subclass)]
 pub(crate) struct PyController {
@@ -642,32 +336,8 @@ impl PyController {
     #[new]
     #[pyo3(signature = (kind, model, options))]
     fn new(kind: &str, model: Option<&Bound<'_, PyAny>>, options: &Bound<'_, PyDict>) -> Res<Self> {
-        let model = model_of(model)?;
-        let inner = match kind {
-            "pfc" => AnyController::Pfc(Box::new(core(PfcController::new(
-                model,
-                pfc_options(options)?,
-            ))?)),
-            "cascade" => AnyController::Cascade(Box::new(core(CascadeController::new(
-                model,
-                cascade_options(options)?,
-            ))?)),
-            "lqr" => AnyController::Lqr(Box::new(core(LqrController::new(
-                model,
-                lqr_options(options)?,
-            ))?)),
-            "mpc" => AnyController::Mpc(Box::new(core(MpcController::new(
-                model,
-                mpc_options(options)?,
-            ))?)),
-            other => {
-                return Err(unknown(
-                    "controller kind",
-                    other.into(),
-                    "pfc, cascade, lqr, mpc",
-                ))
-            }
-        };
+        let kind = core(ControllerKind::parse(kind))?;
+        let inner = AnyController::new(kind, model_of(model)?, options)?;
         Ok(Self { inner })
     }
 
@@ -741,8 +411,9 @@ impl PyController {
 
     /// For the LQR: the gain `k` (the law `u = -k e`), the Riccati solution
     /// `riccati` and the discrete model (`a`, `b`, `e`, `dt`); for the MPC:
-    /// its blocked prediction model (`a`, `b`, `e`, `dt`), `solver_failures`
-    /// and `last_iterations`; `None` for the others.
+    /// its blocked prediction model (`a`, `b`, `e`, `dt`), `solver_failures`,
+    /// `last_iterations` and its options (`horizon`, `block`, ...; `None`
+    /// where unset); `None` for the others.
     fn baseline_design<'py>(&mut self, py: Python<'py>) -> Res<Option<Bound<'py, PyDict>>> {
         match &self.inner {
             AnyController::Lqr(c) => {
@@ -755,8 +426,10 @@ impl PyController {
                 let d = model_dict(py, c.model())?;
                 d.set_item("solver_failures", c.solver_failures())?;
                 d.set_item("last_iterations", c.last_iterations())?;
-                d.set_item("horizon", c.options().horizon)?;
-                d.set_item("block", c.options().block)?;
+                // The options it was built with (`horizon`, `block`, ...).
+                for info in <MpcOptions as Options>::OPTIONS {
+                    d.set_item(info.name, py_value(py, info.get(c.options()))?)?;
+                }
                 Ok(Some(d))
             }
             _ => Ok(None),

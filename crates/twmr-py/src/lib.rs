@@ -127,9 +127,10 @@ impl From<Error> for PyErr {
             | CoreError::TooLarge { .. }
             | CoreError::StepRatio { .. } => Kind::Input,
             CoreError::NoEquilibrium { .. } => Kind::Numerical,
-            CoreError::UnknownName { .. } | CoreError::Config { .. } | CoreError::Pfc(_) => {
-                Kind::Config
-            }
+            CoreError::UnknownName { .. }
+            | CoreError::OptionNeeds { .. }
+            | CoreError::Config { .. }
+            | CoreError::Pfc(_) => Kind::Config,
         };
         raise(kind, e.to_string())
     }
@@ -373,13 +374,7 @@ fn params_to_dict<'py>(py: Python<'py>, p: &RobotParams) -> Res<Bound<'py, PyDic
 }
 
 fn integrator(name: &str) -> Res<Integrator> {
-    Integrator::from_name(name).ok_or_else(|| {
-        PyErr::from(Error(CoreError::UnknownName {
-            what: "integrator",
-            name: name.to_string(),
-            expected: Integrator::NAMES,
-        }))
-    })
+    core(<Integrator as twmr_core::options::Named>::parse(name))
 }
 
 /// The nonlinear model of the robot, eq. (5)-(10).
@@ -703,6 +698,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(control::simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(command::sample_command, m)?)?;
     m.add_function(wrap_pyfunction!(control::time_ticks, m)?)?;
+    m.add_function(wrap_pyfunction!(control::option_schema, m)?)?;
     m.add_function(wrap_pyfunction!(param_fields, m)?)?;
     m.add_function(wrap_pyfunction!(default_params, m)?)?;
     m.add_function(wrap_pyfunction!(validate_params, m)?)?;
