@@ -112,3 +112,32 @@ def test_each_kind_of_value_is_checked(kind):
         cls(ts=True)
     with pytest.raises(InputError, match="fault_hold_ticks"):
         cls(fault_hold_ticks=2**32)
+
+
+def _wire() -> dict:
+    return twmr.Scenario(params=OTHER, command=twmr.Step(start=0.1), duration=0.05).to_dict()
+
+
+def test_the_scenario_wire_form_names_what_is_wrong():
+    # The scenario dict is read by the core's one reader (twmr_core::wire)
+    # through the binding's converters; each failure names the record and
+    # the field. The complete dict runs.
+    c = twmr.PfcController()
+    assert len(_core.simulate(_wire(), c)["t"]) == 50
+    d = _wire()
+    del d["fall_angle"]
+    with pytest.raises(ConfigError, match="scenario is missing `fall_angle`"):
+        _core.simulate(d, c)
+    with pytest.raises(InputTypeError, match="scenario `duration` must be a number, got str"):
+        _core.simulate({**_wire(), "duration": "long"}, c)
+    with pytest.raises(InputTypeError, match="scenario `one_tick_delay` must be True or False"):
+        _core.simulate({**_wire(), "one_tick_delay": 0.5}, c)
+    with pytest.raises(ConfigError, match="command is missing `distance`"):
+        _core.simulate({**_wire(), "command": {"kind": "step", "start": 0.0}}, c)
+    bad_event = {"kind": "kick", "time": 0.0}
+    with pytest.raises(ConfigError, match="unknown event kind `kick`: expected one of push, load"):
+        _core.simulate({**_wire(), "events": [bad_event]}, c)
+    with pytest.raises(InputTypeError, match="each event must be a dict"):
+        _core.simulate({**_wire(), "events": [1]}, c)
+    with pytest.raises(InputError, match="encoder_counts"):
+        _core.simulate({**_wire(), "encoder_counts": 2**32}, c)

@@ -120,44 +120,23 @@ pub(crate) fn wrong_kind(name: &'static str, kind: OptionKind) -> CoreError {
     }
 }
 
-impl OptionType for f64 {
-    const KIND: OptionKind = OptionKind::Number;
-    fn to_value(self) -> OptionValue<'static> {
-        OptionValue::Number(self)
-    }
-    fn from_value(name: &'static str, v: OptionValue<'_>) -> Result<Self, CoreError> {
-        match v {
-            OptionValue::Number(x) => Ok(x),
-            _ => Err(wrong_kind(name, Self::KIND)),
+macro_rules! plain_type {
+    ($($t:ty => $kind:ident, $variant:ident);+) => {$(
+        impl OptionType for $t {
+            const KIND: OptionKind = OptionKind::$kind;
+            fn to_value(self) -> OptionValue<'static> {
+                OptionValue::$variant(self)
+            }
+            fn from_value(name: &'static str, v: OptionValue<'_>) -> Result<Self, CoreError> {
+                match v {
+                    OptionValue::$variant(x) => Ok(x),
+                    _ => Err(wrong_kind(name, Self::KIND)),
+                }
+            }
         }
-    }
+    )+};
 }
-
-impl OptionType for bool {
-    const KIND: OptionKind = OptionKind::Flag;
-    fn to_value(self) -> OptionValue<'static> {
-        OptionValue::Flag(self)
-    }
-    fn from_value(name: &'static str, v: OptionValue<'_>) -> Result<Self, CoreError> {
-        match v {
-            OptionValue::Flag(x) => Ok(x),
-            _ => Err(wrong_kind(name, Self::KIND)),
-        }
-    }
-}
-
-impl OptionType for [f64; 2] {
-    const KIND: OptionKind = OptionKind::Pair;
-    fn to_value(self) -> OptionValue<'static> {
-        OptionValue::Pair(self)
-    }
-    fn from_value(name: &'static str, v: OptionValue<'_>) -> Result<Self, CoreError> {
-        match v {
-            OptionValue::Pair(x) => Ok(x),
-            _ => Err(wrong_kind(name, Self::KIND)),
-        }
-    }
-}
+plain_type!(f64 => Number, Number; bool => Flag, Flag; [f64; 2] => Pair, Pair);
 
 macro_rules! count_type {
     ($($t:ty, $expected:literal);+) => {$(
@@ -339,14 +318,37 @@ impl LoadMode {
     }
 }
 
-/// The data of [`LoadEstimation::Continuous`], `None` for the other modes.
-fn continuous(e: &mut LoadEstimation) -> Option<(&mut u32, &mut bool)> {
+/// The `(period, update_inertias)` of [`LoadEstimation::Continuous`],
+/// `None` for the other modes.
+fn continuous(e: LoadEstimation) -> Option<(u32, bool)> {
     match e {
         LoadEstimation::Continuous {
             period,
             update_inertias,
         } => Some((period, update_inertias)),
         _ => None,
+    }
+}
+
+/// Change the data of [`LoadEstimation::Continuous`] with `write`; for the
+/// other modes [`CoreError::OptionNeeds`] naming the option `name`.
+fn in_continuous(
+    e: &mut LoadEstimation,
+    name: &'static str,
+    write: impl FnOnce(&mut u32, &mut bool),
+) -> Result<(), CoreError> {
+    match e {
+        LoadEstimation::Continuous {
+            period,
+            update_inertias,
+        } => {
+            write(period, update_inertias);
+            Ok(())
+        }
+        _ => Err(CoreError::OptionNeeds {
+            name,
+            needs: NEEDS_CONTINUOUS,
+        }),
     }
 }
 
@@ -382,8 +384,8 @@ impl Preset {
 pub struct OptionInfo<O: 'static> {
     /// The Python/TOML name.
     pub name: &'static str,
-    /// What it does, with the paper's equation numbers.
-    pub doc: &'static str,
+    /// Its doc comment (see [`OptionInfo::doc`]).
+    doc: &'static str,
     /// SI unit, `""` for none.
     pub unit: &'static str,
     /// The kind of value it takes.
@@ -403,6 +405,12 @@ impl<O> core::fmt::Debug for OptionInfo<O> {
 }
 
 impl<O> OptionInfo<O> {
+    /// What it does, with the paper's equation numbers (its doc comment in
+    /// the table, one line).
+    pub fn doc(&self) -> &'static str {
+        self.doc.trim_start()
+    }
+
     /// The option's value in `o`.
     pub fn get(&self, o: &O) -> OptionValue<'static> {
         (self.get)(o)
@@ -522,12 +530,12 @@ named!(ControllerKind, "controller kind", {
 /// The table of an options struct, from `[groups...] { Struct, "what"; own
 /// options }`: each group macro appends its options and hands on to the next;
 /// the last, `options!`, writes the `impl Options`. An option is
-/// `name: Type, "unit", "doc" = |o| place;` (read and written at `place`) or
+/// `/// doc` then `name: Type, "unit" = |o| place;` (read and written at `place`) or
 /// `... = |o| value, set |o, v| result;` (a getter expression and a setter
 /// returning `Result<(), CoreError>`, for options that are not one field).
 macro_rules! options {
     ([] { $o_ty:ty, $what:literal;
-        $( $name:ident : $ty:ty, $unit:literal, $doc:literal
+        $( $(#[doc = $doc:literal])+ $name:ident : $ty:ty, $unit:literal
             = |$o:ident| $get:expr $(, set |$so:ident, $v:ident| $set:expr)? ; )+
     }) => {
         impl Options for $o_ty {
@@ -536,7 +544,7 @@ macro_rules! options {
             const OPTIONS: &'static [OptionInfo<Self>] = &[$(
                 OptionInfo {
                     name: stringify!($name),
-                    doc: $doc,
+                    doc: concat!($($doc),+),
                     unit: $unit,
                     kind: <$ty as OptionType>::KIND,
                     get: |$o: &$o_ty| <$ty as OptionType>::to_value($get),
@@ -565,191 +573,162 @@ macro_rules! options {
 /// The options of [`crate::shared::SharedOptions`], in every controller's `shared` field.
 macro_rules! shared_options {
     ([$next:ident $(, $rest:ident)*] { $($acc:tt)* }) => { $next! { [$($rest),*] { $($acc)*
-        ts: f64, "s", "Controller sampling period Ts (Table II: 1 ms)."
-            = |o| o.shared.ts;
-        spado_cutoff: f64, "rad/s", "SPADO cut-off g_sp (17) (Table II: 2 pi 4)."
-            = |o| o.shared.spado_cutoff;
-        rtob_cutoff_pitch: f64, "rad/s", "Cut-off g_rp of the pitch RTOB (41) (Table II: 2 pi 15)."
-            = |o| o.shared.rtob.cutoff_pitch;
-        rtob_cutoff_arm: f64, "rad/s", "Cut-off g_ra of the arm RTOB (42) (Table II: 2 pi 15)."
-            = |o| o.shared.rtob.cutoff_arm;
-        rtob_coriolis: bool, "", "Remove the model's Coriolis terms from the RTOB's input (41)-(42)."
-            = |o| o.shared.rtob.coriolis;
-        rtob_friction: bool, "", "Remove the model's friction torques from the RTOB's input (41)-(42)."
-            = |o| o.shared.rtob.friction;
-        rtob_inertia_rate: bool, "", "Add the rate of the inertia matrix (M' q')_i to the RTOB's \
-            input, which makes it an exact momentum observer (not in (41)-(42); off as printed)."
-            = |o| o.shared.rtob.inertia_rate;
-        a1_guard: f64, "", "Update a1 by (43) only when |sin theta_p| > a1_guard, in [0, 1)."
-            = |o| o.shared.rtob.a1_guard;
-        arm_kp: f64, "1/s^2", "Arm PD (47): K_pf (Table II: 100)."
-            = |o| o.shared.arm.kp;
-        arm_kd: f64, "1/s", "Arm PD (47): K_df (Table II: 20)."
-            = |o| o.shared.arm.kd;
-        arm_cutoff: f64, "rad/s", "Arm DOB cut-off g_ad (47) (Table II: 2 pi 5)."
-            = |o| o.shared.arm.cutoff;
-        yaw_kp: f64, "1/s^2", "Yaw PD (48): K_pr (Table II: 100)."
-            = |o| o.shared.yaw.kp;
-        yaw_kd: f64, "1/s", "Yaw PD (48): K_dr (Table II: 20)."
-            = |o| o.shared.yaw.kd;
-        yaw_cutoff: f64, "rad/s", "Yaw DOB cut-off g_rd (48) (Table II: 2 pi 4)."
-            = |o| o.shared.yaw.cutoff;
-        load_estimation: LoadMode, "", "How the RTOB's estimates (43)-(44) reach the model: \
-            latched at the motion start, continuously (the paper's literal reading) or never."
-            = |o| LoadMode::of(o.shared.load_estimation),
+        /// Controller sampling period Ts (Table II: 1 ms).
+        ts: f64, "s" = |o| o.shared.ts;
+        /// SPADO cut-off g_sp (17) (Table II: 2 pi 4).
+        spado_cutoff: f64, "rad/s" = |o| o.shared.spado_cutoff;
+        /// Cut-off g_rp of the pitch RTOB (41) (Table II: 2 pi 15).
+        rtob_cutoff_pitch: f64, "rad/s" = |o| o.shared.rtob.cutoff_pitch;
+        /// Cut-off g_ra of the arm RTOB (42) (Table II: 2 pi 15).
+        rtob_cutoff_arm: f64, "rad/s" = |o| o.shared.rtob.cutoff_arm;
+        /// Remove the model's Coriolis terms from the RTOB's input (41)-(42).
+        rtob_coriolis: bool, "" = |o| o.shared.rtob.coriolis;
+        /// Remove the model's friction torques from the RTOB's input (41)-(42).
+        rtob_friction: bool, "" = |o| o.shared.rtob.friction;
+        /// Add the rate of the inertia matrix (M' q')_i to the RTOB's input, which makes it an
+        /// exact momentum observer (not in (41)-(42); off as printed).
+        rtob_inertia_rate: bool, "" = |o| o.shared.rtob.inertia_rate;
+        /// Update a1 by (43) only when |sin theta_p| > a1_guard, in [0, 1).
+        a1_guard: f64, "" = |o| o.shared.rtob.a1_guard;
+        /// Arm PD (47): K_pf (Table II: 100).
+        arm_kp: f64, "1/s^2" = |o| o.shared.arm.kp;
+        /// Arm PD (47): K_df (Table II: 20).
+        arm_kd: f64, "1/s" = |o| o.shared.arm.kd;
+        /// Arm DOB cut-off g_ad (47) (Table II: 2 pi 5).
+        arm_cutoff: f64, "rad/s" = |o| o.shared.arm.cutoff;
+        /// Yaw PD (48): K_pr (Table II: 100).
+        yaw_kp: f64, "1/s^2" = |o| o.shared.yaw.kp;
+        /// Yaw PD (48): K_dr (Table II: 20).
+        yaw_kd: f64, "1/s" = |o| o.shared.yaw.kd;
+        /// Yaw DOB cut-off g_rd (48) (Table II: 2 pi 4).
+        yaw_cutoff: f64, "rad/s" = |o| o.shared.yaw.cutoff;
+        /// How the RTOB's estimates (43)-(44) reach the model: latched at the motion start,
+        /// continuously (the paper's literal reading) or never.
+        load_estimation: LoadMode, "" = |o| LoadMode::of(o.shared.load_estimation),
             set |o, v| {
                 o.shared.load_estimation = v.apply(o.shared.load_estimation);
                 Ok(())
             };
-        load_update_period: Option<u32>, "ticks", "With load_estimation=\"continuous\": ticks \
-            between model updates (43)-(44), >= 1."
-            = |o| match o.shared.load_estimation {
-                LoadEstimation::Continuous { period, .. } => Some(period),
-                _ => None,
-            },
-            set |o, v| match (continuous(&mut o.shared.load_estimation), v) {
-                (Some((period, _)), Some(v)) => {
-                    *period = v;
-                    Ok(())
-                }
-                _ => Err(CoreError::OptionNeeds {
-                    name: "load_update_period",
-                    needs: NEEDS_CONTINUOUS,
-                }),
-            };
-        update_inertias: Option<bool>, "", "With load_estimation=\"continuous\": the internal \
-            model's nominal inertias follow the load implied by b1 (44) too."
-            = |o| match o.shared.load_estimation {
-                LoadEstimation::Continuous { update_inertias, .. } => Some(update_inertias),
-                _ => None,
-            },
-            set |o, v| match (continuous(&mut o.shared.load_estimation), v) {
-                (Some((_, inertias)), Some(v)) => {
-                    *inertias = v;
-                    Ok(())
-                }
-                _ => Err(CoreError::OptionNeeds {
-                    name: "update_inertias",
-                    needs: NEEDS_CONTINUOUS,
-                }),
-            };
-        load_from_initial_posture: bool, "", "At reset, take the load implied by the measured \
-            posture read as balanced (G3 = 0, (8)); not in the paper."
-            = |o| o.shared.load_from_initial_posture;
-        nominal_theta_p: f64, "rad", "Pitch of the posture of the nominal inertias (12) \
-            (section III-E: 0)."
-            = |o| o.shared.nominal_posture.0;
-        nominal_theta_a: f64, "rad", "Arm angle of the posture of the nominal inertias (12) \
-            (section III-E: pi/2)."
-            = |o| o.shared.nominal_posture.1;
-        spado_m_n11: Option<f64>, "kg", "SPADO's nominal inertia m_n11 (12), (16)-(17); unset: \
-            the a priori model's at the nominal posture."
-            = |o| o.shared.spado_nominal[0];
-        spado_m_n31: Option<f64>, "kg m", "SPADO's nominal inertia m_n31 (12), (16)-(17); unset: \
-            the a priori model's at the nominal posture."
-            = |o| o.shared.spado_nominal[1];
-        spado_m_n33: Option<f64>, "kg m^2", "SPADO's nominal inertia m_n33 (12), (16)-(17); \
-            unset: the a priori model's at the nominal posture."
-            = |o| o.shared.spado_nominal[2];
-        hold_tracking_period: u32, "ticks", "With load_estimation=\"latch_at_start\", also follow \
-            the RTOB's load estimate every this many ticks while the command holds; 0: only latch."
-            = |o| o.shared.hold_tracking_period;
-        fault_hold_ticks: u32, "ticks", "While measurements are bad, hold the last good torque \
-            this many ticks, then output zero torque; not in the paper."
-            = |o| o.shared.fault_hold_ticks;
-        latch_source: LatchSource, "", "What the latch at the motion start reads: the RTOB's b1 \
-            (44), its average over the hold, or the averaged posture."
-            = |o| o.shared.latch_source;
-        posture_average_time: f64, "s", "Time constant of the averages over the hold \
-            (latch_source)."
-            = |o| o.shared.posture_average_time;
-        observer_gain: ObserverGain, "", "The rate gain of every observer, (17), (41)-(42), \
-            (47)-(48): exact for a held input, or the printed cut-off g."
-            = |o| o.shared.observer_gain;
-        pitch_command: PitchCommand, "", "The sign of b1 in the pitch command (49): the balanced \
-            lean +b1/a1, or the printed -b1/a1."
-            = |o| o.shared.pitch_command;
+        /// With load_estimation="continuous": ticks between model updates (43)-(44), >= 1.
+        load_update_period: Option<u32>, "ticks" = |o| continuous(o.shared.load_estimation).map(|(period, _)| period),
+            set |o, v| in_continuous(&mut o.shared.load_estimation, "load_update_period",
+                |period, _| *period = v.unwrap_or(*period));
+        /// With load_estimation="continuous": the internal model's nominal inertias follow the
+        /// load implied by b1 (44) too.
+        update_inertias: Option<bool>, "" = |o| continuous(o.shared.load_estimation).map(|(_, inertias)| inertias),
+            set |o, v| in_continuous(&mut o.shared.load_estimation, "update_inertias",
+                |_, inertias| *inertias = v.unwrap_or(*inertias));
+        /// At reset, take the load implied by the measured posture read as balanced (G3 = 0,
+        /// (8)); not in the paper.
+        load_from_initial_posture: bool, "" = |o| o.shared.load_from_initial_posture;
+        /// Pitch of the posture of the nominal inertias (12) (section III-E: 0).
+        nominal_theta_p: f64, "rad" = |o| o.shared.nominal_posture.0;
+        /// Arm angle of the posture of the nominal inertias (12) (section III-E: pi/2).
+        nominal_theta_a: f64, "rad" = |o| o.shared.nominal_posture.1;
+        /// SPADO's nominal inertia m_n11 (12), (16)-(17); unset: the a priori model's at the
+        /// nominal posture.
+        spado_m_n11: Option<f64>, "kg" = |o| o.shared.spado_nominal[0];
+        /// SPADO's nominal inertia m_n31 (12), (16)-(17); unset: the a priori model's at the
+        /// nominal posture.
+        spado_m_n31: Option<f64>, "kg m" = |o| o.shared.spado_nominal[1];
+        /// SPADO's nominal inertia m_n33 (12), (16)-(17); unset: the a priori model's at the
+        /// nominal posture.
+        spado_m_n33: Option<f64>, "kg m^2" = |o| o.shared.spado_nominal[2];
+        /// With load_estimation="latch_at_start", also follow the RTOB's load estimate every
+        /// this many ticks while the command holds; 0: only latch.
+        hold_tracking_period: u32, "ticks" = |o| o.shared.hold_tracking_period;
+        /// While measurements are bad, hold the last good torque this many ticks, then output
+        /// zero torque; not in the paper.
+        fault_hold_ticks: u32, "ticks" = |o| o.shared.fault_hold_ticks;
+        /// What the latch at the motion start reads: the RTOB's b1 (44), its average over the
+        /// hold, or the averaged posture.
+        latch_source: LatchSource, "" = |o| o.shared.latch_source;
+        /// Time constant of the averages over the hold (latch_source).
+        posture_average_time: f64, "s" = |o| o.shared.posture_average_time;
+        /// The rate gain of every observer, (17), (41)-(42), (47)-(48): exact for a held input,
+        /// or the printed cut-off g.
+        observer_gain: ObserverGain, "" = |o| o.shared.observer_gain;
+        /// The sign of b1 in the pitch command (49): the balanced lean +b1/a1, or the printed
+        /// -b1/a1.
+        pitch_command: PitchCommand, "" = |o| o.shared.pitch_command;
     } } };
 }
 
 /// `B3` of the internal model, PFC, LQR and MPC.
 macro_rules! b3_options {
     ([$next:ident $(, $rest:ident)*] { $($acc:tt)* }) => { $next! { [$($rest),*] { $($acc)*
-        b3: B3Source, "", "B3 of the internal model (22): the linearized robot's ratio, or (45) \
-            as printed."
-            = |o| o.b3;
-        b3_scale: f64, "", "Multiply the model's B3 (22), (45) by this factor (> 0); not in \
-            the paper."
-            = |o| o.b3_scale;
+        /// B3 of the internal model (22): the linearized robot's ratio, or (45) as printed.
+        b3: B3Source, "" = |o| o.b3;
+        /// Multiply the model's B3 (22), (45) by this factor (> 0); not in the paper.
+        b3_scale: f64, "" = |o| o.b3_scale;
     } } };
 }
 
 /// The LQR's cost weights, LQR and MPC.
 macro_rules! weight_options {
     ([$next:ident $(, $rest:ident)*] { $($acc:tt)* }) => { $next! { [$($rest),*] { $($acc)*
-        q_position: f64, "1/m^2", "Cost weight of the position error (not in the paper)."
-            = |o| o.weights.q_position;
-        q_pitch: f64, "1/rad^2", "Cost weight of the pitch error."
-            = |o| o.weights.q_pitch;
-        q_velocity: f64, "s^2/m^2", "Cost weight of the velocity error."
-            = |o| o.weights.q_velocity;
-        q_pitch_rate: f64, "s^2/rad^2", "Cost weight of the pitch rate."
-            = |o| o.weights.q_pitch_rate;
-        q_integral: f64, "1/(m s)^2", "Cost weight of the integral of the position error; 0: \
-            no integral action."
-            = |o| o.weights.q_integral;
-        r: f64, "s^4/rad^2", "Cost weight of the input, the pitch acceleration (> 0)."
-            = |o| o.weights.r;
+        /// Cost weight of the position error (not in the paper).
+        q_position: f64, "1/m^2" = |o| o.weights.q_position;
+        /// Cost weight of the pitch error.
+        q_pitch: f64, "1/rad^2" = |o| o.weights.q_pitch;
+        /// Cost weight of the velocity error.
+        q_velocity: f64, "s^2/m^2" = |o| o.weights.q_velocity;
+        /// Cost weight of the pitch rate.
+        q_pitch_rate: f64, "s^2/rad^2" = |o| o.weights.q_pitch_rate;
+        /// Cost weight of the integral of the position error; 0: no integral action.
+        q_integral: f64, "1/(m s)^2" = |o| o.weights.q_integral;
+        /// Cost weight of the input, the pitch acceleration (> 0).
+        r: f64, "s^4/rad^2" = |o| o.weights.r;
     } } };
 }
 
 options!([b3_options, shared_options, options] { PfcOptions, "PfcController option";
-    preset: Option<Preset>, "", "\"paper\": the method as printed (PfcOptions::paper), \
-        \"default\": the defaults. Applied first: options given with it override it."
-        = |o| Preset::of(o),
+    /// "paper": the method as printed (PfcOptions::paper), "default": the defaults. Applied
+    /// first: options given with it override it.
+    preset: Option<Preset>, "" = |o| Preset::of(o),
         set |o, v| {
             if let Some(p) = v {
                 *o = p.options();
             }
             Ok(())
         };
-    n_h: usize, "", "Number of coincidence points n_h (30)-(31)."
-        = |o| o.design.n_h;
-    n_b: usize, "", "Number of basis functions n_B (27)."
-        = |o| o.design.n_b;
-    t_clrt: f64, "s", "Closed-loop response time T_CLRT (29)-(30)."
-        = |o| o.design.t_clrt;
-    rounding: CoincidenceRounding, "", "How the coincidence points (30) become ticks."
-        = |o| o.design.rounding;
-    preview: bool, "", "Use the future command at the coincidence points in (28), or the \
-        current one as (32) does."
-        = |o| o.design.preview;
-    affine: bool, "", "Include E_M (24) in the prediction, or drop it as (32) does."
-        = |o| o.design.affine;
-    output_weights: [f64; 2], "", "Weights of the position and pitch errors in (31)."
-        = |o| o.design.output_weights;
-    constraint: ConstraintMode, "", "Torque constraint conditions (38)-(40), (51)."
-        = |o| o.constraint;
-    realign: bool, "", "Realign the internal model to the measured state each tick, or run it \
-        independently (18)."
-        = |o| o.realign;
-    e_m_sign: EmSign, "", "The sign of b1 in E_M (24): consistent with (8), or as printed."
-        = |o| o.e_m_sign;
+    /// Number of coincidence points n_h (30)-(31).
+    n_h: usize, "" = |o| o.design.n_h;
+    /// Number of basis functions n_B (27).
+    n_b: usize, "" = |o| o.design.n_b;
+    /// Closed-loop response time T_CLRT (29)-(30).
+    t_clrt: f64, "s" = |o| o.design.t_clrt;
+    /// How the coincidence points (30) become ticks.
+    rounding: CoincidenceRounding, "" = |o| o.design.rounding;
+    /// Use the future command at the coincidence points in (28), or the current one as (32)
+    /// does.
+    preview: bool, "" = |o| o.design.preview;
+    /// Include E_M (24) in the prediction, or drop it as (32) does.
+    affine: bool, "" = |o| o.design.affine;
+    /// Weights of the position and pitch errors in (31).
+    output_weights: [f64; 2], "" = |o| o.design.output_weights;
+    /// Torque constraint conditions (38)-(40), (51).
+    constraint: ConstraintMode, "" = |o| o.constraint;
+    /// Realign the internal model to the measured state each tick, or run it independently
+    /// (18).
+    realign: bool, "" = |o| o.realign;
+    /// The sign of b1 in E_M (24): consistent with (8), or as printed.
+    e_m_sign: EmSign, "" = |o| o.e_m_sign;
 });
 
 options!([shared_options, options] { CascadeOptions, "CascadeController option";
-    kpp: f64, "1/s^2", "Pitch PD of the cascade (Fig. 6): K_pp (Table II: 100)."
-        = |o| o.kpp;
-    kdp: f64, "1/s", "Pitch PD of the cascade (Fig. 6): K_dp (Table II: 20)."
-        = |o| o.kdp;
-    kpt: f64, "1/s^2", "Position PI of the cascade (Fig. 6): K_pt (Table II: 0.5)."
-        = |o| o.kpt;
-    kit: f64, "1/s", "Position PI of the cascade (Fig. 6): K_it (Table II: 0.065)."
-        = |o| o.kit;
-    lead_alpha: f64, "", "Phase lead (1 + alpha T1 s) / (1 + T1 s) (Fig. 6): alpha (2.04)."
-        = |o| o.lead_alpha;
-    lead_t1: f64, "s", "Phase lead (Fig. 6): T1 (1.75 s)."
-        = |o| o.lead_t1;
+    /// Pitch PD of the cascade (Fig. 6): K_pp (Table II: 100).
+    kpp: f64, "1/s^2" = |o| o.kpp;
+    /// Pitch PD of the cascade (Fig. 6): K_dp (Table II: 20).
+    kdp: f64, "1/s" = |o| o.kdp;
+    /// Position PI of the cascade (Fig. 6): K_pt (Table II: 0.5).
+    kpt: f64, "1/s^2" = |o| o.kpt;
+    /// Position PI of the cascade (Fig. 6): K_it (Table II: 0.065).
+    kit: f64, "1/s" = |o| o.kit;
+    /// Phase lead (1 + alpha T1 s) / (1 + T1 s) (Fig. 6): alpha (2.04).
+    lead_alpha: f64, "" = |o| o.lead_alpha;
+    /// Phase lead (Fig. 6): T1 (1.75 s).
+    lead_t1: f64, "s" = |o| o.lead_t1;
 });
 
 options!([weight_options, b3_options, shared_options, options] {
@@ -759,13 +738,12 @@ options!([weight_options, b3_options, shared_options, options] {
 #[cfg(feature = "std")]
 options!([weight_options, b3_options, shared_options, options] {
     crate::mpc::MpcOptions, "MpcController option";
-    horizon: usize, "blocks", "Blocks in the horizon (decision variables), 1 to MAX_HORIZON."
-        = |o| o.horizon;
-    block: usize, "ticks", "Ticks per block, 1 to 1000."
-        = |o| o.block;
-    solver: crate::mpc::MpcSolver, "", "The QP solver: the allocation-free active set or \
-        Clarabel (allocates)."
-        = |o| o.solver;
-    max_iter: u32, "", "Iterations allowed per solve (>= 1)."
-        = |o| o.max_iter;
+    /// Blocks in the horizon (decision variables), 1 to MAX_HORIZON.
+    horizon: usize, "blocks" = |o| o.horizon;
+    /// Ticks per block, 1 to 1000.
+    block: usize, "ticks" = |o| o.block;
+    /// The QP solver: the allocation-free active set or Clarabel (allocates).
+    solver: crate::mpc::MpcSolver, "" = |o| o.solver;
+    /// Iterations allowed per solve (>= 1).
+    max_iter: u32, "" = |o| o.max_iter;
 });

@@ -19,6 +19,16 @@ use twmr_core::plant::Integrator;
 use twmr_core::shared::{B3Source, LatchSource, LoadEstimation, PitchCommand};
 use twmr_core::CoreError;
 
+/// `f::<O>()` for the options struct `O` of every controller.
+macro_rules! every_table {
+    ($f:ident) => {
+        $f::<PfcOptions>();
+        $f::<CascadeOptions>();
+        $f::<LqrOptions>();
+        $f::<MpcOptions>();
+    };
+}
+
 /// A value of the option's kind other than `v` (or any value for `Unset`).
 fn other(kind: OptionKind, v: OptionValue<'static>) -> OptionValue<'static> {
     match (kind, v) {
@@ -82,10 +92,10 @@ fn continuous<O: Options>() -> O {
 
 #[test]
 fn every_option_reads_and_writes_one_field() {
-    each_option_is_one_field(continuous::<PfcOptions>());
-    each_option_is_one_field(continuous::<CascadeOptions>());
-    each_option_is_one_field(continuous::<LqrOptions>());
-    each_option_is_one_field(continuous::<MpcOptions>());
+    fn check<O: Options + PartialEq + core::fmt::Debug>() {
+        each_option_is_one_field(continuous::<O>());
+    }
+    every_table!(check);
 }
 
 fn names_are_listed<O: Options>() {
@@ -96,7 +106,11 @@ fn names_are_listed<O: Options>() {
     sorted.dedup();
     assert_eq!(sorted.len(), names.len(), "option names are unique");
     for i in O::OPTIONS {
-        assert!(!i.doc.is_empty(), "{} has a doc", i.name);
+        assert!(
+            !i.doc().is_empty() && !i.doc().starts_with(" "),
+            "{} has a doc",
+            i.name
+        );
     }
     match O::option("no_such_option") {
         Err(CoreError::UnknownName { what, expected, .. }) => {
@@ -109,10 +123,7 @@ fn names_are_listed<O: Options>() {
 
 #[test]
 fn option_names_are_unique_and_listed() {
-    names_are_listed::<PfcOptions>();
-    names_are_listed::<CascadeOptions>();
-    names_are_listed::<LqrOptions>();
-    names_are_listed::<MpcOptions>();
+    every_table!(names_are_listed);
 }
 
 /// The defaults are the structs' `Default`: setting every option to its
@@ -129,10 +140,7 @@ fn defaults_come_from_the_structs() {
         }
         assert_eq!(o, O::default());
     }
-    check::<PfcOptions>();
-    check::<CascadeOptions>();
-    check::<LqrOptions>();
-    check::<MpcOptions>();
+    every_table!(check);
     let p = PfcOptions::option("ts").unwrap();
     assert_eq!(p.default_value(), OptionValue::Number(1e-3));
     assert_eq!(
@@ -159,19 +167,24 @@ fn round_trips<T: Named + core::fmt::Debug>() {
 
 #[test]
 fn every_enum_parses_its_names() {
-    round_trips::<Integrator>();
-    round_trips::<Interpolation>();
-    round_trips::<ConstraintMode>();
-    round_trips::<MpcSolver>();
-    round_trips::<CoincidenceRounding>();
-    round_trips::<B3Source>();
-    round_trips::<EmSign>();
-    round_trips::<PitchCommand>();
-    round_trips::<ObserverGain>();
-    round_trips::<LatchSource>();
-    round_trips::<LoadMode>();
-    round_trips::<Preset>();
-    round_trips::<ControllerKind>();
+    macro_rules! each {
+        ($($t:ty),+) => { $(round_trips::<$t>();)+ };
+    }
+    each!(
+        Integrator,
+        Interpolation,
+        ConstraintMode,
+        MpcSolver,
+        CoincidenceRounding,
+        B3Source,
+        EmSign,
+        PitchCommand,
+        ObserverGain,
+        LatchSource,
+        LoadMode,
+        Preset,
+        ControllerKind
+    );
     // The inherent `from_name` agrees with the trait.
     assert_eq!(B3Source::from_name("paper_45"), Some(B3Source::Paper45));
     assert_eq!(EmSign::from_name("x"), None);

@@ -2,8 +2,8 @@
 //! `Trajectory` the controllers follow.
 
 use crate::control::trajectory;
-use crate::{raise, Kind, Res};
-use numpy::{AllowTypeChange, PyArray1, PyArrayLike1};
+use crate::Res;
+use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -18,14 +18,7 @@ pub(crate) fn sample_command<'py>(
     t: &Bound<'py, PyAny>,
 ) -> Res<Bound<'py, PyDict>> {
     let c = trajectory(command)?;
-    let t = t
-        .extract::<PyArrayLike1<'py, f64, AllowTypeChange>>()
-        .map_err(|_| {
-            raise(
-                Kind::InputType,
-                "`t` must be a 1-D sequence of times".into(),
-            )
-        })?;
+    let t = crate::floats(t, "`t` must be a 1-D sequence of times")?;
     let t = t.as_array();
     let n = t.len();
     let (mut d, mut v, mut a) = (

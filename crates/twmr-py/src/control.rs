@@ -99,7 +99,7 @@ fn schema_of<O: Options>(py: Python<'_>) -> Res<Bound<'_, PyList>> {
         };
         let default = py_value(py, i.default_value())?;
         let choices = PyTuple::new(py, choices)?;
-        rows.push((i.name, i.kind.name(), default, i.unit, i.doc, choices));
+        rows.push((i.name, i.kind.name(), default, i.unit, i.doc(), choices));
     }
     PyList::new(py, rows)
 }
@@ -367,14 +367,7 @@ impl PyController {
             _ => {
                 // Shape and type problems are caller errors; only values are
                 // allowed to be non-finite (the controller handles those).
-                let arr = measured
-                    .extract::<numpy::PyArrayLike1<'py, f64, numpy::AllowTypeChange>>()
-                    .map_err(|_| {
-                        raise(
-                            Kind::InputType,
-                            "`measured` must be a sequence of 8 numbers".into(),
-                        )
-                    })?;
+                let arr = crate::floats(measured, "`measured` must be a sequence of 8 numbers")?;
                 let v = arr.as_array();
                 if v.len() != 8 {
                     return Err(PyErr::from(Error(CoreError::Shape {
@@ -484,44 +477,41 @@ fn log_dict<'py>(py: Python<'py>, log: &SimLog, sc: &Scenario) -> Res<Bound<'py,
     let info = &log.info;
     let d = PyDict::new(py);
     d.set_item("t", PyArray1::from_slice(py, &log.t))?;
-    d.set_item(
-        "state",
-        flat(8, &|i, v| v.extend_from_slice(log.state[i].as_slice()))?,
-    )?;
-    d.set_item(
-        "measured",
-        flat(8, &|i, v| v.extend_from_slice(log.measured[i].as_slice()))?,
-    )?;
-    d.set_item(
-        "pose",
-        flat(2, &|i, v| v.extend_from_slice(log.pose[i].as_slice()))?,
-    )?;
-    d.set_item(
-        "tau",
-        flat(3, &|i, v| v.extend_from_slice(log.tau[i].as_slice()))?,
-    )?;
-    d.set_item(
-        "tau_command",
-        flat(3, &|i, v| {
+    type Row<'a> = &'a dyn Fn(usize, &mut Vec<f64>);
+    let tables: [(&str, usize, Row<'_>); 7] = [
+        ("state", 8, &|i, v| {
+            v.extend_from_slice(log.state[i].as_slice())
+        }),
+        ("measured", 8, &|i, v| {
+            v.extend_from_slice(log.measured[i].as_slice())
+        }),
+        ("pose", 2, &|i, v| {
+            v.extend_from_slice(log.pose[i].as_slice())
+        }),
+        ("tau", 3, &|i, v| v.extend_from_slice(log.tau[i].as_slice())),
+        ("tau_command", 3, &|i, v| {
             v.extend_from_slice(log.tau_command[i].as_slice())
-        })?,
-    )?;
-    let col = |f: &dyn Fn(&TickInfo) -> f64| -> Vec<f64> { info.iter().map(f).collect() };
-    d.set_item(
-        "command",
-        flat(2, &|i, v| v.extend([info[i].d_cmd, info[i].theta_p_cmd]))?,
-    )?;
-    d.set_item("f_d", PyArray1::from_vec(py, col(&|i| i.f_d)))?;
-    d.set_item("u_pfc", PyArray1::from_vec(py, col(&|i| i.u_pfc)))?;
-    d.set_item("u_limited", PyArray1::from_vec(py, col(&|i| i.u_limited)))?;
-    d.set_item(
-        "estimates",
-        flat(3, &|i, v| v.extend([info[i].a1, info[i].b1, info[i].tau_s]))?,
-    )?;
-    d.set_item(
-        "load_estimate",
-        PyArray1::from_vec(py, col(&|i| i.load_mass)),
-    )?;
+        }),
+        ("command", 2, &|i, v| {
+            v.extend([info[i].d_cmd, info[i].theta_p_cmd])
+        }),
+        ("estimates", 3, &|i, v| {
+            v.extend([info[i].a1, info[i].b1, info[i].tau_s])
+        }),
+    ];
+    for (key, cols, row) in tables {
+        d.set_item(key, flat(cols, row)?)?;
+    }
+    type Column = fn(&TickInfo) -> f64;
+    let columns: [(&str, Column); 4] = [
+        ("f_d", |i| i.f_d),
+        ("u_pfc", |i| i.u_pfc),
+        ("u_limited", |i| i.u_limited),
+        ("load_estimate", |i| i.load_mass),
+    ];
+    for (key, f) in columns {
+        d.set_item(key, PyArray1::from_vec(py, info.iter().map(f).collect()))?;
+    }
     d.set_item("fallen", log.fall_time.is_some())?;
     d.set_item("fall_time", log.fall_time)?;
     d.set_item("status", status_dict(py, &log.status)?)?;

@@ -254,6 +254,16 @@ fn vector<const N: usize>(obj: &Bound<'_, PyAny>, name: &'static str) -> Res<SVe
     Ok(v)
 }
 
+/// Any 1-D array-like of floats (converted if need be), else an
+/// `InputTypeError` saying `message`.
+fn floats<'py>(
+    obj: &Bound<'py, PyAny>,
+    message: &str,
+) -> Res<PyArrayLike1<'py, f64, AllowTypeChange>> {
+    obj.extract()
+        .map_err(|_| raise(Kind::InputType, message.into()))
+}
+
 fn array1<'py, const N: usize>(py: Python<'py>, v: &SVector<f64, N>) -> Bound<'py, PyArray1<f64>> {
     PyArray1::from_slice(py, v.as_slice())
 }
