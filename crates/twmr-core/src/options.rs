@@ -20,6 +20,22 @@
 //! load estimation), the `B3` of the PFC, LQR and MPC models and the LQR's
 //! cost weights (LQR and MPC) are each declared once and included in the
 //! tables of the controllers that have them.
+//!
+//! ## Adding a controller kind
+//!
+//! 1. Its options struct (with `Default`) and controller in a module of
+//!    their own, the controller implementing [`crate::control::Controller`].
+//! 2. Here: its table, `options!([groups..., options] { TheOptions, "TheController
+//!    option"; ... })` with the groups it shares (`shared_options`,
+//!    `b3_options`, `weight_options`) and its own options, one `/// doc` and
+//!    one `name: Type, "unit" = |o| o.field;` each; `configured!(TheController
+//!    => TheOptions)`; and a variant of [`ControllerKind`] with its name.
+//! 3. The Python binding (`crates/twmr-py/src/control.rs`): one line of its
+//!    `kinds!` registration (it does not build until then: it matches on
+//!    [`ControllerKind`]). Option names, kinds, defaults and errors come from
+//!    the table; `twmr._core.option_schema(kind)` lists them.
+//! 4. The Python package: its class (`_kind = "..."`) and one entry of
+//!    `twmr.kinds.KINDS`.
 
 use crate::cascade::{CascadeController, CascadeOptions};
 use crate::command::Interpolation;
