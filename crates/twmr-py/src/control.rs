@@ -190,40 +190,29 @@ impl<'py> Dict<'py> {
             .ok_or_else(|| raise(Kind::Config, format!("{} is missing `{key}`", self.what)))
     }
 
+    fn bad(&self, key: &str, expected: &str, v: &Bound<'_, PyAny>) -> PyErr {
+        let (what, got) = (self.what, type_name(v));
+        raise(
+            Kind::InputType,
+            format!("{what} `{key}` must be {expected}, got {got}"),
+        )
+    }
+
     /// The field `key` extracted as `T`, else an error saying it must be `expected`.
     fn typed<T: for<'a> FromPyObject<'a, 'py>>(&self, key: &str, expected: &str) -> Res<T> {
         let v = self.get(key)?;
-        let bad = || {
-            raise(
-                Kind::InputType,
-                format!(
-                    "{} `{key}` must be {expected}, got {}",
-                    self.what,
-                    type_name(&v)
-                ),
-            )
-        };
-        if v.is_instance_of::<PyBool>() && expected == "a number" {
-            return Err(bad());
-        }
-        v.extract::<T>().map_err(|_| bad())
-    }
-
-    fn nested(&self, v: Bound<'py, PyAny>, key: &str, what: &'static str) -> Res<Self> {
-        let d = v.cast_into::<PyDict>().map_err(|_| {
-            raise(
-                Kind::InputType,
-                format!("{} `{key}` must be a dict", self.what),
-            )
-        })?;
-        Ok(Self { d, what })
+        v.extract::<T>().map_err(|_| self.bad(key, expected, &v))
     }
 }
 
 impl Record for Dict<'_> {
     type Error = WireError;
     fn number(&self, key: &'static str) -> Result<f64, WireError> {
-        Ok(self.typed(key, "a number")?)
+        let v = self.get(key)?;
+        if v.is_instance_of::<PyBool>() {
+            return Err(self.bad(key, "a number", &v).into());
+        }
+        Ok(v.extract().map_err(|_| self.bad(key, "a number", &v))?)
     }
     fn count(&self, key: &'static str) -> Result<u64, WireError> {
         Ok(self.typed(key, "a whole number >= 0")?)
@@ -247,7 +236,12 @@ impl Record for Dict<'_> {
         Ok(params_from_py(&self.get(key)?)?)
     }
     fn record(&self, key: &'static str) -> Result<Self, WireError> {
-        Ok(self.nested(self.get(key)?, key, key)?)
+        let v = self.get(key)?;
+        let d = v.cast_into::<PyDict>().map_err(|_| {
+            let what = self.what;
+            raise(Kind::InputType, format!("{what} `{key}` must be a dict"))
+        })?;
+        Ok(Self { d, what: key })
     }
     fn records(&self, key: &'static str, item: &'static str) -> Result<Vec<Self>, WireError> {
         let v = self.get(key)?;
@@ -257,11 +251,10 @@ impl Record for Dict<'_> {
                 format!("{} `{key}` must be a list", self.what),
             )
         })?;
-        let each = format!("each {item}");
         let items = list.iter().map(|e| {
             let d = e
                 .cast_into::<PyDict>()
-                .map_err(|_| raise(Kind::InputType, format!("{each} must be a dict")))?;
+                .map_err(|_| raise(Kind::InputType, format!("each {item} must be a dict")))?;
             Ok(Self { d, what: item })
         });
         Ok(items.collect::<Res<_>>()?)
