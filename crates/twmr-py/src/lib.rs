@@ -393,7 +393,39 @@ struct PyPlant {
     inner: Plant,
 }
 
+/// Any Python object (an argument to convert).
+type Obj<'py> = Bound<'py, PyAny>;
+/// A 1-D float array returned to Python.
+type Array<'py> = Bound<'py, PyArray1<f64>>;
+/// A term of the dynamics at `(q, q')`: bias, Coriolis, friction.
+type MotionTerm = fn(&Plant, &SVector<f64, 4>, &SVector<f64, 4>) -> SVector<f64, 4>;
+
 impl PyPlant {
+    /// `term` of the model at the generalized coordinates `q` and rates `q_dot`.
+    fn of_motion<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Obj<'py>,
+        q_dot: &Obj<'py>,
+        term: MotionTerm,
+    ) -> Res<Array<'py>> {
+        let (q, qd) = (vector::<4>(q, "q")?, vector::<4>(q_dot, "q_dot")?);
+        Ok(array1(py, &term(&self.inner, &q, &qd)))
+    }
+
+    /// The state, torque and push of a call of the dynamics.
+    fn inputs(
+        &self,
+        state: &Obj<'_>,
+        tau: &Obj<'_>,
+        push_force: f64,
+        push_height: Option<f64>,
+    ) -> Res<(State, Torque, External)> {
+        let x = vector::<8>(state, "state")?;
+        let tau = vector::<3>(tau, "tau")?;
+        Ok((x, tau, self.external(push_force, push_height)?))
+    }
+
     fn external(&self, push_force: f64, push_height: Option<f64>) -> Res<External> {
         let ext = External {
             push_force,
@@ -432,55 +464,24 @@ impl PyPlant {
         self.inner.b1(theta_p, theta_a)
     }
 
-    fn mass_matrix<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-    ) -> Res<Bound<'py, PyArray2<f64>>> {
-        let q = vector::<4>(q, "q")?;
-        Ok(array2(py, &self.inner.mass_matrix(&q)))
+    fn mass_matrix<'py>(&self, py: Python<'py>, q: &Obj<'py>) -> Res<Bound<'py, PyArray2<f64>>> {
+        Ok(array2(py, &self.inner.mass_matrix(&vector::<4>(q, "q")?)))
     }
 
-    fn bias<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        q_dot: &Bound<'py, PyAny>,
-    ) -> Res<Bound<'py, PyArray1<f64>>> {
-        let q = vector::<4>(q, "q")?;
-        let qd = vector::<4>(q_dot, "q_dot")?;
-        Ok(array1(py, &self.inner.bias(&q, &qd)))
+    fn bias<'py>(&self, py: Python<'py>, q: &Obj<'py>, q_dot: &Obj<'py>) -> Res<Array<'py>> {
+        self.of_motion(py, q, q_dot, Plant::bias)
     }
 
-    fn coriolis<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        q_dot: &Bound<'py, PyAny>,
-    ) -> Res<Bound<'py, PyArray1<f64>>> {
-        let q = vector::<4>(q, "q")?;
-        let qd = vector::<4>(q_dot, "q_dot")?;
-        Ok(array1(py, &self.inner.coriolis(&q, &qd)))
+    fn coriolis<'py>(&self, py: Python<'py>, q: &Obj<'py>, q_dot: &Obj<'py>) -> Res<Array<'py>> {
+        self.of_motion(py, q, q_dot, Plant::coriolis)
     }
 
-    fn gravity<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-    ) -> Res<Bound<'py, PyArray1<f64>>> {
-        let q = vector::<4>(q, "q")?;
-        Ok(array1(py, &self.inner.gravity(&q)))
+    fn gravity<'py>(&self, py: Python<'py>, q: &Obj<'py>) -> Res<Array<'py>> {
+        Ok(array1(py, &self.inner.gravity(&vector::<4>(q, "q")?)))
     }
 
-    fn friction<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        q_dot: &Bound<'py, PyAny>,
-    ) -> Res<Bound<'py, PyArray1<f64>>> {
-        let q = vector::<4>(q, "q")?;
-        let qd = vector::<4>(q_dot, "q_dot")?;
-        Ok(array1(py, &self.inner.friction(&q, &qd)))
+    fn friction<'py>(&self, py: Python<'py>, q: &Obj<'py>, q_dot: &Obj<'py>) -> Res<Array<'py>> {
+        self.of_motion(py, q, q_dot, Plant::friction)
     }
 
     fn input_matrix<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
@@ -496,9 +497,7 @@ impl PyPlant {
         push_force: f64,
         push_height: Option<f64>,
     ) -> Res<Bound<'py, PyArray1<f64>>> {
-        let x = vector::<8>(state, "state")?;
-        let tau = vector::<3>(tau, "tau")?;
-        let ext = self.external(push_force, push_height)?;
+        let (x, tau, ext) = self.inputs(state, tau, push_force, push_height)?;
         Ok(array1(py, &self.inner.dynamics(&x, &tau, &ext)))
     }
 
@@ -514,9 +513,7 @@ impl PyPlant {
         push_force: f64,
         push_height: Option<f64>,
     ) -> Res<Bound<'py, PyArray1<f64>>> {
-        let x = vector::<8>(state, "state")?;
-        let tau = vector::<3>(tau, "tau")?;
-        let ext = self.external(push_force, push_height)?;
+        let (x, tau, ext) = self.inputs(state, tau, push_force, push_height)?;
         let m = integrator(method)?;
         Ok(array1(
             py,
@@ -537,10 +534,8 @@ impl PyPlant {
         push_force: f64,
         push_height: Option<f64>,
     ) -> Res<Arrays1<'py>> {
-        let x = vector::<8>(state, "state")?;
+        let (x, tau, ext) = self.inputs(state, tau, push_force, push_height)?;
         let pose: Pose = vector::<2>(pose, "pose")?;
-        let tau = vector::<3>(tau, "tau")?;
-        let ext = self.external(push_force, push_height)?;
         let m = integrator(method)?;
         // Validate dt through the checked path, then advance the pose too.
         core(self.inner.checked_step(&x, &tau, &ext, dt, m))?;
