@@ -49,6 +49,11 @@ def test_the_schema_lists_the_options_the_binding_accepted(kind):
         assert (k == "name") == bool(choices), name
 
 
+def test_the_python_registry_has_the_cores_kinds():
+    # twmr.kinds names the kinds the core registers, in its order.
+    assert kinds.NAMES == _core.CONTROLLER_KINDS
+
+
 def test_an_unknown_kind_is_refused_with_the_kinds():
     with pytest.raises(ConfigError, match="expected one of pfc, cascade, lqr, mpc"):
         _core.option_schema("pid")

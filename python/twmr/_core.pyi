@@ -8,7 +8,10 @@ import numpy.typing as npt
 from typing_extensions import disjoint_base
 
 __version__: Final[str]
+CONTROLLER_KINDS: Final[tuple[str, ...]]
+"""The controller kinds the core knows (`twmr_core::options::ControllerKind`), in order."""
 __all__ = [
+    "CONTROLLER_KINDS",
     "ConfigError",
     "Controller",
     "InputError",

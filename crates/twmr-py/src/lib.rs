@@ -710,6 +710,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(check_physical, m)?)?;
     m.add_function(wrap_pyfunction!(params_to_toml, m)?)?;
     m.add_function(wrap_pyfunction!(params_from_toml, m)?)?;
+    let kinds = <twmr_core::options::ControllerKind as twmr_core::options::Named>::ALL;
+    m.add(
+        "CONTROLLER_KINDS",
+        PyTuple::new(py, kinds.iter().map(|k| k.name()))?,
+    )?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
