@@ -63,8 +63,11 @@ nav:
   - The log format: log_format.md
   - Limits and input checks: limits.md
   - Sensing: sensing.md
+  - Command shaping: shaping.md
+  - Stale and lost channels: faults.md
   - Gymnasium environments: envs.md
   - Benchmarks: benchmarks.md
+  - The package's layers: layers.md
   - API reference:
       - Simulation: api/simulation.md
       - Scenarios and files: api/scenarios.md

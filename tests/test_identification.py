@@ -79,6 +79,106 @@ def test_regressor_times_base_parameters_is_the_plants_equation(scale, seed, rob
         assert np.max(np.abs(y2 - e_tau)) <= 1e-12 * max(1.0, np.max(np.abs(e_tau)))
 
 
+@pytest.mark.parametrize("robot", [twmr.RobotParams(), OTHER.replace(tread=0.5)])
+def test_mass_matrix_its_rate_and_the_acceleration_columns_are_the_plants(robot):
+    # mass_matrix(theta(p)) is the plant's M(q) (eq. 6) to rounding; the
+    # acceleration columns of the regressor times theta are M(q) q''; and
+    # mass_rate_regressor(q, q') theta is dM/dt q' = (dM/dq . q') q', which
+    # a central difference of M along q' gives to O(eps^2) (~1e-9 here).
+    plant = twmr.Plant(robot)
+    theta = idn.base_parameters(robot)
+    rng = np.random.default_rng(7)
+    q = rng.uniform(-np.pi, np.pi, (20, 4))
+    qd = rng.uniform(-3, 3, (20, 4))
+    a = rng.uniform(-10, 10, (20, 4))
+    m = idn.mass_matrix(robot, theta, q)
+    for i in range(len(q)):
+        assert np.max(np.abs(m[i] - plant.mass_matrix(q[i]))) <= 1e-12 * np.max(np.abs(m[i]))
+    zero = np.zeros_like(q)
+    acc = idn.regressor(robot, q, zero, a) - idn.regressor(robot, q, zero, zero)
+    assert np.max(np.abs(idn._acc_regressor(robot, q, a) - acc)) <= 1e-12
+    # The closed form of regressor(q, q', 0) - mass_rate_regressor(q, q')
+    # (the Coulomb columns, handled per tick, left out).
+    diff = idn.regressor(robot, q, qd, zero) - idn.mass_rate_regressor(robot, q, qd)
+    diff[:, :, [idn.BASE.index("c_w"), idn.BASE.index("c_a")]] = 0.0
+    assert np.max(np.abs(idn._bias_less_mass_rate(robot, q, qd) - diff)) <= 1e-12 * max(
+        1.0, float(np.max(np.abs(diff)))
+    )
+    eps = 1e-5
+    dm = (
+        idn.mass_matrix(robot, theta, q + eps * qd) - idn.mass_matrix(robot, theta, q - eps * qd)
+    ) / (2 * eps)
+    mdot_qd = np.einsum("nij,nj->ni", dm, qd)
+    assert np.max(np.abs(idn.mass_rate_regressor(robot, q, qd) @ theta - mdot_qd)) <= 1e-7 * max(
+        1.0, float(np.max(np.abs(mdot_qd)))
+    )
+
+
+def test_tick_mean_tanh_is_the_mean_along_a_linear_ramp():
+    # A zero-order-hold torque makes the velocity linear along a tick; the
+    # Coulomb term's mean over the tick is int tanh(v(s)/w_c) ds / dt, which
+    # a fine midpoint rule (10^5 points, error ~1e-10 here) must reproduce,
+    # for ramps across zero, within the smoothing band, far from it, and
+    # ramps so short that the closed form's difference quotient switches to
+    # its series.
+    wc = 0.01
+    rng = np.random.default_rng(5)
+    v0 = np.concatenate([rng.uniform(-0.05, 0.05, 30), [0.3, -0.2, 0.004, 2.0]])
+    v1 = np.concatenate([rng.uniform(-0.05, 0.05, 30), [-0.4, -0.2 + 1e-9, 0.004 + 5e-6, 2.1]])
+    s = (np.arange(100_000) + 0.5) / 100_000
+    quad = np.tanh((v0[:, None] + s[None, :] * (v1 - v0)[:, None]) / wc).mean(axis=1)
+    assert np.max(np.abs(idn.tick_mean_tanh(v0, v1, wc) - quad)) <= 1e-8
+
+
+def test_the_fine_state_recovers_what_the_filter_averages_away():
+    # With 1024-count encoders the PFC's wheel torque chatters from tick to
+    # tick, so the true wheel speed (relative to the body) ripples about the
+    # filter's smooth velocity by far more than the friction smoothing
+    # velocity (0.01 rad/s): a tanh of the smooth velocity misses most
+    # crossings of zero, which biased the Coulomb friction 6-7 % low.
+    # The model's response to the torque (fine_velocity) restores the
+    # ripple: with the true robot as the model its error is below 2 % of
+    # the ripple (the residual is the filter's smooth error), and with
+    # the 20 %-off prior (no rotor inertia) still below a third of it,
+    # which the second pass (about the first identification) removes.
+    prior = _study().prior_of(OTHER)
+    sc = twmr.scenarios.excitation(params=OTHER, duration=6.0)
+    run = twmr.simulate(sc, twmr.PfcController(prior))
+    log = twmr.log.result_log(run)
+    w, step = 151, 37
+    half = w // 2
+    filt = idn._Filtered(log, prior, w, 3, "angle", step)
+    truth = run.state[2 * half : len(run.state) - 2 * half, 4:8]
+    r, h = OTHER.wheel_radius, 0.5 * OTHER.tread
+
+    def wheel(v):
+        return (v[:, 0] + h * v[:, 1]) / r - v[:, 2]
+
+    def rms(x):
+        return float(np.sqrt(np.mean(x**2)))
+
+    ripple = rms(wheel(filt.qd[half:-half]) - wheel(truth))
+    assert ripple > 10 * OTHER.friction_smoothing_velocity
+    fine_true = filt.fine_velocity(idn.base_parameters(OTHER))
+    fine_prior = filt.fine_velocity(idn.base_parameters(prior))
+    assert rms(wheel(fine_true) - wheel(truth)) < 0.02 * ripple
+    assert rms(wheel(fine_prior) - wheel(truth)) < ripple / 3
+    arm_ripple = rms(filt.qd[half:-half, 3] - truth[:, 3])
+    assert arm_ripple > 2 * OTHER.friction_smoothing_velocity
+    assert rms(fine_true[:, 3] - truth[:, 3]) < 0.02 * arm_ripple
+    # The positions likewise: the cubic smoothing misses 0.2 mrad of the
+    # pitch (RMS), i.e. ~8e-3 N m of this robot's gravity torque A g
+    # cos(theta_p) dtheta_p; the fine positions with the true model miss
+    # under a tenth of that, with the prior under half.
+    pos = run.state[2 * half : len(run.state) - 2 * half, :4]
+    smooth_err = rms(filt.q[half:-half, 2] - pos[:, 2])
+    assert smooth_err > 1e-4
+    q_true, _ = filt.fine_state(idn.base_parameters(OTHER))
+    q_prior, _ = filt.fine_state(idn.base_parameters(prior))
+    assert rms(q_true[:, 2] - pos[:, 2]) < 0.1 * smooth_err
+    assert rms(q_prior[:, 2] - pos[:, 2]) < 0.5 * smooth_err
+
+
 def test_robot_from_base_parameters_inverts_base_parameters():
     # Changing the base parameters by a few percent and building a robot
     # from them must give back exactly those base parameters.
@@ -122,10 +222,13 @@ def test_identification_recovers_the_identifiable_inertial_parameters(other_log)
         warnings.simplefilter("ignore", idn.ExcitationWarning)
         ident = twmr.identify(log, prior=prior)
     true = idn.base_parameters(OTHER)
+    # Every base parameter the log identifies, the friction included (this
+    # robot has viscous and Coulomb friction at the wheels and the arm),
+    # within 2 % of the true robot's (the issue's target).
+    assert ident.at_zero == []
+    for i in np.flatnonzero(ident.identified):
+        assert abs(ident.value[i] - true[i]) <= 0.02 * abs(true[i]), idn.BASE[i]
     inertial = [i for i, n in enumerate(idn.BASE) if n not in ("b_w", "c_w", "b_a", "c_a")]
-    for i in inertial:
-        if ident.identified[i]:
-            assert abs(ident.value[i] - true[i]) <= 0.02 * abs(true[i]), idn.BASE[i]
     # The arm is held level (47), so sin(psi) ~ 1: m22c and q22 enter the
     # yaw row only as their sum, which must be reported as the one weak
     # direction, while their sum is identified.
@@ -139,6 +242,27 @@ def test_identification_recovers_the_identifiable_inertial_parameters(other_log)
     # Accelerations within 2 % (median) at random operating states.
     err = _study().acceleration_error(OTHER, ident.robot, n=300)
     assert err["median_vector"] < 0.02
+
+
+def test_a_prior_that_disagrees_with_the_log_along_the_weak_direction_is_reported(other_log):
+    # The m22c/q22 split is kept at the prior (weak in the yaw row), but q22
+    # also enters the pitch and arm rows weakly: a prior 20 % off there makes
+    # the fit worse, and estimating the split too lowers the residual sum of
+    # squares far beyond chance (one parameter: ~1 / rows). The check must
+    # say so, and estimate the split near the truth; with the true robot as
+    # the prior it must not fire (nothing to gain).
+    log, prior = other_log
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", idn.ExcitationWarning)
+        wrong = twmr.identify(log, prior=prior)
+        right = twmr.identify(log, prior=OTHER)
+    note = [w for w in wrong.warnings if "disagrees" in w]
+    assert len(note) == 1
+    true = idn.base_parameters(OTHER)
+    for name in ("m22c", "q22"):
+        got = float(re.search(name + r" = ([0-9.e+-]+) ", note[0]).group(1))
+        assert got == pytest.approx(true[idn.BASE.index(name)], rel=0.03), name
+    assert not [w for w in right.warnings if "disagrees" in w]
 
 
 def test_too_little_excitation_is_reported():
@@ -205,19 +329,43 @@ def test_doc_tables_match_a_fresh_run():
     mod = _study()
     doc = (ROOT / "docs" / "identification.md").read_text(encoding="utf-8")
     block = doc.split(mod.BEGIN)[1].split(mod.END)[0].strip()
-    fresh = mod.tables(
-        {
-            "Reference robot, 3 kg load": mod.study(twmr.RobotParams(), timing_runs=1),
-            "Other robot (8 kg body, 2 kg load, rotor inertia, friction)": mod.study(
-                mod.other_robot(), timing_runs=1
-            ),
-        }
-    ).strip()
+    results = {
+        "Reference robot, 3 kg load": mod.study(twmr.RobotParams(), timing_runs=1),
+        "Other robot (8 kg body, 2 kg load, rotor inertia, friction)": mod.study(
+            mod.other_robot(), timing_runs=1
+        ),
+    }
+    fresh = mod.tables(results).strip()
+    # And the fresh run meets the issue's targets on both robots: every
+    # identified base parameter (the other robot's friction included)
+    # within 2 %, with every noise seed; accelerations within 2 % (median);
+    # the PFC designed from the identified robot tracks the paper scenario
+    # on the true robot with RMS <= 0.025 m without falling; the log replays
+    # bit-identically.
+    for r in results.values():
+        for row in r["table"]:
+            if row["identified"] and row["name"] not in r["ident"].at_zero:
+                if np.isfinite(row["error"]):
+                    assert abs(row["error"]) <= 0.02, row
+        assert all(max(v, 0 if np.isnan(f) else f) <= 0.02 for v, f in r["seeds"])
+        assert r["accel"]["median_vector"] < 0.02
+        assert not r["paper"]["fallen"] and r["paper"]["rms_position_error"] <= 0.025
+        assert all(r["replay"].values())
 
     def untimed(s: str) -> str:
         return re.sub(r"identified in \d+ ms", "identified in - ms", s)
 
     assert untimed(block) == untimed(fresh)
+
+
+def test_doc_more_robots_table_matches_a_fresh_run():
+    # The table of the two further robots in docs/identification.md (where
+    # the 2 % is not met, said there) is what a fresh run gives (four 30 s
+    # logs, eight identifications: a few seconds).
+    mod = _study()
+    doc = (ROOT / "docs" / "identification.md").read_text(encoding="utf-8")
+    block = doc.split(mod.MORE_BEGIN)[1].split(mod.MORE_END)[0].strip()
+    assert block == mod.more_table().strip()
 
 
 def test_a_mujoco_log_identifies_within_5_percent():

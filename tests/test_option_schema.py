@@ -13,20 +13,23 @@ from twmr.exceptions import ConfigError, InputError, InputTypeError
 
 # The options each kind accepted when the binding kept their names by hand
 # (crates/twmr-py/src/control.rs before issue 15): the tables must accept
-# exactly these, none lost and none added by the move.
+# exactly these, none lost and none added by the move. (`stale_ticks` was
+# accepted but missing from the binding's list of names in its messages.)
 _SHARED = (
     "ts, spado_cutoff, rtob_cutoff_pitch, rtob_cutoff_arm, rtob_coriolis, rtob_friction, "
     "rtob_inertia_rate, a1_guard, arm_kp, arm_kd, arm_cutoff, yaw_kp, yaw_kd, yaw_cutoff, "
     "load_estimation, load_update_period, update_inertias, load_from_initial_posture, "
     "nominal_theta_p, nominal_theta_a, spado_m_n11, spado_m_n31, spado_m_n33, "
     "hold_tracking_period, fault_hold_ticks, latch_source, posture_average_time, "
-    "observer_gain, pitch_command"
+    "observer_gain, pitch_command, shaping, shaping_force_fraction, shaping_friction, "
+    "shaping_pitch_limit, shaping_max_accel, shaping_max_speed, shaping_min_phase_time, "
+    "rotation_rate, dead_reckoning, stale_ticks"
 )
 _LQR = "q_position, q_pitch, q_velocity, q_pitch_rate, q_integral, r, b3, b3_scale"
 BEFORE = {
     "pfc": "preset, n_h, n_b, t_clrt, rounding, preview, affine, output_weights, constraint, "
     "b3, b3_scale, realign, e_m_sign, " + _SHARED,
-    "cascade": "kpp, kdp, kpt, kit, lead_alpha, lead_t1, " + _SHARED,
+    "cascade": "kpp, kdp, kpt, kit, lead_alpha, lead_t1, limit_reference, " + _SHARED,
     "lqr": _LQR + ", " + _SHARED,
     "mpc": _LQR + ", horizon, block, solver, max_iter, " + _SHARED,
 }

@@ -18,11 +18,14 @@
 //!   a dense active-set QP ([`mpc::qp`], fixed-size, no heap; Clarabel as an
 //!   option with `std`), both on the PFC's model with its SPADO.
 //! - [`shared`]: what both methods share (observers, load estimation, arm
-//!   and yaw loops); [`control`]: the [`control::Controller`] interface.
+//!   and yaw loops); [`control`]: the [`control::Controller`] interface;
+//!   [`balancer`]: the one tick every controller runs, around its
+//!   [`balancer::PitchLaw`].
 //! - [`options`]: the controllers' options by name (one table per
 //!   controller, as [`params`] has for the parameters), and the names of
 //!   every enumerated option ([`options::Named`]).
-//! - [`command`]: command trajectories, (50).
+//! - [`command`]: command trajectories, (50); [`shaping`]: any command
+//!   made feasible for the robot the controller believes (not in the paper).
 //! - [`wire`]: the wire form of a scenario, a command and an event (their
 //!   field names, once), read through a binding's [`wire::Record`].
 //! - [`sim`]: the closed-loop simulator (needs the heap; `std` feature).
@@ -43,6 +46,7 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 
+pub mod balancer;
 pub mod cascade;
 pub mod command;
 pub mod constraints;
@@ -50,6 +54,7 @@ pub mod control;
 pub mod error;
 pub mod lqr;
 pub mod math;
+pub mod monitor;
 #[cfg(feature = "std")]
 pub mod mpc;
 pub mod observers;
@@ -57,6 +62,7 @@ pub mod options;
 pub mod params;
 pub mod pfc;
 pub mod plant;
+pub mod shaping;
 pub mod shared;
 #[cfg(feature = "std")]
 pub mod sim;

@@ -667,6 +667,33 @@ macro_rules! shared_options {
         /// The sign of b1 in the pitch command (49): the balanced lean +b1/a1, or the printed
         /// -b1/a1.
         pitch_command: PitchCommand, "" = |o| o.shared.pitch_command;
+        /// Command shaping (not in the paper): make infeasible commands feasible for the
+        /// believed robot; off, every command passes through and the report still says which
+        /// would have been shaped.
+        shaping: bool, "" = |o| o.shared.shaping.enabled;
+        /// Shaping: the fraction of the force-limited acceleration f_d^limit / m_n11 (37) a
+        /// command may ask for (> 0).
+        shaping_force_fraction: f64, "" = |o| o.shared.shaping.force_fraction;
+        /// Shaping: the friction coefficient of the ground assumed (> 0, inf for none);
+        /// traction bounds the acceleration by mu g.
+        shaping_friction: f64, "" = |o| o.shared.shaping.friction;
+        /// Shaping: the largest steady lean |theta_p^cmd| a command may ask for by (49), in
+        /// (0, pi/2].
+        shaping_pitch_limit: f64, "rad" = |o| o.shared.shaping.pitch_limit;
+        /// Shaping: an acceleration limit of the user's (> 0, inf for none).
+        shaping_max_accel: f64, "m/s^2" = |o| o.shared.shaping.max_accel;
+        /// Shaping: a speed limit (> 0, inf for none).
+        shaping_max_speed: f64, "m/s" = |o| o.shared.shaping.max_speed;
+        /// Shaping: the shortest acceleration phase of a profile shaping builds (> 0).
+        shaping_min_phase_time: f64, "s" = |o| o.shared.shaping.min_phase_time;
+        /// Channel monitor (not in the paper): ticks a rule must hold before its flag (frozen,
+        /// imu_stale, encoders_stale) is raised (>= 1).
+        stale_ticks: u32, "ticks" = |o| o.shared.monitor.stale_ticks;
+        /// Channel monitor: |theta_p'| above which the body counts as rotating.
+        rotation_rate: f64, "rad/s" = |o| o.shared.monitor.rotation_rate;
+        /// Channel monitor: while the encoders are stale, d and d' by dead reckoning from the
+        /// IMU through (49) read backwards; off: detection only.
+        dead_reckoning: bool, "" = |o| o.shared.monitor.dead_reckoning;
     } } };
 }
 
@@ -745,6 +772,9 @@ options!([shared_options, options] { CascadeOptions, "CascadeController option";
     lead_alpha: f64, "" = |o| o.lead_alpha;
     /// Phase lead (Fig. 6): T1 (1.75 s).
     lead_t1: f64, "s" = |o| o.lead_t1;
+    /// Clamp the PI's output d''^ref to the acceleration limit of command shaping and hold
+    /// the integral while clamped; not in the paper (Fig. 6 has no limit).
+    limit_reference: bool, "" = |o| o.limit_reference;
 });
 
 options!([weight_options, b3_options, shared_options, options] {

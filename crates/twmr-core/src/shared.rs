@@ -11,9 +11,12 @@ use crate::constraints::{force_limit, InputBounds};
 use crate::control::{clamp, wheel_torques, NominalInertias, Status, TickInfo};
 use crate::error::{ensure, CoreError};
 use crate::math;
+use crate::monitor::{Monitor, MonitorOptions};
 use crate::observers::{Dob, DobPdConfig, ObserverGain, Rtob, RtobConfig, Spado, SpadoConfig};
 use crate::params::RobotParams;
+use crate::pfc::{EmSign, InternalModel};
 use crate::plant::{Plant, State, Torque};
+use crate::shaping::ShapingOptions;
 use core::f64::consts::{FRAC_PI_2, TAU};
 
 /// How the controller learns the load it carries (the paper: the RTOB, eq.
@@ -173,6 +176,12 @@ pub struct SharedOptions {
     pub observer_gain: ObserverGain,
     /// The sign of `b1` in the pitch command (49) ([`PitchCommand`]).
     pub pitch_command: PitchCommand,
+    /// Command shaping: infeasible commands made feasible at reset
+    /// ([`crate::shaping`]; not in the paper).
+    pub shaping: ShapingOptions,
+    /// Detection of stale and lost channels ([`crate::monitor`]; not in the
+    /// paper).
+    pub monitor: MonitorOptions,
 }
 
 impl Default for SharedOptions {
@@ -201,6 +210,8 @@ impl Default for SharedOptions {
             hold_tracking_period: 0,
             observer_gain: ObserverGain::Exact,
             pitch_command: PitchCommand::Balanced,
+            shaping: ShapingOptions::default(),
+            monitor: MonitorOptions::default(),
         }
     }
 }
@@ -223,7 +234,8 @@ pub fn load_from_posture(p: &RobotParams, theta_p: f64, theta_a: f64) -> Option<
 /// `Shared::set_load`.
 pub const MAX_LOAD_BELIEF: f64 = 100.0;
 
-/// The parts both controllers share. Not used on its own.
+/// The parts every controller shares; the state of the common tick of
+/// [`crate::balancer::Balancer`]. Not used on its own.
 #[derive(Clone, Debug)]
 pub struct Shared {
     opts: SharedOptions,
@@ -252,10 +264,13 @@ pub struct Shared {
     posture_avg: (f64, f64),
     /// Exponential average of the RTOB's `b1` over the hold (N m).
     b1_avg: Option<f64>,
-    /// Faults, latched until reset.
-    pub status: Status,
-    /// The signals of the last tick.
-    pub info: TickInfo,
+    /// Stale and lost channels.
+    monitor: Monitor,
+    /// Faults, latched until reset (written by the common tick,
+    /// [`crate::balancer::Balancer`]; read through [`Shared::status`]).
+    pub(crate) status: Status,
+    /// The signals of the last tick ([`Shared::info`]).
+    pub(crate) info: TickInfo,
 }
 
 impl Shared {
@@ -291,6 +306,8 @@ impl Shared {
         )?;
         let (tp, ta) = opts.nominal_posture;
         ensure("nominal_posture", tp + ta, true, "finite angles")?;
+        opts.shaping.validate()?;
+        opts.monitor.validate()?;
         let nominal = NominalInertias::from_plant(&model, tp, ta);
         let [m11, m31, m33] = opts.spado_nominal;
         let spado_nominal = NominalInertias {
@@ -368,9 +385,33 @@ impl Shared {
             was_reset: false,
             posture_avg: (0.0, FRAC_PI_2),
             b1_avg: None,
+            monitor: Monitor::new(
+                opts.monitor,
+                force_limit(
+                    prior.wheel_gear_ratio,
+                    prior.wheel_torque_limit,
+                    prior.wheel_radius,
+                ) / nominal.m11,
+                opts.ts,
+            ),
             status: Status::default(),
             info: TickInfo::default(),
         })
+    }
+
+    /// Faults latched since reset.
+    pub fn status(&self) -> Status {
+        self.status
+    }
+
+    /// The signals of the last tick.
+    pub fn info(&self) -> TickInfo {
+        self.info
+    }
+
+    /// The channel monitor ([`crate::monitor`]).
+    pub fn monitor(&self) -> &Monitor {
+        &self.monitor
     }
 
     /// The options.
@@ -401,6 +442,30 @@ impl Shared {
     /// `(a1, b1)` currently in the model (N m).
     pub fn a1_b1(&self) -> (f64, f64) {
         (self.a1, self.b1)
+    }
+
+    /// The internal model (18)-(24) of the current beliefs (`a1`, `b1` and
+    /// the nominal inertias, which follow the estimated load) for period
+    /// `ts` (s): `B3` from `b3` (22)/(45) times `b3_scale`, `B4 = Ts`, and
+    /// `E3` with the sign `e_m_sign` (24) (docs/model.md, section 2 item 1).
+    /// Every model-based law (PFC, LQR, MPC) designs on it.
+    pub fn internal_model(
+        &self,
+        b3: B3Source,
+        b3_scale: f64,
+        ts: f64,
+        e_m_sign: EmSign,
+    ) -> InternalModel {
+        let r = self.prior.wheel_radius;
+        let n = &self.model_nominal;
+        let den = n.den(r);
+        InternalModel {
+            a1: self.a1,
+            den,
+            b3: b3.b3(n, r, ts) * b3_scale,
+            b4: ts,
+            e3: e_m_sign.e3(self.b1, den, ts),
+        }
     }
 
     /// `f_d^limit` (N), eq. (37).
@@ -457,6 +522,13 @@ impl Shared {
         }
         self.info = TickInfo::default();
         self.was_reset = true;
+    }
+
+    /// The time (s) the command starts moving (latches the load with
+    /// [`LoadEstimation::LatchAtStart`]): set after [`Shared::reset`] once
+    /// the command is shaped for the model it left.
+    pub(crate) fn set_motion_start(&mut self, motion_start: Option<f64>) {
+        self.motion_start = motion_start;
     }
 
     /// Run the observers on the measurement of tick `t` (s), with last tick's
@@ -661,17 +733,28 @@ impl Shared {
     /// and latches `not_reset`; its fallback is zero torque, since no good
     /// torque was ever output.
     pub fn accept(&mut self, t: f64, x: &State) -> bool {
+        self.accept_and_monitor(t, x).is_some()
+    }
+
+    /// [`Shared::accept`] and the channel monitor ([`crate::monitor`]):
+    /// `None` where `accept` refuses the tick, else the measurement to act on
+    /// (`x`, or `x` with dead-reckoned `d`, `d'` while the encoders are
+    /// stale).
+    pub fn accept_and_monitor(&mut self, t: f64, x: &State) -> Option<State> {
         if !self.was_reset {
             self.status.not_reset = true;
-            return false;
+            return None;
         }
-        let ok = t.is_finite() && x.iter().all(|v| v.is_finite());
-        if !ok {
+        if !(t.is_finite() && x.iter().all(|v| v.is_finite())) {
             self.status.bad_measurement = true;
             self.bad_ticks = self.bad_ticks.saturating_add(1);
             self.resync_needed = true;
+            self.monitor.forget();
+            return None;
         }
-        ok
+        let den = self.model_nominal.den(self.prior.wheel_radius);
+        let accel = (self.a1 * x[2] - self.b1) / den;
+        Some(self.monitor.observe(x, accel, &mut self.status))
     }
 }
 

@@ -86,6 +86,9 @@ pub enum SensorFault {
     /// The encoders stop counting: `d`, `phi_v` and `theta_a` hold their
     /// last value before the fault and their rates read zero.
     EncoderDropout,
+    /// The IMU stops: `theta_p` and `theta_p'` hold their last value before
+    /// the fault.
+    ImuDropout,
     /// The pitch-rate gyro reads `bias` (rad/s) too high.
     GyroBias {
         /// Bias (rad/s).
@@ -199,6 +202,8 @@ pub struct SimLog {
     pub fall_time: Option<f64>,
     /// The controller's latched faults at the end.
     pub status: Status,
+    /// What command shaping did to the command ([`crate::shaping`]).
+    pub shaping: crate::shaping::ShapingReport,
 }
 
 struct Rng(u64);
@@ -482,6 +487,7 @@ pub fn simulate_with<C: Controller + ?Sized>(
         info: Vec::with_capacity(n_ticks),
         fall_time: None,
         status: Status::default(),
+        shaping: crate::shaping::ShapingReport::default(),
     };
     // Load changes take effect at the first tick at or after their time;
     // pushes are evaluated at every physics substep.
@@ -546,6 +552,11 @@ pub fn simulate_with<C: Controller + ?Sized>(
                             measured[i] = 0.0;
                         }
                     }
+                    SensorFault::ImuDropout => {
+                        for i in [2, 6] {
+                            measured[i] = last_clean[i];
+                        }
+                    }
                     SensorFault::GyroBias { bias } => measured[6] += bias,
                 }
             }
@@ -591,5 +602,6 @@ pub fn simulate_with<C: Controller + ?Sized>(
         }
     }
     log.status = controller.status();
+    log.shaping = controller.shaping();
     Ok(log)
 }

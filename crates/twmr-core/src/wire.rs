@@ -105,6 +105,8 @@ pub enum FaultTag {
     Nan,
     /// [`SensorFault::EncoderDropout`].
     EncoderDropout,
+    /// [`SensorFault::ImuDropout`].
+    ImuDropout,
     /// [`SensorFault::GyroBias`]: `bias`.
     GyroBias,
 }
@@ -112,6 +114,7 @@ named!(FaultTag, "sensor fault", {
     Freeze => "freeze",
     Nan => "nan",
     EncoderDropout => "encoder_dropout",
+    ImuDropout => "imu_dropout",
     GyroBias => "gyro_bias",
 });
 
@@ -174,6 +177,7 @@ pub fn event<R: Record>(r: &R) -> Result<Event, R::Error> {
                 FaultTag::Freeze => SensorFault::Freeze,
                 FaultTag::Nan => SensorFault::NotANumber,
                 FaultTag::EncoderDropout => SensorFault::EncoderDropout,
+                FaultTag::ImuDropout => SensorFault::ImuDropout,
                 FaultTag::GyroBias => SensorFault::GyroBias {
                     bias: r.number("bias")?,
                 },

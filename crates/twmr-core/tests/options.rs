@@ -32,7 +32,9 @@ macro_rules! every_table {
 /// A value of the option's kind other than `v` (or any value for `Unset`).
 fn other(kind: OptionKind, v: OptionValue<'static>) -> OptionValue<'static> {
     match (kind, v) {
-        (OptionKind::Number, OptionValue::Number(x)) => OptionValue::Number(x * 1.5 + 0.25),
+        (OptionKind::Number, OptionValue::Number(x)) if x.is_finite() => {
+            OptionValue::Number(x * 1.5 + 0.25)
+        }
         (OptionKind::Number, _) => OptionValue::Number(0.75),
         (OptionKind::Flag, OptionValue::Flag(b)) => OptionValue::Flag(!b),
         (OptionKind::Flag, _) => OptionValue::Flag(true),

@@ -278,12 +278,31 @@ fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
     wire::scenario(&d).map_err(|e| e.0)
 }
 
+/// What command shaping did, as a dict (`twmr.SimResult.shaping`).
+pub(crate) fn shaping_dict<'py>(
+    py: Python<'py>,
+    r: &twmr_core::shaping::ShapingReport,
+) -> Res<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("reason", r.reason.name())?;
+    d.set_item("applied", r.applied)?;
+    d.set_item("accel_limit", r.accel_limit)?;
+    d.set_item("speed_limit", r.speed_limit)?;
+    d.set_item("peak_accel", r.peak_accel)?;
+    d.set_item("peak_speed", r.peak_speed)?;
+    d.set_item("delay", r.delay)?;
+    Ok(d)
+}
+
 fn status_dict<'py>(py: Python<'py>, s: &Status) -> Res<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("bad_measurement", s.bad_measurement)?;
     d.set_item("numerical_fault", s.numerical_fault)?;
     d.set_item("model_update_failed", s.model_update_failed)?;
     d.set_item("not_reset", s.not_reset)?;
+    d.set_item("frozen", s.frozen)?;
+    d.set_item("imu_stale", s.imu_stale)?;
+    d.set_item("encoders_stale", s.encoders_stale)?;
     d.set_item("ok", !s.any())?;
     Ok(d)
 }
@@ -381,6 +400,14 @@ impl PyController {
     fn status<'py>(&mut self, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
         let s = self.inner.get().status();
         status_dict(py, &s)
+    }
+
+    /// What command shaping did to the command of the last `reset`: a dict
+    /// with `reason`, `applied`, `accel_limit`, `speed_limit`, `peak_accel`,
+    /// `peak_speed`, `delay` (see `twmr.SimResult.shaping`).
+    fn shaping<'py>(&mut self, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
+        let r = self.inner.get().shaping();
+        shaping_dict(py, &r)
     }
 
     /// The internal signals of the last tick.
@@ -508,6 +535,7 @@ fn log_dict<'py>(py: Python<'py>, log: &SimLog, sc: &Scenario) -> Res<Bound<'py,
     d.set_item("fallen", log.fall_time.is_some())?;
     d.set_item("fall_time", log.fall_time)?;
     d.set_item("status", status_dict(py, &log.status)?)?;
+    d.set_item("shaping", shaping_dict(py, &log.shaping)?)?;
     let p = &sc.params;
     d.set_item(
         "f_limit",
