@@ -23,7 +23,7 @@ _SHARED = (
     "hold_tracking_period, fault_hold_ticks, latch_source, posture_average_time, "
     "observer_gain, pitch_command, shaping, shaping_force_fraction, shaping_friction, "
     "shaping_pitch_limit, shaping_max_accel, shaping_max_speed, shaping_min_phase_time, "
-    "rotation_rate, dead_reckoning, stale_ticks"
+    "rotation_rate, dead_reckoning, stale_ticks, traction_limit"
 )
 _LQR = "q_position, q_pitch, q_velocity, q_pitch_rate, q_integral, r, b3, b3_scale"
 BEFORE = {

@@ -275,6 +275,8 @@ named!(Interpolation, "interpolation", inherent [Linear, Pchip, Spline]);
 named!(ConstraintMode, "constraint", inherent [Saturate, Paper40, Relay51]);
 #[cfg(feature = "std")]
 named!(crate::mpc::MpcSolver, "solver", inherent [ActiveSet, Clarabel]);
+#[cfg(not(feature = "std"))]
+named!(crate::mpc::MpcSolver, "solver", inherent[ActiveSet]);
 named!(CoincidenceRounding, "rounding", { Round => "round", Floor => "floor", Ceil => "ceil" });
 named!(B3Source, "b3", { Linearized => "linearized", Paper45 => "paper_45" });
 named!(EmSign, "e_m_sign", { Consistent => "consistent", Paper24 => "paper_24" });
@@ -517,13 +519,11 @@ macro_rules! configured {
 }
 configured!(PfcController => PfcOptions, CascadeController => CascadeOptions,
     LqrController => LqrOptions);
-#[cfg(feature = "std")]
 configured!(crate::mpc::MpcController => crate::mpc::MpcOptions);
 
 /// The controller kinds, by the name Python, TOML files and the command
 /// line use (the `kind` of `twmr._core.Controller`). A binding matches on it,
 /// so a kind added here does not build until each binding registers it.
-#[cfg(feature = "std")]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ControllerKind {
     /// [`PfcController`], the proposed method.
@@ -535,7 +535,6 @@ pub enum ControllerKind {
     /// [`crate::mpc::MpcController`].
     Mpc,
 }
-#[cfg(feature = "std")]
 named!(ControllerKind, "controller kind", {
     Pfc => "pfc",
     Cascade => "cascade",
@@ -694,6 +693,9 @@ macro_rules! shared_options {
         /// Channel monitor: while the encoders are stale, d and d' by dead reckoning from the
         /// IMU through (49) read backwards; off: detection only.
         dead_reckoning: bool, "" = |o| o.shared.monitor.dead_reckoning;
+        /// The friction coefficient mu_hat of a traction bound added to the force limit (37),
+        /// |f_d| <= min(f_d^limit, mu_hat N_hat); inf: (37) alone. Not in the paper.
+        traction_limit: f64, "" = |o| o.shared.traction_limit;
     } } };
 }
 
@@ -781,7 +783,6 @@ options!([weight_options, b3_options, shared_options, options] {
     LqrOptions, "LqrController option";
 });
 
-#[cfg(feature = "std")]
 options!([weight_options, b3_options, shared_options, options] {
     crate::mpc::MpcOptions, "MpcController option";
     /// Blocks in the horizon (decision variables), 1 to MAX_HORIZON.

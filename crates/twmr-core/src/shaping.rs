@@ -35,7 +35,7 @@
 //! property, tested in `tests/shaping.rs`: the shaped command's `|d''|` and
 //! `|d'|` stay within the limits and it ends where the raw command ends.
 
-use crate::command::{CommandSample, Trajectory};
+use crate::command::{peaks, CommandSample, Knot, Trajectory};
 use crate::error::{ensure, CoreError};
 use crate::math;
 use crate::shared::Shared;
@@ -275,6 +275,34 @@ fn rest_to_rest(start: f64, distance: f64, lim: Limits, min_phase: f64) -> (Traj
     (tr, 2.0 * t_accel + t_cruise)
 }
 
+/// Sampled commands (on the heap or in static storage, the same knots): one
+/// time scale `k` for the peaks within `lim`, and the delay it adds.
+fn time_scaled(knots: &[Knot], lim: Limits, report: &mut ShapingReport) -> (Form, f64) {
+    let p = peaks(knots);
+    report.peak_accel = p.accel;
+    report.peak_speed = p.speed;
+    let k_accel = math::sqrt(p.accel / lim.accel);
+    let k_speed = p.speed / lim.speed;
+    let k_jump = p.speed_jump / (lim.accel * JUMP_TIME);
+    let k = k_accel.max(k_speed).max(k_jump);
+    report.reason = if within(k, 1.0) || !k.is_finite() {
+        ShapeReason::Feasible
+    } else if k == k_accel {
+        ShapeReason::Acceleration
+    } else if k == k_speed {
+        ShapeReason::Speed
+    } else {
+        ShapeReason::SpeedJump
+    };
+    match (report.reason, knots.first(), knots.last()) {
+        (ShapeReason::Feasible, ..) | (_, None, _) | (_, _, None) => (Form::Raw, 0.0),
+        (_, Some(first), Some(last)) => {
+            let (t0, t1) = (first.time(), last.time());
+            (Form::TimeScaled { t0, k }, (k - 1.0) * (t1 - t0))
+        }
+    }
+}
+
 /// `x <= lim` up to rounding (a command exactly at the limit is feasible).
 fn within(x: f64, lim: f64) -> bool {
     x <= lim * (1.0 + 1e-12)
@@ -334,31 +362,8 @@ impl ShapedCommand {
                 }
             }
             #[cfg(feature = "std")]
-            Trajectory::Samples(ref s) => {
-                let p = s.peaks();
-                report.peak_accel = p.accel;
-                report.peak_speed = p.speed;
-                let k_accel = math::sqrt(p.accel / lim.accel);
-                let k_speed = p.speed / lim.speed;
-                let k_jump = p.speed_jump / (lim.accel * JUMP_TIME);
-                let k = k_accel.max(k_speed).max(k_jump);
-                report.reason = if within(k, 1.0) || !k.is_finite() {
-                    ShapeReason::Feasible
-                } else if k == k_accel {
-                    ShapeReason::Acceleration
-                } else if k == k_speed {
-                    ShapeReason::Speed
-                } else {
-                    ShapeReason::SpeedJump
-                };
-                let times = s.times();
-                match (report.reason, times.first(), times.last()) {
-                    (ShapeReason::Feasible, ..) | (_, None, _) | (_, _, None) => (Form::Raw, 0.0),
-                    (_, Some(&t0), Some(&t1)) => {
-                        (Form::TimeScaled { t0, k }, (k - 1.0) * (t1 - t0))
-                    }
-                }
-            }
+            Trajectory::Samples(ref s) => time_scaled(s.knots(), lim, &mut report),
+            Trajectory::StaticSamples(s) => time_scaled(s.knots(), lim, &mut report),
         };
         report.applied = enabled && form != Form::Raw;
         report.delay = if report.applied { delay } else { 0.0 };

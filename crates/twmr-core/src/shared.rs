@@ -182,6 +182,13 @@ pub struct SharedOptions {
     /// Detection of stale and lost channels ([`crate::monitor`]; not in the
     /// paper).
     pub monitor: MonitorOptions,
+    /// The friction coefficient `mu_hat` of a traction bound added to the
+    /// force limit (37): `|f_d| <= min(f_d^limit, mu_hat N_hat)`, with
+    /// `N_hat` the believed robot's weight (its load estimate included), so
+    /// that the constraint conditions (38)-(40) keep the wheel force within
+    /// what the ground transmits. `inf` (default): the paper's (37) alone.
+    /// Not in the paper.
+    pub traction_limit: f64,
 }
 
 impl Default for SharedOptions {
@@ -212,6 +219,7 @@ impl Default for SharedOptions {
             pitch_command: PitchCommand::Balanced,
             shaping: ShapingOptions::default(),
             monitor: MonitorOptions::default(),
+            traction_limit: f64::INFINITY,
         }
     }
 }
@@ -228,6 +236,23 @@ pub fn load_from_posture(p: &RobotParams, theta_p: f64, theta_a: f64) -> Option<
         + (p.body_mass * p.body_com_height + p.arm_mass * p.arm_joint_height) * sp);
     let m = num / den;
     (den.abs() > 1e-6 && m.is_finite() && m >= -1e-9).then_some(m.max(0.0))
+}
+
+/// What [`Shared::accept_and_monitor`] makes of a tick's measurement.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Verdict {
+    /// Refused (non-finite, or before reset): output the fallback torque.
+    Refused,
+    /// Act on it as measured.
+    Accepted,
+    /// Act on it with `d` (m) and `d'` (m/s) dead-reckoned in place of the
+    /// stale encoders' ([`crate::monitor::MonitorOptions::dead_reckoning`]).
+    Reckoned {
+        /// `d` (m).
+        d: f64,
+        /// `d'` (m/s).
+        d_dot: f64,
+    },
 }
 
 /// The largest load mass (kg) the controller will believe; see
@@ -308,6 +333,13 @@ impl Shared {
         ensure("nominal_posture", tp + ta, true, "finite angles")?;
         opts.shaping.validate()?;
         opts.monitor.validate()?;
+        if opts.traction_limit.is_nan() || opts.traction_limit <= 0.0 {
+            return Err(CoreError::InvalidArgument {
+                name: "traction_limit",
+                value: opts.traction_limit,
+                expected: "a friction coefficient > 0 (inf for none)",
+            });
+        }
         let nominal = NominalInertias::from_plant(&model, tp, ta);
         let [m11, m31, m33] = opts.spado_nominal;
         let spado_nominal = NominalInertias {
@@ -360,11 +392,7 @@ impl Shared {
         Ok(Self {
             opts,
             prior,
-            f_limit: force_limit(
-                prior.wheel_gear_ratio,
-                prior.wheel_torque_limit,
-                prior.wheel_radius,
-            ),
+            f_limit: Self::limit_for(&opts, &prior),
             model,
             spado_nominal,
             model_nominal: nominal,
@@ -468,9 +496,22 @@ impl Shared {
         }
     }
 
-    /// `f_d^limit` (N), eq. (37).
+    /// `f_d^limit` (N), eq. (37), or the traction bound
+    /// `traction_limit * N_hat` if it is lower.
     pub fn force_limit(&self) -> f64 {
         self.f_limit
+    }
+
+    /// The force limit for the believed robot `p`: (37), and the traction
+    /// bound of [`SharedOptions::traction_limit`] with `N_hat` its weight.
+    fn limit_for(opts: &SharedOptions, p: &RobotParams) -> f64 {
+        let motors = force_limit(p.wheel_gear_ratio, p.wheel_torque_limit, p.wheel_radius);
+        if opts.traction_limit.is_finite() {
+            let mass = p.body_mass + p.arm_mass + p.load_mass + 2.0 * p.wheel_mass;
+            motors.min(opts.traction_limit * mass * p.gravity)
+        } else {
+            motors
+        }
     }
 
     /// Put the load mass `m` (kg) into the model: `a1`, `b1` (25)-(26) and
@@ -501,6 +542,7 @@ impl Shared {
         self.b1 = self.model.b1(0.0, FRAC_PI_2);
         let (tp, ta) = self.opts.nominal_posture;
         self.model_nominal = NominalInertias::from_plant(&self.model, tp, ta);
+        self.f_limit = Self::limit_for(&self.opts, self.model.params());
     }
 
     /// Start a run from `initial`, following a command that starts moving at
@@ -733,28 +775,29 @@ impl Shared {
     /// and latches `not_reset`; its fallback is zero torque, since no good
     /// torque was ever output.
     pub fn accept(&mut self, t: f64, x: &State) -> bool {
-        self.accept_and_monitor(t, x).is_some()
+        self.accept_and_monitor(t, x) != Verdict::Refused
     }
 
-    /// [`Shared::accept`] and the channel monitor ([`crate::monitor`]):
-    /// `None` where `accept` refuses the tick, else the measurement to act on
-    /// (`x`, or `x` with dead-reckoned `d`, `d'` while the encoders are
-    /// stale).
-    pub fn accept_and_monitor(&mut self, t: f64, x: &State) -> Option<State> {
+    /// [`Shared::accept`] and the channel monitor ([`crate::monitor`]).
+    pub fn accept_and_monitor(&mut self, t: f64, x: &State) -> Verdict {
         if !self.was_reset {
             self.status.not_reset = true;
-            return None;
+            return Verdict::Refused;
         }
         if !(t.is_finite() && x.iter().all(|v| v.is_finite())) {
             self.status.bad_measurement = true;
             self.bad_ticks = self.bad_ticks.saturating_add(1);
             self.resync_needed = true;
             self.monitor.forget();
-            return None;
+            return Verdict::Refused;
         }
+        let (a1, b1) = (self.a1, self.b1);
         let den = self.model_nominal.den(self.prior.wheel_radius);
-        let accel = (self.a1 * x[2] - self.b1) / den;
-        Some(self.monitor.observe(x, accel, &mut self.status))
+        let accel = || (a1 * x[2] - b1) / den;
+        match self.monitor.observe(x, accel, &mut self.status) {
+            None => Verdict::Accepted,
+            Some((d, d_dot)) => Verdict::Reckoned { d, d_dot },
+        }
     }
 }
 

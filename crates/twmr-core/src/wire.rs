@@ -18,7 +18,10 @@ use crate::options::named;
 use crate::options::Named;
 use crate::params::RobotParams;
 use crate::plant::{Integrator, State};
-use crate::sim::{Event, EventKind, Scenario, SensorFault, SensorModel, SimConfig};
+use crate::sim::{
+    Event, EventKind, GroundContact, ImuModel, Scenario, SensorFault, SensorModel, SimConfig,
+};
+use crate::slip::SlipContact;
 use std::vec::Vec;
 
 /// A record of named fields in a binding's own form. Each method reads the
@@ -198,12 +201,16 @@ pub fn event<R: Record>(r: &R) -> Result<Event, R::Error> {
 /// A scenario from its wire form: `params`, `command`, `initial_state`,
 /// `events`, `duration`, `physics_dt`, `method`, `fall_angle` and the sensor
 /// model's `encoder_counts`, `gyro_noise`, `pitch_noise`, `one_tick_delay`,
-/// `sensor_seed` (all required). Validated by [`Scenario::validate`] when it
-/// runs.
+/// `sensor_seed` (all required); optional (missing or null: the defaults):
+/// `friction` (the slip contact's; rolling contact without it) and its
+/// `slip_velocity`, `odometry`, `gyro_bias`, and `imu`, a record with the
+/// optional `time_constant`, `accel_noise`, `height`. Validated by
+/// [`Scenario::validate`] when it runs.
 ///
 /// # Errors
 /// The record's errors, [`CoreError::UnknownName`] for an unknown integrator,
-/// [`CoreError::InvalidArgument`] for more than `u32::MAX` encoder counts.
+/// [`CoreError::InvalidArgument`] for more than `u32::MAX` encoder counts or
+/// an invalid slip contact.
 pub fn scenario<R: Record>(r: &R) -> Result<Scenario, R::Error> {
     let params = r.params("params")?;
     let command = trajectory(&r.record("command")?)?;
@@ -221,7 +228,7 @@ pub fn scenario<R: Record>(r: &R) -> Result<Scenario, R::Error> {
         expected: "a whole number < 2^32",
     })?;
     let seed = r.count("sensor_seed")?;
-    Ok(Scenario {
+    let mut sc = Scenario {
         params,
         initial_state,
         command,
@@ -237,7 +244,39 @@ pub fn scenario<R: Record>(r: &R) -> Result<Scenario, R::Error> {
                 pitch_noise: r.number("pitch_noise")?,
                 one_tick_delay: r.flag("one_tick_delay")?,
                 seed,
+                ..SensorModel::default()
             },
+            ..SimConfig::default()
         },
-    })
+    };
+    let config = &mut sc.config;
+    if r.has("friction")? {
+        let mut c = SlipContact::new(r.number("friction")?);
+        if r.has("slip_velocity")? {
+            c.slip_velocity = r.number("slip_velocity")?;
+        }
+        c.validate()?;
+        config.contact = GroundContact::Slip(c);
+    }
+    if r.has("odometry")? {
+        config.sensor.odometry = r.flag("odometry")?;
+    }
+    if r.has("gyro_bias")? {
+        config.sensor.gyro_bias = r.number("gyro_bias")?;
+    }
+    if r.has("imu")? {
+        let imu = r.record("imu")?;
+        let mut m = ImuModel::default();
+        if imu.has("time_constant")? {
+            m.time_constant = imu.number("time_constant")?;
+        }
+        if imu.has("accel_noise")? {
+            m.accel_noise = imu.number("accel_noise")?;
+        }
+        if imu.has("height")? {
+            m.height = imu.number("height")?;
+        }
+        config.sensor.imu = Some(m);
+    }
+    Ok(sc)
 }

@@ -270,7 +270,7 @@ pub(crate) fn trajectory(d: &Bound<'_, PyDict>) -> Res<Trajectory> {
     wire::trajectory(&d).map_err(|e| e.0)
 }
 
-fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
+pub(crate) fn scenario(d: &Bound<'_, PyDict>) -> Res<Scenario> {
     let d = Dict {
         d: d.clone(),
         what: "scenario",
@@ -536,6 +536,7 @@ fn log_dict<'py>(py: Python<'py>, log: &SimLog, sc: &Scenario) -> Res<Bound<'py,
     d.set_item("fall_time", log.fall_time)?;
     d.set_item("status", status_dict(py, &log.status)?)?;
     d.set_item("shaping", shaping_dict(py, &log.shaping)?)?;
+    crate::sensing::wheels_item(py, &d, log)?;
     let p = &sc.params;
     d.set_item(
         "f_limit",
