@@ -296,14 +296,18 @@ pub(crate) fn shaping_dict<'py>(
 
 fn status_dict<'py>(py: Python<'py>, s: &Status) -> Res<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("bad_measurement", s.bad_measurement)?;
-    d.set_item("numerical_fault", s.numerical_fault)?;
-    d.set_item("model_update_failed", s.model_update_failed)?;
-    d.set_item("not_reset", s.not_reset)?;
-    d.set_item("frozen", s.frozen)?;
-    d.set_item("imu_stale", s.imu_stale)?;
-    d.set_item("encoders_stale", s.encoders_stale)?;
-    d.set_item("ok", !s.any())?;
+    for (k, v) in [
+        ("bad_measurement", s.bad_measurement),
+        ("numerical_fault", s.numerical_fault),
+        ("model_update_failed", s.model_update_failed),
+        ("not_reset", s.not_reset),
+        ("frozen", s.frozen),
+        ("imu_stale", s.imu_stale),
+        ("encoders_stale", s.encoders_stale),
+        ("ok", !s.any()),
+    ] {
+        d.set_item(k, v)?;
+    }
     Ok(d)
 }
 
