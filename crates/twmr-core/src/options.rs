@@ -44,7 +44,7 @@ use crate::error::CoreError;
 use crate::lqr::{LqrController, LqrOptions};
 use crate::observers::ObserverGain;
 use crate::params::RobotParams;
-use crate::pfc::{CoincidenceRounding, EmSign, PfcController, PfcOptions};
+use crate::pfc::{CoincidenceRounding, EmSign, OffsetFree, PfcController, PfcOptions};
 use crate::plant::Integrator;
 use crate::shared::{B3Source, LatchSource, LoadEstimation, PitchCommand};
 
@@ -277,6 +277,18 @@ named!(ConstraintMode, "constraint", inherent [Saturate, Paper40, Relay51]);
 named!(crate::mpc::MpcSolver, "solver", inherent [ActiveSet, Clarabel]);
 #[cfg(not(feature = "std"))]
 named!(crate::mpc::MpcSolver, "solver", inherent[ActiveSet]);
+impl OffsetFree {
+    /// The name of this mode (the names of [`OffsetFree::NAMES`]).
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Off => "off",
+            Self::Disturbance => "disturbance",
+            Self::DisturbanceAtRest => "disturbance_at_rest",
+            Self::PositionIntegral => "position_integral",
+        }
+    }
+}
+named!(OffsetFree, "offset_free", inherent [Off, Disturbance, DisturbanceAtRest, PositionIntegral]);
 named!(CoincidenceRounding, "rounding", { Round => "round", Floor => "floor", Ceil => "ceil" });
 named!(B3Source, "b3", { Linearized => "linearized", Paper45 => "paper_45" });
 named!(EmSign, "e_m_sign", { Consistent => "consistent", Paper24 => "paper_24" });
@@ -379,8 +391,10 @@ pub enum Preset {
     Default,
     /// [`PfcOptions::paper`], the method as printed.
     Paper,
+    /// [`PfcOptions::offset_free`], with integral action.
+    OffsetFree,
 }
-named!(Preset, "preset", { Default => "default", Paper => "paper" });
+named!(Preset, "preset", { Default => "default", Paper => "paper", OffsetFree => "offset_free" });
 
 impl Preset {
     /// The options of the preset.
@@ -388,6 +402,7 @@ impl Preset {
         match self {
             Self::Default => PfcOptions::default(),
             Self::Paper => PfcOptions::paper(),
+            Self::OffsetFree => PfcOptions::offset_free(),
         }
     }
 
@@ -759,6 +774,12 @@ options!([b3_options, shared_options, options] { PfcOptions, "PfcController opti
     realign: bool, "" = |o| o.realign;
     /// The sign of b1 in E_M (24): consistent with (8), or as printed.
     e_m_sign: EmSign, "" = |o| o.e_m_sign;
+    /// Integral action (not in the paper): off, a disturbance state of the internal model
+    /// (always or at rest only), or the integral of the position error.
+    offset_free: OffsetFree, "" = |o| o.offset_free;
+    /// Time constant of the disturbance filter of offset_free="disturbance" (> 0); unused
+    /// when it is off.
+    offset_time_constant: f64, "s" = |o| o.offset_time_constant;
 });
 
 options!([shared_options, options] { CascadeOptions, "CascadeController option";

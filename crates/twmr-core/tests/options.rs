@@ -14,7 +14,7 @@ use twmr_core::observers::ObserverGain;
 use twmr_core::options::{
     ControllerKind, LoadMode, Named, OptionKind, OptionValue, Options, Preset,
 };
-use twmr_core::pfc::{CoincidenceRounding, EmSign, PfcOptions};
+use twmr_core::pfc::{CoincidenceRounding, EmSign, OffsetFree, PfcOptions};
 use twmr_core::plant::Integrator;
 use twmr_core::shared::{B3Source, LatchSource, LoadEstimation, PitchCommand};
 use twmr_core::CoreError;
@@ -185,9 +185,13 @@ fn every_enum_parses_its_names() {
         LatchSource,
         LoadMode,
         Preset,
-        ControllerKind
+        ControllerKind,
+        OffsetFree
     );
     // The inherent `from_name` agrees with the trait.
+    for &v in OffsetFree::ALL {
+        assert_eq!(OffsetFree::from_name(v.name()), Some(v));
+    }
     assert_eq!(B3Source::from_name("paper_45"), Some(B3Source::Paper45));
     assert_eq!(EmSign::from_name("x"), None);
 }
