@@ -23,7 +23,8 @@ _SHARED = (
     "hold_tracking_period, fault_hold_ticks, latch_source, posture_average_time, "
     "observer_gain, pitch_command, shaping, shaping_force_fraction, shaping_friction, "
     "shaping_pitch_limit, shaping_max_accel, shaping_max_speed, shaping_min_phase_time, "
-    "rotation_rate, dead_reckoning, stale_ticks, traction_limit"
+    "rotation_rate, dead_reckoning, stale_ticks, traction_limit, slip_speed, "
+    "slip_time_constant, slip_force_factor, max_slip_time"
 )
 _LQR = "q_position, q_pitch, q_velocity, q_pitch_rate, q_integral, r, b3, b3_scale"
 BEFORE = {

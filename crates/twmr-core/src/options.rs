@@ -708,6 +708,15 @@ macro_rules! shared_options {
         /// Channel monitor: while the encoders are stale, d and d' by dead reckoning from the
         /// IMU through (49) read backwards; off: detection only.
         dead_reckoning: bool, "" = |o| o.shared.monitor.dead_reckoning;
+        /// Channel monitor: the gap between the encoders' speed and the IMU's estimate above
+        /// which a wheel counts as spinning (or locked); inf: no slip detection. Not in the paper.
+        slip_speed: f64, "m/s" = |o| o.shared.monitor.slip_speed;
+        /// Channel monitor: time constant of the pull of the speed estimate to the encoders.
+        slip_time_constant: f64, "s" = |o| o.shared.monitor.slip_time_constant;
+        /// Channel monitor: the factor on the wheel force while a slip lasts.
+        slip_force_factor: f64, "" = |o| o.shared.monitor.slip_force_factor;
+        /// Channel monitor: the longest slip; then the encoders are believed again.
+        max_slip_time: f64, "s" = |o| o.shared.monitor.max_slip_time;
         /// The friction coefficient mu_hat of a traction bound added to the force limit (37),
         /// |f_d| <= min(f_d^limit, mu_hat N_hat); inf: (37) alone. Not in the paper.
         traction_limit: f64, "" = |o| o.shared.traction_limit;

@@ -304,6 +304,7 @@ fn status_dict<'py>(py: Python<'py>, s: &Status) -> Res<Bound<'py, PyDict>> {
         ("frozen", s.frozen),
         ("imu_stale", s.imu_stale),
         ("encoders_stale", s.encoders_stale),
+        ("wheel_slip", s.wheel_slip),
         ("ok", !s.any()),
     ] {
         d.set_item(k, v)?;
