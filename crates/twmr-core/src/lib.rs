@@ -21,8 +21,13 @@
 //!   and yaw loops); [`control`]: the [`control::Controller`] interface;
 //!   [`balancer`]: the one tick every controller runs, around its
 //!   [`balancer::PitchLaw`].
+//! - [`options`]: the controllers' options by name (one table per
+//!   controller, as [`params`] has for the parameters), and the names of
+//!   every enumerated option ([`options::Named`]).
 //! - [`command`]: command trajectories, (50); [`shaping`]: any command
 //!   made feasible for the robot the controller believes (not in the paper).
+//! - [`wire`]: the wire form of a scenario, a command and an event (their
+//!   field names, once), read through a binding's [`wire::Record`].
 //! - [`sim`]: the closed-loop simulator (needs the heap; `std` feature).
 //! - [`math`]: the one gate to `sin`, `cos`, `sqrt`, ... (the platform's with
 //!   `std`, the `libm` crate's without).
@@ -55,6 +60,7 @@ pub mod math;
 pub mod monitor;
 pub mod mpc;
 pub mod observers;
+pub mod options;
 pub mod params;
 pub mod pfc;
 pub mod plant;
@@ -63,6 +69,8 @@ pub mod shared;
 #[cfg(feature = "std")]
 pub mod sim;
 pub mod slip;
+#[cfg(feature = "std")]
+pub mod wire;
 
 pub use error::CoreError;
 pub use params::RobotParams;

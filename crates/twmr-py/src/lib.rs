@@ -128,9 +128,10 @@ impl From<Error> for PyErr {
             | CoreError::TooLarge { .. }
             | CoreError::StepRatio { .. } => Kind::Input,
             CoreError::NoEquilibrium { .. } => Kind::Numerical,
-            CoreError::UnknownName { .. } | CoreError::Config { .. } | CoreError::Pfc(_) => {
-                Kind::Config
-            }
+            CoreError::UnknownName { .. }
+            | CoreError::OptionNeeds { .. }
+            | CoreError::Config { .. }
+            | CoreError::Pfc(_) => Kind::Config,
         };
         raise(kind, e.to_string())
     }
@@ -254,6 +255,16 @@ fn vector<const N: usize>(obj: &Bound<'_, PyAny>, name: &'static str) -> Res<SVe
     Ok(v)
 }
 
+/// Any 1-D array-like of floats (converted if need be), else an
+/// `InputTypeError` saying `message`.
+fn floats<'py>(
+    obj: &Bound<'py, PyAny>,
+    message: &str,
+) -> Res<PyArrayLike1<'py, f64, AllowTypeChange>> {
+    obj.extract()
+        .map_err(|_| raise(Kind::InputType, message.into()))
+}
+
 fn array1<'py, const N: usize>(py: Python<'py>, v: &SVector<f64, N>) -> Bound<'py, PyArray1<f64>> {
     PyArray1::from_slice(py, v.as_slice())
 }
@@ -374,13 +385,7 @@ fn params_to_dict<'py>(py: Python<'py>, p: &RobotParams) -> Res<Bound<'py, PyDic
 }
 
 fn integrator(name: &str) -> Res<Integrator> {
-    Integrator::from_name(name).ok_or_else(|| {
-        PyErr::from(Error(CoreError::UnknownName {
-            what: "integrator",
-            name: name.to_string(),
-            expected: Integrator::NAMES,
-        }))
-    })
+    core(<Integrator as twmr_core::options::Named>::parse(name))
 }
 
 /// The nonlinear model of the robot, eq. (5)-(10).
@@ -389,7 +394,39 @@ struct PyPlant {
     inner: Plant,
 }
 
+/// Any Python object (an argument to convert).
+type Obj<'py> = Bound<'py, PyAny>;
+/// A 1-D float array returned to Python.
+type Array<'py> = Bound<'py, PyArray1<f64>>;
+/// A term of the dynamics at `(q, q')`: bias, Coriolis, friction.
+type MotionTerm = fn(&Plant, &SVector<f64, 4>, &SVector<f64, 4>) -> SVector<f64, 4>;
+
 impl PyPlant {
+    /// `term` of the model at the generalized coordinates `q` and rates `q_dot`.
+    fn of_motion<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Obj<'py>,
+        q_dot: &Obj<'py>,
+        term: MotionTerm,
+    ) -> Res<Array<'py>> {
+        let (q, qd) = (vector::<4>(q, "q")?, vector::<4>(q_dot, "q_dot")?);
+        Ok(array1(py, &term(&self.inner, &q, &qd)))
+    }
+
+    /// The state, torque and push of a call of the dynamics.
+    fn inputs(
+        &self,
+        state: &Obj<'_>,
+        tau: &Obj<'_>,
+        push_force: f64,
+        push_height: Option<f64>,
+    ) -> Res<(State, Torque, External)> {
+        let x = vector::<8>(state, "state")?;
+        let tau = vector::<3>(tau, "tau")?;
+        Ok((x, tau, self.external(push_force, push_height)?))
+    }
+
     fn external(&self, push_force: f64, push_height: Option<f64>) -> Res<External> {
         let ext = External {
             push_force,
@@ -428,55 +465,24 @@ impl PyPlant {
         self.inner.b1(theta_p, theta_a)
     }
 
-    fn mass_matrix<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-    ) -> Res<Bound<'py, PyArray2<f64>>> {
-        let q = vector::<4>(q, "q")?;
-        Ok(array2(py, &self.inner.mass_matrix(&q)))
+    fn mass_matrix<'py>(&self, py: Python<'py>, q: &Obj<'py>) -> Res<Bound<'py, PyArray2<f64>>> {
+        Ok(array2(py, &self.inner.mass_matrix(&vector::<4>(q, "q")?)))
     }
 
-    fn bias<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        q_dot: &Bound<'py, PyAny>,
-    ) -> Res<Bound<'py, PyArray1<f64>>> {
-        let q = vector::<4>(q, "q")?;
-        let qd = vector::<4>(q_dot, "q_dot")?;
-        Ok(array1(py, &self.inner.bias(&q, &qd)))
+    fn bias<'py>(&self, py: Python<'py>, q: &Obj<'py>, q_dot: &Obj<'py>) -> Res<Array<'py>> {
+        self.of_motion(py, q, q_dot, Plant::bias)
     }
 
-    fn coriolis<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        q_dot: &Bound<'py, PyAny>,
-    ) -> Res<Bound<'py, PyArray1<f64>>> {
-        let q = vector::<4>(q, "q")?;
-        let qd = vector::<4>(q_dot, "q_dot")?;
-        Ok(array1(py, &self.inner.coriolis(&q, &qd)))
+    fn coriolis<'py>(&self, py: Python<'py>, q: &Obj<'py>, q_dot: &Obj<'py>) -> Res<Array<'py>> {
+        self.of_motion(py, q, q_dot, Plant::coriolis)
     }
 
-    fn gravity<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-    ) -> Res<Bound<'py, PyArray1<f64>>> {
-        let q = vector::<4>(q, "q")?;
-        Ok(array1(py, &self.inner.gravity(&q)))
+    fn gravity<'py>(&self, py: Python<'py>, q: &Obj<'py>) -> Res<Array<'py>> {
+        Ok(array1(py, &self.inner.gravity(&vector::<4>(q, "q")?)))
     }
 
-    fn friction<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        q_dot: &Bound<'py, PyAny>,
-    ) -> Res<Bound<'py, PyArray1<f64>>> {
-        let q = vector::<4>(q, "q")?;
-        let qd = vector::<4>(q_dot, "q_dot")?;
-        Ok(array1(py, &self.inner.friction(&q, &qd)))
+    fn friction<'py>(&self, py: Python<'py>, q: &Obj<'py>, q_dot: &Obj<'py>) -> Res<Array<'py>> {
+        self.of_motion(py, q, q_dot, Plant::friction)
     }
 
     fn input_matrix<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
@@ -492,9 +498,7 @@ impl PyPlant {
         push_force: f64,
         push_height: Option<f64>,
     ) -> Res<Bound<'py, PyArray1<f64>>> {
-        let x = vector::<8>(state, "state")?;
-        let tau = vector::<3>(tau, "tau")?;
-        let ext = self.external(push_force, push_height)?;
+        let (x, tau, ext) = self.inputs(state, tau, push_force, push_height)?;
         Ok(array1(py, &self.inner.dynamics(&x, &tau, &ext)))
     }
 
@@ -510,9 +514,7 @@ impl PyPlant {
         push_force: f64,
         push_height: Option<f64>,
     ) -> Res<Bound<'py, PyArray1<f64>>> {
-        let x = vector::<8>(state, "state")?;
-        let tau = vector::<3>(tau, "tau")?;
-        let ext = self.external(push_force, push_height)?;
+        let (x, tau, ext) = self.inputs(state, tau, push_force, push_height)?;
         let m = integrator(method)?;
         Ok(array1(
             py,
@@ -533,10 +535,8 @@ impl PyPlant {
         push_force: f64,
         push_height: Option<f64>,
     ) -> Res<Arrays1<'py>> {
-        let x = vector::<8>(state, "state")?;
+        let (x, tau, ext) = self.inputs(state, tau, push_force, push_height)?;
         let pose: Pose = vector::<2>(pose, "pose")?;
-        let tau = vector::<3>(tau, "tau")?;
-        let ext = self.external(push_force, push_height)?;
         let m = integrator(method)?;
         // Validate dt through the checked path, then advance the pose too.
         core(self.inner.checked_step(&x, &tau, &ext, dt, m))?;
@@ -707,12 +707,18 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(control::simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(command::sample_command, m)?)?;
     m.add_function(wrap_pyfunction!(control::time_ticks, m)?)?;
+    m.add_function(wrap_pyfunction!(control::option_schema, m)?)?;
     m.add_function(wrap_pyfunction!(param_fields, m)?)?;
     m.add_function(wrap_pyfunction!(default_params, m)?)?;
     m.add_function(wrap_pyfunction!(validate_params, m)?)?;
     m.add_function(wrap_pyfunction!(check_physical, m)?)?;
     m.add_function(wrap_pyfunction!(params_to_toml, m)?)?;
     m.add_function(wrap_pyfunction!(params_from_toml, m)?)?;
+    let kinds = <twmr_core::options::ControllerKind as twmr_core::options::Named>::ALL;
+    m.add(
+        "CONTROLLER_KINDS",
+        PyTuple::new(py, kinds.iter().map(|k| k.name()))?,
+    )?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

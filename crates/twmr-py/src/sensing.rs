@@ -1,67 +1,16 @@
 //! Bindings of the slip contact model (`twmr_core::slip`) and of the sensor
-//! model (`twmr_core::sim::Sensor`), and the scenario keys they add. Kept
-//! apart from `control.rs`, which only calls [`extras`] and [`wheels_item`].
+//! model (`twmr_core::sim::Sensor`). The scenario keys they add are read by
+//! the core's wire form (`twmr_core::wire::scenario`); `control.rs` only
+//! calls [`wheels_item`].
 
 use crate::{core, detached, integrator, params_from_py, raise, vector, Kind, Res};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use twmr_core::plant::{External, State};
-use twmr_core::sim::{GroundContact, ImuModel, Scenario, Sensor, SimConfig, SimLog};
+use twmr_core::sim::{Scenario, Sensor, SimLog};
 use twmr_core::slip::{SlipContact, SlipPlant, SlipState};
 use twmr_core::CoreError;
-
-fn opt<'py>(d: &Bound<'py, PyDict>, key: &str) -> Res<Option<Bound<'py, PyAny>>> {
-    Ok(d.get_item(key)?.filter(|v| !v.is_none()))
-}
-
-fn float(v: &Bound<'_, PyAny>, key: &str) -> Res<f64> {
-    crate::reject_bool(v, key, "a number")?;
-    crate::scalar(v, key)
-}
-
-/// The scenario keys of the contact and the new sensor channels, all
-/// optional (a dict without them gives today's defaults): `friction`
-/// (`None`: rolling contact), `slip_velocity`, `odometry`, `gyro_bias`,
-/// `imu` (`None` or a dict with `time_constant`, `accel_noise`, `height`).
-pub(crate) fn extras(d: &Bound<'_, PyDict>, config: &mut SimConfig) -> Res<()> {
-    if let Some(mu) = opt(d, "friction")? {
-        let mut c = SlipContact::new(float(&mu, "friction")?);
-        if let Some(v) = opt(d, "slip_velocity")? {
-            c.slip_velocity = float(&v, "slip_velocity")?;
-        }
-        core(c.validate())?;
-        config.contact = GroundContact::Slip(c);
-    }
-    if let Some(v) = opt(d, "odometry")? {
-        config.sensor.odometry = v.extract::<bool>().map_err(|_| {
-            raise(
-                Kind::InputType,
-                "scenario `odometry` must be True or False".into(),
-            )
-        })?;
-    }
-    if let Some(v) = opt(d, "gyro_bias")? {
-        config.sensor.gyro_bias = float(&v, "gyro_bias")?;
-    }
-    if let Some(imu) = opt(d, "imu")? {
-        let imu = imu
-            .cast::<PyDict>()
-            .map_err(|_| raise(Kind::InputType, "scenario `imu` must be a dict".into()))?;
-        let mut m = ImuModel::default();
-        if let Some(v) = opt(imu, "time_constant")? {
-            m.time_constant = float(&v, "imu_time_constant")?;
-        }
-        if let Some(v) = opt(imu, "accel_noise")? {
-            m.accel_noise = float(&v, "accel_noise")?;
-        }
-        if let Some(v) = opt(imu, "height")? {
-            m.height = float(&v, "imu_height")?;
-        }
-        config.sensor.imu = Some(m);
-    }
-    Ok(())
-}
 
 /// `wheels` of a run's log: the true wheel angles and rates (n x 4) with the
 /// slip contact, `None` with rolling contact.
