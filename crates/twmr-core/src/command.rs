@@ -240,6 +240,13 @@ impl Refusal {
 
 /// The checks of [`Trajectory::samples`] and [`Trajectory::samples_with_yaw`]
 /// (in that order: the yaw's first).
+/// The largest sample value accepted, `|d_i|` (m) and `|phi_i|` (rad):
+/// 1e9, a million kilometres. Far beyond it the monotone fit's products of
+/// slopes lose the samples' range (fuzzing found a PCHIP yaw of -5.9e270 rad
+/// between samples of 1e-307 and 3e267 rad,
+/// fuzz/fuzz_targets/trajectory_samples.rs).
+pub const MAX_SAMPLE_VALUE: f64 = 1e9;
+
 const fn check_samples(t: &[f64], d: &[f64], phi: Option<&[f64]>) -> Result<(), Refusal> {
     let n = t.len();
     if let Some(p) = phi {
@@ -252,11 +259,11 @@ const fn check_samples(t: &[f64], d: &[f64], phi: Option<&[f64]>) -> Result<(), 
         }
         let mut i = 0;
         while i < n {
-            if !p[i].is_finite() {
+            if p[i].is_nan() || p[i].abs() > MAX_SAMPLE_VALUE {
                 return Err(Refusal::Invalid {
                     name: "phi",
                     value: p[i],
-                    expected: "finite yaw angles",
+                    expected: "finite yaw angles within +-1e9 rad (MAX_SAMPLE_VALUE)",
                 });
             }
             i += 1;
@@ -278,11 +285,11 @@ const fn check_samples(t: &[f64], d: &[f64], phi: Option<&[f64]>) -> Result<(), 
     }
     let mut i = 0;
     while i < n {
-        if !d[i].is_finite() {
+        if d[i].is_nan() || d[i].abs() > MAX_SAMPLE_VALUE {
             return Err(Refusal::Invalid {
                 name: "d",
                 value: d[i],
-                expected: "finite positions",
+                expected: "finite positions within +-1e9 m (MAX_SAMPLE_VALUE)",
             });
         }
         i += 1;
@@ -1315,10 +1322,26 @@ mod tests {
                     "{mode:?}: {e}"
                 );
             }
-            // A slope that overflows even linearly: 1e300 m in 1e-10 s.
-            let e = Trajectory::samples(&[0.0, 1e-10], &[0.0, 1e300], mode).unwrap_err();
+            // A slope that overflows even linearly: 1e9 m in 1e-300 s.
+            let e = Trajectory::samples(&[0.0, 1e-300], &[0.0, 1e9], mode).unwrap_err();
             assert!(matches!(e, CoreError::InvalidArgument { name: "d", .. }));
-            let e = Trajectory::samples_with_yaw(&[0.0, 1e-10], &[0.0, 1.0], &[0.0, 1e300], mode)
+            // A yaw whose fit overflows (the cubics' h^2 underflows below
+            // 1e-162 s for every channel, so they get a longer step).
+            let h = if mode == Interpolation::Linear {
+                1e-300
+            } else {
+                1e-150
+            };
+            let e = Trajectory::samples_with_yaw(&[0.0, h], &[0.0, 0.0], &[0.0, 1e9], mode)
+                .unwrap_err();
+            assert!(
+                matches!(e, CoreError::InvalidArgument { name: "phi", .. }),
+                "{mode:?}: {e:?}"
+            );
+            // Values beyond MAX_SAMPLE_VALUE are refused by name.
+            let e = Trajectory::samples(&[0.0, 1.0], &[0.0, 2e9], mode).unwrap_err();
+            assert!(matches!(e, CoreError::InvalidArgument { name: "d", .. }));
+            let e = Trajectory::samples_with_yaw(&[0.0, 1.0], &[0.0, 1.0], &[3e267, 0.0], mode)
                 .unwrap_err();
             assert!(matches!(e, CoreError::InvalidArgument { name: "phi", .. }));
             for t1 in [1e-3, 1e-100] {
@@ -1330,12 +1353,14 @@ mod tests {
                 }
             }
             // Steps of 1e300 s: the cubic's terms underflow, and the fit
-            // would stand at -1.3e124 m after its last sample, 0 m.
-            let e = Trajectory::samples(&[1.5e-303, 2e300], &[-1.3e124, 3.9e-310], mode);
+            // would stand at -1e9 m after its last sample, 0 m. (Fuzzing
+            // found it at -1.3e124 m, which MAX_SAMPLE_VALUE now refuses
+            // first.)
+            let e = Trajectory::samples(&[1.5e-303, 2e300], &[-1e9, 3.9e-310], mode);
             if mode == Interpolation::Linear {
-                // The line's slope (6.5e-177 /s) is still a normal number.
+                // The line's slope (5e-292 /s) is still a normal number.
                 let c = e.unwrap();
-                assert!(c.sample(3e300).d.abs() <= FIT_END_TOLERANCE.0 * 1.3e124);
+                assert!(c.sample(3e300).d.abs() <= FIT_END_TOLERANCE.0 * 1e9);
             } else {
                 assert!(matches!(
                     e.unwrap_err(),
