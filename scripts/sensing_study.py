@@ -1,8 +1,9 @@
 """Why the PFC chatters on encoder rates: the table of docs/sensing.md.
 
 The paper scenario (3 kg load unknown to the model) with the sensing made
-worse one step at a time, for the default PFC, two slower PFC designs and the
-LQR and MPC baselines: RMS position error, the share of ticks with f_d at its
+worse one step at a time, for the default PFC, two slower PFC designs, the
+offset-free PFC with and without the fused speed (``speed_estimate="fused"``)
+and the LQR and MPC baselines: RMS position error, the share of ticks with f_d at its
 limit and the wheel torque's sign changes per second.
 
     python scripts/sensing_study.py            # print the table
@@ -35,6 +36,10 @@ CONTROLLERS = {
     "PFC (default)": lambda: twmr.PfcController(),
     "PFC t_clrt=0.6": lambda: twmr.PfcController(t_clrt=0.6),
     "PFC n_h=1, n_b=2": lambda: twmr.PfcController(n_h=1, n_b=2),
+    "PFC offset_free": lambda: twmr.PfcController(preset="offset_free"),
+    "PFC offset_free, fused speed": lambda: twmr.PfcController(
+        preset="offset_free", speed_estimate="fused"
+    ),
     "LQR": lambda: twmr.LqrController(),
     "MPC": lambda: twmr.MpcController(),
 }

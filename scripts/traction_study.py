@@ -4,8 +4,9 @@ The paper scenario (3 kg unknown) on twmr's slip model (scripts/slip_study.py's
 setup: slip velocity 0.01 m/s, 25 us steps), the position from encoder
 odometry, at friction 2.0, 1.0 and 0.6: fall time, or the true-position RMS
 against the command as given and the final error (m). The controllers plain,
-with the traction bound (`traction_limit=1.0`), and with slip detection and
-traction control (`slip_speed=0.3`).
+with the traction bound (`traction_limit=1.0`), with slip detection and
+traction control (`slip_speed=0.3`), and with the fused speed besides
+(`speed_estimate="fused"`, ", fused" in a row's name).
 
     python scripts/traction_study.py                # print the tables
     python scripts/traction_study.py --doc F        # rewrite them in F
@@ -38,8 +39,14 @@ TRACTION: dict[str, Callable[[], Any]] = {
 }
 SLIP: dict[str, Callable[[], Any]] = {
     "PFC, slip_speed=0.3": lambda: twmr.PfcController(slip_speed=0.3),
+    "PFC, slip_speed=0.3, fused": lambda: twmr.PfcController(
+        slip_speed=0.3, speed_estimate="fused"
+    ),
     "PFC offset_free, slip_speed=0.3": lambda: twmr.PfcController(
         preset="offset_free", slip_speed=0.3
+    ),
+    "PFC offset_free, slip_speed=0.3, fused": lambda: twmr.PfcController(
+        preset="offset_free", slip_speed=0.3, speed_estimate="fused"
     ),
     "LQR, slip_speed=0.3": lambda: twmr.LqrController(slip_speed=0.3),
     "MPC, slip_speed=0.3": lambda: twmr.MpcController(slip_speed=0.3),

@@ -101,3 +101,24 @@ def test_odometry_reads_d_while_rolling():
         robot.step((0.0, 0.0, 0.0))
         worst = max(worst, abs(robot.odometry()[0] - robot.state()[0]))
     assert 0.0 < worst < 1e-4
+
+
+def test_odometry_on_a_slipping_floor_in_mujoco():
+    # Issue 11's MuJoCo rows: the paper scenario, 3 kg unknown, the position
+    # from encoder odometry on MuJoCo's own contact at friction 0.6, the
+    # offset-free PFC with slip detection and the fused speed: it stays up,
+    # within 0.03 m RMS and at the end, and agrees with docs/faults.md's
+    # MuJoCo table within 2 mm (MuJoCo's contact solver is not bit-stable
+    # across its versions; the table was written with the one CI installs).
+    import _docs
+
+    study = _docs.script("traction_study")
+    name = "PFC offset_free, slip_speed=0.3, fused"
+    cell = study.mujoco_cell(study.SLIP[name], 0.6)
+    assert not cell.startswith("fell"), cell
+    rms, final = (float(v) for v in cell.split(" / "))
+    assert rms <= 0.03 and final <= 0.03, cell
+    rows = _docs.between("faults.md", "odometry table: slip mujoco").splitlines()[2:]
+    row = next(r for r in rows if r.startswith(f"| {name} |"))
+    doc_rms, doc_final = (float(v) for v in row.strip("|").split("|")[3].split(" / "))
+    assert abs(rms - doc_rms) < 2e-3 and abs(final - doc_final) < 2e-3, (cell, row)

@@ -52,3 +52,39 @@ def test_slip_detection_keeps_another_robot_up(mu: float) -> None:
     assert not r.fallen and r.status["wheel_slip"]
     m = study.ss._summary(np.asarray(r.t), np.asarray(r.state), sc)
     assert m["rms"] <= 0.03 and m["final"] <= 0.03
+
+
+# The targets of issue 11 with noisy sensors besides: at most 5 % of ticks at
+# the force limit and a true-position RMS within 0.025 m.
+NOISY_SAT, NOISY_RMS = 0.05, 0.025
+
+
+@pytest.mark.parametrize("mu", [2.0, 0.6])
+def test_the_fused_speed_keeps_noisy_sensors_off_the_limit(mu: float) -> None:
+    # The 14 kg robot, 3 kg unknown, odometry on the slip model, 1024-count
+    # encoders (their rates differenced over a tick) and 0.01 rad/s gyro
+    # noise. Slip detection alone is not enough at friction 0.6: the
+    # differenced rates' noise drives force spikes past the traction mu N,
+    # the wheels slip again and again and the force sits at its limit.
+    # speed_estimate="fused" replaces d' by the complementary filter of the
+    # encoders' speed and the linearized balance's acceleration
+    # (twmr_core::monitor::SpeedEstimate), which takes the noise out of the
+    # loop.
+    study = _study()
+    p = twmr.RobotParams(body_mass=14.0, body_inertia=(0.42, 0.42, 0.07))
+    sc = study.ss.slip_scenario(mu).replace(params=p, encoder_counts=1024, gyro_noise=0.01)
+    make = dict(preset="offset_free", slip_speed=0.3)
+    fused = twmr.simulate(sc, twmr.PfcController(**make, speed_estimate="fused"))
+    assert not fused.fallen
+    m = study.ss._summary(np.asarray(fused.t), np.asarray(fused.state), sc)
+    assert fused.metrics()["saturation_fraction"] <= NOISY_SAT
+    assert m["rms"] <= NOISY_RMS and m["final"] <= 0.03
+    if mu == 0.6:
+        plain = twmr.simulate(sc, twmr.PfcController(**make))
+        assert plain.fallen or plain.metrics()["saturation_fraction"] > NOISY_SAT
+
+
+def test_the_noisy_tables_friction_06_column_is_a_fresh_run() -> None:
+    study = _study()
+    fresh = [study.noisy_cell(make, 0.6) for make in study.NOISY.values()]
+    assert _documented_column("noisy", 3) == fresh

@@ -34,6 +34,9 @@ BEFORE = {
     "lqr": _LQR + ", " + _SHARED,
     "mpc": _LQR + ", horizon, block, solver, max_iter, " + _SHARED,
 }
+# Options added since, each with the issue that added it: every kind shares
+# them.
+ADDED = {"speed_estimate"}  # issue 11: the fused speed (twmr_core::monitor)
 
 # A robot other than the reference one: heavier body, shorter arm.
 OTHER = twmr.RobotParams(body_mass=14.0, body_com_height=0.3, arm_mass=1.5, arm_com_length=0.15)
@@ -45,7 +48,7 @@ def _names(kind: str) -> set[str]:
 
 @pytest.mark.parametrize("kind", kinds.NAMES)
 def test_the_schema_lists_the_options_the_binding_accepted(kind):
-    assert _names(kind) == set(BEFORE[kind].split(", "))
+    assert _names(kind) == set(BEFORE[kind].split(", ")) | ADDED
     for name, k, _default, _unit, doc, choices in _core.option_schema(kind):
         assert k in ("number", "flag", "count", "name", "pair"), name
         assert doc, name

@@ -1,7 +1,7 @@
 """docs/sensing.md's table matches a fresh run, and its claims hold.
 
 The table is written by scripts/sensing_study.py; every row is rerun here
-(30 paper-scenario runs, a few seconds) and compared as text, so a change of
+(42 paper-scenario runs, a few seconds) and compared as text, so a change of
 any controller or of the sensor model that moves a figure fails until the doc
 is regenerated.
 """
@@ -41,3 +41,24 @@ def test_the_claims_of_the_text():
     for sensing in ("1024-count encoders", "1024-count encoders, gyro 0.01 rad/s"):
         for c in ("PFC t_clrt=0.6", "PFC n_h=1, n_b=2", "LQR", "MPC"):
             assert rows[(sensing, c)] < 1.0, (sensing, c)
+
+
+def test_the_fused_speed_claims():
+    # docs/sensing.md, "The fused speed": with 1024-count encoders (and the
+    # noisy gyro) it at least halves the offset-free PFC's torque sign
+    # changes, with no tick at the limit and the RMS within 0.02 m; on exact
+    # measurements it costs RMS (the bias of the model's acceleration).
+    rows = {}
+    for line in _documented().splitlines()[2:]:
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        rows[(cells[0], cells[1])] = (
+            float(cells[2]),
+            float(cells[3].rstrip(" %")),
+            float(cells[4]),
+        )
+    plain, fused = "PFC offset_free", "PFC offset_free, fused speed"
+    for sensing in ("1024-count encoders", "1024-count encoders, gyro 0.01 rad/s"):
+        assert rows[(sensing, fused)][2] <= 0.5 * rows[(sensing, plain)][2], sensing
+        assert rows[(sensing, fused)][1] == 0.0 and rows[(sensing, fused)][0] <= 0.02
+    ideal = "ideal (exact state)"
+    assert rows[(ideal, fused)][0] > rows[(ideal, plain)][0]

@@ -35,6 +35,26 @@ use crate::control::Status;
 use crate::error::{ensure, CoreError};
 use crate::plant::State;
 
+/// Where the controllers' `d'` comes from ([`MonitorOptions::speed_estimate`]).
+/// Not in the paper, whose measurements are exact.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SpeedEstimate {
+    /// The measured `d'` as given (on a robot: the encoders' differenced
+    /// wheel angles). The default; exact measurements stay exact.
+    #[default]
+    Encoders,
+    /// The fused estimate of slip detection, on every tick: the
+    /// linearized balance's acceleration `((a1 theta_p - b1) - (m_n33 + R_w
+    /// m_n31) theta_p'') / den` integrated (the high frequencies: the IMU and
+    /// the model), pulled to the encoders' `d'` with `slip_time_constant`
+    /// (the low frequencies). A complementary filter: no lag for a model
+    /// that is right, and the differenced encoders' quantization and
+    /// half-tick delay filtered at `1 / slip_time_constant`; a wrong model
+    /// (an unknown load before the RTOB finds it) biases it by the
+    /// acceleration error times `slip_time_constant`.
+    Fused,
+}
+
 /// Options of the [`Monitor`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MonitorOptions {
@@ -67,6 +87,10 @@ pub struct MonitorOptions {
     /// The longest slip (s, default 0.5): then the encoders are believed
     /// again.
     pub max_slip_time: f64,
+    /// Where `d'` comes from (default [`SpeedEstimate::Encoders`]); with
+    /// [`SpeedEstimate::Fused`] the estimate runs whether or not slip
+    /// detection is on.
+    pub speed_estimate: SpeedEstimate,
 }
 
 impl Default for MonitorOptions {
@@ -79,6 +103,7 @@ impl Default for MonitorOptions {
             slip_time_constant: 0.2,
             slip_force_factor: 0.5,
             max_slip_time: 0.5,
+            speed_estimate: SpeedEstimate::Encoders,
         }
     }
 }
@@ -278,7 +303,7 @@ impl Monitor {
         if self.active.encoders && self.opts.dead_reckoning {
             return Some(self.reckoned);
         }
-        if self.opts.slip_speed.is_finite() {
+        if self.opts.slip_speed.is_finite() || self.opts.speed_estimate == SpeedEstimate::Fused {
             let dv = Self::speed_change(a(), x, &p, self.ts);
             let out = self.slip(x, dv);
             status.wheel_slip |= self.active.slipping;
@@ -303,7 +328,9 @@ impl Monitor {
         }
     }
 
-    /// Slip detection ([`MonitorOptions::slip_speed`]) on the sample `x`
+    /// Slip detection ([`MonitorOptions::slip_speed`]; none when it is
+    /// `inf`, as a gap is never above it) and the fused speed
+    /// ([`SpeedEstimate::Fused`]) on the sample `x`
     /// with this tick's change of the estimated speed `dv` (m/s); the `d`,
     /// `d'` to act on, if not the measured ones.
     fn slip(&mut self, x: &State, dv: f64) -> Option<(f64, f64)> {
@@ -343,6 +370,8 @@ impl Monitor {
         self.estimate = (d, v);
         if self.active.slipping {
             Some((d, v))
+        } else if self.opts.speed_estimate == SpeedEstimate::Fused {
+            Some((x[0] - self.slip_offset, v))
         } else if self.slip_offset != 0.0 {
             Some((x[0] - self.slip_offset, x[4]))
         } else {
@@ -420,6 +449,69 @@ mod tests {
         let (st, first) = run(&mut m, xs);
         assert!(st.imu_stale && !st.frozen && !st.encoders_stale, "{st:?}");
         assert_eq!(first, Some(100 + 9));
+    }
+
+    /// The fused speed ([`SpeedEstimate::Fused`]) is a complementary filter:
+    /// `v[k] = v[k-1] + Ts a + kf (v_enc[k] - v[k-1] - Ts a)` with `kf =
+    /// Ts / slip_time_constant`. Its error `e = v - v_true` obeys `e[k] =
+    /// (1 - kf) (e[k-1] + Ts (a - a_true)) + kf n[k]` (`n` the encoders'
+    /// error), so:
+    /// - with the model's acceleration right, a ramp of the speed leaves no
+    ///   lag (a low-pass of the encoders would lag by `a_true tau` = 0.1 m/s
+    ///   here), and encoder noise at the Nyquist rate (+-0.03 m/s, one count
+    ///   of a 1024-count encoder differenced at 1 kHz) is cut to `kf / (2 -
+    ///   kf)` of it;
+    /// - with the model's acceleration off by `delta`, the estimate settles
+    ///   `delta (1 - kf) Ts / kf ~ delta tau` off (the documented bias).
+    #[test]
+    fn the_fused_speed_is_a_complementary_filter() {
+        let opts = MonitorOptions {
+            speed_estimate: SpeedEstimate::Fused,
+            ..MonitorOptions::default()
+        };
+        let (ts, a_true, tau) = (1e-3, 0.5, opts.slip_time_constant);
+        let kf = ts / tau;
+        let run = |delta: f64| {
+            let mut m = Monitor::new(opts, 26.0, ts);
+            let mut st = Status::default();
+            let mut worst_late = 0.0f64;
+            let mut last_err = 0.0;
+            for k in 0..5000u32 {
+                let t = f64::from(k) * ts;
+                let v_true = 0.2 + a_true * t;
+                let mut x = at_rest(k);
+                x[0] = 0.2 * t + 0.5 * a_true * t * t;
+                x[4] = v_true + if k % 2 == 0 { 0.03 } else { -0.03 };
+                // theta_p' held so that only the acceleration term acts.
+                x[6] = 0.0;
+                let out = m.observe(&x, || (a_true + delta, 0.1), &mut st);
+                if k == 0 {
+                    assert_eq!(out, None, "the first sample primes the monitor");
+                    continue;
+                }
+                let (_, v) = out.expect("the fused speed is acted on every tick");
+                last_err = v - v_true;
+                // After the start (the estimate starts at a noisy sample) has decayed.
+                if t > 10.0 * tau {
+                    worst_late = worst_late.max((v - v_true - delta * (1.0 - kf) * ts / kf).abs());
+                }
+            }
+            assert_eq!(st, Status::default(), "no flag: slip detection is off");
+            (worst_late, last_err)
+        };
+        let (worst, _) = run(0.0);
+        let noise = 0.03 * kf / (2.0 - kf);
+        assert!(
+            worst < 1.5 * noise,
+            "{worst} vs {noise} (no lag, noise cut)"
+        );
+        let delta = 0.05;
+        let (worst, last) = run(delta);
+        assert!(worst < 1.5 * noise, "{worst}");
+        assert!(
+            (last - delta * tau).abs() < 0.01 * delta * tau + 1.5 * noise,
+            "{last}"
+        );
     }
 
     /// At cruise (pitch rate near 0) the encoders stop: their speed falls

@@ -42,6 +42,7 @@ use crate::command::Interpolation;
 use crate::constraints::ConstraintMode;
 use crate::error::CoreError;
 use crate::lqr::{LqrController, LqrOptions};
+use crate::monitor::SpeedEstimate;
 use crate::observers::ObserverGain;
 use crate::params::RobotParams;
 use crate::pfc::{CoincidenceRounding, EmSign, OffsetFree, PfcController, PfcOptions};
@@ -288,6 +289,7 @@ impl OffsetFree {
         }
     }
 }
+named!(SpeedEstimate, "speed_estimate", { Encoders => "encoders", Fused => "fused" });
 named!(OffsetFree, "offset_free", inherent [Off, Disturbance, DisturbanceAtRest, PositionIntegral]);
 named!(CoincidenceRounding, "rounding", { Round => "round", Floor => "floor", Ceil => "ceil" });
 named!(B3Source, "b3", { Linearized => "linearized", Paper45 => "paper_45" });
@@ -717,6 +719,10 @@ macro_rules! shared_options {
         slip_force_factor: f64, "" = |o| o.shared.monitor.slip_force_factor;
         /// Channel monitor: the longest slip; then the encoders are believed again.
         max_slip_time: f64, "s" = |o| o.shared.monitor.max_slip_time;
+        /// Channel monitor: where d' comes from: "encoders" (as measured) or "fused" (the
+        /// encoders' speed below 1/slip_time_constant, the linearized balance's acceleration
+        /// integrated above it; no lag for a right model). Not in the paper.
+        speed_estimate: SpeedEstimate, "" = |o| o.shared.monitor.speed_estimate;
         /// The friction coefficient mu_hat of a traction bound added to the force limit (37),
         /// |f_d| <= min(f_d^limit, mu_hat N_hat); inf: (37) alone. Not in the paper.
         traction_limit: f64, "" = |o| o.shared.traction_limit;
