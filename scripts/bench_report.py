@@ -73,6 +73,20 @@ def machine() -> list[str]:
     ]
 
 
+# The targets met by a Criterion benchmark's median: the target, the
+# benchmark, its limit (ns; None: reported, no target).
+CRITERION_TARGETS: list[tuple[str, str, float | None]] = [
+    ("controller tick, no model update: <= 100 ns", "tick/no_update", 100),
+    (
+        "tick with a model update (new a1, b1) every tick: <= 1 us",
+        "tick/update_a1_b1",
+        1000,
+    ),
+    ("same, the nominal inertias updated too", "tick/update_a1_b1_inertias", None),
+    ("plant RK4 step: <= 500 ns", "plant/rk4_step", 500),
+]
+
+
 def report(c: dict, py: dict, cg: dict, clock: str) -> str:
     rows = []
 
@@ -80,24 +94,9 @@ def report(c: dict, py: dict, cg: dict, clock: str) -> str:
         met = "-" if ok is None else ("yes" if ok else "**no**")
         rows.append(f"| {target} | {measured} | {met} | {note} |")
 
-    t = c["tick/no_update"]
-    row(
-        "controller tick, no model update: <= 100 ns",
-        fig(t),
-        t["median"] <= 100,
-        "`tick/no_update`",
-    )
-    u = c["tick/update_a1_b1"]
-    row(
-        "tick with a model update (new a1, b1) every tick: <= 1 us",
-        fig(u),
-        u["median"] <= 1000,
-        "`tick/update_a1_b1`",
-    )
-    ui = c["tick/update_a1_b1_inertias"]
-    row("same, the nominal inertias updated too", fig(ui), None, "`tick/update_a1_b1_inertias`")
-    r = c["plant/rk4_step"]
-    row("plant RK4 step: <= 500 ns", fig(r), r["median"] <= 500, "`plant/rk4_step`")
+    for target, bench, limit in CRITERION_TARGETS:
+        b = c[bench]
+        row(target, fig(b), None if limit is None else b["median"] <= limit, f"`{bench}`")
     s = py["simulate_21s"]
     factor = 21.0 / s["wall"]["median"]
     row(

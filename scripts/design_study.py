@@ -42,6 +42,51 @@ DESIGNS: dict[str, dict[str, object]] = {
 }
 
 
+# The design that DESIGNS and the prose's named designs change: twmr's
+# defaults.
+DEFAULT_DESIGN: dict[str, Any] = {
+    "n_h": 2,
+    "n_b": 3,
+    "t_clrt": 0.4,
+    "output_weights": (1.0, 1.0),
+    "b3_scale": 1.15,
+}
+
+
+def _one_design(params: twmr.RobotParams, o: dict[str, Any], b3_errors: Any) -> Any:
+    """:func:`twmr.analysis.design_map` of the one design ``o`` (the rest of
+    :data:`DEFAULT_DESIGN` for what it leaves out) over the B3 errors."""
+    o = {**DEFAULT_DESIGN, **o}
+    return analysis.design_map(
+        params,
+        n_h=(o["n_h"],),
+        n_b=(o["n_b"],),
+        t_clrt=[o["t_clrt"]],
+        output_weights=[o["output_weights"]],
+        b3_scale=o["b3_scale"],
+        b3_errors=b3_errors,
+    )
+
+
+def _b3_within(e: float) -> np.ndarray:
+    """B3 errors from ``-e`` to ``+e`` in steps of 2.5 %."""
+    return np.linspace(-e, e, int(round(e / 0.025)) * 2 + 1)
+
+
+def _linear_figures(params: twmr.RobotParams, o: dict[str, Any]) -> dict[str, float]:
+    """The linear figures of the design ``o``: decay rates (1/s) on its model,
+    on the robot and the worst with B3 off by up to 10 % and 20 %, and the
+    offset (m per m/s^2)."""
+    d10, d20 = (_one_design(params, o, _b3_within(e)) for e in (0.1, 0.2))
+    return {
+        "model": d10.decay_rate("model").item(),
+        "plant": d10.decay_rate("plant").item(),
+        "worst10": d10.decay_rate("worst").item(),
+        "worst20": d20.decay_rate("worst").item(),
+        "offset": d10.offset.item(),
+    }
+
+
 def linear_table(params: twmr.RobotParams) -> str:
     rows = [
         "| design | decay on its model (1/s) | on the robot (1/s) "
@@ -49,28 +94,14 @@ def linear_table(params: twmr.RobotParams) -> str:
         "| --- | --- | --- | --- | --- | --- |",
     ]
     for name, o in DESIGNS.items():
-        o = {"n_h": 2, "n_b": 3, "t_clrt": 0.4, "output_weights": (1.0, 1.0), "b3_scale": 1.15, **o}
-        dm = {
-            e: analysis.design_map(
-                params,
-                n_h=(o["n_h"],),
-                n_b=(o["n_b"],),
-                t_clrt=[o["t_clrt"]],
-                output_weights=[o["output_weights"]],
-                b3_scale=o["b3_scale"],
-                b3_errors=np.linspace(-e, e, int(round(e / 0.025)) * 2 + 1),
-            )
-            for e in (0.1, 0.2)
-        }
-        d10, d20 = dm[0.1], dm[0.2]
+        lin = _linear_figures(params, o)
 
         def f(v: float) -> str:
             return "no gains" if math.isnan(v) else ("> +10" if v > 10 else f"{v:+.2f}")
 
         rows.append(
-            f"| {name} | {f(d10.decay_rate('model').item())} | {f(d10.decay_rate('plant').item())} "
-            f"| {f(d10.decay_rate('worst').item())} | {f(d20.decay_rate('worst').item())} "
-            f"| {d10.offset.item():.3f} |"
+            f"| {name} | {f(lin['model'])} | {f(lin['plant'])} "
+            f"| {f(lin['worst10'])} | {f(lin['worst20'])} | {lin['offset']:.3f} |"
         )
     return "\n".join(rows) + "\n"
 
@@ -196,16 +227,7 @@ def _unstable_below(params: twmr.RobotParams, o: dict[str, Any]) -> float:
     """The smallest B3 error (relative, negative, 0.5 % steps) at which the
     design ``o`` (with ``b3_scale``) is unstable on the robot."""
     for e in np.arange(0.0, -0.3001, -0.005):
-        dm = analysis.design_map(
-            params,
-            n_h=(o["n_h"],),
-            n_b=(o["n_b"],),
-            t_clrt=[o["t_clrt"]],
-            output_weights=[(1.0, 1.0)],
-            b3_scale=o["b3_scale"],
-            b3_errors=[float(e)],
-        )
-        if dm.radius_worst.item() >= 1.0:
+        if _one_design(params, o, [float(e)]).radius_worst.item() >= 1.0:
             return float(e)
     return math.nan
 
@@ -237,26 +259,7 @@ def prose_values(
         "default": {},
         "no_margin": {"b3_scale": 1.0},
     }.items():
-        o = {"n_h": 2, "n_b": 3, "t_clrt": 0.4, "b3_scale": 1.15, **o}
-        d = {
-            e: analysis.design_map(
-                params,
-                n_h=(o["n_h"],),
-                n_b=(o["n_b"],),
-                t_clrt=[o["t_clrt"]],
-                output_weights=[(1.0, 1.0)],
-                b3_scale=o["b3_scale"],
-                b3_errors=np.linspace(-e, e, int(round(e / 0.025)) * 2 + 1),
-            )
-            for e in (0.1, 0.2)
-        }
-        lin[name] = {
-            "model": d[0.1].decay_rate("model").item(),
-            "plant": d[0.1].decay_rate("plant").item(),
-            "worst10": d[0.1].decay_rate("worst").item(),
-            "worst20": d[0.2].decay_rate("worst").item(),
-            "unstable_below": _unstable_below(params, o),
-        }
+        lin[name] = {**_linear_figures(params, o), "unstable_below": _unstable_below(params, o)}
     recs = {
         (load, obj): analysis.recommend_design(load_mass=load, offset_free=free)
         for load in (0.0, 3.0, 5.0, 1.0)

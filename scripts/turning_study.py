@@ -30,9 +30,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def steady_turn(v: float, w: float, t_end: float = 40.0, dt: float = 0.02) -> twmr.Samples:
     """Speed ``v`` and yaw rate ``w`` ramped up smoothly from 1 s to 5 s, then
-    held (as in tests/test_turning.py)."""
+    held; the samples run past the simulation, so it never stops
+    (tests/test_turning.py runs it too)."""
     t = np.arange(0.0, t_end + dt / 2, dt)
     s = np.clip((t - 1.0) / 4.0, 0.0, 1.0)
+    # Integral of the smoothstep 3 s^2 - 2 s^3 over time.
     x = 4.0 * (s**3 - 0.5 * s**4) + np.maximum(t - 5.0, 0.0)
     return twmr.Samples(
         t=tuple(t.tolist()),
@@ -40,6 +42,32 @@ def steady_turn(v: float, w: float, t_end: float = 40.0, dt: float = 0.02) -> tw
         phi=tuple((w * x).tolist()),
         interpolation="spline",
     )
+
+
+def settled(v: float, w: float, duration: float = 25.0) -> dict[str, float]:
+    """The steady turn of :func:`steady_turn` with the default PFC: whether it
+    fell (0 or 1), and the averages over the last 3 s of ``duration`` of the
+    speed, yaw rate, pitch (and its spread), ``psi`` and the wheel torques.
+
+    Command shaping is off: the samples end (at 40 s, after the run) with a
+    stop from full speed within one 20 ms segment, which shaping would make
+    feasible by slowing the whole command down; this is about the steady
+    turn before it.
+    """
+    c = twmr.PfcController(shaping=False)
+    r = twmr.simulate(twmr.Scenario(command=steady_turn(v, w), duration=duration), c)
+    m = r.t > duration - 3.0
+    x = r.state[m]
+    return {
+        "fallen": float(r.fallen),
+        "v": float(x[:, 4].mean()),
+        "w": float(x[:, 5].mean()),
+        "theta_p": float(x[:, 2].mean()),
+        "theta_p_std": float(x[:, 2].std()),
+        "psi": float((x[:, 2] + x[:, 3]).mean()),
+        "tau_r": float(r.tau[m, 0].mean()),
+        "tau_l": float(r.tau[m, 1].mean()),
+    }
 
 
 def paths(out: Path) -> None:
@@ -86,13 +114,8 @@ def steady(v: float = 1.5) -> None:
     )
     print("|---|---|---|---|---|---|---|")
     for w in (0.0, 0.5, 1.0, 2.0, 3.0):
-        # Shaping off: the samples stop dead at 40 s, after the run (see
-        # tests/test_turning.py).
-        c = twmr.PfcController(shaping=False)
-        r = twmr.simulate(twmr.Scenario(command=steady_turn(v, w), duration=duration), c)
-        m = r.t > duration - 3.0
-        tp = float(r.state[m, 2].mean())
-        psi = float((r.state[m, 2] + r.state[m, 3]).mean())
+        st = settled(v, w, duration)
+        tp, psi = st["theta_p"], st["psi"]
         full = steady_turn_pitch(p, w, psi)
         naive = steady_turn_pitch(p, w, psi, nonholonomic=False)
         if base is None:

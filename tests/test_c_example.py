@@ -101,30 +101,40 @@ def _metric(out: str, name: str) -> float:
     return float(m.group(1))
 
 
+def _run_and_compare(
+    binary: Path, kind: str, scenario: twmr.Scenario, tmp_path: Path
+) -> tuple[str, twmr.SimResult]:
+    """Run the C program with controller ``kind`` and Python on ``scenario``;
+    assert that the torques are equal bit for bit (21 s at 1 kHz), and return
+    the program's output and Python's run."""
+    torques = tmp_path / "tau.bin"
+    run = subprocess.run(
+        [str(binary), kind, str(torques)], check=True, capture_output=True, text=True
+    )
+    c_tau = np.fromfile(torques, dtype=np.float64).reshape(-1, 3)
+    res = twmr.simulate(scenario, CONTROLLERS[kind]())
+    assert c_tau.shape == res.tau.shape == (21000, 3)
+    # Bit for bit: compare the IEEE-754 patterns, not values within a tolerance.
+    same = c_tau.view(np.uint64) == np.ascontiguousarray(res.tau).view(np.uint64)
+    assert same.all(), f"first difference at tick {np.argwhere(~same.all(axis=1))[0][0]}"
+    return run.stdout, res
+
+
 @pytest.mark.parametrize("kind", sorted(CONTROLLERS))
 def test_c_example_torques_are_bit_identical_to_python(
     paper_binary: Path, tmp_path: Path, kind: str
 ) -> None:
     # The paper scenario: 3 kg load the controller's model lacks, 1 s hold,
     # trapezoid (50), 21 s at 1 kHz.
-    torques = tmp_path / "tau.bin"
-    run = subprocess.run(
-        [str(paper_binary), kind, str(torques)], check=True, capture_output=True, text=True
-    )
-    c_tau = np.fromfile(torques, dtype=np.float64).reshape(-1, 3)
-    res = twmr.simulate(scenarios.paper(), CONTROLLERS[kind]())
-    assert c_tau.shape == res.tau.shape == (21000, 3)
-    # Bit for bit: compare the IEEE-754 patterns, not values within a tolerance.
-    same = c_tau.view(np.uint64) == np.ascontiguousarray(res.tau).view(np.uint64)
-    assert same.all(), f"first difference at tick {np.argwhere(~same.all(axis=1))[0][0]}"
+    stdout, res = _run_and_compare(paper_binary, kind, scenarios.paper(), tmp_path)
     # The printed metrics are Python's: identical states give the same RMS
     # error up to the order of summation (numpy sums pairwise), far below the
     # 6 printed decimals.
     m = res.metrics()
-    assert re.search(r"^rms_position_error\s+\d+\.\d{6} m$", run.stdout, re.MULTILINE)
-    assert abs(_metric(run.stdout, "rms_position_error") - m["rms_position_error"]) <= 5e-7
-    assert abs(_metric(run.stdout, "max_position_error") - m["max_position_error"]) <= 5e-7
-    assert _metric(run.stdout, "fallen") == m["fallen"]
+    assert re.search(r"^rms_position_error\s+\d+\.\d{6} m$", stdout, re.MULTILINE)
+    assert abs(_metric(stdout, "rms_position_error") - m["rms_position_error"]) <= 5e-7
+    assert abs(_metric(stdout, "max_position_error") - m["max_position_error"]) <= 5e-7
+    assert _metric(stdout, "fallen") == m["fallen"]
 
 
 def _paper_waypoints() -> twmr.Samples:
@@ -160,19 +170,11 @@ def test_c_sampled_command_without_heap_is_bit_identical_to_python_samples(
     # is fitted into a shared heap buffer. Both paths run the same fit and the
     # same evaluation (crates/twmr-core/src/command.rs), so the closed loops
     # are the same floating-point computation: torques equal to the bit.
-    torques = tmp_path / "tau.bin"
-    run = subprocess.run(
-        [str(samples_binary), kind, str(torques)], check=True, capture_output=True, text=True
-    )
-    c_tau = np.fromfile(torques, dtype=np.float64).reshape(-1, 3)
     scenario = dataclasses.replace(scenarios.paper(), command=_paper_waypoints())
-    res = twmr.simulate(scenario, CONTROLLERS[kind]())
-    assert c_tau.shape == res.tau.shape == (21000, 3)
-    same = c_tau.view(np.uint64) == np.ascontiguousarray(res.tau).view(np.uint64)
-    assert same.all(), f"first difference at tick {np.argwhere(~same.all(axis=1))[0][0]}"
+    stdout, res = _run_and_compare(samples_binary, kind, scenario, tmp_path)
     # The run turned (the yaw profile was followed: the wheels differ) and the
     # printed RMS error is Python's, to its 6 decimals.
     assert np.abs(res.tau[:, 0] - res.tau[:, 1]).max() > 1e-3
     m = res.metrics()
-    assert abs(_metric(run.stdout, "rms_position_error") - m["rms_position_error"]) <= 5e-7
-    assert _metric(run.stdout, "fallen") == m["fallen"]
+    assert abs(_metric(stdout, "rms_position_error") - m["rms_position_error"]) <= 5e-7
+    assert _metric(stdout, "fallen") == m["fallen"]

@@ -41,17 +41,12 @@ def test_result_arrays_and_metrics(paper_run):
     }
     for name, shape in shapes.items():
         assert getattr(paper_run, name).shape == shape, name
+    # Every metric is a finite number but the fall time, NaN as the robot
+    # never fell.
     m = paper_run.metrics()
-    for key in [
-        "rms_position_error",
-        "max_position_error",
-        "final_position_error",
-        "pitch_min_deg",
-        "pitch_max_deg",
-        "max_abs_wheel_torque",
-        "saturation_fraction",
-    ]:
-        assert math.isfinite(m[key]), key
+    assert math.isnan(m.pop("fall_time"))
+    for key, value in m.items():
+        assert math.isfinite(value), key
     # The command column is (50) delayed by the 1 s hold.
     np.testing.assert_allclose(
         paper_run.command[:, 0], twmr.Trapezoid(start=1.0).position(paper_run.t), atol=1e-9

@@ -303,13 +303,24 @@ def test_derivation_mass_matrix_is_kinetic_energy_hessian(params, q):
     )
 
 
-# The generalized forces the derivation produced from the physical torques
-# (n_w tau on the wheel, reaction on the body; n_a tau_a on the arm, reaction on
-# the body), the push (F e_f at P0 + h b_z, whose velocity along e_f is
-# v + h cos(tp) tp') and friction (on the wheel-body relative rate
-# w_rel = (v +- L_t phi'/2)/R - tp') equal E tau + Q_push + Q_friction.
-@SETTINGS
-@given(
+def joint_friction(p: dict, joint: str, w: float) -> float:
+    """The friction torque on a joint (``"wheel"`` or ``"arm"``) turning at the
+    relative rate ``w``: viscous plus smoothed Coulomb, against the motion."""
+    return -(
+        p[f"{joint}_viscous_friction"] * w
+        + p[f"{joint}_coulomb_friction"] * math.tanh(w / p["friction_smoothing_velocity"])
+    )
+
+
+def wheel_relative_rates(p: dict, qd) -> tuple[float, float]:
+    """The right and left wheel rates relative to the body,
+    ``w_rel = (v +- L_t phi'/2)/R - tp'``."""
+    R, Lt = p["wheel_radius"], p["tread"]
+    return (qd[0] + Lt / 2 * qd[1]) / R - qd[2], (qd[0] - Lt / 2 * qd[1]) / R - qd[2]
+
+
+# A robot with rotors and friction, a state, torques and a push (F at height h).
+given_inputs = given(
     params=robot_params(rotors=True, friction=True),
     q=configs,
     qd=speeds,
@@ -317,26 +328,23 @@ def test_derivation_mass_matrix_is_kinetic_energy_hessian(params, q):
     F=pushes,
     h=heights,
 )
+
+
+# The generalized forces the derivation produced from the physical torques
+# (n_w tau on the wheel, reaction on the body; n_a tau_a on the arm, reaction on
+# the body), the push (F e_f at P0 + h b_z, whose velocity along e_f is
+# v + h cos(tp) tp') and friction (on the wheel-body relative rate
+# w_rel = (v +- L_t phi'/2)/R - tp') equal E tau + Q_push + Q_friction.
+@SETTINGS
+@given_inputs
 def test_derivation_generalized_forces(params, q, qd, tau, F, h):
     p = full(params)
     R, Lt, tp = p["wheel_radius"], p["tread"], q[2]
-
-    def fw(w):
-        return -(
-            p["wheel_viscous_friction"] * w
-            + p["wheel_coulomb_friction"] * math.tanh(w / p["friction_smoothing_velocity"])
-        )
-
-    wr = (qd[0] + Lt / 2 * qd[1]) / R - qd[2]
-    wl = (qd[0] - Lt / 2 * qd[1]) / R - qd[2]
-    ta = -(
-        p["arm_viscous_friction"] * qd[3]
-        + p["arm_coulomb_friction"] * math.tanh(qd[3] / p["friction_smoothing_velocity"])
-    )
+    wr, wl = wheel_relative_rates(p, qd)
     Qf = (
-        fw(wr) * np.array([1 / R, Lt / (2 * R), -1, 0])
-        + fw(wl) * np.array([1 / R, -Lt / (2 * R), -1, 0])
-        + ta * np.array([0, 0, 0, 1])
+        joint_friction(p, "wheel", wr) * np.array([1 / R, Lt / (2 * R), -1, 0])
+        + joint_friction(p, "wheel", wl) * np.array([1 / R, -Lt / (2 * R), -1, 0])
+        + joint_friction(p, "arm", qd[3]) * np.array([0, 0, 0, 1])
     )
     Qp = F * np.array([1.0, 0.0, h * math.cos(tp), 0.0])
     expected = e_matrix(params) @ tau + Qp + Qf
@@ -357,30 +365,14 @@ def test_derivation_generalized_forces(params, q, qd, tau, F, h):
 # this is energy conservation (the rolling constraints do no work), which checks
 # C independently of the notes.
 @SETTINGS
-@given(
-    params=robot_params(rotors=True, friction=True),
-    q=configs,
-    qd=speeds,
-    tau=torques,
-    F=pushes,
-    h=heights,
-)
+@given_inputs
 def test_derivation_power_balance(params, q, qd, tau, F, h):
     p = full(params)
-    R, Lt = p["wheel_radius"], p["tread"]
     state = np.r_[q, qd]
-    wc = p["friction_smoothing_velocity"]
-    wr = (qd[0] + Lt / 2 * qd[1]) / R - qd[2]
-    wl = (qd[0] - Lt / 2 * qd[1]) / R - qd[2]
-    Tr = p["wheel_gear_ratio"] * tau[0] - (
-        p["wheel_viscous_friction"] * wr + p["wheel_coulomb_friction"] * math.tanh(wr / wc)
-    )
-    Tl = p["wheel_gear_ratio"] * tau[1] - (
-        p["wheel_viscous_friction"] * wl + p["wheel_coulomb_friction"] * math.tanh(wl / wc)
-    )
-    Ta = p["arm_gear_ratio"] * tau[2] - (
-        p["arm_viscous_friction"] * qd[3] + p["arm_coulomb_friction"] * math.tanh(qd[3] / wc)
-    )
+    wr, wl = wheel_relative_rates(p, qd)
+    Tr = p["wheel_gear_ratio"] * tau[0] + joint_friction(p, "wheel", wr)
+    Tl = p["wheel_gear_ratio"] * tau[1] + joint_friction(p, "wheel", wl)
+    Ta = p["arm_gear_ratio"] * tau[2] + joint_friction(p, "arm", qd[3])
     power = Tr * wr + Tl * wl + Ta * qd[3] + F * (qd[0] + h * math.cos(q[2]) * qd[2])
     qdd = km.accelerations(params, state, tau, F, h)
     dE = km.energy_rate(params, state, qdd)
@@ -456,14 +448,7 @@ def test_twmr_dynamics_default(q, qd, tau, F, h):
 
 
 @SETTINGS
-@given(
-    params=robot_params(rotors=True, friction=True),
-    q=configs,
-    qd=speeds,
-    tau=torques,
-    F=pushes,
-    h=heights,
-)
+@given_inputs
 def test_twmr_dynamics_perturbed(params, q, qd, tau, F, h):
     plant = plant_for(params)
     state = np.r_[q, qd]

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 
+import _docs
 import numpy as np
 import pytest
 
@@ -60,40 +61,12 @@ def steady_pitch(p: twmr.RobotParams, w: float, psi: float, *, nonholonomic: boo
     return steady_turn_pitch(p, w, psi, nonholonomic=nonholonomic)
 
 
-def steady_turn(v: float, w: float, t_end: float = 40.0, dt: float = 0.02) -> twmr.Samples:
-    """Speed ``v`` and yaw rate ``w`` ramped up smoothly between 1 s and 5 s,
-    then held (the samples run past the simulation, so it never stops)."""
-    t = np.arange(0.0, t_end + dt / 2, dt)
-    s = np.clip((t - 1.0) / 4.0, 0.0, 1.0)
-    # Integral of the smoothstep 3 s^2 - 2 s^3 over time.
-    x = 4.0 * (s**3 - 0.5 * s**4) + np.maximum(t - 5.0, 0.0)
-    return twmr.Samples(
-        t=tuple(t.tolist()),
-        d=tuple((v * x).tolist()),
-        phi=tuple((w * x).tolist()),
-        interpolation="spline",
-    )
-
-
-def _settled(v: float, w: float, duration: float = 25.0) -> dict[str, float]:
-    # Command shaping off: the samples end (at 40 s, after the run) with a
-    # stop from full speed within one 20 ms segment, which shaping would make
-    # feasible by slowing the whole command down; this test is about the
-    # steady turn before it.
-    c = twmr.PfcController(shaping=False)
-    r = twmr.simulate(twmr.Scenario(command=steady_turn(v, w), duration=duration), c)
-    assert not r.fallen
-    m = r.t > duration - 3.0
-    x = r.state[m]
-    return {
-        "v": float(x[:, 4].mean()),
-        "w": float(x[:, 5].mean()),
-        "theta_p": float(x[:, 2].mean()),
-        "theta_p_std": float(x[:, 2].std()),
-        "psi": float((x[:, 2] + x[:, 3]).mean()),
-        "tau_r": float(r.tau[m, 0].mean()),
-        "tau_l": float(r.tau[m, 1].mean()),
-    }
+def _settled(v: float, w: float) -> dict[str, float]:
+    # The steady turn of scripts/turning_study.py (the run behind
+    # docs/turning.md's table), which must stand.
+    st = _docs.script("turning_study").settled(v, w)
+    assert not st["fallen"]
+    return st
 
 
 @pytest.mark.parametrize(("v", "w"), [(1.5, 2.0), (1.0, 3.0)])

@@ -43,6 +43,12 @@ def _pfc(**o: Any) -> Callable[[], PfcController]:
     return lambda: PfcController(**o)
 
 
+def _variant(key: str, title: str, what: str, **options: Any) -> Experiment:
+    """A PFC variant on the paper scenario: ``PfcController(**options)``, its
+    options recorded as given."""
+    return Experiment(key, title, what, _P, _pfc(**options), dict(options))
+
+
 _P = presets.paper
 _G = presets.paper_grab
 # The preset's printed forms replaced by twmr's readings (the preset before
@@ -83,149 +89,118 @@ EXPERIMENTS: list[Experiment] = [
         lambda: PfcController.paper(**_READINGS, rtob_inertia_rate=True),
         {"preset": "paper", **_READINGS, "rtob_inertia_rate": True},
     ),
-    Experiment(
+    _variant(
         "e_m_paper_24",
         "PFC, E_M sign of (24)",
         "item 1: E3 = +Ts b1 / den as printed",
-        _P,
-        _pfc(e_m_sign="paper_24"),
-        {"e_m_sign": "paper_24"},
+        e_m_sign="paper_24",
     ),
-    Experiment(
+    _variant(
         "pitch_paper_49",
         "PFC, (49) as printed",
         "item 1: theta_p^cmd with -b1/a1",
-        _P,
-        _pfc(pitch_command="paper_49"),
-        {"pitch_command": "paper_49"},
+        pitch_command="paper_49",
     ),
-    Experiment(
+    _variant(
         "gain_printed",
         "PFC, observer gain g",
         "the printed g in place of (1 - e^(-g Ts))/Ts",
-        _P,
-        _pfc(observer_gain="printed"),
-        {"observer_gain": "printed"},
+        observer_gain="printed",
     ),
-    Experiment(
+    _variant(
         "paper_40",
         "PFC, condition (40)",
         "item 6: the literal (40), a relay",
-        _P,
-        _pfc(constraint="paper_40"),
-        {"constraint": "paper_40"},
+        constraint="paper_40",
     ),
-    Experiment(
+    _variant(
         "relay_51",
         "PFC, condition (51)",
         "item 6: the alternative (51), bang-bang",
-        _P,
-        _pfc(constraint="relay_51"),
-        {"constraint": "relay_51"},
+        constraint="relay_51",
     ),
-    Experiment(
+    _variant(
         "no_preview",
         "PFC, no preview",
         "item 4: s[k] in place of s[k+h] as (32) prints",
-        _P,
-        _pfc(preview=False),
-        {"preview": False},
+        preview=False,
     ),
-    Experiment(
+    _variant(
         "no_affine",
         "PFC, no E_M",
         "item 4: E_M left out of the prediction as in (32)",
-        _P,
-        _pfc(affine=False),
-        {"affine": False},
+        affine=False,
     ),
-    Experiment(
+    _variant(
         "b3_paper",
         "PFC, B3 of (45)",
         "section III-E: B3 = -Ts m_n33 / den, no margin",
-        _P,
-        _pfc(b3="paper_45", b3_scale=1.0),
-        {"b3": "paper_45", "b3_scale": 1.0},
+        b3="paper_45",
+        b3_scale=1.0,
     ),
-    Experiment(
+    _variant(
         "no_margin",
         "PFC, no B3 margin",
         "b3_scale = 1: the linearized B3 exactly",
-        _P,
-        _pfc(b3_scale=1.0),
-        {"b3_scale": 1.0},
+        b3_scale=1.0,
     ),
-    Experiment(
+    _variant(
         "n_h_3",
         "PFC, n_h = 3",
         "the printed number of coincidence points",
-        _P,
-        _pfc(n_h=3, t_clrt=0.2),
-        {"n_h": 3, "t_clrt": 0.2},
+        n_h=3,
+        t_clrt=0.2,
     ),
-    Experiment(
+    _variant(
         "n_h_3_alone",
         "PFC, n_h = 3 alone",
         "the printed n_h, everything else at twmr's defaults",
-        _P,
-        _pfc(n_h=3),
-        {"n_h": 3},
+        n_h=3,
     ),
-    Experiment(
+    _variant(
         "t_clrt_02",
         "PFC, T_CLRT = 0.2 s",
         "Table II's response time with n_h = 2",
-        _P,
-        _pfc(t_clrt=0.2),
-        {"t_clrt": 0.2},
+        t_clrt=0.2,
     ),
-    Experiment(
+    _variant(
         "floor",
         "PFC, points floored",
         "item 5: coincidence points floored",
-        _P,
-        _pfc(rounding="floor"),
-        {"rounding": "floor"},
+        rounding="floor",
     ),
-    Experiment(
+    _variant(
         "independent",
         "PFC, independent model",
         "item 8: internal model not realigned",
-        _P,
-        _pfc(realign=False),
-        {"realign": False},
+        realign=False,
     ),
-    Experiment(
+    _variant(
         "continuous",
         "PFC, RTOB into the model",
         "item 7, (43)-(44) read literally, every 10 ticks",
-        _P,
-        _pfc(load_estimation="continuous", load_update_period=10),
-        {"load_estimation": "continuous", "load_update_period": 10},
+        load_estimation="continuous",
+        load_update_period=10,
     ),
-    Experiment(
+    _variant(
         "rtob_printed",
         "PFC, RTOB as printed",
         "(41)-(42) without the M' q' term",
-        _P,
-        _pfc(rtob_inertia_rate=False),
-        {"rtob_inertia_rate": False},
+        rtob_inertia_rate=False,
     ),
-    Experiment(
+    _variant(
         "continuous_printed",
         "PFC, RTOB as printed into the model",
         "(41)-(44) as printed, every 10 ticks",
-        _P,
-        _pfc(load_estimation="continuous", load_update_period=10, rtob_inertia_rate=False),
-        {"load_estimation": "continuous", "load_update_period": 10, "rtob_inertia_rate": False},
+        load_estimation="continuous",
+        load_update_period=10,
+        rtob_inertia_rate=False,
     ),
-    Experiment(
+    _variant(
         "no_estimation",
         "PFC, no load estimation",
         "load unknown and never estimated",
-        _P,
-        _pfc(load_estimation="off"),
-        {"load_estimation": "off"},
+        load_estimation="off",
     ),
     Experiment(
         "grab_pfc", "PFC, load grabbed at t = 0", "harsher variant: upright, no hold", _G, _pfc()
