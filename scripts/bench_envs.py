@@ -44,10 +44,16 @@ def _timed(block: Callable[[], int], repeats: int) -> dict[str, float]:
     return {"steps": n, "wall": w, "cpu": c, "per_s": n / w, "per_cpu_s": n / c}
 
 
-def single(env: Any, steps: int, seed: int = 0) -> Callable[[], int]:
+def _actions(env: Any, n: int, seed: int) -> list[Any]:
+    """Reset ``env`` with ``seed`` and draw ``n`` actions of its action space,
+    seeded too, before the timing."""
     env.reset(seed=seed)
     env.action_space.seed(seed)
-    actions = [env.action_space.sample() for _ in range(steps)]
+    return [env.action_space.sample() for _ in range(n)]
+
+
+def single(env: Any, steps: int, seed: int = 0) -> Callable[[], int]:
+    actions = _actions(env, steps, seed)
 
     def run() -> int:
         for a in actions:
@@ -60,9 +66,7 @@ def single(env: Any, steps: int, seed: int = 0) -> Callable[[], int]:
 
 
 def vector(env: Any, calls: int, seed: int = 0) -> Callable[[], int]:
-    env.reset(seed=seed)
-    env.action_space.seed(seed)
-    actions = [env.action_space.sample() for _ in range(calls)]
+    actions = _actions(env, calls, seed)
 
     def run() -> int:
         for a in actions:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import matplotlib
@@ -159,6 +159,21 @@ def figure(runs: dict[str, twmr.SimResult], path: str) -> None:
     plt.close(fig)
 
 
+def robustness_cases() -> Iterator[tuple[int, int, int, twmr.Scenario, twmr.RobotParams]]:
+    """The cases of the robustness map: ``(i, j, seed, scenario, model)`` for
+    the model error ``ERRORS[i]`` and the load ``LOADS[j]``, SEEDS seeded
+    random models per cell (every field of the model off by up to the error)
+    on the paper scenario with that load."""
+    for i, err in enumerate(ERRORS):
+        for j, load in enumerate(LOADS):
+            rng = np.random.default_rng(1000 * i + j)
+            for seed in range(SEEDS):
+                truth = twmr.RobotParams(load_mass=load)
+                errors = rng.uniform(-err, err, twmr.analysis.N_MODEL_ERRORS)
+                model = twmr.analysis.perturbed_model(truth, errors)
+                yield i, j, seed, twmr.presets.paper(load_mass=load), model
+
+
 def robustness_grid(
     controllers: dict[str, Callable[[twmr.RobotParams], Any]],
 ) -> dict[str, np.ndarray]:
@@ -166,18 +181,11 @@ def robustness_grid(
     load mass (columns), SEEDS random models per cell, the same models for
     every controller."""
     grid = {name: np.zeros((len(ERRORS), len(LOADS))) for name in controllers}
-    for i, err in enumerate(ERRORS):
-        for j, load in enumerate(LOADS):
-            rng = np.random.default_rng(1000 * i + j)
-            for _ in range(SEEDS):
-                truth = twmr.RobotParams(load_mass=load)
-                errors = rng.uniform(-err, err, twmr.analysis.N_MODEL_ERRORS)
-                model = twmr.analysis.perturbed_model(truth, errors)
-                sc = twmr.presets.paper(load_mass=load)
-                for name, ctor in controllers.items():
-                    r = twmr.simulate(sc, ctor(model))
-                    ok = (not r.fallen) and r.metrics()["final_position_error"] <= 0.05
-                    grid[name][i, j] += ok / SEEDS
+    for i, j, _, sc, model in robustness_cases():
+        for name, ctor in controllers.items():
+            r = twmr.simulate(sc, ctor(model))
+            ok = (not r.fallen) and r.metrics()["final_position_error"] <= 0.05
+            grid[name][i, j] += ok / SEEDS
     return grid
 
 

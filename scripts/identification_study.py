@@ -29,6 +29,7 @@ import re
 import sys
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -190,13 +191,13 @@ def study(
             abs(row["error"])
             for n, row in rows.items()
             if row["identified"]
-            and n not in ("b_w", "c_w", "b_a", "c_a")
+            and n not in FRICTION
             and math.isfinite(row["error"])
             and n not in iw.at_zero
         ]
         windows[win] = {
             "inertial": max(inertial),
-            **{n: rows[n]["error"] for n in ("b_w", "c_w", "b_a", "c_a")},
+            **{n: rows[n]["error"] for n in FRICTION},
         }
     out["windows"] = windows
     # Repeatability: the same experiment with other noise seeds; the
@@ -295,39 +296,53 @@ def mujoco_study(true: twmr.RobotParams, *, duration: float = 30.0) -> dict:
     }
 
 
+def per_robot(results: dict[str, dict], section: Callable[[str, dict], list[str]]) -> str:
+    """The Markdown of ``section(name, result)`` for every robot of ``results``,
+    one after the other."""
+    lines = [line for name, r in results.items() for line in section(name, r)]
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def percent(err: float, digits: int = 2) -> str:
+    """A relative error as a signed percentage, ``-`` when it is not finite."""
+    return f"{100 * err:+.{digits}f} %" if math.isfinite(err) else "-"
+
+
+def mujoco_section(name: str, r: dict) -> list[str]:
+    """The MuJoCo section of one robot (a result of :func:`mujoco_study`)."""
+    lines = [
+        f"**{name}, in MuJoCo** ({r['ident'].samples} regression rows; pitch within "
+        f"{r['max_pitch_deg']:.1f} deg, wheel slip up to {r['max_slip']:.3f} m/s)",
+        "",
+        "| base parameter | true | identified | std. error | error |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for row in r["table"]:
+        ok = row["identified"] or row["name"] in r["ident"].at_zero
+        se = f"{row['stderr']:.2g}" if ok else "prior"
+        lines.append(
+            f"| `{row['name']}` | {row['true']:.6g} | {row['value']:.6g} | {se} "
+            f"| {percent(row['error'])} |"
+        )
+    lines += combination_rows(r, unit=False)
+    a, m, o = r["accel"], r["paper"], r["design"]
+    lines.append("")
+    lines.append(
+        f"Accelerations against the true robot (twmr's plant) at 1000 random states: "
+        f"median relative error of the vector {100 * a['median_vector']:.3f} % "
+        f"(95th percentile {100 * a['p95_vector']:.3f} %). PFC designed from this "
+        f"identification (n_h = {o['n_h']}, n_b = {o['n_b']}, T_CLRT = {o['t_clrt']:g} s, "
+        f"weights {tuple(o['output_weights'])}) on the paper scenario in MuJoCo: RMS "
+        f"position error {m['rms_position_error']:.4f} m, "
+        f"{'fell' if m['fallen'] else 'no fall'}."
+    )
+    lines.append("")
+    return lines
+
+
 def mujoco_tables(results: dict[str, dict]) -> str:
     """The MuJoCo section's Markdown."""
-    lines = []
-    for name, r in results.items():
-        lines.append(
-            f"**{name}, in MuJoCo** ({r['ident'].samples} regression rows; pitch within "
-            f"{r['max_pitch_deg']:.1f} deg, wheel slip up to {r['max_slip']:.3f} m/s)"
-        )
-        lines.append("")
-        lines.append("| base parameter | true | identified | std. error | error |")
-        lines.append("| --- | --- | --- | --- | --- |")
-        for row in r["table"]:
-            ok = row["identified"] or row["name"] in r["ident"].at_zero
-            err = row["error"]
-            shown = f"{100 * err:+.2f} %" if math.isfinite(err) else "-"
-            se = f"{row['stderr']:.2g}" if ok else "prior"
-            lines.append(
-                f"| `{row['name']}` | {row['true']:.6g} | {row['value']:.6g} | {se} | {shown} |"
-            )
-        lines += combination_rows(r, unit=False)
-        a, m, o = r["accel"], r["paper"], r["design"]
-        lines.append("")
-        lines.append(
-            f"Accelerations against the true robot (twmr's plant) at 1000 random states: "
-            f"median relative error of the vector {100 * a['median_vector']:.3f} % "
-            f"(95th percentile {100 * a['p95_vector']:.3f} %). PFC designed from this "
-            f"identification (n_h = {o['n_h']}, n_b = {o['n_b']}, T_CLRT = {o['t_clrt']:g} s, "
-            f"weights {tuple(o['output_weights'])}) on the paper scenario in MuJoCo: RMS "
-            f"position error {m['rms_position_error']:.4f} m, "
-            f"{'fell' if m['fallen'] else 'no fall'}."
-        )
-        lines.append("")
-    return "\n".join(lines).rstrip() + "\n"
+    return per_robot(results, mujoco_section)
 
 
 def combination_rows(r: dict, *, unit: bool) -> list[str]:
@@ -353,89 +368,86 @@ def combination_rows(r: dict, *, unit: bool) -> list[str]:
     return lines
 
 
+def section(name: str, r: dict) -> list[str]:
+    """The tables of one robot (a result of :func:`study`)."""
+    lines = [
+        f"**{name}** (identified in {r['time'] * 1000:.0f} ms; "
+        f"{r['ident'].samples} regression rows, condition number "
+        f"{r['ident'].condition_number:.3g}; the robot "
+        f"{'fell' if r['fallen'] else 'stayed balanced'}, pitch within "
+        f"{r['max_pitch_deg']:.1f} deg)",
+        "",
+        "| base parameter | unit | true | identified | std. error | error |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    zero = set(r["ident"].at_zero)
+    for row in r["table"]:
+        if row["identified"] or row["name"] in zero:
+            se = f"{row['stderr']:.2g}"
+            field = twmr.identification.FREE[row["name"]][0]
+            note = f" (`{field}` set to 0)" if row["name"] in zero else ""
+        else:
+            weak = any(
+                abs(w[r["ident"].names.index(row["name"])]) > 0 for w in r["ident"].weak_directions
+            )
+            se = "split from the prior" if weak else "fixed (prior)"
+            note = ""
+        lines.append(
+            f"| `{row['name']}` | {row['unit']} | {row['true']:.6g} | "
+            f"{row['value']:.6g}{note} | {se} | {percent(row['error'])} |"
+        )
+    lines += combination_rows(r, unit=True)
+    lines.append("")
+    a = r["accel"]
+    lines.append(
+        f"Accelerations of the identified robot against the true robot at 1000 random "
+        f"states: median relative error d'' {100 * a['median_d']:.3f} %, yaw "
+        f"{100 * a['median_yaw']:.3f} %, pitch {100 * a['median_pitch']:.3f} %, arm "
+        f"{100 * a['median_arm']:.3f} %; of the acceleration vector "
+        f"{100 * a['median_vector']:.3f} % (95th percentile {100 * a['p95_vector']:.3f} %)."
+    )
+    if "paper" in r:
+        m, o = r["paper"], r["design"]
+        lines.append("")
+        lines.append(
+            f"PFC designed from the identified robot (n_h = {o['n_h']}, n_b = {o['n_b']}, "
+            f"T_CLRT = {o['t_clrt']:g} s, weights {tuple(o['output_weights'])}, "
+            f"b3_scale = {o['b3_scale']:g}), the identified robot as its model, on the "
+            f"paper scenario with the true robot (its load): RMS position error "
+            f"{m['rms_position_error']:.4f} m, final {m['final_position_error']:.4f} m, "
+            f"{'fell' if m['fallen'] else 'no fall'}."
+        )
+    lines.append("")
+    lines.append("| window | largest inertial error | b_w | c_w | b_a | c_a |")
+    lines.append("| --- | --- | --- | --- | --- | --- |")
+    for win, wr in r["windows"].items():
+        fr = " | ".join(percent(wr[n], 1) for n in FRICTION)
+        lines.append(f"| {win:g} s | {100 * wr['inertial']:.2f} % | {fr} |")
+    lines.append("")
+    friction = [f for _, f in r["seeds"] if math.isfinite(f)]
+    lines.append(
+        "With the noise seeds 2 to 5 instead of 1, the largest inertial error is "
+        + ", ".join(f"{100 * v:.2f} %" for v, _ in r["seeds"])
+        + (
+            "; the largest friction error " + ", ".join(f"{100 * f:.2f} %" for f in friction)
+            if friction
+            else ""
+        )
+        + "."
+    )
+    lines.append("")
+    lines.append(
+        "Replay bit-identical: "
+        + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in r["replay"].items())
+        + "."
+    )
+    lines.append("")
+    return lines
+
+
 def tables(results: dict[str, dict]) -> str:
     """The Markdown tables of the doc (between the markers)."""
-    lines = []
-    for name, r in results.items():
-        lines.append(
-            f"**{name}** (identified in {r['time'] * 1000:.0f} ms; "
-            f"{r['ident'].samples} regression rows, condition number "
-            f"{r['ident'].condition_number:.3g}; the robot "
-            f"{'fell' if r['fallen'] else 'stayed balanced'}, pitch within "
-            f"{r['max_pitch_deg']:.1f} deg)"
-        )
-        lines.append("")
-        lines.append("| base parameter | unit | true | identified | std. error | error |")
-        lines.append("| --- | --- | --- | --- | --- | --- |")
-        zero = set(r["ident"].at_zero)
-        for row in r["table"]:
-            if row["identified"] or row["name"] in zero:
-                se = f"{row['stderr']:.2g}"
-                field = twmr.identification.FREE[row["name"]][0]
-                note = f" (`{field}` set to 0)" if row["name"] in zero else ""
-            else:
-                weak = any(
-                    abs(w[r["ident"].names.index(row["name"])]) > 0
-                    for w in r["ident"].weak_directions
-                )
-                se = "split from the prior" if weak else "fixed (prior)"
-                note = ""
-            err = row["error"]
-            shown = f"{100 * err:+.2f} %" if math.isfinite(err) else "-"
-            lines.append(
-                f"| `{row['name']}` | {row['unit']} | {row['true']:.6g} | "
-                f"{row['value']:.6g}{note} | {se} | {shown} |"
-            )
-        lines += combination_rows(r, unit=True)
-        lines.append("")
-        a = r["accel"]
-        lines.append(
-            f"Accelerations of the identified robot against the true robot at 1000 random "
-            f"states: median relative error d'' {100 * a['median_d']:.3f} %, yaw "
-            f"{100 * a['median_yaw']:.3f} %, pitch {100 * a['median_pitch']:.3f} %, arm "
-            f"{100 * a['median_arm']:.3f} %; of the acceleration vector "
-            f"{100 * a['median_vector']:.3f} % (95th percentile {100 * a['p95_vector']:.3f} %)."
-        )
-        if "paper" in r:
-            m, o = r["paper"], r["design"]
-            lines.append("")
-            lines.append(
-                f"PFC designed from the identified robot (n_h = {o['n_h']}, n_b = {o['n_b']}, "
-                f"T_CLRT = {o['t_clrt']:g} s, weights {tuple(o['output_weights'])}, "
-                f"b3_scale = {o['b3_scale']:g}), the identified robot as its model, on the "
-                f"paper scenario with the true robot (its load): RMS position error "
-                f"{m['rms_position_error']:.4f} m, final {m['final_position_error']:.4f} m, "
-                f"{'fell' if m['fallen'] else 'no fall'}."
-            )
-        lines.append("")
-        lines.append("| window | largest inertial error | b_w | c_w | b_a | c_a |")
-        lines.append("| --- | --- | --- | --- | --- | --- |")
-        for win, wr in r["windows"].items():
-            fr = " | ".join(
-                f"{100 * wr[n]:+.1f} %" if math.isfinite(wr[n]) else "-"
-                for n in ("b_w", "c_w", "b_a", "c_a")
-            )
-            lines.append(f"| {win:g} s | {100 * wr['inertial']:.2f} % | {fr} |")
-        lines.append("")
-        friction = [f for _, f in r["seeds"] if math.isfinite(f)]
-        lines.append(
-            "With the noise seeds 2 to 5 instead of 1, the largest inertial error is "
-            + ", ".join(f"{100 * v:.2f} %" for v, _ in r["seeds"])
-            + (
-                "; the largest friction error " + ", ".join(f"{100 * f:.2f} %" for f in friction)
-                if friction
-                else ""
-            )
-            + "."
-        )
-        lines.append("")
-        lines.append(
-            "Replay bit-identical: "
-            + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in r["replay"].items())
-            + "."
-        )
-        lines.append("")
-    return "\n".join(lines).rstrip() + "\n"
+    return per_robot(results, section)
 
 
 def more_robots() -> dict[str, twmr.RobotParams]:

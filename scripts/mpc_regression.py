@@ -18,12 +18,10 @@ import json
 import sys
 import time
 
-import numpy as np
-
 import twmr
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from comparison_study import ERRORS, LOADS, SEEDS, model_for, scenarios  # noqa: E402
+from comparison_study import ERRORS, LOADS, model_for, robustness_cases, scenarios  # noqa: E402
 
 
 def case(sc: twmr.Scenario, model: twmr.RobotParams, **options: object) -> dict[str, object]:
@@ -46,15 +44,8 @@ def run(skip_map: bool, options: dict[str, object]) -> dict[str, dict[str, objec
     if skip_map:
         return out
     # The robustness map of scripts/comparison_study.py, MPC only.
-    for i, err in enumerate(ERRORS):
-        for j, load in enumerate(LOADS):
-            rng = np.random.default_rng(1000 * i + j)
-            for s in range(SEEDS):
-                truth = twmr.RobotParams(load_mass=load)
-                errors = rng.uniform(-err, err, twmr.analysis.N_MODEL_ERRORS)
-                model = twmr.analysis.perturbed_model(truth, errors)
-                sc = twmr.presets.paper(load_mass=load)
-                out[f"map error {err:g} load {load:g} seed {s}"] = case(sc, model, **options)
+    for i, j, s, sc, model in robustness_cases():
+        out[f"map error {ERRORS[i]:g} load {LOADS[j]:g} seed {s}"] = case(sc, model, **options)
     return out
 
 

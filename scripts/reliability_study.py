@@ -14,6 +14,8 @@ import numpy as np
 import twmr
 
 N = 40
+# The controllers compared, as the tables name them.
+CONTROLLERS = (("PFC", twmr.PfcController), ("cascade", twmr.CascadeController))
 
 
 def case(
@@ -39,13 +41,20 @@ def case(
     return sc, model
 
 
+def header(*columns: str) -> list[str]:
+    """The two header rows of a Markdown table with these columns."""
+    return ["| " + " | ".join(columns) + " |", "|" + " --- |" * len(columns)]
+
+
 def grid() -> str:
-    rows = [
-        "| controller | model error | initial pitch offset "
-        "| tracked (no fall, final error <= 0.05 m) | stayed up |",
-        "| --- | --- | --- | --- | --- |",
-    ]
-    for name, ctor in [("PFC", twmr.PfcController), ("cascade", twmr.CascadeController)]:
+    rows = header(
+        "controller",
+        "model error",
+        "initial pitch offset",
+        "tracked (no fall, final error <= 0.05 m)",
+        "stayed up",
+    )
+    for name, ctor in CONTROLLERS:
         for pitch in (0.0, 5.0, 10.0):
             for err in (0.0, 0.1, 0.2):
                 rng = np.random.default_rng(1)
@@ -62,12 +71,14 @@ def grid() -> str:
 
 
 def largest() -> str:
-    rows = [
-        "| controller | largest load survived (kg, of 0-12) | final error there (m) "
-        "| largest push forward (N s) | backward (N s) |",
-        "| --- | --- | --- | --- | --- |",
-    ]
-    for name, ctor in [("PFC", twmr.PfcController), ("cascade", twmr.CascadeController)]:
+    rows = header(
+        "controller",
+        "largest load survived (kg, of 0-12)",
+        "final error there (m)",
+        "largest push forward (N s)",
+        "backward (N s)",
+    )
+    for name, ctor in CONTROLLERS:
         best, err_at = 0.0, float("nan")
         for m in np.arange(0.0, 12.01, 0.5):
             r = twmr.simulate(twmr.presets.paper(load_mass=float(m)), ctor())
@@ -111,7 +122,7 @@ FAULTS = {
 
 
 def faults() -> str:
-    rows = ["| fault | PFC | cascade |", "| --- | --- | --- |"]
+    rows = header("fault", *(name for name, _ in CONTROLLERS))
 
     def cell(r: twmr.SimResult) -> str:
         m = r.metrics()
@@ -121,23 +132,18 @@ def faults() -> str:
             else f"survives, final error {m['final_position_error']:.3f} m"
         )
 
+    def row(label: str, sc: twmr.Scenario) -> str:
+        cells = [cell(twmr.simulate(sc, ctor())) for _, ctor in CONTROLLERS]
+        return "| " + " | ".join([label, *cells]) + " |"
+
     base = twmr.presets.paper()
-    for name, ev in FAULTS.items():
-        sc = base.replace(events=ev)
-        rows.append(
-            f"| {name} | {cell(twmr.simulate(sc, twmr.PfcController()))} | "
-            f"{cell(twmr.simulate(sc, twmr.CascadeController()))} |"
+    rows += [row(name, base.replace(events=ev)) for name, ev in FAULTS.items()]
+    rows.append(row("one-tick measurement delay", base.replace(one_tick_delay=True)))
+    rows.append(
+        row(
+            "1024-count encoders, gyro noise 0.01 rad/s, pitch noise 0.002 rad",
+            base.replace(encoder_counts=1024, gyro_noise=0.01, pitch_noise=0.002),
         )
-    sc = base.replace(one_tick_delay=True)
-    rows.append(
-        f"| one-tick measurement delay | {cell(twmr.simulate(sc, twmr.PfcController()))} | "
-        f"{cell(twmr.simulate(sc, twmr.CascadeController()))} |"
-    )
-    sc = base.replace(encoder_counts=1024, gyro_noise=0.01, pitch_noise=0.002)
-    rows.append(
-        f"| 1024-count encoders, gyro noise 0.01 rad/s, pitch noise 0.002 rad | "
-        f"{cell(twmr.simulate(sc, twmr.PfcController()))} | "
-        f"{cell(twmr.simulate(sc, twmr.CascadeController()))} |"
     )
     return "\n".join(rows) + "\n"
 

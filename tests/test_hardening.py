@@ -29,6 +29,14 @@ import twmr
 from twmr.exceptions import ConfigError, InputError, InputTypeError, ParameterError
 
 EXAMPLES = int(os.environ.get("TWMR_HARDENING_EXAMPLES", "40"))
+
+
+def _examples(*checks: HealthCheck) -> settings:
+    """The property tests' settings: ``EXAMPLES`` examples, no deadline, the
+    health ``checks`` suppressed."""
+    return settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(checks))
+
+
 # Limits of twmr_core::sim (MAX_TICKS, MAX_SUBSTEPS, MAX_PHYSICS_STEPS).
 MAX_TICKS, MAX_SUBSTEPS, MAX_STEPS = 10_000_000, 10_000, 1_000_000_000
 
@@ -460,11 +468,7 @@ def _predicted(duration, physics_dt, ts):
 log_floats = st.floats(min_value=-14, max_value=14).map(lambda e: 10.0**e)
 
 
-@settings(
-    max_examples=EXAMPLES,
-    deadline=None,
-    suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow],
-)
+@_examples(HealthCheck.filter_too_much, HealthCheck.too_slow)
 @given(
     duration=log_floats,
     sub=st.one_of(st.integers(1, 20_000), log_floats),
@@ -520,11 +524,7 @@ def events(draw):
     )
 
 
-@settings(
-    max_examples=EXAMPLES,
-    deadline=None,
-    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
-)
+@_examples(HealthCheck.function_scoped_fixture, HealthCheck.too_slow)
 @given(
     name=names,
     evs=st.lists(events(), max_size=4),
@@ -563,11 +563,7 @@ def _good_bytes() -> bytes:
         return twmr.simulate(short(duration=0.01)).save(os.path.join(d, "g.npz")).read_bytes()
 
 
-@settings(
-    max_examples=EXAMPLES,
-    deadline=None,
-    suppress_health_check=[HealthCheck.function_scoped_fixture],
-)
+@_examples(HealthCheck.function_scoped_fixture)
 @given(blob=st.binary(max_size=400), cut=st.integers(0, 4000))
 def test_corrupt_bytes_raise_only_config_error(tmp_path, blob, cut):
     # Truncated or garbled files of a real result: ConfigError or a

@@ -21,28 +21,14 @@ import twmr
 from twmr import identification as idn
 
 ROOT = Path(__file__).resolve().parents[1]
-FRICTION = dict(
-    wheel_viscous_friction=0.05,
-    wheel_coulomb_friction=0.03,
-    arm_viscous_friction=0.05,
-    arm_coulomb_friction=0.02,
-)
-OTHER = twmr.RobotParams(
-    body_mass=8.0,
-    body_com_height=0.22,
-    body_inertia=(0.25, 0.22, 0.06),
-    arm_mass=1.5,
-    arm_inertia=(0.022, 0.02, 0.003),
-    load_mass=2.0,
-    load_distance=0.35,
-    wheel_rotor_inertia=2e-5,
-    arm_rotor_inertia=1e-5,
-    **FRICTION,
-)
 
 
 def _study():
     return _docs.script("identification_study")
+
+
+# The doc's other robot (lighter, rotor inertias and friction).
+OTHER = _study().other_robot()
 
 
 @given(

@@ -20,7 +20,6 @@ must be below 1.
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -28,6 +27,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from twmr._checks import optional_module
 from twmr.controllers import PfcController
 from twmr.exceptions import InputError
 from twmr.params import RobotParams
@@ -482,13 +482,11 @@ INPUT_NAMES: tuple[str, ...] = ("tau_r", "tau_l", "tau_a")
 
 
 def _control() -> Any:
-    try:
-        return importlib.import_module("control")
-    except ImportError as e:  # pragma: no cover - exercised without the package
-        raise ImportError(
-            "twmr.analysis.to_statespace needs python-control: `pip install control` "
-            "(or `pip install twmr[control]`)"
-        ) from e
+    return optional_module(
+        "control",
+        "twmr.analysis.to_statespace needs python-control: `pip install control` "
+        "(or `pip install twmr[control]`)",
+    )
 
 
 def to_statespace(

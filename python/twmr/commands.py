@@ -27,6 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from twmr._checks import number as _number
+from twmr._checks import read_text
 from twmr._rust import core as _core
 from twmr.exceptions import ConfigError, InputError, InputTypeError
 
@@ -335,13 +336,9 @@ class Samples(_Command):
             the message names the file and the line.
         """
         path = Path(path)
-        try:
-            # utf-8-sig: a byte-order mark (spreadsheet exports) is not part
-            # of the first cell.
-            text = path.read_text(encoding="utf-8-sig")
-        except (OSError, UnicodeDecodeError) as e:
-            why = e.strerror if isinstance(e, OSError) else "not UTF-8 text"
-            raise ConfigError(f"{path}: cannot read the command samples: {why}") from None
+        # utf-8-sig: a byte-order mark (spreadsheet exports) is not part of
+        # the first cell.
+        text = read_text(path, "the command samples", "utf-8-sig")
         # `#` starts a comment, on a line of its own or after the values.
         lines = [line.split("#", 1)[0] for line in text.splitlines()]
         rows = [

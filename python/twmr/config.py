@@ -100,6 +100,7 @@ from typing import Any, NoReturn, TypeVar
 import numpy as np
 
 from twmr import kinds
+from twmr._checks import read_text
 from twmr.commands import INTERPOLATIONS, Command, Hold, Samples, Step, Trapezoid, lemniscate
 from twmr.controllers import _Controller
 from twmr.events import FAULTS, ActuatorLimit, Event, LoadChange, Push, SensorFault
@@ -186,13 +187,21 @@ class _Reader:
             self.fail(key, f"expected a number >= {minimum:g}, got {v!r}")
         return v
 
-    def integer(self, key: str, default: int) -> int:
+    def _checked(self, key: str, default: Any, ok: Callable[[Any], bool], expected: str) -> Any:
+        """The value of ``key`` (``default`` when it is missing), refused
+        unless ``ok(value)``; ``expected`` names what is accepted."""
         if key not in self.data:
             return default
         v = self.data[key]
-        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-            self.fail(key, f"expected a whole number >= 0, got {_describe(v)}")
-        return int(v)
+        if not ok(v):
+            self.fail(key, f"expected {expected}, got {_describe(v)}")
+        return v
+
+    def integer(self, key: str, default: int) -> int:
+        def ok(v: Any) -> bool:
+            return not isinstance(v, bool) and isinstance(v, int) and v >= 0
+
+        return int(self._checked(key, default, ok, "a whole number >= 0"))
 
     def string(
         self, key: str, default: str | None = None, choices: tuple[str, ...] | None = None
@@ -210,12 +219,7 @@ class _Reader:
         return v
 
     def boolean(self, key: str, default: bool) -> bool:
-        if key not in self.data:
-            return default
-        v = self.data[key]
-        if not isinstance(v, bool):
-            self.fail(key, f"expected true or false, got {_describe(v)}")
-        return v
+        return self._checked(key, default, lambda v: isinstance(v, bool), "true or false")
 
     def table(self, key: str) -> _Reader:
         return _Reader(self.source, self.where(key), self.data.get(key, {}))
@@ -267,11 +271,7 @@ def load(path: str | os.PathLike[str]) -> ScenarioFile:
         missing or out of range (one line: file, field, what was expected).
     """
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        why = e.strerror if isinstance(e, OSError) else "not UTF-8 text"
-        raise ConfigError(f"{p}: cannot read the scenario file: {why}") from None
+    text = read_text(p, "the scenario file")
     return loads(text, source=str(p), base_dir=p.parent)
 
 

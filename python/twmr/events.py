@@ -22,6 +22,13 @@ FAULTS = ("freeze", "nan", "encoder_dropout", "imu_dropout", "gyro_bias")
 FaultKind = Literal["freeze", "nan", "encoder_dropout", "imu_dropout", "gyro_bias"]
 
 
+def _as_dict(kind: str, event: Any, **resolved: Any) -> dict[str, Any]:
+    """The dict of an event for the Rust core: its ``kind``, then its fields
+    in their order, ``resolved`` values in place of some."""
+    fields = {f.name: getattr(event, f.name) for f in dataclasses.fields(event)}
+    return {"kind": kind, **fields, **resolved}
+
+
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class SensorFault:
     """A sensor fault from ``time`` for ``duration`` seconds.
@@ -63,13 +70,7 @@ class SensorFault:
         object.__setattr__(self, "bias", bias)
 
     def to_dict(self, params: RobotParams) -> dict[str, Any]:
-        return {
-            "kind": "sensor",
-            "time": self.time,
-            "duration": self.duration,
-            "fault": self.fault,
-            "bias": self.bias,
-        }
+        return _as_dict("sensor", self)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -92,12 +93,7 @@ class ActuatorLimit:
         object.__setattr__(self, "factor", factor)
 
     def to_dict(self, params: RobotParams) -> dict[str, Any]:
-        return {
-            "kind": "actuator",
-            "time": self.time,
-            "duration": self.duration,
-            "factor": self.factor,
-        }
+        return _as_dict("actuator", self)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -120,13 +116,7 @@ class Push:
 
     def to_dict(self, params: RobotParams) -> dict[str, Any]:
         h = params.body_com_height if self.height is None else self.height
-        return {
-            "kind": "push",
-            "time": self.time,
-            "force": self.force,
-            "duration": self.duration,
-            "height": h,
-        }
+        return _as_dict("push", self, height=h)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -141,7 +131,7 @@ class LoadChange:
         object.__setattr__(self, "mass", number("LoadChange", "mass", self.mass, minimum=0.0))
 
     def to_dict(self, params: RobotParams) -> dict[str, Any]:
-        return {"kind": "load", "time": self.time, "mass": self.mass}
+        return _as_dict("load", self)
 
 
 Event = Push | LoadChange | SensorFault | ActuatorLimit

@@ -23,7 +23,6 @@ friction act on.
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import math
 from types import ModuleType
 from typing import Any, Protocol
@@ -31,6 +30,7 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
+from twmr._checks import optional_module
 from twmr.params import RobotParams
 from twmr.plant import Plant
 from twmr.scenario import Scenario
@@ -48,12 +48,9 @@ class _Controller(Protocol):
 
 def _mujoco() -> ModuleType:
     """The ``mujoco`` module (ImportError with a hint when it is missing)."""
-    try:
-        return importlib.import_module("mujoco")
-    except ImportError as e:  # pragma: no cover - depends on the environment
-        raise ImportError(
-            'twmr.mujoco_check needs MuJoCo: pip install "twmr[mujoco]" (or mujoco)'
-        ) from e
+    return optional_module(
+        "mujoco", 'twmr.mujoco_check needs MuJoCo: pip install "twmr[mujoco]" (or mujoco)'
+    )
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -113,7 +110,6 @@ def mjcf(
     c = contact if contact is not None else Contact()
     r, half = p.wheel_radius, 0.5 * p.tread
     ibx, iby, ibz = p.body_inertia
-    iax, iay, iaz = p.arm_inertia
     n_w, n_a = p.wheel_gear_ratio, p.arm_gear_ratio
     arm_w = n_w * n_w * p.wheel_rotor_inertia
     arm_a = n_a * n_a * p.arm_rotor_inertia
@@ -124,14 +120,36 @@ def mjcf(
 
     i_wd = p.wheel_diametral_inertia
 
-    def wheel(name: str, y: float) -> str:
+    def hinge(
+        name: str,
+        armature: float,
+        friction: tuple[float, float],
+        com: float,
+        mass: float,
+        inertia: tuple[float, float, float],
+    ) -> str:
+        """A joint about y (rotor inertia ``armature``, axle ``friction``:
+        viscous, Coulomb) and the mass and diagonal inertia of its body at
+        ``com`` along the body's z axis."""
+        ix, iy, iz = inertia
         return f"""
-      <body name="wheel_{name}" pos="0 {y:.17g} 0">
-        <joint name="wheel_{name}" type="hinge" axis="0 1 0" armature="{arm_w:.17g}"
-               damping="{p.wheel_viscous_friction:.17g}"
-               frictionloss="{p.wheel_coulomb_friction:.17g}"/>
-        <inertial pos="0 0 0" mass="{p.wheel_mass:.17g}"
-                  diaginertia="{i_wd:.17g} {p.wheel_spin_inertia:.17g} {i_wd:.17g}"/>
+        <joint name="{name}" type="hinge" axis="0 1 0" armature="{armature:.17g}"
+               damping="{friction[0]:.17g}"
+               frictionloss="{friction[1]:.17g}"/>
+        <inertial pos="0 0 {com:.17g}" mass="{mass:.17g}"
+                  diaginertia="{ix:.17g} {iy:.17g} {iz:.17g}"/>"""
+
+    def wheel(name: str, y: float) -> str:
+        w = hinge(
+            f"wheel_{name}",
+            arm_w,
+            (p.wheel_viscous_friction, p.wheel_coulomb_friction),
+            0.0,
+            p.wheel_mass,
+            (i_wd, p.wheel_spin_inertia, i_wd),
+        )
+        return f"""
+      <body name="wheel_{name}" pos="0 {y:.17g} 0">{w}
         <geom name="tyre_{name}" type="sphere" size="{r:.17g}" friction="{f}" condim="3"
               solref="{sr}" solimp="{si}" rgba="0 0 0 0"/>
         <geom type="cylinder" size="{r:.17g} {width:.17g}" zaxis="0 1 0" contype="0"
@@ -146,6 +164,14 @@ def mjcf(
           <inertial pos="0 0 0" mass="{m_load:.17g}" diaginertia="1e-9 1e-9 1e-9"/>
           <geom type="sphere" size="0.03" contype="0" conaffinity="0" mass="0" rgba=".8 .2 .2 1"/>
         </body>"""
+    arm = hinge(
+        "arm",
+        arm_a,
+        (p.arm_viscous_friction, p.arm_coulomb_friction),
+        p.arm_com_length,
+        p.arm_mass,
+        p.arm_inertia,
+    )
     wl = p.wheel_torque_limit
     al = p.arm_torque_limit
     return f"""<mujoco model="twmr">
@@ -163,12 +189,7 @@ def mjcf(
       <geom type="box" size="0.05 {0.8 * half:.17g} {0.5 * p.arm_joint_height:.17g}"
             pos="0 0 {0.5 * p.arm_joint_height:.17g}" contype="0" conaffinity="0"
             rgba=".3 .4 .8 .6"/>{wheel("r", -half)}{wheel("l", half)}
-      <body name="arm" pos="0 0 {p.arm_joint_height:.17g}">
-        <joint name="arm" type="hinge" axis="0 1 0" armature="{arm_a:.17g}"
-               damping="{p.arm_viscous_friction:.17g}"
-               frictionloss="{p.arm_coulomb_friction:.17g}"/>
-        <inertial pos="0 0 {p.arm_com_length:.17g}" mass="{p.arm_mass:.17g}"
-                  diaginertia="{iax:.17g} {iay:.17g} {iaz:.17g}"/>
+      <body name="arm" pos="0 0 {p.arm_joint_height:.17g}">{arm}
         <geom type="capsule" fromto="0 0 0 0 0 {p.load_distance:.17g}" size="0.015"
               contype="0" conaffinity="0" rgba=".8 .6 .2 1"/>{load}
       </body>

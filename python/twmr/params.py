@@ -12,6 +12,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from twmr._checks import read_text
 from twmr._rust import core as _core
 from twmr.exceptions import ConfigError
 
@@ -206,11 +207,7 @@ class RobotParams:
         """
         if isinstance(source, os.PathLike) or ("=" not in source and "\n" not in source):
             path = Path(source)
-            try:
-                text = path.read_text(encoding="utf-8")
-            except (OSError, UnicodeDecodeError) as e:
-                why = e.strerror if isinstance(e, OSError) else "not UTF-8 text"
-                raise ConfigError(f"{path}: cannot read parameters: {why}") from None
+            text = read_text(path, "parameters")
             try:
                 values = _core.params_from_toml(text)
             except ConfigError as e:

@@ -312,13 +312,34 @@ def _figures(results: dict[str, SimResult], out: Path) -> list[Path]:
     paths: list[Path] = []
     label = {k: kinds.get(k).label for k in ("pfc", "cascade")}
 
-    def pair() -> tuple[Any, Any]:
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
-        return fig, axes
-
     def save(fig: Any, name: str) -> None:
         fig.tight_layout()
         paths.append(plotting.save(fig, out / name))
+
+    def compared(signal: str, title: str, name: str, legend: dict[str, Any], **plot: Any) -> None:
+        # ``signal`` of the cascade (a) and the PFC (b) side by side.
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
+        for ax, key, tag in zip(
+            axes, ("cascade", "pfc"), ("(a) conventional", "(b) proposed"), strict=True
+        ):
+            plotting.plot_signal(ax, results[key], signal, **plot)
+            ax.set(xlabel="time (s)", title=f"{title} {tag}")
+            ax.legend(**legend)
+        axes[1].set_ylabel("")
+        save(fig, name)
+
+    def position_and_pitch(
+        r: SimResult, color: str, d_label: str, titles: tuple[str, str], name: str, **pitch: Any
+    ) -> None:
+        # The position (a) and the pitch (b) of one run.
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+        plotting.plot_signal(axes[0], r, "position", color=color, label=d_label)
+        axes[0].set(xlabel="time (s)", title=titles[0])
+        plotting.plot_signal(axes[1], r, "pitch", color=color, **pitch)
+        axes[1].set(xlabel="time (s)", title=titles[1])
+        for ax in axes:
+            ax.legend()
+        save(fig, name)
 
     with plotting.style():
         fig, ax = plt.subplots(figsize=(8, 4.5))
@@ -333,49 +354,26 @@ def _figures(results: dict[str, SimResult], out: Path) -> list[Path]:
         ax.set(xlabel="time (s)", title="Fig. 7: translational position")
         ax.legend()
         save(fig, "fig7_position.png")
-
-        fig, axes = pair()
-        for ax, key, tag in zip(
-            axes, ("cascade", "pfc"), ("(a) conventional", "(b) proposed"), strict=True
-        ):
-            plotting.plot_signal(ax, results[key], "pitch", command="theta_p command (49)")
-            ax.set(xlabel="time (s)", title=f"Fig. 8 {tag}")
-            ax.legend()
-        axes[1].set_ylabel("")
-        save(fig, "fig8_pitch.png")
-
-        fig, axes = pair()
-        for ax, key, tag in zip(
-            axes, ("cascade", "pfc"), ("(a) conventional", "(b) proposed"), strict=True
-        ):
-            plotting.plot_signal(ax, results[key], "force")
-            ax.set(xlabel="time (s)", title=f"Fig. 9 {tag}")
-            ax.legend(loc="lower right", ncol=2)
-        axes[1].set_ylabel("")
-        save(fig, "fig9_force.png")
-
-        r = results["relay_51"]
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-        green = plotting.CYCLE[0]
-        plotting.plot_signal(axes[0], r, "position", color=green, label="d, condition (51)")
-        axes[0].set(xlabel="time (s)", title="Fig. 10 (a) position, (51)")
-        plotting.plot_signal(axes[1], r, "pitch", color=green, label="theta_p, (51)")
-        axes[1].set(xlabel="time (s)", title="Fig. 10 (b) pitch, (51)")
-        for ax in axes:
-            ax.legend()
-        save(fig, "fig10_relay51.png")
-
+        compared("pitch", "Fig. 8", "fig8_pitch.png", {}, command="theta_p command (49)")
+        compared("force", "Fig. 9", "fig9_force.png", {"loc": "lower right", "ncol": 2})
+        position_and_pitch(
+            results["relay_51"],
+            plotting.CYCLE[0],
+            "d, condition (51)",
+            ("Fig. 10 (a) position, (51)", "Fig. 10 (b) pitch, (51)"),
+            "fig10_relay51.png",
+            label="theta_p, (51)",
+        )
         r = results["pfc_printed"]
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-        purple = plotting.CYCLE[1]
-        plotting.plot_signal(axes[0], r, "position", color=purple, label="d, PFC as printed")
-        axes[0].set(xlabel="time (s)", title="PFC as printed: position")
-        plotting.plot_signal(axes[1], r, "pitch", color=purple, command=False)
         fall = f" (falls at {r.fall_time:.2f} s)" if r.fallen else ""
-        axes[1].set(xlabel="time (s)", title=f"PFC as printed: pitch{fall}")
-        for ax in axes:
-            ax.legend()
-        save(fig, "pfc_as_printed.png")
+        position_and_pitch(
+            r,
+            plotting.CYCLE[1],
+            "d, PFC as printed",
+            ("PFC as printed: position", f"PFC as printed: pitch{fall}"),
+            "pfc_as_printed.png",
+            command=False,
+        )
     return paths
 
 
