@@ -219,7 +219,7 @@ class _Reader:
         return v
 
     def boolean(self, key: str, default: bool) -> bool:
-        return self._checked(key, default, lambda v: isinstance(v, bool), "true or false")
+        return bool(self._checked(key, default, lambda v: isinstance(v, bool), "true or false"))
 
     def table(self, key: str) -> _Reader:
         return _Reader(self.source, self.where(key), self.data.get(key, {}))

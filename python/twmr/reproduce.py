@@ -43,14 +43,16 @@ def _pfc(**o: Any) -> Callable[[], PfcController]:
     return lambda: PfcController(**o)
 
 
+_P = presets.paper
+_G = presets.paper_grab
+
+
 def _variant(key: str, title: str, what: str, **options: Any) -> Experiment:
     """A PFC variant on the paper scenario: ``PfcController(**options)``, its
     options recorded as given."""
     return Experiment(key, title, what, _P, _pfc(**options), dict(options))
 
 
-_P = presets.paper
-_G = presets.paper_grab
 # The preset's printed forms replaced by twmr's readings (the preset before
 # issue 19 had these, and the RTOB's inertia-rate term too).
 _READINGS: dict[str, Any] = {
