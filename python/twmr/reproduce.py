@@ -45,6 +45,14 @@ def _pfc(**o: Any) -> Callable[[], PfcController]:
 
 _P = presets.paper
 _G = presets.paper_grab
+
+
+def _variant(key: str, title: str, what: str, **options: Any) -> Experiment:
+    """A PFC variant on the paper scenario: ``PfcController(**options)``, its
+    options recorded as given."""
+    return Experiment(key, title, what, _P, _pfc(**options), dict(options))
+
+
 # The preset's printed forms replaced by twmr's readings (the preset before
 # issue 19 had these, and the RTOB's inertia-rate term too).
 _READINGS: dict[str, Any] = {
@@ -83,149 +91,118 @@ EXPERIMENTS: list[Experiment] = [
         lambda: PfcController.paper(**_READINGS, rtob_inertia_rate=True),
         {"preset": "paper", **_READINGS, "rtob_inertia_rate": True},
     ),
-    Experiment(
+    _variant(
         "e_m_paper_24",
         "PFC, E_M sign of (24)",
         "item 1: E3 = +Ts b1 / den as printed",
-        _P,
-        _pfc(e_m_sign="paper_24"),
-        {"e_m_sign": "paper_24"},
+        e_m_sign="paper_24",
     ),
-    Experiment(
+    _variant(
         "pitch_paper_49",
         "PFC, (49) as printed",
         "item 1: theta_p^cmd with -b1/a1",
-        _P,
-        _pfc(pitch_command="paper_49"),
-        {"pitch_command": "paper_49"},
+        pitch_command="paper_49",
     ),
-    Experiment(
+    _variant(
         "gain_printed",
         "PFC, observer gain g",
         "the printed g in place of (1 - e^(-g Ts))/Ts",
-        _P,
-        _pfc(observer_gain="printed"),
-        {"observer_gain": "printed"},
+        observer_gain="printed",
     ),
-    Experiment(
+    _variant(
         "paper_40",
         "PFC, condition (40)",
         "item 6: the literal (40), a relay",
-        _P,
-        _pfc(constraint="paper_40"),
-        {"constraint": "paper_40"},
+        constraint="paper_40",
     ),
-    Experiment(
+    _variant(
         "relay_51",
         "PFC, condition (51)",
         "item 6: the alternative (51), bang-bang",
-        _P,
-        _pfc(constraint="relay_51"),
-        {"constraint": "relay_51"},
+        constraint="relay_51",
     ),
-    Experiment(
+    _variant(
         "no_preview",
         "PFC, no preview",
         "item 4: s[k] in place of s[k+h] as (32) prints",
-        _P,
-        _pfc(preview=False),
-        {"preview": False},
+        preview=False,
     ),
-    Experiment(
+    _variant(
         "no_affine",
         "PFC, no E_M",
         "item 4: E_M left out of the prediction as in (32)",
-        _P,
-        _pfc(affine=False),
-        {"affine": False},
+        affine=False,
     ),
-    Experiment(
+    _variant(
         "b3_paper",
         "PFC, B3 of (45)",
         "section III-E: B3 = -Ts m_n33 / den, no margin",
-        _P,
-        _pfc(b3="paper_45", b3_scale=1.0),
-        {"b3": "paper_45", "b3_scale": 1.0},
+        b3="paper_45",
+        b3_scale=1.0,
     ),
-    Experiment(
+    _variant(
         "no_margin",
         "PFC, no B3 margin",
         "b3_scale = 1: the linearized B3 exactly",
-        _P,
-        _pfc(b3_scale=1.0),
-        {"b3_scale": 1.0},
+        b3_scale=1.0,
     ),
-    Experiment(
+    _variant(
         "n_h_3",
         "PFC, n_h = 3",
         "the printed number of coincidence points",
-        _P,
-        _pfc(n_h=3, t_clrt=0.2),
-        {"n_h": 3, "t_clrt": 0.2},
+        n_h=3,
+        t_clrt=0.2,
     ),
-    Experiment(
+    _variant(
         "n_h_3_alone",
         "PFC, n_h = 3 alone",
         "the printed n_h, everything else at twmr's defaults",
-        _P,
-        _pfc(n_h=3),
-        {"n_h": 3},
+        n_h=3,
     ),
-    Experiment(
+    _variant(
         "t_clrt_02",
         "PFC, T_CLRT = 0.2 s",
         "Table II's response time with n_h = 2",
-        _P,
-        _pfc(t_clrt=0.2),
-        {"t_clrt": 0.2},
+        t_clrt=0.2,
     ),
-    Experiment(
+    _variant(
         "floor",
         "PFC, points floored",
         "item 5: coincidence points floored",
-        _P,
-        _pfc(rounding="floor"),
-        {"rounding": "floor"},
+        rounding="floor",
     ),
-    Experiment(
+    _variant(
         "independent",
         "PFC, independent model",
         "item 8: internal model not realigned",
-        _P,
-        _pfc(realign=False),
-        {"realign": False},
+        realign=False,
     ),
-    Experiment(
+    _variant(
         "continuous",
         "PFC, RTOB into the model",
         "item 7, (43)-(44) read literally, every 10 ticks",
-        _P,
-        _pfc(load_estimation="continuous", load_update_period=10),
-        {"load_estimation": "continuous", "load_update_period": 10},
+        load_estimation="continuous",
+        load_update_period=10,
     ),
-    Experiment(
+    _variant(
         "rtob_printed",
         "PFC, RTOB as printed",
         "(41)-(42) without the M' q' term",
-        _P,
-        _pfc(rtob_inertia_rate=False),
-        {"rtob_inertia_rate": False},
+        rtob_inertia_rate=False,
     ),
-    Experiment(
+    _variant(
         "continuous_printed",
         "PFC, RTOB as printed into the model",
         "(41)-(44) as printed, every 10 ticks",
-        _P,
-        _pfc(load_estimation="continuous", load_update_period=10, rtob_inertia_rate=False),
-        {"load_estimation": "continuous", "load_update_period": 10, "rtob_inertia_rate": False},
+        load_estimation="continuous",
+        load_update_period=10,
+        rtob_inertia_rate=False,
     ),
-    Experiment(
+    _variant(
         "no_estimation",
         "PFC, no load estimation",
         "load unknown and never estimated",
-        _P,
-        _pfc(load_estimation="off"),
-        {"load_estimation": "off"},
+        load_estimation="off",
     ),
     Experiment(
         "grab_pfc", "PFC, load grabbed at t = 0", "harsher variant: upright, no hold", _G, _pfc()
@@ -337,13 +314,34 @@ def _figures(results: dict[str, SimResult], out: Path) -> list[Path]:
     paths: list[Path] = []
     label = {k: kinds.get(k).label for k in ("pfc", "cascade")}
 
-    def pair() -> tuple[Any, Any]:
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
-        return fig, axes
-
     def save(fig: Any, name: str) -> None:
         fig.tight_layout()
         paths.append(plotting.save(fig, out / name))
+
+    def compared(signal: str, title: str, name: str, legend: dict[str, Any], **plot: Any) -> None:
+        # ``signal`` of the cascade (a) and the PFC (b) side by side.
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
+        for ax, key, tag in zip(
+            axes, ("cascade", "pfc"), ("(a) conventional", "(b) proposed"), strict=True
+        ):
+            plotting.plot_signal(ax, results[key], signal, **plot)
+            ax.set(xlabel="time (s)", title=f"{title} {tag}")
+            ax.legend(**legend)
+        axes[1].set_ylabel("")
+        save(fig, name)
+
+    def position_and_pitch(
+        r: SimResult, color: str, d_label: str, titles: tuple[str, str], name: str, **pitch: Any
+    ) -> None:
+        # The position (a) and the pitch (b) of one run.
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+        plotting.plot_signal(axes[0], r, "position", color=color, label=d_label)
+        axes[0].set(xlabel="time (s)", title=titles[0])
+        plotting.plot_signal(axes[1], r, "pitch", color=color, **pitch)
+        axes[1].set(xlabel="time (s)", title=titles[1])
+        for ax in axes:
+            ax.legend()
+        save(fig, name)
 
     with plotting.style():
         fig, ax = plt.subplots(figsize=(8, 4.5))
@@ -358,49 +356,26 @@ def _figures(results: dict[str, SimResult], out: Path) -> list[Path]:
         ax.set(xlabel="time (s)", title="Fig. 7: translational position")
         ax.legend()
         save(fig, "fig7_position.png")
-
-        fig, axes = pair()
-        for ax, key, tag in zip(
-            axes, ("cascade", "pfc"), ("(a) conventional", "(b) proposed"), strict=True
-        ):
-            plotting.plot_signal(ax, results[key], "pitch", command="theta_p command (49)")
-            ax.set(xlabel="time (s)", title=f"Fig. 8 {tag}")
-            ax.legend()
-        axes[1].set_ylabel("")
-        save(fig, "fig8_pitch.png")
-
-        fig, axes = pair()
-        for ax, key, tag in zip(
-            axes, ("cascade", "pfc"), ("(a) conventional", "(b) proposed"), strict=True
-        ):
-            plotting.plot_signal(ax, results[key], "force")
-            ax.set(xlabel="time (s)", title=f"Fig. 9 {tag}")
-            ax.legend(loc="lower right", ncol=2)
-        axes[1].set_ylabel("")
-        save(fig, "fig9_force.png")
-
-        r = results["relay_51"]
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-        green = plotting.CYCLE[0]
-        plotting.plot_signal(axes[0], r, "position", color=green, label="d, condition (51)")
-        axes[0].set(xlabel="time (s)", title="Fig. 10 (a) position, (51)")
-        plotting.plot_signal(axes[1], r, "pitch", color=green, label="theta_p, (51)")
-        axes[1].set(xlabel="time (s)", title="Fig. 10 (b) pitch, (51)")
-        for ax in axes:
-            ax.legend()
-        save(fig, "fig10_relay51.png")
-
+        compared("pitch", "Fig. 8", "fig8_pitch.png", {}, command="theta_p command (49)")
+        compared("force", "Fig. 9", "fig9_force.png", {"loc": "lower right", "ncol": 2})
+        position_and_pitch(
+            results["relay_51"],
+            plotting.CYCLE[0],
+            "d, condition (51)",
+            ("Fig. 10 (a) position, (51)", "Fig. 10 (b) pitch, (51)"),
+            "fig10_relay51.png",
+            label="theta_p, (51)",
+        )
         r = results["pfc_printed"]
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-        purple = plotting.CYCLE[1]
-        plotting.plot_signal(axes[0], r, "position", color=purple, label="d, PFC as printed")
-        axes[0].set(xlabel="time (s)", title="PFC as printed: position")
-        plotting.plot_signal(axes[1], r, "pitch", color=purple, command=False)
         fall = f" (falls at {r.fall_time:.2f} s)" if r.fallen else ""
-        axes[1].set(xlabel="time (s)", title=f"PFC as printed: pitch{fall}")
-        for ax in axes:
-            ax.legend()
-        save(fig, "pfc_as_printed.png")
+        position_and_pitch(
+            r,
+            plotting.CYCLE[1],
+            "d, PFC as printed",
+            ("PFC as printed: position", f"PFC as printed: pitch{fall}"),
+            "pfc_as_printed.png",
+            command=False,
+        )
     return paths
 
 
