@@ -3,7 +3,8 @@
 //! - `tick/*`: one tick along a recorded closed-loop run of the paper
 //!   scenario (ticks 2000..4000, the motion under way, the load latched),
 //!   cycling; `no_update` is the default PFC (`no_update_offset_free` the
-//!   offset-free one, `PfcOptions::offset_free`), `update_*` recompute the model
+//!   offset-free one, `PfcOptions::offset_free`; `robot` that one with the
+//!   traction bound, slip detection and the fused speed), `update_*` recompute the model
 //!   and the gains every tick.
 //! - `tick/mpc*`: the MPC baseline (active-set QP; `mpc_clarabel` with
 //!   Clarabel) along the same run, and along its own (`mpc_own_run`);
@@ -21,6 +22,7 @@ use twmr_benches::{
 use twmr_benches::{Clock, Recording};
 use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::Controller;
+use twmr_core::monitor::SpeedEstimate;
 use twmr_core::mpc::{MpcOptions, MpcSolver};
 use twmr_core::pfc::PfcOptions;
 use twmr_core::State;
@@ -52,6 +54,13 @@ fn tick(c: &mut Criterion<Clock>) {
         "tick/no_update_offset_free",
         pfc(PfcOptions::offset_free()),
     );
+    // The offset-free PFC as for a robot with encoders (issue 11): the
+    // traction bound, slip detection and traction control, the fused speed.
+    let mut robot = PfcOptions::offset_free();
+    robot.shared.traction_limit = 1.0;
+    robot.shared.monitor.slip_speed = 0.3;
+    robot.shared.monitor.speed_estimate = SpeedEstimate::Fused;
+    along(c, "tick/robot", pfc(robot));
     along(c, "tick/update_a1_b1", pfc(update_every_tick(false)));
     along(
         c,
