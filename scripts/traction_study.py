@@ -113,11 +113,55 @@ def noisy_cell(make: Callable[[], Any], mu: float) -> str:
     return f"{m['rms']:.4f} / {m['final']:.4f}, {sat:.1f} %, {changes:.0f}/s"
 
 
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+RULES: dict[str, dict[str, Any]] = {
+    "gap alone (slip_onset_time=inf)": {"slip_onset_time": float("inf")},
+    "gap and onset (default, slip_onset_time=0.02)": {},
+}
+
+
+def alarms(options: dict[str, Any]) -> tuple[int, list[str], list[str]]:
+    """Every example scenario file (but the sweep) with every kind, its own
+    options and belief, ``slip_speed=0.3`` and ``options`` besides: the
+    number of runs, and those that raise ``wheel_slip`` on the rolling
+    plant (false alarms: no slip is possible) and on the slip contact."""
+    from twmr import config, kinds
+
+    runs, rolling, slipping = 0, [], []
+    for path in sorted(EXAMPLES.glob("*.toml")):
+        if path.stem == "sweep":
+            continue
+        sf = config.load(path)
+        for kind in kinds.NAMES:
+            opts = {**sf.options.get(kind, {}), "slip_speed": 0.3, **options}
+            r = twmr.simulate(sf.scenario, kinds.get(kind).cls(sf.model, **opts))
+            runs += 1
+            if r.status.get("wheel_slip"):
+                name = f"{path.stem} {kind}" + (" (fell)" if r.fallen else "")
+                (slipping if sf.scenario.friction is not None else rolling).append(name)
+    return runs, rolling, slipping
+
+
+def alarms_table() -> str:
+    lines = [
+        "| onset rule | runs | wheel_slip on the rolling plant | on the slip contact |",
+        "|---|---|---|---|",
+    ]
+    for rule, options in RULES.items():
+        n, rolling, slipping = alarms(options)
+        lines.append(
+            f"| {rule} | {n} | {len(rolling)}: {', '.join(rolling) or '-'} "
+            f"| {len(slipping)}: {', '.join(slipping) or '-'} |"
+        )
+    return "\n".join(lines)
+
+
 TABLES = {
     "traction": lambda: table(TRACTION),
     "slip": lambda: table(SLIP),
     "slip mujoco": lambda: table(MUJOCO, one=mujoco_cell),
     "noisy": lambda: table(NOISY, one=noisy_cell),
+    "false alarms": alarms_table,
 }
 
 

@@ -88,3 +88,15 @@ def test_the_noisy_tables_friction_06_column_is_a_fresh_run() -> None:
     study = _study()
     fresh = [study.noisy_cell(make, 0.6) for make in study.NOISY.values()]
     assert _documented_column("noisy", 3) == fresh
+
+
+def test_the_false_alarm_table_is_a_fresh_run() -> None:
+    # docs/faults.md's table of slip alarms over every example file and kind
+    # (about a minute). With the onset rule no run on the rolling plant of
+    # a load grabbed at t = 0 raises a slip, which without it every kind did.
+    study = _study()
+    fresh = study.alarms_table()
+    assert _docs.between("faults.md", "odometry table: false alarms") == fresh
+    gap_alone, with_onset = fresh.splitlines()[2:]
+    assert gap_alone.count("paper_grab") == 4
+    assert "paper_grab" not in with_onset

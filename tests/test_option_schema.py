@@ -36,7 +36,8 @@ BEFORE = {
 }
 # Options added since, each with the issue that added it: every kind shares
 # them.
-ADDED = {"speed_estimate"}  # issue 11: the fused speed (twmr_core::monitor)
+# issue 11: the fused speed and the slip onset rule (twmr_core::monitor)
+ADDED = {"speed_estimate", "slip_onset_time"}
 
 # A robot other than the reference one: heavier body, shorter arm.
 OTHER = twmr.RobotParams(body_mass=14.0, body_com_height=0.3, arm_mass=1.5, arm_com_length=0.15)

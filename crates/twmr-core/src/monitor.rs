@@ -91,6 +91,17 @@ pub struct MonitorOptions {
     /// [`SpeedEstimate::Fused`] the estimate runs whether or not slip
     /// detection is on.
     pub speed_estimate: SpeedEstimate,
+    /// The onset rule of slip detection (s, default 0.02; `inf` for none): a
+    /// slip starts only if, besides the gap above `slip_speed`, a second
+    /// estimate pulled to the encoders with this time constant is more than
+    /// half of `slip_speed` off. A spinning wheel runs away from the model
+    /// within a few ticks, so both gaps open; a wrong model (a load grabbed
+    /// and not yet known) parts from the encoders slowly, by about its
+    /// acceleration error times the time constant: 0.2 s opens the slow gap,
+    /// 0.02 s does not open the fast one. Without it (`inf`) the 3 kg load
+    /// grabbed at t = 0 of `examples/paper_grab.toml` raised a slip on every
+    /// kind of controller, and the offset-free PFC fell (docs/faults.md).
+    pub slip_onset_time: f64,
 }
 
 impl Default for MonitorOptions {
@@ -104,6 +115,7 @@ impl Default for MonitorOptions {
             slip_force_factor: 0.5,
             max_slip_time: 0.5,
             speed_estimate: SpeedEstimate::Encoders,
+            slip_onset_time: 0.02,
         }
     }
 }
@@ -132,6 +144,13 @@ impl MonitorOptions {
             ("max_slip_time", self.max_slip_time),
         ] {
             ensure(name, v, v > 0.0, "a finite time > 0 s")?;
+        }
+        if self.slip_onset_time.is_nan() || self.slip_onset_time <= 0.0 {
+            return Err(CoreError::InvalidArgument {
+                name: "slip_onset_time",
+                value: self.slip_onset_time,
+                expected: "a time > 0 s (inf for no onset rule)",
+            });
         }
         ensure(
             "slip_force_factor",
@@ -184,6 +203,9 @@ pub struct Monitor {
     /// started, the encoders' position gained in slips (m), and the ticks
     /// of the current slip.
     estimate: (f64, f64),
+    /// The fast estimate of `d'` (m/s) of
+    /// [`MonitorOptions::slip_onset_time`].
+    fast: f64,
     estimating: bool,
     slip_offset: f64,
     slip_ticks: u32,
@@ -205,6 +227,7 @@ impl Monitor {
             reckoned: (0.0, 0.0),
             ts,
             estimate: (0.0, 0.0),
+            fast: 0.0,
             estimating: false,
             slip_offset: 0.0,
             slip_ticks: 0,
@@ -337,6 +360,7 @@ impl Monitor {
         let ts = self.ts;
         let d_enc = x[0] - self.slip_offset;
         if !self.estimating {
+            self.fast = x[4];
             self.estimate = (d_enc, x[4]);
             self.estimating = true;
         }
@@ -346,6 +370,11 @@ impl Monitor {
         let mut v = v;
         let gap = x[4] - v;
         let limit = self.opts.slip_speed;
+        // The onset rule's fast estimate, always pulled to the encoders.
+        let fast = self.fast + dv;
+        let fast_gap = x[4] - fast;
+        self.fast = fast + (ts / self.opts.slip_onset_time).min(1.0) * fast_gap;
+        let onset = !self.opts.slip_onset_time.is_finite() || fast_gap.abs() > 0.5 * limit;
         if self.active.slipping {
             self.slip_ticks = self.slip_ticks.saturating_add(1);
             let too_long = f64::from(self.slip_ticks) * ts > self.opts.max_slip_time;
@@ -358,7 +387,7 @@ impl Monitor {
                     v = x[4];
                 }
             }
-        } else if gap.abs() > limit {
+        } else if gap.abs() > limit && onset {
             self.active.slipping = true;
             self.slip_ticks = 0;
         }
@@ -512,6 +541,47 @@ mod tests {
             (last - delta * tau).abs() < 0.01 * delta * tau + 1.5 * noise,
             "{last}"
         );
+    }
+
+    /// The onset rule ([`MonitorOptions::slip_onset_time`]). A model whose
+    /// acceleration is `delta` = 4 m/s^2 off (a 3 kg load grabbed and not yet
+    /// known) on a robot at rest: the slow estimate parts from the encoders
+    /// by about `delta slip_time_constant` = 0.8 m/s, beyond `slip_speed`,
+    /// but the fast one by only `delta slip_onset_time` = 0.08 m/s, under
+    /// half of it: no slip, where the gap alone raised one. A wheel spinning
+    /// up at 100 m/s^2 (its speed, not the robot's) opens both within a few
+    /// ticks: a slip, with or without the rule.
+    #[test]
+    fn the_onset_rule_tells_a_spinning_wheel_from_a_wrong_model() {
+        let run = |onset: f64, wheel_accel: f64, delta: f64| {
+            let opts = MonitorOptions {
+                slip_speed: 0.3,
+                slip_onset_time: onset,
+                ..MonitorOptions::default()
+            };
+            let mut m = Monitor::new(opts, 26.0, 1e-3);
+            let mut st = Status::default();
+            let mut first = None;
+            for k in 0..1000u32 {
+                let t = f64::from(k) * 1e-3;
+                let mut x = at_rest(k);
+                x[4] = wheel_accel * t;
+                x[0] = 0.5 * wheel_accel * t * t;
+                m.observe(&x, || (delta, 0.0), &mut st);
+                if st.wheel_slip && first.is_none() {
+                    first = Some(k);
+                }
+            }
+            first
+        };
+        let default = MonitorOptions::default().slip_onset_time;
+        assert_eq!(run(default, 0.0, 4.0), None, "a wrong model is no slip");
+        assert!(run(f64::INFINITY, 0.0, 4.0).is_some(), "the gap alone flags it");
+        // 0.3 m/s at 100 m/s^2 takes 3 ticks; the fast estimate follows the
+        // encoders a little (1/20 per tick), so a few more.
+        let spin = run(default, 100.0, 0.0).expect("a spinning wheel is a slip");
+        assert!(spin <= 6, "{spin}");
+        assert!(run(f64::INFINITY, 100.0, 0.0).is_some_and(|k| k <= spin));
     }
 
     /// At cruise (pitch rate near 0) the encoders stop: their speed falls

@@ -723,6 +723,10 @@ macro_rules! shared_options {
         /// encoders' speed below 1/slip_time_constant, the linearized balance's acceleration
         /// integrated above it; no lag for a right model). Not in the paper.
         speed_estimate: SpeedEstimate, "" = |o| o.shared.monitor.speed_estimate;
+        /// Channel monitor: a slip starts only if an estimate pulled to the encoders with this
+        /// time constant is also more than half of slip_speed off (a spinning wheel parts from
+        /// the model at once, a wrong model slowly); inf: the gap alone.
+        slip_onset_time: f64, "s" = |o| o.shared.monitor.slip_onset_time;
         /// The friction coefficient mu_hat of a traction bound added to the force limit (37),
         /// |f_d| <= min(f_d^limit, mu_hat N_hat); inf: (37) alone. Not in the paper.
         traction_limit: f64, "" = |o| o.shared.traction_limit;
