@@ -30,8 +30,9 @@ _LQR = "q_position, q_pitch, q_velocity, q_pitch_rate, q_integral, r, b3, b3_sca
 BEFORE = {
     "pfc": "preset, n_h, n_b, t_clrt, rounding, preview, affine, output_weights, constraint, "
     "b3, b3_scale, realign, e_m_sign, offset_free, offset_time_constant, " + _SHARED,
-    "cascade": "kpp, kdp, kpt, kit, lead_alpha, lead_t1, limit_reference, " + _SHARED,
-    "lqr": _LQR + ", " + _SHARED,
+    "cascade": "preset, kpp, kdp, kpt, kit, lead_alpha, lead_t1, limit_reference, feedforward, "
+    + _SHARED,
+    "lqr": _LQR + ", reference, " + _SHARED,
     "mpc": _LQR + ", horizon, block, solver, max_iter, " + _SHARED,
 }
 

@@ -151,7 +151,8 @@ class Controller:
         `riccati` and the discrete model (`a`, `b`, `e`, `dt`); for the MPC:
         its blocked prediction model (`a`, `b`, `e`, `dt`), `solver_failures`,
         `last_iterations` and its options (`horizon`, `block`, ...; `None`
-        where unset); `None` for the others."""
+        where unset); for the cascade: its options in use (`kpt`, ...,
+        `preset` `None` unless they are one unchanged); `None` for the PFC."""
     def pfc_gains(self) -> dict[str, Any] | None:
         """For the PFC: the gains in use (`kx`, `ky`, `g`, `u_aff`,
         `coincidence_points`); `None` for the cascade."""

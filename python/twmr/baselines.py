@@ -50,6 +50,12 @@ class LqrController(_Controller):
         0.01.
     b3, b3_scale : str, float
         ``B3`` of the model, as for the PFC; default ``"linearized"`` and 1.
+    reference : {"balanced", "inversion"}
+        The state reference: ``"balanced"`` (default) as above with
+        ``u^ref = 0``; ``"inversion"`` the model's stable inversion of the
+        command previewed over ``6 / omega_0`` (``theta_p^ref`` the lean (49)
+        smoothed by ``(omega_0/2) exp(-omega_0 |s|)``, with its rate and
+        ``u^ref = theta_p''^ref``; docs/faults.md, "The LQR's reference").
     **options
         The shared options of :class:`~twmr.PfcController` (observers, arm and
         yaw loops, load estimation, ``ts``).

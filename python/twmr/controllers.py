@@ -237,10 +237,23 @@ class CascadeController(_Controller):
     ----------
     model : RobotParams, optional
         As for :class:`PfcController`.
+    preset : {"paper", "tuned"}
+        ``"paper"`` (the default): Fig. 6 with Table II as printed; its
+        position loop has no phase margin on this robot model and
+        limit-cycles. ``"tuned"``: the same structure with gains designed for
+        the model (phase margin 42 deg), ``feedforward`` and
+        ``limit_reference`` on (docs/shaping.md, "The cascade"). Applied
+        first: options given with it override it.
     kpp, kdp, kpt, kit : float
         Table II gains: pitch PD (100 /s^2, 20 /s), position PI (0.5 /s^2, 0.065).
     lead_alpha, lead_t1 : float
         Phase lead ``(1 + alpha T1 s) / (1 + T1 s)``: 2.04 and 1.75 s.
+    limit_reference : bool
+        Clamp ``d''^ref`` to shaping's acceleration limit and hold the
+        integral while clamped (default off).
+    feedforward : bool
+        Add the command's ``d''^cmd`` to ``d''^ref`` (default off; not in
+        the paper).
     **options
         The shared options of :class:`PfcController` (observers, arm and yaw
         loops, load estimation).

@@ -15,6 +15,16 @@
 //! - PD on the pitch: `theta_p''^ref = K_pp (theta_p^cmd - theta_p) - K_dp theta_p'`
 //!   (derivative on the measurement);
 //! - SPADO turns it into `f_d` by (16), clamped to `+-f_d^limit` (37).
+//!
+//! Two option sets ([`CascadePreset`]): `"paper"` (the default), Table II
+//! as printed, and `"tuned"` ([`CascadeOptions::tuned`]), the same structure
+//! with gains designed for this robot model, the command's acceleration fed
+//! forward and the reference limit on. With Table II gains the position loop
+//! has no phase margin on this model (about -1 deg at 0.98 rad/s: the
+//! closed-loop poles `0.008 +- 0.98j` 1/s on the linearized robot, for every
+//! robot and load of docs/shaping.md), so it oscillates and, bounded by the
+//! nonlinearities, settles into a limit cycle; docs/shaping.md, "The
+//! cascade", has the analysis.
 
 use crate::balancer::{Balancer, LawInput, LawOutput, PitchLaw};
 use crate::error::CoreError;
@@ -46,12 +56,27 @@ pub struct CascadeOptions {
     /// large `d''^ref` and, by (49), a lean beyond what the robot recovers
     /// from (docs/shaping.md).
     pub limit_reference: bool,
+    /// Add the command's acceleration `d''^cmd` to the PI's output:
+    /// `d''^ref = d''^cmd + K_pt (e_L + K_it integral(e_L) dt)`, so the pitch
+    /// command (49) holds the lean of the command's acceleration and the PI
+    /// corrects only the error. Not in the paper (Fig. 6 feeds the position
+    /// error alone); default off.
+    pub feedforward: bool,
     /// Observers, arm and yaw loops, load estimation.
     pub shared: SharedOptions,
 }
 
 impl Default for CascadeOptions {
+    /// [`CascadeOptions::paper`].
     fn default() -> Self {
+        Self::paper()
+    }
+}
+
+impl CascadeOptions {
+    /// Fig. 6 with Table II gains as printed: no feedforward, no reference
+    /// limit (the default).
+    pub fn paper() -> Self {
         Self {
             kpp: 100.0,
             kdp: 20.0,
@@ -60,7 +85,55 @@ impl Default for CascadeOptions {
             lead_alpha: 2.04,
             lead_t1: 1.75,
             limit_reference: false,
+            feedforward: false,
             shared: SharedOptions::default(),
+        }
+    }
+
+    /// The same structure (Fig. 6) designed for this robot model
+    /// (docs/shaping.md, "The cascade"): the pitch PD of Table II (closed
+    /// pitch loop `100 / (s + 10)^2`), the position loop's crossover near
+    /// `omega_c = 1.2 rad/s` with a lead of ratio `alpha = 25` centred there
+    /// (`T1 = 1 / (omega_c sqrt(alpha))`, 67 deg at most), `K_pt =
+    /// omega_c^2 / sqrt(alpha)` and the PI's zero at `K_it = omega_c / 5`: on
+    /// the linearized robot a phase margin of 42 deg, gain margins of +7 dB
+    /// and -18 dB, and every closed-loop pole left of -0.17 1/s, for every
+    /// robot and load of docs/shaping.md. With the command's acceleration fed
+    /// forward ([`CascadeOptions::feedforward`]) and the reference limit on
+    /// ([`CascadeOptions::limit_reference`], its conditional integration the
+    /// anti-windup).
+    pub fn tuned() -> Self {
+        let wc = 1.2;
+        let alpha: f64 = 25.0;
+        let sqrt_alpha = math::sqrt(alpha);
+        Self {
+            kpt: wc * wc / sqrt_alpha,
+            kit: wc / 5.0,
+            lead_alpha: alpha,
+            lead_t1: 1.0 / (wc * sqrt_alpha),
+            limit_reference: true,
+            feedforward: true,
+            ..Self::paper()
+        }
+    }
+}
+
+/// The cascade's option sets: the value of the option `preset`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CascadePreset {
+    /// [`CascadeOptions::paper`], Table II as printed (the default).
+    Paper,
+    /// [`CascadeOptions::tuned`], gains designed for this model, feedforward
+    /// and the reference limit.
+    Tuned,
+}
+
+impl CascadePreset {
+    /// The options of the preset.
+    pub fn options(self) -> CascadeOptions {
+        match self {
+            Self::Paper => CascadeOptions::paper(),
+            Self::Tuned => CascadeOptions::tuned(),
         }
     }
 }
@@ -116,7 +189,8 @@ impl PitchLaw for CascadeLaw {
         let e_lead = self.opts.lead_alpha * e - (self.opts.lead_alpha - 1.0) * self.lead_state;
         let ts = self.opts.shared.ts;
         let integral = self.integral + ts * e_lead;
-        let raw = self.opts.kpt * (e_lead + self.opts.kit * integral);
+        let ff = if self.opts.feedforward { c.d_ddot } else { 0.0 };
+        let raw = ff + self.opts.kpt * (e_lead + self.opts.kit * integral);
         // NaN passes (and is flagged by the tick), unlike `control::clamp`.
         let d_ddot_ref = if raw.abs() > self.accel_limit {
             self.accel_limit.copysign(raw)

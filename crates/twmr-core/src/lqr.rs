@@ -17,6 +17,15 @@
 //! integral frozen while saturated (conditional integration, the
 //! anti-windup). Gains are recomputed when the load estimate changes the
 //! model (once, at the motion start, by default).
+//!
+//! The reference ([`LqrReference`], a named option, not in the paper):
+//! `"balanced"` (the default) is the state above with `u^ref = 0`; it is a
+//! trajectory of the model except where `d''^cmd` jumps (the lean (49)
+//! jumps with it), and there the causal law lags, first leaning the wrong
+//! way (the model's zeros at `+-omega_0`). `"inversion"` follows the
+//! model's stable inversion of the command instead: the pitch that makes
+//! `d = d^cmd` exactly, from the command previewed over `6 / omega_0`
+//! (docs/faults.md, "The LQR's reference").
 
 use crate::balancer::{Balancer, LawInput, LawOutput, PitchLaw};
 use crate::constraints::ConstraintMode;
@@ -218,6 +227,91 @@ pub(crate) fn check_model_law(weights: &LqrWeights, b3_scale: f64) -> Result<(),
     ensure("b3_scale", b3_scale, b3_scale > 0.0, "a finite factor > 0")
 }
 
+/// The state reference of the LQR law (not in the paper; both are
+/// feedforward of the command, the feedback gain is the same).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LqrReference {
+    /// (Default.) `[d^cmd, theta_p^cmd, d'^cmd, 0]`, `theta_p^cmd` the
+    /// balanced lean (49) for `d''^cmd`, and `u^ref = 0`.
+    #[default]
+    Balanced,
+    /// The model's stable inversion: with `d = d^cmd` the model's `d` row
+    /// `d'' = (a1/den) theta_p + (B3/Ts) theta_p'' - b1/den` reads
+    /// `theta_p - theta_p'' / omega_0^2 = theta_p^cmd` (49), `omega_0^2 =
+    /// -Ts a1 / (B3 den)`, whose one bounded solution is `theta_p^cmd`
+    /// smoothed by the two-sided kernel `(omega_0 / 2) exp(-omega_0 |s|)`.
+    /// Its past half is a first-order filter of `d''^cmd` (one state), its
+    /// future half `omega_0 int_0^inf exp(-omega_0 s) d''^cmd(t + s) ds` is
+    /// integrated by parts on `d'^cmd` sampled at [`PREVIEW_NODES`] + 1
+    /// points over `6 / omega_0` (exact for `d'^cmd` linear between them; the
+    /// command after the horizon taken as constant). The reference is
+    /// `[d^cmd, theta_p^ref, d'^cmd, theta_p'^ref]` and `u^ref =
+    /// theta_p''^ref`; the law is `u = u^ref - K e`.
+    Inversion,
+}
+
+/// Intervals of the preview of [`LqrReference::Inversion`].
+pub const PREVIEW_NODES: usize = 24;
+
+/// The preview of [`LqrReference::Inversion`] for a model: `omega_0`, the
+/// node spacing and the weights of `int_0^H exp(-omega_0 s) v(s) ds` on the
+/// velocity samples.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Preview {
+    omega: f64,
+    /// `den / a1` (rad s^2 / m), the lean per acceleration of (49).
+    lean: f64,
+    step: f64,
+    weights: [f64; PREVIEW_NODES + 1],
+    /// `exp(-omega_0 H)`.
+    tail: f64,
+    /// `exp(-omega_0 Ts)`, the past half's filter.
+    decay: f64,
+}
+
+impl Preview {
+    fn new(m: &InternalModel, ts: f64) -> Result<Self, CoreError> {
+        let w2 = -ts * m.a1 / (m.b3 * m.den);
+        ensure("omega_0^2", w2, w2 > 0.0, "a model with B3 < 0 and a1 > 0")?;
+        let omega = crate::math::sqrt(w2);
+        let step = 6.0 / omega / PREVIEW_NODES as f64;
+        let e = crate::math::exp(-omega * step);
+        // Over one interval of v linear from v_i to v_{i+1}:
+        // int_0^h exp(-w s) v = v_i (I0 - I1/h) + v_{i+1} I1/h.
+        let i0 = (1.0 - e) / omega;
+        let i1 = (1.0 - e * (1.0 + omega * step)) / (omega * omega);
+        let mut weights = [0.0; PREVIEW_NODES + 1];
+        let mut scale = 1.0;
+        for i in 0..PREVIEW_NODES {
+            weights[i] += scale * (i0 - i1 / step);
+            weights[i + 1] += scale * i1 / step;
+            scale *= e;
+        }
+        Ok(Self {
+            omega,
+            lean: m.den / m.a1,
+            step,
+            weights,
+            tail: scale,
+            decay: crate::math::exp(-omega * ts),
+        })
+    }
+
+    /// `omega_0 int_0^inf exp(-omega_0 s) d''^cmd(t + s) ds` (m/s^2).
+    fn future(&self, input: &LawInput<'_>) -> f64 {
+        let w = self.omega;
+        let mut acc = 0.0;
+        let mut last = input.sample;
+        for (i, wi) in self.weights.iter().enumerate() {
+            if i > 0 {
+                last = input.command.sample(input.t + i as f64 * self.step);
+            }
+            acc += wi * last.d_dot;
+        }
+        w * (self.tail * last.d_dot - input.sample.d_dot) + w * w * acc + self.tail * last.d_ddot
+    }
+}
+
 /// Options of [`LqrController`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LqrOptions {
@@ -228,6 +322,8 @@ pub struct LqrOptions {
     /// Multiply the model's `B3` by this factor (> 0); default 1 (the
     /// linearized robot's ratio exactly).
     pub b3_scale: f64,
+    /// The state reference the law follows ([`LqrReference`]).
+    pub reference: LqrReference,
     /// Observers, arm and yaw loops, load estimation (the same as the PFC's).
     pub shared: SharedOptions,
 }
@@ -238,6 +334,7 @@ impl Default for LqrOptions {
             weights: LqrWeights::default(),
             b3: B3Source::Linearized,
             b3_scale: 1.0,
+            reference: LqrReference::Balanced,
             shared: SharedOptions::default(),
         }
     }
@@ -253,6 +350,11 @@ pub struct LqrLaw {
     k: RowVector5<f64>,
     x_riccati: Matrix5<f64>,
     integral: f64,
+    /// With [`LqrReference::Inversion`]: the preview for the model.
+    preview: Option<Preview>,
+    /// The past half of the inversion's kernel on `d''^cmd` (m/s^2), `None`
+    /// before the first tick.
+    past: Option<f64>,
 }
 
 /// Discrete LQR with integral action and SPADO (see the module docs):
@@ -260,42 +362,70 @@ pub struct LqrLaw {
 pub type LqrController = Balancer<LqrLaw>;
 
 impl LqrLaw {
-    fn design_for(
-        opts: &LqrOptions,
-        shared: &Shared,
-    ) -> Result<(AugmentedModel, RowVector5<f64>, Matrix5<f64>), CoreError> {
+    fn design_for(opts: &LqrOptions, shared: &Shared) -> Result<Design, CoreError> {
         let ts = opts.shared.ts;
         let im = shared.internal_model(opts.b3, opts.b3_scale, ts, EmSign::Consistent);
         let m = AugmentedModel::new(&im, ts, ts)?;
         let (k, x) = lqr_gain(&m.a, &m.b, &opts.weights.q(), opts.weights.r)?;
-        Ok((m, k, x))
+        let preview = match opts.reference {
+            LqrReference::Balanced => None,
+            LqrReference::Inversion => Some(Preview::new(&im, ts)?),
+        };
+        Ok((m, k, x, preview))
+    }
+
+    /// `(theta_p^ref, theta_p'^ref, u^ref)` for this tick.
+    fn reference(&mut self, shared: &Shared, input: &LawInput<'_>) -> (f64, f64, f64) {
+        let a = input.sample.d_ddot;
+        let Some(p) = self.preview else {
+            return (shared.theta_p_cmd(a), 0.0, 0.0);
+        };
+        let past = self.past.unwrap_or(a);
+        let future = p.future(input);
+        let next = p.decay * past + (1.0 - p.decay) * a;
+        if next.is_finite() {
+            self.past = Some(next);
+        }
+        let theta = shared.theta_p_cmd(0.5 * (past + future));
+        let theta_dot = p.lean * 0.5 * p.omega * (future - past);
+        let u = p.lean * 0.5 * p.omega * p.omega * (future + past - 2.0 * a);
+        (theta, theta_dot, u)
     }
 }
 
+type Design = (
+    AugmentedModel,
+    RowVector5<f64>,
+    Matrix5<f64>,
+    Option<Preview>,
+);
+
 impl PitchLaw for LqrLaw {
     fn design(&mut self, shared: &Shared) -> Result<(), CoreError> {
-        let (m, k, x) = Self::design_for(&self.opts, shared)?;
+        let (m, k, x, preview) = Self::design_for(&self.opts, shared)?;
         self.model = m;
         self.k = k;
         self.x_riccati = x;
+        self.preview = preview;
         Ok(())
     }
 
     fn reset(&mut self, _initial: &State) {
         self.integral = 0.0;
+        self.past = None;
     }
 
     fn law(&mut self, shared: &Shared, input: &LawInput<'_>) -> LawOutput {
         let (c, x) = (&input.sample, input.x);
-        let theta_cmd = shared.theta_p_cmd(c.d_ddot);
+        let (theta_cmd, theta_dot_ref, u_ref) = self.reference(shared, input);
         let e = Vector5::new(
             x[0] - c.d,
             x[2] - theta_cmd,
             x[4] - c.d_dot,
-            x[6],
+            x[6] - theta_dot_ref,
             self.integral,
         );
-        let u = -(self.k * e)[0];
+        let u = u_ref - (self.k * e)[0];
         // Saturation of f_d (37) through the bounds (38)-(39), as the PFC's
         // default; a non-finite u gives zero force.
         let u_lim = ConstraintMode::Saturate.apply(u, &shared.bounds());
@@ -318,13 +448,15 @@ impl LqrController {
     pub fn new(model: RobotParams, opts: LqrOptions) -> Result<Self, CoreError> {
         check_model_law(&opts.weights, opts.b3_scale)?;
         let shared = Shared::new(model, opts.shared)?;
-        let (m, k, x) = LqrLaw::design_for(&opts, &shared)?;
+        let (m, k, x, preview) = LqrLaw::design_for(&opts, &shared)?;
         let law = LqrLaw {
             opts,
             model: m,
             k,
             x_riccati: x,
             integral: 0.0,
+            preview,
+            past: None,
         };
         Ok(Balancer::from_parts(shared, law))
     }
@@ -382,6 +514,41 @@ mod tests {
             .map(|v| v.norm())
             .fold(0.0, f64::max);
         assert!(rho < 1.0, "{rho}");
+    }
+
+    #[test]
+    fn preview_weights_integrate_linear_velocities_exactly() {
+        // int_0^H exp(-w s) v(s) ds for v = 1 and v = s, in closed form:
+        // (1 - e)/w and (1 - e (1 + w H))/w^2, e = exp(-w H); the weights
+        // assume v linear between nodes, so both are exact (to rounding).
+        let m = InternalModel {
+            a1: 49.05,
+            den: 6.8,
+            b3: -0.48e-3,
+            b4: 1e-3,
+            e3: 0.0,
+        };
+        let p = Preview::new(&m, 1e-3).unwrap();
+        let w = p.omega;
+        assert!((w * w - 49.05 / (6.8 * 0.48)).abs() < 1e-9);
+        let h = PREVIEW_NODES as f64 * p.step;
+        assert!((w * h - 6.0).abs() < 1e-12);
+        let e = (-w * h).exp();
+        assert!((p.tail - e).abs() < 1e-12);
+        let ones: f64 = p.weights.iter().sum();
+        let ramp: f64 = p
+            .weights
+            .iter()
+            .enumerate()
+            .map(|(i, wi)| wi * i as f64 * p.step)
+            .sum();
+        assert!((ones - (1.0 - e) / w).abs() < 1e-12, "{ones}");
+        assert!(
+            (ramp - (1.0 - e * (1.0 + w * h)) / (w * w)).abs() < 1e-12,
+            "{ramp}"
+        );
+        // A model whose B3 is not negative has no inversion.
+        assert!(Preview::new(&InternalModel { b3: 0.0, ..m }, 1e-3).is_err());
     }
 
     #[test]

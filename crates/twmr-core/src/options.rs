@@ -37,11 +37,11 @@
 //! 4. The Python package: its class (`_kind = "..."`) and one entry of
 //!    `twmr.kinds.KINDS`.
 
-use crate::cascade::{CascadeController, CascadeOptions};
+use crate::cascade::{CascadeController, CascadeOptions, CascadePreset};
 use crate::command::Interpolation;
 use crate::constraints::ConstraintMode;
 use crate::error::CoreError;
-use crate::lqr::{LqrController, LqrOptions};
+use crate::lqr::{LqrController, LqrOptions, LqrReference};
 use crate::observers::ObserverGain;
 use crate::params::RobotParams;
 use crate::pfc::{CoincidenceRounding, EmSign, OffsetFree, PfcController, PfcOptions};
@@ -408,6 +408,16 @@ impl Preset {
 
     /// The preset `o` is, if it is one unchanged.
     pub fn of(o: &PfcOptions) -> Option<Self> {
+        Self::ALL.iter().copied().find(|p| p.options() == *o)
+    }
+}
+
+named!(LqrReference, "reference", { Balanced => "balanced", Inversion => "inversion" });
+named!(CascadePreset, "cascade preset", { Paper => "paper", Tuned => "tuned" });
+
+impl CascadePreset {
+    /// The preset `o` is, if it is one unchanged.
+    pub fn of(o: &CascadeOptions) -> Option<Self> {
         Self::ALL.iter().copied().find(|p| p.options() == *o)
     }
 }
@@ -792,6 +802,16 @@ options!([b3_options, shared_options, options] { PfcOptions, "PfcController opti
 });
 
 options!([shared_options, options] { CascadeOptions, "CascadeController option";
+    /// "paper": Fig. 6 with Table II as printed (the default), "tuned": gains designed for the
+    /// model, feedforward and the reference limit (CascadeOptions::tuned). Applied first:
+    /// options given with it override it.
+    preset: Option<CascadePreset>, "" = |o| CascadePreset::of(o),
+        set |o, v| {
+            if let Some(p) = v {
+                *o = p.options();
+            }
+            Ok(())
+        };
     /// Pitch PD of the cascade (Fig. 6): K_pp (Table II: 100).
     kpp: f64, "1/s^2" = |o| o.kpp;
     /// Pitch PD of the cascade (Fig. 6): K_dp (Table II: 20).
@@ -807,10 +827,16 @@ options!([shared_options, options] { CascadeOptions, "CascadeController option";
     /// Clamp the PI's output d''^ref to the acceleration limit of command shaping and hold
     /// the integral while clamped; not in the paper (Fig. 6 has no limit).
     limit_reference: bool, "" = |o| o.limit_reference;
+    /// Add the command's acceleration d''^cmd to the PI's output before the pitch command
+    /// (49); not in the paper (Fig. 6 feeds the position error alone).
+    feedforward: bool, "" = |o| o.feedforward;
 });
 
 options!([weight_options, b3_options, shared_options, options] {
     LqrOptions, "LqrController option";
+    /// The state reference (not in the paper): "balanced", the lean (49) of d''^cmd with
+    /// u^ref = 0, or "inversion", the model's stable inversion of the previewed command.
+    reference: LqrReference, "" = |o| o.reference;
 });
 
 options!([weight_options, b3_options, shared_options, options] {

@@ -11,7 +11,7 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple};
 use std::sync::atomic::Ordering;
-use twmr_core::cascade::CascadeController;
+use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::Trajectory;
 use twmr_core::control::{Controller, Status, TickInfo};
 use twmr_core::lqr::{AugmentedModel, LqrController};
@@ -431,7 +431,8 @@ impl PyController {
     /// `riccati` and the discrete model (`a`, `b`, `e`, `dt`); for the MPC:
     /// its blocked prediction model (`a`, `b`, `e`, `dt`), `solver_failures`,
     /// `last_iterations` and its options (`horizon`, `block`, ...; `None`
-    /// where unset); `None` for the others.
+    /// where unset); for the cascade: its options in use (`kpt`, ...,
+    /// `preset` `None` unless they are one unchanged); `None` for the PFC.
     fn baseline_design<'py>(&mut self, py: Python<'py>) -> Res<Option<Bound<'py, PyDict>>> {
         match &self.inner {
             AnyController::Lqr(c) => {
@@ -446,6 +447,14 @@ impl PyController {
                 d.set_item("last_iterations", c.last_iterations())?;
                 // The options it was built with (`horizon`, `block`, ...).
                 for info in <MpcOptions as Options>::OPTIONS {
+                    d.set_item(info.name, py_value(py, info.get(c.options()))?)?;
+                }
+                Ok(Some(d))
+            }
+            AnyController::Cascade(c) => {
+                // The gains and flags in use (a preset's included).
+                let d = PyDict::new(py);
+                for info in <CascadeOptions as Options>::OPTIONS {
                     d.set_item(info.name, py_value(py, info.get(c.options()))?)?;
                 }
                 Ok(Some(d))
