@@ -15,6 +15,7 @@ use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::Trajectory;
 use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::Controller;
+use twmr_core::lqr::{LqrController, LqrOptions, LqrReference};
 use twmr_core::mpc::{MpcController, MpcOptions};
 use twmr_core::pfc::{PfcController, PfcOptions};
 use twmr_core::shared::LoadEstimation;
@@ -157,6 +158,21 @@ fn controller_ticks_do_not_allocate() {
     }
     let mut c = CascadeController::new(belief(), CascadeOptions::default()).unwrap();
     assert_ticks_do_not_allocate("cascade", &mut c, &log.t, &log.state);
+    let mut c = CascadeController::new(belief(), CascadeOptions::tuned()).unwrap();
+    assert_ticks_do_not_allocate("cascade tuned", &mut c, &log.t, &log.state);
+    // The LQR, and with the inversion reference (its preview samples the
+    // command at 25 later times each tick, from fixed-size storage).
+    for (name, reference) in [
+        ("lqr", LqrReference::Balanced),
+        ("lqr inversion", LqrReference::Inversion),
+    ] {
+        let opts = LqrOptions {
+            reference,
+            ..LqrOptions::default()
+        };
+        let mut c = LqrController::new(belief(), opts).unwrap();
+        assert_ticks_do_not_allocate(name, &mut c, &log.t, &log.state);
+    }
     // The MPC with its active-set QP: the default (no bound active along
     // this run; the model, Hessian and factor rebuilt at reset and at the
     // latch), a torque limit of 0.1 N m (bounds active, the iterations run),

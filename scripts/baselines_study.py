@@ -1,0 +1,262 @@
+"""The baselines' option sets (issues 11 and 12): the tables of docs/shaping.md,
+"The cascade", and docs/faults.md, "The LQR's reference".
+
+- ``loop``: the cascade's position loop on the linearized robot (pitch
+  acceleration as input, SPADO taken as exact, the pitch PD closed, the law
+  of ``crates/twmr-core/src/cascade.rs`` discretized at 1 ms as it runs):
+  the rightmost closed-loop poles, the phase margin and the gain margins, for
+  Table II (``preset="paper"``) and ``preset="tuned"``, each robot and load
+  of docs/shaping.md.
+- ``cascade``: the done-when of issue 12 for ``CascadeController(preset=
+  "tuned")``: the commands, loads and robots of ``scripts/shaping_study.py``
+  (its runs: the shaped command's arrival plus 20 s), and the variants that
+  show which part of the preset does what.
+- ``lqr``: the paper scenario (3 kg unknown) for ``LqrController`` with
+  ``reference="balanced"`` (the default) and ``"inversion"``: ideal sensors,
+  and encoder odometry with slip detection (``slip_speed=0.3``) on twmr's slip
+  model and in MuJoCo (``pip install mujoco``) at friction 2.0, 1.0 and 0.6.
+
+    python scripts/baselines_study.py [loop|cascade|lqr ...]   # print tables
+    python scripts/baselines_study.py --doc                    # rewrite both docs
+
+The tests (``tests/test_baselines_presets.py``,
+``crates/twmr-core/tests/baselines.rs``) check the properties on bounded
+subsets; none compares these tables as text.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import twmr
+from twmr.analysis import _pitch_translation_model
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import shaping_study as shs  # noqa: E402
+import slip_study as sls  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+LOOP_LOADS = (0.0, 2.5, 5.0)
+
+
+def _gains(preset: str) -> dict[str, float]:
+    o = twmr.CascadeController(preset=preset).baseline_design()
+    assert o is not None
+    return {k: float(o[k]) for k in ("kpp", "kdp", "kpt", "kit", "lead_alpha", "lead_t1")}
+
+
+def _model(p: twmr.RobotParams) -> tuple[float, float, float]:
+    """``a1``, ``den = R m11 + m31`` and ``m33 + R m13`` at the nominal posture."""
+    pl = twmr.Plant(p)
+    m = pl.mass_matrix([0.0, 0.0, 0.0, math.pi / 2])
+    r = p.wheel_radius
+    return float(pl.a1), float(r * m[0, 0] + m[2, 0]), float(m[2, 2] + r * m[0, 2])
+
+
+def closed_loop_poles(p: twmr.RobotParams, g: dict[str, float], ts: float = 1e-3) -> np.ndarray:
+    """Continuous-time equivalents (1/s) of the eigenvalues of the cascade on
+    the linearized robot: state ``[d, theta_p, d', theta_p', lead, integral]``,
+    the tick of cascade.rs (lead low-pass by exact zero-order hold, the
+    integral of the lead's output, (49), the pitch PD)."""
+    a, b = _pitch_translation_model(p, ts, 0.0, math.pi / 2)
+    a1, den, _ = _model(p)
+    la = math.exp(-ts / g["lead_t1"])
+    unit = np.eye(6)
+    e = -unit[0]
+    lead = la * unit[4] + (1 - la) * e
+    e_lead = g["lead_alpha"] * e - (g["lead_alpha"] - 1) * lead
+    integral = unit[5] + ts * e_lead
+    d_ddot_ref = g["kpt"] * (e_lead + g["kit"] * integral)
+    u = g["kpp"] * (den / a1 * d_ddot_ref - unit[1]) - g["kdp"] * unit[3]
+    big = np.zeros((6, 6))
+    big[:4, :4] = a
+    big[:4] += np.outer(b, u)
+    big[4], big[5] = lead, integral
+    return np.log(np.linalg.eigvals(big).astype(complex)) / ts
+
+
+def loop_margins(p: twmr.RobotParams, g: dict[str, float]) -> dict[str, float]:
+    """Phase margin (deg) at the crossover (rad/s) and the gain margins (dB,
+    the least increase and the least decrease) of the position loop broken at
+    ``d''^ref``: ``L = K_pt (1 + alpha T1 s)/(1 + T1 s) (1 + K_it/s) *
+    T(s) (1 - s^2/omega_0^2) / s^2``, ``T = K_pp / (s^2 + K_dp s + K_pp)`` the
+    closed pitch loop, ``omega_0^2 = a1 / (m33 + R m13)`` the zeros of
+    ``d''/theta_p''``."""
+    a1, _, c = _model(p)
+    w0 = math.sqrt(a1 / c)
+    w = np.logspace(-3, 2.5, 60000)
+    s = 1j * w
+    lead = (1 + g["lead_alpha"] * g["lead_t1"] * s) / (1 + g["lead_t1"] * s)
+    pitch = g["kpp"] / (s * s + g["kdp"] * s + g["kpp"])
+    loop = g["kpt"] * lead * (1 + g["kit"] / s) * pitch * (1 - s * s / w0**2) / (s * s)
+    mag = np.abs(loop)
+    cross = np.nonzero(np.diff(np.sign(mag - 1.0)))[0]
+    pm = [((np.angle(loop[k], deg=True) + 360.0) % 360.0 - 180.0, w[k]) for k in cross]
+    flips = np.nonzero(np.diff(np.sign(loop.imag)))[0]
+    gms = [-20 * math.log10(mag[k]) for k in flips if loop.real[k] < 0]
+    up = [x for x in gms if x > 0]
+    down = [x for x in gms if x < 0]
+    worst = min(pm)
+    return {
+        "omega_0": w0,
+        "pm": worst[0],
+        "crossover": worst[1],
+        "gm_up": min(up) if up else math.inf,
+        "gm_down": max(down) if down else -math.inf,
+    }
+
+
+def loop_table() -> str:
+    lines = [
+        "| gains | robot | load (kg) | oscillatory poles (1/s), slowest | phase margin | crossover "
+        "(rad/s) | gain margins |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for preset in ("paper", "tuned"):
+        g = _gains(preset)
+        for robot, kw in shs.ROBOTS.items():
+            for load in LOOP_LOADS:
+                p = twmr.RobotParams(**{**kw, "load_mass": load})
+                lam = sorted(closed_loop_poles(p, g), key=lambda v: -v.real)
+                osc = [v for v in lam if v.imag > 1e-9][:1] or lam[:1]
+                slow = max(v.real for v in lam)
+                m = loop_margins(p, g)
+                pole = f"{osc[0].real:+.3f} +- {abs(osc[0].imag):.3f}j, max Re {slow:+.3f}"
+                lines.append(
+                    f"| {preset} | {robot} | {load:g} | {pole} | {m['pm']:.1f} deg | "
+                    f"{m['crossover']:.2f} | {m['gm_up']:+.1f} dB, {m['gm_down']:+.1f} dB |"
+                )
+    return "\n".join(lines)
+
+
+CASCADE_VARIANTS: dict[str, Callable[[], Any]] = {
+    'preset="tuned"': lambda: twmr.CascadeController(preset="tuned"),
+    "Table II, feedforward, limit_reference": lambda: twmr.CascadeController(
+        feedforward=True, limit_reference=True
+    ),
+    'preset="tuned", feedforward=False': lambda: twmr.CascadeController(
+        preset="tuned", feedforward=False
+    ),
+    'preset="tuned", limit_reference=False': lambda: twmr.CascadeController(
+        preset="tuned", limit_reference=False
+    ),
+}
+
+
+def cascade_table(robot: str) -> str:
+    saved = shs.CONTROLLERS
+    shs.CONTROLLERS = CASCADE_VARIANTS
+    try:
+        return shs.table(robot)
+    finally:
+        shs.CONTROLLERS = saved
+
+
+def _paper_cell(make: Callable[[], Any]) -> str:
+    sc = twmr.scenarios.paper()
+    r = twmr.simulate(sc, make())
+    m = sls._summary(np.asarray(r.t), np.asarray(r.state), sc)
+    if r.fallen:
+        return f"fell at {r.fall_time:.3f} s"
+    return f"{m['rms']:.4f} / {m['final']:.4f}"
+
+
+def paper_cascade_table() -> str:
+    rows = {"Table II (default)": lambda: twmr.CascadeController(), **CASCADE_VARIANTS}
+    lines = ["| cascade | RMS / final error (m) |", "|---|---|"]
+    for name, make in rows.items():
+        lines.append(f"| {name} | {_paper_cell(make)} |")
+    return "\n".join(lines)
+
+
+LQR: dict[str, Callable[[], Any]] = {
+    'reference="balanced" (default)': lambda: twmr.LqrController(slip_speed=0.3),
+    'reference="inversion"': lambda: twmr.LqrController(reference="inversion", slip_speed=0.3),
+}
+
+
+def _slip_cell(make: Callable[[], Any], mu: float) -> str:
+    sc = sls.slip_scenario(mu)
+    r = twmr.simulate(sc, make())
+    if r.fallen:
+        return f"fell at {r.fall_time:.3f} s"
+    m = sls._summary(np.asarray(r.t), np.asarray(r.state), sc)
+    slip = ", slip seen" if r.status.get("wheel_slip") else ""
+    return f"{m['rms']:.4f} / {m['final']:.4f}{slip}"
+
+
+def _mujoco_cell(make: Callable[[], Any], mu: float) -> str:
+    from twmr import mujoco_check as mc
+
+    sc = twmr.scenarios.paper().replace(friction=mu, odometry=True)
+    run = mc.run_closed_loop(sc, make())
+    m = sls._summary(np.asarray(run.t), np.asarray(run.state), sc)
+    if m["fall_time"] is not None:
+        return f"fell at {m['fall_time']:.3f} s"
+    return f"{m['rms']:.4f} / {m['final']:.4f}"
+
+
+def lqr_table() -> str:
+    frictions = (2.0, 1.0, 0.6)
+    head = "| LQR, slip_speed=0.3 | physics | ideal sensors | " + " | ".join(
+        f"odometry, friction {mu:g}" for mu in frictions
+    )
+    lines = [head + " |", "|---" * (3 + len(frictions)) + "|"]
+    for name, make in LQR.items():
+        ideal = _paper_cell(make)
+        slip = [_slip_cell(make, mu) for mu in frictions]
+        lines.append(f"| {name} | twmr slip model | {ideal} | " + " | ".join(slip) + " |")
+        muj = [_mujoco_cell(make, mu) for mu in frictions]
+        lines.append(f"| {name} | MuJoCo | - | " + " | ".join(muj) + " |")
+    return "\n".join(lines)
+
+
+TABLES: dict[str, tuple[str, Callable[[], str]]] = {
+    "loop": ("docs/shaping.md", loop_table),
+    "cascade paper": ("docs/shaping.md", paper_cascade_table),
+    **{
+        f"cascade {robot}": ("docs/shaping.md", lambda r=robot: cascade_table(r))
+        for robot in shs.ROBOTS
+    },
+    "lqr": ("docs/faults.md", lqr_table),
+}
+
+
+def rewrite(names: list[str]) -> None:
+    for name in names:
+        doc, make = TABLES[name]
+        path = ROOT / doc
+        text = path.read_text(encoding="utf-8")
+        begin = re.escape(f"<!-- baselines table: {name}: begin -->")
+        end = re.escape(f"<!-- baselines table: {name}: end -->")
+        pat = re.compile(rf"({begin}\n).*?(\n{end})", re.S)
+        if not pat.search(text):
+            sys.exit(f"{doc}: no markers for {name!r}")
+        body = make()
+        text = pat.sub(lambda m, b=body: m.group(1) + b + m.group(2), text)
+        path.write_text(text, encoding="utf-8")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("tables", nargs="*", help=f"of {', '.join(TABLES)} (default: all)")
+    ap.add_argument("--doc", action="store_true", help="rewrite them in the docs")
+    args = ap.parse_args()
+    names = args.tables or list(TABLES)
+    if args.doc:
+        rewrite(names)
+        return
+    for name in names:
+        print(f"{name}:\n\n{TABLES[name][1]()}\n", flush=True)
+
+
+if __name__ == "__main__":
+    main()
