@@ -251,7 +251,7 @@ pub enum LqrReference {
 }
 
 /// Intervals of the preview of [`LqrReference::Inversion`].
-pub const PREVIEW_NODES: usize = 24;
+pub const PREVIEW_NODES: usize = 12;
 
 /// The preview of [`LqrReference::Inversion`] for a model: `omega_0`, the
 /// node spacing and the weights of `int_0^H exp(-omega_0 s) v(s) ds` on the

@@ -161,7 +161,7 @@ fn controller_ticks_do_not_allocate() {
     let mut c = CascadeController::new(belief(), CascadeOptions::tuned()).unwrap();
     assert_ticks_do_not_allocate("cascade tuned", &mut c, &log.t, &log.state);
     // The LQR, and with the inversion reference (its preview samples the
-    // command at 25 later times each tick, from fixed-size storage).
+    // command at 12 later times each tick, from fixed-size storage).
     for (name, reference) in [
         ("lqr", LqrReference::Balanced),
         ("lqr inversion", LqrReference::Inversion),
