@@ -19,9 +19,12 @@
     python scripts/baselines_study.py [loop|cascade|lqr ...]   # print tables
     python scripts/baselines_study.py --doc                    # rewrite both docs
 
-The tests (``tests/test_baselines_presets.py``,
-``crates/twmr-core/tests/baselines.rs``) check the properties on bounded
-subsets; none compares these tables as text.
+- ``cascade loads``: the tuned cascade per robot and load, given 40 s.
+
+``tests/test_baselines_presets.py`` compares the ``loop`` and ``cascade
+paper`` tables with a fresh run and checks the done-when properties on
+bounded subsets (``crates/twmr-core/tests/baselines.rs`` too); the longer
+tables are not compared as text.
 """
 
 from __future__ import annotations
@@ -160,6 +163,34 @@ def cascade_table(robot: str) -> str:
         shs.CONTROLLERS = saved
 
 
+def cascade_loads_table(settle: float = 40.0) -> str:
+    """The tuned cascade per robot and load, each run the shaped command's
+    arrival plus ``settle`` s: the final distance from the command's final
+    position (m), or the fall."""
+    cols = [(robot, load) for robot in shs.ROBOTS for load in shs.LOADS]
+    runs, keys = [], []
+    for cname, cmd in shs.commands().items():
+        final, t_end = shs._end(cmd)
+        for robot, load in cols:
+            p = twmr.RobotParams(**{**shs.ROBOTS[robot], "load_mass": load})
+            c = twmr.CascadeController(preset="tuned")
+            probe = twmr.simulate(twmr.Scenario(command=cmd, params=p, duration=1e-3), c)
+            delay = probe.shaping["delay"] if probe.shaping else 0.0
+            runs.append((twmr.Scenario(command=cmd, params=p, duration=t_end + delay + settle), c))
+            keys.append((cname, robot, load, final))
+    results = twmr.simulate_batch([r[0] for r in runs], [r[1] for r in runs])
+    cells: dict[tuple[str, str, float], str] = {}
+    for (cname, robot, load, final), r in zip(keys, results, strict=True):
+        err = abs(float(r.state[-1, 0]) - final)
+        cells[(cname, robot, load)] = "fell" if r.fallen else f"{err:.3f}"
+    head = "| command | " + " | ".join(f"{r}, {load:g} kg" for r, load in cols) + " |"
+    lines = [head, "|---" * (len(cols) + 1) + "|"]
+    for cname in shs.commands():
+        row = [cells[(cname, r, load)] for r, load in cols]
+        lines.append(f"| {cname} | " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
 def _paper_cell(make: Callable[[], Any]) -> str:
     sc = twmr.scenarios.paper()
     r = twmr.simulate(sc, make())
@@ -226,6 +257,7 @@ TABLES: dict[str, tuple[str, Callable[[], str]]] = {
         f"cascade {robot}": ("docs/shaping.md", lambda r=robot: cascade_table(r))
         for robot in shs.ROBOTS
     },
+    "cascade loads": ("docs/shaping.md", cascade_loads_table),
     "lqr": ("docs/faults.md", lqr_table),
 }
 
