@@ -59,7 +59,9 @@ CONTROLLERS: dict[str, Callable[[twmr.RobotParams], Any]] = {
     "PFC": twmr.PfcController,
     "PFC offset-free": lambda model: twmr.PfcController(model, preset="offset_free"),
     "cascade": twmr.CascadeController,
+    "cascade tuned": lambda model: twmr.CascadeController(model, preset="tuned"),
     "LQR": twmr.LqrController,
+    "LQR inversion": lambda model: twmr.LqrController(model, reference="inversion"),
     "MPC": twmr.MpcController,
 }
 LOADS = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0)
