@@ -11,6 +11,7 @@ import tomllib
 import warnings
 from pathlib import Path
 
+import _doc_numbers
 import _docs
 import numpy as np
 import pytest
@@ -303,10 +304,97 @@ def test_cli_replay_identify_design(tmp_path, other_log):
     assert bad.returncode == 2 and "nope.csv" in bad.stderr
 
 
+# How far a fresh run's figures may be from the documented ones
+# (tests/_doc_numbers.py: the logs come from a closed loop in which the
+# platform's last bits make another draw of the quantization noise, so the
+# documented tables are one draw and a fresh run on another machine is
+# another). Measured on one machine (AMD EPYC, glibc 2.36): the 15 tables
+# of 12 runs whose true robots' body mass was moved by 1 to 12 ulps, of one
+# run with glibc's non-FMA variants (GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA),
+# of the plain run, and the documented ones (another machine), every pair
+# compared.
+#
+# An estimate with a standard error (the base parameters, the errors of the
+# table of two more robots): 4 standard errors of the difference of two
+# independent estimates, sqrt(se_doc^2 + se_fresh^2) (a false alarm in
+# 1 of 16000 cells if the standard errors are right). Measured: the spread
+# over the runs is within the stated standard error (0.2 to 0.9 of it) for
+# every parameter but the reference robot's `m34c`, whose spread is 2.1
+# times its standard error (0.00022 stated, 0.00047 measured; the largest
+# difference of two runs, 4.9 of the unit above): for it the unit is 2.2
+# times the stated standard errors.
+K_STDERR = 4.0
+UNDERSTATED = {("Reference robot, 3 kg load", "m34c"): 2.2}
+# The figures the doc gives without an uncertainty: twice the largest
+# difference measured between two of those runs (in brackets).
+TOLERANCE = {
+    # The standard error itself (a ratio; when the same parameters are set
+    # to 0 in both, else not compared) [1.5].
+    "stderr_ratio": (1 / 2.25, 2.25),
+    # Condition number, relative [0.27].
+    "condition": 0.54,
+    # Largest pitch, deg [0.2].
+    "pitch": 0.4,
+    # Median acceleration errors, percentage points [0.23].
+    "acceleration": 0.46,
+    # The weak direction's coefficients (3 decimals) [0]: one unit of the
+    # last decimal, which rounding may flip.
+    "coefficient": 0.001,
+    # The identified combination, relative [0.0002], and its error,
+    # percentage points [0.02].
+    "combination": 0.0004,
+    "combination_error": 0.04,
+    # PFC on the paper scenario: RMS and final position error, m [0.0001].
+    "position": 0.0002,
+    # Window table, percentage points: the largest inertial error [0.65],
+    # the wheels' friction [0.4], the arm's friction [5.4: the 0.1 s
+    # window's arm Coulomb friction, -2.8 % and +2.6 %].
+    "window_inertial": 1.3,
+    "window_wheel": 0.8,
+    "window_arm": 10.8,
+    # Other noise seeds, percentage points: the largest inertial error
+    # [0.33] and friction error [1.67].
+    "seeds_inertial": 0.66,
+    "seeds_friction": 3.4,
+}
+# Not compared: the timing (the machine's), and the values of the rows
+# "split from the prior", which are not estimates: along the weak
+# direction (0.707 m22c +- 0.707 q22) one of the two fields keeps the
+# prior's value, the one with the larger share, and the two shares are
+# equal to the third decimal, so a last-bit change picks the other
+# (measured: m22c +3.55 % to +3.61 % in 9 of the 15 tables, +20.00 % to
+# +20.65 % in the others). The identified combination's row is compared
+# instead. The text must be the same but for one thing the noise decides
+# too: a parameter whose true value is 0 (the reference robot's `m13c`)
+# is "set to 0" when its estimate comes out on the wrong side of 0 (in 9
+# of the 15), and is then compared as 0.
+
+
+def _within(d: _doc_numbers.Deviation) -> bool:
+    if d.kind == "time":
+        return True
+    if d.kind == "exact":
+        return d.amount == 0
+    if d.kind == "stderr_ratio":
+        lo, hi = TOLERANCE["stderr_ratio"]
+        return lo <= d.amount <= hi
+    if d.kind == "stderr":
+        return d.amount <= K_STDERR * UNDERSTATED.get((d.section, d.name), 1.0)
+    return d.amount <= TOLERANCE[d.kind]
+
+
+def _assert_matches(doc: str, fresh: str) -> None:
+    """The same text, and every number within its tolerance."""
+    bad = [d for d in _doc_numbers.deviations(doc, fresh) if not _within(d)]
+    assert not bad, "\n".join(
+        f"{d.where} ({d.kind}): documented {d.doc}, fresh {d.fresh}, {d.amount:.3g}" for d in bad
+    )
+
+
 def test_doc_tables_match_a_fresh_run():
     # docs/identification.md quotes scripts/identification_study.py; the
-    # tables (all but the timing, which depends on the machine) must be what
-    # a fresh run gives.
+    # tables must be what a fresh run gives: the same text, every figure
+    # within its uncertainty (above; the timing, the machine's, not at all).
     mod = _study()
     doc = (ROOT / "docs" / "identification.md").read_text(encoding="utf-8")
     block = doc.split(mod.BEGIN)[1].split(mod.END)[0].strip()
@@ -333,10 +421,7 @@ def test_doc_tables_match_a_fresh_run():
         assert not r["paper"]["fallen"] and r["paper"]["rms_position_error"] <= 0.025
         assert all(r["replay"].values())
 
-    def untimed(s: str) -> str:
-        return re.sub(r"identified in \d+ ms", "identified in - ms", s)
-
-    assert untimed(block) == untimed(fresh)
+    _assert_matches(block, fresh)
 
 
 def test_doc_more_robots_table_matches_a_fresh_run():
@@ -346,7 +431,7 @@ def test_doc_more_robots_table_matches_a_fresh_run():
     mod = _study()
     doc = (ROOT / "docs" / "identification.md").read_text(encoding="utf-8")
     block = doc.split(mod.MORE_BEGIN)[1].split(mod.MORE_END)[0].strip()
-    assert block == mod.more_table().strip()
+    _assert_matches(block, mod.more_table().strip())
 
 
 def test_a_mujoco_log_identifies_within_5_percent():
