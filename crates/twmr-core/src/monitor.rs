@@ -576,7 +576,10 @@ mod tests {
         };
         let default = MonitorOptions::default().slip_onset_time;
         assert_eq!(run(default, 0.0, 4.0), None, "a wrong model is no slip");
-        assert!(run(f64::INFINITY, 0.0, 4.0).is_some(), "the gap alone flags it");
+        assert!(
+            run(f64::INFINITY, 0.0, 4.0).is_some(),
+            "the gap alone flags it"
+        );
         // 0.3 m/s at 100 m/s^2 takes 3 ticks; the fast estimate follows the
         // encoders a little (1/20 per tick), so a few more.
         let spin = run(default, 100.0, 0.0).expect("a spinning wheel is a slip");

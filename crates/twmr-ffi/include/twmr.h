@@ -104,12 +104,39 @@ enum TwmrPreset
   // The PFC exactly as printed in the paper (`preset="paper"` in Python);
   // only for `TWMR_CONTROLLER_KIND_PFC`.
   TWMR_PRESET_PAPER = 1,
+  // The robust design of each kind, not in the paper: the offset-free
+  // PFC (`PfcController(preset="offset_free")`), the cascade with gains
+  // designed for the model (`CascadeController(preset="tuned")`), the LQR
+  // following the model's stable inversion of the command
+  // (`LqrController(reference="inversion")`).
+  TWMR_PRESET_ROBUST = 2,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
 typedef enum TwmrPreset TwmrPreset;
 #else
 typedef uint32_t TwmrPreset;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+// Values of `TwmrControllerOptions::speed_estimate` (`speed_estimate` in
+// Python; not in the paper).
+enum TwmrSpeedEstimate
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  // `d'` as measured (the default).
+  TWMR_SPEED_ESTIMATE_ENCODERS = 0,
+  // The complementary filter of the encoders' speed and the linearized
+  // balance's acceleration (`speed_estimate="fused"`).
+  TWMR_SPEED_ESTIMATE_FUSED = 1,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum TwmrSpeedEstimate TwmrSpeedEstimate;
+#else
+typedef uint32_t TwmrSpeedEstimate;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
@@ -299,6 +326,16 @@ typedef struct {
   uint32_t preset;
   // Sampling period (s), > 0; the default is 0.001 (1 kHz).
   double ts;
+  // Slip detection and traction control (m/s, > 0; `INFINITY`, the
+  // default, for none): `slip_speed` in Python. 0.3 on a robot whose
+  // position comes from wheel encoders.
+  double slip_speed;
+  // One of `TwmrSpeedEstimate`.
+  uint32_t speed_estimate;
+  // The friction coefficient of a traction bound `|f_d| <= mu N` added to
+  // the force limit (37) (`INFINITY`, the default, for none):
+  // `traction_limit` in Python.
+  double traction_limit;
 } TwmrControllerOptions;
 
 // Latched faults of a controller (cleared by `twmr_controller_reset`).

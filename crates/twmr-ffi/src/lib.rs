@@ -34,9 +34,11 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::{fit_knots, validate_samples, Interpolation, Knot, Trajectory};
 use twmr_core::control::Controller;
-use twmr_core::lqr::{LqrController, LqrOptions};
+use twmr_core::lqr::{LqrController, LqrOptions, LqrReference};
+use twmr_core::monitor::SpeedEstimate;
 use twmr_core::pfc::{PfcController, PfcOptions};
 use twmr_core::plant::{External, Integrator, Plant, State, Torque};
+use twmr_core::shared::SharedOptions;
 use twmr_core::{CoreError, RobotParams};
 
 /// What a call returned. `TWMR_STATUS_OK` is 0; every other value is an
@@ -578,6 +580,24 @@ pub enum TwmrPreset {
     /// The PFC exactly as printed in the paper (`preset="paper"` in Python);
     /// only for `TWMR_CONTROLLER_KIND_PFC`.
     Paper = 1,
+    /// The robust design of each kind, not in the paper: the offset-free
+    /// PFC (`PfcController(preset="offset_free")`), the cascade with gains
+    /// designed for the model (`CascadeController(preset="tuned")`), the LQR
+    /// following the model's stable inversion of the command
+    /// (`LqrController(reference="inversion")`).
+    Robust = 2,
+}
+
+/// Values of `TwmrControllerOptions::speed_estimate` (`speed_estimate` in
+/// Python; not in the paper).
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TwmrSpeedEstimate {
+    /// `d'` as measured (the default).
+    Encoders = 0,
+    /// The complementary filter of the encoders' speed and the linearized
+    /// balance's acceleration (`speed_estimate="fused"`).
+    Fused = 1,
 }
 
 /// How to build a controller. Fill with `twmr_controller_options_default`.
@@ -590,6 +610,16 @@ pub struct TwmrControllerOptions {
     pub preset: u32,
     /// Sampling period (s), > 0; the default is 0.001 (1 kHz).
     pub ts: f64,
+    /// Slip detection and traction control (m/s, > 0; `INFINITY`, the
+    /// default, for none): `slip_speed` in Python. 0.3 on a robot whose
+    /// position comes from wheel encoders.
+    pub slip_speed: f64,
+    /// One of `TwmrSpeedEstimate`.
+    pub speed_estimate: u32,
+    /// The friction coefficient of a traction bound `|f_d| <= mu N` added to
+    /// the force limit (37) (`INFINITY`, the default, for none):
+    /// `traction_limit` in Python.
+    pub traction_limit: f64,
 }
 
 /// Default options: the PFC with the library's defaults at 1 kHz.
@@ -604,10 +634,14 @@ pub unsafe extern "C" fn twmr_controller_options_default(
     guard(|| {
         // SAFETY: the caller passes NULL or a valid pointer.
         let out = unsafe { out.as_mut() }.ok_or(TwmrStatus::NullPointer)?;
+        let shared = PfcOptions::default().shared;
         *out = TwmrControllerOptions {
             kind: TwmrControllerKind::Pfc as u32,
             preset: TwmrPreset::Default as u32,
-            ts: PfcOptions::default().shared.ts,
+            ts: shared.ts,
+            slip_speed: shared.monitor.slip_speed,
+            speed_estimate: TwmrSpeedEstimate::Encoders as u32,
+            traction_limit: shared.traction_limit,
         };
         Ok(())
     })
@@ -627,29 +661,47 @@ impl AnyController {
         if !(ts.is_finite() && ts > 0.0) {
             return Err(TwmrStatus::InvalidArgument);
         }
-        let paper = match o.preset {
-            0 => false,
-            1 => true,
+        let speed_estimate = match o.speed_estimate {
+            0 => SpeedEstimate::Encoders,
+            1 => SpeedEstimate::Fused,
             _ => return Err(TwmrStatus::InvalidArgument),
         };
-        Ok(match o.kind {
-            0 => {
-                let mut opts = if paper {
-                    PfcOptions::paper()
-                } else {
-                    PfcOptions::default()
+        // The options every kind shares (the core validates them).
+        let shared = |mut s: SharedOptions| {
+            s.ts = ts;
+            s.monitor.slip_speed = o.slip_speed;
+            s.monitor.speed_estimate = speed_estimate;
+            s.traction_limit = o.traction_limit;
+            s
+        };
+        const DEFAULT: u32 = TwmrPreset::Default as u32;
+        const PAPER: u32 = TwmrPreset::Paper as u32;
+        const ROBUST: u32 = TwmrPreset::Robust as u32;
+        Ok(match (o.kind, o.preset) {
+            (0, DEFAULT | PAPER | ROBUST) => {
+                let mut opts = match o.preset {
+                    PAPER => PfcOptions::paper(),
+                    ROBUST => PfcOptions::offset_free(),
+                    _ => PfcOptions::default(),
                 };
-                opts.shared.ts = ts;
+                opts.shared = shared(opts.shared);
                 Self::Pfc(PfcController::new(model, opts)?)
             }
-            1 if !paper => {
-                let mut opts = CascadeOptions::default();
-                opts.shared.ts = ts;
+            (1, DEFAULT | ROBUST) => {
+                let mut opts = if o.preset == ROBUST {
+                    CascadeOptions::tuned()
+                } else {
+                    CascadeOptions::default()
+                };
+                opts.shared = shared(opts.shared);
                 Self::Cascade(CascadeController::new(model, opts)?)
             }
-            2 if !paper => {
+            (2, DEFAULT | ROBUST) => {
                 let mut opts = LqrOptions::default();
-                opts.shared.ts = ts;
+                if o.preset == ROBUST {
+                    opts.reference = LqrReference::Inversion;
+                }
+                opts.shared = shared(opts.shared);
                 Self::Lqr(LqrController::new(model, opts)?)
             }
             _ => return Err(TwmrStatus::InvalidArgument),

@@ -28,6 +28,9 @@ fn options_default() -> TwmrControllerOptions {
         kind: 99,
         preset: 99,
         ts: f64::NAN,
+        slip_speed: f64::NAN,
+        speed_estimate: 99,
+        traction_limit: f64::NAN,
     };
     // SAFETY: a valid out-pointer.
     assert_eq!(
