@@ -575,3 +575,24 @@ def test_corrupt_bytes_raise_only_config_error(tmp_path, blob, cut):
         twmr.SimResult.load(f)
     except ConfigError:
         pass
+
+
+def test_a_user_file_too_large_is_refused_before_it_is_read(tmp_path):
+    # A samples CSV, a scenario file and a parameter file one byte over
+    # twmr._checks.MAX_TEXT_BYTES (256 MiB; sparse, so nothing is written):
+    # each is refused from its size, before Python reads it (reading and
+    # splitting it would take gigabytes), with the file and the limit named.
+    from twmr import _checks, config
+
+    big = tmp_path / "big.txt"
+    with open(big, "wb") as f:
+        f.truncate(_checks.MAX_TEXT_BYTES + 1)
+    readers = [
+        lambda: twmr.Samples.from_csv(big),
+        lambda: config.load(big),
+        lambda: twmr.RobotParams.from_toml(big),
+    ]
+    for read in readers:
+        # The message gives the size: the refusal came from the file's size.
+        with pytest.raises(ConfigError, match="268435457 bytes, more than the 268435456"):
+            read()

@@ -14,7 +14,14 @@ import numpy as np
 from twmr.exceptions import ConfigError, InputError, InputTypeError
 
 
-def read_text(path: Path, what: str, encoding: str = "utf-8") -> str:
+MAX_TEXT_BYTES = 256 * 2**20
+"""The largest user text file twmr reads (bytes): 256 MiB, ten million
+samples of a CSV command at about 25 bytes a row."""
+
+
+def read_text(
+    path: Path, what: str, encoding: str = "utf-8", *, max_bytes: int = MAX_TEXT_BYTES
+) -> str:
     """The text of the user's file ``path``.
 
     Parameters
@@ -25,6 +32,8 @@ def read_text(path: Path, what: str, encoding: str = "utf-8") -> str:
         What the file holds, for the message (``"parameters"``).
     encoding : str, default "utf-8"
         Its encoding (``"utf-8-sig"`` drops a byte-order mark).
+    max_bytes : int, default MAX_TEXT_BYTES
+        A larger file is refused before it is read.
 
     Returns
     -------
@@ -35,9 +44,15 @@ def read_text(path: Path, what: str, encoding: str = "utf-8") -> str:
     ------
     twmr.exceptions.ConfigError
         ``"<path>: cannot read <what>: <why>"`` when it cannot be read or is
-        not UTF-8 text.
+        not UTF-8 text, or is larger than ``max_bytes``.
     """
     try:
+        size = path.stat().st_size
+        if size > max_bytes:
+            raise ConfigError(
+                f"{path}: cannot read {what}: {size} bytes, more than the "
+                f"{max_bytes} twmr reads (twmr._checks.MAX_TEXT_BYTES)"
+            )
         return path.read_text(encoding=encoding)
     except (OSError, UnicodeDecodeError) as e:
         why = e.strerror if isinstance(e, OSError) else "not UTF-8 text"
