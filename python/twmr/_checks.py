@@ -13,7 +13,6 @@ import numpy as np
 
 from twmr.exceptions import ConfigError, InputError, InputTypeError
 
-
 MAX_TEXT_BYTES = 256 * 2**20
 """The largest user text file twmr reads (bytes): 256 MiB, ten million
 samples of a CSV command at about 25 bytes a row."""
