@@ -238,8 +238,6 @@ impl Refusal {
     }
 }
 
-/// The checks of [`Trajectory::samples`] and [`Trajectory::samples_with_yaw`]
-/// (in that order: the yaw's first).
 /// The largest sample value accepted, `|d_i|` (m) and `|phi_i|` (rad):
 /// 1e9, a million kilometres. Far beyond it the monotone fit's products of
 /// slopes lose the samples' range (fuzzing found a PCHIP yaw of -5.9e270 rad
@@ -247,34 +245,55 @@ impl Refusal {
 /// fuzz/fuzz_targets/trajectory_samples.rs).
 pub const MAX_SAMPLE_VALUE: f64 = 1e9;
 
+/// [`Refusal::Shape`] unless the array `name` has `len == n` entries.
+const fn check_len(name: &'static str, len: usize, n: usize) -> Result<(), Refusal> {
+    if len == n {
+        Ok(())
+    } else {
+        Err(Refusal::Shape {
+            name,
+            expected: n,
+            got: len,
+        })
+    }
+}
+
+/// [`Refusal::Invalid`] for the first of `v` that is NaN or beyond
+/// [`MAX_SAMPLE_VALUE`].
+const fn check_values(
+    name: &'static str,
+    v: &[f64],
+    expected: &'static str,
+) -> Result<(), Refusal> {
+    let mut i = 0;
+    while i < v.len() {
+        if v[i].is_nan() || v[i].abs() > MAX_SAMPLE_VALUE {
+            return Err(Refusal::Invalid {
+                name,
+                value: v[i],
+                expected,
+            });
+        }
+        i += 1;
+    }
+    Ok(())
+}
+
+/// The checks of [`Trajectory::samples`] and [`Trajectory::samples_with_yaw`]
+/// (in that order: the yaw's first).
 const fn check_samples(t: &[f64], d: &[f64], phi: Option<&[f64]>) -> Result<(), Refusal> {
     let n = t.len();
     if let Some(p) = phi {
-        if p.len() != n {
-            return Err(Refusal::Shape {
-                name: "phi",
-                expected: n,
-                got: p.len(),
-            });
+        if let Err(e) = check_len("phi", p.len(), n) {
+            return Err(e);
         }
-        let mut i = 0;
-        while i < n {
-            if p[i].is_nan() || p[i].abs() > MAX_SAMPLE_VALUE {
-                return Err(Refusal::Invalid {
-                    name: "phi",
-                    value: p[i],
-                    expected: "finite yaw angles within +-1e9 rad (MAX_SAMPLE_VALUE)",
-                });
-            }
-            i += 1;
+        let yaw = "finite yaw angles within +-1e9 rad (MAX_SAMPLE_VALUE)";
+        if let Err(e) = check_values("phi", p, yaw) {
+            return Err(e);
         }
     }
-    if d.len() != n {
-        return Err(Refusal::Shape {
-            name: "d",
-            expected: n,
-            got: d.len(),
-        });
+    if let Err(e) = check_len("d", d.len(), n) {
+        return Err(e);
     }
     if n < 2 {
         return Err(Refusal::Invalid {
@@ -283,16 +302,9 @@ const fn check_samples(t: &[f64], d: &[f64], phi: Option<&[f64]>) -> Result<(), 
             expected: "at least 2 samples",
         });
     }
-    let mut i = 0;
-    while i < n {
-        if d[i].is_nan() || d[i].abs() > MAX_SAMPLE_VALUE {
-            return Err(Refusal::Invalid {
-                name: "d",
-                value: d[i],
-                expected: "finite positions within +-1e9 m (MAX_SAMPLE_VALUE)",
-            });
-        }
-        i += 1;
+    let positions = "finite positions within +-1e9 m (MAX_SAMPLE_VALUE)";
+    if let Err(e) = check_values("d", d, positions) {
+        return Err(e);
     }
     if !(t[0].is_finite() && t[0] >= 0.0) {
         return Err(Refusal::Invalid {
@@ -432,28 +444,18 @@ const fn fit_channel(
     *channel(&mut out[n - 1], yaw) = [((c3 * h + c2) * h + c1) * h + c0, 0.0, 0.0, 0.0];
 }
 
-/// [`fit_knots`], with a `Copy` error.
-const fn fit_into(
+/// The fit of samples that passed [`check_samples`] into `out`, which has
+/// room for them (`out.len() >= t.len()`, the callers' checks): writes
+/// `out[..t.len()]`.
+const fn fit_checked(
     t: &[f64],
     d: &[f64],
     phi: Option<&[f64]>,
     interpolation: Interpolation,
     out: &mut [Knot],
-) -> Result<usize, Refusal> {
-    match check_samples(t, d, phi) {
-        Ok(()) => {}
-        Err(e) => return Err(e),
-    }
-    let n = t.len();
-    if out.len() < n {
-        return Err(Refusal::Invalid {
-            name: "knots",
-            value: out.len() as f64,
-            expected: "storage for at least one knot per sample",
-        });
-    }
+) {
     let mut i = 0;
-    while i < n {
+    while i < t.len() {
         out[i] = Knot::ZERO;
         out[i].t = t[i];
         i += 1;
@@ -462,7 +464,6 @@ const fn fit_into(
     if let Some(p) = phi {
         fit_channel(t, p, interpolation, out, true);
     }
-    Ok(n)
 }
 
 /// Fit the piecewise cubic through the samples `(t[i], d[i])` (s, m), and a
@@ -484,10 +485,19 @@ pub const fn fit_knots(
     interpolation: Interpolation,
     out: &mut [Knot],
 ) -> Result<usize, CoreError> {
-    match fit_into(t, d, phi, interpolation, out) {
-        Ok(n) => Ok(n),
-        Err(e) => Err(e.into_error()),
+    if let Err(e) = check_samples(t, d, phi) {
+        return Err(e.into_error());
     }
+    let n = t.len();
+    if out.len() < n {
+        return Err(CoreError::InvalidArgument {
+            name: "knots",
+            value: out.len() as f64,
+            expected: "storage for at least one knot per sample",
+        });
+    }
+    fit_checked(t, d, phi, interpolation, out);
+    Ok(n)
 }
 
 /// [`fit_knots`] into an array of `N` knots, e.g. for a `static` computed at
@@ -518,10 +528,13 @@ pub const fn knots<const N: usize>(
         Some(p) => Some(p),
         None => None,
     };
-    match fit_into(t, d, phi, interpolation, &mut out) {
-        Ok(_) => Some(out),
-        Err(_) => None,
+    // `out` has room for the N samples; a refusal is dropped here, in a
+    // `const fn`, so it is a `Refusal` (no destructor), not a `CoreError`.
+    if check_samples(t, d, phi).is_err() {
+        return None;
     }
+    fit_checked(t, d, phi, interpolation, &mut out);
+    Some(out)
 }
 
 /// How far [`Trajectory::samples`] lets its fit end from the last sample:
@@ -961,8 +974,19 @@ pub fn peaks(knots: &[Knot]) -> Peaks {
     let mut p = Peaks::default();
     let mut v_prev = 0.0;
     for w in knots.windows(2) {
-        let h = w[1].t - w[0].t;
-        let [_, c1, c2, c3] = w[0].d;
+        v_prev = p.add_segment(w[1].t - w[0].t, w[0].d, v_prev);
+    }
+    p.speed_jump = p.speed_jump.max(v_prev.abs());
+    p
+}
+
+impl Peaks {
+    /// Take in the segment of length `h` (s) with the cubic's coefficients
+    /// `c`, entered at the speed `v_prev` (m/s, the previous segment's end
+    /// speed, 0 for the first): returns the speed at its end. After the
+    /// last segment, the jump to rest is `|v_end|`.
+    fn add_segment(&mut self, h: f64, c: [f64; 4], v_prev: f64) -> f64 {
+        let [_, c1, c2, c3] = c;
         let dv = |s: f64| (3.0 * c3 * s + 2.0 * c2) * s + c1;
         let mut speed = dv(0.0).abs().max(dv(h).abs());
         if c3 != 0.0 {
@@ -971,16 +995,14 @@ pub fn peaks(knots: &[Knot]) -> Peaks {
                 speed = speed.max(dv(s).abs());
             }
         }
-        p.speed = p.speed.max(speed);
-        p.accel = p
+        self.speed = self.speed.max(speed);
+        self.accel = self
             .accel
             .max((2.0 * c2).abs())
             .max((2.0 * c2 + 6.0 * c3 * h).abs());
-        p.speed_jump = p.speed_jump.max((c1 - v_prev).abs());
-        v_prev = dv(h);
+        self.speed_jump = self.speed_jump.max((c1 - v_prev).abs());
+        dv(h)
     }
-    p.speed_jump = p.speed_jump.max(v_prev.abs());
-    p
 }
 
 #[cfg(feature = "std")]
@@ -1014,28 +1036,13 @@ mod tests {
 
         impl Sampled {
             /// The former `Sampled::peaks`, over separate times and
-            /// coefficients.
+            /// coefficients (the per-segment arithmetic, which the knots
+            /// did not change, is the current one).
             pub fn peaks(&self) -> Peaks {
                 let mut p = Peaks::default();
                 let mut v_prev = 0.0;
                 for (i, c) in self.coef.iter().enumerate() {
-                    let h = self.t[i + 1] - self.t[i];
-                    let [_, c1, c2, c3] = *c;
-                    let dv = |s: f64| (3.0 * c3 * s + 2.0 * c2) * s + c1;
-                    let mut speed = dv(0.0).abs().max(dv(h).abs());
-                    if c3 != 0.0 {
-                        let s = -c2 / (3.0 * c3);
-                        if s > 0.0 && s < h {
-                            speed = speed.max(dv(s).abs());
-                        }
-                    }
-                    p.speed = p.speed.max(speed);
-                    p.accel = p
-                        .accel
-                        .max((2.0 * c2).abs())
-                        .max((2.0 * c2 + 6.0 * c3 * h).abs());
-                    p.speed_jump = p.speed_jump.max((c1 - v_prev).abs());
-                    v_prev = dv(h);
+                    v_prev = p.add_segment(self.t[i + 1] - self.t[i], *c, v_prev);
                 }
                 p.speed_jump = p.speed_jump.max(v_prev.abs());
                 p
@@ -1562,41 +1569,59 @@ mod tests {
         // coefficient arrays; the same floating-point operations in the same
         // order must give the same bits, so every command sample of the old
         // and the new implementation must be equal bit for bit.
+        for (t, d, phi, mode, new) in heap_commands() {
+            let old = legacy::Sampled {
+                t: t.as_slice().into(),
+                coef: legacy::fit(&t, &d, mode).into(),
+                phi: phi.as_ref().map(|phi| legacy::fit(&t, phi, mode).into()),
+                interpolation: mode,
+            };
+            assert_eq!(new.start(), old.start(), "{mode:?}, n = {}", t.len());
+            // The peaks that command shaping scales by, bit for bit.
+            let Trajectory::Samples(s) = &new else {
+                unreachable!()
+            };
+            let (pn, po) = (s.peaks(), old.peaks());
+            assert_eq!(
+                [pn.speed, pn.accel, pn.speed_jump].map(f64::to_bits),
+                [po.speed, po.accel, po.speed_jump].map(f64::to_bits)
+            );
+            for x in probe_times(&t) {
+                assert_eq!(
+                    bits(new.sample(x)),
+                    bits(old.sample(x)),
+                    "{mode:?}, yaw {}, n = {}, t = {x}",
+                    phi.is_some(),
+                    t.len()
+                );
+            }
+        }
+    }
+
+    /// Every set of [`sample_sets`] in every mode, without and with its yaw
+    /// profile (`phi` `None` and `Some`), and the heap command of it.
+    #[cfg(feature = "std")]
+    #[allow(clippy::type_complexity)]
+    fn heap_commands() -> Vec<(
+        Vec<f64>,
+        Vec<f64>,
+        Option<Vec<f64>>,
+        Interpolation,
+        Trajectory,
+    )> {
+        let mut out = Vec::new();
         for (t, d, phi) in sample_sets() {
             for mode in MODES {
-                for yaw in [false, true] {
-                    let new = if yaw {
-                        Trajectory::samples_with_yaw(&t, &d, &phi, mode).unwrap()
-                    } else {
-                        Trajectory::samples(&t, &d, mode).unwrap()
+                for phi in [None, Some(phi.clone())] {
+                    let heap = match &phi {
+                        Some(phi) => Trajectory::samples_with_yaw(&t, &d, phi, mode),
+                        None => Trajectory::samples(&t, &d, mode),
                     };
-                    let old = legacy::Sampled {
-                        t: t.as_slice().into(),
-                        coef: legacy::fit(&t, &d, mode).into(),
-                        phi: yaw.then(|| legacy::fit(&t, &phi, mode).into()),
-                        interpolation: mode,
-                    };
-                    assert_eq!(new.start(), old.start(), "{mode:?}, n = {}", t.len());
-                    // The peaks that command shaping scales by, bit for bit.
-                    let Trajectory::Samples(s) = &new else {
-                        unreachable!()
-                    };
-                    let (pn, po) = (s.peaks(), old.peaks());
-                    assert_eq!(
-                        [pn.speed, pn.accel, pn.speed_jump].map(f64::to_bits),
-                        [po.speed, po.accel, po.speed_jump].map(f64::to_bits)
-                    );
-                    for x in probe_times(&t) {
-                        assert_eq!(
-                            bits(new.sample(x)),
-                            bits(old.sample(x)),
-                            "{mode:?}, yaw {yaw}, n = {}, t = {x}",
-                            t.len()
-                        );
-                    }
+                    out.push((t.clone(), d.clone(), phi, mode, heap.unwrap()));
                 }
             }
         }
+        out
     }
 
     /// `'static` storage for a test (the firmware's `static` array).
@@ -1611,33 +1636,23 @@ mod tests {
         // The same fit and the same evaluation over knots in storage the
         // caller owns: the command must equal the Arc one's bit for bit, with
         // spare capacity in the storage (only the prefix is followed).
-        for (t, d, phi) in sample_sets() {
-            for mode in MODES {
-                for yaw in [false, true] {
-                    let storage = leak(t.len() + 3);
-                    let n =
-                        fit_knots(&t, &d, yaw.then_some(phi.as_slice()), mode, storage).unwrap();
-                    assert_eq!(n, t.len());
-                    let knots: &'static [Knot] = &storage[..n];
-                    let fixed = Trajectory::from_knots(knots).unwrap();
-                    let heap = if yaw {
-                        Trajectory::samples_with_yaw(&t, &d, &phi, mode).unwrap()
-                    } else {
-                        Trajectory::samples(&t, &d, mode).unwrap()
-                    };
-                    let Trajectory::Samples(h) = &heap else {
-                        unreachable!()
-                    };
-                    assert_eq!(h.knots(), knots);
-                    let Trajectory::StaticSamples(f) = &fixed else {
-                        unreachable!()
-                    };
-                    assert_eq!(f.peaks(), h.peaks());
-                    assert_eq!(fixed.start(), heap.start());
-                    for x in probe_times(&t) {
-                        assert_eq!(bits(fixed.sample(x)), bits(heap.sample(x)), "t = {x}");
-                    }
-                }
+        for (t, d, phi, mode, heap) in heap_commands() {
+            let storage = leak(t.len() + 3);
+            let n = fit_knots(&t, &d, phi.as_deref(), mode, storage).unwrap();
+            assert_eq!(n, t.len());
+            let knots: &'static [Knot] = &storage[..n];
+            let fixed = Trajectory::from_knots(knots).unwrap();
+            let Trajectory::Samples(h) = &heap else {
+                unreachable!()
+            };
+            assert_eq!(h.knots(), knots);
+            let Trajectory::StaticSamples(f) = &fixed else {
+                unreachable!()
+            };
+            assert_eq!(f.peaks(), h.peaks());
+            assert_eq!(fixed.start(), heap.start());
+            for x in probe_times(&t) {
+                assert_eq!(bits(fixed.sample(x)), bits(heap.sample(x)), "t = {x}");
             }
         }
     }
