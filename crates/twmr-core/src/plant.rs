@@ -23,7 +23,7 @@
 use crate::error::{check_finite, CoreError};
 use crate::math::{self, Dual, Real};
 use crate::params::RobotParams;
-use nalgebra::{Matrix4, SMatrix, SVector, Vector3, Vector4};
+use nalgebra::{Matrix4, RowVector3, SMatrix, SVector, Vector3, Vector4};
 
 /// The longest step [`Plant::checked_step`] accepts (s). The body falls with a
 /// time constant of about `sqrt(l / g)`, 0.1-0.2 s for robots of this kind, so
@@ -93,6 +93,24 @@ impl Integrator {
             Self::SemiImplicitEuler => "semi_implicit_euler",
         }
     }
+}
+
+/// Trigonometric and inertial terms at one configuration, shared by the mass
+/// matrix, the bias and the dynamics (each sine and cosine computed once).
+pub(crate) struct Config<T> {
+    pub(crate) sp: T,
+    pub(crate) cp: T,
+    pub(crate) sa: T,
+    pub(crate) spsi: T,
+    pub(crate) cpsi: T,
+    pub(crate) m13: T,
+    pub(crate) m14: T,
+    pub(crate) m22: T,
+    pub(crate) m33: T,
+    pub(crate) m34: T,
+    /// `d m22 / d theta_p`, `d m22 / d theta_a`.
+    pub(crate) dm22_p: T,
+    pub(crate) dm22_a: T,
 }
 
 /// Combinations of parameters used by the dynamics, precomputed whenever the
@@ -173,27 +191,7 @@ impl Consts {
             inv_omega_c: 1.0 / p.friction_smoothing_velocity,
         }
     }
-}
 
-/// Trigonometric and inertial terms at one configuration, shared by the mass
-/// matrix, the bias and the dynamics (each sine and cosine computed once).
-pub(crate) struct Config<T> {
-    pub(crate) sp: T,
-    pub(crate) cp: T,
-    pub(crate) sa: T,
-    pub(crate) spsi: T,
-    pub(crate) cpsi: T,
-    pub(crate) m13: T,
-    pub(crate) m14: T,
-    pub(crate) m22: T,
-    pub(crate) m33: T,
-    pub(crate) m34: T,
-    /// `d m22 / d theta_p`, `d m22 / d theta_a`.
-    pub(crate) dm22_p: T,
-    pub(crate) dm22_a: T,
-}
-
-impl Consts {
     #[inline(always)]
     pub(crate) fn config<T: Real>(&self, tp: T, ta: T) -> Config<T> {
         let (sp, cp) = tp.sin_cos();
@@ -315,20 +313,9 @@ impl Consts {
             k.m34,
             T::cst(self.m44),
         );
-        let c11 = d * ff - e * e;
-        let c12 = cc * e - b * ff;
-        let c13 = b * e - cc * d;
-        let c22 = a * ff - cc * cc;
-        let c23 = b * cc - a * e;
-        let c33 = a * d - b * b;
-        let inv_det = T::cst(1.0) / (a * c11 + b * c12 + cc * c13);
-        let (r1, r3, r4) = (r[0], r[2], r[3]);
-        [
-            (c11 * r1 + c12 * r3 + c13 * r4) * inv_det,
-            r[1] / k.m22,
-            (c12 * r1 + c22 * r3 + c23 * r4) * inv_det,
-            (c13 * r1 + c23 * r3 + c33 * r4) * inv_det,
-        ]
+        let (adj, inv_det) = sym3_adjugate([a, b, cc, d, e, ff]);
+        let [d_dd, p_dd, a_dd] = sym3_solve(adj, inv_det, [r[0], r[2], r[3]]);
+        [d_dd, r[1] / k.m22, p_dd, a_dd]
     }
 }
 
@@ -425,20 +412,13 @@ impl Plant {
     /// forces.
     pub fn input_matrix(&self) -> SMatrix<f64, 4, 3> {
         let (n, r, h) = (self.k.n_w, self.k.r, self.k.half_tread);
-        SMatrix::<f64, 4, 3>::new(
-            n / r,
-            n / r,
-            0.0,
-            h * n / r,
-            -h * n / r,
-            0.0,
-            -n,
-            -n,
-            0.0,
-            0.0,
-            0.0,
-            self.k.n_a,
-        )
+        // Rows d, phi_v, theta_p, theta_a; columns tau_r, tau_l, tau_a.
+        SMatrix::<f64, 4, 3>::from_rows(&[
+            RowVector3::new(n / r, n / r, 0.0),
+            RowVector3::new(h * n / r, -h * n / r, 0.0),
+            RowVector3::new(-n, -n, 0.0),
+            RowVector3::new(0.0, 0.0, self.k.n_a),
+        ])
     }
 
     /// The inertia matrix `M(q)` of eq. (6) (SI units; row/column `d` in kg).
@@ -517,60 +497,7 @@ impl Plant {
         State::from([x[4], x[5], x[6], x[7], qdd[0], qdd[1], qdd[2], qdd[3]])
     }
 
-    /// One fixed step of length `dt` (s), torques and external input held.
-    ///
-    /// `dt` is not checked here (this is the simulator's inner loop); use
-    /// [`Plant::checked_step`] for untrusted input.
-    pub fn step(
-        &self,
-        x: &State,
-        tau: &Torque,
-        ext: &External,
-        dt: f64,
-        method: Integrator,
-    ) -> State {
-        step::<8, 4>(x, dt, method, |s| self.dynamics(s, tau, ext))
-    }
-
-    /// One step of the state together with the planar position of the axle
-    /// centre, `x' = v cos(phi_v)`, `y' = v sin(phi_v)`, integrated with the
-    /// same method.
-    pub fn step_with_pose(
-        &self,
-        x: &State,
-        pose: &Pose,
-        tau: &Torque,
-        ext: &External,
-        dt: f64,
-        method: Integrator,
-    ) -> (State, Pose) {
-        step_with_pose(
-            x,
-            pose,
-            dt,
-            method,
-            4,
-            |s| self.dynamics(s, tau, ext),
-            |s| self.step(s, tau, ext, dt, method),
-        )
-    }
-
-    /// [`Plant::step`] with its inputs checked first.
-    ///
-    /// # Errors
-    /// [`CoreError::NonFinite`] for a non-finite state, torque or push;
-    /// [`CoreError::InvalidArgument`] for `dt` not finite and > 0.
-    pub fn checked_step(
-        &self,
-        x: &State,
-        tau: &Torque,
-        ext: &External,
-        dt: f64,
-        method: Integrator,
-    ) -> Result<State, CoreError> {
-        check_step(x.as_slice(), tau, ext, dt)?;
-        Ok(self.step(x, tau, ext, dt, method))
-    }
+    integration_methods!(Plant, State, 8);
 
     /// Kinetic plus potential energy (J); the potential is zero with every
     /// centre of gravity at axle height.
@@ -647,6 +574,103 @@ impl Plant {
     }
 }
 
+/// The inverse of a symmetric 3x3 matrix `[[a b c] [b d e] [c e f]]` by
+/// its adjugate (the plants' `(d, theta_p, theta_a)` blocks, positive
+/// definite): the cofactors `[c11, c12, c13, c22, c23, c33]` and `1 / det`.
+#[inline(always)]
+pub(crate) fn sym3_adjugate<T: Real>([a, b, c, d, e, f]: [T; 6]) -> ([T; 6], T) {
+    let c11 = d * f - e * e;
+    let c12 = c * e - b * f;
+    let c13 = b * e - c * d;
+    let adj = [c11, c12, c13, a * f - c * c, b * c - a * e, a * d - b * b];
+    (adj, T::cst(1.0) / (a * c11 + b * c12 + c * c13))
+}
+
+/// The solution `x` of `M x = r` from [`sym3_adjugate`]'s `(adj, inv_det)`.
+#[inline(always)]
+pub(crate) fn sym3_solve<T: Real>(
+    [c11, c12, c13, c22, c23, c33]: [T; 6],
+    inv_det: T,
+    [r1, r2, r3]: [T; 3],
+) -> [T; 3] {
+    [
+        (c11 * r1 + c12 * r2 + c13 * r3) * inv_det,
+        (c12 * r1 + c22 * r2 + c23 * r3) * inv_det,
+        (c13 * r1 + c23 * r2 + c33 * r3) * inv_det,
+    ]
+}
+
+/// The integration methods of a plant (`step`, `step_with_pose`,
+/// `checked_step`), written once for the rolling [`Plant`] and the
+/// [`crate::slip::SlipPlant`]: `$plant` has
+/// `dynamics(&self, &$state, &Torque, &External) -> $state`, and its state
+/// of `$n` entries is positions then rates (the rates start at `$n / 2`,
+/// `d'` first).
+macro_rules! integration_methods {
+    ($plant:ident, $state:ty, $n:literal) => {
+        #[doc = concat!(
+                    "One fixed step of length `dt` (s), torques and external input held.\n\n",
+                    "`dt` is not checked here (this is the simulator's inner loop); use [`",
+                    stringify!($plant),
+                    "::checked_step`] for untrusted input."
+                )]
+        pub fn step(
+            &self,
+            x: &$state,
+            tau: &Torque,
+            ext: &External,
+            dt: f64,
+            method: Integrator,
+        ) -> $state {
+            crate::plant::step::<$n, { $n / 2 }>(x, dt, method, |s| self.dynamics(s, tau, ext))
+        }
+
+        /// One step of the state together with the planar position of the
+        /// axle centre, `x' = v cos(phi_v)`, `y' = v sin(phi_v)`, integrated
+        /// with the same method.
+        pub fn step_with_pose(
+            &self,
+            x: &$state,
+            pose: &Pose,
+            tau: &Torque,
+            ext: &External,
+            dt: f64,
+            method: Integrator,
+        ) -> ($state, Pose) {
+            crate::plant::step_with_pose(
+                x,
+                pose,
+                dt,
+                method,
+                $n / 2,
+                |s| self.dynamics(s, tau, ext),
+                |s| self.step(s, tau, ext, dt, method),
+            )
+        }
+
+        #[doc = concat!(
+                    "[`",
+                    stringify!($plant),
+                    "::step`] with its inputs checked first.\n\n",
+                    "# Errors\n",
+                    "[`CoreError::NonFinite`] for a non-finite state, torque or push;\n",
+                    "[`CoreError::InvalidArgument`] for `dt` not finite, > 0 and <=\n",
+                    "[`crate::plant::MAX_STEP`]."
+                )]
+        pub fn checked_step(
+            &self,
+            x: &$state,
+            tau: &Torque,
+            ext: &External,
+            dt: f64,
+            method: Integrator,
+        ) -> Result<$state, CoreError> {
+            crate::plant::check_step(x.as_slice(), tau, ext, dt)?;
+            Ok(self.step(x, tau, ext, dt, method))
+        }
+    };
+}
+pub(crate) use integration_methods;
 /// One step of `dt` (s) of `x' = f(x)` for a state of `N = 2 H` entries,
 /// `H` positions then their rates: RK4, or semi-implicit Euler (rates
 /// first, positions from the new rates). The one integrator of

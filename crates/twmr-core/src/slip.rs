@@ -67,7 +67,7 @@
 use crate::error::CoreError;
 use crate::math;
 use crate::params::RobotParams;
-use crate::plant::{External, Integrator, Plant, Pose, State, Torque};
+use crate::plant::{sym3_adjugate, sym3_solve, External, Integrator, Plant, Pose, State, Torque};
 use nalgebra::SVector;
 
 /// State of the slip model `[d, phi_v, theta_p, theta_a, alpha_r, alpha_l,
@@ -295,18 +295,10 @@ impl SlipPlant {
         let d = k.m33 - 2.0 * self.jw * ratio;
         let e = k.m34;
         let ff = c.m44;
-        let c11 = d * ff - e * e;
-        let c12 = cc * e - b * ff;
-        let c13 = b * e - cc * d;
-        let c22 = a * ff - cc * cc;
-        let c23 = b * cc - a * e;
-        let c33 = a * d - b * b;
-        let inv_det = 1.0 / (a * c11 + b * c12 + cc * c13);
-        let y = [
-            (c11 * r1 + c12 * r3 + c13 * r4) * inv_det,
-            (c12 * r1 + c22 * r3 + c23 * r4) * inv_det,
-            (c13 * r1 + c23 * r3 + c33 * r4) * inv_det,
-        ];
+        let (adj, inv_det) = sym3_adjugate([a, b, cc, d, e, ff]);
+        let y = sym3_solve(adj, inv_det, [r1, r3, r4]);
+        // The solution for the right-hand side (1, g3, 0).
+        let [c11, c12, c13, c22, c23, _] = adj;
         let z = [
             (c11 + c12 * g3) * inv_det,
             (c12 + c22 * g3) * inv_det,
@@ -359,58 +351,8 @@ impl SlipPlant {
         self.eval(x, tau, ext).1
     }
 
-    /// One fixed step of length `dt` (s), torques and external input held
-    /// (the integrators of [`Plant::step`]). `dt` is not checked here.
-    pub fn step(
-        &self,
-        x: &SlipState,
-        tau: &Torque,
-        ext: &External,
-        dt: f64,
-        method: Integrator,
-    ) -> SlipState {
-        crate::plant::step::<12, 6>(x, dt, method, |s| self.dynamics(s, tau, ext))
-    }
-
-    /// [`SlipPlant::step`] with the planar position of the axle centre, as
-    /// [`Plant::step_with_pose`].
-    pub fn step_with_pose(
-        &self,
-        x: &SlipState,
-        pose: &Pose,
-        tau: &Torque,
-        ext: &External,
-        dt: f64,
-        method: Integrator,
-    ) -> (SlipState, Pose) {
-        crate::plant::step_with_pose(
-            x,
-            pose,
-            dt,
-            method,
-            6,
-            |s| self.dynamics(s, tau, ext),
-            |s| self.step(s, tau, ext, dt, method),
-        )
-    }
-
-    /// [`SlipPlant::step`] with its inputs checked first.
-    ///
-    /// # Errors
-    /// [`CoreError::NonFinite`] for a non-finite state, torque or push;
-    /// [`CoreError::InvalidArgument`] for `dt` not finite, > 0 and <=
-    /// [`crate::plant::MAX_STEP`].
-    pub fn checked_step(
-        &self,
-        x: &SlipState,
-        tau: &Torque,
-        ext: &External,
-        dt: f64,
-        method: Integrator,
-    ) -> Result<SlipState, CoreError> {
-        crate::plant::check_step(x.as_slice(), tau, ext, dt)?;
-        Ok(self.step(x, tau, ext, dt, method))
-    }
+    // The integrators of [`Plant::step`], for the slip state.
+    crate::plant::integration_methods!(SlipPlant, SlipState, 12);
 
     /// Kinetic plus potential energy (J), the potential zero with every
     /// centre of gravity at axle height (as [`Plant::energy`]).
