@@ -6,6 +6,13 @@ use crate::command::Trajectory;
 use crate::plant::{State, Torque};
 use crate::shaping::ShapingReport;
 
+/// `[(name, value)]` of the fields `$f` of `$s`, in the order given.
+macro_rules! named_fields {
+    ($s:expr; $($f:ident),+ $(,)?) => {
+        [$((stringify!($f), $s.$f)),+]
+    };
+}
+
 /// Internal signals of one tick, for logging (`NaN` where a controller has no
 /// such signal).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -46,6 +53,14 @@ impl Default for TickInfo {
     }
 }
 
+impl TickInfo {
+    /// Every signal with its field's name, in the fields' order (for the
+    /// bindings' dicts and logs).
+    pub fn signals(&self) -> [(&'static str, f64); 9] {
+        named_fields!(self; d_cmd, theta_p_cmd, f_d, u_pfc, u_limited, tau_s, a1, b1, load_mass)
+    }
+}
+
 /// Fault flags, latched until [`Controller::reset`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Status {
@@ -76,14 +91,14 @@ pub struct Status {
 impl Status {
     /// `true` if any fault is latched.
     pub fn any(&self) -> bool {
-        self.bad_measurement
-            || self.numerical_fault
-            || self.model_update_failed
-            || self.not_reset
-            || self.frozen
-            || self.imu_stale
-            || self.encoders_stale
-            || self.wheel_slip
+        self.flags().iter().any(|&(_, on)| on)
+    }
+
+    /// Every flag with its field's name, in the fields' order (for the
+    /// bindings' dicts and logs).
+    pub fn flags(&self) -> [(&'static str, bool); 8] {
+        named_fields!(self; bad_measurement, numerical_fault, model_update_failed, not_reset,
+            frozen, imu_stale, encoders_stale, wheel_slip)
     }
 }
 

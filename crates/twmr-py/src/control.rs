@@ -296,35 +296,16 @@ pub(crate) fn shaping_dict<'py>(
 
 fn status_dict<'py>(py: Python<'py>, s: &Status) -> Res<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    for (k, v) in [
-        ("bad_measurement", s.bad_measurement),
-        ("numerical_fault", s.numerical_fault),
-        ("model_update_failed", s.model_update_failed),
-        ("not_reset", s.not_reset),
-        ("frozen", s.frozen),
-        ("imu_stale", s.imu_stale),
-        ("encoders_stale", s.encoders_stale),
-        ("wheel_slip", s.wheel_slip),
-        ("ok", !s.any()),
-    ] {
+    for (k, v) in s.flags() {
         d.set_item(k, v)?;
     }
+    d.set_item("ok", !s.any())?;
     Ok(d)
 }
 
 fn info_dict<'py>(py: Python<'py>, i: &TickInfo) -> Res<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    for (k, v) in [
-        ("d_cmd", i.d_cmd),
-        ("theta_p_cmd", i.theta_p_cmd),
-        ("f_d", i.f_d),
-        ("u_pfc", i.u_pfc),
-        ("u_limited", i.u_limited),
-        ("tau_s", i.tau_s),
-        ("a1", i.a1),
-        ("b1", i.b1),
-        ("load_mass", i.load_mass),
-    ] {
+    for (k, v) in i.signals() {
         d.set_item(k, v)?;
     }
     Ok(d)
@@ -562,10 +543,10 @@ fn log_dict<'py>(py: Python<'py>, log: &SimLog, sc: &Scenario) -> Res<Bound<'py,
 pub(crate) fn simulate<'py>(
     py: Python<'py>,
     scenario: &Bound<'py, PyDict>,
-    controller: &Bound<'py, PyController>,
+    controller: PyRef<'py, PyController>,
 ) -> Res<Bound<'py, PyDict>> {
     let sc = self::scenario(scenario)?;
-    let mut ctrl = controller.borrow().inner.clone();
+    let mut ctrl = controller.inner.clone();
     let log = crate::detached(py, |stop| {
         run_sim(&sc, ctrl.get(), &mut || stop.load(Ordering::Relaxed))
     })?;

@@ -212,9 +212,49 @@ fn detached<R: Send>(
     }
 }
 
-/// The most steps [`PyPlant::rollout`] takes in one call: its output is
-/// `(n_steps + 1) x 8` floats, so this caps it at 640 MB.
+/// The most steps a rollout ([`PyPlant::rollout`], `slip_rollout`) takes in
+/// one call: its output is `(n_steps + 1) x N` floats, so this caps it at
+/// 640 MB for the rolling state (8), 960 MB for the slip state (12).
 const MAX_ROLLOUT_STEPS: usize = 10_000_000;
+
+/// `n_steps` steps of `step` from `x0` with the GIL released (Ctrl-C polled
+/// every 65,536 steps): the states as an `(n_steps + 1, N)` array, the first
+/// `x0`. `hint` ends the message when `n_steps` exceeds
+/// [`MAX_ROLLOUT_STEPS`] (what to call instead).
+pub(crate) fn rollout_states<'py, const N: usize>(
+    py: Python<'py>,
+    hint: &'static str,
+    x0: SVector<f64, N>,
+    n_steps: usize,
+    step: impl Fn(&SVector<f64, N>) -> SVector<f64, N> + Send,
+) -> Res<Bound<'py, PyArray2<f64>>> {
+    if n_steps > MAX_ROLLOUT_STEPS {
+        return core(Err(CoreError::TooLarge {
+            name: "n_steps",
+            value: n_steps as f64,
+            requested: n_steps as f64,
+            what: "rollout steps",
+            limit: MAX_ROLLOUT_STEPS as f64,
+            hint,
+        }));
+    }
+    let flat = detached(py, move |stop| {
+        let mut out = Vec::with_capacity((n_steps + 1) * N);
+        let mut x = x0;
+        out.extend_from_slice(x.as_slice());
+        for k in 0..n_steps {
+            if k % 65_536 == 65_535 && stop.load(std::sync::atomic::Ordering::Relaxed) {
+                return Err(CoreError::Interrupted);
+            }
+            x = step(&x);
+            out.extend_from_slice(x.as_slice());
+        }
+        Ok(out)
+    })?;
+    let arr = numpy::ndarray::Array2::from_shape_vec((n_steps + 1, N), flat)
+        .map_err(|e| raise(Kind::Input, e.to_string()))?;
+    Ok(numpy::IntoPyArray::into_pyarray(arr, py))
+}
 
 /// A length-`N` float vector from any 1-D array-like, checked for shape and
 /// finiteness.
@@ -560,36 +600,11 @@ impl PyPlant {
         let tau = vector::<3>(tau, "tau")?;
         let m = integrator(method)?;
         core(self.inner.checked_step(&x0, &tau, &External::NONE, dt, m))?;
-        let len = match n_steps.checked_add(1).and_then(|n| n.checked_mul(8)) {
-            Some(len) if n_steps <= MAX_ROLLOUT_STEPS => len,
-            _ => {
-                return core(Err(CoreError::TooLarge {
-                    name: "n_steps",
-                    value: n_steps as f64,
-                    requested: n_steps as f64,
-                    what: "rollout steps",
-                    limit: MAX_ROLLOUT_STEPS as f64,
-                    hint: "10^7 steps in one call; call rollout again from the last state",
-                }))
-            }
-        };
         let plant = &self.inner;
-        let flat = detached(py, |stop| {
-            let mut out = Vec::with_capacity(len);
-            let mut x = x0;
-            out.extend_from_slice(x.as_slice());
-            for k in 0..n_steps {
-                if k % 65_536 == 65_535 && stop.load(std::sync::atomic::Ordering::Relaxed) {
-                    return Err(CoreError::Interrupted);
-                }
-                x = plant.step(&x, &tau, &External::NONE, dt, m);
-                out.extend_from_slice(x.as_slice());
-            }
-            Ok(out)
-        })?;
-        let arr = numpy::ndarray::Array2::from_shape_vec((n_steps + 1, 8), flat)
-            .map_err(|e| raise(Kind::Input, e.to_string()))?;
-        Ok(numpy::IntoPyArray::into_pyarray(arr, py))
+        let hint = "10^7 steps in one call; call rollout again from the last state";
+        rollout_states(py, hint, x0, n_steps, |x| {
+            plant.step(x, &tau, &External::NONE, dt, m)
+        })
     }
 
     fn energy(&self, state: &Bound<'_, PyAny>) -> Res<f64> {

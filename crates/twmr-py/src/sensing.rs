@@ -3,7 +3,7 @@
 //! the core's wire form (`twmr_core::wire::scenario`); `control.rs` only
 //! calls [`wheels_item`].
 
-use crate::{core, detached, integrator, params_from_py, raise, vector, Kind, Res};
+use crate::{core, integrator, params_from_py, raise, rollout_states, vector, Kind, Res};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -67,9 +67,6 @@ impl PySensor {
     }
 }
 
-/// The most steps of one [`slip_rollout`]: (n + 1) x 12 floats, 960 MB.
-const MAX_SLIP_STEPS: usize = 10_000_000;
-
 /// Integrate the slip model `n_steps` fixed steps with constant torque from
 /// the slip state `state` (12); returns the states `(n_steps + 1, 12)`.
 /// The default `slip_velocity` is `SlipContact::DEFAULT_SLIP_VELOCITY`
@@ -100,32 +97,10 @@ pub(crate) fn slip_rollout<'py>(
     let tau = vector::<3>(tau, "tau")?;
     let m = integrator(method)?;
     core(sp.checked_step(&x0, &tau, &External::NONE, dt, m))?;
-    if n_steps > MAX_SLIP_STEPS {
-        return core(Err(CoreError::TooLarge {
-            name: "n_steps",
-            value: n_steps as f64,
-            requested: n_steps as f64,
-            what: "rollout steps",
-            limit: MAX_SLIP_STEPS as f64,
-            hint: "10^7 steps in one call; call slip_rollout again from the last state",
-        }));
-    }
-    let flat = detached(py, |stop| {
-        let mut out = Vec::with_capacity((n_steps + 1) * 12);
-        let mut x = x0;
-        out.extend_from_slice(x.as_slice());
-        for k in 0..n_steps {
-            if k % 65_536 == 65_535 && stop.load(std::sync::atomic::Ordering::Relaxed) {
-                return Err(CoreError::Interrupted);
-            }
-            x = sp.step(&x, &tau, &External::NONE, dt, m);
-            out.extend_from_slice(x.as_slice());
-        }
-        Ok(out)
-    })?;
-    let arr = numpy::ndarray::Array2::from_shape_vec((n_steps + 1, 12), flat)
-        .map_err(|e| raise(Kind::Input, e.to_string()))?;
-    Ok(numpy::IntoPyArray::into_pyarray(arr, py))
+    let hint = "10^7 steps in one call; call slip_rollout again from the last state";
+    rollout_states(py, hint, x0, n_steps, |x| {
+        sp.step(x, &tau, &External::NONE, dt, m)
+    })
 }
 
 /// The slip state (12) of a rolling state (8): the wheels turning as rolling
