@@ -7,7 +7,6 @@
 //! library code.
 #![allow(clippy::expect_used, clippy::unwrap_used, clippy::panic)]
 
-use core::f64::consts::FRAC_PI_2;
 use criterion::measurement::{Measurement, ValueFormatter};
 use criterion::{Criterion, Throughput};
 use std::time::{Duration, Instant};
@@ -17,25 +16,14 @@ use twmr_core::control::Controller;
 use twmr_core::mpc::{MpcController, MpcOptions};
 use twmr_core::pfc::{PfcController, PfcOptions};
 use twmr_core::shared::LoadEstimation;
-use twmr_core::sim::{simulate, Scenario, SimConfig};
-use twmr_core::{Plant, RobotParams, State};
+use twmr_core::sim::{simulate, Scenario};
+use twmr_core::{RobotParams, State};
 
 /// The paper scenario (IV-B): the real robot holds the 3 kg load, balanced at
 /// rest, the trapezoid (50) starts after `hold` seconds and runs 20 s.
 pub fn paper_scenario(hold: f64) -> Scenario {
-    let truth = RobotParams::default();
-    let (x0, _) = Plant::new(truth)
+    Scenario::balanced(RobotParams::default(), Trajectory::paper(hold), 20.0 + hold)
         .expect("reference robot")
-        .equilibrium(None, FRAC_PI_2)
-        .expect("equilibrium");
-    Scenario {
-        params: truth,
-        initial_state: x0,
-        command: Trajectory::paper(hold),
-        duration: 20.0 + hold,
-        events: vec![],
-        config: SimConfig::default(),
-    }
 }
 
 /// What the controller believes a priori: the reference robot without load.

@@ -2,59 +2,16 @@
 //! must not allocate) and robots drawn from a plausible range.
 #![allow(dead_code)]
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use arbitrary::Arbitrary;
 use twmr_core::RobotParams;
 
-/// The system allocator, counting the allocations of the current thread
-/// while [`count_allocations`] runs a closure.
-pub struct Counting;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<u64> = const { Cell::new(0) };
-}
-
-fn note() {
-    // `try_with`: the allocator may run while thread-locals are torn down.
-    let _ = COUNTING.try_with(|on| {
-        if on.get() {
-            let _ = COUNT.try_with(|c| c.set(c.get() + 1));
-        }
-    });
-}
-
-// SAFETY: every call is forwarded unchanged to `System`; the counter only
-// touches const-initialized thread-locals, which never allocate.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-/// Run `f`, returning its result and the number of heap allocations it made
-/// on this thread.
-pub fn count_allocations<T>(f: impl FnOnce() -> T) -> (T, u64) {
-    COUNT.with(|c| c.set(0));
-    COUNTING.with(|on| on.set(true));
-    let out = f();
-    COUNTING.with(|on| on.set(false));
-    (out, COUNT.with(|c| c.get()))
-}
+/// The allocation counter of twmr-core's tests (the controller tick must not
+/// allocate): [`Counting`], installed by each target as its global
+/// allocator, and [`count_allocations`].
+#[path = "../../crates/twmr-core/tests/common/alloc.rs"]
+mod alloc;
+#[allow(unused_imports)] // scenario_sim counts nothing
+pub use alloc::{count_allocations, Counting};
 
 /// A factor in `[0.5, 2]` from a byte (`128` is about 1).
 pub fn factor(b: u8) -> f64 {

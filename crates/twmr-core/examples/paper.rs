@@ -5,8 +5,8 @@ use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::Trajectory;
 use twmr_core::control::Controller;
 use twmr_core::pfc::{PfcController, PfcOptions};
-use twmr_core::sim::{simulate, Scenario, SimConfig, SimLog};
-use twmr_core::{CoreError, Plant, RobotParams};
+use twmr_core::sim::{simulate, Scenario, SimLog};
+use twmr_core::{CoreError, RobotParams};
 
 fn report(name: &str, log: &SimLog) {
     let n = log.t.len();
@@ -33,19 +33,11 @@ fn main() -> Result<(), CoreError> {
         load_mass: 0.0,
         ..truth
     };
-    let (x0, _) = Plant::new(truth)?.equilibrium(None, core::f64::consts::FRAC_PI_2)?;
     let hold = std::env::args()
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(1.0);
-    let sc = Scenario {
-        params: truth,
-        initial_state: x0,
-        command: Trajectory::paper(hold),
-        duration: 20.0 + hold,
-        events: vec![],
-        config: SimConfig::default(),
-    };
+    let sc = Scenario::balanced(truth, Trajectory::paper(hold), 20.0 + hold)?;
     let t0 = std::time::Instant::now();
     let mut pfc = PfcController::new(belief, PfcOptions::default())?;
     let log = simulate(&sc, &mut pfc)?;

@@ -441,6 +441,31 @@ impl Sensor {
 }
 
 impl Scenario {
+    /// `params` (the real robot, its load included) balanced at rest with
+    /// the arm horizontal ([`Plant::equilibrium`] at `pi/2`), then following
+    /// `command` for `duration` s: no events, the default simulation
+    /// settings. The paper scenario (IV-B) is
+    /// `Scenario::balanced(RobotParams::default(), Trajectory::paper(1.0), 21.0)`.
+    ///
+    /// # Errors
+    /// As [`Plant::new`] and [`Plant::equilibrium`].
+    pub fn balanced(
+        params: RobotParams,
+        command: Trajectory,
+        duration: f64,
+    ) -> Result<Self, CoreError> {
+        let (initial_state, _) =
+            Plant::new(params)?.equilibrium(None, core::f64::consts::FRAC_PI_2)?;
+        Ok(Self {
+            params,
+            initial_state,
+            command,
+            duration,
+            events: Vec::new(),
+            config: SimConfig::default(),
+        })
+    }
+
     /// Check the scenario before running it with a controller of sampling
     /// period `controller_ts` (s), and size the run.
     ///

@@ -1,5 +1,5 @@
 //! Zero heap allocations in the controller tick and in the simulator's
-//! inner loop, counted by a global allocator.
+//! inner loop, counted by a global allocator (`common::alloc`).
 //!
 //! The counter is per thread (the test harness runs tests in parallel and
 //! allocates on its own threads), so each measurement counts exactly the
@@ -9,8 +9,7 @@
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use common::alloc::{count_allocations, Counting};
 use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::Trajectory;
 use twmr_core::constraints::ConstraintMode;
@@ -21,52 +20,8 @@ use twmr_core::shared::LoadEstimation;
 use twmr_core::sim::{simulate, Event, EventKind, Scenario};
 use twmr_core::{RobotParams, State};
 
-thread_local! {
-    // `const` and `Cell<u64>` (no destructor): using it allocates nothing.
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-fn count_one() {
-    // `try_with`: the allocator may run while the thread is torn down.
-    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-}
-
-/// The system allocator, counting every allocation and reallocation.
-struct Counting;
-
-// SAFETY: every call is forwarded unchanged to the system allocator; the
-// counter is a plain thread-local cell.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count_one();
-        // SAFETY: the caller's contract is passed on as is.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        count_one();
-        // SAFETY: as above.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count_one();
-        // SAFETY: as above.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: as above.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
 static GLOBAL: Counting = Counting;
-
-/// The number of allocations made on this thread by `f`, and its result.
-fn allocations<R>(f: impl FnOnce() -> R) -> (u64, R) {
-    let before = ALLOCATIONS.with(Cell::get);
-    let out = f();
-    (ALLOCATIONS.with(Cell::get) - before, out)
-}
 
 fn paper_scenario(hold: f64, duration: f64) -> Scenario {
     common::balanced(RobotParams::default(), Trajectory::paper(hold), duration)
@@ -122,9 +77,9 @@ fn pfc_variants() -> Vec<(&'static str, PfcOptions)> {
 /// the reset must not allocate.
 fn assert_ticks_do_not_allocate(name: &str, c: &mut dyn Controller, t: &[f64], x: &[State]) {
     let command = Trajectory::paper(1.0);
-    let (n, ()) = allocations(|| c.reset(&command, &x[0]));
+    let ((), n) = count_allocations(|| c.reset(&command, &x[0]));
     assert_eq!(n, 0, "{name}: reset allocated {n} times");
-    let (n, ()) = allocations(|| {
+    let ((), n) = count_allocations(|| {
         for (ti, xi) in t.iter().zip(x) {
             std::hint::black_box(c.tick(*ti, xi));
         }
@@ -137,9 +92,9 @@ fn assert_ticks_do_not_allocate(name: &str, c: &mut dyn Controller, t: &[f64], x
 
 #[test]
 fn the_counter_counts() {
-    let (n, v) = allocations(|| Vec::<f64>::with_capacity(8));
+    let (v, n) = count_allocations(|| Vec::<f64>::with_capacity(8));
     assert_eq!((n, v.capacity()), (1, 8));
-    let (n, _) = allocations(|| Vec::<f64>::with_capacity(0));
+    let (_, n) = count_allocations(|| Vec::<f64>::with_capacity(0));
     assert_eq!(n, 0);
 }
 
@@ -231,7 +186,7 @@ fn simulator_allocates_only_its_buffers_before_the_loop() {
             };
             for (name, opts) in pfc_variants().into_iter().take(4) {
                 let mut c = PfcController::new(belief(), opts).unwrap();
-                let (n, log) = allocations(|| simulate(&sc, &mut c).unwrap());
+                let (log, n) = count_allocations(|| simulate(&sc, &mut c).unwrap());
                 assert_eq!(
                     n,
                     expected,
@@ -241,7 +196,7 @@ fn simulator_allocates_only_its_buffers_before_the_loop() {
                 );
             }
             let mut c = CascadeController::new(belief(), CascadeOptions::default()).unwrap();
-            let (n, _) = allocations(|| simulate(&sc, &mut c).unwrap());
+            let (_, n) = count_allocations(|| simulate(&sc, &mut c).unwrap());
             assert_eq!(n, expected, "cascade, {duration} s");
         }
     }

@@ -6,9 +6,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
+use common::alloc::{count_allocations, Counting};
+use common::samples::paper_samples;
 use core::f64::consts::FRAC_PI_2;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::{fit_knots, Interpolation, Knot, Trajectory};
 use twmr_core::control::Controller;
@@ -16,60 +18,40 @@ use twmr_core::lqr::{LqrController, LqrOptions};
 use twmr_core::mpc::{MpcController, MpcOptions};
 use twmr_core::pfc::{PfcController, PfcOptions};
 use twmr_core::plant::External;
-use twmr_core::sim::{simulate, Scenario, SimConfig};
+use twmr_core::sim::{simulate, Scenario};
 use twmr_core::{Integrator, Plant, RobotParams, State};
-
-/// Counts the allocations of the thread that set `COUNTING` (the tests of
-/// this binary run in parallel threads).
-struct Counting;
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator unchanged.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        // `try_with`: the thread-locals may be gone while a thread exits.
-        if COUNTING.try_with(Cell::get).unwrap_or(false) {
-            let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
+
+/// Tick `c` (reset at `x0`) 3 s at 1 kHz along `plant` (RK4 at four
+/// substeps per tick): the final state and the allocations inside `tick`.
+fn tick_counting(c: &mut dyn Controller, plant: &Plant, x0: State) -> (State, u64) {
+    let (mut x, mut allocations) = (x0, 0);
+    for k in 0..3000 {
+        let t = f64::from(k) * 1e-3;
+        let (tau, n) = count_allocations(|| c.tick(t, &x));
+        allocations += n;
+        for _ in 0..4 {
+            x = plant.step(&x, &tau, &External::default(), 2.5e-4, Integrator::Rk4);
+        }
+    }
+    (x, allocations)
+}
 
 #[test]
 fn sampled_trapezoid_tracks_like_the_analytic_one_without_allocating() {
     let truth = RobotParams::default();
     let plant = Plant::new(truth).unwrap();
-    let (x0, _) = plant.equilibrium(None, FRAC_PI_2).unwrap();
-    let belief = RobotParams {
-        load_mass: 0.0,
-        ..RobotParams::default()
-    };
+    let belief = common::without_load(truth);
     // The paper's trapezoid (50) after a 1 s hold, sampled every 0.1 s.
     let analytic = Trajectory::paper(1.0);
-    let t: Vec<f64> = (0..=210).map(|i| f64::from(i) * 0.1).collect();
-    let d: Vec<f64> = t.iter().map(|&ti| analytic.sample(ti).d).collect();
+    let (t, d, _) = trapezoid_samples();
     let sampled = Trajectory::samples(&t, &d, Interpolation::Pchip).unwrap();
     assert_eq!(sampled.start(), Some(1.0));
 
-    let scenario = |command| Scenario {
-        params: truth,
-        initial_state: x0,
-        command,
-        duration: 21.0,
-        events: vec![],
-        config: SimConfig::default(),
-    };
+    let scenario = |command| Scenario::balanced(truth, command, 21.0).unwrap();
+    let x0 = scenario(Trajectory::Hold).initial_state;
     // Command shaping off: PCHIP through these samples bends at the
     // trapezoid's corners to 3.4 m/s^2 (`Sampled::peaks`), above the default
     // shaping limit (a tenth of (37), about 2.6 m/s^2 here), so shaping would
@@ -94,27 +76,14 @@ fn sampled_trapezoid_tracks_like_the_analytic_one_without_allocating() {
     // Step the controller by hand and count allocations inside `tick`.
     let mut c = PfcController::new(belief, PfcOptions::default()).unwrap();
     c.reset(&sampled, &x0);
-    let mut x = x0;
-    for k in 0..3000 {
-        let t = f64::from(k) * 1e-3;
-        COUNTING.set(true);
-        let tau = c.tick(t, &x);
-        COUNTING.set(false);
-        for _ in 0..4 {
-            x = plant.step(&x, &tau, &External::default(), 2.5e-4, Integrator::Rk4);
-        }
-    }
-    assert_eq!(ALLOCATIONS.get(), 0, "allocations in tick");
+    let (_, n) = tick_counting(&mut c, &plant, x0);
+    assert_eq!(n, 0, "allocations in tick");
 }
 
 /// Samples of the paper's trapezoid (50) after a 1 s hold, every 0.1 s to
 /// 21 s, and a slow yaw profile.
 fn trapezoid_samples() -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-    let analytic = Trajectory::paper(1.0);
-    let t: Vec<f64> = (0..=210).map(|i| f64::from(i) * 0.1).collect();
-    let d = t.iter().map(|&ti| analytic.sample(ti).d).collect();
-    let phi = t.iter().map(|&ti| 0.3 * (0.4 * ti).sin()).collect();
-    (t, d, phi)
+    paper_samples(210, 0.1, (0.3, 0.4))
 }
 
 /// Every controller with default options, believing `model`.
@@ -164,12 +133,7 @@ fn static_samples_drive_every_controller_to_the_heap_samples_torques_bit_for_bit
         (other, Interpolation::Pchip, true),
     ];
     for (truth, mode, yaw) in cases {
-        let plant = Plant::new(truth).unwrap();
-        let (x0, _) = plant.equilibrium(None, FRAC_PI_2).unwrap();
-        let model = RobotParams {
-            load_mass: 0.0,
-            ..truth
-        };
+        let model = common::without_load(truth);
         let heap = if yaw {
             Trajectory::samples_with_yaw(&t, &d, &phi, mode).unwrap()
         } else {
@@ -181,14 +145,7 @@ fn static_samples_drive_every_controller_to_the_heap_samples_torques_bit_for_bit
         assert!(matches!(fixed, Trajectory::StaticSamples(_)));
         for ((name, mut a), (_, mut b)) in controllers(model).into_iter().zip(controllers(model)) {
             // 4 s: the hold, the load latch and 3 s of acceleration.
-            let scenario = |command| Scenario {
-                params: truth,
-                initial_state: x0,
-                command,
-                duration: 4.0,
-                events: vec![],
-                config: SimConfig::default(),
-            };
+            let scenario = |command| Scenario::balanced(truth, command, 4.0).unwrap();
             let la = simulate(&scenario(heap.clone()), a.as_mut()).unwrap();
             let lb = simulate(&scenario(fixed.clone()), b.as_mut()).unwrap();
             assert_eq!(la.tau.len(), 4000);
@@ -217,27 +174,14 @@ fn following_static_samples_allocates_nothing() {
     let truth = RobotParams::default();
     let plant = Plant::new(truth).unwrap();
     let (x0, _) = plant.equilibrium(None, FRAC_PI_2).unwrap();
-    let model = RobotParams {
-        load_mass: 0.0,
-        ..truth
-    };
-    let mut c = PfcController::new(model, PfcOptions::default()).unwrap();
-    COUNTING.set(true);
-    fit_knots(&t, &d, Some(&phi), Interpolation::Pchip, storage).unwrap();
-    let fixed = Trajectory::from_knots(storage).unwrap();
-    c.reset(&fixed, &x0);
-    COUNTING.set(false);
-    let mut x: State = x0;
-    for k in 0..3000 {
-        let time = f64::from(k) * 1e-3;
-        COUNTING.set(true);
-        let tau = c.tick(time, &x);
-        COUNTING.set(false);
-        for _ in 0..4 {
-            x = plant.step(&x, &tau, &External::default(), 2.5e-4, Integrator::Rk4);
-        }
-    }
-    assert_eq!(ALLOCATIONS.get(), 0, "allocations in fit, reset or tick");
+    let mut c = PfcController::new(common::without_load(truth), PfcOptions::default()).unwrap();
+    let ((), set_up) = count_allocations(|| {
+        fit_knots(&t, &d, Some(&phi), Interpolation::Pchip, storage).unwrap();
+        let fixed = Trajectory::from_knots(storage).unwrap();
+        c.reset(&fixed, &x0);
+    });
+    let (x, ticks) = tick_counting(&mut c, &plant, x0);
+    assert_eq!(set_up + ticks, 0, "allocations in fit, reset or tick");
     assert!(
         x[0] > 1.0 && x[2].abs() < 0.5,
         "followed the command: {x:?}"

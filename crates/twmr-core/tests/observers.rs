@@ -2,6 +2,10 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
+use common::{q_of, qd_of, reference};
+
 use core::f64::consts::{FRAC_PI_2, TAU};
 use nalgebra::Vector4;
 use twmr_core::observers::{
@@ -18,16 +22,6 @@ const MN11: f64 = 18.0;
 const MN31: f64 = 5.0;
 const MN33: f64 = 2.765;
 const MN44: f64 = 0.59;
-
-fn q_of(x: &State) -> Vector4<f64> {
-    Vector4::new(x[0], x[1], x[2], x[3])
-}
-fn qd_of(x: &State) -> Vector4<f64> {
-    Vector4::new(x[4], x[5], x[6], x[7])
-}
-fn reference() -> Plant {
-    Plant::new(RobotParams::default()).unwrap()
-}
 
 fn is_invalid_argument(r: Result<impl core::fmt::Debug, CoreError>, field: &str) -> bool {
     matches!(r, Err(CoreError::InvalidArgument { name, .. }) if name == field)

@@ -6,29 +6,17 @@
 
 mod common;
 
-use core::f64::consts::FRAC_PI_2;
+use common::other_robot;
+
 use twmr_core::command::Trajectory;
 use twmr_core::pfc::{OffsetFree, PfcController, PfcOptions};
-use twmr_core::sim::{simulate, Event, EventKind, Scenario, SimConfig};
-use twmr_core::{Plant, RobotParams};
-
-/// Heavier body, shorter arm, lighter load than the reference robot.
-fn robot() -> RobotParams {
-    RobotParams {
-        body_mass: 14.0,
-        body_com_height: 0.3,
-        arm_mass: 1.5,
-        arm_com_length: 0.15,
-        load_mass: 2.0,
-        load_distance: 0.3,
-        ..RobotParams::default()
-    }
-}
+use twmr_core::sim::{simulate, Event, EventKind, Scenario};
+use twmr_core::RobotParams;
 
 /// The robot balanced at rest, holding `d = 0`, pushed from t = 0.5 s to the
 /// end by a constant horizontal force of `force` N at the body's height.
 fn pushed(force: f64) -> Scenario {
-    let truth = robot();
+    let truth = other_robot();
     Scenario {
         events: vec![Event {
             time: 0.5,
@@ -47,7 +35,7 @@ fn final_position(force: f64, opts: PfcOptions) -> (f64, f64) {
     let sc = pushed(force);
     // The model is the robot itself (load included): the push is the only
     // thing it does not know.
-    let mut c = PfcController::new(robot(), opts).unwrap();
+    let mut c = PfcController::new(other_robot(), opts).unwrap();
     let log = simulate(&sc, &mut c).unwrap();
     assert!(log.fall_time.is_none(), "{:?} fell", opts.offset_free);
     let tail: Vec<f64> = log
@@ -109,19 +97,8 @@ fn a_constant_push_leaves_an_offset_only_without_integral_action() {
 /// disturbance state it ends on it.
 #[test]
 fn a_30_percent_mass_error_leaves_an_offset_only_without_integral_action() {
-    let truth = robot();
-    let (x0, _) = Plant::new(truth)
-        .unwrap()
-        .equilibrium(None, FRAC_PI_2)
-        .unwrap();
-    let sc = Scenario {
-        params: truth,
-        initial_state: x0,
-        command: Trajectory::paper(1.0),
-        duration: 30.0,
-        events: vec![],
-        config: SimConfig::default(),
-    };
+    let truth = other_robot();
+    let sc = common::balanced(truth, Trajectory::paper(1.0), 30.0);
     let belief = RobotParams {
         body_mass: truth.body_mass * 1.3,
         load_mass: 0.0,

@@ -4,6 +4,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
 use twmr_core::command::Trajectory;
 use twmr_core::constraints::ConstraintMode;
 use twmr_core::control::Controller;
@@ -17,20 +19,8 @@ use twmr_core::shared::{
 };
 use twmr_core::{Plant, RobotParams, State};
 
+use common::other_robot;
 use core::f64::consts::{FRAC_PI_2, TAU};
-
-/// A robot other than the reference one: heavier body, shorter arm.
-fn other_robot() -> RobotParams {
-    RobotParams {
-        body_mass: 14.0,
-        body_com_height: 0.3,
-        arm_mass: 1.5,
-        arm_com_length: 0.15,
-        load_mass: 2.0,
-        load_distance: 0.3,
-        ..RobotParams::default()
-    }
-}
 
 /// The preset is destructured field by field without `..`: a new option
 /// fails to compile here until it is given its printed value.

@@ -2,6 +2,10 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
+use common::{q_of, qd_of, reference};
+
 use core::f64::consts::{FRAC_PI_2, PI};
 use nalgebra::{SMatrix, Vector3, Vector4};
 use twmr_core::{External, Integrator, Plant, RobotParams, State, Torque};
@@ -22,17 +26,6 @@ impl Rng {
             _ => self.uniform(-vel, vel),
         })
     }
-}
-
-fn q_of(x: &State) -> Vector4<f64> {
-    Vector4::new(x[0], x[1], x[2], x[3])
-}
-fn qd_of(x: &State) -> Vector4<f64> {
-    Vector4::new(x[4], x[5], x[6], x[7])
-}
-
-fn reference() -> Plant {
-    Plant::new(RobotParams::default()).unwrap()
 }
 
 /// With tau = 0, no friction and no push, the only forces that do work are

@@ -249,25 +249,14 @@ fn rolling_state_round_trips() {
 fn the_simulator_runs_the_slip_model_and_refuses_a_stiff_step() {
     use twmr_core::command::Trajectory;
     use twmr_core::lqr::{LqrController, LqrOptions};
-    use twmr_core::sim::{simulate, GroundContact, Scenario, SimConfig};
+    use twmr_core::sim::{simulate, GroundContact, Scenario};
 
     let truth = RobotParams::default();
-    let (x0, _) = Plant::new(truth)
-        .unwrap()
-        .equilibrium(None, FRAC_PI_2)
-        .unwrap();
     let belief = RobotParams {
         load_mass: 0.0,
         ..truth
     };
-    let mut sc = Scenario {
-        params: truth,
-        initial_state: x0,
-        command: Trajectory::paper(1.0),
-        duration: 2.0,
-        events: vec![],
-        config: SimConfig::default(),
-    };
+    let mut sc = Scenario::balanced(truth, Trajectory::paper(1.0), 2.0).unwrap();
     let mut ctrl = LqrController::new(belief, LqrOptions::default()).unwrap();
     let rolling = simulate(&sc, &mut ctrl).unwrap();
     assert!(rolling.wheels.is_empty());

@@ -3,10 +3,15 @@
 use core::ffi::c_void;
 use core::ptr::{null, null_mut};
 use twmr::*;
+#[path = "../../twmr-core/tests/common/samples.rs"]
+mod samples;
+use samples::paper_samples;
 use twmr_core::command::{Interpolation, Trajectory};
+use twmr_core::control::Controller;
+use twmr_core::lqr::{LqrController, LqrOptions};
 use twmr_core::pfc::{PfcController, PfcOptions};
-use twmr_core::sim::{simulate, Scenario, SimConfig};
-use twmr_core::RobotParams;
+use twmr_core::sim::{simulate, Scenario};
+use twmr_core::{RobotParams, Torque};
 
 /// Storage aligned for a double, like the C example's union.
 #[repr(C, align(8))]
@@ -267,58 +272,81 @@ fn abi_run(
     out
 }
 
+/// Robots other than the reference one, each with a load its controller's
+/// model lacks, and that model (the robot without the load): a heavier,
+/// taller robot with 2 kg, and a heavier one on smaller wheels with 2.5 kg.
+fn other_robots() -> [(TwmrRobotParams, TwmrRobotParams); 2] {
+    let taller = TwmrRobotParams {
+        body_mass: 12.0,
+        arm_joint_height: 0.55,
+        load_mass: 2.0,
+        ..params_default()
+    };
+    let small_wheels = TwmrRobotParams {
+        body_mass: 11.0,
+        wheel_radius: 0.09,
+        load_mass: 2.5,
+        ..params_default()
+    };
+    [taller, small_wheels].map(|robot| {
+        let model = TwmrRobotParams {
+            load_mass: 0.0,
+            ..robot
+        };
+        (robot, model)
+    })
+}
+
+/// The torques of twmr-core's simulator (what twmr.simulate runs) for
+/// `robot` balanced at rest following `command` for `ticks` ticks of 1 ms
+/// with `controller`.
+fn core_run(
+    robot: &TwmrRobotParams,
+    command: Trajectory,
+    ticks: usize,
+    controller: &mut dyn Controller,
+) -> Vec<Torque> {
+    let duration = ticks as f64 * 1e-3;
+    let scenario =
+        Scenario::balanced(RobotParams::from(robot), command, duration).expect("scenario");
+    let log = simulate(&scenario, controller).expect("simulate");
+    assert_eq!(log.tau.len(), ticks);
+    log.tau
+}
+
+/// Every tick's torques equal to the bit.
+fn assert_bit_identical(abi: &[[f64; 3]], core: &[Torque], what: &str) {
+    for (k, (a, b)) in abi.iter().zip(core).enumerate() {
+        assert_eq!(
+            a.map(f64::to_bits),
+            [b[0].to_bits(), b[1].to_bits(), b[2].to_bits()],
+            "{what} tick {k}"
+        );
+    }
+}
+
 #[test]
 fn the_abi_loop_reproduces_the_core_simulator_bit_for_bit_on_another_robot() {
-    // A heavier, taller robot than the reference one with a 2 kg load the
-    // controller does not know: the loop of controller ticks and RK4 plant
-    // substeps through the C ABI computes the same torques, to the bit, as
-    // twmr-core's simulator (which twmr.simulate runs), because both do the
-    // same floating-point operations in the same order.
-    let mut robot = params_default();
-    robot.body_mass = 12.0;
-    robot.arm_joint_height = 0.55;
-    robot.load_mass = 2.0;
-    let model = TwmrRobotParams {
-        load_mass: 0.0,
-        ..robot
-    };
+    // Robots other than the reference one with a load the controller does
+    // not know: the loop of controller ticks and RK4 plant substeps through
+    // the C ABI computes the same torques, to the bit, as twmr-core's
+    // simulator (which twmr.simulate runs), because both do the same
+    // floating-point operations in the same order.
     let ticks = 3000; // 3 s: the hold, the load latch and 2 s of the trapezoid
-    for kind in [TwmrControllerKind::Pfc, TwmrControllerKind::Lqr] {
-        let abi = abi_run(&robot, &model, kind as u32, &paper_command(), ticks);
-        let core_robot = RobotParams::from(&robot);
-        let plant = twmr_core::Plant::new(core_robot).expect("plant");
-        let (x0, _) = plant
-            .equilibrium(None, core::f64::consts::FRAC_PI_2)
-            .expect("equilibrium");
-        let scenario = Scenario {
-            params: core_robot,
-            initial_state: x0,
-            command: Trajectory::paper(1.0),
-            duration: ticks as f64 * 1e-3,
-            events: Vec::new(),
-            config: SimConfig::default(),
-        };
+    for ((robot, model), kind) in other_robots()
+        .into_iter()
+        .flat_map(|r| [(r, TwmrControllerKind::Pfc), (r, TwmrControllerKind::Lqr)])
+    {
         let core_model = RobotParams::from(&model);
-        let log = match kind {
+        let abi = abi_run(&robot, &model, kind as u32, &paper_command(), ticks);
+        let mut controller: Box<dyn Controller> = match kind {
             TwmrControllerKind::Pfc => {
-                let mut c = PfcController::new(core_model, PfcOptions::default()).expect("pfc");
-                simulate(&scenario, &mut c)
+                Box::new(PfcController::new(core_model, PfcOptions::default()).expect("pfc"))
             }
-            _ => {
-                let mut c = twmr_core::lqr::LqrController::new(core_model, Default::default())
-                    .expect("lqr");
-                simulate(&scenario, &mut c)
-            }
-        }
-        .expect("simulate");
-        assert_eq!(log.tau.len(), ticks);
-        for (k, (a, b)) in abi.iter().zip(&log.tau).enumerate() {
-            assert_eq!(
-                a.map(f64::to_bits),
-                [b[0].to_bits(), b[1].to_bits(), b[2].to_bits()],
-                "{kind:?} tick {k}"
-            );
-        }
+            _ => Box::new(LqrController::new(core_model, LqrOptions::default()).expect("lqr")),
+        };
+        let core = core_run(&robot, Trajectory::paper(1.0), ticks, controller.as_mut());
+        assert_bit_identical(&abi, &core, &format!("{kind:?}, {robot:?}"));
         // And it balanced: torques moved, the load was carried.
         assert!(abi.iter().any(|t| t[0] != 0.0));
     }
@@ -436,11 +464,7 @@ fn plant_step_refuses_bad_input_and_matches_the_core() {
 /// Samples of the paper's trapezoid every 0.25 s to 21 s (from the core's
 /// command) and a yaw turn.
 fn samples() -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-    let analytic = Trajectory::paper(1.0);
-    let t: Vec<f64> = (0..=84).map(|i| f64::from(i) * 0.25).collect();
-    let d = t.iter().map(|&ti| analytic.sample(ti).d).collect();
-    let phi = t.iter().map(|&ti| 0.2 * (0.5 * ti).sin()).collect();
-    (t, d, phi)
+    paper_samples(84, 0.25, (0.2, 0.5))
 }
 
 #[test]
@@ -449,23 +473,19 @@ fn sampled_commands_through_the_abi_are_bit_identical_to_the_heap_samples_on_ano
     // controller follows it from there (no heap); twmr-core's simulator with
     // the heap command of the same samples (what twmr.simulate runs for a
     // `twmr.Samples`) must give the same torques to the bit: the fit and the
-    // evaluation are the same code, and the loop the same operations. On a
-    // robot other than the reference one, with a load its model lacks.
-    let mut robot = params_default();
-    robot.body_mass = 11.0;
-    robot.wheel_radius = 0.09;
-    robot.load_mass = 2.5;
-    let model = TwmrRobotParams {
-        load_mass: 0.0,
-        ..robot
-    };
+    // evaluation are the same code, and the loop the same operations. On
+    // robots other than the reference one, with a load their model lacks.
     let (t, d, phi) = samples();
     let n = t.len();
     let ticks = 3000;
-    for (mode, interp) in [
+    let modes = [
         (TwmrInterpolation::Spline, Interpolation::Spline),
         (TwmrInterpolation::Pchip, Interpolation::Pchip),
-    ] {
+    ];
+    for ((robot, model), (mode, interp)) in other_robots()
+        .into_iter()
+        .flat_map(|r| modes.map(|m| (r, m)))
+    {
         // Spare capacity, as a fixed-size firmware array would have.
         let mut knots = vec![TwmrKnot::default(); n + 10];
         let mut cmd = paper_command();
@@ -499,30 +519,11 @@ fn sampled_commands_through_the_abi_are_bit_identical_to_the_heap_samples_on_ano
             assert_eq!((a.t, a.d[0], a.phi[0]), (b.time(), b.position(), b.yaw()));
         }
         assert!(knots[n..].iter().all(|k| *k == TwmrKnot::default()));
-        let core_robot = RobotParams::from(&robot);
-        let plant = twmr_core::Plant::new(core_robot).expect("plant");
-        let (x0, _) = plant
-            .equilibrium(None, core::f64::consts::FRAC_PI_2)
-            .expect("equilibrium");
-        let scenario = Scenario {
-            params: core_robot,
-            initial_state: x0,
-            command: heap.clone(),
-            duration: ticks as f64 * 1e-3,
-            events: Vec::new(),
-            config: SimConfig::default(),
-        };
         let mut c =
             PfcController::new(RobotParams::from(&model), PfcOptions::default()).expect("pfc");
-        let log = simulate(&scenario, &mut c).expect("simulate");
+        let core = core_run(&robot, heap.clone(), ticks, &mut c);
         let abi = abi_run(&robot, &model, TwmrControllerKind::Pfc as u32, &cmd, ticks);
-        for (k, (a, b)) in abi.iter().zip(&log.tau).enumerate() {
-            assert_eq!(
-                a.map(f64::to_bits),
-                [b[0].to_bits(), b[1].to_bits(), b[2].to_bits()],
-                "{mode:?} tick {k}"
-            );
-        }
+        assert_bit_identical(&abi, &core, &format!("{mode:?}, {robot:?}"));
         // It moved and turned: the wheels' torques differ (the yaw loop).
         assert!(abi.iter().any(|t| (t[0] - t[1]).abs() > 1e-3));
     }
