@@ -186,11 +186,7 @@ fn controller(
     model: twmr_core::RobotParams,
     o: &Options,
 ) -> Option<Box<dyn Controller>> {
-    let constraint = [
-        ConstraintMode::Saturate,
-        ConstraintMode::Paper40,
-        ConstraintMode::Relay51,
-    ][usize::from(o.constraint % 3)];
+    let constraint = ConstraintMode::ALL[usize::from(o.constraint % 3)];
     let c: Box<dyn Controller> = match kind {
         Kind::Pfc | Kind::PfcPaper => {
             let mut opts = if kind == Kind::Pfc {

@@ -34,6 +34,9 @@ pub enum ConstraintMode {
 }
 
 impl ConstraintMode {
+    /// Every mode, in the order of [`ConstraintMode::NAMES`].
+    pub const ALL: [Self; 3] = [Self::Saturate, Self::Paper40, Self::Relay51];
+
     /// The accepted names, as used in Python and TOML.
     pub const NAMES: &'static str = "saturate, paper_40, relay_51";
 
@@ -164,20 +167,12 @@ mod tests {
             let b = bounds(tau_s);
             for i in -400..=400 {
                 let u = f64::from(i) * 0.5;
-                for m in [
-                    ConstraintMode::Saturate,
-                    ConstraintMode::Paper40,
-                    ConstraintMode::Relay51,
-                ] {
+                for m in ConstraintMode::ALL {
                     let f = force(m.apply(u, &b), tau_s);
                     assert!(f.abs() <= 500.0 + 1e-9, "{m:?} u={u} f={f}");
                 }
             }
-            for m in [
-                ConstraintMode::Saturate,
-                ConstraintMode::Paper40,
-                ConstraintMode::Relay51,
-            ] {
+            for m in ConstraintMode::ALL {
                 for u in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
                     assert!(force(m.apply(u, &b), tau_s).abs() < 1e-9);
                 }
@@ -197,11 +192,7 @@ mod tests {
         }
         assert_eq!(ConstraintMode::Relay51.apply(b.u_max - 1.0, &b), b.u_max);
         assert_eq!(ConstraintMode::Relay51.apply(mid, &b), b.u_min);
-        for m in [
-            ConstraintMode::Saturate,
-            ConstraintMode::Paper40,
-            ConstraintMode::Relay51,
-        ] {
+        for m in ConstraintMode::ALL {
             assert_eq!(ConstraintMode::from_name(m.name()), Some(m));
         }
     }

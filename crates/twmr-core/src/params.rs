@@ -64,48 +64,47 @@ trait ParamValue: Copy {
     const IS_VECTOR: bool;
     fn to_value(self) -> FieldValue;
     fn from_value(v: FieldValue) -> Option<Self>;
-    fn check(self, field: &'static str, c: Constraint) -> Result<(), CoreError>;
-}
 
-impl ParamValue for f64 {
-    const IS_VECTOR: bool = false;
-    fn to_value(self) -> FieldValue {
-        FieldValue::Scalar(self)
-    }
-    fn from_value(v: FieldValue) -> Option<Self> {
-        match v {
-            FieldValue::Scalar(x) => Some(x),
-            FieldValue::Vector3(_) => None,
-        }
-    }
+    /// Every component within `c`.
     fn check(self, field: &'static str, c: Constraint) -> Result<(), CoreError> {
-        if c.holds(self) {
-            Ok(())
-        } else {
-            Err(CoreError::InvalidParameter {
-                field,
-                value: self,
-                expected: c.expected(),
-            })
+        let one = |value: f64| {
+            if c.holds(value) {
+                Ok(())
+            } else {
+                Err(CoreError::InvalidParameter {
+                    field,
+                    value,
+                    expected: c.expected(),
+                })
+            }
+        };
+        match self.to_value() {
+            FieldValue::Scalar(x) => one(x),
+            FieldValue::Vector3(v) => v.into_iter().try_for_each(one),
         }
     }
 }
 
-impl ParamValue for [f64; 3] {
-    const IS_VECTOR: bool = true;
-    fn to_value(self) -> FieldValue {
-        FieldValue::Vector3(self)
-    }
-    fn from_value(v: FieldValue) -> Option<Self> {
-        match v {
-            FieldValue::Vector3(x) => Some(x),
-            FieldValue::Scalar(_) => None,
+/// [`ParamValue`] for a field type held as `FieldValue::$variant`.
+macro_rules! param_value {
+    ($ty:ty, $variant:ident, $is_vector:literal) => {
+        impl ParamValue for $ty {
+            const IS_VECTOR: bool = $is_vector;
+            fn to_value(self) -> FieldValue {
+                FieldValue::$variant(self)
+            }
+            fn from_value(v: FieldValue) -> Option<Self> {
+                match v {
+                    FieldValue::$variant(x) => Some(x),
+                    _ => None,
+                }
+            }
         }
-    }
-    fn check(self, field: &'static str, c: Constraint) -> Result<(), CoreError> {
-        self.iter().try_for_each(|x| x.check(field, c))
-    }
+    };
 }
+
+param_value!(f64, Scalar, false);
+param_value!([f64; 3], Vector3, true);
 
 macro_rules! robot_params {
     ($(

@@ -12,7 +12,7 @@ use crate::error::{check_finite, ensure, CoreError};
 use crate::math;
 use crate::params::RobotParams;
 use crate::plant::{External, Integrator, Plant, Pose, State, Torque};
-use crate::slip::{SlipContact, SlipPlant, SlipState, MAX_STIFF_STEP_EULER, MAX_STIFF_STEP_RK4};
+use crate::slip::{SlipContact, SlipPlant, SlipState};
 use std::vec::Vec;
 
 /// The most controller ticks one run may have: 10^7 (2.8 h at 1 kHz). Every
@@ -561,10 +561,7 @@ impl Scenario {
             // The friction law is stiff where it is linear: refuse a step
             // that an explicit integrator cannot follow (crate::slip docs).
             let lambda_dt = sp.stiffness(&sp.from_rolling(&self.initial_state)) * c.physics_dt;
-            let limit = match c.method {
-                Integrator::Rk4 => MAX_STIFF_STEP_RK4,
-                Integrator::SemiImplicitEuler => MAX_STIFF_STEP_EULER,
-            };
+            let limit = SlipPlant::max_stiff_step(c.method);
             if lambda_dt.is_nan() || lambda_dt > limit {
                 return Err(CoreError::TooLarge {
                     name: "slip_velocity",

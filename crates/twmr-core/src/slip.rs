@@ -75,14 +75,6 @@ use nalgebra::SVector;
 /// rad/s, ...); `alpha_i` is wheel `i`'s angle relative to the body.
 pub type SlipState = SVector<f64, 12>;
 
-/// The largest `lambda dt` ([`SlipPlant::stiffness`] times the step) the
-/// simulator accepts with RK4. RK4's stability interval on the negative real
-/// axis ends at 2.785; the margin covers a normal load up to 1.4 times the
-/// static one.
-pub const MAX_STIFF_STEP_RK4: f64 = 2.0;
-/// The same for semi-implicit Euler (stable up to 2 for a first-order decay).
-pub const MAX_STIFF_STEP_EULER: f64 = 1.4;
-
 /// Wheel-ground friction settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SlipContact {
@@ -389,10 +381,22 @@ impl SlipPlant {
         self.m_t * x[6] + (k.m13 - c.m13c) * x[8] + k.m14 * x[9]
     }
 
+    /// The largest `lambda dt` ([`SlipPlant::stiffness`] times the step)
+    /// the simulator accepts with `method`: 2.0 with RK4 (its stability
+    /// interval on the negative real axis ends at 2.785; the margin covers a
+    /// normal load up to 1.4 times the static one), 1.4 with semi-implicit
+    /// Euler (stable up to 2 for a first-order decay).
+    pub const fn max_stiff_step(method: Integrator) -> f64 {
+        match method {
+            Integrator::Rk4 => 2.0,
+            Integrator::SemiImplicitEuler => 1.4,
+        }
+    }
+
     /// The slip relaxation rate `lambda` (1/s) at state `x` with the static
     /// load `N = m_t g`: the faster decay rate of the slip velocities where
-    /// the friction law is linear (derivation in the body). An explicit step `dt` needs `lambda dt` below
-    /// [`MAX_STIFF_STEP_RK4`] (RK4) or [`MAX_STIFF_STEP_EULER`].
+    /// the friction law is linear (derivation in the body). An explicit step
+    /// `dt` needs `lambda dt` below [`SlipPlant::max_stiff_step`].
     pub fn stiffness(&self, x: &SlipState) -> f64 {
         let c = self.plant.consts();
         let k = c.config(x[2], x[3]);

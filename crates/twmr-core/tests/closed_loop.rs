@@ -66,18 +66,25 @@ fn assert_torques_within_limits(log: &SimLog, what: &str) {
     }
 }
 
+/// `c` runs the paper scenario without falling, within the limits, and
+/// tracks the command (issue #3: RMS error <= 0.10 m, final <= 0.02 m).
+fn assert_tracks_the_paper_command(c: &mut dyn Controller, what: &str) -> SimLog {
+    let log = simulate(&paper_scenario(), c).unwrap();
+    let m = metrics(&log);
+    assert_eq!(log.fall_time, None, "{what}");
+    assert!(m.rms <= 0.10, "{what}: rms {}", m.rms);
+    assert!(m.last <= 0.02, "{what}: final {}", m.last);
+    assert_torques_within_limits(&log, what);
+    log
+}
+
 /// The default PFC finds the load and tracks the whole trapezoid (issue #3:
 /// RMS error <= 0.10 m, final <= 0.02 m, never falls).
 #[test]
 fn default_pfc_tracks_the_paper_command_with_the_load_unknown() {
     let mut c = PfcController::new(belief(), PfcOptions::default()).unwrap();
-    let log = simulate(&paper_scenario(), &mut c).unwrap();
-    let m = metrics(&log);
-    assert_eq!(log.fall_time, None);
+    let log = assert_tracks_the_paper_command(&mut c, "default");
     assert_eq!(log.t.len(), 21_000);
-    assert!(m.rms <= 0.10, "rms {}", m.rms);
-    assert!(m.last <= 0.02, "final {}", m.last);
-    assert_torques_within_limits(&log, "default");
     // The load it believes at the end came from the RTOB, not from us.
     let believed = log.info.last().unwrap().load_mass;
     assert!((believed - 3.0).abs() < 0.3, "believed load {believed} kg");
@@ -89,11 +96,7 @@ fn default_pfc_tracks_the_paper_command_with_the_load_unknown() {
 #[test]
 fn torques_within_limits_under_every_mode() {
     let sc = paper_scenario();
-    for mode in [
-        ConstraintMode::Saturate,
-        ConstraintMode::Paper40,
-        ConstraintMode::Relay51,
-    ] {
+    for mode in ConstraintMode::ALL {
         let opts = PfcOptions {
             constraint: mode,
             ..PfcOptions::default()
@@ -191,34 +194,24 @@ fn without_load_estimation_it_falls_or_misses_the_target() {
             PfcOptions::offset_free()
         }
     };
-    let log = simulate(
-        &paper_scenario(),
-        &mut PfcController::new(belief(), no_estimation(1.0, OffsetFree::Off)).unwrap(),
-    )
-    .unwrap();
+    let run = |b3_scale, offset_free| {
+        let opts = no_estimation(b3_scale, offset_free);
+        simulate(
+            &paper_scenario(),
+            &mut PfcController::new(belief(), opts).unwrap(),
+        )
+        .unwrap()
+    };
+    let log = run(1.0, OffsetFree::Off);
     assert!(log.fall_time.is_some_and(|t| t < 1.0));
-    let log = simulate(
-        &paper_scenario(),
-        &mut PfcController::new(belief(), no_estimation(1.15, OffsetFree::Off)).unwrap(),
-    )
-    .unwrap();
+    let log = run(1.15, OffsetFree::Off);
     assert_eq!(log.fall_time, None);
-    assert!(
-        metrics(&log).last > 0.05,
-        "final error {}",
-        metrics(&log).last
-    );
-    let log = simulate(
-        &paper_scenario(),
-        &mut PfcController::new(belief(), no_estimation(1.15, OffsetFree::Disturbance)).unwrap(),
-    )
-    .unwrap();
+    let last = metrics(&log).last;
+    assert!(last > 0.05, "final error {last}");
+    let log = run(1.15, OffsetFree::Disturbance);
     assert_eq!(log.fall_time, None);
-    assert!(
-        metrics(&log).last < 0.02,
-        "offset-free, final error {}",
-        metrics(&log).last
-    );
+    let last = metrics(&log).last;
+    assert!(last < 0.02, "offset-free, final error {last}");
 }
 
 /// The simulator is deterministic: the same scenario twice gives the same log
@@ -250,11 +243,6 @@ fn simulation_is_deterministic_and_validated() {
 fn lqr_baseline_tracks_the_paper_command() {
     use twmr_core::lqr::{LqrController, LqrOptions};
     let mut c = LqrController::new(belief(), LqrOptions::default()).unwrap();
-    let log = simulate(&paper_scenario(), &mut c).unwrap();
-    let m = metrics(&log);
-    assert_eq!(log.fall_time, None);
-    assert!(m.rms <= 0.10, "rms {}", m.rms);
-    assert!(m.last <= 0.02, "final {}", m.last);
-    assert_torques_within_limits(&log, "lqr");
+    let log = assert_tracks_the_paper_command(&mut c, "lqr");
     assert!(!log.status.any());
 }

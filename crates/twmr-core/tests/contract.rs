@@ -16,7 +16,7 @@ use twmr_core::lqr::{LqrController, LqrOptions};
 use twmr_core::mpc::{MpcController, MpcOptions};
 use twmr_core::pfc::{PfcController, PfcOptions};
 use twmr_core::shared::{LoadEstimation, SharedOptions};
-use twmr_core::{Plant, RobotParams, State, Torque};
+use twmr_core::{CoreError, Plant, RobotParams, State, Torque};
 
 fn belief() -> RobotParams {
     RobotParams {
@@ -25,23 +25,24 @@ fn belief() -> RobotParams {
     }
 }
 
+/// `c`, built, as a trait object.
+fn boxed<C: Controller + 'static>(c: Result<C, CoreError>) -> Box<dyn Controller> {
+    Box::new(c.unwrap())
+}
+
 /// Every controller configuration the contract must hold for.
 fn controllers() -> Vec<(String, Box<dyn Controller>)> {
-    let mut out: Vec<(String, Box<dyn Controller>)> = Vec::new();
-    for mode in [
-        ConstraintMode::Saturate,
-        ConstraintMode::Paper40,
-        ConstraintMode::Relay51,
-    ] {
-        let o = PfcOptions {
-            constraint: mode,
-            ..PfcOptions::default()
-        };
-        out.push((
-            mode.name().into(),
-            Box::new(PfcController::new(belief(), o).unwrap()),
-        ));
-    }
+    let pfc = |o: PfcOptions| boxed(PfcController::new(belief(), o));
+    let mut out: Vec<(String, Box<dyn Controller>)> = ConstraintMode::ALL
+        .into_iter()
+        .map(|mode| {
+            let o = PfcOptions {
+                constraint: mode,
+                ..PfcOptions::default()
+            };
+            (mode.name().into(), pfc(o))
+        })
+        .collect();
     let continuous = PfcOptions {
         shared: SharedOptions {
             load_estimation: LoadEstimation::Continuous {
@@ -52,39 +53,36 @@ fn controllers() -> Vec<(String, Box<dyn Controller>)> {
         },
         ..PfcOptions::default()
     };
-    out.push((
-        "continuous".into(),
-        Box::new(PfcController::new(belief(), continuous).unwrap()),
-    ));
-    out.push((
-        "paper".into(),
-        Box::new(PfcController::new(belief(), PfcOptions::paper()).unwrap()),
-    ));
-    out.push((
-        "cascade".into(),
-        Box::new(CascadeController::new(belief(), CascadeOptions::default()).unwrap()),
-    ));
-    out.push((
-        "lqr".into(),
-        Box::new(LqrController::new(belief(), LqrOptions::default()).unwrap()),
-    ));
     // The MPC (active-set QP): as configured by default, and with a torque
     // limit low enough that its bounds are active on most hostile inputs.
     // (A model update every tick is covered by tests/alloc.rs; with its two
     // Riccati solutions per tick it would double this test's time in a
     // debug build.)
-    out.push((
-        "mpc".into(),
-        Box::new(MpcController::new(belief(), MpcOptions::default()).unwrap()),
-    ));
     let weak = RobotParams {
         wheel_torque_limit: 0.1,
         ..belief()
     };
-    out.push((
-        "mpc 0.1 N m".into(),
-        Box::new(MpcController::new(weak, MpcOptions::default()).unwrap()),
-    ));
+    let others = [
+        ("continuous", pfc(continuous)),
+        ("paper", pfc(PfcOptions::paper())),
+        (
+            "cascade",
+            boxed(CascadeController::new(belief(), CascadeOptions::default())),
+        ),
+        (
+            "lqr",
+            boxed(LqrController::new(belief(), LqrOptions::default())),
+        ),
+        (
+            "mpc",
+            boxed(MpcController::new(belief(), MpcOptions::default())),
+        ),
+        (
+            "mpc 0.1 N m",
+            boxed(MpcController::new(weak, MpcOptions::default())),
+        ),
+    ];
+    out.extend(others.map(|(name, c)| (name.into(), c)));
     out
 }
 

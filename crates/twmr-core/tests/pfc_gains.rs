@@ -91,37 +91,40 @@ fn closed_loop_radii_of_reference_designs() -> Result<(), PfcError> {
     Ok(())
 }
 
-#[test]
-fn invalid_inputs_are_errors() -> Result<(), PfcError> {
-    let model = reference_model()?;
-    let too_many_basis = PfcDesign {
-        n_h: 1,
-        n_b: 3,
-        ..PfcDesign::default()
-    };
-    assert!(matches!(
-        PfcGains::compute(&too_many_basis, &model),
-        Err(PfcError::SingularGf { .. })
-    ));
-    let nan = PfcDesign {
-        t_clrt: f64::NAN,
-        ..PfcDesign::default()
-    };
-    assert!(matches!(
-        PfcGains::compute(&nan, &model),
-        Err(PfcError::InvalidDesign {
+/// The design's `t_clrt` refused.
+fn t_clrt_refused(e: &PfcError) -> bool {
+    matches!(
+        e,
+        PfcError::InvalidDesign {
             field: "t_clrt",
             ..
-        })
-    ));
-    let short = PfcDesign {
-        t_clrt: 2e-3,
-        n_h: 3,
-        ..PfcDesign::default()
+        }
+    )
+}
+
+#[test]
+fn invalid_inputs_are_errors() -> Result<(), PfcError> {
+    use PfcError::{CoincidenceTooShort, SingularGf};
+    let model = reference_model()?;
+    // The default design with `edit` applied.
+    let with = |edit: fn(&mut PfcDesign)| {
+        let mut d = PfcDesign::default();
+        edit(&mut d);
+        d
     };
-    assert!(matches!(
-        PfcGains::compute(&short, &model),
-        Err(PfcError::CoincidenceTooShort { .. })
-    ));
+    let cases: [(PfcDesign, fn(&PfcError) -> bool); 3] = [
+        // n_B > 2 n_h: too many basis functions.
+        (with(|d| (d.n_h, d.n_b) = (1, 3)), |e| {
+            matches!(e, SingularGf { .. })
+        }),
+        (with(|d| d.t_clrt = f64::NAN), t_clrt_refused),
+        (with(|d| (d.t_clrt, d.n_h) = (2e-3, 3)), |e| {
+            matches!(e, CoincidenceTooShort { .. })
+        }),
+    ];
+    for (d, expected) in cases {
+        let e = PfcGains::compute(&d, &model).err();
+        assert!(e.as_ref().is_some_and(expected), "{d:?}: {e:?}");
+    }
     Ok(())
 }

@@ -14,7 +14,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use proptest::prelude::*;
-use twmr_core::command::{Interpolation, Trajectory};
+use twmr_core::command::{CommandSample, Interpolation, Trajectory};
 use twmr_core::shaping::{Limits, ShapeReason, ShapedCommand, ShapingOptions};
 use twmr_core::shared::{Shared, SharedOptions};
 use twmr_core::{RobotParams, State};
@@ -52,11 +52,11 @@ fn limits(p: RobotParams, opts: ShapingOptions) -> Limits {
 
 /// The time at which `c` comes to rest at its final position for good (s),
 /// searched on a 1 ms grid up to `horizon`.
-fn arrival(c: &dyn Fn(f64) -> (f64, f64), end: f64, horizon: f64) -> f64 {
+fn arrival(c: impl Fn(f64) -> CommandSample, end: f64, horizon: f64) -> f64 {
     let mut last_moving = 0.0;
     let mut t = 0.0;
     while t <= horizon {
-        let (d, v) = c(t);
+        let CommandSample { d, d_dot: v, .. } = c(t);
         if (d - end).abs() > 1e-9 * end.abs().max(1.0) || v.abs() > 1e-12 {
             last_moving = t;
         }
@@ -111,22 +111,8 @@ fn check_shaped(raw: &Trajectory, lim: Limits, min_phase: f64, horizon: f64) {
         "{raw:?}: ends at {} instead of {end}",
         last.d
     );
-    let shaped = arrival(
-        &|t| {
-            let c = s.sample(t);
-            (c.d, c.d_dot)
-        },
-        end,
-        horizon,
-    );
-    let given = arrival(
-        &|t| {
-            let c = raw.sample(t);
-            (c.d, c.d_dot)
-        },
-        end,
-        horizon,
-    );
+    let shaped = arrival(|t| s.sample(t), end, horizon);
+    let given = arrival(|t| raw.sample(t), end, horizon);
     assert!(
         (shaped - given - r.delay).abs() <= 2.5e-3,
         "{raw:?}: arrives {shaped} vs {given}, reported delay {}",

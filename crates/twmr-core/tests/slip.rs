@@ -31,6 +31,15 @@ fn contact(mu: f64, vs: f64) -> SlipContact {
     }
 }
 
+/// The slip plant of `p` on ground of friction `mu` (regularized over
+/// `vs`, m/s), and its state balanced at rest with the arm horizontal.
+fn balanced(p: RobotParams, mu: f64, vs: f64) -> (SlipPlant, SlipState) {
+    let sp = SlipPlant::new(p, contact(mu, vs)).unwrap();
+    let (x0, _) = sp.plant().equilibrium(None, FRAC_PI_2).unwrap();
+    let xs = sp.from_rolling(&x0);
+    (sp, xs)
+}
+
 /// A step that keeps `lambda dt` at `0.5` (well inside RK4's stability).
 fn stable_dt(sp: &SlipPlant, x: &SlipState) -> f64 {
     (0.5 / sp.stiffness(x)).min(2.5e-4)
@@ -99,9 +108,7 @@ fn large_friction_is_the_rolling_limit() {
 #[test]
 fn on_ice_the_horizontal_momentum_is_conserved() {
     for p in robots() {
-        let sp = SlipPlant::new(p, contact(0.0, 0.1)).unwrap();
-        let (x0, _) = sp.plant().equilibrium(None, FRAC_PI_2).unwrap();
-        let mut xs = sp.from_rolling(&x0);
+        let (sp, mut xs) = balanced(p, 0.0, 0.1);
         xs[6] = 0.4; // moving at 0.4 m/s
         xs[8] = 0.3;
         let p0 = sp.momentum(&xs);
@@ -128,9 +135,7 @@ fn on_ice_the_horizontal_momentum_is_conserved() {
 #[test]
 fn friction_dissipates_exactly_its_power() {
     for p in robots() {
-        let sp = SlipPlant::new(p, contact(0.8, 0.05)).unwrap();
-        let (x0, _) = sp.plant().equilibrium(None, FRAC_PI_2).unwrap();
-        let mut xs = sp.from_rolling(&x0);
+        let (sp, mut xs) = balanced(p, 0.8, 0.05);
         xs[10] += 30.0;
         xs[11] += 30.0;
         let tau = Torque::zeros();
@@ -173,9 +178,7 @@ fn friction_dissipates_exactly_its_power() {
 fn traction_stays_within_the_friction_cone() {
     for p in robots() {
         let mu = 0.3;
-        let sp = SlipPlant::new(p, contact(mu, 0.05)).unwrap();
-        let (x0, _) = sp.plant().equilibrium(None, FRAC_PI_2).unwrap();
-        let mut xs = sp.from_rolling(&x0);
+        let (sp, mut xs) = balanced(p, mu, 0.05);
         let dt = stable_dt(&sp, &xs);
         let lim = 0.5 * p.wheel_torque_limit;
         let m_t = p.body_mass + p.arm_mass + p.load_mass + 2.0 * p.wheel_mass;

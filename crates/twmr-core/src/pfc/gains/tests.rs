@@ -111,17 +111,27 @@ fn rel_err<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>, b: &SMatrix<f
     }
 }
 
-#[test]
-fn a_pow_matches_repeated_multiplication() {
+/// `f(dm, h, A^h)` for every model's discretization `dm` and `h` in
+/// `0..=400`, `A^h` by repeated multiplication.
+fn for_each_power(mut f: impl FnMut(&DiscreteModel, usize, &Matrix4<f64>)) {
     for model in models() {
         let dm = ok(model.discretize(TS));
-        let a = dm.a();
-        let mut direct = Matrix4::identity();
+        let mut power = Matrix4::identity();
         for h in 0..=400 {
-            let err = rel_err(&dm.a_pow(h), &direct);
-            assert!(err < 1e-12, "h = {h}: relative error {err}");
-            direct *= a;
+            f(&dm, h, &power);
+            power *= dm.a();
         }
+    }
+}
+
+#[test]
+fn a_pow_matches_repeated_multiplication() {
+    for_each_power(|dm, h, direct| {
+        let err = rel_err(&dm.a_pow(h), direct);
+        assert!(err < 1e-12, "h = {h}: relative error {err}");
+    });
+    for model in models() {
+        let dm = ok(model.discretize(TS));
         assert_eq!(dm.n() * dm.n() * dm.n() * dm.n(), Matrix4::zeros());
     }
 }
@@ -161,18 +171,16 @@ fn forced_response_matches_direct_sum() {
 
 #[test]
 fn affine_response_matches_direct_sum() {
-    for model in models() {
-        let dm = ok(model.discretize(TS));
-        let a = dm.a();
-        let mut aq = Matrix4::identity();
-        let mut direct = Vector4::zeros();
-        for h in 0..=400 {
-            let err = rel_err(&dm.affine_response(h), &direct);
-            assert!(err < 1e-12, "h = {h}: relative error {err}");
-            direct += aq * dm.e();
-            aq *= a;
+    // sum_{q < h} A^q e, accumulated along h (from zero for each model).
+    let mut direct = Vector4::zeros();
+    for_each_power(|dm, h, power| {
+        if h == 0 {
+            direct = Vector4::zeros();
         }
-    }
+        let err = rel_err(&dm.affine_response(h), &direct);
+        assert!(err < 1e-12, "h = {h}: relative error {err}");
+        direct += power * dm.e();
+    });
 }
 
 #[test]
@@ -373,41 +381,35 @@ fn check_against_direct<const R: usize, const NB: usize>(
 
 #[test]
 fn gains_match_direct_computation() {
+    // Each design with its checker, instantiated for the design's stacked
+    // output count (2 n_h) and basis count (n_B).
+    type Check = fn(&PfcDesign, &InternalModel, f64) -> f64;
+    let base = PfcDesign::default();
+    let design = |n_h: usize, n_b: usize| PfcDesign { n_h, n_b, ..base };
+    let weighted = PfcDesign {
+        output_weights: [2.0, 0.5],
+        ..base
+    };
+    let floor = PfcDesign {
+        t_clrt: 0.4,
+        rounding: CoincidenceRounding::Floor,
+        ..design(3, 2)
+    };
+    let cases: [(PfcDesign, Check); 7] = [
+        (base, check_against_direct::<4, 3>),
+        (weighted, check_against_direct::<4, 3>),
+        (PfcDesign::paper(), check_against_direct::<6, 3>),
+        (design(1, 2), check_against_direct::<2, 2>),
+        (design(1, 1), check_against_direct::<2, 1>),
+        (floor, check_against_direct::<6, 2>),
+        (design(2, 4), check_against_direct::<4, 4>),
+    ];
     let tol = 1e-12;
     let mut worst = 0.0_f64;
     for model in models() {
-        let mut d = PfcDesign::default();
-        worst = worst.max(check_against_direct::<4, 3>(&d, &model, tol));
-        d.output_weights = [2.0, 0.5];
-        worst = worst.max(check_against_direct::<4, 3>(&d, &model, tol));
-        let d = PfcDesign::paper();
-        worst = worst.max(check_against_direct::<6, 3>(&d, &model, tol));
-        let d = PfcDesign {
-            n_h: 1,
-            n_b: 2,
-            ..PfcDesign::default()
-        };
-        worst = worst.max(check_against_direct::<2, 2>(&d, &model, tol));
-        let d = PfcDesign {
-            n_h: 1,
-            n_b: 1,
-            ..PfcDesign::default()
-        };
-        worst = worst.max(check_against_direct::<2, 1>(&d, &model, tol));
-        let d = PfcDesign {
-            n_h: 3,
-            n_b: 2,
-            t_clrt: 0.4,
-            rounding: CoincidenceRounding::Floor,
-            ..PfcDesign::default()
-        };
-        worst = worst.max(check_against_direct::<6, 2>(&d, &model, tol));
-        let d = PfcDesign {
-            n_h: 2,
-            n_b: 4,
-            ..PfcDesign::default()
-        };
-        worst = worst.max(check_against_direct::<4, 4>(&d, &model, tol));
+        for (d, check) in &cases {
+            worst = worst.max(check(d, &model, tol));
+        }
     }
     std::println!("largest relative deviation from the QR brute force: {worst:.3e}");
 }
@@ -634,62 +636,52 @@ fn coincidence_points_and_rounding() {
 
 #[test]
 fn error_cases() {
+    use PfcError::{CoincidenceTooLong, CoincidenceTooShort, SingularGf};
     let model = reference_model(M33_PLANT);
-    // Too short: 2 ms for 3 points -> 0.67, 1, 2 ticks -> 1, 1, 2.
-    let d = PfcDesign {
-        t_clrt: 2e-3,
-        n_h: 3,
-        ..PfcDesign::default()
+    let base = PfcDesign::default();
+    let design = |t_clrt: f64, n_h: usize, n_b: usize| PfcDesign {
+        t_clrt,
+        n_h,
+        n_b,
+        ..base
     };
-    assert!(matches!(
-        PfcGains::compute(&d, &model),
-        Err(PfcError::CoincidenceTooShort {
-            j: 2,
-            h: 1,
-            n_h: 3,
-            ..
-        })
-    ));
-    let d = PfcDesign {
-        t_clrt: 0.4e-3,
-        n_h: 1,
-        n_b: 1,
-        ..PfcDesign::default()
-    };
-    assert!(matches!(
-        PfcGains::compute(&d, &model),
-        Err(PfcError::CoincidenceTooShort { j: 1, h: 0, .. })
-    ));
-    let d = PfcDesign {
-        t_clrt: 1e4,
-        ..PfcDesign::default()
-    };
-    assert!(matches!(
-        PfcGains::compute(&d, &model),
-        Err(PfcError::CoincidenceTooLong { .. })
-    ));
-    // n_B > 2 n_h.
-    let d = PfcDesign {
-        n_h: 1,
-        n_b: 3,
-        ..PfcDesign::default()
-    };
-    assert!(matches!(
-        PfcGains::compute(&d, &model),
-        Err(PfcError::SingularGf { n_b: 3, n_h: 1, .. })
-    ));
     // No input effect at all.
     let dead = InternalModel {
         b3: 0.0,
         b4: 0.0,
         ..model
     };
-    assert!(matches!(
-        PfcGains::compute(&PfcDesign::default(), &dead),
-        Err(PfcError::SingularGf { .. })
-    ));
+    let (t, h, b) = (base.t_clrt, base.n_h, base.n_b);
+    let cases: [(PfcDesign, &InternalModel, fn(&PfcError) -> bool); 5] = [
+        // Too short: 2 ms for 3 points -> 0.67, 1, 2 ticks -> 1, 1, 2.
+        (design(2e-3, 3, b), &model, |e| {
+            matches!(
+                e,
+                CoincidenceTooShort {
+                    j: 2,
+                    h: 1,
+                    n_h: 3,
+                    ..
+                }
+            )
+        }),
+        (design(0.4e-3, 1, 1), &model, |e| {
+            matches!(e, CoincidenceTooShort { j: 1, h: 0, .. })
+        }),
+        (design(1e4, h, b), &model, |e| {
+            matches!(e, CoincidenceTooLong { .. })
+        }),
+        // n_B > 2 n_h.
+        (design(t, 1, 3), &model, |e| {
+            matches!(e, SingularGf { n_b: 3, n_h: 1, .. })
+        }),
+        (base, &dead, |e| matches!(e, SingularGf { .. })),
+    ];
+    for (d, m, expected) in cases {
+        let e = PfcGains::compute(&d, m).err();
+        assert!(e.as_ref().is_some_and(expected), "{d:?}: {e:?}");
+    }
     // Non-finite and out-of-range design fields.
-    let base = PfcDesign::default();
     let bad = [
         PfcDesign {
             ts: f64::NAN,
