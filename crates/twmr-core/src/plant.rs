@@ -25,7 +25,7 @@ use crate::math::{self, Dual, Real};
 use crate::params::RobotParams;
 use nalgebra::{Matrix4, RowVector3, SMatrix, SVector, Vector3, Vector4};
 
-/// The longest step [`Plant::checked_step`] accepts (s). The body falls with a
+/// The longest step [`check_step`] accepts (s). The body falls with a
 /// time constant of about `sqrt(l / g)`, 0.1-0.2 s for robots of this kind, so
 /// a fixed step of more than 0.1 s integrates no motion of the robot; it is
 /// refused rather than returning numbers that look like a state.
@@ -497,7 +497,7 @@ impl Plant {
         State::from([x[4], x[5], x[6], x[7], qdd[0], qdd[1], qdd[2], qdd[3]])
     }
 
-    integration_methods!(Plant, State, 8);
+    integration_methods!(State, 8);
 
     /// Kinetic plus potential energy (J); the potential is zero with every
     /// centre of gravity at axle height.
@@ -600,20 +600,19 @@ pub(crate) fn sym3_solve<T: Real>(
     ]
 }
 
-/// The integration methods of a plant (`step`, `step_with_pose`,
-/// `checked_step`), written once for the rolling [`Plant`] and the
-/// [`crate::slip::SlipPlant`]: `$plant` has
+/// The integration methods of a plant (`step`, `step_with_pose`), written
+/// once for the rolling [`Plant`] and the
+/// [`crate::slip::SlipPlant`]: the plant has
 /// `dynamics(&self, &$state, &Torque, &External) -> $state`, and its state
 /// of `$n` entries is positions then rates (the rates start at `$n / 2`,
 /// `d'` first).
 macro_rules! integration_methods {
-    ($plant:ident, $state:ty, $n:literal) => {
-        #[doc = concat!(
-                    "One fixed step of length `dt` (s), torques and external input held.\n\n",
-                    "`dt` is not checked here (this is the simulator's inner loop); use [`",
-                    stringify!($plant),
-                    "::checked_step`] for untrusted input."
-                )]
+    ($state:ty, $n:literal) => {
+        /// One fixed step of length `dt` (s), torques and external input
+        /// held.
+        ///
+        /// Nothing is checked here (this is the simulator's inner loop):
+        /// check untrusted input with [`crate::plant::check_step`] first.
         pub fn step(
             &self,
             x: &$state,
@@ -646,27 +645,6 @@ macro_rules! integration_methods {
                 |s| self.dynamics(s, tau, ext),
                 |s| self.step(s, tau, ext, dt, method),
             )
-        }
-
-        #[doc = concat!(
-                    "[`",
-                    stringify!($plant),
-                    "::step`] with its inputs checked first.\n\n",
-                    "# Errors\n",
-                    "[`CoreError::NonFinite`] for a non-finite state, torque or push;\n",
-                    "[`CoreError::InvalidArgument`] for `dt` not finite, > 0 and <=\n",
-                    "[`crate::plant::MAX_STEP`]."
-                )]
-        pub fn checked_step(
-            &self,
-            x: &$state,
-            tau: &Torque,
-            ext: &External,
-            dt: f64,
-            method: Integrator,
-        ) -> Result<$state, CoreError> {
-            crate::plant::check_step(x.as_slice(), tau, ext, dt)?;
-            Ok(self.step(x, tau, ext, dt, method))
         }
     };
 }
@@ -701,14 +679,15 @@ pub(crate) fn step<const N: usize, const H: usize>(
     }
 }
 
-/// The checks of a step's inputs ([`Plant::checked_step`] and the slip
-/// model's): a finite state, torque and push, and `0 < dt <= MAX_STEP`.
-pub(crate) fn check_step(
-    x: &[f64],
-    tau: &Torque,
-    ext: &External,
-    dt: f64,
-) -> Result<(), CoreError> {
+/// The checks of a step's inputs (of [`Plant::step`] and
+/// [`crate::slip::SlipPlant::step`], which check nothing): a finite state
+/// `x` (either plant's), torque and push, and `0 < dt <= MAX_STEP`.
+///
+/// # Errors
+/// [`CoreError::NonFinite`] for a non-finite state, torque or push;
+/// [`CoreError::InvalidArgument`] for `dt` not finite, > 0 and <=
+/// [`MAX_STEP`].
+pub fn check_step(x: &[f64], tau: &Torque, ext: &External, dt: f64) -> Result<(), CoreError> {
     check_finite("state", x)?;
     check_finite("tau", tau.as_slice())?;
     check_finite("push", &[ext.push_force, ext.push_height])?;

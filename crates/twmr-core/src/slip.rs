@@ -344,7 +344,7 @@ impl SlipPlant {
     }
 
     // The integrators of [`Plant::step`], for the slip state.
-    crate::plant::integration_methods!(SlipPlant, SlipState, 12);
+    crate::plant::integration_methods!(SlipState, 12);
 
     /// Kinetic plus potential energy (J), the potential zero with every
     /// centre of gravity at axle height (as [`Plant::energy`]).

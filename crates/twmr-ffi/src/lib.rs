@@ -1160,9 +1160,9 @@ pub unsafe extern "C" fn twmr_plant_step(
             push_force,
             push_height,
         };
-        let xn = p
-            .inner
-            .checked_step(&x, &Torque::from(u), &ext, dt, method)?;
+        let tau = Torque::from(u);
+        twmr_core::plant::check_step(x.as_slice(), &tau, &ext, dt)?;
+        let xn = p.inner.step(&x, &tau, &ext, dt, method);
         let mut out = [0.0; 8];
         out.copy_from_slice(xn.as_slice());
         // SAFETY: non-null (checked), 8 writable doubles.

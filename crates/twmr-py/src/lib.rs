@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyList, PyTuple, PyType};
 use twmr_core::params::{FieldValue, FIELDS};
-use twmr_core::plant::{External, Integrator, Plant, Pose, State, Torque};
+use twmr_core::plant::{check_step, External, Integrator, Plant, Pose, State, Torque};
 use twmr_core::{CoreError, RobotParams};
 
 mod command;
@@ -556,10 +556,8 @@ impl PyPlant {
     ) -> Res<Bound<'py, PyArray1<f64>>> {
         let (x, tau, ext) = self.inputs(state, tau, push_force, push_height)?;
         let m = integrator(method)?;
-        Ok(array1(
-            py,
-            &core(self.inner.checked_step(&x, &tau, &ext, dt, m))?,
-        ))
+        core(check_step(x.as_slice(), &tau, &ext, dt))?;
+        Ok(array1(py, &self.inner.step(&x, &tau, &ext, dt, m)))
     }
 
     #[pyo3(signature = (state, pose, tau, dt, method="rk4", *, push_force=0.0, push_height=None))]
@@ -578,8 +576,7 @@ impl PyPlant {
         let (x, tau, ext) = self.inputs(state, tau, push_force, push_height)?;
         let pose: Pose = vector::<2>(pose, "pose")?;
         let m = integrator(method)?;
-        // Validate dt through the checked path, then advance the pose too.
-        core(self.inner.checked_step(&x, &tau, &ext, dt, m))?;
+        core(check_step(x.as_slice(), &tau, &ext, dt))?;
         let (xn, pn) = self.inner.step_with_pose(&x, &pose, &tau, &ext, dt, m);
         Ok((array1(py, &xn), array1(py, &pn)))
     }
@@ -599,7 +596,7 @@ impl PyPlant {
         let x0 = vector::<8>(state, "state")?;
         let tau = vector::<3>(tau, "tau")?;
         let m = integrator(method)?;
-        core(self.inner.checked_step(&x0, &tau, &External::NONE, dt, m))?;
+        core(check_step(x0.as_slice(), &tau, &External::NONE, dt))?;
         let plant = &self.inner;
         let hint = "10^7 steps in one call; call rollout again from the last state";
         rollout_states(py, hint, x0, n_steps, |x| {

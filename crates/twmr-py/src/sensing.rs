@@ -7,7 +7,7 @@ use crate::{core, integrator, params_from_py, raise, rollout_states, vector, Kin
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use twmr_core::plant::{External, State};
+use twmr_core::plant::{check_step, External, State};
 use twmr_core::sim::{Scenario, Sensor, SimLog};
 use twmr_core::slip::{SlipContact, SlipPlant, SlipState};
 use twmr_core::CoreError;
@@ -96,7 +96,7 @@ pub(crate) fn slip_rollout<'py>(
     let x0: SlipState = vector::<12>(state, "state")?;
     let tau = vector::<3>(tau, "tau")?;
     let m = integrator(method)?;
-    core(sp.checked_step(&x0, &tau, &External::NONE, dt, m))?;
+    core(check_step(x0.as_slice(), &tau, &External::NONE, dt))?;
     let hint = "10^7 steps in one call; call slip_rollout again from the last state";
     rollout_states(py, hint, x0, n_steps, |x| {
         sp.step(x, &tau, &External::NONE, dt, m)
