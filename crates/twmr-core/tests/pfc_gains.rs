@@ -112,7 +112,9 @@ fn invalid_inputs_are_errors() -> Result<(), PfcError> {
         edit(&mut d);
         d
     };
-    let cases: [(PfcDesign, fn(&PfcError) -> bool); 3] = [
+    // (design, the expected error)
+    type Case = (PfcDesign, fn(&PfcError) -> bool);
+    let cases: [Case; 3] = [
         // n_B > 2 n_h: too many basis functions.
         (with(|d| (d.n_h, d.n_b) = (1, 3)), |e| {
             matches!(e, SingularGf { .. })

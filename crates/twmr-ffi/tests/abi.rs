@@ -300,6 +300,7 @@ fn other_robots() -> [(TwmrRobotParams, TwmrRobotParams); 2] {
 /// The torques of twmr-core's simulator (what twmr.simulate runs) for
 /// `robot` balanced at rest following `command` for `ticks` ticks of 1 ms
 /// with `controller`.
+#[allow(clippy::expect_used)] // a test helper: its failure is the test's
 fn core_run(
     robot: &TwmrRobotParams,
     command: Trajectory,

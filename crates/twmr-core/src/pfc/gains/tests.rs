@@ -652,7 +652,9 @@ fn error_cases() {
         ..model
     };
     let (t, h, b) = (base.t_clrt, base.n_h, base.n_b);
-    let cases: [(PfcDesign, &InternalModel, fn(&PfcError) -> bool); 5] = [
+    // (design, model, the expected error)
+    type Case<'a> = (PfcDesign, &'a InternalModel, fn(&PfcError) -> bool);
+    let cases: [Case; 5] = [
         // Too short: 2 ms for 3 points -> 0.67, 1, 2 ticks -> 1, 1, 2.
         (design(2e-3, 3, b), &model, |e| {
             matches!(
