@@ -12,7 +12,7 @@ use crate::error::{check_finite, ensure, CoreError};
 use crate::math;
 use crate::params::RobotParams;
 use crate::plant::{External, Integrator, Plant, Pose, State, Torque};
-use crate::slip::{SlipContact, SlipPlant, SlipState, MAX_STIFF_STEP_EULER, MAX_STIFF_STEP_RK4};
+use crate::slip::{SlipContact, SlipPlant, SlipState};
 use std::vec::Vec;
 
 /// The most controller ticks one run may have: 10^7 (2.8 h at 1 kHz). Every
@@ -441,6 +441,31 @@ impl Sensor {
 }
 
 impl Scenario {
+    /// `params` (the real robot, its load included) balanced at rest with
+    /// the arm horizontal ([`Plant::equilibrium`] at `pi/2`), then following
+    /// `command` for `duration` s: no events, the default simulation
+    /// settings. The paper scenario (IV-B) is
+    /// `Scenario::balanced(RobotParams::default(), Trajectory::paper(1.0), 21.0)`.
+    ///
+    /// # Errors
+    /// As [`Plant::new`] and [`Plant::equilibrium`].
+    pub fn balanced(
+        params: RobotParams,
+        command: Trajectory,
+        duration: f64,
+    ) -> Result<Self, CoreError> {
+        let (initial_state, _) =
+            Plant::new(params)?.equilibrium(None, core::f64::consts::FRAC_PI_2)?;
+        Ok(Self {
+            params,
+            initial_state,
+            command,
+            duration,
+            events: Vec::new(),
+            config: SimConfig::default(),
+        })
+    }
+
     /// Check the scenario before running it with a controller of sampling
     /// period `controller_ts` (s), and size the run.
     ///
@@ -536,10 +561,7 @@ impl Scenario {
             // The friction law is stiff where it is linear: refuse a step
             // that an explicit integrator cannot follow (crate::slip docs).
             let lambda_dt = sp.stiffness(&sp.from_rolling(&self.initial_state)) * c.physics_dt;
-            let limit = match c.method {
-                Integrator::Rk4 => MAX_STIFF_STEP_RK4,
-                Integrator::SemiImplicitEuler => MAX_STIFF_STEP_EULER,
-            };
+            let limit = SlipPlant::max_stiff_step(c.method);
             if lambda_dt.is_nan() || lambda_dt > limit {
                 return Err(CoreError::TooLarge {
                     name: "slip_velocity",

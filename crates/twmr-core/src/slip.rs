@@ -67,21 +67,13 @@
 use crate::error::CoreError;
 use crate::math;
 use crate::params::RobotParams;
-use crate::plant::{External, Integrator, Plant, Pose, State, Torque};
+use crate::plant::{sym3_adjugate, sym3_solve, External, Integrator, Plant, Pose, State, Torque};
 use nalgebra::SVector;
 
 /// State of the slip model `[d, phi_v, theta_p, theta_a, alpha_r, alpha_l,
 /// d', phi_v', theta_p', theta_a', alpha_r', alpha_l']` (m, rad, ..., m/s,
 /// rad/s, ...); `alpha_i` is wheel `i`'s angle relative to the body.
 pub type SlipState = SVector<f64, 12>;
-
-/// The largest `lambda dt` ([`SlipPlant::stiffness`] times the step) the
-/// simulator accepts with RK4. RK4's stability interval on the negative real
-/// axis ends at 2.785; the margin covers a normal load up to 1.4 times the
-/// static one.
-pub const MAX_STIFF_STEP_RK4: f64 = 2.0;
-/// The same for semi-implicit Euler (stable up to 2 for a first-order decay).
-pub const MAX_STIFF_STEP_EULER: f64 = 1.4;
 
 /// Wheel-ground friction settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -295,18 +287,10 @@ impl SlipPlant {
         let d = k.m33 - 2.0 * self.jw * ratio;
         let e = k.m34;
         let ff = c.m44;
-        let c11 = d * ff - e * e;
-        let c12 = cc * e - b * ff;
-        let c13 = b * e - cc * d;
-        let c22 = a * ff - cc * cc;
-        let c23 = b * cc - a * e;
-        let c33 = a * d - b * b;
-        let inv_det = 1.0 / (a * c11 + b * c12 + cc * c13);
-        let y = [
-            (c11 * r1 + c12 * r3 + c13 * r4) * inv_det,
-            (c12 * r1 + c22 * r3 + c23 * r4) * inv_det,
-            (c13 * r1 + c23 * r3 + c33 * r4) * inv_det,
-        ];
+        let (adj, inv_det) = sym3_adjugate([a, b, cc, d, e, ff]);
+        let y = sym3_solve(adj, inv_det, [r1, r3, r4]);
+        // The solution for the right-hand side (1, g3, 0).
+        let [c11, c12, c13, c22, c23, _] = adj;
         let z = [
             (c11 + c12 * g3) * inv_det,
             (c12 + c22 * g3) * inv_det,
@@ -359,58 +343,8 @@ impl SlipPlant {
         self.eval(x, tau, ext).1
     }
 
-    /// One fixed step of length `dt` (s), torques and external input held
-    /// (the integrators of [`Plant::step`]). `dt` is not checked here.
-    pub fn step(
-        &self,
-        x: &SlipState,
-        tau: &Torque,
-        ext: &External,
-        dt: f64,
-        method: Integrator,
-    ) -> SlipState {
-        crate::plant::step::<12, 6>(x, dt, method, |s| self.dynamics(s, tau, ext))
-    }
-
-    /// [`SlipPlant::step`] with the planar position of the axle centre, as
-    /// [`Plant::step_with_pose`].
-    pub fn step_with_pose(
-        &self,
-        x: &SlipState,
-        pose: &Pose,
-        tau: &Torque,
-        ext: &External,
-        dt: f64,
-        method: Integrator,
-    ) -> (SlipState, Pose) {
-        crate::plant::step_with_pose(
-            x,
-            pose,
-            dt,
-            method,
-            6,
-            |s| self.dynamics(s, tau, ext),
-            |s| self.step(s, tau, ext, dt, method),
-        )
-    }
-
-    /// [`SlipPlant::step`] with its inputs checked first.
-    ///
-    /// # Errors
-    /// [`CoreError::NonFinite`] for a non-finite state, torque or push;
-    /// [`CoreError::InvalidArgument`] for `dt` not finite, > 0 and <=
-    /// [`crate::plant::MAX_STEP`].
-    pub fn checked_step(
-        &self,
-        x: &SlipState,
-        tau: &Torque,
-        ext: &External,
-        dt: f64,
-        method: Integrator,
-    ) -> Result<SlipState, CoreError> {
-        crate::plant::check_step(x.as_slice(), tau, ext, dt)?;
-        Ok(self.step(x, tau, ext, dt, method))
-    }
+    // The integrators of [`Plant::step`], for the slip state.
+    crate::plant::integration_methods!(SlipState, 12);
 
     /// Kinetic plus potential energy (J), the potential zero with every
     /// centre of gravity at axle height (as [`Plant::energy`]).
@@ -447,10 +381,22 @@ impl SlipPlant {
         self.m_t * x[6] + (k.m13 - c.m13c) * x[8] + k.m14 * x[9]
     }
 
+    /// The largest `lambda dt` ([`SlipPlant::stiffness`] times the step)
+    /// the simulator accepts with `method`: 2.0 with RK4 (its stability
+    /// interval on the negative real axis ends at 2.785; the margin covers a
+    /// normal load up to 1.4 times the static one), 1.4 with semi-implicit
+    /// Euler (stable up to 2 for a first-order decay).
+    pub const fn max_stiff_step(method: Integrator) -> f64 {
+        match method {
+            Integrator::Rk4 => 2.0,
+            Integrator::SemiImplicitEuler => 1.4,
+        }
+    }
+
     /// The slip relaxation rate `lambda` (1/s) at state `x` with the static
     /// load `N = m_t g`: the faster decay rate of the slip velocities where
-    /// the friction law is linear (derivation in the body). An explicit step `dt` needs `lambda dt` below
-    /// [`MAX_STIFF_STEP_RK4`] (RK4) or [`MAX_STIFF_STEP_EULER`].
+    /// the friction law is linear (derivation in the body). An explicit step
+    /// `dt` needs `lambda dt` below [`SlipPlant::max_stiff_step`].
     pub fn stiffness(&self, x: &SlipState) -> f64 {
         let c = self.plant.consts();
         let k = c.config(x[2], x[3]);
