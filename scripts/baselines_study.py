@@ -45,6 +45,7 @@ from twmr.analysis import _pitch_translation_model
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import shaping_study as shs  # noqa: E402
 import slip_study as sls  # noqa: E402
+import traction_study as ts  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 LOOP_LOADS = (0.0, 2.5, 5.0)
@@ -214,27 +215,6 @@ LQR: dict[str, Callable[[], Any]] = {
 }
 
 
-def _slip_cell(make: Callable[[], Any], mu: float) -> str:
-    sc = sls.slip_scenario(mu)
-    r = twmr.simulate(sc, make())
-    if r.fallen:
-        return f"fell at {r.fall_time:.3f} s"
-    m = sls._summary(np.asarray(r.t), np.asarray(r.state), sc)
-    slip = ", slip seen" if r.status.get("wheel_slip") else ""
-    return f"{m['rms']:.4f} / {m['final']:.4f}{slip}"
-
-
-def _mujoco_cell(make: Callable[[], Any], mu: float) -> str:
-    from twmr import mujoco_check as mc
-
-    sc = twmr.scenarios.paper().replace(friction=mu, odometry=True)
-    run = mc.run_closed_loop(sc, make())
-    m = sls._summary(np.asarray(run.t), np.asarray(run.state), sc)
-    if m["fall_time"] is not None:
-        return f"fell at {m['fall_time']:.3f} s"
-    return f"{m['rms']:.4f} / {m['final']:.4f}"
-
-
 def lqr_table() -> str:
     frictions = (2.0, 1.0, 0.6)
     head = "| LQR, slip_speed=0.3 | physics | ideal sensors | " + " | ".join(
@@ -243,9 +223,9 @@ def lqr_table() -> str:
     lines = [head + " |", "|---" * (3 + len(frictions)) + "|"]
     for name, make in LQR.items():
         ideal = _paper_cell(make)
-        slip = [_slip_cell(make, mu) for mu in frictions]
+        slip = [ts.cell(make, mu) for mu in frictions]
         lines.append(f"| {name} | twmr slip model | {ideal} | " + " | ".join(slip) + " |")
-        muj = [_mujoco_cell(make, mu) for mu in frictions]
+        muj = [ts.mujoco_cell(make, mu) for mu in frictions]
         lines.append(f"| {name} | MuJoCo | - | " + " | ".join(muj) + " |")
     return "\n".join(lines)
 

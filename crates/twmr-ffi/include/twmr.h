@@ -119,27 +119,6 @@ typedef uint32_t TwmrPreset;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
-// Values of `TwmrControllerOptions::speed_estimate` (`speed_estimate` in
-// Python; not in the paper).
-enum TwmrSpeedEstimate
-#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
-  : uint32_t
-#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
- {
-  // `d'` as measured (the default).
-  TWMR_SPEED_ESTIMATE_ENCODERS = 0,
-  // The complementary filter of the encoders' speed and the linearized
-  // balance's acceleration (`speed_estimate="fused"`).
-  TWMR_SPEED_ESTIMATE_FUSED = 1,
-};
-#ifndef __cplusplus
-#if __STDC_VERSION__ >= 202311L
-typedef enum TwmrSpeedEstimate TwmrSpeedEstimate;
-#else
-typedef uint32_t TwmrSpeedEstimate;
-#endif // __STDC_VERSION__ >= 202311L
-#endif // __cplusplus
-
 // Values of `TwmrCommand::kind`.
 enum TwmrCommandKind
 #if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
@@ -330,8 +309,10 @@ typedef struct {
   // default, for none): `slip_speed` in Python. 0.3 on a robot whose
   // position comes from wheel encoders.
   double slip_speed;
-  // One of `TwmrSpeedEstimate`.
-  uint32_t speed_estimate;
+  // `d'` from the complementary filter of the encoders' speed and the
+  // linearized balance's acceleration (`speed_estimate="fused"` in
+  // Python) instead of as measured (`false`, the default).
+  bool fused_speed;
   // The friction coefficient of a traction bound `|f_d| <= mu N` added to
   // the force limit (37) (`INFINITY`, the default, for none):
   // `traction_limit` in Python.

@@ -588,18 +588,6 @@ pub enum TwmrPreset {
     Robust = 2,
 }
 
-/// Values of `TwmrControllerOptions::speed_estimate` (`speed_estimate` in
-/// Python; not in the paper).
-#[repr(u32)]
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TwmrSpeedEstimate {
-    /// `d'` as measured (the default).
-    Encoders = 0,
-    /// The complementary filter of the encoders' speed and the linearized
-    /// balance's acceleration (`speed_estimate="fused"`).
-    Fused = 1,
-}
-
 /// How to build a controller. Fill with `twmr_controller_options_default`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -614,8 +602,10 @@ pub struct TwmrControllerOptions {
     /// default, for none): `slip_speed` in Python. 0.3 on a robot whose
     /// position comes from wheel encoders.
     pub slip_speed: f64,
-    /// One of `TwmrSpeedEstimate`.
-    pub speed_estimate: u32,
+    /// `d'` from the complementary filter of the encoders' speed and the
+    /// linearized balance's acceleration (`speed_estimate="fused"` in
+    /// Python) instead of as measured (`false`, the default).
+    pub fused_speed: bool,
     /// The friction coefficient of a traction bound `|f_d| <= mu N` added to
     /// the force limit (37) (`INFINITY`, the default, for none):
     /// `traction_limit` in Python.
@@ -640,7 +630,7 @@ pub unsafe extern "C" fn twmr_controller_options_default(
             preset: TwmrPreset::Default as u32,
             ts: shared.ts,
             slip_speed: shared.monitor.slip_speed,
-            speed_estimate: TwmrSpeedEstimate::Encoders as u32,
+            fused_speed: false,
             traction_limit: shared.traction_limit,
         };
         Ok(())
@@ -661,10 +651,10 @@ impl AnyController {
         if !(ts.is_finite() && ts > 0.0) {
             return Err(TwmrStatus::InvalidArgument);
         }
-        let speed_estimate = match o.speed_estimate {
-            0 => SpeedEstimate::Encoders,
-            1 => SpeedEstimate::Fused,
-            _ => return Err(TwmrStatus::InvalidArgument),
+        let speed_estimate = if o.fused_speed {
+            SpeedEstimate::Fused
+        } else {
+            SpeedEstimate::Encoders
         };
         // The options every kind shares (the core validates them).
         let shared = |mut s: SharedOptions| {

@@ -6,10 +6,13 @@ use twmr::*;
 #[path = "../../twmr-core/tests/common/samples.rs"]
 mod samples;
 use samples::paper_samples;
+use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::{Interpolation, Trajectory};
 use twmr_core::control::Controller;
-use twmr_core::lqr::{LqrController, LqrOptions};
+use twmr_core::lqr::{LqrController, LqrOptions, LqrReference};
+use twmr_core::monitor::SpeedEstimate;
 use twmr_core::pfc::{PfcController, PfcOptions};
+use twmr_core::shared::SharedOptions;
 use twmr_core::sim::{simulate, Scenario};
 use twmr_core::{RobotParams, Torque};
 
@@ -34,7 +37,7 @@ fn options_default() -> TwmrControllerOptions {
         preset: 99,
         ts: f64::NAN,
         slip_speed: f64::NAN,
-        speed_estimate: 99,
+        fused_speed: true,
         traction_limit: f64::NAN,
     };
     // SAFETY: a valid out-pointer.
@@ -627,5 +630,149 @@ fn bad_samples_and_knots_are_refused_through_the_abi() {
             TwmrStatus::NullPointer
         );
         twmr_controller_drop(h);
+    }
+}
+
+// The robust presets and the sensing options (`TWMR_PRESET_ROBUST`,
+// `slip_speed`, `fused_speed`, `traction_limit`): what a firmware gets is the
+// controller Python builds with the same options, tick for tick.
+
+/// What a robot with wheel encoders runs (docs/faults.md).
+fn sensing(mut s: SharedOptions) -> SharedOptions {
+    s.monitor.slip_speed = 0.3;
+    s.monitor.speed_estimate = SpeedEstimate::Fused;
+    s.traction_limit = 1.0;
+    s
+}
+
+#[allow(clippy::expect_used)] // a test helper: a failed construction fails the test
+fn core_controller(kind: TwmrControllerKind, model: RobotParams) -> Box<dyn Controller> {
+    match kind {
+        TwmrControllerKind::Pfc => {
+            let mut o = PfcOptions::offset_free();
+            o.shared = sensing(o.shared);
+            Box::new(PfcController::new(model, o).expect("pfc"))
+        }
+        TwmrControllerKind::Cascade => {
+            let mut o = CascadeOptions::tuned();
+            o.shared = sensing(o.shared);
+            Box::new(CascadeController::new(model, o).expect("cascade"))
+        }
+        TwmrControllerKind::Lqr => {
+            let mut o = LqrOptions {
+                reference: LqrReference::Inversion,
+                ..LqrOptions::default()
+            };
+            o.shared = sensing(o.shared);
+            Box::new(LqrController::new(model, o).expect("lqr"))
+        }
+    }
+}
+
+#[test]
+fn the_robust_preset_with_sensing_options_is_the_cores_controller_bit_for_bit() {
+    // The robots other than the reference one, their loads unknown to the
+    // models: the core's simulator runs the core's controller; the ABI's
+    // controller, built from the preset and the three options, is ticked on
+    // the same measurements and must give the same torques to the bit (the
+    // same options make the same floating-point operations).
+    let command = paper_command();
+    let ticks = 4000; // the hold, the latch, the first corner of the trapezoid
+    for (robot, model) in other_robots() {
+        let scenario = Scenario::balanced(RobotParams::from(&robot), Trajectory::paper(1.0), 4.0)
+            .expect("scenario");
+        for kind in [
+            TwmrControllerKind::Pfc,
+            TwmrControllerKind::Cascade,
+            TwmrControllerKind::Lqr,
+        ] {
+            let mut core = core_controller(kind, RobotParams::from(&model));
+            let log = simulate(&scenario, core.as_mut()).expect("simulate");
+            assert!(
+                log.fall_time.is_none() && log.tau.len() == ticks,
+                "{kind:?}"
+            );
+            let opts = TwmrControllerOptions {
+                kind: kind as u32,
+                preset: TwmrPreset::Robust as u32,
+                slip_speed: 0.3,
+                fused_speed: true,
+                traction_limit: 1.0,
+                ..options_default()
+            };
+            let mut storage =
+                Storage::<TWMR_CONTROLLER_STORAGE_SIZE>([0; TWMR_CONTROLLER_STORAGE_SIZE]);
+            let (mut c, mut abi) = (null_mut(), Vec::with_capacity(ticks));
+            // SAFETY: storage, options and pointers valid for the sizes given.
+            unsafe {
+                let sp = storage.0.as_mut_ptr().cast();
+                let n = TWMR_CONTROLLER_STORAGE_SIZE;
+                assert_eq!(
+                    twmr_controller_init(sp, n, &model, &opts, &mut c),
+                    TwmrStatus::Ok
+                );
+                let x0 = log.measured[0];
+                assert_eq!(
+                    twmr_controller_reset(c, &command, x0.as_ptr()),
+                    TwmrStatus::Ok
+                );
+                for (t, x) in log.t.iter().zip(&log.measured) {
+                    let mut tau = [0.0; 3];
+                    assert_eq!(
+                        twmr_controller_tick(c, *t, x.as_ptr(), tau.as_mut_ptr()),
+                        TwmrStatus::Ok
+                    );
+                    abi.push(tau);
+                }
+                twmr_controller_drop(c);
+            }
+            assert_bit_identical(&abi, &log.tau, &format!("{kind:?}"));
+        }
+    }
+}
+
+#[test]
+fn bad_sensing_options_are_refused() {
+    let mut storage = Storage::<TWMR_CONTROLLER_STORAGE_SIZE>([0; TWMR_CONTROLLER_STORAGE_SIZE]);
+    let model = TwmrRobotParams::from(&RobotParams::default());
+    let base = options_default();
+    // The defaults: no slip detection, the measured speed, no traction
+    // bound, as in Python.
+    assert!(base.slip_speed.is_infinite() && base.traction_limit.is_infinite());
+    assert!(!base.fused_speed);
+    let bad = [
+        TwmrControllerOptions {
+            slip_speed: f64::NAN,
+            ..base
+        },
+        TwmrControllerOptions {
+            slip_speed: 0.0,
+            ..base
+        },
+        TwmrControllerOptions {
+            traction_limit: -1.0,
+            ..base
+        },
+        TwmrControllerOptions { preset: 3, ..base },
+        TwmrControllerOptions {
+            kind: TwmrControllerKind::Cascade as u32,
+            preset: TwmrPreset::Paper as u32,
+            ..base
+        },
+    ];
+    for o in bad {
+        let mut c = null_mut();
+        // SAFETY: valid storage and pointers.
+        let status = unsafe {
+            twmr_controller_init(
+                storage.0.as_mut_ptr().cast(),
+                TWMR_CONTROLLER_STORAGE_SIZE,
+                &model,
+                &o,
+                &mut c,
+            )
+        };
+        assert_eq!(status, TwmrStatus::InvalidArgument, "{o:?}");
+        assert!(c.is_null());
     }
 }
