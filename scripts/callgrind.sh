@@ -24,9 +24,10 @@ mkdir -p "$(dirname "$out")"
 echo "{" >"$out"
 sep=""
 printf '%-10s %14s  %s\n' workload "instr/op" "what"
-for w in tick tick_update rk4 sim_tick; do
+for w in tick tick_robot tick_update rk4 sim_tick; do
   case $w in
     tick) what="controller tick, default PFC, no model update" ;;
+    tick_robot) what="controller tick, offset-free PFC, traction bound, slip detection, fused speed" ;;
     tick_update) what="controller tick with a1, b1 and the gains updated" ;;
     rk4) what="plant RK4 step" ;;
     sim_tick) what="simulator tick: controller + 4 RK4 substeps with pose + logging" ;;

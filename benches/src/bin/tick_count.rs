@@ -5,6 +5,8 @@
 //! free of the setup and of timing noise.
 //!
 //! `WHAT` is `tick` (default PFC along the recorded paper run),
+//! `tick_robot` (the offset-free PFC with the traction bound, slip
+//! detection and the fused speed, as for a robot with encoders),
 //! `tick_update` (model and gains updated every tick), `mpc` (the MPC
 //! baseline, active-set QP, along the same run), `rk4` (one plant RK4
 //! step) or `sim_tick` (one simulator tick: controller plus four RK4
@@ -24,11 +26,17 @@ fn main() {
     let n: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(1000);
     let mut acc = 0.0;
     match what.as_str() {
-        "tick" | "tick_update" => {
-            let opts = if what == "tick" {
-                default_options()
-            } else {
-                update_every_tick(false)
+        "tick" | "tick_update" | "tick_robot" => {
+            let opts = match what.as_str() {
+                "tick" => default_options(),
+                "tick_robot" => {
+                    let mut o = twmr_core::pfc::PfcOptions::offset_free();
+                    o.shared.traction_limit = 1.0;
+                    o.shared.monitor.slip_speed = 0.3;
+                    o.shared.monitor.speed_estimate = twmr_core::monitor::SpeedEstimate::Fused;
+                    o
+                }
+                _ => update_every_tick(false),
             };
             let rec = record();
             let (from, to) = (2000, 4000);
