@@ -132,25 +132,32 @@ impl MonitorOptions {
             self.stale_ticks >= 1,
             "at least 1 tick",
         )?;
-        if self.slip_speed.is_nan() || self.slip_speed <= 0.0 {
-            return Err(CoreError::InvalidArgument {
-                name: "slip_speed",
-                value: self.slip_speed,
-                expected: "a speed > 0 m/s (inf for no slip detection)",
-            });
+        // Positive, `inf` allowed (it switches the rule off).
+        for (name, value, expected) in [
+            (
+                "slip_speed",
+                self.slip_speed,
+                "a speed > 0 m/s (inf for no slip detection)",
+            ),
+            (
+                "slip_onset_time",
+                self.slip_onset_time,
+                "a time > 0 s (inf for no onset rule)",
+            ),
+        ] {
+            if value.is_nan() || value <= 0.0 {
+                return Err(CoreError::InvalidArgument {
+                    name,
+                    value,
+                    expected,
+                });
+            }
         }
         for (name, v) in [
             ("slip_time_constant", self.slip_time_constant),
             ("max_slip_time", self.max_slip_time),
         ] {
             ensure(name, v, v > 0.0, "a finite time > 0 s")?;
-        }
-        if self.slip_onset_time.is_nan() || self.slip_onset_time <= 0.0 {
-            return Err(CoreError::InvalidArgument {
-                name: "slip_onset_time",
-                value: self.slip_onset_time,
-                expected: "a time > 0 s (inf for no onset rule)",
-            });
         }
         ensure(
             "slip_force_factor",
@@ -206,6 +213,10 @@ pub struct Monitor {
     /// The fast estimate of `d'` (m/s) of
     /// [`MonitorOptions::slip_onset_time`].
     fast: f64,
+    /// The per-tick pulls of the estimate and of the fast one to the
+    /// encoders: `Ts / slip_time_constant`, `Ts / slip_onset_time` (at most 1).
+    pull: f64,
+    pull_fast: f64,
     estimating: bool,
     slip_offset: f64,
     slip_ticks: u32,
@@ -228,6 +239,8 @@ impl Monitor {
             ts,
             estimate: (0.0, 0.0),
             fast: 0.0,
+            pull: (ts / opts.slip_time_constant).min(1.0),
+            pull_fast: (ts / opts.slip_onset_time).min(1.0),
             estimating: false,
             slip_offset: 0.0,
             slip_ticks: 0,
@@ -373,7 +386,7 @@ impl Monitor {
         // The onset rule's fast estimate, always pulled to the encoders.
         let fast = self.fast + dv;
         let fast_gap = x[4] - fast;
-        self.fast = fast + (ts / self.opts.slip_onset_time).min(1.0) * fast_gap;
+        self.fast = fast + self.pull_fast * fast_gap;
         let onset = !self.opts.slip_onset_time.is_finite() || fast_gap.abs() > 0.5 * limit;
         if self.active.slipping {
             self.slip_ticks = self.slip_ticks.saturating_add(1);
@@ -392,7 +405,7 @@ impl Monitor {
             self.slip_ticks = 0;
         }
         if !self.active.slipping {
-            let k = (ts / self.opts.slip_time_constant).min(1.0);
+            let k = self.pull;
             v += k * (x[4] - v);
             d += k * ((x[0] - self.slip_offset) - d);
         }
