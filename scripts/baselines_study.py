@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -46,6 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import shaping_study as shs  # noqa: E402
 import slip_study as sls  # noqa: E402
 import traction_study as ts  # noqa: E402
+from doc_tables import replace_between  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 LOOP_LOADS = (0.0, 2.5, 5.0)
@@ -247,13 +247,7 @@ def rewrite(names: list[str]) -> None:
         doc, make = TABLES[name]
         path = ROOT / doc
         text = path.read_text(encoding="utf-8")
-        begin = re.escape(f"<!-- baselines table: {name}: begin -->")
-        end = re.escape(f"<!-- baselines table: {name}: end -->")
-        pat = re.compile(rf"({begin}\n).*?(\n{end})", re.S)
-        if not pat.search(text):
-            sys.exit(f"{doc}: no markers for {name!r}")
-        body = make()
-        text = pat.sub(lambda m, b=body: m.group(1) + b + m.group(2), text)
+        text = replace_between(text, f"baselines table: {name}", make(), doc)
         path.write_text(text, encoding="utf-8")
 
 

@@ -17,7 +17,6 @@ traction control (`slip_speed=0.3`), and with the fused speed besides
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -29,6 +28,7 @@ import twmr
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import slip_study as ss  # noqa: E402
+from doc_tables import replace_between  # noqa: E402
 
 FRICTIONS = (2.0, 1.0, 0.6)
 TRACTION: dict[str, Callable[[], Any]] = {
@@ -175,13 +175,7 @@ def main() -> None:
         return
     text = args.doc.read_text(encoding="utf-8")
     for name, make in TABLES.items():
-        begin = re.escape(f"<!-- odometry table: {name}: begin -->")
-        end = re.escape(f"<!-- odometry table: {name}: end -->")
-        pat = re.compile(rf"({begin}\n).*?(\n{end})", re.S)
-        if not pat.search(text):
-            sys.exit(f"{args.doc}: no markers for {name!r}")
-        body = make()
-        text = pat.sub(lambda m, b=body: m.group(1) + b + m.group(2), text)
+        text = replace_between(text, f"odometry table: {name}", make(), str(args.doc))
     args.doc.write_text(text, encoding="utf-8")
 
 
