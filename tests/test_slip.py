@@ -75,9 +75,9 @@ def test_encoders_count_the_slip():
     s = sensing.Sensors(sc)
     x = np.array([0.3, 0.0, 0.1, 1.4, 0.5, 0.0, 0.2, 0.0])
     w = sensing.rolling_wheels(p, x)
-    np.testing.assert_allclose(s.measure(x, w, 1e-3)[[0, 4]], x[[0, 4]], atol=1e-12)
+    np.testing.assert_allclose(s.read(x, w, 1e-3)[0][[0, 4]], x[[0, 4]], atol=1e-12)
     spun = w + np.array([1.0, 0.0, 10.0, 0.0])
-    m = s.measure(x, spun, 1e-3)
+    m = s.read(x, spun, 1e-3)[0]
     assert m[0] == pytest.approx(x[0] + 0.5 * p.wheel_radius, abs=1e-12)
     assert m[4] == pytest.approx(x[4] + 5.0 * p.wheel_radius, abs=1e-12)
     # Heading from the wheel difference: R_w / L_t (alpha_r - alpha_l).
@@ -97,14 +97,14 @@ def test_imu_estimate_bias_and_acceleration(params):
     x = np.array([0.0, 0.0, 0.05, 1.4, 0.0, 0.0, 0.0, 0.0])
     w = sensing.rolling_wheels(params, x)
     for _ in range(5000):  # 25 time constants
-        m = s.measure(x, w, ts)
+        m = s.read(x, w, ts)[0]
     assert m[2] - x[2] == pytest.approx(tc * bias, rel=1e-6)
     assert m[6] == pytest.approx(bias, abs=1e-15)
     s = sensing.Sensors(twmr.Scenario(params=params, imu=sensing.Imu(time_constant=tc)))
     a = 2.0
     for k in range(5000):
         x[4] = a * k * ts
-        m = s.measure(x, sensing.rolling_wheels(params, x), ts)
+        m = s.read(x, sensing.rolling_wheels(params, x), ts)[0]
     assert m[2] == pytest.approx(x[2] - math.atan2(a, params.gravity), abs=1e-9)
 
 
@@ -260,7 +260,7 @@ def test_mujoco_wheel_angles_give_its_odometry():
     worst_slip = 0.0
     for _ in range(200):
         robot.step((1.0, 1.0, 0.0))
-        m = s.measure(robot.state(), robot.wheels(), 2.5e-4)
+        m = s.read(robot.state(), robot.wheels(), 2.5e-4)[0]
         np.testing.assert_allclose(m[[0, 4]], robot.odometry()[[0, 4]], atol=1e-12)
         worst_slip = max(worst_slip, float(np.abs(robot.slip()).max()))
     assert worst_slip > 1.0

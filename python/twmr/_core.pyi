@@ -132,10 +132,12 @@ class Controller:
     def reset(self, command: dict[str, Any], initial_state: _ArrayLike) -> None:
         """Start following `command` (a dict from `twmr.Trapezoid(...).to_dict()`)
         from `initial_state`."""
-    def tick(self, t: float, measured: _ArrayLike) -> _F64Array:
+    def tick(self, t: float, measured: _ArrayLike, imu: _ArrayLike | None = None) -> _F64Array:
         """One tick at time `t` (s): motor torques `[tau_r, tau_l, tau_a]` (N m).
         A non-finite measurement latches a fault (see `status`) and returns
-        zero torque instead of raising."""
+        zero torque instead of raising. With `imu` (`[gyro, accel_x,
+        accel_z]`), `measured` holds the encoders' channels and the controller
+        estimates the pitch (`twmr_core::control::Controller::tick_imu`)."""
     @property
     def status(self) -> dict[str, bool]:
         """Latched faults."""
@@ -228,9 +230,13 @@ class Sensor:
     `twmr.Scenario.to_dict()`), for loops outside `simulate`."""
 
     def __new__(cls, scenario: dict[str, Any]) -> Sensor: ...
-    def measure(self, state: _ArrayLike, wheels: _ArrayLike, ts: float) -> _F64Array:
+    def read(
+        self, state: _ArrayLike, wheels: _ArrayLike, ts: float
+    ) -> tuple[_F64Array, _F64Array | None]:
         """What the controller is given for the true state (8) and the true
-        wheel angles and rates relative to the body (4)."""
+        wheel angles and rates relative to the body (4): `(measured, imu)`,
+        the measured state (8) and, with an IMU of raw output, its sample
+        `[gyro, accel_x, accel_z]` (3), else `None`."""
 
 def slip_rollout(
     params: Any,

@@ -43,7 +43,7 @@ class _Controller(Protocol):
 
     def reset(self, command: Any, initial_state: npt.ArrayLike | None = None) -> None: ...
 
-    def tick(self, t: float, measured: Any) -> Any: ...
+    def tick(self, t: float, measured: Any, imu: Any = None) -> Any: ...
 
 
 def _mujoco() -> ModuleType:
@@ -480,7 +480,7 @@ class _Events:
         self.faults = [e for e in evs if e["kind"] == "sensor"]
         self.limits = [e for e in evs if e["kind"] == "actuator"]
         self.next_load = 0
-        self.last_clean: F64 | None = None
+        self.last_clean: tuple[F64, F64 | None] | None = None
         p = sc.params
         self.limit = np.array([p.wheel_torque_limit, p.wheel_torque_limit, p.arm_torque_limit])
 
@@ -499,26 +499,40 @@ class _Events:
                 height = h
         return force, height
 
-    def measure(self, t: float, m: F64) -> F64:
+    def measure(self, t: float, m: F64, imu: F64 | None = None) -> tuple[F64, F64 | None]:
+        """The reading ``(m, imu)`` (the measured state, and a raw IMU sample
+        or ``None``) with the sensor faults active at ``t`` applied, as
+        ``twmr_core::sim::Reading::apply_fault`` does."""
         if self.last_clean is None:
-            self.last_clean = m.copy()
+            self.last_clean = (m.copy(), None if imu is None else imu.copy())
         faulty = False
         out = m.copy()
+        out_imu = None if imu is None else imu.copy()
+        clean, clean_imu = self.last_clean
         for e in self.faults:
             if t + 1e-12 >= e["time"] and t < e["time"] + e["duration"]:
                 faulty = True
                 if e["fault"] == "freeze":
-                    out = self.last_clean.copy()
+                    out = clean.copy()
+                    out_imu = None if clean_imu is None else clean_imu.copy()
                 elif e["fault"] == "nan":
                     out = np.full(8, np.nan)
+                    if out_imu is not None:
+                        out_imu = np.full(3, np.nan)
                 elif e["fault"] == "encoder_dropout":
-                    out[[0, 1, 3]] = self.last_clean[[0, 1, 3]]
+                    out[[0, 1, 3]] = clean[[0, 1, 3]]
                     out[[4, 5, 7]] = 0.0
+                elif e["fault"] == "imu_dropout":
+                    out[[2, 6]] = clean[[2, 6]]
+                    if out_imu is not None and clean_imu is not None:
+                        out_imu = clean_imu.copy()
                 elif e["fault"] == "gyro_bias":
                     out[6] += e["bias"]
+                    if out_imu is not None:
+                        out_imu[0] += e["bias"]
         if not faulty:
-            self.last_clean = out.copy()
-        return out
+            self.last_clean = (out.copy(), None if out_imu is None else out_imu.copy())
+        return out, out_imu
 
     def torque(self, t: float, u: F64) -> F64:
         factor = 1.0
@@ -589,9 +603,9 @@ def run_closed_loop(
             if mass is not None:
                 robot.set_load_mass(mass)
             x = robot.state()
-            meas = meter.measure(x, robot.wheels(), ts) if meter is not None else x
-            meas = events.measure(t, meas)
-            u = np.asarray(controller.tick(t, meas), dtype=float)
+            meas, imu = meter.read(x, robot.wheels(), ts) if meter is not None else (x, None)
+            meas, imu = events.measure(t, meas, imu)
+            u = np.asarray(controller.tick(t, meas, imu), dtype=float)
             ts_.append(t)
             xs.append(x)
             taus.append(u)
@@ -625,9 +639,9 @@ def run_closed_loop(
         x = x0.copy()
         for k in range(n):
             t = k * ts
-            meas = meter.measure(x, rolling_wheels(p, x), ts) if meter is not None else x
-            meas = events.measure(t, meas)
-            u = np.asarray(controller.tick(t, meas), dtype=float)
+            meas, imu = meter.read(x, rolling_wheels(p, x), ts) if meter is not None else (x, None)
+            meas, imu = events.measure(t, meas, imu)
+            u = np.asarray(controller.tick(t, meas, imu), dtype=float)
             ts_.append(t)
             xs.append(x)
             taus.append(u)

@@ -8,8 +8,9 @@ and ``[contact]``, see :mod:`twmr.config`):
   relative to the body and the pitch (wheel-encoder odometry), so a wheel
   that slips corrupts them. With ``encoder_counts > 0`` this is always so.
 - ``gyro_bias``: a constant pitch-rate gyro bias (rad/s).
-- ``imu``: an :class:`Imu`, the pitch from a complementary filter of the
-  gyro and an accelerometer instead of a measured pitch angle.
+- ``imu``: an :class:`Imu` instead of a measured pitch angle: its raw gyro
+  and accelerometer channels, from which the controller estimates the pitch
+  (the default), or the IMU chip's own angle.
 - ``friction``: ``None`` (the default) for rolling without slip, the paper's
   model; a number ``mu`` for the slip contact model of
   ``twmr_core::slip`` (each wheel's spin free, regularized Coulomb traction
@@ -41,18 +42,30 @@ DEFAULT_SLIP_VELOCITY = 0.1
 ``twmr_core::slip::SlipContact::DEFAULT_SLIP_VELOCITY``."""
 
 
+IMU_OUTPUTS = ("raw", "angle")
+"""What an :class:`Imu` hands the controller (``twmr_core::sim::ImuOutput``)."""
+
+
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class Imu:
-    """The pitch from an IMU: a complementary filter of the gyro and the
-    accelerometer's tilt, ``est <- k (est + ts gyro) + (1 - k) tilt`` with
-    ``k = T / (T + ts)``.
+    """An IMU on the body: a pitch-rate gyro (the scenario's ``gyro_noise``
+    and ``gyro_bias``) and a two-axis accelerometer.
 
     Parameters
     ----------
+    output : {"raw", "angle"}
+        ``"raw"`` (default): the controller is given the raw gyro and
+        accelerometer channels and estimates the pitch itself, compensated for
+        its own acceleration and with a gyro-bias state (its options
+        ``attitude_time_constant``, ``gyro_bias_time_constant``,
+        ``imu_height``, ...; ``twmr_core::attitude``). ``"angle"``: the pitch
+        of the IMU chip's own filter, an uncompensated complementary filter
+        ``est <- k (est + ts gyro) + (1 - k) tilt`` with ``k = T / (T + ts)``:
+        an acceleration ``a`` tilts it by about ``-a / g`` and a gyro bias
+        ``b`` leaves an error of about ``b T``.
     time_constant : float
-        ``T`` (s): faster than it the integrated gyro dominates, slower the
-        accelerometer. A gyro bias ``b`` leaves a pitch error of about ``b T``;
-        an acceleration ``a`` tilts the accelerometer by about ``-a / g``.
+        ``T`` (s) of the chip's filter, with ``output="angle"``: faster than
+        it the integrated gyro dominates, slower the accelerometer.
     accel_noise : float
         Standard deviation of each accelerometer component (m/s^2).
     height : float
@@ -63,6 +76,7 @@ class Imu:
     time_constant: float = 0.5
     accel_noise: float = 0.0
     height: float = 0.0
+    output: str = "raw"
 
     def __post_init__(self) -> None:
         tc = _number("Imu", "time_constant", self.time_constant)
@@ -73,13 +87,22 @@ class Imu:
             self, "accel_noise", _number("Imu", "accel_noise", self.accel_noise, minimum=0.0)
         )
         object.__setattr__(self, "height", _number("Imu", "height", self.height))
+        if not isinstance(self.output, str):
+            raise InputTypeError(
+                f"Imu `output` must be a string, got {type(self.output).__name__}"
+            )
+        if self.output not in IMU_OUTPUTS:
+            raise InputError(
+                f"Imu `output` must be one of {', '.join(IMU_OUTPUTS)}, got {self.output!r}"
+            )
 
-    def to_dict(self) -> dict[str, float]:
+    def to_dict(self) -> dict[str, Any]:
         """The form the Rust simulator reads."""
         return {
             "time_constant": self.time_constant,
             "accel_noise": self.accel_noise,
             "height": self.height,
+            "output": self.output,
         }
 
 
@@ -145,8 +168,14 @@ class Sensors:
     def __init__(self, scenario: Any) -> None:
         self._inner = _core.Sensor(scenario.to_dict())
 
-    def measure(self, state: npt.ArrayLike, wheels: npt.ArrayLike, ts: float) -> F64:
-        """What the controller is given.
+    def read(
+        self, state: npt.ArrayLike, wheels: npt.ArrayLike, ts: float
+    ) -> tuple[F64, F64 | None]:
+        """What the controller is given: the measured state (8), and with an
+        :class:`Imu` of ``output="raw"`` its sample ``[gyro, accel_x,
+        accel_z]`` (rad/s, m/s^2; else ``None``), in which case the state
+        holds the encoders' channels (``twmr_core::control::Controller::
+        tick_imu``: the wheels' travel relative to the body, the pitch NaN).
 
         Parameters
         ----------
@@ -158,7 +187,8 @@ class Sensors:
         ts : float
             The controller's period (s).
         """
-        return np.asarray(self._inner.measure(state, wheels, ts), dtype=float)
+        m, imu = self._inner.read(state, wheels, ts)
+        return np.asarray(m, dtype=float), None if imu is None else np.asarray(imu, dtype=float)
 
 
 def slip_state(params: RobotParams, state: npt.ArrayLike) -> F64:
@@ -225,7 +255,7 @@ def slip_velocities(params: RobotParams, xs: npt.ArrayLike) -> F64:
 
 SENSOR_KEYS = ("odometry", "gyro_bias", "imu")
 """The keys of this module in a scenario file's ``[sensors]`` table."""
-IMU_KEYS = ("time_constant", "accel_noise", "height")
+IMU_KEYS = ("time_constant", "accel_noise", "height", "output")
 CONTACT_KEYS = ("friction", "slip_velocity")
 """The keys of a scenario file's ``[contact]`` table."""
 
@@ -251,6 +281,7 @@ def from_toml(sensors: Any, contact: Any) -> dict[str, Any]:
             time_constant=imu.number("time_constant", 0.5, positive=True),
             accel_noise=imu.number("accel_noise", 0.0, minimum=0.0),
             height=imu.number("height", 0.0),
+            output=imu.string("output", "raw", IMU_OUTPUTS),
         )
     return out
 

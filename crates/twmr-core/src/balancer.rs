@@ -5,6 +5,8 @@
 //! (rad/s^2) that SPADO's model (16) turns into the translational force.
 //! Everything else is one sequence, here:
 //!
+//! 0. **estimate** the pitch and its rate from an IMU's raw channels, when
+//!    the tick is given them ([`Controller::tick_imu`], [`crate::attitude`]);
 //! 1. **accept** the measurement ([`Shared::accept`]): a non-finite entry, or a
 //!    tick before reset, gives the fallback torque and skips the rest; the
 //!    channel monitor ([`crate::monitor`]) names stale channels, and
@@ -33,6 +35,7 @@
 //! `controller_for_laws!` at the end of this file. The tick, status,
 //! fallback and logging come with [`Balancer`].
 
+use crate::attitude::ImuSample;
 use crate::command::{CommandSample, Trajectory};
 use crate::control::{Controller, Status, TickInfo};
 use crate::error::CoreError;
@@ -166,20 +169,40 @@ impl<L: PitchLaw> Balancer<L> {
         self.law.reset(initial);
     }
 
-    /// [`Controller::tick`], for every law: the sequence of the module docs.
-    fn tick_impl(&mut self, t: f64, measured: &State) -> Torque {
-        let reckoned;
-        let x = match self.shared.accept_and_monitor(t, measured) {
-            Verdict::Refused => return self.shared.fallback(),
-            Verdict::Accepted => measured,
-            Verdict::Reckoned { d, d_dot } => {
-                let mut x = *measured;
-                x[0] = d;
-                x[4] = d_dot;
-                reckoned = x;
-                &reckoned
+    /// [`Controller::tick`] and [`Controller::tick_imu`], for every law: the
+    /// sequence of the module docs. With `imu`, the pitch and its rate come
+    /// from the attitude estimator ([`crate::attitude`]) and `measured` holds
+    /// the encoders' channels ([`Controller::tick_imu`]).
+    #[inline(always)]
+    fn tick_impl(&mut self, t: f64, measured: &State, imu: Option<&ImuSample>) -> Torque {
+        let estimated;
+        let (mut x, channels) = match imu {
+            None => (*measured, None),
+            Some(imu) => {
+                // The channels as read, for the monitor's stale rules: the
+                // accelerometer stands in the pitch's place.
+                let mut c = *measured;
+                c[2] = imu.accel_x;
+                c[6] = imu.gyro;
+                estimated = self.shared.estimate_attitude(measured, imu);
+                (estimated, Some(c))
             }
         };
+        match self
+            .shared
+            .accept_and_monitor(t, &x, channels.as_ref().unwrap_or(&x))
+        {
+            Verdict::Refused => return self.shared.fallback(),
+            Verdict::Accepted => {}
+            Verdict::Reckoned { d, d_dot } => {
+                x[0] = d;
+                x[4] = d_dot;
+            }
+        }
+        if imu.is_some() {
+            self.shared.acted_on(&x);
+        }
+        let x = &x;
         if self.shared.observe(t, x) {
             self.redesign();
         }
@@ -203,6 +226,7 @@ impl<L: PitchLaw> Balancer<L> {
         let tau = self.shared.finish(x, f_d, sample.phi, sample.phi_dot);
         self.shared
             .record(out.d_cmd, out.theta_p_cmd, out.u, out.u_limited);
+        self.shared.record_state(x, imu.is_some());
         tau
     }
 }
@@ -221,7 +245,11 @@ macro_rules! controller_for_laws {
             }
 
             fn tick(&mut self, t: f64, measured: &State) -> Torque {
-                self.tick_impl(t, measured)
+                self.tick_impl(t, measured, None)
+            }
+
+            fn tick_imu(&mut self, t: f64, encoders: &State, imu: &ImuSample) -> Torque {
+                self.tick_impl(t, encoders, Some(imu))
             }
 
             fn info(&self) -> TickInfo {

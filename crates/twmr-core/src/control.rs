@@ -2,6 +2,7 @@
 //! record of internal signals, the fault status, and the split of the
 //! translational force and the yaw torque into wheel torques (eq. 11).
 
+use crate::attitude::ImuSample;
 use crate::command::Trajectory;
 use crate::plant::{State, Torque};
 use crate::shaping::ShapingReport;
@@ -35,6 +36,16 @@ pub struct TickInfo {
     pub b1: f64,
     /// The load mass the controller believes (kg).
     pub load_mass: f64,
+    /// The position `d` the tick acted on (m): measured, or corrected by
+    /// slip detection and dead reckoning ([`crate::monitor`]).
+    pub d: f64,
+    /// The pitch `theta_p` the tick acted on (rad): measured, or the
+    /// attitude estimate of a tick given raw IMU channels
+    /// ([`crate::attitude`]).
+    pub theta_p: f64,
+    /// The attitude estimator's gyro-bias estimate (rad/s); 0 for a tick
+    /// given a measured pitch (nothing estimated).
+    pub gyro_bias: f64,
 }
 
 impl Default for TickInfo {
@@ -49,6 +60,9 @@ impl Default for TickInfo {
             a1: f64::NAN,
             b1: f64::NAN,
             load_mass: f64::NAN,
+            d: f64::NAN,
+            theta_p: f64::NAN,
+            gyro_bias: f64::NAN,
         }
     }
 }
@@ -56,8 +70,9 @@ impl Default for TickInfo {
 impl TickInfo {
     /// Every signal with its field's name, in the fields' order (for the
     /// bindings' dicts and logs).
-    pub fn signals(&self) -> [(&'static str, f64); 9] {
-        named_fields!(self; d_cmd, theta_p_cmd, f_d, u_pfc, u_limited, tau_s, a1, b1, load_mass)
+    pub fn signals(&self) -> [(&'static str, f64); 12] {
+        named_fields!(self; d_cmd, theta_p_cmd, f_d, u_pfc, u_limited, tau_s, a1, b1, load_mass,
+            d, theta_p, gyro_bias)
     }
 }
 
@@ -113,6 +128,18 @@ pub trait Controller {
     /// `std` only, allocates in the solver). Every controller of this crate
     /// runs the one tick of [`crate::balancer::Balancer`].
     fn tick(&mut self, t: f64, measured: &State) -> Torque;
+    /// One tick at time `t` (s) from the encoders and an IMU's raw channels:
+    /// the controller estimates the pitch and its rate itself
+    /// ([`crate::attitude`]), compensated for its own acceleration.
+    ///
+    /// `encoders` holds the channels a robot's encoders give, in the state's
+    /// places: `[R_w (alpha_r + alpha_l) / 2, phi_v, -, theta_a,` and their
+    /// rates`]`, where `alpha_r`, `alpha_l` are the wheel angles relative to
+    /// the body (rad), so the first entry is the wheels' travel relative to
+    /// the body (m). The pitch entries (2 and 6) are not read: the
+    /// controller adds `R_w theta_p` and `R_w theta_p'` of its estimate to
+    /// make `d` and `d'` (eq. 1). Otherwise as [`Controller::tick`].
+    fn tick_imu(&mut self, t: f64, encoders: &State, imu: &ImuSample) -> Torque;
     /// The internal signals of the last tick.
     fn info(&self) -> TickInfo;
     /// Latched faults.

@@ -21,6 +21,9 @@
 //!   and yaw loops); [`control`]: the [`control::Controller`] interface;
 //!   [`balancer`]: the one tick every controller runs, around its
 //!   [`balancer::PitchLaw`].
+//! - [`attitude`]: the pitch from an IMU's raw gyro and accelerometer
+//!   channels, compensated for the robot's own acceleration (not in the
+//!   paper).
 //! - [`options`]: the controllers' options by name (one table per
 //!   controller, as [`params`] has for the parameters), and the names of
 //!   every enumerated option ([`options::Named`]).
@@ -49,6 +52,7 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 
+pub mod attitude;
 pub mod balancer;
 pub mod cascade;
 pub mod command;

@@ -117,6 +117,19 @@ pub fn asin(x: f64) -> f64 {
     }
 }
 
+/// The largest whole number `<= x` (exact on every platform).
+#[inline(always)]
+pub fn floor(x: f64) -> f64 {
+    #[cfg(feature = "std")]
+    {
+        x.floor()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::floor(x)
+    }
+}
+
 /// Four-quadrant arc tangent of `y / x` (radians, in `[-pi, pi]`).
 #[inline(always)]
 pub fn atan2(y: f64, x: f64) -> f64 {

@@ -55,6 +55,28 @@ pub enum SpeedEstimate {
     Fused,
 }
 
+/// The model of the axle's acceleration that the monitor integrates (dead
+/// reckoning, slip detection's estimate and the fused speed,
+/// [`MonitorOptions::acceleration_model`]). Not in the paper.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum AccelerationModel {
+    /// The linearized balance, the `d` and `theta_p` rows of (5) with `f_d`
+    /// eliminated: `den d'' = a1 theta_p - b1 - (m_n33 + R_w m_n31)
+    /// theta_p''` (`den = R_w m_n11 + m_n31`; at a steady lean it is (49)
+    /// read backwards). It needs no force, but a wrong `b1` (a load not yet
+    /// known) biases it by `-delta b1 / den` for as long as it lasts, and the
+    /// fused speed with it, by that times `slip_time_constant`.
+    #[default]
+    Balance,
+    /// The `d` row of (5) alone, with the wheel force applied over the tick:
+    /// `m_n11 d'' = f_d - m_n31 theta_p''` (linearized at the nominal
+    /// posture (12)). An unknown load errs its inertias by a fraction, which
+    /// biases it only while the robot accelerates; at rest and at cruise it
+    /// is unbiased, whatever the load. Wheel friction not in the model
+    /// biases it at speed.
+    Force,
+}
+
 /// Options of the [`Monitor`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MonitorOptions {
@@ -102,6 +124,9 @@ pub struct MonitorOptions {
     /// grabbed at t = 0 of `examples/paper_grab.toml` raised a slip on every
     /// kind of controller, and the offset-free PFC fell (docs/faults.md).
     pub slip_onset_time: f64,
+    /// The acceleration model integrated by dead reckoning, slip detection
+    /// and the fused speed (default [`AccelerationModel::Balance`]).
+    pub acceleration_model: AccelerationModel,
 }
 
 impl Default for MonitorOptions {
@@ -116,6 +141,7 @@ impl Default for MonitorOptions {
             max_slip_time: 0.5,
             speed_estimate: SpeedEstimate::Encoders,
             slip_onset_time: 0.02,
+            acceleration_model: AccelerationModel::Balance,
         }
     }
 }
@@ -194,7 +220,8 @@ pub struct Monitor {
     /// `2 f_d^limit / m_n11 * Ts` (m/s): twice the largest change of `d'`
     /// the force limit can give in one tick.
     max_dv: f64,
-    prev: Option<State>,
+    /// The last sample: the state acted on, and the channels as read.
+    prev: Option<(State, State)>,
     all: u32,
     imu: u32,
     enc: u32,
@@ -265,8 +292,12 @@ impl Monitor {
         self.active
     }
 
-    /// Take the finite measurement `x`; raise the flags of `status` whose
-    /// rule has held for `stale_ticks` ticks. `accel` gives this tick's
+    /// Take the finite measurement `x`, read from the sensor channels
+    /// `channels` (`x` itself for a measured state; the encoders' channels
+    /// with the IMU's `accel_x` and gyro in the pitch's places for a tick
+    /// given raw IMU channels, [`crate::control::Controller::tick_imu`]): the
+    /// stale rules look at the channels, the estimates at `x`. Raise the
+    /// flags of `status` whose rule has held for `stale_ticks` ticks. `accel` gives this tick's
     /// dead-reckoning terms `((a1 theta_p - b1) / den, (m_n33 + R_w m_n31) /
     /// den)` ([`Monitor::speed_change`]), called only when a rule needs
     /// them. Returns, with
@@ -275,13 +306,15 @@ impl Monitor {
     pub fn observe(
         &mut self,
         x: &State,
+        channels: &State,
         accel: impl FnOnce() -> (f64, f64),
         status: &mut Status,
     ) -> Option<(f64, f64)> {
-        let Some(p) = self.prev else {
-            self.prev = Some(*x);
+        let Some((p, pc)) = self.prev else {
+            self.prev = Some((*x, *channels));
             return None;
         };
+        let c = channels;
         // The acceleration, computed at most once, when a rule needs it.
         let mut accel = Some(accel);
         let mut cache: Option<(f64, f64)> = None;
@@ -296,7 +329,7 @@ impl Monitor {
         // Bit i: channel i repeats the previous sample exactly.
         let mut same = 0u8;
         for i in 0..8 {
-            if x[i].to_bits() == p[i].to_bits() {
+            if c[i].to_bits() == pc[i].to_bits() {
                 same |= 1 << i;
             }
         }
@@ -308,14 +341,14 @@ impl Monitor {
         let bump = |n: u32, hold: bool| if hold { n.saturating_add(1) } else { 0 };
         self.all = bump(self.all, all);
         self.imu = bump(self.imu, imu_same && !encoders_same);
-        let enc_run = encoders_same && !all && x[4] == 0.0 && x[5] == 0.0 && x[7] == 0.0;
+        let enc_run = encoders_same && !all && c[4] == 0.0 && c[5] == 0.0 && c[7] == 0.0;
         if enc_run {
             if self.enc == 0 {
                 // The first tick of the run: did the speed fall to 0 at once?
-                self.enc_evidence = (x[4] - p[4]).abs() > self.max_dv;
+                self.enc_evidence = (c[4] - pc[4]).abs() > self.max_dv;
                 self.reckoned = (p[0], p[4]);
             }
-            self.enc_evidence |= x[6].abs() > self.opts.rotation_rate;
+            self.enc_evidence |= c[6].abs() > self.opts.rotation_rate;
             // Semi-implicit Euler from the last moving sample.
             let dv = Self::speed_change(a(), x, &p, self.ts);
             let (d, v) = self.reckoned;
@@ -335,7 +368,7 @@ impl Monitor {
         status.frozen |= self.active.frozen;
         status.imu_stale |= self.active.imu;
         status.encoders_stale |= self.active.encoders;
-        self.prev = Some(*x);
+        self.prev = Some((*x, *c));
         if self.active.encoders && self.opts.dead_reckoning {
             return Some(self.reckoned);
         }
@@ -447,7 +480,7 @@ mod tests {
         let mut st = Status::default();
         let mut first = None;
         for (i, x) in xs.enumerate() {
-            m.observe(&x, || (0.0, 0.0), &mut st);
+            m.observe(&x, &x, || (0.0, 0.0), &mut st);
             if first.is_none() && st.any() {
                 first = Some(i);
             }
@@ -526,7 +559,7 @@ mod tests {
                 x[4] = v_true + if k % 2 == 0 { 0.03 } else { -0.03 };
                 // theta_p' held so that only the acceleration term acts.
                 x[6] = 0.0;
-                let out = m.observe(&x, || (a_true + delta, 0.1), &mut st);
+                let out = m.observe(&x, &x, || (a_true + delta, 0.1), &mut st);
                 if k == 0 {
                     assert_eq!(out, None, "the first sample primes the monitor");
                     continue;
@@ -580,7 +613,7 @@ mod tests {
                 let mut x = at_rest(k);
                 x[4] = wheel_accel * t;
                 x[0] = 0.5 * wheel_accel * t * t;
-                m.observe(&x, || (delta, 0.0), &mut st);
+                m.observe(&x, &x, || (delta, 0.0), &mut st);
                 if st.wheel_slip && first.is_none() {
                     first = Some(k);
                 }
@@ -615,7 +648,10 @@ mod tests {
         };
         let mut st = Status::default();
         for k in 0..100 {
-            assert_eq!(m.observe(&cruise(k), || (0.0, 0.0), &mut st), None);
+            assert_eq!(
+                m.observe(&cruise(k), &cruise(k), || (0.0, 0.0), &mut st),
+                None
+            );
         }
         let mut held = cruise(99);
         held[4] = 0.0;
@@ -624,7 +660,7 @@ mod tests {
             let mut x = held;
             x[2] = at_rest(k)[2];
             x[6] = at_rest(k)[6];
-            out = m.observe(&x, || (0.0, 0.0), &mut st);
+            out = m.observe(&x, &x, || (0.0, 0.0), &mut st);
         }
         assert!(st.encoders_stale && !st.frozen && !st.imu_stale, "{st:?}");
         let (d, v) = out.unwrap();

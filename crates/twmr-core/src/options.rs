@@ -42,7 +42,7 @@ use crate::command::Interpolation;
 use crate::constraints::ConstraintMode;
 use crate::error::CoreError;
 use crate::lqr::{LqrController, LqrOptions, LqrReference};
-use crate::monitor::SpeedEstimate;
+use crate::monitor::{AccelerationModel, SpeedEstimate};
 use crate::observers::ObserverGain;
 use crate::params::RobotParams;
 use crate::pfc::{CoincidenceRounding, EmSign, OffsetFree, PfcController, PfcOptions};
@@ -290,6 +290,7 @@ impl OffsetFree {
     }
 }
 named!(SpeedEstimate, "speed_estimate", { Encoders => "encoders", Fused => "fused" });
+named!(AccelerationModel, "acceleration_model", { Balance => "balance", Force => "force" });
 named!(OffsetFree, "offset_free", inherent [Off, Disturbance, DisturbanceAtRest, PositionIntegral]);
 named!(CoincidenceRounding, "rounding", { Round => "round", Floor => "floor", Ceil => "ceil" });
 named!(B3Source, "b3", { Linearized => "linearized", Paper45 => "paper_45" });
@@ -737,9 +738,30 @@ macro_rules! shared_options {
         /// time constant is also more than half of slip_speed off (a spinning wheel parts from
         /// the model at once, a wrong model slowly); inf: the gap alone.
         slip_onset_time: f64, "s" = |o| o.shared.monitor.slip_onset_time;
+        /// Channel monitor: the model of the axle's acceleration that dead reckoning, slip
+        /// detection and the fused speed integrate: "balance", the linearized balance (the d and
+        /// theta_p rows of (5) with f_d eliminated; biased by a load not yet known), or "force",
+        /// the d row with the applied wheel force (unbiased at rest and cruise).
+        acceleration_model: AccelerationModel, "" = |o| o.shared.monitor.acceleration_model;
         /// The friction coefficient mu_hat of a traction bound added to the force limit (37),
         /// |f_d| <= min(f_d^limit, mu_hat N_hat); inf: (37) alone. Not in the paper.
         traction_limit: f64, "" = |o| o.shared.traction_limit;
+        /// Attitude estimator (ticks given raw IMU channels; not in the paper): the crossover T
+        /// of its complementary filter (> 0); faster than it the gyro counts, slower the
+        /// accelerometer's tilt.
+        attitude_time_constant: f64, "s" = |o| o.shared.attitude.time_constant;
+        /// Attitude estimator: the time constant T_b of its gyro-bias state (> 0; inf: no bias
+        /// estimation, a pitch error of the bias times T).
+        gyro_bias_time_constant: f64, "s" = |o| o.shared.attitude.bias_time_constant;
+        /// Attitude estimator: subtract the robot's own acceleration (the rate of change of the
+        /// speed acted on, and the body's swing at imu_height) from the accelerometer; off: the
+        /// plain tilt, about -d''/g wrong while accelerating.
+        attitude_compensation: bool, "" = |o| o.shared.attitude.compensation;
+        /// Attitude estimator: the time constant of the dirty derivatives of the acceleration
+        /// estimate (> 0).
+        accel_time_constant: f64, "s" = |o| o.shared.attitude.accel_time_constant;
+        /// Attitude estimator: the accelerometer's height along the body axis, up from the axle.
+        imu_height: f64, "m" = |o| o.shared.attitude.height;
     } } };
 }
 

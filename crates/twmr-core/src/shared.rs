@@ -7,11 +7,12 @@
 //! a priori model, and the internal model's (21)-(22), which follow the load
 //! the controller has estimated.
 
+use crate::attitude::{AttitudeEstimator, AttitudeOptions, ImuSample};
 use crate::constraints::{force_limit, InputBounds};
 use crate::control::{clamp, wheel_torques, NominalInertias, Status, TickInfo};
 use crate::error::{ensure, CoreError};
 use crate::math;
-use crate::monitor::{Monitor, MonitorOptions};
+use crate::monitor::{AccelerationModel, Monitor, MonitorOptions};
 use crate::observers::{Dob, DobPdConfig, ObserverGain, Rtob, RtobConfig, Spado, SpadoConfig};
 use crate::params::RobotParams;
 use crate::pfc::{EmSign, InternalModel};
@@ -189,6 +190,10 @@ pub struct SharedOptions {
     /// what the ground transmits. `inf` (default): the paper's (37) alone.
     /// Not in the paper.
     pub traction_limit: f64,
+    /// The attitude estimator that turns an IMU's raw channels into the
+    /// pitch and its rate ([`crate::attitude`]; not in the paper), used by
+    /// ticks given them ([`crate::control::Controller::tick_imu`]).
+    pub attitude: AttitudeOptions,
 }
 
 impl Default for SharedOptions {
@@ -220,6 +225,7 @@ impl Default for SharedOptions {
             shaping: ShapingOptions::default(),
             monitor: MonitorOptions::default(),
             traction_limit: f64::INFINITY,
+            attitude: AttitudeOptions::default(),
         }
     }
 }
@@ -291,6 +297,8 @@ pub struct Shared {
     b1_avg: Option<f64>,
     /// Stale and lost channels.
     monitor: Monitor,
+    /// The pitch from an IMU's raw channels.
+    attitude: AttitudeEstimator,
     /// Faults, latched until reset (written by the common tick,
     /// [`crate::balancer::Balancer`]; read through [`Shared::status`]).
     pub(crate) status: Status,
@@ -333,6 +341,7 @@ impl Shared {
         ensure("nominal_posture", tp + ta, true, "finite angles")?;
         opts.shaping.validate()?;
         opts.monitor.validate()?;
+        opts.attitude.validate()?;
         if opts.traction_limit.is_nan() || opts.traction_limit <= 0.0 {
             return Err(CoreError::InvalidArgument {
                 name: "traction_limit",
@@ -422,6 +431,7 @@ impl Shared {
                 ) / nominal.m11,
                 opts.ts,
             ),
+            attitude: AttitudeEstimator::new(opts.attitude, opts.ts, prior.gravity),
             status: Status::default(),
             info: TickInfo::default(),
         })
@@ -746,6 +756,14 @@ impl Shared {
         info.u_limited = u_limited;
     }
 
+    /// Record the state the tick acted on (its `d` and `theta_p`) and, for a
+    /// tick given raw IMU channels (`estimated`), the estimated gyro bias.
+    pub(crate) fn record_state(&mut self, x: &State, estimated: bool) {
+        self.info.d = x[0];
+        self.info.theta_p = x[2];
+        self.info.gyro_bias = if estimated { self.attitude.bias() } else { 0.0 };
+    }
+
     /// Remember `tau` as applied (the observers see it next tick).
     fn apply(&mut self, tau: Torque) {
         let p = &self.prior;
@@ -775,11 +793,47 @@ impl Shared {
     /// and latches `not_reset`; its fallback is zero torque, since no good
     /// torque was ever output.
     pub fn accept(&mut self, t: f64, x: &State) -> bool {
-        self.accept_and_monitor(t, x) != Verdict::Refused
+        self.accept_and_monitor(t, x, x) != Verdict::Refused
     }
 
-    /// [`Shared::accept`] and the channel monitor ([`crate::monitor`]).
-    pub fn accept_and_monitor(&mut self, t: f64, x: &State) -> Verdict {
+    /// The state of a tick given the encoders' channels `encoders` and an
+    /// IMU's raw channels ([`crate::control::Controller::tick_imu`]): the
+    /// pitch and its rate from the attitude estimator ([`crate::attitude`]),
+    /// and `d = encoders[0] + R_w theta_p`, `d' = encoders[4] + R_w
+    /// theta_p'` (eq. 1). A non-finite IMU sample, or a tick before reset,
+    /// leaves the estimator as it was and gives a `NaN` pitch, which
+    /// [`Shared::accept_and_monitor`] refuses.
+    pub fn estimate_attitude(&mut self, encoders: &State, imu: &ImuSample) -> State {
+        let mut x = *encoders;
+        if !(self.was_reset && imu.is_finite()) {
+            x[2] = f64::NAN;
+            return x;
+        }
+        let (theta, rate) = self.attitude.update(imu);
+        let r = self.prior.wheel_radius;
+        x[0] += r * theta;
+        x[4] += r * rate;
+        x[2] = theta;
+        x[6] = rate;
+        x
+    }
+
+    /// The attitude estimator ([`crate::attitude`]).
+    pub fn attitude(&self) -> &AttitudeEstimator {
+        &self.attitude
+    }
+
+    /// Tell the attitude estimator the state `x` the tick acts on (its
+    /// speed makes the next tick's acceleration estimate).
+    pub(crate) fn acted_on(&mut self, x: &State) {
+        self.attitude.acted_on(x[4]);
+    }
+
+    /// [`Shared::accept`] and the channel monitor ([`crate::monitor`]) for
+    /// the state `x` to act on, read from the sensor channels `channels`
+    /// (`x` itself, or for [`Shared::estimate_attitude`] the channels as
+    /// read, whose repeats the monitor's stale rules look for).
+    pub fn accept_and_monitor(&mut self, t: f64, x: &State, channels: &State) -> Verdict {
         if !self.was_reset {
             self.status.not_reset = true;
             return Verdict::Refused;
@@ -791,12 +845,17 @@ impl Shared {
             self.monitor.forget();
             return Verdict::Refused;
         }
-        let (a1, b1) = (self.a1, self.b1);
+        let (a1, b1, f_d) = (self.a1, self.b1, self.last_f_d);
         let (n, r) = (&self.model_nominal, self.prior.wheel_radius);
-        let den = n.den(r);
-        let rate = (n.m33 + r * n.m31) / den;
-        let accel = || ((a1 * x[2] - b1) / den, rate);
-        match self.monitor.observe(x, accel, &mut self.status) {
+        let model = self.opts.monitor.acceleration_model;
+        let accel = || match model {
+            AccelerationModel::Balance => {
+                let den = n.den(r);
+                ((a1 * x[2] - b1) / den, (n.m33 + r * n.m31) / den)
+            }
+            AccelerationModel::Force => (f_d / n.m11, n.m31 / n.m11),
+        };
+        match self.monitor.observe(x, channels, accel, &mut self.status) {
             None => Verdict::Accepted,
             Some((d, d_dot)) => Verdict::Reckoned { d, d_dot },
         }

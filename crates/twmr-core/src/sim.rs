@@ -6,6 +6,7 @@
 //! This module needs the heap (the logs and the event list) and sits apart
 //! from the `no_std`-ready core.
 
+use crate::attitude::ImuSample;
 use crate::command::Trajectory;
 use crate::control::{Controller, Status, TickInfo};
 use crate::error::{check_finite, ensure, CoreError};
@@ -106,8 +107,7 @@ pub struct Event {
     pub kind: EventKind,
 }
 
-/// A pitch estimate from an IMU (gyro and accelerometer on the body), in
-/// place of a measured pitch angle.
+/// An IMU on the body: a pitch-rate gyro and a two-axis accelerometer.
 ///
 /// The accelerometer at `height` (m) along the body axis from the axle
 /// measures the specific force `a - g` in body axes,
@@ -116,23 +116,48 @@ pub struct Event {
 /// acceleration `a_x = d'' + h (cos(theta_p) theta_p'' - sin(theta_p) theta_p'^2)`,
 /// `a_z = -h (sin(theta_p) theta_p'' + cos(theta_p) theta_p'^2)` (the
 /// simulator takes `d''` and `theta_p''` as the differences of the true rates
-/// over the last tick), each component with white noise `accel_noise`; its
-/// tilt `atan2(-f_x, f_z)` is `theta_p` at rest and off by about `-d'' / g`
-/// while the robot accelerates. A complementary filter fuses it with the
-/// gyro (the measured pitch rate, noise and bias included):
-/// `est <- k (est + ts gyro) + (1 - k) tilt`, `k = T / (T + ts)`, `T`
-/// the `time_constant`; it starts at the first tilt. A gyro bias `b` leaves a
-/// steady error of about `b T`. Not in the paper (its robot measured the
-/// pitch; the paper does not say how).
+/// over the last tick), each component with white noise `accel_noise`; the
+/// gyro reads the pitch rate with the sensor model's noise and bias.
+///
+/// What the controller is given depends on [`ImuOutput`]:
+/// - [`ImuOutput::Raw`] (the default): the raw gyro and accelerometer
+///   channels ([`crate::attitude::ImuSample`]); the controller estimates the
+///   pitch itself ([`crate::control::Controller::tick_imu`],
+///   [`crate::attitude`], compensated for its own acceleration).
+/// - [`ImuOutput::Angle`]: the pitch from the IMU chip's own filter, an
+///   uncompensated complementary filter: its tilt `atan2(-f_x, f_z)` is
+///   `theta_p` at rest and off by about `-d'' / g` while the robot
+///   accelerates, fused with the gyro as
+///   `est <- k (est + ts gyro) + (1 - k) tilt`, `k = T / (T + ts)`, `T` the
+///   `time_constant`; it starts at the first tilt. A gyro bias `b` leaves a
+///   steady error of about `b T`.
+///
+/// Not in the paper (its robot measured the pitch; the paper does not say
+/// how).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImuModel {
-    /// Time constant `T` of the complementary filter (s): below it the
-    /// accelerometer's tilt dominates, above it the integrated gyro.
+    /// Time constant `T` of the chip's complementary filter (s), with
+    /// [`ImuOutput::Angle`]: below it the accelerometer's tilt dominates,
+    /// above it the integrated gyro.
     pub time_constant: f64,
     /// Standard deviation of each accelerometer component (m/s^2).
     pub accel_noise: f64,
     /// Mounting height of the accelerometer along the body axis (m).
     pub height: f64,
+    /// What the controller is given: the raw channels or the chip's angle.
+    pub output: ImuOutput,
+}
+
+/// What an [`ImuModel`] hands the controller.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ImuOutput {
+    /// The raw gyro and accelerometer channels (the default): the
+    /// controller's attitude estimator reads them.
+    #[default]
+    Raw,
+    /// The pitch of the IMU chip's own (uncompensated) complementary filter,
+    /// in the measured state's pitch, and the gyro in its rate.
+    Angle,
 }
 
 impl Default for ImuModel {
@@ -141,6 +166,7 @@ impl Default for ImuModel {
             time_constant: 0.5,
             accel_noise: 0.0,
             height: 0.0,
+            output: ImuOutput::Raw,
         }
     }
 }
@@ -178,12 +204,15 @@ pub struct SensorModel {
     /// (eq. 1-2 inverted), so a slipping wheel corrupts them. With
     /// `encoder_counts > 0` this is always so (the rates differenced); with
     /// `0` and this flag the angles and rates are exact. The pitch in it is
-    /// the true one, or the IMU's estimate with [`SensorModel::imu`] (and its
-    /// rate the gyro's). With rolling contact the odometry equals the truth.
+    /// the true one, or the IMU chip's estimate with [`SensorModel::imu`]
+    /// and [`ImuOutput::Angle`] (and its rate the gyro's); with
+    /// [`ImuOutput::Raw`] the controller adds the pitch of its own estimate
+    /// ([`crate::control::Controller::tick_imu`]). With rolling contact the
+    /// odometry equals the truth.
     pub odometry: bool,
     /// Constant bias of the pitch-rate gyro (rad/s).
     pub gyro_bias: f64,
-    /// The pitch from an IMU estimate instead of a pitch measurement.
+    /// An IMU instead of a pitch measurement ([`ImuModel`]).
     pub imu: Option<ImuModel>,
 }
 
@@ -278,6 +307,22 @@ pub struct SimLog {
     /// angles relative to the body and their rates `[alpha_r, alpha_l,
     /// alpha_r', alpha_l']` (rad, rad/s), one entry per tick.
     pub wheels: Vec<[f64; 4]>,
+    /// With an IMU of [`ImuOutput::Raw`] only (empty otherwise): the raw
+    /// IMU sample the controller was given, one entry per tick
+    /// ([`Reading::imu`]; [`SimLog::measured`] then holds the encoders'
+    /// channels).
+    pub imu: Vec<ImuSample>,
+}
+
+/// Whether the runs of `config` hand the controller raw IMU channels.
+fn cfg_imu_raw(config: &SimConfig) -> bool {
+    matches!(
+        config.sensor.imu,
+        Some(ImuModel {
+            output: ImuOutput::Raw,
+            ..
+        })
+    )
 }
 
 #[derive(Clone, Debug)]
@@ -305,7 +350,7 @@ pub struct Sensor {
     model: SensorModel,
     rng: Rng,
     prev_quantized: Option<[f64; 3]>,
-    pending: Option<State>,
+    pending: Option<Reading>,
     step_wheel: f64,
     step_arm: f64,
     r: f64,
@@ -360,12 +405,18 @@ impl Sensor {
     /// What the controller is given for the true state `x` (the axle's true
     /// motion) and the true wheel angles and rates `wheels` (`[alpha_r,
     /// alpha_l, alpha_r', alpha_l']`, rad and rad/s; [`rolling_wheels`] for a
-    /// rolling plant), one call per controller tick of period `ts` (s).
-    pub fn measure(&mut self, x: &State, wheels: &[f64; 4], ts: f64) -> State {
+    /// rolling plant), one call per controller tick of period `ts` (s): a
+    /// measured state, or with an IMU of [`ImuOutput::Raw`] the encoders'
+    /// channels and the IMU's raw sample ([`Reading`]).
+    pub fn read(&mut self, x: &State, wheels: &[f64; 4], ts: f64) -> Reading {
         let (r, tread) = (self.r, self.tread);
         let mut m = *x;
-        // The pitch the robot knows: measured, or the IMU's estimate.
+        let mut imu_sample = None;
+        // The pitch the odometry adds to the wheels' travel: the measured
+        // one, the IMU chip's estimate, or with raw channels none (the
+        // controller adds its own estimate).
         let mut pitch = x[2];
+        let mut pitch_rate = x[6];
         if let Some(imu) = self.model.imu {
             let mut gyro = x[6] + self.model.gyro_bias;
             if self.model.gyro_noise > 0.0 {
@@ -386,15 +437,36 @@ impl Sensor {
                 fx += imu.accel_noise * self.rng.gauss();
                 fz += imu.accel_noise * self.rng.gauss();
             }
-            let tilt = math::atan2(-fx, fz);
-            let k = imu.time_constant / (imu.time_constant + ts);
-            let est = match self.pitch_est {
-                Some(e) => k * (e + ts * gyro) + (1.0 - k) * tilt,
-                None => tilt,
-            };
-            self.pitch_est = Some(est);
-            pitch = est;
-            m[2] = est;
+            match imu.output {
+                ImuOutput::Angle => {
+                    let tilt = math::atan2(-fx, fz);
+                    let k = imu.time_constant / (imu.time_constant + ts);
+                    let est = match self.pitch_est {
+                        Some(e) => k * (e + ts * gyro) + (1.0 - k) * tilt,
+                        None => tilt,
+                    };
+                    self.pitch_est = Some(est);
+                    pitch = est;
+                    pitch_rate = gyro;
+                    m[2] = est;
+                }
+                ImuOutput::Raw => {
+                    imu_sample = Some(ImuSample {
+                        gyro,
+                        accel_x: fx,
+                        accel_z: fz,
+                    });
+                    pitch = 0.0;
+                    pitch_rate = 0.0;
+                    // No pitch is measured.
+                    m[2] = f64::NAN;
+                    if self.step_wheel == 0.0 && !self.model.odometry {
+                        // Exact positions, less what the pitch adds (eq. 1).
+                        m[0] = x[0] - r * x[2];
+                        m[4] = x[4] - r * x[6];
+                    }
+                }
+            }
             m[6] = gyro;
         }
         if self.step_wheel > 0.0 {
@@ -416,10 +488,10 @@ impl Sensor {
         } else if self.model.odometry {
             m[0] = 0.5 * r * (wheels[0] + wheels[1]) + r * pitch;
             m[1] = r / tread * (wheels[0] - wheels[1]);
-            m[4] = 0.5 * r * (wheels[2] + wheels[3]) + r * m[6];
+            m[4] = 0.5 * r * (wheels[2] + wheels[3]) + r * pitch_rate;
             m[5] = r / tread * (wheels[2] - wheels[3]);
         }
-        if self.model.pitch_noise > 0.0 {
+        if self.model.pitch_noise > 0.0 && imu_sample.is_none() {
             m[2] += self.model.pitch_noise * self.rng.gauss();
         }
         if self.model.imu.is_none() {
@@ -430,12 +502,78 @@ impl Sensor {
                 m[6] += self.model.gyro_bias;
             }
         }
+        let now = Reading {
+            state: m,
+            imu: imu_sample,
+        };
         if self.model.one_tick_delay {
-            let out = self.pending.unwrap_or(m);
-            self.pending = Some(m);
+            let out = self.pending.unwrap_or(now);
+            self.pending = Some(now);
             out
         } else {
-            m
+            now
+        }
+    }
+}
+
+/// What the controller is given in one tick ([`Sensor::read`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reading {
+    /// The measured state; with `imu`, the encoders' channels of
+    /// [`crate::control::Controller::tick_imu`] (the pitch `NaN`: not
+    /// measured, and the gyro in the pitch rate's place).
+    pub state: State,
+    /// The IMU's raw sample, with an IMU of [`ImuOutput::Raw`].
+    pub imu: Option<ImuSample>,
+}
+
+impl Reading {
+    /// Apply the sensor fault `fault` to this reading; `last_clean` is the
+    /// last reading outside any fault window.
+    pub fn apply_fault(&mut self, fault: SensorFault, last_clean: &Reading) {
+        let m = &mut self.state;
+        match fault {
+            SensorFault::Freeze => *self = *last_clean,
+            SensorFault::NotANumber => {
+                *m = State::repeat(f64::NAN);
+                if let Some(imu) = self.imu.as_mut() {
+                    *imu = ImuSample {
+                        gyro: f64::NAN,
+                        accel_x: f64::NAN,
+                        accel_z: f64::NAN,
+                    };
+                }
+            }
+            SensorFault::EncoderDropout => {
+                for i in [0, 1, 3] {
+                    m[i] = last_clean.state[i];
+                }
+                for i in [4, 5, 7] {
+                    m[i] = 0.0;
+                }
+            }
+            SensorFault::ImuDropout => {
+                for i in [2, 6] {
+                    m[i] = last_clean.state[i];
+                }
+                if let (Some(imu), Some(last)) = (self.imu.as_mut(), last_clean.imu) {
+                    *imu = last;
+                }
+            }
+            SensorFault::GyroBias { bias } => {
+                m[6] += bias;
+                if let Some(imu) = self.imu.as_mut() {
+                    imu.gyro += bias;
+                }
+            }
+        }
+    }
+
+    /// Tick `controller` on this reading at time `t` (s).
+    pub fn tick<C: Controller + ?Sized>(&self, controller: &mut C, t: f64) -> Torque {
+        match &self.imu {
+            Some(imu) => controller.tick_imu(t, &self.state, imu),
+            None => controller.tick(t, &self.state),
         }
     }
 }
@@ -706,6 +844,10 @@ pub fn simulate_with<C: Controller + ?Sized>(
         status: Status::default(),
         shaping: crate::shaping::ShapingReport::default(),
         wheels: Vec::with_capacity(if slip.is_some() { n_ticks } else { 0 }),
+        imu: Vec::with_capacity(match cfg_imu_raw(&scenario.config) {
+            true => n_ticks,
+            false => 0,
+        }),
     };
     // Load changes take effect at the first tick at or after their time;
     // pushes are evaluated at every physics substep.
@@ -734,8 +876,11 @@ pub fn simulate_with<C: Controller + ?Sized>(
         p.wheel_torque_limit,
         p.arm_torque_limit,
     );
-    // The last measurement delivered outside any fault window, for freezes.
-    let mut last_clean = scenario.initial_state;
+    // The last reading delivered outside any fault window, for freezes.
+    let mut last_clean = Reading {
+        state: scenario.initial_state,
+        imu: None,
+    };
     loads.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut next_load = 0;
     let cfg = &scenario.config;
@@ -765,35 +910,18 @@ pub fn simulate_with<C: Controller + ?Sized>(
             Some(_) => SlipPlant::wheels(&xs),
             None => rolling_wheels(&x, r, tread),
         };
-        let mut measured = sensor.measure(&x, &wheels, ts);
+        let mut reading = sensor.read(&x, &wheels, ts);
         let mut faulty = false;
         for &(start, end, fault) in &faults {
             if t + 1e-12 >= start && t < end {
                 faulty = true;
-                match fault {
-                    SensorFault::Freeze => measured = last_clean,
-                    SensorFault::NotANumber => measured = State::repeat(f64::NAN),
-                    SensorFault::EncoderDropout => {
-                        for i in [0, 1, 3] {
-                            measured[i] = last_clean[i];
-                        }
-                        for i in [4, 5, 7] {
-                            measured[i] = 0.0;
-                        }
-                    }
-                    SensorFault::ImuDropout => {
-                        for i in [2, 6] {
-                            measured[i] = last_clean[i];
-                        }
-                    }
-                    SensorFault::GyroBias { bias } => measured[6] += bias,
-                }
+                reading.apply_fault(fault, &last_clean);
             }
         }
         if !faulty {
-            last_clean = measured;
+            last_clean = reading;
         }
-        let command = controller.tick(t, &measured);
+        let command = reading.tick(controller, t);
         // The true robot's motors: its limits, scaled by any active
         // actuator-limit event (the controller is not told).
         let mut factor = 1.0f64;
@@ -808,7 +936,10 @@ pub fn simulate_with<C: Controller + ?Sized>(
         }
         log.t.push(t);
         log.state.push(x);
-        log.measured.push(measured);
+        log.measured.push(reading.state);
+        if let Some(imu) = reading.imu {
+            log.imu.push(imu);
+        }
         log.pose.push(pose);
         log.tau.push(tau);
         log.tau_command.push(command);

@@ -19,7 +19,8 @@ use crate::options::Named;
 use crate::params::RobotParams;
 use crate::plant::{Integrator, State};
 use crate::sim::{
-    Event, EventKind, GroundContact, ImuModel, Scenario, SensorFault, SensorModel, SimConfig,
+    Event, EventKind, GroundContact, ImuModel, ImuOutput, Scenario, SensorFault, SensorModel,
+    SimConfig,
 };
 use crate::slip::SlipContact;
 use std::vec::Vec;
@@ -73,6 +74,7 @@ pub enum CommandKind {
     /// Samples: `t`, `d`, optional `interpolation` (default `pchip`) and `phi`.
     Samples,
 }
+named!(ImuOutput, "imu output", { Raw => "raw", Angle => "angle" });
 named!(CommandKind, "command kind", {
     Hold => "hold",
     Step => "step",
@@ -275,6 +277,9 @@ pub fn scenario<R: Record>(r: &R) -> Result<Scenario, R::Error> {
         }
         if imu.has("height")? {
             m.height = imu.number("height")?;
+        }
+        if imu.has("output")? {
+            m.output = imu.name("output")?;
         }
         config.sensor.imu = Some(m);
     }

@@ -90,6 +90,7 @@ fn paper_preset_is_the_printed_method() {
         shaping,
         monitor,
         traction_limit,
+        attitude,
     } = shared;
     assert_eq!(ts, 1e-3);
     // Table II: g_sp = 2 pi 4 (17).
@@ -148,6 +149,9 @@ fn paper_preset_is_the_printed_method() {
     assert_eq!(monitor, twmr_core::monitor::MonitorOptions::default());
     // (37) alone.
     assert!(traction_limit.is_infinite());
+    // Not in the paper (its robot measured the pitch): used only by ticks
+    // given raw IMU channels.
+    assert_eq!(attitude, twmr_core::attitude::AttitudeOptions::default());
 }
 
 /// The defaults stay those of before the options existed.

@@ -11,6 +11,7 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple};
 use std::sync::atomic::Ordering;
+use twmr_core::attitude::ImuSample;
 use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::Trajectory;
 use twmr_core::control::{Controller, Status, TickInfo};
@@ -311,6 +312,31 @@ fn info_dict<'py>(py: Python<'py>, i: &TickInfo) -> Res<Bound<'py, PyDict>> {
     Ok(d)
 }
 
+/// A measurement of `N` numbers: shape and type problems are caller errors;
+/// only values may be non-finite (the controller handles those).
+fn measurement<const N: usize>(
+    v: &Bound<'_, PyAny>,
+    name: &'static str,
+) -> Res<nalgebra::SVector<f64, N>> {
+    if let Ok(a) = v.extract::<numpy::PyReadonlyArray1<'_, f64>>() {
+        if a.len()? == N {
+            return Ok(nalgebra::SVector::from_iterator(
+                a.as_array().iter().copied(),
+            ));
+        }
+    }
+    let arr = crate::floats(v, &format!("`{name}` must be a sequence of {N} numbers"))?;
+    let a = arr.as_array();
+    if a.len() != N {
+        return Err(PyErr::from(Error(CoreError::Shape {
+            name,
+            expected: N,
+            got: a.len(),
+        })));
+    }
+    Ok(nalgebra::SVector::from_iterator(a.iter().copied()))
+}
+
 /// A controller usable from Python: `reset`, `tick`, `status`.
 #[pyclass(name = "Controller", module = "twmr._core", subclass)]
 pub(crate) struct PyController {
@@ -350,34 +376,30 @@ impl PyController {
 
     /// One tick at time `t` (s): motor torques `[tau_r, tau_l, tau_a]` (N m).
     /// A non-finite measurement latches a fault (see `status`) and returns
-    /// zero torque instead of raising.
+    /// zero torque instead of raising. With `imu` (`[gyro, accel_x,
+    /// accel_z]`), `measured` holds the encoders' channels and the controller
+    /// estimates the pitch (`twmr_core::control::Controller::tick_imu`).
+    #[pyo3(signature = (t, measured, imu=None))]
     fn tick<'py>(
         &mut self,
         py: Python<'py>,
         t: f64,
         measured: &Bound<'py, PyAny>,
+        imu: Option<&Bound<'py, PyAny>>,
     ) -> Res<Bound<'py, PyArray1<f64>>> {
-        let x: State = match measured.extract::<numpy::PyReadonlyArray1<'py, f64>>() {
-            Ok(a) if a.len()? == 8 => {
-                let v = a.as_array();
-                State::from_iterator(v.iter().copied())
-            }
-            _ => {
-                // Shape and type problems are caller errors; only values are
-                // allowed to be non-finite (the controller handles those).
-                let arr = crate::floats(measured, "`measured` must be a sequence of 8 numbers")?;
-                let v = arr.as_array();
-                if v.len() != 8 {
-                    return Err(PyErr::from(Error(CoreError::Shape {
-                        name: "measured",
-                        expected: 8,
-                        got: v.len(),
-                    })));
-                }
-                State::from_iterator(v.iter().copied())
+        let x: State = measurement::<8>(measured, "measured")?;
+        let tau: Torque = match imu {
+            None => self.inner.get().tick(t, &x),
+            Some(imu) => {
+                let s = measurement::<3>(imu, "imu")?;
+                let sample = ImuSample {
+                    gyro: s[0],
+                    accel_x: s[1],
+                    accel_z: s[2],
+                };
+                self.inner.get().tick_imu(t, &x, &sample)
             }
         };
-        let tau: Torque = self.inner.get().tick(t, &x);
         Ok(PyArray1::from_slice(py, tau.as_slice()))
     }
 
@@ -532,6 +554,7 @@ fn log_dict<'py>(py: Python<'py>, log: &SimLog, sc: &Scenario) -> Res<Bound<'py,
     d.set_item("status", status_dict(py, &log.status)?)?;
     d.set_item("shaping", shaping_dict(py, &log.shaping)?)?;
     crate::sensing::wheels_item(py, &d, log)?;
+    crate::sensing::imu_item(py, &d, log)?;
     let p = &sc.params;
     d.set_item(
         "f_limit",

@@ -1,7 +1,7 @@
 //! Bindings of the slip contact model (`twmr_core::slip`) and of the sensor
 //! model (`twmr_core::sim::Sensor`). The scenario keys they add are read by
 //! the core's wire form (`twmr_core::wire::scenario`); `control.rs` only
-//! calls [`wheels_item`].
+//! calls [`wheels_item`] and [`imu_item`].
 
 use crate::{core, integrator, params_from_py, raise, rollout_states, vector, Kind, Res};
 use numpy::{PyArray1, PyArray2};
@@ -26,8 +26,25 @@ pub(crate) fn wheels_item<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, log: &Si
     Ok(())
 }
 
+/// `imu` of a run's log: the raw IMU samples `[gyro, accel_x, accel_z]`
+/// (n x 3) the controller was given, `None` without an IMU of raw output.
+pub(crate) fn imu_item<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, log: &SimLog) -> Res<()> {
+    if log.imu.is_empty() {
+        d.set_item("imu", py.None())?;
+        return Ok(());
+    }
+    let flat: Vec<f64> = log.imu.iter().flat_map(|s| s.channels()).collect();
+    let a = numpy::ndarray::Array2::from_shape_vec((log.imu.len(), 3), flat)
+        .map_err(|e| raise(Kind::Input, e.to_string()))?;
+    d.set_item("imu", numpy::IntoPyArray::into_pyarray(a, py))?;
+    Ok(())
+}
+
+/// What `Sensor.read` returns: the measured state and the raw IMU sample.
+type Read<'py> = (Bound<'py, PyArray1<f64>>, Option<Bound<'py, PyArray1<f64>>>);
+
 /// The simulator's sensor model as an object, for loops outside
-/// `simulate` (the MuJoCo check): `measure(state, wheels, ts)` once per tick.
+/// `simulate` (the MuJoCo check): `read(state, wheels, ts)` once per tick.
 #[pyclass(name = "Sensor", module = "twmr._core")]
 pub(crate) struct PySensor {
     inner: Sensor,
@@ -45,14 +62,16 @@ impl PySensor {
     }
 
     /// What the controller is given for the true state (8) and the true
-    /// wheel angles and rates relative to the body (4).
-    fn measure<'py>(
+    /// wheel angles and rates relative to the body (4): `(measured, imu)`,
+    /// the measured state (8) and, with an IMU of raw output, its sample
+    /// `[gyro, accel_x, accel_z]` (3), else `None`.
+    fn read<'py>(
         &mut self,
         py: Python<'py>,
         state: &Bound<'py, PyAny>,
         wheels: &Bound<'py, PyAny>,
         ts: f64,
-    ) -> Res<Bound<'py, PyArray1<f64>>> {
+    ) -> Res<Read<'py>> {
         let x: State = vector::<8>(state, "state")?;
         let w = vector::<4>(wheels, "wheels")?;
         if !(ts.is_finite() && ts > 0.0) {
@@ -62,8 +81,11 @@ impl PySensor {
                 expected: "a finite sampling period > 0 s",
             }));
         }
-        let m = self.inner.measure(&x, &[w[0], w[1], w[2], w[3]], ts);
-        Ok(PyArray1::from_slice(py, m.as_slice()))
+        let m = self.inner.read(&x, &[w[0], w[1], w[2], w[3]], ts);
+        Ok((
+            PyArray1::from_slice(py, m.state.as_slice()),
+            m.imu.map(|s| PyArray1::from_slice(py, &s.channels())),
+        ))
     }
 }
 
