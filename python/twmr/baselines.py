@@ -50,9 +50,16 @@ class LqrController(_Controller):
         0.01.
     b3, b3_scale : str, float
         ``B3`` of the model, as for the PFC; default ``"linearized"`` and 1.
+    preset : {"default", "ideal"}
+        ``"default"``: the robot-ready defaults (``docs/defaults.md``): the
+        inversion reference with the sensing options of
+        :class:`~twmr.PfcController`'s default (slip detection, the fused
+        speed on the force model). ``"ideal"``: the defaults before them, for
+        exact measurements (the balanced reference, no slip detection, the
+        encoders' speed). Options given with a preset override it.
     reference : {"balanced", "inversion"}
-        The state reference: ``"balanced"`` (default) as above with
-        ``u^ref = 0``; ``"inversion"`` the model's stable inversion of the
+        The state reference: ``"balanced"`` as above with ``u^ref = 0``;
+        ``"inversion"`` (default) the model's stable inversion of the
         command previewed over ``6 / omega_0`` (``theta_p^ref`` the lean (49)
         smoothed by ``(omega_0/2) exp(-omega_0 |s|)``, with its rate and
         ``u^ref = theta_p''^ref``; docs/faults.md, "The LQR's reference").
@@ -83,6 +90,10 @@ class MpcController(_Controller):
     ----------
     model : RobotParams, optional
         As for :class:`~twmr.PfcController`.
+    preset : {"default", "ideal"}
+        ``"default"``: the robot-ready defaults (``docs/defaults.md``), with
+        the sensing options of :class:`~twmr.PfcController`'s default.
+        ``"ideal"``: the defaults before them, for exact measurements.
     horizon, block : int
         Blocks in the horizon (the QP's variables) and ticks per block: the
         input is held for a block. Default 12 blocks of 40 ticks (0.48 s).

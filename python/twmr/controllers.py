@@ -123,7 +123,14 @@ class PfcController(_Controller):
     model : RobotParams, optional
         The robot the controller believes. Default: the reference robot with
         ``load_mass=0`` (the load is left for the observers to find).
-    preset : {"default", "paper", "offset_free"}
+    preset : {"default", "paper", "offset_free", "ideal"}
+        ``"default"``: the robot-ready defaults (``docs/defaults.md``, the
+        study that chose them): the offset-free design (integral action by the
+        disturbance state, ``t_clrt=0.6``) with slip detection
+        (``slip_speed=0.3``) and the fused speed on the force model
+        (``speed_estimate="fused"``, ``acceleration_model="force"``), which
+        keep it balancing and tracking on encoder odometry, quantized encoders,
+        a noisy biased gyro or its raw IMU, and a slipping floor.
         ``"paper"``: the method exactly as printed, every term beyond the
         paper off: n_h = 3, n_B = 3, T_CLRT = 0.2 s, no preview and no E_M in
         (32), E_M with the printed sign of (24), B3 of (45) without margin,
@@ -133,14 +140,15 @@ class PfcController(_Controller):
         ``-b1/a1`` of (49) and the printed observer gain ``g``. Kept, because
         the paper is silent: the realigned internal model and the safety
         guards of the load estimate (see ``load_estimation``).
-        ``"offset_free"``: the default with the disturbance state
-        (``offset_free="disturbance"``) and ``t_clrt=0.6``, the robust design
-        that integral action makes the better one (``docs/comparison.md``:
-        robustness map 99 % against the default's 85 %). Options given with
-        a preset override it.
+        ``"offset_free"``: the default's design with the sensing options for
+        exact measurements (no slip detection, the encoders' speed).
+        ``"ideal"``: the defaults before the robot-ready ones, for exact
+        measurements: no integral action, ``t_clrt=0.4``; the PFC of the paper
+        reproduction (Figs. 7-10, ``docs/reproduction.md``). Options given
+        with a preset override it.
     n_h, n_b, t_clrt : int, int, float
         Coincidence points (30), basis functions (27), closed-loop response
-        time (29) (s). Default 2, 3, 0.4.
+        time (29) (s). Default 2, 3, 0.6 (0.4 with ``preset="ideal"``).
     rounding : {"round", "floor", "ceil"}
         How the non-integer coincidence points (30) become ticks.
     preview : bool
@@ -159,13 +167,13 @@ class PfcController(_Controller):
         ``b1/a1`` is then an equilibrium of the model) or the printed
         ``+Ts b1/den``. Acts where E_M does, i.e. with ``affine`` on.
     offset_free : {"off", "disturbance", "disturbance_at_rest", "position_integral"}
-        Integral action, not in the paper. ``"off"`` (default): none, as in
-        the paper. ``"disturbance"``: the one-step prediction error of the
+        Integral action, not in the paper. ``"off"``: none, as in the paper
+        (``preset="ideal"``). ``"disturbance"`` (default): the one-step
+        prediction error of the
         internal model's ``d_dot`` row, filtered with ``offset_time_constant``
         (s, default 2), is added to E_M (24) in the prediction and moves the
         pitch command (49) to the lean at which the corrected model is at
-        rest, so a wrong model leaves no steady position error; with
-        ``t_clrt=0.6`` it is ``preset="offset_free"``.
+        rest, so a wrong model leaves no steady position error.
         ``"disturbance_at_rest"``: updated only while the command is at rest;
         ``"position_integral"``: the same state integrated from the position
         error (both worse on the robustness map, ``docs/comparison.md``).
@@ -208,6 +216,27 @@ class PfcController(_Controller):
         The DOB + PD loops (Table II).
     nominal_theta_p, nominal_theta_a
         Posture of the nominal inertias (12) (rad; default 0 and pi/2).
+    slip_speed, speed_estimate, acceleration_model, traction_limit
+        Sensing and traction, not in the paper (``docs/faults.md``): slip
+        detection's speed gap (m/s; default 0.3, ``inf`` for none), where
+        ``d'`` comes from (``"fused"``, default: the encoders' speed below
+        ``1/slip_time_constant``, the model's acceleration integrated above
+        it; ``"encoders"``: as measured), the model of the axle's acceleration
+        the monitor integrates (``"force"``, default: the ``d`` row with the
+        applied force, unbiased by an unknown load at rest; ``"balance"``: the
+        linearized balance), and a traction bound ``mu_hat`` on the force
+        limit (37) (default ``inf``: none).
+    attitude_time_constant, gyro_bias_time_constant, attitude_compensation
+        The attitude estimator of a tick given raw IMU channels
+        (``tick(t, encoders, imu)``, or a scenario's ``[sensors.imu]``):
+        the complementary filter's crossover (s, default 2), its gyro-bias
+        state's time constant (s, default 5; ``inf``: none), and whether the
+        accelerometer is compensated for the robot's own acceleration
+        (default on).
+    accel_time_constant, imu_height
+        The time constant of that acceleration estimate's derivatives (s,
+        default 0.02) and the accelerometer's height along the body axis (m,
+        default 0).
 
     Raises
     ------

@@ -86,7 +86,7 @@ impl CascadeOptions {
             lead_t1: 1.75,
             limit_reference: false,
             feedforward: false,
-            shared: SharedOptions::default(),
+            shared: SharedOptions::ideal(),
         }
     }
 

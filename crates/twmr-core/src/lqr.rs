@@ -329,13 +329,30 @@ pub struct LqrOptions {
 }
 
 impl Default for LqrOptions {
+    /// The robot-ready defaults, chosen by the study of `docs/defaults.md`:
+    /// the stable inversion of the previewed command
+    /// ([`LqrReference::Inversion`]) with the robot-ready shared options
+    /// ([`SharedOptions::default`]).
     fn default() -> Self {
+        Self {
+            reference: LqrReference::Inversion,
+            shared: SharedOptions::default(),
+            ..Self::ideal()
+        }
+    }
+}
+
+impl LqrOptions {
+    /// The defaults before the robot-ready ones, for exact measurements: the
+    /// balanced reference ([`LqrReference::Balanced`]) and the shared options
+    /// of [`SharedOptions::ideal`].
+    pub fn ideal() -> Self {
         Self {
             weights: LqrWeights::default(),
             b3: B3Source::Linearized,
             b3_scale: 1.0,
             reference: LqrReference::Balanced,
-            shared: SharedOptions::default(),
+            shared: SharedOptions::ideal(),
         }
     }
 }

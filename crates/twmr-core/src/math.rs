@@ -1,11 +1,17 @@
 //! The one place where twmr reaches transcendental functions.
 //!
-//! Everything in the plant, the observers and the controllers calls `sin`,
-//! `cos`, `sqrt`, ... through this module. With the `std` feature (the
-//! default) they are the methods of `f64`, that is the platform's libm (glibc
-//! on Linux, so results are bit-identical to earlier releases); without it,
-//! the `libm` crate's portable implementations (a port of musl's), which may
-//! differ from the platform's in the last bit.
+//! Everything in the plant, the observers, the controllers and the
+//! simulator calls `sin`, `cos`, `tanh`, `exp`, ... through this module, and
+//! they are the `libm` crate's portable implementations (a port of musl's) on
+//! every platform and with or without `std`: the platform's own libm is not
+//! the same on every machine (glibc picks FMA or plain variants of `sin`,
+//! `cos` and `exp` by CPU, which differ in the last bit), so a run would not
+//! be bit-identical across machines, and a closed loop with quantized
+//! sensors turns a last-bit difference into another run within a second.
+//! With this module a run gives the same bits on any machine
+//! (`tests/test_determinism.py` runs the simulator with glibc's FMA variants
+//! switched off and compares). `sqrt` and `floor` are exact (correctly
+//! rounded by IEEE 754) everywhere and stay the platform's.
 //!
 //! [`Real`] abstracts over the scalar type of the dynamics so the same code
 //! evaluates in `f64` (simulation) and in [`Dual`] numbers (exact forward-mode
@@ -16,40 +22,19 @@ use core::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 /// Sine of `x` (radians).
 #[inline(always)]
 pub fn sin(x: f64) -> f64 {
-    #[cfg(feature = "std")]
-    {
-        x.sin()
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        libm::sin(x)
-    }
+    libm::sin(x)
 }
 
 /// Cosine of `x` (radians).
 #[inline(always)]
 pub fn cos(x: f64) -> f64 {
-    #[cfg(feature = "std")]
-    {
-        x.cos()
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        libm::cos(x)
-    }
+    libm::cos(x)
 }
 
 /// `(sin x, cos x)` in one call.
 #[inline(always)]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    #[cfg(feature = "std")]
-    {
-        x.sin_cos()
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        libm::sincos(x)
-    }
+    libm::sincos(x)
 }
 
 /// Square root; `NaN` for negative input.
@@ -68,53 +53,25 @@ pub fn sqrt(x: f64) -> f64 {
 /// Hyperbolic tangent.
 #[inline(always)]
 pub fn tanh(x: f64) -> f64 {
-    #[cfg(feature = "std")]
-    {
-        x.tanh()
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        libm::tanh(x)
-    }
+    libm::tanh(x)
 }
 
 /// Natural exponential.
 #[inline(always)]
 pub fn exp(x: f64) -> f64 {
-    #[cfg(feature = "std")]
-    {
-        x.exp()
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        libm::exp(x)
-    }
+    libm::exp(x)
 }
 
 /// Natural logarithm; `NaN` for negative input.
 #[inline(always)]
 pub fn ln(x: f64) -> f64 {
-    #[cfg(feature = "std")]
-    {
-        x.ln()
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        libm::log(x)
-    }
+    libm::log(x)
 }
 
 /// Arc sine (radians); `NaN` outside `[-1, 1]`.
 #[inline(always)]
 pub fn asin(x: f64) -> f64 {
-    #[cfg(feature = "std")]
-    {
-        x.asin()
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        libm::asin(x)
-    }
+    libm::asin(x)
 }
 
 /// The largest whole number `<= x` (exact on every platform).
@@ -133,14 +90,7 @@ pub fn floor(x: f64) -> f64 {
 /// Four-quadrant arc tangent of `y / x` (radians, in `[-pi, pi]`).
 #[inline(always)]
 pub fn atan2(y: f64, x: f64) -> f64 {
-    #[cfg(feature = "std")]
-    {
-        y.atan2(x)
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        libm::atan2(y, x)
-    }
+    libm::atan2(y, x)
 }
 
 /// The scalar operations the dynamics need.

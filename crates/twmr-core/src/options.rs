@@ -390,14 +390,23 @@ const NEEDS_CONTINUOUS: &str = "load_estimation=\"continuous\"";
 /// The PFC's presets: the value of the option `preset`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Preset {
-    /// [`PfcOptions::default`].
+    /// [`PfcOptions::default`], robot-ready.
     Default,
     /// [`PfcOptions::paper`], the method as printed.
     Paper,
-    /// [`PfcOptions::offset_free`], with integral action.
+    /// [`PfcOptions::offset_free`]: the default's design for exact
+    /// measurements.
     OffsetFree,
+    /// [`PfcOptions::ideal`]: the defaults before the robot-ready ones, for
+    /// exact measurements (the paper reproduction's PFC).
+    Ideal,
 }
-named!(Preset, "preset", { Default => "default", Paper => "paper", OffsetFree => "offset_free" });
+named!(Preset, "preset", {
+    Default => "default",
+    Paper => "paper",
+    OffsetFree => "offset_free",
+    Ideal => "ideal",
+});
 
 impl Preset {
     /// The options of the preset.
@@ -406,12 +415,58 @@ impl Preset {
             Self::Default => PfcOptions::default(),
             Self::Paper => PfcOptions::paper(),
             Self::OffsetFree => PfcOptions::offset_free(),
+            Self::Ideal => PfcOptions::ideal(),
         }
     }
 
     /// The preset `o` is, if it is one unchanged.
     pub fn of(o: &PfcOptions) -> Option<Self> {
         Self::ALL.iter().copied().find(|p| p.options() == *o)
+    }
+}
+
+/// The presets of the LQR and the MPC: the value of their option `preset`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BaselinePreset {
+    /// The robot-ready defaults ([`LqrOptions::default`],
+    /// `MpcOptions::default`).
+    Default,
+    /// The defaults before the robot-ready ones, for exact measurements
+    /// ([`LqrOptions::ideal`], `MpcOptions::ideal`).
+    Ideal,
+}
+named!(BaselinePreset, "preset", { Default => "default", Ideal => "ideal" });
+
+/// An options struct with an [`BaselinePreset::Ideal`] form.
+pub trait Ideal: Options + PartialEq {
+    /// The options for exact measurements.
+    fn ideal() -> Self;
+}
+
+impl Ideal for LqrOptions {
+    fn ideal() -> Self {
+        LqrOptions::ideal()
+    }
+}
+
+impl Ideal for crate::mpc::MpcOptions {
+    fn ideal() -> Self {
+        crate::mpc::MpcOptions::ideal()
+    }
+}
+
+impl BaselinePreset {
+    /// The options of the preset.
+    pub fn options<O: Ideal>(self) -> O {
+        match self {
+            Self::Default => O::default(),
+            Self::Ideal => O::ideal(),
+        }
+    }
+
+    /// The preset `o` is, if it is one unchanged.
+    pub fn of<O: Ideal>(o: &O) -> Option<Self> {
+        Self::ALL.iter().copied().find(|p| p.options::<O>() == *o)
     }
 }
 
@@ -794,7 +849,9 @@ macro_rules! weight_options {
 }
 
 options!([b3_options, shared_options, options] { PfcOptions, "PfcController option";
-    /// "paper": the method as printed (PfcOptions::paper), "default": the defaults. Applied
+    /// "default": the robot-ready defaults; "paper": the method as printed (PfcOptions::paper);
+    /// "offset_free": the default's design with the options for exact measurements; "ideal": the
+    /// defaults before the robot-ready ones (exact measurements, no integral action). Applied
     /// first: options given with it override it.
     preset: Option<Preset>, "" = |o| Preset::of(o),
         set |o, v| {
@@ -866,6 +923,15 @@ options!([shared_options, options] { CascadeOptions, "CascadeController option";
 
 options!([weight_options, b3_options, shared_options, options] {
     LqrOptions, "LqrController option";
+    /// "default": the robot-ready defaults; "ideal": the defaults before them, for exact
+    /// measurements. Applied first: options given with it override it.
+    preset: Option<BaselinePreset>, "" = |o| BaselinePreset::of(o),
+        set |o, v| {
+            if let Some(p) = v {
+                *o = p.options();
+            }
+            Ok(())
+        };
     /// The state reference (not in the paper): "balanced", the lean (49) of d''^cmd with
     /// u^ref = 0, or "inversion", the model's stable inversion of the previewed command.
     reference: LqrReference, "" = |o| o.reference;
@@ -873,6 +939,15 @@ options!([weight_options, b3_options, shared_options, options] {
 
 options!([weight_options, b3_options, shared_options, options] {
     crate::mpc::MpcOptions, "MpcController option";
+    /// "default": the robot-ready defaults; "ideal": the defaults before them, for exact
+    /// measurements. Applied first: options given with it override it.
+    preset: Option<BaselinePreset>, "" = |o| BaselinePreset::of(o),
+        set |o, v| {
+            if let Some(p) = v {
+                *o = p.options();
+            }
+            Ok(())
+        };
     /// Blocks in the horizon (decision variables), 1 to MAX_HORIZON.
     horizon: usize, "blocks" = |o| o.horizon;
     /// Ticks per block, 1 to 1000.

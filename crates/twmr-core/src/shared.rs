@@ -196,8 +196,13 @@ pub struct SharedOptions {
     pub attitude: AttitudeOptions,
 }
 
-impl Default for SharedOptions {
-    fn default() -> Self {
+impl SharedOptions {
+    /// The options for exact measurements (the defaults before the
+    /// robot-ready ones): no slip detection, the encoders' speed as given,
+    /// the balance model in the monitor. The cascade's (its Fig. 6 baseline
+    /// stays as it was), the paper preset's ([`crate::pfc::PfcOptions::paper`])
+    /// and the `ideal` presets' shared options.
+    pub fn ideal() -> Self {
         Self {
             ts: 1e-3,
             spado_cutoff: TAU * 4.0,
@@ -226,6 +231,30 @@ impl Default for SharedOptions {
             monitor: MonitorOptions::default(),
             traction_limit: f64::INFINITY,
             attitude: AttitudeOptions::default(),
+        }
+    }
+}
+
+impl Default for SharedOptions {
+    /// The robot-ready defaults of the PFC, the LQR and the MPC:
+    /// [`SharedOptions::ideal`] with the sensing a robot needs on its own
+    /// measurements (encoder odometry, quantized encoders, a noisy biased
+    /// gyro, a slipping floor), chosen by the study of `docs/defaults.md`:
+    /// slip detection and traction control (`slip_speed` 0.3 m/s), the fused
+    /// speed ([`crate::monitor::SpeedEstimate::Fused`]: the differenced
+    /// encoders' noise filtered) on the force model
+    /// ([`crate::monitor::AccelerationModel::Force`]: an unknown load does
+    /// not bias it).
+    fn default() -> Self {
+        let ideal = Self::ideal();
+        Self {
+            monitor: MonitorOptions {
+                slip_speed: 0.3,
+                speed_estimate: crate::monitor::SpeedEstimate::Fused,
+                acceleration_model: AccelerationModel::Force,
+                ..ideal.monitor
+            },
+            ..ideal
         }
     }
 }

@@ -175,9 +175,10 @@ fn cascade_oscillates_with_large_error() {
 
 /// Estimating the load matters (docs/model.md, section 3): with the load
 /// unknown and no estimation, the design without the `B3` margin falls
-/// during the hold, and the default (with the margin) stays up but misses
-/// the final position target (its `b1` is wrong, so it trades position for
-/// pitch). The offset-free PFC's disturbance state
+/// during the hold, and the design without integral action (with the
+/// margin, [`PfcOptions::ideal`]) stays up but misses the final position
+/// target (its `b1` is wrong, so it trades position for pitch). The
+/// offset-free PFC's disturbance state
 /// ([`PfcOptions::offset_free`]) absorbs the wrong `b1` as an unmodelled
 /// `E3` (24), so it ends on the target even without load estimation.
 #[test]
@@ -186,10 +187,10 @@ fn without_load_estimation_it_falls_or_misses_the_target() {
         b3_scale,
         shared: twmr_core::shared::SharedOptions {
             load_estimation: LoadEstimation::Off,
-            ..Default::default()
+            ..twmr_core::shared::SharedOptions::ideal()
         },
         ..if offset_free == OffsetFree::Off {
-            PfcOptions::default()
+            PfcOptions::ideal()
         } else {
             PfcOptions::offset_free()
         }

@@ -283,14 +283,16 @@ fn compare_along_run(truth: RobotParams, duration: f64, every: usize) -> (usize,
     (compared, active, worst)
 }
 
-/// Shared options with command shaping off (`twmr_core::shaping`).
+/// Shared options with command shaping off (`twmr_core::shaping`), for
+/// exact measurements ([`SharedOptions::ideal`]: the runs' QPs are those
+/// these comparisons were written on; the solver does not see the sensing).
 fn unshaped() -> SharedOptions {
     SharedOptions {
         shaping: ShapingOptions {
             enabled: false,
             ..ShapingOptions::default()
         },
-        ..SharedOptions::default()
+        ..SharedOptions::ideal()
     }
 }
 

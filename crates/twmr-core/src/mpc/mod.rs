@@ -130,7 +130,21 @@ pub struct MpcOptions {
 }
 
 impl Default for MpcOptions {
+    /// The robot-ready defaults, chosen by the study of `docs/defaults.md`:
+    /// [`MpcOptions::ideal`] with the robot-ready shared options
+    /// ([`SharedOptions::default`]).
     fn default() -> Self {
+        Self {
+            shared: SharedOptions::default(),
+            ..Self::ideal()
+        }
+    }
+}
+
+impl MpcOptions {
+    /// The defaults before the robot-ready ones, for exact measurements (the
+    /// shared options of [`SharedOptions::ideal`]).
+    pub fn ideal() -> Self {
         Self {
             weights: LqrWeights::default(),
             horizon: 12,
@@ -139,7 +153,7 @@ impl Default for MpcOptions {
             b3_scale: 1.0,
             solver: MpcSolver::ActiveSet,
             max_iter: 50,
-            shared: SharedOptions::default(),
+            shared: SharedOptions::ideal(),
         }
     }
 }

@@ -167,15 +167,18 @@ impl PfcOptions {
         }
     }
 
-    /// The offset-free PFC: the default with the disturbance state
+    /// The design of [`PfcOptions::ideal`] with the disturbance state
     /// ([`OffsetFree::Disturbance`], time constant
     /// [`DEFAULT_OFFSET_TIME_CONSTANT`]) and `T_CLRT = 0.6 s`, the fastest
     /// `n_h = 2` design that stays stable for model `B3` errors of +-20 %
     /// (`docs/design.md`). Without integral action its larger static offset
-    /// makes `T_CLRT = 0.4 s` the better default; with the disturbance state
+    /// makes `T_CLRT = 0.4 s` the better choice; with the disturbance state
     /// the offset is gone and the robustness decides: the robustness map of
-    /// `docs/comparison.md` goes from 85 % (the default) to 99 %, the paper
-    /// scenario's RMS error from 0.019 to 0.009 m. Not in the paper.
+    /// `docs/comparison.md` goes from 85 % ([`PfcOptions::ideal`]) to 99 %,
+    /// the paper scenario's RMS error from 0.019 to 0.009 m. With the shared
+    /// options of [`SharedOptions::ideal`] (exact measurements); the default
+    /// is this design with the robot-ready [`SharedOptions::default`]. Not in
+    /// the paper.
     pub fn offset_free() -> Self {
         Self {
             design: PfcDesign {
@@ -183,7 +186,26 @@ impl PfcOptions {
                 ..Self::default_design()
             },
             offset_free: OffsetFree::Disturbance,
-            ..Self::default()
+            ..Self::ideal()
+        }
+    }
+
+    /// The defaults before the robot-ready ones, for exact measurements:
+    /// [`PfcOptions::default_design`] without integral action, the shared
+    /// options of [`SharedOptions::ideal`]. The configuration of the paper
+    /// reproduction's PFC (`docs/reproduction.md`, Figs. 7-10): the paper's
+    /// method with twmr's readings of its inconsistencies.
+    pub fn ideal() -> Self {
+        Self {
+            design: Self::default_design(),
+            constraint: ConstraintMode::Saturate,
+            b3: B3Source::Linearized,
+            b3_scale: 1.15,
+            realign: true,
+            e_m_sign: EmSign::Consistent,
+            offset_free: OffsetFree::Off,
+            offset_time_constant: DEFAULT_OFFSET_TIME_CONSTANT,
+            shared: SharedOptions::ideal(),
         }
     }
 
@@ -224,7 +246,7 @@ impl PfcOptions {
     /// command shaping,
     /// the exact observer gain, and the balanced sign of (24) and (49).
     pub fn paper() -> Self {
-        let d = SharedOptions::default();
+        let d = SharedOptions::ideal();
         Self {
             design: PfcDesign::paper(),
             constraint: ConstraintMode::Paper40,
@@ -258,17 +280,14 @@ impl PfcOptions {
 }
 
 impl Default for PfcOptions {
+    /// The robot-ready defaults, chosen by the study of `docs/defaults.md`:
+    /// the design of [`PfcOptions::offset_free`] (integral action, `T_CLRT =
+    /// 0.6 s`) with the robot-ready shared options ([`SharedOptions::default`]:
+    /// slip detection, the fused speed on the force model).
     fn default() -> Self {
         Self {
-            design: Self::default_design(),
-            constraint: ConstraintMode::Saturate,
-            b3: B3Source::Linearized,
-            b3_scale: 1.15,
-            realign: true,
-            e_m_sign: EmSign::Consistent,
-            offset_free: OffsetFree::Off,
-            offset_time_constant: DEFAULT_OFFSET_TIME_CONSTANT,
             shared: SharedOptions::default(),
+            ..Self::offset_free()
         }
     }
 }
