@@ -38,7 +38,7 @@
 //!    `T_b = inf` is the plain complementary filter with its `b T` error.
 //!
 //! The estimator is discretized at the controller's period `ts` by forward
-//! Euler (`ts / T` is 0.002 at the defaults), and starts at the first
+//! Euler (`ts / T` is 0.0005 at the defaults), and starts at the first
 //! uncompensated tilt (a robot is switched on at rest) with a zero bias.
 //!
 //! It runs in the common tick ([`crate::balancer::Balancer`]) when the tick
@@ -81,7 +81,10 @@ impl ImuSample {
 pub struct AttitudeOptions {
     /// `T` (s): the crossover of the complementary filter; faster than it
     /// the integrated gyro counts, slower the accelerometer's tilt
-    /// (default 0.5).
+    /// (default 2, chosen by the study of `docs/defaults.md`: with the
+    /// acceleration compensated, a slow crossover costs little, and it keeps
+    /// out the swing of an IMU mounted above the axle when `height` is not
+    /// told, which at 0.5 s made the closed loop oscillate).
     pub time_constant: f64,
     /// `T_b` (s) of the gyro-bias state (default 5; `inf`: no bias
     /// estimation, the plain complementary filter, whose pitch is then off
@@ -102,7 +105,7 @@ pub struct AttitudeOptions {
 impl Default for AttitudeOptions {
     fn default() -> Self {
         Self {
-            time_constant: 0.5,
+            time_constant: 2.0,
             bias_time_constant: 5.0,
             compensation: true,
             accel_time_constant: 0.02,
@@ -255,6 +258,14 @@ mod tests {
     const G: f64 = 9.81;
     const TS: f64 = 1e-3;
 
+    /// The options the tests' figures are derived for: `T = 0.5 s`.
+    fn opts() -> AttitudeOptions {
+        AttitudeOptions {
+            time_constant: 0.5,
+            ..AttitudeOptions::default()
+        }
+    }
+
     /// What the accelerometer at height `h` reads for pitch `theta`, rates
     /// `w`, `w_dot` and axle acceleration `a` (module docs, step 2).
     fn reading(theta: f64, w: f64, w_dot: f64, a: f64, h: f64, bias: f64) -> ImuSample {
@@ -271,7 +282,7 @@ mod tests {
     /// At rest the estimate starts at the pitch and stays there.
     #[test]
     fn at_rest_the_tilt_is_the_pitch() {
-        let mut e = AttitudeEstimator::new(AttitudeOptions::default(), TS, G);
+        let mut e = AttitudeEstimator::new(opts(), TS, G);
         for _ in 0..1000 {
             let (th, w) = e.update(&reading(-0.3, 0.0, 0.0, 0.0, 0.3, 0.0));
             assert!((th + 0.3).abs() < 1e-12 && w.abs() < 1e-12, "{th} {w}");
@@ -295,11 +306,11 @@ mod tests {
         };
         let plain = AttitudeOptions {
             bias_time_constant: f64::INFINITY,
-            ..AttitudeOptions::default()
+            ..opts()
         };
         let (err, _) = run(plain);
         assert!((err - b * 0.5).abs() < 1e-4, "plain filter: {err}");
-        let (err, bias) = run(AttitudeOptions::default());
+        let (err, bias) = run(opts());
         assert!(err.abs() < 1e-6 && (bias - b).abs() < 1e-6, "{err} {bias}");
     }
 
@@ -315,7 +326,7 @@ mod tests {
             let opts = AttitudeOptions {
                 compensation,
                 bias_time_constant: f64::INFINITY,
-                ..AttitudeOptions::default()
+                ..opts()
             };
             let mut e = AttitudeEstimator::new(opts, TS, G);
             let mut worst: f64 = 0.0;
@@ -350,11 +361,8 @@ mod tests {
     #[test]
     fn the_swing_at_the_mounting_height_is_compensated() {
         let run = |height: f64| {
-            let opts = AttitudeOptions {
-                height,
-                ..AttitudeOptions::default()
-            };
-            let mut e = AttitudeEstimator::new(opts, TS, G);
+            let o = AttitudeOptions { height, ..opts() };
+            let mut e = AttitudeEstimator::new(o, TS, G);
             let w0 = core::f64::consts::TAU;
             let mut worst: f64 = 0.0;
             for k in 0..10_000 {
