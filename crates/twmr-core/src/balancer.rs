@@ -202,10 +202,10 @@ impl<L: PitchLaw> Balancer<L> {
         if imu.is_some() {
             self.shared.acted_on(&x);
         }
-        let x = &x;
-        if self.shared.observe(t, x) {
+        if self.shared.observe(t, &x) {
             self.redesign();
         }
+        let x = &self.shared.fused_pitch_rate(&x);
         let sample = self.command.sample(t);
         let input = LawInput {
             t,
@@ -221,7 +221,8 @@ impl<L: PitchLaw> Balancer<L> {
         let mut f_d = self.shared.force_for(out.u_limited);
         if self.shared.monitor().active().slipping {
             // Traction control: less force while a wheel spins.
-            f_d *= self.shared.options().monitor.slip_force_factor;
+            let m = &self.shared.options().monitor;
+            f_d = crate::control::clamp(f_d * m.slip_force_factor, self.shared.slip_force_bound());
         }
         let tau = self.shared.finish(x, f_d, sample.phi, sample.phi_dot);
         self.shared

@@ -106,6 +106,12 @@ pub struct MonitorOptions {
     pub slip_time_constant: f64,
     /// The factor on the wheel force while a slip lasts (default 0.5).
     pub slip_force_factor: f64,
+    /// While a slip lasts, also bound the wheel force by `slip_traction
+    /// N_hat` (a friction coefficient; `N_hat` the believed robot's weight;
+    /// default `inf`: the factor alone): a wheel spun by a saturated force
+    /// stays spinning at half of it, and a force within what a slippery
+    /// floor transmits lets it grip again.
+    pub slip_traction: f64,
     /// The longest slip (s, default 0.5): then the encoders are believed
     /// again.
     pub max_slip_time: f64,
@@ -138,6 +144,7 @@ impl Default for MonitorOptions {
             slip_speed: f64::INFINITY,
             slip_time_constant: 0.2,
             slip_force_factor: 0.5,
+            slip_traction: f64::INFINITY,
             max_slip_time: 0.5,
             speed_estimate: SpeedEstimate::Encoders,
             slip_onset_time: 0.02,
@@ -169,6 +176,11 @@ impl MonitorOptions {
                 "slip_onset_time",
                 self.slip_onset_time,
                 "a time > 0 s (inf for no onset rule)",
+            ),
+            (
+                "slip_traction",
+                self.slip_traction,
+                "a friction coefficient > 0 (inf for none)",
             ),
         ] {
             if value.is_nan() || value <= 0.0 {

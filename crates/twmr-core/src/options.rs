@@ -783,6 +783,9 @@ macro_rules! shared_options {
         slip_time_constant: f64, "s" = |o| o.shared.monitor.slip_time_constant;
         /// Channel monitor: the factor on the wheel force while a slip lasts.
         slip_force_factor: f64, "" = |o| o.shared.monitor.slip_force_factor;
+        /// Channel monitor: while a slip lasts, also bound |f_d| by slip_traction times the believed
+        /// weight (a friction coefficient > 0; inf: the factor alone).
+        slip_traction: f64, "" = |o| o.shared.monitor.slip_traction;
         /// Channel monitor: the longest slip; then the encoders are believed again.
         max_slip_time: f64, "s" = |o| o.shared.monitor.max_slip_time;
         /// Channel monitor: where d' comes from: "encoders" (as measured) or "fused" (the
@@ -801,6 +804,10 @@ macro_rules! shared_options {
         /// The friction coefficient mu_hat of a traction bound added to the force limit (37),
         /// |f_d| <= min(f_d^limit, mu_hat N_hat); inf: (37) alone. Not in the paper.
         traction_limit: f64, "" = |o| o.shared.traction_limit;
+        /// Time constant T of the fused pitch rate the law and the arm loop act on: the gyro below
+        /// 1/T, the last tick's limited pitch acceleration (16) integrated above it (>= 0; 0: the
+        /// gyro as measured). Not in the paper.
+        pitch_rate_time_constant: f64, "s" = |o| o.shared.pitch_rate_time_constant;
         /// Attitude estimator (ticks given raw IMU channels; not in the paper): the crossover T
         /// of its complementary filter (> 0); faster than it the gyro counts, slower the
         /// accelerometer's tilt.

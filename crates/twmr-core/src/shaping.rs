@@ -10,8 +10,10 @@
 //! - the **limits** ([`ShapingOptions::limits`]) come from the model the
 //!   controller believes at reset (with the load read from the initial
 //!   posture): an acceleration `a_lim`, the least of
-//!   - the force limit (37): `force_fraction f_d^limit / m_n11`;
-//!   - traction: `friction g` (a wheel force beyond `mu N` slips);
+//!   - the force limit (37): `force_fraction f_d^limit / m_n11`, with the
+//!     motors' `f_d^limit`;
+//!   - traction: `mu_hat g` (a wheel force beyond `mu N` slips), `mu_hat`
+//!     the lesser of `friction` and the traction bound's `traction_limit`;
 //!   - the lean: by (49), `theta_p^cmd = (den d'' + b1) / a1`, so
 //!     `|theta_p^cmd| <= pitch_limit` for both signs of `d''` needs
 //!     `|d''| <= (a1 pitch_limit - |b1|) / den`;
@@ -36,6 +38,7 @@
 //! `|d'|` stay within the limits and it ends where the raw command ends.
 
 use crate::command::{peaks, CommandSample, Knot, Trajectory};
+use crate::constraints::force_limit;
 use crate::error::{ensure, CoreError};
 use crate::math;
 use crate::shared::Shared;
@@ -152,8 +155,11 @@ impl ShapingOptions {
         let n = shared.model_nominal();
         let p = shared.prior();
         let (a1, b1) = shared.a1_b1();
-        let force = self.force_fraction * shared.force_limit() / n.m11;
-        let traction = self.friction * p.gravity;
+        // The fraction is of the motors' limit (37): a traction bound
+        // (`traction_limit`) is a friction coefficient, and enters as one.
+        let motors = force_limit(p.wheel_gear_ratio, p.wheel_torque_limit, p.wheel_radius);
+        let force = self.force_fraction * motors / n.m11;
+        let traction = self.friction.min(shared.options().traction_limit) * p.gravity;
         let lean = (a1 * self.pitch_limit - b1.abs()) / n.den(p.wheel_radius);
         let accel = force.min(traction).min(lean).min(self.max_accel);
         Limits {

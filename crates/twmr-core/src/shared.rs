@@ -190,6 +190,17 @@ pub struct SharedOptions {
     /// what the ground transmits. `inf` (default): the paper's (37) alone.
     /// Not in the paper.
     pub traction_limit: f64,
+    /// Time constant `T` (s, >= 0) of the fused pitch rate the law and the
+    /// arm loop act on (the observers read the gyro as measured): a
+    /// complementary filter of the gyro below `1 / T` and, above it, the
+    /// last tick's limited pitch acceleration `u~` integrated (SPADO's model
+    /// (16) makes `theta_p''` follow `u~`), so the gyro's noise is filtered
+    /// without the lag of a low-pass. 0 (the PFC's default): the gyro as
+    /// measured. `docs/defaults.md`: it takes the LQR's and the MPC's torque
+    /// noise on noisy sensors down three- to sixfold, and makes the PFC
+    /// oscillate (its rate gain, about 2.5 times the LQR's, closes a fast
+    /// loop through the filter). Not in the paper.
+    pub pitch_rate_time_constant: f64,
     /// The attitude estimator that turns an IMU's raw channels into the
     /// pitch and its rate ([`crate::attitude`]; not in the paper), used by
     /// ticks given them ([`crate::control::Controller::tick_imu`]).
@@ -230,6 +241,7 @@ impl SharedOptions {
             shaping: ShapingOptions::default(),
             monitor: MonitorOptions::default(),
             traction_limit: f64::INFINITY,
+            pitch_rate_time_constant: 0.0,
             attitude: AttitudeOptions::default(),
         }
     }
@@ -328,6 +340,9 @@ pub struct Shared {
     monitor: Monitor,
     /// The pitch from an IMU's raw channels.
     attitude: AttitudeEstimator,
+    /// The fused pitch rate of [`SharedOptions::pitch_rate_time_constant`] (rad/s),
+    /// `None` before the first accepted tick.
+    rate_lp: Option<f64>,
     /// Faults, latched until reset (written by the common tick,
     /// [`crate::balancer::Balancer`]; read through [`Shared::status`]).
     pub(crate) status: Status,
@@ -371,6 +386,12 @@ impl Shared {
         opts.shaping.validate()?;
         opts.monitor.validate()?;
         opts.attitude.validate()?;
+        ensure(
+            "pitch_rate_time_constant",
+            opts.pitch_rate_time_constant,
+            opts.pitch_rate_time_constant >= 0.0,
+            "a finite time constant >= 0 s",
+        )?;
         if opts.traction_limit.is_nan() || opts.traction_limit <= 0.0 {
             return Err(CoreError::InvalidArgument {
                 name: "traction_limit",
@@ -461,6 +482,7 @@ impl Shared {
                 opts.ts,
             ),
             attitude: AttitudeEstimator::new(opts.attitude, opts.ts, prior.gravity),
+            rate_lp: None,
             status: Status::default(),
             info: TickInfo::default(),
         })
@@ -539,6 +561,20 @@ impl Shared {
     /// `traction_limit * N_hat` if it is lower.
     pub fn force_limit(&self) -> f64 {
         self.f_limit
+    }
+
+    /// The bound on `|f_d|` (N) while a slip lasts:
+    /// [`MonitorOptions::slip_traction`] times the believed robot's weight
+    /// (`inf` without it).
+    pub fn slip_force_bound(&self) -> f64 {
+        let mu = self.opts.monitor.slip_traction;
+        if mu.is_finite() {
+            let p = self.model.params();
+            let mass = p.body_mass + p.arm_mass + p.load_mass + 2.0 * p.wheel_mass;
+            mu * mass * p.gravity
+        } else {
+            f64::INFINITY
+        }
     }
 
     /// The force limit for the believed robot `p`: (37), and the traction
@@ -845,6 +881,32 @@ impl Shared {
         x[2] = theta;
         x[6] = rate;
         x
+    }
+
+    /// `x` with the fused pitch rate ([`SharedOptions::pitch_rate_time_constant`]),
+    /// for the law and the arm loop; `x` itself with it off.
+    pub(crate) fn fused_pitch_rate(&mut self, x: &State) -> State {
+        let tf = self.opts.pitch_rate_time_constant;
+        if tf <= 0.0 {
+            return *x;
+        }
+        let k = self.opts.ts / (self.opts.ts + tf);
+        // The last tick's limited pitch acceleration: what SPADO's model
+        // (16) made of it is theta_p'' (the high frequencies, no lag), the
+        // gyro the low ones.
+        let u = self.info.u_limited;
+        let u = if u.is_finite() { u } else { 0.0 };
+        let w = match self.rate_lp {
+            Some(w) => {
+                let p = w + self.opts.ts * u;
+                p + k * (x[6] - p)
+            }
+            None => x[6],
+        };
+        self.rate_lp = Some(w);
+        let mut y = *x;
+        y[6] = w;
+        y
     }
 
     /// The attitude estimator ([`crate::attitude`]).

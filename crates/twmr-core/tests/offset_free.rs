@@ -62,13 +62,12 @@ fn final_position(force: f64, opts: PfcOptions) -> (f64, f64) {
 /// 19.5 s of the push: below 2 mm here), whatever the sign of `F`.
 #[test]
 fn a_constant_push_leaves_an_offset_only_without_integral_action() {
-    let off = PfcOptions {
-        offset_free: OffsetFree::Off,
-        ..PfcOptions::default()
-    };
+    // The design without integral action (PfcOptions::ideal), and the same
+    // with the disturbance state: only the integral action differs.
+    let off = PfcOptions::ideal();
     let on = PfcOptions {
         offset_free: OffsetFree::Disturbance,
-        ..PfcOptions::default()
+        ..PfcOptions::ideal()
     };
     for force in [8.0, -8.0] {
         let (d_off, spread_off) = final_position(force, off);

@@ -90,6 +90,7 @@ fn paper_preset_is_the_printed_method() {
         shaping,
         monitor,
         traction_limit,
+        pitch_rate_time_constant,
         attitude,
     } = shared;
     assert_eq!(ts, 1e-3);
@@ -149,6 +150,8 @@ fn paper_preset_is_the_printed_method() {
     assert_eq!(monitor, twmr_core::monitor::MonitorOptions::default());
     // (37) alone.
     assert!(traction_limit.is_infinite());
+    // The gyro as measured (the paper has no filter on theta_p').
+    assert_eq!(pitch_rate_time_constant, 0.0);
     // Not in the paper (its robot measured the pitch): used only by ticks
     // given raw IMU channels.
     assert_eq!(attitude, twmr_core::attitude::AttitudeOptions::default());
