@@ -5,7 +5,8 @@
 # independent of timing noise and of the setup. Repeatable to the
 # instruction for a given build; compare it before and after a change.
 #
-# Usage: scripts/callgrind.sh [N] [JSON out]   (default 2000, target/bench/callgrind.json)
+# Usage: scripts/callgrind.sh [N] [JSON out]   (default 2000, target/bench/callgrind.json;
+# WORKLOADS="tick rk4" for a subset)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 n=${1:-2000}
@@ -24,7 +25,7 @@ mkdir -p "$(dirname "$out")"
 echo "{" >"$out"
 sep=""
 printf '%-10s %14s  %s\n' workload "instr/op" "what"
-for w in tick tick_robot tick_update rk4 sim_tick; do
+for w in ${WORKLOADS:-tick tick_robot tick_update rk4 sim_tick}; do
   case $w in
     tick) what="controller tick, default PFC, no model update" ;;
     tick_robot) what="controller tick, offset-free PFC, traction bound, slip detection, fused speed" ;;

@@ -466,6 +466,14 @@ def candidates_table(results: dict[str, Any]) -> str:
     return "\n".join(rows) + "\n"
 
 
+def format_cell(m: dict[str, Any]) -> str:
+    """A cell of :func:`defaults_table`: RMS / final (m), saturated, torque
+    noise (N m), or the fall time."""
+    if m["fall"] is not None:
+        return f"fell at {m['fall']:.2f} s"
+    return f"{m['rms']:.4f} / {m['final']:.4f}, {100 * m['sat']:.1f} %, {m['dtau']:.4f}"
+
+
 def defaults_table(results: dict[str, Any]) -> str:
     """Every cell of each kind's chosen default: RMS / final (m), saturated
     fraction and torque noise (N m)."""
@@ -475,13 +483,7 @@ def defaults_table(results: dict[str, Any]) -> str:
     rows = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     names = list(next(iter(results.values()))[pick[kinds[0]]]["cells"])
     for key in names:
-        row = [key]
-        for k in kinds:
-            m = results[k][pick[k]]["cells"][key]
-            if m["fall"] is not None:
-                row.append(f"fell at {m['fall']:.2f} s")
-            else:
-                row.append(f"{m['rms']:.4f} / {m['final']:.4f}, {100 * m['sat']:.1f} %, {m['dtau']:.4f}")
+        row = [key] + [format_cell(results[k][pick[k]]["cells"][key]) for k in kinds]
         rows.append("| " + " | ".join(row) + " |")
     row = ["robustness map, <= 30 % model error"]
     row += [f"{100 * results[k][pick[k]]['map']:.0f} %" for k in kinds]

@@ -63,7 +63,7 @@ def _replay(args: argparse.Namespace) -> None:
 
         spec = config.load(args.scenario)
         model = spec.model
-        options = dict(spec.options.get(args.controller, {}))
+        options = spec.controller_options(args.controller)
     if args.model:
         model = RobotParams.from_toml(Path(args.model))
     options.update(_set_options(args.set or []))

@@ -171,6 +171,11 @@ def option_schema(
     applied. `kind` is "number", "flag", "count", "name" (one of `choices`) or
     "pair"; `default` is `None` where the value is derived from others."""
 
+def option_values(kind: str, options: dict[str, Any]) -> dict[str, Any]:
+    """Every option of the controller `kind` with its value once `options` are
+    applied (the defaults for `{}`); `None` where a value is derived from
+    others or does not apply."""
+
 def time_ticks(
     controller: Controller, command: dict[str, Any], t: _F64Array, states: _F64Array
 ) -> _F64Array:

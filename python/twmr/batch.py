@@ -169,6 +169,24 @@ def paper_run(point: dict[str, Any], seed: int) -> dict[str, Any]:
     return m
 
 
+_PAPER_FIELDS = frozenset(
+    {"load_mass", "model_error", "push", "push_time", "hold", "duration", "controller"}
+)
+
+
+def _check_paper_options(pts: list[dict[str, Any]]) -> None:
+    """Before any run of :func:`paper_run`: every controller option of every
+    point is an option of that point's kind (the same options go to every
+    kind a sweep samples; one a kind does not have is an error naming it)."""
+    seen: set[tuple[str, frozenset[str]]] = set()
+    for p in pts:
+        kind = p.get("controller", "pfc")
+        opts = frozenset(k for k in p if k not in _PAPER_FIELDS and k not in _ROBOT_FIELDS)
+        if (kind, opts) not in seen:
+            seen.add((kind, opts))
+            kinds.check_options(kinds.get(kind).name, dict.fromkeys(opts), "sweep: ")
+
+
 def _task(run: RunFn, index: int, point: dict[str, Any], seed: int) -> dict[str, Any]:
     row = {"index": index, **point, "seed": seed}
     row.update(run(point, seed))
@@ -250,6 +268,8 @@ def sweep(
     except ImportError as e:  # pragma: no cover - depends on the environment
         raise ImportError("twmr.sweep returns a pandas DataFrame: pip install pandas") from e
     pts = points(space, samples=samples, seed=seed)
+    if run is paper_run:
+        _check_paper_options(pts)
     seeds = [run_seed(seed, i) for i in range(len(pts))]
     path = Path(store) if store is not None else None
     done: dict[int, dict[str, Any]] = {}

@@ -50,7 +50,10 @@ Every table is optional; what is left out keeps the default shown::
     #                    | "imu_dropout" | "gyro_bias", bias (rad/s, for gyro_bias)
     # kind = "actuator": time, duration, factor (0.5: motors at half their limits)
 
-    [pfc]                         # options of twmr.PfcController, e.g.
+    [controller]                  # or a table: the kind and the options every kind has
+    kind = "pfc"                  # (sensing, traction, shaping, the monitor, observers, ts):
+    slip_speed = 0.3              # given once, kept by --controller and sweeps
+    [pfc]                         # the options of twmr.PfcController of its own, e.g.
     n_h = 2
     [cascade]                     # options of twmr.CascadeController, e.g.
     kpt = 0.5
@@ -72,8 +75,10 @@ Every table is optional; what is left out keeps the default shown::
     seed = 1
     odometry = false              # d, phi_v from the wheel angles (slip corrupts them)
     gyro_bias = 0.0               # rad/s
-    [sensors.imu]                 # present: the pitch from an IMU estimate
-    time_constant = 0.5           # s, complementary filter
+    [sensors.imu]                 # present: an IMU instead of a measured pitch
+    output = "raw"                # "raw": its gyro and accelerometer, the controller
+                                  # estimates the pitch; "angle": the chip's own filter
+    time_constant = 0.5           # s, the chip's complementary filter (output = "angle")
     accel_noise = 0.0             # m/s^2
     height = 0.0                  # m, accelerometer on the body axis
 
@@ -236,7 +241,12 @@ class ScenarioFile:
     controller : str
         The file's choice, one of :data:`CONTROLLERS`.
     options : dict
-        The controllers' options by kind (``{"pfc": {...}, "mpc": {...}}``).
+        The controllers' own options by kind (``{"pfc": {...}, "mpc": {...}}``),
+        from the ``[pfc]``, ``[mpc]``, ... tables.
+    common : dict
+        The options of the ``[controller]`` table, given to whichever kind
+        runs (the options every kind has: sensing, traction, shaping, the
+        monitor, ...; :data:`twmr.kinds.SHARED_OPTIONS`).
     model : RobotParams
         The robot the controller believes (default: the robot without its load).
     source : str
@@ -248,13 +258,33 @@ class ScenarioFile:
     options: dict[str, dict[str, Any]] = dataclasses.field(default_factory=dict)
     model: RobotParams = dataclasses.field(default_factory=lambda: RobotParams(load_mass=0.0))
     source: str = "<string>"
+    common: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    def controller_options(self, kind: str | None = None) -> dict[str, Any]:
+        """The options of the file's controller, or of ``kind``: the
+        ``[controller]`` table's and the kind's own table's.
+
+        Raises
+        ------
+        twmr.exceptions.ConfigError
+            An option of ``[controller]`` that ``kind`` does not have (named).
+        """
+        kind = self.controller if kind is None else kind
+        kinds.check_options(kind, self.common, f"{self.source}: controller.")
+        return {**self.common, **self.options.get(kind, {})}
 
     def make_controller(self, kind: str | None = None) -> _Controller:
         """The controller of the file, or of ``kind`` (one of
-        :data:`CONTROLLERS`) with that kind's options from the file; it
-        believes the file's model."""
+        :data:`CONTROLLERS`) with the ``[controller]`` options and that
+        kind's own from the file; it believes the file's model.
+
+        Raises
+        ------
+        twmr.exceptions.ConfigError
+            An option of ``[controller]`` that ``kind`` does not have (named).
+        """
         kind = self.controller if kind is None else kind
-        return kinds.get(kind).cls(self.model, **self.options.get(kind, {}))
+        return kinds.get(kind).cls(self.model, **self.controller_options(kind))
 
     def run(self, kind: str | None = None) -> SimResult:
         """Simulate the scenario with :meth:`make_controller`'s controller."""
@@ -395,16 +425,51 @@ def _parse(top: _Reader, base: Path) -> ScenarioFile:
         # The balanced posture must exist for this robot and load.
         _wrap(top.source, "initial_state", scenario.resolved_initial_state)
 
-    controller = top.string("controller", "pfc", CONTROLLERS)
+    controller, common = _controller_table(top)
     options: dict[str, dict[str, Any]] = {}
     for kind in CONTROLLERS:
         t = top.table(kind)
+        for key in t.data:
+            if key in kinds.SHARED_OPTIONS:
+                t.fail(
+                    key,
+                    "an option every controller kind has: give it once, in [controller], "
+                    "so that switching kind keeps it",
+                )
         options[kind] = dict(t.data)
         if t.data or kind == controller:
-            _check_options(t, kind, model)
+            _check_options(t, kind, model, common)
     return ScenarioFile(
-        scenario=scenario, controller=controller, options=options, model=model, source=top.source
+        scenario=scenario,
+        controller=controller,
+        options=options,
+        model=model,
+        source=top.source,
+        common=common,
     )
+
+
+def _controller_table(top: _Reader) -> tuple[str, dict[str, Any]]:
+    """The kind and the common options: ``controller = "pfc"``, or a
+    ``[controller]`` table with ``kind`` and the options for whichever kind
+    runs."""
+    v = top.data.get("controller")
+    if v is None or isinstance(v, str):
+        return top.string("controller", "pfc", CONTROLLERS), {}
+    t = top.table("controller")
+    kind = t.string("kind", "pfc", CONTROLLERS)
+    common = {k: x for k, x in t.data.items() if k != "kind"}
+    for key in common:
+        if key not in kinds.options_of(kind):
+            others = [k for k in CONTROLLERS if key in kinds.options_of(k)]
+            if others:
+                t.fail(
+                    key,
+                    f"not an option of the {kind} controller (an option of "
+                    f"{', '.join(others)}: give it in [{others[0]}])",
+                )
+            kinds.check_options(kind, {key: None}, f"{t.source}: controller.")
+    return kind, common
 
 
 def _wrap(source: str, where: str | None, make: Callable[[], _T]) -> _T:
@@ -615,20 +680,24 @@ def _events(top: _Reader) -> tuple[Event, ...]:
     return tuple(out)
 
 
-def _check_options(t: _Reader, kind: str, model: RobotParams) -> None:
+def _check_options(t: _Reader, kind: str, model: RobotParams, common: dict[str, Any]) -> None:
     cls = kinds.get(kind).cls
+    kinds.check_options(kind, common, f"{t.source}: controller.")
     try:
-        cls(model, **t.data)
+        cls(model, **{**common, **t.data})
         return
     except TwmrError as whole:
         error = whole
     # Find the option to blame: each alone (with the options it depends on).
-    context: dict[str, Any] = {k: t.data[k] for k in ("preset", "load_estimation") if k in t.data}
-    for key, value in t.data.items():
-        try:
-            cls(model, **{**context, key: value})
-        except TwmrError as e:
-            t.fail(key, str(e))
+    both = {**common, **t.data}
+    context: dict[str, Any] = {k: both[k] for k in ("preset", "load_estimation") if k in both}
+    controller = _Reader(t.source, "controller", common)
+    for reader in (controller, t):
+        for key, value in reader.data.items():
+            try:
+                cls(model, **{**context, key: value})
+            except TwmrError as e:
+                reader.fail(key, str(e))
     t.fail(None, str(error))
 
 
@@ -694,7 +763,11 @@ def dumps(
     s = scenario
     parts = ["# twmr scenario file (see twmr.config)\n"]
     top: dict[str, Any] = {"name": s.name, "duration": s.duration}
-    if controller is not None:
+    # The options every kind has go to [controller], with the kind.
+    common = {
+        k: v for opts in (options or {}).values() for k, v in opts.items() if k in kinds.SHARED_OPTIONS
+    }
+    if controller is not None and not common:
         top["controller"] = controller
     top["initial_state"] = "balanced" if s.initial_state is None else list(s.initial_state)
     parts.append("".join(f"{k} = {_toml_value(v)}\n" for k, v in top.items()))
@@ -766,9 +839,12 @@ def dumps(
         parts.append(_table("sensors.imu", imu))
     if contact is not None:
         parts.append(_table("contact", contact))
+    if common:
+        parts.append(_table("controller", {"kind": controller or "pfc", **common}))
     for kind, opts in (options or {}).items():
-        if opts:
-            parts.append(_table(kind, opts))
+        own = {k: v for k, v in opts.items() if k not in kinds.SHARED_OPTIONS}
+        if own:
+            parts.append(_table(kind, own))
     return "\n".join(parts)
 
 

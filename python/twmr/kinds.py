@@ -56,3 +56,63 @@ def get(name: str) -> Kind:
     if not isinstance(name, str) or name not in KINDS:
         raise ConfigError(f"unknown controller {name!r}: expected one of {', '.join(NAMES)}")
     return KINDS[name]
+
+
+def _shared_options() -> frozenset[str]:
+    from twmr._rust import core
+
+    names = [{row[0] for row in core.option_schema(k)} for k in NAMES]
+    # `preset` is in every table, with other values in each: a kind's own.
+    return frozenset(set.intersection(*names) - {"preset"})
+
+
+SHARED_OPTIONS: frozenset[str] = _shared_options()
+"""The options every kind has (sensing, traction, slip, shaping, the monitor,
+the observers, the arm and yaw loops, load estimation, ``ts``): the shared
+options of the core's tables. A scenario file gives them once, in its
+``[controller]`` table, and switching kind keeps them."""
+
+
+def options_of(name: str) -> frozenset[str]:
+    """The option names of the kind called ``name``."""
+    from twmr._rust import core
+
+    return frozenset(row[0] for row in core.option_schema(get(name).name))
+
+
+def check_options(name: str, options: dict[str, object], where: str = "") -> None:
+    """Refuse an option the kind called ``name`` does not have.
+
+    Raises
+    ------
+    twmr.exceptions.ConfigError
+        Naming the option, the kind, and the nearest option it has.
+    """
+    import difflib
+
+    from twmr.exceptions import ConfigError
+
+    have = options_of(name)
+    for key in options:
+        if key not in have:
+            hint = difflib.get_close_matches(key, sorted(have), n=1)
+            guess = f" (did you mean `{hint[0]}`?)" if hint else ""
+            raise ConfigError(f"{where}{key}: not an option of the {name} controller{guess}")
+
+
+def as_kind(controller: _Controller, name: str) -> _Controller:
+    """A controller of the kind called ``name`` believing what ``controller``
+    believes, with its options: the options every kind has (sensing,
+    traction, shaping, the monitor, ...) carry over, as ``--controller`` and
+    sweeps carry a scenario file's ``[controller]`` table over.
+
+    Raises
+    ------
+    twmr.exceptions.ConfigError
+        An option given to ``controller`` that the kind does not have
+        (named): drop it, or give that kind's class its own options.
+    """
+    k = get(name)
+    check_options(k.name, controller.options)
+    model = controller.model if controller.explicit_model else None
+    return k.cls(model, **controller.options)

@@ -79,6 +79,10 @@ UNITS: dict[str, str] = {
     "enc_l": "counts",
     "enc_a": "counts",
     "gyro_pitch": "rad/s",
+    "accel_x": "m/s^2",
+    "accel_z": "m/s^2",
+    "d_wheels": "m",
+    "d_wheels_dot": "m/s",
 }
 """Units of the named columns (``true_*`` columns: those of the state)."""
 
@@ -88,7 +92,18 @@ RAW_CHANNELS: dict[str, str] = {
     "enc_l": "left wheel motor encoder, as enc_r",
     "enc_a": "arm motor encoder: theta_a times the arm gear ratio, in counts",
     "gyro_pitch": "pitch-rate gyro (rad/s), noise gyro_noise",
+    "accel_x": "accelerometer on the body: specific force along the body's forward axis "
+    "(m/s^2; -g sin theta_p at rest)",
+    "accel_z": "accelerometer: specific force along the body axis, up from the axle "
+    "(m/s^2; g cos theta_p at rest)",
+    "d_wheels": "the wheels' travel relative to the body, R_w (alpha_r + alpha_l) / 2 (m): "
+    "the encoders' odometry before the pitch is added (eq. 1)",
+    "d_wheels_dot": "its rate (m/s)",
 }
+IMU_CHANNELS = ("gyro_pitch", "accel_x", "accel_z")
+"""The raw IMU channels a log of a controller that estimated its pitch has
+(with ``d_wheels``, ``d_wheels_dot``): :func:`twmr.replay` hands them to the
+tick as the run did."""
 """Optional raw channels and what they measure (the sensor description in the
 metadata gives ``encoder_counts``, the gear ratios and the noise levels)."""
 
@@ -494,23 +509,32 @@ def _ideal_sensing(result: SimResult) -> bool:
 
 
 def measured_states(result: SimResult) -> F64:
-    """What the controller of ``result`` measured at each tick.
+    """What the controller of ``result`` measured at each tick (see
+    :func:`run_channels`)."""
+    measured: F64 = run_channels(result)["measured"]
+    return measured
 
-    With ideal sensing (no sensor model, no sensor fault) that is the true
-    state. Otherwise the run is repeated (it is deterministic, the noise
-    seeded) to read the measurements the simulator gave the controller; the
-    repeat is checked to reproduce the logged true states exactly.
+
+def run_channels(result: SimResult) -> dict[str, Any]:
+    """What the controller of ``result`` was given at each tick:
+    ``measured`` (n x 8), and with a raw IMU (``Imu(output="raw")``)
+    ``imu`` (n x 3: gyro, accel_x, accel_z) and ``attitude`` (n x 2: the
+    estimator's pitch and gyro bias), else ``None``.
+
+    With ideal sensing (no sensor model, no sensor fault) ``measured`` is the
+    true state. Otherwise the run is repeated (it is deterministic, the noise
+    seeded) to read what the simulator gave the controller; the repeat is
+    checked to reproduce the logged true states exactly.
     """
     if _ideal_sensing(result):
-        return result.state.copy()
+        return {"measured": result.state.copy(), "imu": None, "attitude": None}
     out = _core.simulate(result.scenario.to_dict(), _controller_of(result))
     if not (np.array_equal(out["state"], result.state) and np.array_equal(out["tau"], result.tau)):
         raise InputError(
             "the run does not repeat (was it made by another twmr version?): cannot "
             "recover the measured channels"
         )
-    measured: F64 = out["measured"]
-    return measured
+    return {"measured": out["measured"], "imu": out["imu"], "attitude": out["attitude"]}
 
 
 def _round_half_away(x: F64) -> F64:
@@ -535,7 +559,9 @@ def result_log(result: SimResult, *, truth: bool = False, raw: bool = True) -> L
     repeats the run's torques exactly."""
     sc = result.scenario
     p = sc.params
-    measured = measured_states(result)
+    channels = run_channels(result)
+    measured = channels["measured"]
+    imu = channels["imu"]
     extra: dict[str, F64] = {
         "d_cmd": result.command[:, 0].copy(),
         "theta_p_cmd": result.command[:, 1].copy(),
@@ -558,6 +584,23 @@ def result_log(result: SimResult, *, truth: bool = False, raw: bool = True) -> L
             extra["enc_l"] = _round_half_away(wl / sw)
             extra["enc_a"] = _round_half_away(x[:, 3] / sa)
         extra["gyro_pitch"] = measured[:, 6].copy()
+    if imu is not None:
+        # The controller estimated its pitch from the raw IMU: the state
+        # columns hold what it acted on (its pitch estimate, the gyro less
+        # its bias estimate, the odometry with that pitch added, eq. 1), and
+        # the raw channels as handed to the tick, for replay.
+        theta, bias = channels["attitude"][:, 0], channels["attitude"][:, 1]
+        r = result.controller_model.wheel_radius if result.controller_model else p.wheel_radius
+        extra["d_wheels"] = measured[:, 0].copy()
+        extra["d_wheels_dot"] = measured[:, 4].copy()
+        for i, name in enumerate(IMU_CHANNELS):
+            extra[name] = imu[:, i].copy()
+        rate = imu[:, 0] - bias
+        measured = measured.copy()
+        measured[:, 0] = extra["d_wheels"] + r * theta
+        measured[:, 4] = extra["d_wheels_dot"] + r * rate
+        measured[:, 2] = theta
+        measured[:, 6] = rate
     if truth:
         for i, n in enumerate(STATE):
             extra[f"true_{n}"] = result.state[:, i].copy()

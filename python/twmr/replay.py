@@ -23,7 +23,7 @@ import numpy.typing as npt
 
 from twmr.commands import Command, Hold, Samples
 from twmr.exceptions import ConfigError, InputError, InputTypeError
-from twmr.log import TORQUE, Log, as_log
+from twmr.log import IMU_CHANNELS, TORQUE, Log, as_log
 
 F64 = npt.NDArray[np.float64]
 
@@ -180,6 +180,17 @@ def replay(
     fresh.reset(cmd, x0)
     out = np.empty_like(lg.tau)
     tick = fresh.tick
-    for k, (t, x) in enumerate(zip(lg.t.tolist(), lg.state, strict=True)):
-        out[k] = tick(t, x)
+    if all(c in lg.extra for c in ("d_wheels", "d_wheels_dot", *IMU_CHANNELS)):
+        # A controller that estimated its pitch: the encoders' channels and
+        # the raw IMU, as the run handed them to the tick.
+        enc = lg.state.copy()
+        enc[:, 0] = lg.extra["d_wheels"]
+        enc[:, 4] = lg.extra["d_wheels_dot"]
+        enc[:, 2] = np.nan
+        imu = np.column_stack([lg.extra[c] for c in IMU_CHANNELS])
+        for k, t in enumerate(lg.t.tolist()):
+            out[k] = tick(t, enc[k], imu[k])
+    else:
+        for k, (t, x) in enumerate(zip(lg.t.tolist(), lg.state, strict=True)):
+            out[k] = tick(t, x)
     return Replay(t=lg.t, tau_logged=lg.tau, tau_replayed=out, controller=repr(fresh), command=cmd)

@@ -39,8 +39,13 @@ class Experiment:
     options: dict[str, Any] = dataclasses.field(default_factory=dict)
 
 
+# The reproduction's PFC: the preset for exact measurements (the paper's
+# are exact), so that its figures do not move with the robot-ready defaults.
+IDEAL: dict[str, Any] = {"preset": "ideal"}
+
+
 def _pfc(**o: Any) -> Callable[[], PfcController]:
-    return lambda: PfcController(**o)
+    return lambda: PfcController(**{**IDEAL, **o})
 
 
 _P = presets.paper
@@ -48,9 +53,9 @@ _G = presets.paper_grab
 
 
 def _variant(key: str, title: str, what: str, **options: Any) -> Experiment:
-    """A PFC variant on the paper scenario: ``PfcController(**options)``, its
-    options recorded as given."""
-    return Experiment(key, title, what, _P, _pfc(**options), dict(options))
+    """A PFC variant on the paper scenario: ``PfcController(preset="ideal",
+    **options)``, its options recorded as given."""
+    return Experiment(key, title, what, _P, _pfc(**options), {**IDEAL, **options})
 
 
 # The preset's printed forms replaced by twmr's readings (the preset before
@@ -63,7 +68,21 @@ _READINGS: dict[str, Any] = {
 }
 
 EXPERIMENTS: list[Experiment] = [
-    Experiment("pfc", "PFC (default)", "the proposed method, twmr's defaults", _P, _pfc()),
+    Experiment(
+        "pfc",
+        'PFC (preset="ideal")',
+        "the proposed method with twmr's readings, for exact measurements",
+        _P,
+        _pfc(),
+        dict(IDEAL),
+    ),
+    Experiment(
+        "pfc_default",
+        "PFC (twmr's defaults)",
+        "robot-ready: integral action, slip detection, the fused speed (docs/defaults.md)",
+        _P,
+        PfcController,
+    ),
     Experiment(
         "cascade", "Cascade PI/PD", "the conventional method, Table II gains", _P, CascadeController
     ),
@@ -156,7 +175,7 @@ EXPERIMENTS: list[Experiment] = [
     _variant(
         "n_h_3_alone",
         "PFC, n_h = 3 alone",
-        "the printed n_h, everything else at twmr's defaults",
+        "the printed n_h, everything else as the preset",
         n_h=3,
     ),
     _variant(
@@ -205,7 +224,12 @@ EXPERIMENTS: list[Experiment] = [
         load_estimation="off",
     ),
     Experiment(
-        "grab_pfc", "PFC, load grabbed at t = 0", "harsher variant: upright, no hold", _G, _pfc()
+        "grab_pfc",
+        "PFC, load grabbed at t = 0",
+        "harsher variant: upright, no hold",
+        _G,
+        _pfc(),
+        dict(IDEAL),
     ),
     Experiment(
         "grab_cascade",
@@ -246,14 +270,16 @@ def run(
 def linear_analysis() -> list[tuple[str, dict[str, Any], float, float]]:
     """Closed-loop spectral radii (per tick) of the main designs, load known:
     ``(name, options, on the internal model, on the plant's linearization)``."""
+    i = IDEAL
     designs: list[tuple[str, dict[str, Any]]] = [
-        ("default (n_h 2, T_CLRT 0.4 s)", {}),
-        ("n_h 2, T_CLRT 0.2 s", {"t_clrt": 0.2}),
-        ("n_h 3, T_CLRT 0.2 s (printed)", {"n_h": 3, "t_clrt": 0.2}),
-        ("printed, B3 of (45)", {"preset": "paper"}),
-        ("default without the B3 margin", {"b3_scale": 1.0}),
-        ("default, B3 of (45), no margin", {"b3": "paper_45", "b3_scale": 1.0}),
-        ("n_h 1, n_B 2", {"n_h": 1, "n_b": 2}),
+        ('preset="ideal" (n_h 2, T_CLRT 0.4 s)', dict(i)),
+        ("n_h 2, T_CLRT 0.2 s", {**i, "t_clrt": 0.2}),
+        ("n_h 3, T_CLRT 0.2 s (printed)", {**i, "n_h": 3, "t_clrt": 0.2}),
+        ('printed, B3 of (45) (preset="paper")', {"preset": "paper"}),
+        ('preset="ideal" without the B3 margin', {**i, "b3_scale": 1.0}),
+        ('preset="ideal", B3 of (45), no margin', {**i, "b3": "paper_45", "b3_scale": 1.0}),
+        ("n_h 1, n_B 2", {**i, "n_h": 1, "n_b": 2}),
+        ("twmr's default (offset-free, T_CLRT 0.6 s)", {}),
     ]
     out = []
     for name, o in designs:
@@ -437,9 +463,9 @@ def prose_values(results: dict[str, SimResult]) -> dict[str, str]:
     pfc, printed = results["pfc"], results["pfc_printed"]
     readings, old = results["pfc_printed_readings"], results["pfc_printed_inertia_rate"]
     radius = {name: rm for name, _, rm, _ in linear_analysis()}
-    pts = PfcController().gains()["coincidence_points"]
+    pts = PfcController(**IDEAL).gains()["coincidence_points"]
     printed_pts = PfcController.paper().gains()["coincidence_points"]
-    ts = PfcController().ts
+    ts = PfcController(**IDEAL).ts
     g_rtob = 2 * math.pi * 15.0  # Table II
     exact_gain = (1 - math.exp(-g_rtob * ts)) / ts
     command = presets.paper().command
@@ -486,7 +512,7 @@ def prose_values(results: dict[str, SimResult]) -> dict[str, str]:
         "old_after_start": f"{_fall(old) - start:.2f}",
         "old_55": f"{_first_below(old, -55.0):.3f}",
         "old_a1_med": f"{np.median(old.estimates[early_old, 0]):.1f}",
-        "printed_radius": f"{radius['printed, B3 of (45)']:.4f}",
+        "printed_radius": f"{radius['printed, B3 of (45) (preset=\"paper\")']:.4f}",
         "n_h_3_fall": f"{results['n_h_3_alone'].fall_time:.2f}",
         "n_h_3_t02_fall": f"{results['n_h_3'].fall_time:.2f}",
         "p40_sat": f"{100 * m['paper_40']['saturation_fraction']:.1f}",
@@ -502,7 +528,7 @@ def prose_values(results: dict[str, SimResult]) -> dict[str, str]:
         "no_preview_rms": f"{m['no_preview']['rms_position_error']:.2f}",
         "no_affine_final": f"{m['no_affine']['final_position_error']:.3f}",
         "independent_fall": f"{results['independent'].fall_time:.2f}",
-        "b3_paper_radius": f"{radius['default, B3 of (45), no margin']:.3f}",
+        "b3_paper_radius": f"{radius['preset=\"ideal\", B3 of (45), no margin']:.3f}",
         "continuous_printed_fall": f"{results['continuous_printed'].fall_time:.1f}",
         "continuous_rms": f"{m['continuous']['rms_position_error']:.3f}",
         "e_m_final": f"{m['e_m_paper_24']['final_position_error']:.3f}",

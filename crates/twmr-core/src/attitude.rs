@@ -17,10 +17,14 @@
 //!    mounting height `h` adds `h (cos theta theta'' - sin theta theta'^2)`
 //!    and `-h (sin theta theta'' + cos theta theta'^2)`. Both rates of change
 //!    are dirty derivatives, `s / (1 + T_a s)` with `T_a` =
-//!    [`AttitudeOptions::accel_time_constant`]: the accelerometer's tilt
+//!    [`AttitudeOptions::accel_time_constant`], and the accelerometer goes
+//!    through the same low-pass `1 / (1 + T_a s)`: the accelerometer's tilt
 //!    only counts below the filter's crossover `1 / T`, far slower than
-//!    `1 / T_a`, so the lag costs little and the differenced encoders'
-//!    quantization is averaged out.
+//!    `1 / T_a`, so the lag costs little, the differenced encoders'
+//!    quantization is averaged out, and so is the noise of the robot's own
+//!    tick-to-tick accelerations, which the arc tangents below would turn
+//!    into a bias (a noisy gyro makes a balancing robot's acceleration
+//!    noisy by m/s^2: unfiltered, 0.02 rad of pitch error after 5 s).
 //! 2. **The compensated tilt.** With the world-frame acceleration `(a_x,
 //!    a_z)` the specific force in body axes is
 //!    `f_x = a_x cos theta - (a_z + g) sin theta`,
@@ -161,6 +165,8 @@ pub struct AttitudeEstimator {
     speed_lp: f64,
     rate_lp: f64,
     speed: f64,
+    /// The accelerometer low-passed with the same `T_a` (m/s^2).
+    accel_lp: [f64; 2],
 }
 
 impl AttitudeEstimator {
@@ -182,6 +188,7 @@ impl AttitudeEstimator {
             speed_lp: 0.0,
             rate_lp: 0.0,
             speed: 0.0,
+            accel_lp: [0.0, 0.0],
         }
     }
 
@@ -206,31 +213,40 @@ impl AttitudeEstimator {
     /// Take the finite sample `imu`; returns the pitch (rad) and the pitch
     /// rate with the bias removed (rad/s).
     pub fn update(&mut self, imu: &ImuSample) -> (f64, f64) {
-        let tilt0 = math::atan2(-imu.accel_x, imu.accel_z);
         let Some((theta, bias)) = self.state else {
             // Switched on at rest: the tilt is the pitch.
-            self.state = Some((tilt0, 0.0));
+            let tilt = math::atan2(-imu.accel_x, imu.accel_z);
+            self.state = Some((tilt, 0.0));
             self.speed_lp = self.speed;
             self.rate_lp = imu.gyro;
-            return (tilt0, imu.gyro);
+            self.accel_lp = [imu.accel_x, imu.accel_z];
+            return (tilt, imu.gyro);
         };
         let rate = imu.gyro - bias;
-        // Dirty derivatives s / (1 + T_a s) of the speed and the pitch rate.
+        // Dirty derivatives s / (1 + T_a s) of the speed and the pitch rate,
+        // and the accelerometer through the same low-pass 1 / (1 + T_a s):
+        // the two sides of the compensation see the same band, and the
+        // noise of a robot's own tick-to-tick accelerations (m/s^2 at 1 kHz
+        // with a noisy gyro) is averaged before the arc tangents, whose
+        // curvature would turn it into a bias.
         let ka = self.k_a;
         let ts_a = self.ts / ka;
         let d_ddot = (self.speed - self.speed_lp) / ts_a;
         let theta_ddot = (rate - self.rate_lp) / ts_a;
         self.speed_lp += ka * (self.speed - self.speed_lp);
         self.rate_lp += ka * (rate - self.rate_lp);
+        let [fx, fz] = self.accel_lp;
+        let (fx, fz) = (fx + ka * (imu.accel_x - fx), fz + ka * (imu.accel_z - fz));
+        self.accel_lp = [fx, fz];
         let tilt = if self.opts.compensation {
             let h = self.opts.height;
             let (s, c) = math::sin_cos(theta);
             let w2 = rate * rate;
             let ax = d_ddot + h * (c * theta_ddot - s * w2);
             let az = -h * (s * theta_ddot + c * w2);
-            math::atan2(ax, az + self.g) - math::atan2(imu.accel_x, imu.accel_z)
+            math::atan2(ax, az + self.g) - math::atan2(fx, fz)
         } else {
-            tilt0
+            math::atan2(-fx, fz)
         };
         let e = wrap(tilt - theta);
         let theta = wrap(theta + self.ts * rate + self.k_p * e);

@@ -90,6 +90,16 @@ fn py_value<'py>(py: Python<'py>, v: OptionValue<'_>) -> Res<Bound<'py, PyAny>> 
     })
 }
 
+/// Every option of `O` with its value once the options `d` are applied.
+fn values_of<'py, O: Options>(py: Python<'py>, d: &Bound<'py, PyDict>) -> Res<Bound<'py, PyDict>> {
+    let o: O = options(d)?;
+    let out = PyDict::new(py);
+    for i in O::OPTIONS {
+        out.set_item(i.name, py_value(py, i.get(&o))?)?;
+    }
+    Ok(out)
+}
+
 /// The rows of [`option_schema`] for the options `O`.
 fn schema_of<O: Options>(py: Python<'_>) -> Res<Bound<'_, PyList>> {
     let mut rows = Vec::with_capacity(O::OPTIONS.len());
@@ -134,6 +144,16 @@ macro_rules! kinds {
                 $(ControllerKind::$kind => schema_of::<<$ty as Configured>::Options>(py),)+
             }
         }
+
+        fn values<'py>(
+            py: Python<'py>,
+            kind: ControllerKind,
+            d: &Bound<'py, PyDict>,
+        ) -> Res<Bound<'py, PyDict>> {
+            match kind {
+                $(ControllerKind::$kind => values_of::<<$ty as Configured>::Options>(py, d),)+
+            }
+        }
     };
 }
 
@@ -151,6 +171,18 @@ kinds!(
 #[pyfunction]
 pub(crate) fn option_schema<'py>(py: Python<'py>, kind: &str) -> Res<Bound<'py, PyList>> {
     schema(py, core(ControllerKind::parse(kind))?)
+}
+
+/// Every option of the controller `kind` with its value once `options` are
+/// applied (the defaults for `{}`); `None` where a value is derived from
+/// others or does not apply.
+#[pyfunction]
+pub(crate) fn option_values<'py>(
+    py: Python<'py>,
+    kind: &str,
+    options: &Bound<'py, PyDict>,
+) -> Res<Bound<'py, PyDict>> {
+    values(py, core(ControllerKind::parse(kind))?, options)
 }
 
 fn model_dict<'py>(py: Python<'py>, m: &AugmentedModel) -> Res<Bound<'py, PyDict>> {

@@ -720,6 +720,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(command::sample_command, m)?)?;
     m.add_function(wrap_pyfunction!(control::time_ticks, m)?)?;
     m.add_function(wrap_pyfunction!(control::option_schema, m)?)?;
+    m.add_function(wrap_pyfunction!(control::option_values, m)?)?;
     m.add_function(wrap_pyfunction!(param_fields, m)?)?;
     m.add_function(wrap_pyfunction!(default_params, m)?)?;
     m.add_function(wrap_pyfunction!(validate_params, m)?)?;

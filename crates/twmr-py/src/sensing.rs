@@ -27,16 +27,28 @@ pub(crate) fn wheels_item<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, log: &Si
 }
 
 /// `imu` of a run's log: the raw IMU samples `[gyro, accel_x, accel_z]`
-/// (n x 3) the controller was given, `None` without an IMU of raw output.
+/// (n x 3) the controller was given, and `attitude`, the estimator's
+/// `[theta_p, gyro_bias]` (n x 2); both `None` without an IMU of raw output.
 pub(crate) fn imu_item<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, log: &SimLog) -> Res<()> {
     if log.imu.is_empty() {
         d.set_item("imu", py.None())?;
+        d.set_item("attitude", py.None())?;
         return Ok(());
     }
     let flat: Vec<f64> = log.imu.iter().flat_map(|s| s.channels()).collect();
     let a = numpy::ndarray::Array2::from_shape_vec((log.imu.len(), 3), flat)
         .map_err(|e| raise(Kind::Input, e.to_string()))?;
     d.set_item("imu", numpy::IntoPyArray::into_pyarray(a, py))?;
+    // What the attitude estimator made of them: the pitch acted on and the
+    // gyro-bias estimate, per tick.
+    let flat: Vec<f64> = log
+        .info
+        .iter()
+        .flat_map(|i| [i.theta_p, i.gyro_bias])
+        .collect();
+    let a = numpy::ndarray::Array2::from_shape_vec((log.info.len(), 2), flat)
+        .map_err(|e| raise(Kind::Input, e.to_string()))?;
+    d.set_item("attitude", numpy::IntoPyArray::into_pyarray(a, py))?;
     Ok(())
 }
 
