@@ -23,10 +23,11 @@
 // union with a `double` in C99, `_Alignas(8)` in C11.
 #define TWMR_STORAGE_ALIGN 8
 
-// Bytes that suffice for any controller's storage (the 4 KiB budget of a
-// controller's state; checked at compile time). `twmr_controller_size`
-// gives the exact figure.
-#define TWMR_CONTROLLER_STORAGE_SIZE 4096
+// Bytes that suffice for a controller of any kind (checked at compile
+// time): one size for every kind, the largest's, the MPC's (about 30 KiB;
+// the PFC, cascade and LQR alone keep 2-3.5 KiB of state).
+// `twmr_controller_size` gives the exact figure.
+#define TWMR_CONTROLLER_STORAGE_SIZE 32768
 
 // Bytes that suffice for a plant's storage (checked at compile time).
 #define TWMR_PLANT_STORAGE_SIZE 512
@@ -54,7 +55,8 @@ enum TwmrStatus
   TWMR_STATUS_INVALID_PARAMETER = 4,
   // An input has a non-finite entry.
   TWMR_STATUS_NON_FINITE = 5,
-  // An option or argument is out of range (unknown kind, ts <= 0, ...).
+  // An option or argument is out of range (ts <= 0, a name a named option
+  // does not accept, an unknown command kind, ...).
   TWMR_STATUS_INVALID_ARGUMENT = 6,
   // No balanced posture exists for the load and arm angle.
   TWMR_STATUS_NO_EQUILIBRIUM = 7,
@@ -62,60 +64,21 @@ enum TwmrStatus
   TWMR_STATUS_PFC_DESIGN = 8,
   // A panic was caught at the boundary (a bug in twmr: please report).
   TWMR_STATUS_PANIC = 9,
+  // No controller kind, or no option of the controller's kind, has this
+  // name.
+  TWMR_STATUS_UNKNOWN_NAME = 10,
+  // The option takes another kind of value (a number, a flag, a count, a
+  // name or a pair: use its setter).
+  TWMR_STATUS_WRONG_VALUE_KIND = 11,
+  // The option applies only with another option's value (e.g.
+  // `load_update_period` needs `load_estimation` = `"continuous"`).
+  TWMR_STATUS_OPTION_NEEDS = 12,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
 typedef enum TwmrStatus TwmrStatus;
 #else
 typedef int32_t TwmrStatus;
-#endif // __STDC_VERSION__ >= 202311L
-#endif // __cplusplus
-
-// Values of `TwmrControllerOptions::kind`.
-enum TwmrControllerKind
-#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
-  : uint32_t
-#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
- {
-  // The proposed method: SPADO + PFC + torque constraint conditions +
-  // RTOB, with the arm and yaw DOB + PD (the Python `PfcController`).
-  TWMR_CONTROLLER_KIND_PFC = 0,
-  // The conventional cascade PI/PD (Table II; `CascadeController`).
-  TWMR_CONTROLLER_KIND_CASCADE = 1,
-  // Discrete LQR with integral action and SPADO (`LqrController`).
-  TWMR_CONTROLLER_KIND_LQR = 2,
-};
-#ifndef __cplusplus
-#if __STDC_VERSION__ >= 202311L
-typedef enum TwmrControllerKind TwmrControllerKind;
-#else
-typedef uint32_t TwmrControllerKind;
-#endif // __STDC_VERSION__ >= 202311L
-#endif // __cplusplus
-
-// Values of `TwmrControllerOptions::preset`.
-enum TwmrPreset
-#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
-  : uint32_t
-#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
- {
-  // The library's defaults (those of the Python classes).
-  TWMR_PRESET_DEFAULT = 0,
-  // The PFC exactly as printed in the paper (`preset="paper"` in Python);
-  // only for `TWMR_CONTROLLER_KIND_PFC`.
-  TWMR_PRESET_PAPER = 1,
-  // The robust design of each kind, not in the paper: the offset-free
-  // PFC (`PfcController(preset="offset_free")`), the cascade with gains
-  // designed for the model (`CascadeController(preset="tuned")`), the LQR
-  // following the model's stable inversion of the command
-  // (`LqrController(reference="inversion")`).
-  TWMR_PRESET_ROBUST = 2,
-};
-#ifndef __cplusplus
-#if __STDC_VERSION__ >= 202311L
-typedef enum TwmrPreset TwmrPreset;
-#else
-typedef uint32_t TwmrPreset;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
@@ -190,7 +153,8 @@ typedef uint32_t TwmrInterpolation;
 #endif // __cplusplus
 
 // A controller (opaque), constructed by `twmr_controller_init` in storage
-// the caller owns.
+// the caller owns. It keeps the model and the options it was built from,
+// so that setting an option rebuilds it.
 typedef struct TwmrController TwmrController;
 
 // The full nonlinear model of the robot, eq. (5)-(10) (opaque), in storage
@@ -297,28 +261,6 @@ typedef struct {
   size_t n_knots;
 } TwmrCommand;
 
-// How to build a controller. Fill with `twmr_controller_options_default`.
-typedef struct {
-  // One of `TwmrControllerKind`.
-  uint32_t kind;
-  // One of `TwmrPreset`.
-  uint32_t preset;
-  // Sampling period (s), > 0; the default is 0.001 (1 kHz).
-  double ts;
-  // Slip detection and traction control (m/s, > 0; `INFINITY`, the
-  // default, for none): `slip_speed` in Python. 0.3 on a robot whose
-  // position comes from wheel encoders.
-  double slip_speed;
-  // `d'` from the complementary filter of the encoders' speed and the
-  // linearized balance's acceleration (`speed_estimate="fused"` in
-  // Python) instead of as measured (`false`, the default).
-  bool fused_speed;
-  // The friction coefficient of a traction bound `|f_d| <= mu N` added to
-  // the force limit (37) (`INFINITY`, the default, for none):
-  // `traction_limit` in Python.
-  double traction_limit;
-} TwmrControllerOptions;
-
 // Latched faults of a controller (cleared by `twmr_controller_reset`).
 typedef struct {
   // A measurement (or the tick time) had a non-finite entry.
@@ -361,6 +303,15 @@ typedef struct {
   double b1;
   // The load mass the controller believes (kg).
   double load_mass;
+  // The position d the tick acted on (m): measured, or corrected by slip
+  // detection and dead reckoning.
+  double d;
+  // The pitch theta_p the tick acted on (rad): measured, or the attitude
+  // estimate of `twmr_controller_tick_imu`.
+  double theta_p;
+  // The attitude estimator's gyro-bias estimate (rad/s); 0 after a
+  // `twmr_controller_tick` (nothing estimated).
+  double gyro_bias;
 } TwmrTickInfo;
 
 #ifdef __cplusplus
@@ -433,12 +384,12 @@ TwmrStatus twmr_command_samples(const TwmrKnot *knots, size_t n, TwmrCommand *ou
 // `out` is NULL or points to writable memory for one `TwmrCommand`.
 TwmrStatus twmr_command_paper(double start, TwmrCommand *out);
 
-// Default options: the PFC with the library's defaults at 1 kHz.
-//
-// # Safety
-// `out` is NULL or points to writable memory for one
-// `TwmrControllerOptions`.
-TwmrStatus twmr_controller_options_default(TwmrControllerOptions *out);
+// The name of the `index`-th controller kind (`"pfc"`, `"cascade"`,
+// `"lqr"`, `"mpc"`: the names `twmr_controller_init` takes, Python's and
+// the configuration files'), a static NUL-terminated string; NULL past the
+// last kind, so that `for (i = 0; twmr_controller_kind_name(i); ++i)` visits
+// every kind this library has.
+const char *twmr_controller_kind_name(size_t index);
 
 // Size in bytes of a controller's storage (any kind).
 size_t twmr_controller_size(void);
@@ -446,24 +397,108 @@ size_t twmr_controller_size(void);
 // Alignment in bytes of a controller's storage.
 size_t twmr_controller_align(void);
 
-// Construct a controller in `storage` (`storage_size` bytes, aligned to
-// `twmr_controller_align()`) that believes the robot is `model` (usually
-// without the load: the observers find it), and write its handle (the
-// storage's address) to `out`. Then call `twmr_controller_reset`.
+// Construct a controller of the kind named `kind` (`"pfc"`, `"cascade"`,
+// `"lqr"`, `"mpc"`; see `twmr_controller_kind_name`) with its default
+// options (those of the Python classes: `twmr.PfcController()`, ...) in
+// `storage` (`storage_size` bytes, aligned to `twmr_controller_align()`),
+// believing the robot is `model` (usually without the load: the observers
+// find it), and write its handle (the storage's address) to `out`. Then
+// set options (`twmr_controller_set_option`, ...) and call
+// `twmr_controller_reset`.
 //
-// Computes the gains (a few microseconds); not for the control loop.
+// Computes the gains (microseconds for the PFC, more for the MPC's
+// condensed QP); not for the control loop. The new controller is built on
+// the stack, then moved into the storage: the call needs stack for about
+// one controller beside the design's own (BENCHMARKS.md, "on the robot").
 // Errors: `TWMR_STATUS_NULL_POINTER`, `TWMR_STATUS_STORAGE_TOO_SMALL`,
-// `TWMR_STATUS_STORAGE_MISALIGNED`, `TWMR_STATUS_INVALID_PARAMETER` (model),
-// `TWMR_STATUS_INVALID_ARGUMENT` (options), `TWMR_STATUS_PFC_DESIGN`.
+// `TWMR_STATUS_STORAGE_MISALIGNED`, `TWMR_STATUS_UNKNOWN_NAME` (no kind of
+// this name), `TWMR_STATUS_INVALID_PARAMETER` (model),
+// `TWMR_STATUS_PFC_DESIGN`; the storage is not a controller then.
 //
 // # Safety
 // `storage` is NULL or points to `storage_size` writable bytes not in use by
-// another live object; `model`, `options`, `out` are NULL or valid.
+// another live object; `model`, `out` are NULL or valid; `kind` is NULL or
+// a NUL-terminated string.
 TwmrStatus twmr_controller_init(void *storage,
                                 size_t storage_size,
                                 const TwmrRobotParams *model,
-                                const TwmrControllerOptions *options,
+                                const char *kind,
                                 TwmrController **out);
+
+// Set the option `name` (Python's keyword and the configuration files'
+// name, e.g. `"t_clrt"`, `"slip_speed"`; `docs/api` lists each kind's) to
+// the number `value`, and rebuild the controller: a controller's design
+// (gains, observers, the MPC's condensed QP) depends on its options, so
+// every option applies by a new construction from the model and the
+// options, as `twmr_controller_init` does, in the controller's storage (no
+// heap; not in the tick). The rebuilt controller has forgotten any run: call
+// `twmr_controller_reset` after the options (a tick before it outputs zero
+// torque and latches `not_reset`).
+//
+// Options apply in the order they are set: `"preset"` replaces every
+// option by the preset's (set it first), `"load_estimation"` comes before
+// `"load_update_period"`. The options as set and the model give the same
+// controller as Python's with the same keywords, to the bit.
+//
+// Errors (the controller is unchanged then): `TWMR_STATUS_NULL_POINTER`,
+// `TWMR_STATUS_UNKNOWN_NAME` (no option of this name for this kind),
+// `TWMR_STATUS_WRONG_VALUE_KIND` (the option is a flag, a count, a name or a
+// pair: see the other setters), `TWMR_STATUS_INVALID_ARGUMENT` (out of
+// range, e.g. `ts` <= 0), `TWMR_STATUS_OPTION_NEEDS`,
+// `TWMR_STATUS_PFC_DESIGN` (a design without gains).
+//
+// # Safety
+// `controller` is NULL or a live handle; `name` is NULL or a
+// NUL-terminated string.
+TwmrStatus twmr_controller_set_option(TwmrController *controller, const char *name, double value);
+
+// Set the flag option `name` (e.g. `"preview"`, `"shaping"`) to `value`,
+// as `twmr_controller_set_option` does for numbers.
+//
+// # Safety
+// As `twmr_controller_set_option`.
+TwmrStatus twmr_controller_set_option_flag(TwmrController *controller,
+                                           const char *name,
+                                           bool value);
+
+// Set the whole-number option `name` (e.g. `"n_h"`, `"horizon"`,
+// `"fault_hold_ticks"`) to `value`, as `twmr_controller_set_option` does for
+// numbers; `TWMR_STATUS_INVALID_ARGUMENT` if `value` does not fit the
+// option's field.
+//
+// # Safety
+// As `twmr_controller_set_option`.
+TwmrStatus twmr_controller_set_option_count(TwmrController *controller,
+                                            const char *name,
+                                            uint64_t value);
+
+// Set the named option `name` to the name `value`, e.g. `("preset",
+// "paper")`, `("speed_estimate", "fused")`, `("constraint", "relay51")`, as
+// `twmr_controller_set_option` does for numbers;
+// `TWMR_STATUS_INVALID_ARGUMENT` for a name the option does not accept. The
+// presets are the core's (Python's `preset=`): the PFC's `"default"`,
+// `"paper"`, `"offset_free"`, `"ideal"`; the cascade's `"paper"` (its
+// default), `"tuned"`; the LQR's and the MPC's `"default"`, `"ideal"`.
+// The MPC's `("solver", "clarabel")` is refused
+// (`TWMR_STATUS_INVALID_ARGUMENT`): that solver allocates.
+//
+// # Safety
+// As `twmr_controller_set_option`; `value` is NULL or a NUL-terminated
+// string.
+TwmrStatus twmr_controller_set_option_name(TwmrController *controller,
+                                           const char *name,
+                                           const char *value);
+
+// Set the option `name` that takes two numbers (the PFC's
+// `"output_weights"`) to `(first, second)`, as `twmr_controller_set_option`
+// does for numbers.
+//
+// # Safety
+// As `twmr_controller_set_option`.
+TwmrStatus twmr_controller_set_option_pair(TwmrController *controller,
+                                           const char *name,
+                                           double first,
+                                           double second);
 
 // Start a run: forget all internal state and follow `command` from the
 // robot's `initial` state (8 doubles, see the header's preamble). A
@@ -490,8 +525,9 @@ TwmrStatus twmr_controller_reset(TwmrController *controller,
 // `twmr_controller_status`).
 //
 // Real-time safe: no allocation, no lock, no system call; bounded time
-// (about 1,300 instructions for the default PFC on x86_64; a tick that
-// recomputes the gains after a load update about 6,700).
+// (per kind and build in BENCHMARKS.md, "on the robot": about 1,300
+// instructions for the PFC on x86_64, 6,400 for the MPC; a tick that
+// recomputes the gains after a load update more).
 // Errors: only `TWMR_STATUS_NULL_POINTER` (and `TWMR_STATUS_PANIC`, with
 // zero torques written, if twmr has a bug).
 //
@@ -502,6 +538,37 @@ TwmrStatus twmr_controller_tick(TwmrController *controller,
                                 double t,
                                 const double *measured,
                                 double *tau_out);
+
+// One tick at time `t` (s) from the encoders and an IMU's raw channels,
+// as `Controller::tick_imu` of twmr-core (Python's `tick_imu`): the
+// controller estimates the pitch and its rate itself from the gyro and the
+// accelerometer (a complementary filter with a gyro-bias state, the
+// accelerometer compensated for the robot's own acceleration; the options
+// `attitude_time_constant`, `gyro_bias_time_constant`,
+// `attitude_compensation`, `accel_time_constant`, `imu_height`).
+//
+// `encoders` (8 doubles, in the state's places) holds what the encoders
+// give: `[R_w (alpha_r + alpha_l) / 2, phi_v, -, theta_a,` and their rates`]`,
+// with `alpha_r`, `alpha_l` the wheel angles relative to the body (rad), so
+// the first entry is the wheels' travel relative to the body (m); the pitch
+// entries (2 and 6) are not read (the controller adds `R_w theta_p` and
+// `R_w theta_p'` of its estimate to make `d` and `d'`, eq. 1). `imu` is 3
+// doubles `[gyro, accel_x, accel_z]`: the pitch rate (rad/s, positive
+// leaning forward, bias included) and the specific force (acceleration
+// minus gravity, m/s^2) along the body's forward axis and along the body
+// axis up from the axle (`-g sin theta_p`, `g cos theta_p` at rest).
+// Otherwise as `twmr_controller_tick` (torques within the limits and finite
+// in every case; a non-finite channel latches `bad_measurement`).
+//
+// # Safety
+// `controller` is NULL or a live handle; `encoders` is NULL or points to 8
+// readable doubles, `imu` to 3; `tau_out` is NULL or points to 3 writable
+// doubles.
+TwmrStatus twmr_controller_tick_imu(TwmrController *controller,
+                                    double t,
+                                    const double *encoders,
+                                    const double *imu,
+                                    double *tau_out);
 
 // Write the controller's latched faults to `out`.
 //

@@ -18,9 +18,18 @@
 //!   panic cannot be caught: the panic handler below halts the core, for the
 //!   watchdog to reset it.
 //!   A null pointer or a misaligned or too small storage is refused.
-//! - Enumerated options are `uint32_t` fields (a Rust enum read from C memory
-//!   with an unknown value would be undefined behaviour); the enums of the
-//!   header name the values.
+//! - **Controllers by name, options by name**, from twmr-core's tables
+//!   ([`twmr_core::options`]): `twmr_controller_init` takes a kind's name
+//!   (`"pfc"`, `"cascade"`, `"lqr"`, `"mpc"`; [`ControllerKind`]) and builds
+//!   it with its defaults (Python's); `twmr_controller_set_option` and its
+//!   siblings for flags, counts, names and pairs set one option by its
+//!   Python name (`preset` included) and rebuild the controller from the
+//!   model and the options it keeps (one construction per option set, in
+//!   its own storage: no heap, and nothing of it in the tick). No option
+//!   name, default or preset is written here.
+//! - Enumerated arguments of plain functions are `uint32_t` (a Rust enum
+//!   read from C memory with an unknown value would be undefined
+//!   behaviour); the enums of the header name the values.
 //! - **Thread safety**: no global state. Distinct objects may be used from
 //!   different threads at once; one object must not be used from two threads
 //!   at once.
@@ -31,14 +40,15 @@ use core::ffi::c_void;
 use core::mem::{align_of, size_of};
 #[cfg(feature = "std")]
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use twmr_core::cascade::{CascadeController, CascadeOptions};
+use twmr_core::attitude::ImuSample;
+use twmr_core::cascade::CascadeController;
 use twmr_core::command::{fit_knots, validate_samples, Interpolation, Knot, Trajectory};
-use twmr_core::control::Controller;
-use twmr_core::lqr::{LqrController, LqrOptions, LqrReference};
-use twmr_core::monitor::SpeedEstimate;
-use twmr_core::pfc::{PfcController, PfcOptions};
+use twmr_core::control::{Controller, Status, TickInfo};
+use twmr_core::lqr::LqrController;
+use twmr_core::mpc::{MpcController, MpcSolver};
+use twmr_core::options::{Configured, ControllerKind, Named, OptionKind, OptionValue, Options};
+use twmr_core::pfc::PfcController;
 use twmr_core::plant::{External, Integrator, Plant, State, Torque};
-use twmr_core::shared::SharedOptions;
 use twmr_core::{CoreError, RobotParams};
 
 /// What a call returned. `TWMR_STATUS_OK` is 0; every other value is an
@@ -58,7 +68,8 @@ pub enum TwmrStatus {
     InvalidParameter = 4,
     /// An input has a non-finite entry.
     NonFinite = 5,
-    /// An option or argument is out of range (unknown kind, ts <= 0, ...).
+    /// An option or argument is out of range (ts <= 0, a name a named option
+    /// does not accept, an unknown command kind, ...).
     InvalidArgument = 6,
     /// No balanced posture exists for the load and arm angle.
     NoEquilibrium = 7,
@@ -66,6 +77,15 @@ pub enum TwmrStatus {
     PfcDesign = 8,
     /// A panic was caught at the boundary (a bug in twmr: please report).
     Panic = 9,
+    /// No controller kind, or no option of the controller's kind, has this
+    /// name.
+    UnknownName = 10,
+    /// The option takes another kind of value (a number, a flag, a count, a
+    /// name or a pair: use its setter).
+    WrongValueKind = 11,
+    /// The option applies only with another option's value (e.g.
+    /// `load_update_period` needs `load_estimation` = `"continuous"`).
+    OptionNeeds = 12,
 }
 
 impl From<CoreError> for TwmrStatus {
@@ -75,6 +95,7 @@ impl From<CoreError> for TwmrStatus {
             CoreError::NonFinite { .. } => Self::NonFinite,
             CoreError::NoEquilibrium { .. } => Self::NoEquilibrium,
             CoreError::Pfc(_) => Self::PfcDesign,
+            CoreError::OptionNeeds { .. } => Self::OptionNeeds,
             _ => Self::InvalidArgument,
         }
     }
@@ -124,6 +145,9 @@ pub extern "C" fn twmr_status_message(status: i32) -> *const core::ffi::c_char {
         7 => c"no balanced posture exists for this load and arm angle",
         8 => c"the PFC design has no gains",
         9 => c"a panic was caught at the C boundary (a bug in twmr)",
+        10 => c"no controller kind or option has this name",
+        11 => c"the option takes another kind of value",
+        12 => c"the option applies only with another option's value",
         _ => c"unknown status code",
     };
     s.as_ptr()
@@ -558,176 +582,172 @@ pub unsafe extern "C" fn twmr_command_paper(start: f64, out: *mut TwmrCommand) -
 // ---------------------------------------------------------------------------
 // Controllers
 
-/// Values of `TwmrControllerOptions::kind`.
-#[repr(u32)]
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TwmrControllerKind {
-    /// The proposed method: SPADO + PFC + torque constraint conditions +
-    /// RTOB, with the arm and yaw DOB + PD (the Python `PfcController`).
-    Pfc = 0,
-    /// The conventional cascade PI/PD (Table II; `CascadeController`).
-    Cascade = 1,
-    /// Discrete LQR with integral action and SPADO (`LqrController`).
-    Lqr = 2,
-}
-
-/// Values of `TwmrControllerOptions::preset`.
-#[repr(u32)]
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TwmrPreset {
-    /// The library's defaults (those of the Python classes).
-    Default = 0,
-    /// The PFC exactly as printed in the paper (`preset="paper"` in Python);
-    /// only for `TWMR_CONTROLLER_KIND_PFC`.
-    Paper = 1,
-    /// The robust design of each kind, not in the paper: the offset-free
-    /// PFC (`PfcController(preset="offset_free")`), the cascade with gains
-    /// designed for the model (`CascadeController(preset="tuned")`), the LQR
-    /// following the model's stable inversion of the command
-    /// (`LqrController(reference="inversion")`).
-    Robust = 2,
-}
-
-/// How to build a controller. Fill with `twmr_controller_options_default`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TwmrControllerOptions {
-    /// One of `TwmrControllerKind`.
-    pub kind: u32,
-    /// One of `TwmrPreset`.
-    pub preset: u32,
-    /// Sampling period (s), > 0; the default is 0.001 (1 kHz).
-    pub ts: f64,
-    /// Slip detection and traction control (m/s, > 0; `INFINITY`, the
-    /// default, for none): `slip_speed` in Python. 0.3 on a robot whose
-    /// position comes from wheel encoders.
-    pub slip_speed: f64,
-    /// `d'` from the complementary filter of the encoders' speed and the
-    /// linearized balance's acceleration (`speed_estimate="fused"` in
-    /// Python) instead of as measured (`false`, the default).
-    pub fused_speed: bool,
-    /// The friction coefficient of a traction bound `|f_d| <= mu N` added to
-    /// the force limit (37) (`INFINITY`, the default, for none):
-    /// `traction_limit` in Python.
-    pub traction_limit: f64,
-}
-
-/// Default options: the PFC with the library's defaults at 1 kHz.
-///
-/// # Safety
-/// `out` is NULL or points to writable memory for one
-/// `TwmrControllerOptions`.
-#[no_mangle]
-pub unsafe extern "C" fn twmr_controller_options_default(
-    out: *mut TwmrControllerOptions,
-) -> TwmrStatus {
-    guard(|| {
-        // SAFETY: the caller passes NULL or a valid pointer.
-        let out = unsafe { out.as_mut() }.ok_or(TwmrStatus::NullPointer)?;
-        let shared = PfcOptions::default().shared;
-        *out = TwmrControllerOptions {
-            kind: TwmrControllerKind::Pfc as u32,
-            preset: TwmrPreset::Default as u32,
-            ts: shared.ts,
-            slip_speed: shared.monitor.slip_speed,
-            fused_speed: false,
-            traction_limit: shared.traction_limit,
-        };
-        Ok(())
-    })
-}
-
-/// One of the controllers, in place (no heap).
-#[allow(clippy::large_enum_variant)] // the storage is sized for the largest anyway
-enum AnyController {
-    Pfc(PfcController),
-    Cascade(CascadeController),
-    Lqr(LqrController),
-}
-
-impl AnyController {
-    fn new(model: RobotParams, o: &TwmrControllerOptions) -> Result<Self, TwmrStatus> {
-        let ts = o.ts;
-        if !(ts.is_finite() && ts > 0.0) {
-            return Err(TwmrStatus::InvalidArgument);
+/// The one registration of each controller kind of the core
+/// ([`ControllerKind`]) with its core type: the controller in place, its
+/// options, and what the ABI does with both. A kind the core adds does not
+/// build until it is listed here (the matches on [`ControllerKind`] are
+/// exhaustive); its name, options and presets then come from the core.
+macro_rules! kinds {
+    ($($kind:ident => $ty:ty),+ $(,)?) => {
+        /// One of the controllers, in place (no heap).
+        #[allow(clippy::large_enum_variant)] // the storage is sized for the largest anyway
+        enum AnyController {
+            $($kind($ty),)+
         }
-        let speed_estimate = if o.fused_speed {
-            SpeedEstimate::Fused
-        } else {
-            SpeedEstimate::Encoders
-        };
-        // The options every kind shares (the core validates them).
-        let shared = |mut s: SharedOptions| {
-            s.ts = ts;
-            s.monitor.slip_speed = o.slip_speed;
-            s.monitor.speed_estimate = speed_estimate;
-            s.traction_limit = o.traction_limit;
-            s
-        };
-        const DEFAULT: u32 = TwmrPreset::Default as u32;
-        const PAPER: u32 = TwmrPreset::Paper as u32;
-        const ROBUST: u32 = TwmrPreset::Robust as u32;
-        Ok(match (o.kind, o.preset) {
-            (0, DEFAULT | PAPER | ROBUST) => {
-                let mut opts = match o.preset {
-                    PAPER => PfcOptions::paper(),
-                    ROBUST => PfcOptions::offset_free(),
-                    _ => PfcOptions::default(),
-                };
-                opts.shared = shared(opts.shared);
-                Self::Pfc(PfcController::new(model, opts)?)
-            }
-            (1, DEFAULT | ROBUST) => {
-                let mut opts = if o.preset == ROBUST {
-                    CascadeOptions::tuned()
-                } else {
-                    CascadeOptions::default()
-                };
-                opts.shared = shared(opts.shared);
-                Self::Cascade(CascadeController::new(model, opts)?)
-            }
-            (2, DEFAULT | ROBUST) => {
-                let mut opts = LqrOptions::default();
-                if o.preset == ROBUST {
-                    opts.reference = LqrReference::Inversion;
+
+        /// The options of one of the controllers (its kind is the variant).
+        #[derive(Clone, Copy)]
+        #[allow(clippy::large_enum_variant)]
+        enum AnyOptions {
+            $($kind(<$ty as Configured>::Options),)+
+        }
+
+        impl AnyOptions {
+            /// The defaults of `kind` (those of the Python classes).
+            fn defaults(kind: ControllerKind) -> Self {
+                match kind {
+                    $(ControllerKind::$kind => Self::$kind(Default::default()),)+
                 }
-                opts.shared = shared(opts.shared);
-                Self::Lqr(LqrController::new(model, opts)?)
             }
-            _ => return Err(TwmrStatus::InvalidArgument),
-        })
-    }
 
-    fn get(&mut self) -> &mut dyn Controller {
+            /// Set the option `name` to `value` (see [`set_option`]).
+            fn set(&mut self, name: &str, value: OptionValue<'_>) -> Result<(), TwmrStatus> {
+                match self {
+                    $(Self::$kind(o) => set_option(o, name, value),)+
+                }
+            }
+
+            /// The controller believing `model` with these options.
+            fn build(&self, model: RobotParams) -> Result<AnyController, TwmrStatus> {
+                match self {
+                    $(Self::$kind(o) => {
+                        Ok(AnyController::$kind(<$ty as Configured>::configure(model, *o)?))
+                    })+
+                }
+            }
+        }
+
+        impl AnyController {
+            fn get(&mut self) -> &mut dyn Controller {
+                match self {
+                    $(Self::$kind(c) => c,)+
+                }
+            }
+
+            fn get_ref(&self) -> &dyn Controller {
+                match self {
+                    $(Self::$kind(c) => c,)+
+                }
+            }
+        }
+    };
+}
+
+kinds!(
+    Pfc => PfcController,
+    Cascade => CascadeController,
+    Lqr => LqrController,
+    Mpc => MpcController,
+);
+
+/// Set the option `name` of `o` to `value`, from the core's table
+/// ([`Options::OPTIONS`]).
+///
+/// Errors: [`TwmrStatus::UnknownName`] (no such option for this kind),
+/// [`TwmrStatus::WrongValueKind`] (it takes another kind of value),
+/// [`TwmrStatus::OptionNeeds`] (it applies only with another option's
+/// value), [`TwmrStatus::InvalidArgument`] (an unknown name for a named
+/// option, a count too large for its field); `o` is unchanged then.
+fn set_option<O: Options>(o: &mut O, name: &str, value: OptionValue<'_>) -> Result<(), TwmrStatus> {
+    let info = O::option(name).map_err(|_| TwmrStatus::UnknownName)?;
+    let same_kind = matches!(
+        (info.kind, value),
+        (OptionKind::Number, OptionValue::Number(_))
+            | (OptionKind::Flag, OptionValue::Flag(_))
+            | (OptionKind::Count { .. }, OptionValue::Count(_))
+            | (OptionKind::Name { .. }, OptionValue::Name(_))
+            | (OptionKind::Pair, OptionValue::Pair(_))
+    );
+    if !same_kind {
+        return Err(TwmrStatus::WrongValueKind);
+    }
+    let mut changed = *o;
+    info.set(&mut changed, value).map_err(|e| match e {
+        CoreError::OptionNeeds { .. } => TwmrStatus::OptionNeeds,
+        _ => TwmrStatus::InvalidArgument,
+    })?;
+    *o = changed;
+    Ok(())
+}
+
+impl AnyOptions {
+    /// Refuse what would allocate: the MPC's Clarabel solver (a `std`
+    /// option of the core) builds its solver on the heap at every solve.
+    fn check_no_heap(&self) -> Result<(), TwmrStatus> {
         match self {
-            Self::Pfc(c) => c,
-            Self::Cascade(c) => c,
-            Self::Lqr(c) => c,
+            Self::Mpc(o) if !matches!(o.solver, MpcSolver::ActiveSet) => {
+                Err(TwmrStatus::InvalidArgument)
+            }
+            _ => Ok(()),
         }
     }
+}
 
-    fn get_ref(&self) -> &dyn Controller {
-        match self {
-            Self::Pfc(c) => c,
-            Self::Cascade(c) => c,
-            Self::Lqr(c) => c,
+/// Longest controller kind name, with its NUL, that [`KIND_NAMES`] holds.
+const KIND_NAME_CAPACITY: usize = 16;
+const KIND_COUNT: usize = <ControllerKind as Named>::ALL.len();
+
+/// The core's kind names ([`ControllerKind::ALL`]) as NUL-terminated C
+/// strings, written at compile time.
+static KIND_NAMES: [[u8; KIND_NAME_CAPACITY]; KIND_COUNT] = {
+    let mut table = [[0u8; KIND_NAME_CAPACITY]; KIND_COUNT];
+    let mut i = 0;
+    while i < KIND_COUNT {
+        let name = <ControllerKind as Named>::ALL[i].name().as_bytes();
+        assert!(
+            name.len() < KIND_NAME_CAPACITY,
+            "a kind name too long for KIND_NAMES"
+        );
+        let mut j = 0;
+        while j < name.len() {
+            table[i][j] = name[j];
+            j += 1;
         }
+        i += 1;
+    }
+    table
+};
+
+/// The name of the `index`-th controller kind (`"pfc"`, `"cascade"`,
+/// `"lqr"`, `"mpc"`: the names `twmr_controller_init` takes, Python's and
+/// the configuration files'), a static NUL-terminated string; NULL past the
+/// last kind, so that `for (i = 0; twmr_controller_kind_name(i); ++i)` visits
+/// every kind this library has.
+#[no_mangle]
+pub extern "C" fn twmr_controller_kind_name(index: usize) -> *const core::ffi::c_char {
+    match KIND_NAMES.get(index) {
+        Some(name) => name.as_ptr().cast(),
+        None => core::ptr::null(),
     }
 }
 
 /// A controller (opaque), constructed by `twmr_controller_init` in storage
-/// the caller owns.
+/// the caller owns. It keeps the model and the options it was built from,
+/// so that setting an option rebuilds it.
 pub struct TwmrController {
+    model: RobotParams,
+    options: AnyOptions,
     inner: AnyController,
 }
 
 /// Alignment (bytes) that suffices for every twmr object's storage; e.g. a
 /// union with a `double` in C99, `_Alignas(8)` in C11.
 pub const TWMR_STORAGE_ALIGN: usize = 8;
-/// Bytes that suffice for any controller's storage (the 4 KiB budget of a
-/// controller's state; checked at compile time). `twmr_controller_size`
-/// gives the exact figure.
-pub const TWMR_CONTROLLER_STORAGE_SIZE: usize = 4096;
+/// Bytes that suffice for a controller of any kind (checked at compile
+/// time): one size for every kind, the largest's, the MPC's (about 30 KiB;
+/// the PFC, cascade and LQR alone keep 2-3.5 KiB of state).
+/// `twmr_controller_size` gives the exact figure.
+pub const TWMR_CONTROLLER_STORAGE_SIZE: usize = 32768;
 /// Bytes that suffice for a plant's storage (checked at compile time).
 pub const TWMR_PLANT_STORAGE_SIZE: usize = 512;
 /// The arm held horizontal (rad): pi/2, the paper's posture (a literal so
@@ -769,40 +789,219 @@ fn checked_storage<T>(p: *mut c_void, size: usize) -> Result<*mut T, TwmrStatus>
     Ok(p)
 }
 
-/// Construct a controller in `storage` (`storage_size` bytes, aligned to
-/// `twmr_controller_align()`) that believes the robot is `model` (usually
-/// without the load: the observers find it), and write its handle (the
-/// storage's address) to `out`. Then call `twmr_controller_reset`.
+/// The UTF-8 text of a C string.
 ///
-/// Computes the gains (a few microseconds); not for the control loop.
+/// # Safety
+/// `p` is NULL or a NUL-terminated string.
+unsafe fn c_str<'a>(
+    p: *const core::ffi::c_char,
+    invalid: TwmrStatus,
+) -> Result<&'a str, TwmrStatus> {
+    if p.is_null() {
+        return Err(TwmrStatus::NullPointer);
+    }
+    // SAFETY: non-null and NUL-terminated by the caller's promise.
+    unsafe { core::ffi::CStr::from_ptr(p) }
+        .to_str()
+        .map_err(|_| invalid)
+}
+
+/// Construct a controller of the kind named `kind` (`"pfc"`, `"cascade"`,
+/// `"lqr"`, `"mpc"`; see `twmr_controller_kind_name`) with its default
+/// options (those of the Python classes: `twmr.PfcController()`, ...) in
+/// `storage` (`storage_size` bytes, aligned to `twmr_controller_align()`),
+/// believing the robot is `model` (usually without the load: the observers
+/// find it), and write its handle (the storage's address) to `out`. Then
+/// set options (`twmr_controller_set_option`, ...) and call
+/// `twmr_controller_reset`.
+///
+/// Computes the gains (microseconds for the PFC, more for the MPC's
+/// condensed QP); not for the control loop. The new controller is built on
+/// the stack, then moved into the storage: the call needs stack for about
+/// one controller beside the design's own (BENCHMARKS.md, "on the robot").
 /// Errors: `TWMR_STATUS_NULL_POINTER`, `TWMR_STATUS_STORAGE_TOO_SMALL`,
-/// `TWMR_STATUS_STORAGE_MISALIGNED`, `TWMR_STATUS_INVALID_PARAMETER` (model),
-/// `TWMR_STATUS_INVALID_ARGUMENT` (options), `TWMR_STATUS_PFC_DESIGN`.
+/// `TWMR_STATUS_STORAGE_MISALIGNED`, `TWMR_STATUS_UNKNOWN_NAME` (no kind of
+/// this name), `TWMR_STATUS_INVALID_PARAMETER` (model),
+/// `TWMR_STATUS_PFC_DESIGN`; the storage is not a controller then.
 ///
 /// # Safety
 /// `storage` is NULL or points to `storage_size` writable bytes not in use by
-/// another live object; `model`, `options`, `out` are NULL or valid.
+/// another live object; `model`, `out` are NULL or valid; `kind` is NULL or
+/// a NUL-terminated string.
 #[no_mangle]
 pub unsafe extern "C" fn twmr_controller_init(
     storage: *mut c_void,
     storage_size: usize,
     model: *const TwmrRobotParams,
-    options: *const TwmrControllerOptions,
+    kind: *const core::ffi::c_char,
     out: *mut *mut TwmrController,
 ) -> TwmrStatus {
     guard(|| {
         // SAFETY: the caller passes NULL or valid pointers.
-        let (model, options, out) = unsafe { (model.as_ref(), options.as_ref(), out.as_mut()) };
-        let (Some(model), Some(options), Some(out)) = (model, options, out) else {
+        let (model, out) = unsafe { (model.as_ref(), out.as_mut()) };
+        let (Some(model), Some(out)) = (model, out) else {
             return Err(TwmrStatus::NullPointer);
         };
+        // SAFETY: NULL or NUL-terminated, by the caller's promise.
+        let kind = unsafe { c_str(kind, TwmrStatus::UnknownName) }?;
         let dst = checked_storage::<TwmrController>(storage, storage_size)?;
-        let inner = AnyController::new(RobotParams::from(model), options)?;
+        let kind = ControllerKind::lookup(kind).ok_or(TwmrStatus::UnknownName)?;
+        let model = RobotParams::from(model);
+        let options = AnyOptions::defaults(kind);
+        let inner = options.build(model)?;
         // SAFETY: `dst` is non-null, large enough and aligned (checked).
-        unsafe { dst.write(TwmrController { inner }) };
+        unsafe {
+            dst.write(TwmrController {
+                model,
+                options,
+                inner,
+            })
+        };
         *out = dst;
         Ok(())
     })
+}
+
+/// Set one option and rebuild the controller with it (see
+/// `twmr_controller_set_option`).
+///
+/// # Safety
+/// `controller` is NULL or a live handle; `name` is NULL or a
+/// NUL-terminated string.
+unsafe fn set<'v>(
+    controller: *mut TwmrController,
+    name: *const core::ffi::c_char,
+    value: impl FnOnce() -> Result<OptionValue<'v>, TwmrStatus>,
+) -> TwmrStatus {
+    guard(|| {
+        // SAFETY: the caller passes NULL or a valid pointer.
+        let c = unsafe { controller.as_mut() }.ok_or(TwmrStatus::NullPointer)?;
+        // SAFETY: NULL or NUL-terminated, by the caller's promise.
+        let name = unsafe { c_str(name, TwmrStatus::UnknownName) }?;
+        let mut options = c.options;
+        options.set(name, value()?)?;
+        options.check_no_heap()?;
+        let inner = options.build(c.model)?;
+        c.options = options;
+        c.inner = inner;
+        Ok(())
+    })
+}
+
+/// Set the option `name` (Python's keyword and the configuration files'
+/// name, e.g. `"t_clrt"`, `"slip_speed"`; `docs/api` lists each kind's) to
+/// the number `value`, and rebuild the controller: a controller's design
+/// (gains, observers, the MPC's condensed QP) depends on its options, so
+/// every option applies by a new construction from the model and the
+/// options, as `twmr_controller_init` does, in the controller's storage (no
+/// heap; not in the tick). The rebuilt controller has forgotten any run: call
+/// `twmr_controller_reset` after the options (a tick before it outputs zero
+/// torque and latches `not_reset`).
+///
+/// Options apply in the order they are set: `"preset"` replaces every
+/// option by the preset's (set it first), `"load_estimation"` comes before
+/// `"load_update_period"`. The options as set and the model give the same
+/// controller as Python's with the same keywords, to the bit.
+///
+/// Errors (the controller is unchanged then): `TWMR_STATUS_NULL_POINTER`,
+/// `TWMR_STATUS_UNKNOWN_NAME` (no option of this name for this kind),
+/// `TWMR_STATUS_WRONG_VALUE_KIND` (the option is a flag, a count, a name or a
+/// pair: see the other setters), `TWMR_STATUS_INVALID_ARGUMENT` (out of
+/// range, e.g. `ts` <= 0), `TWMR_STATUS_OPTION_NEEDS`,
+/// `TWMR_STATUS_PFC_DESIGN` (a design without gains).
+///
+/// # Safety
+/// `controller` is NULL or a live handle; `name` is NULL or a
+/// NUL-terminated string.
+#[no_mangle]
+pub unsafe extern "C" fn twmr_controller_set_option(
+    controller: *mut TwmrController,
+    name: *const core::ffi::c_char,
+    value: f64,
+) -> TwmrStatus {
+    // SAFETY: forwarded.
+    unsafe { set(controller, name, || Ok(OptionValue::Number(value))) }
+}
+
+/// Set the flag option `name` (e.g. `"preview"`, `"shaping"`) to `value`,
+/// as `twmr_controller_set_option` does for numbers.
+///
+/// # Safety
+/// As `twmr_controller_set_option`.
+#[no_mangle]
+pub unsafe extern "C" fn twmr_controller_set_option_flag(
+    controller: *mut TwmrController,
+    name: *const core::ffi::c_char,
+    value: bool,
+) -> TwmrStatus {
+    // SAFETY: forwarded.
+    unsafe { set(controller, name, || Ok(OptionValue::Flag(value))) }
+}
+
+/// Set the whole-number option `name` (e.g. `"n_h"`, `"horizon"`,
+/// `"fault_hold_ticks"`) to `value`, as `twmr_controller_set_option` does for
+/// numbers; `TWMR_STATUS_INVALID_ARGUMENT` if `value` does not fit the
+/// option's field.
+///
+/// # Safety
+/// As `twmr_controller_set_option`.
+#[no_mangle]
+pub unsafe extern "C" fn twmr_controller_set_option_count(
+    controller: *mut TwmrController,
+    name: *const core::ffi::c_char,
+    value: u64,
+) -> TwmrStatus {
+    // SAFETY: forwarded.
+    unsafe { set(controller, name, || Ok(OptionValue::Count(value))) }
+}
+
+/// Set the named option `name` to the name `value`, e.g. `("preset",
+/// "paper")`, `("speed_estimate", "fused")`, `("constraint", "relay51")`, as
+/// `twmr_controller_set_option` does for numbers;
+/// `TWMR_STATUS_INVALID_ARGUMENT` for a name the option does not accept. The
+/// presets are the core's (Python's `preset=`): the PFC's `"default"`,
+/// `"paper"`, `"offset_free"`, `"ideal"`; the cascade's `"paper"` (its
+/// default), `"tuned"`; the LQR's and the MPC's `"default"`, `"ideal"`.
+/// The MPC's `("solver", "clarabel")` is refused
+/// (`TWMR_STATUS_INVALID_ARGUMENT`): that solver allocates.
+///
+/// # Safety
+/// As `twmr_controller_set_option`; `value` is NULL or a NUL-terminated
+/// string.
+#[no_mangle]
+pub unsafe extern "C" fn twmr_controller_set_option_name(
+    controller: *mut TwmrController,
+    name: *const core::ffi::c_char,
+    value: *const core::ffi::c_char,
+) -> TwmrStatus {
+    // SAFETY: forwarded; `value` is read during this call only (the core's
+    // setters keep the value the name stands for, not the name).
+    unsafe {
+        set(controller, name, || {
+            // SAFETY: NULL or NUL-terminated, by the caller's promise.
+            Ok(OptionValue::Name(c_str(
+                value,
+                TwmrStatus::InvalidArgument,
+            )?))
+        })
+    }
+}
+
+/// Set the option `name` that takes two numbers (the PFC's
+/// `"output_weights"`) to `(first, second)`, as `twmr_controller_set_option`
+/// does for numbers.
+///
+/// # Safety
+/// As `twmr_controller_set_option`.
+#[no_mangle]
+pub unsafe extern "C" fn twmr_controller_set_option_pair(
+    controller: *mut TwmrController,
+    name: *const core::ffi::c_char,
+    first: f64,
+    second: f64,
+) -> TwmrStatus {
+    // SAFETY: forwarded.
+    unsafe { set(controller, name, || Ok(OptionValue::Pair([first, second]))) }
 }
 
 /// Start a run: forget all internal state and follow `command` from the
@@ -878,8 +1077,9 @@ unsafe fn write<const N: usize>(p: *mut f64, v: [f64; N]) -> Result<(), TwmrStat
 /// `twmr_controller_status`).
 ///
 /// Real-time safe: no allocation, no lock, no system call; bounded time
-/// (about 1,300 instructions for the default PFC on x86_64; a tick that
-/// recomputes the gains after a load update about 6,700).
+/// (per kind and build in BENCHMARKS.md, "on the robot": about 1,300
+/// instructions for the PFC on x86_64, 6,400 for the MPC; a tick that
+/// recomputes the gains after a load update more).
 /// Errors: only `TWMR_STATUS_NULL_POINTER` (and `TWMR_STATUS_PANIC`, with
 /// zero torques written, if twmr has a bug).
 ///
@@ -902,6 +1102,63 @@ pub unsafe extern "C" fn twmr_controller_tick(
         // SAFETY: 8 readable doubles.
         let x = unsafe { read_state(measured) }?;
         let tau: Torque = c.inner.get().tick(t, &x);
+        // SAFETY: 3 writable doubles.
+        unsafe { write::<3>(tau_out, [tau[0], tau[1], tau[2]]) }
+    });
+    if status == TwmrStatus::Panic {
+        // SAFETY: non-null, 3 writable doubles.
+        let _ = unsafe { write::<3>(tau_out, [0.0; 3]) };
+    }
+    status
+}
+
+/// One tick at time `t` (s) from the encoders and an IMU's raw channels,
+/// as `Controller::tick_imu` of twmr-core (Python's `tick_imu`): the
+/// controller estimates the pitch and its rate itself from the gyro and the
+/// accelerometer (a complementary filter with a gyro-bias state, the
+/// accelerometer compensated for the robot's own acceleration; the options
+/// `attitude_time_constant`, `gyro_bias_time_constant`,
+/// `attitude_compensation`, `accel_time_constant`, `imu_height`).
+///
+/// `encoders` (8 doubles, in the state's places) holds what the encoders
+/// give: `[R_w (alpha_r + alpha_l) / 2, phi_v, -, theta_a,` and their rates`]`,
+/// with `alpha_r`, `alpha_l` the wheel angles relative to the body (rad), so
+/// the first entry is the wheels' travel relative to the body (m); the pitch
+/// entries (2 and 6) are not read (the controller adds `R_w theta_p` and
+/// `R_w theta_p'` of its estimate to make `d` and `d'`, eq. 1). `imu` is 3
+/// doubles `[gyro, accel_x, accel_z]`: the pitch rate (rad/s, positive
+/// leaning forward, bias included) and the specific force (acceleration
+/// minus gravity, m/s^2) along the body's forward axis and along the body
+/// axis up from the axle (`-g sin theta_p`, `g cos theta_p` at rest).
+/// Otherwise as `twmr_controller_tick` (torques within the limits and finite
+/// in every case; a non-finite channel latches `bad_measurement`).
+///
+/// # Safety
+/// `controller` is NULL or a live handle; `encoders` is NULL or points to 8
+/// readable doubles, `imu` to 3; `tau_out` is NULL or points to 3 writable
+/// doubles.
+#[no_mangle]
+pub unsafe extern "C" fn twmr_controller_tick_imu(
+    controller: *mut TwmrController,
+    t: f64,
+    encoders: *const f64,
+    imu: *const f64,
+    tau_out: *mut f64,
+) -> TwmrStatus {
+    if controller.is_null() || encoders.is_null() || imu.is_null() || tau_out.is_null() {
+        return TwmrStatus::NullPointer;
+    }
+    let status = guard(|| {
+        // SAFETY: non-null (checked), live by the caller's promise.
+        let c = unsafe { &mut *controller };
+        // SAFETY: 8 and 3 readable doubles.
+        let (x, [gyro, accel_x, accel_z]) = unsafe { (read_state(encoders)?, read::<3>(imu)?) };
+        let sample = ImuSample {
+            gyro,
+            accel_x,
+            accel_z,
+        };
+        let tau: Torque = c.inner.get().tick_imu(t, &x, &sample);
         // SAFETY: 3 writable doubles.
         unsafe { write::<3>(tau_out, [tau[0], tau[1], tau[2]]) }
     });
@@ -950,16 +1207,27 @@ pub unsafe extern "C" fn twmr_controller_status(
         let (Some(c), Some(out)) = (unsafe { controller.as_ref() }, unsafe { out.as_mut() }) else {
             return Err(TwmrStatus::NullPointer);
         };
-        let s = c.inner.get_ref().status();
+        // Every field by name, both ways: a flag the core adds fails to
+        // compile here until the C struct has it.
+        let Status {
+            bad_measurement,
+            numerical_fault,
+            model_update_failed,
+            not_reset,
+            frozen,
+            imu_stale,
+            encoders_stale,
+            wheel_slip,
+        } = c.inner.get_ref().status();
         *out = TwmrControllerStatus {
-            bad_measurement: s.bad_measurement,
-            numerical_fault: s.numerical_fault,
-            model_update_failed: s.model_update_failed,
-            not_reset: s.not_reset,
-            frozen: s.frozen,
-            imu_stale: s.imu_stale,
-            encoders_stale: s.encoders_stale,
-            wheel_slip: s.wheel_slip,
+            bad_measurement,
+            numerical_fault,
+            model_update_failed,
+            not_reset,
+            frozen,
+            imu_stale,
+            encoders_stale,
+            wheel_slip,
         };
         Ok(())
     })
@@ -987,6 +1255,15 @@ pub struct TwmrTickInfo {
     pub b1: f64,
     /// The load mass the controller believes (kg).
     pub load_mass: f64,
+    /// The position d the tick acted on (m): measured, or corrected by slip
+    /// detection and dead reckoning.
+    pub d: f64,
+    /// The pitch theta_p the tick acted on (rad): measured, or the attitude
+    /// estimate of `twmr_controller_tick_imu`.
+    pub theta_p: f64,
+    /// The attitude estimator's gyro-bias estimate (rad/s); 0 after a
+    /// `twmr_controller_tick` (nothing estimated).
+    pub gyro_bias: f64,
 }
 
 /// Write the internal signals of the last tick to `out`.
@@ -1003,17 +1280,35 @@ pub unsafe extern "C" fn twmr_controller_info(
         let (Some(c), Some(out)) = (unsafe { controller.as_ref() }, unsafe { out.as_mut() }) else {
             return Err(TwmrStatus::NullPointer);
         };
-        let i = c.inner.get_ref().info();
+        // Every field by name, both ways: a signal the core adds fails to
+        // compile here until the C struct has it.
+        let TickInfo {
+            d_cmd,
+            theta_p_cmd,
+            f_d,
+            u_pfc,
+            u_limited,
+            tau_s,
+            a1,
+            b1,
+            load_mass,
+            d,
+            theta_p,
+            gyro_bias,
+        } = c.inner.get_ref().info();
         *out = TwmrTickInfo {
-            d_cmd: i.d_cmd,
-            theta_p_cmd: i.theta_p_cmd,
-            f_d: i.f_d,
-            u_pfc: i.u_pfc,
-            u_limited: i.u_limited,
-            tau_s: i.tau_s,
-            a1: i.a1,
-            b1: i.b1,
-            load_mass: i.load_mass,
+            d_cmd,
+            theta_p_cmd,
+            f_d,
+            u_pfc,
+            u_limited,
+            tau_s,
+            a1,
+            b1,
+            load_mass,
+            d,
+            theta_p,
+            gyro_bias,
         };
         Ok(())
     })
