@@ -1,5 +1,5 @@
-"""The C examples (examples/c/paper.c, examples/c/samples.c) against the
-Python package.
+"""The C examples (examples/c/paper.c, samples.c, imu.c) against the Python
+package.
 
 The example runs the paper scenario through the C ABI (crates/twmr-ffi): the
 controller ticks and the plant's RK4 substeps are the same Rust functions, in
@@ -25,14 +25,12 @@ import numpy as np
 import pytest
 
 import twmr
-from twmr import scenarios
+from twmr import kinds, scenarios
+from twmr.sensing import Imu
 
 ROOT = Path(__file__).resolve().parents[1]
-CONTROLLERS = {
-    "pfc": twmr.PfcController,
-    "cascade": twmr.CascadeController,
-    "lqr": twmr.LqrController,
-}
+# Every controller kind: the C library's list is the core's, as Python's is.
+CONTROLLERS = {name: kind.cls for name, kind in kinds.KINDS.items()}
 
 
 def _need(tool: str) -> str:
@@ -95,29 +93,56 @@ def samples_binary(static_library: Path, tmp_path_factory: pytest.TempPathFactor
     return _compile("samples", static_library, tmp_path_factory)
 
 
+@pytest.fixture(scope="module")
+def imu_binary(static_library: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _compile("imu", static_library, tmp_path_factory)
+
+
 def _metric(out: str, name: str) -> float:
     m = re.search(rf"^{name}\s+(\S+)", out, re.MULTILINE)
     assert m is not None, out
     return float(m.group(1))
 
 
-def _run_and_compare(
-    binary: Path, kind: str, scenario: twmr.Scenario, tmp_path: Path
-) -> tuple[str, twmr.SimResult]:
-    """Run the C program with controller ``kind`` and Python on ``scenario``;
-    assert that the torques are equal bit for bit (21 s at 1 kHz), and return
-    the program's output and Python's run."""
+def _c_torques(
+    binary: Path, kind: str, tmp_path: Path, options: dict[str, object] | None = None
+) -> tuple[str, np.ndarray]:
+    """Run the C program with controller ``kind`` and ``options`` (as its
+    NAME=VALUE arguments); its output and torques."""
     torques = tmp_path / "tau.bin"
+    args = [f"{k}={_c_value(v)}" for k, v in (options or {}).items()]
     run = subprocess.run(
-        [str(binary), kind, str(torques)], check=True, capture_output=True, text=True
+        [str(binary), kind, str(torques), *args], check=True, capture_output=True, text=True
     )
-    c_tau = np.fromfile(torques, dtype=np.float64).reshape(-1, 3)
-    res = twmr.simulate(scenario, CONTROLLERS[kind]())
+    return run.stdout, np.fromfile(torques, dtype=np.float64).reshape(-1, 3)
+
+
+def _c_value(v: object) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, tuple):
+        return ",".join(repr(float(x)) for x in v)
+    return repr(v) if isinstance(v, float) else str(v)
+
+
+def _run_and_compare(
+    binary: Path,
+    kind: str,
+    scenario: twmr.Scenario,
+    tmp_path: Path,
+    options: dict[str, object] | None = None,
+) -> tuple[str, twmr.SimResult]:
+    """Run the C program with controller ``kind`` and ``options`` and Python
+    on ``scenario`` with the same keywords; assert that the torques are equal
+    bit for bit (21 s at 1 kHz), and return the program's output and
+    Python's run."""
+    stdout, c_tau = _c_torques(binary, kind, tmp_path, options)
+    res = twmr.simulate(scenario, CONTROLLERS[kind](**(options or {})))
     assert c_tau.shape == res.tau.shape == (21000, 3)
     # Bit for bit: compare the IEEE-754 patterns, not values within a tolerance.
     same = c_tau.view(np.uint64) == np.ascontiguousarray(res.tau).view(np.uint64)
     assert same.all(), f"first difference at tick {np.argwhere(~same.all(axis=1))[0][0]}"
-    return run.stdout, res
+    return stdout, res
 
 
 @pytest.mark.parametrize("kind", sorted(CONTROLLERS))
@@ -135,6 +160,50 @@ def test_c_example_torques_are_bit_identical_to_python(
     assert abs(_metric(stdout, "rms_position_error") - m["rms_position_error"]) <= 5e-7
     assert abs(_metric(stdout, "max_position_error") - m["max_position_error"]) <= 5e-7
     assert _metric(stdout, "fallen") == m["fallen"]
+
+
+@pytest.mark.parametrize(
+    ("kind", "options"),
+    [
+        ("pfc", {"preset": "offset_free"}),
+        ("pfc", {"preset": "ideal", "t_clrt": 0.5, "preview": False, "n_h": 2}),
+        ("pfc", {"output_weights": (1.0, 0.3), "speed_estimate": "encoders"}),
+        ("cascade", {"preset": "tuned"}),
+        ("lqr", {"preset": "ideal", "q_integral": 2.0}),
+        ("mpc", {"horizon": 10, "block": 30}),
+    ],
+)
+def test_c_options_by_name_are_pythons_keywords_bit_for_bit(
+    paper_binary: Path, tmp_path: Path, kind: str, options: dict[str, object]
+) -> None:
+    # The C program sets each NAME=VALUE through the setter of the option's
+    # kind (twmr_controller_option_kind), in the order given (the preset
+    # first): the controller Python builds from the same keywords.
+    _, res = _run_and_compare(paper_binary, kind, scenarios.paper(), tmp_path, options)
+    default = twmr.simulate(scenarios.paper(), CONTROLLERS[kind]())
+    assert not np.array_equal(res.tau, default.tau), "the options changed nothing"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["pfc", "-", "no_such_option=1"], "no controller kind or option has this name"),
+        (["pfc", "-", "t_clrt=fast"], "the option takes another kind of value"),
+        (["pfc", "-", "preset=robust"], "out of range"),
+        (["pfc", "-", "load_update_period=5"], "applies only with another option"),
+        (["pfc", "-", "t_clrt"], "expected NAME=VALUE"),
+        (["no_such_kind"], "usage:"),
+    ],
+)
+def test_c_example_refuses_bad_options_with_the_status_message(
+    paper_binary: Path, args: list[str], message: str
+) -> None:
+    run = subprocess.run([str(paper_binary), *args], capture_output=True, text=True)
+    assert run.returncode == 2, run.stderr
+    assert message in run.stderr
+    if args[0] == "no_such_kind":
+        # The usage line lists the library's kinds: the core's.
+        assert "|".join(kinds.NAMES) in run.stderr
 
 
 def _paper_waypoints() -> twmr.Samples:
@@ -178,3 +247,33 @@ def test_c_sampled_command_without_heap_is_bit_identical_to_python_samples(
     m = res.metrics()
     assert abs(_metric(stdout, "rms_position_error") - m["rms_position_error"]) <= 5e-7
     assert _metric(stdout, "fallen") == m["fallen"]
+
+
+@pytest.mark.parametrize("kind", sorted(CONTROLLERS))
+def test_c_raw_imu_example_is_pythons_raw_imu_run(
+    imu_binary: Path, tmp_path: Path, kind: str
+) -> None:
+    # examples/c/imu.c hands the controller the encoders' channels and a raw
+    # IMU with a 0.02 rad/s gyro bias through twmr_controller_tick_imu,
+    # computing the IMU's channels as the simulator's raw IMU does
+    # (twmr.sensing.Imu(), on the axle). The controller is the same code;
+    # the one difference is sin and cos of the true pitch in the IMU model,
+    # the C library's in the example and the libm crate's in twmr (the
+    # ABI's tick_imu itself is bit-identical to the simulator's:
+    # crates/twmr-ffi/tests/abi.rs feeds it the core's sensor model).
+    stdout, c_tau = _c_torques(imu_binary, kind, tmp_path)
+    scenario = dataclasses.replace(scenarios.paper(), imu=Imu(), gyro_bias=0.02)
+    res = twmr.simulate(scenario, CONTROLLERS[kind]())
+    assert c_tau.shape == res.tau.shape == (21000, 3)
+    # Not bit for bit: the two sines differ in the last bit for some
+    # pitches, from the first ticks on. In the stable closed loop those
+    # differences stay at the rounding level (about 1e-12 N m at most over
+    # the run for every kind); 1e-9 N m leaves room for the platform's
+    # sin/cos, and a real difference (a channel swapped or a sign) is
+    # orders of magnitude larger.
+    assert np.abs(c_tau - res.tau).max() < 1e-9
+    m = res.metrics()
+    assert abs(_metric(stdout, "rms_position_error") - m["rms_position_error"]) <= 5e-7
+    assert _metric(stdout, "fallen") == m["fallen"] == 0
+    # The controller found the gyro's bias.
+    assert abs(_metric(stdout, "gyro_bias_estimate") - 0.02) < 1e-3

@@ -7,13 +7,17 @@
  *     twmr.simulate(twmr.presets.paper(), twmr.PfcController())
  * and its torques are bit-identical to it (tests/test_c_example.py).
  *
- * Usage: paper [pfc|cascade|lqr [TORQUES_FILE]]
- * TORQUES_FILE receives the torques of every tick as raw native doubles,
- * [tau_r, tau_l, tau_a] per tick.
+ * Usage: paper [KIND [TORQUES_FILE|- [OPTION=VALUE ...]]]
+ * (example.h): KIND pfc (default), cascade, lqr or mpc; TORQUES_FILE
+ * receives the torques of every tick as raw native doubles, [tau_r, tau_l,
+ * tau_a] per tick; options by their Python names, e.g.
+ *     paper pfc tau.bin preset=ideal t_clrt=0.5
+ * is twmr.simulate(twmr.presets.paper(),
+ *                  twmr.PfcController(preset="ideal", t_clrt=0.5)).
  *
  * No heap: the controller and the plant live in static storage; the loop's
  * set-up and steps are example.h's, shared with samples.c.
- * Build: see examples/c/README.md (or the README's "On the robot").
+ * Build: see the README's "On the robot".
  */
 #include <math.h>
 #include <stdio.h>

@@ -9,20 +9,27 @@
 
 int main() {
     TwmrRobotParams robot, model;
-    TwmrControllerOptions options;
     TwmrCommand command;
     twmr_robot_params_default(&robot);
-    twmr_controller_options_default(&options);
     twmr_command_paper(1.0, &command);
     model = robot;
     model.load_mass = 0.0;  // the 3 kg load is for the observers to find
 
     twmr::Plant plant(robot);
-    twmr::Controller pfc(model, options);
+    // The controller's storage is 32 KiB (enough for any kind): static, not
+    // on the stack.
+    static twmr::Controller pfc(model, "pfc");
     if (!plant.ok() || !pfc.ok()) {
         std::fprintf(stderr, "init: %s\n", twmr_status_message(pfc.ok() ? plant.status() : pfc.status()));
         return 1;
     }
+    // Options by name before the reset: a slower design, and the flag and
+    // name setters (a value the option refuses is a status, not a throw).
+    if (pfc.set_option("t_clrt", 0.8) != TWMR_STATUS_OK ||
+        pfc.set_option("shaping", true) != TWMR_STATUS_OK ||
+        pfc.set_option("speed_estimate", "fused") != TWMR_STATUS_OK ||
+        pfc.set_option("speed_estimate", "no such estimate") != TWMR_STATUS_INVALID_ARGUMENT)
+        return 1;
     double x[8], tau[3];
     if (plant.equilibrium(TWMR_ARM_HORIZONTAL, x, tau) != TWMR_STATUS_OK ||
         pfc.reset(command, x) != TWMR_STATUS_OK)

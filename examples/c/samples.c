@@ -11,9 +11,8 @@
  *                                            phi=phi), ...), controller)
  * and its torques are bit-identical to it (tests/test_c_example.py).
  *
- * Usage: samples [pfc|cascade|lqr [TORQUES_FILE]]
- * TORQUES_FILE receives the torques of every tick as raw native doubles,
- * [tau_r, tau_l, tau_a] per tick.
+ * Usage: samples [KIND [TORQUES_FILE|- [OPTION=VALUE ...]]], as paper.c's
+ * (example.h).
  */
 #include <math.h>
 #include <stdio.h>

@@ -152,6 +152,32 @@ typedef uint32_t TwmrInterpolation;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
+// Values of the kind `twmr_controller_option_kind` writes: which setter an
+// option takes.
+enum TwmrOptionKind
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  // A real number: `twmr_controller_set_option`.
+  TWMR_OPTION_KIND_NUMBER = 0,
+  // `true` or `false`: `twmr_controller_set_option_flag`.
+  TWMR_OPTION_KIND_FLAG = 1,
+  // A whole number >= 0: `twmr_controller_set_option_count`.
+  TWMR_OPTION_KIND_COUNT = 2,
+  // One of a list of names: `twmr_controller_set_option_name`.
+  TWMR_OPTION_KIND_NAME = 3,
+  // Two numbers: `twmr_controller_set_option_pair`.
+  TWMR_OPTION_KIND_PAIR = 4,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum TwmrOptionKind TwmrOptionKind;
+#else
+typedef uint32_t TwmrOptionKind;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
 // A controller (opaque), constructed by `twmr_controller_init` in storage
 // the caller owns. It keeps the model and the options it was built from,
 // so that setting an option rebuilds it.
@@ -451,6 +477,21 @@ TwmrStatus twmr_controller_init(void *storage,
 // `controller` is NULL or a live handle; `name` is NULL or a
 // NUL-terminated string.
 TwmrStatus twmr_controller_set_option(TwmrController *controller, const char *name, double value);
+
+// Write the kind of value the option `name` of this controller's kind
+// takes (one of `TwmrOptionKind`: which setter it needs) to `kind_out`: for
+// a caller that reads options as text (`NAME=VALUE` from a configuration
+// file or a command line, as examples/c/example.h does).
+//
+// Errors: `TWMR_STATUS_NULL_POINTER`, `TWMR_STATUS_UNKNOWN_NAME` (no option
+// of this name for this kind); `kind_out` is unwritten then.
+//
+// # Safety
+// `controller` is NULL or a live handle; `name` is NULL or a
+// NUL-terminated string; `kind_out` is NULL or valid for one `uint32_t`.
+TwmrStatus twmr_controller_option_kind(const TwmrController *controller,
+                                       const char *name,
+                                       uint32_t *kind_out);
 
 // Set the flag option `name` (e.g. `"preview"`, `"shaping"`) to `value`,
 // as `twmr_controller_set_option` does for numbers.

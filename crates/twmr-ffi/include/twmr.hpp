@@ -7,7 +7,8 @@
 // once; distinct objects are independent.
 //
 //     twmr::Plant plant(robot);
-//     twmr::Controller pfc(model, options);
+//     twmr::Controller pfc(model, "pfc");       // any kind: "lqr", "mpc", ...
+//     pfc.set_option("preset", "offset_free");  // options by name, then reset
 //     if (!plant.ok() || !pfc.ok()) { ... twmr_status_message(pfc.status()) ... }
 //     pfc.reset(command, x0);
 //     TwmrStatus s = pfc.tick(t, x, tau);
@@ -18,12 +19,15 @@
 
 namespace twmr {
 
-// A controller in storage of its own (TWMR_CONTROLLER_STORAGE_SIZE bytes).
+// A controller in storage of its own (TWMR_CONTROLLER_STORAGE_SIZE bytes,
+// enough for any kind: 32 KiB; mind it on a small stack).
 class Controller {
 public:
-    Controller(const TwmrRobotParams &model, const TwmrControllerOptions &options)
+    // A controller of the kind named `kind` ("pfc", "cascade", "lqr", "mpc")
+    // with its default options; see twmr_controller_init.
+    Controller(const TwmrRobotParams &model, const char *kind = "pfc")
         : handle_(nullptr),
-          status_(twmr_controller_init(storage_, sizeof storage_, &model, &options, &handle_)) {}
+          status_(twmr_controller_init(storage_, sizeof storage_, &model, kind, &handle_)) {}
     ~Controller() { twmr_controller_drop(handle_); }
     Controller(const Controller &) = delete;
     Controller &operator=(const Controller &) = delete;
@@ -32,6 +36,25 @@ public:
     bool ok() const { return status_ == TWMR_STATUS_OK; }
     TwmrStatus status() const { return status_; }
 
+    // Options by their Python names, each rebuilding the controller (see
+    // twmr_controller_set_option): numbers, flags, whole numbers (a name of
+    // its own: an int literal would be ambiguous), names, two numbers.
+    TwmrStatus set_option(const char *name, double value) {
+        return twmr_controller_set_option(handle_, name, value);
+    }
+    TwmrStatus set_option(const char *name, bool value) {
+        return twmr_controller_set_option_flag(handle_, name, value);
+    }
+    TwmrStatus set_option_count(const char *name, uint64_t value) {
+        return twmr_controller_set_option_count(handle_, name, value);
+    }
+    TwmrStatus set_option(const char *name, const char *value) {
+        return twmr_controller_set_option_name(handle_, name, value);
+    }
+    TwmrStatus set_option(const char *name, double first, double second) {
+        return twmr_controller_set_option_pair(handle_, name, first, second);
+    }
+
     // See twmr_controller_reset: initial is 8 doubles.
     TwmrStatus reset(const TwmrCommand &command, const double *initial) {
         return twmr_controller_reset(handle_, &command, initial);
@@ -39,6 +62,11 @@ public:
     // See twmr_controller_tick: measured is 8 doubles, tau_out 3 (N m).
     TwmrStatus tick(double t, const double *measured, double *tau_out) {
         return twmr_controller_tick(handle_, t, measured, tau_out);
+    }
+    // See twmr_controller_tick_imu: encoders 8 doubles, imu 3
+    // [gyro, accel_x, accel_z], tau_out 3.
+    TwmrStatus tick_imu(double t, const double *encoders, const double *imu, double *tau_out) {
+        return twmr_controller_tick_imu(handle_, t, encoders, imu, tau_out);
     }
     TwmrStatus status_flags(TwmrControllerStatus &out) const {
         return twmr_controller_status(handle_, &out);

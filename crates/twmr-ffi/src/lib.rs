@@ -617,6 +617,13 @@ macro_rules! kinds {
                 }
             }
 
+            /// The kind of value the option `name` takes.
+            fn kind_of(&self, name: &str) -> Result<TwmrOptionKind, TwmrStatus> {
+                match self {
+                    $(Self::$kind(_) => option_kind::<<$ty as Configured>::Options>(name),)+
+                }
+            }
+
             /// The controller believing `model` with these options.
             fn build(&self, model: RobotParams) -> Result<AnyController, TwmrStatus> {
                 match self {
@@ -678,6 +685,35 @@ fn set_option<O: Options>(o: &mut O, name: &str, value: OptionValue<'_>) -> Resu
     })?;
     *o = changed;
     Ok(())
+}
+
+/// Values of the kind `twmr_controller_option_kind` writes: which setter an
+/// option takes.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TwmrOptionKind {
+    /// A real number: `twmr_controller_set_option`.
+    Number = 0,
+    /// `true` or `false`: `twmr_controller_set_option_flag`.
+    Flag = 1,
+    /// A whole number >= 0: `twmr_controller_set_option_count`.
+    Count = 2,
+    /// One of a list of names: `twmr_controller_set_option_name`.
+    Name = 3,
+    /// Two numbers: `twmr_controller_set_option_pair`.
+    Pair = 4,
+}
+
+/// The kind of value the option `name` of `O` takes (the core's table).
+fn option_kind<O: Options>(name: &str) -> Result<TwmrOptionKind, TwmrStatus> {
+    let info = O::option(name).map_err(|_| TwmrStatus::UnknownName)?;
+    Ok(match info.kind {
+        OptionKind::Number => TwmrOptionKind::Number,
+        OptionKind::Flag => TwmrOptionKind::Flag,
+        OptionKind::Count { .. } => TwmrOptionKind::Count,
+        OptionKind::Name { .. } => TwmrOptionKind::Name,
+        OptionKind::Pair => TwmrOptionKind::Pair,
+    })
 }
 
 impl AnyOptions {
@@ -921,6 +957,36 @@ pub unsafe extern "C" fn twmr_controller_set_option(
 ) -> TwmrStatus {
     // SAFETY: forwarded.
     unsafe { set(controller, name, || Ok(OptionValue::Number(value))) }
+}
+
+/// Write the kind of value the option `name` of this controller's kind
+/// takes (one of `TwmrOptionKind`: which setter it needs) to `kind_out`: for
+/// a caller that reads options as text (`NAME=VALUE` from a configuration
+/// file or a command line, as examples/c/example.h does).
+///
+/// Errors: `TWMR_STATUS_NULL_POINTER`, `TWMR_STATUS_UNKNOWN_NAME` (no option
+/// of this name for this kind); `kind_out` is unwritten then.
+///
+/// # Safety
+/// `controller` is NULL or a live handle; `name` is NULL or a
+/// NUL-terminated string; `kind_out` is NULL or valid for one `uint32_t`.
+#[no_mangle]
+pub unsafe extern "C" fn twmr_controller_option_kind(
+    controller: *const TwmrController,
+    name: *const core::ffi::c_char,
+    kind_out: *mut u32,
+) -> TwmrStatus {
+    guard(|| {
+        // SAFETY: the caller passes NULL or valid pointers.
+        let (Some(c), Some(out)) = (unsafe { controller.as_ref() }, unsafe { kind_out.as_mut() })
+        else {
+            return Err(TwmrStatus::NullPointer);
+        };
+        // SAFETY: NULL or NUL-terminated, by the caller's promise.
+        let name = unsafe { c_str(name, TwmrStatus::UnknownName) }?;
+        *out = c.options.kind_of(name)? as u32;
+        Ok(())
+    })
 }
 
 /// Set the flag option `name` (e.g. `"preview"`, `"shaping"`) to `value`,

@@ -605,6 +605,22 @@ fn every_option_of_every_kind_is_reachable_by_its_setter() {
                         | (OptionKind::Pair, OptionValue::Pair(_))
                 )
             };
+            // twmr_controller_option_kind names the setter to use.
+            let mut k = 99;
+            let n = c(name);
+            // SAFETY: a live handle, a NUL-terminated name, a valid out-pointer.
+            assert_eq!(
+                unsafe { twmr_controller_option_kind(h, n.as_ptr(), &mut k) },
+                TwmrStatus::Ok
+            );
+            let setter = match option_kind {
+                OptionKind::Number => TwmrOptionKind::Number,
+                OptionKind::Flag => TwmrOptionKind::Flag,
+                OptionKind::Count { .. } => TwmrOptionKind::Count,
+                OptionKind::Name { .. } => TwmrOptionKind::Name,
+                OptionKind::Pair => TwmrOptionKind::Pair,
+            };
+            assert_eq!(k, setter as u32, "{kind:?} {name}");
             for v in others.iter().filter(|v| !fits(v)) {
                 assert_eq!(
                     set(h, name, *v),
@@ -617,6 +633,23 @@ fn every_option_of_every_kind_is_reachable_by_its_setter() {
             }
         }
         assert_eq!(fingerprint(h, 5), want, "{kind:?}");
+        let (mut k, unknown) = (99, c("no_such_option"));
+        // SAFETY: a live handle or NULL, NUL-terminated names, valid out-pointers.
+        unsafe {
+            assert_eq!(
+                twmr_controller_option_kind(h, unknown.as_ptr(), &mut k),
+                TwmrStatus::UnknownName
+            );
+            assert_eq!(
+                twmr_controller_option_kind(null(), unknown.as_ptr(), &mut k),
+                TwmrStatus::NullPointer
+            );
+            assert_eq!(
+                twmr_controller_option_kind(h, unknown.as_ptr(), null_mut()),
+                TwmrStatus::NullPointer
+            );
+        }
+        assert_eq!(k, 99, "unwritten on error");
         // SAFETY: live handles.
         unsafe {
             twmr_controller_drop(h);
