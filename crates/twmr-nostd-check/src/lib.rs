@@ -2,7 +2,8 @@
 //! built with `default-features = false`, driven in closed loop on the plant,
 //! following the paper's trapezoid (50) or the same motion given as samples
 //! (knots fitted at compile time into a `static`, with a yaw profile: a
-//! sampled command without a heap), plus two probes for BENCHMARKS.md's "on
+//! sampled command without a heap), or the trapezoid with the pitch from a
+//! raw IMU (`Controller::tick_imu`), plus two probes for BENCHMARKS.md's "on
 //! the robot" table: the size of each controller's state and the stack
 //! high-water mark of one tick.
 //!
@@ -12,64 +13,54 @@
 #![no_std]
 
 use core::f64::consts::FRAC_PI_2;
+use twmr_core::attitude::ImuSample;
 use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::{knots, Interpolation, Knot, Trajectory};
 use twmr_core::control::Controller;
 use twmr_core::lqr::{LqrController, LqrOptions};
 use twmr_core::mpc::{MpcController, MpcOptions};
+use twmr_core::options::Named;
 use twmr_core::pfc::{PfcController, PfcOptions};
 use twmr_core::plant::{External, Integrator, Plant, State, Torque};
 use twmr_core::{CoreError, RobotParams};
 
-/// The controllers a robot runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Kind {
-    /// The proposed method, default options.
-    Pfc,
-    /// The cascade PI/PD baseline (Table II).
-    Cascade,
-    /// Discrete LQR with integral action.
-    Lqr,
-    /// Constrained linear MPC with the active-set QP (its default solver,
-    /// the one without a heap).
-    Mpc,
+/// The controllers a robot runs: every kind of the core
+/// ([`ControllerKind::ALL`], in its order, by its names), each with its
+/// default options; the MPC with the active-set QP (its default solver, the
+/// one without a heap).
+pub use twmr_core::options::ControllerKind as Kind;
+
+/// Every kind, in table order (the core's list).
+pub fn kinds() -> impl Iterator<Item = Kind> {
+    <Kind as Named>::ALL.iter().copied()
 }
 
-impl Kind {
-    /// All of them, in table order.
-    pub const ALL: [Kind; 4] = [Kind::Pfc, Kind::Cascade, Kind::Lqr, Kind::Mpc];
-
-    /// Its name in tables and on the command line.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Kind::Pfc => "pfc",
-            Kind::Cascade => "cascade",
-            Kind::Lqr => "lqr",
-            Kind::Mpc => "mpc",
-        }
-    }
-
-    /// The kind named `name`.
-    pub fn from_name(name: &[u8]) -> Option<Self> {
-        Self::ALL.into_iter().find(|k| k.name().as_bytes() == name)
-    }
-
-    /// `core::mem::size_of` of the controller's state (bytes).
-    pub const fn state_size(self) -> usize {
-        match self {
-            Kind::Pfc => core::mem::size_of::<PfcController>(),
-            Kind::Cascade => core::mem::size_of::<CascadeController>(),
-            Kind::Lqr => core::mem::size_of::<LqrController>(),
-            Kind::Mpc => core::mem::size_of::<MpcController>(),
-        }
+/// `core::mem::size_of` of the controller's state (bytes).
+pub const fn state_size(kind: Kind) -> usize {
+    match kind {
+        Kind::Pfc => core::mem::size_of::<PfcController>(),
+        Kind::Cascade => core::mem::size_of::<CascadeController>(),
+        Kind::Lqr => core::mem::size_of::<LqrController>(),
+        Kind::Mpc => core::mem::size_of::<MpcController>(),
     }
 }
 
-/// What the controller follows.
+/// The kind named `name` (`pfc`, ...), if any.
+pub fn kind_named(name: &[u8]) -> Option<Kind> {
+    core::str::from_utf8(name).ok().and_then(Kind::lookup)
+}
+
+/// What the controller follows, and how it measures the pitch.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Command {
     /// The paper's trapezoid (50) after a 1 s hold.
     Paper,
+    /// The same trapezoid with the pitch from an IMU's raw channels: the
+    /// controller is ticked by [`Controller::tick_imu`] with the encoders'
+    /// channels and a gyro and an accelerometer on the axle (the
+    /// simulator's raw IMU, written here without std), and estimates the
+    /// pitch itself ([`twmr_core::attitude`]).
+    Imu,
     /// The same motion as [`SAMPLES`] samples (one per second, a cubic
     /// spline) with a yaw profile, from [`SAMPLED_KNOTS`] (a `static` fitted
     /// at compile time). The spline, because its `d''` is continuous: PCHIP
@@ -79,14 +70,15 @@ pub enum Command {
 }
 
 impl Command {
-    /// Both, in table order.
-    pub const ALL: [Command; 2] = [Command::Paper, Command::Samples];
+    /// All, in table order.
+    pub const ALL: [Command; 3] = [Command::Paper, Command::Samples, Command::Imu];
 
-    /// The suffix of a run's name (`pfc`, `pfc/samples`).
+    /// The suffix of a run's name (`pfc`, `pfc/samples`, `pfc/imu`).
     pub const fn suffix(self) -> &'static str {
         match self {
             Command::Paper => "",
             Command::Samples => "/samples",
+            Command::Imu => "/imu",
         }
     }
 
@@ -97,7 +89,7 @@ impl Command {
     /// samples (then [`SAMPLED_KNOTS`] is all zeros).
     pub fn trajectory(self) -> Result<Trajectory, CoreError> {
         match self {
-            Command::Paper => Ok(Trajectory::paper(1.0)),
+            Command::Paper | Command::Imu => Ok(Trajectory::paper(1.0)),
             Command::Samples => Trajectory::from_knots(&SAMPLED_KNOTS),
         }
     }
@@ -184,7 +176,8 @@ pub enum AnyController {
 
 impl AnyController {
     /// The controller of `kind` with default options believing the robot is
-    /// `model`.
+    /// `model` (exhaustive: a kind the core adds fails to compile here until
+    /// it is listed).
     ///
     /// # Errors
     /// As the controllers' constructors.
@@ -210,6 +203,15 @@ impl AnyController {
     }
 }
 
+/// What a raw IMU and the encoders give at one tick ([`Command::Imu`]).
+#[derive(Clone, Copy, Debug)]
+pub struct ImuReading {
+    /// The encoders' channels of [`Controller::tick_imu`].
+    pub encoders: State,
+    /// The IMU's raw sample.
+    pub imu: ImuSample,
+}
+
 /// The paper's scenario (IV-B) for `ticks` controller ticks: the robot with
 /// its 3 kg load, balanced at rest, the controller's model without the load,
 /// the trapezoid (50) after a 1 s hold (or [`Command::Samples`]), RK4 at a
@@ -231,6 +233,12 @@ pub struct PaperRun {
     pub k: usize,
     /// Sum of the squared position errors so far (m^2).
     pub sq_err: f64,
+    /// With [`Command::Imu`]: what the sensors give for the current state
+    /// (read after each advance, outside the tick), and the axle's speed at
+    /// the last reading (its change is the acceleration the accelerometer
+    /// feels).
+    pub reading: Option<ImuReading>,
+    last_speed: Option<f64>,
 }
 
 impl PaperRun {
@@ -246,12 +254,13 @@ impl PaperRun {
         };
         let plant = Plant::new(robot)?;
         let (x, _) = plant.equilibrium(None, FRAC_PI_2)?;
+        let imu = command == Command::Imu;
         let command = command.trajectory()?;
         let mut controller = AnyController::new(kind, model)?;
         let c = controller.get();
         c.reset(&command, &x);
         let ts = c.ts();
-        Ok(Self {
+        let mut run = Self {
             command,
             plant,
             x,
@@ -260,14 +269,52 @@ impl PaperRun {
             ts,
             k: 0,
             sq_err: 0.0,
-        })
+            reading: None,
+            last_speed: None,
+        };
+        if imu {
+            run.read_imu();
+        }
+        Ok(run)
     }
 
-    /// One tick of the controller (timed or probed by the caller).
+    /// The sensors of [`Command::Imu`] for the current state: the gyro, the
+    /// specific force in body axes of an accelerometer on the axle (the
+    /// axle's acceleration over the last tick, gravity), and the encoders'
+    /// channels (the wheels' travel relative to the body, no pitch).
+    fn read_imu(&mut self) {
+        let x = self.x;
+        let a = match self.last_speed {
+            Some(v) => (x[4] - v) / self.ts,
+            None => 0.0,
+        };
+        self.last_speed = Some(x[4]);
+        let g = self.plant.params().gravity;
+        let r = self.plant.params().wheel_radius;
+        let (sp, cp) = twmr_core::math::sin_cos(x[2]);
+        let mut encoders = x;
+        encoders[0] = x[0] - r * x[2];
+        encoders[4] = x[4] - r * x[6];
+        encoders[2] = f64::NAN;
+        self.reading = Some(ImuReading {
+            encoders,
+            imu: ImuSample {
+                gyro: x[6],
+                accel_x: a * cp - g * sp,
+                accel_z: a * sp + g * cp,
+            },
+        });
+    }
+
+    /// One tick of the controller (timed or probed by the caller): from the
+    /// state, or with [`Command::Imu`] from the encoders and the IMU.
     #[inline(never)]
     pub fn tick(&mut self) -> Torque {
         let t = self.k as f64 * self.ts;
-        self.controller.get().tick(t, &self.x)
+        match &self.reading {
+            Some(r) => self.controller.get().tick_imu(t, &r.encoders, &r.imu),
+            None => self.controller.get().tick(t, &self.x),
+        }
     }
 
     /// The plant over one period with `tau` held; accumulates the error.
@@ -282,6 +329,9 @@ impl PaperRun {
                 .step(&self.x, tau, &External::NONE, dt, Integrator::Rk4);
         }
         self.k += 1;
+        if self.reading.is_some() {
+            self.read_imu();
+        }
     }
 
     /// RMS position error so far (m).

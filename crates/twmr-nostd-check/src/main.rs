@@ -13,23 +13,27 @@
 //! same behaviour.
 //!
 //! - no argument: each controller runs the paper scenario (21 s) in closed
-//!   loop, following the trapezoid (50) (rows `pfc`, ...) and then the same
+//!   loop, following the trapezoid (50) (rows `pfc`, ...), then the same
 //!   motion as compile-time knots with a yaw profile (rows `pfc/samples`,
-//!   ...); prints its state size, the stack high-water of its ticks (the most
-//!   over every tick of the run, which includes ticks that recompute the
-//!   PFC's gains, and that of the last, ordinary tick) and the RMS position
-//!   error; exits non-zero if a controller fails or the robot falls, or if
-//!   the PFC's or the LQR's RMS error from the sampled command exceeds 5 cm
-//!   (they track it to about 0.7 and 3 cm; a command not followed would be
-//!   metres off; the cascade does not track even the trapezoid, see
-//!   BENCHMARKS.md).
+//!   ...), then the trapezoid with the pitch from a raw IMU, ticked by
+//!   `Controller::tick_imu` (rows `pfc/imu`, ...); prints its state size,
+//!   the stack high-water of its ticks (the most over every tick of the
+//!   run, which includes ticks that recompute the PFC's gains, and that of
+//!   the last, ordinary tick) and the RMS position error; exits non-zero if
+//!   a controller fails or the robot falls, or if a controller's RMS error
+//!   from the sampled command or on the IMU exceeds 5 cm (they track within
+//!   a few cm; a command not followed would be metres off; the cascade does
+//!   not track even the trapezoid, see BENCHMARKS.md, and is excepted).
 //! - `tick RUN N`: only `N` ticks of the run `RUN` (`pfc`, `cascade`, `lqr`,
-//!   or one of them with `/samples`), for callgrind's instruction counts.
+//!   `mpc`, or one of them with `/samples` or `/imu`), for callgrind's
+//!   instruction counts.
 #![cfg_attr(all(panic = "abort", not(feature = "std")), no_std)]
 #![cfg_attr(all(panic = "abort", not(feature = "std")), no_main)]
 
 use core::fmt::Write as _;
-use twmr_nostd_check::{stack_high_water, Command, Kind, PaperRun, PAINT_BYTES};
+use twmr_nostd_check::{
+    kind_named, kinds, stack_high_water, state_size, Command, Kind, PaperRun, PAINT_BYTES,
+};
 
 // The C library: the start-up code that calls `main`, and `write`, `abort`,
 // `memcpy`, `memset` (no_std links no default libraries).
@@ -89,7 +93,7 @@ fn parse(s: &[u8]) -> Option<usize> {
 fn run_named(name: &[u8]) -> Option<(Kind, Command)> {
     Command::ALL.into_iter().find_map(|c| {
         let stem = name.strip_suffix(c.suffix().as_bytes())?;
-        Some((Kind::from_name(stem)?, c))
+        Some((kind_named(stem)?, c))
     })
 }
 
@@ -115,7 +119,7 @@ fn report() -> i32 {
     out.flush();
     for (command, kind) in Command::ALL
         .into_iter()
-        .flat_map(|c| Kind::ALL.into_iter().map(move |k| (c, k)))
+        .flat_map(|c| kinds().map(move |k| (c, k)))
     {
         let Ok(mut run) = PaperRun::new(kind, command) else {
             let _ = writeln!(
@@ -153,7 +157,7 @@ fn report() -> i32 {
             kind.name(),
             command.suffix(),
             "",
-            kind.state_size(),
+            state_size(kind),
             stack,
             last,
             run.rms(),
