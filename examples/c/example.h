@@ -31,7 +31,9 @@
 #include "twmr.h"
 
 /* C99 storage aligned for a double (TWMR_STORAGE_ALIGN is 8), large enough
- * for a controller of any kind (the MPC's 31 KiB). */
+ * for a controller of any kind (the MPC's 31 KiB), since the kind comes
+ * from the command line; a firmware that runs one kind reserves
+ * twmr_controller_size_for(kind) bytes (4.6 KiB for the PFC). */
 static union {
     double align;
     unsigned char bytes[TWMR_CONTROLLER_STORAGE_SIZE];

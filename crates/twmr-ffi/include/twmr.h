@@ -24,9 +24,9 @@
 #define TWMR_STORAGE_ALIGN 8
 
 // Bytes that suffice for a controller of any kind (checked at compile
-// time): one size for every kind, the largest's, the MPC's (about 30 KiB;
-// the PFC, cascade and LQR alone keep 2-3.5 KiB of state).
-// `twmr_controller_size` gives the exact figure.
+// time): the largest's, the MPC's (its state is about 30 KiB; the PFC's,
+// the cascade's and the LQR's 2.8-4 KiB). `twmr_controller_size` gives the
+// exact figure, `twmr_controller_size_for(kind)` a kind's own.
 #define TWMR_CONTROLLER_STORAGE_SIZE 32768
 
 // Bytes that suffice for a plant's storage (checked at compile time).
@@ -179,8 +179,11 @@ typedef uint32_t TwmrOptionKind;
 #endif // __cplusplus
 
 // A controller (opaque), constructed by `twmr_controller_init` in storage
-// the caller owns. It keeps the model and the options it was built from,
-// so that setting an option rebuilds it.
+// the caller owns. The storage holds a head, the model and the options the
+// controller was built from (so that setting an option rebuilds it), and
+// after it the controller of its kind: a kind's storage is
+// `twmr_controller_size_for(kind)` bytes, the largest's
+// `twmr_controller_size()`.
 typedef struct TwmrController TwmrController;
 
 // The full nonlinear model of the robot, eq. (5)-(10) (opaque), in storage
@@ -417,8 +420,17 @@ TwmrStatus twmr_command_paper(double start, TwmrCommand *out);
 // every kind this library has.
 const char *twmr_controller_kind_name(size_t index);
 
-// Size in bytes of a controller's storage (any kind).
+// Size in bytes of a controller's storage for any kind (the largest's,
+// the MPC's; at most `TWMR_CONTROLLER_STORAGE_SIZE`).
 size_t twmr_controller_size(void);
+
+// Size in bytes of the storage of a controller of the kind named `kind`
+// (`"pfc"`, ...), for a firmware that reserves only what its kind needs;
+// 0 for NULL or an unknown kind.
+//
+// # Safety
+// `kind` is NULL or a NUL-terminated string.
+size_t twmr_controller_size_for(const char *kind);
 
 // Alignment in bytes of a controller's storage.
 size_t twmr_controller_align(void);

@@ -20,7 +20,8 @@
 namespace twmr {
 
 // A controller in storage of its own (TWMR_CONTROLLER_STORAGE_SIZE bytes,
-// enough for any kind: 32 KiB; mind it on a small stack).
+// enough for any kind: 32 KiB; mind it on a small stack, or use the C API
+// with twmr_controller_size_for(kind) bytes of your own).
 class Controller {
 public:
     // A controller of the kind named `kind` ("pfc", "cascade", "lqr", "mpc")

@@ -7,7 +7,9 @@
 //! Design:
 //! - **No heap.** Controllers and plants live in storage the caller provides
 //!   (static, stack or its own allocator): query the size and alignment with
-//!   `twmr_controller_size` / `twmr_controller_align` (or use the constants
+//!   `twmr_controller_size_for(kind)` (a kind's own: 4,736 bytes for the
+//!   PFC on x86_64) or `twmr_controller_size` (any kind's, the MPC's) and
+//!   `twmr_controller_align` (or use the constants
 //!   [`TWMR_CONTROLLER_STORAGE_SIZE`], [`TWMR_STORAGE_ALIGN`], checked at
 //!   compile time), then `twmr_controller_init` constructs the object there.
 //!   `twmr_controller_drop` ends its life; the storage is the caller's again.
@@ -583,24 +585,30 @@ pub unsafe extern "C" fn twmr_command_paper(start: f64, out: *mut TwmrCommand) -
 // Controllers
 
 /// The one registration of each controller kind of the core
-/// ([`ControllerKind`]) with its core type: the controller in place, its
-/// options, and what the ABI does with both. A kind the core adds does not
+/// ([`ControllerKind`]) with its core type: its options, and how the ABI
+/// builds, reaches and drops the controller in the caller's storage. A kind the core adds does not
 /// build until it is listed here (the matches on [`ControllerKind`] are
 /// exhaustive); its name, options and presets then come from the core.
 macro_rules! kinds {
     ($($kind:ident => $ty:ty),+ $(,)?) => {
-        /// One of the controllers, in place (no heap).
-        #[allow(clippy::large_enum_variant)] // the storage is sized for the largest anyway
-        enum AnyController {
-            $($kind($ty),)+
-        }
-
         /// The options of one of the controllers (its kind is the variant).
         #[derive(Clone, Copy)]
         #[allow(clippy::large_enum_variant)]
         enum AnyOptions {
             $($kind(<$ty as Configured>::Options),)+
         }
+
+        /// The largest controller's size, and the largest alignment.
+        const LARGEST: usize = {
+            let mut m = 0;
+            $(if size_of::<$ty>() > m { m = size_of::<$ty>(); })+
+            m
+        };
+        const CONTROLLER_ALIGN: usize = {
+            let mut m = align_of::<Head>();
+            $(if align_of::<$ty>() > m { m = align_of::<$ty>(); })+
+            m
+        };
 
         impl AnyOptions {
             /// The defaults of `kind` (those of the Python classes).
@@ -624,26 +632,73 @@ macro_rules! kinds {
                 }
             }
 
-            /// The controller believing `model` with these options.
-            fn build(&self, model: RobotParams) -> Result<AnyController, TwmrStatus> {
+            /// Bytes of the storage of a controller of this kind: the head
+            /// and the controller after it.
+            fn storage_size(&self) -> usize {
+                match self {
+                    $(Self::$kind(_) => BODY + size_of::<$ty>(),)+
+                }
+            }
+
+            /// Construct the controller believing `model` with these options
+            /// at `body` (nothing is written on an error).
+            ///
+            /// # Safety
+            /// `body` is aligned and writable for this kind's controller,
+            /// and holds no live controller (it is overwritten, not dropped).
+            unsafe fn build_at(&self, model: RobotParams, body: *mut u8) -> Result<(), TwmrStatus> {
                 match self {
                     $(Self::$kind(o) => {
-                        Ok(AnyController::$kind(<$ty as Configured>::configure(model, *o)?))
+                        let c = <$ty as Configured>::configure(model, *o)?;
+                        // SAFETY: as the caller promises.
+                        unsafe { body.cast::<$ty>().write(c) };
+                        Ok(())
                     })+
                 }
             }
-        }
 
-        impl AnyController {
-            fn get(&mut self) -> &mut dyn Controller {
+            /// Replace the controller at `body`, of this kind, by one built
+            /// with these options; on an error the old one stays.
+            ///
+            /// # Safety
+            /// `body` holds a live controller of this kind.
+            unsafe fn rebuild_at(&self, model: RobotParams, body: *mut u8) -> Result<(), TwmrStatus> {
                 match self {
-                    $(Self::$kind(c) => c,)+
+                    $(Self::$kind(o) => {
+                        let c = <$ty as Configured>::configure(model, *o)?;
+                        let body = body.cast::<$ty>();
+                        // SAFETY: a live controller of this kind (the
+                        // caller's promise), dropped and then overwritten.
+                        unsafe {
+                            core::ptr::drop_in_place(body);
+                            body.write(c);
+                        }
+                        Ok(())
+                    })+
                 }
             }
 
-            fn get_ref(&self) -> &dyn Controller {
+            /// The controller of this kind at `body`.
+            ///
+            /// # Safety
+            /// `body` holds a live controller of this kind, not otherwise
+            /// borrowed for `'a`.
+            unsafe fn get<'a>(&self, body: *mut u8) -> &'a mut dyn Controller {
                 match self {
-                    $(Self::$kind(c) => c,)+
+                    // SAFETY: as the caller promises.
+                    $(Self::$kind(_) => unsafe { &mut *body.cast::<$ty>() },)+
+                }
+            }
+
+            /// End the life of the controller of this kind at `body`.
+            ///
+            /// # Safety
+            /// `body` holds a live controller of this kind; it is not used
+            /// afterwards.
+            unsafe fn drop_at(&self, body: *mut u8) {
+                match self {
+                    // SAFETY: as the caller promises.
+                    $(Self::$kind(_) => unsafe { core::ptr::drop_in_place(body.cast::<$ty>()) },)+
                 }
             }
         }
@@ -768,21 +823,58 @@ pub extern "C" fn twmr_controller_kind_name(index: usize) -> *const core::ffi::c
 }
 
 /// A controller (opaque), constructed by `twmr_controller_init` in storage
-/// the caller owns. It keeps the model and the options it was built from,
-/// so that setting an option rebuilds it.
+/// the caller owns. The storage holds a head, the model and the options the
+/// controller was built from (so that setting an option rebuilds it), and
+/// after it the controller of its kind: a kind's storage is
+/// `twmr_controller_size_for(kind)` bytes, the largest's
+/// `twmr_controller_size()`.
 pub struct TwmrController {
+    head: Head,
+}
+
+/// The start of a controller's storage.
+struct Head {
     model: RobotParams,
     options: AnyOptions,
-    inner: AnyController,
+}
+
+/// Where the controller starts in its storage (bytes).
+const BODY: usize = size_of::<Head>().next_multiple_of(TWMR_STORAGE_ALIGN);
+
+/// The head and the controller of a live handle.
+///
+/// # Safety
+/// `h` is a live handle (non-null); the references live no longer than the
+/// call, and no other reference to the storage exists meanwhile.
+unsafe fn parts<'a>(h: *mut TwmrController) -> (&'a mut Head, *mut u8) {
+    // SAFETY: the head at the storage's start (the caller's promise); the
+    // controller `BODY` bytes further, within the storage, from the
+    // handle's own pointer (not from the head's reference).
+    unsafe { (&mut (*h).head, h.cast::<u8>().add(BODY)) }
+}
+
+/// The controller of a live handle, or `None` for NULL.
+///
+/// # Safety
+/// As [`parts`], with `h` NULL or live.
+unsafe fn live<'a>(h: *mut TwmrController) -> Option<&'a mut dyn Controller> {
+    if h.is_null() {
+        return None;
+    }
+    // SAFETY: non-null and live by the caller's promise.
+    let (head, body) = unsafe { parts(h) };
+    let options = head.options;
+    // SAFETY: a live controller of the head's kind at `body`.
+    Some(unsafe { options.get(body) })
 }
 
 /// Alignment (bytes) that suffices for every twmr object's storage; e.g. a
 /// union with a `double` in C99, `_Alignas(8)` in C11.
 pub const TWMR_STORAGE_ALIGN: usize = 8;
 /// Bytes that suffice for a controller of any kind (checked at compile
-/// time): one size for every kind, the largest's, the MPC's (about 30 KiB;
-/// the PFC, cascade and LQR alone keep 2-3.5 KiB of state).
-/// `twmr_controller_size` gives the exact figure.
+/// time): the largest's, the MPC's (its state is about 30 KiB; the PFC's,
+/// the cascade's and the LQR's 2.8-4 KiB). `twmr_controller_size` gives the
+/// exact figure, `twmr_controller_size_for(kind)` a kind's own.
 pub const TWMR_CONTROLLER_STORAGE_SIZE: usize = 32768;
 /// Bytes that suffice for a plant's storage (checked at compile time).
 pub const TWMR_PLANT_STORAGE_SIZE: usize = 512;
@@ -793,21 +885,39 @@ pub const TWMR_ARM_HORIZONTAL: f64 = 1.570_796_326_794_896_6;
 
 const _: () = assert!(TWMR_ARM_HORIZONTAL == core::f64::consts::FRAC_PI_2);
 
-const _: () = assert!(size_of::<TwmrController>() <= TWMR_CONTROLLER_STORAGE_SIZE);
-const _: () = assert!(align_of::<TwmrController>() <= TWMR_STORAGE_ALIGN);
+const _: () = assert!(BODY + LARGEST <= TWMR_CONTROLLER_STORAGE_SIZE);
+const _: () = assert!(CONTROLLER_ALIGN <= TWMR_STORAGE_ALIGN);
 const _: () = assert!(size_of::<TwmrPlant>() <= TWMR_PLANT_STORAGE_SIZE);
 const _: () = assert!(align_of::<TwmrPlant>() <= TWMR_STORAGE_ALIGN);
 
-/// Size in bytes of a controller's storage (any kind).
+/// Size in bytes of a controller's storage for any kind (the largest's,
+/// the MPC's; at most `TWMR_CONTROLLER_STORAGE_SIZE`).
 #[no_mangle]
 pub extern "C" fn twmr_controller_size() -> usize {
-    size_of::<TwmrController>()
+    BODY + LARGEST
+}
+
+/// Size in bytes of the storage of a controller of the kind named `kind`
+/// (`"pfc"`, ...), for a firmware that reserves only what its kind needs;
+/// 0 for NULL or an unknown kind.
+///
+/// # Safety
+/// `kind` is NULL or a NUL-terminated string.
+#[no_mangle]
+pub unsafe extern "C" fn twmr_controller_size_for(kind: *const core::ffi::c_char) -> usize {
+    // SAFETY: NULL or NUL-terminated, by the caller's promise.
+    match unsafe { c_str(kind, TwmrStatus::UnknownName) } {
+        Ok(name) => ControllerKind::lookup(name)
+            .map(|k| AnyOptions::defaults(k).storage_size())
+            .unwrap_or(0),
+        Err(_) => 0,
+    }
 }
 
 /// Alignment in bytes of a controller's storage.
 #[no_mangle]
 pub extern "C" fn twmr_controller_align() -> usize {
-    align_of::<TwmrController>()
+    CONTROLLER_ALIGN
 }
 
 /// Check caller storage for a `T` and return it typed.
@@ -880,19 +990,28 @@ pub unsafe extern "C" fn twmr_controller_init(
         };
         // SAFETY: NULL or NUL-terminated, by the caller's promise.
         let kind = unsafe { c_str(kind, TwmrStatus::UnknownName) }?;
-        let dst = checked_storage::<TwmrController>(storage, storage_size)?;
+        if storage.is_null() {
+            return Err(TwmrStatus::NullPointer);
+        }
         let kind = ControllerKind::lookup(kind).ok_or(TwmrStatus::UnknownName)?;
-        let model = RobotParams::from(model);
         let options = AnyOptions::defaults(kind);
-        let inner = options.build(model)?;
-        // SAFETY: `dst` is non-null, large enough and aligned (checked).
+        if storage_size < options.storage_size() {
+            return Err(TwmrStatus::StorageTooSmall);
+        }
+        if !(storage as usize).is_multiple_of(CONTROLLER_ALIGN) {
+            return Err(TwmrStatus::StorageMisaligned);
+        }
+        let model = RobotParams::from(model);
+        let dst = storage.cast::<TwmrController>();
+        // SAFETY: the storage holds the head and this kind's controller at
+        // `BODY` (its size checked), aligned (checked; `BODY` is a multiple
+        // of the alignment), writable and not in use (the caller's promise).
         unsafe {
+            options.build_at(model, storage.cast::<u8>().add(BODY))?;
             dst.write(TwmrController {
-                model,
-                options,
-                inner,
-            })
-        };
+                head: Head { model, options },
+            });
+        }
         *out = dst;
         Ok(())
     })
@@ -910,16 +1029,20 @@ unsafe fn set<'v>(
     value: impl FnOnce() -> Result<OptionValue<'v>, TwmrStatus>,
 ) -> TwmrStatus {
     guard(|| {
-        // SAFETY: the caller passes NULL or a valid pointer.
-        let c = unsafe { controller.as_mut() }.ok_or(TwmrStatus::NullPointer)?;
+        if controller.is_null() {
+            return Err(TwmrStatus::NullPointer);
+        }
         // SAFETY: NULL or NUL-terminated, by the caller's promise.
         let name = unsafe { c_str(name, TwmrStatus::UnknownName) }?;
-        let mut options = c.options;
+        // SAFETY: non-null, live by the caller's promise.
+        let (head, body) = unsafe { parts(controller) };
+        let mut options = head.options;
         options.set(name, value()?)?;
         options.check_no_heap()?;
-        let inner = options.build(c.model)?;
-        c.options = options;
-        c.inner = inner;
+        // SAFETY: a live controller of the options' kind at `body` (an
+        // option never changes the kind).
+        unsafe { options.rebuild_at(head.model, body) }?;
+        head.options = options;
         Ok(())
     })
 }
@@ -984,7 +1107,7 @@ pub unsafe extern "C" fn twmr_controller_option_kind(
         };
         // SAFETY: NULL or NUL-terminated, by the caller's promise.
         let name = unsafe { c_str(name, TwmrStatus::UnknownName) }?;
-        *out = c.options.kind_of(name)? as u32;
+        *out = c.head.options.kind_of(name)? as u32;
         Ok(())
     })
 }
@@ -1091,7 +1214,7 @@ pub unsafe extern "C" fn twmr_controller_reset(
 ) -> TwmrStatus {
     guard(|| {
         // SAFETY: the caller passes NULL or valid pointers.
-        let (c, cmd) = unsafe { (controller.as_mut(), command.as_ref()) };
+        let (c, cmd) = unsafe { (live(controller), command.as_ref()) };
         let (Some(c), Some(cmd)) = (c, cmd) else {
             return Err(TwmrStatus::NullPointer);
         };
@@ -1101,7 +1224,7 @@ pub unsafe extern "C" fn twmr_controller_reset(
         // SAFETY: for samples, the knots as the caller promises (see
         // `TwmrCommand::knots`).
         let traj = unsafe { cmd.to_core() }?;
-        c.inner.get().reset(&traj, &x);
+        c.reset(&traj, &x);
         Ok(())
     })
 }
@@ -1164,10 +1287,10 @@ pub unsafe extern "C" fn twmr_controller_tick(
     }
     let status = guard(|| {
         // SAFETY: non-null (checked), live by the caller's promise.
-        let c = unsafe { &mut *controller };
+        let c = unsafe { live(controller) }.ok_or(TwmrStatus::NullPointer)?;
         // SAFETY: 8 readable doubles.
         let x = unsafe { read_state(measured) }?;
-        let tau: Torque = c.inner.get().tick(t, &x);
+        let tau: Torque = c.tick(t, &x);
         // SAFETY: 3 writable doubles.
         unsafe { write::<3>(tau_out, [tau[0], tau[1], tau[2]]) }
     });
@@ -1216,7 +1339,7 @@ pub unsafe extern "C" fn twmr_controller_tick_imu(
     }
     let status = guard(|| {
         // SAFETY: non-null (checked), live by the caller's promise.
-        let c = unsafe { &mut *controller };
+        let c = unsafe { live(controller) }.ok_or(TwmrStatus::NullPointer)?;
         // SAFETY: 8 and 3 readable doubles.
         let (x, [gyro, accel_x, accel_z]) = unsafe { (read_state(encoders)?, read::<3>(imu)?) };
         let sample = ImuSample {
@@ -1224,7 +1347,7 @@ pub unsafe extern "C" fn twmr_controller_tick_imu(
             accel_x,
             accel_z,
         };
-        let tau: Torque = c.inner.get().tick_imu(t, &x, &sample);
+        let tau: Torque = c.tick_imu(t, &x, &sample);
         // SAFETY: 3 writable doubles.
         unsafe { write::<3>(tau_out, [tau[0], tau[1], tau[2]]) }
     });
@@ -1270,7 +1393,9 @@ pub unsafe extern "C" fn twmr_controller_status(
 ) -> TwmrStatus {
     guard(|| {
         // SAFETY: the caller passes NULL or valid pointers.
-        let (Some(c), Some(out)) = (unsafe { controller.as_ref() }, unsafe { out.as_mut() }) else {
+        let (Some(c), Some(out)) = (unsafe { live(controller.cast_mut()) }, unsafe {
+            out.as_mut()
+        }) else {
             return Err(TwmrStatus::NullPointer);
         };
         // Every field by name, both ways: a flag the core adds fails to
@@ -1284,7 +1409,7 @@ pub unsafe extern "C" fn twmr_controller_status(
             imu_stale,
             encoders_stale,
             wheel_slip,
-        } = c.inner.get_ref().status();
+        } = c.status();
         *out = TwmrControllerStatus {
             bad_measurement,
             numerical_fault,
@@ -1343,7 +1468,9 @@ pub unsafe extern "C" fn twmr_controller_info(
 ) -> TwmrStatus {
     guard(|| {
         // SAFETY: the caller passes NULL or valid pointers.
-        let (Some(c), Some(out)) = (unsafe { controller.as_ref() }, unsafe { out.as_mut() }) else {
+        let (Some(c), Some(out)) = (unsafe { live(controller.cast_mut()) }, unsafe {
+            out.as_mut()
+        }) else {
             return Err(TwmrStatus::NullPointer);
         };
         // Every field by name, both ways: a signal the core adds fails to
@@ -1361,7 +1488,7 @@ pub unsafe extern "C" fn twmr_controller_info(
             d,
             theta_p,
             gyro_bias,
-        } = c.inner.get_ref().info();
+        } = c.info();
         *out = TwmrTickInfo {
             d_cmd,
             theta_p_cmd,
@@ -1386,9 +1513,9 @@ pub unsafe extern "C" fn twmr_controller_info(
 /// `controller` is NULL or a live handle.
 #[no_mangle]
 pub unsafe extern "C" fn twmr_controller_ts(controller: *const TwmrController) -> f64 {
-    // SAFETY: the caller passes NULL or a valid pointer.
-    match unsafe { controller.as_ref() } {
-        Some(c) => c.inner.get_ref().ts(),
+    // SAFETY: the caller passes NULL or a live handle.
+    match unsafe { live(controller.cast_mut()) } {
+        Some(c) => c.ts(),
         None => f64::NAN,
     }
 }
@@ -1401,9 +1528,12 @@ pub unsafe extern "C" fn twmr_controller_ts(controller: *const TwmrController) -
 #[no_mangle]
 pub unsafe extern "C" fn twmr_controller_drop(controller: *mut TwmrController) {
     if !controller.is_null() {
-        // SAFETY: a live handle, constructed by `twmr_controller_init`.
+        // SAFETY: a live handle, constructed by `twmr_controller_init`; not
+        // used afterwards (the caller's promise).
         let _ = guard(|| {
-            unsafe { core::ptr::drop_in_place(controller) };
+            let (head, body) = unsafe { parts(controller) };
+            let options = head.options;
+            unsafe { options.drop_at(body) };
             Ok(())
         });
     }

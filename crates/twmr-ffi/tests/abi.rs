@@ -70,6 +70,30 @@ fn init(
     }
 }
 
+/// `twmr_controller_init` of the kind `kind` into storage of exactly
+/// `twmr_controller_size_for(kind)` bytes (8-aligned words on the heap),
+/// returned with the handle: it must outlive it.
+fn init_exact(model: &TwmrRobotParams, kind: &str) -> (Vec<u64>, *mut TwmrController) {
+    let name = c(kind);
+    // SAFETY: a NUL-terminated string.
+    let size = unsafe { twmr_controller_size_for(name.as_ptr()) };
+    assert!(size > 0, "{kind}");
+    let mut words = vec![0u64; size.div_ceil(8)];
+    let mut h = null_mut();
+    // SAFETY: `size` writable, aligned bytes (at least), valid pointers.
+    let status = unsafe {
+        twmr_controller_init(
+            words.as_mut_ptr().cast(),
+            size,
+            model,
+            name.as_ptr(),
+            &mut h,
+        )
+    };
+    assert_eq!(status, TwmrStatus::Ok, "{kind}");
+    (words, h)
+}
+
 /// Set one option through the ABI's setter for the kind of `value`.
 fn set(h: *mut TwmrController, name: &str, value: OptionValue<'_>) -> TwmrStatus {
     let n = c(name);
@@ -216,6 +240,7 @@ fn every_kind_of_the_core_is_listed_constructible_and_fits_the_storage() {
     // holds the largest (the MPC's).
     let model = params_default();
     let mut st = controller_storage();
+    let mut sizes = Vec::new();
     let mut n = 0;
     while !twmr_controller_kind_name(n).is_null() {
         n += 1;
@@ -227,7 +252,34 @@ fn every_kind_of_the_core_is_listed_constructible_and_fits_the_storage() {
         assert_eq!(name.to_str(), Ok(kind.name()));
         let h = init(&mut st, &model, kind.name()).expect("init");
         let size = per_kind(kind, Size);
-        assert!(size < twmr_controller_size(), "{kind:?}: {size}");
+        // The kind's own storage: the controller and a head (the model and
+        // the options), no more than any kind's.
+        let own = c(kind.name());
+        // SAFETY: a NUL-terminated string.
+        let own_size = unsafe { twmr_controller_size_for(own.as_ptr()) };
+        assert!(
+            size < own_size && own_size <= size + 2048,
+            "{kind:?}: {size} {own_size}"
+        );
+        assert!(own_size <= twmr_controller_size(), "{kind:?}");
+        // One byte less is refused; exactly that size is enough.
+        let mut words = vec![0u64; own_size.div_ceil(8)];
+        let mut small = null_mut();
+        // SAFETY: at least `own_size` writable aligned bytes, valid pointers.
+        unsafe {
+            let p = words.as_mut_ptr().cast();
+            assert_eq!(
+                twmr_controller_init(p, own_size - 1, &model, own.as_ptr(), &mut small),
+                TwmrStatus::StorageTooSmall
+            );
+            assert_eq!(
+                twmr_controller_init(p, own_size, &model, own.as_ptr(), &mut small),
+                TwmrStatus::Ok
+            );
+            assert_eq!(twmr_controller_ts(small), 1e-3);
+            twmr_controller_drop(small);
+        }
+        sizes.push((kind, own_size));
         // SAFETY: a live handle.
         unsafe {
             assert_eq!(twmr_controller_ts(h), 1e-3);
@@ -239,6 +291,17 @@ fn every_kind_of_the_core_is_listed_constructible_and_fits_the_storage() {
         per_kind(ControllerKind::Mpc, Size) > 16 * 1024,
         "the MPC is the large one"
     );
+    // The size for any kind is the largest kind's.
+    assert_eq!(
+        sizes.iter().map(|&(_, s)| s).max(),
+        Some(twmr_controller_size())
+    );
+    eprintln!("storage per kind (bytes): {sizes:?}");
+    // SAFETY: NULL and a NUL-terminated string.
+    unsafe {
+        assert_eq!(twmr_controller_size_for(null()), 0);
+        assert_eq!(twmr_controller_size_for(c("robust").as_ptr()), 0);
+    }
     for bad in ["", "PFC", "robust", "pfc "] {
         assert_eq!(init(&mut st, &model, bad), Err(TwmrStatus::UnknownName));
     }
@@ -265,9 +328,10 @@ fn bad_pointers_and_storage_are_refused_with_codes() {
     let mut st = controller_storage();
     let base = st.0.as_mut_ptr().cast::<c_void>();
     let mut h: *mut TwmrController = null_mut();
-    let size = twmr_controller_size();
     let pfc = c("pfc");
     let k = pfc.as_ptr();
+    // SAFETY: a NUL-terminated string.
+    let size = unsafe { twmr_controller_size_for(k) };
     assert!(size <= TWMR_CONTROLLER_STORAGE_SIZE && twmr_controller_align() <= TWMR_STORAGE_ALIGN);
     // SAFETY (all calls below): pointers are NULL or valid for the sizes given.
     unsafe {
@@ -706,7 +770,8 @@ impl Sensing {
 }
 
 /// The closed loop of the C example, in Rust through the ABI: the
-/// controller of `kind` with the options `settings` (set in that order),
+/// controller of `kind` in storage of its kind's size with the options
+/// `settings` (set in that order),
 /// the plant's RK4 substeps (four per tick) through the ABI, the true
 /// robot's motors clamping the torques, as the core's simulator does; with
 /// [`Sensing::RawImu`] the core's sensor model reads the plant (the sensor
@@ -721,9 +786,9 @@ fn abi_run(
     sensing: Sensing,
     ticks: usize,
 ) -> Vec<[f64; 3]> {
-    let mut cs = controller_storage();
     let mut ps = Storage::<TWMR_PLANT_STORAGE_SIZE>([0; TWMR_PLANT_STORAGE_SIZE]);
-    let c = init(&mut cs, model, kind.name()).expect("init");
+    // The kind's own storage, no larger (options rebuild within it).
+    let (_storage, c) = init_exact(model, kind.name());
     for (name, value) in settings {
         assert_eq!(set(c, name, *value), TwmrStatus::Ok, "{name}");
     }
