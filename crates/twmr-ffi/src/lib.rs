@@ -1145,7 +1145,7 @@ pub unsafe extern "C" fn twmr_controller_set_option_count(
 }
 
 /// Set the named option `name` to the name `value`, e.g. `("preset",
-/// "paper")`, `("speed_estimate", "fused")`, `("constraint", "relay51")`, as
+/// "paper")`, `("speed_estimate", "fused")`, `("constraint", "relay_51")`, as
 /// `twmr_controller_set_option` does for numbers;
 /// `TWMR_STATUS_INVALID_ARGUMENT` for a name the option does not accept. The
 /// presets are the core's (Python's `preset=`): the PFC's `"default"`,
