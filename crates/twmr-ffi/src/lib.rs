@@ -7,7 +7,9 @@
 //! Design:
 //! - **No heap.** Controllers and plants live in storage the caller provides
 //!   (static, stack or its own allocator): query the size and alignment with
-//!   `twmr_controller_size` / `twmr_controller_align` (or use the constants
+//!   `twmr_controller_size_for(kind)` (a kind's own: 4,736 bytes for the
+//!   PFC on x86_64) or `twmr_controller_size` (any kind's, the MPC's) and
+//!   `twmr_controller_align` (or use the constants
 //!   [`TWMR_CONTROLLER_STORAGE_SIZE`], [`TWMR_STORAGE_ALIGN`], checked at
 //!   compile time), then `twmr_controller_init` constructs the object there.
 //!   `twmr_controller_drop` ends its life; the storage is the caller's again.
@@ -18,9 +20,18 @@
 //!   panic cannot be caught: the panic handler below halts the core, for the
 //!   watchdog to reset it.
 //!   A null pointer or a misaligned or too small storage is refused.
-//! - Enumerated options are `uint32_t` fields (a Rust enum read from C memory
-//!   with an unknown value would be undefined behaviour); the enums of the
-//!   header name the values.
+//! - **Controllers by name, options by name**, from twmr-core's tables
+//!   ([`twmr_core::options`]): `twmr_controller_init` takes a kind's name
+//!   (`"pfc"`, `"cascade"`, `"lqr"`, `"mpc"`; [`ControllerKind`]) and builds
+//!   it with its defaults (Python's); `twmr_controller_set_option` and its
+//!   siblings for flags, counts, names and pairs set one option by its
+//!   Python name (`preset` included) and rebuild the controller from the
+//!   model and the options it keeps (one construction per option set, in
+//!   its own storage: no heap, and nothing of it in the tick). No option
+//!   name, default or preset is written here.
+//! - Enumerated arguments of plain functions are `uint32_t` (a Rust enum
+//!   read from C memory with an unknown value would be undefined
+//!   behaviour); the enums of the header name the values.
 //! - **Thread safety**: no global state. Distinct objects may be used from
 //!   different threads at once; one object must not be used from two threads
 //!   at once.
@@ -31,14 +42,15 @@ use core::ffi::c_void;
 use core::mem::{align_of, size_of};
 #[cfg(feature = "std")]
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use twmr_core::cascade::{CascadeController, CascadeOptions};
+use twmr_core::attitude::ImuSample;
+use twmr_core::cascade::CascadeController;
 use twmr_core::command::{fit_knots, validate_samples, Interpolation, Knot, Trajectory};
-use twmr_core::control::Controller;
-use twmr_core::lqr::{LqrController, LqrOptions, LqrReference};
-use twmr_core::monitor::SpeedEstimate;
-use twmr_core::pfc::{PfcController, PfcOptions};
+use twmr_core::control::{Controller, Status, TickInfo};
+use twmr_core::lqr::LqrController;
+use twmr_core::mpc::{MpcController, MpcSolver};
+use twmr_core::options::{Configured, ControllerKind, Named, OptionKind, OptionValue, Options};
+use twmr_core::pfc::PfcController;
 use twmr_core::plant::{External, Integrator, Plant, State, Torque};
-use twmr_core::shared::SharedOptions;
 use twmr_core::{CoreError, RobotParams};
 
 /// What a call returned. `TWMR_STATUS_OK` is 0; every other value is an
@@ -58,7 +70,8 @@ pub enum TwmrStatus {
     InvalidParameter = 4,
     /// An input has a non-finite entry.
     NonFinite = 5,
-    /// An option or argument is out of range (unknown kind, ts <= 0, ...).
+    /// An option or argument is out of range (ts <= 0, a name a named option
+    /// does not accept, an unknown command kind, ...).
     InvalidArgument = 6,
     /// No balanced posture exists for the load and arm angle.
     NoEquilibrium = 7,
@@ -66,6 +79,15 @@ pub enum TwmrStatus {
     PfcDesign = 8,
     /// A panic was caught at the boundary (a bug in twmr: please report).
     Panic = 9,
+    /// No controller kind, or no option of the controller's kind, has this
+    /// name.
+    UnknownName = 10,
+    /// The option takes another kind of value (a number, a flag, a count, a
+    /// name or a pair: use its setter).
+    WrongValueKind = 11,
+    /// The option applies only with another option's value (e.g.
+    /// `load_update_period` needs `load_estimation` = `"continuous"`).
+    OptionNeeds = 12,
 }
 
 impl From<CoreError> for TwmrStatus {
@@ -75,6 +97,7 @@ impl From<CoreError> for TwmrStatus {
             CoreError::NonFinite { .. } => Self::NonFinite,
             CoreError::NoEquilibrium { .. } => Self::NoEquilibrium,
             CoreError::Pfc(_) => Self::PfcDesign,
+            CoreError::OptionNeeds { .. } => Self::OptionNeeds,
             _ => Self::InvalidArgument,
         }
     }
@@ -124,6 +147,9 @@ pub extern "C" fn twmr_status_message(status: i32) -> *const core::ffi::c_char {
         7 => c"no balanced posture exists for this load and arm angle",
         8 => c"the PFC design has no gains",
         9 => c"a panic was caught at the C boundary (a bug in twmr)",
+        10 => c"no controller kind or option has this name",
+        11 => c"the option takes another kind of value",
+        12 => c"the option applies only with another option's value",
         _ => c"unknown status code",
     };
     s.as_ptr()
@@ -558,176 +584,298 @@ pub unsafe extern "C" fn twmr_command_paper(start: f64, out: *mut TwmrCommand) -
 // ---------------------------------------------------------------------------
 // Controllers
 
-/// Values of `TwmrControllerOptions::kind`.
-#[repr(u32)]
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TwmrControllerKind {
-    /// The proposed method: SPADO + PFC + torque constraint conditions +
-    /// RTOB, with the arm and yaw DOB + PD (the Python `PfcController`).
-    Pfc = 0,
-    /// The conventional cascade PI/PD (Table II; `CascadeController`).
-    Cascade = 1,
-    /// Discrete LQR with integral action and SPADO (`LqrController`).
-    Lqr = 2,
-}
+/// The one registration of each controller kind of the core
+/// ([`ControllerKind`]) with its core type: its options, and how the ABI
+/// builds, reaches and drops the controller in the caller's storage. A kind the core adds does not
+/// build until it is listed here (the matches on [`ControllerKind`] are
+/// exhaustive); its name, options and presets then come from the core.
+macro_rules! kinds {
+    ($($kind:ident => $ty:ty),+ $(,)?) => {
+        /// The options of one of the controllers (its kind is the variant).
+        #[derive(Clone, Copy)]
+        #[allow(clippy::large_enum_variant)]
+        enum AnyOptions {
+            $($kind(<$ty as Configured>::Options),)+
+        }
 
-/// Values of `TwmrControllerOptions::preset`.
-#[repr(u32)]
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TwmrPreset {
-    /// The library's defaults (those of the Python classes).
-    Default = 0,
-    /// The PFC exactly as printed in the paper (`preset="paper"` in Python);
-    /// only for `TWMR_CONTROLLER_KIND_PFC`.
-    Paper = 1,
-    /// The robust design of each kind, not in the paper: the offset-free
-    /// PFC (`PfcController(preset="offset_free")`), the cascade with gains
-    /// designed for the model (`CascadeController(preset="tuned")`), the LQR
-    /// following the model's stable inversion of the command
-    /// (`LqrController(reference="inversion")`).
-    Robust = 2,
-}
-
-/// How to build a controller. Fill with `twmr_controller_options_default`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TwmrControllerOptions {
-    /// One of `TwmrControllerKind`.
-    pub kind: u32,
-    /// One of `TwmrPreset`.
-    pub preset: u32,
-    /// Sampling period (s), > 0; the default is 0.001 (1 kHz).
-    pub ts: f64,
-    /// Slip detection and traction control (m/s, > 0; `INFINITY`, the
-    /// default, for none): `slip_speed` in Python. 0.3 on a robot whose
-    /// position comes from wheel encoders.
-    pub slip_speed: f64,
-    /// `d'` from the complementary filter of the encoders' speed and the
-    /// linearized balance's acceleration (`speed_estimate="fused"` in
-    /// Python) instead of as measured (`false`, the default).
-    pub fused_speed: bool,
-    /// The friction coefficient of a traction bound `|f_d| <= mu N` added to
-    /// the force limit (37) (`INFINITY`, the default, for none):
-    /// `traction_limit` in Python.
-    pub traction_limit: f64,
-}
-
-/// Default options: the PFC with the library's defaults at 1 kHz.
-///
-/// # Safety
-/// `out` is NULL or points to writable memory for one
-/// `TwmrControllerOptions`.
-#[no_mangle]
-pub unsafe extern "C" fn twmr_controller_options_default(
-    out: *mut TwmrControllerOptions,
-) -> TwmrStatus {
-    guard(|| {
-        // SAFETY: the caller passes NULL or a valid pointer.
-        let out = unsafe { out.as_mut() }.ok_or(TwmrStatus::NullPointer)?;
-        let shared = PfcOptions::default().shared;
-        *out = TwmrControllerOptions {
-            kind: TwmrControllerKind::Pfc as u32,
-            preset: TwmrPreset::Default as u32,
-            ts: shared.ts,
-            slip_speed: shared.monitor.slip_speed,
-            fused_speed: false,
-            traction_limit: shared.traction_limit,
+        /// The largest controller's size, and the largest alignment.
+        const LARGEST: usize = {
+            let mut m = 0;
+            $(if size_of::<$ty>() > m { m = size_of::<$ty>(); })+
+            m
         };
-        Ok(())
+        const CONTROLLER_ALIGN: usize = {
+            let mut m = align_of::<Head>();
+            $(if align_of::<$ty>() > m { m = align_of::<$ty>(); })+
+            m
+        };
+
+        impl AnyOptions {
+            /// The defaults of `kind` (those of the Python classes).
+            fn defaults(kind: ControllerKind) -> Self {
+                match kind {
+                    $(ControllerKind::$kind => Self::$kind(Default::default()),)+
+                }
+            }
+
+            /// Set the option `name` to `value` (see [`set_option`]).
+            fn set(&mut self, name: &str, value: OptionValue<'_>) -> Result<(), TwmrStatus> {
+                match self {
+                    $(Self::$kind(o) => set_option(o, name, value),)+
+                }
+            }
+
+            /// The kind of value the option `name` takes.
+            fn kind_of(&self, name: &str) -> Result<TwmrOptionKind, TwmrStatus> {
+                match self {
+                    $(Self::$kind(_) => option_kind::<<$ty as Configured>::Options>(name),)+
+                }
+            }
+
+            /// Bytes of the storage of a controller of this kind: the head
+            /// and the controller after it.
+            fn storage_size(&self) -> usize {
+                match self {
+                    $(Self::$kind(_) => BODY + size_of::<$ty>(),)+
+                }
+            }
+
+            /// Construct the controller believing `model` with these options
+            /// at `body` (nothing is written on an error).
+            ///
+            /// # Safety
+            /// `body` is aligned and writable for this kind's controller,
+            /// and holds no live controller (it is overwritten, not dropped).
+            unsafe fn build_at(&self, model: RobotParams, body: *mut u8) -> Result<(), TwmrStatus> {
+                match self {
+                    $(Self::$kind(o) => {
+                        let c = <$ty as Configured>::configure(model, *o)?;
+                        // SAFETY: as the caller promises.
+                        unsafe { body.cast::<$ty>().write(c) };
+                        Ok(())
+                    })+
+                }
+            }
+
+            /// Replace the controller at `body`, of this kind, by one built
+            /// with these options; on an error the old one stays.
+            ///
+            /// # Safety
+            /// `body` holds a live controller of this kind.
+            unsafe fn rebuild_at(&self, model: RobotParams, body: *mut u8) -> Result<(), TwmrStatus> {
+                match self {
+                    $(Self::$kind(o) => {
+                        let c = <$ty as Configured>::configure(model, *o)?;
+                        let body = body.cast::<$ty>();
+                        // SAFETY: a live controller of this kind (the
+                        // caller's promise), dropped and then overwritten.
+                        unsafe {
+                            core::ptr::drop_in_place(body);
+                            body.write(c);
+                        }
+                        Ok(())
+                    })+
+                }
+            }
+
+            /// The controller of this kind at `body`.
+            ///
+            /// # Safety
+            /// `body` holds a live controller of this kind, not otherwise
+            /// borrowed for `'a`.
+            unsafe fn get<'a>(&self, body: *mut u8) -> &'a mut dyn Controller {
+                match self {
+                    // SAFETY: as the caller promises.
+                    $(Self::$kind(_) => unsafe { &mut *body.cast::<$ty>() },)+
+                }
+            }
+
+            /// End the life of the controller of this kind at `body`.
+            ///
+            /// # Safety
+            /// `body` holds a live controller of this kind; it is not used
+            /// afterwards.
+            unsafe fn drop_at(&self, body: *mut u8) {
+                match self {
+                    // SAFETY: as the caller promises.
+                    $(Self::$kind(_) => unsafe { core::ptr::drop_in_place(body.cast::<$ty>()) },)+
+                }
+            }
+        }
+    };
+}
+
+kinds!(
+    Pfc => PfcController,
+    Cascade => CascadeController,
+    Lqr => LqrController,
+    Mpc => MpcController,
+);
+
+/// Set the option `name` of `o` to `value`, from the core's table
+/// ([`Options::OPTIONS`]).
+///
+/// Errors: [`TwmrStatus::UnknownName`] (no such option for this kind),
+/// [`TwmrStatus::WrongValueKind`] (it takes another kind of value),
+/// [`TwmrStatus::OptionNeeds`] (it applies only with another option's
+/// value), [`TwmrStatus::InvalidArgument`] (an unknown name for a named
+/// option, a count too large for its field); `o` is unchanged then.
+fn set_option<O: Options>(o: &mut O, name: &str, value: OptionValue<'_>) -> Result<(), TwmrStatus> {
+    let info = O::option(name).map_err(|_| TwmrStatus::UnknownName)?;
+    let same_kind = matches!(
+        (info.kind, value),
+        (OptionKind::Number, OptionValue::Number(_))
+            | (OptionKind::Flag, OptionValue::Flag(_))
+            | (OptionKind::Count { .. }, OptionValue::Count(_))
+            | (OptionKind::Name { .. }, OptionValue::Name(_))
+            | (OptionKind::Pair, OptionValue::Pair(_))
+    );
+    if !same_kind {
+        return Err(TwmrStatus::WrongValueKind);
+    }
+    let mut changed = *o;
+    info.set(&mut changed, value).map_err(|e| match e {
+        CoreError::OptionNeeds { .. } => TwmrStatus::OptionNeeds,
+        _ => TwmrStatus::InvalidArgument,
+    })?;
+    *o = changed;
+    Ok(())
+}
+
+/// Values of the kind `twmr_controller_option_kind` writes: which setter an
+/// option takes.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TwmrOptionKind {
+    /// A real number: `twmr_controller_set_option`.
+    Number = 0,
+    /// `true` or `false`: `twmr_controller_set_option_flag`.
+    Flag = 1,
+    /// A whole number >= 0: `twmr_controller_set_option_count`.
+    Count = 2,
+    /// One of a list of names: `twmr_controller_set_option_name`.
+    Name = 3,
+    /// Two numbers: `twmr_controller_set_option_pair`.
+    Pair = 4,
+}
+
+/// The kind of value the option `name` of `O` takes (the core's table).
+fn option_kind<O: Options>(name: &str) -> Result<TwmrOptionKind, TwmrStatus> {
+    let info = O::option(name).map_err(|_| TwmrStatus::UnknownName)?;
+    Ok(match info.kind {
+        OptionKind::Number => TwmrOptionKind::Number,
+        OptionKind::Flag => TwmrOptionKind::Flag,
+        OptionKind::Count { .. } => TwmrOptionKind::Count,
+        OptionKind::Name { .. } => TwmrOptionKind::Name,
+        OptionKind::Pair => TwmrOptionKind::Pair,
     })
 }
 
-/// One of the controllers, in place (no heap).
-#[allow(clippy::large_enum_variant)] // the storage is sized for the largest anyway
-enum AnyController {
-    Pfc(PfcController),
-    Cascade(CascadeController),
-    Lqr(LqrController),
+impl AnyOptions {
+    /// Refuse what would allocate: the MPC's Clarabel solver (a `std`
+    /// option of the core) builds its solver on the heap at every solve.
+    fn check_no_heap(&self) -> Result<(), TwmrStatus> {
+        match self {
+            Self::Mpc(o) if !matches!(o.solver, MpcSolver::ActiveSet) => {
+                Err(TwmrStatus::InvalidArgument)
+            }
+            _ => Ok(()),
+        }
+    }
 }
 
-impl AnyController {
-    fn new(model: RobotParams, o: &TwmrControllerOptions) -> Result<Self, TwmrStatus> {
-        let ts = o.ts;
-        if !(ts.is_finite() && ts > 0.0) {
-            return Err(TwmrStatus::InvalidArgument);
-        }
-        let speed_estimate = if o.fused_speed {
-            SpeedEstimate::Fused
-        } else {
-            SpeedEstimate::Encoders
-        };
-        // The options every kind shares (the core validates them).
-        let shared = |mut s: SharedOptions| {
-            s.ts = ts;
-            s.monitor.slip_speed = o.slip_speed;
-            s.monitor.speed_estimate = speed_estimate;
-            s.traction_limit = o.traction_limit;
-            s
-        };
-        const DEFAULT: u32 = TwmrPreset::Default as u32;
-        const PAPER: u32 = TwmrPreset::Paper as u32;
-        const ROBUST: u32 = TwmrPreset::Robust as u32;
-        Ok(match (o.kind, o.preset) {
-            (0, DEFAULT | PAPER | ROBUST) => {
-                let mut opts = match o.preset {
-                    PAPER => PfcOptions::paper(),
-                    ROBUST => PfcOptions::offset_free(),
-                    _ => PfcOptions::default(),
-                };
-                opts.shared = shared(opts.shared);
-                Self::Pfc(PfcController::new(model, opts)?)
-            }
-            (1, DEFAULT | ROBUST) => {
-                let mut opts = if o.preset == ROBUST {
-                    CascadeOptions::tuned()
-                } else {
-                    CascadeOptions::default()
-                };
-                opts.shared = shared(opts.shared);
-                Self::Cascade(CascadeController::new(model, opts)?)
-            }
-            (2, DEFAULT | ROBUST) => {
-                let mut opts = LqrOptions::default();
-                if o.preset == ROBUST {
-                    opts.reference = LqrReference::Inversion;
-                }
-                opts.shared = shared(opts.shared);
-                Self::Lqr(LqrController::new(model, opts)?)
-            }
-            _ => return Err(TwmrStatus::InvalidArgument),
-        })
-    }
+/// Longest controller kind name, with its NUL, that [`KIND_NAMES`] holds.
+const KIND_NAME_CAPACITY: usize = 16;
+const KIND_COUNT: usize = <ControllerKind as Named>::ALL.len();
 
-    fn get(&mut self) -> &mut dyn Controller {
-        match self {
-            Self::Pfc(c) => c,
-            Self::Cascade(c) => c,
-            Self::Lqr(c) => c,
+/// The core's kind names ([`ControllerKind::ALL`]) as NUL-terminated C
+/// strings, written at compile time.
+static KIND_NAMES: [[u8; KIND_NAME_CAPACITY]; KIND_COUNT] = {
+    let mut table = [[0u8; KIND_NAME_CAPACITY]; KIND_COUNT];
+    let mut i = 0;
+    while i < KIND_COUNT {
+        let name = <ControllerKind as Named>::ALL[i].name().as_bytes();
+        assert!(
+            name.len() < KIND_NAME_CAPACITY,
+            "a kind name too long for KIND_NAMES"
+        );
+        let mut j = 0;
+        while j < name.len() {
+            table[i][j] = name[j];
+            j += 1;
         }
+        i += 1;
     }
+    table
+};
 
-    fn get_ref(&self) -> &dyn Controller {
-        match self {
-            Self::Pfc(c) => c,
-            Self::Cascade(c) => c,
-            Self::Lqr(c) => c,
-        }
+/// The name of the `index`-th controller kind (`"pfc"`, `"cascade"`,
+/// `"lqr"`, `"mpc"`: the names `twmr_controller_init` takes, Python's and
+/// the configuration files'), a static NUL-terminated string; NULL past the
+/// last kind, so that `for (i = 0; twmr_controller_kind_name(i); ++i)` visits
+/// every kind this library has.
+#[no_mangle]
+pub extern "C" fn twmr_controller_kind_name(index: usize) -> *const core::ffi::c_char {
+    match KIND_NAMES.get(index) {
+        Some(name) => name.as_ptr().cast(),
+        None => core::ptr::null(),
     }
 }
 
 /// A controller (opaque), constructed by `twmr_controller_init` in storage
-/// the caller owns.
+/// the caller owns. The storage holds a head, the model and the options the
+/// controller was built from (so that setting an option rebuilds it), and
+/// after it the controller of its kind: a kind's storage is
+/// `twmr_controller_size_for(kind)` bytes, the largest's
+/// `twmr_controller_size()`.
 pub struct TwmrController {
-    inner: AnyController,
+    head: Head,
+}
+
+/// The start of a controller's storage.
+struct Head {
+    model: RobotParams,
+    options: AnyOptions,
+}
+
+/// Where the controller starts in its storage (bytes).
+const BODY: usize = size_of::<Head>().next_multiple_of(TWMR_STORAGE_ALIGN);
+
+/// The head and the controller of a live handle.
+///
+/// # Safety
+/// `h` is a live handle (non-null); the references live no longer than the
+/// call, and no other reference to the storage exists meanwhile.
+unsafe fn parts<'a>(h: *mut TwmrController) -> (&'a mut Head, *mut u8) {
+    // SAFETY: the head at the storage's start (the caller's promise); the
+    // controller `BODY` bytes further, within the storage, from the
+    // handle's own pointer (not from the head's reference).
+    unsafe { (&mut (*h).head, h.cast::<u8>().add(BODY)) }
+}
+
+/// The controller of a live handle, or `None` for NULL.
+///
+/// # Safety
+/// As [`parts`], with `h` NULL or live.
+unsafe fn live<'a>(h: *mut TwmrController) -> Option<&'a mut dyn Controller> {
+    if h.is_null() {
+        return None;
+    }
+    // SAFETY: non-null and live by the caller's promise.
+    let (head, body) = unsafe { parts(h) };
+    let options = head.options;
+    // SAFETY: a live controller of the head's kind at `body`.
+    Some(unsafe { options.get(body) })
 }
 
 /// Alignment (bytes) that suffices for every twmr object's storage; e.g. a
 /// union with a `double` in C99, `_Alignas(8)` in C11.
 pub const TWMR_STORAGE_ALIGN: usize = 8;
-/// Bytes that suffice for any controller's storage (the 4 KiB budget of a
-/// controller's state; checked at compile time). `twmr_controller_size`
-/// gives the exact figure.
-pub const TWMR_CONTROLLER_STORAGE_SIZE: usize = 4096;
+/// Bytes that suffice for a controller of any kind (checked at compile
+/// time): the largest's, the MPC's (its state is about 30 KiB; the PFC's,
+/// the cascade's and the LQR's 2.8-4 KiB). `twmr_controller_size` gives the
+/// exact figure, `twmr_controller_size_for(kind)` a kind's own.
+pub const TWMR_CONTROLLER_STORAGE_SIZE: usize = 32768;
 /// Bytes that suffice for a plant's storage (checked at compile time).
 pub const TWMR_PLANT_STORAGE_SIZE: usize = 512;
 /// The arm held horizontal (rad): pi/2, the paper's posture (a literal so
@@ -737,21 +885,39 @@ pub const TWMR_ARM_HORIZONTAL: f64 = 1.570_796_326_794_896_6;
 
 const _: () = assert!(TWMR_ARM_HORIZONTAL == core::f64::consts::FRAC_PI_2);
 
-const _: () = assert!(size_of::<TwmrController>() <= TWMR_CONTROLLER_STORAGE_SIZE);
-const _: () = assert!(align_of::<TwmrController>() <= TWMR_STORAGE_ALIGN);
+const _: () = assert!(BODY + LARGEST <= TWMR_CONTROLLER_STORAGE_SIZE);
+const _: () = assert!(CONTROLLER_ALIGN <= TWMR_STORAGE_ALIGN);
 const _: () = assert!(size_of::<TwmrPlant>() <= TWMR_PLANT_STORAGE_SIZE);
 const _: () = assert!(align_of::<TwmrPlant>() <= TWMR_STORAGE_ALIGN);
 
-/// Size in bytes of a controller's storage (any kind).
+/// Size in bytes of a controller's storage for any kind (the largest's,
+/// the MPC's; at most `TWMR_CONTROLLER_STORAGE_SIZE`).
 #[no_mangle]
 pub extern "C" fn twmr_controller_size() -> usize {
-    size_of::<TwmrController>()
+    BODY + LARGEST
+}
+
+/// Size in bytes of the storage of a controller of the kind named `kind`
+/// (`"pfc"`, ...), for a firmware that reserves only what its kind needs;
+/// 0 for NULL or an unknown kind.
+///
+/// # Safety
+/// `kind` is NULL or a NUL-terminated string.
+#[no_mangle]
+pub unsafe extern "C" fn twmr_controller_size_for(kind: *const core::ffi::c_char) -> usize {
+    // SAFETY: NULL or NUL-terminated, by the caller's promise.
+    match unsafe { c_str(kind, TwmrStatus::UnknownName) } {
+        Ok(name) => ControllerKind::lookup(name)
+            .map(|k| AnyOptions::defaults(k).storage_size())
+            .unwrap_or(0),
+        Err(_) => 0,
+    }
 }
 
 /// Alignment in bytes of a controller's storage.
 #[no_mangle]
 pub extern "C" fn twmr_controller_align() -> usize {
-    align_of::<TwmrController>()
+    CONTROLLER_ALIGN
 }
 
 /// Check caller storage for a `T` and return it typed.
@@ -769,40 +935,262 @@ fn checked_storage<T>(p: *mut c_void, size: usize) -> Result<*mut T, TwmrStatus>
     Ok(p)
 }
 
-/// Construct a controller in `storage` (`storage_size` bytes, aligned to
-/// `twmr_controller_align()`) that believes the robot is `model` (usually
-/// without the load: the observers find it), and write its handle (the
-/// storage's address) to `out`. Then call `twmr_controller_reset`.
+/// The UTF-8 text of a C string.
 ///
-/// Computes the gains (a few microseconds); not for the control loop.
+/// # Safety
+/// `p` is NULL or a NUL-terminated string.
+unsafe fn c_str<'a>(
+    p: *const core::ffi::c_char,
+    invalid: TwmrStatus,
+) -> Result<&'a str, TwmrStatus> {
+    if p.is_null() {
+        return Err(TwmrStatus::NullPointer);
+    }
+    // SAFETY: non-null and NUL-terminated by the caller's promise.
+    unsafe { core::ffi::CStr::from_ptr(p) }
+        .to_str()
+        .map_err(|_| invalid)
+}
+
+/// Construct a controller of the kind named `kind` (`"pfc"`, `"cascade"`,
+/// `"lqr"`, `"mpc"`; see `twmr_controller_kind_name`) with its default
+/// options (those of the Python classes: `twmr.PfcController()`, ...) in
+/// `storage` (`storage_size` bytes, aligned to `twmr_controller_align()`),
+/// believing the robot is `model` (usually without the load: the observers
+/// find it), and write its handle (the storage's address) to `out`. Then
+/// set options (`twmr_controller_set_option`, ...) and call
+/// `twmr_controller_reset`.
+///
+/// Computes the gains (microseconds for the PFC, more for the MPC's
+/// condensed QP); not for the control loop. The new controller is built on
+/// the stack, then moved into the storage: the call needs stack for about
+/// one controller beside the design's own (BENCHMARKS.md, "on the robot").
 /// Errors: `TWMR_STATUS_NULL_POINTER`, `TWMR_STATUS_STORAGE_TOO_SMALL`,
-/// `TWMR_STATUS_STORAGE_MISALIGNED`, `TWMR_STATUS_INVALID_PARAMETER` (model),
-/// `TWMR_STATUS_INVALID_ARGUMENT` (options), `TWMR_STATUS_PFC_DESIGN`.
+/// `TWMR_STATUS_STORAGE_MISALIGNED`, `TWMR_STATUS_UNKNOWN_NAME` (no kind of
+/// this name), `TWMR_STATUS_INVALID_PARAMETER` (model),
+/// `TWMR_STATUS_PFC_DESIGN`; the storage is not a controller then.
 ///
 /// # Safety
 /// `storage` is NULL or points to `storage_size` writable bytes not in use by
-/// another live object; `model`, `options`, `out` are NULL or valid.
+/// another live object; `model`, `out` are NULL or valid; `kind` is NULL or
+/// a NUL-terminated string.
 #[no_mangle]
 pub unsafe extern "C" fn twmr_controller_init(
     storage: *mut c_void,
     storage_size: usize,
     model: *const TwmrRobotParams,
-    options: *const TwmrControllerOptions,
+    kind: *const core::ffi::c_char,
     out: *mut *mut TwmrController,
 ) -> TwmrStatus {
     guard(|| {
         // SAFETY: the caller passes NULL or valid pointers.
-        let (model, options, out) = unsafe { (model.as_ref(), options.as_ref(), out.as_mut()) };
-        let (Some(model), Some(options), Some(out)) = (model, options, out) else {
+        let (model, out) = unsafe { (model.as_ref(), out.as_mut()) };
+        let (Some(model), Some(out)) = (model, out) else {
             return Err(TwmrStatus::NullPointer);
         };
-        let dst = checked_storage::<TwmrController>(storage, storage_size)?;
-        let inner = AnyController::new(RobotParams::from(model), options)?;
-        // SAFETY: `dst` is non-null, large enough and aligned (checked).
-        unsafe { dst.write(TwmrController { inner }) };
+        // SAFETY: NULL or NUL-terminated, by the caller's promise.
+        let kind = unsafe { c_str(kind, TwmrStatus::UnknownName) }?;
+        if storage.is_null() {
+            return Err(TwmrStatus::NullPointer);
+        }
+        let kind = ControllerKind::lookup(kind).ok_or(TwmrStatus::UnknownName)?;
+        let options = AnyOptions::defaults(kind);
+        if storage_size < options.storage_size() {
+            return Err(TwmrStatus::StorageTooSmall);
+        }
+        if !(storage as usize).is_multiple_of(CONTROLLER_ALIGN) {
+            return Err(TwmrStatus::StorageMisaligned);
+        }
+        let model = RobotParams::from(model);
+        let dst = storage.cast::<TwmrController>();
+        // SAFETY: the storage holds the head and this kind's controller at
+        // `BODY` (its size checked), aligned (checked; `BODY` is a multiple
+        // of the alignment), writable and not in use (the caller's promise).
+        unsafe {
+            options.build_at(model, storage.cast::<u8>().add(BODY))?;
+            dst.write(TwmrController {
+                head: Head { model, options },
+            });
+        }
         *out = dst;
         Ok(())
     })
+}
+
+/// Set one option and rebuild the controller with it (see
+/// `twmr_controller_set_option`).
+///
+/// # Safety
+/// `controller` is NULL or a live handle; `name` is NULL or a
+/// NUL-terminated string.
+unsafe fn set<'v>(
+    controller: *mut TwmrController,
+    name: *const core::ffi::c_char,
+    value: impl FnOnce() -> Result<OptionValue<'v>, TwmrStatus>,
+) -> TwmrStatus {
+    guard(|| {
+        if controller.is_null() {
+            return Err(TwmrStatus::NullPointer);
+        }
+        // SAFETY: NULL or NUL-terminated, by the caller's promise.
+        let name = unsafe { c_str(name, TwmrStatus::UnknownName) }?;
+        // SAFETY: non-null, live by the caller's promise.
+        let (head, body) = unsafe { parts(controller) };
+        let mut options = head.options;
+        options.set(name, value()?)?;
+        options.check_no_heap()?;
+        // SAFETY: a live controller of the options' kind at `body` (an
+        // option never changes the kind).
+        unsafe { options.rebuild_at(head.model, body) }?;
+        head.options = options;
+        Ok(())
+    })
+}
+
+/// Set the option `name` (Python's keyword and the configuration files'
+/// name, e.g. `"t_clrt"`, `"slip_speed"`; `docs/api` lists each kind's) to
+/// the number `value`, and rebuild the controller: a controller's design
+/// (gains, observers, the MPC's condensed QP) depends on its options, so
+/// every option applies by a new construction from the model and the
+/// options, as `twmr_controller_init` does, in the controller's storage (no
+/// heap; not in the tick). The rebuilt controller has forgotten any run: call
+/// `twmr_controller_reset` after the options (a tick before it outputs zero
+/// torque and latches `not_reset`).
+///
+/// Options apply in the order they are set: `"preset"` replaces every
+/// option by the preset's (set it first), `"load_estimation"` comes before
+/// `"load_update_period"`. The options as set and the model give the same
+/// controller as Python's with the same keywords, to the bit.
+///
+/// Errors (the controller is unchanged then): `TWMR_STATUS_NULL_POINTER`,
+/// `TWMR_STATUS_UNKNOWN_NAME` (no option of this name for this kind),
+/// `TWMR_STATUS_WRONG_VALUE_KIND` (the option is a flag, a count, a name or a
+/// pair: see the other setters), `TWMR_STATUS_INVALID_ARGUMENT` (out of
+/// range, e.g. `ts` <= 0), `TWMR_STATUS_OPTION_NEEDS`,
+/// `TWMR_STATUS_PFC_DESIGN` (a design without gains).
+///
+/// # Safety
+/// `controller` is NULL or a live handle; `name` is NULL or a
+/// NUL-terminated string.
+#[no_mangle]
+pub unsafe extern "C" fn twmr_controller_set_option(
+    controller: *mut TwmrController,
+    name: *const core::ffi::c_char,
+    value: f64,
+) -> TwmrStatus {
+    // SAFETY: forwarded.
+    unsafe { set(controller, name, || Ok(OptionValue::Number(value))) }
+}
+
+/// Write the kind of value the option `name` of this controller's kind
+/// takes (one of `TwmrOptionKind`: which setter it needs) to `kind_out`: for
+/// a caller that reads options as text (`NAME=VALUE` from a configuration
+/// file or a command line, as examples/c/example.h does).
+///
+/// Errors: `TWMR_STATUS_NULL_POINTER`, `TWMR_STATUS_UNKNOWN_NAME` (no option
+/// of this name for this kind); `kind_out` is unwritten then.
+///
+/// # Safety
+/// `controller` is NULL or a live handle; `name` is NULL or a
+/// NUL-terminated string; `kind_out` is NULL or valid for one `uint32_t`.
+#[no_mangle]
+pub unsafe extern "C" fn twmr_controller_option_kind(
+    controller: *const TwmrController,
+    name: *const core::ffi::c_char,
+    kind_out: *mut u32,
+) -> TwmrStatus {
+    guard(|| {
+        // SAFETY: the caller passes NULL or valid pointers.
+        let (Some(c), Some(out)) = (unsafe { controller.as_ref() }, unsafe { kind_out.as_mut() })
+        else {
+            return Err(TwmrStatus::NullPointer);
+        };
+        // SAFETY: NULL or NUL-terminated, by the caller's promise.
+        let name = unsafe { c_str(name, TwmrStatus::UnknownName) }?;
+        *out = c.head.options.kind_of(name)? as u32;
+        Ok(())
+    })
+}
+
+/// Set the flag option `name` (e.g. `"preview"`, `"shaping"`) to `value`,
+/// as `twmr_controller_set_option` does for numbers.
+///
+/// # Safety
+/// As `twmr_controller_set_option`.
+#[no_mangle]
+pub unsafe extern "C" fn twmr_controller_set_option_flag(
+    controller: *mut TwmrController,
+    name: *const core::ffi::c_char,
+    value: bool,
+) -> TwmrStatus {
+    // SAFETY: forwarded.
+    unsafe { set(controller, name, || Ok(OptionValue::Flag(value))) }
+}
+
+/// Set the whole-number option `name` (e.g. `"n_h"`, `"horizon"`,
+/// `"fault_hold_ticks"`) to `value`, as `twmr_controller_set_option` does for
+/// numbers; `TWMR_STATUS_INVALID_ARGUMENT` if `value` does not fit the
+/// option's field.
+///
+/// # Safety
+/// As `twmr_controller_set_option`.
+#[no_mangle]
+pub unsafe extern "C" fn twmr_controller_set_option_count(
+    controller: *mut TwmrController,
+    name: *const core::ffi::c_char,
+    value: u64,
+) -> TwmrStatus {
+    // SAFETY: forwarded.
+    unsafe { set(controller, name, || Ok(OptionValue::Count(value))) }
+}
+
+/// Set the named option `name` to the name `value`, e.g. `("preset",
+/// "paper")`, `("speed_estimate", "fused")`, `("constraint", "relay_51")`, as
+/// `twmr_controller_set_option` does for numbers;
+/// `TWMR_STATUS_INVALID_ARGUMENT` for a name the option does not accept. The
+/// presets are the core's (Python's `preset=`): the PFC's `"default"`,
+/// `"paper"`, `"offset_free"`, `"ideal"`; the cascade's `"paper"` (its
+/// default), `"tuned"`; the LQR's and the MPC's `"default"`, `"ideal"`.
+/// The MPC's `("solver", "clarabel")` is refused
+/// (`TWMR_STATUS_INVALID_ARGUMENT`): that solver allocates.
+///
+/// # Safety
+/// As `twmr_controller_set_option`; `value` is NULL or a NUL-terminated
+/// string.
+#[no_mangle]
+pub unsafe extern "C" fn twmr_controller_set_option_name(
+    controller: *mut TwmrController,
+    name: *const core::ffi::c_char,
+    value: *const core::ffi::c_char,
+) -> TwmrStatus {
+    // SAFETY: forwarded; `value` is read during this call only (the core's
+    // setters keep the value the name stands for, not the name).
+    unsafe {
+        set(controller, name, || {
+            // SAFETY: NULL or NUL-terminated, by the caller's promise.
+            Ok(OptionValue::Name(c_str(
+                value,
+                TwmrStatus::InvalidArgument,
+            )?))
+        })
+    }
+}
+
+/// Set the option `name` that takes two numbers (the PFC's
+/// `"output_weights"`) to `(first, second)`, as `twmr_controller_set_option`
+/// does for numbers.
+///
+/// # Safety
+/// As `twmr_controller_set_option`.
+#[no_mangle]
+pub unsafe extern "C" fn twmr_controller_set_option_pair(
+    controller: *mut TwmrController,
+    name: *const core::ffi::c_char,
+    first: f64,
+    second: f64,
+) -> TwmrStatus {
+    // SAFETY: forwarded.
+    unsafe { set(controller, name, || Ok(OptionValue::Pair([first, second]))) }
 }
 
 /// Start a run: forget all internal state and follow `command` from the
@@ -826,7 +1214,7 @@ pub unsafe extern "C" fn twmr_controller_reset(
 ) -> TwmrStatus {
     guard(|| {
         // SAFETY: the caller passes NULL or valid pointers.
-        let (c, cmd) = unsafe { (controller.as_mut(), command.as_ref()) };
+        let (c, cmd) = unsafe { (live(controller), command.as_ref()) };
         let (Some(c), Some(cmd)) = (c, cmd) else {
             return Err(TwmrStatus::NullPointer);
         };
@@ -836,7 +1224,7 @@ pub unsafe extern "C" fn twmr_controller_reset(
         // SAFETY: for samples, the knots as the caller promises (see
         // `TwmrCommand::knots`).
         let traj = unsafe { cmd.to_core() }?;
-        c.inner.get().reset(&traj, &x);
+        c.reset(&traj, &x);
         Ok(())
     })
 }
@@ -878,8 +1266,9 @@ unsafe fn write<const N: usize>(p: *mut f64, v: [f64; N]) -> Result<(), TwmrStat
 /// `twmr_controller_status`).
 ///
 /// Real-time safe: no allocation, no lock, no system call; bounded time
-/// (about 1,300 instructions for the default PFC on x86_64; a tick that
-/// recomputes the gains after a load update about 6,700).
+/// (per kind and build in BENCHMARKS.md, "on the robot": about 1,300
+/// instructions for the PFC on x86_64, 6,400 for the MPC; a tick that
+/// recomputes the gains after a load update more).
 /// Errors: only `TWMR_STATUS_NULL_POINTER` (and `TWMR_STATUS_PANIC`, with
 /// zero torques written, if twmr has a bug).
 ///
@@ -898,10 +1287,67 @@ pub unsafe extern "C" fn twmr_controller_tick(
     }
     let status = guard(|| {
         // SAFETY: non-null (checked), live by the caller's promise.
-        let c = unsafe { &mut *controller };
+        let c = unsafe { live(controller) }.ok_or(TwmrStatus::NullPointer)?;
         // SAFETY: 8 readable doubles.
         let x = unsafe { read_state(measured) }?;
-        let tau: Torque = c.inner.get().tick(t, &x);
+        let tau: Torque = c.tick(t, &x);
+        // SAFETY: 3 writable doubles.
+        unsafe { write::<3>(tau_out, [tau[0], tau[1], tau[2]]) }
+    });
+    if status == TwmrStatus::Panic {
+        // SAFETY: non-null, 3 writable doubles.
+        let _ = unsafe { write::<3>(tau_out, [0.0; 3]) };
+    }
+    status
+}
+
+/// One tick at time `t` (s) from the encoders and an IMU's raw channels,
+/// as `Controller::tick_imu` of twmr-core (Python's `tick_imu`): the
+/// controller estimates the pitch and its rate itself from the gyro and the
+/// accelerometer (a complementary filter with a gyro-bias state, the
+/// accelerometer compensated for the robot's own acceleration; the options
+/// `attitude_time_constant`, `gyro_bias_time_constant`,
+/// `attitude_compensation`, `accel_time_constant`, `imu_height`).
+///
+/// `encoders` (8 doubles, in the state's places) holds what the encoders
+/// give: `[R_w (alpha_r + alpha_l) / 2, phi_v, -, theta_a,` and their rates`]`,
+/// with `alpha_r`, `alpha_l` the wheel angles relative to the body (rad), so
+/// the first entry is the wheels' travel relative to the body (m); the pitch
+/// entries (2 and 6) are not read (the controller adds `R_w theta_p` and
+/// `R_w theta_p'` of its estimate to make `d` and `d'`, eq. 1). `imu` is 3
+/// doubles `[gyro, accel_x, accel_z]`: the pitch rate (rad/s, positive
+/// leaning forward, bias included) and the specific force (acceleration
+/// minus gravity, m/s^2) along the body's forward axis and along the body
+/// axis up from the axle (`-g sin theta_p`, `g cos theta_p` at rest).
+/// Otherwise as `twmr_controller_tick` (torques within the limits and finite
+/// in every case; a non-finite channel latches `bad_measurement`).
+///
+/// # Safety
+/// `controller` is NULL or a live handle; `encoders` is NULL or points to 8
+/// readable doubles, `imu` to 3; `tau_out` is NULL or points to 3 writable
+/// doubles.
+#[no_mangle]
+pub unsafe extern "C" fn twmr_controller_tick_imu(
+    controller: *mut TwmrController,
+    t: f64,
+    encoders: *const f64,
+    imu: *const f64,
+    tau_out: *mut f64,
+) -> TwmrStatus {
+    if controller.is_null() || encoders.is_null() || imu.is_null() || tau_out.is_null() {
+        return TwmrStatus::NullPointer;
+    }
+    let status = guard(|| {
+        // SAFETY: non-null (checked), live by the caller's promise.
+        let c = unsafe { live(controller) }.ok_or(TwmrStatus::NullPointer)?;
+        // SAFETY: 8 and 3 readable doubles.
+        let (x, [gyro, accel_x, accel_z]) = unsafe { (read_state(encoders)?, read::<3>(imu)?) };
+        let sample = ImuSample {
+            gyro,
+            accel_x,
+            accel_z,
+        };
+        let tau: Torque = c.tick_imu(t, &x, &sample);
         // SAFETY: 3 writable doubles.
         unsafe { write::<3>(tau_out, [tau[0], tau[1], tau[2]]) }
     });
@@ -947,19 +1393,32 @@ pub unsafe extern "C" fn twmr_controller_status(
 ) -> TwmrStatus {
     guard(|| {
         // SAFETY: the caller passes NULL or valid pointers.
-        let (Some(c), Some(out)) = (unsafe { controller.as_ref() }, unsafe { out.as_mut() }) else {
+        let (Some(c), Some(out)) = (unsafe { live(controller.cast_mut()) }, unsafe {
+            out.as_mut()
+        }) else {
             return Err(TwmrStatus::NullPointer);
         };
-        let s = c.inner.get_ref().status();
+        // Every field by name, both ways: a flag the core adds fails to
+        // compile here until the C struct has it.
+        let Status {
+            bad_measurement,
+            numerical_fault,
+            model_update_failed,
+            not_reset,
+            frozen,
+            imu_stale,
+            encoders_stale,
+            wheel_slip,
+        } = c.status();
         *out = TwmrControllerStatus {
-            bad_measurement: s.bad_measurement,
-            numerical_fault: s.numerical_fault,
-            model_update_failed: s.model_update_failed,
-            not_reset: s.not_reset,
-            frozen: s.frozen,
-            imu_stale: s.imu_stale,
-            encoders_stale: s.encoders_stale,
-            wheel_slip: s.wheel_slip,
+            bad_measurement,
+            numerical_fault,
+            model_update_failed,
+            not_reset,
+            frozen,
+            imu_stale,
+            encoders_stale,
+            wheel_slip,
         };
         Ok(())
     })
@@ -987,6 +1446,15 @@ pub struct TwmrTickInfo {
     pub b1: f64,
     /// The load mass the controller believes (kg).
     pub load_mass: f64,
+    /// The position d the tick acted on (m): measured, or corrected by slip
+    /// detection and dead reckoning.
+    pub d: f64,
+    /// The pitch theta_p the tick acted on (rad): measured, or the attitude
+    /// estimate of `twmr_controller_tick_imu`.
+    pub theta_p: f64,
+    /// The attitude estimator's gyro-bias estimate (rad/s); 0 after a
+    /// `twmr_controller_tick` (nothing estimated).
+    pub gyro_bias: f64,
 }
 
 /// Write the internal signals of the last tick to `out`.
@@ -1000,20 +1468,40 @@ pub unsafe extern "C" fn twmr_controller_info(
 ) -> TwmrStatus {
     guard(|| {
         // SAFETY: the caller passes NULL or valid pointers.
-        let (Some(c), Some(out)) = (unsafe { controller.as_ref() }, unsafe { out.as_mut() }) else {
+        let (Some(c), Some(out)) = (unsafe { live(controller.cast_mut()) }, unsafe {
+            out.as_mut()
+        }) else {
             return Err(TwmrStatus::NullPointer);
         };
-        let i = c.inner.get_ref().info();
+        // Every field by name, both ways: a signal the core adds fails to
+        // compile here until the C struct has it.
+        let TickInfo {
+            d_cmd,
+            theta_p_cmd,
+            f_d,
+            u_pfc,
+            u_limited,
+            tau_s,
+            a1,
+            b1,
+            load_mass,
+            d,
+            theta_p,
+            gyro_bias,
+        } = c.info();
         *out = TwmrTickInfo {
-            d_cmd: i.d_cmd,
-            theta_p_cmd: i.theta_p_cmd,
-            f_d: i.f_d,
-            u_pfc: i.u_pfc,
-            u_limited: i.u_limited,
-            tau_s: i.tau_s,
-            a1: i.a1,
-            b1: i.b1,
-            load_mass: i.load_mass,
+            d_cmd,
+            theta_p_cmd,
+            f_d,
+            u_pfc,
+            u_limited,
+            tau_s,
+            a1,
+            b1,
+            load_mass,
+            d,
+            theta_p,
+            gyro_bias,
         };
         Ok(())
     })
@@ -1025,9 +1513,9 @@ pub unsafe extern "C" fn twmr_controller_info(
 /// `controller` is NULL or a live handle.
 #[no_mangle]
 pub unsafe extern "C" fn twmr_controller_ts(controller: *const TwmrController) -> f64 {
-    // SAFETY: the caller passes NULL or a valid pointer.
-    match unsafe { controller.as_ref() } {
-        Some(c) => c.inner.get_ref().ts(),
+    // SAFETY: the caller passes NULL or a live handle.
+    match unsafe { live(controller.cast_mut()) } {
+        Some(c) => c.ts(),
         None => f64::NAN,
     }
 }
@@ -1040,9 +1528,12 @@ pub unsafe extern "C" fn twmr_controller_ts(controller: *const TwmrController) -
 #[no_mangle]
 pub unsafe extern "C" fn twmr_controller_drop(controller: *mut TwmrController) {
     if !controller.is_null() {
-        // SAFETY: a live handle, constructed by `twmr_controller_init`.
+        // SAFETY: a live handle, constructed by `twmr_controller_init`; not
+        // used afterwards (the caller's promise).
         let _ = guard(|| {
-            unsafe { core::ptr::drop_in_place(controller) };
+            let (head, body) = unsafe { parts(controller) };
+            let options = head.options;
+            unsafe { options.drop_at(body) };
             Ok(())
         });
     }
