@@ -181,11 +181,16 @@ def _robot_sensing(sc: twmr.Scenario, mu: float) -> twmr.Scenario:
 def _commands() -> dict[str, tuple[Any, float]]:
     rng = np.random.default_rng(2)
     d = np.concatenate([[0.0], np.cumsum(rng.uniform(-2.0, 2.0, 5))])
-    way = twmr.Samples(t=tuple((1.0 + np.arange(6.0)).tolist()), d=tuple(d.tolist()), interpolation="pchip")
+    way = twmr.Samples(
+        t=tuple((1.0 + np.arange(6.0)).tolist()), d=tuple(d.tolist()), interpolation="pchip"
+    )
     return {
         "step 2 m": (twmr.Step(start=1.0, distance=2.0), 25.0),
         "step 10 m": (twmr.Step(start=1.0, distance=10.0), 30.0),
-        "trapezoid 10 m/s^2": (twmr.Trapezoid(start=1.0, accel=10.0, t_accel=1.0, t_cruise=1.0), 25.0),
+        "trapezoid 10 m/s^2": (
+            twmr.Trapezoid(start=1.0, accel=10.0, t_accel=1.0, t_cruise=1.0),
+            25.0,
+        ),
         "waypoints": (way, 25.0),
     }
 
@@ -218,10 +223,18 @@ def cells(mujoco: bool = True) -> list[Cell]:
     add("noisy", "paper, 1024 counts, gyro 0.01 rad/s, bias 0.005 rad/s", noisy)
     for imu in (False, True):
         for mu in (2.0, 0.8, 0.6):
-            add("slip", f"mu {mu:g}, {'raw IMU' if imu else 'pitch measured'}", slip_scenario(mu, imu))
+            add(
+                "slip",
+                f"mu {mu:g}, {'raw IMU' if imu else 'pitch measured'}",
+                slip_scenario(mu, imu),
+            )
     for load in (0.0, 2.5, 5.0):
         sc = slip_scenario(0.8, True)
-        add("load", f"{load:g} kg unknown, mu 0.8, raw IMU", sc.replace(params=sc.params.replace(load_mass=load)))
+        add(
+            "load",
+            f"{load:g} kg unknown, mu 0.8, raw IMU",
+            sc.replace(params=sc.params.replace(load_mass=load)),
+        )
     for rname, robot in (("heavy", HEAVY), ("light", LIGHT)):
         for cname, (cmd, duration) in _commands().items():
             # On a dry floor (friction 1.0), the one command shaping assumes.
@@ -278,7 +291,9 @@ def run_cell(kind: str, options: dict[str, Any], cell: Cell) -> dict[str, Any]:
         if res.fallen:
             m["fall"] = float(res.fall_time)
     if cell.final_target is not None:
-        m["final"] = float(abs(cell.final_target - res.state[-1, 0])) if not cell.mujoco else m["final"]
+        m["final"] = (
+            float(abs(cell.final_target - res.state[-1, 0])) if not cell.mujoco else m["final"]
+        )
     return m
 
 
@@ -518,7 +533,9 @@ def _plain(o: Any) -> Any:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--json", help="write the results here")
     ap.add_argument("--from", dest="source", help="read the results from here instead of running")
     ap.add_argument("--doc", help="rewrite the tables of this page (docs/defaults.md)")
@@ -534,7 +551,10 @@ def main() -> None:
         results = run(not args.no_mujoco, args.jobs)
     if args.json:
         plain = {
-            k: {n: {**c, "options": {o: _plain(v) for o, v in c["options"].items()}} for n, c in cc.items()}
+            k: {
+                n: {**c, "options": {o: _plain(v) for o, v in c["options"].items()}}
+                for n, c in cc.items()
+            }
             for k, cc in results.items()
         }
         Path(args.json).write_text(json.dumps(plain, indent=1))

@@ -26,7 +26,9 @@ DOC = (ROOT / "docs" / "defaults.md").read_text(encoding="utf-8")
 
 
 def _between(marker: str) -> str:
-    m = re.search(rf"<!-- {re.escape(marker)}: begin -->\n(.*?)<!-- {re.escape(marker)}: end -->", DOC, re.S)
+    m = re.search(
+        rf"<!-- {re.escape(marker)}: begin -->\n(.*?)<!-- {re.escape(marker)}: end -->", DOC, re.S
+    )
     assert m, marker
     return m.group(1)
 

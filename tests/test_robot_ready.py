@@ -163,12 +163,20 @@ def _dump(r: twmr.SimResult) -> str:
     ("text", "message"),
     [
         ("[pfc]\nslip_speed = 0.3\n", "pfc.slip_speed: an option every controller kind has"),
-        ('[controller]\nkind = "lqr"\nt_clrt = 0.5\n', "controller.t_clrt: not an option of the lqr"),
-        ("[controller]\nt_clrt = 0.5\n[mpc]\nhorizon = 10\n", "controller.t_clrt: not an option of the mpc"),
+        (
+            '[controller]\nkind = "lqr"\nt_clrt = 0.5\n',
+            "controller.t_clrt: not an option of the lqr",
+        ),
+        (
+            "[controller]\nt_clrt = 0.5\n[mpc]\nhorizon = 10\n",
+            "controller.t_clrt: not an option of the mpc",
+        ),
         ("[controller]\nslip_sped = 0.3\n", "did you mean `slip_speed`"),
     ],
 )
-def test_an_option_the_kind_does_not_have_is_an_error_that_names_it(text: str, message: str) -> None:
+def test_an_option_the_kind_does_not_have_is_an_error_that_names_it(
+    text: str, message: str
+) -> None:
     with pytest.raises(ConfigError, match=message.replace("`", ".")):
         config.loads(text)
 

@@ -765,7 +765,10 @@ def dumps(
     top: dict[str, Any] = {"name": s.name, "duration": s.duration}
     # The options every kind has go to [controller], with the kind.
     common = {
-        k: v for opts in (options or {}).values() for k, v in opts.items() if k in kinds.SHARED_OPTIONS
+        k: v
+        for opts in (options or {}).values()
+        for k, v in opts.items()
+        if k in kinds.SHARED_OPTIONS
     }
     if controller is not None and not common:
         top["controller"] = controller

@@ -267,6 +267,10 @@ def run(
     return out
 
 
+PRINTED_RADIUS = 'printed, B3 of (45) (preset="paper")'
+B3_RADIUS = 'preset="ideal", B3 of (45), no margin'
+
+
 def linear_analysis() -> list[tuple[str, dict[str, Any], float, float]]:
     """Closed-loop spectral radii (per tick) of the main designs, load known:
     ``(name, options, on the internal model, on the plant's linearization)``."""
@@ -275,9 +279,9 @@ def linear_analysis() -> list[tuple[str, dict[str, Any], float, float]]:
         ('preset="ideal" (n_h 2, T_CLRT 0.4 s)', dict(i)),
         ("n_h 2, T_CLRT 0.2 s", {**i, "t_clrt": 0.2}),
         ("n_h 3, T_CLRT 0.2 s (printed)", {**i, "n_h": 3, "t_clrt": 0.2}),
-        ('printed, B3 of (45) (preset="paper")', {"preset": "paper"}),
+        (PRINTED_RADIUS, {"preset": "paper"}),
         ('preset="ideal" without the B3 margin', {**i, "b3_scale": 1.0}),
-        ('preset="ideal", B3 of (45), no margin', {**i, "b3": "paper_45", "b3_scale": 1.0}),
+        (B3_RADIUS, {**i, "b3": "paper_45", "b3_scale": 1.0}),
         ("n_h 1, n_B 2", {**i, "n_h": 1, "n_b": 2}),
         ("twmr's default (offset-free, T_CLRT 0.6 s)", {}),
     ]
@@ -512,7 +516,7 @@ def prose_values(results: dict[str, SimResult]) -> dict[str, str]:
         "old_after_start": f"{_fall(old) - start:.2f}",
         "old_55": f"{_first_below(old, -55.0):.3f}",
         "old_a1_med": f"{np.median(old.estimates[early_old, 0]):.1f}",
-        "printed_radius": f"{radius['printed, B3 of (45) (preset=\"paper\")']:.4f}",
+        "printed_radius": f"{radius[PRINTED_RADIUS]:.4f}",
         "n_h_3_fall": f"{results['n_h_3_alone'].fall_time:.2f}",
         "n_h_3_t02_fall": f"{results['n_h_3'].fall_time:.2f}",
         "p40_sat": f"{100 * m['paper_40']['saturation_fraction']:.1f}",
@@ -528,7 +532,7 @@ def prose_values(results: dict[str, SimResult]) -> dict[str, str]:
         "no_preview_rms": f"{m['no_preview']['rms_position_error']:.2f}",
         "no_affine_final": f"{m['no_affine']['final_position_error']:.3f}",
         "independent_fall": f"{results['independent'].fall_time:.2f}",
-        "b3_paper_radius": f"{radius['preset=\"ideal\", B3 of (45), no margin']:.3f}",
+        "b3_paper_radius": f"{radius[B3_RADIUS]:.3f}",
         "continuous_printed_fall": f"{results['continuous_printed'].fall_time:.1f}",
         "continuous_rms": f"{m['continuous']['rms_position_error']:.3f}",
         "e_m_final": f"{m['e_m_paper_24']['final_position_error']:.3f}",

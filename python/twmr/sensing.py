@@ -88,9 +88,7 @@ class Imu:
         )
         object.__setattr__(self, "height", _number("Imu", "height", self.height))
         if not isinstance(self.output, str):
-            raise InputTypeError(
-                f"Imu `output` must be a string, got {type(self.output).__name__}"
-            )
+            raise InputTypeError(f"Imu `output` must be a string, got {type(self.output).__name__}")
         if self.output not in IMU_OUTPUTS:
             raise InputError(
                 f"Imu `output` must be one of {', '.join(IMU_OUTPUTS)}, got {self.output!r}"
