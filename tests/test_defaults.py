@@ -71,6 +71,7 @@ def test_the_chosen_candidates_are_the_studys_rule_on_the_doc_table() -> None:
         rows = [r for r in table if r.startswith(f"| {ds.LABEL[kind]} |")]
         passing = [r for r in rows if r.rstrip().endswith("| none |")]
         marked = [r for r in rows if "**(default)**" in r]
+        assert passing, kind
         assert len(marked) == 1 and name in marked[0], kind
         noise = lambda r: float(r.split("|")[3])  # noqa: E731
         assert marked[0] in passing

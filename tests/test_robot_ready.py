@@ -6,6 +6,7 @@ tests/test_defaults.py.)"""
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import subprocess
 import sys
@@ -119,8 +120,17 @@ def test_the_chips_own_angle_is_still_an_input() -> None:
     uncompensated filter (the run hands no raw IMU to the tick), and it is
     worse than the controller's estimator while accelerating."""
     raw = twmr.simulate(_imu_scenario(), twmr.PfcController())
-    angle = twmr.simulate(_imu_scenario(imu=Imu(height=0.3, output="angle")), twmr.PfcController())
+    angle_sc = _imu_scenario(imu=Imu(height=0.3, output="angle"))
+    angle = twmr.simulate(angle_sc, twmr.PfcController())
     assert not raw.fallen and not angle.fallen
+    out = twmr._rust.core.simulate(
+        angle_sc.to_dict(), twmr.PfcController(OTHER.replace(load_mass=0.0))
+    )
+    assert out["imu"] is None and np.all(np.isfinite(out["measured"][:, 2]))
+    # While accelerating (t = 2-6 s), the chip's pitch is off by about
+    # atan(1.5 / g) at its steady state; the controller's estimate is not.
+    chip_error = np.abs(out["measured"][2000:6000, 2] - out["state"][2000:6000, 2]).max()
+    assert chip_error > 0.05
     assert raw.metrics()["rms_position_error"] < angle.metrics()["rms_position_error"]
 
 
@@ -163,14 +173,12 @@ def _dump(r: twmr.SimResult) -> str:
     ("text", "message"),
     [
         ("[pfc]\nslip_speed = 0.3\n", "pfc.slip_speed: an option every controller kind has"),
+        ('[controller]\nkind = "lqr"\nt_clrt = 0.5\n', "controller.t_clrt: an option of pfc only"),
         (
-            '[controller]\nkind = "lqr"\nt_clrt = 0.5\n',
-            "controller.t_clrt: not an option of the lqr",
+            "[controller]\nt_clrt = 0.5\n",
+            r"controller.t_clrt: an option of pfc only: give it in \[pfc\]",
         ),
-        (
-            "[controller]\nt_clrt = 0.5\n[mpc]\nhorizon = 10\n",
-            "controller.t_clrt: not an option of the mpc",
-        ),
+        ("[controller]\nhorizon = 10\n", "controller.horizon: an option of mpc only"),
         ("[controller]\nslip_sped = 0.3\n", "did you mean `slip_speed`"),
     ],
 )
@@ -179,13 +187,6 @@ def test_an_option_the_kind_does_not_have_is_an_error_that_names_it(
 ) -> None:
     with pytest.raises(ConfigError, match=message.replace("`", ".")):
         config.loads(text)
-
-
-def test_switching_kind_with_a_kind_only_option_in_controller_is_refused() -> None:
-    sf = config.loads("[controller]\nt_clrt = 0.5\n")
-    assert sf.make_controller().options["t_clrt"] == 0.5
-    with pytest.raises(ConfigError, match="controller.t_clrt: not an option of the lqr"):
-        sf.make_controller("lqr")
 
 
 def test_as_kind_and_sweeps_keep_the_shared_options_and_refuse_the_others() -> None:
@@ -258,3 +259,146 @@ def test_runs_are_bit_identical_whatever_libm_variant_glibc_picks() -> None:
         pytest.skip("GLIBC_TUNABLES does not change glibc's libm here")
     code = DETERMINISM.format(slip=str(SLIP))
     assert _run(code, False) == _run(code, True)
+
+
+# ---------------------------------------------------------------- the options
+
+
+LIGHT = twmr.RobotParams(
+    body_mass=7.0,
+    body_com_height=0.22,
+    body_inertia=(0.2, 0.2, 0.04),
+    arm_joint_height=0.42,
+    arm_mass=1.5,
+    load_distance=0.32,
+    wheel_radius=0.085,
+    load_mass=1.5,
+)
+
+
+def _on_slip_toml(sc: twmr.Scenario, mu: float) -> twmr.Scenario:
+    """``sc`` measured as examples/slip.toml measures, at friction ``mu``."""
+    s = config.load(SLIP).scenario
+    return dataclasses.replace(
+        sc,
+        encoder_counts=s.encoder_counts,
+        gyro_noise=s.gyro_noise,
+        gyro_bias=s.gyro_bias,
+        odometry=True,
+        imu=s.imu,
+        friction=mu,
+        slip_velocity=s.slip_velocity,
+        physics_dt=s.physics_dt,
+    )
+
+
+def test_slip_traction_lets_a_spinning_wheel_grip_again() -> None:
+    """A light robot (12 kg in all) told to step 2 m on a floor of friction
+    0.8: the shaped step's acceleration transient breaks a wheel loose (mu N
+    is about 94 N). Slip detection halves the force, but half of the
+    saturated force is still 294 N and the wheel keeps spinning: the PFC
+    falls. Bounded by what the floor transmits while the slip lasts
+    (slip_traction 0.5: 59 N) the wheel grips again and the step ends on
+    target."""
+    sc = _on_slip_toml(
+        twmr.Scenario(command=twmr.Step(start=1.0, distance=2.0), params=LIGHT, duration=12.0), 0.8
+    )
+    bounded = twmr.simulate(sc, twmr.PfcController())
+    free = twmr.simulate(sc, twmr.PfcController(slip_traction=math.inf))
+    assert free.fallen
+    assert not bounded.fallen and bounded.metrics()["final_position_error"] < 0.01
+    assert bounded.status["wheel_slip"]
+
+
+def test_the_force_model_does_not_bias_the_fused_speed_with_an_unknown_load() -> None:
+    """examples/paper_grab.toml: 3 kg grabbed at t = 0, unknown to the model.
+    The balance model's acceleration is off by -delta b1 / den for as long as
+    the load is not known, which biases the fused speed and the position with
+    it; the force model (the d row with the applied force) is unbiased at
+    rest and cruise."""
+    f = config.load(ROOT / "examples" / "paper_grab.toml")
+    rms = {
+        model: twmr.simulate(
+            f.scenario, twmr.PfcController(f.model, acceleration_model=model)
+        ).metrics()["rms_position_error"]
+        for model in ("force", "balance")
+    }
+    assert rms["force"] <= 0.05 and rms["balance"] > 2 * rms["force"], rms
+
+
+def _torque_noise(r: twmr.SimResult) -> float:
+    d = np.diff(r.tau[:, 0])
+    return float(np.sqrt(np.mean(d * d)))
+
+
+def test_the_fused_pitch_rate_smooths_the_lqr_without_lag() -> None:
+    """On 1024-count encoders with a 0.01 rad/s gyro, the fused pitch rate
+    (10 ms) takes the LQR's tick-to-tick torque change down at least
+    threefold and its tracking stays within a millimetre: the rate above
+    1/T is the law's own pitch acceleration integrated, which has no lag."""
+    sc = twmr.presets.paper().replace(encoder_counts=1024, gyro_noise=0.01, gyro_bias=0.005)
+    plain = twmr.simulate(sc, twmr.LqrController())
+    fused = twmr.simulate(sc, twmr.LqrController(pitch_rate_time_constant=0.01))
+    assert _torque_noise(fused) < _torque_noise(plain) / 3
+    assert abs(fused.metrics()["rms_position_error"] - plain.metrics()["rms_position_error"]) < 1e-3
+
+
+def _imu_faults(*events: twmr.SensorFault, duration: float = 6.0) -> twmr.SimResult:
+    sc = _imu_scenario(command=twmr.Hold(), duration=duration, events=events)
+    return twmr.simulate(sc, twmr.PfcController())
+
+
+def test_a_raw_imu_robot_at_rest_raises_no_flag() -> None:
+    """Quantized encoders at rest repeat, and their rates read exactly 0, on
+    most ticks: with raw channels the wheels' travel has no pitch in it, so
+    the stale rules see the encoders as they are. The body is still (its
+    estimated rate well under rotation_rate), so nothing is flagged."""
+    r = _imu_faults(duration=20.0)
+    assert not any(r.status.values()), r.status
+
+
+@pytest.mark.parametrize(
+    ("fault", "flag"),
+    [("freeze", "frozen"), ("imu_dropout", "imu_stale"), ("nan", "bad_measurement")],
+)
+def test_raw_imu_faults_are_named(fault: str, flag: str) -> None:
+    """A fault of the raw channels: the flag the monitor raises for it, on
+    the channels as read (a frozen IMU repeats its gyro and accelerometer
+    while the estimate, integrating the held gyro, would not)."""
+    r = _imu_faults(twmr.SensorFault(time=3.0, duration=0.2, fault=fault))
+    assert r.status[flag], r.status
+    assert not r.fallen
+
+
+def test_a_fault_from_the_start_keeps_the_imu() -> None:
+    """A freeze from t = 0, before any clean reading: the tick is still given
+    the raw IMU (the initial state's encoders with this tick's IMU sample),
+    and the run logs one IMU sample per tick."""
+    sc = _imu_scenario(
+        command=twmr.Hold(),
+        duration=1.0,
+        events=(twmr.SensorFault(time=0.0, duration=0.05, fault="freeze"),),
+    )
+    out = twmr._rust.core.simulate(
+        sc.to_dict(), twmr.PfcController(sc.params.replace(load_mass=0.0))
+    )
+    assert out["imu"].shape == (len(out["t"]), 3)
+
+
+def test_a_gyro_sample_too_large_to_compute_with_is_refused() -> None:
+    """A finite but absurd gyro sample (1e200 rad/s, whose square is inf):
+    the tick is refused as a bad measurement, the torque stays finite, and
+    the estimator, left as it was, takes the next sample."""
+    x, _ = twmr.Plant(OTHER).equilibrium()
+    c = twmr.PfcController(OTHER.replace(load_mass=0.0))
+    c.reset(twmr.Hold(), x)
+    enc = np.array(x, dtype=float)
+    enc[0] -= OTHER.wheel_radius * x[2]
+    g = 9.81
+    imu = np.array([0.0, -g * math.sin(x[2]), g * math.cos(x[2])])
+    for k in range(5):
+        c.tick(k * 1e-3, enc, imu)
+    tau = c.tick(5e-3, enc, np.array([1e200, imu[1], imu[2]]))
+    assert np.all(np.isfinite(tau)) and c.status["bad_measurement"]
+    c.tick(6e-3, enc, imu)
+    assert abs(c.info()["theta_p"] - x[2]) < 1e-6

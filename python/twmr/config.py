@@ -245,8 +245,8 @@ class ScenarioFile:
         from the ``[pfc]``, ``[mpc]``, ... tables.
     common : dict
         The options of the ``[controller]`` table, given to whichever kind
-        runs (the options every kind has: sensing, traction, shaping, the
-        monitor, ...; :data:`twmr.kinds.SHARED_OPTIONS`).
+        runs: the options every kind has (sensing, traction, shaping, the
+        monitor, ...; :data:`twmr.kinds.SHARED_OPTIONS`), and only those.
     model : RobotParams
         The robot the controller believes (default: the robot without its load).
     source : str
@@ -460,15 +460,16 @@ def _controller_table(top: _Reader) -> tuple[str, dict[str, Any]]:
     kind = t.string("kind", "pfc", CONTROLLERS)
     common = {k: x for k, x in t.data.items() if k != "kind"}
     for key in common:
-        if key not in kinds.options_of(kind):
-            others = [k for k in CONTROLLERS if key in kinds.options_of(k)]
-            if others:
-                t.fail(
-                    key,
-                    f"not an option of the {kind} controller (an option of "
-                    f"{', '.join(others)}: give it in [{others[0]}])",
-                )
-            kinds.check_options(kind, {key: None}, f"{t.source}: controller.")
+        if key in kinds.SHARED_OPTIONS:
+            continue
+        others = [k for k in CONTROLLERS if key in kinds.options_of(k)]
+        if others:
+            t.fail(
+                key,
+                f"an option of {', '.join(others)} only: give it in [{others[0]}] "
+                "([controller] holds the options every kind has, kept when switching kind)",
+            )
+        kinds.check_options(kind, {key: None}, f"{t.source}: controller.")
     return kind, common
 
 
@@ -763,13 +764,10 @@ def dumps(
     s = scenario
     parts = ["# twmr scenario file (see twmr.config)\n"]
     top: dict[str, Any] = {"name": s.name, "duration": s.duration}
-    # The options every kind has go to [controller], with the kind.
-    common = {
-        k: v
-        for opts in (options or {}).values()
-        for k, v in opts.items()
-        if k in kinds.SHARED_OPTIONS
-    }
+    # The options every kind has go to [controller], with the kind: the
+    # file's kind's (another kind's table keeps only its own options).
+    own = (options or {}).get(controller or "pfc", {})
+    common = {k: v for k, v in own.items() if k in kinds.SHARED_OPTIONS}
     if controller is not None and not common:
         top["controller"] = controller
     top["initial_state"] = "balanced" if s.initial_state is None else list(s.initial_state)

@@ -100,12 +100,13 @@ RAW_CHANNELS: dict[str, str] = {
     "the encoders' odometry before the pitch is added (eq. 1)",
     "d_wheels_dot": "its rate (m/s)",
 }
+"""Optional raw channels and what they measure (the sensor description in the
+metadata gives ``encoder_counts``, the gear ratios and the noise levels)."""
+
 IMU_CHANNELS = ("gyro_pitch", "accel_x", "accel_z")
 """The raw IMU channels a log of a controller that estimated its pitch has
 (with ``d_wheels``, ``d_wheels_dot``): :func:`twmr.replay` hands them to the
 tick as the run did."""
-"""Optional raw channels and what they measure (the sensor description in the
-metadata gives ``encoder_counts``, the gear ratios and the noise levels)."""
 
 MAX_ROWS = 20_000_000
 """Logs longer than this (5.5 h at 1 kHz) are refused before they are read."""
@@ -586,9 +587,11 @@ def result_log(result: SimResult, *, truth: bool = False, raw: bool = True) -> L
         extra["gyro_pitch"] = measured[:, 6].copy()
     if imu is not None:
         # The controller estimated its pitch from the raw IMU: the state
-        # columns hold what it acted on (its pitch estimate, the gyro less
-        # its bias estimate, the odometry with that pitch added, eq. 1), and
-        # the raw channels as handed to the tick, for replay.
+        # columns hold what its estimator made of the channels (its pitch
+        # estimate, the gyro less its bias estimate, the odometry with that
+        # pitch added, eq. 1: before the monitor's slip correction and the
+        # fused speed), and the raw channels as handed to the tick, for
+        # replay.
         theta, bias = channels["attitude"][:, 0], channels["attitude"][:, 1]
         r = result.controller_model.wheel_radius if result.controller_model else p.wheel_radius
         extra["d_wheels"] = measured[:, 0].copy()

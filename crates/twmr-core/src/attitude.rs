@@ -192,11 +192,6 @@ impl AttitudeEstimator {
         }
     }
 
-    /// Forget the estimates (a reset).
-    pub fn forget(&mut self) {
-        self.state = None;
-    }
-
     /// The estimated gyro bias (rad/s), 0 before the first sample.
     pub fn bias(&self) -> f64 {
         self.state.map_or(0.0, |(_, b)| b)
@@ -225,7 +220,8 @@ impl AttitudeEstimator {
         let rate = imu.gyro - bias;
         // Dirty derivatives s / (1 + T_a s) of the speed and the pitch rate,
         // and the accelerometer through the same low-pass 1 / (1 + T_a s):
-        // the two sides of the compensation see the same band, and the
+        // the two sides of the compensation see the same band (but for the
+        // swing's centripetal term, from the rate of this tick), and the
         // noise of a robot's own tick-to-tick accelerations (m/s^2 at 1 kHz
         // with a noisy gyro) is averaged before the arc tangents, whose
         // curvature would turn it into a bias.
@@ -233,11 +229,10 @@ impl AttitudeEstimator {
         let ts_a = self.ts / ka;
         let d_ddot = (self.speed - self.speed_lp) / ts_a;
         let theta_ddot = (rate - self.rate_lp) / ts_a;
-        self.speed_lp += ka * (self.speed - self.speed_lp);
-        self.rate_lp += ka * (rate - self.rate_lp);
+        let speed_lp = self.speed_lp + ka * (self.speed - self.speed_lp);
+        let rate_lp = self.rate_lp + ka * (rate - self.rate_lp);
         let [fx, fz] = self.accel_lp;
         let (fx, fz) = (fx + ka * (imu.accel_x - fx), fz + ka * (imu.accel_z - fz));
-        self.accel_lp = [fx, fz];
         let tilt = if self.opts.compensation {
             let h = self.opts.height;
             let (s, c) = math::sin_cos(theta);
@@ -249,10 +244,19 @@ impl AttitudeEstimator {
             math::atan2(-fx, fz)
         };
         let e = wrap(tilt - theta);
-        let theta = wrap(theta + self.ts * rate + self.k_p * e);
-        let bias = bias - self.k_i * e;
-        self.state = Some((theta, bias));
-        (theta, imu.gyro - bias)
+        let next = wrap(theta + self.ts * rate + self.k_p * e);
+        let next_bias = bias - self.k_i * e;
+        if !(next.is_finite() && next_bias.is_finite()) {
+            // A finite sample too large to compute with (|gyro| near 1e154
+            // squares to inf): the estimates stay as they were, and this
+            // tick's pitch is NaN, which the common tick refuses.
+            return (f64::NAN, f64::NAN);
+        }
+        self.speed_lp = speed_lp;
+        self.rate_lp = rate_lp;
+        self.accel_lp = [fx, fz];
+        self.state = Some((next, next_bias));
+        (next, imu.gyro - next_bias)
     }
 }
 

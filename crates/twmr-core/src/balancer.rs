@@ -221,8 +221,12 @@ impl<L: PitchLaw> Balancer<L> {
         let mut f_d = self.shared.force_for(out.u_limited);
         if self.shared.monitor().active().slipping {
             // Traction control: less force while a wheel spins.
-            let m = &self.shared.options().monitor;
-            f_d = crate::control::clamp(f_d * m.slip_force_factor, self.shared.slip_force_bound());
+            f_d *= self.shared.options().monitor.slip_force_factor;
+            // Bounded, a NaN kept (finish latches it as a numerical fault).
+            let bound = self.shared.slip_force_bound();
+            if f_d.abs() > bound {
+                f_d = bound.copysign(f_d);
+            }
         }
         let tau = self.shared.finish(x, f_d, sample.phi, sample.phi_dot);
         self.shared

@@ -360,7 +360,9 @@ impl Monitor {
                 self.enc_evidence = (c[4] - pc[4]).abs() > self.max_dv;
                 self.reckoned = (p[0], p[4]);
             }
-            self.enc_evidence |= c[6].abs() > self.opts.rotation_rate;
+            // The rotation from the pitch rate acted on (with a raw IMU, the
+            // gyro less its bias estimate).
+            self.enc_evidence |= x[6].abs() > self.opts.rotation_rate;
             // Semi-implicit Euler from the last moving sample.
             let dv = Self::speed_change(a(), x, &p, self.ts);
             let (d, v) = self.reckoned;

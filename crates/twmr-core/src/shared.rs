@@ -865,9 +865,10 @@ impl Shared {
     /// IMU's raw channels ([`crate::control::Controller::tick_imu`]): the
     /// pitch and its rate from the attitude estimator ([`crate::attitude`]),
     /// and `d = encoders[0] + R_w theta_p`, `d' = encoders[4] + R_w
-    /// theta_p'` (eq. 1). A non-finite IMU sample, or a tick before reset,
-    /// leaves the estimator as it was and gives a `NaN` pitch, which
-    /// [`Shared::accept_and_monitor`] refuses.
+    /// theta_p'` (eq. 1). A non-finite IMU sample (or a finite one too large
+    /// to compute with), or a tick before reset, leaves the estimator as it
+    /// was and gives a `NaN` pitch, which [`Shared::accept_and_monitor`]
+    /// refuses.
     pub fn estimate_attitude(&mut self, encoders: &State, imu: &ImuSample) -> State {
         let mut x = *encoders;
         if !(self.was_reset && imu.is_finite()) {
@@ -875,6 +876,7 @@ impl Shared {
             return x;
         }
         let (theta, rate) = self.attitude.update(imu);
+        // (NaN for a sample too large to compute with: refused below.)
         let r = self.prior.wheel_radius;
         x[0] += r * theta;
         x[4] += r * rate;

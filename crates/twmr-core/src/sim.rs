@@ -876,11 +876,10 @@ pub fn simulate_with<C: Controller + ?Sized>(
         p.wheel_torque_limit,
         p.arm_torque_limit,
     );
-    // The last reading delivered outside any fault window, for freezes.
-    let mut last_clean = Reading {
-        state: scenario.initial_state,
-        imu: None,
-    };
+    // The last reading delivered outside any fault window, for freezes
+    // (`None` before the first: then the initial state, with this tick's
+    // IMU sample, so that a raw-IMU run keeps handing the tick an IMU).
+    let mut last_clean: Option<Reading> = None;
     loads.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut next_load = 0;
     let cfg = &scenario.config;
@@ -911,15 +910,19 @@ pub fn simulate_with<C: Controller + ?Sized>(
             None => rolling_wheels(&x, r, tread),
         };
         let mut reading = sensor.read(&x, &wheels, ts);
+        let clean = last_clean.unwrap_or(Reading {
+            state: scenario.initial_state,
+            imu: reading.imu,
+        });
         let mut faulty = false;
         for &(start, end, fault) in &faults {
             if t + 1e-12 >= start && t < end {
                 faulty = true;
-                reading.apply_fault(fault, &last_clean);
+                reading.apply_fault(fault, &clean);
             }
         }
         if !faulty {
-            last_clean = reading;
+            last_clean = Some(reading);
         }
         let command = reading.tick(controller, t);
         // The true robot's motors: its limits, scaled by any active

@@ -1302,7 +1302,7 @@ pub unsafe extern "C" fn twmr_controller_tick(
 }
 
 /// One tick at time `t` (s) from the encoders and an IMU's raw channels,
-/// as `Controller::tick_imu` of twmr-core (Python's `tick_imu`): the
+/// as `Controller::tick_imu` of twmr-core (Python's `tick(t, encoders, imu)`): the
 /// controller estimates the pitch and its rate itself from the gyro and the
 /// accelerometer (a complementary filter with a gyro-bias state, the
 /// accelerometer compensated for the robot's own acceleration; the options
