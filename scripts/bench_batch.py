@@ -18,7 +18,8 @@ from pathlib import Path
 
 import twmr
 
-BEGIN, END = "<!-- batch:begin -->", "<!-- batch:end -->"
+# The markers of its section of BENCHMARKS.md (studies/markers.py).
+BEGIN, END = "<!--gen:benchmarks.batch-->", "<!--/gen-->"
 
 
 def measure(repeats: int) -> dict[str, float]:
@@ -58,7 +59,7 @@ def report(m: dict[str, float]) -> str:
         f"{m['wall_1']:.3f} s -> {m['wall_2']:.3f} s; ranges {ranges}) | {met2} |"
     )
     return f"""{BEGIN}
-## Batch throughput (issue 8)
+## Batch throughput
 
 `python scripts/bench_batch.py --doc BENCHMARKS.md`: {int(m["runs"])} runs of the 21 s paper
 scenario ({int(m["ticks"])} closed-loop ticks, physics at 0.25 ms, logging every tick)

@@ -30,7 +30,8 @@ import twmr.envs
 from twmr import _core
 from twmr.envs import core
 
-BEGIN, END = "<!-- envs:begin -->", "<!-- envs:end -->"
+# The markers of its section of BENCHMARKS.md (studies/markers.py).
+BEGIN, END = "<!--gen:benchmarks.envs-->", "<!--/gen-->"
 
 
 def _timed(block: Callable[[], int], repeats: int) -> dict[str, float]:
@@ -149,7 +150,7 @@ def report(rows: list[tuple[str, dict[str, float]]], num_envs: int) -> str:
     cores = os.cpu_count() or 1
     extrapolated = one["per_cpu_s"] * cores
     return f"""{BEGIN}
-## Gymnasium environments (issue 17)
+## Gymnasium environments
 
 `python scripts/bench_envs.py --doc BENCHMARKS.md`: environment steps per
 second, every row measured in the same run (median of the repetitions,

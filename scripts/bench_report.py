@@ -4,7 +4,7 @@ Reads criterion's samples (``target/criterion/**/new/``), the Python timings
 (``target/bench/python.json``, from scripts/bench_python.py) and the
 instruction counts (``target/bench/callgrind.json``, from
 scripts/callgrind.sh), and replaces the text between the markers
-``<!-- bench:begin -->`` and ``<!-- bench:end -->`` of BENCHMARKS.md; the
+``<!--gen:benchmarks.criterion-->`` and ``<!--/gen-->`` of BENCHMARKS.md; the
 prose around them is kept.
 """
 
@@ -21,7 +21,8 @@ import subprocess
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-BEGIN, END = "<!-- bench:begin -->", "<!-- bench:end -->"
+# The markers of its section of BENCHMARKS.md (studies/markers.py).
+BEGIN, END = "<!--gen:benchmarks.criterion-->", "<!--/gen-->"
 
 
 def criterion(root: Path) -> dict[str, dict[str, float]]:

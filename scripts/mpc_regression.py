@@ -1,7 +1,7 @@
 """The MPC's closed-loop results, case by case, to check that a change of its
-solver leaves them unchanged (issue 16).
+solver leaves them unchanged.
 
-Runs the default MPC on the scenarios of ``scripts/comparison_study.py`` and on
+Runs the default MPC on the scenarios of ``studies/comparison.py`` and on
 every case of its robustness map (the same seeded models), and writes, per
 case, the RMS, maximum and final position errors and whether it fell, as JSON.
 With ``--compare OLD.json`` it prints the largest change of each figure and
@@ -17,11 +17,12 @@ import argparse
 import json
 import sys
 import time
+from pathlib import Path
 
 import twmr
 
-sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from comparison_study import ERRORS, LOADS, model_for, robustness_cases, scenarios  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from studies.comparison import ERRORS, LOADS, model_for, robustness_cases, scenarios  # noqa: E402
 
 
 def case(sc: twmr.Scenario, model: twmr.RobotParams, **options: object) -> dict[str, object]:
@@ -43,7 +44,7 @@ def run(skip_map: bool, options: dict[str, object]) -> dict[str, dict[str, objec
         print(f"{name}: RMS {out[name]['rms']:.6f} m", file=sys.stderr)
     if skip_map:
         return out
-    # The robustness map of scripts/comparison_study.py, MPC only.
+    # The robustness map of studies/comparison.py, MPC only.
     for i, j, s, sc, model in robustness_cases():
         out[f"map error {ERRORS[i]:g} load {LOADS[j]:g} seed {s}"] = case(sc, model, **options)
     return out

@@ -16,7 +16,7 @@
 #
 # Usage: scripts/robot_figures.sh [--doc BENCHMARKS.md]   (needs valgrind;
 # about a minute). With --doc, the output replaces the text between the
-# markers `<!-- robot:begin -->` and `<!-- robot:end -->` of that file.
+# markers `<!--gen:benchmarks.robot-->` and `<!--/gen-->` of that file.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 command -v valgrind >/dev/null || { echo "valgrind is not installed" >&2; exit 1; }
@@ -118,8 +118,9 @@ from pathlib import Path
 
 doc, body = Path(sys.argv[1]), Path(sys.argv[2]).read_text()
 text = doc.read_text()
-begin, end = "<!-- robot:begin -->", "<!-- robot:end -->"
-i, j = text.index(begin) + len(begin), text.index(end)
+begin, end = "<!--gen:benchmarks.robot-->", "<!--/gen-->"
+i = text.index(begin) + len(begin)
+j = text.index(end, i)
 doc.write_text(text[:i] + "\n" + body + text[j:])
 PY
   cat "$tmp/out"

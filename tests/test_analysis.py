@@ -124,15 +124,12 @@ def test_to_statespace_checks_shapes():
 
 
 def test_design_doc_table_matches_a_fresh_run():
-    import sys
     from pathlib import Path
 
+    import _docs
+
     root = Path(__file__).resolve().parents[1]
-    sys.path.insert(0, str(root / "scripts"))
-    try:
-        import design_study
-    finally:
-        sys.path.pop(0)
+    design_study = _docs.study("design")
     doc = (root / "docs" / "design.md").read_text(encoding="utf-8")
     assert design_study.linear_table(twmr.RobotParams()).strip() in doc
     for fig in ("design_map.png",):

@@ -1,6 +1,6 @@
 """The baselines' option sets: ``CascadeController(preset="tuned")`` against
 issue 12's done-when, ``LqrController(reference="inversion")`` against issue
-11's, and the docs tables of scripts/baselines_study.py that are cheap to
+11's, and the docs tables of studies/baselines.py that are cheap to
 rerun (the loop analysis, the paper scenario's cascade rows) as fresh runs.
 """
 
@@ -14,7 +14,7 @@ import twmr
 
 
 def _study():
-    return _docs.script("baselines_study")
+    return _docs.study("baselines")
 
 
 def test_the_loop_table_is_a_fresh_run() -> None:
@@ -24,7 +24,7 @@ def test_the_loop_table_is_a_fresh_run() -> None:
     # the tuned one stable with a 40 deg margin.
     study = _study()
     fresh = study.loop_table()
-    assert _docs.between("shaping.md", "baselines table: loop") == fresh
+    assert _docs.between("shaping.md", "baselines.loop") == fresh
     for robot, kw in study.shs.ROBOTS.items():
         for load in study.LOOP_LOADS:
             p = twmr.RobotParams(**{**kw, "load_mass": load})
@@ -36,7 +36,7 @@ def test_the_loop_table_is_a_fresh_run() -> None:
 
 
 def test_the_paper_scenario_cascade_rows_are_a_fresh_run() -> None:
-    assert _docs.between("shaping.md", "baselines table: cascade paper") == (
+    assert _docs.between("shaping.md", "baselines.cascade-paper") == (
         _study().paper_cascade_table()
     )
 
@@ -90,7 +90,7 @@ def test_the_inversion_lqr_meets_issue_11_on_the_slip_model(mu: float) -> None:
     # odometry, slip detection on: no fall, true-position RMS <= 0.03 m and
     # final error <= 0.03 m (measured: 0.006-0.009 / 0.001 m). The default
     # reference misses it (0.043-0.072 m RMS, docs/faults.md).
-    sc = _docs.script("slip_study").slip_scenario(mu)
+    sc = _docs.study("slip").slip_scenario(mu)
     r = twmr.simulate(sc, twmr.LqrController(reference="inversion", slip_speed=0.3))
     fell, rms, final = _summary(r, sc)
     assert not fell and rms <= 0.03 and final <= 0.03, (rms, final)

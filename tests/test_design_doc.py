@@ -1,19 +1,18 @@
-"""docs/design.md says what a fresh run of scripts/design_study.py gives: its
+"""docs/design.md says what a fresh run of studies/design.py gives: its
 tables and every number its sentences quote (about a minute: the closed-loop
 check simulates 360 seeded cases)."""
 
-import sys
 from pathlib import Path
 
+import _docs
 import pytest
 
 import twmr
-from twmr import reproduce
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "design.md"
-sys.path.insert(0, str(ROOT / "scripts"))
-import design_study  # noqa: E402
+design_study = _docs.study("design")
+markers = _docs.markers
 
 # The numbers docs/design.md quotes that are inputs: the grid and the rule
 # of the recommendation, the designs' options, the error ranges asked for,
@@ -86,26 +85,23 @@ def fresh():
 def test_design_doc_tables_are_a_fresh_run(fresh):
     # The studies are seeded and deterministic: the rounded tables must match
     # exactly until the doc is regenerated with
-    # `python scripts/design_study.py --validate --doc docs/design.md`.
+    # `python -m studies --write design`.
     params, data, _ = fresh
-    text = DOC.read_text(encoding="utf-8")
-
-    def table(key):
-        return text.split(f"<!-- {key}:begin -->\n", 1)[1].split(f"<!-- {key}:end -->", 1)[0]
-
-    assert table("named") == design_study.linear_table(params)
-    assert table("recommend") == design_study.recommendations()
-    assert table("check") == design_study.validation(data)
+    doc = markers.read(DOC)
+    block = markers.block_text
+    assert doc["design.named"] == block(design_study.linear_table(params))
+    assert doc["design.recommend"] == block(design_study.recommendations())
+    assert doc["design.check"] == block(design_study.validation(data))
 
 
 def test_design_doc_sentences_quote_a_fresh_run(fresh):
     _, _, values = fresh
     text = DOC.read_text(encoding="utf-8")
-    marked = reproduce.marked_values(text)
-    assert {k for k, _ in marked} == set(values)
-    for key, value in marked:
+    marked = {m.key.removeprefix("design."): m.text for m in markers.find(text) if not m.block}
+    assert set(marked) == set(values)
+    for key, value in marked.items():
         assert value == values[key], f"{key}: the doc says {value!r}, a fresh run {values[key]!r}"
-    assert reproduce.unmarked_numbers(text, DESIGN_INPUTS) == []
+    assert markers.unmarked_numbers(text, DESIGN_INPUTS) == []
 
 
 def test_design_doc_claims_hold(fresh):

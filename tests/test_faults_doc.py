@@ -1,6 +1,6 @@
 """docs/faults.md's table matches a fresh run, and its claims hold.
 
-The table is written by scripts/fault_study.py (the paper scenario with one
+The table is written by studies/faults.py (the paper scenario with one
 sensor fault; about 10 s); it is rerun here and compared as text.
 """
 
@@ -14,11 +14,11 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _study():
-    return _docs.script("fault_study")
+    return _docs.study("faults")
 
 
 def _documented() -> str:
-    return _docs.between("faults.md", "fault table")
+    return _docs.between("faults.md", "faults.table")
 
 
 def test_table_matches_a_fresh_run() -> None:

@@ -9,6 +9,7 @@ import sys
 import warnings
 from pathlib import Path
 
+import _docs
 import matplotlib
 import numpy as np
 import pytest
@@ -174,28 +175,10 @@ def test_bad_measurement_holds_then_zero_as_the_readme_says():
 
 
 def test_docs_model_reference_robot_matches_the_core():
-    # docs/model.md section 4 quotes figures of the reference robot: they must
-    # be what the core computes. f_d^limit = 2 n_w tau_limit / R_w (37); a1
-    # (25) and b1 (26) at the balanced posture with the 3 kg load and the arm
-    # horizontal; the balanced lean asin(b1 / a1); the inertias at
-    # theta_p = 0, theta_a = 90 deg.
-    text = (ROOT / "docs" / "model.md").read_text(encoding="utf-8")
-    p = twmr.RobotParams()
-    plant = twmr.Plant(p)
-    x, _ = plant.equilibrium()
-    m = plant.mass_matrix([0.0, 0.0, 0.0, math.pi / 2])
-    quoted = {
-        "`f_d^limit = 2 n_w tau_limit / R_w = {:.0f} N`": 2
-        * p.wheel_gear_ratio
-        * p.wheel_torque_limit
-        / p.wheel_radius,
-        "`a1 = {:.2f} N m`": plant.a1,
-        "`b1 = {:.2f} N m`": plant.b1(x[2], x[3]),
-        "the balanced\nlean is {:.1f} degrees": math.degrees(x[2]),
-        "`m11 = {:.1f}`": m[0, 0],
-        "`m13 = {:.1f}`": m[0, 2],
-        "`m33 = {:.3f}`": m[2, 2],
-        "`m44 = {:.2f}`": m[3, 3],
-    }
-    for pattern, value in quoted.items():
-        assert pattern.format(value) in text, pattern.format(value)
+    # docs/model.md section 4 quotes figures of the reference robot: they are
+    # markers of studies/model.py (f_d^limit (37), a1 (25), b1 (26), the
+    # balanced lean, the inertias), and must be what the core computes.
+    page = _docs.markers.read(ROOT / "docs" / "model.md")
+    fresh = _docs.study("model").values()
+    assert {k.removeprefix("model."): v for k, v in page.items()} == fresh
+    assert fresh["f_limit"] == "500" and fresh["lean"] == "-18.7"

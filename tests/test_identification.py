@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _study():
-    return _docs.script("identification_study")
+    return _docs.study("identification")
 
 
 # The doc's other robot (lighter, rotor inertias and friction).
@@ -392,7 +392,7 @@ def _assert_matches(doc: str, fresh: str) -> None:
 
 
 def test_doc_tables_match_a_fresh_run():
-    # docs/identification.md quotes scripts/identification_study.py; the
+    # docs/identification.md quotes studies/identification.py; the
     # tables must be what a fresh run gives: the same text, every figure
     # within its uncertainty (above; the timing, the machine's, not at all).
     mod = _study()

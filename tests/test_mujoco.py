@@ -112,13 +112,13 @@ def test_odometry_on_a_slipping_floor_in_mujoco():
     # across its versions; the table was written with the one CI installs).
     import _docs
 
-    study = _docs.script("traction_study")
+    study = _docs.study("traction")
     name = "PFC offset_free, slip_speed=0.3, fused"
     cell = study.mujoco_cell(study.SLIP[name], 0.6)
     assert not cell.startswith("fell"), cell
     rms, final = (float(v) for v in cell.split(" / "))
     assert rms <= 0.03 and final <= 0.03, cell
-    rows = _docs.between("faults.md", "odometry table: slip mujoco").splitlines()[2:]
+    rows = _docs.between("faults.md", "traction.slip-mujoco").splitlines()[2:]
     row = next(r for r in rows if r.startswith(f"| {name} |"))
     doc_rms, doc_final = (float(v) for v in row.strip("|").split("|")[3].split(" / "))
     assert abs(rms - doc_rms) < 2e-3 and abs(final - doc_final) < 2e-3, (cell, row)

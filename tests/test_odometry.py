@@ -1,7 +1,7 @@
 """Wheel slip on encoder odometry: docs/faults.md's slip table (friction 0.6
 column) against a fresh run, and the same on a robot with a 14 kg body.
 
-The slip model (scripts/slip_study.py's setup, 25 us steps) takes about a
+The slip model (studies/slip.py's setup, 25 us steps) takes about a
 second per run.
 """
 
@@ -19,11 +19,11 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _study():
-    return _docs.script("traction_study")
+    return _docs.study("traction")
 
 
 def _documented_column(name: str, col: int) -> list[str]:
-    text = _docs.between("faults.md", f"odometry table: {name}")
+    text = _docs.between("faults.md", f"traction.{name}")
     rows = [[c.strip() for c in line.strip("|").split("|")] for line in text.splitlines()[2:]]
     return [r[col] for r in rows]
 
@@ -96,7 +96,7 @@ def test_the_false_alarm_table_is_a_fresh_run() -> None:
     # a load grabbed at t = 0 raises a slip, which without it every kind did.
     study = _study()
     fresh = study.alarms_table()
-    assert _docs.between("faults.md", "odometry table: false alarms") == fresh
+    assert _docs.between("faults.md", "traction.false-alarms") == fresh
     gap_alone, with_onset = fresh.splitlines()[2:]
     assert gap_alone.count("paper_grab") == 4
     assert "paper_grab" not in with_onset

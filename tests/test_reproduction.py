@@ -6,11 +6,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import _docs
 import pytest
 
 from twmr import reproduce
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "reproduction.md"
+study = _docs.study("reproduction")
+markers = _docs.markers
 
 
 @pytest.fixture(scope="module")
@@ -21,10 +24,10 @@ def results():
 def test_doc_tables_are_a_fresh_run(results):
     # Simulations are deterministic, so the rounded tables must match exactly;
     # a change of behaviour shows up here until the doc is regenerated with
-    # `twmr reproduce --out docs/figures --doc docs/reproduction.md`.
-    tables = reproduce.doc_tables(DOC)
-    assert tables["metrics"] == reproduce.metrics_table(results)
-    assert tables["analysis"] == reproduce.analysis_table()
+    # `python -m studies --write reproduction --figures`.
+    tables = markers.read(DOC)
+    assert tables["reproduction.metrics"] == markers.block_text(reproduce.metrics_table(results))
+    assert tables["reproduction.analysis"] == markers.block_text(reproduce.analysis_table())
 
 
 # The numbers docs/reproduction.md quotes that are inputs, not results: the
@@ -66,24 +69,27 @@ def test_doc_sentences_quote_a_fresh_run(results):
     # Every marked number is what the fresh run gives (formatted as the text
     # shows it), and every generated value is quoted somewhere.
     text = DOC.read_text(encoding="utf-8")
-    fresh = reproduce.prose_values(results)
-    marked = reproduce.marked_values(text)
-    assert {k for k, _ in marked} == set(fresh)
-    for key, value in marked:
+    fresh = study.prose_values(results)
+    marked = {
+        m.key.removeprefix("reproduction."): m.text for m in markers.find(text) if not m.block
+    }
+    assert set(marked) == set(fresh)
+    for key, value in marked.items():
         assert value == fresh[key], f"{key}: the doc says {value!r}, a fresh run {fresh[key]!r}"
     # No number of a sentence escapes the check.
-    assert reproduce.unmarked_numbers(text, REPRODUCTION_INPUTS) == []
+    assert markers.unmarked_numbers(text, REPRODUCTION_INPUTS) == []
 
 
 def test_unmarked_numbers_finds_a_stray_figure():
     # The scanner itself: a measured figure typed into a sentence is found,
     # the same figure in a marker or a generated table is not.
-    doc = "The robot falls at 1.60 s (49).\n<!-- metrics:begin -->\n| 2.5 |\n<!-- metrics:end -->\n"
-    assert len(reproduce.unmarked_numbers(doc, [])) == 3  # the digits 1, 6, 0
-    assert reproduce.unmarked_numbers(doc.replace("1.60", "<!--v:x-->1.60<!--/v-->"), []) == []
+    doc = "The robot falls at 1.60 s (49).\n<!--gen:x.table-->\n| 2.5 |\n<!--/gen-->\n"
+    assert len(markers.unmarked_numbers(doc, [])) == 3  # the digits 1, 6, 0
+    marked = doc.replace("1.60", "<!--gen:x.fall-->1.60<!--/gen-->")
+    assert markers.unmarked_numbers(marked, []) == []
     assert (
-        reproduce.fill_values("at <!--v:a-->?<!--/v--> s", {"a": "2"})
-        == "at <!--v:a-->2<!--/v--> s"
+        markers.fill("at <!--gen:x.a-->?<!--/gen--> s", {"x.a": "2"})
+        == "at <!--gen:x.a-->2<!--/gen--> s"
     )
 
 
@@ -100,7 +106,7 @@ def test_the_sentences_claims_hold(results):
     # "With the load known to the model the term hardly matters": the
     # inertia-rate term moves the fall by less than a fifth of what it does
     # with the load unknown.
-    v = {k: float(x) for k, x in reproduce.prose_values(results).items() if k.endswith("fall")}
+    v = {k: float(x) for k, x in study.prose_values(results).items() if k.endswith("fall")}
     unknown = abs(v["readings_fall"] - v["old_fall"])
     assert abs(v["known_ir_fall"] - v["known_fall"]) < 0.2 * unknown
 

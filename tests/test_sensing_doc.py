@@ -1,6 +1,6 @@
 """docs/sensing.md's table matches a fresh run, and its claims hold.
 
-The table is written by scripts/sensing_study.py; every row is rerun here
+The table is written by studies/sensing.py; every row is rerun here
 (42 paper-scenario runs, a few seconds) and compared as text, so a change of
 any controller or of the sensor model that moves a figure fails until the doc
 is regenerated.
@@ -16,11 +16,11 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _study():
-    return _docs.script("sensing_study")
+    return _docs.study("sensing")
 
 
 def _documented() -> str:
-    return _docs.between("sensing.md", "sensing table")
+    return _docs.between("sensing.md", "sensing.table")
 
 
 def test_table_matches_a_fresh_run():

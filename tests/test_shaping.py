@@ -22,11 +22,11 @@ HEAVY = twmr.RobotParams(body_mass=25.0, body_inertia=(0.75, 0.75, 0.12), load_m
 
 
 def _study():
-    return _docs.script("shaping_study")
+    return _docs.study("shaping")
 
 
 def _documented(robot: str) -> str:
-    return _docs.between("shaping.md", f"shaping table: {robot}")
+    return _docs.between("shaping.md", f"shaping.{_docs.study('shaping').slug(robot)}")
 
 
 def test_the_25_kg_robots_table_is_a_fresh_run() -> None:

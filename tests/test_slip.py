@@ -8,7 +8,6 @@ the reference one (OTHER).
 from __future__ import annotations
 
 import math
-import re
 from pathlib import Path
 
 import _docs
@@ -30,7 +29,7 @@ OTHER = twmr.RobotParams(
 
 
 def _study():
-    return _docs.script("slip_study")
+    return _docs.study("slip")
 
 
 def _short(params: twmr.RobotParams, duration: float = 3.0) -> twmr.Scenario:
@@ -170,16 +169,13 @@ def test_slip_rollout_default_is_the_cores():
 
 
 def _documented(name: str) -> str:
-    doc = (ROOT / "docs" / "mujoco.md").read_text(encoding="utf-8")
-    m = re.search(rf"<!-- slip {name}: begin -->\n(.*?)\n<!-- slip {name}: end -->", doc, re.S)
-    assert m is not None, name
-    return m.group(1)
+    return _docs.between("mujoco.md", f"slip.{name}")
 
 
 def test_odometry_table_of_the_slip_model_matches_a_fresh_run():
     # docs/mujoco.md's table of the controllers on encoder odometry in
     # twmr's slip model, rerun (12 paper-scenario runs) and compared as text.
-    assert _documented("odometry twmr") == _study().odometry_table("twmr")
+    assert _documented("odometry-twmr") == _study().odometry_table("twmr")
 
 
 def test_mujoco_open_loop_slip_agrees():
@@ -201,7 +197,7 @@ def test_mujoco_open_loop_slip_agrees():
     spin_mj = c["mujoco_wheels"][-1, 2] + mj[-1, 6]
     assert sl[-1, 10] + sl[-1, 8] == pytest.approx(spin_mj, rel=0.02)
     row = study.open_loop_table([("full wheel torque (1.25 N m), mu 2.0, 0.1 s", c)])
-    assert row.splitlines()[2] in _documented("open loop")
+    assert row.splitlines()[2] in _documented("open-loop")
 
 
 def test_mujoco_loop_applies_pushes_and_load_changes():

@@ -62,9 +62,9 @@ def steady_pitch(p: twmr.RobotParams, w: float, psi: float, *, nonholonomic: boo
 
 
 def _settled(v: float, w: float) -> dict[str, float]:
-    # The steady turn of scripts/turning_study.py (the run behind
+    # The steady turn of studies/turning.py (the run behind
     # docs/turning.md's table), which must stand.
-    st = _docs.script("turning_study").settled(v, w)
+    st = _docs.study("turning").settled(v, w)
     assert not st["fallen"]
     return st
 
@@ -210,20 +210,9 @@ def test_yaw_panel_draws_the_yaw_command_only_when_there_is_one() -> None:
 
 
 def test_docs_tables_are_a_fresh_run(tmp_path) -> None:
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    root = Path(__file__).resolve().parents[1]
-    out = subprocess.run(
-        [sys.executable, str(root / "scripts" / "turning_study.py"), "--out", str(tmp_path)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=True,
-    ).stdout
-    doc = (root / "docs" / "turning.md").read_text("utf-8")
-    rows = [line for line in out.splitlines() if line.startswith("| ")]
-    assert len(rows) == 3 + 6  # headers and rows of both tables
-    for row in rows:
-        assert row in doc, row
+    # Both tables of docs/turning.md, rerun (and the four figures drawn, into
+    # a temporary directory).
+    study = _docs.study("turning")
+    assert _docs.between("turning.md", "turning.paths") == study.paths(tmp_path)
+    assert _docs.between("turning.md", "turning.steady") == study.steady()
+    assert len(list(tmp_path.glob("turning_*.png"))) == 4

@@ -6,11 +6,10 @@
 ``twmr equilibrium [--load-mass KG] [--arm-angle DEG] [--params FILE]``
     Print the balanced posture, the holding torques and the open-loop poles of
     the linearization about it.
-``twmr reproduce [--out DIR] [--doc FILE] [--quiet]``
+``twmr reproduce [--out DIR] [--quiet]``
     Run the paper's experiments and the variants of the reproduction report;
     write the figures (Fig. 7-10 and the PFC as printed), ``metrics.csv`` and
-    ``summary.md`` into DIR (default ``results``); with ``--doc``, rewrite the
-    tables of that Markdown file.
+    ``summary.md`` into DIR (default ``results``).
 ``twmr simulate SCENARIO.toml [--controller pfc|cascade] [--plot PNG] [--signals ...]
 [--csv CSV] [--npz NPZ] [--quiet]``
     Run a scenario file (see :mod:`twmr.config` and ``examples/``), print its
@@ -122,9 +121,6 @@ def _reproduce(args: argparse.Namespace) -> None:
         paths = reproduce.write(args.out, results)
     except OSError as e:
         raise ConfigError(f"cannot write to {args.out}: {e.strerror}") from None
-    if args.doc:
-        reproduce.update_doc(args.doc, results)
-        paths.append(Path(args.doc))
     for p in paths:
         print(p)
     m = results["pfc"].metrics()
@@ -313,7 +309,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     e.set_defaults(run=_equilibrium)
     r = sub.add_parser("reproduce", help="run the paper's experiments, write figures and tables")
     r.add_argument("--out", default="results", metavar="DIR", help="output folder (results)")
-    r.add_argument("--doc", metavar="FILE", help="also rewrite the tables of this Markdown file")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
     r.set_defaults(run=_reproduce)
     s = sub.add_parser("simulate", help="run a scenario file (TOML)")

@@ -1,6 +1,6 @@
-"""Encoder odometry on the slip model: the tables of docs/shaping.md.
+"""Encoder odometry on the slip model: the tables of docs/faults.md.
 
-The paper scenario (3 kg unknown) on twmr's slip model (scripts/slip_study.py's
+The paper scenario (3 kg unknown) on twmr's slip model (studies/slip.py's
 setup: slip velocity 0.01 m/s, 25 us steps), the position from encoder
 odometry, at friction 2.0, 1.0 and 0.6: fall time, or the true-position RMS
 against the command as given and the final error (m). The controllers plain,
@@ -8,16 +8,13 @@ with the traction bound (`traction_limit=1.0`), with slip detection and
 traction control (`slip_speed=0.3`), and with the fused speed besides
 (`speed_estimate="fused"`, ", fused" in a row's name).
 
-    python scripts/traction_study.py                # print the tables
-    python scripts/traction_study.py --doc F        # rewrite them in F
+    python -m studies --write traction   # rewrite the tables (--check: compare)
 
 ``tests/test_odometry.py`` reruns the slip-detection table's 0.6 column.
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -25,10 +22,8 @@ from typing import Any
 import numpy as np
 
 import twmr
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import slip_study as ss  # noqa: E402
-from doc_tables import replace_between  # noqa: E402
+from studies import slip as ss
+from studies import table as _table
 
 FRICTIONS = (2.0, 1.0, 0.6)
 TRACTION: dict[str, Callable[[], Any]] = {
@@ -156,28 +151,10 @@ def alarms_table() -> str:
     return "\n".join(lines)
 
 
-TABLES = {
-    "traction": lambda: table(TRACTION),
-    "slip": lambda: table(SLIP),
-    "slip mujoco": lambda: table(MUJOCO, one=mujoco_cell),
-    "noisy": lambda: table(NOISY, one=noisy_cell),
-    "false alarms": alarms_table,
-}
-
-
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--doc", type=Path, help="rewrite the tables in this file")
-    args = ap.parse_args()
-    if not args.doc:
-        for name, make in TABLES.items():
-            print(f"{name}:\n\n{make()}\n")
-        return
-    text = args.doc.read_text(encoding="utf-8")
-    for name, make in TABLES.items():
-        text = replace_between(text, f"odometry table: {name}", make(), str(args.doc))
-    args.doc.write_text(text, encoding="utf-8")
-
-
-if __name__ == "__main__":
-    main()
+PARTS = (
+    _table("traction", lambda: table(TRACTION), seconds=60),
+    _table("slip", lambda: table(SLIP), seconds=90),
+    _table("slip-mujoco", lambda: table(MUJOCO, one=mujoco_cell), seconds=240, needs=("mujoco",)),
+    _table("noisy", lambda: table(NOISY, one=noisy_cell), seconds=120),
+    _table("false-alarms", alarms_table, seconds=60),
+)

@@ -3,14 +3,13 @@ figure-eight of examples/*.toml (planar path, tracking error, pitch and yaw),
 and steady turns at several yaw rates against the model's prediction with and
 without the nonholonomic terms.
 
-Run: python scripts/turning_study.py --out docs/figures > /tmp/turning.md
-Deterministic (no noise); a few seconds. Not run in CI: tests/test_turning.py
-checks the same physics.
+Run: python -m studies --write turning --figures
+Deterministic (no noise); a few seconds. tests/test_turning.py checks the
+tables against a fresh run, and the same physics.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 from pathlib import Path
 
@@ -21,6 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import twmr  # noqa: E402
+from studies import Part  # noqa: E402
 from twmr import config, plotting  # noqa: E402
 from twmr.analysis import steady_turn_pitch  # noqa: E402
 from twmr.commands import command_path  # noqa: E402
@@ -70,12 +70,12 @@ def settled(v: float, w: float, duration: float = 25.0) -> dict[str, float]:
     }
 
 
-def paths(out: Path) -> None:
-    print(
+def paths(out: Path | None) -> str:
+    lines = [
         "| path | length (m) | max speed (m/s) | max yaw rate (rad/s) | max path error (m) "
-        "| final error (m) | max yaw error (deg) | pitch range (deg) |"
-    )
-    print("|---|---|---|---|---|---|---|---|")
+        "| final error (m) | max yaw error (deg) | pitch range (deg) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for name in ("curve", "figure_eight"):
         cfg = config.load(ROOT / "examples" / f"{name}.toml")
         s = cfg.scenario
@@ -89,30 +89,32 @@ def paths(out: Path) -> None:
         cmd = c.sample(r.t)
         yaw_err = np.degrees(np.abs(r.state[:, 1] - cmd["phi"]))
         pitch = np.degrees(r.state[moving, 2])
-        print(
+        lines.append(
             f"| {s.name} | {c.d[-1]:.2f} | {cmd['d_dot'].max():.2f} "
             f"| {np.abs(cmd['phi_dot']).max():.2f} | {err[moving].max():.3f} | {err[-1]:.3f} "
             f"| {yaw_err.max():.2f} | {pitch.min():.2f} to {pitch.max():.2f} |"
         )
+        if out is None:
+            continue
         fig = r.plot_path()
         plotting.save(fig, out / f"turning_{name}_path.png")
         plt.close(fig)
         fig = r.plot(signals=("position", "pitch", "yaw"))
         plotting.save(fig, out / f"turning_{name}_signals.png")
         plt.close(fig)
-    print()
+    return "\n".join(lines)
 
 
-def steady(v: float = 1.5) -> None:
+def steady(v: float = 1.5) -> str:
+    """Steady turns at ``v`` (averages over the last 3 s of 25 s)."""
     p = twmr.RobotParams()
     duration = 25.0
     base = None
-    print(f"Steady turns at v = {v} m/s (averages over the last 3 s of {duration:g} s):\n")
-    print(
+    lines = [
         "| yaw rate (rad/s) | simulated pitch (deg) | change (deg) | predicted change (deg) "
-        "| naive Lagrangian change (deg) | sim - prediction (deg) | naive - prediction (deg) |"
-    )
-    print("|---|---|---|---|---|---|---|")
+        "| naive Lagrangian change (deg) | sim - prediction (deg) | naive - prediction (deg) |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for w in (0.0, 0.5, 1.0, 2.0, 3.0):
         st = settled(v, w, duration)
         tp, psi = st["theta_p"], st["psi"]
@@ -120,22 +122,15 @@ def steady(v: float = 1.5) -> None:
         naive = steady_turn_pitch(p, w, psi, nonholonomic=False)
         if base is None:
             base = (tp, full)
-        print(
+        lines.append(
             f"| {w:g} | {math.degrees(tp):.4f} | {math.degrees(tp - base[0]):.4f} "
             f"| {math.degrees(full - base[1]):.4f} | {math.degrees(naive - base[1]):.4f} "
             f"| {math.degrees(tp - full):.1e} | {math.degrees(naive - full):.1e} |"
         )
-    print()
+    return "\n".join(lines)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "figures")
-    args = ap.parse_args()
-    args.out.mkdir(parents=True, exist_ok=True)
-    paths(args.out)
-    steady()
-
-
-if __name__ == "__main__":
-    main()
+PARTS = (
+    Part("paths", lambda figures: {"paths": paths(figures)}, ("paths",), seconds=10),
+    Part("steady", lambda _f: {"steady": steady()}, ("steady",), seconds=15),
+)

@@ -1,17 +1,17 @@
 """The robustness and fault study behind docs/reliability.md.
 
-Run: python scripts/reliability_study.py > /tmp/study.md
+Run: python -m studies --write reliability   # rewrite its three tables
 Seeded, so the tables are reproducible; ~1000 closed-loop runs, about a minute.
 """
 
 from __future__ import annotations
 
 import math
-import sys
 
 import numpy as np
 
 import twmr
+from studies import table as _table
 
 N = 40
 # The controllers compared, as the tables name them.
@@ -148,8 +148,8 @@ def faults() -> str:
     return "\n".join(rows) + "\n"
 
 
-if __name__ == "__main__":
-    out = sys.stdout
-    out.write("## Robustness over model error, load and pushes\n\n" + grid())
-    out.write("\n## Largest load and push\n\n" + largest())
-    out.write("\n## Faults\n\n" + faults())
+PARTS = (
+    _table("grid", grid, seconds=60),
+    _table("largest", largest, seconds=30),
+    _table("faults", faults, seconds=10),
+)

@@ -9,8 +9,7 @@ Each run lasts until the shaped command has arrived, plus 20 s to settle; a
 cell gives the falls out of the 3 loads and the largest final distance from
 the command's final position (m).
 
-    python scripts/shaping_study.py                 # print both tables
-    python scripts/shaping_study.py --doc F         # rewrite them in F (docs/shaping.md)
+    python -m studies --write shaping   # rewrite both tables (--check: compare)
 
 ``tests/test_shaping.py`` reruns the 25 kg robot's table and compares it as
 text.
@@ -18,16 +17,14 @@ text.
 
 from __future__ import annotations
 
-import argparse
-import re
-import sys
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 import twmr
+from studies import slug
+from studies import table as _table
 
 ROBOTS: dict[str, dict[str, Any]] = {
     "reference": {},
@@ -116,32 +113,7 @@ def table(robot: str) -> str:
     return "\n".join(lines)
 
 
-def _marker(robot: str) -> str:
-    return f"shaping table: {robot}"
-
-
-def rewrite(doc: Path) -> None:
-    text = doc.read_text(encoding="utf-8")
-    for robot in ROBOTS:
-        m = _marker(robot)
-        begin, end = re.escape(f"<!-- {m}: begin -->"), re.escape(f"<!-- {m}: end -->")
-        pat = re.compile(rf"({begin}\n).*?(\n{end})", re.S)
-        if not pat.search(text):
-            sys.exit(f"{doc}: no markers for {robot!r}")
-        text = pat.sub(lambda g, r=robot: g.group(1) + table(r) + g.group(2), text)
-    doc.write_text(text, encoding="utf-8")
-
-
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--doc", type=Path, help="rewrite the tables in this file")
-    args = ap.parse_args()
-    if args.doc:
-        rewrite(args.doc)
-        return
-    for robot in ROBOTS:
-        print(f"{robot}:\n\n{table(robot)}\n")
-
-
-if __name__ == "__main__":
-    main()
+PARTS = tuple(
+    _table(slug(robot), lambda r=robot: table(r), seconds=150, about=f"the {robot} robot")
+    for robot in ROBOTS
+)

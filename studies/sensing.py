@@ -6,8 +6,7 @@ offset-free PFC with and without the fused speed (``speed_estimate="fused"``)
 and the LQR and MPC baselines: RMS position error, the share of ticks with f_d at its
 limit and the wheel torque's sign changes per second.
 
-    python scripts/sensing_study.py            # print the table
-    python scripts/sensing_study.py --doc F    # rewrite the table in F (docs/sensing.md)
+    python -m studies --write sensing   # rewrite the table (--check: compare)
 
 ``tests/test_sensing_doc.py`` checks the table in docs/sensing.md against a
 fresh run.
@@ -15,14 +14,10 @@ fresh run.
 
 from __future__ import annotations
 
-import argparse
-import re
-import sys
-from pathlib import Path
-
 import numpy as np
 
 import twmr
+from studies import table as _table
 
 SENSING: dict[str, dict[str, object]] = {
     "ideal (exact state)": {},
@@ -43,7 +38,6 @@ CONTROLLERS = {
     "LQR": lambda: twmr.LqrController(),
     "MPC": lambda: twmr.MpcController(),
 }
-BEGIN, END = "<!-- sensing table: begin -->", "<!-- sensing table: end -->"
 
 
 def row(sensing: str, controller: str) -> str:
@@ -69,25 +63,4 @@ def table() -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--doc", metavar="FILE", help="rewrite the table between the markers")
-    args = ap.parse_args(argv)
-    text = table()
-    if args.doc:
-        p = Path(args.doc)
-        doc = p.read_text(encoding="utf-8")
-        new = re.sub(
-            re.escape(BEGIN) + ".*?" + re.escape(END),
-            f"{BEGIN}\n{text}\n{END}",
-            doc,
-            flags=re.S,
-        )
-        p.write_text(new, encoding="utf-8")
-    else:
-        print(text)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+PARTS = (_table("table", table, seconds=40),)

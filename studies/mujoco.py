@@ -1,17 +1,16 @@
 """The measured MuJoCo check behind docs/mujoco.md: the robot generated as an
 MJCF from RobotParams, the twmr controllers in the loop, against twmr's plant.
 
-Run: python scripts/mujoco_study.py --out docs/figures > /tmp/mujoco.md
+Run: python -m studies --write mujoco --figures
 Deterministic (no noise); about a minute. Needs MuJoCo (pip install
-"twmr[mujoco]"); not run in CI (tests/test_mujoco.py checks the same things
-over shorter runs).
+"twmr[mujoco]"); tests/test_mujoco.py checks the same things over shorter
+runs.
 """
 
 from __future__ import annotations
 
-import argparse
-import os
 import time
+from pathlib import Path
 
 import matplotlib
 
@@ -20,6 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import twmr  # noqa: E402
+from studies import Part  # noqa: E402
 from twmr import mujoco_check as mc  # noqa: E402
 
 CONTROLLERS = {
@@ -30,7 +30,14 @@ CONTROLLERS = {
 
 
 def fmt(x: float, unit: str) -> str:
+    """``x`` (SI) in ``unit``, three significant digits; rounding error
+    (below 1e-12) as 0, and a thousand mm or more in m."""
+    if abs(x) < 1e-12:
+        return "0"
     scale = {"mm": 1e3, "mrad": 1e3, "mm/s": 1e3}[unit]
+    if unit.startswith("mm") and abs(x * scale) >= 1e3:
+        text = f"{x:.3g}"
+        return f"{text if '.' in text else text + '.0'} {unit[1:]}"
     return f"{x * scale:.3g} {unit}"
 
 
@@ -51,20 +58,22 @@ def open_loop_cases() -> list[tuple[str, mc.Run, mc.Run]]:
     return [(name, a, b) for name, (a, b) in cases]
 
 
-def table_open_loop(cases: list[tuple[str, mc.Run, mc.Run]]) -> None:
-    print("| open-loop case | max d diff | max theta_p diff | max theta_a diff |", end="")
-    print(" max yaw diff | max roll | max slip |")
-    print("|---|---|---|---|---|---|---|")
+def table_open_loop(cases: list[tuple[str, mc.Run, mc.Run]]) -> str:
+    lines = [
+        "| open-loop case | max d diff | max theta_p diff | max theta_a diff |"
+        " max yaw diff | max roll | max slip |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for name, a, b in cases:
         d = mc.compare(a, b)
         assert a.roll is not None and a.slip is not None
-        print(
+        lines.append(
             f"| {name} | {fmt(d['max_position'], 'mm')} | {fmt(d['max_pitch'], 'mrad')} | "
             f"{fmt(d['max_arm'], 'mrad')} | {fmt(d['max_yaw'], 'mrad')} | "
             f"{fmt(float(np.abs(a.roll).max()), 'mrad')} | "
             f"{fmt(float(np.abs(a.slip).max()), 'mm/s')} |"
         )
-    print()
+    return "\n".join(lines)
 
 
 def closed_loop(sc: twmr.Scenario, name: str, factory: type, **kw: object) -> dict[str, float]:
@@ -143,46 +152,45 @@ def figure_open_loop(a: mc.Run, b: mc.Run, path: str) -> None:
     plt.close(fig)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--out", default="docs/figures")
-    args = ap.parse_args()
-    os.makedirs(args.out, exist_ok=True)
-
-    print("## Open loop\n")
+def _open_loop(figures: Path | None) -> dict[str, str]:
     cases = open_loop_cases()
-    table_open_loop(cases)
-    figure_open_loop(cases[0][1], cases[0][2], os.path.join(args.out, "mujoco_open_loop.png"))
+    if figures is not None:
+        figure_open_loop(cases[0][1], cases[0][2], str(figures / "mujoco_open_loop.png"))
+    return {"open-loop": table_open_loop(cases)}
 
+
+def _closed_loop(figures: Path | None) -> dict[str, str]:
     sc = twmr.presets.paper()
-    print("## Closed loop, paper scenario (21 s)\n")
-    print(HEADER)
-    results = {}
-    for name, factory in CONTROLLERS.items():
-        r = closed_loop(sc, name, factory)
-        results[name] = r
-        print(row(name, r))
-    print()
-    print(f"MuJoCo wall time for the 21 s PFC run: {results['PFC']['wall']:.1f} s\n")
-    figure(sc, results["PFC"], os.path.join(args.out, "mujoco_paper.png"))
+    results = {name: closed_loop(sc, name, factory) for name, factory in CONTROLLERS.items()}
+    if figures is not None:
+        figure(sc, results["PFC"], str(figures / "mujoco_paper.png"))
+    return {"closed-loop": "\n".join([HEADER, *(row(n, r) for n, r in results.items())])}
 
-    print("## Contact and integrator sensitivity (PFC, paper scenario)\n")
-    print(HEADER)
-    variants: list[tuple[str, dict[str, object]]] = [
-        ("default: mu 1.5, 5 ms, impratio 10", {}),
-        ("mu 0.8", {"contact": mc.Contact(friction=0.8)}),
-        ("mu 0.5", {"contact": mc.Contact(friction=0.5)}),
-        ("softer contact: 20 ms (MuJoCo default)", {"contact": mc.Contact(timeconst=0.02)}),
-        ("stiffer contact: 2 ms", {"contact": mc.Contact(timeconst=0.002)}),
-        ("impratio 1 (MuJoCo default)", {"contact": mc.Contact(impratio=1.0)}),
+
+CONTACTS: list[tuple[str, dict[str, object]]] = [
+    ("default: mu 1.5, 5 ms, impratio 10", {}),
+    ("mu 0.8", {"contact": mc.Contact(friction=0.8)}),
+    ("mu 0.5", {"contact": mc.Contact(friction=0.5)}),
+    ("softer contact: 20 ms (MuJoCo default)", {"contact": mc.Contact(timeconst=0.02)}),
+    ("stiffer contact: 2 ms", {"contact": mc.Contact(timeconst=0.002)}),
+    ("impratio 1 (MuJoCo default)", {"contact": mc.Contact(impratio=1.0)}),
+]
+
+
+def contact_table() -> str:
+    """Contact and integrator sensitivity (PFC, paper scenario)."""
+    sc = twmr.presets.paper()
+    rows = [row(label, closed_loop(sc, "PFC", twmr.PfcController, **kw)) for label, kw in CONTACTS]
+    return "\n".join([HEADER, *rows])
+
+
+def odometry_table() -> str:
+    """Measuring d with wheel encoders (odometry), paper scenario."""
+    sc = twmr.presets.paper()
+    lines = [
+        "| run | MuJoCo fell (at) | RMS error | slid | max abs theta_p |",
+        "|---|---|---|---|---|",
     ]
-    for label, kw in variants:
-        print(row(label, closed_loop(sc, "PFC", twmr.PfcController, **kw)))
-    print()
-
-    print("## Measuring d with wheel encoders (odometry), paper scenario\n")
-    print("| run | MuJoCo fell (at) | RMS error | slid | max abs theta_p |")
-    print("|---|---|---|---|---|")
     odo: list[tuple[str, twmr.Scenario, type]] = [
         (name, sc, factory) for name, factory in CONTROLLERS.items()
     ]
@@ -199,9 +207,13 @@ def main() -> None:
         slid = float(np.abs(mj.slip[:k]).max(axis=1).sum() * (mj.t[1] - mj.t[0]))
         at = f"yes ({mj.t[k]:.3f} s)" if fell.any() else "no"
         rms = "-" if fell.any() else f"{tr['rms_position_error']:.4f} m"
-        print(f"| {label} | {at} | {rms} | {fmt(slid, 'mm')} | {tp[:k].max():.3f} rad |")
-    print()
+        lines.append(f"| {label} | {at} | {rms} | {fmt(slid, 'mm')} | {tp[:k].max():.3f} rad |")
+    return "\n".join(lines)
 
 
-if __name__ == "__main__":
-    main()
+PARTS = (
+    Part("open-loop", _open_loop, ("open-loop",), seconds=5, needs=("mujoco",)),
+    Part("closed-loop", _closed_loop, ("closed-loop",), seconds=30, needs=("mujoco",)),
+    Part("contact", lambda _f: {"contact": contact_table()}, ("contact",), 40, ("mujoco",)),
+    Part("odometry", lambda _f: {"odometry": odometry_table()}, ("odometry",), 30, ("mujoco",)),
+)

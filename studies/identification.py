@@ -1,7 +1,6 @@
 """The figures of docs/identification.md, from a fresh run.
 
-    python scripts/identification_study.py            # print the tables
-    python scripts/identification_study.py --doc docs/identification.md
+    python -m studies --write identification   # rewrite the tables (--check: compare)
 
 For the reference robot (with the paper's 3 kg load) and for another robot
 (lighter, with rotor inertias and friction): record a 30 s log of the
@@ -23,10 +22,7 @@ friction), identify it, and measure
 
 from __future__ import annotations
 
-import argparse
 import math
-import re
-import sys
 import time
 import warnings
 from collections.abc import Callable
@@ -36,6 +32,7 @@ from typing import Any
 import numpy as np
 
 import twmr
+from studies import Part
 
 FRICTION = ("b_w", "c_w", "b_a", "c_a")
 
@@ -512,47 +509,35 @@ def more_table(seeds: tuple[int, ...] = (1, 2)) -> str:
     return "\n".join(lines) + "\n"
 
 
-BEGIN, END = "<!-- identification-study:begin -->", "<!-- identification-study:end -->"
-MJ_BEGIN, MJ_END = "<!-- identification-mujoco:begin -->", "<!-- identification-mujoco:end -->"
-MORE_BEGIN, MORE_END = "<!-- identification-more:begin -->", "<!-- identification-more:end -->"
+# The markers of the tables in docs/identification.md.
+BEGIN, END = "<!--gen:identification.tables-->", "<!--/gen-->"
+MJ_BEGIN, MJ_END = "<!--gen:identification.mujoco-->", "<!--/gen-->"
+MORE_BEGIN, MORE_END = "<!--gen:identification.more-->", "<!--/gen-->"
 
 
-def update_doc(path: Path, text: str, begin: str = BEGIN, end: str = END) -> None:
-    doc = path.read_text(encoding="utf-8")
-    pattern = re.compile(re.escape(begin) + ".*?" + re.escape(end), re.S)
-    if not pattern.search(doc):
-        raise SystemExit(f"{path}: no {begin} ... {end} markers")
-    path.write_text(pattern.sub(lambda _: f"{begin}\n{text}{end}", doc), encoding="utf-8")
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--doc", type=Path, help="rewrite the tables of this Markdown file")
-    ap.add_argument("--no-mujoco", action="store_true", help="skip the MuJoCo section")
-    args = ap.parse_args(argv)
+def _tables(_figures: Path | None) -> dict[str, str]:
     results = {
         "Reference robot, 3 kg load": study(twmr.RobotParams()),
         "Other robot (8 kg body, 2 kg load, rotor inertia, friction)": study(other_robot()),
     }
-    text = tables(results)
-    sys.stdout.write(text)
-    more = more_table()
-    sys.stdout.write(more)
-    if args.doc:
-        update_doc(args.doc, text)
-        update_doc(args.doc, more, MORE_BEGIN, MORE_END)
-    if not args.no_mujoco:
-        mj = mujoco_tables(
+    return {"tables": tables(results)}
+
+
+def _mujoco(_figures: Path | None) -> dict[str, str]:
+    return {
+        "mujoco": mujoco_tables(
             {
                 "Reference robot, 3 kg load": mujoco_study(twmr.RobotParams()),
                 "Other robot": mujoco_study(other_robot()),
             }
         )
-        sys.stdout.write(mj)
-        if args.doc:
-            update_doc(args.doc, mj, MJ_BEGIN, MJ_END)
-    return 0
+    }
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+# The time to identify a log is the machine's: not compared.
+_TIMING = r"identified in [0-9.]+ ms"
+PARTS = (
+    Part("tables", _tables, ("tables",), seconds=60, volatile=_TIMING),
+    Part("more", lambda _f: {"more": more_table()}, ("more",), seconds=20),
+    Part("mujoco", _mujoco, ("mujoco",), seconds=120, needs=("mujoco",), volatile=_TIMING),
+)

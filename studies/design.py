@@ -1,31 +1,26 @@
 """The design analysis behind docs/design.md: the design map figure, the linear
-figures of named designs, the recommendation per load, and (``--validate``)
+figures of named designs, the recommendation per load (part ``linear``), and
 the closed-loop check of the candidates on the robustness cases of
-docs/reliability.md.
+docs/reliability.md (part ``check``).
 
-Run: python scripts/design_study.py --out docs/figures --validate --doc docs/design.md
-``--doc`` rewrites the tables between the doc's markers and every number of its
-sentences (the ``<!--v:KEY-->...<!--/v-->`` markers, :func:`prose_values`);
-tests/test_design_doc.py checks the doc against a fresh run. Seeded; under a
-minute with ``--validate``, a few seconds without.
+Run: python -m studies --write design --figures
+It rewrites the tables of docs/design.md and every number of its sentences
+(:func:`prose_values`); tests/test_design_doc.py checks the doc against a
+fresh run. Seeded; under a minute with the check, a few seconds without.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
-import os
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 import twmr
-from twmr import analysis, reproduce
-
-sys.path.insert(0, os.path.dirname(__file__))
-from reliability_study import case  # noqa: E402
+from studies import Part
+from studies.reliability import case
+from twmr import analysis
 
 DESIGNS: dict[str, dict[str, object]] = {
     "printed (n_h 3, T_CLRT 0.2 s), B3 margin": {"n_h": 3, "t_clrt": 0.2},
@@ -346,60 +341,37 @@ def prose_values(
     return v
 
 
-def write_doc(
-    path: str | Path, params: twmr.RobotParams, data: dict[str, dict[str, Any]] | None
-) -> None:
-    """Rewrite the tables and the value markers of docs/design.md (the
-    closed-loop table and its values only with ``data``)."""
-    path = Path(path)
-    text = path.read_text(encoding="utf-8")
-    tables = {"named": linear_table(params), "recommend": recommendations()}
-    if data is not None:
-        tables["check"] = validation(data)
-    for key, table in tables.items():
-        begin, end = f"<!-- {key}:begin -->", f"<!-- {key}:end -->"
-        head, rest = text.split(begin, 1)
-        _, tail = rest.split(end, 1)
-        text = f"{head}{begin}\n{table}{end}{tail}"
-    values = prose_values(params, data)
-    if data is None:
-        old = dict(reproduce.marked_values(text))
-        values = {**{k: x for k, x in old.items() if k.startswith("chk_")}, **values}
-    text = reproduce.fill_values(text, values)
-    path.write_text(text, encoding="utf-8")
-
-
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--out", default="docs/figures")
-    ap.add_argument("--validate", action="store_true", help="closed-loop check (under a minute)")
-    ap.add_argument("--doc", help="rewrite this Markdown file (docs/design.md)")
-    args = ap.parse_args()
-    os.makedirs(args.out, exist_ok=True)
-    params = twmr.RobotParams()
-    dm = analysis.design_map(params)
-    rec = analysis.recommend_design(params)
+def design_map_figure(path: Path) -> None:
     analysis.plot_design_map(
-        dm,
-        os.path.join(args.out, "design_map.png"),
+        analysis.design_map(twmr.RobotParams()),
+        path,
         marks={
             "printed": {"n_h": 3, "n_b": 3, "t_clrt": 0.2},
             "default": {"n_h": 2, "n_b": 3, "t_clrt": 0.4},
             "offset-free": {"n_h": 2, "n_b": 3, "t_clrt": 0.6},
         },
     )
-    print("## Named designs (3 kg load known to the model)\n")
-    print(linear_table(params))
-    print("## Recommendations\n")
-    print(recommendations())
-    print(f"recommended for 3 kg: {rec}\n")
-    data = validation_data() if args.validate else None
-    if data is not None:
-        print("## Closed-loop check\n")
-        print(validation(data))
-    if args.doc:
-        write_doc(args.doc, params, data)
 
 
-if __name__ == "__main__":
-    main()
+def _linear(figures: Path | None) -> dict[str, str]:
+    params = twmr.RobotParams()
+    if figures is not None:
+        design_map_figure(figures / "design_map.png")
+    return {
+        "named": linear_table(params),
+        "recommend": recommendations(),
+        **prose_values(params, None),
+    }
+
+
+def _check(_figures: Path | None) -> dict[str, str]:
+    params = twmr.RobotParams()
+    data = validation_data()
+    values = prose_values(params, data)
+    return {"check": validation(data), **{k: v for k, v in values.items() if k.startswith("chk_")}}
+
+
+PARTS = (
+    Part("linear", _linear, ("*", "!check", "!chk_*"), seconds=15),
+    Part("check", _check, ("check", "chk_*"), seconds=60),
+)

@@ -7,22 +7,18 @@ accelerating (3 s) or at cruise, 7.5 m/s (8 s), for 20 ms to 1 s: the
 detection latency of a 200 ms fault (ms after it starts, from `status`) and
 whether the robot fell, for the PFC, the LQR and the MPC.
 
-    python scripts/fault_study.py              # print the table
-    python scripts/fault_study.py --doc F      # rewrite it in F (docs/faults.md)
+    python -m studies --write faults   # rewrite it (--check: compare)
 
 ``tests/test_faults_doc.py`` checks the table against a fresh run.
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
-import re
-import sys
-from pathlib import Path
 from typing import Any
 
 import twmr
+from studies import table as _table
 
 FLAG = {"freeze": "frozen", "encoder_dropout": "encoders_stale", "imu_dropout": "imu_stale"}
 WHEN = {"standstill": 0.5, "accelerating": 3.0, "cruise": 8.0}
@@ -77,20 +73,4 @@ def table() -> str:
     return "\n".join(lines)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--doc", type=Path, help="rewrite the table in this file")
-    args = ap.parse_args()
-    out = table()
-    if not args.doc:
-        print(out)
-        return
-    text = args.doc.read_text(encoding="utf-8")
-    pat = re.compile(r"(<!-- fault table: begin -->\n).*?(\n<!-- fault table: end -->)", re.S)
-    if not pat.search(text):
-        sys.exit(f"{args.doc}: no fault-table markers")
-    args.doc.write_text(pat.sub(lambda m: m.group(1) + out + m.group(2), text), encoding="utf-8")
-
-
-if __name__ == "__main__":
-    main()
+PARTS = (_table("table", table, seconds=60),)

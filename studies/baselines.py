@@ -1,4 +1,4 @@
-"""The baselines' option sets (issues 11 and 12): the tables of docs/shaping.md,
+"""The baselines' option sets: the tables of docs/shaping.md,
 "The cascade", and docs/faults.md, "The LQR's reference".
 
 - ``loop``: the cascade's position loop on the linearized robot (pitch
@@ -7,8 +7,8 @@
   the rightmost closed-loop poles, the phase margin and the gain margins, for
   Table II (``preset="paper"``) and ``preset="tuned"``, each robot and load
   of docs/shaping.md.
-- ``cascade``: the done-when of issue 12 for ``CascadeController(preset=
-  "tuned")``: the commands, loads and robots of ``scripts/shaping_study.py``
+- ``cascade``: what ``CascadeController(preset="tuned")`` is meant to do:
+  the commands, loads and robots of ``studies/shaping.py``
   (its runs: the shaped command's arrival plus 20 s), and the variants that
   show which part of the preset does what.
 - ``lqr``: the paper scenario (3 kg unknown) for ``LqrController`` with
@@ -16,38 +16,33 @@
   and encoder odometry with slip detection (``slip_speed=0.3``) on twmr's slip
   model and in MuJoCo (``pip install mujoco``) at friction 2.0, 1.0 and 0.6.
 
-    python scripts/baselines_study.py [loop|cascade|lqr ...]   # print tables
-    python scripts/baselines_study.py --doc                    # rewrite both docs
+    python -m studies --write baselines        # rewrite every table
+    python -m studies --check baselines.loop   # compare one with a fresh run
 
 - ``cascade loads``: the tuned cascade per robot and load, given 40 s.
 
-``tests/test_baselines_presets.py`` compares the ``loop`` and ``cascade
-paper`` tables with a fresh run and checks the done-when properties on
+``tests/test_baselines_presets.py`` compares the ``loop`` and ``cascade-paper``
+tables with a fresh run and checks the preset's properties on
 bounded subsets (``crates/twmr-core/tests/baselines.rs`` too); the longer
 tables are not compared as text.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 import twmr
+from studies import shaping as shs
+from studies import slip as sls
+from studies import slug
+from studies import table as _table
+from studies import traction as ts
 from twmr.analysis import _pitch_translation_model
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import shaping_study as shs  # noqa: E402
-import slip_study as sls  # noqa: E402
-import traction_study as ts  # noqa: E402
-from doc_tables import replace_between  # noqa: E402
-
-ROOT = Path(__file__).resolve().parent.parent
 LOOP_LOADS = (0.0, 2.5, 5.0)
 
 
@@ -230,39 +225,13 @@ def lqr_table() -> str:
     return "\n".join(lines)
 
 
-TABLES: dict[str, tuple[str, Callable[[], str]]] = {
-    "loop": ("docs/shaping.md", loop_table),
-    "cascade paper": ("docs/shaping.md", paper_cascade_table),
-    **{
-        f"cascade {robot}": ("docs/shaping.md", lambda r=robot: cascade_table(r))
+PARTS = (
+    _table("loop", loop_table, seconds=5),
+    _table("cascade-paper", paper_cascade_table, seconds=60),
+    *(
+        _table(f"cascade-{slug(robot)}", lambda r=robot: cascade_table(r), seconds=200)
         for robot in shs.ROBOTS
-    },
-    "cascade loads": ("docs/shaping.md", cascade_loads_table),
-    "lqr": ("docs/faults.md", lqr_table),
-}
-
-
-def rewrite(names: list[str]) -> None:
-    for name in names:
-        doc, make = TABLES[name]
-        path = ROOT / doc
-        text = path.read_text(encoding="utf-8")
-        text = replace_between(text, f"baselines table: {name}", make(), doc)
-        path.write_text(text, encoding="utf-8")
-
-
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("tables", nargs="*", help=f"of {', '.join(TABLES)} (default: all)")
-    ap.add_argument("--doc", action="store_true", help="rewrite them in the docs")
-    args = ap.parse_args()
-    names = args.tables or list(TABLES)
-    if args.doc:
-        rewrite(names)
-        return
-    for name in names:
-        print(f"{name}:\n\n{TABLES[name][1]()}\n", flush=True)
-
-
-if __name__ == "__main__":
-    main()
+    ),
+    _table("cascade-loads", cascade_loads_table, seconds=120),
+    _table("lqr", lqr_table, seconds=300, needs=("mujoco",)),
+)

@@ -2,18 +2,17 @@
 MPC on the same scenarios, compute time per tick side by side, and the
 robustness map over load mass and model error.
 
-Run: python scripts/comparison_study.py --out docs/figures > /tmp/comparison.md
+Run: python -m studies --write comparison --figures
 Seeded, so the tables are reproducible (the compute times vary with the
-machine). A few minutes, most of it the MPC's QPs in the robustness map; not
-run in CI (tests/test_baselines.py checks the controllers).
+machine: ``--check`` does not compare them). About six minutes, most of it
+the MPC's QPs in the robustness map and the map of the PFC variants; not run
+in CI (tests/test_baselines.py checks the controllers).
 """
 
 from __future__ import annotations
 
-import argparse
-import os
-import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 import matplotlib
@@ -23,8 +22,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import twmr  # noqa: E402
+from studies import Part  # noqa: E402
 
-# The offset-free PFC (issue 12): ways of adding integral action to the PFC,
+# The offset-free PFC: ways of adding integral action to the PFC,
 # each on the same robustness grid as the controllers. Options of
 # twmr.PfcController; preset="offset_free" is the default with
 # offset_free="disturbance" (tau 2 s) and T_CLRT 0.6 s.
@@ -217,9 +217,16 @@ def variant_map() -> str:
     return "\n".join(rows) + "\n"
 
 
-def robustness_map(path: str) -> str:
-    """The robustness grid of the controllers, as a figure and a table."""
+def robustness_map(path: str | None) -> str:
+    """The robustness grid of the controllers, as a table (and a figure at
+    ``path``)."""
     grid = robustness_grid(CONTROLLERS)
+    if path is not None:
+        _map_figure(grid, path)
+    return _map_table(grid)
+
+
+def _map_figure(grid: dict[str, np.ndarray], path: str) -> None:
     fig, axes = plt.subplots(1, len(grid), figsize=(4 * len(grid), 3.4), sharey=True)
     for ax, (name, g) in zip(axes, grid.items(), strict=True):
         im = ax.imshow(g, origin="lower", vmin=0, vmax=1, cmap="RdYlGn", aspect="auto")
@@ -237,6 +244,9 @@ def robustness_map(path: str) -> str:
     fig.colorbar(im, ax=axes, shrink=0.8, label="success (no fall, final error <= 0.05 m)")
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
+
+
+def _map_table(grid: dict[str, np.ndarray]) -> str:
     rows = [
         "| controller | " + " | ".join(f"+-{100 * e:.0f} %" for e in ERRORS) + " | all cases |",
         "| --- | " + " | ".join("---" for _ in ERRORS) + " | --- |",
@@ -250,30 +260,22 @@ def robustness_map(path: str) -> str:
     return "\n".join(rows) + "\n"
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--out", default="docs/figures", help="folder for the figures")
-    ap.add_argument("--no-map", action="store_true", help="skip the robustness map")
-    ap.add_argument(
-        "--no-variants", action="store_true", help="skip the map of the PFC's offset-free variants"
-    )
-    args = ap.parse_args()
-    os.makedirs(args.out, exist_ok=True)
-    t0 = time.time()
+def _scenarios(figures: Path | None) -> dict[str, str]:
     rows, runs = table()
-    print("## Scenarios\n")
-    print(rows)
-    figure(runs, os.path.join(args.out, "comparison.png"))
-    print("## Compute time per tick (paper scenario)\n")
-    print(compute_times(runs))
-    if not args.no_map:
-        print("## Robustness map\n")
-        print(robustness_map(os.path.join(args.out, "robustness_map.png")))
-    if not args.no_variants:
-        print("## The offset-free PFC: variants on the robustness grid\n")
-        print(variant_map())
-    print(f"<!-- {time.time() - t0:.0f} s -->")
+    if figures is not None:
+        figure(runs, str(figures / "comparison.png"))
+    return {"scenarios": rows, "compute-times": compute_times(runs)}
 
 
-if __name__ == "__main__":
-    main()
+def _robustness(figures: Path | None) -> dict[str, str]:
+    path = figures / "robustness_map.png" if figures is not None else None
+    return {"robustness": robustness_map(None if path is None else str(path))}
+
+
+# The compute time table's median, 99th percentile and maximum: the machine's.
+TIMES = r"(?m)\| [0-9.]+ \| [0-9.]+ \| [0-9]+ \| (?=[0-9]+ \|$)"
+PARTS = (
+    Part("scenarios", _scenarios, ("scenarios", "compute-times"), seconds=60, volatile=TIMES),
+    Part("robustness", _robustness, ("robustness",), seconds=150),
+    Part("variants", lambda _f: {"variants": variant_map()}, ("variants",), seconds=200),
+)

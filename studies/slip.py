@@ -3,21 +3,16 @@ odometry (docs/mujoco.md, "twmr's slip model" and "Encoder odometry on a
 slipping floor").
 
 Run:
-    python scripts/slip_study.py --out docs/figures          # print the tables
-    python scripts/slip_study.py --out docs/figures --doc docs/mujoco.md
+    python -m studies --write slip --figures   # rewrite the tables and figures
 
-``--doc`` rewrites the tables between the ``<!-- slip ... -->`` markers of
-the page. Deterministic (no noise); about two minutes. Needs MuJoCo (pip
-install "twmr[mujoco]"). tests/test_slip.py reruns the twmr half of the
-odometry table and checks it against the page, and checks open-loop numbers.
+Deterministic (no noise); about two minutes. All but the twmr half of the
+odometry table need MuJoCo (pip install "twmr[mujoco]"). tests/test_slip.py
+reruns the twmr half of the odometry table and checks it against the page,
+and checks open-loop numbers.
 """
 
 from __future__ import annotations
 
-import argparse
-import re
-import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -25,6 +20,8 @@ from typing import Any
 import numpy as np
 
 import twmr
+from studies import Part
+from studies import table as _table
 from twmr import sensing
 
 # The slip model's settings for every run here: v_s = 0.01 m/s at a 25 us
@@ -42,7 +39,6 @@ CONTROLLERS: dict[str, Callable[[], Any]] = {
     "MPC": twmr.MpcController,
     "cascade": twmr.CascadeController,
 }
-MARK = "<!-- slip {}: {} -->"
 
 
 def slip_scenario(mu: float, *, odometry: bool = True, duration: float | None = None) -> Any:
@@ -239,12 +235,17 @@ def closed_loop_table() -> tuple[str, dict[str, Any]]:
     return "\n".join(lines), keep
 
 
-def figures(out: Path, cases: list[tuple[str, dict[str, np.ndarray]]], keep: dict) -> None:
+def _pyplot():  # type: ignore[no-untyped-def]
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+def open_loop_figure(out: Path, cases: list[tuple[str, dict[str, np.ndarray]]]) -> None:
+    plt = _pyplot()
     name, c = cases[2]
     t = 1e3 * c["t"]
     fig, ax = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
@@ -267,6 +268,9 @@ def figures(out: Path, cases: list[tuple[str, dict[str, np.ndarray]]], keep: dic
     fig.savefig(out / "slip_open_loop.png", dpi=110)
     plt.close(fig)
 
+
+def closed_loop_figure(out: Path, keep: dict) -> None:
+    plt = _pyplot()
     mj, tw = keep["mj"], keep["tw"]
     fig, ax = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
     ax[0].plot(mj.t, mj.state[:, 2], label="MuJoCo")
@@ -285,37 +289,23 @@ def figures(out: Path, cases: list[tuple[str, dict[str, np.ndarray]]], keep: dic
     plt.close(fig)
 
 
-def replace_between(doc: str, name: str, body: str) -> str:
-    begin, end = MARK.format(name, "begin"), MARK.format(name, "end")
-    pat = re.compile(re.escape(begin) + r"\n.*?\n" + re.escape(end), re.S)
-    if not pat.search(doc):
-        raise SystemExit(f"markers {begin} ... {end} not found")
-    return pat.sub(lambda _: f"{begin}\n{body}\n{end}", doc)
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="docs/figures", help="figure directory")
-    ap.add_argument("--doc", metavar="FILE", help="rewrite the tables between the markers")
-    a = ap.parse_args(argv)
-    t0 = time.time()
+def _open_loop(figures: Path | None) -> dict[str, str]:
     cases = open_loop_cases()
-    tables = {"open loop": open_loop_table(cases)}
-    tables["closed loop"], keep = closed_loop_table()
-    tables["odometry twmr"] = odometry_table("twmr")
-    tables["odometry mujoco"] = odometry_table("mujoco")
-    figures(Path(a.out), cases, keep)
-    for name, body in tables.items():
-        print(f"{name}:\n{body}\n")
-    if a.doc:
-        path = Path(a.doc)
-        doc = path.read_text(encoding="utf-8")
-        for name, body in tables.items():
-            doc = replace_between(doc, name, body)
-        path.write_text(doc, encoding="utf-8")
-    print(f"({time.time() - t0:.0f} s)", file=sys.stderr)
-    return 0
+    if figures is not None:
+        open_loop_figure(figures, cases)
+    return {"open-loop": open_loop_table(cases)}
 
 
-if __name__ == "__main__":
-    raise SystemExit(main())
+def _closed_loop(figures: Path | None) -> dict[str, str]:
+    text, keep = closed_loop_table()
+    if figures is not None:
+        closed_loop_figure(figures, keep)
+    return {"closed-loop": text}
+
+
+PARTS = (
+    Part("open-loop", _open_loop, ("open-loop",), seconds=10, needs=("mujoco",)),
+    Part("closed-loop", _closed_loop, ("closed-loop",), seconds=60, needs=("mujoco",)),
+    _table("odometry-twmr", lambda: odometry_table("twmr"), seconds=30),
+    _table("odometry-mujoco", lambda: odometry_table("mujoco"), seconds=60, needs=("mujoco",)),
+)
