@@ -1,6 +1,8 @@
 # The documentation site: `pip install ".[docs]" && mkdocs build --strict`
-# (CI builds it so; `mkdocs serve` to browse). The home page is the README and
-# the benchmarks page BENCHMARKS.md, both pulled in by docs/hooks.py; the API
+# (CI builds it so, then checks its links and looks at it in a browser:
+# scripts/check_site.py; `mkdocs serve` to browse). The home page is the
+# README, the benchmarks and architecture pages BENCHMARKS.md and
+# ARCHITECTURE.md, all pulled in by docs/hooks.py; the API
 # reference comes from the numpydoc docstrings (mkdocstrings); the tutorial
 # notebook is executed at build time (mkdocs-jupyter).
 site_name: twmr
@@ -10,6 +12,8 @@ site_dir: site
 strict: true
 theme:
   name: material
+  # The system's fonts: the site reads offline (no request to Google Fonts).
+  font: false
   features:
     - navigation.sections
     - content.code.copy
@@ -19,6 +23,9 @@ plugins:
   - search
   - mkdocs-jupyter:
       execute: true
+      # Executed at every build: its output depends on the code, not only on
+      # the notebook (the plugin's cache keys on the notebook).
+      cache: false
       allow_errors: false
       include_source: true
   - mkdocstrings:
@@ -26,6 +33,9 @@ plugins:
         python:
           paths: [python]
           options:
+            # Roles shown as code, real defaults, **options as optional.
+            extensions:
+              - docs/griffe_twmr.py:TwmrDocs
             docstring_style: numpy
             # The controllers document their **options as parameters (numpydoc
             # allows it); griffe would call each one unknown.
@@ -68,6 +78,7 @@ nav:
   - Stale and lost channels: faults.md
   - Gymnasium environments: envs.md
   - Benchmarks: benchmarks.md
+  - Architecture: architecture.md
   - The package's layers: layers.md
   - Adding a controller: adding_a_controller.md
   - API reference:
@@ -81,4 +92,5 @@ nav:
       - Errors: api/exceptions.md
 exclude_docs: |
   hooks.py
+  griffe_twmr.py
   figures/metrics.csv
