@@ -26,6 +26,17 @@ ROOT = Path(__file__).resolve().parent.parent
 MARKER = re.compile(r"<!--gen:([a-z0-9_][a-z0-9_.-]*)-->(.*?)<!--/gen-->", re.S)
 # What a marker must not contain: another marker (they do not nest).
 _OPEN = re.compile(r"<!--gen:")
+# Code, where the marker syntax is shown rather than used: fenced blocks and
+# inline code spans.
+_CODE = re.compile(r"^```.*?^```|`[^`\n]*`", re.S | re.M)
+
+
+def _in_code(text: str) -> list[tuple[int, int]]:
+    return [m.span() for m in _CODE.finditer(text)]
+
+
+def _outside(spans: list[tuple[int, int]], at: int) -> bool:
+    return not any(a <= at < b for a, b in spans)
 
 
 def pages() -> list[Path]:
@@ -52,7 +63,10 @@ def find(text: str, where: str = "") -> list[Marked]:
     closing marker is not on a line of its own, an opening marker inside
     another) raises ``ValueError`` naming ``where`` and the line."""
     out = []
+    code = _in_code(text)
     for m in MARKER.finditer(text):
+        if not _outside(code, m.start()):
+            continue
         body = m.group(2)
         line = text.count("\n", 0, m.start()) + 1
         if _OPEN.search(body):
@@ -65,7 +79,7 @@ def find(text: str, where: str = "") -> list[Marked]:
                 )
             body = body[1:-1]
         out.append(Marked(m.group(1), body, block, line))
-    opened = len(_OPEN.findall(text))
+    opened = sum(_outside(code, m.start()) for m in _OPEN.finditer(text))
     if opened != len(out):
         raise ValueError(f"{where}: {opened - len(out)} <!--gen:...--> marker(s) never closed")
     return out
@@ -86,9 +100,11 @@ def fill(text: str, values: dict[str, str]) -> str:
     replaced by it (the other markers kept); a block's value is written on
     lines of its own."""
 
+    code = _in_code(text)
+
     def one(m: re.Match[str]) -> str:
         key, body = m.group(1), m.group(2)
-        if key not in values:
+        if key not in values or not _outside(code, m.start()):
             return m.group(0)
         value = values[key]
         if body.startswith("\n"):
@@ -121,7 +137,8 @@ def unmarked_numbers(text: str, allowed: list[str]) -> list[str]:
     markers, code and headings, after removing equation, figure, section and
     item references and the phrases in ``allowed`` (the inputs the docs
     quote: parameters, options, targets). Each is returned with its context."""
-    text = MARKER.sub(" ", text)
+    code = _in_code(text)
+    text = MARKER.sub(lambda m: " " if _outside(code, m.start()) else m.group(0), text)
     text = re.sub(r"```.*?```", " ", text, flags=re.S)
     text = re.sub(r"`[^`]*`", " ", text)
     text = re.sub(r"^#.*$", " ", text, flags=re.M)

@@ -1,7 +1,9 @@
-"""The figures of the reference robot that docs/model.md quotes (section 4):
-the force limit (37), ``a1`` (25) and ``b1`` (26) at the balanced posture
-with the 3 kg load and the arm horizontal, the balanced lean, and the
-inertias at ``theta_p = 0``, ``theta_a = 90 deg``; what the core computes.
+"""The reference robot of docs/model.md (section 4): its parameters by their
+Python and TOML names with the paper's symbols, defaults and units, and the
+figures the text quotes: the force limit (37), ``a1`` (25) and ``b1`` (26) at
+the balanced posture with the 3 kg load and the arm horizontal, the balanced
+lean, and the inertias at ``theta_p = 0``, ``theta_a = 90 deg``; what the
+core computes.
 
     python -m studies --write model
 """
@@ -32,4 +34,22 @@ def values(_figures: Path | None = None) -> dict[str, str]:
     }
 
 
-PARTS = (Part("reference-robot", values, ("*",), seconds=1),)
+def parameter_table() -> str:
+    """``RobotParams`` field by field: name, symbol, default, unit."""
+    defaults = twmr.RobotParams().to_dict()
+
+    def shown(v: object) -> str:
+        if isinstance(v, (tuple, list)):
+            return ", ".join(f"{x:g}" for x in v)
+        return f"{v:g}"
+
+    rows = ["| Python / TOML name | symbol | default | unit |", "| --- | --- | --- | --- |"]
+    for name, symbol, unit in twmr.RobotParams.symbols():
+        rows.append(f"| `{name}` | {symbol} | {shown(defaults[name])} | {unit} |")
+    return "\n".join(rows)
+
+
+PARTS = (
+    Part("reference-robot", values, ("*", "!parameters"), seconds=1),
+    Part("parameters", lambda _f: {"parameters": parameter_table()}, ("parameters",), seconds=1),
+)

@@ -1,9 +1,7 @@
-"""The printed forms of issue 19 from Python: each option reaches the Rust
-controller under its name (through the binding and scenario files), bad
-values are refused by name, and the README quotes the printed preset's fresh
-fall time."""
+"""The paper's printed forms from Python: each option reaches the Rust
+controller under its name (through the binding and scenario files), and bad
+values are refused by name."""
 
-import re
 from pathlib import Path
 
 import pytest
@@ -72,16 +70,6 @@ def test_scenario_file_carries_the_printed_forms(tmp_path):
     assert (a.command[:n] != b.command[:n]).any()
     with pytest.raises(ConfigError, match="pitch_command"):
         config.loads('[pfc]\npitch_command = "sideways"\n')
-
-
-def test_readme_quotes_the_printed_presets_fall_time():
-    # The README's tour comment is the fall time a fresh run gives.
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    quoted = re.search(r"print\(printed\.fallen, printed\.fall_time\)\s+# True ([0-9.]+)", readme)
-    assert quoted is not None
-    r = twmr.simulate(twmr.scenarios.paper(), twmr.PfcController.paper())
-    assert r.fallen
-    assert quoted.group(1) == f"{r.fall_time:.3f}"
 
 
 def test_paper_preset_falls_on_another_robot_too():

@@ -80,6 +80,16 @@ def test_doc_sentences_quote_a_fresh_run(results):
     assert markers.unmarked_numbers(text, REPRODUCTION_INPUTS) == []
 
 
+def test_readme_quotes_a_fresh_run(results):
+    # The figures the README quotes (the PFC's RMS error, the printed
+    # design's fall) are markers of this study too.
+    readme = markers.read(DOC.parents[1] / "README.md")
+    quoted = {k.removeprefix("reproduction."): v for k, v in readme.items()}
+    assert quoted and set(quoted) <= set(study.prose_values(results))
+    fresh = study.prose_values(results)
+    assert {k: fresh[k] for k in quoted} == quoted
+
+
 def test_unmarked_numbers_finds_a_stray_figure():
     # The scanner itself: a measured figure typed into a sentence is found,
     # the same figure in a marker or a generated table is not.

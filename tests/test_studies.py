@@ -67,6 +67,9 @@ def test_markers_read_and_fill_round_trip():
     assert markers.fill(new, {"other": "x"}) == new
     with pytest.raises(ValueError, match="multi-line"):
         markers.fill(text, {"a.rms": "1\n2"})
+    # The syntax shown in code is not a marker (ARCHITECTURE.md shows it).
+    shown = "write `<!--gen:STUDY.NAME-->` and\n```\n<!--gen:a.b-->\n```\n"
+    assert markers.find(shown) == [] and markers.fill(shown, {"a.b": "x"}) == shown
 
 
 @pytest.mark.parametrize(
