@@ -226,12 +226,12 @@ def lqr_table() -> str:
 
 
 PARTS = (
-    _table("loop", loop_table, seconds=5),
-    _table("cascade-paper", paper_cascade_table, seconds=60),
+    _table("loop", loop_table, seconds=1),
+    _table("cascade-paper", paper_cascade_table, seconds=1),
     *(
-        _table(f"cascade-{slug(robot)}", lambda r=robot: cascade_table(r), seconds=200)
+        _table(f"cascade-{slug(robot)}", lambda r=robot: cascade_table(r), seconds=8)
         for robot in shs.ROBOTS
     ),
-    _table("cascade-loads", cascade_loads_table, seconds=120),
-    _table("lqr", lqr_table, seconds=300, needs=("mujoco",)),
+    _table("cascade-loads", cascade_loads_table, seconds=15),
+    _table("lqr", lqr_table, seconds=45, needs=("mujoco",)),
 )

@@ -275,7 +275,7 @@ def _robustness(figures: Path | None) -> dict[str, str]:
 # The compute time table's median, 99th percentile and maximum: the machine's.
 TIMES = r"(?m)\| [0-9.]+ \| [0-9.]+ \| [0-9]+ \| (?=[0-9]+ \|$)"
 PARTS = (
-    Part("scenarios", _scenarios, ("scenarios", "compute-times"), seconds=60, volatile=TIMES),
-    Part("robustness", _robustness, ("robustness",), seconds=150),
-    Part("variants", lambda _f: {"variants": variant_map()}, ("variants",), seconds=200),
+    Part("scenarios", _scenarios, ("scenarios", "compute-times"), seconds=3, volatile=TIMES),
+    Part("robustness", _robustness, ("robustness",), seconds=25),
+    Part("variants", lambda _f: {"variants": variant_map()}, ("variants",), seconds=60),
 )

@@ -372,6 +372,6 @@ def _check(_figures: Path | None) -> dict[str, str]:
 
 
 PARTS = (
-    Part("linear", _linear, ("*", "!check", "!chk_*"), seconds=15),
-    Part("check", _check, ("check", "chk_*"), seconds=60),
+    Part("linear", _linear, ("*", "!check", "!chk_*"), seconds=6),
+    Part("check", _check, ("check", "chk_*"), seconds=25),
 )

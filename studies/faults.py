@@ -73,4 +73,4 @@ def table() -> str:
     return "\n".join(lines)
 
 
-PARTS = (_table("table", table, seconds=60),)
+PARTS = (_table("table", table, seconds=5),)

@@ -537,7 +537,7 @@ def _mujoco(_figures: Path | None) -> dict[str, str]:
 # The time to identify a log is the machine's: not compared.
 _TIMING = r"identified in [0-9.]+ ms"
 PARTS = (
-    Part("tables", _tables, ("tables",), seconds=60, volatile=_TIMING),
-    Part("more", lambda _f: {"more": more_table()}, ("more",), seconds=20),
-    Part("mujoco", _mujoco, ("mujoco",), seconds=120, needs=("mujoco",), volatile=_TIMING),
+    Part("tables", _tables, ("tables",), seconds=25, volatile=_TIMING),
+    Part("more", lambda _f: {"more": more_table()}, ("more",), seconds=5),
+    Part("mujoco", _mujoco, ("mujoco",), seconds=12, needs=("mujoco",), volatile=_TIMING),
 )

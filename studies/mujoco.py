@@ -212,8 +212,8 @@ def odometry_table() -> str:
 
 
 PARTS = (
-    Part("open-loop", _open_loop, ("open-loop",), seconds=5, needs=("mujoco",)),
-    Part("closed-loop", _closed_loop, ("closed-loop",), seconds=30, needs=("mujoco",)),
-    Part("contact", lambda _f: {"contact": contact_table()}, ("contact",), 40, ("mujoco",)),
-    Part("odometry", lambda _f: {"odometry": odometry_table()}, ("odometry",), 30, ("mujoco",)),
+    Part("open-loop", _open_loop, ("open-loop",), seconds=1, needs=("mujoco",)),
+    Part("closed-loop", _closed_loop, ("closed-loop",), seconds=12, needs=("mujoco",)),
+    Part("contact", lambda _f: {"contact": contact_table()}, ("contact",), 13, ("mujoco",)),
+    Part("odometry", lambda _f: {"odometry": odometry_table()}, ("odometry",), 5, ("mujoco",)),
 )

@@ -149,7 +149,7 @@ def faults() -> str:
 
 
 PARTS = (
-    _table("grid", grid, seconds=60),
-    _table("largest", largest, seconds=30),
-    _table("faults", faults, seconds=10),
+    _table("grid", grid, seconds=30),
+    _table("largest", largest, seconds=5),
+    _table("faults", faults, seconds=2),
 )

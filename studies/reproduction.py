@@ -141,4 +141,4 @@ def _run(figures: Path | None) -> dict[str, str]:
     }
 
 
-PARTS = (Part("run", _run, ("*",), seconds=20),)
+PARTS = (Part("run", _run, ("*",), seconds=2),)

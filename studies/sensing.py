@@ -63,4 +63,4 @@ def table() -> str:
     return "\n".join(lines)
 
 
-PARTS = (_table("table", table, seconds=40),)
+PARTS = (_table("table", table, seconds=2),)

@@ -114,6 +114,6 @@ def table(robot: str) -> str:
 
 
 PARTS = tuple(
-    _table(slug(robot), lambda r=robot: table(r), seconds=150, about=f"the {robot} robot")
+    _table(slug(robot), lambda r=robot: table(r), seconds=10, about=f"the {robot} robot")
     for robot in ROBOTS
 )

@@ -304,8 +304,8 @@ def _closed_loop(figures: Path | None) -> dict[str, str]:
 
 
 PARTS = (
-    Part("open-loop", _open_loop, ("open-loop",), seconds=10, needs=("mujoco",)),
-    Part("closed-loop", _closed_loop, ("closed-loop",), seconds=60, needs=("mujoco",)),
-    _table("odometry-twmr", lambda: odometry_table("twmr"), seconds=30),
-    _table("odometry-mujoco", lambda: odometry_table("mujoco"), seconds=60, needs=("mujoco",)),
+    Part("open-loop", _open_loop, ("open-loop",), seconds=1, needs=("mujoco",)),
+    Part("closed-loop", _closed_loop, ("closed-loop",), seconds=10, needs=("mujoco",)),
+    _table("odometry-twmr", lambda: odometry_table("twmr"), seconds=6),
+    _table("odometry-mujoco", lambda: odometry_table("mujoco"), seconds=25, needs=("mujoco",)),
 )

@@ -152,9 +152,9 @@ def alarms_table() -> str:
 
 
 PARTS = (
-    _table("traction", lambda: table(TRACTION), seconds=60),
-    _table("slip", lambda: table(SLIP), seconds=90),
-    _table("slip-mujoco", lambda: table(MUJOCO, one=mujoco_cell), seconds=240, needs=("mujoco",)),
-    _table("noisy", lambda: table(NOISY, one=noisy_cell), seconds=120),
-    _table("false-alarms", alarms_table, seconds=60),
+    _table("traction", lambda: table(TRACTION), seconds=2),
+    _table("slip", lambda: table(SLIP), seconds=5),
+    _table("slip-mujoco", lambda: table(MUJOCO, one=mujoco_cell), seconds=90, needs=("mujoco",)),
+    _table("noisy", lambda: table(NOISY, one=noisy_cell), seconds=10),
+    _table("false-alarms", alarms_table, seconds=5),
 )

@@ -131,6 +131,6 @@ def steady(v: float = 1.5) -> str:
 
 
 PARTS = (
-    Part("paths", lambda figures: {"paths": paths(figures)}, ("paths",), seconds=10),
-    Part("steady", lambda _f: {"steady": steady()}, ("steady",), seconds=15),
+    Part("paths", lambda figures: {"paths": paths(figures)}, ("paths",), seconds=1),
+    Part("steady", lambda _f: {"steady": steady()}, ("steady",), seconds=1),
 )
