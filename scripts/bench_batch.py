@@ -1,4 +1,4 @@
-"""Batch throughput (issue 8): closed-loop ticks per second per core with
+"""Batch throughput: closed-loop ticks per second per core with
 physics at 0.25 ms, and the speed-up of `twmr.simulate_batch` from 1 to 2
 threads, measured side by side in one run. Writes the section between the
 `batch:` markers of BENCHMARKS.md.

@@ -1,7 +1,7 @@
 """The baselines' option sets: ``CascadeController(preset="tuned")`` against
-issue 12's done-when, ``LqrController(reference="inversion")`` against issue
-11's, and the docs tables of studies/baselines.py that are cheap to
-rerun (the loop analysis, the paper scenario's cascade rows) as fresh runs.
+its targets, ``LqrController(reference="inversion")`` against its, and the
+docs tables of studies/baselines.py that are cheap to rerun (the loop
+analysis, the paper scenario's cascade rows) as fresh runs.
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ def test_the_paper_preset_is_the_default_bit_for_bit() -> None:
 
 
 def test_the_tuned_cascade_meets_issue_12_on_a_bounded_set() -> None:
-    # Issue 12: no fall, and within 0.02 m of the final command given time.
+    # The target: no fall, and within 0.02 m of the final command given time.
     # A bounded subset of docs/shaping.md's matrix: the smallest and largest
     # steps, the 2 m step (the slowest to settle with the reference limit),
     # the 10 m/s^2 trapezoid and one waypoint set, 0 and 5 kg unknown, both
@@ -86,7 +86,7 @@ def _summary(r: twmr.SimResult | object, sc: twmr.Scenario) -> tuple[bool, float
 
 @pytest.mark.parametrize("mu", [2.0, 0.6])
 def test_the_inversion_lqr_meets_issue_11_on_the_slip_model(mu: float) -> None:
-    # Issue 11: paper scenario, 3 kg unknown, position from encoder
+    # The target: paper scenario, 3 kg unknown, position from encoder
     # odometry, slip detection on: no fall, true-position RMS <= 0.03 m and
     # final error <= 0.03 m (measured: 0.006-0.009 / 0.001 m). The default
     # reference misses it (0.043-0.072 m RMS, docs/faults.md).

@@ -15,8 +15,9 @@ def paper_run():
 
 
 def test_paper_scenario_meets_the_targets(paper_run):
-    # Issue #3: the default PFC, load unknown to it, tracks (50) with RMS error
-    # <= 0.10 m and final error <= 0.02 m, never falls, torques within limits.
+    # The paper's targets: the default PFC, load unknown to it, tracks (50)
+    # with RMS error <= 0.10 m and final error <= 0.02 m, never falls, torques
+    # within limits.
     m = paper_run.metrics()
     assert not paper_run.fallen
     assert m["rms_position_error"] <= 0.10

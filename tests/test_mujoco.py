@@ -104,7 +104,7 @@ def test_odometry_reads_d_while_rolling():
 
 
 def test_odometry_on_a_slipping_floor_in_mujoco():
-    # Issue 11's MuJoCo rows: the paper scenario, 3 kg unknown, the position
+    # The MuJoCo rows of the targets: the paper scenario, 3 kg unknown, the position
     # from encoder odometry on MuJoCo's own contact at friction 0.6, the
     # offset-free PFC with slip detection and the fused speed: it stays up,
     # within 0.03 m RMS and at the end, and agrees with docs/faults.md's

@@ -54,7 +54,7 @@ def test_slip_detection_keeps_another_robot_up(mu: float) -> None:
     assert m["rms"] <= 0.03 and m["final"] <= 0.03
 
 
-# The targets of issue 11 with noisy sensors besides: at most 5 % of ticks at
+# The targets for a robot with encoders, with noisy sensors besides: at most 5 % of ticks at
 # the force limit and a true-position RMS within 0.025 m.
 NOISY_SAT, NOISY_RMS = 0.05, 0.025
 

@@ -1,4 +1,4 @@
-"""The controllers' options come from the core's tables (issue 15, "the
+"""The controllers' options come from the core's tables ("the
 binding only converts"): ``twmr._core.option_schema`` lists them with their
 kinds and defaults, and the binding reads every keyword through that table."""
 
@@ -12,7 +12,7 @@ from twmr import _core, kinds
 from twmr.exceptions import ConfigError, InputError, InputTypeError
 
 # The options each kind accepted when the binding kept their names by hand
-# (crates/twmr-py/src/control.rs before issue 15): the tables must accept
+# (crates/twmr-py/src/control.rs before the tables): the tables must accept
 # exactly these, none lost and none added by the move. (`stale_ticks` was
 # accepted but missing from the binding's list of names in its messages.)
 _SHARED = (
@@ -35,9 +35,9 @@ BEFORE = {
     "lqr": _LQR + ", reference, " + _SHARED,
     "mpc": _LQR + ", horizon, block, solver, max_iter, " + _SHARED,
 }
-# Options added since, each with the issue that added it: every kind shares
+# Options added since, each with what it is for: every kind shares
 # them.
-# issue 11: the fused speed and the slip onset rule (twmr_core::monitor)
+# for a robot with encoders: the fused speed and the slip onset rule (twmr_core::monitor)
 ADDED = {"speed_estimate", "slip_onset_time"}
 
 # A robot other than the reference one: heavier body, shorter arm.

@@ -25,7 +25,7 @@ N_ERRORS = twmr.analysis.N_MODEL_ERRORS
     push_time=st.floats(1.0, 16.0),
 )
 def test_default_pfc_is_robust_to_load_model_error_and_pushes(load, errors, impulse, push_time):
-    # The property of issue #6 where it holds: the robot balanced at rest with
+    # The reliability property where it holds: the robot balanced at rest with
     # a load of 0-5 kg its model does not contain, every mass, length and
     # inertia of the model wrong by up to 10 percent, and a push of up to
     # 5 N s during the motion. The default PFC must not fall and must end

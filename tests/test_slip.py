@@ -1,8 +1,7 @@
-"""The slip contact model and the sensors as a robot has them (issue 11,
-items 1-2): properties of the simulator's new channels, the scenario file
-keys, the MuJoCo loop's sensors and events, and docs/mujoco.md's tables
-against a fresh run. Each feature is also exercised on a robot other than
-the reference one (OTHER).
+"""The slip contact model and the sensors as a robot has them: properties of
+the simulator's new channels, the scenario file keys, the MuJoCo loop's
+sensors and events, and docs/mujoco.md's tables against a fresh run. Each
+feature is also exercised on a robot other than the reference one (OTHER).
 """
 
 from __future__ import annotations

@@ -48,13 +48,13 @@ fn along_run<C: Controller>(c: &mut Criterion<Clock>, name: &str, ctrl: C, rec: 
 
 fn tick(c: &mut Criterion<Clock>) {
     along(c, "tick/no_update", pfc(default_options()));
-    // The offset-free PFC (issue 12), beside the default for a before/after.
+    // The offset-free PFC, beside the default for a before/after.
     along(
         c,
         "tick/no_update_offset_free",
         pfc(PfcOptions::offset_free()),
     );
-    // The offset-free PFC as for a robot with encoders (issue 11): the
+    // The offset-free PFC as for a robot with encoders: the
     // traction bound, slip detection and traction control, the fused speed.
     let mut robot = PfcOptions::offset_free();
     robot.shared.traction_limit = 1.0;

@@ -11,7 +11,7 @@
 //! within the true robot's.
 #![no_main]
 // `..Default::default()` on structs whose fields are all given: the sensor
-// model and the simulation settings are growing (issue 11), and a new field
+// model and the simulation settings are growing, and a new field
 // should keep its default here rather than break the build.
 #![allow(clippy::needless_update)]
 

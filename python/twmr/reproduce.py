@@ -48,8 +48,8 @@ def _variant(key: str, title: str, what: str, **options: Any) -> Experiment:
     return Experiment(key, title, what, _P, _pfc(**options), dict(options))
 
 
-# The preset's printed forms replaced by twmr's readings (the preset before
-# issue 19 had these, and the RTOB's inertia-rate term too).
+# The preset's printed forms replaced by twmr's readings (an earlier paper
+# preset had these, and the RTOB's inertia-rate term too).
 _READINGS: dict[str, Any] = {
     "e_m_sign": "consistent",
     "pitch_command": "balanced",
@@ -81,7 +81,7 @@ EXPERIMENTS: list[Experiment] = [
     Experiment(
         "pfc_printed_inertia_rate",
         "PFC as printed, twmr's readings, RTOB M' q'",
-        "the same with the RTOB's inertia-rate term: the preset before issue 19",
+        "the same with the RTOB's inertia-rate term: the earlier paper preset",
         _P,
         lambda: PfcController.paper(**_READINGS, rtob_inertia_rate=True),
         {"preset": "paper", **_READINGS, "rtob_inertia_rate": True},

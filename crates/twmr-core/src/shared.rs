@@ -3,7 +3,7 @@
 //! yaw torque into wheel torques.
 //!
 //! Two sets of nominal inertias are kept apart, both named options of the
-//! docs/model.md (section 2, item 9 of issue #3): SPADO's (17), fixed at the
+//! docs/model.md (section 2, item 9): SPADO's (17), fixed at the
 //! a priori model, and the internal model's (21)-(22), which follow the load
 //! the controller has estimated.
 

@@ -1,7 +1,8 @@
-//! The baselines' option sets: the cascade's presets (issue 12) and the
-//! LQR's inversion reference (issue 11). docs/shaping.md, "The cascade", and
+//! The baselines' option sets: the cascade's presets and the
+//! LQR's inversion reference. docs/shaping.md, "The cascade", and
 //! docs/faults.md, "The LQR's reference", have the measurements; the
-//! done-when matrices run in Python (`tests/test_baselines_presets.py`).
+//! matrices of commands, loads and robots run in Python
+//! (`tests/test_baselines_presets.py`).
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
@@ -145,7 +146,7 @@ fn lqr_paper(reference: LqrReference) -> (f64, f64) {
 
 #[test]
 fn the_inversion_reference_tracks_the_paper_command_within_issue_11s_targets() {
-    // Issue 11's targets, RMS <= 0.03 m and final <= 0.03 m, here with
+    // The inversion's targets, RMS <= 0.03 m and final <= 0.03 m, here with
     // ideal sensors (the odometry cases run in Python). The balanced lean
     // alone lags at each of the four jumps of d''^cmd (0.12-0.14 m peaks;
     // RMS 0.043 m, docs/comparison.md); the inversion leans before them
@@ -162,7 +163,7 @@ fn the_tuned_cascade_holds_its_command_the_paper_one_cycles() {
     // A held 1 m step (shaped, 1 s phases) on the reference robot with
     // 2.5 kg unknown, 30 s: Table II's limit cycle (about 2 m, 10 s) leaves
     // it far from 1 m whatever the time, the tuned cascade within 0.02 m
-    // (issue 12's bound) and still (|d'| < 0.01 m/s).
+    // (the tuned preset's bound) and still (|d'| < 0.01 m/s).
     let truth = RobotParams {
         load_mass: 2.5,
         ..RobotParams::default()

@@ -67,7 +67,7 @@ fn assert_torques_within_limits(log: &SimLog, what: &str) {
 }
 
 /// `c` runs the paper scenario without falling, within the limits, and
-/// tracks the command (issue #3: RMS error <= 0.10 m, final <= 0.02 m).
+/// tracks the command (the paper's targets: RMS error <= 0.10 m, final <= 0.02 m).
 fn assert_tracks_the_paper_command(c: &mut dyn Controller, what: &str) -> SimLog {
     let log = simulate(&paper_scenario(), c).unwrap();
     let m = metrics(&log);
@@ -78,7 +78,7 @@ fn assert_tracks_the_paper_command(c: &mut dyn Controller, what: &str) -> SimLog
     log
 }
 
-/// The default PFC finds the load and tracks the whole trapezoid (issue #3:
+/// The default PFC finds the load and tracks the whole trapezoid (the targets:
 /// RMS error <= 0.10 m, final <= 0.02 m, never falls).
 #[test]
 fn default_pfc_tracks_the_paper_command_with_the_load_unknown() {

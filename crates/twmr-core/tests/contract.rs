@@ -178,7 +178,7 @@ proptest! {
     }
 }
 
-/// Controllers can move to another thread (issue #6: `Send`).
+/// Controllers can move to another thread (`Send`).
 #[test]
 fn controllers_are_send() {
     fn assert_send<T: Send>() {}

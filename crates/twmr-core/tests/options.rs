@@ -1,7 +1,7 @@
 //! The option tables of `twmr_core::options`: each option's getter and
 //! setter address one and the same field, names are unique and listed, the
 //! enumerated names round-trip, and the setters refuse what the old binding
-//! refused (issue 15: the binding only converts).
+//! refused (the binding only converts).
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 

@@ -1,5 +1,5 @@
-//! The "as printed" preset and the printed forms that can be selected
-//! (issue 19): the preset's every option against a list written from the
+//! The "as printed" preset and the printed forms that can be selected: the
+//! preset's every option against a list written from the
 //! paper, and each printed form's defining property.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
