@@ -1,4 +1,4 @@
-"""What a new user meets in the first hour (issue 17): the README's tour on the
+"""What a new user meets in the first hour: the README's tour on the
 core install, clear errors for common slips, and plots that say what happened."""
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ kind = "hold"
 def test_readme_tour_runs_on_the_core_install():
     # The tour in a fresh interpreter that can import only the standard library
     # and what twmr's non-optional requirements install: if the tour needed an
-    # extra (pandas before issue 17), the blocked import fails the run.
+    # extra (as pandas once was), the blocked import fails the run.
     out = subprocess.run(
         [sys.executable, str(ROOT / "scripts" / "readme_tour.py"), "--core-only"],
         capture_output=True,
@@ -155,9 +155,11 @@ def test_a_load_given_twice_is_an_error():
     assert config.loads(SHORT + "[load]\nmass = 1.0\n").scenario.params.load_mass == 1.0
 
 
-def test_bad_measurement_holds_then_zero_as_the_readme_says():
-    # README: the last good torque for 20 ticks, then zero, the fault latched.
-    assert "holds the last good torque for 20\nticks" in README
+def test_bad_measurement_holds_then_zero_as_the_docs_say():
+    # docs/reliability.md: the last good torque for 20 ticks, then zero, the
+    # fault latched.
+    text = " ".join((ROOT / "docs" / "reliability.md").read_text(encoding="utf-8").split())
+    assert "for up to `fault_hold_ticks` ticks (default 20, i.e. 20 ms), then zero" in text
     plant = twmr.Plant(LIGHT)
     x, _ = plant.equilibrium()
     x = x.copy()
@@ -180,5 +182,6 @@ def test_docs_model_reference_robot_matches_the_core():
     # balanced lean, the inertias), and must be what the core computes.
     page = _docs.markers.read(ROOT / "docs" / "model.md")
     fresh = _docs.study("model").values()
-    assert {k.removeprefix("model."): v for k, v in page.items()} == fresh
+    quoted = {k.removeprefix("model."): v for k, v in page.items() if k != "model.parameters"}
+    assert quoted == fresh
     assert fresh["f_limit"] == "500" and fresh["lean"] == "-18.7"

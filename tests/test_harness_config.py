@@ -140,7 +140,11 @@ def _err(text, tmp_path=None):
             '[pfc]\nn_h = "two"',
             "run.toml: pfc.n_h: option `n_h` must be a whole number >= 0, got str",
         ),
-        ("[pfc]\nnh = 2", "run.toml: pfc.nh: unknown PfcController option `nh`: expected one of"),
+        (
+            "[pfc]\nnh = 2",
+            "run.toml: pfc.nh: unknown PfcController option `nh` (did you mean `n_h`?): "
+            "expected one of",
+        ),
         ('[pfc]\nconstraint = "clip"', "run.toml: pfc.constraint: unknown constraint `clip`"),
         ("[cascade]\nn_h = 2", "run.toml: cascade.n_h: unknown CascadeController option `n_h`"),
         ("[pfc]\nload_update_period = 5", "run.toml: pfc.load_update_period: option"),

@@ -278,8 +278,9 @@ class _Scene:
         )
         self.side: list[SideView] = []
         self.top: list[TopView] = []
+        colors = plotting.colors_of(self.rs)
         for i, (r, name) in enumerate(zip(self.rs, labels, strict=True)):
-            color = plotting.color_of(r, i)
+            color = colors[i]
             span = (float(r.state[:, 0].min()), float(r.state[:, 0].max()))
             view = SideView(axes[0, i], r.scenario.params, color=color, ground=span, width=width)
             axes[0, i].set_title(name, fontsize=10)
@@ -360,7 +361,9 @@ def frame(
 
 
 def _labels(rs: Sequence[SimResult], labels: Sequence[str] | None) -> list[str]:
-    names = list(labels) if labels is not None else [r.controller_kind or r.controller for r in rs]
+    from twmr import plotting
+
+    names = list(labels) if labels is not None else plotting.labels_of(rs)
     if len(names) != len(rs):
         raise InputError(f"{len(rs)} results but {len(names)} labels")
     return names
@@ -377,6 +380,7 @@ def animate(
     top: bool | None = None,
     width: float = VIEW_WIDTH,
     dpi: int = DPI,
+    progress: bool = False,
 ) -> Path:
     """Write an animation of ``results`` (one column each) to ``path``.
 
@@ -390,11 +394,15 @@ def animate(
         Frames per second (a whole number), playback speed (2: twice real time), and the most
         frames to write (see :func:`frame_times`).
     labels : sequence of str, optional
-        Column titles (default: the controllers' kinds).
+        Column titles (default: the controllers' kinds, told apart where
+        they repeat).
     top : bool, optional
         Add the top view; default: when a run leaves the line by 5 cm.
     width, dpi
         Side view width (m) and resolution.
+    progress : bool
+        Show a progress bar of the frames on stderr (tqdm; a long run takes
+        tens of seconds to draw). ``twmr animate`` shows it unless ``--quiet``.
 
     Returns
     -------
@@ -431,16 +439,35 @@ def animate(
             raise ConfigError(f"{p}: MP4 needs ffmpeg on the PATH; write a .gif instead")
         writer = mpl_animation.FFMpegWriter(fps=play_fps, codec="h264", bitrate=1200)
     scene = _Scene(rs, _labels(rs, labels), top=_wants_top(rs) if top is None else top, width=width)
+    bar = _frames_bar(len(times), p, progress)
     try:
         with writer.saving(scene.fig, str(p), dpi):
             for t in times:
                 scene.show(float(t))
                 writer.grab_frame()
+                bar.update(1)
     except OSError as e:
         raise ConfigError(f"{p}: cannot write the animation: {e.strerror or e}") from None
     finally:
+        bar.close()
         plt.close(scene.fig)
     return p
+
+
+def _frames_bar(total: int, path: Path, enabled: bool) -> Any:
+    """A tqdm bar of ``total`` frames on stderr (a no-op when not enabled)."""
+    import sys
+
+    from tqdm import tqdm  # type: ignore[import-untyped, unused-ignore]
+
+    return tqdm(
+        total=total,
+        desc=f"drawing {path.name}",
+        unit="frame",
+        disable=not enabled,
+        file=sys.stderr,
+        leave=False,
+    )
 
 
 class Renderer:

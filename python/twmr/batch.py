@@ -175,6 +175,51 @@ def _task(run: RunFn, index: int, point: dict[str, Any], seed: int) -> dict[str,
     return row
 
 
+def check_store(path: str | os.PathLike[str]) -> Path:
+    """``path`` as a sweep store, checked before any run starts: a ``.csv``
+    (no extra needed) or a ``.parquet`` (needs pyarrow, ``pip install
+    ".[sweep]"``); else a :class:`~twmr.exceptions.ConfigError` naming it."""
+    p = Path(path)
+    if p.suffix not in (".csv", ".parquet"):
+        raise ConfigError(f"{p}: a sweep store is a .csv or a .parquet file")
+    if p.suffix == ".parquet" and not _has_pyarrow():
+        raise ConfigError(
+            f"{p}: a .parquet store needs pyarrow, which the plain install does not bring "
+            '(pip install ".[sweep]"); or give a .csv store'
+        )
+    return p
+
+
+def _has_pyarrow() -> bool:
+    try:
+        import pyarrow  # type: ignore[import-untyped, import-not-found, unused-ignore]  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def ignore_interrupts() -> None:
+    """A worker process's initializer: leave Ctrl-C to the main process,
+    which stops the sweep (and the workers) itself."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _stop(executor: concurrent.futures.Executor, futures: list[Any], own: bool) -> None:
+    """Cancel what has not started; end an own process pool's workers now
+    (a finished run is already in the rows, an unfinished one is rerun by
+    the next sweep)."""
+    for f in futures:
+        f.cancel()
+    if own:
+        # The pool's worker processes, before shutdown forgets them.
+        procs = list((getattr(executor, "_processes", None) or {}).values())
+        executor.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            proc.terminate()
+
+
 def _read_store(path: Path) -> list[dict[str, Any]]:
     import pandas as pd
 
@@ -211,10 +256,15 @@ def sweep(
     seed: int = 0,
     store: str | os.PathLike[str] | None = None,
     progress: bool = True,
+    workers: int | None = None,
 ) -> Any:
     """Run ``run(point, seed)`` over the points of ``space`` and return a
     pandas DataFrame with one row per point (``index``, the point's fields,
     ``seed`` and what ``run`` returned), sorted by index.
+
+    Ctrl-C stops the sweep at once: the runs not started are cancelled (the
+    default pool's workers ended), the finished ones are written to
+    ``store``, and ``KeyboardInterrupt`` is raised.
 
     Parameters
     ----------
@@ -227,8 +277,9 @@ def sweep(
     samples : int, optional
         Number of random points.
     executor : concurrent.futures.Executor, optional
-        Where runs execute; default a local process pool with one worker per
-        core. A Dask ``Client.get_executor()`` works unchanged.
+        Where runs execute; default a local process pool with ``workers``
+        workers (default one per core). A Dask ``Client.get_executor()``
+        works unchanged.
     seed : int
         The sweep's seed; run ``i`` gets :func:`run_seed` ``(seed, i)``.
     store : path, optional
@@ -237,6 +288,8 @@ def sweep(
         with the same space and seed skips the points already there.
     progress : bool
         Show a progress bar (tqdm) on stderr.
+    workers : int, optional
+        The size of the default process pool.
 
     Raises
     ------
@@ -251,7 +304,11 @@ def sweep(
         raise ImportError("twmr.sweep returns a pandas DataFrame: pip install pandas") from e
     pts = points(space, samples=samples, seed=seed)
     seeds = [run_seed(seed, i) for i in range(len(pts))]
-    path = Path(store) if store is not None else None
+    path = check_store(store) if store is not None else None
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)):
+        raise ConfigError(f"`workers` must be a whole number, got {workers!r}")
+    if workers is not None and workers < 1:
+        raise ConfigError(f"`workers` must be at least 1, got {workers}")
     done: dict[int, dict[str, Any]] = {}
     if path is not None:
         for row in _read_store(path):
@@ -268,11 +325,15 @@ def sweep(
     todo = [i for i in range(len(pts)) if i not in done]
     rows = list(done.values())
     own = executor is None
-    ex = executor or concurrent.futures.ProcessPoolExecutor(max_workers=os.cpu_count() or 1)
+    ex = executor or concurrent.futures.ProcessPoolExecutor(
+        max_workers=workers or os.cpu_count() or 1, initializer=ignore_interrupts
+    )
     bar = _progress(len(pts), len(done), progress)
     last_flush, written = time.monotonic(), len(rows)
+    futures: list[Any] = []
     try:
-        futures = [ex.submit(_task, run, i, pts[i], seeds[i]) for i in todo]
+        for i in todo:
+            futures.append(ex.submit(_task, run, i, pts[i], seeds[i]))
         for f in concurrent.futures.as_completed(futures):
             rows.append(f.result())
             bar(1)
@@ -281,6 +342,11 @@ def sweep(
             if path is not None and time.monotonic() - last_flush >= FLUSH_SECONDS:
                 _write_store(path, rows)
                 last_flush, written = time.monotonic(), len(rows)
+    except BaseException:
+        # Ctrl-C (or a failed run): stop at once, keep what finished.
+        _stop(ex, futures, own)
+        own = False
+        raise
     finally:
         bar(None)
         if path is not None and len(rows) > written:
@@ -343,7 +409,14 @@ def load_sweep(source: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str
     for k, v in data["space"].items():
         if isinstance(v, dict):
             if set(v) == {"uniform"} and isinstance(v["uniform"], list) and len(v["uniform"]) == 2:
-                space[k] = Uniform(float(v["uniform"][0]), float(v["uniform"][1]))
+                lo, hi = v["uniform"]
+                numbers = [type(x) in (int, float) for x in (lo, hi)]
+                if not all(numbers):
+                    raise ConfigError(
+                        f"{path}: space.{k}.uniform: expected two numbers [low, high], "
+                        f"got {v['uniform']!r}"
+                    )
+                space[k] = Uniform(float(lo), float(hi))
             elif set(v) == {"choice"} and isinstance(v["choice"], list) and v["choice"]:
                 space[k] = Choice(tuple(v["choice"]))
             else:

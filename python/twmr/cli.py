@@ -10,11 +10,12 @@
     Run the paper's experiments and the variants of the reproduction report;
     write the figures (Fig. 7-10 and the PFC as printed), ``metrics.csv`` and
     ``summary.md`` into DIR (default ``results``).
-``twmr simulate SCENARIO.toml [--controller pfc|cascade] [--plot PNG] [--signals ...]
-[--csv CSV] [--npz NPZ] [--quiet]``
+``twmr simulate SCENARIO.toml [--controller KIND] [--set KEY=VALUE ...] [--plot PNG]
+[--signals ...] [--csv CSV] [--npz NPZ] [--log LOG] [--quiet]``
     Run a scenario file (see :mod:`twmr.config` and ``examples/``), print its
     metrics, and write a figure, the log as CSV, or the whole result as npz
-    (:meth:`twmr.SimResult.load` reads it back).
+    (:meth:`twmr.SimResult.load` reads it back). ``--set`` changes one option
+    of the controller (``--set t_clrt=0.6``) over the file's.
 
 ``twmr sweep SWEEP.toml [--samples N] [--store FILE] [--plot PNG] [--workers N] [--quiet]``
     Run a sweep file (``[space]``, ``[sweep]``; see :func:`twmr.batch.load_sweep`
@@ -34,8 +35,10 @@
 ``twmr --version`` prints the version.
 ``--signals`` without ``--plot`` is a usage mistake (it would draw nothing).
 
-User mistakes (a bad file, an out-of-range value, a bad argument) print one
-line on stderr and exit with status 2, without a traceback.
+User mistakes (a bad file, an out-of-range value, a bad argument, a missing
+optional dependency) print one line on stderr and exit with status 2, without
+a traceback; Ctrl-C exits with 130, and a closed pipe (``twmr params | head``)
+quietly with 141.
 """
 
 from __future__ import annotations
@@ -79,7 +82,10 @@ def _equilibrium(args: argparse.Namespace) -> None:
     params = _load(args.params)
     if args.load_mass is not None:
         # The robot carrying that load: its a1, b1 and poles, not only its posture.
-        params = params.replace(load_mass=args.load_mass)
+        try:
+            params = params.replace(load_mass=args.load_mass)
+        except TwmrError as e:
+            raise type(e)(f"--load-mass: {e}") from None
     plant = Plant(params)
     x0, tau0 = plant.equilibrium(arm_angle=math.radians(args.arm_angle))
     a, _ = plant.linearize(x0, tau0)
@@ -108,12 +114,29 @@ def _progress(args: argparse.Namespace, total: int, what: str) -> Any:
     )
 
 
+def _writable_dir(path: str, what: str) -> Path:
+    """``path`` as a folder that exists (made if need be) and can be written,
+    checked before any work starts; else a one-line error naming it."""
+    import tempfile
+
+    p = Path(path)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=p):
+            pass
+    except OSError as e:
+        why = "it is a file" if p.is_file() else (e.strerror or str(e))
+        raise ConfigError(f"{p}: cannot write the {what} there: {why}") from None
+    return p
+
+
 def _reproduce(args: argparse.Namespace) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     from twmr import reproduce
 
+    _writable_dir(args.out, "figures and tables")
     with _progress(args, len(reproduce.EXPERIMENTS), "twmr reproduce: simulating") as bar:
         results = reproduce.run(progress=lambda key: bar.update())
     _say(args, f"twmr reproduce: writing figures and tables to {args.out}/ ...")
@@ -166,6 +189,44 @@ def _shaping_line(s: dict[str, Any]) -> str:
     return f"{why} beyond the {limits}; arrives {s['delay']:.2f} s later"
 
 
+def _option_value(text: str) -> Any:
+    """A ``--set`` value as in a scenario file: TOML (``0.6``, ``true``,
+    ``[1.0, 0.1]``, ``"paper"``), or else the text itself (``paper``)."""
+    import tomllib
+
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _controller(spec: Any, kind: str, sets: list[str]) -> Any:
+    """The file's controller of ``kind``, with the ``--set KEY=VALUE``
+    options over the file's; a bad one is named (``--set key=value: ...``,
+    with the option the name is closest to)."""
+    given: dict[str, tuple[str, Any]] = {}
+    for item in sets:
+        key, eq, value = item.partition("=")
+        if not eq or not key.strip():
+            raise ConfigError(f"--set {item}: expected KEY=VALUE (an option of the {kind} kind)")
+        given[key.strip()] = (item, _option_value(value.strip()))
+    if not given:
+        return spec.make_controller(kind)
+    cls = kinds.get(kind).cls
+    base = dict(spec.options.get(kind, {}))
+    options = {**base, **{k: v for k, (_, v) in given.items()}}
+    try:
+        return cls(spec.model, **options)
+    except TwmrError as whole:
+        # Blame the first --set that fails alone over the file's options.
+        for key, (item, value) in given.items():
+            try:
+                cls(spec.model, **{**base, key: value})
+            except TwmrError as e:
+                raise type(e)(f"--set {item}: {e}") from None
+        raise type(whole)(f"--set: {whole}") from None
+
+
 def _simulate(args: argparse.Namespace) -> None:
     from twmr import config
 
@@ -184,9 +245,18 @@ def _simulate(args: argparse.Namespace) -> None:
             )
     if args.signals is not None and not args.plot:
         raise ConfigError("--signals chooses what --plot draws: give --plot PNG too")
+    if args.log and Path(args.log).suffix == ".parquet":
+        try:
+            import pyarrow  # type: ignore[import-untyped, import-not-found, unused-ignore]  # noqa: F401
+        except ImportError:
+            # Before the run, not after it.
+            raise ConfigError(
+                f"--log {args.log}: a Parquet log needs pyarrow, which the plain install "
+                'does not bring (pip install ".[sweep]"); or give a .csv log'
+            ) from None
     spec = config.load(args.scenario)
     kind = args.controller or spec.controller
-    controller = spec.make_controller(kind)
+    controller = _controller(spec, kind, args.set or [])
     _say(args, f"twmr simulate: {spec.scenario.name}, {controller!r}, {spec.scenario.duration:g} s")
     try:
         result = simulate(spec.scenario, controller)
@@ -226,8 +296,6 @@ def _simulate(args: argparse.Namespace) -> None:
 
 
 def _sweep(args: argparse.Namespace) -> None:
-    import concurrent.futures
-
     from twmr import batch
 
     space, opts = batch.load_sweep(args.sweep)
@@ -235,20 +303,31 @@ def _sweep(args: argparse.Namespace) -> None:
     store = args.store or opts.get("store")
     plot = args.plot and _written(args.plot, "figure")
     if store:
+        # The store's format is checked before any run starts, and named by
+        # where it was given.
+        where = "--store" if args.store else f"{args.sweep}: sweep.store"
+        try:
+            batch.check_store(store)
+        except ConfigError as e:
+            raise ConfigError(f"{where}: {e}") from None
         _written(store, "store")
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers: expected at least 1, got {args.workers}")
     n = len(batch.points(space, samples=samples, seed=opts.get("seed", 0)))
     _say(args, f"twmr sweep: {n} runs of {args.sweep}" + (f", results in {store}" if store else ""))
-    with concurrent.futures.ProcessPoolExecutor(max_workers=args.workers) as ex:
+    try:
         df = batch.sweep(
             space,
             samples=samples,
             seed=opts.get("seed", 0),
             store=store,
-            executor=ex,
             progress=not args.quiet,
+            workers=args.workers,
         )
+    except KeyboardInterrupt:
+        if store:
+            _say(args, f"twmr sweep: the finished runs are in {store}; a rerun resumes")
+        raise
     ok = df["success"].mean() if "success" in df else float("nan")
     print(f"{'runs':<22} {len(df)}")
     print(f"{'tracked':<22} {100 * ok:.1f} % (no fall, final error <= 0.05 m)")
@@ -279,9 +358,15 @@ def _animate(args: argparse.Namespace) -> None:
     out = _written(args.out, "animation")
     results = [SimResult.load(p) for p in args.results]
     _say(args, f"twmr animate: {len(results)} run(s) to {out} ...")
-    print(
-        animation.animate(results, out, fps=args.fps, speed=args.speed, max_frames=args.max_frames)
+    written = animation.animate(
+        results,
+        out,
+        fps=args.fps,
+        speed=args.speed,
+        max_frames=args.max_frames,
+        progress=not args.quiet,
     )
+    print(written)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -324,6 +409,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="signals to plot with --plot, comma separated (default position,pitch,force; "
         "also error, velocity, arm, yaw, torque, arm_torque, load)",
     )
+    s.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="a controller option over the file's, as in its [pfc] (or [cascade], [lqr], "
+        "[mpc]) table; repeatable: --set t_clrt=0.6 --set preset=offset_free",
+    )
     s.add_argument("--csv", metavar="CSV", help="write the log as CSV")
     s.add_argument("--npz", metavar="NPZ", help="write the result (SimResult.save)")
     s.add_argument("--log", metavar="LOG", help="write a robot log (CSV or .parquet)")
@@ -354,12 +446,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         return e.code if isinstance(e.code, int) else 2
     try:
         args.run(args)
+        sys.stdout.flush()
     except TwmrError as err:
+        print(f"twmr {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except ImportError as err:
+        # An optional dependency the command needs (pyarrow for Parquet,
+        # mujoco, ffmpeg's writer): the message says what to install.
         print(f"twmr {args.command}: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"twmr {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader went away (`twmr params | head`): not an error of ours.
+        # Point stdout at /dev/null so that the interpreter's final flush
+        # does not fail again.
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
     return 0
 
 

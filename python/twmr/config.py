@@ -427,7 +427,7 @@ def _params(t: _Reader, base: RobotParams, folder: Path) -> RobotParams:
         except ConfigError:
             raise  # names the file already
         except TwmrError as e:
-            raise ConfigError(f"{f}: {e}") from None
+            raise ConfigError(str(e)) from None  # from_toml names the file
     values = {k: v for k, v in t.data.items() if k != "file"}
     for k, v in values.items():
         # Try each field alone first, so that the message names it; the

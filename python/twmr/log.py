@@ -256,7 +256,7 @@ class Log:
         cols = self.columns()
         meta = {"format": FORMAT, **self.meta}
         if p.suffix == ".parquet":
-            pa, pq = _pyarrow()
+            pa, pq = _pyarrow(p)
             table = pa.table({k: pa.array(v) for k, v in cols.items()})
             table = table.replace_schema_metadata({_META_KEY: json.dumps(meta)})
             try:
@@ -275,13 +275,14 @@ class Log:
         return p
 
 
-def _pyarrow() -> tuple[Any, Any]:
+def _pyarrow(path: Path) -> tuple[Any, Any]:
     try:
         import pyarrow as pa  # type: ignore[import-untyped, import-not-found, unused-ignore]
         import pyarrow.parquet as pq  # type: ignore[import-untyped, import-not-found, unused-ignore]
     except ImportError:
         raise ImportError(
-            "Parquet logs need pyarrow, which twmr does not install: pip install pyarrow"
+            f"{path}: Parquet logs need pyarrow, which the plain install does not bring: "
+            'pip install ".[sweep]" (or pyarrow), or use a .csv log'
         ) from None
     return pa, pq
 
@@ -375,7 +376,7 @@ def read_log(path: str | os.PathLike[str], *, max_gap: float = 1.5, allow_nan: b
     p = Path(path)
     src = str(p)
     if p.suffix == ".parquet":
-        _, pq = _pyarrow()
+        _, pq = _pyarrow(p)
         try:
             pf = pq.ParquetFile(p)
         except (OSError, ValueError) as e:

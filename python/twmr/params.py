@@ -14,7 +14,7 @@ from typing import Any
 
 from twmr._checks import read_text
 from twmr._rust import core as _core
-from twmr.exceptions import ConfigError
+from twmr.exceptions import TwmrError
 
 _D: dict[str, Any] = _core.default_params()
 
@@ -210,10 +210,11 @@ class RobotParams:
             text = read_text(path, "parameters")
             try:
                 values = _core.params_from_toml(text)
-            except ConfigError as e:
-                raise ConfigError(f"{path}: {e}") from None
-        else:
-            values = _core.params_from_toml(source)
+                return cls(**values, allow_implausible=allow_implausible)
+            except TwmrError as e:
+                # Every mistake of a file names the file (and the key).
+                raise type(e)(f"{path}: {e}") from None
+        values = _core.params_from_toml(source)
         return cls(**values, allow_implausible=allow_implausible)
 
     @staticmethod

@@ -83,6 +83,46 @@ def color_of(result: SimResult, index: int = 0) -> str:
     return COLORS.get(result.controller_kind, CYCLE[index % len(CYCLE)])
 
 
+def colors_of(results: Sequence[SimResult]) -> list[str]:
+    """One colour per result: its kind's (:func:`color_of`) where that kind
+    appears once; the :data:`CYCLE` colours, in order, for runs that share a
+    kind, so that no two lines of a figure look alike."""
+    kinds = [r.controller_kind for r in results]
+    return [
+        color_of(r, i) if kinds.count(r.controller_kind) == 1 else CYCLE[i % len(CYCLE)]
+        for i, r in enumerate(results)
+    ]
+
+
+def labels_of(results: Sequence[SimResult]) -> list[str]:
+    """A legend label per result that tells the runs apart: the controller's
+    kind; where kinds repeat, the scenario's name if the scenarios differ,
+    else the controller (its repr: kind and options), else a number."""
+    kinds = [r.controller_kind or r.controller for r in results]
+    out = list(kinds)
+    for i, r in enumerate(results):
+        same = [j for j, k in enumerate(kinds) if k == kinds[i]]
+        if len(same) == 1:
+            continue
+        scenarios = {results[j].scenario.name for j in same}
+        controllers = {results[j].controller for j in same}
+        if len(scenarios) == len(same):
+            out[i] = f"{kinds[i]}, {r.scenario.name}"
+        elif len(controllers) == len(same):
+            out[i] = r.controller
+        else:
+            out[i] = f"{kinds[i]} #{same.index(i) + 1}"
+    return out
+
+
+def legend_outside(ax: Axes) -> None:
+    """The legend of ``ax`` to the right of it, off the data (nothing when
+    nothing is labelled); ``tight_layout`` makes room for it."""
+    handles, _ = ax.get_legend_handles_labels()
+    if handles:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+
+
 def _check(signals: Sequence[str]) -> list[str]:
     if isinstance(signals, str):
         signals = [signals]
@@ -268,7 +308,8 @@ def plot(
 
     With ``ax`` (one axes, or one per signal) the panels are drawn there;
     otherwise a new figure is made, :data:`PANEL` per signal. Labels default
-    to the controllers' kinds (or their reprs).
+    to the controllers' kinds, told apart where they repeat
+    (:func:`labels_of`); each panel's legend sits right of it, off the data.
     """
     import matplotlib.pyplot as plt
 
@@ -276,7 +317,7 @@ def plot(
     if not rs:
         raise InputError("no results to plot")
     sig = _check(signals if not isinstance(signals, str) else [signals])
-    names = list(labels) if labels is not None else [r.controller_kind or r.controller for r in rs]
+    names = list(labels) if labels is not None else labels_of(rs)
     if len(names) != len(rs):
         raise InputError(f"{len(rs)} results but {len(names)} labels")
     with style():
@@ -294,6 +335,7 @@ def plot(
             if len(axes) != len(sig):
                 raise InputError(f"{len(sig)} signals but {len(axes)} axes")
             fig = axes[0].get_figure()  # type: ignore[assignment]
+        colors = colors_of(rs)
         for a, s in zip(axes, sig, strict=True):
             for i, (r, name) in enumerate(zip(rs, names, strict=True)):
                 # Shared commands once; each result's own pitch command (49).
@@ -304,14 +346,14 @@ def plot(
                     a,
                     r,
                     s,
-                    color=color_of(r, i),
+                    color=colors[i],
                     label=name if len(rs) > 1 else None,
                     command=cmd,
-                    command_color=color_of(r, i) if own else None,
+                    command_color=colors[i] if own else None,
                     limits=i == 0,
                 )
             _mark_events(a, rs[0])
-            a.legend(loc="best")
+            legend_outside(a)
         axes[-1].set_xlabel("time (s)")
         if title is None:
             title = rs[0].scenario.name if len({r.scenario.name for r in rs}) == 1 else None
@@ -340,7 +382,7 @@ def plot_path(
     rs = [results] if not isinstance(results, Sequence) else list(results)
     if not rs:
         raise InputError("no results to plot")
-    names = list(labels) if labels is not None else [r.controller_kind or r.controller for r in rs]
+    names = list(labels) if labels is not None else labels_of(rs)
     if len(names) != len(rs):
         raise InputError(f"{len(rs)} results but {len(names)} labels")
     with style():
@@ -350,13 +392,14 @@ def plot_path(
             fig = ax.get_figure()  # type: ignore[assignment]
         want = command_path(rs[0].scenario.command, rs[0].t)
         ax.plot(want[:, 0], want[:, 1], label="command", **COMMAND)
+        colors = colors_of(rs)
         for i, (r, name) in enumerate(zip(rs, names, strict=True)):
-            ax.plot(r.pose[:, 0], r.pose[:, 1], color=color_of(r, i), label=name)
+            ax.plot(r.pose[:, 0], r.pose[:, 1], color=colors[i], label=name)
         ax.plot([0.0], [0.0], "ko", ms=4, label="start")
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        ax.legend(loc="best")
+        legend_outside(ax)
         if title is None:
             title = rs[0].scenario.name
         if title:

@@ -102,7 +102,10 @@ pub enum CoreError {
     Pfc(#[from] crate::pfc::PfcError),
     /// An unknown name was given for an enumerated option (or an unknown
     /// option name; see [`crate::options`]).
-    #[error("unknown {what} `{name}`: expected one of {expected}")]
+    #[error(
+        "unknown {what} `{name}`{hint}: expected one of {expected}",
+        hint = DidYouMean::new(.name.as_str(), .expected)
+    )]
     UnknownName {
         /// What kind of name ("integrator", "parameter", ...).
         what: &'static str,
@@ -184,6 +187,68 @@ impl core::fmt::Debug for GivenName {
     }
 }
 
+/// What [`CoreError::UnknownName`] suggests after the name: `` (did you mean
+/// `x`?)`` with the accepted name closest to the one given, when one is
+/// close (at most one edit per three characters, and at least one); nothing
+/// otherwise. No heap: the distance is computed in a fixed row.
+pub struct DidYouMean<'a> {
+    name: &'a str,
+    expected: &'static str,
+}
+
+impl<'a> DidYouMean<'a> {
+    /// The suggestion for `name` among `expected` (comma separated).
+    pub fn new(name: &'a str, expected: &'static str) -> Self {
+        Self { name, expected }
+    }
+
+    /// The closest accepted name, if it is close enough.
+    pub fn closest(&self) -> Option<&'static str> {
+        let limit = (self.name.len() / 3).max(1);
+        let mut best: Option<(&'static str, usize)> = None;
+        for candidate in self.expected.split(", ") {
+            let d = edit_distance(self.name.as_bytes(), candidate.as_bytes());
+            if d <= limit && best.is_none_or(|(_, b)| d < b) {
+                best = Some((candidate, d));
+            }
+        }
+        best.map(|(c, _)| c)
+    }
+}
+
+impl core::fmt::Display for DidYouMean<'_> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self.closest() {
+            Some(c) => write!(f, " (did you mean `{c}`?)"),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Levenshtein distance of two byte strings of at most 64 bytes
+/// (`usize::MAX` for longer ones: no suggestion).
+fn edit_distance(a: &[u8], b: &[u8]) -> usize {
+    const N: usize = 64;
+    if a.len() > N || b.len() > N {
+        return usize::MAX;
+    }
+    let mut row = [0usize; N + 1];
+    for (j, r) in row.iter_mut().enumerate().take(b.len() + 1) {
+        *r = j;
+    }
+    for (i, &ca) in a.iter().enumerate() {
+        let mut diagonal = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let above = row[j + 1];
+            let cost = usize::from(ca != cb);
+            row[j + 1] = (above + 1).min(row[j] + 1).min(diagonal + cost);
+            diagonal = above;
+        }
+    }
+    row[b.len()]
+}
+
 /// Check that every entry of `v` is finite.
 ///
 /// # Errors
@@ -217,5 +282,42 @@ pub fn ensure(
             value,
             expected,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_unknown_name_suggests_the_closest_accepted_one() {
+        let close = |name, expected| DidYouMean::new(name, expected).closest();
+        assert_eq!(close("n_hh", "preset, n_h, n_b"), Some("n_h"));
+        assert_eq!(
+            close("ofset_free", "default, paper, offset_free"),
+            Some("offset_free")
+        );
+        assert_eq!(close("nb", "preset, n_h, n_b"), Some("n_b"));
+        assert_eq!(close("gravity", "preset, n_h, n_b"), None);
+        assert_eq!(close("", "preset"), None);
+        let e = CoreError::UnknownName {
+            what: "PfcController option",
+            name: "t_clrtt".into(),
+            expected: "n_h, t_clrt",
+        };
+        assert_eq!(
+            e.to_string(),
+            "unknown PfcController option `t_clrtt` (did you mean `t_clrt`?): expected one of \
+             n_h, t_clrt"
+        );
+        let e = CoreError::UnknownName {
+            what: "integrator",
+            name: "verlet".into(),
+            expected: "rk4, euler",
+        };
+        assert_eq!(
+            e.to_string(),
+            "unknown integrator `verlet`: expected one of rk4, euler"
+        );
     }
 }

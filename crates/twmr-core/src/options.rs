@@ -772,8 +772,9 @@ macro_rules! weight_options {
 }
 
 options!([b3_options, shared_options, options] { PfcOptions, "PfcController option";
-    /// "paper": the method as printed (PfcOptions::paper), "default": the defaults. Applied
-    /// first: options given with it override it.
+    /// "paper": the method as printed (PfcOptions::paper), "offset_free": the defaults with
+    /// the disturbance state and T_CLRT 0.6 s (PfcOptions::offset_free), "default": the
+    /// defaults. Applied first: options given with it override it.
     preset: Option<Preset>, "" = |o| Preset::of(o),
         set |o, v| {
             if let Some(p) = v {

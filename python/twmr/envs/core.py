@@ -297,7 +297,7 @@ class _Robots:
 
 
 class _Render:
-    """``render_mode="rgb_array"``: robot ``0`` of ``robots`` as an RGB array."""
+    """``render_mode="rgb_array"``: robot ``i`` of ``robots`` as an RGB array."""
 
     def __init__(self, robots: _Robots) -> None:
         from twmr.animation import Renderer
@@ -426,7 +426,11 @@ class TwmrVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.float32], 
     (:class:`twmr._core.VecPlant`, on ``threads`` threads, default one per
     core). Same spaces and rewards as :class:`TwmrEnv`; a robot whose episode
     ended is reset on the next step (``AutoresetMode.NEXT_STEP``: its action
-    is ignored, its reward is 0). ``render_mode="rgb_array"`` draws robot 0.
+    is ignored, its reward is 0). ``info`` holds every robot's ``load_mass``
+    (kg) and time in its episode ``t`` (s), as arrays with Gymnasium's
+    ``_load_mass``, ``_t`` masks. ``render_mode="rgb_array"`` draws one frame
+    per robot (a tuple of ``num_envs`` arrays, as Gymnasium's vector
+    environments do; ``render_envs`` limits it to the first robots).
     """
 
     metadata = {
@@ -444,9 +448,14 @@ class TwmrVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.float32], 
         render_mode: str | None = None,
         threads: int | None = None,
         max_episode_steps: int | None = None,
+        render_envs: int | None = None,
     ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise InputError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if render_envs is not None and (
+            isinstance(render_envs, bool) or not isinstance(render_envs, int) or render_envs < 1
+        ):
+            raise InputError(f"`render_envs` must be a whole number >= 1, got {render_envs!r}")
         t = _task(task)
         if max_episode_steps is not None:
             t = dataclasses.replace(t, max_episode_steps=int(max_episode_steps))
@@ -461,6 +470,19 @@ class TwmrVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.float32], 
         self.action_space = gymnasium.vector.utils.batch_space(self.single_action_space, num_envs)
         self._done = np.zeros(num_envs, dtype=bool)
         self._render: _Render | None = None
+        self._render_envs = min(num_envs, render_envs or num_envs)
+
+    def _info(self) -> dict[str, Any]:
+        """Per robot: the load mass and the time in its episode, with the
+        masks Gymnasium's vector ``info`` carries (every robot has both)."""
+        r = self._robots
+        every = np.ones(self.num_envs, dtype=bool)
+        return {
+            "load_mass": r.load.copy(),
+            "_load_mass": every,
+            "t": r.steps.astype(np.float64) * PERIOD,
+            "_t": every.copy(),
+        }
 
     def reset(
         self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
@@ -471,7 +493,7 @@ class TwmrVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.float32], 
             self._np_random, self._np_random_seed = gymnasium.utils.seeding.np_random(seed)
         self._robots.reset(np.arange(self.num_envs), self.np_random)
         self._done[:] = False
-        return self._robots.observe(), {}
+        return self._robots.observe(), self._info()
 
     def step(
         self, actions: npt.ArrayLike
@@ -494,11 +516,11 @@ class TwmrVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.float32], 
             term[idx] = False
             trunc[idx] = False
         self._done = term | trunc
-        return r.observe(), reward, term, trunc, {}
+        return r.observe(), reward, term, trunc, self._info()
 
     def render(self) -> tuple[npt.NDArray[np.uint8], ...] | None:
         if self.render_mode != "rgb_array":
             return None
         if self._render is None:
             self._render = _Render(self._robots)
-        return (self._render.frame(0),)
+        return tuple(self._render.frame(i) for i in range(self._render_envs))
