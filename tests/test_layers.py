@@ -17,12 +17,13 @@ LINT = Path(sys.executable).with_name("lint-imports")
 
 
 def _lint(package_parent: Path, cwd: Path) -> subprocess.CompletedProcess[str]:
-    # The contract of pyproject.toml, on the copy of python/twmr under
-    # `package_parent` (first on the path, so grimp reads that copy).
+    # The contracts of pyproject.toml, on the copy of python/twmr under
+    # `package_parent` (first on the path, so grimp reads that copy), and the
+    # studies of the repository root.
     return subprocess.run(
         [str(LINT), "--no-cache", "--no-logo", str(ROOT / "pyproject.toml")],
         cwd=cwd,
-        env={"PYTHONPATH": str(package_parent), "PATH": str(LINT.parent)},
+        env={"PYTHONPATH": f"{package_parent}:{ROOT}", "PATH": str(LINT.parent)},
         capture_output=True,
         text=True,
         timeout=120,
@@ -41,7 +42,7 @@ def test_the_package_keeps_its_layers(tmp_path):
     # layer list: lint-imports exits 0 and says the contract is kept.
     out = _lint(ROOT / "python", tmp_path)
     assert out.returncode == 0, out.stdout + out.stderr
-    assert "1 kept, 0 broken" in out.stdout
+    assert "2 kept, 0 broken" in out.stdout
 
 
 @pytest.mark.parametrize(
@@ -62,6 +63,14 @@ def test_the_package_keeps_its_layers(tmp_path):
             "        from twmr import plotting\n\n"
             "        return plotting.plot(self, signals, ax=ax, **kwargs)",
             "twmr.result is not allowed to import twmr.plotting",
+        ),
+        # The library reaching up into the studies that regenerate the docs.
+        (
+            "reproduce.py",
+            "def write(\n",
+            "def write_doc() -> None:\n    from studies import reproduction  # noqa: F401\n\n\n"
+            "def write(\n",
+            "twmr is not allowed to import studies",
         ),
     ],
 )
