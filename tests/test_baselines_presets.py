@@ -1,7 +1,7 @@
 """The baselines' option sets: ``CascadeController(preset="tuned")`` against
-issue 12's done-when, ``LqrController(reference="inversion")`` against issue
-11's, and the docs tables of scripts/baselines_study.py that are cheap to
-rerun (the loop analysis, the paper scenario's cascade rows) as fresh runs.
+its targets, ``LqrController(reference="inversion")`` against its, and the
+docs tables of studies/baselines.py that are cheap to rerun (the loop
+analysis, the paper scenario's cascade rows) as fresh runs.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import twmr
 
 
 def _study():
-    return _docs.script("baselines_study")
+    return _docs.study("baselines")
 
 
 def test_the_loop_table_is_a_fresh_run() -> None:
@@ -24,7 +24,7 @@ def test_the_loop_table_is_a_fresh_run() -> None:
     # the tuned one stable with a 40 deg margin.
     study = _study()
     fresh = study.loop_table()
-    assert _docs.between("shaping.md", "baselines table: loop") == fresh
+    assert _docs.between("shaping.md", "baselines.loop") == fresh
     for robot, kw in study.shs.ROBOTS.items():
         for load in study.LOOP_LOADS:
             p = twmr.RobotParams(**{**kw, "load_mass": load})
@@ -36,7 +36,7 @@ def test_the_loop_table_is_a_fresh_run() -> None:
 
 
 def test_the_paper_scenario_cascade_rows_are_a_fresh_run() -> None:
-    assert _docs.between("shaping.md", "baselines table: cascade paper") == (
+    assert _docs.between("shaping.md", "baselines.cascade-paper") == (
         _study().paper_cascade_table()
     )
 
@@ -50,7 +50,7 @@ def test_the_paper_preset_is_the_default_bit_for_bit() -> None:
 
 
 def test_the_tuned_cascade_meets_issue_12_on_a_bounded_set() -> None:
-    # Issue 12: no fall, and within 0.02 m of the final command given time.
+    # The target: no fall, and within 0.02 m of the final command given time.
     # A bounded subset of docs/shaping.md's matrix: the smallest and largest
     # steps, the 2 m step (the slowest to settle with the reference limit),
     # the 10 m/s^2 trapezoid and one waypoint set, 0 and 5 kg unknown, both
@@ -86,11 +86,11 @@ def _summary(r: twmr.SimResult | object, sc: twmr.Scenario) -> tuple[bool, float
 
 @pytest.mark.parametrize("mu", [2.0, 0.6])
 def test_the_inversion_lqr_meets_issue_11_on_the_slip_model(mu: float) -> None:
-    # Issue 11: paper scenario, 3 kg unknown, position from encoder
+    # The target: paper scenario, 3 kg unknown, position from encoder
     # odometry, slip detection on: no fall, true-position RMS <= 0.03 m and
     # final error <= 0.03 m (measured: 0.006-0.009 / 0.001 m). The default
     # reference misses it (0.043-0.072 m RMS, docs/faults.md).
-    sc = _docs.script("slip_study").slip_scenario(mu)
+    sc = _docs.study("slip").slip_scenario(mu)
     r = twmr.simulate(sc, twmr.LqrController(reference="inversion", slip_speed=0.3))
     fell, rms, final = _summary(r, sc)
     assert not fell and rms <= 0.03 and final <= 0.03, (rms, final)
