@@ -39,6 +39,7 @@ STUDIES = (
     "slip",
     "mujoco",
     "comparison",
+    "defaults",
     "sweep",
     "benchmarks",
 )

@@ -11,31 +11,24 @@ from __future__ import annotations
 import json
 import math
 import re
-import sys
 from pathlib import Path
 
 import pytest
 
+from studies import defaults as ds
+from studies import markers
 from twmr._rust import core
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "scripts"))
-import defaults_study as ds  # noqa: E402
-
-DOC = (ROOT / "docs" / "defaults.md").read_text(encoding="utf-8")
 
 
-def _between(marker: str) -> str:
-    m = re.search(
-        rf"<!-- {re.escape(marker)}: begin -->\n(.*?)<!-- {re.escape(marker)}: end -->", DOC, re.S
-    )
-    assert m, marker
-    return m.group(1)
+def _between(name: str) -> str:
+    return markers.between("defaults.md", f"defaults.{name}") + "\n"
 
 
 def _chosen() -> dict[str, tuple[str, dict[str, object]]]:
     out = {}
-    for line in _between("defaults: chosen").splitlines():
+    for line in _between("chosen").splitlines():
         m = re.match(r"- (\w+): (.*): `(.*)`$", line)
         assert m, line
         kind = {v: k for k, v in ds.LABEL.items()}[m.group(1)]
@@ -45,7 +38,7 @@ def _chosen() -> dict[str, tuple[str, dict[str, object]]]:
 
 
 def _cells_table() -> dict[str, list[str]]:
-    rows = _between("defaults: cells").splitlines()[2:]
+    rows = _between("cells").splitlines()[2:]
     out = {}
     for r in rows:
         cells = [c.strip() for c in r.strip("|").split("|")]
@@ -65,7 +58,7 @@ def test_the_code_defaults_are_the_chosen_candidates() -> None:
 def test_the_chosen_candidates_are_the_studys_rule_on_the_doc_table() -> None:
     """The doc marks as default the candidates its own table says meet every
     target with the least torque noise."""
-    table = _between("defaults: candidates").splitlines()[2:]
+    table = _between("candidates").splitlines()[2:]
     chosen = _chosen()
     for kind, (name, _) in chosen.items():
         rows = [r for r in table if r.startswith(f"| {ds.LABEL[kind]} |")]
@@ -122,7 +115,7 @@ def test_the_targets_hold_for_the_defaults_on_a_fresh_run() -> None:
 def test_the_robustness_map_row_at_30_percent() -> None:
     """The map's row at 30 % model error (24 cases) for every kind's default:
     none fails (the doc's >= 99 % over the rows up to 30 %)."""
-    import comparison_study as cs
+    from studies import comparison as cs
 
     for i, _, _, sc, model in cs.robustness_cases():
         if abs(cs.ERRORS[i] - 0.3) > 1e-9:

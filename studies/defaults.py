@@ -25,12 +25,13 @@ A candidate passes when it meets every target (docs/defaults.md lists them);
 among those that pass, each kind's default is the one with the smallest
 geometric mean of the true-position RMS over the tracking cells.
 
-    python scripts/defaults_study.py --json /tmp/defaults.json    # run, keep the results
-    python scripts/defaults_study.py --from /tmp/defaults.json --doc docs/defaults.md
+    python -m studies --write defaults                      # run it, rewrite the page
+    python -m studies.defaults --json /tmp/defaults.json    # run it, keep the results
+    python -m studies.defaults --from /tmp/defaults.json    # print the tables of a kept run
 
-About 30 minutes on two cores (``--jobs``). ``tests/test_defaults.py`` checks
-that the code's defaults are the chosen candidates and reruns the done-when
-cells of the defaults against the doc.
+About an hour on two cores. ``tests/test_defaults.py`` checks that the
+code's defaults are the chosen candidates and reruns the done-when cells of
+the defaults against the doc.
 """
 
 from __future__ import annotations
@@ -39,7 +40,6 @@ import argparse
 import dataclasses
 import json
 import math
-import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -47,10 +47,9 @@ from typing import Any
 import numpy as np
 
 import twmr
+from studies import Part
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from doc_tables import replace_between  # noqa: E402
 
 KINDS = ("pfc", "lqr", "mpc")
 LABEL = {"pfc": "PFC", "lqr": "LQR", "mpc": "MPC"}
@@ -299,7 +298,7 @@ def run_cell(kind: str, options: dict[str, Any], cell: Cell) -> dict[str, Any]:
 
 def map_cases() -> list[tuple[twmr.Scenario, twmr.RobotParams]]:
     """The robustness map's cases up to 30 % model error (docs/comparison.md)."""
-    import comparison_study as cs
+    from studies import comparison as cs
 
     return [(sc, m) for i, _, _, sc, m in cs.robustness_cases() if cs.ERRORS[i] <= 0.3 + 1e-9]
 
@@ -515,15 +514,25 @@ def chosen_options(results: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_doc(results: dict[str, Any], doc: Path) -> None:
-    text = doc.read_text(encoding="utf-8")
-    for marker, body in (
-        ("defaults: chosen", chosen_options(results)),
-        ("defaults: candidates", candidates_table(results)),
-        ("defaults: cells", defaults_table(results)),
-    ):
-        text = replace_between(text, marker, body, str(doc))
-    doc.write_text(text, encoding="utf-8")
+def tables(results: dict[str, Any]) -> dict[str, str]:
+    """The page's generated texts of a run's results."""
+    return {
+        "chosen": chosen_options(results),
+        "candidates": candidates_table(results),
+        "cells": defaults_table(results),
+    }
+
+
+PARTS = (
+    Part(
+        "run",
+        lambda _figures: {k: v.rstrip("\n") for k, v in tables(run(True, 2)).items()},
+        ("chosen", "candidates", "cells"),
+        seconds=3600,
+        needs=("mujoco",),
+        about="every candidate of every kind over the matrix, both stages",
+    ),
+)
 
 
 def _plain(o: Any) -> Any:
@@ -538,7 +547,6 @@ def main() -> None:
     )
     ap.add_argument("--json", help="write the results here")
     ap.add_argument("--from", dest="source", help="read the results from here instead of running")
-    ap.add_argument("--doc", help="rewrite the tables of this page (docs/defaults.md)")
     ap.add_argument("--no-mujoco", action="store_true", help="skip the MuJoCo cells")
     ap.add_argument("--jobs", type=int, default=2)
     args = ap.parse_args()
@@ -558,12 +566,8 @@ def main() -> None:
             for k, cc in results.items()
         }
         Path(args.json).write_text(json.dumps(plain, indent=1))
-    if args.doc:
-        write_doc(results, Path(args.doc))
-    else:
-        print(chosen_options(results))
-        print(candidates_table(results))
-        print(defaults_table(results))
+    for name, text in tables(results).items():
+        print(f"<!--gen:defaults.{name}-->\n{text}<!--/gen-->\n")
 
 
 if __name__ == "__main__":
