@@ -27,6 +27,21 @@ pub enum CoreError {
         /// The offending value.
         value: f64,
     },
+    /// A computation from finite inputs gave a non-finite result: a plant
+    /// step whose torque or push is far beyond what the model integrates
+    /// (`tau = 1e308`), or too long a step for the motion.
+    #[error(
+        "`{name}` is not finite after the step (entry {index} is {value}): the torque, push \
+         or step is beyond what the model integrates"
+    )]
+    NonFiniteResult {
+        /// What is not finite (`"state"`, `"pose"`).
+        name: &'static str,
+        /// Its first non-finite entry.
+        index: usize,
+        /// That entry.
+        value: f64,
+    },
     /// An input vector or matrix has the wrong length.
     #[error("`{name}` must have length {expected}, got {got}")]
     Shape {

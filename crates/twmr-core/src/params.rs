@@ -318,7 +318,7 @@ mod toml_io {
     use super::{FieldValue, RobotParams, FIELDS};
     use crate::error::CoreError;
     use std::format;
-    use std::string::{String, ToString};
+    use std::string::String;
 
     fn number(key: &str, v: &toml::Value) -> Result<f64, CoreError> {
         match v {
@@ -359,11 +359,20 @@ mod toml_io {
         /// wrong types; [`CoreError::InvalidParameter`] for values out of
         /// range.
         pub fn from_toml_str(text: &str) -> Result<Self, CoreError> {
-            let table: toml::Table =
-                text.parse()
-                    .map_err(|e: toml::de::Error| CoreError::Config {
-                        message: e.to_string().trim_end().to_string(),
-                    })?;
+            let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+                // One line: where, and what (not the parser's quote of the
+                // text, which spans lines).
+                let at = e.span().map_or(0, |s| s.start.min(text.len()));
+                let before = text.get(..at).unwrap_or("");
+                let line = before.matches('\n').count() + 1;
+                let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+                CoreError::Config {
+                    message: format!(
+                        "TOML parse error at line {line}, column {column}: {}",
+                        e.message().trim_end().replace('\n', "; ")
+                    ),
+                }
+            })?;
             let table = match table.get("robot") {
                 Some(toml::Value::Table(t)) => t.clone(),
                 _ => table,
@@ -449,6 +458,12 @@ mod tests {
         assert_eq!(p, q);
         let e = RobotParams::from_toml_str("wheel_radus = 0.1").unwrap_err();
         assert!(e.to_string().contains("wheel_radus"));
+        // A syntax error is one line, with where it is but not the text
+        // (the parser's own message quotes the line under a caret).
+        let e = RobotParams::from_toml_str("body_mass = 7\nroot:x:0:0:root").unwrap_err();
+        let m = e.to_string();
+        assert!(m.contains("line 2, column 16") && !m.contains('\n'), "{m}");
+        assert!(!m.contains("root:x"), "{m}");
         let q = RobotParams::from_toml_str("[robot]\nwheel_gear_ratio = 30").unwrap();
         assert_eq!(q.wheel_gear_ratio, 30.0);
     }

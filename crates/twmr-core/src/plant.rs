@@ -701,6 +701,24 @@ pub fn check_step(x: &[f64], tau: &Torque, ext: &External, dt: f64) -> Result<()
     Ok(())
 }
 
+/// Check the result of a step (of either plant): every entry finite.
+///
+/// # Errors
+/// [`CoreError::NonFiniteResult`] naming `"state"` and the first non-finite
+/// entry: finite inputs that [`check_step`] accepts can still overflow the
+/// model (a torque of 1e308 N m), and a non-finite state must not pass as a
+/// result.
+pub fn check_result(x: &[f64]) -> Result<(), CoreError> {
+    match x.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(index) => Err(CoreError::NonFiniteResult {
+            name: "state",
+            index,
+            value: x[index],
+        }),
+    }
+}
+
 /// One step of `dt` (s) of a state `x` whose entry `v` is the forward speed
 /// `d'` and entry 1 the yaw `phi_v`, with the planar position of the axle
 /// centre carried along (`x' = d' cos phi_v`, `y' = d' sin phi_v`): RK4 on

@@ -29,8 +29,11 @@ pub const MAX_PHYSICS_STEPS: usize = 1_000_000_000;
 /// The most controller ticks of all the runs of one batch together: the
 /// logs of a batch are all held at once.
 pub const MAX_BATCH_TICKS: usize = 20_000_000;
-/// Ticks between two calls of the interrupt check of [`simulate_with`].
-pub const INTERRUPT_INTERVAL: usize = 4096;
+/// Work between two calls of the interrupt check of [`simulate_with`], in
+/// units of a controller tick or a physics substep: the check comes within
+/// a bounded time whatever the substeps per tick (docs/limits.md gives the
+/// measured delays).
+pub const INTERRUPT_INTERVAL: usize = 1024;
 
 /// How big a run is, from [`Scenario::validate`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -674,7 +677,8 @@ pub fn simulate<C: Controller + ?Sized>(
     simulate_with(scenario, controller, &mut || false)
 }
 
-/// [`simulate`], calling `interrupted` every [`INTERRUPT_INTERVAL`] ticks;
+/// [`simulate`], calling `interrupted` every [`INTERRUPT_INTERVAL`] ticks
+/// and physics substeps together (also within the substeps of one tick);
 /// when it returns `true` the run stops.
 ///
 /// # Errors
@@ -749,9 +753,15 @@ pub fn simulate_with<C: Controller + ?Sized>(
     };
     let mut pose = Pose::zeros();
     controller.reset(&scenario.command, &x);
+    // Ticks and substeps since the last interrupt check.
+    let mut work = 0usize;
     for k in 0..n_ticks {
-        if k % INTERRUPT_INTERVAL == INTERRUPT_INTERVAL - 1 && interrupted() {
-            return Err(CoreError::Interrupted);
+        work += 1;
+        if work >= INTERRUPT_INTERVAL {
+            work = 0;
+            if interrupted() {
+                return Err(CoreError::Interrupted);
+            }
         }
         let t = k as f64 * ts;
         while next_load < loads.len() && loads[next_load].0 <= t + 1e-12 {
@@ -817,6 +827,13 @@ pub fn simulate_with<C: Controller + ?Sized>(
             log.wheels.push(wheels);
         }
         for s in 0..n_sub {
+            work += 1;
+            if work >= INTERRUPT_INTERVAL {
+                work = 0;
+                if interrupted() {
+                    return Err(CoreError::Interrupted);
+                }
+            }
             let t_sub = t + s as f64 * dt;
             let mut ext = External::NONE;
             for &(start, end, force, height) in &pushes {

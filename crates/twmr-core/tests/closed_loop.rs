@@ -246,3 +246,32 @@ fn lqr_baseline_tracks_the_paper_command() {
     let log = assert_tracks_the_paper_command(&mut c, "lqr");
     assert!(!log.status.any());
 }
+
+/// The interrupt check comes within the substeps of a tick, not only
+/// between ticks: at 10^4 substeps a tick (the most allowed) it is called
+/// once per `INTERRUPT_INTERVAL` ticks and substeps, and a stop asked at the
+/// first call ends the run there. (It used to be polled every 4096 ticks:
+/// 4 x 10^7 RK4 steps, 10-18 s, between two checks at this substep count.)
+#[test]
+fn interrupt_is_checked_within_the_substeps_of_a_tick() {
+    use twmr_core::sim::{simulate_with, INTERRUPT_INTERVAL, MAX_SUBSTEPS};
+    let mut sc = paper_scenario();
+    let mut c = PfcController::new(belief(), PfcOptions::default()).unwrap();
+    sc.config.physics_dt = c.ts() / MAX_SUBSTEPS as f64;
+    sc.duration = 3.0 * c.ts();
+    let mut calls = 0usize;
+    simulate_with(&sc, &mut c, &mut || {
+        calls += 1;
+        false
+    })
+    .unwrap();
+    // 3 ticks and 3 x 10^4 substeps of work.
+    assert_eq!(calls, 3 * (MAX_SUBSTEPS + 1) / INTERRUPT_INTERVAL);
+    let mut calls = 0usize;
+    let r = simulate_with(&sc, &mut c, &mut || {
+        calls += 1;
+        true
+    });
+    assert_eq!(r, Err(twmr_core::CoreError::Interrupted));
+    assert_eq!(calls, 1);
+}

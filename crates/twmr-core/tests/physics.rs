@@ -310,3 +310,25 @@ fn planar_position_follows_the_heading() {
     let travelled = x[0] - x0[0];
     assert!((pose - heading * travelled).norm() < 1e-9 * travelled.abs().max(1.0));
 }
+
+/// Finite inputs that `check_step` accepts can overflow the model: a torque
+/// of 1e308 N m gives a non-finite state, which `check_result` refuses
+/// (the bindings and the C ABI return it as an error, not as a state).
+#[test]
+fn a_step_that_overflows_is_flagged() {
+    use twmr_core::plant::{check_result, check_step};
+    let plant = Plant::new(RobotParams::default()).unwrap();
+    let (x, _) = plant.equilibrium(None, FRAC_PI_2).unwrap();
+    let tau = Torque::new(1e308, 1e308, 1e308);
+    check_step(x.as_slice(), &tau, &External::NONE, 1e-3).unwrap();
+    for m in [Integrator::Rk4, Integrator::SemiImplicitEuler] {
+        let next = plant.step(&x, &tau, &External::NONE, 1e-3, m);
+        assert!(matches!(
+            check_result(next.as_slice()),
+            Err(twmr_core::CoreError::NonFiniteResult { name: "state", .. })
+        ));
+    }
+    // An ordinary step passes.
+    let next = plant.step(&x, &Torque::zeros(), &External::NONE, 1e-3, Integrator::Rk4);
+    check_result(next.as_slice()).unwrap();
+}
