@@ -62,6 +62,9 @@ enum TwmrStatus
   TWMR_STATUS_PFC_DESIGN = 8,
   // A panic was caught at the boundary (a bug in twmr: please report).
   TWMR_STATUS_PANIC = 9,
+  // Finite inputs gave a non-finite result (a plant step with a torque
+  // far beyond the model's range): the output is left unwritten.
+  TWMR_STATUS_NON_FINITE_RESULT = 10,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -578,6 +581,8 @@ TwmrStatus twmr_plant_equilibrium(const TwmrPlant *plant,
 // The same arithmetic as the Rust simulator's substep, so a loop of these
 // reproduces `twmr.simulate` bit for bit.
 // Errors: `TWMR_STATUS_NON_FINITE` (state, torque, push),
+// `TWMR_STATUS_NON_FINITE_RESULT` (finite inputs the model cannot integrate,
+// e.g. a torque of 1e308 N m: `state_out` is left as it was),
 // `TWMR_STATUS_INVALID_ARGUMENT` (dt, integrator), `TWMR_STATUS_NULL_POINTER`.
 //
 // # Safety

@@ -66,6 +66,9 @@ pub enum TwmrStatus {
     PfcDesign = 8,
     /// A panic was caught at the boundary (a bug in twmr: please report).
     Panic = 9,
+    /// Finite inputs gave a non-finite result (a plant step with a torque
+    /// far beyond the model's range): the output is left unwritten.
+    NonFiniteResult = 10,
 }
 
 impl From<CoreError> for TwmrStatus {
@@ -74,6 +77,7 @@ impl From<CoreError> for TwmrStatus {
             CoreError::InvalidParameter { .. } => Self::InvalidParameter,
             CoreError::NonFinite { .. } => Self::NonFinite,
             CoreError::NoEquilibrium { .. } => Self::NoEquilibrium,
+            CoreError::NonFiniteResult { .. } => Self::NonFiniteResult,
             CoreError::Pfc(_) => Self::PfcDesign,
             _ => Self::InvalidArgument,
         }
@@ -1169,6 +1173,8 @@ pub unsafe extern "C" fn twmr_plant_equilibrium(
 /// The same arithmetic as the Rust simulator's substep, so a loop of these
 /// reproduces `twmr.simulate` bit for bit.
 /// Errors: `TWMR_STATUS_NON_FINITE` (state, torque, push),
+/// `TWMR_STATUS_NON_FINITE_RESULT` (finite inputs the model cannot integrate,
+/// e.g. a torque of 1e308 N m: `state_out` is left as it was),
 /// `TWMR_STATUS_INVALID_ARGUMENT` (dt, integrator), `TWMR_STATUS_NULL_POINTER`.
 ///
 /// # Safety
@@ -1205,6 +1211,7 @@ pub unsafe extern "C" fn twmr_plant_step(
         let tau = Torque::from(u);
         twmr_core::plant::check_step(x.as_slice(), &tau, &ext, dt)?;
         let xn = p.inner.step(&x, &tau, &ext, dt, method);
+        twmr_core::plant::check_result(xn.as_slice())?;
         let mut out = [0.0; 8];
         out.copy_from_slice(xn.as_slice());
         // SAFETY: non-null (checked), 8 writable doubles.

@@ -398,6 +398,27 @@ fn plant_step_refuses_bad_input_and_matches_the_core() {
                 want
             );
         }
+        // Finite inputs the model cannot integrate: a torque of 1e308 N m
+        // gives a non-finite state; it is an error, and `state_out` is left
+        // as it was (it used to be all NaN with TWMR_STATUS_OK).
+        let huge = [1e308, 1e308, 1e308];
+        let mut kept = [7.0; 8];
+        for integ in [0, 1] {
+            assert_eq!(
+                twmr_plant_step(
+                    p,
+                    x.as_ptr(),
+                    huge.as_ptr(),
+                    0.0,
+                    0.0,
+                    1e-3,
+                    integ,
+                    kept.as_mut_ptr()
+                ),
+                TwmrStatus::NonFiniteResult
+            );
+            assert_eq!(kept, [7.0; 8]);
+        }
         let nan_tau = [f64::NAN, 0.0, 0.0];
         assert_eq!(
             twmr_plant_step(
