@@ -10,12 +10,15 @@ from typing_extensions import disjoint_base
 __version__: Final[str]
 CONTROLLER_KINDS: Final[tuple[str, ...]]
 """The controller kinds the core knows (`twmr_core::options::ControllerKind`), in order."""
+MAX_THREADS_PER_CORE: Final[int]
+"""The most worker threads per core of `simulate_batch` and `VecPlant`."""
 __all__ = [
     "CONTROLLER_KINDS",
     "ConfigError",
     "Controller",
     "InputError",
     "InputTypeError",
+    "MAX_THREADS_PER_CORE",
     "NumericalError",
     "ParameterError",
     "Plant",
@@ -34,7 +37,11 @@ __all__ = [
     "simulate_batch",
     "slip_rollout",
     "slip_state",
+    "max_threads",
     "time_ticks",
+    "to_count",
+    "to_flag",
+    "to_number",
     "validate_params",
 ]
 
@@ -105,6 +112,21 @@ class Plant:
         self, load_mass: float | None = None, arm_angle: float = ...
     ) -> tuple[_F64Array, _F64Array]: ...
     def linearize(self, state: _ArrayLike, tau: _ArrayLike) -> tuple[_F64Array, _F64Array]: ...
+
+def max_threads() -> int:
+    """The most worker threads of `simulate_batch` and `VecPlant`:
+    `MAX_THREADS_PER_CORE` times the cores this process may use."""
+
+def to_number(value: Any, what: str, finite: str = "yes") -> float:
+    """The binding's one converter of numbers (`twmr._checks.number`): `value`
+    as a float, `bool`, complex numbers and arrays other than a 0-d real one
+    refused, naming `what`; `finite` is "yes", "or_inf" or "any"."""
+
+def to_count(value: Any, what: str, max: int = 18446744073709551615) -> int:
+    """`value` as a whole number from 0 to `max` (`twmr._checks.count`)."""
+
+def to_flag(value: Any, what: str) -> bool:
+    """`value` as True or False (`twmr._checks.flag`)."""
 
 def param_fields() -> list[tuple[str, str, str, bool, str]]:
     """`(name, symbol, unit, is_vector, constraint)` of every robot parameter."""

@@ -18,7 +18,7 @@ pub(crate) fn sample_command<'py>(
     t: &Bound<'py, PyAny>,
 ) -> Res<Bound<'py, PyDict>> {
     let c = trajectory(command)?;
-    let t = crate::floats(t, "`t` must be a 1-D sequence of times")?;
+    let t = crate::floats(t, "t", "a 1-D sequence of times")?;
     let t = t.as_array();
     let n = t.len();
     let (mut d, mut v, mut a) = (

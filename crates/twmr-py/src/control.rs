@@ -6,10 +6,11 @@
 //! Python values of the kinds they ask for. A controller kind is one line of
 //! [`kinds!`].
 
+use crate::convert::{self, Finite};
 use crate::{core, params_from_py, raise, type_name, vector, Error, Kind, Res};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple};
+use pyo3::types::{PyBool, PyBytes, PyDict, PyList, PyString, PyTuple};
 use std::sync::atomic::Ordering;
 use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::Trajectory;
@@ -23,34 +24,50 @@ use twmr_core::sim::{simulate_with as run_sim, Scenario, SimLog, MAX_BATCH_TICKS
 use twmr_core::wire::{self, Record};
 use twmr_core::{CoreError, RobotParams};
 
-/// The value of the option `name`, of the kind the core's table asks for.
+/// The value of the option `name`, of the kind the core's table asks for
+/// (numbers, counts and flags by the one converter, [`crate::convert`]).
 fn option_value<'a>(name: &str, kind: OptionKind, v: &'a Bound<'_, PyAny>) -> Res<OptionValue<'a>> {
-    let bad = |what: &str| {
+    let what = format!("option `{name}`");
+    let bad = |expected: &str| {
         raise(
             Kind::InputType,
-            format!("option `{name}` must be {what}, got {}", type_name(v)),
+            format!("{what} must be {expected}, got {}", type_name(v)),
         )
     };
+    // An option's own range check decides about infinities (`inf` switches
+    // some off); NaN is never an option's value.
+    let number = |v: &Bound<'_, PyAny>, what: &str| convert::number(v, what, Finite::OrInf);
     Ok(match kind {
-        OptionKind::Number if v.is_instance_of::<PyBool>() => return Err(bad("a number")),
-        OptionKind::Number => OptionValue::Number(v.extract().map_err(|_| bad("a number"))?),
-        OptionKind::Flag => OptionValue::Flag(v.extract().map_err(|_| bad("True or False"))?),
-        OptionKind::Count { .. } => {
-            OptionValue::Count(v.extract().map_err(|_| bad("a whole number >= 0"))?)
-        }
+        OptionKind::Number => OptionValue::Number(number(v, &what)?),
+        OptionKind::Flag => OptionValue::Flag(convert::flag(v, &what)?),
+        OptionKind::Count { max } => OptionValue::Count(convert::count(v, &what, max)?),
         OptionKind::Name { .. } => OptionValue::Name(
             v.cast::<PyString>()
                 .map_err(|_| bad("a string"))?
                 .to_str()?,
         ),
         OptionKind::Pair => {
-            let w: Vec<f64> = v.extract().map_err(|_| bad("two numbers"))?;
+            let text = v.is_instance_of::<PyString>() || v.is_instance_of::<PyBytes>();
+            let items = match v.try_iter() {
+                Ok(items) if !text => items,
+                _ => return Err(bad("two numbers")),
+            };
+            let mut w = Vec::with_capacity(2);
+            for item in items {
+                if w.len() == 2 {
+                    return Err(raise(
+                        Kind::Input,
+                        format!("{what} must be two numbers, got more"),
+                    ));
+                }
+                w.push(number(&item?, &format!("{what}[{}]", w.len()))?);
+            }
             match w.as_slice() {
                 [a, b] => OptionValue::Pair([*a, *b]),
                 _ => {
                     return Err(raise(
                         Kind::Input,
-                        format!("option `{name}` must be two numbers, got {}", w.len()),
+                        format!("{what} must be two numbers, got {}", w.len()),
                     ))
                 }
             }
@@ -63,7 +80,13 @@ fn option_value<'a>(name: &str, kind: OptionKind, v: &'a Bound<'_, PyAny>) -> Re
 /// `load_estimation` before the options they change).
 fn options<O: Options>(d: &Bound<'_, PyDict>) -> Res<O> {
     for k in d.keys() {
-        core(O::option(&k.extract::<String>()?))?;
+        let name = k.cast::<PyString>().map_err(|_| {
+            raise(
+                Kind::InputType,
+                format!("option names must be strings, got {}", type_name(&k)),
+            )
+        })?;
+        core(O::option(name.to_str()?))?;
     }
     let mut o = O::default();
     for info in O::OPTIONS {
@@ -75,7 +98,45 @@ fn options<O: Options>(d: &Bound<'_, PyDict>) -> Res<O> {
 }
 
 fn build<C: Configured>(model: RobotParams, options: &Bound<'_, PyDict>) -> Res<C> {
-    core(C::configure(model, self::options(options)?))
+    C::configure(model, self::options(options)?).map_err(|e| blame::<C>(model, options, e))
+}
+
+/// The options others depend on: tried with each option when one is blamed.
+const CONTEXT: [&str; 2] = ["preset", "load_estimation"];
+
+/// The error of a controller that cannot be built, naming the option to
+/// blame where the core's message names another (`spado_cutoff = -1` said
+/// "invalid argument `cutoff`") or none (a design without gains): the first
+/// option given that cannot be built alone (with [`CONTEXT`]).
+fn blame<C: Configured>(model: RobotParams, given: &Bound<'_, PyDict>, whole: CoreError) -> PyErr {
+    let py = given.py();
+    for (k, v) in given.iter() {
+        let Ok(name) = k.extract::<String>() else {
+            continue;
+        };
+        let alone = PyDict::new(py);
+        for c in CONTEXT {
+            if let Ok(Some(x)) = given.get_item(c) {
+                let _ = alone.set_item(c, x);
+            }
+        }
+        if alone.set_item(&k, v).is_err() {
+            continue;
+        }
+        let Ok(o) = self::options::<C::Options>(&alone) else {
+            continue;
+        };
+        if let Err(e) = C::configure(model, o) {
+            let named = e.to_string().contains(&format!("`{name}`"));
+            let prefix = if named {
+                String::new()
+            } else {
+                format!("option `{name}`: ")
+            };
+            return crate::error_with(e, &prefix);
+        }
+    }
+    PyErr::from(Error(whole))
 }
 
 fn py_value<'py>(py: Python<'py>, v: OptionValue<'_>) -> Res<Bound<'py, PyAny>> {
@@ -208,17 +269,18 @@ impl<'py> Dict<'py> {
 impl Record for Dict<'_> {
     type Error = WireError;
     fn number(&self, key: &'static str) -> Result<f64, WireError> {
-        let v = self.get(key)?;
-        if v.is_instance_of::<PyBool>() {
-            return Err(self.bad(key, "a number", &v).into());
-        }
-        Ok(v.extract().map_err(|_| self.bad(key, "a number", &v))?)
+        // The core's wire reader checks each field's range (infinities and
+        // NaN among them, naming the field); the converter the type.
+        let what = format!("{} `{key}`", self.what);
+        Ok(convert::number(&self.get(key)?, &what, Finite::Any)?)
     }
     fn count(&self, key: &'static str) -> Result<u64, WireError> {
-        Ok(self.typed(key, "a whole number >= 0")?)
+        let what = format!("{} `{key}`", self.what);
+        Ok(convert::count(&self.get(key)?, &what, u64::MAX)?)
     }
     fn flag(&self, key: &'static str) -> Result<bool, WireError> {
-        Ok(self.typed(key, "True or False")?)
+        let what = format!("{} `{key}`", self.what);
+        Ok(convert::flag(&self.get(key)?, &what)?)
     }
     fn text(&self, key: &'static str) -> Result<String, WireError> {
         Ok(self.typed(key, "a string")?)
@@ -227,7 +289,9 @@ impl Record for Dict<'_> {
         Ok(self.d.get_item(key)?.is_some_and(|v| !v.is_none()))
     }
     fn numbers(&self, key: &'static str) -> Result<Vec<f64>, WireError> {
-        Ok(self.typed(key, "a sequence of numbers")?)
+        let v = self.get(key)?;
+        let arr = crate::floats(&v, key, "a sequence of numbers")?;
+        Ok(arr.as_array().to_vec())
     }
     fn state(&self, key: &'static str) -> Result<State, WireError> {
         Ok(vector::<8>(&self.get(key)?, key)?)
@@ -317,6 +381,28 @@ pub(crate) struct PyController {
     pub(crate) inner: AnyController,
 }
 
+/// What a thread is told when another holds the controller. No method holds
+/// it while the GIL is released (`simulate` runs a copy), so with the GIL
+/// this does not happen; it is the clear error for what pyo3 would call
+/// "Already borrowed".
+const BUSY: &str = "this controller is in use by another thread (a controller's state \
+                    changes every tick: give each thread its own controller)";
+
+/// A copy of the controller `c`'s state (for a run), refused with a clear
+/// error while another thread holds it.
+pub(crate) fn copy_of(c: &Bound<'_, PyController>) -> Res<AnyController> {
+    let r = c
+        .try_borrow()
+        .map_err(|_| raise(Kind::Input, BUSY.into()))?;
+    Ok(r.inner.clone())
+}
+
+/// The controller `slf`, mutably, or the clear error of [`BUSY`].
+fn held<'py>(slf: &Bound<'py, PyController>) -> Res<PyRefMut<'py, PyController>> {
+    slf.try_borrow_mut()
+        .map_err(|_| raise(Kind::Input, BUSY.into()))
+}
+
 fn model_of(model: Option<&Bound<'_, PyAny>>) -> Res<RobotParams> {
     match model {
         Some(m) if !m.is_none() => params_from_py(m),
@@ -341,10 +427,23 @@ impl PyController {
 
     /// Start following `command` (a dict from `twmr.Trapezoid(...).to_dict()`)
     /// from `initial_state`.
-    fn reset(&mut self, command: &Bound<'_, PyDict>, initial_state: &Bound<'_, PyAny>) -> Res<()> {
+    fn reset(
+        slf: &Bound<'_, Self>,
+        command: &Bound<'_, PyAny>,
+        initial_state: &Bound<'_, PyAny>,
+    ) -> Res<()> {
+        let command = command.cast::<PyDict>().map_err(|_| {
+            raise(
+                Kind::InputType,
+                format!(
+                    "`command` must be a command's dict, got {}",
+                    type_name(command)
+                ),
+            )
+        })?;
         let c = trajectory(command)?;
         let x = vector::<8>(initial_state, "initial_state")?;
-        self.inner.get().reset(&c, &x);
+        held(slf)?.inner.get().reset(&c, &x);
         Ok(())
     }
 
@@ -352,11 +451,13 @@ impl PyController {
     /// A non-finite measurement latches a fault (see `status`) and returns
     /// zero torque instead of raising.
     fn tick<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
-        t: f64,
+        t: &Bound<'py, PyAny>,
         measured: &Bound<'py, PyAny>,
     ) -> Res<Bound<'py, PyArray1<f64>>> {
+        // A non-finite time is a fault the controller latches, not an error.
+        let t = convert::number(t, "`t`", Finite::Any)?;
         let x: State = match measured.extract::<numpy::PyReadonlyArray1<'py, f64>>() {
             Ok(a) if a.len()? == 8 => {
                 let v = a.as_array();
@@ -365,7 +466,7 @@ impl PyController {
             _ => {
                 // Shape and type problems are caller errors; only values are
                 // allowed to be non-finite (the controller handles those).
-                let arr = crate::floats(measured, "`measured` must be a sequence of 8 numbers")?;
+                let arr = crate::floats(measured, "measured", "a sequence of 8 numbers")?;
                 let v = arr.as_array();
                 if v.len() != 8 {
                     return Err(PyErr::from(Error(CoreError::Shape {
@@ -377,35 +478,35 @@ impl PyController {
                 State::from_iterator(v.iter().copied())
             }
         };
-        let tau: Torque = self.inner.get().tick(t, &x);
+        let tau: Torque = held(slf)?.inner.get().tick(t, &x);
         Ok(PyArray1::from_slice(py, tau.as_slice()))
     }
 
     /// Latched faults.
     #[getter]
-    fn status<'py>(&mut self, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
-        let s = self.inner.get().status();
+    fn status<'py>(slf: &Bound<'py, Self>, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
+        let s = held(slf)?.inner.get().status();
         status_dict(py, &s)
     }
 
     /// What command shaping did to the command of the last `reset`: a dict
     /// with `reason`, `applied`, `accel_limit`, `speed_limit`, `peak_accel`,
     /// `peak_speed`, `delay` (see `twmr.SimResult.shaping`).
-    fn shaping<'py>(&mut self, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
-        let r = self.inner.get().shaping();
+    fn shaping<'py>(slf: &Bound<'py, Self>, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
+        let r = held(slf)?.inner.get().shaping();
         shaping_dict(py, &r)
     }
 
     /// The internal signals of the last tick.
-    fn info<'py>(&mut self, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
-        let i = self.inner.get().info();
+    fn info<'py>(slf: &Bound<'py, Self>, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
+        let i = held(slf)?.inner.get().info();
         info_dict(py, &i)
     }
 
     /// The sampling period (s).
     #[getter]
-    fn ts(&mut self) -> f64 {
-        self.inner.get().ts()
+    fn ts(slf: &Bound<'_, Self>) -> Res<f64> {
+        Ok(held(slf)?.inner.get().ts())
     }
 
     /// For the LQR: the gain `k` (the law `u = -k e`), the Riccati solution
@@ -414,8 +515,11 @@ impl PyController {
     /// `last_iterations` and its options (`horizon`, `block`, ...; `None`
     /// where unset); for the cascade: its options in use (`kpt`, ...,
     /// `preset` `None` unless they are one unchanged); `None` for the PFC.
-    fn baseline_design<'py>(&mut self, py: Python<'py>) -> Res<Option<Bound<'py, PyDict>>> {
-        match &self.inner {
+    fn baseline_design<'py>(
+        slf: &Bound<'py, Self>,
+        py: Python<'py>,
+    ) -> Res<Option<Bound<'py, PyDict>>> {
+        match &held(slf)?.inner {
             AnyController::Lqr(c) => {
                 let d = model_dict(py, c.model())?;
                 d.set_item("k", PyArray1::from_slice(py, c.gain().as_slice()))?;
@@ -446,8 +550,9 @@ impl PyController {
 
     /// For the PFC: the gains in use (`kx`, `ky`, `g`, `u_aff`,
     /// `coincidence_points`); `None` for the cascade.
-    fn pfc_gains<'py>(&mut self, py: Python<'py>) -> Res<Option<Bound<'py, PyDict>>> {
-        let AnyController::Pfc(c) = &mut self.inner else {
+    fn pfc_gains<'py>(slf: &Bound<'py, Self>, py: Python<'py>) -> Res<Option<Bound<'py, PyDict>>> {
+        let mut this = held(slf)?;
+        let AnyController::Pfc(c) = &mut this.inner else {
             return Ok(None);
         };
         let g = c.gains_in_use();
@@ -552,10 +657,11 @@ fn log_dict<'py>(py: Python<'py>, log: &SimLog, sc: &Scenario) -> Res<Bound<'py,
 pub(crate) fn simulate<'py>(
     py: Python<'py>,
     scenario: &Bound<'py, PyDict>,
-    controller: PyRef<'py, PyController>,
+    controller: &Bound<'py, PyController>,
 ) -> Res<Bound<'py, PyDict>> {
     let sc = self::scenario(scenario)?;
-    let mut ctrl = controller.inner.clone();
+    // A copy: the caller's controller is free (for other threads) while this runs.
+    let mut ctrl = copy_of(controller)?;
     let log = crate::detached(py, |stop| {
         run_sim(&sc, ctrl.get(), &mut || stop.load(Ordering::Relaxed))
     })?;
@@ -572,7 +678,7 @@ pub(crate) fn simulate_batch<'py>(
     py: Python<'py>,
     scenarios: Vec<Bound<'py, PyDict>>,
     controllers: Vec<Bound<'py, PyController>>,
-    threads: Option<usize>,
+    threads: Option<Bound<'py, PyAny>>,
 ) -> Res<Vec<Bound<'py, PyDict>>> {
     use rayon::prelude::*;
     if controllers.len() != scenarios.len() {
@@ -586,15 +692,10 @@ pub(crate) fn simulate_batch<'py>(
         .iter()
         .map(|d| self::scenario(d))
         .collect::<Res<_>>()?;
-    let mut ctrls: Vec<AnyController> = controllers
-        .iter()
-        .map(|c| c.borrow().inner.clone())
-        .collect();
-    if threads == Some(0) {
-        return Err(raise(Kind::Input, "`threads` must be at least 1".into()));
-    }
+    let mut ctrls: Vec<AnyController> = controllers.iter().map(copy_of).collect::<Res<_>>()?;
+    let threads = crate::threads_of(threads)?;
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.unwrap_or(0))
+        .num_threads(threads)
         .build()
         .map_err(|e| raise(Kind::Config, format!("cannot start worker threads: {e}")))?;
     // The logs of a batch are all held at once: bound their total before
@@ -658,7 +759,7 @@ pub(crate) fn time_ticks<'py>(
         .into_iter()
         .map(|r| State::from_iterator(r.iter().copied()))
         .collect();
-    let mut ctrl = controller.borrow().inner.clone();
+    let mut ctrl = copy_of(controller)?;
     let ns = py.detach(move || {
         let c = ctrl.get();
         c.reset(&cmd, &xs[0]);

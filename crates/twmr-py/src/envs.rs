@@ -9,7 +9,9 @@ use pyo3::prelude::*;
 use rayon::prelude::*;
 use twmr_core::plant::{External, Integrator, Plant, State, Torque};
 
+use crate::convert::{self, Finite};
 use crate::{core, integrator, params_from_py, raise, Kind, Res};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Below this many robots a step runs on the calling thread (the pool's
 /// hand-off costs more than it saves).
@@ -40,14 +42,30 @@ impl PyVecPlant {
     }
 }
 
-/// Advance one robot by `substeps` steps of `dt` with the torque held.
-fn advance(plant: &Plant, x: &mut [f64], tau: &[f64], dt: f64, substeps: usize, m: Integrator) {
+/// Physics steps between two looks at the stop flag (Ctrl-C) in [`advance`].
+const STOP_POLL: usize = 1024;
+
+/// Advance one robot by `substeps` steps of `dt` with the torque held; `false`
+/// (the robot left as it was) when `stop` is set.
+fn advance(
+    plant: &Plant,
+    x: &mut [f64],
+    tau: &[f64],
+    dt: f64,
+    substeps: usize,
+    m: Integrator,
+    stop: &AtomicBool,
+) -> bool {
     let mut s = State::from_column_slice(x);
     let t = Torque::from_column_slice(tau);
-    for _ in 0..substeps {
+    for k in 0..substeps {
+        if k % STOP_POLL == STOP_POLL - 1 && stop.load(Ordering::Relaxed) {
+            return false;
+        }
         s = plant.step(&s, &t, &External::NONE, dt, m);
     }
     x.copy_from_slice(s.as_slice());
+    true
 }
 
 #[pymethods]
@@ -59,11 +77,14 @@ impl PyVecPlant {
     #[pyo3(signature = (params, dt, substeps, method="rk4", threads=None))]
     fn new(
         params: Vec<Bound<'_, PyAny>>,
-        dt: f64,
-        substeps: usize,
+        dt: &Bound<'_, PyAny>,
+        substeps: &Bound<'_, PyAny>,
         method: &str,
-        threads: Option<usize>,
+        threads: Option<Bound<'_, PyAny>>,
     ) -> Res<Self> {
+        let dt = convert::number(dt, "`dt`", Finite::Any)?;
+        let substeps = convert::count(substeps, "`substeps`", u64::MAX)?;
+        let threads = crate::threads_of(threads)?;
         if params.is_empty() {
             return Err(raise(
                 Kind::Input,
@@ -79,15 +100,13 @@ impl PyVecPlant {
                 format!("`substeps` must be in 1..=100000, got {substeps}"),
             ));
         }
-        if threads == Some(0) {
-            return Err(raise(Kind::Input, "`threads` must be at least 1".into()));
-        }
+        let substeps = substeps as usize;
         let plants = params
             .iter()
             .map(|p| core(Plant::new(params_from_py(p)?)))
             .collect::<Res<Vec<Plant>>>()?;
         let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads.unwrap_or(0))
+            .num_threads(threads)
             .build()
             .map_err(|e| raise(Kind::Config, format!("cannot start worker threads: {e}")))?;
         Ok(Self {
@@ -111,9 +130,23 @@ impl PyVecPlant {
     }
 
     /// Give robot `index` new parameters (e.g. a new load at an episode's reset).
-    fn set_params(&mut self, index: usize, params: &Bound<'_, PyAny>) -> Res<()> {
-        let n = self.plants.len();
-        let slot = self.plants.get_mut(index).ok_or_else(|| {
+    fn set_params(
+        slf: &Bound<'_, Self>,
+        index: &Bound<'_, PyAny>,
+        params: &Bound<'_, PyAny>,
+    ) -> Res<()> {
+        let mut this = slf.try_borrow_mut().map_err(|_| {
+            raise(
+                Kind::Input,
+                "this VecPlant is being stepped by another thread: set its parameters \
+                 between steps"
+                    .into(),
+            )
+        })?;
+        let index = convert::count(index, "`index`", u64::MAX)?;
+        let index = usize::try_from(index).unwrap_or(usize::MAX);
+        let n = this.plants.len();
+        let slot = this.plants.get_mut(index).ok_or_else(|| {
             raise(
                 Kind::Input,
                 format!("`index` {index} out of range for {n} robots"),
@@ -144,21 +177,30 @@ impl PyVecPlant {
             .as_slice_mut()
             .map_err(|_| raise(Kind::Input, "`states` must be C-contiguous".into()))?;
         let (dt, n, m, plants) = (self.dt, self.substeps, self.method, &self.plants);
-        py.detach(|| {
-            if plants.len() < PARALLEL_FROM {
+        // Ctrl-C stops the step between two physics steps; the robots not
+        // finished then keep their old state.
+        crate::detached(py, |stop| {
+            let done = if plants.len() < PARALLEL_FROM {
+                let mut all = true;
                 for ((x, t), p) in xs.chunks_mut(8).zip(tau.chunks(3)).zip(plants) {
-                    advance(p, x, t, dt, n, m);
+                    all = all && advance(p, x, t, dt, n, m, stop);
                 }
+                all
             } else {
                 self.pool.install(|| {
                     xs.par_chunks_mut(8)
                         .zip(tau.par_chunks(3))
                         .zip(plants.par_iter())
                         .with_min_len(64)
-                        .for_each(|((x, t), p)| advance(p, x, t, dt, n, m));
-                });
+                        .map(|((x, t), p)| advance(p, x, t, dt, n, m, stop))
+                        .reduce(|| true, |a, b| a && b)
+                })
+            };
+            if done {
+                Ok(())
+            } else {
+                Err(twmr_core::CoreError::Interrupted)
             }
-        });
-        Ok(())
+        })
     }
 }

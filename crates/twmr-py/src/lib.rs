@@ -6,7 +6,9 @@
 //! Python code in `python/twmr`.
 
 use nalgebra::{SMatrix, SVector};
-use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyUntypedArrayMethods};
+use numpy::{
+    AllowTypeChange, PyArray1, PyArray2, PyArrayDescrMethods, PyArrayLike1, PyUntypedArrayMethods,
+};
 use pyo3::exceptions::{PyException, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
@@ -17,6 +19,7 @@ use twmr_core::{CoreError, RobotParams};
 
 mod command;
 mod control;
+mod convert;
 mod envs;
 mod sensing;
 
@@ -117,6 +120,13 @@ impl From<CoreError> for Error {
 
 impl From<Error> for PyErr {
     fn from(Error(e): Error) -> PyErr {
+        error_with(e, "")
+    }
+}
+
+/// The Python exception of `e`, its message after `prefix`.
+fn error_with(e: CoreError, prefix: &str) -> PyErr {
+    {
         let kind = match &e {
             CoreError::Interrupted => {
                 return pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted")
@@ -127,13 +137,13 @@ impl From<Error> for PyErr {
             | CoreError::InvalidArgument { .. }
             | CoreError::TooLarge { .. }
             | CoreError::StepRatio { .. } => Kind::Input,
-            CoreError::NoEquilibrium { .. } => Kind::Numerical,
+            CoreError::NoEquilibrium { .. } | CoreError::NonFiniteResult { .. } => Kind::Numerical,
             CoreError::UnknownName { .. }
             | CoreError::OptionNeeds { .. }
             | CoreError::Config { .. }
             | CoreError::Pfc(_) => Kind::Config,
         };
-        raise(kind, e.to_string())
+        raise(kind, format!("{prefix}{e}"))
     }
 }
 
@@ -219,7 +229,7 @@ const MAX_ROLLOUT_STEPS: usize = 10_000_000;
 
 /// `n_steps` steps of `step` from `x0` with the GIL released (Ctrl-C polled
 /// every 65,536 steps): the states as an `(n_steps + 1, N)` array, the first
-/// `x0`. `hint` ends the message when `n_steps` exceeds
+/// `x0`; a non-finite state stops it with [`CoreError::NonFiniteResult`]. `hint` ends the message when `n_steps` exceeds
 /// [`MAX_ROLLOUT_STEPS`] (what to call instead).
 pub(crate) fn rollout_states<'py, const N: usize>(
     py: Python<'py>,
@@ -247,6 +257,8 @@ pub(crate) fn rollout_states<'py, const N: usize>(
                 return Err(CoreError::Interrupted);
             }
             x = step(&x);
+            // A state that overflowed is an error, not a result (as `step`).
+            twmr_core::plant::check_result(x.as_slice())?;
             out.extend_from_slice(x.as_slice());
         }
         Ok(out)
@@ -256,32 +268,72 @@ pub(crate) fn rollout_states<'py, const N: usize>(
     Ok(numpy::IntoPyArray::into_pyarray(arr, py))
 }
 
-/// A length-`N` float vector from any 1-D array-like, checked for shape and
-/// finiteness.
-fn vector<const N: usize>(obj: &Bound<'_, PyAny>, name: &'static str) -> Res<SVector<f64, N>> {
-    let arr = match obj.extract::<PyArrayLike1<'_, f64, AllowTypeChange>>() {
-        Ok(a) => a,
-        Err(_) => {
-            if let Ok(u) = obj.cast::<numpy::PyUntypedArray>() {
-                if u.ndim() != 1 {
-                    return Err(raise(
-                        Kind::Input,
-                        format!(
-                            "`{name}` must be 1-D of length {N}, got shape {:?}",
-                            u.shape()
-                        ),
-                    ));
-                }
-            }
-            return Err(raise(
-                Kind::InputType,
-                format!(
-                    "`{name}` must be a sequence of {N} numbers, got {}",
-                    obj.get_type().name()?
-                ),
-            ));
-        }
+/// `obj` as a 1-D float array: a float64 array as it is, any other real
+/// array-like (integers, a list of numbers) converted. Complex, boolean,
+/// string and object arrays are refused (numpy would drop an imaginary part
+/// or parse a string), naming `name`; `expected` says what it must be.
+pub(crate) fn real_1d<'py>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+    expected: &str,
+) -> Res<PyArrayLike1<'py, f64, AllowTypeChange>> {
+    if obj.cast::<PyArray1<f64>>().is_ok() {
+        return obj
+            .extract()
+            .map_err(|_| raise(Kind::InputType, format!("`{name}` must be {expected}")));
+    }
+    let not_numbers = || {
+        raise(
+            Kind::InputType,
+            format!("`{name}` must be {expected}, got {}", type_name(obj)),
+        )
     };
+    let text = obj.is_instance_of::<pyo3::types::PyString>()
+        || obj.is_instance_of::<pyo3::types::PyBytes>()
+        || obj.is_instance_of::<pyo3::types::PyByteArray>();
+    if text {
+        return Err(not_numbers());
+    }
+    let arr: Bound<'py, numpy::PyUntypedArray> = match obj.cast::<numpy::PyUntypedArray>() {
+        Ok(a) => a.clone(),
+        Err(_) => obj
+            .py()
+            .import("numpy")?
+            .call_method1("asarray", (obj,))
+            .map_err(|_| not_numbers())?
+            .cast_into()
+            .map_err(|_| not_numbers())?,
+    };
+    let dtype = arr.dtype();
+    let kind = dtype.kind();
+    if !matches!(kind, b'f' | b'i' | b'u') {
+        let what = match kind {
+            b'c' => "complex numbers".to_string(),
+            b'b' => "booleans".to_string(),
+            _ => format!(
+                "values of dtype {}",
+                dtype.str().map(|s| s.to_string()).unwrap_or_default()
+            ),
+        };
+        return Err(raise(
+            Kind::InputType,
+            format!("`{name}` must be {expected} (real), got {what}"),
+        ));
+    }
+    if arr.ndim() != 1 {
+        return Err(raise(
+            Kind::Input,
+            format!("`{name}` must be 1-D, got shape {:?}", arr.shape()),
+        ));
+    }
+    arr.extract().map_err(|_| not_numbers())
+}
+
+/// A length-`N` float vector from any 1-D real array-like, checked for
+/// type, shape and finiteness.
+fn vector<const N: usize>(obj: &Bound<'_, PyAny>, name: &'static str) -> Res<SVector<f64, N>> {
+    let expected = format!("a sequence of {N} numbers");
+    let arr = real_1d(obj, name, &expected)?;
     let view = arr.as_array();
     if view.len() != N {
         return Err(PyErr::from(Error(CoreError::Shape {
@@ -295,14 +347,14 @@ fn vector<const N: usize>(obj: &Bound<'_, PyAny>, name: &'static str) -> Res<SVe
     Ok(v)
 }
 
-/// Any 1-D array-like of floats (converted if need be), else an
-/// `InputTypeError` saying `message`.
+/// Any 1-D real array-like of floats (converted if need be), else an
+/// `InputTypeError` saying `` `name` must be `expected` ``.
 fn floats<'py>(
     obj: &Bound<'py, PyAny>,
-    message: &str,
+    name: &str,
+    expected: &str,
 ) -> Res<PyArrayLike1<'py, f64, AllowTypeChange>> {
-    obj.extract()
-        .map_err(|_| raise(Kind::InputType, message.into()))
+    real_1d(obj, name, expected)
 }
 
 fn array1<'py, const N: usize>(py: Python<'py>, v: &SVector<f64, N>) -> Bound<'py, PyArray1<f64>> {
@@ -320,25 +372,31 @@ fn array2<'py, const R: usize, const C: usize>(
     PyArray2::from_vec2(py, &rows).unwrap_or_else(|_| PyArray2::zeros(py, [R, C], false))
 }
 
-/// `True`/`False` are ints to Python but never a physical quantity here.
-fn reject_bool(obj: &Bound<'_, PyAny>, name: &str, what: &str) -> Res<()> {
-    if obj.is_instance_of::<pyo3::types::PyBool>() {
-        return Err(raise(
-            Kind::InputType,
-            format!("`{name}` must be {what}, got bool"),
-        ));
-    }
-    Ok(())
+/// A number named `name` (see [`convert::number`]); non-finite values are
+/// left to the range check of the caller (`finite`).
+fn scalar(obj: &Bound<'_, PyAny>, name: &str, finite: convert::Finite) -> Res<f64> {
+    convert::number(obj, &format!("`{name}`"), finite)
 }
 
-fn scalar(obj: &Bound<'_, PyAny>, name: &str) -> Res<f64> {
-    reject_bool(obj, name, "a number")?;
-    obj.extract::<f64>().map_err(|_| {
-        raise(
-            Kind::InputType,
-            format!("`{name}` must be a number, got {}", type_name(obj)),
-        )
-    })
+/// `value`, or the number 0 where it was not given.
+fn zero_or<'py>(py: Python<'py>, value: Option<&Bound<'py, PyAny>>) -> Bound<'py, PyAny> {
+    match value {
+        Some(v) if !v.is_none() => v.clone(),
+        _ => pyo3::types::PyFloat::new(py, 0.0).into_any(),
+    }
+}
+
+/// A rollout's `n_steps` (a count; its limit is [`MAX_ROLLOUT_STEPS`],
+/// checked by [`rollout_states`] with a message naming the limit).
+pub(crate) fn n_steps_of(v: &Bound<'_, PyAny>) -> Res<usize> {
+    let n = convert::count(v, "`n_steps`", u64::MAX)?;
+    Ok(usize::try_from(n).unwrap_or(usize::MAX))
+}
+
+/// A plant step's result: finite, or [`CoreError::NotFinite`] (a torque or
+/// push far beyond what the model integrates, e.g. `tau = 1e308`).
+fn check_result(x: &[f64]) -> Result<(), CoreError> {
+    twmr_core::plant::check_result(x)
 }
 
 fn type_name(obj: &Bound<'_, PyAny>) -> String {
@@ -359,17 +417,20 @@ fn field_value(name: &str, is_vector: bool, v: &Bound<'_, PyAny>) -> Res<FieldVa
                 format!("`{name}` must be three numbers, got {}", type_name(v)),
             ));
         }
-        if let Ok(items) = v.try_iter() {
-            for item in items {
-                reject_bool(&item?, name, "three numbers")?;
-            }
-        }
-        let xs: Vec<f64> = v.extract().map_err(|_| {
+        let items = v.try_iter().map_err(|_| {
             raise(
                 Kind::InputType,
                 format!("`{name}` must be three numbers, got {}", type_name(v)),
             )
         })?;
+        let mut xs = Vec::with_capacity(3);
+        for item in items {
+            if xs.len() > 3 {
+                break;
+            }
+            let what = format!("`{name}[{}]`", xs.len());
+            xs.push(convert::number(&item?, &what, convert::Finite::Any)?);
+        }
         match xs.as_slice() {
             [a, b, c] => Ok(FieldValue::Vector3([*a, *b, *c])),
             _ => Err(raise(
@@ -378,7 +439,8 @@ fn field_value(name: &str, is_vector: bool, v: &Bound<'_, PyAny>) -> Res<FieldVa
             )),
         }
     } else {
-        Ok(FieldValue::Scalar(scalar(v, name)?))
+        // A parameter's own range check refuses NaN (ParameterError).
+        Ok(FieldValue::Scalar(scalar(v, name, convert::Finite::Any)?))
     }
 }
 
@@ -434,6 +496,44 @@ struct PyPlant {
     inner: Plant,
 }
 
+/// The most worker threads per core a call starts (`threads` of
+/// `simulate_batch` and `VecPlant`): more only adds switching, and each is an
+/// OS thread with its own stack.
+pub(crate) const MAX_THREADS_PER_CORE: usize = 4;
+
+/// The cores of this machine (1 if unknown).
+fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// The most worker threads a call starts: [`MAX_THREADS_PER_CORE`] times
+/// the cores this process may use.
+#[pyfunction]
+fn max_threads() -> usize {
+    MAX_THREADS_PER_CORE * cores()
+}
+
+/// A `threads` argument: `None` (0 for rayon: one per core) or a count from
+/// 1 to [`MAX_THREADS_PER_CORE`] times the cores.
+pub(crate) fn threads_of(threads: Option<Bound<'_, PyAny>>) -> Res<usize> {
+    let Some(t) = threads.filter(|t| !t.is_none()) else {
+        return Ok(0);
+    };
+    let most = max_threads();
+    let n = convert::count(&t, "`threads`", u64::MAX)?;
+    if n == 0 || n > most as u64 {
+        return Err(raise(
+            Kind::Input,
+            format!(
+                "`threads` must be from 1 to {most} ({MAX_THREADS_PER_CORE} per core on \
+                 this machine's {} cores), got {n}",
+                cores()
+            ),
+        ));
+    }
+    Ok(n as usize)
+}
+
 /// Any Python object (an argument to convert).
 type Obj<'py> = Bound<'py, PyAny>;
 /// A 1-D float array returned to Python.
@@ -459,18 +559,21 @@ impl PyPlant {
         &self,
         state: &Obj<'_>,
         tau: &Obj<'_>,
-        push_force: f64,
-        push_height: Option<f64>,
+        push_force: &Obj<'_>,
+        push_height: Option<&Obj<'_>>,
     ) -> Res<(State, Torque, External)> {
         let x = vector::<8>(state, "state")?;
         let tau = vector::<3>(tau, "tau")?;
         Ok((x, tau, self.external(push_force, push_height)?))
     }
 
-    fn external(&self, push_force: f64, push_height: Option<f64>) -> Res<External> {
+    fn external(&self, push_force: &Obj<'_>, push_height: Option<&Obj<'_>>) -> Res<External> {
         let ext = External {
-            push_force,
-            push_height: push_height.unwrap_or(self.inner.params().body_com_height),
+            push_force: scalar(push_force, "push_force", convert::Finite::Yes)?,
+            push_height: match push_height {
+                Some(h) if !h.is_none() => scalar(h, "push_height", convert::Finite::Yes)?,
+                _ => self.inner.params().body_com_height,
+            },
         };
         core(twmr_core::error::check_finite(
             "push",
@@ -501,8 +604,10 @@ impl PyPlant {
     }
 
     /// `b1` of eq. (26) at the given angles (N m).
-    fn b1(&self, theta_p: f64, theta_a: f64) -> f64 {
-        self.inner.b1(theta_p, theta_a)
+    fn b1(&self, theta_p: &Obj<'_>, theta_a: &Obj<'_>) -> Res<f64> {
+        let theta_p = scalar(theta_p, "theta_p", convert::Finite::Any)?;
+        let theta_a = scalar(theta_a, "theta_a", convert::Finite::Any)?;
+        Ok(self.inner.b1(theta_p, theta_a))
     }
 
     fn mass_matrix<'py>(&self, py: Python<'py>, q: &Obj<'py>) -> Res<Bound<'py, PyArray2<f64>>> {
@@ -529,38 +634,51 @@ impl PyPlant {
         array2(py, &self.inner.input_matrix())
     }
 
-    #[pyo3(signature = (state, tau, *, push_force=0.0, push_height=None))]
+    #[pyo3(
+        signature = (state, tau, *, push_force=None, push_height=None),
+        text_signature = "($self, state, tau, *, push_force=0.0, push_height=None)"
+    )]
     fn dynamics<'py>(
         &self,
         py: Python<'py>,
         state: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
-        push_force: f64,
-        push_height: Option<f64>,
+        push_force: Option<&Bound<'py, PyAny>>,
+        push_height: Option<&Bound<'py, PyAny>>,
     ) -> Res<Bound<'py, PyArray1<f64>>> {
-        let (x, tau, ext) = self.inputs(state, tau, push_force, push_height)?;
+        let (x, tau, ext) = self.inputs(state, tau, &zero_or(py, push_force), push_height)?;
         Ok(array1(py, &self.inner.dynamics(&x, &tau, &ext)))
     }
 
-    #[pyo3(signature = (state, tau, dt, method="rk4", *, push_force=0.0, push_height=None))]
+    #[pyo3(
+        signature = (state, tau, dt, method="rk4", *, push_force=None, push_height=None),
+        text_signature = "($self, state, tau, dt, method='rk4', *, push_force=0.0, push_height=None)"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn step<'py>(
         &self,
         py: Python<'py>,
         state: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
-        dt: f64,
+        dt: &Bound<'py, PyAny>,
         method: &str,
-        push_force: f64,
-        push_height: Option<f64>,
+        push_force: Option<&Bound<'py, PyAny>>,
+        push_height: Option<&Bound<'py, PyAny>>,
     ) -> Res<Bound<'py, PyArray1<f64>>> {
-        let (x, tau, ext) = self.inputs(state, tau, push_force, push_height)?;
+        let (x, tau, ext) = self.inputs(state, tau, &zero_or(py, push_force), push_height)?;
+        let dt = scalar(dt, "dt", convert::Finite::Any)?;
         let m = integrator(method)?;
         core(check_step(x.as_slice(), &tau, &ext, dt))?;
-        Ok(array1(py, &self.inner.step(&x, &tau, &ext, dt, m)))
+        let xn = self.inner.step(&x, &tau, &ext, dt, m);
+        core(check_result(xn.as_slice()))?;
+        Ok(array1(py, &xn))
     }
 
-    #[pyo3(signature = (state, pose, tau, dt, method="rk4", *, push_force=0.0, push_height=None))]
+    #[pyo3(
+        signature = (state, pose, tau, dt, method="rk4", *, push_force=None, push_height=None),
+        text_signature = "($self, state, pose, tau, dt, method='rk4', *, push_force=0.0, \
+                          push_height=None)"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn step_with_pose<'py>(
         &self,
@@ -568,16 +686,19 @@ impl PyPlant {
         state: &Bound<'py, PyAny>,
         pose: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
-        dt: f64,
+        dt: &Bound<'py, PyAny>,
         method: &str,
-        push_force: f64,
-        push_height: Option<f64>,
+        push_force: Option<&Bound<'py, PyAny>>,
+        push_height: Option<&Bound<'py, PyAny>>,
     ) -> Res<Arrays1<'py>> {
-        let (x, tau, ext) = self.inputs(state, tau, push_force, push_height)?;
+        let (x, tau, ext) = self.inputs(state, tau, &zero_or(py, push_force), push_height)?;
         let pose: Pose = vector::<2>(pose, "pose")?;
+        let dt = scalar(dt, "dt", convert::Finite::Any)?;
         let m = integrator(method)?;
         core(check_step(x.as_slice(), &tau, &ext, dt))?;
         let (xn, pn) = self.inner.step_with_pose(&x, &pose, &tau, &ext, dt, m);
+        core(check_result(xn.as_slice()))?;
+        core(check_result(pn.as_slice()))?;
         Ok((array1(py, &xn), array1(py, &pn)))
     }
 
@@ -589,12 +710,14 @@ impl PyPlant {
         py: Python<'py>,
         state: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
-        dt: f64,
-        n_steps: usize,
+        dt: &Bound<'py, PyAny>,
+        n_steps: &Bound<'py, PyAny>,
         method: &str,
     ) -> Res<Bound<'py, PyArray2<f64>>> {
         let x0 = vector::<8>(state, "state")?;
         let tau = vector::<3>(tau, "tau")?;
+        let dt = scalar(dt, "dt", convert::Finite::Any)?;
+        let n_steps = n_steps_of(n_steps)?;
         let m = integrator(method)?;
         core(check_step(x0.as_slice(), &tau, &External::NONE, dt))?;
         let plant = &self.inner;
@@ -608,13 +731,24 @@ impl PyPlant {
         Ok(self.inner.energy(&vector::<8>(state, "state")?))
     }
 
-    #[pyo3(signature = (load_mass=None, arm_angle=std::f64::consts::FRAC_PI_2))]
+    #[pyo3(
+        signature = (load_mass=None, arm_angle=None),
+        text_signature = "($self, load_mass=None, arm_angle=...)"
+    )]
     fn equilibrium<'py>(
         &self,
         py: Python<'py>,
-        load_mass: Option<f64>,
-        arm_angle: f64,
+        load_mass: Option<&Bound<'py, PyAny>>,
+        arm_angle: Option<&Bound<'py, PyAny>>,
     ) -> Res<Arrays1<'py>> {
+        let load_mass = match load_mass {
+            Some(m) if !m.is_none() => Some(scalar(m, "load_mass", convert::Finite::Any)?),
+            _ => None,
+        };
+        let arm_angle = match arm_angle {
+            Some(a) if !a.is_none() => scalar(a, "arm_angle", convert::Finite::Any)?,
+            _ => std::f64::consts::FRAC_PI_2,
+        };
         let (x, tau) = core(self.inner.equilibrium(load_mass, arm_angle))?;
         Ok((array1(py, &x), array1(py, &tau)))
     }
@@ -721,6 +855,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(control::time_ticks, m)?)?;
     m.add_function(wrap_pyfunction!(control::option_schema, m)?)?;
     m.add_function(wrap_pyfunction!(param_fields, m)?)?;
+    m.add_function(wrap_pyfunction!(convert::to_number, m)?)?;
+    m.add_function(wrap_pyfunction!(convert::to_count, m)?)?;
+    m.add_function(wrap_pyfunction!(convert::to_flag, m)?)?;
+    m.add("MAX_THREADS_PER_CORE", MAX_THREADS_PER_CORE)?;
+    m.add_function(wrap_pyfunction!(max_threads, m)?)?;
     m.add_function(wrap_pyfunction!(default_params, m)?)?;
     m.add_function(wrap_pyfunction!(validate_params, m)?)?;
     m.add_function(wrap_pyfunction!(check_physical, m)?)?;

@@ -3,6 +3,7 @@
 //! the core's wire form (`twmr_core::wire::scenario`); `control.rs` only
 //! calls [`wheels_item`].
 
+use crate::convert::{self, Finite};
 use crate::{core, integrator, params_from_py, raise, rollout_states, vector, Kind, Res};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -51,8 +52,9 @@ impl PySensor {
         py: Python<'py>,
         state: &Bound<'py, PyAny>,
         wheels: &Bound<'py, PyAny>,
-        ts: f64,
+        ts: &Bound<'py, PyAny>,
     ) -> Res<Bound<'py, PyArray1<f64>>> {
+        let ts = convert::number(ts, "`ts`", Finite::Any)?;
         let x: State = vector::<8>(state, "state")?;
         let w = vector::<4>(wheels, "wheels")?;
         if !(ts.is_finite() && ts > 0.0) {
@@ -72,19 +74,30 @@ impl PySensor {
 /// The default `slip_velocity` is `SlipContact::DEFAULT_SLIP_VELOCITY`
 /// (tested in tests/test_slip.py).
 #[pyfunction]
-#[pyo3(signature = (params, friction, state, tau, dt, n_steps, *, slip_velocity=0.1, method="rk4"))]
+#[pyo3(
+    signature = (params, friction, state, tau, dt, n_steps, *, slip_velocity=None, method="rk4"),
+    text_signature = "(params, friction, state, tau, dt, n_steps, *, slip_velocity=0.1, method='rk4')"
+)]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn slip_rollout<'py>(
     py: Python<'py>,
     params: &Bound<'py, PyAny>,
-    friction: f64,
+    friction: &Bound<'py, PyAny>,
     state: &Bound<'py, PyAny>,
     tau: &Bound<'py, PyAny>,
-    dt: f64,
-    n_steps: usize,
-    slip_velocity: f64,
+    dt: &Bound<'py, PyAny>,
+    n_steps: &Bound<'py, PyAny>,
+    slip_velocity: Option<&Bound<'py, PyAny>>,
     method: &str,
 ) -> Res<Bound<'py, PyArray2<f64>>> {
+    // The contact's and the step's own checks refuse what is out of range.
+    let friction = convert::number(friction, "`friction`", Finite::Any)?;
+    let slip_velocity = match slip_velocity {
+        Some(v) if !v.is_none() => convert::number(v, "`slip_velocity`", Finite::Any)?,
+        _ => SlipContact::DEFAULT_SLIP_VELOCITY,
+    };
+    let dt = convert::number(dt, "`dt`", Finite::Any)?;
+    let n_steps = crate::n_steps_of(n_steps)?;
     let p = params_from_py(params)?;
     let sp = core(SlipPlant::new(
         p,
