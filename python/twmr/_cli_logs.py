@@ -25,7 +25,8 @@ from pathlib import Path
 from typing import Any
 
 from twmr import kinds
-from twmr.exceptions import ConfigError
+from twmr._checks import check_toml
+from twmr.exceptions import ConfigError, TwmrError
 from twmr.params import RobotParams
 
 
@@ -39,8 +40,10 @@ def _set_options(pairs: list[str]) -> dict[str, Any]:
         key, sep, value = pair.partition("=")
         if not sep or not key.strip():
             raise ConfigError(f"--set: expected KEY=VALUE, got {pair!r}")
+        text = f"v = {value.strip()}"
+        check_toml(text, f"--set {key.strip()}")
         try:
-            out[key.strip()] = tomllib.loads(f"v = {value.strip()}")["v"]
+            out[key.strip()] = tomllib.loads(text)["v"]
         except tomllib.TOMLDecodeError:
             out[key.strip()] = value.strip()  # a bare string such as paper_45
     return out
@@ -51,13 +54,19 @@ def _replay(args: argparse.Namespace) -> None:
     from twmr.replay import replay
 
     lg = read_log(args.log)
+    # The metadata's types are checked by read_log.
     meta = lg.meta.get("controller") or {}
     model: RobotParams | None = None
     options: dict[str, Any] = {}
     if meta.get("kind") == args.controller:
         options = dict(meta.get("options") or {})
         if meta.get("model") is not None:
-            model = RobotParams(**meta["model"])
+            try:
+                model = RobotParams(**meta["model"])
+            except TwmrError as e:
+                raise ConfigError(
+                    f"{args.log}: the log's metadata `controller.model`: {e}"
+                ) from None
     if args.scenario:
         from twmr import config
 

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from twmr import analysis, kinds, presets
+from twmr._checks import count, number, read_text, toml_loads, user_path
 from twmr.events import Push
 from twmr.exceptions import ConfigError, TwmrError
 from twmr.params import RobotParams
@@ -38,6 +39,10 @@ RunFn = Callable[[dict[str, Any], int], dict[str, Any]]
 
 #: How often :func:`sweep` rewrites its store while runs complete (s).
 FLUSH_SECONDS = 2.0
+
+#: The most runs of one sweep (grid points or random samples): its points
+#: are built, and its table held, before the first run.
+MAX_RUNS = 1_000_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -90,21 +95,40 @@ def points(
     Raises
     ------
     twmr.exceptions.ConfigError
-        A random space without ``samples``, or an empty axis.
+        A random space without ``samples``, an empty axis, or more than
+        :data:`MAX_RUNS` points (refused before any is built).
     """
     random = any(isinstance(v, (Uniform, Choice)) for v in space.values())
     if not random:
+        sizes = {
+            k: len(v) if isinstance(v, (list, tuple, range, np.ndarray)) else 1
+            for k, v in space.items()
+        }
+        for k, n in sizes.items():
+            if not n:
+                raise ConfigError(f"sweep axis `{k}` is empty")
+        total = math.prod(sizes.values())
+        if total > MAX_RUNS:
+            raise ConfigError(
+                f"the sweep's grid has {total:.3g} points, more than the {MAX_RUNS} runs "
+                "of one sweep (twmr.batch.MAX_RUNS): sample it (Uniform, Choice, `samples`)"
+            )
         axes = {
             k: list(v) if isinstance(v, (list, tuple, range, np.ndarray)) else [v]
             for k, v in space.items()
         }
-        for k, v in axes.items():
-            if not v:
-                raise ConfigError(f"sweep axis `{k}` is empty")
         keys = list(axes)
         return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*axes.values())]
-    if samples is None or samples < 1:
+    if samples is None:
         raise ConfigError("a random sweep (Uniform or Choice values) needs `samples` >= 1")
+    try:
+        samples = count("sweep", "samples", samples)
+    except TwmrError as e:
+        raise ConfigError(str(e)) from None
+    if not 1 <= samples <= MAX_RUNS:
+        raise ConfigError(
+            f"sweep `samples` must be from 1 to {MAX_RUNS} (twmr.batch.MAX_RUNS), got {samples}"
+        )
     out = []
     for i in range(samples):
         rng = np.random.default_rng(np.random.SeedSequence([seed, i, 1]))
@@ -322,16 +346,8 @@ def load_sweep(source: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str
     twmr.exceptions.ConfigError
         Unreadable file, TOML syntax, or a malformed entry (named).
     """
-    import tomllib
-
-    path = Path(source)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as e:
-        why = e.strerror if isinstance(e, OSError) else "not UTF-8 text"
-        raise ConfigError(f"{path}: cannot read the sweep file: {why}") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{path}: {e}") from None
+    path = user_path(source, "the sweep file")
+    data = toml_loads(read_text(path, "the sweep file"), str(path))
     unknown = set(data) - {"space", "sweep", "robot"}
     if unknown:
         raise ConfigError(
@@ -343,7 +359,11 @@ def load_sweep(source: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str
     for k, v in data["space"].items():
         if isinstance(v, dict):
             if set(v) == {"uniform"} and isinstance(v["uniform"], list) and len(v["uniform"]) == 2:
-                space[k] = Uniform(float(v["uniform"][0]), float(v["uniform"][1]))
+                try:
+                    low, high = (number(f"space.{k}", "uniform", x) for x in v["uniform"])
+                except TwmrError as e:
+                    raise ConfigError(f"{path}: {e}") from None
+                space[k] = Uniform(low, high)
             elif set(v) == {"choice"} and isinstance(v["choice"], list) and v["choice"]:
                 space[k] = Choice(tuple(v["choice"]))
             else:
@@ -372,9 +392,17 @@ def load_sweep(source: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str
         raise ConfigError(
             f"{path}: sweep: unknown key(s) {sorted(set(opts) - known)} ({sorted(known)})"
         )
-    for key, kind in (("samples", int), ("seed", int)):
-        if key in opts and not isinstance(opts[key], kind):
-            raise ConfigError(f"{path}: sweep.{key}: expected a whole number, got {opts[key]!r}")
+    for key in ("samples", "seed"):
+        if key in opts:
+            try:
+                count(
+                    "", f"sweep.{key}", opts[key], maximum=MAX_RUNS if key == "samples" else 2**63
+                )
+            except TwmrError as e:
+                raise ConfigError(f"{path}: {e}") from None
+    for key in ("store", "x", "y"):
+        if key in opts and not isinstance(opts[key], str):
+            raise ConfigError(f"{path}: sweep.{key}: expected a string")
     if "store" in opts:
         opts["store"] = str(path.parent / opts["store"])
     return space, opts

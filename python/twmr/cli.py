@@ -240,8 +240,16 @@ def _sweep(args: argparse.Namespace) -> None:
     plot = args.plot and _written(args.plot, "figure")
     if store:
         _written(store, "store")
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError(f"--workers: expected at least 1, got {args.workers}")
+    if args.workers is not None:
+        # As the simulator's `threads`: a few per core at most (each is a process).
+        from twmr._rust import core as _core
+
+        most = _core.max_threads()
+        if not 1 <= args.workers <= most:
+            raise ConfigError(
+                f"--workers: expected 1 to {most} ({_core.MAX_THREADS_PER_CORE} per core), "
+                f"got {args.workers}"
+            )
     n = len(batch.points(space, samples=samples, seed=opts.get("seed", 0)))
     _say(args, f"twmr sweep: {n} runs of {args.sweep}" + (f", results in {store}" if store else ""))
     with concurrent.futures.ProcessPoolExecutor(max_workers=args.workers) as ex:

@@ -92,14 +92,13 @@ import functools
 import json
 import math
 import os
-import tomllib
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, NoReturn, TypeVar
 
 import numpy as np
 
-from twmr import kinds
+from twmr import _checks, kinds
 from twmr._checks import read_text
 from twmr.commands import INTERPOLATIONS, Command, Hold, Samples, Step, Trapezoid, lemniscate
 from twmr.controllers import _Controller
@@ -126,6 +125,8 @@ def _describe(value: Any) -> str:
         return f"a boolean ({str(value).lower()})"
     if isinstance(value, str):
         return f"a string ({json.dumps(value)})"
+    if isinstance(value, int) and abs(value) >= 10**30:
+        return f"a number (an integer of {value.bit_length()} bits)"
     if isinstance(value, (int, float)):
         return f"a number ({value!r})"
     if isinstance(value, list):
@@ -135,12 +136,23 @@ def _describe(value: Any) -> str:
     return type(value).__name__
 
 
+def _finite(x: Any) -> bool:
+    """Whether the TOML value ``x`` is a finite number (not a bool, and an
+    integer a float can hold)."""
+    try:
+        _checks.number("", "x", x)
+    except TwmrError:
+        return False
+    return isinstance(x, (int, float))
+
+
 class _Reader:
     """Reads one table, with the file and the table's path for messages."""
 
-    def __init__(self, source: str, path: str, data: Any) -> None:
+    def __init__(self, source: str, path: str, data: Any, *, files: bool = True) -> None:
         self.source = source
         self.path = path
+        self.files = files
         if not isinstance(data, dict):
             self.fail(None, f"expected a table, got {_describe(data)}")
         self.data: dict[str, Any] = data
@@ -178,9 +190,12 @@ class _Reader:
         v = self.data[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             self.fail(key, f"expected a number, got {_describe(v)}")
-        v = float(v)
-        if not math.isfinite(v):
-            self.fail(key, f"expected a finite number, got {v!r}")
+        try:
+            v = _checks.number("", key, v)
+        except TwmrError as e:  # NaN, an infinity, an integer too large for a float
+            self.fail(
+                key, f"expected a finite number, got {v!r}" if isinstance(v, float) else str(e)
+            )
         if positive and v <= 0:
             self.fail(key, f"expected a number > 0, got {v!r}")
         if minimum is not None and v < minimum:
@@ -197,11 +212,15 @@ class _Reader:
             self.fail(key, f"expected {expected}, got {_describe(v)}")
         return v
 
-    def integer(self, key: str, default: int) -> int:
+    def integer(self, key: str, default: int, maximum: int = 2**64 - 1) -> int:
         def ok(v: Any) -> bool:
             return not isinstance(v, bool) and isinstance(v, int) and v >= 0
 
-        return int(self._checked(key, default, ok, "a whole number >= 0"))
+        v = self._checked(key, default, ok, "a whole number >= 0")
+        try:
+            return _checks.count("", key, v, maximum=maximum)
+        except TwmrError as e:  # above `maximum`
+            self.fail(key, str(e))
 
     def string(
         self, key: str, default: str | None = None, choices: tuple[str, ...] | None = None
@@ -222,7 +241,18 @@ class _Reader:
         return bool(self._checked(key, default, lambda v: isinstance(v, bool), "true or false"))
 
     def table(self, key: str) -> _Reader:
-        return _Reader(self.source, self.where(key), self.data.get(key, {}))
+        return _Reader(self.source, self.where(key), self.data.get(key, {}), files=self.files)
+
+    def file(self, key: str, folder: Path) -> Path:
+        """The file named by ``key``, relative to ``folder``; refused when
+        this text may name no files (a result's stored scenario)."""
+        if not self.files:
+            self.fail(
+                key,
+                "names a file, and this scenario may name none (a saved result "
+                "holds its command's samples and its robots inline)",
+            )
+        return folder / self.string(key)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -270,7 +300,7 @@ def load(path: str | os.PathLike[str]) -> ScenarioFile:
         The file cannot be read, is not valid TOML, or a field is unknown,
         missing or out of range (one line: file, field, what was expected).
     """
-    p = Path(path)
+    p = _checks.user_path(path, "the scenario file")
     text = read_text(p, "the scenario file")
     return loads(text, source=str(p), base_dir=p.parent)
 
@@ -279,17 +309,20 @@ load_scenario = load
 
 
 def loads(
-    text: str, *, source: str = "<string>", base_dir: str | os.PathLike[str] | None = None
+    text: str,
+    *,
+    source: str = "<string>",
+    base_dir: str | os.PathLike[str] | None = None,
+    files: bool = True,
 ) -> ScenarioFile:
     """Read a scenario from TOML text; relative file names (``robot.file``,
     ``command.file``) are relative to ``base_dir`` (default: the current
-    folder). See :func:`load`."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{source}: TOML syntax error: {e}") from None
+    folder). With ``files=False`` (an untrusted text, such as the scenario
+    stored in a result) a file reference is an error and no file is read.
+    See :func:`load`."""
+    data = _checks.toml_loads(text, source)
     base = Path(base_dir) if base_dir is not None else Path()
-    return _parse(_Reader(source, "", data), base)
+    return _parse(_Reader(source, "", data, files=files), base)
 
 
 _TOP = [
@@ -338,7 +371,7 @@ def _parse(top: _Reader, base: Path) -> ScenarioFile:
         elif isinstance(v, list) and len(v) == 8:
             values = []
             for i, x in enumerate(v):
-                if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+                if not _finite(x):
                     top.fail(f"initial_state[{i}]", f"expected a finite number, got {_describe(x)}")
                 values.append(float(x))
             initial = tuple(values)
@@ -421,7 +454,7 @@ def _wrap(source: str, where: str | None, make: Callable[[], _T]) -> _T:
 def _params(t: _Reader, base: RobotParams, folder: Path) -> RobotParams:
     t.only(["file", *_ROBOT_FIELDS])
     if t.has("file"):
-        f = folder / t.string("file")
+        f = t.file("file", folder)
         try:
             base = RobotParams.from_toml(f)
         except ConfigError:
@@ -469,9 +502,8 @@ def _path(t: _Reader) -> Samples:
         points = t.data["points"]
         ok = isinstance(points, list) and len(points) >= 2
         for i, p in enumerate(points if ok else []):
-            good = isinstance(p, list) and len(p) == 2
-            good = good and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in p)
-            if not good or not all(math.isfinite(x) for x in p):
+            good = isinstance(p, list) and len(p) == 2 and all(_finite(x) for x in p)
+            if not good:
                 t.fail(f"points[{i}]", f"expected a pair [x, y] of finite numbers, got {p!r}")
         if not ok:
             t.fail("points", f"expected at least 2 [x, y] pairs, got {_describe(points)}")
@@ -515,7 +547,7 @@ def _command(t: _Reader, folder: Path) -> Command:
         }
         return _wrap(
             t.source,
-            t.where("duration"),
+            t.where(None),
             lambda: excitation_command(
                 t.number("duration", 30.0, positive=True),
                 **kw,
@@ -537,8 +569,7 @@ def _command(t: _Reader, folder: Path) -> Command:
         size = len(points[0]) if isinstance(points[0], list) else 2
         for i, p in enumerate(points):
             ok = isinstance(p, list) and len(p) == size and size in (2, 3)
-            ok = ok and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in p)
-            if not ok or not all(math.isfinite(x) for x in p):
+            if not ok or not all(_finite(x) for x in p):
                 t.fail(
                     f"points[{i}]",
                     f"expected a pair [t, d] of finite numbers, got {p!r} "
@@ -565,7 +596,7 @@ def _command(t: _Reader, folder: Path) -> Command:
         if isinstance(v, bool) or not isinstance(v, (int, str)) or (isinstance(v, int) and v < 0):
             t.fail(key, f"expected a column name or index >= 0, got {_describe(v)}")
         columns[key] = v
-    f = folder / t.string("file")
+    f = t.file("file", folder)
     return Samples.from_csv(f, interpolation=interpolation, **columns)
 
 

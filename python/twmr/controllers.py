@@ -17,6 +17,7 @@ import numpy.typing as npt
 
 from twmr._rust import core as _core
 from twmr.commands import Command
+from twmr.exceptions import InputTypeError
 from twmr.params import RobotParams
 
 
@@ -29,6 +30,8 @@ def _plain(v: Any) -> Any:
         return int(v)
     if isinstance(v, np.floating):
         return float(v)
+    if isinstance(v, np.ndarray) and v.ndim == 0:
+        return _plain(v.item())  # a 0-d array: its value (the binding checks its kind)
     if isinstance(v, np.ndarray):
         return tuple(_plain(x) for x in v.tolist())
     if isinstance(v, (list, tuple)):
@@ -52,6 +55,11 @@ class _Controller(_core.Controller):
 
     def __new__(cls, model: RobotParams | None = None, **options: Any) -> _Controller:
         explicit = model is not None
+        if explicit and not isinstance(model, RobotParams):
+            raise InputTypeError(
+                f"{cls.__name__} `model` must be a twmr.RobotParams, got {type(model).__name__}"
+                + (" (RobotParams(**d) makes one of a dict)" if isinstance(model, dict) else "")
+            )
         model = _default_model() if model is None else model
         options = {k: _plain(v) for k, v in options.items()}
         obj = super().__new__(cls, cls._kind, model, options)
@@ -80,6 +88,11 @@ class _Controller(_core.Controller):
     ) -> None:
         """Start following ``command`` from ``initial_state`` (default: balanced
         at rest for the controller's model)."""
+        if not isinstance(command, Command):
+            raise InputTypeError(
+                "`command` must be a twmr command (Hold, Step, Trapezoid, Samples), got "
+                f"{type(command).__name__}"
+            )
         if initial_state is None:
             from twmr.plant import Plant
 

@@ -37,8 +37,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from twmr._checks import count as _count
+from twmr._checks import number as _number
 from twmr._rust import core as _core
-from twmr.commands import Samples
+from twmr.commands import MAX_SAMPLES, Samples
 from twmr.exceptions import InputError, NumericalError, TwmrError
 from twmr.log import Log, as_log
 from twmr.params import RobotParams
@@ -1240,6 +1242,11 @@ class _Unchecked:
 # ------------------------------------------------------------------ excitation
 
 
+MAX_EXCITATION_VALUES = 20_000_000
+"""The most sine values :func:`excitation_command` computes (``n_sines``
+times the samples of each of its two signals): 160 MB a temporary array."""
+
+
 def excitation_command(
     duration: float = 30.0,
     *,
@@ -1266,11 +1273,45 @@ def excitation_command(
     swings its pitch (and, through the arm loop (47), the arm joint), which
     excites the pitch and arm rows; turning while leaning excites the yaw row.
     """
-    if not (duration > 2 * ramp + start and amplitude >= 0 and 0 < f_min < f_max and n_sines >= 1):
+    # Sizes first, before any array: a huge duration or n_sines would ask
+    # numpy for terabytes.
+    what = "excitation_command"
+    duration, dt = _number(what, "duration", duration), _number(what, "dt", dt)
+    amplitude, yaw_amplitude = (
+        _number(what, "amplitude", amplitude),
+        _number(what, "yaw_amplitude", yaw_amplitude),
+    )
+    f_min, f_max = _number(what, "f_min", f_min), _number(what, "f_max", f_max)
+    ramp, start = _number(what, "ramp", ramp), _number(what, "start", start)
+    n_sines = _count(what, "n_sines", n_sines)
+    seed = _count(what, "seed", seed)
+    if not dt > 0:
+        raise InputError(f"excitation_command `dt` must be > 0 s, got {dt!r}")
+    samples = duration / dt + 1
+    if not samples <= MAX_SAMPLES:
         raise InputError(
-            "excitation_command needs duration > 2 ramp + start, amplitude >= 0, "
-            "0 < f_min < f_max and n_sines >= 1"
+            f"excitation_command `duration` = {duration:g} s at `dt` = {dt:g} s asks for "
+            f"{samples:.3g} samples, more than the limit of {MAX_SAMPLES:.0e} "
+            "(twmr.commands.MAX_SAMPLES)"
         )
+    if not n_sines * samples <= MAX_EXCITATION_VALUES:
+        raise InputError(
+            f"excitation_command `n_sines` = {n_sines} over {samples:.3g} samples asks for "
+            f"{n_sines * samples:.3g} sine values, more than the limit of "
+            f"{MAX_EXCITATION_VALUES:.0e} (twmr.identification.MAX_EXCITATION_VALUES)"
+        )
+    # Each condition names its field.
+    for ok, field, need in (
+        (duration > 2 * ramp + start, "duration", f"> 2 ramp + start = {2 * ramp + start:g} s"),
+        (amplitude >= 0, "amplitude", ">= 0"),
+        (0 < f_min < f_max, "f_min", f"in (0, f_max = {f_max:g}) Hz"),
+        (n_sines >= 1, "n_sines", ">= 1"),
+    ):
+        if not ok:
+            value = {"duration": duration, "amplitude": amplitude, "f_min": f_min}.get(
+                field, n_sines
+            )
+            raise InputError(f"excitation_command `{field}` must be {need}, got {value!r}")
     t = np.arange(0.0, duration + 0.5 * dt, dt)
     f = np.geomspace(f_min, f_max, 2 * n_sines)
     fd, fy = f[0::2], f[1::2]

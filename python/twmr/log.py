@@ -20,19 +20,21 @@ The format is documented in ``docs/log_format.md``.
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import math
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, BinaryIO
 
 import numpy as np
 import numpy.typing as npt
 
 from twmr import kinds
+from twmr._checks import number, open_regular, user_path
 from twmr._rust import core as _core
 from twmr.commands import Command, Hold, Samples, Step, Trapezoid
-from twmr.exceptions import ConfigError, InputError, InputTypeError
+from twmr.exceptions import ConfigError, InputError, InputTypeError, TwmrError
 from twmr.params import RobotParams
 from twmr.result import to_log_hook
 from twmr.sensing import sensor_meta
@@ -94,6 +96,14 @@ metadata gives ``encoder_counts``, the gear ratios and the noise levels)."""
 
 MAX_ROWS = 20_000_000
 """Logs longer than this (5.5 h at 1 kHz) are refused before they are read."""
+MAX_TIME = 1e12
+"""The largest ``|t|`` of a log (s; 31,700 years, so Unix times pass): beyond
+it a time is not seconds, and the filters' powers of the period overflow."""
+MAX_COLUMNS = 10_000
+"""Logs with more columns than this are refused (twmr's own have about 25)."""
+MAX_LINE = 64 * 2**20
+"""The longest comment, metadata or header line of a CSV log (characters)."""
+_MAX_BYTES = MAX_ROWS * 600
 
 _META_KEY = "twmr-log"
 
@@ -118,8 +128,8 @@ def _command_from_dict(d: dict[str, Any]) -> Command:
                 phi=None if phi is None else tuple(phi),
             )
     except (TypeError, KeyError) as e:
-        raise ConfigError(f"log metadata: bad command {d!r}: {e}") from None
-    raise ConfigError(f"log metadata: unknown command kind {kind!r}")
+        raise ConfigError(f"log metadata: bad {kind!r} command: {e}") from None
+    raise ConfigError(f"log metadata: unknown command kind {str(kind)[:40]!r}")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -169,8 +179,11 @@ class Log:
         # become lists) and a log compares equal to its file read back.
         try:
             meta = json.loads(json.dumps(dict(self.meta)))
-        except (TypeError, ValueError) as e:
+        except (TypeError, ValueError, RecursionError) as e:
             raise InputError(f"Log metadata must be JSON-serialisable: {e}") from None
+        if not isinstance(meta, dict):
+            raise InputTypeError("Log metadata must be a dict")
+        _check_meta(meta, "Log")
         object.__setattr__(self, "meta", meta)
 
     def __len__(self) -> int:
@@ -227,9 +240,14 @@ class Log:
     def robot(self) -> RobotParams | None:
         """The true robot of a simulated log (metadata ``robot``), else ``None``."""
         r = self.meta.get("robot")
+        if r is None:
+            return None
         # The robot that was simulated: valid then, whatever the
         # plausibility check says of it.
-        return None if r is None else RobotParams(**{**r, "allow_implausible": True})
+        try:
+            return RobotParams(**{**r, "allow_implausible": True})
+        except TwmrError as e:
+            raise ConfigError(f"log metadata `robot`: {e}") from None
 
     def true_state(self) -> F64 | None:
         """The ``true_*`` columns of a simulated log as (N, 8), else ``None``."""
@@ -289,8 +307,9 @@ def _pyarrow() -> tuple[Any, Any]:
 def validate(
     log: Log, *, source: str = "log", max_gap: float = 1.5, allow_nan: bool = False
 ) -> Log:
-    """Check a log: time strictly increasing, no gap longer than ``max_gap``
-    median periods, every required column finite (unless ``allow_nan``).
+    """Check a log: time strictly increasing and within ``+-MAX_TIME``, no
+    gap longer than ``max_gap`` median periods, every required column finite
+    (unless ``allow_nan``).
 
     Raises
     ------
@@ -301,6 +320,12 @@ def validate(
     t = log.t
     if len(t) < 2:
         raise InputError(f"{source}: a log needs at least 2 rows, got {len(t)}")
+    far = np.flatnonzero(np.abs(t) > MAX_TIME)
+    if far.size:
+        raise InputError(
+            f"{source}: column 't' is {t[far[0]]:g} s at row {far[0] + 1}, beyond +-{MAX_TIME:g} s "
+            "(twmr.log.MAX_TIME: times are seconds)"
+        )
     if not allow_nan:
         for name, col in log.columns().items():
             if name not in REQUIRED:
@@ -372,7 +397,7 @@ def read_log(path: str | os.PathLike[str], *, max_gap: float = 1.5, allow_nan: b
         Missing columns, non-monotonic time, a gap, a non-finite value (the
         message names the column and the row), or a log over :data:`MAX_ROWS`.
     """
-    p = Path(path)
+    p = user_path(path, "the log")
     src = str(p)
     if p.suffix == ".parquet":
         _, pq = _pyarrow()
@@ -393,22 +418,28 @@ def read_log(path: str | os.PathLike[str], *, max_gap: float = 1.5, allow_nan: b
         return validate(
             _from_columns(cols, meta, src), source=src, max_gap=max_gap, allow_nan=allow_nan
         )
-    try:
-        size = p.stat().st_size
-        f = p.open("r", encoding="utf-8")
-    except OSError as e:
-        raise ConfigError(f"{src}: cannot read the log: {e.strerror}") from None
+    # A regular file only (a FIFO would block, /dev/zero never end), read
+    # through a counter that stops at the limit even where the file's size
+    # says 0 (/proc).
+    raw_file = open_regular(p, "the log")
+    size = os.fstat(raw_file.fileno()).st_size
     # About 25 columns of up to 24 characters: refuse before reading.
-    if size > MAX_ROWS * 600:
-        f.close()
+    if size > _MAX_BYTES:
+        raw_file.close()
         raise InputError(f"{src}: {size} bytes, more than twmr reads ({MAX_ROWS} rows)")
+    f = io.TextIOWrapper(io.BufferedReader(_Bounded(raw_file, _MAX_BYTES, src)), encoding="utf-8")
     with f:
         meta_text: str | None = None
         header: list[str] | None = None
         line_no = 0
         try:
-            for line in f:
+            while line := f.readline(MAX_LINE + 1):
                 line_no += 1
+                if len(line) > MAX_LINE:
+                    raise ConfigError(
+                        f"{src}: line {line_no} is longer than {MAX_LINE} characters "
+                        "(twmr.log.MAX_LINE)"
+                    )
                 s = line.strip()
                 if not s:
                     continue
@@ -424,8 +455,14 @@ def read_log(path: str | os.PathLike[str], *, max_gap: float = 1.5, allow_nan: b
             raise ConfigError(f"{src}: cannot read the log: not UTF-8 text") from None
         if header is None:
             raise ConfigError(f"{src}: no header row (expected {', '.join(REQUIRED)})")
+        if len(header) > MAX_COLUMNS:
+            raise InputError(
+                f"{src}: {len(header)} columns, more than the {MAX_COLUMNS} twmr reads "
+                "(twmr.log.MAX_COLUMNS)"
+            )
         meta = _parse_meta(meta_text, src)
-        dup = sorted({c for c in header if header.count(c) > 1})
+        seen: set[str] = set()
+        dup = sorted({c for c in header if c in seen or seen.add(c)})  # type: ignore[func-returns-value]
         if dup:
             raise ConfigError(f"{src}: repeated column(s) {', '.join(dup)}")
         missing = [c for c in REQUIRED if c not in header]
@@ -436,6 +473,8 @@ def read_log(path: str | os.PathLike[str], *, max_gap: float = 1.5, allow_nan: b
             )
         try:
             data = np.loadtxt(f, delimiter=",", comments="#", ndmin=2, dtype=float)
+        except ConfigError:
+            raise  # the file grew past the limit while read
         except ValueError as e:
             raise ConfigError(
                 f"{src}: a value is not a number (after line {line_no}): {e}"
@@ -452,6 +491,45 @@ def read_log(path: str | os.PathLike[str], *, max_gap: float = 1.5, allow_nan: b
     )
 
 
+class _Bounded(io.RawIOBase):
+    """A binary file read through a count: more than ``limit`` bytes is a
+    :class:`~twmr.exceptions.ConfigError` (a file may grow, or declare a size
+    of 0)."""
+
+    def __init__(self, f: BinaryIO, limit: int, src: str) -> None:
+        self._f, self._left, self._src = f, limit, src
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, b: Any) -> int:
+        n = self._f.readinto(b)  # type: ignore[attr-defined]
+        self._left -= n
+        if self._left < 0:
+            raise ConfigError(f"{self._src}: more than {_MAX_BYTES} bytes, more than twmr reads")
+        return int(n)
+
+    def close(self) -> None:
+        self._f.close()
+        super().close()
+
+
+# The metadata fields twmr reads back, and the JSON type each must have
+# (None: may be null).
+_META_TYPES: dict[str, tuple[type, ...]] = {
+    "command": (dict, type(None)),
+    "reset_state": (list, type(None)),
+    "robot": (dict, type(None)),
+    "controller": (dict, type(None)),
+    "sensor": (dict, type(None)),
+}
+_CONTROLLER_TYPES: dict[str, tuple[type, ...]] = {
+    "kind": (str, type(None)),
+    "options": (dict, type(None)),
+    "model": (dict, type(None)),
+}
+
+
 def _parse_meta(text: str | None, src: str) -> dict[str, Any]:
     if text is None:
         return {}
@@ -459,9 +537,52 @@ def _parse_meta(text: str | None, src: str) -> dict[str, Any]:
         meta = json.loads(text)
     except json.JSONDecodeError as e:
         raise ConfigError(f"{src}: the {_META_KEY} metadata is not JSON: {e}") from None
+    except (ValueError, RecursionError):
+        # An integer of more than 4300 digits, or nesting deeper than
+        # Python's recursion limit.
+        raise ConfigError(
+            f"{src}: the {_META_KEY} metadata is not JSON twmr reads (nested too deeply, "
+            "or an integer too long)"
+        ) from None
     if not isinstance(meta, dict):
         raise ConfigError(f"{src}: the {_META_KEY} metadata must be a JSON object")
+    _check_meta(meta, src)
     return meta
+
+
+def _check_meta(meta: dict[str, Any], src: str) -> None:
+    """Refuse metadata whose fields that twmr reads back have the wrong JSON
+    type (``ConfigError`` naming the field)."""
+    tables = [("", meta, _META_TYPES)]
+    if isinstance(meta.get("controller"), dict):
+        tables.append(("controller.", meta["controller"], _CONTROLLER_TYPES))
+    for prefix, table, types in tables:
+        for key, kinds_ in types.items():
+            if key in table and not isinstance(table[key], kinds_):
+                raise ConfigError(
+                    f"{src}: the {_META_KEY} metadata `{prefix}{key}` must be "
+                    f"{_JSON_NAMES[kinds_[0]]}, got {_JSON_NAMES.get(type(table[key]), 'a value')}"
+                )
+    x = meta.get("reset_state")
+    if x is not None:
+        try:
+            if len(x) != 8:
+                raise InputError(f"8 numbers, got {len(x)}")
+            for i, v in enumerate(x):
+                number("", f"reset_state[{i}]", v)
+        except TwmrError as e:
+            raise ConfigError(f"{src}: the {_META_KEY} metadata `reset_state`: {e}") from None
+
+
+_JSON_NAMES: dict[type, str] = {
+    dict: "an object",
+    list: "an array",
+    str: "a string",
+    int: "a number",
+    float: "a number",
+    bool: "true or false",
+    type(None): "null",
+}
 
 
 # ------------------------------------------------------------------ from a run

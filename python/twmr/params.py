@@ -9,12 +9,11 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from pathlib import Path
 from typing import Any
 
-from twmr._checks import read_text
+from twmr._checks import check_toml, read_text, user_path
 from twmr._rust import core as _core
-from twmr.exceptions import ConfigError
+from twmr.exceptions import ConfigError, InputTypeError
 
 _D: dict[str, Any] = _core.default_params()
 
@@ -205,14 +204,20 @@ class RobotParams:
         twmr.exceptions.ParameterError
             A value out of range.
         """
+        if not isinstance(source, (str, os.PathLike)):
+            raise InputTypeError(
+                f"RobotParams.from_toml: expected a path or TOML text, got {type(source).__name__}"
+            )
         if isinstance(source, os.PathLike) or ("=" not in source and "\n" not in source):
-            path = Path(source)
+            path = user_path(source, "parameters")
             text = read_text(path, "parameters")
+            check_toml(text, str(path))
             try:
                 values = _core.params_from_toml(text)
             except ConfigError as e:
                 raise ConfigError(f"{path}: {e}") from None
         else:
+            check_toml(source, "parameters")
             values = _core.params_from_toml(source)
         return cls(**values, allow_implausible=allow_implausible)
 

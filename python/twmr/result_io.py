@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from twmr import config
+from twmr._checks import open_regular, user_path
 from twmr.controllers import _plain
 from twmr.exceptions import ConfigError, TwmrError
 from twmr.params import RobotParams
@@ -82,7 +83,7 @@ def to_csv(result: SimResult, path: str | os.PathLike[str]) -> Path:
     """Write the log as CSV: a header row of the names of :data:`twmr.result.COLUMNS`
     (SI units, angles in rad), then one row per tick at full precision;
     returns the path."""
-    p = Path(path)
+    p = user_path(path, "the CSV")
     cols = result.columns()
     table = np.column_stack(list(cols.values()))
     try:
@@ -99,7 +100,7 @@ def save(result: SimResult, path: str | os.PathLike[str]) -> Path:
     """Save as a compressed ``.npz``: every array exactly, the scenario
     (as a scenario file, with the controller, its options and model), the
     metrics and the twmr version. :func:`load` reads it back."""
-    p = Path(path)
+    p = user_path(path, "the result")
     model = result.controller_model
     meta = {
         "format": _FORMAT,
@@ -148,7 +149,7 @@ def load(cls: type[SimResult], path: str | os.PathLike[str]) -> SimResult:
         Not a file that :meth:`save` wrote, unreadable, corrupt, or too
         large; no other exception escapes for a bad file.
     """
-    p = Path(path)
+    p = user_path(path, "the result")
     try:
         return _load(cls, p)
     except ConfigError:
@@ -163,13 +164,17 @@ def _load(cls: type[SimResult], p: Path) -> SimResult:
     def bad(why: str) -> ConfigError:
         return ConfigError(f"{p}: {why}")
 
+    # A regular file only (a FIFO would block, /dev/zero never end).
+    fileobj = open_regular(p, "the result")
     try:
-        zf = zipfile.ZipFile(p)
+        zf = zipfile.ZipFile(fileobj)
     except OSError as e:
+        fileobj.close()
         raise bad(f"cannot read the result: {e.strerror or e}") from None
     except (zipfile.BadZipFile, ValueError):
+        fileobj.close()
         raise bad("cannot read the result: not an npz file") from None
-    with zf:
+    with fileobj, zf:
         infos = {i.filename: i for i in zf.infolist()}
         names = {n[:-4] for n in infos if n.endswith(".npy")}
         if set(infos) != {n + ".npy" for n in names} or "meta" not in names:
@@ -251,7 +256,10 @@ def _load(cls: type[SimResult], p: Path) -> SimResult:
     model = meta.get("controller_model")
     if model is not None and not isinstance(model, dict):
         raise bad("stored metadata `controller_model` is of the wrong type")
-    stored = config.loads(meta["scenario"], source=f"{p} (stored scenario)")
+    # The stored scenario is untrusted text: it may name no file (a saved
+    # result holds its command's samples inline), so loading reads nothing
+    # but this file.
+    stored = config.loads(meta["scenario"], source=f"{p} (stored scenario)", files=False)
     try:
         controller_model = None if model is None else RobotParams(**model)
     except TwmrError as e:

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from twmr._checks import count as _count
 from twmr._checks import number as _number
 from twmr._hooks import Hook
 from twmr.commands import Command, Hold, Samples, Step, Trapezoid
@@ -129,7 +130,13 @@ class Scenario:
             raise InputError(f"Scenario `duration` must be > 0 s, got {duration!r}")
         _set(self, "duration", duration)
         if self.initial_state is not None:
-            x = np.asarray(self.initial_state, dtype=float)
+            x = np.asarray(self.initial_state)
+            if x.dtype.kind not in "iuf":
+                # Complex values would lose their imaginary part, strings be parsed.
+                raise InputTypeError(
+                    f"Scenario `initial_state` must be 8 real numbers, got dtype {x.dtype}"
+                )
+            x = x.astype(float)
             if x.shape != (8,):
                 raise InputError(
                     f"Scenario `initial_state` must have length 8, got shape {x.shape}"
@@ -176,11 +183,9 @@ class Scenario:
         _set(self, "fall_angle", angle)
         for name in ("gyro_noise", "pitch_noise"):
             _set(self, name, _number("Scenario", name, getattr(self, name), minimum=0.0))
-        for name in ("encoder_counts", "sensor_seed"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
-                raise InputError(f"Scenario `{name}` must be a whole number >= 0, got {v!r}")
-            _set(self, name, int(v))
+        # The sensor model's encoder counts are a u32, its seed a u64.
+        for name, most in (("encoder_counts", 2**32 - 1), ("sensor_seed", 2**64 - 1)):
+            _set(self, name, _count("Scenario", name, getattr(self, name), maximum=most))
         if not isinstance(self.one_tick_delay, (bool, np.bool_)):
             raise InputTypeError(
                 f"Scenario `one_tick_delay` must be True or False, got {self.one_tick_delay!r}"

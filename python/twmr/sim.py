@@ -11,7 +11,7 @@ from typing import Any
 
 from twmr._rust import core as _core
 from twmr.controllers import PfcController, _Controller
-from twmr.exceptions import InputTypeError
+from twmr.exceptions import InputError, InputTypeError
 from twmr.result import SimResult
 from twmr.scenario import Scenario
 
@@ -96,7 +96,16 @@ def simulate_batch(
     thread count. A controller built without a model believes each
     scenario's robot without its load, as in :func:`twmr.simulate`.
     """
+    if isinstance(scenarios, (str, bytes)) or not isinstance(scenarios, Iterable):
+        raise InputTypeError(
+            f"`scenarios` must be a sequence of twmr.Scenario, got {type(scenarios).__name__}"
+        )
     scs = list(scenarios)
+    for i, s in enumerate(scs):
+        if not isinstance(s, Scenario):
+            raise InputTypeError(
+                f"`scenarios[{i}]` must be a twmr.Scenario, got {type(s).__name__}"
+            )
     one = isinstance(controllers, str) or not isinstance(controllers, Iterable)
     ctrls = [controllers] * len(scs) if one else list(controllers)
     for c in ctrls:
@@ -105,10 +114,12 @@ def simulate_batch(
                 "`controllers` must be a twmr controller (e.g. twmr.PfcController()) or one "
                 f"per scenario, got {type(c).__name__} {c!r}"
             )
+    if len(ctrls) != len(scs):
+        raise InputError(
+            f"`controllers` must be one controller or one per scenario ({len(scs)}), "
+            f"got {len(ctrls)}"
+        )
     # As simulate: a controller without a model believes each scenario's robot.
-    ctrls = [
-        c.for_robot(s.params) if hasattr(c, "for_robot") else c
-        for c, s in zip(ctrls, scs, strict=False)
-    ]
+    ctrls = [c.for_robot(s.params) for c, s in zip(ctrls, scs, strict=True)]
     outs = _core.simulate_batch([s.to_dict() for s in scs], ctrls, threads)
     return [_result(o, s, c) for o, s, c in zip(outs, scs, ctrls, strict=True)]

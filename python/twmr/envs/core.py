@@ -42,7 +42,7 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from twmr._rust import core as _core
-from twmr.exceptions import InputError
+from twmr.exceptions import InputError, InputTypeError
 from twmr.params import RobotParams
 from twmr.plant import Plant
 
@@ -60,6 +60,21 @@ MAX_ERROR = 2.0
 OBS_SIZE = 10
 MAX_ROBOTS = 1_000_000
 """Most robots a :class:`TwmrVectorEnv` holds (8 floats each, plus params)."""
+
+
+def _action(action: npt.ArrayLike, shape: tuple[int, ...]) -> F64:
+    """``action`` as a float64 array of ``shape``: real numbers only (numpy
+    would drop an imaginary part or parse a string), of that many values."""
+    try:
+        a = np.asarray(action)
+    except (TypeError, ValueError):
+        raise InputTypeError(f"the action must be an array of shape {shape}") from None
+    if a.dtype.kind not in "iuf":
+        raise InputTypeError(f"the action must be real numbers, got dtype {a.dtype}")
+    if a.size != math.prod(shape):
+        raise InputError(f"the action must have shape {shape}, got {a.shape}")
+    out: F64 = a.astype(np.float64, copy=False).reshape(shape)
+    return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -279,7 +294,7 @@ class _Robots:
     def step(
         self, action: npt.ArrayLike
     ) -> tuple[F64, npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
-        a = np.asarray(action, dtype=np.float64).reshape(self.n, 3)
+        a = _action(action, (self.n, 3))
         if not np.all(np.isfinite(a)):
             raise InputError("the action must be finite")
         a = np.clip(a, -1.0, 1.0)
@@ -387,7 +402,7 @@ class TwmrEnv(gymnasium.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         faster than numpy on arrays of one; the same operations in the same
         order, so bit-identical to the vector env, as a test checks)."""
         r = self._robots
-        a = np.asarray(action, dtype=np.float64).reshape(3).tolist()
+        a = _action(action, (3,)).tolist()
         if not all(math.isfinite(v) for v in a):
             raise InputError("the action must be finite")
         a = [max(-1.0, min(1.0, v)) for v in a]
@@ -483,7 +498,7 @@ class TwmrVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.float32], 
         dict[str, Any],
     ]:
         r = self._robots
-        a = np.array(actions, dtype=np.float64).reshape(self.num_envs, 3)
+        a = _action(actions, (self.num_envs, 3)).copy()
         was_done = self._done.copy()
         a[was_done] = 0.0
         reward, term, trunc = r.step(a)
