@@ -73,6 +73,9 @@ enum TwmrStatus
   // The option applies only with another option's value (e.g.
   // `load_update_period` needs `load_estimation` = `"continuous"`).
   TWMR_STATUS_OPTION_NEEDS = 12,
+  // Finite inputs gave a non-finite result (a plant step with a torque
+  // far beyond the model's range): the output is left unwritten.
+  TWMR_STATUS_NON_FINITE_RESULT = 13,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -593,7 +596,7 @@ TwmrStatus twmr_controller_tick(TwmrController *controller,
                                 double *tau_out);
 
 // One tick at time `t` (s) from the encoders and an IMU's raw channels,
-// as `Controller::tick_imu` of twmr-core (Python's `tick_imu`): the
+// as `Controller::tick_imu` of twmr-core (Python's `tick(t, encoders, imu)`): the
 // controller estimates the pitch and its rate itself from the gyro and the
 // accelerometer (a complementary filter with a gyro-bias state, the
 // accelerometer compensated for the robot's own acceleration; the options
@@ -698,6 +701,8 @@ TwmrStatus twmr_plant_equilibrium(const TwmrPlant *plant,
 // The same arithmetic as the Rust simulator's substep, so a loop of these
 // reproduces `twmr.simulate` bit for bit.
 // Errors: `TWMR_STATUS_NON_FINITE` (state, torque, push),
+// `TWMR_STATUS_NON_FINITE_RESULT` (finite inputs the model cannot integrate,
+// e.g. a torque of 1e308 N m: `state_out` is left as it was),
 // `TWMR_STATUS_INVALID_ARGUMENT` (dt, integrator), `TWMR_STATUS_NULL_POINTER`.
 //
 // # Safety
