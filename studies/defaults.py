@@ -282,7 +282,7 @@ def run_cell(kind: str, options: dict[str, Any], cell: Cell) -> dict[str, Any]:
     if cell.mujoco:
         from twmr import mujoco_check as mc
 
-        r = mc.run_closed_loop(cell.scenario, c, odometry=True)
+        r = mc.run_closed_loop(cell.scenario, c, odometry=True, stop_on_fall=True)
         m = _metrics(np.asarray(r.t), np.asarray(r.state), cell.scenario, np.asarray(r.tau))
     else:
         res = twmr.simulate(cell.scenario, c)

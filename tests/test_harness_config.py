@@ -147,7 +147,7 @@ def _err(text, tmp_path=None):
         ),
         ('[pfc]\nconstraint = "clip"', "run.toml: pfc.constraint: unknown constraint `clip`"),
         ("[cascade]\nn_h = 2", "run.toml: cascade.n_h: unknown CascadeController option `n_h`"),
-        ("[pfc]\nload_update_period = 5", "run.toml: pfc.load_update_period: option"),
+        ("[controller]\nload_update_period = 5", "run.toml: controller.load_update_period: option"),
         (
             '[[events]]\nkind = "push"\ntime = 1',
             "run.toml: events[0].force: missing (expected a number)",

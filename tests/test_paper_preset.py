@@ -50,12 +50,13 @@ def test_pitch_command_49_mirrors_the_balanced_lean():
 
 
 def test_scenario_file_carries_the_printed_forms(tmp_path):
-    # A scenario file's [pfc] table passes the options through; the run with
+    # A scenario file's [pfc] table (the PFC's own options) and [controller]
+    # table (those every kind has) pass the options through; the run with
     # them differs from the default one (the (24) sign acts through E_M in
     # the prediction, which the default design uses).
     text = (
-        "duration = 3.0\n[pfc]\n"
-        'e_m_sign = "paper_24"\npitch_command = "paper_49"\nobserver_gain = "printed"\n'
+        'duration = 3.0\n[pfc]\ne_m_sign = "paper_24"\n'
+        '[controller]\npitch_command = "paper_49"\nobserver_gain = "printed"\n'
     )
     f = config.loads(text)
     c = f.make_controller()
@@ -69,7 +70,7 @@ def test_scenario_file_carries_the_printed_forms(tmp_path):
     n = min(len(a.t), len(b.t))
     assert (a.command[:n] != b.command[:n]).any()
     with pytest.raises(ConfigError, match="pitch_command"):
-        config.loads('[pfc]\npitch_command = "sideways"\n')
+        config.loads('[controller]\npitch_command = "sideways"\n')
 
 
 def test_paper_preset_falls_on_another_robot_too():

@@ -239,6 +239,16 @@ class PfcController(_Controller):
         applied force, unbiased by an unknown load at rest; ``"balance"``: the
         linearized balance), and a traction bound ``mu_hat`` on the force
         limit (37) (default ``inf``: none).
+    slip_force_factor, slip_traction, slip_time_constant, max_slip_time, slip_onset_time
+        Traction control while a slip lasts: the factor on the wheel force
+        (0.5), a bound on it by a friction coefficient times the believed
+        weight (``slip_traction``, default 0.5, ``inf``: the factor alone), the
+        time constant of the speed estimate's pull to the encoders (s), the
+        longest slip (s), and the onset rule's time constant (s).
+    pitch_rate_time_constant
+        The fused pitch rate the law acts on (s, >= 0): the gyro below
+        ``1/T``, the last tick's pitch acceleration integrated above it (no
+        lag); 0 (default for the PFC): the gyro as measured.
     attitude_time_constant, gyro_bias_time_constant, attitude_compensation
         The attitude estimator of a tick given raw IMU channels
         (``tick(t, encoders, imu)``, or a scenario's ``[sensors.imu]``):

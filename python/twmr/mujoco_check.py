@@ -551,6 +551,7 @@ def run_closed_loop(
     contact: Contact | None = None,
     odometry: bool = False,
     sensors: bool = True,
+    stop_on_fall: bool = False,
 ) -> Run:
     """Run ``controller`` through ``tick()`` on ``scenario``'s robot.
 
@@ -571,7 +572,9 @@ def run_closed_loop(
     false the controller is given the exact state whatever the scenario's
     sensor model (as before the sensor model was applied here; events still
     apply). ``controller`` is reset here. The log holds the true state either
-    way.
+    way. With ``stop_on_fall`` the run ends at the first tick whose
+    ``|theta_p|`` exceeds the scenario's fall angle (as :func:`twmr.simulate`
+    ends), else it runs to the scenario's duration.
     """
     from twmr.sensing import Sensors
 
@@ -612,6 +615,9 @@ def run_closed_loop(
             rolls.append(robot.roll())
             slips.append(robot.slip())
             trac.append(robot.traction())
+            if stop_on_fall and abs(x[2]) > scenario.fall_angle:
+                # The fallen state is logged, as the simulator's fall time is.
+                break
             u = events.torque(t, u)
             if events.pushes:
                 for s in range(sub):

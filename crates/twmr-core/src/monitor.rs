@@ -20,7 +20,8 @@
 //!   follow its pitch), or right after a drop of the speed that no force of
 //!   the robot could give (`|delta d'| > 2 f_d^limit / m_n11 * Ts`: at
 //!   cruise the pitch rate is near 0, but the encoder's speed falls to 0 at
-//!   once).
+//!   once; with the speed estimate of slip detection or the fused speed
+//!   running, its smooth speed above that bound when the encoders stop).
 //!
 //! A flag is raised once its rule has held for `stale_ticks` ticks, so the
 //! detection latency is `stale_ticks` ticks; it latches until reset, and
@@ -240,6 +241,9 @@ pub struct Monitor {
     /// The current run of repeated encoders has seen a rotation or an
     /// impossible drop of the speed.
     enc_evidence: bool,
+    /// The pitch rate summed over the current run of repeated encoders
+    /// (rad/s), for the rotation rule on raw channels.
+    enc_rotation: f64,
     active: Active,
     /// Dead-reckoned `(d, d')` (m, m/s), integrated from the last moving
     /// sample during a run of repeated encoders.
@@ -273,6 +277,7 @@ impl Monitor {
             imu: 0,
             enc: 0,
             enc_evidence: false,
+            enc_rotation: 0.0,
             active: Active::default(),
             reckoned: (0.0, 0.0),
             ts,
@@ -357,12 +362,34 @@ impl Monitor {
         if enc_run {
             if self.enc == 0 {
                 // The first tick of the run: did the speed fall to 0 at once?
-                self.enc_evidence = (c[4] - pc[4]).abs() > self.max_dv;
+                // With the speed estimate running (slip detection or the
+                // fused speed), from its smooth speed of the last tick: the
+                // differenced speed of quantized encoders at rest jumps
+                // between 0 and a count or two per tick, no drop a force
+                // gave, and with raw IMU channels (the wheels' travel without
+                // the pitch in it) their positions repeat at rest. Twice the
+                // bound: the estimate itself wanders at rest by the force's
+                // noise integrated (about a quarter of the bound with a
+                // 0.01 rad/s gyro on the reference robot).
+                self.enc_evidence = if self.estimating {
+                    self.estimate.1.abs() > 2.0 * self.max_dv
+                } else {
+                    (c[4] - pc[4]).abs() > self.max_dv
+                };
                 self.reckoned = (p[0], p[4]);
+                self.enc_rotation = 0.0;
             }
-            // The rotation from the pitch rate acted on (with a raw IMU, the
-            // gyro less its bias estimate).
-            self.enc_evidence |= x[6].abs() > self.opts.rotation_rate;
+            // The rotation, from the pitch rate acted on. With the encoders'
+            // own channels (a raw IMU: the wheels' travel without the pitch
+            // in it, which the gyro's noise does not move) the rate averaged
+            // over the run: at 1024 counts a balancing body turns by about a
+            // count in the 10 ticks of the rule, and one tick of a 0.01 rad/s
+            // gyro's noise on a body turning at 0.03 rad/s is over 0.05.
+            if c[2].to_bits() == x[2].to_bits() {
+                self.enc_evidence |= x[6].abs() > self.opts.rotation_rate;
+            } else {
+                self.enc_rotation += x[6];
+            }
             // Semi-implicit Euler from the last moving sample.
             let dv = Self::speed_change(a(), x, &p, self.ts);
             let (d, v) = self.reckoned;
@@ -373,10 +400,12 @@ impl Monitor {
         }
         self.enc = bump(self.enc, enc_run);
         let n = self.opts.stale_ticks;
+        let turned = enc_run
+            && (self.enc_rotation / f64::from(self.enc.max(1))).abs() > self.opts.rotation_rate;
         self.active = Active {
             frozen: self.all >= n,
             imu: self.imu >= n,
-            encoders: self.enc >= n && self.enc_evidence,
+            encoders: self.enc >= n && (self.enc_evidence || turned),
             slipping: self.active.slipping,
         };
         status.frozen |= self.active.frozen;
@@ -384,6 +413,17 @@ impl Monitor {
         status.encoders_stale |= self.active.encoders;
         self.prev = Some((*x, *c));
         if self.active.encoders && self.opts.dead_reckoning {
+            // Stale, not slipping: the speed estimate follows the reckoning,
+            // and a slip the stop looked like (the encoders' speed fell to 0
+            // at once) ends without an offset. Otherwise the estimate, left
+            // at the stop, would count the distance the encoders make up
+            // when they resume as spin, and subtract it.
+            if self.estimating {
+                self.estimate = self.reckoned;
+                self.fast = self.reckoned.1;
+            }
+            self.active.slipping = false;
+            self.slip_ticks = 0;
             return Some(self.reckoned);
         }
         if self.opts.slip_speed.is_finite() || self.opts.speed_estimate == SpeedEstimate::Fused {
