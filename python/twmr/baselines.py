@@ -92,7 +92,10 @@ class MpcController(_Controller):
         As for :class:`~twmr.PfcController`.
     preset : {"default", "ideal"}
         ``"default"``: the robot-ready defaults (``docs/defaults.md``), with
-        the sensing options of :class:`~twmr.PfcController`'s default.
+        the sensing options of :class:`~twmr.PfcController`'s default and the
+        fused pitch rate ``pitch_rate_time_constant=0.01`` (the gyro below
+        100 rad/s, the MPC's own pitch acceleration integrated above it: its
+        torque noise on noisy sensors about a seventh).
         ``"ideal"``: the defaults before them, for exact measurements.
     horizon, block : int
         Blocks in the horizon (the QP's variables) and ticks per block: the

@@ -248,7 +248,8 @@ class PfcController(_Controller):
     pitch_rate_time_constant
         The fused pitch rate the law acts on (s, >= 0): the gyro below
         ``1/T``, the last tick's pitch acceleration integrated above it (no
-        lag); 0 (default for the PFC): the gyro as measured.
+        lag); 0 (the default of the PFC, the cascade and the LQR; the MPC's is
+        0.01 s): the gyro as measured.
     attitude_time_constant, gyro_bias_time_constant, attitude_compensation
         The attitude estimator of a tick given raw IMU channels
         (``tick(t, encoders, imu)``, or a scenario's ``[sensors.imu]``):

@@ -195,11 +195,11 @@ pub struct SharedOptions {
     /// complementary filter of the gyro below `1 / T` and, above it, the
     /// last tick's limited pitch acceleration `u~` integrated (SPADO's model
     /// (16) makes `theta_p''` follow `u~`), so the gyro's noise is filtered
-    /// without the lag of a low-pass. 0 (the PFC's default): the gyro as
-    /// measured. `docs/defaults.md`: it takes the LQR's and the MPC's torque
-    /// noise on noisy sensors down three- to sixfold, and makes the PFC
-    /// oscillate (its rate gain, about 2.5 times the LQR's, closes a fast
-    /// loop through the filter). Not in the paper.
+    /// without the lag of a low-pass. 0 (the default but the MPC's): the
+    /// gyro as measured. The study of `docs/defaults.md` chose 10 ms for the
+    /// MPC (its torque noise on what a robot measures about a seventh), and
+    /// none for the PFC and the LQR, which it makes fall or miss on some of
+    /// its cells. Not in the paper.
     pub pitch_rate_time_constant: f64,
     /// The attitude estimator that turns an IMU's raw channels into the
     /// pitch and its rate ([`crate::attitude`]; not in the paper), used by
@@ -252,9 +252,11 @@ impl Default for SharedOptions {
     /// [`SharedOptions::ideal`] with the sensing a robot needs on its own
     /// measurements (encoder odometry, quantized encoders, a noisy biased
     /// gyro, a slipping floor), chosen by the study of `docs/defaults.md`:
-    /// slip detection and traction control (`slip_speed` 0.3 m/s), the fused
-    /// speed ([`crate::monitor::SpeedEstimate::Fused`]: the differenced
-    /// encoders' noise filtered) on the force model
+    /// slip detection and traction control (`slip_speed` 0.3 m/s, the wheel
+    /// force bounded by `slip_traction` 0.5 times the believed weight while a
+    /// slip lasts), the fused speed
+    /// ([`crate::monitor::SpeedEstimate::Fused`]: the differenced encoders'
+    /// noise filtered) on the force model
     /// ([`crate::monitor::AccelerationModel::Force`]: an unknown load does
     /// not bias it).
     fn default() -> Self {
@@ -262,6 +264,7 @@ impl Default for SharedOptions {
         Self {
             monitor: MonitorOptions {
                 slip_speed: 0.3,
+                slip_traction: 0.5,
                 speed_estimate: crate::monitor::SpeedEstimate::Fused,
                 acceleration_model: AccelerationModel::Force,
                 ..ideal.monitor

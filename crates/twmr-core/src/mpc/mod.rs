@@ -132,10 +132,16 @@ pub struct MpcOptions {
 impl Default for MpcOptions {
     /// The robot-ready defaults, chosen by the study of `docs/defaults.md`:
     /// [`MpcOptions::ideal`] with the robot-ready shared options
-    /// ([`SharedOptions::default`]).
+    /// ([`SharedOptions::default`]) and the fused pitch rate of 10 ms
+    /// ([`SharedOptions::pitch_rate_time_constant`]: the MPC acts on the
+    /// gyro below 100 rad/s and on its own pitch acceleration above, which
+    /// takes its torque noise on noisy sensors down about sevenfold).
     fn default() -> Self {
         Self {
-            shared: SharedOptions::default(),
+            shared: SharedOptions {
+                pitch_rate_time_constant: 0.01,
+                ..SharedOptions::default()
+            },
             ..Self::ideal()
         }
     }
