@@ -43,7 +43,8 @@ def test_printed_design_is_unstable_and_the_default_stable_in_the_map(dmap):
 
 def test_recommendation_for_the_paper_load_is_the_default():
     # Without integral action the rule takes the smallest static offset over
-    # the designs robust to B3 errors of +-10 %: twmr's default.
+    # the designs robust to B3 errors of +-10 %: the design of
+    # preset="ideal" (twmr's default before the robot-ready one).
     rec = analysis.recommend_design(load_mass=3.0)
     assert rec["options"] == {
         "n_h": 2,
@@ -53,21 +54,22 @@ def test_recommendation_for_the_paper_load_is_the_default():
         "b3_scale": 1.15,
     }
     assert rec["worst_decay_rate"] <= -1.0 and rec["decay_rate"] <= rec["worst_decay_rate"]
-    # ... which is what PfcController() builds.
+    # ... which is what PfcController(preset="ideal") builds.
     default, chosen = (
-        twmr.PfcController(twmr.RobotParams()),
-        twmr.PfcController(twmr.RobotParams(), **rec["options"]),
+        twmr.PfcController(twmr.RobotParams(), preset="ideal"),
+        twmr.PfcController(twmr.RobotParams(), preset="ideal", **rec["options"]),
     )
     np.testing.assert_array_equal(default.gains()["kx"], chosen.gains()["kx"])
     # With the disturbance state (offset_free=True) the offset is gone
     # for every design, so the rule asks for robustness to B3 errors of
     # +-20 % and takes the fastest: the slower reference trajectory of
-    # T_CLRT = 0.6 s, that of preset="offset_free".
+    # T_CLRT = 0.6 s, that of preset="offset_free" and of the default.
     fast = analysis.recommend_design(load_mass=3.0, offset_free=True, t_clrt=[0.4, 0.5, 0.6, 0.7])
     assert fast["options"]["t_clrt"] == 0.6 and fast["worst_decay_rate"] <= -1.0
     assert fast["options"]["offset_free"] == "disturbance"
-    preset = twmr.PfcController(twmr.RobotParams(), preset="offset_free")
-    assert preset.gains()["coincidence_points"] == [300, 600]
+    for preset in ("offset_free", "default"):
+        c = twmr.PfcController(twmr.RobotParams(), preset=preset)
+        assert c.gains()["coincidence_points"] == [300, 600]
     with pytest.raises(twmr.exceptions.InputError):
         analysis.recommend_design(min_worst_decay=1e3, t_clrt=[0.4])
     with pytest.raises(twmr.exceptions.InputError):

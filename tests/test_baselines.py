@@ -53,7 +53,9 @@ def test_mpc_tracks_the_start_of_the_paper_scenario():
 def test_mpc_handles_a_tight_force_limit_that_makes_the_lqr_fall():
     # With 0.1 N m per wheel motor (f_d^limit = 40 N) the constraint binds
     # during the start of the command as given (shaping off): the MPC plans
-    # within it and stays up; the LQR, saturated, falls.
+    # within it and stays up; the LQR on the balanced reference (its former
+    # default, preset="ideal"), saturated, falls, and on the stable inversion
+    # of the previewed command (its default) it stays up.
     truth = twmr.RobotParams(wheel_torque_limit=0.1)
     sc = twmr.scenarios.paper().replace(params=truth, duration=2.0)
     model = truth.replace(load_mass=0.0)
@@ -61,7 +63,8 @@ def test_mpc_handles_a_tight_force_limit_that_makes_the_lqr_fall():
     assert not r.fallen
     assert np.all(np.abs(r.f_d) <= r.f_limit * (1 + 1e-12))
     assert np.any(np.abs(r.f_d) >= r.f_limit * (1 - 1e-4))
-    assert twmr.simulate(sc, twmr.LqrController(model, shaping=False)).fallen
+    assert twmr.simulate(sc, twmr.LqrController(model, preset="ideal", shaping=False)).fallen
+    assert not twmr.simulate(sc, twmr.LqrController(model, shaping=False)).fallen
     # Shaping slows the paper's 1.5 m/s^2 down to what 40 N allows
     # (docs/shaping.md), and the LQR stays up too.
     shaped = twmr.simulate(sc, twmr.LqrController(model))

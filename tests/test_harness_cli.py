@@ -62,17 +62,19 @@ def test_reproduce_writes_the_figures_at_their_size(reproduced):
 def test_reproduce_metrics_are_those_of_simulate(reproduced):
     out, _ = reproduced
     rows = {r["run"]: r for r in csv.DictReader((out / "metrics.csv").open(encoding="utf-8"))}
-    pfc = twmr.simulate(twmr.scenarios.paper(), twmr.PfcController()).metrics()
+    # The reproduction's PFC is preset="ideal" (its figures do not move with
+    # the robot-ready defaults), and the defaults' run is reported beside it.
+    pfc = twmr.simulate(twmr.scenarios.paper(), twmr.PfcController(preset="ideal")).metrics()
+    default = twmr.simulate(twmr.scenarios.paper(), twmr.PfcController()).metrics()
     cascade = twmr.simulate(twmr.scenarios.paper(), twmr.CascadeController()).metrics()
-    for key, m in (("pfc", pfc), ("cascade", cascade)):
+    for key, m in (("pfc", pfc), ("pfc_default", default), ("cascade", cascade)):
         for name, value in m.items():
             if name in rows[key]:
                 got = float(rows[key][name])
                 assert got == value or (np.isnan(got) and np.isnan(value)), (key, name)
     summary = (out / "summary.md").read_text(encoding="utf-8")
     rms = pfc["rms_position_error"]
-    row = f"| PFC (default) | the proposed method, twmr's defaults | {rms:.4f} |"
-    assert row in summary
+    assert f'| PFC (preset="ideal") | ' in summary and f"| {rms:.4f} |" in summary
 
 
 def test_simulate_writes_plot_csv_and_npz(tmp_path):

@@ -41,17 +41,19 @@ def test_the_slip_tables_friction_06_column_is_a_fresh_run() -> None:
 @pytest.mark.parametrize("mu", [1.0, 0.6])
 def test_slip_detection_keeps_another_robot_up(mu: float) -> None:
     # A robot with a 14 kg body, 3 kg unknown, odometry on the slip model:
-    # the default PFC falls in the first second; the offset-free PFC with
-    # slip detection sees the slip and stays within 3 cm.
+    # the PFC for exact measurements (preset="ideal", the former default)
+    # falls in the first second; the offset-free PFC with slip detection sees
+    # the slip and stays within 3 cm, and so does the robot-ready default.
     study = _study()
     p = twmr.RobotParams(body_mass=14.0, body_inertia=(0.42, 0.42, 0.07))
     sc = study.ss.slip_scenario(mu).replace(params=p)
-    plain = twmr.simulate(sc, twmr.PfcController())
+    plain = twmr.simulate(sc, twmr.PfcController(preset="ideal"))
     assert plain.fallen and plain.fall_time < 1.0
-    r = twmr.simulate(sc, twmr.PfcController(preset="offset_free", slip_speed=0.3))
-    assert not r.fallen and r.status["wheel_slip"]
-    m = study.ss._summary(np.asarray(r.t), np.asarray(r.state), sc)
-    assert m["rms"] <= 0.03 and m["final"] <= 0.03
+    for c in (twmr.PfcController(preset="offset_free", slip_speed=0.3), twmr.PfcController()):
+        r = twmr.simulate(sc, c)
+        assert not r.fallen and r.status["wheel_slip"], c
+        m = study.ss._summary(np.asarray(r.t), np.asarray(r.state), sc)
+        assert m["rms"] <= 0.03 and m["final"] <= 0.03, c
 
 
 # The targets for a robot with encoders, with noisy sensors besides: at most 5 % of ticks at

@@ -20,16 +20,19 @@ def test_a_wrong_body_mass_leaves_an_offset_only_without_integral_action():
     # The model believes a body 30 % heavier than it is and no load: the
     # balance pitch it predicts is wrong, so the plain PFC's fixed point is
     # off the command (its static offset); the disturbance state absorbs the
-    # model's acceleration error, so its fixed point is on the command.
+    # model's acceleration error, so its fixed point is on the command. (The
+    # plain PFC is preset="ideal", the design without integral action; the
+    # default has the disturbance state.)
     sc = twmr.scenarios.paper().replace(params=OTHER, duration=30.0)
     belief = OTHER.replace(body_mass=OTHER.body_mass * 1.3, load_mass=0.0)
-    plain = twmr.simulate(sc, twmr.PfcController(belief))
-    free = twmr.simulate(sc, twmr.PfcController(belief, offset_free="disturbance"))
+    plain = twmr.simulate(sc, twmr.PfcController(belief, preset="ideal"))
+    free = twmr.simulate(sc, twmr.PfcController(belief, preset="ideal", offset_free="disturbance"))
     preset = twmr.simulate(sc, twmr.PfcController(belief, preset="offset_free"))
-    assert not (plain.fallen or free.fallen or preset.fallen)
+    default = twmr.simulate(sc, twmr.PfcController(belief))
+    assert not (plain.fallen or free.fallen or preset.fallen or default.fallen)
     off = plain.metrics()["final_position_error"]
     assert off > 0.01
-    for r in (free, preset):
+    for r in (free, preset, default):
         assert r.metrics()["final_position_error"] < min(2e-3, 0.1 * off)
 
 

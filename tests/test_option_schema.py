@@ -37,8 +37,23 @@ BEFORE = {
 }
 # Options added since, each with what it is for: every kind shares
 # them.
-# for a robot with encoders: the fused speed and the slip onset rule (twmr_core::monitor)
-ADDED = {"speed_estimate", "slip_onset_time"}
+# for a robot with encoders: the fused speed and the slip onset rule (twmr_core::monitor),
+# the acceleration model it integrates, the force bound while a slip lasts and the fused
+# pitch rate; for a robot with a raw IMU: the attitude estimator (twmr_core::attitude)
+ADDED = {
+    "speed_estimate",
+    "slip_onset_time",
+    "acceleration_model",
+    "slip_traction",
+    "pitch_rate_time_constant",
+    "attitude_time_constant",
+    "gyro_bias_time_constant",
+    "attitude_compensation",
+    "accel_time_constant",
+    "imu_height",
+}
+# And per kind: the presets of the LQR and the MPC ("default", "ideal").
+ADDED_TO = {"pfc": set(), "cascade": set(), "lqr": {"preset"}, "mpc": {"preset"}}
 
 # A robot other than the reference one: heavier body, shorter arm.
 OTHER = twmr.RobotParams(body_mass=14.0, body_com_height=0.3, arm_mass=1.5, arm_com_length=0.15)
@@ -50,7 +65,7 @@ def _names(kind: str) -> set[str]:
 
 @pytest.mark.parametrize("kind", kinds.NAMES)
 def test_the_schema_lists_the_options_the_binding_accepted(kind):
-    assert _names(kind) == set(BEFORE[kind].split(", ")) | ADDED
+    assert _names(kind) == set(BEFORE[kind].split(", ")) | ADDED | ADDED_TO[kind]
     for name, k, _default, _unit, doc, choices in _core.option_schema(kind):
         assert k in ("number", "flag", "count", "name", "pair"), name
         assert doc, name

@@ -44,7 +44,9 @@ def test_paper_scenario_agrees_to_1e_9() -> None:
     scenario = twmr.scenarios.paper(hold=0.5).replace(duration=1.0)
     prior = twmr.RobotParams(load_mass=0.0)
     ref = simulate(scenario, prior)
-    got = twmr.simulate(scenario, twmr.PfcController(prior))
+    # The reference implements the PFC for exact measurements (preset="ideal":
+    # no integral action, no slip detection or fused speed).
+    got = twmr.simulate(scenario, twmr.PfcController(prior, preset="ideal"))
     assert ref["state"].shape == got.state.shape == (1000, 8)
     # The run does what it is meant to exercise: the load latched at 0.5 s,
     # the robot moving and leaning. The latch averages the RTOB over the

@@ -78,13 +78,18 @@ def test_a_freeze_it_does_not_survive_is_reported_not_hidden():
 
 def test_an_encoder_dropout_is_dead_reckoned_through():
     # 100 ms of encoders holding their last value with zero rates: flagged,
-    # and survived on dead reckoning from the IMU; without it the PFC falls.
+    # and survived on dead reckoning from the IMU; without it the PFC for
+    # exact measurements (preset="ideal") falls. The default's slip
+    # detection bridges the stop even without dead reckoning (the encoders'
+    # speed falls to 0 at once, a locked wheel to it: d and d' come from its
+    # estimate).
     fault = twmr.SensorFault(time=5.0, duration=0.1, fault="encoder_dropout")
     sc = twmr.scenarios.paper().replace(events=(fault,))
-    r = twmr.simulate(sc, twmr.PfcController())
-    assert not r.fallen and r.status["encoders_stale"]
-    assert r.metrics()["final_position_error"] <= 0.05
-    off = twmr.simulate(sc, twmr.PfcController(dead_reckoning=False))
+    for o in ({"preset": "ideal"}, {}, {"dead_reckoning": False}):
+        r = twmr.simulate(sc, twmr.PfcController(**o))
+        assert not r.fallen and r.status["encoders_stale"], o
+        assert r.metrics()["final_position_error"] <= 0.05, o
+    off = twmr.simulate(sc, twmr.PfcController(preset="ideal", dead_reckoning=False))
     assert off.fallen and off.status["encoders_stale"]
 
 

@@ -143,4 +143,5 @@ def test_reproduce_command_writes_figures_and_tables(tmp_path):
     assert {r["run"] for r in rows} == {e.key for e in reproduce.EXPERIMENTS}
     pfc = next(r for r in rows if r["run"] == "pfc")
     assert float(pfc["rms_position_error"]) <= 0.10
-    assert "| PFC (default) |" in (tmp_path / "summary.md").read_text(encoding="utf-8")
+    summary = (tmp_path / "summary.md").read_text(encoding="utf-8")
+    assert '| PFC (preset="ideal") |' in summary and "| PFC (twmr's defaults) |" in summary

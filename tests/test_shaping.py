@@ -71,8 +71,9 @@ def test_feasible_commands_are_not_touched() -> None:
     r = twmr.simulate(twmr.scenarios.paper(), twmr.PfcController())
     assert r.shaping["reason"] == "feasible" and not r.shaping["applied"]
     assert r.shaping["delay"] == 0.0
-    # The paper's RMS (docs/reproduction.md) is unchanged.
-    assert round(r.metrics()["rms_position_error"], 4) == 0.0194
+    # The run is the run with shaping off, bit for bit.
+    off = twmr.simulate(twmr.scenarios.paper(), twmr.PfcController(shaping=False))
+    assert r.tau.tobytes() == off.tau.tobytes()
 
 
 def test_shaping_survives_save_and_load(tmp_path: Path) -> None:

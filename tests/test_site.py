@@ -126,7 +126,11 @@ def test_the_api_pages_show_roles_as_code_and_real_defaults():
         if s.kind is griffe.DocstringSectionKind.parameters
         for p in s.value
     }
-    assert params["n_h"] == "2" and params["t_clrt"] == "0.4"
+    # The defaults the core's table gives (not a hand-written copy).
+    from twmr._rust import core
+
+    defaults = {row[0]: row[2] for row in core.option_schema("pfc")}
+    assert params["n_h"] == str(defaults["n_h"]) and params["t_clrt"] == str(defaults["t_clrt"])
 
 
 @pytest.mark.skipif(shutil.which("mkdocs") is None, reason="the docs extra is not installed")

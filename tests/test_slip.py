@@ -53,9 +53,12 @@ def test_slip_model_with_good_grip_tracks_like_rolling(params):
     # corners (brief spins): over the hold and the first corner the PFC's
     # error on the slip model stays within 2 mm RMS of the rolling one, and
     # the wheels do spin there (slip > 0.5 m/s: the model is exercised).
+    # The PFC for exact measurements (preset="ideal"): the robot-ready
+    # default's traction control keeps the wheels from spinning at all.
     sc = _short(params)
-    ref = twmr.simulate(sc, twmr.PfcController())
-    r, wheels = twmr.sim.simulate_with_wheels(sc.replace(friction=1.0), twmr.PfcController())
+    ideal = {"preset": "ideal"}
+    ref = twmr.simulate(sc, twmr.PfcController(**ideal))
+    r, wheels = twmr.sim.simulate_with_wheels(sc.replace(friction=1.0), twmr.PfcController(**ideal))
     assert wheels is not None and not r.fallen
     x = r.state
     slip = x[:, 4] - params.wheel_radius * (0.5 * (wheels[:, 2] + wheels[:, 3]) + x[:, 6])
@@ -90,7 +93,9 @@ def test_imu_estimate_bias_and_acceleration(params):
     # at the axle) the tilt is theta_p - atan2(a, g) exactly (f_x = a cos -
     # g sin, f_z = a sin + g cos), and so is the estimate, gyro unbiased.
     ts, tc, bias = 1e-3, 0.2, 0.01
-    sc = twmr.Scenario(params=params, gyro_bias=bias, imu=sensing.Imu(time_constant=tc))
+    # The IMU chip's own filter (output="angle").
+    chip = sensing.Imu(time_constant=tc, output="angle")
+    sc = twmr.Scenario(params=params, gyro_bias=bias, imu=chip)
     s = sensing.Sensors(sc)
     x = np.array([0.0, 0.0, 0.05, 1.4, 0.0, 0.0, 0.0, 0.0])
     w = sensing.rolling_wheels(params, x)
@@ -98,7 +103,7 @@ def test_imu_estimate_bias_and_acceleration(params):
         m = s.read(x, w, ts)[0]
     assert m[2] - x[2] == pytest.approx(tc * bias, rel=1e-6)
     assert m[6] == pytest.approx(bias, abs=1e-15)
-    s = sensing.Sensors(twmr.Scenario(params=params, imu=sensing.Imu(time_constant=tc)))
+    s = sensing.Sensors(twmr.Scenario(params=params, imu=chip))
     a = 2.0
     for k in range(5000):
         x[4] = a * k * ts

@@ -29,6 +29,7 @@ __all__ = [
     "check_physical",
     "default_params",
     "option_schema",
+    "option_values",
     "param_fields",
     "params_from_toml",
     "params_to_toml",

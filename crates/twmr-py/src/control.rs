@@ -108,7 +108,9 @@ const CONTEXT: [&str; 2] = ["preset", "load_estimation"];
 /// The error of a controller that cannot be built, naming the option to
 /// blame where the core's message names another (`spado_cutoff = -1` said
 /// "invalid argument `cutoff`") or none (a design without gains): the first
-/// option given that cannot be built alone (with [`CONTEXT`]).
+/// option given that cannot be built alone (with [`CONTEXT`]), with the
+/// message of the options together (`n_h = 3, t_clrt = 0.002`: their
+/// coincidence points coincide, which `t_clrt` alone does not say).
 fn blame<C: Configured>(model: RobotParams, given: &Bound<'_, PyDict>, whole: CoreError) -> PyErr {
     let py = given.py();
     for (k, v) in given.iter() {
@@ -127,14 +129,14 @@ fn blame<C: Configured>(model: RobotParams, given: &Bound<'_, PyDict>, whole: Co
         let Ok(o) = self::options::<C::Options>(&alone) else {
             continue;
         };
-        if let Err(e) = C::configure(model, o) {
-            let named = e.to_string().contains(&format!("`{name}`"));
+        if C::configure(model, o).is_err() {
+            let named = whole.to_string().contains(&format!("`{name}`"));
             let prefix = if named {
                 String::new()
             } else {
                 format!("option `{name}`: ")
             };
-            return crate::error_with(e, &prefix);
+            return crate::error_with(whole, &prefix);
         }
     }
     PyErr::from(Error(whole))
