@@ -74,7 +74,7 @@ def test_reproduce_metrics_are_those_of_simulate(reproduced):
                 assert got == value or (np.isnan(got) and np.isnan(value)), (key, name)
     summary = (out / "summary.md").read_text(encoding="utf-8")
     rms = pfc["rms_position_error"]
-    assert f'| PFC (preset="ideal") | ' in summary and f"| {rms:.4f} |" in summary
+    assert '| PFC (preset="ideal") | ' in summary and f"| {rms:.4f} |" in summary
 
 
 def test_simulate_writes_plot_csv_and_npz(tmp_path):
