@@ -11,6 +11,8 @@ are scored over one matrix of what a robot meets:
   biased noisy gyro) in twmr's slip model, 30 s, friction 2.0, 0.8 and 0.6,
   with the pitch measured and from the raw IMU channels;
 - the same with the IMU at friction 0.8 and unknown loads of 0, 2.5 and 5 kg;
+- a robot of another geometry with wheel friction, on the paper scenario with
+  the friction known to the controller and not, and on slip.toml's sensors;
 - the robustness map at up to 30 % model error (ideal sensing; the map of
   docs/comparison.md restricted to those rows);
 - commands on slip.toml's sensors on a dry floor (friction 1.0, what
@@ -76,6 +78,7 @@ EXACT: dict[str, Any] = {
     "acceleration_model": "balance",
     "traction_limit": math.inf,
     "slip_traction": math.inf,
+    "acceleration_bias_time_constant": math.inf,
     "attitude_time_constant": 0.5,
     "pitch_rate_time_constant": 0.0,
 }
@@ -85,6 +88,7 @@ ROBOT: dict[str, Any] = {
     "acceleration_model": "force",
     "traction_limit": math.inf,
     "slip_traction": 0.5,
+    "acceleration_bias_time_constant": 0.2,
     "attitude_time_constant": 2.0,
     "pitch_rate_time_constant": 0.0,
 }
@@ -95,6 +99,8 @@ ABLATIONS: dict[str, dict[str, Any]] = {
     "slip_speed 0.5": {"slip_speed": 0.5},
     "encoders' speed": {"speed_estimate": "encoders"},
     "balance model": {"acceleration_model": "balance"},
+    "no acceleration bias": {"acceleration_bias_time_constant": math.inf},
+    "acceleration bias 0.5 s": {"acceleration_bias_time_constant": 0.5},
     "no slip traction": {"slip_traction": math.inf},
     "slip traction 0.3": {"slip_traction": 0.3},
     "traction bound 1.0": {"traction_limit": 1.0},
@@ -145,6 +151,49 @@ LIGHT = twmr.RobotParams(
     wheel_radius=0.085,
     load_mass=1.5,
 )
+
+
+# A robot of another geometry with wheel and arm friction (the reference
+# robot and the two above have none): smaller wheels on a narrower tread,
+# other gears and limits, a 6 kg body, a 1 kg load.
+FRICTION = twmr.RobotParams(
+    wheel_radius=0.075,
+    tread=0.32,
+    wheel_mass=0.6,
+    wheel_spin_inertia=0.0015,
+    wheel_diametral_inertia=0.0009,
+    body_mass=6.0,
+    body_com_height=0.16,
+    body_inertia=(0.12, 0.10, 0.04),
+    arm_joint_height=0.38,
+    arm_mass=1.2,
+    arm_com_length=0.14,
+    arm_inertia=(0.012, 0.011, 0.0015),
+    load_mass=1.0,
+    load_distance=0.3,
+    wheel_gear_ratio=15.0,
+    arm_gear_ratio=30.0,
+    wheel_rotor_inertia=3e-5,
+    arm_rotor_inertia=1e-5,
+    wheel_torque_limit=1.2,
+    arm_torque_limit=1.0,
+    wheel_viscous_friction=0.04,
+    wheel_coulomb_friction=0.02,
+    arm_viscous_friction=0.03,
+    arm_coulomb_friction=0.015,
+)
+
+
+def _frictionless(p: twmr.RobotParams) -> twmr.RobotParams:
+    """``p`` without its load and without friction: what a controller that
+    was not told the friction believes."""
+    return p.replace(
+        load_mass=0.0,
+        wheel_viscous_friction=0.0,
+        wheel_coulomb_friction=0.0,
+        arm_viscous_friction=0.0,
+        arm_coulomb_friction=0.0,
+    )
 
 
 def _slip_file() -> twmr.config.ScenarioFile:
@@ -227,6 +276,11 @@ def cells(mujoco: bool = True) -> list[Cell]:
                 f"mu {mu:g}, {'raw IMU' if imu else 'pitch measured'}",
                 slip_scenario(mu, imu),
             )
+    paper = twmr.presets.paper().replace(params=FRICTION)
+    add("friction", "paper, friction known", paper)
+    add("friction", "paper, friction unknown", paper, _frictionless(FRICTION))
+    sc = slip_scenario(0.8, True).replace(params=FRICTION)
+    add("friction", "slip.toml, mu 0.8, raw IMU, friction unknown", sc, _frictionless(FRICTION))
     for load in (0.0, 2.5, 5.0):
         sc = slip_scenario(0.8, True)
         add(
@@ -365,6 +419,7 @@ TARGETS: dict[str, str] = {
     "load": "RMS <= 0.03 m, saturated <= 5 %",
     "commands": "final error <= 0.05 m",
     "events": "final error <= 0.05 m",
+    "friction": "RMS <= 0.03 m, saturated <= 5 %",
     "mujoco": "RMS and final error <= 0.03 m",
     "map": ">= 99 % of the cases up to 30 % model error",
 }
@@ -384,7 +439,7 @@ def misses(kind: str, c: dict[str, Any]) -> list[str]:
     grab = cells_["ideal/paper_grab"]
     if kind == "pfc" and (paper["rms"] > 0.02 or grab["rms"] > 0.05):
         out.append("ideal")
-    for g, rms in (("noisy", 0.025), ("slip", 0.03), ("load", 0.03)):
+    for g, rms in (("noisy", 0.025), ("slip", 0.03), ("load", 0.03), ("friction", 0.03)):
         if any(m["rms"] > rms or m["sat"] > 0.05 for m in group(g)):
             out.append(g)
     for g in ("commands", "events"):
@@ -414,7 +469,7 @@ def score(c: dict[str, Any]) -> float:
     )
 
 
-ROBOT_GROUPS = ("noisy/", "slip/", "load/", "mujoco/")
+ROBOT_GROUPS = ("noisy/", "slip/", "load/", "friction/", "mujoco/")
 
 
 def noise(c: dict[str, Any]) -> float:
@@ -451,7 +506,7 @@ def _fmt(m: dict[str, Any]) -> str:
 def candidates_table(results: dict[str, Any]) -> str:
     """One row per candidate: score, worst cell per group, targets missed."""
     pick = chosen(results)
-    groups = ["ideal", "noisy", "slip", "load", "commands", "events", "mujoco"]
+    groups = ["ideal", "noisy", "slip", "load", "friction", "commands", "events", "mujoco"]
     head = ["kind", "candidate", "torque noise (N m)", "score (m)"]
     head += [f"worst {g}" for g in groups] + ["map <= 30 %", "misses"]
     rows = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]

@@ -44,6 +44,7 @@ ADDED = {
     "speed_estimate",
     "slip_onset_time",
     "acceleration_model",
+    "acceleration_bias_time_constant",
     "slip_traction",
     "pitch_rate_time_constant",
     "attitude_time_constant",

@@ -315,15 +315,57 @@ def test_the_force_model_does_not_bias_the_fused_speed_with_an_unknown_load() ->
     The balance model's acceleration is off by -delta b1 / den for as long as
     the load is not known, which biases the fused speed and the position with
     it; the force model (the d row with the applied force) is unbiased at
-    rest and cruise."""
+    rest and cruise. (Compared without the acceleration-bias state, which
+    takes part of either bias out; the default, with it, meets the target.)"""
     f = config.load(ROOT / "examples" / "paper_grab.toml")
     rms = {
         model: twmr.simulate(
-            f.scenario, twmr.PfcController(f.model, acceleration_model=model)
+            f.scenario,
+            twmr.PfcController(
+                f.model, acceleration_model=model, acceleration_bias_time_constant=math.inf
+            ),
         ).metrics()["rms_position_error"]
         for model in ("force", "balance")
     }
     assert rms["force"] <= 0.05 and rms["balance"] > 2 * rms["force"], rms
+    default = twmr.simulate(f.scenario, twmr.PfcController(f.model))
+    assert default.metrics()["rms_position_error"] <= 0.05
+
+
+def test_the_acceleration_bias_state_takes_out_friction_the_model_does_not_know() -> None:
+    """A robot with wheel friction (0.04 N m s/rad viscous, 0.02 N m
+    Coulomb) on the paper trapezoid, believed frictionless: at 6 m/s the
+    unmodelled friction takes tens of newtons from the wheels, the force
+    model's acceleration is off by that over m_n11, and the fused speed runs
+    ahead of the encoders by that error times slip_time_constant, past
+    slip_speed: a false slip, traction control, a fall. The bias state
+    (0.2 s, the default) learns the error; told the friction, the model
+    needs no bias at all."""
+    p = twmr.RobotParams(
+        wheel_radius=0.075, tread=0.32, wheel_mass=0.6, wheel_spin_inertia=0.0015,
+        wheel_diametral_inertia=0.0009, body_mass=6.0, body_com_height=0.16,
+        body_inertia=(0.12, 0.10, 0.04), arm_joint_height=0.38, arm_mass=1.2,
+        arm_com_length=0.14, arm_inertia=(0.012, 0.011, 0.0015), load_mass=1.0,
+        load_distance=0.3, wheel_gear_ratio=15.0, arm_gear_ratio=30.0,
+        wheel_rotor_inertia=3e-5, arm_rotor_inertia=1e-5, wheel_torque_limit=1.2,
+        arm_torque_limit=1.0, wheel_viscous_friction=0.04, wheel_coulomb_friction=0.02,
+        arm_viscous_friction=0.03, arm_coulomb_friction=0.015,
+    )  # fmt: skip
+    told = p.replace(load_mass=0.0)
+    untold = told.replace(
+        wheel_viscous_friction=0.0, wheel_coulomb_friction=0.0,
+        arm_viscous_friction=0.0, arm_coulomb_friction=0.0,
+    )  # fmt: skip
+    sc = twmr.presets.paper().replace(params=p)
+    no_bias = twmr.simulate(
+        sc, twmr.PfcController(untold, acceleration_bias_time_constant=math.inf)
+    )
+    assert no_bias.fallen and no_bias.status["wheel_slip"]
+    for model in (untold, told):
+        r = twmr.simulate(sc, twmr.PfcController(model))
+        assert not r.fallen and r.metrics()["rms_position_error"] <= 0.03, model
+    r = twmr.simulate(sc, twmr.PfcController(told, acceleration_bias_time_constant=math.inf))
+    assert not r.fallen and r.metrics()["rms_position_error"] <= 0.01
 
 
 def _torque_noise(r: twmr.SimResult) -> float:

@@ -229,6 +229,10 @@ class PfcController(_Controller):
         The DOB + PD loops (Table II).
     nominal_theta_p, nominal_theta_a
         Posture of the nominal inertias (12) (rad; default 0 and pi/2).
+    acceleration_bias_time_constant
+        An acceleration-bias state of the speed estimate (s; default 0.2,
+        ``inf`` for none): a constant error of the acceleration model (wheel
+        friction the model does not know) leaves no speed bias.
     slip_speed, speed_estimate, acceleration_model, traction_limit
         Sensing and traction, not in the paper (``docs/faults.md``): slip
         detection's speed gap (m/s; default 0.3, ``inf`` for none), where
@@ -236,8 +240,9 @@ class PfcController(_Controller):
         ``1/slip_time_constant``, the model's acceleration integrated above
         it; ``"encoders"``: as measured), the model of the axle's acceleration
         the monitor integrates (``"force"``, default: the ``d`` row with the
-        applied force, unbiased by an unknown load at rest; ``"balance"``: the
-        linearized balance), and a traction bound ``mu_hat`` on the force
+        applied force and the believed axle friction, unbiased by an unknown
+        load at rest; ``"balance"``: the linearized balance), and a traction
+        bound ``mu_hat`` on the force
         limit (37) (default ``inf``: none).
     slip_force_factor, slip_traction, slip_time_constant, max_slip_time, slip_onset_time
         Traction control while a slip lasts: the factor on the wheel force

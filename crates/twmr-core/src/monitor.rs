@@ -69,12 +69,14 @@ pub enum AccelerationModel {
     /// fused speed with it, by that times `slip_time_constant`.
     #[default]
     Balance,
-    /// The `d` row of (5) alone, with the wheel force applied over the tick:
-    /// `m_n11 d'' = f_d - m_n31 theta_p''` (linearized at the nominal
-    /// posture (12)). An unknown load errs its inertias by a fraction, which
-    /// biases it only while the robot accelerates; at rest and at cruise it
-    /// is unbiased, whatever the load. Wheel friction not in the model
-    /// biases it at speed.
+    /// The `d` row of (5) alone, with the wheel force applied over the tick
+    /// and the believed model's axle friction: `m_n11 d'' = f_d + F_fric -
+    /// m_n31 theta_p''` (linearized at the nominal posture (12)). An unknown
+    /// load errs its inertias by a fraction, which biases it only while the
+    /// robot accelerates; at rest and at cruise it is unbiased, whatever the
+    /// load. Wheel friction the model does not have biases it at speed (the
+    /// bias state of [`MonitorOptions::acceleration_bias_time_constant`]
+    /// takes that out).
     Force,
 }
 
@@ -134,6 +136,17 @@ pub struct MonitorOptions {
     /// The acceleration model integrated by dead reckoning, slip detection
     /// and the fused speed (default [`AccelerationModel::Balance`]).
     pub acceleration_model: AccelerationModel,
+    /// Time constant `T_b` (s) of an acceleration-bias state of the speed
+    /// estimate (`inf`, the default: none): the estimate integrates the
+    /// model's acceleration plus a bias `b`, and `b` follows the gap to the
+    /// encoders, `b' = (d'_enc - v) / (T T_b)` with `T` the
+    /// `slip_time_constant` (held while a slip lasts). A constant error of
+    /// the model's acceleration (the force model's unmodelled wheel friction
+    /// at speed, the balance model's load not yet known) then leaves no
+    /// speed bias, where without it the estimate runs ahead of the encoders
+    /// by the error times `T`: on a robot with wheel friction at 6 m/s,
+    /// past `slip_speed`.
+    pub acceleration_bias_time_constant: f64,
 }
 
 impl Default for MonitorOptions {
@@ -150,6 +163,7 @@ impl Default for MonitorOptions {
             speed_estimate: SpeedEstimate::Encoders,
             slip_onset_time: 0.02,
             acceleration_model: AccelerationModel::Balance,
+            acceleration_bias_time_constant: f64::INFINITY,
         }
     }
 }
@@ -182,6 +196,11 @@ impl MonitorOptions {
                 "slip_traction",
                 self.slip_traction,
                 "a friction coefficient > 0 (inf for none)",
+            ),
+            (
+                "acceleration_bias_time_constant",
+                self.acceleration_bias_time_constant,
+                "a time > 0 s (inf for no bias state)",
             ),
         ] {
             if value.is_nan() || value <= 0.0 {
@@ -256,6 +275,10 @@ pub struct Monitor {
     /// The fast estimate of `d'` (m/s) of
     /// [`MonitorOptions::slip_onset_time`].
     fast: f64,
+    /// The acceleration bias `b` of the speed estimate (m/s^2) and its gain
+    /// per tick, `Ts / (T T_b)` (1/s; 0 without the bias state).
+    accel_bias: f64,
+    bias_gain: f64,
     /// The per-tick pulls of the estimate and of the fast one to the
     /// encoders: `Ts / slip_time_constant`, `Ts / slip_onset_time` (at most 1).
     pull: f64,
@@ -283,6 +306,12 @@ impl Monitor {
             ts,
             estimate: (0.0, 0.0),
             fast: 0.0,
+            accel_bias: 0.0,
+            bias_gain: if opts.acceleration_bias_time_constant.is_finite() {
+                ts / (opts.slip_time_constant * opts.acceleration_bias_time_constant)
+            } else {
+                0.0
+            },
             pull: (ts / opts.slip_time_constant).min(1.0),
             pull_fast: (ts / opts.slip_onset_time).min(1.0),
             estimating: false,
@@ -390,8 +419,9 @@ impl Monitor {
             } else {
                 self.enc_rotation += x[6];
             }
-            // Semi-implicit Euler from the last moving sample.
-            let dv = Self::speed_change(a(), x, &p, self.ts);
+            // Semi-implicit Euler from the last moving sample (with the
+            // acceleration bias learned before the stop).
+            let dv = Self::speed_change(a(), x, &p, self.ts) + self.ts * self.accel_bias;
             let (d, v) = self.reckoned;
             let v = v + dv;
             self.reckoned = (d + self.ts * v, v);
@@ -464,6 +494,7 @@ impl Monitor {
             self.estimate = (d_enc, x[4]);
             self.estimating = true;
         }
+        let dv = dv + ts * self.accel_bias;
         let (d, v) = self.estimate;
         let v = v + dv;
         let mut d = d + ts * v;
@@ -493,6 +524,11 @@ impl Monitor {
         }
         if !self.active.slipping {
             let k = self.pull;
+            // The bias learns from the gap before the pull (held in a slip;
+            // a gap beyond slip_speed, or 1 m/s, is a spin or a glitch, not
+            // a model error, and counts as that bound).
+            let cap = limit.min(1.0);
+            self.accel_bias += self.bias_gain * (x[4] - v).clamp(-cap, cap);
             v += k * (x[4] - v);
             d += k * ((x[0] - self.slip_offset) - d);
         }

@@ -801,6 +801,10 @@ macro_rules! shared_options {
         /// theta_p rows of (5) with f_d eliminated; biased by a load not yet known), or "force",
         /// the d row with the applied wheel force (unbiased at rest and cruise).
         acceleration_model: AccelerationModel, "" = |o| o.shared.monitor.acceleration_model;
+        /// Channel monitor: the time constant T_b of an acceleration-bias state of the speed
+        /// estimate, which takes out a constant error of the acceleration model (wheel friction,
+        /// a load not yet known); > 0, inf: none.
+        acceleration_bias_time_constant: f64, "s" = |o| o.shared.monitor.acceleration_bias_time_constant;
         /// The friction coefficient mu_hat of a traction bound added to the force limit (37),
         /// |f_d| <= min(f_d^limit, mu_hat N_hat); inf: (37) alone. Not in the paper.
         traction_limit: f64, "" = |o| o.shared.traction_limit;

@@ -258,7 +258,8 @@ impl Default for SharedOptions {
     /// ([`crate::monitor::SpeedEstimate::Fused`]: the differenced encoders'
     /// noise filtered) on the force model
     /// ([`crate::monitor::AccelerationModel::Force`]: an unknown load does
-    /// not bias it).
+    /// not bias it) with an acceleration-bias state of 0.2 s (wheel friction
+    /// the model does not know does not either).
     fn default() -> Self {
         let ideal = Self::ideal();
         Self {
@@ -267,6 +268,7 @@ impl Default for SharedOptions {
                 slip_traction: 0.5,
                 speed_estimate: crate::monitor::SpeedEstimate::Fused,
                 acceleration_model: AccelerationModel::Force,
+                acceleration_bias_time_constant: 0.2,
                 ..ideal.monitor
             },
             ..ideal
@@ -944,12 +946,20 @@ impl Shared {
         let (a1, b1, f_d) = (self.a1, self.b1, self.last_f_d);
         let (n, r) = (&self.model_nominal, self.prior.wheel_radius);
         let model = self.opts.monitor.acceleration_model;
+        let plant = &self.model;
         let accel = || match model {
             AccelerationModel::Balance => {
                 let den = n.den(r);
                 ((a1 * x[2] - b1) / den, (n.m33 + r * n.m31) / den)
             }
-            AccelerationModel::Force => (f_d / n.m11, n.m31 / n.m11),
+            AccelerationModel::Force => {
+                // The wheels' force less the believed axle friction (the
+                // generalized friction force on d, eq. 5).
+                let q = nalgebra::Vector4::new(x[0], x[1], x[2], x[3]);
+                let qd = nalgebra::Vector4::new(x[4], x[5], x[6], x[7]);
+                let friction = plant.friction(&q, &qd)[0];
+                ((f_d + friction) / n.m11, n.m31 / n.m11)
+            }
         };
         match self.monitor.observe(x, channels, accel, &mut self.status) {
             None => Verdict::Accepted,
