@@ -30,18 +30,24 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+import os
+import tomllib
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from twmr._rust import core as _core
+from twmr._checks import read_text
 from twmr.commands import Samples
-from twmr.exceptions import InputError, NumericalError, TwmrError
-from twmr.log import Log, as_log
+from twmr.controllers import PfcController
+from twmr.exceptions import ConfigError, InputError, InputTypeError, NumericalError, TwmrError
+from twmr.log import Log, as_log, result_log
 from twmr.params import RobotParams
+from twmr.scenario import Scenario
+from twmr.sim import simulate
 
 F64 = npt.NDArray[np.float64]
 
@@ -123,39 +129,8 @@ FREE: dict[str, tuple[str, int | None]] = {
 
 def base_parameters(params: RobotParams) -> F64:
     """The base parameters :data:`BASE` of a robot (the model's ``Consts``)."""
-    p = params
-    ibx, iby, ibz = p.body_inertia
-    iax, iay, iaz = p.arm_inertia
-    r, lt = p.wheel_radius, p.tread
-    mb, ma, ml, mw = p.body_mass, p.arm_mass, p.load_mass, p.wheel_mass
-    lp, big_lp, la, ll = p.body_com_height, p.arm_joint_height, p.arm_com_length, p.load_distance
-    jw = p.wheel_rotor_inertia * p.wheel_gear_ratio**2
-    ja = p.arm_rotor_inertia * p.arm_gear_ratio**2
-    a = mb * lp + (ma + ml) * big_lp
-    b = ma * la + ml * ll
-    arm_pt = ma * la * la + ml * ll * ll
-    return np.array(
-        [
-            mb + ma + ml + 2 * mw + 2 * (p.wheel_spin_inertia + jw) / (r * r),
-            a,
-            b,
-            b * big_lp,
-            -2 * jw / r,
-            iby + iay + mb * lp * lp + (ma + ml) * big_lp**2 + arm_pt + 2 * jw,
-            iay + arm_pt,
-            iay + arm_pt + ja,
-            2 * p.wheel_diametral_inertia
-            + lt * lt * (0.5 * mw + (p.wheel_spin_inertia + jw) / (2 * r * r))
-            + ibz
-            + iaz,
-            ibx - ibz + mb * lp * lp + (ma + ml) * big_lp**2,
-            iax - iaz + arm_pt,
-            p.wheel_viscous_friction,
-            p.wheel_coulomb_friction,
-            p.arm_viscous_friction,
-            p.arm_coulomb_friction,
-        ]
-    )
+    out: F64 = _theta_rows(_field_vector(params)[None], _geo(params))[0]
+    return out
 
 
 def input_torques(params: RobotParams, tau: npt.ArrayLike) -> F64:
@@ -292,20 +267,1169 @@ def zoh_kernel(window: int, order: int, dt: float) -> F64:
 # ------------------------------------------------------------------ identify
 
 
+# ------------------------------------------------------------------ prior
+
+
+FIELDS: tuple[str, ...] = (
+    "wheel_mass",
+    "wheel_spin_inertia",
+    "wheel_diametral_inertia",
+    "body_mass",
+    "body_com_height",
+    "body_inertia[0]",
+    "body_inertia[1]",
+    "body_inertia[2]",
+    "arm_joint_height",
+    "arm_mass",
+    "arm_com_length",
+    "arm_inertia[0]",
+    "arm_inertia[1]",
+    "arm_inertia[2]",
+    "load_mass",
+    "load_distance",
+    "wheel_rotor_inertia",
+    "arm_rotor_inertia",
+    "wheel_viscous_friction",
+    "wheel_coulomb_friction",
+    "arm_viscous_friction",
+    "arm_coulomb_friction",
+)
+"""The RobotParams fields :func:`identify` estimates (all but
+:data:`GEOMETRY`), in the order of its physical parameter vector."""
+
+ABSOLUTE: frozenset[str] = frozenset(
+    {
+        "load_mass",
+        "wheel_rotor_inertia",
+        "arm_rotor_inertia",
+        "wheel_viscous_friction",
+        "wheel_coulomb_friction",
+        "arm_viscous_friction",
+        "arm_coulomb_friction",
+    }
+)
+"""Fields that may be 0, whose uncertainty is an absolute standard deviation
+in the field's unit; the others are positive, with a relative one."""
+
+DEFAULT_UNCERTAINTY: dict[str, float] = {
+    "wheel_mass": 1.0,
+    "wheel_spin_inertia": 1.0,
+    "wheel_diametral_inertia": 1.0,
+    "body_mass": 1.0,
+    "body_com_height": 0.7,
+    "body_inertia": 1.0,
+    "arm_joint_height": 0.7,
+    "arm_mass": 1.0,
+    "arm_com_length": 0.7,
+    "arm_inertia": 1.0,
+    "load_mass": 3.0,
+    "load_distance": 0.7,
+    "wheel_rotor_inertia": 1e-4,
+    "arm_rotor_inertia": 1e-4,
+    "wheel_viscous_friction": 0.1,
+    "wheel_coulomb_friction": 0.1,
+    "arm_viscous_friction": 0.1,
+    "arm_coulomb_friction": 0.1,
+    "total_mass": 0.02,
+}
+"""The default prior's standard deviations: of the logarithm of the positive
+fields (1.0: within a factor of e = 2.7 at one standard deviation, 0.7 a
+factor of 2; 0.05 is 5 %), in the unit of the fields of :data:`ABSOLUTE`
+(kg, kg m^2 on the motor side, N m s/rad, N m), and of the logarithm of a
+measured total mass (:attr:`Prior.total_mass`)."""
+
+_SCALAR = {name.split("[")[0] for name in FIELDS}
+
+
+def _field_vector(params: Any) -> F64:
+    """The values of :data:`FIELDS` of a robot (or of anything with its
+    attributes)."""
+    return np.array(
+        [
+            float(getattr(params, n[:-3])[int(n[-2])] if "[" in n else getattr(params, n))
+            for n in FIELDS
+        ]
+    )
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class Prior:
+    """What is known of the robot before the log: a guess and how sure it is.
+
+    :func:`identify` finds the physical robot that best explains the log
+    *and* this prior (a regularized least squares: the prior's terms weighted
+    by their stated uncertainty). Where the log is informative the prior
+    hardly matters; along the directions the log cannot see, the prior
+    decides.
+
+    Parameters
+    ----------
+    robot : RobotParams
+        The guess (default: the reference robot): a CAD model's parameters,
+        measured masses and lengths, or a rough idea. Its fields
+        :data:`GEOMETRY` in ``geometry`` are taken as they are.
+    uncertainty : mapping of str to float
+        Standard deviations that replace :data:`DEFAULT_UNCERTAINTY` (keys:
+        field names without an index, and ``total_mass``): relative for the
+        positive fields (of the logarithm: 0.05 is 5 %), absolute for the
+        fields of :data:`ABSOLUTE`. 0: known exactly.
+    default_uncertainty : float, optional
+        The relative standard deviation of every positive field not in
+        ``uncertainty`` (e.g. 0.1 for a CAD model within about 10 %);
+        default :data:`DEFAULT_UNCERTAINTY`'s.
+    total_mass : float, optional
+        The robot's measured total mass (kg: body, arm, load and both
+        wheels), with the uncertainty ``uncertainty["total_mass"]`` (2 %).
+    geometry : frozenset of str
+        The fields of :data:`GEOMETRY` whose value in ``robot`` is measured.
+        The others come from the log's metadata where it gives them (the
+        sensor description's ``wheel_radius``, ``tread`` and gear ratios,
+        the controller's model), else from ``robot``. Default: all of them;
+        :meth:`default` has none.
+
+    Raises
+    ------
+    twmr.exceptions.InputError
+        An unknown field, a negative or non-finite uncertainty or mass.
+    """
+
+    robot: RobotParams = dataclasses.field(default_factory=RobotParams)
+    uncertainty: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    default_uncertainty: float | None = None
+    total_mass: float | None = None
+    geometry: frozenset[str] = frozenset(GEOMETRY)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.robot, RobotParams):
+            raise InputTypeError(f"Prior `robot` must be a RobotParams, got {type(self.robot).__name__}")
+        unknown = sorted(set(self.uncertainty) - set(DEFAULT_UNCERTAINTY))
+        if unknown:
+            raise InputError(
+                f"Prior `uncertainty`: unknown field(s) {', '.join(unknown)} (expected fields of "
+                "twmr.identification.DEFAULT_UNCERTAINTY)"
+            )
+        for k, v in {**self.uncertainty, "default_uncertainty": self.default_uncertainty}.items():
+            if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise InputError(f"Prior uncertainty `{k}`: expected a number >= 0, got {v!r}")
+        tm = self.total_mass
+        if tm is not None and not (isinstance(tm, (int, float)) and math.isfinite(tm) and tm > 0):
+            raise InputError(f"Prior `total_mass`: expected a mass > 0 (kg), got {tm!r}")
+        bad = sorted(set(self.geometry) - set(GEOMETRY))
+        if bad:
+            raise InputError(f"Prior `geometry`: not geometry field(s) {', '.join(bad)}")
+        object.__setattr__(self, "uncertainty", dict(self.uncertainty))
+        object.__setattr__(self, "geometry", frozenset(self.geometry))
+
+    @classmethod
+    def default(cls) -> Prior:
+        """The default prior: the reference robot, every mass, length and
+        inertia within about a factor of 2-3 (:data:`DEFAULT_UNCERTAINTY`),
+        the geometry from the log."""
+        return cls(geometry=frozenset())
+
+    def sd(self, name: str) -> float:
+        """The standard deviation of the field ``name`` (no index)."""
+        if name in self.uncertainty:
+            return float(self.uncertainty[name])
+        if self.default_uncertainty is not None and name not in ABSOLUTE and name != "total_mass":
+            return float(self.default_uncertainty)
+        return DEFAULT_UNCERTAINTY[name]
+
+    @classmethod
+    def from_toml(cls, source: str | os.PathLike[str]) -> Prior:
+        """Read a prior file (or TOML text).
+
+        Keys at the top level are a RobotParams file (what ``twmr identify
+        --out`` or ``twmr params --toml`` writes: a prior with the default
+        uncertainties). Or tables::
+
+            [robot]                   # RobotParams fields; unlisted: the reference robot's
+            file = "cad.toml"         # optional: start from a parameter file (a CAD model)
+            wheel_radius = 0.08       # geometry given here (or in the file) is measured
+            body_mass = 7.9
+            [uncertainty]             # standard deviations (DEFAULT_UNCERTAINTY)
+            default = 0.1             # relative, every positive field not listed
+            body_mass = 0.01          # weighed: 1 %
+            wheel_viscous_friction = 0.05   # absolute (N m s/rad)
+            [measured]
+            total_mass = 14.2         # kg (uncertainty: [uncertainty] total_mass, 2 %)
+
+        The geometry fields the file does not give come from the log.
+
+        Raises
+        ------
+        twmr.exceptions.ConfigError
+            Unreadable file, TOML syntax error, unknown key or wrong type
+            (the message names the file and the key).
+        """
+        if isinstance(source, os.PathLike) or ("=" not in source and "\n" not in source):
+            path: Path | None = Path(source)
+            text = read_text(path, "the prior")
+            where = str(path)
+        else:
+            path, text, where = None, str(source), "prior"
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as e:
+            raise ConfigError(f"{where}: {e}") from None
+        tables = {"robot", "uncertainty", "measured"}
+        top = {k: v for k, v in data.items() if k not in tables}
+        if top and "robot" in data:
+            raise ConfigError(
+                f"{where}: give the robot's fields at the top level or under [robot], not both"
+            )
+        fields = dict(data.get("robot", top))
+        for k, v in data.items():
+            if k in tables and not isinstance(v, dict):
+                raise ConfigError(f"{where}: `{k}`: expected a table")
+        given = set(fields) - {"file"}
+        robot = RobotParams()
+        if "file" in fields:
+            f = fields.pop("file")
+            if not isinstance(f, str):
+                raise ConfigError(f"{where}: robot.file: expected a file name")
+            fpath = (path.parent if path is not None else Path()) / f
+            robot = RobotParams.from_toml(fpath, allow_implausible=True)
+            ftext = tomllib.loads(read_text(fpath, "parameters"))
+            given |= set(ftext.get("robot", ftext))
+        for k, v in fields.items():
+            if k not in _D_FIELDS:
+                raise ConfigError(f"{where}: robot.{k}: unknown parameter (see `twmr params`)")
+            try:
+                robot = robot.replace(**{k: v}, allow_implausible=True)
+            except TwmrError as e:
+                raise ConfigError(f"{where}: robot.{k}: {e}") from None
+        unc: dict[str, float] = {}
+        default = None
+        for k, v in data.get("uncertainty", {}).items():
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
+                raise ConfigError(f"{where}: uncertainty.{k}: expected a number >= 0, got {v!r}")
+            if k == "default":
+                default = float(v)
+            elif k not in DEFAULT_UNCERTAINTY:
+                raise ConfigError(f"{where}: uncertainty.{k}: not a field of the prior")
+            else:
+                unc[k] = float(v)
+        measured = dict(data.get("measured", {}))
+        extra = sorted(set(measured) - {"total_mass"})
+        if extra:
+            raise ConfigError(f"{where}: measured.{extra[0]}: unknown (expected total_mass)")
+        tm = measured.get("total_mass")
+        if tm is not None and (isinstance(tm, bool) or not isinstance(tm, (int, float)) or tm <= 0):
+            raise ConfigError(f"{where}: measured.total_mass: expected a mass > 0, got {tm!r}")
+        return cls(
+            robot=robot,
+            uncertainty=unc,
+            default_uncertainty=default,
+            total_mass=None if tm is None else float(tm),
+            geometry=frozenset(given & set(GEOMETRY)),
+        )
+
+
+_D_FIELDS = set(RobotParams().to_dict())
+
+
+def _as_prior(prior: Prior | RobotParams | None) -> Prior:
+    if prior is None:
+        return Prior.default()
+    if isinstance(prior, RobotParams):
+        return Prior(robot=prior)
+    if isinstance(prior, Prior):
+        return prior
+    raise InputTypeError(f"`prior` must be a Prior, a RobotParams or None, got {type(prior).__name__}")
+
+
+KINEMATICS = ("wheel_radius", "tread", "wheel_gear_ratio", "arm_gear_ratio")
+"""The geometry fields without which the log's motion cannot be read."""
+
+
+def prior_geometry(prior: Prior, log: Log) -> tuple[RobotParams, dict[str, str]]:
+    """The prior's robot with its geometry completed from the log.
+
+    The fields of :data:`GEOMETRY` not in ``prior.geometry`` come from the
+    log's metadata where it gives them: the sensor description (its
+    ``wheel_radius``, ``tread``, gear ratios) first, then the model of the
+    controller that ran. Returns the robot and, per geometry field, where
+    its value came from (``"prior"``, ``"log sensor"``, ``"log controller
+    model"`` or ``"reference robot"``)."""
+    sensor = log.meta.get("sensor") or {}
+    model = (log.meta.get("controller") or {}).get("model") or {}
+    changes: dict[str, float] = {}
+    source: dict[str, str] = {}
+    for name in GEOMETRY:
+        if name in prior.geometry:
+            source[name] = "prior"
+            continue
+        source[name] = "reference robot" if prior.robot == RobotParams() else "prior"
+        for label, src in (("log sensor", sensor), ("log controller model", model)):
+            v = src.get(name) if isinstance(src, dict) else None
+            if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0:
+                changes[name] = float(v)
+                source[name] = label
+                break
+    try:
+        robot = prior.robot.replace(**changes, allow_implausible=True)
+    except TwmrError as e:
+        raise InputError(f"the log's metadata gives an invalid geometry: {e}") from None
+    return robot, source
+
+
+# ------------------------------------------------------------------ physical estimation
+
+
+def _theta_rows(f: F64, geo: tuple[float, float, float, float]) -> F64:
+    """:func:`base_parameters` of the field vectors ``f`` (n, 22) of
+    :data:`FIELDS`, for the geometry ``(R_w, L_t, n_w, n_a)``: (n, 15)."""
+    r, lt, nw, na = geo
+    mw, iws, iwd, mb, lp, ibx, iby, ibz, big_lp, ma, la, iax, iay, iaz = f.T[:14]
+    ml, ll, jmw, jma, bw, cw, ba, ca = f.T[14:]
+    jw, ja = jmw * nw * nw, jma * na * na
+    a = mb * lp + (ma + ml) * big_lp
+    b = ma * la + ml * ll
+    arm_pt = ma * la * la + ml * ll * ll
+    return np.column_stack(
+        [
+            mb + ma + ml + 2 * mw + 2 * (iws + jw) / (r * r),
+            a,
+            b,
+            b * big_lp,
+            -2 * jw / r,
+            iby + iay + mb * lp * lp + (ma + ml) * big_lp**2 + arm_pt + 2 * jw,
+            iay + arm_pt,
+            iay + arm_pt + ja,
+            2 * iwd + lt * lt * (0.5 * mw + (iws + jw) / (2 * r * r)) + ibz + iaz,
+            ibx - ibz + mb * lp * lp + (ma + ml) * big_lp**2,
+            iax - iaz + arm_pt,
+            bw,
+            cw,
+            ba,
+            ca,
+        ]
+    )
+
+
+def _geo(params: RobotParams) -> tuple[float, float, float, float]:
+    return (params.wheel_radius, params.tread, params.wheel_gear_ratio, params.arm_gear_ratio)
+
+
+# Indices into FIELDS.
+_W, _B, _LP, _A, _ML, _LL = 0, 3, 8, 9, 14, 15
+
+
+# The physical parameter vector x of the convex estimate (per link, its
+# standard parameters at the link's frame: mass, first moment, second
+# moments of the mass distribution; the arm joint height L_p and the load's
+# distance l_l apart, see _Physical):
+#   0 m_w, 1 I_ws, 2 I_wd                       (each wheel)
+#   3 m_b, 4 h_b = m_b l_p, 5-7 S_bx, S_by, S_bz (body, at the axle)
+#   8 m_a, 9 h_a = m_a l_a, 10-12 S_ax, S_ay, S_az (arm, at its joint)
+#   13 m_l (the load, a point mass at l_l)
+#   14 J_w = n_w^2 J_mw, 15 J_a = n_a^2 J_ma   (rotor inertias at the joints)
+#   16-19 b_w, c_w, b_a, c_a
+# S_x = int x^2 dm about the frame origin (x forward, y along the axle, z
+# up the body), so that e.g. I_x at the origin is S_y + S_z.
+_NX = 20
+_BOUNDED = (4, 9, 13, 14, 15, 16, 17, 18, 19)  # >= 0 (may be 0)
+_LINK_DET = ((3, 7, 4), (8, 12, 9))  # m S_z - h^2 > 0: body, arm
+
+
+class _Physical:
+    """The convex form of the physical estimate.
+
+    Given the geometry, the arm joint height ``L_p`` and the load's distance
+    ``l_l`` (the prior's: the log sees the arm and the load only together),
+    the base parameters are linear in ``x`` (:meth:`theta_matrix`). A rigid
+    body exists for every link iff its pseudo-inertia ``[[diag(S), h e_z],
+    [h e_z^T, m]]`` is positive semidefinite (Wensing, Kim and Slotine 2017;
+    twmr's links have their centre of gravity on an axis and the body's
+    principal axes): ``m > 0``, ``S_x, S_y > 0`` and ``m S_z - h^2 > 0``
+    (positive second moments at the centre of gravity are the triangle
+    inequalities), and ``h >= 0`` (the centre of gravity above the axle, on
+    the arm). The wheel, symmetric about its axle: ``I_ws <= 2 I_wd`` and
+    ``I_ws <= m_w R_w^2``. Rotor inertias, friction and the load mass are
+    at least 0. The constraints are linear but for one 2x2 determinant per
+    link, whose log is concave: with the least squares' misfit and the
+    prior's terms (quadratic in ``x``: the lengths as ``h - l_0 m``, the
+    inertias at the centre of gravity linearized about the prior) the
+    estimate is a convex program (:func:`_barrier`), and ``L_p`` a
+    one-dimensional search (:func:`_estimate`).
+    """
+
+    def __init__(self, prior: Prior, robot: RobotParams, fix: Mapping[int, float]) -> None:
+        self.r, self.lt = robot.wheel_radius, robot.tread
+        self.nw, self.na = robot.wheel_gear_ratio, robot.arm_gear_ratio
+        f0 = _field_vector(robot)
+        self.f0 = f0
+        self.sd = np.array([prior.sd(n.split("[")[0]) for n in FIELDS])
+        self.ll = float(f0[_LL])
+        self.lp0 = float(f0[_LP])
+        self.lp_sd = max(float(self.sd[_LP]), 1e-6)
+        self.notes: list[str] = []
+        self.x0 = self.x_of(f0)
+        self.fix = dict(fix)
+        rows, rhs = self._prior_rows(prior)
+        self.p_rows, self.p_rhs = rows, rhs
+        self.n_prior_fields = len(FIELDS) - 1  # every field but L_p
+
+    # -- the linear model ---------------------------------------------------
+
+    def theta_matrix(self, lp: float) -> tuple[F64, F64]:
+        """``(C, dC/dL_p)`` with ``theta = C x`` (15 x 20)."""
+        r, lt, ll = self.r, self.lt, self.ll
+        c = np.zeros((len(BASE), _NX))
+        d = np.zeros((len(BASE), _NX))
+        k = {n: i for i, n in enumerate(BASE)}
+        c[k["m11"], [3, 8, 13]] = 1.0
+        c[k["m11"], 0] = 2.0
+        c[k["m11"], [1, 14]] = 2.0 / (r * r)
+        c[k["A"], 4] = 1.0
+        c[k["A"], [8, 13]] = lp
+        d[k["A"], [8, 13]] = 1.0
+        c[k["B"], 9] = 1.0
+        c[k["B"], 13] = ll
+        c[k["BL"], 9] = lp
+        c[k["BL"], 13] = ll * lp
+        d[k["BL"], 9] = 1.0
+        d[k["BL"], 13] = ll
+        c[k["m13c"], 14] = -2.0 / r
+        # K_by = S_bx + S_bz; K_ay = S_ax + S_az + m_l l_l^2 (at the joints).
+        k_ay = np.zeros(_NX)
+        k_ay[[10, 12]] = 1.0
+        k_ay[13] = ll * ll
+        c[k["m33c"], [5, 7]] = 1.0
+        c[k["m33c"]] += k_ay
+        c[k["m33c"], [8, 13]] += lp * lp
+        c[k["m33c"], 14] += 2.0
+        d[k["m33c"], [8, 13]] = 2 * lp
+        c[k["m34c"]] = k_ay
+        c[k["m44"]] = k_ay
+        c[k["m44"], 15] = 1.0
+        c[k["m22c"], 2] = 2.0
+        c[k["m22c"], 0] = 0.5 * lt * lt
+        c[k["m22c"], [1, 14]] = lt * lt / (2 * r * r)
+        c[k["m22c"], [5, 6, 10, 11]] = 1.0  # K_bz + K_az
+        # p22 = K_bx - K_bz + (m_a + m_l) L_p^2 = S_bz - S_bx + ...
+        c[k["p22"], 7] = 1.0
+        c[k["p22"], 5] = -1.0
+        c[k["p22"], [8, 13]] = lp * lp
+        d[k["p22"], [8, 13]] = 2 * lp
+        # q22 = K_ax - K_az = S_az - S_ax + m_l l_l^2
+        c[k["q22"], 12] = 1.0
+        c[k["q22"], 10] = -1.0
+        c[k["q22"], 13] = ll * ll
+        for j, n in enumerate(("b_w", "c_w", "b_a", "c_a")):
+            c[k[n], 16 + j] = 1.0
+        return c, d
+
+    def x_of(self, f: F64) -> F64:
+        """``x`` of the field vector ``f``, moved strictly inside the
+        physical set (a prior that is not a rigid body is moved to the
+        nearest one, noted; values at 0 a little above it)."""
+        x = np.zeros(_NX)
+        mw, iws, iwd = f[0], f[1], f[2]
+        lim = min(2 * iwd, mw * self.r * self.r)
+        if iws >= lim:
+            self.notes.append("wheel_spin_inertia: the prior's breaks the wheel's limits")
+            iws = 0.9 * lim
+        x[0:3] = mw, iws, iwd
+        for base, xb, name in ((_B, 3, "body_inertia"), (_A, 8, "arm_inertia")):
+            m, length = f[base], f[base + 1]
+            ix, iy, iz = f[base + 2 : base + 5]
+            sig = 0.5 * np.array([iy + iz - ix, ix + iz - iy, ix + iy - iz])
+            if np.any(sig <= 0):
+                self.notes.append(f"{name}: the prior's breaks the triangle inequality")
+            sig = np.maximum(sig, 1e-3 * (ix + iy + iz))
+            x[xb] = m
+            x[xb + 1] = m * length
+            x[xb + 2 : xb + 5] = sig[0], sig[1], sig[2] + m * length * length
+        x[13] = f[_ML]
+        x[14] = f[16] * self.nw**2
+        x[15] = f[17] * self.na**2
+        x[16:20] = f[18:22]
+        return x
+
+    def fields(self, x: F64, lp: float) -> F64:
+        """The field vector of ``x`` and ``L_p``."""
+        f = np.zeros(len(FIELDS))
+        f[0:3] = x[0:3]
+        for base, xb in ((_B, 3), (_A, 8)):
+            m, h = x[xb], x[xb + 1]
+            sx, sy, sz = x[xb + 2], x[xb + 3], x[xb + 4] - h * h / m
+            f[base], f[base + 1] = m, h / m
+            f[base + 2 : base + 5] = sy + sz, sx + sz, sx + sy
+        f[_LP] = lp
+        f[_ML] = x[13]
+        f[_LL] = self.ll
+        f[16] = x[14] / self.nw**2
+        f[17] = x[15] / self.na**2
+        f[18:22] = x[16:20]
+        return f
+
+    def field_gradients(self, x: F64) -> F64:
+        """d fields / d x (22 x 20; the row of L_p zero)."""
+        g = np.zeros((len(FIELDS), _NX))
+        g[0, 0] = g[1, 1] = g[2, 2] = 1.0
+        for base, xb in ((_B, 3), (_A, 8)):
+            m, h = x[xb], x[xb + 1]
+            g[base, xb] = 1.0
+            g[base + 1, xb] = -h / (m * m)
+            g[base + 1, xb + 1] = 1.0 / m
+            # s_z = S_z - h^2 / m
+            dsz = np.zeros(_NX)
+            dsz[xb + 4] = 1.0
+            dsz[xb + 1] = -2 * h / m
+            dsz[xb] = h * h / (m * m)
+            sx, sy = np.zeros(_NX), np.zeros(_NX)
+            sx[xb + 2], sy[xb + 3] = 1.0, 1.0
+            g[base + 2] = sy + dsz
+            g[base + 3] = sx + dsz
+            g[base + 4] = sx + sy
+        g[_ML, 13] = 1.0
+        g[16, 14] = 1.0 / self.nw**2
+        g[17, 15] = 1.0 / self.na**2
+        for j in range(4):
+            g[18 + j, 16 + j] = 1.0
+        return g
+
+    def _prior_rows(self, prior: Prior) -> tuple[F64, F64]:
+        """The prior's terms ``rows @ x - rhs`` (each in units of its
+        standard deviation): one per field (lengths as ``h - l_0 m``, the
+        inertias at the centre of gravity ``K - 2 l_0 h + l_0^2 m``, exact
+        at the prior and linear), and the total mass."""
+        f0, sd = self.f0, self.sd
+        rows: list[F64] = []
+        rhs: list[float] = []
+
+        def add(row: F64, value: float, scale: float) -> None:
+            s = max(scale, 1e-9 * max(abs(value), 1e-9))
+            rows.append(row / s)
+            rhs.append(value / s)
+
+        def e(*idx: int) -> F64:
+            v = np.zeros(_NX)
+            v[list(idx)] = 1.0
+            return v
+
+        def rel(i: int) -> float:
+            return max(float(sd[i]), 1e-6)
+
+        for i in range(3):
+            add(e(i), f0[i], f0[i] * rel(i))
+        for base, xb in ((_B, 3), (_A, 8)):
+            m0, l0 = f0[base], f0[base + 1]
+            add(e(xb), m0, m0 * rel(base))
+            row = e(xb + 1)
+            row[xb] = -l0
+            # A length of 0 in the prior: its uncertainty relative to 0.1 m.
+            add(row, 0.0, m0 * max(l0, 0.1) * rel(base + 1))
+            for j, (a, b) in enumerate(((3, 4), (2, 4), (2, 3))):
+                # I_x = s_y + s_z, s_z = S_z - h^2/m ~ S_z - 2 l_0 h + l_0^2 m.
+                row = np.zeros(_NX)
+                row[xb + a] += 1.0
+                row[xb + b] += 1.0
+                if 4 in (a, b):
+                    row[xb + 1] -= 2 * l0
+                    row[xb] += l0 * l0
+                add(row, f0[base + 2 + j], f0[base + 2 + j] * rel(base + 2 + j))
+        add(e(13), f0[_ML], float(sd[_ML]))
+        add(e(14), f0[16] * self.nw**2, float(sd[16]) * self.nw**2)
+        add(e(15), f0[17] * self.na**2, float(sd[17]) * self.na**2)
+        for j in range(4):
+            add(e(16 + j), f0[18 + j], float(sd[18 + j]))
+        if prior.total_mass is not None:
+            row = e(3, 8, 13)
+            row[0] = 2.0
+            add(row, prior.total_mass, prior.total_mass * max(prior.sd("total_mass"), 1e-6))
+        return np.array(rows), np.array(rhs)
+
+    # -- the constraints ----------------------------------------------------
+
+    def constraints(self) -> tuple[F64, F64]:
+        """The linear constraints ``G x < h``."""
+        rows, rhs = [], []
+
+        def lower(i: int) -> None:
+            v = np.zeros(_NX)
+            v[i] = -1.0
+            rows.append(v)
+            rhs.append(0.0)
+
+        for i in (0, 1, 3, 5, 6, 7, 8, 10, 11, 12, *_BOUNDED):
+            lower(i)
+        v = np.zeros(_NX)  # I_ws < 2 I_wd
+        v[1], v[2] = 1.0, -2.0
+        rows.append(v)
+        rhs.append(0.0)
+        v = np.zeros(_NX)  # I_ws < m_w R^2
+        v[1], v[0] = 1.0, -self.r * self.r
+        rows.append(v)
+        rhs.append(0.0)
+        return np.array(rows), np.array(rhs)
+
+    def start(self) -> F64:
+        """A strictly feasible ``x`` near the prior."""
+        x = self.x0.copy()
+        size = np.abs(self.x0) + 1e-12
+        for i in _BOUNDED:
+            # Values at 0 start a little above it (their prior's scale).
+            x[i] = max(x[i], 1e-3 * max(abs(self.p_scale(i)), 1e-12))
+        for m, s, h in _LINK_DET:
+            x[s] = max(x[s], 1.01 * x[h] ** 2 / x[m] + 1e-6 * size[s])
+        return x
+
+    def p_scale(self, i: int) -> float:
+        """A typical size of ``x[i]``: its prior's standard deviation."""
+        f0, sd = self.f0, self.sd
+        table = {
+            4: f0[_B] * max(f0[_B + 1], 0.1) * sd[_B + 1],
+            9: f0[_A] * max(f0[_A + 1], 0.1) * sd[_A + 1],
+            13: sd[_ML],
+            14: sd[16] * self.nw**2,
+            15: sd[17] * self.na**2,
+            16: sd[18],
+            17: sd[19],
+            18: sd[20],
+            19: sd[21],
+        }
+        return float(table.get(i, abs(self.x0[i]) * max(float(np.max(sd)), 1e-6)))
+
+
+def _barrier(
+    rows: F64,
+    rhs: F64,
+    x0: F64,
+    g: F64,
+    h: F64,
+    dets: tuple[tuple[int, int, int], ...],
+    *,
+    gap: float = 1e-7,
+    t0: float | None = None,
+) -> tuple[F64, float]:
+    """``argmin |rows x - rhs|^2`` subject to ``g x < h`` and ``x[a] x[b] -
+    x[c]^2 > 0`` for ``(a, b, c)`` in ``dets``, from the strictly feasible
+    ``x0``: a log-barrier interior-point method (Newton's method on ``t
+    |rows x - rhs|^2 - sum log(slack)``, ``t`` raised twentyfold until the
+    duality gap ``(constraints) / t`` is below ``gap``), in the coordinates
+    ``u = R x`` of the QR factorization of ``rows`` (the objective's Hessian
+    the identity: the log's sharp directions and the prior's broad ones
+    alike). Returns ``x`` and the final ``t`` (a warm start for a nearby
+    problem: start there from its ``x``)."""
+    qm, rr = np.linalg.qr(rows)
+    target = qm.T @ rhs
+    rinv = np.linalg.inv(rr)
+    gu = g @ rinv
+    n = len(x0)
+    forms = []
+    for a, b, c in dets:
+        m = np.zeros((n, n))
+        m[a, b] = m[b, a] = 0.5
+        m[c, c] = -1.0
+        forms.append(rinv.T @ m @ rinv)
+    u = rr @ x0
+    n_con = len(h) + len(dets)
+
+    def barrier_terms(uu: F64) -> tuple[F64, F64] | None:
+        s = h - gu @ uu
+        dd = np.array([uu @ m @ uu for m in forms])
+        if np.any(s <= 0) or np.any(dd <= 0):
+            return None
+        return s, dd
+
+    e0 = u - target
+    t = n_con / max(float(e0 @ e0), 1e-9) if t0 is None else t0
+    eye = np.eye(n)
+    for _outer in range(60):
+        for _inner in range(60):
+            terms = barrier_terms(u)
+            assert terms is not None
+            s, dd = terms
+            grad = 2 * t * (u - target) + gu.T @ (1.0 / s)
+            hess = 2 * t * eye + (gu.T / s**2) @ gu
+            for m, dk in zip(forms, dd, strict=True):
+                mu = m @ u
+                grad -= 2 * mu / dk
+                hess += 4 * np.outer(mu, mu) / dk**2 - 2 * m / dk
+            try:
+                step = -np.linalg.solve(hess, grad)
+            except np.linalg.LinAlgError:
+                step = -np.linalg.lstsq(hess, grad, rcond=None)[0]
+            dec = float(-grad @ step)
+            if dec < 1e-9:
+                break
+            # Armijo on the change of the barrier objective, computed as a
+            # change (no cancellation of the large objective itself).
+            e = u - target
+            alpha = 1.0
+            while alpha > 1e-10:
+                d = alpha * step
+                new_terms = barrier_terms(u + d)
+                if new_terms is not None:
+                    change = t * float(2 * e @ d + d @ d)
+                    change -= float(np.sum(np.log(new_terms[0] / s)))
+                    change -= float(np.sum(np.log(new_terms[1] / dd)))
+                    if change <= -0.25 * alpha * dec:
+                        break
+                alpha *= 0.5
+            else:
+                break
+            u = u + d
+        if n_con / t < gap:
+            break
+        t *= 20.0
+    out: F64 = rinv @ u
+    return out, t
+
+
+@dataclasses.dataclass
+class _LeastSquares:
+    """The weighted least squares of one regression (see :func:`_fit`)."""
+
+    idx: npt.NDArray[np.intp]  # the estimated columns
+    theta_ref: F64
+    scale: F64  # column norms of the weighted regressor (idx)
+    ev: F64  # eigenvalues of its column-scaled Gram matrix, descending
+    v: F64  # eigenvectors
+    keep: npt.NDArray[np.bool_]  # the identifiable directions
+    g: F64  # A^T b0 in the scaled coordinates
+    cov_n: F64  # sandwich covariance of the kept estimate, scaled coordinates
+    rss_full: float  # weighted residual sum of squares of the full solution
+    theta: F64  # the estimate, the weak directions kept at theta_ref
+    stderr: F64
+    cond: float
+    rms: F64
+    directions: list[F64]
+    inflation: float  # sandwich over textbook variance, mean over kept directions
+    weights: F64
+
+    def delta(self, theta: F64) -> F64:
+        """Scaled coordinates of base-parameter vectors ``theta`` (n, 15)."""
+        out: F64 = (theta[:, self.idx] - self.theta_ref[self.idx]) * self.scale
+        return out
+
+    def full_delta(self) -> F64:
+        """The least-squares solution in every excited direction."""
+        ok = self.ev > 1e-14 * self.ev[0]
+        out: F64 = self.v[:, ok] @ ((self.v[:, ok].T @ self.g) / self.ev[ok])
+        return out
+
+    def rss(self, theta: F64) -> F64:
+        """The weighted residual sum of squares at ``theta`` (n, 15)."""
+        d = self.delta(theta) - self.full_delta()
+        h = (self.v * self.ev) @ self.v.T
+        out: F64 = self.rss_full + np.einsum("ni,ij,nj->n", d, h, d)
+        return out
+
+    def data_terms(self) -> tuple[F64, F64]:
+        """``(L, c)`` with which the data's term of the estimate is ``|L
+        delta - c|^2``: the least-squares estimate as a measurement, with
+        its sandwich covariance along the identifiable directions and the
+        textbook one times :attr:`inflation` along the weak ones."""
+        vk = self.v[:, self.keep]
+        m = vk.T @ self.cov_n @ vk
+        # chol(m)^-1 (vk^T delta - vk^T delta_hat)
+        lk = np.linalg.inv(np.linalg.cholesky(m + 1e-300 * np.eye(len(m))))
+        d_hat = self.full_delta()
+        rows = [lk @ vk.T]
+        consts = [lk @ (vk.T @ d_hat)]
+        weak = (~self.keep) & (self.ev > 1e-14 * self.ev[0])
+        if weak.any():
+            vw = self.v[:, weak]
+            sw = np.sqrt(self.ev[weak] / self.inflation)
+            rows.append(sw[:, None] * vw.T)
+            consts.append(sw * (vw.T @ d_hat))
+        return np.vstack(rows), np.concatenate(consts)
+
+
+@dataclasses.dataclass
+class _Estimate:
+    """The physical robot :func:`_estimate` found."""
+
+    x: F64
+    lp: float
+    fields: F64
+    theta: F64
+    theta_cov: F64
+    field_sd: F64
+    from_prior: npt.NDArray[np.bool_]  # per field: the log narrowed its variance < half
+    at_bound: list[str]  # fields of ABSOLUTE the log would put below 0, held at 0
+    data_cost: float
+    prior_cost: float
+    solves: int
+
+
+def _estimate(
+    ls: _LeastSquares, phys: _Physical, *, prior_weight: float = 1.0, tol: float = 1e-7
+) -> _Estimate:
+    """The physical robot nearest the log and the prior: for each ``L_p`` a
+    convex program (:func:`_barrier`: the least squares' misfit ``|L delta -
+    c|^2`` plus ``prior_weight^2`` times the prior's terms, under the
+    physical constraints of :class:`_Physical`), and ``L_p`` by a safeguarded
+    secant search on the derivative of that minimum (plus ``L_p``'s own
+    log-normal prior term), from the least squares' ``BL / B``, to ``|d log
+    L_p| < tol``."""
+    lmat, c = ls.data_terms()
+    sdiag = ls.scale
+    g_con, h_con = phys.constraints()
+    p_rows, p_rhs = phys.p_rows * prior_weight, phys.p_rhs * prior_weight
+    kb = {n: i for i, n in enumerate(BASE)}
+
+    def system(lp: float) -> tuple[F64, F64, F64, F64]:
+        cm, dm = phys.theta_matrix(lp)
+        d_rows = lmat @ (sdiag[:, None] * cm[ls.idx])
+        d_rhs = c + lmat @ (sdiag * ls.theta_ref[ls.idx])
+        rows = [d_rows, p_rows]
+        rhs = [d_rhs, p_rhs]
+        for i, v in phys.fix.items():
+            s = 1e-6 * max(abs(v), 1e-9)
+            rows.append(cm[i][None] / s)
+            rhs.append(np.array([v / s]))
+        return np.vstack(rows), np.concatenate(rhs), cm, dm
+
+    solves = 0
+    cache: dict[float, tuple[F64, float, float]] = {}
+    warm: list[tuple[F64, float]] = []
+    x_start = phys.start()
+
+    def solve(lp: float) -> tuple[F64, float, float]:
+        """x*(L_p), the minimum, and its derivative in log L_p."""
+        nonlocal solves
+        if lp in cache:
+            return cache[lp]
+        rows, rhs, _cm, dm = system(lp)
+        if warm:
+            # The constraints do not depend on L_p: the last solution, moved
+            # a little towards the start (the set is convex), is strictly
+            # feasible, and near this one.
+            x_warm = 0.99 * warm[-1][0] + 0.01 * x_start
+            x, t_end = _barrier(rows, rhs, x_warm, g_con, h_con, _LINK_DET, t0=warm[-1][1] / 1e4)
+        else:
+            x, t_end = _barrier(rows, rhs, x_start, g_con, h_con, _LINK_DET)
+        warm.append((x, t_end))
+        solves += 1
+        res = rows @ x - rhs
+        # d/dL_p of the data rows (the prior's do not depend on it).
+        dres = np.zeros_like(res)
+        nd = len(c)
+        dres[:nd] = lmat @ (sdiag * (dm[ls.idx] @ x))
+        for k, i in enumerate(phys.fix):
+            dres[nd + len(p_rhs) + k] = (dm[i] @ x) / (1e-6 * max(abs(phys.fix[i]), 1e-9))
+        z = (math.log(lp) - math.log(phys.lp0)) / phys.lp_sd * prior_weight
+        value = float(res @ res) + z * z
+        deriv = 2 * float(res @ dres) * lp + 2 * z * prior_weight / phys.lp_sd
+        cache[lp] = (x, value, deriv)
+        return cache[lp]
+
+    # Start: the least squares' BL / B when it is sensible, else the prior's;
+    # search within 4 prior standard deviations of the prior's L_p.
+    b_hat, bl_hat = ls.theta[kb["B"]], ls.theta[kb["BL"]]
+    lo_u = math.log(phys.lp0) - 4 * phys.lp_sd
+    hi_u = math.log(phys.lp0) + 4 * phys.lp_sd
+    u = math.log(bl_hat / b_hat) if b_hat > 0 and bl_hat > 0 else math.log(phys.lp0)
+    u = min(max(u, lo_u), hi_u)
+
+    def deriv(uu: float) -> float:
+        return solve(math.exp(uu))[2]
+
+    # Secant steps on the derivative (extrapolating, at most four times the
+    # last step, until it changes sign), then the Illinois variant of
+    # regula falsi within the bracket, to |du| < tol.
+    a, fa = u, deriv(u)
+    b = min(max(a - 0.002 * math.copysign(1.0, fa), lo_u), hi_u)
+    fb = deriv(b)
+    for _ in range(12):
+        if fa * fb <= 0 or b in (lo_u, hi_u):
+            break
+        nxt = b - fb * (b - a) / (fb - fa) if fb != fa else b + 4 * (b - a)
+        if not (b - a) * (nxt - b) > 0 or abs(nxt - b) > 4 * abs(b - a):
+            nxt = b + 4 * (b - a)
+        nxt = min(max(nxt, lo_u), hi_u)
+        a, fa, b, fb = b, fb, nxt, deriv(nxt)
+        if abs(b - a) < tol:
+            break
+    u = b
+    if fa * fb < 0 and abs(b - a) >= tol:
+        side = 0
+        for _ in range(40):
+            u_new = (fa * b - fb * a) / (fa - fb)
+            fu = deriv(u_new)
+            done = abs(u_new - u) < tol
+            u = u_new
+            if fu == 0 or done:
+                break
+            if fu * fb > 0:
+                b, fb = u, fu
+                if side == -1:
+                    fa *= 0.5
+                side = -1
+            else:
+                a, fa = u, fu
+                if side == 1:
+                    fb *= 0.5
+                side = 1
+    lp = math.exp(u)
+    x, _, _ = solve(lp)
+    rows, rhs, cm, dm = system(lp)
+    res = rows @ x - rhs
+    # The covariance: the inverse Gauss-Newton Hessian over x and L_p, the
+    # variables at a bound (the log would put them below it) held.
+    jac = np.hstack([rows, np.zeros((len(rows), 1))])
+    nd = len(c)
+    jac[:nd, -1] = lmat @ (sdiag * (dm[ls.idx] @ x))
+    prow = np.zeros(_NX + 1)
+    prow[-1] = prior_weight / (phys.lp_sd * lp)
+    jac = np.vstack([jac, prow])
+    grad = rows.T @ res
+    scale = np.array([phys.p_scale(i) for i in range(_NX)])
+    at0 = [i for i in _BOUNDED if x[i] < 1e-6 * scale[i] and grad[i] >= 0]
+    x = x.copy()
+    for i in at0:
+        x[i] = 0.0
+    keep = [i for i in range(_NX + 1) if i not in at0]
+    cov = np.zeros((_NX + 1, _NX + 1))
+    jk = jac[:, keep]
+    cov[np.ix_(keep, keep)] = np.linalg.pinv(jk.T @ jk)
+    jt = np.hstack([cm, (dm @ x)[:, None]])
+    theta = cm @ x
+    theta_cov = jt @ cov @ jt.T
+    f = phys.fields(x, lp)
+    fg = np.hstack([phys.field_gradients(x), np.zeros((len(FIELDS), 1))])
+    fg[_LP, -1] = 1.0
+    var_f = np.einsum("ij,jk,ik->i", fg, cov, fg)
+    prior_var = np.array(
+        [
+            (phys.sd[i] if FIELDS[i].split("[")[0] in ABSOLUTE else phys.f0[i] * phys.sd[i]) ** 2
+            for i in range(len(FIELDS))
+        ]
+    )
+    from_prior = var_f > 0.5 * prior_var * prior_weight**-2
+    from_prior[_LL] = True
+    bound_field = {13: "load_mass", 14: "wheel_rotor_inertia", 15: "arm_rotor_inertia"}
+    bound_field.update({16 + j: FIELDS[18 + j] for j in range(4)})
+    at_bound = [bound_field[i] for i in at0 if i in bound_field]
+    return _Estimate(
+        x=x,
+        lp=lp,
+        fields=f,
+        theta=theta,
+        theta_cov=theta_cov,
+        field_sd=np.sqrt(np.maximum(var_f, 0.0)),
+        from_prior=from_prior,
+        at_bound=at_bound,
+        data_cost=float(np.sum(res[:nd] ** 2)),
+        prior_cost=float(np.sum(res[nd:] ** 2)) / prior_weight**2,
+        solves=solves,
+    )
+
+
+def _robot_of(fields: F64, geometry: RobotParams) -> RobotParams:
+    """The RobotParams with the geometry of ``geometry`` and the field vector
+    ``fields`` (plausible by construction: checked)."""
+    d = geometry.to_dict()
+    for name, v in zip(FIELDS, fields, strict=True):
+        if "[" in name:
+            key, i = name.split("[")[0], int(name[-2])
+            vec = list(d[key])
+            vec[i] = float(v)
+            d[key] = tuple(vec)
+        else:
+            d[name] = float(v)
+    return RobotParams(**d)
+
+
 MAX_ROWS = 2_000_000
 """The longest log :func:`identify` takes (33 min at 1 kHz)."""
 
 
 PRIOR_CONFLICT = 0.005
-"""The drop of the weighted residual sum of squares, when the directions
-:func:`identify` keeps at the prior are estimated too, above which it warns
-that the prior disagrees with the log there (a 20 %-off prior of the yaw
-inertias gives 0.5-48 % on the excitation logs of ``docs/identification.md``,
-the true robot as the prior less than 0.1 %)."""
+"""The rise of the weighted residual sum of squares over the least-squares
+solution's, as a fraction of it, above which :func:`identify` warns: that
+the prior disagrees with the log (the rise the prior's terms cause), or that
+the least-squares estimate is not a physical robot (the rise that physical
+consistency alone causes). By chance a direction moves it by about one over
+the number of equations (0.03 % for a 30 s log)."""
+
+GROUPS: dict[str, tuple[str, ...]] = {
+    "balance": ("m11", "A", "B", "m13c", "m33c"),
+    "arm": ("BL", "m34c", "m44"),
+    "yaw": ("m22c", "p22", "q22"),
+    "friction": ("b_w", "c_w", "b_a", "c_a"),
+}
+"""The parameter groups whose condition number :func:`identify` reports:
+the travel and pitch (d and pitch rows), the arm, the yaw row, the friction."""
+
+ARM_LEVEL = 0.2
+"""A log whose arm angle ``psi = theta_p + theta_a`` stays within this many
+radians of level (pi/2) sees ``m22c`` and ``q22`` only as their sum
+(``sin^2 psi > 0.96`` throughout): the yaw group counts the sum, and their
+split is the prior's."""
+
+REFERENCE_COLUMN = "ref_d"
+"""The log column of an external position reference (motion capture: the
+distance the axle centre travelled along the heading, m) from which
+:func:`identify` calibrates the effective wheel radius."""
 
 
-class ExcitationWarning(UserWarning):
+class IdentificationWarning(UserWarning):
+    """Something :func:`identify` found that the user should know: one line
+    each, the detail in :attr:`Identification.details`."""
+
+
+class ExcitationWarning(IdentificationWarning):
     """The log excites the parameters too little (see :func:`identify`)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class WheelRadius:
+    """An effective wheel radius calibrated from a log
+    (:func:`calibrate_wheel_radius`).
+
+    Attributes
+    ----------
+    radius : float
+        The effective (rolling) radius, m.
+    nominal : float
+        The radius with which the log's ``d`` was computed from the encoders.
+    stderr : float
+        Standard error of ``radius`` from the fit's residuals (m; for an end
+        distance, one encoder count over the travel: the tape's own
+        uncertainty is the user's to add).
+    source : str
+        ``"ref_d column"`` or ``"end distance"``.
+    rows : int
+        Rows used.
+    """
+
+    radius: float
+    nominal: float
+    stderr: float
+    source: str
+    rows: int
+
+    @property
+    def ratio(self) -> float:
+        """``radius / nominal``."""
+        return self.radius / self.nominal
+
+    def __str__(self) -> str:
+        return (
+            f"{self.radius:.6g} m +- {self.stderr:.2g} ({100 * (self.ratio - 1):+.3f} % of the "
+            f"nominal {self.nominal:g} m; from the {self.source}, {self.rows} rows)"
+        )
+
+
+def calibrate_wheel_radius(
+    log: Log | Any,
+    *,
+    nominal: float | None = None,
+    end_distance: float | None = None,
+    column: str = REFERENCE_COLUMN,
+) -> WheelRadius:
+    """The effective wheel radius from a log with an external position
+    reference.
+
+    Encoders count wheel turns; the log's ``d`` is ``R_w`` times the wheel
+    angle (plus the pitch). A tyre that deforms, or sinks into a soft floor,
+    rolls on a smaller radius, so that ``d`` overstates the travel by
+    ``R_w / R_eff``. With a reference of the true travel, ``R_eff = R_w *
+    (true travel) / (logged travel)``:
+
+    - a column ``column`` (motion capture: the distance the axle centre
+      travelled along the heading, the quantity ``d`` is; rows where it is
+      not finite are skipped): the least-squares slope of it against
+      ``d`` (with an offset), its standard error the Newey-West one over
+      0.5 s of rows;
+    - or ``end_distance``: the distance measured from the start to the end
+      of a straight run (m), against ``d[-1] - d[0]``.
+
+    Parameters
+    ----------
+    log : Log or path
+    nominal : float, optional
+        The radius the log's ``d`` was computed with (default: the log's
+        sensor description ``wheel_radius``).
+    end_distance : float, optional
+        Use a measured end distance instead of the column.
+    column : str
+        The reference column.
+
+    Raises
+    ------
+    twmr.exceptions.InputError
+        No nominal radius, no reference, or too little travel to calibrate.
+    """
+    lg = as_log(log)
+    if nominal is None:
+        nominal = (lg.meta.get("sensor") or {}).get("wheel_radius")
+        if not isinstance(nominal, (int, float)) or isinstance(nominal, bool):
+            raise InputError(
+                "calibrate_wheel_radius: the log's sensor description gives no wheel_radius: "
+                "pass nominal= (the radius its d was computed with)"
+            )
+    nominal = float(nominal)
+    if not (math.isfinite(nominal) and nominal > 0):
+        raise InputError(f"calibrate_wheel_radius: `nominal` must be > 0, got {nominal!r}")
+    d = lg.state[:, 0]
+    quantum = 2 * math.pi * nominal / max(
+        1.0,
+        float((lg.meta.get("sensor") or {}).get("encoder_counts") or 0)
+        * float((lg.meta.get("sensor") or {}).get("wheel_gear_ratio") or 1),
+    )
+    if end_distance is not None:
+        travel = float(d[-1] - d[0])
+        if not (math.isfinite(end_distance) and end_distance > 0):
+            raise InputError(f"`end_distance` must be a distance > 0 (m), got {end_distance!r}")
+        if abs(travel) < 0.5:
+            raise InputError(
+                f"the log travels {travel:.3g} m from start to end: too little to calibrate the "
+                "wheel radius from an end distance (drive a straight run of a few metres)"
+            )
+        ratio = end_distance / abs(travel)
+        return WheelRadius(
+            radius=ratio * nominal,
+            nominal=nominal,
+            stderr=ratio * nominal * quantum / abs(travel),
+            source="end distance",
+            rows=len(d),
+        )
+    if column not in lg.extra:
+        raise InputError(
+            f"calibrate_wheel_radius: the log has no `{column}` column (an external position "
+            "reference); give end_distance= for a straight run"
+        )
+    ref = lg.extra[column]
+    ok = np.isfinite(ref)
+    x, yv = d[ok], ref[ok]
+    if len(x) < 10 or float(np.ptp(x)) < 0.05:
+        raise InputError(
+            f"the `{column}` reference spans {float(np.ptp(x)) if len(x) else 0:.3g} m over "
+            f"{len(x)} rows: too little to calibrate the wheel radius"
+        )
+    xc, yc = x - x.mean(), yv - yv.mean()
+    sxx = float(xc @ xc)
+    slope = float(xc @ yc) / sxx
+    res = yc - slope * xc
+    score = xc * res
+    lags = max(1, int(round(0.5 / lg.period)))
+    s = float(score @ score)
+    for k in range(1, min(lags, len(score) - 1) + 1):
+        s += 2 * (1 - k / (lags + 1)) * float(score[k:] @ score[:-k])
+    se = math.sqrt(max(s, 0.0)) / sxx
+    return WheelRadius(
+        radius=slope * nominal,
+        nominal=nominal,
+        stderr=se * nominal,
+        source=f"{column} column",
+        rows=int(ok.sum()),
+    )
+
+
+def _rescaled(lg: Log, k: float) -> Log:
+    """The log with its travel and yaw (and their rates) times ``k``: what
+    the encoders measured with the wheel radius ``k R_w`` instead of
+    ``R_w``."""
+    state = lg.state.copy()
+    state[:, [0, 1, 4, 5]] *= k
+    return Log(t=lg.t, state=state, tau=lg.tau, extra=lg.extra, meta=lg.meta)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -317,32 +1441,56 @@ class Identification:
     names : tuple of str
         :data:`BASE`.
     value, stderr : ndarray (15,)
-        The base parameters (identified, or the prior's where fixed) and their
-        standard errors (0 where fixed).
+        The base parameters of the robot found (a physical robot) and their
+        standard errors (of the estimate, log and prior together).
     identified : ndarray of bool (15,)
-        Which the log determines: estimated, and not part of a direction it
-        cannot identify (``weak_directions``; those keep the prior's split).
+        Which the log determines: excited, and not part of a direction it
+        cannot identify (``weak_directions``: there the prior decides).
     prior : ndarray (15,)
-        The prior robot's base parameters.
+        The prior robot's base parameters (with the geometry used).
     robot : RobotParams
-        A robot with these base parameters (the fixed fields from the prior).
+        The robot found: a plausible rigid-body robot whose base parameters
+        are ``value`` (it loads without ``allow_implausible``).
     not_identifiable : list of str
-        The RobotParams fields the log cannot tell apart, set from the prior.
-    condition_number : float
-        Of the column-scaled, weighted regressor (1 is ideal; see the warning).
-    residual_rms : ndarray (4,)
-        RMS equation residual of the d, yaw, pitch and arm rows (N, N m, N m, N m).
+        The RobotParams fields the log hardly informs (their variance after
+        the log is more than half the prior's): they are the prior's.
     at_zero : list of str
-        Base parameters estimated below zero (a rotor inertia or friction
-        within its error of zero) and set to zero; their ``stderr`` is that
-        of the estimate.
+        Fields (rotor inertias, friction, load) that the log would put below
+        zero, held at 0.
     weak_directions : list of ndarray (15,)
         Unit directions of base-parameter space the log does not identify
-        (kept at the prior; e.g. ``m22c - q22`` when the arm stays level).
+        (e.g. ``m22c - q22`` when the arm stays level).
+    condition_number : float
+        Of the column-scaled, weighted regressor (1 is ideal).
+    group_condition : dict of str to float
+        The condition number of each parameter group (:data:`GROUPS`): how
+        weakly the log determines the group's worst combination, the other
+        parameters estimated too, relative to its best direction.
+    residual_rms : ndarray (4,)
+        RMS equation residual of the d, yaw, pitch and arm rows (N, N m, N m, N m).
     samples : int
         Rows of the regression (after filtering and decimation).
     warnings : list of str
-        What the excitation check found.
+        One line each (also issued as :class:`IdentificationWarning`).
+    details : dict of str to str
+        The detail of each warning (keys: ``excitation``, ``poorly_determined``,
+        ``prior``, ``physical``, ``geometry``) and ``notes``.
+    unconstrained, unconstrained_stderr : ndarray (15,)
+        The weighted least-squares estimate alone (no prior, no physical
+        constraint; the weak directions at the model of the last pass) and
+        its standard errors.
+    fields : dict of str to dict
+        Per field of :data:`FIELDS`: ``value``, ``sd``, ``prior``,
+        ``prior_sd`` (relative for positive fields, absolute for
+        :data:`ABSOLUTE`), ``from_prior``.
+    geometry : dict of str to str
+        Where each field of :data:`GEOMETRY` came from.
+    wheel_radius : WheelRadius or None
+        The calibration used, if any.
+    physical_rise, prior_rise : float
+        The rise of the weighted residual sum of squares over the least
+        squares', as a fraction of it, that physical consistency alone and
+        then the prior cause.
     """
 
     names: tuple[str, ...]
@@ -355,13 +1503,23 @@ class Identification:
     at_zero: list[str]
     weak_directions: list[F64]
     condition_number: float
+    group_condition: dict[str, float]
     residual_rms: F64
     samples: int
     warnings: list[str]
+    details: dict[str, str]
+    unconstrained: F64
+    unconstrained_stderr: F64
+    fields: dict[str, dict[str, Any]]
+    geometry: dict[str, str]
+    wheel_radius: WheelRadius | None
+    physical_rise: float
+    prior_rise: float
 
     def table(self, true: RobotParams | None = None) -> list[dict[str, Any]]:
         """One dict per base parameter: ``name``, ``value``, ``stderr``,
-        ``identified`` and, with ``true``, ``true`` and ``error`` (relative)."""
+        ``identified``, ``unit`` and, with ``true``, ``true`` and ``error``
+        (relative)."""
         ref = None if true is None else base_parameters(true)
         rows = []
         for i, n in enumerate(self.names):
@@ -380,12 +1538,127 @@ class Identification:
             rows.append(row)
         return rows
 
+    def to_dict(self) -> dict[str, Any]:
+        """Everything, as JSON-serialisable values."""
+        return {
+            "base_parameters": self.table(),
+            "prior": dict(zip(self.names, map(float, self.prior), strict=True)),
+            "unconstrained": dict(zip(self.names, map(float, self.unconstrained), strict=True)),
+            "unconstrained_stderr": dict(
+                zip(self.names, map(float, self.unconstrained_stderr), strict=True)
+            ),
+            "robot": self.robot.to_dict(),
+            "fields": self.fields,
+            "not_identifiable": list(self.not_identifiable),
+            "at_zero": list(self.at_zero),
+            "weak_directions": [
+                dict(zip(self.names, map(float, w), strict=True)) for w in self.weak_directions
+            ],
+            "condition_number": self.condition_number,
+            "group_condition": dict(self.group_condition),
+            "residual_rms": [float(v) for v in self.residual_rms],
+            "samples": self.samples,
+            "warnings": list(self.warnings),
+            "details": dict(self.details),
+            "geometry": {
+                k: {"value": getattr(self.robot, k), "source": v} for k, v in self.geometry.items()
+            },
+            "wheel_radius": None
+            if self.wheel_radius is None
+            else dataclasses.asdict(self.wheel_radius),
+            "physical_rise": self.physical_rise,
+            "prior_rise": self.prior_rise,
+        }
+
+    def report(self) -> str:
+        """The identification's report (Markdown): the warnings with their
+        detail, the base parameters (estimate, least squares alone, prior),
+        the groups' condition numbers, the directions the log cannot see,
+        every field with its prior, the geometry and where it came from."""
+        out = ["# Identification report", ""]
+        out.append(
+            f"{self.samples} regression rows; condition number {self.condition_number:.3g}; "
+            "residual RMS "
+            + ", ".join(f"{v:.3g}" for v in self.residual_rms)
+            + " (d: N; yaw, pitch, arm: N m)."
+        )
+        out += ["", "## Warnings", ""]
+        if not self.warnings:
+            out.append("None.")
+        for line in self.warnings:
+            out.append(f"- {line}")
+        for key, text in self.details.items():
+            if key != "notes":
+                out += ["", f"**{key}**: {text}"]
+        if self.details.get("notes"):
+            out += ["", "**notes**: " + self.details["notes"]]
+        out += [
+            "",
+            "## Base parameters",
+            "",
+            "| parameter | unit | estimate | std. error | least squares alone | std. error "
+            "| prior | from the log |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        ]
+        for i, n in enumerate(self.names):
+            out.append(
+                f"| `{n}` | {BASE_DOC[n][1]} | {self.value[i]:.6g} | {self.stderr[i]:.2g} | "
+                f"{self.unconstrained[i]:.6g} | {self.unconstrained_stderr[i]:.2g} | "
+                f"{self.prior[i]:.6g} | {'yes' if self.identified[i] else 'no'} |"
+            )
+        out += ["", "## Parameter groups", "", "| group | parameters | condition number |"]
+        out.append("| --- | --- | --- |")
+        for g, c in self.group_condition.items():
+            out.append(f"| {g} | {', '.join(GROUPS[g])} | {c:.3g} |")
+        out += ["", "## Directions the log cannot see (the prior decides)", ""]
+        if not self.weak_directions:
+            out.append("None.")
+        for w in self.weak_directions:
+            out.append(f"- {_direction(w)}")
+        out += [
+            "",
+            "## Fields",
+            "",
+            "| field | estimate | std. dev. | prior | prior std. dev. | decided by |",
+            "| --- | --- | --- | --- | --- | --- |",
+        ]
+        for name, f in self.fields.items():
+            psd = f["prior_sd"]
+            shown = f"{psd:.3g}" if name.split("[")[0] in ABSOLUTE else f"{100 * psd:.3g} %"
+            who = "the prior" if f["from_prior"] else "the log"
+            if name in self.at_zero:
+                who = "the bound (0)"
+            out.append(
+                f"| `{name}` | {f['value']:.6g} | {f['sd']:.2g} | {f['prior']:.6g} | {shown} "
+                f"| {who} |"
+            )
+        out += ["", "## Geometry", "", "| field | value | from |", "| --- | --- | --- |"]
+        for name, src in self.geometry.items():
+            out.append(f"| `{name}` | {getattr(self.robot, name):.6g} | {src} |")
+        if self.wheel_radius is not None:
+            out += ["", f"Effective wheel radius: {self.wheel_radius}."]
+        out += [
+            "",
+            "## Fit",
+            "",
+            "Weighted residual sum of squares above the least-squares solution's: "
+            f"{100 * self.physical_rise:.3g} % for physical consistency alone, "
+            f"{100 * self.prior_rise:.3g} % more with the prior.",
+        ]
+        return "\n".join(out) + "\n"
+
     def __repr__(self) -> str:
         k = int(self.identified.sum())
         return (
             f"Identification({k} of {len(self.names)} base parameters from {self.samples} "
-            f"samples, condition number {self.condition_number:.3g})"
+            f"samples, condition number {self.condition_number:.3g}, "
+            f"{len(self.warnings)} warning(s))"
         )
+
+
+def _direction(w: F64) -> str:
+    big = np.flatnonzero(np.abs(w) >= 0.2)
+    return " ".join(f"{w[i]:+.2f} {BASE[i]}" for i in big[np.argsort(-np.abs(w[big]))])
 
 
 def mass_matrix(params: RobotParams, theta: npt.ArrayLike, q: npt.ArrayLike) -> F64:
@@ -707,39 +1980,39 @@ def _fit(
     free: npt.NDArray[np.bool_],
     condition_limit: float,
     lags: int,
-) -> tuple[F64, F64, float, F64, F64, list[F64]]:
-    """Weighted least squares with the weak directions kept at the prior.
+) -> _LeastSquares:
+    """Weighted least squares with the weak directions kept at ``theta_ref``.
 
     The columns ``free`` of ``y`` are estimated, the others held at
     ``theta_ref``. In the column-scaled, row-weighted regressor, directions
     of parameter space whose singular value is below ``1 / condition_limit``
     of the largest are not identifiable: the estimate is ``theta_ref`` plus
     the least-squares correction in the span of the other directions (a
-    truncated SVD about the prior), so those directions keep the prior's
-    value. Returns ``(theta, stderr, condition, row_rms, share,
-    directions)``: ``share[i]`` is how much of parameter ``i`` lies in the
-    unidentifiable directions (0: fully identified, 1: not at all), and
-    ``directions`` the unidentifiable directions (unit vectors in the
-    space of ``theta``).
+    truncated SVD about ``theta_ref``). The rows of the four equations are
+    weighted by the inverse of their residual variance (two-step WLS); the
+    standard errors are the Newey-West sandwich over ``lags`` neighbouring
+    rows.
     """
     weights = np.ones(4)
     idx = np.flatnonzero(free)
     for _ in range(2):  # OLS, then WLS with per-row weights from its residuals
         sw = np.sqrt(weights)
         a = (y[:, :, idx] * sw[None, :, None]).reshape(-1, len(idx))
-        scale = np.sqrt(np.sum(a**2, axis=0))
+        scale = np.maximum(np.sqrt(np.sum(a**2, axis=0)), 1e-300)
         an = a / scale
         # Singular values and right vectors of the scaled matrix from its
         # Gram matrix (15 x 15: fast, and accurate for the directions kept).
         ev, v = np.linalg.eigh(an.T @ an)
-        ev, v = ev[::-1], v[:, ::-1]
-        s = np.sqrt(np.maximum(ev, 0.0))
+        ev, v = np.maximum(ev[::-1], 0.0), v[:, ::-1]
+        s = np.sqrt(ev)
         keep = s >= s[0] / condition_limit
         vk, sk = v[:, keep], s[keep]
         b0 = ((rhs - np.einsum("nrk,k->nr", y, theta_ref)) * sw).reshape(-1)
-        delta_n = vk @ ((vk.T @ (an.T @ b0)) / sk**2)
+        g = an.T @ b0
+        delta_n = vk @ ((vk.T @ g) / sk**2)
         res = (b0 - an @ delta_n).reshape(-1, 4) / sw
         var = np.mean(res**2, axis=0)
+        used = weights
         weights = 1.0 / np.maximum(var, 1e-300)
     theta = theta_ref.copy()
     theta[idx] += delta_n / scale
@@ -750,77 +2023,85 @@ def _fit(
     # overlapping filter windows are correlated, and their variance changes
     # along the run, which the textbook sigma^2 (A^T A)^-1 would ignore.
     r_all = (b0 - an @ delta_n).reshape(-1, 4)
-    g = np.einsum("nrk,nr->nk", an.reshape(-1, 4, an.shape[1]), r_all)
-    score = g.T @ g
+    gs = np.einsum("nrk,nr->nk", an.reshape(-1, 4, an.shape[1]), r_all)
+    score = gs.T @ gs
     for lag in range(1, lags + 1):
-        c = g[lag:].T @ g[:-lag]
+        c = gs[lag:].T @ gs[:-lag]
         score += (1 - lag / (lags + 1)) * (c + c.T)
-    dof = len(g) / max(1.0, len(g) - float(keep.sum()))
+    dof = len(gs) / max(1.0, len(gs) - float(keep.sum()))
     h_inv = (vk / sk**2) @ vk.T
-    cov = h_inv @ score @ h_inv / np.outer(scale, scale) * dof
+    cov_n = h_inv @ score @ h_inv * dof
     stderr = np.zeros(len(BASE))
-    stderr[idx] = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    share = np.zeros(len(BASE))
-    share[idx] = np.sum(v[:, ~keep] ** 2, axis=1)
-    share[~free] = 1.0
+    stderr[idx] = np.sqrt(np.maximum(np.diag(cov_n), 0.0)) / scale
+    # How much larger the sandwich variance is than the textbook one
+    # (1 / s^2 per direction, the rows weighted to unit variance).
+    inflation = float(np.mean(np.einsum("ij,ik,kj->j", vk, cov_n, vk) * sk**2))
     directions = []
     for j in np.flatnonzero(~keep):
         d = np.zeros(len(BASE))
         d[idx] = v[:, j] / scale
         directions.append(d / np.linalg.norm(d))
     cond = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
-    return theta, stderr, cond, np.sqrt(var), share, directions
+    ok = ev > 1e-14 * ev[0]
+    d_full = v[:, ok] @ ((v[:, ok].T @ g) / ev[ok])
+    rss_full = float(np.sum((b0 - an @ d_full) ** 2))
+    return _LeastSquares(
+        idx=idx,
+        theta_ref=theta_ref.copy(),
+        scale=scale,
+        ev=ev,
+        v=v,
+        keep=keep,
+        g=g,
+        cov_n=cov_n,
+        rss_full=rss_full,
+        theta=theta,
+        stderr=stderr,
+        cond=cond,
+        rms=np.sqrt(var),
+        directions=directions,
+        inflation=max(inflation, 1.0),
+        weights=used,
+    )
 
 
-def _clamped_fit(
-    y: F64,
-    rhs: F64,
-    theta_prior: F64,
-    free: npt.NDArray[np.bool_],
-    prior: RobotParams,
-    condition_limit: float,
-    lags: int,
-) -> tuple[
-    F64, F64, float, F64, list[F64], RobotParams, list[str], F64, F64, npt.NDArray[np.bool_]
-]:
-    """:func:`_fit`, and a robot built from it, repeated while fields are
-    set to zero (a rotor inertia or friction estimated below zero) or the
-    base parameters held at the prior move with the fields changed."""
-    free = free.copy()
-    theta_ref = theta_prior
-    robot: RobotParams = prior
-    at_zero: list[str] = []
-    se_last = np.zeros(len(BASE))
-    est_last = theta_prior.copy()
-    for _ in range(len(BASE)):
-        theta, stderr, cond, rms, _share, directions = _fit(
-            y, rhs, theta_ref, free, condition_limit, lags=lags
-        )
-        se_last = np.where(free, stderr, se_last)
-        est_last = np.where(free, theta, est_last)
-        # The weak directions restricted to the parameters with a real share
-        # in them (|component| >= 0.2): the robot then matches every other
-        # identified parameter exactly, and only the weak group's split is
-        # the prior's.
-        sparse = [np.where(np.abs(dv) >= 0.2, dv, 0.0) for dv in directions]
-        directions = [dv / np.linalg.norm(dv) for dv in sparse if np.linalg.norm(dv) > 0]
-        robot, clamped = robot_from_base(theta, prior=prior, identified=free, weak=directions)
-        at_zero += clamped
-        for n in clamped:
-            free[BASE.index(n)] = False
-        # The base parameters held at the prior move with the fields the
-        # identified ones changed (robot_from_base): fit again about those.
-        new_ref = np.where(free, theta_ref, base_parameters(robot))
-        if not clamped and np.allclose(new_ref, theta_ref, rtol=1e-12, atol=0):
-            break
-        theta_ref = new_ref
-    return theta, stderr, cond, rms, directions, robot, at_zero, se_last, est_last, free
+def _group_condition(ls: _LeastSquares, arm_level: bool) -> dict[str, float]:
+    """The condition number of each group of :data:`GROUPS`: the largest
+    singular value of the column-scaled, weighted regressor over the
+    smallest of the group's block once the other columns are estimated too
+    (the Schur complement of the Gram matrix). With ``arm_level``, ``m22c``
+    and ``q22`` count as their sum (see :data:`ARM_LEVEL`)."""
+    names = [BASE[i] for i in ls.idx]
+    gram = (ls.v * ls.ev) @ ls.v.T
+    if arm_level and "m22c" in names and "q22" in names:
+        j, k = names.index("m22c"), names.index("q22")
+        t = np.eye(len(names))
+        t[k, j] = 1.0  # column m22c + q22 in place of m22c
+        t = np.delete(t, k, axis=1)
+        gram = t.T @ gram @ t
+        d = np.sqrt(np.diag(gram))
+        gram = gram / np.outer(d, d)
+        names = [n for n in names if n != "q22"]
+    top = float(np.linalg.eigvalsh(gram)[-1])
+    out: dict[str, float] = {}
+    for group, members in GROUPS.items():
+        g = [i for i, n in enumerate(names) if n in members]
+        if not g:
+            out[group] = float("inf")
+            continue
+        o = [i for i in range(len(names)) if i not in g]
+        s = gram[np.ix_(g, g)]
+        if o:
+            s = s - gram[np.ix_(g, o)] @ np.linalg.pinv(gram[np.ix_(o, o)]) @ gram[np.ix_(o, g)]
+        low = float(np.linalg.eigvalsh(s)[0])
+        out[group] = math.sqrt(top / low) if low > 0 else float("inf")
+    return out
 
 
 def identify(
     log: Log | Any,
     *,
-    prior: RobotParams | None = None,
+    prior: Prior | RobotParams | None = None,
     window: float = 0.15,
     order: int = 3,
     decimate: int | None = None,
@@ -829,56 +2110,71 @@ def identify(
     condition_limit: float = 100.0,
     relative_stderr_limit: float = 0.05,
     model_passes: int = 2,
+    wheel_radius: float | WheelRadius | None = None,
 ) -> Identification:
-    """Identify the robot's base parameters from a log.
+    """Identify the robot from a log: the physical robot nearest the log and
+    the prior.
+
+    The filtered equation of motion gives a weighted least-squares problem
+    in the 15 base parameters. Its solution alone need not be a robot (a
+    negative inertia, an inertia breaking the triangle inequality, a
+    negative friction), and along directions the log cannot see it is
+    undetermined. So the estimate is the robot, among those that can exist
+    (positive masses and lengths, positive definite mass distributions of
+    the body, the arm and the wheels, rotor inertias, friction and load at
+    least 0: a log-Cholesky parametrization, see ``_Physical``), that
+    minimizes the least squares' misfit (measured with its standard errors)
+    plus the prior's terms (each field's deviation from the prior over its
+    stated uncertainty). The robot found always loads as a plausible
+    ``RobotParams``.
 
     Parameters
     ----------
     log : Log or path
         A log (:func:`twmr.read_log`) of the robot moving; uniformly sampled.
-    prior : RobotParams, optional
-        The prior robot (default: the reference robot ``RobotParams()``). Its
-        geometry (:data:`GEOMETRY`) is taken as it is; the base parameters
-        the log cannot identify, and the fields that no base parameter
-        determines, keep its values.
+    prior : Prior or RobotParams, optional
+        What is known of the robot (:class:`Prior`; a RobotParams is a prior
+        with that robot, its geometry and the default uncertainties). Default
+        :meth:`Prior.default`: the reference robot within a factor of 2-3,
+        the geometry (wheel radius, tread, gear ratios, limits) from the
+        log's metadata.
     window : float
         Savitzky-Golay window (s), rounded to an odd number of samples
         (0.15 s: the trade of quantization noise against smoothing,
         ``docs/identification.md``).
     order : int
         Savitzky-Golay polynomial order (3: the acceleration of a cubic is
-        exact, so ``q''`` is unbiased where the motion is smooth over the
-        window).
+        exact).
     decimate : int, optional
         Keep every ``decimate``-th filtered sample (default: a quarter of the
-        window, so the residuals of neighbouring rows are nearly independent
-        and the standard errors honest).
+        window, so the residuals of neighbouring rows are nearly independent).
     pitch_from : {"angle", "gyro"}
         Pitch acceleration from the logged pitch angle, filtered like the
-        encoders (default; for a pitch estimate with little noise), or from
-        the gyro column ``theta_p_dot``: its integral filtered like the
-        encoders (a constant bias drops out), for a noisy pitch estimate
-        (0.002 rad of white noise already ruins the angle's second
-        derivative; ``tests/test_identification.py``).
+        encoders (default), or from the gyro column ``theta_p_dot``: its
+        integral filtered like the encoders (a constant bias drops out), for
+        a noisy pitch estimate.
     fix : sequence of str
-        Base parameters to fix without trying (e.g. the friction of a robot
-        known to have none).
+        Base parameters held at the prior's values (e.g. the friction of a
+        robot known to have none).
     condition_limit : float
         Directions of parameter space whose singular value in the
         column-scaled, weighted regressor is below ``1 / condition_limit`` of
-        the largest are not identifiable from the log: they keep the prior's
-        value (a truncated SVD about the prior) and are reported.
+        the largest are not identifiable from the log (reported; the prior
+        decides them), and a parameter group with a larger condition number
+        is warned as weakly excited.
     relative_stderr_limit : float
-        Identified inertial parameters with a larger relative standard error
-        are reported in the warnings.
+        Identified parameters with a larger relative standard error are
+        warned as poorly determined.
     model_passes : int
         How many times the regression is built and solved: the velocity
-        within each filter window (for the friction and the velocity terms)
-        is the filter's plus the ripple a model predicts from the logged
-        torque (:meth:`_Filtered.fine_velocity`); the first pass models with
-        the prior, each next one with the robot the previous pass
-        identified (2: a third moves the estimates of the excitation logs of
-        ``docs/identification.md`` by about 1e-5 of themselves).
+        within each filter window is the filter's plus the ripple a model
+        predicts from the logged torque (``_Filtered.fine_state``), the prior
+        in the first pass, the previous pass's robot in the next ones.
+    wheel_radius : float or WheelRadius, optional
+        The effective wheel radius (:func:`calibrate_wheel_radius`): the
+        log's travel and yaw are rescaled to it, and the robot found has it.
+        Default: calibrated from the log's :data:`REFERENCE_COLUMN` when it
+        has one, else the geometry's.
 
     Returns
     -------
@@ -887,16 +2183,18 @@ def identify(
     Warns
     -----
     ExcitationWarning
-        Some parameters were not identifiable, or are poorly determined: the
-        log excites too little (record :func:`excitation_command`).
+        A column the log never excites, a parameter group weaker than
+        ``condition_limit``, a poorly determined parameter.
+    IdentificationWarning
+        The prior disagrees with the log; the least-squares estimate is far
+        from any physical robot (a model mismatch); the geometry is the
+        reference robot's because neither the prior nor the log gives it.
 
     Raises
     ------
     twmr.exceptions.InputError
         A log too short for the filter or longer than :data:`MAX_ROWS`, an
         unknown base parameter in ``fix``.
-    twmr.exceptions.NumericalError
-        No robot has the identified base parameters (e.g. a negative inertia).
     """
     lg = as_log(log)
     if len(lg) > MAX_ROWS:
@@ -904,7 +2202,7 @@ def identify(
             f"identify: {len(lg)} rows, more than the {MAX_ROWS} it takes (the regressor "
             "at every row would need ~0.5 kB each); identify a part (Log.slice)"
         )
-    prior = RobotParams() if prior is None else prior
+    pr = _as_prior(prior)
     unknown = [f for f in fix if f not in BASE]
     if unknown:
         raise InputError(f"`fix`: unknown base parameter(s) {', '.join(unknown)}; see BASE")
@@ -918,8 +2216,25 @@ def identify(
         raise InputError(f"`decimate` must be >= 1, got {decimate}")
     if not 1 <= model_passes <= 10:
         raise InputError(f"`model_passes` must be 1 to 10, got {model_passes}")
-    filt = _Filtered(lg, prior, w, order, pitch_from, step)
-    theta_prior = base_parameters(prior)
+    geometry, sources = prior_geometry(pr, lg)
+    calibration: WheelRadius | None = None
+    if isinstance(wheel_radius, WheelRadius):
+        calibration, radius = wheel_radius, wheel_radius.radius
+    elif wheel_radius is None and REFERENCE_COLUMN in lg.extra:
+        calibration = calibrate_wheel_radius(lg, nominal=geometry.wheel_radius)
+        radius = calibration.radius
+    else:
+        radius = None if wheel_radius is None else float(wheel_radius)
+    if radius is not None:
+        if not (math.isfinite(radius) and radius > 0):
+            raise InputError(f"`wheel_radius` must be > 0 (m), got {radius!r}")
+        lg = _rescaled(lg, radius / geometry.wheel_radius)
+        geometry = geometry.replace(wheel_radius=radius, allow_implausible=True)
+        sources["wheel_radius"] = "calibrated" if calibration is not None else "given"
+    filt = _Filtered(lg, geometry, w, order, pitch_from, step)
+    theta_prior = base_parameters(geometry)
+    phys = _Physical(pr, geometry, {BASE.index(n): float(theta_prior[BASE.index(n)]) for n in fix})
+    lags = 2 * max(1, -(-w // step))
     theta_model = theta_prior
     for _pass in range(model_passes):
         y, rhs = filt.equations(theta_model)
@@ -927,120 +2242,165 @@ def identify(
         # Columns the log never excites (e.g. the yaw row if the robot never
         # turns) are not identifiable at all.
         col_norm = np.sqrt(np.sum(y**2, axis=(0, 1)))
-        free &= col_norm > 1e-12 * max(float(col_norm.max()), 1e-300)
-        theta, stderr, cond, rms, directions, robot, at_zero, se_last, est_last, free = (
-            _clamped_fit(
-                y, rhs, theta_prior, free, prior, condition_limit, 2 * max(1, -(-w // step))
-            )
-        )
-        # The next pass models the velocity ripple with the identified robot.
-        theta_model = base_parameters(robot)
-    zero_idx = [BASE.index(n) for n in at_zero]
-    stderr[zero_idx] = se_last[zero_idx]
+        excited = col_norm > 1e-12 * max(float(col_norm.max()), 1e-300)
+        free &= excited
+        ls = _fit(y, rhs, theta_model, free, condition_limit, lags)
+        last = _pass == model_passes - 1
+        est = _estimate(ls, phys, tol=1e-7 if last else 1e-4)
+        # The next pass models the velocity ripple with the robot found.
+        theta_model = est.theta
+    robot = _robot_of(est.fields, geometry)
+    # The physical robot nearest the log alone: how much physical
+    # consistency, and then the prior, cost the fit.
+    bare = _estimate(ls, phys, prior_weight=1e-3, tol=1e-5)
+    rss_phys = float(ls.rss(bare.theta[None])[0])
+    rss_map = float(ls.rss(est.theta[None])[0])
+    physical_rise = max(rss_phys - ls.rss_full, 0.0) / ls.rss_full
+    prior_rise = max(rss_map - rss_phys, 0.0) / ls.rss_full
+    psi = lg.state[:, 2] + lg.state[:, 3]
+    arm_level = bool(np.max(np.abs(psi - 0.5 * math.pi)) < ARM_LEVEL)
+    groups = _group_condition(ls, arm_level)
     identified = free.copy()
-    for dv in directions:
-        identified[np.abs(dv) > 0] = False
-    identified[zero_idx] = True
-    # What is reported: the estimate where the log determines it, else what
-    # the robot built has (the prior's fields there).
-    theta = np.where(free & identified, theta, base_parameters(robot))
-    stderr = np.where(identified, stderr, 0.0)
-    notes: list[str] = []
-    excited_too_little = [
-        n for n, f in zip(BASE, free, strict=True) if not f and n not in fix and n not in at_zero
-    ]
-    if excited_too_little:
-        notes.append(
-            "not excited at all by this log (kept at the prior): " + ", ".join(excited_too_little)
-        )
-    for d in directions:
-        big = np.flatnonzero(np.abs(d) >= 0.2)
-        combo = " ".join(f"{d[i]:+.2f} {BASE[i]}" for i in big[np.argsort(-np.abs(d[big]))])
-        notes.append(
-            f"not identifiable from this log: the direction {combo} (kept at the prior; "
-            "only the combinations orthogonal to it are identified)"
-        )
-    if directions:
-        # Does the log disagree with the prior along the weak directions? A
-        # fit that estimates them too can lower the weighted residual sum of
-        # squares by chance by about (their number) / (rows) only.
-        lags = 2 * max(1, -(-w // step))
-        th_all, se_all, _, rms_all, _, _ = _fit(y, rhs, theta, free, 1e12, lags)
-        drop = 1.0 - float(np.mean((rms_all / np.maximum(rms, 1e-300)) ** 2))
-        if drop > PRIOR_CONFLICT:
-            weak_names = sorted(
-                {int(i) for dv in directions for i in np.flatnonzero(np.abs(dv) > 0)}
+    for dv in ls.directions:
+        identified[np.abs(dv) >= 0.2] = False
+    stderr = np.sqrt(np.maximum(np.diag(est.theta_cov), 0.0))
+    lines: list[str] = []
+    details: dict[str, str] = {}
+    kinds: list[type[IdentificationWarning]] = []
+
+    def warn(key: str, line: str, detail: str, kind: type[IdentificationWarning]) -> None:
+        lines.append(line)
+        details[key] = detail
+        kinds.append(kind)
+
+    never = [n for n, e, f in zip(BASE, excited, free, strict=True) if not e and n not in fix]
+    weak_groups = {g: c for g, c in groups.items() if c > condition_limit and c < float("inf")}
+    if never or weak_groups:
+        parts = []
+        if never:
+            parts.append("not excited at all: " + ", ".join(never))
+        if weak_groups:
+            parts.append(
+                "weak group(s): "
+                + ", ".join(f"{g} (condition number {c:.3g})" for g, c in weak_groups.items())
             )
-            notes.append(
-                "the prior disagrees with the log along the direction(s) kept at it: "
-                f"estimating them too lowers the residual sum of squares by {drop:.1%} "
-                f"(by chance about {len(directions) / rhs.size:.3%}), which a wrong prior "
-                "there biases other estimates by; their estimate from the log: "
-                + ", ".join(f"{BASE[i]} = {th_all[i]:.4g} +- {se_all[i]:.2g}" for i in weak_names)
-                + " (a weak direction's estimate, less certain than its standard error "
-                "says; identify(..., condition_limit=1e6) uses it; or measure them)"
-            )
-    if at_zero:
-        notes.append(
-            "estimated with the wrong sign, their field (a rotor inertia or friction) set "
-            "to zero: "
-            + ", ".join(
-                f"{n} ({est_last[BASE.index(n)]:.3g} +- {se_last[BASE.index(n)]:.2g})"
-                for n in at_zero
-            )
+        warn(
+            "excitation",
+            "the log excites the robot too little: " + "; ".join(parts) + " (see the report)",
+            "columns the log never excites keep the prior's values ("
+            + (", ".join(never) or "none")
+            + "); a group whose condition number exceeds condition_limit = "
+            f"{condition_limit:g} is determined by the log only in part, the prior filling in "
+            "the rest ("
+            + (", ".join(f"{g}: {c:.3g}" for g, c in weak_groups.items()) or "none")
+            + "). Record twmr.identification.excitation_command (examples/excitation.toml).",
+            ExcitationWarning,
         )
-    beyond = [n for n in at_zero if est_last[BASE.index(n)] < -3 * se_last[BASE.index(n)]]
-    rel = stderr / np.maximum(np.abs(theta), 1e-300)
+    rel = stderr / np.maximum(np.abs(est.theta), 1e-300)
     poor = [
         n
-        for n, r, f, v, e in zip(BASE, rel, identified, theta, stderr, strict=True)
-        if f
-        and r > relative_stderr_limit
-        and not (n in _ZEROABLE and abs(v) < 3 * e)
-        and n not in at_zero
+        for n, r, f, v, e in zip(BASE, rel, identified, est.theta, stderr, strict=True)
+        if f and r > relative_stderr_limit and not (n in _ZEROABLE and abs(v) < 3 * e)
     ]
     if poor:
-        notes.append(
+        warn(
+            "poorly_determined",
             f"poorly determined (relative standard error over {relative_stderr_limit:.0%}): "
-            + ", ".join(poor)
-        )
-    if beyond:
-        notes.append(
-            "below zero by more than 3 standard errors (a model mismatch?): " + ", ".join(beyond)
-        )
-    try:
-        _core.check_physical(robot)
-    except TwmrError as e:
-        implausible = (
-            f"the identified robot is not a plausible rigid body ({e}); it is kept with "
-            "allow_implausible=True (read its file with RobotParams.from_toml(path, "
-            "allow_implausible=True))"
-        )
-        notes.append(implausible)
-        warnings.warn(implausible, UserWarning, stacklevel=2)
-    if excited_too_little or directions or poor or beyond:
-        warnings.warn(
-            "the log excites the robot too little: "
-            + "; ".join(notes)
-            + " (record twmr.identification.excitation_command, or fix them)",
+            + ", ".join(poor),
+            "; ".join(
+                f"{n} = {est.theta[BASE.index(n)]:.4g} +- {stderr[BASE.index(n)]:.2g}" for n in poor
+            )
+            + ": a longer or livelier log, or a prior that knows them, narrows them.",
             ExcitationWarning,
-            stacklevel=2,
         )
-    fixed_names = [n for n, f in zip(BASE, identified, strict=True) if not f]
+    if physical_rise > PRIOR_CONFLICT:
+        warn(
+            "physical",
+            f"the least-squares estimate is not a physical robot: the nearest one fits "
+            f"{physical_rise:.1%} worse (a model mismatch? see the report)",
+            "the physical robot nearest the log alone raises the weighted residual sum of "
+            f"squares by {physical_rise:.2%} over the least-squares solution (by chance about "
+            f"{1 / max(len(rhs), 1):.2%} a direction); the fields at their bound: "
+            + (", ".join(bare.at_bound) or "none")
+            + ". The least-squares estimate: "
+            + ", ".join(f"{n} = {ls.theta[i]:.4g}" for i, n in enumerate(BASE))
+            + ". A log whose motion the model does not describe (slip, backlash, a "
+            "compliant joint, unmodelled friction) gives such estimates.",
+            IdentificationWarning,
+        )
+    if prior_rise > PRIOR_CONFLICT:
+        rp = phys.prior_residuals(est.fields[None], est.theta[None])[0][: len(phys.terms)]
+        pulled = [int(k) for k in np.argsort(-np.abs(rp))[:3]]
+        names = [FIELDS[phys.terms[k]] for k in pulled]
+        warn(
+            "prior",
+            f"the prior disagrees with the log: it makes the fit {prior_rise:.1%} worse "
+            f"(most pulled: {', '.join(names)}; see the report)",
+            f"with the prior the weighted residual sum of squares is {prior_rise:.2%} (of the "
+            "least-squares one) above that of the physical robot nearest the log alone; the "
+            "fields furthest from the prior, in its standard deviations: "
+            + ", ".join(f"{FIELDS[phys.terms[k]]} {rp[k]:+.2g}" for k in pulled)
+            + ". Widen their uncertainty, or measure them.",
+            IdentificationWarning,
+        )
+    missing = [n for n in KINEMATICS if sources[n] == "reference robot"]
+    if missing:
+        warn(
+            "geometry",
+            "the geometry is the reference robot's (" + ", ".join(missing) + "): neither the "
+            "prior nor the log gives it (see the report)",
+            "the dynamics scale with the wheel radius, the tread and the gear ratios, which a "
+            "log cannot tell from the inertias: give them in a prior file ([robot] "
+            "wheel_radius = ..., --prior), or write them into the log's sensor description.",
+            IdentificationWarning,
+        )
+    notes = []
+    if arm_level:
+        notes.append(
+            f"the arm stays within {ARM_LEVEL} rad of level: m22c and q22 enter the yaw row as "
+            "their sum, which is identified; their split is the prior's"
+        )
+    if phys.notes:
+        notes.append("the prior is not a rigid body, moved to the nearest: " + "; ".join(phys.notes))
+    if est.at_bound:
+        notes.append("held at zero (the log puts them below): " + ", ".join(est.at_bound))
+    details["notes"] = "; ".join(notes)
+    for line, kind in zip(lines, kinds, strict=True):
+        warnings.warn(line, kind, stacklevel=2)
+    prior_fields = _field_vector(geometry)
+    fields = {
+        name: {
+            "value": float(est.fields[i]),
+            "sd": float(est.field_sd[i]),
+            "prior": float(prior_fields[i]),
+            "prior_sd": float(phys.sd[i]),
+            "from_prior": bool(est.from_prior[i]),
+        }
+        for i, name in enumerate(FIELDS)
+    }
     return Identification(
         names=BASE,
-        value=theta,
+        value=est.theta,
         stderr=stderr,
         identified=identified,
         prior=theta_prior,
         robot=robot,
-        not_identifiable=_not_identifiable(prior, [n for n in fixed_names if n not in at_zero]),
-        at_zero=at_zero,
-        weak_directions=directions,
-        condition_number=cond,
-        residual_rms=rms,
+        not_identifiable=[n for n in FIELDS if fields[n]["from_prior"]],
+        at_zero=list(est.at_bound),
+        weak_directions=ls.directions,
+        condition_number=ls.cond,
+        group_condition=groups,
+        residual_rms=np.sqrt(np.mean((rhs - y @ est.theta) ** 2, axis=0)),
         samples=len(y),
-        warnings=notes,
+        warnings=lines,
+        details=details,
+        unconstrained=ls.theta,
+        unconstrained_stderr=ls.stderr,
+        fields=fields,
+        geometry=sources,
+        wheel_radius=calibration,
+        physical_rise=physical_rise,
+        prior_rise=prior_rise,
     )
 
 
@@ -1295,4 +2655,116 @@ def excitation_command(
     phi = multisine(fy, yaw_amplitude) * window
     return Samples(
         t=tuple(t.tolist()), d=tuple(d.tolist()), interpolation="spline", phi=tuple(phi.tolist())
+    )
+
+
+EXCITATION_PFC: dict[str, Any] = {
+    "preset": "offset_free",
+    "speed_estimate": "fused",
+    "slip_speed": 0.3,
+}
+"""The controller configuration of the identification experiment (the
+``[pfc]`` table of ``examples/excitation.toml``): the offset-free PFC acting
+on the fused speed estimate, with slip detection. With 1024-count encoders
+the default PFC, fed speeds differenced from the counts, chatters between
+its torque limits (f_d saturated on 79 % of the reference robot's ticks);
+this one saturates on none (``docs/identification.md``)."""
+
+
+def excitation_controller(model: RobotParams | None = None, **options: Any) -> PfcController:
+    """The PFC of the identification experiment (:data:`EXCITATION_PFC`,
+    ``options`` override it) believing ``model``."""
+    return PfcController(model, **{**EXCITATION_PFC, **options})
+
+
+@dataclasses.dataclass(frozen=True)
+class Experiment:
+    """An experiment's information, from a simulation of the prior
+    (:func:`experiment_information`).
+
+    Attributes
+    ----------
+    group_condition : dict of str to float
+        The condition number of each parameter group (:data:`GROUPS`) that
+        :func:`identify` would find on the log.
+    condition_number : float
+        Of the whole regressor.
+    warnings : list of str
+        What :func:`identify` would warn of on that log.
+    saturation_fraction : float
+        Share of ticks with the wheel force at its limit.
+    fallen : bool
+        Whether the simulated robot fell.
+    max_pitch : float
+        Largest pitch (rad).
+    identification : Identification
+        The identification of the simulated log.
+    """
+
+    group_condition: dict[str, float]
+    condition_number: float
+    warnings: list[str]
+    saturation_fraction: float
+    fallen: bool
+    max_pitch: float
+    identification: Identification
+
+    @property
+    def flagged(self) -> bool:
+        """Whether :func:`identify` would warn of the log."""
+        return bool(self.warnings) or self.fallen
+
+    def summary(self) -> str:
+        """A few lines: the groups' condition numbers, the saturation, the
+        verdict."""
+        out = [
+            "parameter group     condition number",
+            *(f"{g:<19} {c:.3g}" for g, c in self.group_condition.items()),
+            f"whole regressor     {self.condition_number:.3g}",
+            f"f_d saturated       {self.saturation_fraction:.3f} of ticks",
+            f"max pitch           {math.degrees(self.max_pitch):.1f} deg"
+            + (" (fell)" if self.fallen else ""),
+        ]
+        if self.flagged:
+            out += [f"warning: {w}" for w in self.warnings]
+            if self.fallen:
+                out.append("warning: the simulated robot fell")
+        else:
+            out.append("identify would not flag this experiment's log")
+        return "\n".join(out)
+
+
+def experiment_information(
+    scenario: Scenario,
+    *,
+    prior: Prior | RobotParams | None = None,
+    controller: Any = None,
+    condition_limit: float = 100.0,
+) -> Experiment:
+    """What a log of ``scenario`` would tell, before recording it.
+
+    Simulates the prior's robot (``prior.robot``; default the scenario's
+    robot) on the scenario (its command, sensors, duration) with
+    ``controller`` (default :func:`excitation_controller` believing that
+    robot without its load), and identifies the log with ``prior``: the
+    condition number of each parameter group, whether :func:`identify` would
+    flag the log, the saturation.
+    """
+    pr = _as_prior(prior)
+    robot = scenario.params if prior is None else pr.robot
+    sc = scenario.replace(params=robot)
+    ctrl = excitation_controller(robot.replace(load_mass=0.0)) if controller is None else controller
+    run = simulate(sc, ctrl)
+    lg = result_log(run)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IdentificationWarning)
+        ident = identify(lg, prior=pr, condition_limit=condition_limit)
+    return Experiment(
+        group_condition=ident.group_condition,
+        condition_number=ident.condition_number,
+        warnings=list(ident.warnings),
+        saturation_fraction=float(run.metrics()["saturation_fraction"]),
+        fallen=bool(run.fallen),
+        max_pitch=float(np.max(np.abs(run.state[:, 2]))),
+        identification=ident,
     )
