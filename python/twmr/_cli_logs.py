@@ -1,4 +1,5 @@
-"""The log subcommands of the ``twmr`` command: ``replay``, ``identify``, ``design``.
+"""The log subcommands of the ``twmr`` command: ``replay``, ``identify``,
+``calibrate``, ``experiment``, ``design``.
 
 ``twmr replay LOG --controller KIND [--model FILE] [--scenario FILE] [--set K=V ...] [--csv OUT]``
     Feed a log's measurements through a fresh controller and print how its
@@ -7,10 +8,19 @@
     logs record them) unless ``--scenario`` (its ``[model]`` and
     ``[KIND]`` tables) or ``--model`` is given; ``--set`` overrides single
     options (TOML values: ``--set n_h=3 --set preview=false``).
-``twmr identify LOG [--out robot.toml] [--prior FILE] [--window S] [--pitch-from angle|gyro]``
-    Identify the base parameters, print them with their standard errors and
-    what the log cannot identify, and write a RobotParams file.
-``twmr design ROBOT.toml [--load-mass KG] [--objective offset|speed] [--b3-error F]``
+``twmr identify LOG [--out robot.toml] [--prior FILE] [--window S] [--pitch-from angle|gyro]
+[--wheel-radius M] [--report FILE]``
+    Identify the robot (the physical robot nearest the log and the prior),
+    print its base parameters with their standard errors, one line per
+    warning, write a RobotParams file and the details (``--report``).
+``twmr calibrate LOG [--end-distance M] [--column ref_d] [--nominal M]``
+    The effective wheel radius from an external position reference.
+``twmr experiment SCENARIO.toml [--prior FILE]``
+    Before recording: simulate the robot expected on the scenario and say
+    what a log of it would identify (each parameter group's condition
+    number, the saturation, whether identify would warn).
+``twmr design ROBOT.toml [--load-mass KG] [--objective offset|speed] [--b3-error F]
+[--allow-implausible]``
     Print the recommended PFC design for that robot as a ``[pfc]`` table for
     a scenario file, with its margins.
 """
@@ -18,6 +28,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import tomllib
 import warnings
@@ -80,27 +91,36 @@ def _replay(args: argparse.Namespace) -> None:
         print(result.to_csv(args.csv))
 
 
+def _prior(path: str | None) -> Any:
+    from twmr.identification import Prior
+
+    return None if path is None else Prior.from_toml(Path(path))
+
+
 def _identify(args: argparse.Namespace) -> None:
-    from twmr.identification import BASE_DOC, ExcitationWarning, identify
+    from twmr.identification import BASE_DOC, IdentificationWarning, identify
     from twmr.log import read_log
 
     lg = read_log(args.log)
-    prior = RobotParams.from_toml(Path(args.prior)) if args.prior else None
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", ExcitationWarning)
-        window = {} if args.window is None else {"window": args.window}
-        ident = identify(lg, prior=prior, pitch_from=args.pitch_from, **window)
+    report = args.report and _written_file(args.report, "report")
+    out = args.out and _written_file(args.out, "robot")
+    options: dict[str, Any] = {}
+    if args.window is not None:
+        options["window"] = args.window
+    if args.wheel_radius is not None:
+        options["wheel_radius"] = args.wheel_radius
+    with warnings.catch_warnings():
+        # The warnings are printed below, one line each.
+        warnings.simplefilter("ignore", IdentificationWarning)
+        ident = identify(lg, prior=_prior(args.prior), pitch_from=args.pitch_from, **options)
     true = lg.robot() if args.compare else None
-    head = f"{'base parameter':<16} {'identified':>12} {'std error':>10}"
+    head = f"{'base parameter':<16} {'estimate':>12} {'std error':>10} {'from':>6}"
     if true is not None:
         head += f" {'true':>12} {'error':>8}"
     print(head + "  unit")
     for row in ident.table(true):
-        if row["identified"] or row["name"] in ident.at_zero:
-            shown = f"{row['value']:12.6g} {row['stderr']:10.2g}"
-        else:
-            shown = f"{row['value']:12.6g} {'(prior)':>10}"
-        line = f"{row['name']:<16} {shown}"
+        src = "log" if row["identified"] else "prior"
+        line = f"{row['name']:<16} {row['value']:12.6g} {row['stderr']:10.2g} {src:>6}"
         if true is not None:
             err = row["error"]
             line += f" {row['true']:12.6g} " + (
@@ -109,31 +129,88 @@ def _identify(args: argparse.Namespace) -> None:
         print(line + f"  {BASE_DOC[row['name']][1]}")
     print(f"{'samples':<16} {ident.samples} (condition number {ident.condition_number:.3g})")
     print(
+        f"{'groups':<16} "
+        + ", ".join(f"{g} {c:.3g}" for g, c in ident.group_condition.items())
+        + " (condition numbers)"
+    )
+    print(
         f"{'residual RMS':<16} "
         + ", ".join(f"{v:.3g}" for v in ident.residual_rms)
         + " (d: N; yaw, pitch, arm: N m)"
     )
-    print(f"{'from the prior':<16} {', '.join(ident.not_identifiable)}")
-    for w in caught:
-        print(f"warning: {w.message}")
-    if args.out:
-        out = Path(args.out)
-        try:
-            out.write_text(
-                f"# identified by twmr identify from {args.log}\n" + ident.robot.to_toml(),
-                encoding="utf-8",
-            )
-        except OSError as e:
-            raise ConfigError(f"{out}: cannot write the robot: {e.strerror}") from None
+    if ident.wheel_radius is not None:
+        print(f"{'wheel radius':<16} {ident.wheel_radius}")
+    print(f"{'from the prior':<16} {', '.join(ident.not_identifiable) or '-'}")
+    for line in ident.warnings:
+        print(f"warning: {line}")
+    if report:
+        text = (
+            json.dumps(ident.to_dict(), indent=1)
+            if report.suffix == ".json"
+            else f"<!-- twmr identify {args.log} -->\n" + ident.report()
+        )
+        _write(report, text, "report")
+        print(report)
+    elif ident.warnings:
+        print("(the details: --report FILE)")
+    if out:
+        _write(
+            out, f"# identified by twmr identify from {args.log}\n" + ident.robot.to_toml(), "robot"
+        )
         print(out)
+
+
+def _written_file(path: str, what: str) -> Path:
+    p = Path(path)
+    if p.parent != Path() and not p.parent.is_dir():
+        raise ConfigError(f"{p}: cannot write the {what}: folder {p.parent} does not exist")
+    return p
+
+
+def _write(path: Path, text: str, what: str) -> None:
+    try:
+        path.write_text(text, encoding="utf-8")
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot write the {what}: {e.strerror}") from None
+
+
+def _calibrate(args: argparse.Namespace) -> None:
+    from twmr.identification import calibrate_wheel_radius
+    from twmr.log import read_log
+
+    lg = read_log(args.log)
+    cal = calibrate_wheel_radius(
+        lg, nominal=args.nominal, end_distance=args.end_distance, column=args.column
+    )
+    print(f"{'effective radius':<18} {cal.radius:.6g} m (+- {cal.stderr:.2g} m)")
+    print(f"{'nominal radius':<18} {cal.nominal:.6g} m ({100 * (cal.ratio - 1):+.3f} %)")
+    print(f"{'from':<18} the {cal.source} ({cal.rows} rows)")
+    print(f"# twmr identify LOG --wheel-radius {cal.radius:.6g}, or in a prior: wheel_radius")
+
+
+def _experiment(args: argparse.Namespace) -> None:
+    from twmr import config
+    from twmr.identification import experiment_information
+
+    spec = config.load(args.scenario)
+    prior = _prior(args.prior)
+    controller = None
+    if spec.options.get(spec.controller) or spec.controller != "pfc":
+        controller = spec.make_controller(spec.controller)
+    if prior is not None:
+        # The prior's robot, with the file's controller options believing it.
+        model = prior.robot.replace(load_mass=0.0, allow_implausible=True)
+        controller = _controller(spec.controller, model, spec.options.get(spec.controller, {}))
+    info = experiment_information(spec.scenario, prior=prior, controller=controller)
+    who = "the prior's robot" if prior is not None else "the file's robot"
+    print(f"# {args.scenario}: {who}, {info.identification.samples} regression rows")
+    print(info.summary())
 
 
 def _design(args: argparse.Namespace) -> None:
     from twmr.analysis import recommend_design
 
-    # An identified robot may break a triangle inequality where the log left
-    # a split to the prior (twmr identify warns); its design is still asked for.
-    robot = RobotParams.from_toml(Path(args.robot), allow_implausible=True)
+    robot = RobotParams.from_toml(Path(args.robot), allow_implausible=args.allow_implausible)
     d = recommend_design(
         robot, load_mass=args.load_mass, objective=args.objective, b3_error=args.b3_error
     )
@@ -162,7 +239,8 @@ def _design(args: argparse.Namespace) -> None:
 
 
 def add_parsers(sub: Any) -> None:
-    """Add ``replay``, ``identify`` and ``design`` to the ``twmr`` subparsers."""
+    """Add ``replay``, ``identify``, ``calibrate``, ``experiment`` and ``design``
+    to the ``twmr`` subparsers."""
     p = sub.add_parser("replay", help="replay a log through a controller")
     p.add_argument("log", metavar="LOG", help="a log (CSV or .parquet; docs/log_format.md)")
     p.add_argument("--controller", choices=kinds.NAMES, required=True, help="controller kind")
@@ -174,18 +252,53 @@ def add_parsers(sub: Any) -> None:
     i = sub.add_parser("identify", help="identify the robot's parameters from a log")
     i.add_argument("log", metavar="LOG")
     i.add_argument("--out", metavar="TOML", help="write the identified robot (RobotParams)")
-    i.add_argument("--prior", metavar="FILE", help="prior robot: geometry and what is fixed")
+    i.add_argument(
+        "--prior", metavar="FILE", help="what is known of the robot, with its uncertainty"
+    )
     i.add_argument(
         "--window", type=float, default=None, metavar="S", help="filter window (s; default 0.15)"
     )
     i.add_argument("--pitch-from", choices=["angle", "gyro"], default="angle")
     i.add_argument(
+        "--wheel-radius",
+        type=float,
+        default=None,
+        metavar="M",
+        help="effective wheel radius (twmr calibrate; default: from the log's ref_d column)",
+    )
+    i.add_argument("--report", metavar="FILE", help="write the details (Markdown, or .json)")
+    i.add_argument(
         "--compare", action="store_true", help="compare with the true robot of a simulated log"
     )
     i.set_defaults(run=_identify)
+    c = sub.add_parser("calibrate", help="the effective wheel radius from a position reference")
+    c.add_argument("log", metavar="LOG")
+    c.add_argument(
+        "--end-distance",
+        type=float,
+        default=None,
+        metavar="M",
+        help="the measured distance from the start to the end of a straight run",
+    )
+    c.add_argument("--column", default="ref_d", help="the reference column (default ref_d)")
+    c.add_argument(
+        "--nominal",
+        type=float,
+        default=None,
+        metavar="M",
+        help="the radius the log's d was computed with (default: its sensor description)",
+    )
+    c.set_defaults(run=_calibrate)
+    x = sub.add_parser("experiment", help="what a log of a scenario would identify, beforehand")
+    x.add_argument("scenario", metavar="SCENARIO.toml")
+    x.add_argument("--prior", metavar="FILE", help="the robot expected (default: the file's)")
+    x.set_defaults(run=_experiment)
     d = sub.add_parser("design", help="recommended PFC design for a robot file")
     d.add_argument("robot", metavar="ROBOT.toml")
     d.add_argument("--load-mass", type=float, default=None, metavar="KG")
     d.add_argument("--objective", choices=["offset", "speed"], default="offset")
     d.add_argument("--b3-error", type=float, default=0.10, metavar="F")
+    d.add_argument(
+        "--allow-implausible", action="store_true", help="accept a robot that is not a rigid body"
+    )
     d.set_defaults(run=_design)

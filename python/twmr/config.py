@@ -422,8 +422,11 @@ def _params(t: _Reader, base: RobotParams, folder: Path) -> RobotParams:
     t.only(["file", *_ROBOT_FIELDS])
     if t.has("file"):
         f = folder / t.string("file")
+        # allow_implausible applies to the file's robot too: the table's, else
+        # the base's ([model] starts from the [robot]).
+        allow = t.boolean("allow_implausible", base.allow_implausible)
         try:
-            base = RobotParams.from_toml(f)
+            base = RobotParams.from_toml(f, allow_implausible=allow)
         except ConfigError:
             raise  # names the file already
         except TwmrError as e:

@@ -401,7 +401,9 @@ class Prior:
 
     def __post_init__(self) -> None:
         if not isinstance(self.robot, RobotParams):
-            raise InputTypeError(f"Prior `robot` must be a RobotParams, got {type(self.robot).__name__}")
+            raise InputTypeError(
+                f"Prior `robot` must be a RobotParams, got {type(self.robot).__name__}"
+            )
         unknown = sorted(set(self.uncertainty) - set(DEFAULT_UNCERTAINTY))
         if unknown:
             raise InputError(
@@ -464,7 +466,7 @@ class Prior:
         """
         if isinstance(source, os.PathLike) or ("=" not in source and "\n" not in source):
             path: Path | None = Path(source)
-            text = read_text(path, "the prior")
+            text = read_text(Path(source), "the prior")
             where = str(path)
         else:
             path, text, where = None, str(source), "prior"
@@ -536,7 +538,9 @@ def _as_prior(prior: Prior | RobotParams | None) -> Prior:
         return Prior(robot=prior)
     if isinstance(prior, Prior):
         return prior
-    raise InputTypeError(f"`prior` must be a Prior, a RobotParams or None, got {type(prior).__name__}")
+    raise InputTypeError(
+        f"`prior` must be a Prior, a RobotParams or None, got {type(prior).__name__}"
+    )
 
 
 KINEMATICS = ("wheel_radius", "tread", "wheel_gear_ratio", "arm_gear_ratio")
@@ -563,7 +567,12 @@ def prior_geometry(prior: Prior, log: Log) -> tuple[RobotParams, dict[str, str]]
         source[name] = "reference robot" if prior.robot == RobotParams() else "prior"
         for label, src in (("log sensor", sensor), ("log controller model", model)):
             v = src.get(name) if isinstance(src, dict) else None
-            if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0:
+            if (
+                isinstance(v, (int, float))
+                and not isinstance(v, bool)
+                and math.isfinite(v)
+                and v > 0
+            ):
                 changes[name] = float(v)
                 source[name] = label
                 break
@@ -728,15 +737,17 @@ class _Physical:
         x = np.zeros(_NX)
         mw, iws, iwd = f[0], f[1], f[2]
         lim = min(2 * iwd, mw * self.r * self.r)
-        if iws >= lim:
+        if iws > (1 + 1e-9) * lim:
             self.notes.append("wheel_spin_inertia: the prior's breaks the wheel's limits")
-            iws = 0.9 * lim
+        # The start strictly inside (the prior may sit on the boundary: the
+        # reference robot's wheel is a thin disc, I_ws = 2 I_wd).
+        iws = min(iws, 0.9 * lim)
         x[0:3] = mw, iws, iwd
         for base, xb, name in ((_B, 3, "body_inertia"), (_A, 8, "arm_inertia")):
             m, length = f[base], f[base + 1]
             ix, iy, iz = f[base + 2 : base + 5]
             sig = 0.5 * np.array([iy + iz - ix, ix + iz - iy, ix + iy - iz])
-            if np.any(sig <= 0):
+            if np.any(sig < -1e-9 * (ix + iy + iz)):
                 self.notes.append(f"{name}: the prior's breaks the triangle inequality")
             sig = np.maximum(sig, 1e-3 * (ix + iy + iz))
             x[xb] = m
@@ -799,11 +810,13 @@ class _Physical:
         f0, sd = self.f0, self.sd
         rows: list[F64] = []
         rhs: list[float] = []
+        names: list[str] = []
 
-        def add(row: F64, value: float, scale: float) -> None:
+        def add(row: F64, value: float, scale: float, name: str) -> None:
             s = max(scale, 1e-9 * max(abs(value), 1e-9))
             rows.append(row / s)
             rhs.append(value / s)
+            names.append(name)
 
         def e(*idx: int) -> F64:
             v = np.zeros(_NX)
@@ -814,14 +827,14 @@ class _Physical:
             return max(float(sd[i]), 1e-6)
 
         for i in range(3):
-            add(e(i), f0[i], f0[i] * rel(i))
+            add(e(i), f0[i], f0[i] * rel(i), FIELDS[i])
         for base, xb in ((_B, 3), (_A, 8)):
             m0, l0 = f0[base], f0[base + 1]
-            add(e(xb), m0, m0 * rel(base))
+            add(e(xb), m0, m0 * rel(base), FIELDS[base])
             row = e(xb + 1)
             row[xb] = -l0
             # A length of 0 in the prior: its uncertainty relative to 0.1 m.
-            add(row, 0.0, m0 * max(l0, 0.1) * rel(base + 1))
+            add(row, 0.0, m0 * max(l0, 0.1) * rel(base + 1), FIELDS[base + 1])
             for j, (a, b) in enumerate(((3, 4), (2, 4), (2, 3))):
                 # I_x = s_y + s_z, s_z = S_z - h^2/m ~ S_z - 2 l_0 h + l_0^2 m.
                 row = np.zeros(_NX)
@@ -830,16 +843,23 @@ class _Physical:
                 if 4 in (a, b):
                     row[xb + 1] -= 2 * l0
                     row[xb] += l0 * l0
-                add(row, f0[base + 2 + j], f0[base + 2 + j] * rel(base + 2 + j))
-        add(e(13), f0[_ML], float(sd[_ML]))
-        add(e(14), f0[16] * self.nw**2, float(sd[16]) * self.nw**2)
-        add(e(15), f0[17] * self.na**2, float(sd[17]) * self.na**2)
+                k = base + 2 + j
+                add(row, f0[k], f0[k] * rel(k), FIELDS[k])
+        add(e(13), f0[_ML], float(sd[_ML]), "load_mass")
+        add(e(14), f0[16] * self.nw**2, float(sd[16]) * self.nw**2, FIELDS[16])
+        add(e(15), f0[17] * self.na**2, float(sd[17]) * self.na**2, FIELDS[17])
         for j in range(4):
-            add(e(16 + j), f0[18 + j], float(sd[18 + j]))
+            add(e(16 + j), f0[18 + j], float(sd[18 + j]), FIELDS[18 + j])
         if prior.total_mass is not None:
             row = e(3, 8, 13)
             row[0] = 2.0
-            add(row, prior.total_mass, prior.total_mass * max(prior.sd("total_mass"), 1e-6))
+            add(
+                row,
+                prior.total_mass,
+                prior.total_mass * max(prior.sd("total_mass"), 1e-6),
+                "total_mass",
+            )
+        self.p_names = names
         return np.array(rows), np.array(rhs)
 
     # -- the constraints ----------------------------------------------------
@@ -1257,11 +1277,12 @@ GROUPS: dict[str, tuple[str, ...]] = {
 """The parameter groups whose condition number :func:`identify` reports:
 the travel and pitch (d and pitch rows), the arm, the yaw row, the friction."""
 
-ARM_LEVEL = 0.2
-"""A log whose arm angle ``psi = theta_p + theta_a`` stays within this many
-radians of level (pi/2) sees ``m22c`` and ``q22`` only as their sum
-(``sin^2 psi > 0.96`` throughout): the yaw group counts the sum, and their
-split is the prior's."""
+ARM_LEVEL = 0.1
+"""A log whose arm angle ``psi = theta_p + theta_a`` deviates from level
+(pi/2) by less than this RMS (rad) sees ``m22c`` and ``q22`` nearly only as
+their sum (``sin^2 psi`` within about 1 % of 1): the yaw group counts the
+sum, and their split is the prior's. The arm loop (47) holds the arm level,
+so every log of twmr's controllers is such a log."""
 
 REFERENCE_COLUMN = "ref_d"
 """The log column of an external position reference (motion capture: the
@@ -1369,10 +1390,15 @@ def calibrate_wheel_radius(
     if not (math.isfinite(nominal) and nominal > 0):
         raise InputError(f"calibrate_wheel_radius: `nominal` must be > 0, got {nominal!r}")
     d = lg.state[:, 0]
-    quantum = 2 * math.pi * nominal / max(
-        1.0,
-        float((lg.meta.get("sensor") or {}).get("encoder_counts") or 0)
-        * float((lg.meta.get("sensor") or {}).get("wheel_gear_ratio") or 1),
+    quantum = (
+        2
+        * math.pi
+        * nominal
+        / max(
+            1.0,
+            float((lg.meta.get("sensor") or {}).get("encoder_counts") or 0)
+            * float((lg.meta.get("sensor") or {}).get("wheel_gear_ratio") or 1),
+        )
     )
     if end_distance is not None:
         travel = float(d[-1] - d[0])
@@ -2218,6 +2244,7 @@ def identify(
         raise InputError(f"`model_passes` must be 1 to 10, got {model_passes}")
     geometry, sources = prior_geometry(pr, lg)
     calibration: WheelRadius | None = None
+    radius: float | None
     if isinstance(wheel_radius, WheelRadius):
         calibration, radius = wheel_radius, wheel_radius.radius
     elif wheel_radius is None and REFERENCE_COLUMN in lg.extra:
@@ -2258,7 +2285,7 @@ def identify(
     physical_rise = max(rss_phys - ls.rss_full, 0.0) / ls.rss_full
     prior_rise = max(rss_map - rss_phys, 0.0) / ls.rss_full
     psi = lg.state[:, 2] + lg.state[:, 3]
-    arm_level = bool(np.max(np.abs(psi - 0.5 * math.pi)) < ARM_LEVEL)
+    arm_level = bool(np.sqrt(np.mean((psi - 0.5 * math.pi) ** 2)) < ARM_LEVEL)
     groups = _group_condition(ls, arm_level)
     identified = free.copy()
     for dv in ls.directions:
@@ -2329,18 +2356,22 @@ def identify(
             IdentificationWarning,
         )
     if prior_rise > PRIOR_CONFLICT:
-        rp = phys.prior_residuals(est.fields[None], est.theta[None])[0][: len(phys.terms)]
+        # The prior's terms at the estimate (in its standard deviations), and
+        # the arm joint height's.
+        rp = list(phys.p_rows @ est.x - phys.p_rhs)
+        names = list(phys.p_names)
+        rp.append((math.log(est.lp) - math.log(phys.lp0)) / phys.lp_sd)
+        names.append("arm_joint_height")
         pulled = [int(k) for k in np.argsort(-np.abs(rp))[:3]]
-        names = [FIELDS[phys.terms[k]] for k in pulled]
         warn(
             "prior",
             f"the prior disagrees with the log: it makes the fit {prior_rise:.1%} worse "
-            f"(most pulled: {', '.join(names)}; see the report)",
+            f"(most pulled: {', '.join(names[k] for k in pulled)}; see the report)",
             f"with the prior the weighted residual sum of squares is {prior_rise:.2%} (of the "
             "least-squares one) above that of the physical robot nearest the log alone; the "
-            "fields furthest from the prior, in its standard deviations: "
-            + ", ".join(f"{FIELDS[phys.terms[k]]} {rp[k]:+.2g}" for k in pulled)
-            + ". Widen their uncertainty, or measure them.",
+            "prior's terms furthest from it, in its standard deviations: "
+            + ", ".join(f"{names[k]} {rp[k]:+.2g}" for k in pulled)
+            + ". Widen their uncertainty, or measure them again.",
             IdentificationWarning,
         )
     missing = [n for n in KINEMATICS if sources[n] == "reference robot"]
@@ -2357,11 +2388,13 @@ def identify(
     notes = []
     if arm_level:
         notes.append(
-            f"the arm stays within {ARM_LEVEL} rad of level: m22c and q22 enter the yaw row as "
-            "their sum, which is identified; their split is the prior's"
+            f"the arm stays level (RMS deviation under {ARM_LEVEL} rad): m22c and q22 enter the "
+            "yaw row as their sum, which is identified, their split mostly the prior's"
         )
     if phys.notes:
-        notes.append("the prior is not a rigid body, moved to the nearest: " + "; ".join(phys.notes))
+        notes.append(
+            "the prior is not a rigid body, moved to the nearest: " + "; ".join(phys.notes)
+        )
     if est.at_bound:
         notes.append("held at zero (the log puts them below): " + ", ".join(est.at_bound))
     details["notes"] = "; ".join(notes)
@@ -2603,10 +2636,10 @@ class _Unchecked:
 def excitation_command(
     duration: float = 30.0,
     *,
-    amplitude: float = 0.15,
+    amplitude: float = 0.25,
     yaw_amplitude: float = 0.5,
     f_min: float = 0.1,
-    f_max: float = 1.0,
+    f_max: float = 2.0,
     n_sines: int = 8,
     ramp: float = 2.0,
     start: float = 1.0,

@@ -4,7 +4,9 @@ A log is one row per controller tick with the columns of :data:`REQUIRED`
 (SI units, angles in rad, torques on the motor side, the state names of the
 README), optionally followed by the command (``d_cmd``, ``theta_p_cmd``), raw
 sensor channels (:data:`RAW_CHANNELS`, with a sensor description) and, for
-simulated logs, the true state (``true_d`` ... ``true_theta_a_dot``).
+simulated logs, the true state (``true_d`` ... ``true_theta_a_dot``), and an
+external position reference ``ref_d`` (motion capture; it calibrates the
+effective wheel radius, :func:`twmr.identification.calibrate_wheel_radius`).
 
 The state columns hold what the controller **measured** (after the sensors),
 which is all a real robot knows; ``tau_*`` the torques applied during the
@@ -79,6 +81,7 @@ UNITS: dict[str, str] = {
     "enc_l": "counts",
     "enc_a": "counts",
     "gyro_pitch": "rad/s",
+    "ref_d": "m",
 }
 """Units of the named columns (``true_*`` columns: those of the state)."""
 
@@ -565,6 +568,8 @@ def result_log(result: SimResult, *, truth: bool = False, raw: bool = True) -> L
         "source": f"twmr {result.version} simulation: {sc.name}",
         "sensor": {
             "encoder_counts": sc.encoder_counts,
+            "wheel_radius": p.wheel_radius,
+            "tread": p.tread,
             "wheel_gear_ratio": p.wheel_gear_ratio,
             "arm_gear_ratio": p.arm_gear_ratio,
             "gyro_noise": sc.gyro_noise,
