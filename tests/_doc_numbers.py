@@ -78,15 +78,17 @@ def _parameter_row(
     se_d, se_f, true = float(d[4]), float(f[4]), float(d[2])
     se = math.hypot(se_d, se_f)
     # The identified value is printed to 6 significant digits: half a unit
-    # of its last digit is rounding, not deviation.
+    # of its last digit is rounding, not deviation. A field held at its
+    # bound (0, standard error 0) in both: the same 0, or not.
     rounding = 0.5 * 10 ** (math.floor(math.log10(max(abs(_num(d[3])), 1e-300))) - 5)
+    gap = max(abs(_num(d[3]) - _num(f[3])) - rounding, 0.0)
     out.append(
         Deviation(
             "stderr",
             where + " identified",
             d[3],
             f[3],
-            max(abs(_num(d[3]) - _num(f[3])) - rounding, 0.0) / se,
+            gap / se if se > 0 else (0.0 if gap == 0 else math.inf),
             section,
             name,
         )
@@ -110,22 +112,16 @@ def _parameter_row(
     return out
 
 
-def _more_row(doc: str, fresh: str, where: str) -> list[Deviation]:
-    """A row of the table of two more robots: the four largest errors with
-    their relative standard errors. The same parameter in both: the
-    difference of the errors in units of sqrt(se_doc^2 + se_fresh^2); a
-    parameter only in one: how far its error exceeds the other table's
-    fourth largest (which bounds it there), in the same unit of its and
-    that fourth one's standard errors."""
-    d, f = _cells(doc), _cells(fresh)
-    out = [
-        Deviation("exact", f"{where} column {i}", d[i], f[i], float(d[i] != f[i]))
-        for i in (0, 1, 2, 4)
-    ]
-    ed = {n: (float(e), float(s)) for n, e, s in ENTRY.findall(d[3])}
-    ef = {n: (float(e), float(s)) for n, e, s in ENTRY.findall(f[3])}
-    assert len(ed) == len(ef) == 4, (d[3], f[3])
-    # The fourth largest of each (error, standard error).
+def _entries(d_cell: str, f_cell: str, where: str, count: int) -> list[Deviation]:
+    """A cell of the largest errors with their relative standard errors
+    (``count`` of them). The same parameter in both: the difference of the
+    errors in units of sqrt(se_doc^2 + se_fresh^2); a parameter only in one:
+    how far its error exceeds the other cell's smallest (which bounds it
+    there), in the same unit of its and that smallest one's standard
+    errors."""
+    ed = {n: (float(e), float(s)) for n, e, s in ENTRY.findall(d_cell)}
+    ef = {n: (float(e), float(s)) for n, e, s in ENTRY.findall(f_cell)}
+    assert len(ed) == len(ef) == count, (d_cell, f_cell)
     d4 = min(ed.values(), key=lambda x: abs(x[0]))
     f4 = min(ef.values(), key=lambda x: abs(x[0]))
 
@@ -133,6 +129,7 @@ def _more_row(doc: str, fresh: str, where: str) -> list[Deviation]:
         # Standard errors shown with one decimal: 0.0 % is up to 0.05 %.
         return math.hypot(max(a, 0.05), max(b, 0.05))
 
+    out = []
     for name in sorted(set(ed) | set(ef)):
         # Errors shown with two decimals: 0.01 points of rounding.
         if name in ed and name in ef:
@@ -146,13 +143,50 @@ def _more_row(doc: str, fresh: str, where: str) -> list[Deviation]:
             amount = max(gap - 0.01, 0.0) / scale(ed[name][1], f4[1])
         out.append(
             Deviation(
-                "stderr",
-                f"{where} {name}",
-                str(ed.get(name, "-")),
-                str(ef.get(name, "-")),
-                amount,
+                "stderr", f"{where} {name}", str(ed.get(name, "-")), str(ef.get(name, "-")), amount
             )
         )
+    return out
+
+
+# The tolerance of each column of the tables that are not base-parameter
+# tables, by the start of their header ("entries": a cell of largest errors).
+COLUMNS: dict[str, list[str]] = {
+    "| robot | f_d saturated |": [
+        "exact",
+        "saturation",
+        "acceleration",
+        "acceleration",
+        "entries",
+        "exact",
+        "exact",
+    ],
+    "| robot | controller |": ["exact", "exact", "saturation", "condition", "condition", "exact"],
+    "| robot, prior |": ["exact", "exact", "exact", "acceleration", "acceleration"],
+}
+
+
+def _row(doc: str, fresh: str, where: str, kinds: list[str]) -> list[Deviation]:
+    d, f = _cells(doc), _cells(fresh)
+    assert len(d) == len(f) == len(kinds), (doc, fresh)
+    out: list[Deviation] = []
+    for i, (a, b, kind) in enumerate(zip(d, f, kinds, strict=True)):
+        w = f"{where} column {i + 1}"
+        if kind == "entries":
+            assert _skeleton(ENTRY.sub("E", a))[0] == _skeleton(ENTRY.sub("E", b))[0], (a, b)
+            out += _entries(a, b, w, len(ENTRY.findall(a)))
+            continue
+        sa, na = _skeleton(a)
+        sb, nb = _skeleton(b)
+        assert sa == sb, f"{w} differs in its text: {a!r}, {b!r}"
+        for x, y in zip(na, nb, strict=True):
+            if kind == "exact":
+                amount = float(x != y)
+            elif kind == "condition":
+                amount = abs(float(y) - float(x)) / abs(float(x))
+            else:
+                amount = abs(float(y) - float(x))
+            out.append(Deviation(kind, w, x, y, amount))
     return out
 
 
@@ -167,6 +201,9 @@ def _kind(skeleton: str, index: int, count: int) -> str:
         return "exact" if index == 0 else "acceleration"
     if skeleton.startswith("PFC designed"):
         return "position" if index >= count - 2 else "exact"
+    if skeleton.startswith("The identified robot as files"):
+        # the design's numbers, then the two scenario runs' RMS errors
+        return "position" if index in (count - 1, count - 3) else "exact"
     if skeleton.startswith("| # s |"):
         # window | largest inertial error | b_w | c_w | b_a | c_a
         columns = ["exact", "window_inertial", "window_wheel", "window_wheel"]
@@ -202,8 +239,9 @@ def _generic(doc: str, fresh: str, where: str) -> list[Deviation]:
 
 def deviations(doc: str, fresh: str) -> list[Deviation]:
     """Every number of ``fresh`` against ``doc``, after checking that the two
-    have the same lines with the same text between the numbers (the rows of
-    the more-robots table: the same text outside the largest errors)."""
+    have the same lines with the same text between the numbers (the tables
+    of :data:`COLUMNS` column by column, a cell of largest errors with the
+    same text outside them)."""
     ld, lf = doc.strip().splitlines(), fresh.strip().splitlines()
     assert len(ld) == len(lf), f"{len(ld)} lines documented, {len(lf)} fresh"
     out: list[Deviation] = []
@@ -219,6 +257,7 @@ def deviations(doc: str, fresh: str) -> list[Deviation]:
         return notes
 
     same_fit = True
+    columns: list[str] | None = None
     for k, (d, f) in enumerate(zip(ld, lf, strict=True)):
         # A parameter whose true value is 0 is set to 0 when its estimate
         # comes out on the wrong side of 0, which the noise decides: the
@@ -227,14 +266,15 @@ def deviations(doc: str, fresh: str) -> list[Deviation]:
         if d.startswith("**"):
             section = d.split("**")[1]
             same_fit = clamped(ld, k) == clamped(lf, k)
-        elif d.startswith("| robot |"):
-            section = "two more robots"
+        if d.startswith("| ") and k + 1 < len(ld) and ld[k + 1].startswith("| ---"):
+            assert d == f, f"line {k + 1}: another table header:\n{d}\n{f}"
+            columns = next((v for h, v in COLUMNS.items() if d.startswith(h)), None)
+            continue
+        if not d.startswith("|"):
+            columns = None
         where = f"{section}, line {k + 1}"
-        if ENTRY.search(d):
-            assert _skeleton(ENTRY.sub("E", d))[0] == _skeleton(ENTRY.sub("E", f))[0], (
-                f"line {k + 1} differs in its text:\n{d}\n{f}"
-            )
-            out += _more_row(d, f, where)
+        if columns is not None and not d.startswith("| ---"):
+            out += _row(d, f, where, columns)
             continue
         assert sd == sf, f"line {k + 1} differs in its text:\n{d}\n{f}"
         if d.startswith("| `") and "identified combination" not in d and len(_cells(d)) == 6:

@@ -24,9 +24,11 @@
     plot the success region.
 
 ``twmr replay LOG --controller KIND``, ``twmr identify LOG --out robot.toml``,
-``twmr design robot.toml``
-    Robot logs: replay, parameter identification, a PFC design for the
-    identified robot (see :mod:`twmr._cli_logs` and ``docs/identification.md``).
+``twmr calibrate LOG``, ``twmr experiment SCENARIO.toml``, ``twmr design robot.toml``
+    Robot logs: replay, parameter identification, the effective wheel
+    radius, an experiment's information before recording, a PFC design for
+    the identified robot (see :mod:`twmr._cli_logs` and
+    ``docs/identification.md``).
 
 ``twmr animate RESULT.npz [RESULT.npz ...] --out run.gif|run.mp4 [--fps F] [--speed S]
 [--max-frames N]``

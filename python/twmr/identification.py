@@ -1,5 +1,5 @@
-"""Parameter identification from a log: :func:`identify`, the regressor, and
-the excitation command.
+"""Parameter identification from a log: :func:`identify`, the regressor, the
+prior, the excitation experiment and the wheel-radius calibration.
 
 The equation of motion ``M(q) q'' + C(q, q') + G(q) - F(q') = E tau``
 (eq. 5-10, ``F`` the friction) is linear in 15 **base parameters**
@@ -13,15 +13,23 @@ actually contains, and the four friction coefficients::
 to 1e-12 at random states and robots); :func:`base_parameters` maps a
 :class:`~twmr.RobotParams` to ``theta``.
 
-:func:`identify` estimates ``theta`` from a log by weighted least squares on
-the filtered equation of motion: the accelerations a Savitzky-Golay filter
-estimates from the logged positions (see :func:`savgol`), the torques through
-the same kernel (:func:`zoh_kernel`), and the velocity terms and friction
-along a velocity that restores the torque chatter's ripple the filter
-averages away (``_Filtered.fine_velocity``); it reports the standard errors
-and the parameters the log does not excite, fixes those from a prior, and
-builds a ``RobotParams`` whose base parameters are the identified ones (so
-its accelerations are the identified model's). The method and the measured accuracy are in
+:func:`identify` builds a weighted least-squares problem from the filtered
+equation of motion: the accelerations a Savitzky-Golay filter estimates from
+the logged positions (see :func:`savgol`), the torques through the same
+kernel (:func:`zoh_kernel`), and the velocity terms and friction along a
+velocity that restores the torque chatter's ripple the filter averages away
+(``_Filtered.fine_state``). Its estimate is then the **physical** robot
+nearest the least squares and a :class:`Prior` (each field's deviation from
+the prior over its stated uncertainty): a convex program over the links'
+standard parameters with their pseudo-inertias positive semidefinite
+(``_Physical``), so that the robot found is always a plausible
+``RobotParams``, and the directions the log cannot see are the prior's. It
+reports the standard errors, each parameter group's condition number, the
+directions the log does not identify, one line per warning with the detail
+in :meth:`Identification.report`. :func:`experiment_information` says the
+same of an experiment before it is recorded, from a simulation of the
+prior; :func:`calibrate_wheel_radius` finds the effective wheel radius from
+an external position reference. The method and the measured accuracy are in
 ``docs/identification.md``.
 """
 
@@ -264,9 +272,6 @@ def zoh_kernel(window: int, order: int, dt: float) -> F64:
     return w
 
 
-# ------------------------------------------------------------------ identify
-
-
 # ------------------------------------------------------------------ prior
 
 
@@ -337,8 +342,6 @@ fields (1.0: within a factor of e = 2.7 at one standard deviation, 0.7 a
 factor of 2; 0.05 is 5 %), in the unit of the fields of :data:`ABSOLUTE`
 (kg, kg m^2 on the motor side, N m s/rad, N m), and of the logarithm of a
 measured total mass (:attr:`Prior.total_mass`)."""
-
-_SCALAR = {name.split("[")[0] for name in FIELDS}
 
 
 def _field_vector(params: Any) -> F64:
@@ -1260,13 +1263,20 @@ MAX_ROWS = 2_000_000
 """The longest log :func:`identify` takes (33 min at 1 kHz)."""
 
 
-PRIOR_CONFLICT = 0.005
-"""The rise of the weighted residual sum of squares over the least-squares
-solution's, as a fraction of it, above which :func:`identify` warns: that
-the prior disagrees with the log (the rise the prior's terms cause), or that
-the least-squares estimate is not a physical robot (the rise that physical
-consistency alone causes). By chance a direction moves it by about one over
-the number of equations (0.03 % for a 30 s log)."""
+DISTANCE_LIMIT = 5.0
+"""How far, in the least squares' standard errors (the square root of the
+data term ``|L delta - c|^2``: the sandwich covariance of the estimate),
+the estimate may be moved from the least-squares one before :func:`identify`
+warns: by physical consistency alone (the least-squares estimate is that
+far from every physical robot: a model mismatch), or by the prior on top
+of it (the prior disagrees with the log)."""
+
+PRIOR_SIGMAS = 4.0
+"""A field of the estimate further than this many of the prior's stated
+standard deviations from the prior makes :func:`identify` warn that the
+prior disagrees with the log (a prior 20 % off that claims 1 % puts fields
+24 standard deviations off on ``docs/identification.md``'s logs; the
+default prior, or one 20 % off that says so, at most 1.2)."""
 
 GROUPS: dict[str, tuple[str, ...]] = {
     "balance": ("m11", "A", "B", "m13c", "m33c"),
@@ -1513,10 +1523,10 @@ class Identification:
         Where each field of :data:`GEOMETRY` came from.
     wheel_radius : WheelRadius or None
         The calibration used, if any.
-    physical_rise, prior_rise : float
-        The rise of the weighted residual sum of squares over the least
-        squares', as a fraction of it, that physical consistency alone and
-        then the prior cause.
+    physical_distance, prior_distance : float
+        How far physical consistency alone, and then the prior, move the
+        estimate from the least-squares one, in its standard errors (see
+        :data:`DISTANCE_LIMIT`).
     """
 
     names: tuple[str, ...]
@@ -1539,8 +1549,8 @@ class Identification:
     fields: dict[str, dict[str, Any]]
     geometry: dict[str, str]
     wheel_radius: WheelRadius | None
-    physical_rise: float
-    prior_rise: float
+    physical_distance: float
+    prior_distance: float
 
     def table(self, true: RobotParams | None = None) -> list[dict[str, Any]]:
         """One dict per base parameter: ``name``, ``value``, ``stderr``,
@@ -1592,8 +1602,8 @@ class Identification:
             "wheel_radius": None
             if self.wheel_radius is None
             else dataclasses.asdict(self.wheel_radius),
-            "physical_rise": self.physical_rise,
-            "prior_rise": self.prior_rise,
+            "physical_distance": self.physical_distance,
+            "prior_distance": self.prior_distance,
         }
 
     def report(self) -> str:
@@ -1667,9 +1677,9 @@ class Identification:
             "",
             "## Fit",
             "",
-            "Weighted residual sum of squares above the least-squares solution's: "
-            f"{100 * self.physical_rise:.3g} % for physical consistency alone, "
-            f"{100 * self.prior_rise:.3g} % more with the prior.",
+            "The estimate's distance from the least-squares one, in its standard errors: "
+            f"{self.physical_distance:.3g} for physical consistency alone, "
+            f"{self.prior_distance:.3g} more with the prior.",
         ]
         return "\n".join(out) + "\n"
 
@@ -2212,9 +2222,13 @@ def identify(
         A column the log never excites, a parameter group weaker than
         ``condition_limit``, a poorly determined parameter.
     IdentificationWarning
-        The prior disagrees with the log; the least-squares estimate is far
-        from any physical robot (a model mismatch); the geometry is the
-        reference robot's because neither the prior nor the log gives it.
+        The prior disagrees with the log (a field more than
+        :data:`PRIOR_SIGMAS` of its standard deviations from the prior, or
+        the prior moving the estimate more than :data:`DISTANCE_LIMIT` of its
+        standard errors from the log's);
+        the least-squares estimate is far from any physical robot (a model
+        mismatch); the geometry is the reference robot's because neither the
+        prior nor the log gives it.
 
     Raises
     ------
@@ -2277,13 +2291,12 @@ def identify(
         # The next pass models the velocity ripple with the robot found.
         theta_model = est.theta
     robot = _robot_of(est.fields, geometry)
-    # The physical robot nearest the log alone: how much physical
-    # consistency, and then the prior, cost the fit.
+    # The physical robot nearest the log alone: how far physical consistency,
+    # and then the prior, move the estimate from the least squares' (in its
+    # standard errors).
     bare = _estimate(ls, phys, prior_weight=1e-3, tol=1e-5)
-    rss_phys = float(ls.rss(bare.theta[None])[0])
-    rss_map = float(ls.rss(est.theta[None])[0])
-    physical_rise = max(rss_phys - ls.rss_full, 0.0) / ls.rss_full
-    prior_rise = max(rss_map - rss_phys, 0.0) / ls.rss_full
+    physical_distance = math.sqrt(max(bare.data_cost, 0.0))
+    prior_distance = math.sqrt(max(est.data_cost - bare.data_cost, 0.0))
     psi = lg.state[:, 2] + lg.state[:, 3]
     arm_level = bool(np.sqrt(np.mean((psi - 0.5 * math.pi) ** 2)) < ARM_LEVEL)
     groups = _group_condition(ls, arm_level)
@@ -2340,14 +2353,14 @@ def identify(
             + ": a longer or livelier log, or a prior that knows them, narrows them.",
             ExcitationWarning,
         )
-    if physical_rise > PRIOR_CONFLICT:
+    if physical_distance > DISTANCE_LIMIT:
         warn(
             "physical",
-            f"the least-squares estimate is not a physical robot: the nearest one fits "
-            f"{physical_rise:.1%} worse (a model mismatch? see the report)",
-            "the physical robot nearest the log alone raises the weighted residual sum of "
-            f"squares by {physical_rise:.2%} over the least-squares solution (by chance about "
-            f"{1 / max(len(rhs), 1):.2%} a direction); the fields at their bound: "
+            f"the least-squares estimate is {physical_distance:.3g} standard errors from the "
+            "nearest physical robot (a model mismatch? see the report)",
+            "the physical robot nearest the log alone is that far from the least-squares "
+            f"estimate (more than {DISTANCE_LIMIT:g} are unlikely when the model describes the "
+            "log); the fields at their bound: "
             + (", ".join(bare.at_bound) or "none")
             + ". The least-squares estimate: "
             + ", ".join(f"{n} = {ls.theta[i]:.4g}" for i, n in enumerate(BASE))
@@ -2355,23 +2368,25 @@ def identify(
             "compliant joint, unmodelled friction) gives such estimates.",
             IdentificationWarning,
         )
-    if prior_rise > PRIOR_CONFLICT:
-        # The prior's terms at the estimate (in its standard deviations), and
-        # the arm joint height's.
-        rp = list(phys.p_rows @ est.x - phys.p_rhs)
-        names = list(phys.p_names)
-        rp.append((math.log(est.lp) - math.log(phys.lp0)) / phys.lp_sd)
-        names.append("arm_joint_height")
-        pulled = [int(k) for k in np.argsort(-np.abs(rp))[:3]]
+    # The prior's terms at the estimate (in its standard deviations), and
+    # the arm joint height's.
+    rp = list(phys.p_rows @ est.x - phys.p_rhs)
+    names = list(phys.p_names)
+    rp.append((math.log(est.lp) - math.log(phys.lp0)) / phys.lp_sd)
+    names.append("arm_joint_height")
+    pulled = [int(k) for k in np.argsort(-np.abs(rp))[:3]]
+    if prior_distance > DISTANCE_LIMIT or abs(rp[pulled[0]]) > PRIOR_SIGMAS:
+        worst = pulled[0]
         warn(
             "prior",
-            f"the prior disagrees with the log: it makes the fit {prior_rise:.1%} worse "
-            f"(most pulled: {', '.join(names[k] for k in pulled)}; see the report)",
-            f"with the prior the weighted residual sum of squares is {prior_rise:.2%} (of the "
-            "least-squares one) above that of the physical robot nearest the log alone; the "
-            "prior's terms furthest from it, in its standard deviations: "
+            f"the prior disagrees with the log: {names[worst]} is {abs(rp[worst]):.1f} of its "
+            "standard deviations from it (see the report)",
+            "the estimate puts the prior's terms furthest from it at "
             + ", ".join(f"{names[k]} {rp[k]:+.2g}" for k in pulled)
-            + ". Widen their uncertainty, or measure them again.",
+            + f" standard deviations (more than {PRIOR_SIGMAS:g} are unlikely for a prior "
+            f"that is right), and moves the estimate {prior_distance:.3g} of the least "
+            f"squares' standard errors from the log's (warned above {DISTANCE_LIMIT:g}). "
+            "Widen the uncertainty of those fields, or measure them again.",
             IdentificationWarning,
         )
     missing = [n for n in KINEMATICS if sources[n] == "reference robot"]
@@ -2432,8 +2447,8 @@ def identify(
         fields=fields,
         geometry=sources,
         wheel_radius=calibration,
-        physical_rise=physical_rise,
-        prior_rise=prior_rise,
+        physical_distance=physical_distance,
+        prior_distance=prior_distance,
     )
 
 
@@ -2467,24 +2482,6 @@ _NONNEGATIVE = {
 }
 
 
-def _not_identifiable(prior: RobotParams, fixed: Sequence[str]) -> list[str]:
-    """The RobotParams fields no identified base parameter determines."""
-    free_fields = {
-        FREE[n][0] + ("" if FREE[n][1] is None else f"[{FREE[n][1]}]")
-        for n in BASE
-        if n not in fixed
-    }
-    out = []
-    for name, value in prior.to_dict().items():
-        if name in GEOMETRY:
-            continue
-        if isinstance(value, tuple):
-            out += [f"{name}[{i}]" for i in range(len(value)) if f"{name}[{i}]" not in free_fields]
-        elif name not in free_fields:
-            out.append(name)
-    return out
-
-
 def robot_from_base(
     theta: npt.ArrayLike,
     *,
@@ -2492,7 +2489,15 @@ def robot_from_base(
     identified: npt.ArrayLike | None = None,
     weak: Sequence[npt.ArrayLike] = (),
 ) -> tuple[RobotParams, list[str]]:
-    """A :class:`RobotParams` with the base parameters ``theta``.
+    """A :class:`RobotParams` with the base parameters ``theta``, one field
+    per base parameter.
+
+    :func:`identify` does not use it: the robot this mapping gives need not
+    be a rigid body, or exist at all, when the fields it keeps at the prior
+    are far from the truth (a prior 20 % off breaks the arm's triangle
+    inequality; the reference robot as the prior of a lighter robot needs a
+    negative arm inertia). It is kept for what it shows: how the least
+    squares' estimate alone maps onto a robot.
 
     Each identified base parameter is matched by changing one field
     (:data:`FREE`: the body mass, CoG height and inertias, the load mass, the
