@@ -14,6 +14,7 @@ import tempfile
 import tomllib
 import warnings
 from pathlib import Path
+from typing import Any
 
 import _doc_numbers
 import _docs
@@ -794,9 +795,45 @@ def test_a_log_too_long_is_refused_before_work(monkeypatch, other_log):
 # 16000 cells if the standard errors are right).
 K_STDERR = 4.0
 UNDERSTATED: dict[tuple[str, str], float] = {}
+# Measured: the largest difference of two seeds' estimates is 2.5 of that
+# unit (the other robot's `m33c`), so no standard error needs widening.
 # The figures given without an uncertainty: twice the largest difference
-# between the tables of the noise seeds 1 to 5 (in brackets).
-TOLERANCE = TOLERANCE_PLACEHOLDER
+# between the tables of the noise seeds 1 to 5 or of the ulp and non-FMA
+# runs (in brackets).
+TOLERANCE: dict[str, Any] = {
+    # The standard error itself, a ratio (when the same fields are held at
+    # 0 in both) [0.71 to 4.6: the reference robot's `BL`, whose posterior
+    # changes with whether the m22c/q22 direction is weak in that draw].
+    "stderr_ratio": (0.71 / 2, 4.6 * 2),
+    # Condition numbers (the whole regressor's, the groups'), relative [0.15].
+    "condition": 0.3,
+    # Largest pitch, deg [0.1].
+    "pitch": 0.2,
+    # Acceleration errors (medians, percentiles), percentage points [0.034].
+    "acceleration": 0.07,
+    # The share of ticks with f_d at its limit, percentage points [1.5:
+    # the default PFC's, which chatters].
+    "saturation": 3.0,
+    # The weak direction's coefficients (3 decimals) [0.001]: one unit of
+    # the last decimal, which rounding may flip.
+    "coefficient": 0.001,
+    # The identified combination, relative [0.0002], and its error,
+    # percentage points [0.03].
+    "combination": 0.0004,
+    "combination_error": 0.06,
+    # PFC on the paper scenario: RMS and final position error, m [0.0001].
+    "position": 0.0002,
+    # Window table, percentage points: the largest inertial error [0.53],
+    # the wheels' friction [0.2], the arm's friction [3.3].
+    "window_inertial": 1.1,
+    "window_wheel": 0.4,
+    "window_arm": 6.6,
+    # Other noise seeds, percentage points: those seeds' logs are the same
+    # in every run here, so twice the largest spread among the four seeds'
+    # values [inertial 0.12, friction 1.47].
+    "seeds_inertial": 0.24,
+    "seeds_friction": 3.0,
+}
 # Not compared: the timing (the machine's).
 
 

@@ -137,7 +137,7 @@ FREE: dict[str, tuple[str, int | None]] = {
 
 def base_parameters(params: RobotParams) -> F64:
     """The base parameters :data:`BASE` of a robot (the model's ``Consts``)."""
-    out: F64 = _theta_rows(_field_vector(params)[None], _geo(params))[0]
+    out: F64 = _theta_rows(_field_vector(params)[None], _geo(params))[0] + 0.0  # no -0
     return out
 
 
