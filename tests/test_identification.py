@@ -372,8 +372,10 @@ def test_the_default_prior_identifies_a_robot_of_other_geometry(geometry_log):
     meta["sensor"] = {k: v for k, v in meta["sensor"].items() if k not in idn.KINEMATICS}
     meta.pop("controller")
     bare = twmr.Log(t=geometry_log.t, state=geometry_log.state, tau=geometry_log.tau, meta=meta)
-    with pytest.warns(idn.IdentificationWarning, match="geometry is the reference robot's"):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         wrong = twmr.identify(bare)
+    assert any("geometry is the reference robot's" in str(w.message) for w in caught)
     assert _study().acceleration_error(GEOMETRY_ROBOT, wrong.robot, n=300)["median_vector"] > 0.05
 
 
@@ -422,6 +424,9 @@ def test_fields_the_log_puts_below_zero_are_held_at_zero():
         if wrong_sign and abs(ident.unconstrained[i]) > 2 * ident.unconstrained_stderr[i]:
             below += 1
             assert value == 0.0 and field in ident.at_zero, field
+    # This log has such estimates (its `m13c` is 3 standard errors on the
+    # wrong side); a log without any would check nothing here.
+    assert below >= 1
     _plausible(ident.robot)
 
 
