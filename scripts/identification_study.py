@@ -795,10 +795,11 @@ def mujoco_study(true: twmr.RobotParams, *, timeconst: float = 0.005) -> dict:
 def mujoco_section(name: str, r: dict) -> list[str]:
     """The MuJoCo section of one robot (a result of :func:`mujoco_study`)."""
     ident = r["ident"]
+    calibrated = ident.robot.wheel_radius / r["true_robot"].wheel_radius - 1
     lines = [
         f"**{name}** ({ident.samples} regression rows, condition number "
         f"{ident.condition_number:.3g}; pitch within {r['max_pitch_deg']:.1f} deg; wheel "
-        f"radius calibrated {100 * (ident.robot.wheel_radius / r['true_robot'].wheel_radius - 1):+.3f} %)",
+        f"radius calibrated {100 * calibrated:+.3f} %)",
         "",
         *parameter_rows(r, unit=False),
         "",
@@ -810,8 +811,11 @@ def mujoco_section(name: str, r: dict) -> list[str]:
     m, o = r["paper"], r["design"]
     lines += [
         "",
-        "Plausible: " + ("yes" if r["plausible"] else "NO") + "; warnings: "
-        + ("; ".join(r["warnings"]) if r["warnings"] else "none") + ". PFC designed from "
+        "Plausible: "
+        + ("yes" if r["plausible"] else "NO")
+        + "; warnings: "
+        + ("; ".join(r["warnings"]) if r["warnings"] else "none")
+        + ". PFC designed from "
         f"this identification (n_h = {o['n_h']}, n_b = {o['n_b']}, T_CLRT = {o['t_clrt']:g} s, "
         f"weights {tuple(o['output_weights'])}) on the paper scenario in MuJoCo: RMS "
         f"position error {m['rms_position_error']:.4f} m, "
