@@ -403,30 +403,34 @@ def test_least_squares_mapped_onto_a_robot_is_implausible_identify_is_not(other_
         assert _study().acceleration_error(OTHER, ident.robot, n=300)["median_vector"] < 0.01
 
 
-def test_fields_the_log_puts_below_zero_are_held_at_zero():
-    # The reference robot has neither rotor inertia nor friction: the least
-    # squares put some of them below zero (by chance); the robot holds those
-    # at 0 and says so, and every such field is >= 0.
-    run = _study().record(twmr.RobotParams(), _study().prior_of(twmr.RobotParams()))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", idn.IdentificationWarning)
-        ident = twmr.identify(twmr.log.result_log(run))
-    names = {"m13c": "wheel_rotor_inertia", "b_w": "wheel_viscous_friction"}
-    names.update({"c_w": "wheel_coulomb_friction", "b_a": "arm_viscous_friction"})
-    names["c_a"] = "arm_coulomb_friction"
-    below = 0
-    for base, field in names.items():
-        i = idn.BASE.index(base)
-        value = getattr(ident.robot, field)
-        assert value >= 0
-        # m13c = -2 J_w / R: below zero is the physical sign.
-        wrong_sign = ident.unconstrained[i] > 0 if base == "m13c" else ident.unconstrained[i] < 0
-        if wrong_sign and abs(ident.unconstrained[i]) > 2 * ident.unconstrained_stderr[i]:
-            below += 1
-            assert value == 0.0 and field in ident.at_zero, field
-    # This log has such estimates (its `m13c` is 3 standard errors on the
-    # wrong side); a log without any would check nothing here.
-    assert below >= 1
+def test_fields_the_log_puts_below_zero_are_held_at_zero(other_log):
+    # A log whose wheel friction is negative: the other robot's log with the
+    # wheel torques less twice the friction torque, b_w * (wheel rate
+    # relative to the body) / n_w at each wheel, as if the motors delivered
+    # more than logged. The least squares find b_w = -0.05; the robot holds
+    # it at 0, says so, and warns that the least-squares estimate is far
+    # from every physical robot. Every field that may be 0 stays >= 0.
+    log, prior = other_log
+    run = _study().record(OTHER, prior)
+    truth = twmr.log.result_log(run, truth=True).true_state()
+    r, h, n = OTHER.wheel_radius, 0.5 * OTHER.tread, OTHER.wheel_gear_ratio
+    wr = (truth[:, 4] + h * truth[:, 5]) / r - truth[:, 6]
+    wl = (truth[:, 4] - h * truth[:, 5]) / r - truth[:, 6]
+    tau = log.tau.copy()
+    tau[:, 0] -= 2 * OTHER.wheel_viscous_friction * wr / n
+    tau[:, 1] -= 2 * OTHER.wheel_viscous_friction * wl / n
+    odd = twmr.Log(t=log.t, state=log.state, tau=tau, extra=log.extra, meta=log.meta)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ident = twmr.identify(odd, prior=_study().stated_prior(OTHER))
+    i = idn.BASE.index("b_w")
+    assert ident.unconstrained[i] == pytest.approx(-OTHER.wheel_viscous_friction, rel=0.05)
+    assert ident.robot.wheel_viscous_friction == 0.0
+    assert "wheel_viscous_friction" in ident.at_zero
+    assert any("from the nearest physical robot" in str(w.message) for w in caught)
+    assert ident.physical_distance > idn.DISTANCE_LIMIT
+    for field in idn.ABSOLUTE:
+        assert getattr(ident.robot, field) >= 0
     _plausible(ident.robot)
 
 
@@ -649,6 +653,15 @@ def test_the_shipped_experiment_is_smooth_and_not_flagged(tmp_path):
     assert before.saturation_fraction <= 0.05
     out = _cli("experiment", str(ROOT / "examples" / "excitation.toml"))
     assert out.returncode == 0 and "would not flag" in out.stdout, out.stderr
+    (tmp_path / "prior.toml").write_text(prior.robot.to_toml(), encoding="utf-8")
+    out = _cli(
+        "experiment",
+        str(ROOT / "examples" / "excitation.toml"),
+        "--prior",
+        str(tmp_path / "prior.toml"),
+    )
+    assert out.returncode == 0 and "the prior's robot" in out.stdout, out.stderr
+    assert "would not flag" in out.stdout
     out = _cli(
         "simulate",
         str(ROOT / "examples" / "excitation.toml"),

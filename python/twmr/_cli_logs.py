@@ -194,11 +194,10 @@ def _experiment(args: argparse.Namespace) -> None:
 
     spec = config.load(args.scenario)
     prior = _prior(args.prior)
-    controller = None
-    if spec.options.get(spec.controller) or spec.controller != "pfc":
-        controller = spec.make_controller(spec.controller)
+    # The file's controller with its options; with a prior, believing the
+    # prior's robot (without its load).
+    controller = spec.make_controller(spec.controller)
     if prior is not None:
-        # The prior's robot, with the file's controller options believing it.
         model = prior.robot.replace(load_mass=0.0, allow_implausible=True)
         controller = _controller(spec.controller, model, spec.options.get(spec.controller, {}))
     info = experiment_information(spec.scenario, prior=prior, controller=controller)

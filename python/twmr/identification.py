@@ -558,16 +558,20 @@ def prior_geometry(prior: Prior, log: Log) -> tuple[RobotParams, dict[str, str]]
     ``wheel_radius``, ``tread``, gear ratios) first, then the model of the
     controller that ran. Returns the robot and, per geometry field, where
     its value came from (``"prior"``, ``"log sensor"``, ``"log controller
-    model"`` or ``"reference robot"``)."""
+    model"``, or ``"reference robot"`` when neither the prior's ``geometry``
+    nor the log gives it and the prior's robot has the reference robot's
+    value)."""
     sensor = log.meta.get("sensor") or {}
     model = (log.meta.get("controller") or {}).get("model") or {}
+    reference = RobotParams()
     changes: dict[str, float] = {}
     source: dict[str, str] = {}
     for name in GEOMETRY:
         if name in prior.geometry:
             source[name] = "prior"
             continue
-        source[name] = "reference robot" if prior.robot == RobotParams() else "prior"
+        same = getattr(prior.robot, name) == getattr(reference, name)
+        source[name] = "reference robot" if same else "prior"
         for label, src in (("log sensor", sensor), ("log controller model", model)):
             v = src.get(name) if isinstance(src, dict) else None
             if (
@@ -2663,6 +2667,14 @@ def excitation_command(
     and interpolated by a cubic spline. Accelerating the robot back and forth
     swings its pitch (and, through the arm loop (47), the arm joint), which
     excites the pitch and arm rows; turning while leaning excites the yaw row.
+
+    Balance the robot through it with :func:`excitation_controller` (the
+    smooth PFC of :data:`EXCITATION_PFC`, the ``[pfc]`` table of
+    ``examples/excitation.toml``): the default PFC chatters between its
+    torque limits with real encoders. The defaults (0.25 m, 2 Hz) excite
+    every parameter group of the robots of ``docs/identification.md``
+    within a condition number of 50 with that controller, and saturate it
+    on none of the ticks.
     """
     if not (duration > 2 * ramp + start and amplitude >= 0 and 0 < f_min < f_max and n_sines >= 1):
         raise InputError(
