@@ -884,7 +884,7 @@ def _block(key: str) -> str:
 
 def test_doc_default_prior_tables_match_a_fresh_run():
     # The default prior on the robot of other geometry, and on five robots:
-    # the targets (a plausible robot, accelerations within 3 %
+    # the targets (a plausible robot, accelerations within 3 %
     # median and 8 % at the 90th percentile, no warning; the robot runs in
     # a scenario from its file and in twmr design), and the documented
     # tables within their uncertainty.
