@@ -150,7 +150,10 @@ impl AttitudeOptions {
 /// The attitude estimator (module docs). Allocation-free.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AttitudeEstimator {
-    opts: AttitudeOptions,
+    /// [`AttitudeOptions::height`] (m) and [`AttitudeOptions::compensation`]
+    /// (the rest of the options are in the gains below).
+    height: f64,
+    compensation: bool,
     ts: f64,
     g: f64,
     /// `ts / T`, `ts / (T T_b)` and `ts / T_a` (each at most 1).
@@ -178,7 +181,8 @@ impl AttitudeEstimator {
             0.0
         };
         Self {
-            opts,
+            height: opts.height,
+            compensation: opts.compensation,
             ts,
             g,
             k_p: (ts / opts.time_constant).min(1.0),
@@ -233,8 +237,8 @@ impl AttitudeEstimator {
         let rate_lp = self.rate_lp + ka * (rate - self.rate_lp);
         let [fx, fz] = self.accel_lp;
         let (fx, fz) = (fx + ka * (imu.accel_x - fx), fz + ka * (imu.accel_z - fz));
-        let tilt = if self.opts.compensation {
-            let h = self.opts.height;
+        let tilt = if self.compensation {
+            let h = self.height;
             let (s, c) = math::sin_cos(theta);
             let w2 = rate * rate;
             let ax = d_ddot + h * (c * theta_ddot - s * w2);

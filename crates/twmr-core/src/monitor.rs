@@ -248,7 +248,6 @@ pub struct Active {
 /// The channel monitor (module docs). Allocation-free.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Monitor {
-    opts: MonitorOptions,
     /// `2 f_d^limit / m_n11 * Ts` (m/s): twice the largest change of `d'`
     /// the force limit can give in one tick.
     max_dv: f64,
@@ -290,10 +289,11 @@ pub struct Monitor {
 
 impl Monitor {
     /// A monitor for a robot whose force limit over `m_n11` is
-    /// `accel_limit` (m/s^2), sampled every `ts` (s).
+    /// `accel_limit` (m/s^2), sampled every `ts` (s), with the options `opts`
+    /// (their per-tick gains computed here; [`Monitor::observe`] is given
+    /// the same options every tick: the monitor keeps no copy).
     pub fn new(opts: MonitorOptions, accel_limit: f64, ts: f64) -> Self {
         Self {
-            opts,
             max_dv: 2.0 * accel_limit * ts,
             prev: None,
             all: 0,
@@ -351,6 +351,7 @@ impl Monitor {
     /// and `d'` (m/s) to act on in place of the measured ones.
     pub fn observe(
         &mut self,
+        opts: &MonitorOptions,
         x: &State,
         channels: &State,
         accel: impl FnOnce() -> (f64, f64),
@@ -415,7 +416,7 @@ impl Monitor {
             // count in the 10 ticks of the rule, and one tick of a 0.01 rad/s
             // gyro's noise on a body turning at 0.03 rad/s is over 0.05.
             if c[2].to_bits() == x[2].to_bits() {
-                self.enc_evidence |= x[6].abs() > self.opts.rotation_rate;
+                self.enc_evidence |= x[6].abs() > opts.rotation_rate;
             } else {
                 self.enc_rotation += x[6];
             }
@@ -429,9 +430,9 @@ impl Monitor {
             self.enc_evidence = false;
         }
         self.enc = bump(self.enc, enc_run);
-        let n = self.opts.stale_ticks;
-        let turned = enc_run
-            && (self.enc_rotation / f64::from(self.enc.max(1))).abs() > self.opts.rotation_rate;
+        let n = opts.stale_ticks;
+        let turned =
+            enc_run && (self.enc_rotation / f64::from(self.enc.max(1))).abs() > opts.rotation_rate;
         self.active = Active {
             frozen: self.all >= n,
             imu: self.imu >= n,
@@ -442,7 +443,7 @@ impl Monitor {
         status.imu_stale |= self.active.imu;
         status.encoders_stale |= self.active.encoders;
         self.prev = Some((*x, *c));
-        if self.active.encoders && self.opts.dead_reckoning {
+        if self.active.encoders && opts.dead_reckoning {
             // Stale, not slipping: the speed estimate follows the reckoning,
             // and a slip the stop looked like (the encoders' speed fell to 0
             // at once) ends without an offset. Otherwise the estimate, left
@@ -456,9 +457,9 @@ impl Monitor {
             self.slip_ticks = 0;
             return Some(self.reckoned);
         }
-        if self.opts.slip_speed.is_finite() || self.opts.speed_estimate == SpeedEstimate::Fused {
+        if opts.slip_speed.is_finite() || opts.speed_estimate == SpeedEstimate::Fused {
             let dv = Self::speed_change(a(), x, &p, self.ts);
-            let out = self.slip(x, dv);
+            let out = self.slip(opts, x, dv);
             status.wheel_slip |= self.active.slipping;
             return out;
         }
@@ -486,7 +487,7 @@ impl Monitor {
     /// ([`SpeedEstimate::Fused`]) on the sample `x`
     /// with this tick's change of the estimated speed `dv` (m/s); the `d`,
     /// `d'` to act on, if not the measured ones.
-    fn slip(&mut self, x: &State, dv: f64) -> Option<(f64, f64)> {
+    fn slip(&mut self, opts: &MonitorOptions, x: &State, dv: f64) -> Option<(f64, f64)> {
         let ts = self.ts;
         let d_enc = x[0] - self.slip_offset;
         if !self.estimating {
@@ -500,15 +501,15 @@ impl Monitor {
         let mut d = d + ts * v;
         let mut v = v;
         let gap = x[4] - v;
-        let limit = self.opts.slip_speed;
+        let limit = opts.slip_speed;
         // The onset rule's fast estimate, always pulled to the encoders.
         let fast = self.fast + dv;
         let fast_gap = x[4] - fast;
         self.fast = fast + self.pull_fast * fast_gap;
-        let onset = !self.opts.slip_onset_time.is_finite() || fast_gap.abs() > 0.5 * limit;
+        let onset = !opts.slip_onset_time.is_finite() || fast_gap.abs() > 0.5 * limit;
         if self.active.slipping {
             self.slip_ticks = self.slip_ticks.saturating_add(1);
-            let too_long = f64::from(self.slip_ticks) * ts > self.opts.max_slip_time;
+            let too_long = f64::from(self.slip_ticks) * ts > opts.max_slip_time;
             if gap.abs() < 0.5 * limit || too_long {
                 // Traction again: the encoders from here, less what they
                 // gained while the wheel spun.
@@ -535,7 +536,7 @@ impl Monitor {
         self.estimate = (d, v);
         if self.active.slipping {
             Some((d, v))
-        } else if self.opts.speed_estimate == SpeedEstimate::Fused {
+        } else if opts.speed_estimate == SpeedEstimate::Fused {
             Some((x[0] - self.slip_offset, v))
         } else if self.slip_offset != 0.0 {
             Some((x[0] - self.slip_offset, x[4]))
@@ -569,8 +570,9 @@ mod tests {
     fn run(m: &mut Monitor, xs: impl Iterator<Item = State>) -> (Status, Option<usize>) {
         let mut st = Status::default();
         let mut first = None;
+        let opts = MonitorOptions::default();
         for (i, x) in xs.enumerate() {
-            m.observe(&x, &x, || (0.0, 0.0), &mut st);
+            m.observe(&opts, &x, &x, || (0.0, 0.0), &mut st);
             if first.is_none() && st.any() {
                 first = Some(i);
             }
@@ -649,7 +651,7 @@ mod tests {
                 x[4] = v_true + if k % 2 == 0 { 0.03 } else { -0.03 };
                 // theta_p' held so that only the acceleration term acts.
                 x[6] = 0.0;
-                let out = m.observe(&x, &x, || (a_true + delta, 0.1), &mut st);
+                let out = m.observe(&opts, &x, &x, || (a_true + delta, 0.1), &mut st);
                 if k == 0 {
                     assert_eq!(out, None, "the first sample primes the monitor");
                     continue;
@@ -703,7 +705,7 @@ mod tests {
                 let mut x = at_rest(k);
                 x[4] = wheel_accel * t;
                 x[0] = 0.5 * wheel_accel * t * t;
-                m.observe(&x, &x, || (delta, 0.0), &mut st);
+                m.observe(&opts, &x, &x, || (delta, 0.0), &mut st);
                 if st.wheel_slip && first.is_none() {
                     first = Some(k);
                 }
@@ -729,7 +731,8 @@ mod tests {
     /// (`accel` 0 here).
     #[test]
     fn a_dropout_at_cruise_is_flagged_and_reckoned() {
-        let mut m = Monitor::new(MonitorOptions::default(), 26.0, 1e-3);
+        let opts = MonitorOptions::default();
+        let mut m = Monitor::new(opts, 26.0, 1e-3);
         let cruise = |k: u32| {
             let mut x = at_rest(k);
             x[0] = 7.5e-3 * f64::from(k);
@@ -739,7 +742,7 @@ mod tests {
         let mut st = Status::default();
         for k in 0..100 {
             assert_eq!(
-                m.observe(&cruise(k), &cruise(k), || (0.0, 0.0), &mut st),
+                m.observe(&opts, &cruise(k), &cruise(k), || (0.0, 0.0), &mut st),
                 None
             );
         }
@@ -750,7 +753,7 @@ mod tests {
             let mut x = held;
             x[2] = at_rest(k)[2];
             x[6] = at_rest(k)[6];
-            out = m.observe(&x, &x, || (0.0, 0.0), &mut st);
+            out = m.observe(&opts, &x, &x, || (0.0, 0.0), &mut st);
         }
         assert!(st.encoders_stale && !st.frozen && !st.imu_stale, "{st:?}");
         let (d, v) = out.unwrap();

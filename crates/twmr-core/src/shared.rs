@@ -961,7 +961,10 @@ impl Shared {
                 ((f_d + friction) / n.m11, n.m31 / n.m11)
             }
         };
-        match self.monitor.observe(x, channels, accel, &mut self.status) {
+        match self
+            .monitor
+            .observe(&self.opts.monitor, x, channels, accel, &mut self.status)
+        {
             None => Verdict::Accepted,
             Some((d, d_dot)) => Verdict::Reckoned { d, d_dot },
         }
