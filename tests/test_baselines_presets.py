@@ -49,7 +49,7 @@ def test_the_paper_preset_is_the_default_bit_for_bit() -> None:
     assert np.array_equal(np.asarray(a.tau), np.asarray(b.tau))
 
 
-def test_the_tuned_cascade_meets_issue_12_on_a_bounded_set() -> None:
+def test_the_tuned_cascade_meets_its_targets_on_a_bounded_set() -> None:
     # The target: no fall, and within 0.02 m of the final command given time.
     # A bounded subset of docs/shaping.md's matrix: the smallest and largest
     # steps, the 2 m step (the slowest to settle with the reference limit),
@@ -85,7 +85,7 @@ def _summary(r: twmr.SimResult | object, sc: twmr.Scenario) -> tuple[bool, float
 
 
 @pytest.mark.parametrize("mu", [2.0, 0.6])
-def test_the_inversion_lqr_meets_issue_11_on_the_slip_model(mu: float) -> None:
+def test_the_inversion_lqr_meets_its_targets_on_the_slip_model(mu: float) -> None:
     # The target: paper scenario, 3 kg unknown, position from encoder
     # odometry, slip detection on: no fall, true-position RMS <= 0.03 m and
     # final error <= 0.03 m (measured: 0.006-0.009 / 0.001 m). The default
@@ -96,7 +96,7 @@ def test_the_inversion_lqr_meets_issue_11_on_the_slip_model(mu: float) -> None:
     assert not fell and rms <= 0.03 and final <= 0.03, (rms, final)
 
 
-def test_the_inversion_lqr_meets_issue_11_in_mujoco() -> None:
+def test_the_inversion_lqr_meets_its_targets_in_mujoco() -> None:
     # The same in MuJoCo's contact physics at friction 0.6 (measured: 0.015 /
     # 0.019 m at 2.0, 1.0 and 0.6).
     pytest.importorskip("mujoco")

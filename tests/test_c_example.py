@@ -47,10 +47,10 @@ def _need(tool: str) -> str:
 @pytest.fixture(scope="module")
 def static_library() -> Path:
     cargo = _need("cargo")
-    # The workspace's release build (but the Python extension, which maturin
-    # builds): the same features as CI's build, so a no-op after it (`-p
-    # twmr-ffi` alone would unify other features and compile the core again).
-    build = [cargo, "build", "--release", "-q", "--workspace", "--exclude", "twmr-py"]
+    # The workspace's release build, as CI's: the same features, so a no-op
+    # after it (`-p twmr-ffi` alone would unify other features and compile
+    # the core again).
+    build = [cargo, "build", "--release", "-q", "--workspace"]
     subprocess.run(build, cwd=ROOT, check=True)
     meta = subprocess.run(
         [cargo, "metadata", "--format-version", "1", "--no-deps"],

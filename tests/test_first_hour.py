@@ -4,6 +4,7 @@ core install, clear errors for common slips, and plots that say what happened.""
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 import warnings
@@ -31,6 +32,10 @@ kind = "hold"
 """
 
 
+@pytest.mark.skipif(
+    os.environ.get("TWMR_README_TOUR_RAN") == "1",
+    reason="CI ran the tour already, on a fresh `pip install .` (scripts/readme_tour.py)",
+)
 def test_readme_tour_runs_on_the_core_install():
     # The tour in a fresh interpreter that can import only the standard library
     # and what twmr's non-optional requirements install: if the tour needed an

@@ -218,7 +218,7 @@ def test_no_product_file_speaks_of_numbered_issues():
     files = subprocess.run(
         ["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True
     ).stdout.split()
-    pattern = re.compile(r"\bissues? ?#?\d+", re.I)
+    pattern = re.compile(r"\bissues?[ _]?#?\d+", re.I)
     found = []
     for name in files:
         path = ROOT / name

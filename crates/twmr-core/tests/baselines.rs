@@ -145,7 +145,7 @@ fn lqr_paper(reference: LqrReference) -> (f64, f64) {
 }
 
 #[test]
-fn the_inversion_reference_tracks_the_paper_command_within_issue_11s_targets() {
+fn the_inversion_reference_tracks_the_paper_command_within_its_targets() {
     // The inversion's targets, RMS <= 0.03 m and final <= 0.03 m, here with
     // ideal sensors (the odometry cases run in Python). The balanced lean
     // alone lags at each of the four jumps of d''^cmd (0.12-0.14 m peaks;
