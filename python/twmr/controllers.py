@@ -248,7 +248,8 @@ class PfcController(_Controller):
         Traction control while a slip lasts: the factor on the wheel force
         (0.5), a bound on it by a friction coefficient times the believed
         weight (``slip_traction``, default 0.5, ``inf``: the factor alone), the
-        time constant of the speed estimate's pull to the encoders (s), the
+        time constant of the speed estimate's pull to the encoders (s, default
+        0.1; 0.2 with ``preset="ideal"``), the
         longest slip (s), and the onset rule's time constant (s).
     pitch_rate_time_constant
         The fused pitch rate the law acts on (s, >= 0): the gyro below

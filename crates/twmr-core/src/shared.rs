@@ -259,13 +259,16 @@ impl Default for SharedOptions {
     /// noise filtered) on the force model
     /// ([`crate::monitor::AccelerationModel::Force`]: an unknown load does
     /// not bias it) with an acceleration-bias state of 0.2 s (wheel friction
-    /// the model does not know does not either).
+    /// the model does not know does not either) and a pull to the encoders
+    /// of 0.1 s (`slip_time_constant`: with the bias state, 0.2 s let a 30 %
+    /// model error raise a false slip).
     fn default() -> Self {
         let ideal = Self::ideal();
         Self {
             monitor: MonitorOptions {
                 slip_speed: 0.3,
                 slip_traction: 0.5,
+                slip_time_constant: 0.1,
                 speed_estimate: crate::monitor::SpeedEstimate::Fused,
                 acceleration_model: AccelerationModel::Force,
                 acceleration_bias_time_constant: 0.2,
