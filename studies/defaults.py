@@ -583,7 +583,46 @@ def tables(results: dict[str, Any]) -> dict[str, str]:
     }
 
 
+# The light robot's 10 m step at the traction limit: the defaults and a few
+# one-option variants of theirs, on floors of friction 1.0, 1.5 and 2.0.
+LIMIT_VARIANTS: dict[str, dict[str, Any]] = {
+    "default": {},
+    "slip_time_constant 0.2 s": {"slip_time_constant": 0.2},
+    "slip_time_constant 0.15 s": {"slip_time_constant": 0.15},
+    "slip_traction 0.3": {"slip_traction": 0.3},
+    "slip_traction 0.7": {"slip_traction": 0.7},
+}
+LIMIT_FRICTIONS = (1.0, 1.5, 2.0)
+
+
+def limits_table() -> str:
+    """The PFC on the light robot's 10 m step (slip.toml's sensors) per
+    floor friction and variant of the defaults: RMS / final error, or the
+    fall."""
+    cmd, duration = _commands()["step 10 m"]
+    head = "| PFC | " + " | ".join(f"friction {mu:g}" for mu in LIMIT_FRICTIONS) + " |"
+    rows = [head, "|" + "---|" * (1 + len(LIMIT_FRICTIONS))]
+    for name, change in LIMIT_VARIANTS.items():
+        cells_ = []
+        for mu in LIMIT_FRICTIONS:
+            sc = _robot_sensing(twmr.Scenario(command=cmd, params=LIGHT, duration=duration), mu)
+            r = twmr.simulate(sc, twmr.PfcController(LIGHT.replace(load_mass=0.0), **change))
+            if r.fallen:
+                cells_.append(f"fell at {r.fall_time:.2f} s")
+            else:
+                cells_.append(f"final {abs(cmd.distance - r.state[-1, 0]):.4f} m")
+        rows.append(f"| {name} | " + " | ".join(cells_) + " |")
+    return "\n".join(rows) + "\n"
+
+
 PARTS = (
+    Part(
+        "limits",
+        lambda _figures: {"limits": limits_table().rstrip("\n")},
+        ("limits",),
+        seconds=60,
+        about="the light robot's 10 m step at the traction limit",
+    ),
     Part(
         "run",
         lambda _figures: {k: v.rstrip("\n") for k, v in tables(run(True, 2)).items()},
