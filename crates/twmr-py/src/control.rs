@@ -107,7 +107,9 @@ const CONTEXT: [&str; 2] = ["preset", "load_estimation"];
 /// The error of a controller that cannot be built, naming the option to
 /// blame where the core's message names another (`spado_cutoff = -1` said
 /// "invalid argument `cutoff`") or none (a design without gains): the first
-/// option given that cannot be built alone (with [`CONTEXT`]).
+/// option given that alone (with [`CONTEXT`]) fails the same way. An error
+/// of options together (`n_h = 3` with `t_clrt = 0.002`: coincidence points
+/// that coincide) is left as it is.
 fn blame<C: Configured>(model: RobotParams, given: &Bound<'_, PyDict>, whole: CoreError) -> PyErr {
     let py = given.py();
     for (k, v) in given.iter() {
@@ -127,6 +129,10 @@ fn blame<C: Configured>(model: RobotParams, given: &Bound<'_, PyDict>, whole: Co
             continue;
         };
         if let Err(e) = C::configure(model, o) {
+            // (By message: a NaN in the error's fields is never `==`.)
+            if e.to_string() != whole.to_string() {
+                continue;
+            }
             let named = e.to_string().contains(&format!("`{name}`"));
             let prefix = if named {
                 String::new()
