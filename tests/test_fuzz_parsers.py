@@ -69,6 +69,17 @@ TOKENS = [
     b"\xc3(",
     b"\x00",
     b"\xef\xbb\xbf",
+    # Files a reader must not follow or read (special files, and from a
+    # result's stored scenario any file at all), sizes past the limits.
+    b'file = "/dev/zero"',
+    b'file = "/etc/passwd"',
+    b'file = "."',
+    b"[" * 40,
+    b"a." * 40 + b"b = 1",
+    b"9" * 400,
+    b"n_sines = 100000000",
+    b"samples = 1000000000000",
+    b"seed = 18446744073709551616",
 ]
 
 
@@ -181,6 +192,64 @@ def test_parameter_file(tmp_path: Path, data: bytes) -> None:
     only_twmr_errors(twmr.RobotParams.from_toml, p)
 
 
+@FUZZ
+@given(data=mutated(SCENARIOS))
+def test_result_archives(folder: Path, data: bytes) -> None:
+    # A result whose stored scenario is a mutated scenario file: it loads or
+    # raises a twmr error, and loading reads no file but the archive (the
+    # stored scenario may name robot.toml and command.csv, which exist here).
+    import io
+    import json
+    import os
+    import sys
+    import zipfile
+
+    import numpy as np
+
+    members = _result_members()
+    meta = json.loads(str(np.load(io.BytesIO(members["meta.npy"]))))
+    # File names made absolute, so that a reader that followed them would
+    # find robot.toml and command.csv (a relative name resolves nowhere).
+    meta["scenario"] = data.replace(b'file = "', f'file = "{folder}/'.encode()).decode(
+        "utf-8", "replace"
+    )
+    buf = io.BytesIO()
+    np.save(buf, np.array(json.dumps(meta)), allow_pickle=False)
+    p = folder / "r.npz"
+    with zipfile.ZipFile(p, "w") as z:
+        for n, b in {**members, "meta.npy": buf.getvalue()}.items():
+            z.writestr(n, b)
+    opened: list[str] = []
+    _OPENED.append(opened)
+    if len(_OPENED) == 1:
+        sys.addaudithook(_audit)
+    try:
+        only_twmr_errors(twmr.SimResult.load, p)
+    finally:
+        _OPENED.remove(opened)
+    assert all(os.path.basename(f) == "r.npz" for f in opened), opened
+
+
+_OPENED: list[list[str]] = []
+_MEMBERS: dict[str, bytes] = {}
+
+
+def _audit(event: str, args: tuple[object, ...]) -> None:
+    if _OPENED and event == "open" and args and isinstance(args[0], str):
+        _OPENED[-1].append(args[0])
+
+
+def _result_members() -> dict[str, bytes]:
+    import tempfile
+    import zipfile
+
+    if not _MEMBERS:
+        r = twmr.simulate(twmr.Scenario(command=twmr.Hold(), duration=0.01))
+        with tempfile.TemporaryDirectory() as d, zipfile.ZipFile(r.save(Path(d) / "g.npz")) as z:
+            _MEMBERS.update({n: z.read(n) for n in z.namelist()})
+    return dict(_MEMBERS)
+
+
 # ---------------------------------------------------------------- found by fuzzing
 # Each reader raised a bare UnicodeDecodeError (a ValueError, but not a twmr
 # error, and a traceback rather than one line naming the file) on a file that
@@ -222,7 +291,7 @@ def test_docs_name_every_fuzz_target() -> None:
     m = re.search(r"for f in \(([^)]*)\)", harness)
     assert m is not None
     python = [n.strip() for n in m.group(1).split(",") if n.strip()]
-    assert len(rust) == 4 and len(python) == 5
+    assert len(rust) == 5 and len(python) == 7
     for name in rust + python:
         assert f"| `{name}` |" in doc, name
     assert "$(cargo fuzz list)" in (ROOT / ".ci" / "run").read_text(encoding="utf-8")

@@ -18,6 +18,7 @@ import subprocess
 import sys
 import textwrap
 import time
+import warnings
 import zipfile
 
 import numpy as np
@@ -26,7 +27,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import twmr
-from twmr.exceptions import ConfigError, InputError, InputTypeError, ParameterError
+from twmr.exceptions import ConfigError, InputError, InputTypeError, ParameterError, TwmrError
 
 EXAMPLES = int(os.environ.get("TWMR_HARDENING_EXAMPLES", "40"))
 
@@ -596,3 +597,1229 @@ def test_a_user_file_too_large_is_refused_before_it_is_read(tmp_path):
         # The message gives the size: the refusal came from the file's size.
         with pytest.raises(ConfigError, match="268435457 bytes, more than the 268435456"):
             read()
+
+
+# ================================================================ files
+# A user file is read by type, not by its declared size: a FIFO, a device
+# or a folder is refused before it is opened (a FIFO would block the open,
+# /dev/zero never end), a regular file is read through a byte limit (a
+# /proc file declares a size of 0).
+
+_SPECIAL = ["fifo", "dev_zero", "dev_null", "folder", "socket", "link_to_fifo"]
+
+
+def _special(tmp_path, kind):
+    """A special file of ``kind`` (its path)."""
+    import socket
+
+    if kind == "dev_zero":
+        return "/dev/zero"
+    if kind == "dev_null":
+        return "/dev/null"
+    p = tmp_path / kind
+    if kind == "fifo":
+        os.mkfifo(p)
+    elif kind == "folder":
+        p.mkdir()
+    elif kind == "socket":
+        s = socket.socket(socket.AF_UNIX)
+        s.bind(str(p))
+        # Kept bound for the test (a closed socket's file stays a socket).
+        _SOCKETS.append(s)
+    else:
+        os.mkfifo(tmp_path / "target_fifo")
+        p.symlink_to(tmp_path / "target_fifo")
+    return str(p)
+
+
+_SOCKETS: list = []
+
+
+class _Alarm:
+    """Fail (instead of hanging the test run) if the block takes over
+    ``seconds``: a blocking open of a FIFO is interrupted by SIGALRM."""
+
+    def __init__(self, seconds):
+        self.seconds = seconds
+
+    def __enter__(self):
+        def fire(signum, frame):
+            raise TimeoutError(f"still reading after {self.seconds} s")
+
+        self.old = signal.signal(signal.SIGALRM, fire)
+        signal.setitimer(signal.ITIMER_REAL, self.seconds)
+        return self
+
+    def __exit__(self, *exc):
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, self.old)
+
+
+def _readers():
+    from twmr import batch, config
+
+    return {
+        "samples CSV": twmr.Samples.from_csv,
+        "scenario file": config.load,
+        "parameter file": lambda p: twmr.RobotParams.from_toml(__import__("pathlib").Path(p)),
+        "log": twmr.read_log,
+        "result": twmr.SimResult.load,
+        "sweep file": batch.load_sweep,
+    }
+
+
+@pytest.mark.parametrize("kind", _SPECIAL)
+@pytest.mark.parametrize("reader", list(_readers()))
+def test_special_files_are_refused_by_every_reader(tmp_path, kind, reader):
+    path = _special(tmp_path, kind)
+    with _Alarm(5.0), pytest.raises(ConfigError, match="not a regular file") as e:
+        _readers()[reader](path)
+    assert path in str(e.value) and "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev_zero", "folder"])
+@pytest.mark.parametrize("table", ["command", "robot", "model"])
+def test_a_scenario_naming_a_special_file_is_refused(tmp_path, kind, table):
+    from twmr import config
+
+    path = _special(tmp_path, kind)
+    command = 'kind = "csv"\n' if table == "command" else 'kind = "hold"\n'
+    text = f"duration = 0.1\n[command]\n{command}"
+    if table == "command":
+        text += f'file = "{path}"\n'
+    else:
+        text += f'[{table}]\nfile = "{path}"\n'
+    with _Alarm(5.0), pytest.raises(ConfigError, match="not a regular file"):
+        config.loads(text, source="run.toml", base_dir=tmp_path)
+
+
+def test_a_file_with_no_declared_size_is_read_through_a_limit(tmp_path):
+    # /proc files say st_size == 0; the limit holds while reading.
+    from pathlib import Path
+
+    from twmr import _checks
+
+    proc = Path("/proc/self/status")
+    assert proc.stat().st_size == 0 and len(_checks.read_text(proc, "x")) > 100
+    with pytest.raises(ConfigError, match="more than the 100 bytes twmr reads"):
+        _checks.read_text(proc, "x", max_bytes=100)
+
+
+def _cli(*args, timeout=60, **kw):
+    t0 = time.perf_counter()
+    out = subprocess.run(
+        [sys.executable, "-m", "twmr", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        **kw,
+    )
+    return out, time.perf_counter() - t0
+
+
+def _one_line_error(out):
+    """The CLI's way with a user error: exit 1 or 2, one line, no traceback."""
+    assert out.returncode in (1, 2), (out.returncode, out.stderr)
+    assert "Traceback" not in out.stderr, out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1, out.stderr
+    return out.stderr
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev_zero"])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["design", "{f}"],
+        ["identify", "{f}"],
+        ["replay", "{log}", "--controller", "pfc", "--model", "{f}"],
+        ["simulate", "{f}"],
+        ["sweep", "{f}"],
+        ["animate", "{f}", "--out", "{tmp}/a.gif"],
+    ],
+    ids=lambda c: c[0] if isinstance(c, list) else c,
+)
+def test_the_cli_refuses_special_files_in_one_line(tmp_path, kind, command):
+    path = _special(tmp_path, kind)
+    log = twmr.simulate(short()).to_log(tmp_path / "log.csv")
+    args = [a.format(f=path, log=log, tmp=tmp_path) for a in command]
+    out, took = _cli(*args, timeout=30)
+    assert "not a regular file" in _one_line_error(out)
+    assert took < 5.0
+
+
+# ================================================================ archives
+# A result never follows a file reference stored in it: SimResult.save
+# writes the command's samples and the robots inline, so loading one reads
+# nothing but its own file.
+
+
+def _opened_during(call):
+    """The paths ``open``ed (by any Python code) while ``call()`` runs, and
+    its exception."""
+    seen: list[str] = []
+    active = [True]
+
+    def hook(event, args):
+        if active[0] and event == "open" and args and isinstance(args[0], (str, bytes)):
+            seen.append(os.fsdecode(args[0]))
+
+    sys.addaudithook(hook)
+    try:
+        try:
+            call()
+        except BaseException as e:  # noqa: BLE001 - returned to the test
+            return seen, e
+        return seen, None
+    finally:
+        active[0] = False  # audit hooks cannot be removed
+
+
+def _with_stored_scenario(tmp_path, name, scenario_text):
+    good = _saved(tmp_path)
+    with zipfile.ZipFile(good) as z:
+        meta = json.loads(str(np.load(z.open("meta.npy"))))
+    meta["scenario"] = scenario_text
+    return _rewrite(good, tmp_path / name, {"meta.npy": _npy(np.array(json.dumps(meta)))})
+
+
+@pytest.mark.parametrize("target", ["/etc/passwd", "fifo", "/dev/zero"])
+@pytest.mark.parametrize("where", ["command", "robot", "model"])
+def test_a_result_naming_a_file_reads_nothing_else(tmp_path, target, where):
+    if target == "fifo":
+        target = str(tmp_path / "fifo")
+        os.mkfifo(target)
+    text = 'duration = 0.05\n[command]\nkind = "hold"\n'
+    if where == "command":
+        text = f'duration = 0.05\n[command]\nkind = "csv"\nfile = "{target}"\n'
+    else:
+        text += f'[{where}]\nfile = "{target}"\n'
+    bad = _with_stored_scenario(tmp_path, "bad.npz", text)
+    with _Alarm(5.0):
+        opened, err = _opened_during(lambda: twmr.SimResult.load(bad))
+    assert isinstance(err, ConfigError), err
+    assert "names a file" in str(err) and f"{where}.file" in str(err)
+    assert target not in opened and os.path.realpath(target) not in opened
+    # No line of the file in the message (it used to quote /etc/passwd).
+    assert "root:" not in str(err) and "\n" not in str(err)
+
+
+def test_a_result_keeps_its_commands_samples(tmp_path):
+    # A run of a CSV command loads (and plots) after the CSV is gone, and
+    # loading opens nothing but the result.
+    csv = tmp_path / "c.csv"
+    csv.write_text("t,d\n0,0\n0.02,0.01\n0.05,0.02\n", encoding="utf-8")
+    from twmr import config
+
+    spec = config.loads(
+        'duration = 0.05\n[command]\nkind = "csv"\nfile = "c.csv"\n', base_dir=tmp_path
+    )
+    r = spec.run()
+    saved = r.save(tmp_path / "r.npz")
+    csv.unlink()
+    opened, err = _opened_during(lambda: twmr.SimResult.load(saved))
+    assert err is None
+    assert [p for p in opened if not p.endswith("r.npz") and "site-packages" not in p] == []
+    back = twmr.SimResult.load(saved)
+    assert back == r and back.scenario.command == r.scenario.command
+
+
+def test_animate_refuses_a_crafted_result_in_one_line(tmp_path):
+    bad = _with_stored_scenario(
+        tmp_path, "bad.npz", '[command]\nkind = "csv"\nfile = "/etc/passwd"\n'
+    )
+    out, took = _cli("animate", bad, "--out", tmp_path / "a.gif", timeout=30)
+    err = _one_line_error(out)
+    assert "names a file" in err and "root:" not in err
+    assert took < 5.0
+
+
+# ================================================================ sizes
+# Bounds before any work: a sweep's runs, an excitation's samples, a log's
+# columns, TOML's nesting and keys, worker threads.
+
+
+@pytest.mark.parametrize(
+    ("space", "samples", "match"),
+    [
+        ({"a": "uniform"}, 10**12, "from 1 to 1000000"),
+        ({"a": "uniform"}, 2**64, "at most"),
+        ({"a": "uniform"}, True, "got bool"),
+        ({"a": "uniform"}, 2.5, "got float"),
+        ({"a": "uniform"}, 0, "from 1 to"),
+        ({f"x{i}": list(range(100)) for i in range(8)}, None, "1e\\+16 points"),
+    ],
+)
+def test_sweep_sizes_are_bounded_before_any_point_is_built(space, samples, match):
+    from twmr import batch
+
+    space = {k: batch.Uniform(0, 1) if v == "uniform" else v for k, v in space.items()}
+    start = time.perf_counter()
+    with pytest.raises(ConfigError, match=match):
+        batch.points(space, samples=samples)
+    assert time.perf_counter() - start < 1.0
+
+
+def test_a_sweep_file_asking_for_1e12_runs_fails_in_one_line(tmp_path):
+    f = tmp_path / "sweep.toml"
+    f.write_text(
+        "[space]\nload_mass = {uniform = [0, 5]}\n[sweep]\nsamples = 1000000000000\n",
+        encoding="utf-8",
+    )
+    out, took = _cli("sweep", f, "-q", timeout=30)
+    assert "1000000" in _one_line_error(out) and took < 5.0
+    examples = __import__("pathlib").Path(__file__).resolve().parents[1] / "examples"
+    out, _ = _cli("sweep", examples / "sweep.toml", "--workers", 10**6, "-q", timeout=30)
+    assert "--workers" in _one_line_error(out)
+
+
+@pytest.mark.parametrize(
+    ("changes", "error", "field"),
+    [
+        ({"duration": 1e9}, InputError, "duration"),
+        ({"duration": float("inf")}, InputError, "duration"),
+        ({"duration": 10**400}, InputError, "duration"),
+        ({"n_sines": 10**8}, InputError, "n_sines"),
+        ({"n_sines": 2**63}, InputError, "n_sines"),
+        ({"n_sines": True}, InputTypeError, "n_sines"),
+        ({"n_sines": 2.0}, InputTypeError, "n_sines"),
+        ({"dt": -1.0}, InputError, "dt"),
+        ({"dt": 0.0}, InputError, "dt"),
+        ({"dt": 1e-300}, InputError, "duration"),
+        ({"seed": -1}, InputError, "seed"),
+        ({"amplitude": 1j}, InputTypeError, "amplitude"),
+    ],
+)
+def test_excitation_sizes_are_bounded_before_any_array(changes, error, field):
+    from twmr.identification import excitation_command
+
+    start = time.perf_counter()
+    with pytest.raises(error, match=f"`{field}`"):
+        excitation_command(**changes)
+    assert time.perf_counter() - start < 1.0
+
+
+def test_an_excitation_error_names_its_field_in_a_scenario_file(tmp_path):
+    from twmr import config
+
+    for key, value in (("n_sines", "100000000"), ("duration", "1e9"), ("n_sines", "true")):
+        text = f'[command]\nkind = "excitation"\n{key} = {value}\n'
+        with pytest.raises(ConfigError) as e:
+            config.loads(text, source="run.toml")
+        # It named `command.duration` whatever the field was.
+        assert key in str(e.value) and "command.duration" not in str(e.value)
+
+
+def test_a_log_with_a_million_columns_is_refused_at_its_header(tmp_path):
+    f = tmp_path / "wide.csv"
+    f.write_text(",".join(f"c{i}" for i in range(1_000_000)) + "\n", encoding="utf-8")
+    start = time.perf_counter()
+    with pytest.raises(InputError, match="1000000 columns, more than the 10000"):
+        twmr.read_log(f)
+    assert time.perf_counter() - start < 5.0
+
+
+def test_the_repeated_column_check_is_linear(tmp_path):
+    # 10,000 columns (the most), the repeat at the end: the check used
+    # `header.count` for each column (10^8 comparisons).
+    from twmr import log as log_module
+
+    n = log_module.MAX_COLUMNS
+    cols = [*log_module.REQUIRED, *(f"c{i}" for i in range(n - len(log_module.REQUIRED) - 1)), "t"]
+    f = tmp_path / "wide.csv"
+    f.write_text(",".join(cols) + "\n", encoding="utf-8")
+    start = time.perf_counter()
+    with pytest.raises(ConfigError, match="repeated column"):
+        twmr.read_log(f)
+    assert time.perf_counter() - start < 1.0
+
+
+_DEEP = "a = " + "[" * 5000 + "]" * 5000 + "\n"
+_DOTTED = ".".join(f"k{i}" for i in range(60_000)) + " = 1\n"
+
+
+@pytest.mark.parametrize(("text", "match"), [(_DEEP, "MAX_TOML_DEPTH"), (_DOTTED, "KEY_PARTS")])
+def test_toml_depth_and_keys_are_bounded_before_parsing(tmp_path, text, match):
+    # 5,000 nested arrays gave a RecursionError, a key of 60,000 parts took
+    # 92 s (the parser's work grows with the square of the parts).
+    from twmr import batch, config
+
+    f = tmp_path / "x.toml"
+    f.write_text(text, encoding="utf-8")
+    for read in (config.load, batch.load_sweep, twmr.RobotParams.from_toml):
+        start = time.perf_counter()
+        with pytest.raises(ConfigError, match=match):
+            read(f if read is not twmr.RobotParams.from_toml else __import__("pathlib").Path(f))
+        assert time.perf_counter() - start < 1.0
+    log = twmr.simulate(short()).to_log(tmp_path / "log.csv")
+    # (60,000 parts are too long for a command line: 40.)
+    value = text[4:] if text is _DEEP else ".".join(f"k{i}" for i in range(40))
+    out, took = _cli("replay", log, "--controller", "pfc", "--set", f"n_h={value}")
+    assert match in _one_line_error(out)
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        'a = "' + "[" * 40 + " ." * 40 + '"\n',
+        "a = '''\n" + "[" * 100 + "\n'''\n",
+        'a = """\\"""' + "." * 100 + '"""\n',
+        "# " + "[" * 100 + "." * 100 + "\n",
+        ".".join(f"k{i}" for i in range(31)) + " = 1\n",
+        "a = " + "[" * 32 + "]" * 32 + "\n",
+        "".join(f"t{i} = 1979-05-27T07:32:00.999999Z\nx{i} = [1.5, 2.5, 3.5]\n" for i in range(50)),
+    ],
+)
+def test_the_toml_limits_pass_valid_text(text):
+    # Strings and comments are skipped; numbers' dots are not key parts;
+    # the limits themselves are allowed.
+    import tomllib
+
+    from twmr import _checks
+
+    _checks.check_toml(text, "x")
+    tomllib.loads(text)
+
+
+def test_every_example_passes_the_toml_limits():
+    import pathlib
+
+    from twmr import _checks
+
+    for f in sorted(pathlib.Path(__file__).resolve().parents[1].glob("examples/*.toml")):
+        _checks.check_toml(f.read_text(encoding="utf-8"), str(f))
+
+
+@pytest.mark.parametrize(
+    ("threads", "error"),
+    [
+        (2000, InputError),
+        (0, InputError),
+        (-1, InputError),
+        (True, InputTypeError),
+        (2.0, InputTypeError),
+    ],
+)
+def test_threads_are_bounded_by_the_cores(threads, error):
+    # 2000 threads were accepted (one OS thread each); -1 was an OverflowError.
+    most = twmr._core.max_threads()
+    assert most == twmr._core.MAX_THREADS_PER_CORE * len(os.sched_getaffinity(0))
+    with pytest.raises(error, match="threads"):
+        twmr.simulate_batch([short(duration=0.01)], twmr.PfcController(), threads=threads)
+    with pytest.raises(error, match="threads"):
+        twmr._core.VecPlant([twmr.RobotParams()], 1e-3, 1, "rk4", threads)
+    assert len(twmr.simulate_batch([short(duration=0.01)], twmr.PfcController(), threads=most)) == 1
+
+
+# ================================================================ crafted logs
+
+
+def _log_with(tmp_path, name, meta=None, header=None, t_scale=None):
+    """The log of a short run with its metadata replaced by ``meta`` (raw
+    JSON text), its header by ``header``, or its times scaled."""
+    f = twmr.simulate(short()).to_log(tmp_path / "good.csv")
+    lines = f.read_text(encoding="utf-8").splitlines()
+    i = next(k for k, line in enumerate(lines) if not line.startswith("#"))
+    if meta is not None:
+        lines = [f"# twmr-log: {meta}" if ln.startswith("# twmr-log:") else ln for ln in lines]
+    if header is not None:
+        lines = [*lines[:i], header]
+    if t_scale is not None:
+        col = lines[i].split(",").index("t")
+        for k in range(i + 1, len(lines)):
+            v = lines[k].split(",")
+            v[col] = repr(float(v[col]) * t_scale + t_scale)
+            lines[k] = ",".join(v)
+    out = tmp_path / name
+    out.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return out
+
+
+_CRAFTED_LOGS = {
+    "no columns": {"header": ","},
+    "a header only": {"header": "t,d"},
+    "t * 1e300": {"t_scale": 1e300},
+    "deep metadata": {"meta": '{"a": ' + "[" * 100_000 + "]" * 100_000 + "}"},
+    "a 5000-digit integer": {"meta": '{"a": ' + "9" * 5000 + "}"},
+    "controller a number": {"meta": '{"controller": 5}'},
+    "options a list": {"meta": '{"controller": {"kind": "pfc", "options": [1, 2]}}'},
+    "robot a string": {"meta": '{"robot": "x", "sensor": 5}'},
+    "reset_state of strings": {"meta": '{"reset_state": ["a", 0, 0, 0, 0, 0, 0, 0]}'},
+    "command not a table": {"meta": '{"command": [1]}'},
+}
+
+
+@pytest.mark.parametrize("case", list(_CRAFTED_LOGS))
+def test_crafted_logs_are_refused_by_read_log(tmp_path, case):
+    f = _log_with(tmp_path, "bad.csv", **_CRAFTED_LOGS[case])
+    with pytest.raises((ConfigError, InputError)) as e:
+        twmr.read_log(f)
+    assert str(f) in str(e.value) and "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("case", ["t * 1e300", "deep metadata", "controller a number"])
+@pytest.mark.parametrize("command", ["identify", "replay"])
+def test_identify_and_replay_refuse_crafted_logs_in_one_line(tmp_path, case, command):
+    f = _log_with(tmp_path, "bad.csv", **_CRAFTED_LOGS[case])
+    extra = ["--controller", "pfc"] if command == "replay" else []
+    out, took = _cli(command, f, *extra)
+    _one_line_error(out)
+    assert took < 5.0
+
+
+def test_a_huge_model_in_a_logs_metadata_names_where_it_is(tmp_path):
+    meta = {"controller": {"kind": "pfc", "options": {}, "model": {"body_mass": 10**400}}}
+    f = _log_with(tmp_path, "bad.csv", meta=json.dumps(meta))
+    out, _ = _cli("replay", f, "--controller", "pfc")
+    err = _one_line_error(out)
+    # It said "`body_mass` must be a number, got int".
+    assert "controller.model" in err and "too large for a float" in err
+
+
+# ================================================================ bare exceptions
+
+
+def _x0():
+    return twmr.Plant().equilibrium()[0]
+
+
+def _ticked():
+    c = twmr.PfcController()
+    c.reset(twmr.Hold(), _x0())
+    return c
+
+
+_BARE = {
+    # name: (call, expected class, text the message holds)
+    "0-d float array as a number": (
+        lambda: twmr.PfcController(t_clrt=np.array(0.4)),
+        None,
+        "",
+    ),
+    "0-d string array as a number": (
+        lambda: twmr.PfcController(t_clrt=np.array("0.4")),
+        InputTypeError,
+        "t_clrt",
+    ),
+    "0-d float array as a count": (
+        lambda: twmr.PfcController(n_h=np.array(2.0)),
+        InputTypeError,
+        "n_h",
+    ),
+    "10**400 as a number": (
+        lambda: twmr.PfcController(t_clrt=10**400),
+        InputError,
+        "too large for a float",
+    ),
+    "rollout of -1 steps": (
+        lambda: twmr.Plant().rollout(_x0(), np.zeros(3), 1e-3, -1),
+        InputError,
+        "n_steps",
+    ),
+    "rollout of 2**64 steps": (
+        lambda: twmr.Plant().rollout(_x0(), np.zeros(3), 1e-3, 2**64),
+        InputError,
+        "n_steps",
+    ),
+    'tick("0", x)': (lambda: _ticked().tick("0", _x0()), InputTypeError, "`t`"),
+    "a dict as the command": (
+        lambda: twmr.PfcController().reset({"kind": "hold"}, _x0()),
+        InputTypeError,
+        "command",
+    ),
+    "a dict as the model": (
+        lambda: twmr.simulate(short(), twmr.PfcController({"body_mass": 10.0})),
+        InputTypeError,
+        "model",
+    ),
+    "simulate_batch([5])": (
+        lambda: twmr.simulate_batch([5], twmr.PfcController()),
+        InputTypeError,
+        "scenarios",
+    ),
+    "a path with a null byte": (
+        lambda: twmr.Samples.from_csv("a\0b.csv"),
+        ConfigError,
+        "null byte",
+    ),
+    "a log path with a null byte": (lambda: twmr.read_log("a\0b.csv"), ConfigError, "null byte"),
+    "saving to a path with a null byte": (
+        lambda: twmr.simulate(short()).save("a\0b.npz"),
+        ConfigError,
+        "null byte",
+    ),
+    "threads=-1": (
+        lambda: twmr.simulate_batch([short()], twmr.PfcController(), threads=-1),
+        InputError,
+        "threads",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(_BARE))
+def test_each_former_bare_exception_is_a_twmr_error(case):
+    call, error, text = _BARE[case]
+    if error is None:
+        call()  # a 0-d array of the right kind counts as its value
+        return
+    with pytest.raises(error) as e:
+        call()
+    assert text in str(e.value)
+
+
+def test_a_gymnasium_action_of_the_wrong_shape():
+    gymnasium = pytest.importorskip("gymnasium")
+    import twmr.envs  # noqa: F401 - registers the environments
+
+    env = gymnasium.make("twmr/Balance-v0")
+    env.reset(seed=0)
+    with pytest.raises(InputError, match=r"shape \(3,\)"):
+        env.step(np.zeros(7))
+    with pytest.raises(InputTypeError, match="real numbers"):
+        env.step(np.zeros(3) + 1j)
+
+
+def test_a_controller_shared_between_threads_is_safe():
+    # A long simulate on one thread and ticks of the same controller on
+    # another: the simulator runs a copy (with the GIL released), so the
+    # ticks are not refused with pyo3's "Already borrowed" (they were).
+    import threading
+
+    c = twmr.PfcController(twmr.RobotParams(load_mass=0.0))
+    x = _x0()
+    c.reset(twmr.Hold(), x)
+    sc = short(duration=30.0)
+    errors: list[BaseException] = []
+    results = []
+
+    def run():
+        try:
+            results.append(twmr.simulate(sc, c))
+        except BaseException as e:  # noqa: BLE001 - collected for the assert
+            errors.append(e)
+
+    def tick():
+        try:
+            for _ in range(5000):
+                c.tick(0.0, x)
+        except BaseException as e:  # noqa: BLE001
+            errors.append(e)
+
+    threads = [threading.Thread(target=run), threading.Thread(target=tick)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == []
+    # The run is the serial one, bit for bit.
+    assert results[0] == twmr.simulate(sc, twmr.PfcController(twmr.RobotParams(load_mass=0.0)))
+
+
+# ================================================================ counts
+
+
+@pytest.mark.parametrize("kind", ["pfc", "cascade", "lqr", "mpc"])
+def test_bools_are_never_counts(kind):
+    # n_b=True, horizon=True, max_iter=True were accepted as 1.
+    cls = twmr.kinds.get(kind).cls
+    counts = [row[0] for row in twmr._core.option_schema(kind) if row[1] == "count"]
+    assert counts
+    for name in counts:
+        for value in (True, False, np.bool_(True), np.array(True)):
+            with pytest.raises(InputTypeError, match=f"option `{name}`.*got bool"):
+                cls(**{name: value})
+
+
+# ================================================================ Ctrl-C
+
+
+@pytest.mark.parametrize("substeps", [1, 100, 10_000])
+def test_ctrl_c_stops_a_run_within_a_second_at_any_substep_count(substeps):
+    # At 10,000 substeps a tick the check every 4096 ticks came every
+    # 4 x 10^7 RK4 steps: 10-18 s after Ctrl-C.
+    code = textwrap.dedent(
+        f"""
+        import sys, time, twmr
+        ts = 1e-3
+        # The longest run allowed (10^7 ticks, 10^9 physics steps).
+        ticks = min(10**7, 10**9 // {substeps})
+        sc = twmr.Scenario(command=twmr.Hold(), duration=0.99 * ticks * ts,
+                           physics_dt=ts / {substeps})
+        print("start", flush=True)
+        try:
+            twmr.simulate(sc, twmr.CascadeController(ts=ts))
+        except KeyboardInterrupt:
+            print("interrupted", time.perf_counter(), flush=True)
+            sys.exit(7)
+        """
+    )
+    p = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, stderr=subprocess.PIPE
+    )
+    assert p.stdout is not None
+    assert p.stdout.readline().strip() == "start"
+    time.sleep(1.5)
+    sent = time.perf_counter()
+    p.send_signal(signal.SIGINT)
+    rc = p.wait(timeout=30)
+    latency = time.perf_counter() - sent
+    assert rc == 7, p.stderr.read() if p.stderr else ""
+    assert latency < 1.0, latency
+
+
+# ================================================================ numbers
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda p, x, tau: p.step(x, tau + np.array([0.1 + 5j, 0, 0]), 1e-3),
+        lambda p, x, tau: p.step(x, [0.1 + 5j, 0, 0], 1e-3),
+        lambda p, x, tau: p.step(x + 0j, tau, 1e-3),
+        lambda p, x, tau: p.step(np.array(["1"] * 8), tau, 1e-3),
+        lambda p, x, tau: p.step(x, tau, 1e-3 + 1j),
+        lambda p, x, tau: p.rollout(x, tau + 1j, 1e-3, 3),
+        lambda p, x, tau: p.dynamics(x, tau, push_force=1j),
+        lambda p, x, tau: _ticked().tick(0.0, x + 1j),
+        lambda p, x, tau: _ticked().tick(1j, x),
+        lambda p, x, tau: twmr.Scenario(initial_state=x + 1j),
+        lambda p, x, tau: twmr._core.sample_command({"kind": "hold"}, np.zeros(3) + 1j),
+    ],
+)
+def test_complex_numbers_are_refused_not_truncated(call):
+    # A torque of 0.1+5j was applied as 0.1; tick took a complex measurement.
+    plant = twmr.Plant()
+    x, tau = plant.equilibrium()
+    with pytest.raises(InputTypeError, match="real|must be"):
+        call(plant, x, tau)
+
+
+def test_a_sensor_seed_beyond_u64_is_refused_when_the_scenario_is_built():
+    with pytest.raises(InputError, match=r"Scenario `sensor_seed` must be at most 2\^64|at most"):
+        twmr.Scenario(sensor_seed=2**64)
+    twmr.Scenario(sensor_seed=2**64 - 1)
+    with pytest.raises(InputError, match="encoder_counts"):
+        twmr.Scenario(encoder_counts=2**32)
+
+
+@pytest.mark.parametrize("method", ["rk4", "semi_implicit_euler"])
+def test_a_step_that_overflows_is_a_numerical_error(method):
+    # tau = 1e308 gave an all-NaN state and no error.
+    from twmr.exceptions import NumericalError
+
+    plant = twmr.Plant()
+    x, _ = plant.equilibrium()
+    huge = [1e308, 1e308, 1e308]
+    with pytest.raises(NumericalError, match="not finite after the step"):
+        plant.step(x, huge, 1e-3, method)
+    with pytest.raises(NumericalError):
+        plant.step_with_pose(x, [0.0, 0.0], huge, 1e-3, method)
+    with pytest.raises(NumericalError):
+        plant.rollout(x, huge, 1e-3, 10, method)
+
+
+# ================================================================ properties, round 2
+# Every option of every controller, every number and count of a scenario
+# and of an event, and the plant's arguments, given values of the classes
+# that got past the checks: bools, complex numbers, numpy scalars and 0-d
+# arrays of every dtype, huge and negative integers, NaN and infinities,
+# text and containers. Each either is accepted, as the value it stands for,
+# or raises a twmr error naming the field; never another exception.
+
+_DTYPES = ["bool", "int8", "int64", "uint64", "float32", "float64", "complex128", "str", "object"]
+
+
+def _weird():
+    return st.one_of(
+        st.sampled_from(
+            [
+                True,
+                False,
+                np.bool_(True),
+                1j,
+                0.5 + 0j,
+                np.complex128(1.0),
+                "1",
+                b"1",
+                None,
+                [1.0],
+                (1.0, 2.0, 3.0),
+                {},
+                10**400,
+                -(10**400),
+                2**64,
+                2**63,
+                -1,
+                0,
+                float("nan"),
+                float("inf"),
+                -float("inf"),
+                np.float64("nan"),
+                np.float32(0.5),
+                np.int8(3),
+                np.uint64(2**64 - 1),
+                np.array([1.0, 2.0]),
+            ]
+        ),
+        st.tuples(st.sampled_from(_DTYPES), st.integers(0, 5)).map(
+            lambda a: np.array(a[1]).astype(a[0]) if a[0] != "str" else np.array(str(a[1]))
+        ),
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.integers(-(2**70), 2**70),
+    )
+
+
+def _kind_ok(kind, value):
+    """Whether ``value`` is of a kind the converter accepts for ``kind``
+    ("number" or "count"): the property's prediction of a type error."""
+    if isinstance(value, np.ndarray):
+        if value.ndim != 0:
+            return False
+        value = value.dtype.type(value)
+    if isinstance(value, (bool, np.bool_, complex, np.complexfloating, str, bytes)):
+        return False
+    if kind == "count":
+        return isinstance(value, (int, np.integer))
+    return isinstance(value, (int, float, np.integer, np.floating))
+
+
+_OPTIONS = [
+    (kind, name, k)
+    for kind in ("pfc", "cascade", "lqr", "mpc")
+    for name, k, *_ in twmr._core.option_schema(kind)
+]
+TRIED: dict[str, int] = {}
+
+
+@_examples(HealthCheck.too_slow)
+@given(option=st.sampled_from(_OPTIONS), value=_weird())
+def test_every_option_takes_only_its_kind_of_value(option, value):
+    kind, name, k = option
+    TRIED["option values"] = TRIED.get("option values", 0) + 1
+    cls = twmr.kinds.get(kind).cls
+    try:
+        cls(**{name: value})
+    except TwmrError as e:
+        assert name in str(e), (name, value, str(e))
+        return
+    # Accepted: a value of the option's kind (a number, a count, a flag).
+    if k in ("number", "count"):
+        assert _kind_ok(k, value), (name, value)
+    elif k == "flag":
+        assert isinstance(value, (bool, np.bool_)) or (
+            isinstance(value, np.ndarray) and value.dtype == bool
+        ), (name, value)
+
+
+_SCENARIO_FIELDS = {
+    "duration": "number",
+    "physics_dt": "number",
+    "fall_angle": "number",
+    "gyro_noise": "number",
+    "pitch_noise": "number",
+    "gyro_bias": "number",
+    "slip_velocity": "number",
+    "friction": "number",
+    "encoder_counts": "count",
+    "sensor_seed": "count",
+}
+_EVENT_FIELDS = [
+    (twmr.Push, "time"),
+    (twmr.Push, "force"),
+    (twmr.Push, "duration"),
+    (twmr.Push, "height"),
+    (twmr.LoadChange, "time"),
+    (twmr.LoadChange, "mass"),
+    (twmr.ActuatorLimit, "factor"),
+    (twmr.ActuatorLimit, "duration"),
+    (twmr.Trapezoid, "accel"),
+    (twmr.Trapezoid, "start"),
+    (twmr.Step, "distance"),
+]
+_EVENT_BASE = {
+    twmr.Push: {"time": 0.1, "force": 1.0},
+    twmr.LoadChange: {"time": 0.1, "mass": 1.0},
+    twmr.ActuatorLimit: {"time": 0.1, "duration": 0.1},
+    twmr.Trapezoid: {},
+    twmr.Step: {},
+}
+
+
+@_examples(HealthCheck.too_slow)
+@given(field=st.sampled_from(sorted(_SCENARIO_FIELDS)), value=_weird())
+def test_every_scenario_number_takes_only_its_kind(field, value):
+    TRIED["scenario values"] = TRIED.get("scenario values", 0) + 1
+    try:
+        sc = twmr.Scenario(**{field: value})
+    except TwmrError as e:
+        assert field in str(e), (field, value, str(e))
+        return
+    if field == "friction" and value is None:
+        return
+    assert _kind_ok(_SCENARIO_FIELDS[field], value), (field, value)
+    assert isinstance(getattr(sc, field), int if _SCENARIO_FIELDS[field] == "count" else float)
+
+
+@_examples(HealthCheck.too_slow)
+@given(field=st.sampled_from(_EVENT_FIELDS), value=_weird())
+def test_every_event_and_command_number_takes_only_numbers(field, value):
+    TRIED["event values"] = TRIED.get("event values", 0) + 1
+    cls, name = field
+    try:
+        cls(**{**_EVENT_BASE[cls], name: value})
+    except TwmrError as e:
+        assert name in str(e), (cls, name, value, str(e))
+        return
+    assert (name == "height" and value is None) or _kind_ok("number", value), (cls, name, value)
+
+
+_PLANT_CALLS = [
+    "step.dt",
+    "step.push_force",
+    "rollout.n_steps",
+    "rollout.dt",
+    "b1.theta_p",
+    "equilibrium.load_mass",
+    "tick.t",
+    "simulate_batch.threads",
+]
+
+
+@_examples(HealthCheck.too_slow)
+@given(call=st.sampled_from(_PLANT_CALLS), value=_weird())
+def test_the_plants_and_controllers_arguments_take_only_their_kind(call, value):
+    TRIED["argument values"] = TRIED.get("argument values", 0) + 1
+    plant = twmr.Plant()
+    x, tau = plant.equilibrium()
+    f, arg = call.split(".")
+    calls = {
+        "step.dt": lambda v: plant.step(x, tau, v),
+        "step.push_force": lambda v: plant.step(x, tau, 1e-3, push_force=v),
+        "rollout.n_steps": lambda v: plant.rollout(x, tau, 1e-3, v) if _small(v) else None,
+        "rollout.dt": lambda v: plant.rollout(x, tau, v, 2),
+        "b1.theta_p": lambda v: plant.b1(v, 1.0),
+        "equilibrium.load_mass": lambda v: plant.equilibrium(load_mass=v),
+        "tick.t": lambda v: _ticked().tick(v, x),
+        "simulate_batch.threads": lambda v: twmr.simulate_batch(
+            [short(duration=0.002)], twmr.CascadeController(), threads=v
+        ),
+    }
+    kind = "count" if arg in ("n_steps", "threads") else "number"
+    try:
+        calls[call](value)
+    except TwmrError as e:
+        assert (
+            arg in str(e)
+            or "equilibrium" in str(e)
+            or "load_mass" in str(e)
+            or "not finite" in str(e)
+        ), (call, value, str(e))
+        return
+    assert (
+        (arg == "load_mass" and value is None)
+        or (arg == "threads" and value is None)
+        or _kind_ok(kind, value)
+    ), (call, value)
+
+
+def _small(v):
+    """Whether a rollout of ``v`` steps is quick enough for the property
+    (larger counts are checked by the limit tests above)."""
+    try:
+        return int(v) <= 1000
+    except (TypeError, ValueError, OverflowError):
+        return True
+
+
+_TOML_VALUES = [
+    "true",
+    "false",
+    "1e999",
+    "-1e999",
+    "nan",
+    "inf",
+    "9" * 400,
+    "-" + "9" * 400,
+    "18446744073709551616",
+    "-1",
+    "0",
+    '"x"',
+    "[1, 2]",
+    "{a = 1}",
+    "1979-05-27",
+    "[" * 40 + "]" * 40,
+    "1.5",
+    "3",
+]
+
+
+@_examples(HealthCheck.too_slow)
+@given(option=st.sampled_from(_OPTIONS), value=st.sampled_from(_TOML_VALUES))
+def test_scenario_file_options_are_refused_in_one_line_naming_the_field(option, value):
+    from twmr import config
+
+    TRIED["scenario file option values"] = TRIED.get("scenario file option values", 0) + 1
+    kind, name, _ = option
+    text = f'controller = "{kind}"\n[command]\nkind = "hold"\n[{kind}]\n{name} = {value}\n'
+    try:
+        config.loads(text, source="run.toml")
+    except ConfigError as e:
+        msg = str(e)
+        assert "\n" not in msg and msg.startswith("run.toml: "), msg
+        assert name in msg or "MAX_TOML" in msg, msg
+
+
+@_examples(HealthCheck.too_slow)
+@given(
+    field=st.sampled_from(
+        [
+            "duration",
+            "physics_dt",
+            "sensors.encoder_counts",
+            "sensors.seed",
+            "simulation.fall_angle_deg",
+            "load.mass",
+            "initial_state",
+            "command.accel",
+            "robot.body_mass",
+        ]
+    ),
+    value=st.sampled_from(_TOML_VALUES),
+)
+def test_scenario_file_numbers_are_refused_in_one_line(field, value):
+    from twmr import config
+
+    TRIED["scenario file values"] = TRIED.get("scenario file values", 0) + 1
+    table, _, key = field.rpartition(".")
+    body = (
+        f"{key} = {value}\n"
+        if key != "initial_state"
+        else f"initial_state = [{value}, 0, 0, 0, 0, 0, 0, 0]\n"
+    )
+    if table == "command":
+        text = f'[command]\nkind = "trapezoid"\n{body}'
+    elif table:
+        text = f'[command]\nkind = "hold"\n[{table}]\n{body}'
+    else:
+        text = body if key != "physics_dt" else f"[simulation]\n{body}"
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            config.loads(text, source="run.toml")
+    except ConfigError as e:
+        assert "\n" not in str(e) and str(e).startswith("run.toml: "), str(e)
+
+
+@_examples(HealthCheck.function_scoped_fixture, HealthCheck.too_slow)
+@given(
+    kind=st.sampled_from(_SPECIAL + ["proc"]),
+    reader=st.sampled_from(sorted(_readers())),
+)
+def test_special_files_property(tmp_path_factory, kind, reader):
+    TRIED["special files"] = TRIED.get("special files", 0) + 1
+    folder = tmp_path_factory.mktemp("special")
+    path = "/proc/self/status" if kind == "proc" else _special(folder, kind)
+    with _Alarm(5.0):
+        try:
+            _readers()[reader](path)
+        except ConfigError as e:
+            assert path in str(e) and "\n" not in str(e)
+            if kind != "proc":
+                assert "not a regular file" in str(e)
+        except TwmrError:
+            assert kind == "proc"  # a regular file that is not a log, ...
+
+
+_STORED = [
+    'kind = "csv"\nfile = "{f}"',
+    'kind = "hold"\n[robot]\nfile = "{f}"',
+    'kind = "hold"\n[model]\nfile = "{f}"',
+    'kind = "waypoints"\npoints = [[0, 0], [1, 1]]',
+    'kind = "excitation"\nduration = {big}',
+    'kind = "excitation"\nn_sines = {big}',
+    'kind = "hold"\n[sensors]\nseed = {big}',
+    'kind = "hold"\n[pfc]\nn_h = true',
+]
+
+
+@_examples(HealthCheck.function_scoped_fixture, HealthCheck.too_slow)
+@given(
+    template=st.sampled_from(_STORED),
+    target=st.sampled_from(["/etc/passwd", "/dev/zero", "fifo", "missing.csv", "."]),
+    big=st.sampled_from(["1e9", "9" * 400, "18446744073709551616", "-1", "nan"]),
+)
+def test_crafted_archives_read_no_other_file(tmp_path_factory, template, target, big):
+    TRIED["crafted archives"] = TRIED.get("crafted archives", 0) + 1
+    folder = tmp_path_factory.mktemp("archive")
+    if target == "fifo":
+        target = str(folder / "fifo")
+        os.mkfifo(target)
+    text = "duration = 0.05\n[command]\n" + template.format(f=target, big=big) + "\n"
+    bad = _with_stored_scenario(folder, "bad.npz", text)
+    with _Alarm(5.0):
+        opened, err = _opened_during(lambda: twmr.SimResult.load(bad))
+    assert err is None or isinstance(err, ConfigError), repr(err)
+    assert all(p.endswith("bad.npz") for p in opened), opened
+    assert err is None or "\n" not in str(err)
+
+
+@_examples(HealthCheck.too_slow)
+@given(
+    samples=st.one_of(st.integers(-5, 2 * 10**6), st.integers(10**6, 10**30)),
+    n_sines=st.integers(0, 10**9),
+    duration=st.floats(1e-3, 1e12),
+    dt=st.floats(1e-9, 10.0),
+)
+def test_huge_sizes_are_refused_as_the_limits_say(samples, n_sines, duration, dt):
+    # Each size either is refused before any work (within a second) or is
+    # within the documented limits; which one is fixed by those limits.
+    from twmr import batch
+    from twmr.commands import MAX_SAMPLES
+    from twmr.identification import MAX_EXCITATION_VALUES, excitation_command
+
+    TRIED["huge sizes"] = TRIED.get("huge sizes", 0) + 1
+    refused = not 1 <= samples <= batch.MAX_RUNS
+    start = time.perf_counter()
+    try:
+        pts = (
+            batch.points({"a": batch.Uniform(0, 1)}, samples=samples)
+            if refused or samples < 2000
+            else None
+        )
+        assert not refused and (pts is None or len(pts) == samples)
+    except ConfigError:
+        assert refused
+    n_t = duration / dt + 1
+    too_big = n_t > MAX_SAMPLES or n_sines * n_t > MAX_EXCITATION_VALUES
+    if too_big or n_sines == 0:
+        with pytest.raises(InputError):
+            excitation_command(duration, n_sines=n_sines, dt=dt)
+    assert time.perf_counter() - start < 1.0
+
+
+_ODD_VALUES = [
+    True,
+    False,
+    np.bool_(True),
+    np.array(True),
+    1j,
+    0.5 + 0j,
+    np.complex128(1.0),
+    np.array(1j),
+    "1",
+    b"1",
+    None,
+    [1.0],
+    (1.0, 2.0, 3.0),
+    {},
+    10**400,
+    -(10**400),
+    2**64,
+    -1,
+    float("nan"),
+    float("inf"),
+    -float("inf"),
+    np.float32(0.5),
+    np.int8(3),
+    np.uint64(2**64 - 1),
+    np.array([1.0, 2.0]),
+    np.array(2),
+    np.array(0.5),
+    np.array("x"),
+    np.array(None, dtype=object),
+]
+
+
+def _accepts_as(k, value):
+    """Whether an option of kind ``k`` may accept ``value`` (the converter's
+    rules: see docs/limits.md, "Values")."""
+    if k in ("number", "count"):
+        return _kind_ok(k, value)
+    if k == "flag":
+        return isinstance(value, (bool, np.bool_)) or (
+            isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype == bool
+        )
+    if k == "name":
+        return isinstance(value, str)
+    return (
+        isinstance(value, (list, tuple, np.ndarray))
+        and len(value) == 2
+        and all(_kind_ok("number", v) for v in value)
+    )
+
+
+@pytest.mark.parametrize("kind", ["pfc", "cascade", "lqr", "mpc"])
+def test_every_option_refuses_every_value_of_the_wrong_kind(kind):
+    # Every option of the kind, each of the values above: accepted only as
+    # its kind of value, else a one-line twmr error naming the option (no
+    # bare TypeError, no bool taken as 1, no complex number truncated).
+    cls = twmr.kinds.get(kind).cls
+    tried = 0
+    for name, k, *_ in twmr._core.option_schema(kind):
+        for value in _ODD_VALUES:
+            tried += 1
+            try:
+                cls(**{name: value})
+            except TwmrError as e:
+                assert name in str(e) and "\n" not in str(e), (name, value, str(e))
+                continue
+            assert _accepts_as(k, value), (name, k, value)
+    assert tried == len(twmr._core.option_schema(kind)) * len(_ODD_VALUES)
+
+
+def test_every_scenario_event_and_command_number_refuses_the_wrong_kind():
+    # The numbers and counts of Scenario, the events and the commands (the
+    # Python-side checks, through the binding's converter), each of the
+    # values above.
+    tried = 0
+    for field, k in _SCENARIO_FIELDS.items():
+        for value in _ODD_VALUES:
+            tried += 1
+            try:
+                twmr.Scenario(**{field: value})
+            except TwmrError as e:
+                assert field in str(e) and "\n" not in str(e), (field, value, str(e))
+                continue
+            assert (field == "friction" and value is None) or _kind_ok(k, value), (field, value)
+    for cls, name in _EVENT_FIELDS:
+        for value in _ODD_VALUES:
+            tried += 1
+            try:
+                cls(**{**_EVENT_BASE[cls], name: value})
+            except TwmrError as e:
+                assert name in str(e), (cls, name, value, str(e))
+                continue
+            assert (name == "height" and value is None) or _kind_ok("number", value), (name, value)
+    assert tried == (len(_SCENARIO_FIELDS) + len(_EVENT_FIELDS)) * len(_ODD_VALUES)
+
+
+def test_every_argument_of_the_plant_and_the_tick_refuses_the_wrong_kind():
+    plant = twmr.Plant()
+    x, tau = plant.equilibrium()
+    c = _ticked()
+    calls = {
+        ("dt", "number"): lambda v: plant.step(x, tau, v),
+        ("push_force", "number"): lambda v: plant.step(x, tau, 1e-3, push_force=v),
+        ("push_height", "number"): lambda v: plant.dynamics(x, tau, push_height=v),
+        ("n_steps", "count"): lambda v: plant.rollout(x, tau, 1e-3, v) if _small(v) else None,
+        ("theta_p", "number"): lambda v: plant.b1(v, 1.0),
+        ("arm_angle", "number"): lambda v: plant.equilibrium(arm_angle=v),
+        ("t", "number"): lambda v: c.tick(v, x),
+        ("ts", "number"): lambda v: twmr._core.Sensor(short().to_dict()).measure(x, np.zeros(4), v),
+        ("threads", "count"): lambda v: twmr.simulate_batch(
+            [short(duration=0.002)], twmr.CascadeController(), threads=v
+        ),
+    }
+    for (arg, k), call in calls.items():
+        for value in _ODD_VALUES:
+            try:
+                call(value)
+            except TwmrError as e:
+                assert "\n" not in str(e), str(e)
+                if not isinstance(e, (InputTypeError,)) and _kind_ok(k, value):
+                    continue  # a value out of range (a NaN time, a huge step ...)
+                assert arg in str(e), (arg, value, str(e))
+                continue
+            # None is the default of the optional ones (no push, the balanced arm, all cores).
+            ok = value is None and arg in ("push_force", "push_height", "arm_angle", "threads")
+            # A tick takes any real time (a NaN one latches a fault).
+            assert ok or _kind_ok(k, value), (arg, value)
