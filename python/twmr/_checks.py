@@ -4,6 +4,7 @@ the files the user names, and of the optional dependencies."""
 from __future__ import annotations
 
 import importlib
+import math
 import os
 import stat
 import tomllib
@@ -321,9 +322,13 @@ def number(
     dtype are refused (``InputTypeError``); so are NaN, an infinity unless
     ``infinite``, and an integer too large for a float (``InputError``).
     """
-    what = f"{owner} `{name}`" if owner else f"`{name}`"
-    v = float(_core.to_number(value, what, "or_inf" if infinite else "yes"))
+    if type(value) is float and math.isfinite(value):
+        v = value  # what the converter returns for a finite float, without the call
+    else:
+        what = f"{owner} `{name}`" if owner else f"`{name}`"
+        v = float(_core.to_number(value, what, "or_inf" if infinite else "yes"))
     if minimum is not None and v < minimum:
+        what = f"{owner} `{name}`" if owner else f"`{name}`"
         raise InputError(f"{what} must be >= {minimum:g}, got {v!r}")
     return v
 

@@ -461,6 +461,10 @@ def read_log(path: str | os.PathLike[str], *, max_gap: float = 1.5, allow_nan: b
                 "(twmr.log.MAX_COLUMNS)"
             )
         meta = _parse_meta(meta_text, src)
+        if "" in header:
+            raise ConfigError(
+                f"{src}: column {header.index('') + 1} of the header (line {line_no}) has no name"
+            )
         seen: set[str] = set()
         dup = sorted({c for c in header if c in seen or seen.add(c)})  # type: ignore[func-returns-value]
         if dup:
