@@ -1514,20 +1514,17 @@ def test_the_plants_and_controllers_arguments_take_only_their_kind(call, value):
             or "not finite" in str(e)
         ), (call, value, str(e))
         return
-    assert (
-        (arg == "load_mass" and value is None)
-        or (arg == "threads" and value is None)
-        or _kind_ok(kind, value)
+    # None is the default of the optional ones (the model's load, no push, all cores).
+    assert (arg in ("load_mass", "push_force", "threads") and value is None) or _kind_ok(
+        kind, value
     ), (call, value)
 
 
 def _small(v):
     """Whether a rollout of ``v`` steps is quick enough for the property
     (larger counts are checked by the limit tests above)."""
-    try:
-        return int(v) <= 1000
-    except (TypeError, ValueError, OverflowError):
-        return True
+    big = isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_)) and v > 1000
+    return not big
 
 
 _TOML_VALUES = [
@@ -1823,3 +1820,26 @@ def test_every_argument_of_the_plant_and_the_tick_refuses_the_wrong_kind():
             ok = value is None and arg in ("push_force", "push_height", "arm_angle", "threads")
             # A tick takes any real time (a NaN one latches a fault).
             assert ok or _kind_ok(k, value), (arg, value)
+
+
+@pytest.mark.parametrize("name", ["log.parquet", "store.csv", "doc.md"])
+def test_the_other_readers_refuse_a_fifo(tmp_path, name):
+    # A Parquet log, a sweep's store and `twmr reproduce --doc` read user
+    # files too (pyarrow and pandas blocked on a FIFO).
+    from twmr import batch, reproduce
+
+    fifo = tmp_path / name
+    os.mkfifo(fifo)
+    read = {
+        "log.parquet": lambda: twmr.read_log(fifo),
+        "store.csv": lambda: batch.sweep(
+            {"a": [1]}, run=_no_run, store=fifo, executor=batch.SerialExecutor(), progress=False
+        ),
+        "doc.md": lambda: reproduce.update_doc(fifo, {}),
+    }[name]
+    with _Alarm(5.0), pytest.raises(ConfigError, match="not a regular file"):
+        read()
+
+
+def _no_run(point, seed):
+    return {}

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from twmr import analysis, kinds, presets
-from twmr._checks import count, number, read_text, toml_loads, user_path
+from twmr._checks import count, number, open_regular, read_text, toml_loads, user_path
 from twmr.events import Push
 from twmr.exceptions import ConfigError, TwmrError
 from twmr.params import RobotParams
@@ -204,7 +204,9 @@ def _read_store(path: Path) -> list[dict[str, Any]]:
 
     if not path.exists():
         return []
-    df = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+    # A regular file only (pandas would block on a FIFO, read /dev/zero on).
+    with open_regular(path, "the sweep's store") as f:
+        df = pd.read_parquet(f) if path.suffix == ".parquet" else pd.read_csv(f)
     return df.to_dict("records")  # type: ignore[no-any-return]
 
 

@@ -401,14 +401,16 @@ def read_log(path: str | os.PathLike[str], *, max_gap: float = 1.5, allow_nan: b
     src = str(p)
     if p.suffix == ".parquet":
         _, pq = _pyarrow()
-        try:
-            pf = pq.ParquetFile(p)
-        except (OSError, ValueError) as e:
-            raise ConfigError(f"{src}: cannot read the log: {e}") from None
-        n = pf.metadata.num_rows
-        if n > MAX_ROWS:
-            raise InputError(f"{src}: {n} rows, more than the {MAX_ROWS} twmr reads")
-        table = pf.read()
+        # A regular file only, as for CSV (pyarrow would block on a FIFO).
+        with open_regular(p, "the log") as raw_file:
+            try:
+                pf = pq.ParquetFile(raw_file)
+            except (OSError, ValueError) as e:
+                raise ConfigError(f"{src}: cannot read the log: {e}") from None
+            n = pf.metadata.num_rows
+            if n > MAX_ROWS:
+                raise InputError(f"{src}: {n} rows, more than the {MAX_ROWS} twmr reads")
+            table = pf.read()
         raw = (table.schema.metadata or {}).get(_META_KEY.encode())
         meta = _parse_meta(raw.decode() if raw else None, src)
         cols = {

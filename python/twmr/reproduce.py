@@ -19,8 +19,10 @@ from typing import Any
 import numpy as np
 
 from twmr import analysis, kinds, presets
+from twmr._checks import read_text
 from twmr.commands import Trapezoid
 from twmr.controllers import CascadeController, PfcController
+from twmr.exceptions import ConfigError
 from twmr.params import RobotParams
 from twmr.result import SimResult
 from twmr.scenario import Scenario
@@ -560,9 +562,11 @@ def update_doc(path: str | Path, results: dict[str, SimResult]) -> None:
     ``reproduction.md``) and every value marker of its sentences
     (:func:`prose_values`) with the figures of ``results``."""
     path = Path(path)
-    text = path.read_text(encoding="utf-8")
+    text = read_text(path, "the document")
     tables = {"metrics": metrics_table(results), "analysis": analysis_table()}
     for key, (begin, end) in MARKERS.items():
+        if begin not in text or end not in text.split(begin, 1)[1]:
+            raise ConfigError(f"{path}: no {begin} ... {end} markers to rewrite the {key} table")
         head, rest = text.split(begin, 1)
         _, tail = rest.split(end, 1)
         text = f"{head}{begin}\n{tables[key]}{end}{tail}"
@@ -572,7 +576,7 @@ def update_doc(path: str | Path, results: dict[str, SimResult]) -> None:
 
 def doc_tables(path: str | Path) -> dict[str, str]:
     """The tables currently between the markers of ``path``."""
-    text = Path(path).read_text(encoding="utf-8")
+    text = read_text(Path(path), "the document")
     out = {}
     for key, (begin, end) in MARKERS.items():
         out[key] = text.split(begin, 1)[1].split(end, 1)[0].lstrip("\n")
