@@ -45,7 +45,8 @@ def steady_turn(v: float, w: float, t_end: float = 40.0, dt: float = 0.02) -> tw
 
 
 def settled(v: float, w: float, duration: float = 25.0) -> dict[str, float]:
-    """The steady turn of :func:`steady_turn` with the default PFC: whether it
+    """The steady turn of :func:`steady_turn` with the default PFC (the
+    robot-ready one; any design reaches the plant's steady state): whether it
     fell (0 or 1), and the averages over the last 3 s of ``duration`` of the
     speed, yaw rate, pitch (and its spread), ``psi`` and the wheel torques.
 
@@ -70,7 +71,9 @@ def settled(v: float, w: float, duration: float = 25.0) -> dict[str, float]:
     }
 
 
-def paths(out: Path | None) -> str:
+def paths(out: Path | None, values: dict[str, str] | None = None) -> str:
+    """The table of the example paths (the figures drawn into ``out``); the
+    numbers the page's sentences quote go into ``values``."""
     lines = [
         "| path | length (m) | max speed (m/s) | max yaw rate (rad/s) | max path error (m) "
         "| final error (m) | max yaw error (deg) | pitch range (deg) |",
@@ -89,6 +92,8 @@ def paths(out: Path | None) -> str:
         cmd = c.sample(r.t)
         yaw_err = np.degrees(np.abs(r.state[:, 1] - cmd["phi"]))
         pitch = np.degrees(r.state[moving, 2])
+        if values is not None and name == "figure_eight":
+            values["eight_yaw_rate"] = f"{np.abs(cmd['phi_dot']).max():.1f}"
         lines.append(
             f"| {s.name} | {c.d[-1]:.2f} | {cmd['d_dot'].max():.2f} "
             f"| {np.abs(cmd['phi_dot']).max():.2f} | {err[moving].max():.3f} | {err[-1]:.3f} "
@@ -105,8 +110,9 @@ def paths(out: Path | None) -> str:
     return "\n".join(lines)
 
 
-def steady(v: float = 1.5) -> str:
-    """Steady turns at ``v`` (averages over the last 3 s of 25 s)."""
+def steady(v: float = 1.5, values: dict[str, str] | None = None) -> str:
+    """Steady turns at ``v`` (averages over the last 3 s of 25 s); the
+    numbers the page's sentences quote go into ``values``."""
     p = twmr.RobotParams()
     duration = 25.0
     base = None
@@ -115,6 +121,7 @@ def steady(v: float = 1.5) -> str:
         "| naive Lagrangian change (deg) | sim - prediction (deg) | naive - prediction (deg) |",
         "|---|---|---|---|---|---|---|",
     ]
+    agreement, naive_at_2 = 0.0, (0.0, 0.0)
     for w in (0.0, 0.5, 1.0, 2.0, 3.0):
         st = settled(v, w, duration)
         tp, psi = st["theta_p"], st["psi"]
@@ -122,15 +129,34 @@ def steady(v: float = 1.5) -> str:
         naive = steady_turn_pitch(p, w, psi, nonholonomic=False)
         if base is None:
             base = (tp, full)
+        agreement = max(agreement, abs(math.degrees(tp - full)))
+        if w == 2.0:
+            naive_at_2 = (math.degrees(naive - full), math.degrees(full - base[1]))
         lines.append(
             f"| {w:g} | {math.degrees(tp):.4f} | {math.degrees(tp - base[0]):.4f} "
             f"| {math.degrees(full - base[1]):.4f} | {math.degrees(naive - base[1]):.4f} "
             f"| {math.degrees(tp - full):.1e} | {math.degrees(naive - full):.1e} |"
         )
+    if values is not None:
+        off, change = naive_at_2
+        values["agreement"] = f"{agreement:.0e}"
+        values["naive_2"] = f"{abs(off):.3f}"
+        values["naive_2_share"] = f"{100 * off / change:.1f}"
+        values["orders"] = f"{math.floor(math.log10(abs(off) / agreement)):d}"
     return "\n".join(lines)
 
 
+def _paths(figures: Path | None) -> dict[str, str]:
+    values: dict[str, str] = {}
+    return {"paths": paths(figures, values), **values}
+
+
+def _steady(_figures: Path | None) -> dict[str, str]:
+    values: dict[str, str] = {}
+    return {"steady": steady(values=values), **values}
+
+
 PARTS = (
-    Part("paths", lambda figures: {"paths": paths(figures)}, ("paths",), seconds=1),
-    Part("steady", lambda _f: {"steady": steady()}, ("steady",), seconds=1),
+    Part("paths", _paths, ("paths", "eight_yaw_rate"), seconds=1),
+    Part("steady", _steady, ("steady", "agreement", "naive_2", "naive_2_share", "orders"), 1),
 )

@@ -33,7 +33,8 @@ on ``v``; the yaw torque does.
 The closed loop reaches that steady state whatever the controller (its
 observers remove the constant disturbances), so the simulated pitch checks the
 model's physics. At ``w = 2 rad/s`` the two predictions differ by 0.016 deg
-(2.8e-4 rad) and the simulation matches the nonholonomic one to 1e-8 deg.
+(2.8e-4 rad) and the simulation matches the nonholonomic one to 1e-6 deg
+(docs/turning.md quotes the figure of a fresh run).
 """
 
 from __future__ import annotations
@@ -209,10 +210,33 @@ def test_yaw_panel_draws_the_yaw_command_only_when_there_is_one() -> None:
         plt.close(fig)
 
 
+# The inputs docs/turning.md's sentences quote.
+INPUTS = [
+    "(0.05 s)",
+    "3 kg",
+    "1.5 m/s",
+    "1 m/s",
+    "2 rad/s",
+    "3 rad/s",
+    "1e-6 rad",
+    "100 times",
+    "0.1 %",
+    "has 0",
+    "are 0",
+]
+
+
 def test_docs_tables_are_a_fresh_run(tmp_path) -> None:
-    # Both tables of docs/turning.md, rerun (and the four figures drawn, into
-    # a temporary directory).
+    # Both tables of docs/turning.md and the numbers its sentences quote,
+    # rerun (and the four figures drawn, into a temporary directory).
+    from studies import markers
+
     study = _docs.study("turning")
-    assert _docs.between("turning.md", "turning.paths") == study.paths(tmp_path)
-    assert _docs.between("turning.md", "turning.steady") == study.steady()
+    values: dict[str, str] = {}
+    assert _docs.between("turning.md", "turning.paths") == study.paths(tmp_path, values)
+    assert _docs.between("turning.md", "turning.steady") == study.steady(values=values)
     assert len(list(tmp_path.glob("turning_*.png"))) == 4
+    text = (markers.ROOT / "docs" / "turning.md").read_text(encoding="utf-8")
+    marked = {m.key.removeprefix("turning."): m.text for m in markers.find(text) if not m.block}
+    assert marked == values
+    assert markers.unmarked_numbers(text, INPUTS) == []
