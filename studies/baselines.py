@@ -12,9 +12,15 @@
   (its runs: the shaped command's arrival plus 20 s), and the variants that
   show which part of the preset does what.
 - ``lqr``: the paper scenario (3 kg unknown) for ``LqrController`` with
-  ``reference="balanced"`` (the default) and ``"inversion"``: ideal sensors,
-  and encoder odometry with slip detection (``slip_speed=0.3``) on twmr's slip
-  model and in MuJoCo (``pip install mujoco``) at friction 2.0, 1.0 and 0.6.
+  the exact-measurement options (``preset="ideal"``) and slip detection
+  (``slip_speed=0.3``) on ``reference="balanced"`` (the former default) and
+  ``"inversion"``, and the default (the inversion on the robot's sensing
+  options): ideal sensors, and encoder odometry on twmr's slip model and in
+  MuJoCo (``pip install mujoco``) at friction 2.0, 1.0 and 0.6; and the
+  numbers docs/faults.md's sentences quote about it (the balanced
+  reference's lag at the command's jumps, ``omega_0``).
+- ``lqr-ticks``: the median tick time of the two references (timed, so not
+  compared by ``--check``).
 
     python -m studies --write baselines        # rewrite every table
     python -m studies --check baselines.loop   # compare one with a fresh run
@@ -31,14 +37,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 import twmr
+from studies import Part, slug
 from studies import shaping as shs
 from studies import slip as sls
-from studies import slug
 from studies import table as _table
 from studies import traction as ts
 from twmr.analysis import _pitch_translation_model
@@ -204,25 +211,120 @@ def paper_cascade_table() -> str:
     return "\n".join(lines)
 
 
+BALANCED = 'reference="balanced" (former default)'
+INVERSION = 'reference="inversion"'
+LQR_DEFAULT = "LQR (default): inversion, robot sensing"
 LQR: dict[str, Callable[[], Any]] = {
-    'reference="balanced" (default)': lambda: twmr.LqrController(slip_speed=0.3),
-    'reference="inversion"': lambda: twmr.LqrController(reference="inversion", slip_speed=0.3),
+    BALANCED: lambda: twmr.LqrController(preset="ideal", slip_speed=0.3),
+    INVERSION: lambda: twmr.LqrController(preset="ideal", reference="inversion", slip_speed=0.3),
+    LQR_DEFAULT: lambda: twmr.LqrController(),
 }
+LQR_FRICTIONS = (2.0, 1.0, 0.6)
 
 
-def lqr_table() -> str:
-    frictions = (2.0, 1.0, 0.6)
-    head = "| LQR, slip_speed=0.3 | physics | ideal sensors | " + " | ".join(
-        f"odometry, friction {mu:g}" for mu in frictions
-    )
-    lines = [head + " |", "|---" * (3 + len(frictions)) + "|"]
+def _paper_data(make: Callable[[], Any]) -> dict[str, Any]:
+    sc = twmr.scenarios.paper()
+    r = twmr.simulate(sc, make())
+    m = sls._summary(np.asarray(r.t), np.asarray(r.state), sc)
+    return {"fell": float(r.fall_time) if r.fallen else None, "rms": m["rms"], "final": m["final"]}
+
+
+def lqr_data() -> dict[tuple[str, str, float | None], dict[str, Any]]:
+    """(row, physics, friction or None for ideal sensors) -> the cell's data."""
+    out: dict[tuple[str, str, float | None], dict[str, Any]] = {}
     for name, make in LQR.items():
-        ideal = _paper_cell(make)
-        slip = [ts.cell(make, mu) for mu in frictions]
+        out[(name, "twmr", None)] = _paper_data(make)
+        for mu in LQR_FRICTIONS:
+            out[(name, "twmr", mu)] = ts.cell_data(make, mu)
+            out[(name, "mujoco", mu)] = ts.mujoco_data(make, mu)
+    return out
+
+
+def lqr_table(data: dict[tuple[str, str, float | None], dict[str, Any]] | None = None) -> str:
+    data = lqr_data() if data is None else data
+    head = "| LQR | physics | ideal sensors | " + " | ".join(
+        f"odometry, friction {mu:g}" for mu in LQR_FRICTIONS
+    )
+    lines = [head + " |", "|---" * (3 + len(LQR_FRICTIONS)) + "|"]
+    for name in LQR:
+        ideal = ts.fmt_cell(data[(name, "twmr", None)])
+        slip = [ts.fmt_cell(data[(name, "twmr", mu)]) for mu in LQR_FRICTIONS]
         lines.append(f"| {name} | twmr slip model | {ideal} | " + " | ".join(slip) + " |")
-        muj = [ts.mujoco_cell(make, mu) for mu in frictions]
+        muj = [ts.fmt_cell(data[(name, "mujoco", mu)]) for mu in LQR_FRICTIONS]
         lines.append(f"| {name} | MuJoCo | - | " + " | ".join(muj) + " |")
     return "\n".join(lines)
+
+
+def _span(data: Any, name: str, physics: str, key: str) -> str:
+    vs = [data[(name, physics, mu)] for mu in LQR_FRICTIONS]
+    return ts._span([f"{v[key]:.4f}" for v in vs if v["fell"] is None])
+
+
+def command_jumps(sc: twmr.Scenario) -> np.ndarray:
+    """The times (s) at which the command's acceleration jumps."""
+    t = np.arange(0.0, sc.duration, 1e-3)
+    a = np.asarray(sc.command.sample(t)["d_ddot"], dtype=float)
+    return t[1:][np.abs(np.diff(a)) > 1e-9]
+
+
+def lag_values() -> dict[str, str]:
+    """The balanced reference's error on the paper scenario (exact sensors):
+    its peak within a second after each jump of ``d''^cmd`` and its median
+    elsewhere; ``omega_0`` of the robot and the inversion's preview."""
+    sc = twmr.scenarios.paper()
+    r = twmr.simulate(sc, twmr.LqrController(preset="ideal"))
+    t = np.asarray(r.t)
+    e = np.abs(np.asarray(r.state)[:, 0] - np.asarray(sc.command.position(t), dtype=float))
+    jumps = command_jumps(sc)
+    near = np.zeros(len(t), dtype=bool)
+    peaks = []
+    for j in jumps:
+        w = (t >= j) & (t < j + 1.0)
+        near |= w
+        peaks.append(f"{e[w].max():.2f}")
+    a1, _, c = _model(sc.params)
+    w0 = math.sqrt(a1 / c)
+    return {
+        "lqr_jumps": ", ".join(f"{j:.0f}" for j in jumps[:-1]) + f" and {jumps[-1]:.0f}",
+        "lqr_jump_count": f"{len(jumps)}",
+        "lqr_peaks": ts._span(peaks),
+        "lqr_between": f"{np.median(e[~near]):.2f}",
+        "omega_0": f"{w0:.1f}",
+        "preview": f"{6.0 / w0:.1f}",
+    }
+
+
+def _lqr(_figures: Path | None) -> dict[str, str]:
+    d = lqr_data()
+    return {
+        "lqr": lqr_table(d),
+        "lqr_balanced_ideal": ts._rms(d[(BALANCED, "twmr", None)]),
+        "lqr_balanced_rms": _span(d, BALANCED, "twmr", "rms"),
+        "lqr_inversion_rms": _span(d, INVERSION, "twmr", "rms"),
+        "lqr_balanced_mujoco_rms": _span(d, BALANCED, "mujoco", "rms"),
+        "lqr_inversion_mujoco_rms": _span(d, INVERSION, "mujoco", "rms"),
+        "lqr_inversion_final": _span(d, INVERSION, "twmr", "final"),
+        "lqr_inversion_mujoco_final": _span(d, INVERSION, "mujoco", "final"),
+        "lqr_default_rms": _span(d, LQR_DEFAULT, "twmr", "rms"),
+        "lqr_default_mujoco_rms": _span(d, LQR_DEFAULT, "mujoco", "rms"),
+        **lag_values(),
+    }
+
+
+def lqr_ticks(rounds: int = 5) -> dict[str, str]:
+    """The median tick time (ns) of the LQR on the paper run with each
+    reference, timed back to back (``twmr.baselines.tick_times``)."""
+    sc = twmr.scenarios.paper()
+    makers = {
+        "balanced": lambda: twmr.LqrController(preset="ideal"),
+        "inversion": lambda: twmr.LqrController(preset="ideal", reference="inversion"),
+    }
+    runs = {k: twmr.simulate(sc, m()) for k, m in makers.items()}
+    samples: dict[str, list[np.ndarray]] = {k: [] for k in makers}
+    for _ in range(rounds):
+        for k, m in makers.items():
+            samples[k].append(twmr.baselines.tick_times(m(), runs[k]))
+    return {f"lqr_tick_{k}": f"{np.median(np.concatenate(v)):.0f}" for k, v in samples.items()}
 
 
 PARTS = (
@@ -233,5 +335,6 @@ PARTS = (
         for robot in shs.ROBOTS
     ),
     _table("cascade-loads", cascade_loads_table, seconds=15),
-    _table("lqr", lqr_table, seconds=45, needs=("mujoco",)),
+    Part("lqr", _lqr, ("lqr", "lqr_*", "!lqr_tick_*", "omega_0", "preview"), 60, ("mujoco",)),
+    Part("lqr-ticks", lambda _f: lqr_ticks(), ("lqr_tick_*",), seconds=3, volatile=r"\d+"),
 )

@@ -49,7 +49,7 @@ def test_the_paper_preset_is_the_default_bit_for_bit() -> None:
     assert np.array_equal(np.asarray(a.tau), np.asarray(b.tau))
 
 
-def test_the_tuned_cascade_meets_issue_12_on_a_bounded_set() -> None:
+def test_the_tuned_cascade_meets_the_targets_on_a_bounded_set() -> None:
     # The target: no fall, and within 0.02 m of the final command given time.
     # A bounded subset of docs/shaping.md's matrix: the smallest and largest
     # steps, the 2 m step (the slowest to settle with the reference limit),
@@ -84,25 +84,39 @@ def _summary(r: twmr.SimResult | object, sc: twmr.Scenario) -> tuple[bool, float
     return fell, float(np.sqrt(np.mean(e * e))), float(abs(e[-1]))
 
 
+# The two LQRs of docs/faults.md, "The LQR's reference", that meet its
+# target: the inversion reference with the exact-measurement options and
+# slip detection, and the default (the inversion on the robot's sensing).
+INVERSION_LQRS = {
+    "inversion": lambda: twmr.LqrController(preset="ideal", reference="inversion", slip_speed=0.3),
+    "default": lambda: twmr.LqrController(),
+}
+
+
 @pytest.mark.parametrize("mu", [2.0, 0.6])
-def test_the_inversion_lqr_meets_issue_11_on_the_slip_model(mu: float) -> None:
+@pytest.mark.parametrize("name", list(INVERSION_LQRS))
+def test_the_inversion_lqr_meets_the_target_on_the_slip_model(mu: float, name: str) -> None:
     # The target: paper scenario, 3 kg unknown, position from encoder
     # odometry, slip detection on: no fall, true-position RMS <= 0.03 m and
-    # final error <= 0.03 m (measured: 0.006-0.009 / 0.001 m). The default
-    # reference misses it (0.043-0.072 m RMS, docs/faults.md).
+    # final error <= 0.03 m (documented: 0.006-0.009 / 0.001 m). The former
+    # default reference misses it (0.043-0.072 m RMS, docs/faults.md).
     sc = _docs.study("slip").slip_scenario(mu)
-    r = twmr.simulate(sc, twmr.LqrController(reference="inversion", slip_speed=0.3))
+    r = twmr.simulate(sc, INVERSION_LQRS[name]())
     fell, rms, final = _summary(r, sc)
     assert not fell and rms <= 0.03 and final <= 0.03, (rms, final)
+    if name == "inversion":
+        former = twmr.simulate(sc, twmr.LqrController(preset="ideal", slip_speed=0.3))
+        assert _summary(former, sc)[1] > 0.03
 
 
-def test_the_inversion_lqr_meets_issue_11_in_mujoco() -> None:
-    # The same in MuJoCo's contact physics at friction 0.6 (measured: 0.015 /
-    # 0.019 m at 2.0, 1.0 and 0.6).
+@pytest.mark.parametrize("name", list(INVERSION_LQRS))
+def test_the_inversion_lqr_meets_the_target_in_mujoco(name: str) -> None:
+    # The same in MuJoCo's contact physics at friction 0.6 (documented: 0.015
+    # / 0.019 m at 2.0, 1.0 and 0.6).
     pytest.importorskip("mujoco")
     from twmr import mujoco_check as mc
 
     sc = twmr.scenarios.paper().replace(friction=0.6, odometry=True)
-    run = mc.run_closed_loop(sc, twmr.LqrController(reference="inversion", slip_speed=0.3))
+    run = mc.run_closed_loop(sc, INVERSION_LQRS[name]())
     fell, rms, final = _summary(run, sc)
     assert not fell and rms <= 0.03 and final <= 0.03, (rms, final)

@@ -106,14 +106,14 @@ def test_odometry_reads_d_while_rolling():
 def test_odometry_on_a_slipping_floor_in_mujoco():
     # The MuJoCo rows of the targets: the paper scenario, 3 kg unknown, the position
     # from encoder odometry on MuJoCo's own contact at friction 0.6, the
-    # offset-free PFC with slip detection and the fused speed: it stays up,
-    # within 0.03 m RMS and at the end, and agrees with docs/faults.md's
-    # MuJoCo table within 2 mm (MuJoCo's contact solver is not bit-stable
-    # across its versions; the table was written with the one CI installs).
+    # default PFC (slip detection, the fused speed): it stays up, within
+    # 0.03 m RMS and at the end, and agrees with docs/faults.md's MuJoCo
+    # table within 2 mm (MuJoCo's contact solver is not bit-stable across
+    # its versions; the table was written with the one CI installs).
     import _docs
 
     study = _docs.study("traction")
-    name = "PFC offset_free, slip_speed=0.3, fused"
+    name = "PFC (default)"
     cell = study.mujoco_cell(study.SLIP[name], 0.6)
     assert not cell.startswith("fell"), cell
     rms, final = (float(v) for v in cell.split(" / "))
