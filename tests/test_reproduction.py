@@ -47,6 +47,7 @@ REPRODUCTION_INPUTS = [
     "n_B = 3",
     "T_CLRT = 0.2 s",
     "T_CLRT = 0.4 s",
+    "T_CLRT = 0.6 s",
     "0.2 s",
     "1.15",
     "target 0.10",
@@ -105,20 +106,48 @@ def test_unmarked_numbers_finds_a_stray_figure():
 
 def test_the_sentences_claims_hold(results):
     # The qualitative claims around the numbers: the printed preset and each
-    # of its readings fall, the default does not; (40) and (51) sit at the
-    # limit on every tick; (51) ends further from the target than (40).
+    # of its readings fall, preset="ideal" and twmr's default do not; (40) and
+    # (51) sit at the limit on every tick; (51) ends further from the target
+    # than (40).
     for key in ("pfc_printed", "pfc_printed_readings", "pfc_printed_inertia_rate", "n_h_3_alone"):
         assert results[key].fallen, key
-    assert not results["pfc"].fallen
+    assert not results["pfc"].fallen and not results["pfc_default"].fallen
     m = {k: r.metrics() for k, r in results.items()}
     assert m["paper_40"]["saturation_fraction"] == m["relay_51"]["saturation_fraction"] == 1.0
     assert m["relay_51"]["final_position_error"] > m["paper_40"]["final_position_error"]
     # "With the load known to the model the term hardly matters": the
     # inertia-rate term moves the fall by less than a fifth of what it does
     # with the load unknown.
-    v = {k: float(x) for k, x in study.prose_values(results).items() if k.endswith("fall")}
+    values = study.prose_values(results)
+    v = {k: float(x) for k, x in values.items() if k.endswith("fall")}
     unknown = abs(v["readings_fall"] - v["old_fall"])
     assert abs(v["known_ir_fall"] - v["known_fall"]) < 0.2 * unknown
+
+
+def test_the_claims_about_the_defaults_hold(results):
+    # "twmr's default tracks closer" than preset="ideal": a smaller RMS and
+    # final error, and fewer ticks at the force limit; "its slower reference
+    # trajectory gives most of the smaller RMS error": preset="ideal" at the
+    # default's T_CLRT closes more than half the gap, but ends further off
+    # than preset="ideal" (the larger static offset); "its sensing options
+    # cost little": preset="offset_free" within a tenth of the default's RMS;
+    # on the harsher variant the default ends closer than preset="ideal".
+    v = study.prose_values(results)
+    numbers = (
+        "pfc_rms default_rms ideal_slow_rms ideal_final ideal_slow_final offset_free_rms "
+        "grab_final grab_default_final"
+    )
+    f = {k: float(v[k]) for k in numbers.split()}
+    d, i = results["pfc_default"].metrics(), results["pfc"].metrics()
+    assert d["rms_position_error"] < i["rms_position_error"]
+    assert d["final_position_error"] < i["final_position_error"]
+    assert d["saturation_fraction"] < i["saturation_fraction"]
+    gap = f["pfc_rms"] - f["default_rms"]
+    assert f["pfc_rms"] - f["ideal_slow_rms"] > 0.5 * gap
+    assert f["ideal_slow_final"] > f["ideal_final"]
+    assert abs(f["offset_free_rms"] - f["default_rms"]) < 0.1 * f["default_rms"]
+    assert f["grab_default_final"] < f["grab_final"]
+    assert v["default_points"] != v["ideal_points"]
 
 
 def test_reproduce_command_writes_figures_and_tables(tmp_path):
