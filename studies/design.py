@@ -29,17 +29,20 @@ DESIGNS: dict[str, dict[str, object]] = {
     "n_h 1, n_B 2, T_CLRT 0.4 s": {"n_h": 1, "n_b": 2, "t_clrt": 0.4},
     "n_h 2, T_CLRT 0.2 s": {"t_clrt": 0.2},
     "n_h 2, T_CLRT 0.3 s": {"t_clrt": 0.3},
-    "default (n_h 2, n_B 3, T_CLRT 0.4 s, margin 1.15)": {},
-    "default without the B3 margin": {"b3_scale": 1.0},
-    "offset-free preset (n_h 2, n_B 3, T_CLRT 0.6 s, margin 1.15)": {"t_clrt": 0.6},
+    'preset="ideal", the former default (n_h 2, n_B 3, T_CLRT 0.4 s, margin 1.15)': {},
+    'preset="ideal" without the B3 margin': {"b3_scale": 1.0},
+    "twmr's default and preset=\"offset_free\" (n_h 2, n_B 3, T_CLRT 0.6 s, margin 1.15)": {
+        "t_clrt": 0.6
+    },
     "n_h 2, T_CLRT 0.6 s, weights (1, 0.1)": {"t_clrt": 0.6, "output_weights": (1.0, 0.1)},
     "n_h 2, T_CLRT 0.8 s": {"t_clrt": 0.8},
 }
 
 
-# The design that DESIGNS and the prose's named designs change: twmr's
-# defaults.
-DEFAULT_DESIGN: dict[str, Any] = {
+# The design that DESIGNS and the prose's named designs change: that of
+# preset="ideal" (twmr's default before the robot-ready one, whose design is
+# this one with T_CLRT 0.6 s and the disturbance state).
+IDEAL_DESIGN: dict[str, Any] = {
     "n_h": 2,
     "n_b": 3,
     "t_clrt": 0.4,
@@ -50,8 +53,8 @@ DEFAULT_DESIGN: dict[str, Any] = {
 
 def _one_design(params: twmr.RobotParams, o: dict[str, Any], b3_errors: Any) -> Any:
     """:func:`twmr.analysis.design_map` of the one design ``o`` (the rest of
-    :data:`DEFAULT_DESIGN` for what it leaves out) over the B3 errors."""
-    o = {**DEFAULT_DESIGN, **o}
+    :data:`IDEAL_DESIGN` for what it leaves out) over the B3 errors."""
+    o = {**IDEAL_DESIGN, **o}
     return analysis.design_map(
         params,
         n_h=(o["n_h"],),
@@ -126,24 +129,38 @@ def recommendations() -> str:
     return "\n".join(rows) + "\n"
 
 
-CANDIDATES: dict[str, dict[str, Any]] = {
-    "offset-free (T_CLRT 0.6 s, disturbance state)": {"preset": "offset_free"},
-    "offset-free, weights (1, 0.1)": {"preset": "offset_free", "output_weights": (1.0, 0.1)},
-    "default (T_CLRT 0.4 s, no integral action)": {},
-    "T_CLRT 0.6 s, no integral action": {"t_clrt": 0.6},
+# The candidates of the closed-loop check, by the short names the prose's
+# values use: twmr's default (the offset-free design with a robot's sensing
+# options), that design with the options for exact measurements, with
+# weights (1, 0.1), and the design without integral action at T_CLRT 0.4 s
+# (preset="ideal", the former default) and 0.6 s.
+CANDIDATES: dict[str, tuple[str, dict[str, Any]]] = {
+    "default": ("twmr's default (offset-free design, a robot's sensing)", {}),
+    "of": ('preset="offset_free" (T_CLRT 0.6 s, disturbance state)', {"preset": "offset_free"}),
+    "of_w01": (
+        'preset="offset_free", weights (1, 0.1)',
+        {"preset": "offset_free", "output_weights": (1.0, 0.1)},
+    ),
+    "ideal": (
+        'preset="ideal", the former default (T_CLRT 0.4 s, no integral action)',
+        {"preset": "ideal"},
+    ),
+    "ideal06": ('preset="ideal", T_CLRT 0.6 s', {"preset": "ideal", "t_clrt": 0.6}),
 }
 LEVELS = ((0.1, 0.0), (0.2, 0.0), (0.2, 10.0))  # (model error, initial pitch offset deg)
 
 
 def validation_data(n: int = 40) -> dict[str, dict[str, Any]]:
-    """The closed-loop check of :data:`CANDIDATES`, per design: the paper
-    scenario's metrics, the noisy-sensor run, and per level of
-    :data:`LEVELS` the ``(load, fallen, final error)`` of each seeded case;
-    ``best_load`` the largest load (kg, 0-12 in 0.5 kg steps) carried."""
+    """The closed-loop check of :data:`CANDIDATES`, per design (by short
+    name; ``name`` the table's): the paper scenario's metrics, the
+    noisy-sensor run, and per level of :data:`LEVELS` the ``(load, fallen,
+    final error)`` of each seeded case; ``best_load`` the largest load (kg,
+    0-12 in 0.5 kg steps) carried."""
     noisy = twmr.presets.paper().replace(encoder_counts=1024, gyro_noise=0.01, pitch_noise=0.002)
     out: dict[str, dict[str, Any]] = {}
-    for name, o in CANDIDATES.items():
+    for short, (name, o) in CANDIDATES.items():
         d: dict[str, Any] = {
+            "name": name,
             "paper": twmr.simulate(twmr.presets.paper(), twmr.PfcController(**o)).metrics(),
             "noisy": twmr.simulate(noisy, twmr.PfcController(**o)).metrics(),
             "cases": [],
@@ -164,7 +181,7 @@ def validation_data(n: int = 40) -> dict[str, dict[str, Any]]:
                 break
             best = float(load)
         d["best_load"] = best
-        out[name] = d
+        out[short] = d
     return out
 
 
@@ -174,19 +191,20 @@ def _tracked(cases: list[tuple[float, bool, float]]) -> list[bool]:
 
 def validation(data: dict[str, dict[str, Any]]) -> str:
     rows = [
-        "| design | paper: RMS / final error (m) | noisy sensors: final error (m) "
+        "| design | paper: RMS / final error (m) | noisy sensors: final error (m), saturated "
         "| tracked, model error 10 % | 20 % | 20 %, pitch offset +-10 deg | stayed up, all cases "
         "| largest load (kg, of 0-12) |",
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for name, d in data.items():
-        m, mn = d["paper"], d["noisy"]
+    for d in data.values():
+        name, m, mn = d["name"], d["paper"], d["noisy"]
         cells = [f"{sum(_tracked(c))}/{len(c)}" for c in d["cases"]]
         up = sum(not fell for c in d["cases"] for _, fell, _ in c)
         total = sum(len(c) for c in d["cases"])
         rows.append(
             f"| {name} | {m['rms_position_error']:.4f} / {m['final_position_error']:.4f} "
-            f"| {mn['final_position_error']:.3f} | {' | '.join(cells)} | {up}/{total} "
+            f"| {mn['final_position_error']:.3f}, {100 * mn['saturation_fraction']:.1f} % "
+            f"| {' | '.join(cells)} | {up}/{total} "
             f"| {d['best_load']:g} |"
         )
     return "\n".join(rows) + "\n"
@@ -251,7 +269,7 @@ def prose_values(
     lin: dict[str, dict[str, float]] = {}
     for name, o in {
         "t02": {"t_clrt": 0.2},
-        "default": {},
+        "ideal": {},
         "no_margin": {"b3_scale": 1.0},
     }.items():
         lin[name] = {**_linear_figures(params, o), "unstable_below": _unstable_below(params, o)}
@@ -263,9 +281,9 @@ def prose_values(
     speed_t = sorted({r["options"]["t_clrt"] for (_, obj), r in recs.items() if obj == "speed"})
     speed_off = [r["offset"] for (_, obj), r in recs.items() if obj == "speed"]
     printed = twmr.simulate(twmr.presets.paper(), twmr.PfcController.paper())
-    # The printed n_h = 3 and T_CLRT = 0.2 s in the plain PFC of before (no
-    # integral action, T_CLRT 0.4 s otherwise), as the sentences compare them.
-    plain = {"offset_free": "off", "t_clrt": 0.4}
+    # The printed n_h = 3 and T_CLRT = 0.2 s in preset="ideal" (no integral
+    # action, T_CLRT 0.4 s otherwise), as the sentences compare them.
+    plain = {"preset": "ideal"}
     n_h_3 = twmr.simulate(twmr.presets.paper(), twmr.PfcController(**plain, n_h=3))
     start = twmr.presets.paper().command.start  # type: ignore[attr-defined]
     t02 = twmr.simulate(
@@ -295,47 +313,58 @@ def prose_values(
         "t02_sat": f"{100 * t02['saturation_fraction']:.0f}",
         "no_margin_model": f"{lin['no_margin']['model']:+.1f}",
         "no_margin_unstable": f"{-100 * lin['no_margin']['unstable_below']:.1f}",
-        "default_unstable": f"{-100 * lin['default']['unstable_below']:.1f}",
-        "default_worst10": f"{lin['default']['worst10']:+.2f}",
+        "ideal_unstable": f"{-100 * lin['ideal']['unstable_below']:.1f}",
+        "ideal_worst10": f"{lin['ideal']['worst10']:+.2f}",
         "rec_no_load_t": f"{recs[(0.0, 'offset')]['options']['t_clrt']:.1f}",
         "rec_speed_t": " and ".join(f"{x:.1f}" for x in speed_t),
         "rec_speed_offset": f"{min(speed_off):.2f}-{max(speed_off):.2f}",
-        "rec_default_offset": f"{recs[(3.0, 'offset')]['offset']:.2f}",
+        "rec_ideal_offset": f"{recs[(3.0, 'offset')]['offset']:.2f}",
         "rec_speed_w": str(recs[(3.0, "speed")]["options"]["output_weights"]),
     }
     if data is not None:
-        dflt, w01, plain04, plain06 = (data[k] for k in CANDIDATES)
 
         def tracked(d: dict[str, Any], level: int) -> str:
             return f"{sum(_tracked(d['cases'][level]))}/{len(d['cases'][level])}"
 
+        ideal = data["ideal"]
         fails20 = [
             err
             for (_, fell, err), ok in zip(
-                plain04["cases"][1], _tracked(plain04["cases"][1]), strict=True
+                ideal["cases"][1], _tracked(ideal["cases"][1]), strict=True
             )
             if not ok and not fell
         ]
-        noisy = sorted({f"{d['noisy']['final_position_error']:.3f}" for d in data.values()})
         fell = [sum(fell for c in d["cases"] for _, fell, _ in c) for d in data.values()]
+        # The offset-free designs (the default, and preset="offset_free" with
+        # either weights): their least tracked at each level.
+        free = [data[k] for k in ("default", "of", "of_w01")]
+
+        def least(level: int) -> str:
+            return min((tracked(d, level) for d in free), key=lambda x: int(x.split("/")[0]))
+
+        def sat(short: str) -> str:
+            return f"{100 * data[short]['noisy']['saturation_fraction']:.1f}"
+
         v.update(
             {
-                "chk_d10": tracked(dflt, 0),
-                "chk_d20": tracked(dflt, 1),
-                "chk_d20p": tracked(dflt, 2),
-                "chk_p20": tracked(plain04, 1),
-                "chk_s20": tracked(plain06, 1),
-                "chk_s10": tracked(plain06, 0),
-                "chk_w20": tracked(w01, 1),
+                "chk_free_10": least(0),
+                "chk_free_20": least(1),
+                "chk_free_20p": least(2),
+                "chk_ideal_20": tracked(ideal, 1),
+                "chk_ideal06_20": tracked(data["ideal06"], 1),
+                "chk_ideal06_10": tracked(data["ideal06"], 0),
                 "chk_fail20": f"{min(fails20):.2f}-{max(fails20):.2f}" if fails20 else "none",
-                "chk_rms_default": f"{dflt['paper']['rms_position_error']:.4f}",
-                "chk_rms_plain": f"{plain04['paper']['rms_position_error']:.4f}",
-                "chk_noisy_default": f"{dflt['noisy']['final_position_error']:.4f}",
-                "chk_noisy_plain": f"{plain04['noisy']['final_position_error']:.4f}",
-                "chk_load_default": f"{dflt['best_load']:g}",
-                "chk_load_plain": f"{plain04['best_load']:g}",
+                "chk_of_rms": f"{data['of']['paper']['rms_position_error']:.4f}",
+                "chk_default_rms": f"{data['default']['paper']['rms_position_error']:.4f}",
+                "chk_ideal_rms": f"{ideal['paper']['rms_position_error']:.4f}",
+                "chk_default_noisy": f"{data['default']['noisy']['final_position_error']:.4f}",
+                "chk_ideal_noisy": f"{ideal['noisy']['final_position_error']:.4f}",
+                "chk_default_sat": sat("default"),
+                "chk_of_w01_sat": sat("of_w01"),
+                "chk_ideal_sat": sat("ideal"),
+                "chk_of_load": f"{data['of']['best_load']:g}",
+                "chk_ideal_load": f"{ideal['best_load']:g}",
                 "chk_fell": ", ".join(str(x) for x in fell),
-                "chk_noisy": noisy[0] if len(noisy) == 1 else f"{noisy[0]}-{noisy[-1]}",
             }
         )
     return v
@@ -347,8 +376,8 @@ def design_map_figure(path: Path) -> None:
         path,
         marks={
             "printed": {"n_h": 3, "n_b": 3, "t_clrt": 0.2},
-            "default": {"n_h": 2, "n_b": 3, "t_clrt": 0.4},
-            "offset-free": {"n_h": 2, "n_b": 3, "t_clrt": 0.6},
+            'preset="ideal"': {"n_h": 2, "n_b": 3, "t_clrt": 0.4},
+            "default": {"n_h": 2, "n_b": 3, "t_clrt": 0.6},
         },
     )
 

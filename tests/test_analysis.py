@@ -26,22 +26,25 @@ def test_design_map_agrees_with_the_single_design_analysis(dmap):
     assert np.isnan(dmap.radius_plant[dmap.index(1, 3, 0.4, (1.0, 1.0))])
 
 
-def test_printed_design_is_unstable_and_the_default_stable_in_the_map(dmap):
+def test_printed_design_is_unstable_and_the_others_stable_in_the_map(dmap):
     printed = dmap.index(3, 3, 0.2, (1.0, 1.0))
     assert dmap.radius_model[printed] == pytest.approx(1.0018, abs=1e-4)
     # The eigenvalue of 1.0017-1.0018 per tick is a growth of about 1.8 /s.
     assert dmap.decay_rate("model")[printed] == pytest.approx(1.8, abs=0.1)
-    default = dmap.index(2, 3, 0.4, (1.0, 1.0))
-    assert dmap.radius_plant[default] < 1 and dmap.radius_plant_no_margin[default] < 1
-    # ... but a model B3 20 % low makes the default unstable; T_CLRT = 0.6 s is not.
-    assert dmap.radius_worst[default] > 1
-    assert dmap.radius_worst[dmap.index(2, 3, 0.6, (1.0, 0.1))] < 1
+    # The design of preset="ideal" (the former default) is stable ...
+    ideal = dmap.index(2, 3, 0.4, (1.0, 1.0))
+    assert dmap.radius_plant[ideal] < 1 and dmap.radius_plant_no_margin[ideal] < 1
+    # ... but a model B3 20 % low makes it unstable; T_CLRT = 0.6 s, the
+    # design of twmr's default (either weights), is not.
+    assert dmap.radius_worst[ideal] > 1
+    for w in ((1.0, 1.0), (1.0, 0.1)):
+        assert dmap.radius_worst[dmap.index(2, 3, 0.6, w)] < 1, w
     # The worst case includes the nominal one.
     ok = ~np.isnan(dmap.radius_worst)
     assert np.all(dmap.radius_worst[ok] >= dmap.radius_plant[ok])
 
 
-def test_recommendation_for_the_paper_load_is_the_default():
+def test_recommendation_for_the_paper_load_is_the_ideal_preset():
     # Without integral action the rule takes the smallest static offset over
     # the designs robust to B3 errors of +-10 %: the design of
     # preset="ideal" (twmr's default before the robot-ready one).
@@ -55,11 +58,11 @@ def test_recommendation_for_the_paper_load_is_the_default():
     }
     assert rec["worst_decay_rate"] <= -1.0 and rec["decay_rate"] <= rec["worst_decay_rate"]
     # ... which is what PfcController(preset="ideal") builds.
-    default, chosen = (
+    ideal, chosen = (
         twmr.PfcController(twmr.RobotParams(), preset="ideal"),
         twmr.PfcController(twmr.RobotParams(), preset="ideal", **rec["options"]),
     )
-    np.testing.assert_array_equal(default.gains()["kx"], chosen.gains()["kx"])
+    np.testing.assert_array_equal(ideal.gains()["kx"], chosen.gains()["kx"])
     # With the disturbance state (offset_free=True) the offset is gone
     # for every design, so the rule asks for robustness to B3 errors of
     # +-20 % and takes the fastest: the slower reference trajectory of

@@ -107,10 +107,7 @@ def test_design_doc_sentences_quote_a_fresh_run(fresh):
 def test_design_doc_claims_hold(fresh):
     # The qualitative claims around the numbers. The printed family (n_h 3,
     # n_B 3, unit weights) is unstable for every T_CLRT; the stable n_h = 3
-    # designs are slower than the design without margin; the default (the
-    # first candidate, with the disturbance state) has the most tracked cases
-    # at 20 % model error and all of them at 10 %, and tracks the paper
-    # scenario closer than the default before it.
+    # designs are slower than the design without margin.
     import numpy as np
 
     params, data, values = fresh
@@ -118,8 +115,59 @@ def test_design_doc_claims_hold(fresh):
     i, j, w = dm.n_h.index(3), dm.n_b.index(3), dm.output_weights.index((1.0, 1.0))
     assert np.all(dm.radius_model[i, j, :, w] > 1.0)
     assert float(values["n_h_3_best"]) > float(values["no_margin_model"])
-    tracked = [sum(design_study._tracked(d["cases"][1])) for d in data.values()]
-    assert tracked[0] == max(tracked)
-    assert values["chk_d10"] == "40/40"
-    assert float(values["chk_rms_default"]) < float(values["chk_rms_plain"])
-    assert float(values["chk_load_default"]) >= float(values["chk_load_plain"])
+
+
+def test_design_doc_claims_about_the_candidates_hold(fresh):
+    # The closed-loop check: every offset-free design tracks at least as many
+    # cases as preset="ideal" at each level, and all of them at 10 %;
+    # preset="ideal"'s misses at 20 % are offsets, not falls; T_CLRT 0.6 s
+    # without integral action tracks fewer than 0.4 s at 20 % (the larger
+    # offset); the offset-free design tracks the paper scenario closer and
+    # carries at least as much; with noisy sensors the default ends closer
+    # and saturates less than preset="ideal", and weights (1, 1) saturate
+    # less than (1, 0.1); nothing falls.
+    _, data, values = fresh
+    n = design_study._tracked
+    for level in range(3):
+        ideal = sum(n(data["ideal"]["cases"][level]))
+        for k in ("default", "of", "of_w01"):
+            assert sum(n(data[k]["cases"][level])) >= ideal, (k, level)
+            assert level > 0 or all(n(data[k]["cases"][level])), k
+    fails = [c for c, ok in zip(data["ideal"]["cases"][1], n(data["ideal"]["cases"][1])) if not ok]
+    assert fails and not any(fell for _, fell, _ in fails)
+    assert sum(n(data["ideal06"]["cases"][1])) < sum(n(data["ideal"]["cases"][1]))
+    numbers = "of_rms default_rms ideal_rms of_load ideal_load default_noisy ideal_noisy"
+    f = {f"chk_{k}": float(values[f"chk_{k}"]) for k in numbers.split()}
+    f.update(
+        {f"chk_{k}_sat": float(values[f"chk_{k}_sat"]) for k in ("default", "ideal", "of_w01")}
+    )
+    assert f["chk_of_rms"] < f["chk_ideal_rms"] and f["chk_default_rms"] < f["chk_ideal_rms"]
+    assert f["chk_of_load"] >= f["chk_ideal_load"]
+    assert f["chk_default_noisy"] < f["chk_ideal_noisy"]
+    assert f["chk_default_sat"] < f["chk_ideal_sat"]
+    assert data["of"]["noisy"]["saturation_fraction"] < f["chk_of_w01_sat"] / 100
+    assert set(values["chk_fell"].split(", ")) == {"0"}
+
+
+def test_design_doc_claims_about_the_defaults_hold():
+    # "twmr's default and preset="offset_free" are that design with weights
+    # (1, 1)": the rule with the disturbance state, but for the weights; and
+    # the rule without it gives options that do not name offset_free, so the
+    # controller's default (the disturbance state) is added unless
+    # offset_free="off" is given with them. preset="ideal" is the rule's
+    # design without integral action.
+    from twmr._core import option_values
+
+    free = twmr.analysis.recommend_design(load_mass=3.0, offset_free=True)["options"]
+    rec = twmr.analysis.recommend_design(load_mass=3.0)["options"]
+    for preset in ("default", "offset_free"):
+        o = option_values("pfc", {"preset": preset})
+        assert {k: o[k] for k in free if k != "output_weights"} == {
+            k: v for k, v in free.items() if k != "output_weights"
+        }, preset
+        assert tuple(o["output_weights"]) == (1.0, 1.0)
+    assert "offset_free" not in rec
+    assert option_values("pfc", rec)["offset_free"] == "disturbance"
+    ideal = option_values("pfc", {"preset": "ideal"})
+    assert {k: ideal[k] for k in rec} == {k: v for k, v in rec.items()}
+    assert ideal["offset_free"] == "off"
