@@ -31,7 +31,7 @@ DESIGNS: dict[str, dict[str, object]] = {
     "n_h 2, T_CLRT 0.3 s": {"t_clrt": 0.3},
     'preset="ideal", the former default (n_h 2, n_B 3, T_CLRT 0.4 s, margin 1.15)': {},
     'preset="ideal" without the B3 margin': {"b3_scale": 1.0},
-    "twmr's default and preset=\"offset_free\" (n_h 2, n_B 3, T_CLRT 0.6 s, margin 1.15)": {
+    'twmr\'s default and preset="offset_free" (n_h 2, n_B 3, T_CLRT 0.6 s, margin 1.15)': {
         "t_clrt": 0.6
     },
     "n_h 2, T_CLRT 0.6 s, weights (1, 0.1)": {"t_clrt": 0.6, "output_weights": (1.0, 0.1)},

@@ -133,7 +133,8 @@ def test_design_doc_claims_about_the_candidates_hold(fresh):
         for k in ("default", "of", "of_w01"):
             assert sum(n(data[k]["cases"][level])) >= ideal, (k, level)
             assert level > 0 or all(n(data[k]["cases"][level])), k
-    fails = [c for c, ok in zip(data["ideal"]["cases"][1], n(data["ideal"]["cases"][1])) if not ok]
+    cases = data["ideal"]["cases"][1]
+    fails = [c for c, ok in zip(cases, n(cases), strict=True) if not ok]
     assert fails and not any(fell for _, fell, _ in fails)
     assert sum(n(data["ideal06"]["cases"][1])) < sum(n(data["ideal"]["cases"][1]))
     numbers = "of_rms default_rms ideal_rms of_load ideal_load default_noisy ideal_noisy"
