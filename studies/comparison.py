@@ -26,12 +26,15 @@ from studies import Part  # noqa: E402
 
 # The offset-free PFC: ways of adding integral action to the PFC,
 # each on the same robustness grid as the controllers. Options of
-# twmr.PfcController; preset="offset_free" is the default with
-# offset_free="disturbance" (tau 2 s) and T_CLRT 0.6 s.
+# twmr.PfcController; preset="offset_free" is the design of twmr's default
+# (offset_free="disturbance", tau 2 s, T_CLRT 0.6 s) with the sensing
+# options for exact measurements, preset="ideal" the former default (no
+# integral action, T_CLRT 0.4 s), so that only the integral action differs.
 OF = {"preset": "offset_free"}
+IDEAL = {"preset": "ideal"}
 PFC_VARIANTS: dict[str, dict[str, object]] = {
-    "default: no integral action, T_CLRT 0.4 s": {},
-    "no integral action, T_CLRT 0.6 s": {"t_clrt": 0.6},
+    'preset="ideal" (former default): no integral action, T_CLRT 0.4 s': IDEAL,
+    "no integral action, T_CLRT 0.6 s": {**IDEAL, "t_clrt": 0.6},
     "disturbance, tau 1 s, T_CLRT 0.4 s": {**OF, "t_clrt": 0.4, "offset_time_constant": 1.0},
     "disturbance, tau 3 s, T_CLRT 0.4 s": {**OF, "t_clrt": 0.4, "offset_time_constant": 3.0},
     "disturbance at rest, tau 3 s, T_CLRT 0.4 s": {
@@ -55,14 +58,19 @@ PFC_VARIANTS: dict[str, dict[str, object]] = {
     "position integral, tau 2 s": {**OF, "offset_free": "position_integral"},
     "disturbance, tau 2 s, B3 margin 1.3": {**OF, "b3_scale": 1.3},
 }
+# Each kind's default (robot-ready, docs/defaults.md) beside its former
+# default (preset="ideal", for exact measurements), the offset-free PFC with
+# exact sensing (the default's design), and the cascade as printed and tuned.
 CONTROLLERS: dict[str, Callable[[twmr.RobotParams], Any]] = {
-    "PFC": twmr.PfcController,
+    "PFC (default)": twmr.PfcController,
+    "PFC ideal (former default)": lambda model: twmr.PfcController(model, preset="ideal"),
     "PFC offset-free": lambda model: twmr.PfcController(model, preset="offset_free"),
     "cascade": twmr.CascadeController,
     "cascade tuned": lambda model: twmr.CascadeController(model, preset="tuned"),
-    "LQR": twmr.LqrController,
-    "LQR inversion": lambda model: twmr.LqrController(model, reference="inversion"),
-    "MPC": twmr.MpcController,
+    "LQR (default)": twmr.LqrController,
+    "LQR ideal (former default)": lambda model: twmr.LqrController(model, preset="ideal"),
+    "MPC (default)": twmr.MpcController,
+    "MPC ideal (former default)": lambda model: twmr.MpcController(model, preset="ideal"),
 }
 LOADS = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0)
 ERRORS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5)
@@ -155,7 +163,7 @@ def figure(runs: dict[str, twmr.SimResult], path: str) -> None:
     )
     for ax in axes:
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, ncol=4, loc="upper right")
+        ax.legend(fontsize=7, ncol=3, loc="upper right")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -227,21 +235,29 @@ def robustness_map(path: str | None) -> str:
 
 
 def _map_figure(grid: dict[str, np.ndarray], path: str) -> None:
-    fig, axes = plt.subplots(1, len(grid), figsize=(4 * len(grid), 3.4), sharey=True)
-    for ax, (name, g) in zip(axes, grid.items(), strict=True):
+    cols = 3
+    rows = -(-len(grid) // cols)
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(4 * cols, 3.2 * rows), sharex=True, sharey=True, squeeze=False
+    )
+    for ax, (name, g) in zip(axes.flat, grid.items(), strict=False):
         im = ax.imshow(g, origin="lower", vmin=0, vmax=1, cmap="RdYlGn", aspect="auto")
         ax.set_xticks(range(len(LOADS)), [f"{v:g}" for v in LOADS])
         ax.set_yticks(range(len(ERRORS)), [f"{100 * v:.0f}" for v in ERRORS])
-        ax.set_xlabel("load mass (kg)")
-        ax.set_title(f"{name}: {100 * g.mean():.0f} % of cases")
+        ax.set_title(f"{name}: {100 * g.mean():.0f} % of cases", fontsize=10)
         for (a, b), v in np.ndenumerate(g):
             ax.text(b, a, f"{v:.2f}", ha="center", va="center", fontsize=7)
-    axes[0].set_ylabel("model error bound (%)")
+    for ax in axes.flat[len(grid) :]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("load mass (kg)")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("model error bound (%)")
     fig.suptitle(
         f"Paper scenario, load unknown to the model, every model field off by up to the bound; "
         f"{SEEDS} seeded models per cell"
     )
-    fig.colorbar(im, ax=axes, shrink=0.8, label="success (no fall, final error <= 0.05 m)")
+    fig.colorbar(im, ax=axes, shrink=0.6, label="success (no fall, final error <= 0.05 m)")
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
 

@@ -1,10 +1,12 @@
 """Reliability: stability over model error, load and pushes; faults survived;
-the output contract from Python; thread safety. Figures in docs/reliability.md
-(scripts/reliability_study.py)."""
+the output contract from Python; thread safety; docs/reliability.md's claims
+(its tables and numbers: ``python -m studies --write reliability``)."""
 
 import concurrent.futures
 import math
+from pathlib import Path
 
+import _docs
 import numpy as np
 import pytest
 from hypothesis import given
@@ -29,9 +31,9 @@ def test_default_pfc_is_robust_to_load_model_error_and_pushes(load, errors, impu
     # a load of 0-5 kg its model does not contain, every mass, length and
     # inertia of the model wrong by up to 10 percent, and a push of up to
     # 5 N s during the motion. The default PFC must not fall and must end
-    # within 0.05 m of the target. (With 20 percent error or a +-10 degree
-    # initial pitch offset it fails in some cases; docs/reliability.md gives
-    # the measured boundary.)
+    # within 0.05 m of the target. (docs/reliability.md's seeded cases go
+    # further, to 20 percent and +-10 degrees of initial pitch offset, where
+    # preset="ideal", without integral action, misses some.)
     truth = twmr.RobotParams(load_mass=load)
     sc = twmr.scenarios.paper(load_mass=load).replace(
         events=(twmr.Push(time=push_time, force=impulse / 0.1, duration=0.1),)
@@ -51,10 +53,12 @@ SURVIVED = {
 }
 
 
+@pytest.mark.parametrize("preset", ["default", "ideal"])
 @pytest.mark.parametrize("name", list(SURVIVED))
-def test_faults_the_default_pfc_survives(name):
+def test_faults_both_pfcs_survive(name, preset):
     r = twmr.simulate(
-        twmr.scenarios.paper().replace(events=(SURVIVED[name],)), twmr.PfcController()
+        twmr.scenarios.paper().replace(events=(SURVIVED[name],)),
+        twmr.PfcController(preset=preset),
     )
     assert not r.fallen, r
     assert np.all(np.isfinite(r.tau)) and np.all(np.abs(r.tau[:, :2]) <= 1.25)
@@ -147,3 +151,70 @@ def test_threads_give_bit_identical_results():
     for r in results:
         assert r.state.tobytes() == serial.state.tobytes()
         assert r.tau.tobytes() == serial.tau.tobytes()
+
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "reliability.md"
+reliability_study = _docs.study("reliability")
+markers = _docs.markers
+
+
+def _rows(table):
+    return [[c.strip() for c in line.strip("|").split("|")] for line in table.splitlines()[2:]]
+
+
+def _n(cell):
+    return int(cell.split("/")[0])
+
+
+def test_reliability_doc_faults_and_loads_are_a_fresh_run():
+    # The cheaper parts of the study (the grid and the ablations are checked
+    # by `python -m studies --check reliability`): every text they write is
+    # the page's.
+    doc = markers.read(DOC)
+    for part in reliability_study.PARTS:
+        if part.name in ("faults", "largest"):
+            for key, value in part.make(None).items():
+                assert doc[f"reliability.{key}"] == markers.block_text(value), key
+
+
+def test_reliability_doc_claims_hold():
+    # The claims of the page about its own tables. The default tracks every
+    # case of the grid, preset="ideal" every one at 10 % model error with
+    # offsets up to 5 degrees, no PFC case falls, the cascade tracks none
+    # and stays up in all; each change undone costs preset="ideal" cases at
+    # its level and the default none.
+    doc = markers.read(DOC)
+    grid = {(r[0], r[1], r[2]): (_n(r[3]), _n(r[4])) for r in _rows(doc["reliability.grid"])}
+    n = reliability_study.N
+    for (name, err, pitch), (ok, up) in grid.items():
+        if name == "PFC (default)":
+            assert ok == n, (err, pitch)
+        elif name.startswith("PFC ideal"):
+            assert ok == n or (err, pitch) not in {
+                (e, p) for e in ("+-0 %", "+-10 %") for p in ("+-0 deg", "+-5 deg")
+            }
+        else:
+            assert ok == 0 and up == n, (name, err, pitch)
+        assert up == n, (name, err, pitch)
+    for label, err, pitch, default, ideal in _rows(doc["reliability.ablations"]):
+        assert _n(default) == n, label
+        assert _n(ideal) < grid["PFC ideal (former default)", err, pitch][0], label
+    # Faults: both PFCs survive every fault but the 200 ms freeze, at which
+    # every controller falls; the default ends closer than preset="ideal"
+    # after a load change mid-run.
+    faults = {r[0]: r[1:] for r in _rows(doc["reliability.faults"])}
+    for fault, cells in faults.items():
+        fell = [c.startswith("falls") for c in cells]
+        assert fell == [fault == "sensor freeze, 200 ms"] * 3, fault
+    for change in ("drop", "grab"):
+        assert float(doc[f"reliability.{change}_default"]) < float(
+            doc[f"reliability.{change}_ideal"]
+        )
+    # Pushes: the cascade absorbs larger ones than either PFC, the default
+    # larger than preset="ideal" (the shares of the cascade's impulse).
+    largest = {r[0]: [float(x) for x in r[1:]] for r in _rows(doc["reliability.largest"])}
+    for name in ("PFC (default)", "PFC ideal (former default)"):
+        assert all(p < c for p, c in zip(largest[name][2:], largest["cascade"][2:], strict=True))
+    lo_default = float(doc["reliability.push_default"].split("-")[0])
+    hi_ideal = float(doc["reliability.push_ideal"].split("-")[1])
+    assert lo_default > hi_ideal
