@@ -61,16 +61,16 @@ PFC_VARIANTS: dict[str, dict[str, object]] = {
 # Each kind's default (robot-ready, docs/defaults.md) beside its former
 # default (preset="ideal", for exact measurements), the offset-free PFC with
 # exact sensing (the default's design), and the cascade as printed and tuned.
-CONTROLLERS: dict[str, Callable[[twmr.RobotParams], Any]] = {
+CONTROLLERS: dict[str, Callable[..., Any]] = {
     "PFC (default)": twmr.PfcController,
-    "PFC ideal (former default)": lambda model: twmr.PfcController(model, preset="ideal"),
-    "PFC offset-free": lambda model: twmr.PfcController(model, preset="offset_free"),
+    "PFC ideal (former default)": lambda model, **o: twmr.PfcController(model, preset="ideal", **o),
+    "PFC offset-free": lambda model, **o: twmr.PfcController(model, preset="offset_free", **o),
     "cascade": twmr.CascadeController,
-    "cascade tuned": lambda model: twmr.CascadeController(model, preset="tuned"),
+    "cascade tuned": lambda model, **o: twmr.CascadeController(model, preset="tuned", **o),
     "LQR (default)": twmr.LqrController,
-    "LQR ideal (former default)": lambda model: twmr.LqrController(model, preset="ideal"),
+    "LQR ideal (former default)": lambda model, **o: twmr.LqrController(model, preset="ideal", **o),
     "MPC (default)": twmr.MpcController,
-    "MPC ideal (former default)": lambda model: twmr.MpcController(model, preset="ideal"),
+    "MPC ideal (former default)": lambda model, **o: twmr.MpcController(model, preset="ideal", **o),
 }
 LOADS = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0)
 ERRORS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5)
@@ -97,18 +97,39 @@ def model_for(sc: twmr.Scenario) -> twmr.RobotParams:
     return sc.params.replace(load_mass=0.0)
 
 
-def table() -> tuple[str, dict[str, twmr.SimResult]]:
+# The controllers by the short names of the prose's values.
+TAGS = {
+    "pfc": "PFC (default)",
+    "pfc_ideal": "PFC ideal (former default)",
+    "of": "PFC offset-free",
+    "cascade": "cascade",
+    "tuned": "cascade tuned",
+    "lqr": "LQR (default)",
+    "lqr_ideal": "LQR ideal (former default)",
+    "mpc": "MPC (default)",
+    "mpc_ideal": "MPC ideal (former default)",
+}
+DEFAULTS = ("pfc", "lqr", "mpc")
+PAPER, GRAB, NOISY, PUSH, LIMIT = (
+    "paper (3 kg unknown, 1 s hold)",
+    "load grabbed at t = 0",
+    "sensor noise (1024-count encoders, gyro 0.01 rad/s)",
+    "push 15 N s at 8 s",
+    "torque limit 0.1 N m",
+)
+
+
+def table() -> tuple[str, dict[str, dict[str, twmr.SimResult]]]:
+    """The scenarios table and its runs, by scenario and controller."""
     rows = [
         "| scenario | controller | RMS error (m) | max error (m) | final error (m) "
         "| pitch (deg) | max wheel torque (N m) | saturated | fell at (s) |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
-    paper_runs: dict[str, twmr.SimResult] = {}
-    for i, (sname, sc) in enumerate(scenarios().items()):
+    runs: dict[str, dict[str, twmr.SimResult]] = {}
+    for sname, sc in scenarios().items():
         for cname, ctor in CONTROLLERS.items():
-            r = twmr.simulate(sc, ctor(model_for(sc)))
-            if i == 0:
-                paper_runs[cname] = r
+            r = runs.setdefault(sname, {})[cname] = twmr.simulate(sc, ctor(model_for(sc)))
             m = r.metrics()
             fell = f"{r.fall_time:.2f}" if r.fallen else "-"
             rows.append(
@@ -118,10 +139,88 @@ def table() -> tuple[str, dict[str, twmr.SimResult]]:
                 f"| {m['max_abs_wheel_torque']:.3f} | {100 * m['saturation_fraction']:.1f} % "
                 f"| {fell} |"
             )
-    return "\n".join(rows) + "\n", paper_runs
+    return "\n".join(rows) + "\n", runs
 
 
-def compute_times(runs: dict[str, twmr.SimResult], rounds: int = 5) -> str:
+def scenario_values(runs: dict[str, dict[str, twmr.SimResult]]) -> dict[str, str]:
+    """The numbers the sentences of docs/comparison.md quote from the
+    scenarios (and the runs beside them they name: the torque limit without
+    shaping, the MPC's other horizon and solver, the LQR's other cost)."""
+    m = {s: {t: runs[s][n].metrics() for t, n in TAGS.items()} for s in runs}
+
+    def f(scenario: str, tag: str, key: str, fmt: str = ".4f") -> str:
+        return format(m[scenario][tag][key], fmt)
+
+    def most(scenario: str, tags: tuple[str, ...], key: str, fmt: str = ".4f") -> str:
+        return format(max(m[scenario][t][key] for t in tags), fmt)
+
+    def pct(x: float) -> str:
+        return f"{100 * x:.1f}"
+
+    v: dict[str, str] = {}
+    for tag in ("pfc", "pfc_ideal", "of", "lqr", "lqr_ideal", "mpc"):
+        v[f"rms_{tag}"] = f(PAPER, tag, "rms_position_error")
+        if tag != "of":
+            v[f"max_{tag}"] = f(PAPER, tag, "max_position_error", ".3f")
+    for tag in ("lqr", "mpc"):
+        v[f"tau_{tag}"] = f(PAPER, tag, "max_abs_wheel_torque", ".2f")
+        p = m[PAPER][tag]
+        v[f"pitch_{tag}"] = f"{p['pitch_min_deg']:.1f} to {p['pitch_max_deg']:.1f}"
+    limit = runs[PAPER][TAGS["pfc"]].scenario.params.wheel_torque_limit
+    v["tau_share"] = (
+        f"{100 * float(most(PAPER, ('lqr', 'mpc'), 'max_abs_wheel_torque', 'g')) / limit:.0f}"
+    )
+    v["grab_defaults"] = most(GRAB, (*DEFAULTS, "of"), "final_position_error")
+    v["grab_pfc_ideal"] = f(GRAB, "pfc_ideal", "final_position_error", ".3f")
+    v["grab_tuned"] = f(GRAB, "tuned", "final_position_error", ".2f")
+    pushed = [m[PUSH][t]["final_position_error"] for t in DEFAULTS]
+    v["push_defaults"] = f"{min(pushed):.2f}-{max(pushed):.2f}"
+    v["push_slip"] = ", ".join(
+        t.split()[0] for t in (TAGS[k] for k in DEFAULTS) if runs[PUSH][t].status["wheel_slip"]
+    )
+    v["push_ideal"] = most(
+        PUSH, ("pfc_ideal", "of", "lqr_ideal", "mpc_ideal"), "final_position_error"
+    )
+    v["push_tuned"] = f(PUSH, "tuned", "final_position_error", ".3f")
+    v["push_cascade"] = f(PUSH, "cascade", "final_position_error", ".1f")
+    best = min(
+        (t for t in TAGS if t not in ("cascade", "tuned")),
+        key=lambda t: m[PUSH][t]["rms_position_error"],
+    )
+    v["push_best"] = TAGS[best]
+    v["push_best_rms"] = f(PUSH, best, "rms_position_error", ".3f")
+    for tag in ("pfc", "pfc_ideal", "lqr", "mpc"):
+        v[f"noisy_{tag}"] = f(NOISY, tag, "final_position_error")
+    v["noisy_sat_ideal"] = pct(m[NOISY]["pfc_ideal"]["saturation_fraction"])
+    v["noisy_sat_defaults"] = pct(max(m[NOISY][t]["saturation_fraction"] for t in DEFAULTS))
+    # The torque limit: shaping's acceleration, and who falls without it.
+    sc = scenarios()[LIMIT]
+    shaped = runs[LIMIT][TAGS["pfc"]].shaping
+    v["limit_accel"] = f"{shaped['accel_limit']:.2f}"
+    unshaped = {
+        n: twmr.simulate(sc, ctor(model_for(sc), shaping=False)) for n, ctor in CONTROLLERS.items()
+    }
+    fell = [f"{n} at {r.fall_time:.2f} s" for n, r in unshaped.items() if r.fallen]
+    v["unshaped_fell"] = ", ".join(fell) if fell else "none"
+    v["unshaped_up"] = ", ".join(n for n, r in unshaped.items() if not r.fallen) or "none"
+    # The MPC's other horizon and solver, the LQR's other cost, on the paper scenario.
+    paper = scenarios()[PAPER]
+    model = model_for(paper)
+    mpc = m[PAPER]["mpc"]["rms_position_error"]
+    long = twmr.simulate(paper, twmr.MpcController(model, horizon=20, block=25)).metrics()
+    clarabel = twmr.simulate(paper, twmr.MpcController(model, solver="clarabel")).metrics()
+    v["mpc_20x25_rms"] = f"{long['rms_position_error']:.4f}"
+    v["clarabel_diff"] = f"{abs(clarabel['rms_position_error'] - mpc):.0e}"
+    noisy = scenarios()[NOISY]
+    for sname, key in ((paper, "lqr_q10"), (noisy, "lqr_q10_noisy")):
+        r = twmr.simulate(sname, twmr.LqrController(model, q_position=1e4)).metrics()
+        v[key] = f"{r['rms_position_error']:.4f}"
+    v["noisy_lqr_rms"] = f(NOISY, "lqr", "rms_position_error")
+    return v
+
+
+def compute_times(runs: dict[str, twmr.SimResult], rounds: int = 5) -> tuple[str, dict[str, float]]:
+    """The table of tick times and the medians (us) by controller."""
     # Side by side: each round replays every controller's own paper run once,
     # in turn, so machine load affects all alike; median and 99th percentile
     # over all ticks of all rounds.
@@ -134,13 +233,15 @@ def compute_times(runs: dict[str, twmr.SimResult], rounds: int = 5) -> str:
         "| controller | median (us) | 99th percentile (us) | max (us) | ticks timed |",
         "| --- | --- | --- | --- | --- |",
     ]
+    medians = {}
     for name, s in samples.items():
         ns = np.concatenate(s) / 1e3
+        medians[name] = float(np.median(ns))
         rows.append(
             f"| {name} | {np.median(ns):.2f} | {np.percentile(ns, 99):.2f} "
             f"| {ns.max():.0f} | {len(ns)} |"
         )
-    return "\n".join(rows) + "\n"
+    return "\n".join(rows) + "\n", medians
 
 
 def figure(runs: dict[str, twmr.SimResult], path: str) -> None:
@@ -184,29 +285,46 @@ def robustness_cases() -> Iterator[tuple[int, int, int, twmr.Scenario, twmr.Robo
                 yield i, j, seed, twmr.presets.paper(load_mass=load), model
 
 
+# A case of the map a controller missed: its model error, load and seed,
+# whether it fell, and whether slip detection flagged a slip.
+Failure = tuple[float, float, int, bool, bool]
+
+
 def robustness_grid(
-    controllers: dict[str, Callable[[twmr.RobotParams], Any]],
+    controllers: dict[str, Callable[..., Any]],
+    failed: dict[str, list[Failure]] | None = None,
 ) -> dict[str, np.ndarray]:
     """Success (no fall, final error <= 0.05 m) over model error (rows) and
     load mass (columns), SEEDS random models per cell, the same models for
-    every controller."""
+    every controller; the cases missed into ``failed`` (by controller)."""
     grid = {name: np.zeros((len(ERRORS), len(LOADS))) for name in controllers}
-    for i, j, _, sc, model in robustness_cases():
+    for i, j, seed, sc, model in robustness_cases():
         for name, ctor in controllers.items():
             r = twmr.simulate(sc, ctor(model))
             ok = (not r.fallen) and r.metrics()["final_position_error"] <= 0.05
             grid[name][i, j] += ok / SEEDS
+            if not ok and failed is not None:
+                miss = (ERRORS[i], LOADS[j], seed, r.fallen, bool(r.status["wheel_slip"]))
+                failed.setdefault(name, []).append(miss)
     return grid
 
 
-def variant_map() -> str:
+def _cells(failures: list[Failure]) -> str:
+    """The cells of these cases: ``+-40 %, 5 kg; +-50 %, 4 kg``."""
+    cells = sorted({(e, m) for e, m, *_ in failures})
+    return "; ".join(f"+-{100 * e:.0f} %, {m:g} kg" for e, m in cells) or "none"
+
+
+def variant_map() -> dict[str, str]:
     """The PFC variants of PFC_VARIANTS on the robustness grid, with the paper
-    scenario's RMS and final errors and the cases that failed."""
+    scenario's RMS and final errors and the cases that failed; and the
+    numbers the sentences quote from it."""
     ctors = {
         name: (lambda model, o=o: twmr.PfcController(model, **o))
         for name, o in PFC_VARIANTS.items()
     }
-    grid = robustness_grid(ctors)
+    misses: dict[str, list[Failure]] = {}
+    grid = robustness_grid(ctors, misses)
     paper = twmr.scenarios.paper()
     rows = [
         "| PFC variant | paper: RMS / final error (m) | "
@@ -222,16 +340,61 @@ def variant_map() -> str:
             f"| {name} | {m['rms_position_error']:.4f} / {m['final_position_error']:.4f} "
             f"| {cells} | {100 * g.mean():.1f} % | {failed} of {g.size * SEEDS} |"
         )
-    return "\n".join(rows) + "\n"
+    names = list(PFC_VARIANTS)
+
+    def share(k: int) -> str:
+        return f"{100 * grid[names[k]].mean():.1f}"
+
+    # The case preset="offset_free" misses: how many variants fall in it.
+    preset = "disturbance, tau 2 s (preset offset_free)"
+    missed = {(e, m, seed) for e, m, seed, *_ in misses.get(preset, [])}
+    fell = sum(any(f[3] and f[:3] in missed for f in misses.get(n, [])) for n in names)
+    twenty = ERRORS.index(0.2)
+    return {
+        "variants": "\n".join(rows) + "\n",
+        "v_ideal_all": share(0),
+        "v_ideal06_all": share(1),
+        "v_ideal_loss20": f"{100 * (1 - grid[names[0]][twenty].mean()):.0f}",
+        "v_tau1_04": share(2),
+        "v_tau3_04": share(3),
+        "v_tau1": share(names.index("disturbance, tau 1 s")),
+        "v_tau2": share(names.index(preset)),
+        "v_tau3": share(names.index("disturbance, tau 3 s")),
+        "v_tau5": share(names.index("disturbance, tau 5 s")),
+        "v_rest": share(names.index("disturbance at rest, tau 2 s")),
+        "v_pi": share(names.index("position integral, tau 2 s")),
+        "v_common_fell": str(fell),
+        "v_n": str(len(names)),
+    }
 
 
-def robustness_map(path: str | None) -> str:
+def robustness_map(path: str | None) -> dict[str, str]:
     """The robustness grid of the controllers, as a table (and a figure at
-    ``path``)."""
-    grid = robustness_grid(CONTROLLERS)
+    ``path``), and the numbers the sentences quote from it."""
+    failed: dict[str, list[Failure]] = {}
+    grid = robustness_grid(CONTROLLERS, failed)
     if path is not None:
         _map_figure(grid, path)
-    return _map_table(grid)
+    g = {k: grid[n] for k, n in TAGS.items()}
+
+    def share(tag: str) -> str:
+        return f"{100 * g[tag].mean():.0f}"
+
+    far = [100 * g["pfc_ideal"][i].mean() for i, e in enumerate(ERRORS) if e >= 0.2 - 1e-9]
+    defaults = [f for t in DEFAULTS for f in failed.get(TAGS[t], [])]
+    return {
+        "robustness": _map_table(grid),
+        **{f"r_{t}_all": share(t) for t in ("pfc_ideal", "lqr_ideal", "mpc_ideal", "of")},
+        "r_defaults_all": ", ".join(f"{share(t)} %" for t in DEFAULTS[:-1])
+        + f" and {share(DEFAULTS[-1])} %",
+        "r_pfc_ideal_far": f"{min(far):.0f}-{max(far):.0f}",
+        "r_defaults_cells": _cells(defaults),
+        "r_defaults_slip": f"{sum(f[4] for f in defaults)} of their {len(defaults)}",
+        "r_of_cells": _cells(failed.get(TAGS["of"], [])),
+        "r_cascade_all": share("cascade"),
+        "r_tuned_0": f"{100 * g['tuned'][0].mean():.0f}",
+        "r_tuned_all": share("tuned"),
+    }
 
 
 def _map_figure(grid: dict[str, np.ndarray], path: str) -> None:
@@ -279,19 +442,38 @@ def _map_table(grid: dict[str, np.ndarray]) -> str:
 def _scenarios(figures: Path | None) -> dict[str, str]:
     rows, runs = table()
     if figures is not None:
-        figure(runs, str(figures / "comparison.png"))
-    return {"scenarios": rows, "compute-times": compute_times(runs)}
+        figure(runs[PAPER], str(figures / "comparison.png"))
+    times, medians = compute_times(runs[PAPER])
+    t = {k: medians[n] for k, n in TAGS.items()}
+    cheap = ("pfc", "pfc_ideal", "of", "lqr", "lqr_ideal", "cascade", "tuned")
+    fastest, slowest = min(t[k] for k in cheap), max(t[k] for k in cheap)
+    return {
+        "scenarios": rows,
+        "compute-times": times,
+        **{f"s_{k}": x for k, x in scenario_values(runs).items()},
+        # The machine's, not compared by --check (TIMES).
+        "t_others": f"{fastest:.2f}-{slowest:.2f} us",
+        "t_mpc": f"{t['mpc']:.2f} us",
+        "t_ratio": f"{t['mpc'] / t['pfc']:.0f} times",
+    }
 
 
 def _robustness(figures: Path | None) -> dict[str, str]:
     path = figures / "robustness_map.png" if figures is not None else None
-    return {"robustness": robustness_map(None if path is None else str(path))}
+    return robustness_map(None if path is None else str(path))
 
 
-# The compute time table's median, 99th percentile and maximum: the machine's.
-TIMES = r"(?m)\| [0-9.]+ \| [0-9.]+ \| [0-9]+ \| (?=[0-9]+ \|$)"
+# The compute time table's median, 99th percentile and maximum, and the
+# figures the sentences quote from it: the machine's.
+TIMES = r"(?m)\| [0-9.]+ \| [0-9.]+ \| [0-9]+ \| (?=[0-9]+ \|$)|^[0-9.-]+ (us|times)$"
 PARTS = (
-    Part("scenarios", _scenarios, ("scenarios", "compute-times"), seconds=3, volatile=TIMES),
-    Part("robustness", _robustness, ("robustness",), seconds=25),
-    Part("variants", lambda _f: {"variants": variant_map()}, ("variants",), seconds=60),
+    Part(
+        "scenarios",
+        _scenarios,
+        ("scenarios", "compute-times", "s_*", "t_*"),
+        seconds=20,
+        volatile=TIMES,
+    ),
+    Part("robustness", _robustness, ("robustness", "r_*"), seconds=60),
+    Part("variants", lambda _f: variant_map(), ("variants", "v_*"), seconds=150),
 )

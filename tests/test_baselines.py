@@ -122,5 +122,8 @@ def test_comparison_doc_shows_its_tables_and_figures():
     for fig in ("comparison.png", "robustness_map.png"):
         assert f"figures/{fig}" in doc
         assert (root / "docs" / "figures" / fig).stat().st_size > 10_000
-    for name in ("| PFC |", "| LQR |", "| MPC |", "| cascade |"):
-        assert name in doc
+    # Each kind's default and its former default (preset="ideal") are rows.
+    for name in ("PFC (default)", "LQR (default)", "MPC (default)", "cascade"):
+        assert f"| {name} |" in doc, name
+    for kind in ("PFC", "LQR", "MPC"):
+        assert f"| {kind} ideal (former default) |" in doc, kind
