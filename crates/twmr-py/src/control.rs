@@ -12,6 +12,7 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyBytes, PyDict, PyList, PyString, PyTuple};
 use std::sync::atomic::Ordering;
+use twmr_core::attitude::ImuSample;
 use twmr_core::cascade::{CascadeController, CascadeOptions};
 use twmr_core::command::Trajectory;
 use twmr_core::control::{Controller, Status, TickInfo};
@@ -107,9 +108,9 @@ const CONTEXT: [&str; 2] = ["preset", "load_estimation"];
 /// The error of a controller that cannot be built, naming the option to
 /// blame where the core's message names another (`spado_cutoff = -1` said
 /// "invalid argument `cutoff`") or none (a design without gains): the first
-/// option given that alone (with [`CONTEXT`]) fails the same way. An error
-/// of options together (`n_h = 3` with `t_clrt = 0.002`: coincidence points
-/// that coincide) is left as it is.
+/// option given that cannot be built alone (with [`CONTEXT`]), with the
+/// message of the options together (`n_h = 3, t_clrt = 0.002`: their
+/// coincidence points coincide, which `t_clrt` alone does not say).
 fn blame<C: Configured>(model: RobotParams, given: &Bound<'_, PyDict>, whole: CoreError) -> PyErr {
     let py = given.py();
     for (k, v) in given.iter() {
@@ -128,18 +129,14 @@ fn blame<C: Configured>(model: RobotParams, given: &Bound<'_, PyDict>, whole: Co
         let Ok(o) = self::options::<C::Options>(&alone) else {
             continue;
         };
-        if let Err(e) = C::configure(model, o) {
-            // (By message: a NaN in the error's fields is never `==`.)
-            if e.to_string() != whole.to_string() {
-                continue;
-            }
-            let named = e.to_string().contains(&format!("`{name}`"));
+        if C::configure(model, o).is_err() {
+            let named = whole.to_string().contains(&format!("`{name}`"));
             let prefix = if named {
                 String::new()
             } else {
                 format!("option `{name}`: ")
             };
-            return crate::error_with(e, &prefix);
+            return crate::error_with(whole, &prefix);
         }
     }
     PyErr::from(Error(whole))
@@ -154,6 +151,16 @@ fn py_value<'py>(py: Python<'py>, v: OptionValue<'_>) -> Res<Bound<'py, PyAny>> 
         OptionValue::Pair(p) => PyTuple::new(py, p)?.into_any(),
         OptionValue::Unset => py.None().into_bound(py),
     })
+}
+
+/// Every option of `O` with its value once the options `d` are applied.
+fn values_of<'py, O: Options>(py: Python<'py>, d: &Bound<'py, PyDict>) -> Res<Bound<'py, PyDict>> {
+    let o: O = options(d)?;
+    let out = PyDict::new(py);
+    for i in O::OPTIONS {
+        out.set_item(i.name, py_value(py, i.get(&o))?)?;
+    }
+    Ok(out)
 }
 
 /// The rows of [`option_schema`] for the options `O`.
@@ -200,6 +207,16 @@ macro_rules! kinds {
                 $(ControllerKind::$kind => schema_of::<<$ty as Configured>::Options>(py),)+
             }
         }
+
+        fn values<'py>(
+            py: Python<'py>,
+            kind: ControllerKind,
+            d: &Bound<'py, PyDict>,
+        ) -> Res<Bound<'py, PyDict>> {
+            match kind {
+                $(ControllerKind::$kind => values_of::<<$ty as Configured>::Options>(py, d),)+
+            }
+        }
     };
 }
 
@@ -217,6 +234,18 @@ kinds!(
 #[pyfunction]
 pub(crate) fn option_schema<'py>(py: Python<'py>, kind: &str) -> Res<Bound<'py, PyList>> {
     schema(py, core(ControllerKind::parse(kind))?)
+}
+
+/// Every option of the controller `kind` with its value once `options` are
+/// applied (the defaults for `{}`); `None` where a value is derived from
+/// others or does not apply.
+#[pyfunction]
+pub(crate) fn option_values<'py>(
+    py: Python<'py>,
+    kind: &str,
+    options: &Bound<'py, PyDict>,
+) -> Res<Bound<'py, PyDict>> {
+    values(py, core(ControllerKind::parse(kind))?, options)
 }
 
 fn model_dict<'py>(py: Python<'py>, m: &AugmentedModel) -> Res<Bound<'py, PyDict>> {
@@ -381,6 +410,31 @@ fn info_dict<'py>(py: Python<'py>, i: &TickInfo) -> Res<Bound<'py, PyDict>> {
     Ok(d)
 }
 
+/// A measurement of `N` numbers: shape and type problems are caller errors;
+/// only values may be non-finite (the controller handles those).
+fn measurement<const N: usize>(
+    v: &Bound<'_, PyAny>,
+    name: &'static str,
+) -> Res<nalgebra::SVector<f64, N>> {
+    if let Ok(a) = v.extract::<numpy::PyReadonlyArray1<'_, f64>>() {
+        if a.len()? == N {
+            return Ok(nalgebra::SVector::from_iterator(
+                a.as_array().iter().copied(),
+            ));
+        }
+    }
+    let arr = crate::floats(v, name, &format!("a sequence of {N} numbers"))?;
+    let a = arr.as_array();
+    if a.len() != N {
+        return Err(PyErr::from(Error(CoreError::Shape {
+            name,
+            expected: N,
+            got: a.len(),
+        })));
+    }
+    Ok(nalgebra::SVector::from_iterator(a.iter().copied()))
+}
+
 /// A controller usable from Python: `reset`, `tick`, `status`.
 #[pyclass(name = "Controller", module = "twmr._core", subclass)]
 pub(crate) struct PyController {
@@ -455,36 +509,32 @@ impl PyController {
 
     /// One tick at time `t` (s): motor torques `[tau_r, tau_l, tau_a]` (N m).
     /// A non-finite measurement latches a fault (see `status`) and returns
-    /// zero torque instead of raising.
+    /// zero torque instead of raising. With `imu` (`[gyro, accel_x,
+    /// accel_z]`), `measured` holds the encoders' channels and the controller
+    /// estimates the pitch (`twmr_core::control::Controller::tick_imu`).
+    #[pyo3(signature = (t, measured, imu=None))]
     fn tick<'py>(
         slf: &Bound<'py, Self>,
         py: Python<'py>,
         t: &Bound<'py, PyAny>,
         measured: &Bound<'py, PyAny>,
+        imu: Option<&Bound<'py, PyAny>>,
     ) -> Res<Bound<'py, PyArray1<f64>>> {
         // A non-finite time is a fault the controller latches, not an error.
         let t = convert::number(t, "`t`", Finite::Any)?;
-        let x: State = match measured.extract::<numpy::PyReadonlyArray1<'py, f64>>() {
-            Ok(a) if a.len()? == 8 => {
-                let v = a.as_array();
-                State::from_iterator(v.iter().copied())
-            }
-            _ => {
-                // Shape and type problems are caller errors; only values are
-                // allowed to be non-finite (the controller handles those).
-                let arr = crate::floats(measured, "measured", "a sequence of 8 numbers")?;
-                let v = arr.as_array();
-                if v.len() != 8 {
-                    return Err(PyErr::from(Error(CoreError::Shape {
-                        name: "measured",
-                        expected: 8,
-                        got: v.len(),
-                    })));
-                }
-                State::from_iterator(v.iter().copied())
+        let x: State = measurement::<8>(measured, "measured")?;
+        let tau: Torque = match imu {
+            None => held(slf)?.inner.get().tick(t, &x),
+            Some(imu) => {
+                let s = measurement::<3>(imu, "imu")?;
+                let sample = ImuSample {
+                    gyro: s[0],
+                    accel_x: s[1],
+                    accel_z: s[2],
+                };
+                held(slf)?.inner.get().tick_imu(t, &x, &sample)
             }
         };
-        let tau: Torque = held(slf)?.inner.get().tick(t, &x);
         Ok(PyArray1::from_slice(py, tau.as_slice()))
     }
 
@@ -643,6 +693,7 @@ fn log_dict<'py>(py: Python<'py>, log: &SimLog, sc: &Scenario) -> Res<Bound<'py,
     d.set_item("status", status_dict(py, &log.status)?)?;
     d.set_item("shaping", shaping_dict(py, &log.shaping)?)?;
     crate::sensing::wheels_item(py, &d, log)?;
+    crate::sensing::imu_item(py, &d, log)?;
     let p = &sc.params;
     d.set_item(
         "f_limit",
