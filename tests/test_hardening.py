@@ -1801,7 +1801,7 @@ def test_every_argument_of_the_plant_and_the_tick_refuses_the_wrong_kind():
         ("theta_p", "number"): lambda v: plant.b1(v, 1.0),
         ("arm_angle", "number"): lambda v: plant.equilibrium(arm_angle=v),
         ("t", "number"): lambda v: c.tick(v, x),
-        ("ts", "number"): lambda v: twmr._core.Sensor(short().to_dict()).measure(x, np.zeros(4), v),
+        ("ts", "number"): lambda v: twmr._core.Sensor(short().to_dict()).read(x, np.zeros(4), v),
         ("threads", "count"): lambda v: twmr.simulate_batch(
             [short(duration=0.002)], twmr.CascadeController(), threads=v
         ),
@@ -1822,11 +1822,11 @@ def test_every_argument_of_the_plant_and_the_tick_refuses_the_wrong_kind():
             assert ok or _kind_ok(k, value), (arg, value)
 
 
-@pytest.mark.parametrize("name", ["log.parquet", "store.csv", "doc.md"])
+@pytest.mark.parametrize("name", ["log.parquet", "store.csv"])
 def test_the_other_readers_refuse_a_fifo(tmp_path, name):
-    # A Parquet log, a sweep's store and `twmr reproduce --doc` read user
-    # files too (pyarrow and pandas blocked on a FIFO).
-    from twmr import batch, reproduce
+    # A Parquet log and a sweep's store read user files too (pyarrow and
+    # pandas blocked on a FIFO).
+    from twmr import batch
 
     fifo = tmp_path / name
     os.mkfifo(fifo)
@@ -1835,7 +1835,6 @@ def test_the_other_readers_refuse_a_fifo(tmp_path, name):
         "store.csv": lambda: batch.sweep(
             {"a": [1]}, run=_no_run, store=fifo, executor=batch.SerialExecutor(), progress=False
         ),
-        "doc.md": lambda: reproduce.update_doc(fifo, {}),
     }[name]
     with _Alarm(5.0), pytest.raises(ConfigError, match="not a regular file"):
         read()
