@@ -9,7 +9,7 @@
 //! be bit-identical across machines, and a closed loop with quantized
 //! sensors turns a last-bit difference into another run within a second.
 //! With this module a run gives the same bits on any machine
-//! (`tests/test_determinism.py` runs the simulator with glibc's FMA variants
+//! (`tests/test_robot_ready.py` runs the simulator with glibc's FMA variants
 //! switched off and compares). `sqrt` and `floor` are exact (correctly
 //! rounded by IEEE 754) everywhere and stay the platform's.
 //!
