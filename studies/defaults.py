@@ -297,6 +297,11 @@ def cells(mujoco: bool = True) -> list[Cell]:
             # transient force of a balancing robot exceeds that traction on
             # the light robot's 10 m step (docs/defaults.md, "Limits").
             sc = _robot_sensing(twmr.Scenario(command=cmd, params=robot, duration=duration), 2.0)
+            if robot is HEAVY:
+                # The heavy robot's contact at friction 2.0 is stiffer than
+                # slip.toml's 50 us can follow (lambda dt 1.7, over RK4's
+                # limit of 1: twmr_core::slip::SlipPlant::max_stiff_step).
+                sc = sc.replace(physics_dt=sc.physics_dt / 2)
             end = cmd.distance if isinstance(cmd, twmr.Step) else None
             if isinstance(cmd, twmr.Trapezoid):
                 end = cmd.accel * cmd.t_accel * (cmd.t_accel + cmd.t_cruise)

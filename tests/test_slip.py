@@ -160,6 +160,34 @@ def test_scenario_fields_and_files():
         twmr.simulate(sc.replace(friction=2.0, slip_velocity=0.001), twmr.PfcController())
 
 
+def test_a_contact_too_stiff_for_the_step_is_refused_before_it_can_fall():
+    # The slip law is stiff where it is linear: the slip decays at a rate
+    # lambda (SlipPlant::stiffness, taken at the initial state with the
+    # static load), and RK4 is stable for lambda dt up to 2.785 only for
+    # that load and pose. The defaults study's heavy robot (14 kg body, 3 kg
+    # load) on a 2 m step under the default PFC with slip.toml's sensors at
+    # friction 1.9 runs at lambda dt 1.62 with slip.toml's 50 us: accepted
+    # under the former limit of 2, it fell at 3.5 s, a numerical instability
+    # of the contact (the loop leans and loads the wheels beyond the static
+    # estimate). The limit is 1 now: refused, naming the field, before any
+    # work; at half the step (lambda dt 0.81) the same run stands, and it is
+    # converged: a quarter of the step gives the same path within 1 mm.
+    defaults = _docs.study("defaults")
+    sc = defaults._robot_sensing(
+        twmr.Scenario(command=twmr.Step(start=1.0, distance=2.0), params=defaults.HEAVY, duration=6.0),
+        1.9,
+    )
+    assert sc.physics_dt == 5e-5 and sc.slip_velocity == 0.02
+    with pytest.raises(InputError, match="slip_velocity.*lambda dt"):
+        twmr.simulate(sc, twmr.PfcController(defaults.HEAVY))
+    half, quarter = (
+        twmr.simulate(sc.replace(physics_dt=sc.physics_dt / k), twmr.PfcController(defaults.HEAVY))
+        for k in (2, 4)
+    )
+    assert half.fall_time is None and quarter.fall_time is None
+    assert np.max(np.abs(half.state[:, 0] - quarter.state[:, 0])) < 1e-3
+
+
 def test_slip_rollout_default_is_the_cores():
     x0 = sensing.slip_state(OTHER, twmr.Plant(OTHER).equilibrium()[0])
     tau = (1.0, 1.0, 0.0)

@@ -61,8 +61,9 @@
 //!
 //! Stiffness: for `|s| << v_s` the law is a viscous one, `F = -mu N s / v_s`,
 //! and the slip decays at a rate `lambda` of order `mu N / v_s (1 / m + R_w^2 / (2 I_w))`
-//! (1/s). An explicit integrator needs `lambda dt` below about 2
-//! ([`SlipPlant::stiffness`]; the simulator refuses larger steps).
+//! (1/s). An explicit integrator needs `lambda dt` well below 2 in closed
+//! loop (1 with RK4: [`SlipPlant::max_stiff_step`], [`SlipPlant::stiffness`];
+//! the simulator refuses larger steps).
 
 use crate::error::CoreError;
 use crate::math;
@@ -382,14 +383,24 @@ impl SlipPlant {
     }
 
     /// The largest `lambda dt` ([`SlipPlant::stiffness`] times the step)
-    /// the simulator accepts with `method`: 2.0 with RK4 (its stability
-    /// interval on the negative real axis ends at 2.785; the margin covers a
-    /// normal load up to 1.4 times the static one), 1.4 with semi-implicit
-    /// Euler (stable up to 2 for a first-order decay).
+    /// the simulator accepts with `method`: 1.0 with RK4, 0.7 with
+    /// semi-implicit Euler.
+    ///
+    /// RK4's stability interval on the negative real axis ends at 2.785 and
+    /// semi-implicit Euler's at 2 for a first-order decay, but
+    /// [`SlipPlant::stiffness`] is taken at the initial state with the
+    /// static load, and a closed loop leans and loads the wheels beyond it:
+    /// the heavy robot of `studies/defaults.py` (14 kg body, 3 kg load) on a
+    /// 2 m step under the default PFC, `v_s` = 0.02 m/s, 50 us, stood at
+    /// friction 1.7 (`lambda dt` 1.45) and fell at 1.8 and 1.9 (1.53 and
+    /// 1.62) and at 2.0 (1.71), each a numerical instability of the contact:
+    /// with half the step the same runs stand and agree with a quarter of
+    /// it to 0.1 mm (`tests/test_slip.py`). The limits keep a margin of 1.5
+    /// below that onset (the former 2.0 and 1.4 let such runs fall).
     pub const fn max_stiff_step(method: Integrator) -> f64 {
         match method {
-            Integrator::Rk4 => 2.0,
-            Integrator::SemiImplicitEuler => 1.4,
+            Integrator::Rk4 => 1.0,
+            Integrator::SemiImplicitEuler => 0.7,
         }
     }
 
