@@ -174,9 +174,12 @@ def scenario_values(runs: dict[str, dict[str, twmr.SimResult]]) -> dict[str, str
     v["grab_pfc_ideal"] = f(GRAB, "pfc_ideal", "final_position_error", ".3f")
     v["grab_tuned"] = f(GRAB, "tuned", "final_position_error", ".2f")
     pushed = [m[PUSH][t]["final_position_error"] for t in DEFAULTS]
-    v["push_defaults"] = f"{min(pushed):.2f}-{max(pushed):.2f}"
-    v["push_slip"] = ", ".join(
-        t.split()[0] for t in (TAGS[k] for k in DEFAULTS) if runs[PUSH][t].status["wheel_slip"]
+    v["push_defaults"] = f"{min(pushed):.4f}-{max(pushed):.4f}"
+    v["push_slip"] = (
+        ", ".join(
+            t.split()[0] for t in (TAGS[k] for k in DEFAULTS) if runs[PUSH][t].status["wheel_slip"]
+        )
+        or "none"
     )
     v["push_ideal"] = most(
         PUSH, ("pfc_ideal", "of", "lqr_ideal", "mpc_ideal"), "final_position_error"

@@ -94,12 +94,12 @@ def test_comparison_doc_claims_hold():
     # Noise: the defaults' force stays off its limit, preset="ideal"'s does not.
     sat = {c: _pct(runs[noisy, c][7]) for c in rms}
     assert max(sat[tags[t]] for t in study.DEFAULTS) < sat[tags["pfc_ideal"]]
-    # The push: every default takes it for a slip and ends further off than
-    # every controller for exact measurements.
-    assert doc["s_push_slip"] == "PFC, LQR, MPC"
+    # The push: no default takes it for a slip, and every one ends as close
+    # as the controllers for exact measurements (within the farthest of them).
+    assert doc["s_push_slip"] == "none"
     pushed = {c: float(runs[push, c][4]) for c in rms}
     exact = [tags[t] for t in ("pfc_ideal", "of", "lqr_ideal", "mpc_ideal")]
-    assert min(pushed[tags[t]] for t in study.DEFAULTS) > 10 * max(pushed[c] for c in exact)
+    assert max(pushed[tags[t]] for t in study.DEFAULTS) <= max(pushed[c] for c in exact)
     # The map: preset="ideal" tracks every case up to +-10 %, and fewer
     # overall than every other controller with integral action; the cascade
     # none; the tuned cascade every case without model error.

@@ -125,6 +125,11 @@ def test_the_fused_speed_keeps_noisy_sensors_off_the_limit(mu: float) -> None:
     study = _study()
     p = twmr.RobotParams(body_mass=14.0, body_inertia=(0.42, 0.42, 0.07))
     sc = study.ss.slip_scenario(mu).replace(params=p, encoder_counts=1024, gyro_noise=0.01)
+    if mu == 2.0:
+        # This robot's contact at friction 2.0 is stiffer than the slip
+        # scenario's step can follow (lambda dt 1.17, over RK4's limit of 1:
+        # twmr_core::slip::SlipPlant::max_stiff_step).
+        sc = sc.replace(physics_dt=sc.physics_dt / 2)
     make = dict(preset="offset_free", slip_speed=0.3)
     for c in (twmr.PfcController(**make, speed_estimate="fused"), twmr.PfcController()):
         fused = twmr.simulate(sc, c)
@@ -163,15 +168,18 @@ def test_the_false_alarm_table_is_a_fresh_run() -> None:
     # (about a minute). With the onset rule no run on the rolling plant of
     # a load grabbed at t = 0 raises a slip, which without it every former
     # default did; the defaults raise none on the rolling plant with it,
-    # and fall on robot.toml without it.
+    # and without it only the cascade (the encoders' speed) raises one.
     study = _study()
     fresh = study.alarms_table()
     assert _docs.between("faults.md", "traction.false-alarms") == fresh
     former_gap, former_onset, gap, onset = fresh.splitlines()[2:]
     assert former_gap.count("paper_grab") == 4
     assert "paper_grab" not in former_onset
-    assert "robot pfc (fell)" in gap
+    rolling = gap.split(" | ")[3]
+    alarms = rolling.split(": ", 1)[1].split(", ")
+    assert alarms and all(a.endswith(" cascade") for a in alarms), rolling
     assert "| 0: - |" in onset
+    assert "excitation pfc (fell)" in former_onset and "robot pfc" in former_onset
 
 
 def test_the_onset_rule_helps_the_former_default() -> None:

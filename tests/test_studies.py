@@ -40,7 +40,7 @@ def test_coverage_names_a_marker_no_study_writes():
         "nosuch.table": [(ROOT / "docs" / "x.md", markers.Marked("nosuch.table", "", True, 3))]
     }
     assert cli.coverage(found) == ["docs/x.md:3: no study writes 'nosuch.table'"]
-    found = {"faults.nosuch": found["nosuch.table"]}
+    found = {"mujoco.nosuch": found["nosuch.table"]}  # a study, but no part of it
     assert len(cli.coverage(found)) == 1
 
 
