@@ -594,10 +594,13 @@ LIMIT_VARIANTS: dict[str, dict[str, Any]] = {
     "default": {},
     "slip_time_constant 0.2 s": {"slip_time_constant": 0.2},
     "slip_time_constant 0.15 s": {"slip_time_constant": 0.15},
-    "slip_traction 0.3": {"slip_traction": 0.3},
+    "slip_traction 0.5 (the LQR's and the MPC's)": {"slip_traction": 0.5},
     "slip_traction 0.7": {"slip_traction": 0.7},
+    "shaping_friction 0.6": {"shaping_friction": 0.6},
+    "shaping_force_fraction 0.05": {"shaping_force_fraction": 0.05},
+    "shaping_max_accel 1 m/s^2": {"shaping_max_accel": 1.0},
 }
-LIMIT_FRICTIONS = (1.0, 1.5, 2.0)
+LIMIT_FRICTIONS = (0.8, 1.0, 1.5, 2.0)
 
 
 def limits_table() -> str:

@@ -135,3 +135,23 @@ def test_a_mujoco_cell_of_the_default_pfc() -> None:
     assert m["fall"] is None
     assert abs(m["rms"] - rms) < 2e-3 and abs(m["final"] - final) < 2e-3, (m, doc)
     assert m["rms"] <= 0.03 and m["final"] <= 0.03
+
+
+def test_the_limits_table_is_a_fresh_run_and_says_what_the_page_says():
+    # docs/defaults.md, "Limits": the light robot's 10 m step under the PFC
+    # on slip.toml's sensors (about 5 s). Shaping's acceleration bound is a
+    # tenth of the motors' force, which on this strong, light robot is
+    # within a floor of friction 1.0 only with the PFC's slip_traction 0.3:
+    # 0.5 falls there, every slip variant falls at 0.8, a lower
+    # shaping_friction changes nothing (the force fraction's bound is the
+    # lower one), and a smaller force fraction or an acceleration limit
+    # hold on every floor.
+    fresh = ds.limits_table()
+    assert _between("limits") == fresh
+    rows = {r.split(" | ")[0].lstrip("| "): r.split(" | ")[1:] for r in fresh.splitlines()[2:]}
+    fell = {name: [c.startswith("fell") for c in cells] for name, cells in rows.items()}
+    assert fell["default"] == [True, False, False, False]
+    assert fell["slip_traction 0.5 (the LQR's and the MPC's)"][:2] == [True, True]
+    assert all(f[0] for name, f in fell.items() if name.startswith("slip_"))
+    assert rows["shaping_friction 0.6"] == rows["default"]
+    assert not any(fell["shaping_force_fraction 0.05"] + fell["shaping_max_accel 1 m/s^2"])

@@ -54,7 +54,9 @@ class LqrController(_Controller):
         ``"default"``: the robot-ready defaults (``docs/defaults.md``): the
         inversion reference with the sensing options of
         :class:`~twmr.PfcController`'s default (slip detection, the fused
-        speed on the force model). ``"ideal"``: the defaults before them, for
+        speed), but the fused speed on the balance model
+        (``acceleration_model="balance"``: the study's smoothest with every
+        target met) and ``slip_traction=0.5``. ``"ideal"``: the defaults before them, for
         exact measurements (the balanced reference, no slip detection, the
         encoders' speed). Options given with a preset override it.
     reference : {"balanced", "inversion"}
@@ -92,10 +94,11 @@ class MpcController(_Controller):
         As for :class:`~twmr.PfcController`.
     preset : {"default", "ideal"}
         ``"default"``: the robot-ready defaults (``docs/defaults.md``), with
-        the sensing options of :class:`~twmr.PfcController`'s default and the
+        the sensing options of :class:`~twmr.PfcController`'s default (but
+        ``slip_traction=0.5``) and the
         fused pitch rate ``pitch_rate_time_constant=0.01`` (the gyro below
         100 rad/s, the MPC's own pitch acceleration integrated above it: its
-        torque noise on noisy sensors about a seventh).
+        torque noise on a robot's sensors about a sixth).
         ``"ideal"``: the defaults before them, for exact measurements.
     horizon, block : int
         Blocks in the horizon (the QP's variables) and ticks per block: the

@@ -139,8 +139,9 @@ class PfcController(_Controller):
     preset : {"default", "paper", "offset_free", "ideal"}
         ``"default"``: the robot-ready defaults (``docs/defaults.md``, the
         study that chose them): the offset-free design (integral action by the
-        disturbance state, ``t_clrt=0.6``) with slip detection
-        (``slip_speed=0.3``) and the fused speed on the force model
+        disturbance state, ``t_clrt=0.6``) with slip detection and traction
+        control (``slip_speed=0.3``, ``slip_traction=0.3``) and the fused
+        speed on the force model
         (``speed_estimate="fused"``, ``acceleration_model="force"``), which
         keep it balancing and tracking on encoder odometry, quantized encoders,
         a noisy biased gyro or its raw IMU, and a slipping floor.
@@ -239,15 +240,17 @@ class PfcController(_Controller):
         ``d'`` comes from (``"fused"``, default: the encoders' speed below
         ``1/slip_time_constant``, the model's acceleration integrated above
         it; ``"encoders"``: as measured), the model of the axle's acceleration
-        the monitor integrates (``"force"``, default: the ``d`` row with the
-        applied force and the believed axle friction, unbiased by an unknown
-        load at rest; ``"balance"``: the linearized balance), and a traction
+        the monitor integrates (``"force"``, default but the LQR's: the ``d``
+        row with the applied force and the believed axle friction, unbiased by
+        an unknown load at rest; ``"balance"``: the linearized balance, the
+        LQR's default and the exact-measurement presets'), and a traction
         bound ``mu_hat`` on the force
         limit (37) (default ``inf``: none).
     slip_force_factor, slip_traction, slip_time_constant, max_slip_time, slip_onset_time
         Traction control while a slip lasts: the factor on the wheel force
         (0.5), a bound on it by a friction coefficient times the believed
-        weight (``slip_traction``, default 0.5, ``inf``: the factor alone), the
+        weight (``slip_traction``, default 0.3 for the PFC and 0.5 for the LQR
+        and the MPC, ``inf``: the factor alone), the
         time constant of the speed estimate's pull to the encoders (s, default
         0.1; 0.2 with ``preset="ideal"``), the
         longest slip (s), and the onset rule's time constant (s).

@@ -332,11 +332,22 @@ impl Default for LqrOptions {
     /// The robot-ready defaults, chosen by the study of `docs/defaults.md`:
     /// the stable inversion of the previewed command
     /// ([`LqrReference::Inversion`]) with the robot-ready shared options
-    /// ([`SharedOptions::default`]).
+    /// ([`SharedOptions::default`]) but the fused speed's acceleration from
+    /// the balance model ([`crate::monitor::AccelerationModel::Balance`]):
+    /// every target met, as on the force model, with 0.6 times its torque
+    /// noise (the LQR's grab is within 0.01 m of the force model's; the PFC's
+    /// grab is what the force model is for).
     fn default() -> Self {
+        let shared = SharedOptions::default();
         Self {
             reference: LqrReference::Inversion,
-            shared: SharedOptions::default(),
+            shared: SharedOptions {
+                monitor: crate::monitor::MonitorOptions {
+                    acceleration_model: crate::monitor::AccelerationModel::Balance,
+                    ..shared.monitor
+                },
+                ..shared
+            },
             ..Self::ideal()
         }
     }

@@ -248,7 +248,8 @@ impl SharedOptions {
 }
 
 impl Default for SharedOptions {
-    /// The robot-ready defaults of the PFC, the LQR and the MPC:
+    /// The robot-ready defaults of the LQR and the MPC (the PFC's differ in
+    /// `slip_traction` only, [`SharedOptions::pfc`]):
     /// [`SharedOptions::ideal`] with the sensing a robot needs on its own
     /// measurements (encoder odometry, quantized encoders, a noisy biased
     /// gyro, a slipping floor), chosen by the study of `docs/defaults.md`:
@@ -275,6 +276,24 @@ impl Default for SharedOptions {
                 ..ideal.monitor
             },
             ..ideal
+        }
+    }
+}
+
+impl SharedOptions {
+    /// The PFC's robot-ready shared options: [`SharedOptions::default`]
+    /// with `slip_traction` 0.3 (chosen by the study of `docs/defaults.md`:
+    /// every target met with the same torque noise as 0.5, the events
+    /// closer, and the light robot's 10 m step on a floor of friction 1.0
+    /// held where 0.5 fell). The LQR's and the MPC's best are 0.5.
+    pub fn pfc() -> Self {
+        let d = Self::default();
+        Self {
+            monitor: MonitorOptions {
+                slip_traction: 0.3,
+                ..d.monitor
+            },
+            ..d
         }
     }
 }

@@ -282,11 +282,12 @@ impl PfcOptions {
 impl Default for PfcOptions {
     /// The robot-ready defaults, chosen by the study of `docs/defaults.md`:
     /// the design of [`PfcOptions::offset_free`] (integral action, `T_CLRT =
-    /// 0.6 s`) with the robot-ready shared options ([`SharedOptions::default`]:
-    /// slip detection, the fused speed on the force model).
+    /// 0.6 s`) with the PFC's robot-ready shared options ([`SharedOptions::pfc`]:
+    /// slip detection and traction control, the fused speed on the force
+    /// model).
     fn default() -> Self {
         Self {
-            shared: SharedOptions::default(),
+            shared: SharedOptions::pfc(),
             ..Self::offset_free()
         }
     }
