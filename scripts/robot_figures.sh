@@ -9,8 +9,8 @@
 #
 # Both builds are the same binary, crates/twmr-nostd-check in the `nostd`
 # profile (release + LTO + panic=abort, #![no_std] #![no_main]); they differ
-# only in twmr-core's `std` feature: the platform's libm (glibc) or the
-# `libm` crate for sin/cos/sqrt, and the std-only command variant. Each
+# only in twmr-core's `std` feature (the std-only command variant; both take
+# sin/cos/exp from the `libm` crate, so their results are the same bits). Each
 # controller follows the paper's trapezoid (rows `pfc`, ...) and the same
 # motion as 22 samples with a yaw turn, knots in a static (rows `pfc/samples`).
 #

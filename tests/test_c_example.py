@@ -60,7 +60,9 @@ def static_library() -> Path:
     return Path(json.loads(meta.stdout)["target_directory"]) / "release" / "libtwmr.a"
 
 
-def _compile(name: str, lib: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+def _compile(
+    name: str, lib: Path, tmp_path_factory: pytest.TempPathFactory, source: Path | None = None
+) -> Path:
     gcc = _need("gcc")
     exe = tmp_path_factory.mktemp("c") / name
     subprocess.run(
@@ -74,7 +76,7 @@ def _compile(name: str, lib: Path, tmp_path_factory: pytest.TempPathFactory) -> 
             "-O2",
             "-I",
             str(ROOT / "crates/twmr-ffi/include"),
-            str(ROOT / f"examples/c/{name}.c"),
+            str(source or ROOT / f"examples/c/{name}.c"),
             str(lib),
             "-lm",
             "-lpthread",
@@ -281,3 +283,29 @@ def test_c_raw_imu_example_is_pythons_raw_imu_run(
     assert _metric(stdout, "fallen") == m["fallen"] == 0
     # The controller found the gyro's bias.
     assert abs(_metric(stdout, "gyro_bias_estimate") - 0.02) < 1e-3
+
+
+def test_the_storage_sizes_the_docs_give_are_the_librarys(
+    static_library: Path, tmp_path_factory: pytest.TempPathFactory
+) -> None:
+    # docs/c_abi.md and BENCHMARKS.md tell a firmware author how many bytes
+    # each kind needs (`twmr_controller_size_for`); they must be what the
+    # library returns, which moves whenever a kind's state grows.
+    src = tmp_path_factory.mktemp("sizes") / "sizes.c"
+    kinds_ = list(CONTROLLERS)
+    src.write_text(
+        '#include <stdio.h>\n#include "twmr.h"\nint main(void) {\n'
+        + "".join(
+            f'    printf("{k} %lu\\n", (unsigned long)twmr_controller_size_for("{k}"));\n'
+            for k in kinds_
+        )
+        + "    return 0;\n}\n"
+    )
+    exe = _compile("sizes", static_library, tmp_path_factory, source=src)
+    out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
+    sizes = {k: int(v) for k, v in (line.split() for line in out.splitlines())}
+    doc = " ".join((ROOT / "docs/c_abi.md").read_text(encoding="utf-8").split())
+    for k, label in (("pfc", "PFC"), ("cascade", "cascade"), ("lqr", "LQR"), ("mpc", "MPC")):
+        assert f"{sizes[k]:,} for the {label}" in doc, (k, sizes[k])
+    bench = " ".join((ROOT / "BENCHMARKS.md").read_text(encoding="utf-8").split())
+    assert f"{sizes['pfc']:,} bytes for the PFC, {sizes['mpc']:,} for the MPC" in bench

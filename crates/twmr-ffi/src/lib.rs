@@ -7,7 +7,7 @@
 //! Design:
 //! - **No heap.** Controllers and plants live in storage the caller provides
 //!   (static, stack or its own allocator): query the size and alignment with
-//!   `twmr_controller_size_for(kind)` (a kind's own: 4,736 bytes for the
+//!   `twmr_controller_size_for(kind)` (a kind's own: 4,784 bytes for the
 //!   PFC on x86_64) or `twmr_controller_size` (any kind's, the MPC's) and
 //!   `twmr_controller_align` (or use the constants
 //!   [`TWMR_CONTROLLER_STORAGE_SIZE`], [`TWMR_STORAGE_ALIGN`], checked at
