@@ -10,7 +10,9 @@ are scored over one matrix of what a robot meets:
 - examples/slip.toml's sensors (encoder odometry, 1024-count encoders, the
   biased noisy gyro) in twmr's slip model, 30 s, friction 2.0, 0.8 and 0.6,
   with the pitch measured and from the raw IMU channels;
-- the same with the IMU at friction 0.8 and unknown loads of 0, 2.5 and 5 kg;
+- the same with the IMU at friction 0.8 and unknown loads of 0, 2.5 and 5 kg,
+  and examples/robot.toml (a lighter body with wheel friction and a 3 kg load
+  it does not know) as the file runs it;
 - a robot of another geometry with wheel friction, on the paper scenario with
   the friction known to the controller and not, and on slip.toml's sensors;
 - the robustness map at up to 30 % model error (ideal sensing; the map of
@@ -291,6 +293,12 @@ def cells(mujoco: bool = True) -> list[Cell]:
             f"{load:g} kg unknown, mu 0.8, raw IMU",
             sc.replace(params=sc.params.replace(load_mass=load)),
         )
+    # examples/robot.toml: a lighter body with wheel friction balancing a
+    # 3 kg load it does not know at a lean of 0.4 rad, on the paper
+    # scenario as the file runs it (on slip.toml's sensors: a limit of its
+    # own, docs/defaults.md "Limits").
+    rt = twmr.config.load(ROOT / "examples" / "robot.toml")
+    add("load", "robot.toml, 3 kg unknown", rt.scenario, rt.model)
     for rname, robot in (("heavy", HEAVY), ("light", LIGHT)):
         for cname, (cmd, duration) in _commands().items():
             # On a grippy floor (friction 2.0): shaping assumes 1.0, but the
@@ -623,7 +631,47 @@ def limits_table() -> str:
     return "\n".join(rows) + "\n"
 
 
+ROBOT_TOML_FRICTIONS = (0.6, 0.8, 1.0, 2.0)
+ROBOT_TOML_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
+    "PFC (default)": ("pfc", {}),
+    "PFC, T_CLRT 0.8 s": ("pfc", {"t_clrt": 0.8}),
+    "PFC, no traction bound while slipping": ("pfc", {"slip_traction": math.inf}),
+    "LQR (default)": ("lqr", {}),
+    "MPC (default)": ("mpc", {}),
+}
+
+
+def robot_toml_table() -> str:
+    """examples/robot.toml's robot (3 kg unknown, leaning 0.4 rad at rest)
+    on the paper scenario with slip.toml's sensors, per floor friction:
+    RMS / final error, or the fall."""
+    rt = twmr.config.load(ROOT / "examples" / "robot.toml")
+    head = "| controller | " + " | ".join(f"friction {mu:g}" for mu in ROBOT_TOML_FRICTIONS)
+    rows = [head + " |", "|" + "---|" * (1 + len(ROBOT_TOML_FRICTIONS))]
+    for name, (kind, change) in ROBOT_TOML_VARIANTS.items():
+        cells_ = []
+        for mu in ROBOT_TOML_FRICTIONS:
+            sc = _robot_sensing(rt.scenario, mu)
+            r = twmr.simulate(sc, twmr.kinds.get(kind).cls(rt.model, **change))
+            if r.fallen:
+                cells_.append(f"fell at {r.fall_time:.2f} s")
+            else:
+                m = r.metrics()
+                cells_.append(
+                    f"{m['rms_position_error']:.4f} / {m['final_position_error']:.4f}"
+                )
+        rows.append(f"| {name} | " + " | ".join(cells_) + " |")
+    return "\n".join(rows) + "\n"
+
+
 PARTS = (
+    Part(
+        "robot-toml",
+        lambda _figures: {"robot-toml": robot_toml_table().rstrip("\n")},
+        ("robot-toml",),
+        seconds=30,
+        about="examples/robot.toml's robot on slip.toml's sensors per friction",
+    ),
     Part(
         "limits",
         lambda _figures: {"limits": limits_table().rstrip("\n")},
