@@ -54,9 +54,8 @@ class LqrController(_Controller):
         ``"default"``: the robot-ready defaults (``docs/defaults.md``): the
         inversion reference with the sensing options of
         :class:`~twmr.PfcController`'s default (slip detection, the fused
-        speed), but the fused speed on the balance model
-        (``acceleration_model="balance"``: the study's smoothest with every
-        target met) and ``slip_traction=0.5``. ``"ideal"``: the defaults before them, for
+        speed on the force model), but ``slip_traction=0.5``. ``"ideal"``: the
+        defaults before them, for
         exact measurements (the balanced reference, no slip detection, the
         encoders' speed). Options given with a preset override it.
     reference : {"balanced", "inversion"}

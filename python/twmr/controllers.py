@@ -240,10 +240,10 @@ class PfcController(_Controller):
         ``d'`` comes from (``"fused"``, default: the encoders' speed below
         ``1/slip_time_constant``, the model's acceleration integrated above
         it; ``"encoders"``: as measured), the model of the axle's acceleration
-        the monitor integrates (``"force"``, default but the LQR's: the ``d``
-        row with the applied force and the believed axle friction, unbiased by
-        an unknown load at rest; ``"balance"``: the linearized balance, the
-        LQR's default and the exact-measurement presets'), and a traction
+        the monitor integrates (``"force"``, default: the ``d`` row with the
+        applied force and the believed axle friction, unbiased by an unknown
+        load at rest; ``"balance"``: the linearized balance, the
+        exact-measurement presets'), and a traction
         bound ``mu_hat`` on the force
         limit (37) (default ``inf``: none).
     slip_force_factor, slip_traction, slip_time_constant, max_slip_time, slip_onset_time

@@ -332,22 +332,13 @@ impl Default for LqrOptions {
     /// The robot-ready defaults, chosen by the study of `docs/defaults.md`:
     /// the stable inversion of the previewed command
     /// ([`LqrReference::Inversion`]) with the robot-ready shared options
-    /// ([`SharedOptions::default`]) but the fused speed's acceleration from
-    /// the balance model ([`crate::monitor::AccelerationModel::Balance`]):
-    /// every target met, as on the force model, with 0.6 times its torque
-    /// noise (the LQR's grab is within 0.01 m of the force model's; the PFC's
-    /// grab is what the force model is for).
+    /// ([`SharedOptions::default`]). (The fused speed on the balance model
+    /// is smoother but falls on `examples/robot.toml`'s robot, a light body
+    /// leaning on a load it does not know: a false slip.)
     fn default() -> Self {
-        let shared = SharedOptions::default();
         Self {
             reference: LqrReference::Inversion,
-            shared: SharedOptions {
-                monitor: crate::monitor::MonitorOptions {
-                    acceleration_model: crate::monitor::AccelerationModel::Balance,
-                    ..shared.monitor
-                },
-                ..shared
-            },
+            shared: SharedOptions::default(),
             ..Self::ideal()
         }
     }
