@@ -657,9 +657,7 @@ def robot_toml_table() -> str:
                 cells_.append(f"fell at {r.fall_time:.2f} s")
             else:
                 m = r.metrics()
-                cells_.append(
-                    f"{m['rms_position_error']:.4f} / {m['final_position_error']:.4f}"
-                )
+                cells_.append(f"{m['rms_position_error']:.4f} / {m['final_position_error']:.4f}")
         rows.append(f"| {name} | " + " | ".join(cells_) + " |")
     return "\n".join(rows) + "\n"
 

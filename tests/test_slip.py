@@ -174,7 +174,9 @@ def test_a_contact_too_stiff_for_the_step_is_refused_before_it_can_fall():
     # converged: a quarter of the step gives the same path within 1 mm.
     defaults = _docs.study("defaults")
     sc = defaults._robot_sensing(
-        twmr.Scenario(command=twmr.Step(start=1.0, distance=2.0), params=defaults.HEAVY, duration=6.0),
+        twmr.Scenario(
+            command=twmr.Step(start=1.0, distance=2.0), params=defaults.HEAVY, duration=6.0
+        ),
         1.9,
     )
     assert sc.physics_dt == 5e-5 and sc.slip_velocity == 0.02

@@ -467,6 +467,9 @@ def _frames_bar(total: int, path: Path, enabled: bool) -> Any:
         disable=not enabled,
         file=sys.stderr,
         leave=False,
+        # Every frame (a frame takes tens of ms to draw): the bar always
+        # shows the last one before it is cleared, whatever the machine.
+        mininterval=0.0,
     )
 
 
