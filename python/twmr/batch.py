@@ -255,11 +255,21 @@ def _stop(executor: concurrent.futures.Executor, futures: list[Any], own: bool) 
     for f in futures:
         f.cancel()
     if own:
-        # The pool's worker processes, before shutdown forgets them.
+        # The pool's worker processes and its manager thread, before
+        # shutdown forgets them.
         procs = list((getattr(executor, "_processes", None) or {}).values())
+        manager = getattr(executor, "_executor_manager_thread", None)
         executor.shutdown(wait=False, cancel_futures=True)
         for proc in procs:
             proc.terminate()
+        for proc in procs:
+            proc.join(1.0)
+        # The manager thread sees its workers gone and closes its wakeup
+        # pipe; left running, the interpreter's exit hook may write to that
+        # pipe after it is closed ("Exception ignored ... Bad file
+        # descriptor" on a loaded machine). Wait for it here.
+        if manager is not None:
+            manager.join(1.0)
 
 
 def _read_store(path: Path) -> list[dict[str, Any]]:
