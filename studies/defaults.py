@@ -52,6 +52,7 @@ import numpy as np
 
 import twmr
 from studies import Part
+from studies.identification import other_geometry
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -159,34 +160,10 @@ LIGHT = twmr.RobotParams(
 
 
 # A robot of another geometry with wheel and arm friction (the reference
-# robot and the two above have none): smaller wheels on a narrower tread,
-# other gears and limits, a 6 kg body, a 1 kg load.
-FRICTION = twmr.RobotParams(
-    wheel_radius=0.075,
-    tread=0.32,
-    wheel_mass=0.6,
-    wheel_spin_inertia=0.0015,
-    wheel_diametral_inertia=0.0009,
-    body_mass=6.0,
-    body_com_height=0.16,
-    body_inertia=(0.12, 0.10, 0.04),
-    arm_joint_height=0.38,
-    arm_mass=1.2,
-    arm_com_length=0.14,
-    arm_inertia=(0.012, 0.011, 0.0015),
-    load_mass=1.0,
-    load_distance=0.3,
-    wheel_gear_ratio=15.0,
-    arm_gear_ratio=30.0,
-    wheel_rotor_inertia=3e-5,
-    arm_rotor_inertia=1e-5,
-    wheel_torque_limit=1.2,
-    arm_torque_limit=1.0,
-    wheel_viscous_friction=0.04,
-    wheel_coulomb_friction=0.02,
-    arm_viscous_friction=0.03,
-    arm_coulomb_friction=0.015,
-)
+# robot and the two above have none): the identification study's, smaller
+# wheels on a narrower tread, other gears and limits, a 6 kg body, a 1 kg
+# load.
+FRICTION = other_geometry()
 
 
 def _frictionless(p: twmr.RobotParams) -> twmr.RobotParams:
